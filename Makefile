@@ -1,0 +1,32 @@
+# Two commands: `make book` and `make test`. Both create .venv (Python 3.11) if it is missing and
+# install environment.txt and rotref into it; re-running them with nothing changed is quick.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.rotref-installed
+JB_FLAGS := --config book/_config.yml --toc book/_toc.yml --path-output book -n -W --keep-going
+
+.PHONY: book test reproduce vectors bench clean
+
+$(STAMP): environment.txt pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+book: $(STAMP)
+	@$(VENV)/bin/jupyter-book build . $(JB_FLAGS) > book/.build.log 2>&1; status=$$?; \
+	  tail -n 25 book/.build.log; \
+	  if [ $$status -ne 0 ]; then \
+	    for f in book/_build/html/reports/*.log; do [ -f "$$f" ] && { echo "=== $$f"; tail -n 60 "$$f"; }; done; \
+	    echo "make book: FAILED (full log: book/.build.log)"; exit $$status; fi; \
+	  echo "make book: book/_build/html/index.html"
+
+test: $(STAMP)
+	$(PY) -m pytest --nbmake --nbmake-timeout=300 -q tests notebooks
+
+reproduce: $(STAMP)
+	$(PY) -m rotref reproduce
+
+clean:
+	rm -rf book/_build book/.build.log .pytest_cache

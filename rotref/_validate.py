@@ -1,0 +1,102 @@
+"""Input checks shared by every public function of rotref.
+
+Each check raises :class:`ValueError` with a message that names the argument and the problem, so that
+a caller (or the command line, which prints the message as one line) knows what to fix.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["as_points", "check_distinct", "check_not_collinear", "degeneracy", "as_finite"]
+
+
+def as_finite(x, name: str = "value") -> np.ndarray:
+    """``x`` as a float array; ValueError if it is not numeric or holds NaN or infinity."""
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, got {type(x).__name__}") from None
+    if not np.all(np.isfinite(arr)):
+        bad = "NaN" if np.isnan(arr).any() else "infinite"
+        raise ValueError(f"{name} contains {bad} values")
+    return arr
+
+
+def as_points(x, min_points: int = 3, name: str = "points", dim: int = 3) -> np.ndarray:
+    """Validate an array of points with shape ``(..., n, dim)``.
+
+    Parameters
+    ----------
+    x : array_like
+        Points, last axis the coordinates (mm), second-to-last the points; leading axes are a batch.
+    min_points : int
+        Smallest acceptable ``n``.
+    name : str
+        Name used in error messages.
+    dim : int
+        Number of coordinates per point (3 for object space, 2 for the image plane).
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array of shape ``(..., n, dim)``.
+
+    Raises
+    ------
+    ValueError
+        Wrong number of dimensions, wrong last axis, fewer than ``min_points`` points, NaN or
+        infinite coordinates.
+    """
+    arr = as_finite(x, name)
+    if arr.ndim < 2:
+        raise ValueError(f"{name} must have shape (..., n, {dim}), got shape {arr.shape}")
+    if arr.shape[-1] != dim:
+        raise ValueError(f"{name} must have {dim} coordinates per point (shape (..., n, {dim})), got shape {arr.shape}")
+    if arr.shape[-2] < min_points:
+        raise ValueError(f"{name}: need at least {min_points} points, got {arr.shape[-2]}")
+    return arr
+
+
+def _scale(points: np.ndarray) -> np.ndarray:
+    centred = points - points.mean(axis=-2, keepdims=True)
+    return np.sqrt((centred**2).sum(axis=-1).max(axis=-1))
+
+
+def degeneracy(points: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """Per batch member, why a set of points cannot define a circle ('' when it can).
+
+    Returns an array of strings of the batch shape: ``'repeated points'`` when two points coincide
+    (closer than ``rtol`` times the spread of the set), ``'collinear points'`` when all points lie on
+    one line (second singular value of the centred set below ``rtol`` times the first).
+    """
+    pts = np.asarray(points, dtype=float)
+    scale = _scale(pts)
+    diff = pts[..., :, None, :] - pts[..., None, :, :]
+    dist = np.sqrt((diff**2).sum(axis=-1))
+    n = pts.shape[-2]
+    iu = np.triu_indices(n, k=1)
+    min_dist = dist[..., iu[0], iu[1]].min(axis=-1)
+    sv = np.linalg.svd(pts - pts.mean(axis=-2, keepdims=True), compute_uv=False)
+    out = np.full(pts.shape[:-2], "", dtype=object)
+    collinear = sv[..., 1] <= rtol * np.maximum(sv[..., 0], np.finfo(float).tiny)
+    repeated = min_dist <= rtol * np.maximum(scale, np.finfo(float).tiny)
+    out[collinear] = "collinear points"
+    out[repeated] = "repeated points"
+    return out
+
+
+def check_distinct(points: np.ndarray, name: str = "points", rtol: float = 1e-9) -> None:
+    """ValueError if any two points of any batch member coincide."""
+    reasons = degeneracy(points, rtol)
+    if np.any(reasons == "repeated points"):
+        raise ValueError(f"{name}: repeated points (two points coincide)")
+
+
+def check_not_collinear(points: np.ndarray, name: str = "points", rtol: float = 1e-9) -> None:
+    """ValueError if the points of any batch member are collinear (or repeated)."""
+    reasons = degeneracy(points, rtol)
+    if np.any(reasons == "repeated points"):
+        raise ValueError(f"{name}: repeated points (two points coincide)")
+    if np.any(reasons == "collinear points"):
+        raise ValueError(f"{name}: collinear points (no unique circle passes through them)")

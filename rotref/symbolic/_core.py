@@ -1,0 +1,120 @@
+"""Shared records of the symbolic core: one :class:`Equation` per paper equation, one
+:class:`GeneratedFunction` per function that :mod:`rotref.codegen` writes into ``rotref/_generated.py``.
+
+Everything here is SymPy-side; the runtime never imports this package.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mpmath
+import sympy as sp
+
+VERDICTS = ("identical", "equivalent", "differs", "unreadable")
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One equation-level inconsistency (a row of ``data/inconsistencies/equations.csv``).
+
+    ``key`` is a stable short name; the ``E..`` id is assigned in registry order.
+    ``test`` is the pytest node id that asserts the finding.
+    """
+
+    key: str
+    where: str
+    kind: str
+    severity: int
+    finding: str
+    evidence: str
+    test: str
+
+
+@dataclass
+class Equation:
+    """Printed reading, derived form and verdict of one numbered equation of the paper.
+
+    Attributes
+    ----------
+    eq, name : equation number (1-16) and a short name.
+    printed : SymPy object (expression, Matrix, Eq, Relational or tuple of them) as the print reads.
+    derived : SymPy object derived from first principles.
+    verdict : one of ``identical | equivalent | differs | unreadable``.
+    printed_reading, derived_summary, counterexample, notes : prose for the records (own words).
+    garbled : the parts of the print that cannot be taken literally.
+    findings : equation-level inconsistencies found while deriving.
+    values : named numbers computed by the derivation (used by tests and the notebook).
+    """
+
+    eq: int
+    name: str
+    printed: object
+    derived: object
+    verdict: str
+    printed_reading: str
+    derived_summary: str
+    counterexample: str
+    notes: str = ""
+    garbled: tuple = ()
+    findings: list = field(default_factory=list)
+    values: dict = field(default_factory=dict)
+    printed_latex: str | None = None
+    derived_latex: str | None = None
+
+    def __post_init__(self):
+        if self.verdict not in VERDICTS:
+            raise ValueError(f"eq {self.eq}: verdict {self.verdict!r} not in {VERDICTS}")
+
+    def latex(self, which: str) -> str:
+        """LaTeX of the printed (``which='printed'``) or derived form."""
+        override = self.printed_latex if which == "printed" else self.derived_latex
+        if override is not None:
+            return override
+        obj = self.printed if which == "printed" else self.derived
+        if isinstance(obj, (tuple, list)):
+            return r",\quad ".join(sp.latex(o) for o in obj)
+        return sp.latex(obj)
+
+
+@dataclass(frozen=True)
+class GeneratedFunction:
+    """Specification of one generated numpy function.
+
+    ``outputs`` is a list of SymPy expressions; ``kind`` is ``"scalar"`` (one array), ``"tuple"``
+    (a tuple of arrays) or ``"array"`` (stacked into trailing axes of shape ``shape``, row-major).
+    """
+
+    name: str
+    args: tuple
+    outputs: tuple
+    kind: str
+    doc: str
+    equation: str
+    module: str
+    shape: tuple = ()
+
+
+def fmt(x, digits: int = 6) -> str:
+    """Deterministic short decimal text of a number (SymPy, mpmath or float)."""
+    v = float(sp.N(x, 30)) if isinstance(x, sp.Basic) else float(x)
+    if v == 0.0:
+        return "0"
+    return f"{v:.{digits}g}"
+
+
+def fmt_vec(xs, digits: int = 6) -> str:
+    return "(" + ", ".join(fmt(x, digits) for x in xs) + ")"
+
+
+def mp_eval(args, exprs, values, dps: int = 50):
+    """Evaluate SymPy ``exprs`` at ``values`` (floats) with ``dps`` significant digits (mpmath)."""
+    f = sp.lambdify(args, list(exprs), modules="mpmath")
+    with mpmath.workdps(dps):
+        out = f(*[mpmath.mpf(float(v)) for v in values])
+        return [mpmath.mpf(o) for o in out]
+
+
+def cross(u, v):
+    """Cross product of two 3-sequences of SymPy expressions, as a 3x1 Matrix."""
+    return sp.Matrix(u).cross(sp.Matrix(v))
