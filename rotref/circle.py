@@ -1,0 +1,690 @@
+"""Circle estimation from a few 3D points: the classical fit and the equal-weight bisector method.
+
+Section II-B of the paper. All coordinates are object-space millimetres; all functions broadcast over
+leading batch axes, so ``points`` has shape ``(..., n, 3)`` with the ``n`` points in their order
+around the circle (A, B, C, D in Tables 9 and 12).
+
+Stages
+------
+plane (eq. 1)
+    :func:`fit_plane`: the orthogonal total-least-squares plane (``'svd'``) or eq. 1's algebraic fit
+    ``a X + b Y + c Z + 1 = 0`` (``'eq1'``).
+classical space circle (eqs. 1-2)
+    :func:`classical_fit`: named readings of "sphere fitted to the points, intersected with the
+    plane", plus the readings the search of :mod:`rotref.reproduce.circle` considers.
+perpendicular bisectors (eq. 3)
+    :func:`bisectors`: one line per pair of adjacent points (``n`` points give ``n - 1`` lines), in
+    the fitted plane, perpendicular to the chord.
+meeting point (eqs. 4 and 8)
+    :func:`meeting_point`: the point minimising the (weighted) sum of squared distances to the lines
+    (closed form) or the sum of plain distances (eqs. 4 and 8 taken literally; iteratively
+    re-weighted least squares).
+radius (eqs. 5-7)
+    :func:`line_distances` (``dd_g`` of eq. 5), :func:`distance_weights` (``QO_g`` of eq. 6) and
+    :func:`weighted_radius` (``R_DQ`` of eq. 7).
+whole method
+    :func:`equal_weight_fit` with a named :class:`EqualWeightVariant`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from rotref._validate import as_finite, as_points, check_distinct, check_not_collinear
+
+__all__ = [
+    "fit_plane", "plane_basis", "to_plane", "from_plane", "bisectors", "line_distances",
+    "meeting_point", "distance_weights", "weighted_radius", "circumcircle", "sphere_fit",
+    "kasa_circle", "geometric_circle", "classical_fit", "equal_weight_fit", "EqualWeightVariant",
+    "EqualWeightFit", "ClassicalFit", "EQUAL_WEIGHT_VARIANTS", "CLASSICAL_VARIANTS",
+    "PLANE_METHODS", "THROUGH", "OBJECTIVES", "RADIUS_WEIGHTS",
+]
+
+PLANE_METHODS = ("svd", "eq1")
+THROUGH = ("midpoint", "first_point")
+OBJECTIVES = ("squared", "sum")
+RADIUS_WEIGHTS = ("distance", "inverse_distance", "equal", "point_mean")
+
+_SUM_MAX_ITER = 500
+_SUM_RTOL = 1e-13
+
+
+def _unit(v: np.ndarray, name: str = "vector") -> np.ndarray:
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    if np.any(norm == 0):
+        raise ValueError(f"{name}: zero-length vector")
+    return v / norm
+
+
+def _orient(normal: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Flip ``normal`` so that the points run counter-clockwise about it (sign fixed by the data)."""
+    c = points.mean(axis=-2, keepdims=True)
+    r = points - c
+    area = np.cross(r[..., :-1, :], r[..., 1:, :]).sum(axis=-2)
+    s = np.sign(np.einsum("...i,...i->...", area, normal))
+    s = np.where(s == 0, 1.0, s)
+    return normal * s[..., None]
+
+
+def _check_circle_points(points, name="points") -> np.ndarray:
+    pts = as_points(points, min_points=3, name=name)
+    check_not_collinear(pts, name=name)
+    return pts
+
+
+def fit_plane(points, method: str = "svd"):
+    """Plane through 3D points (Section II-B-1, eq. 1).
+
+    Parameters
+    ----------
+    points : array_like, shape (..., n, 3)
+        Points (mm), ``n >= 3``, not collinear.
+    method : {'svd', 'eq1'}
+        ``'svd'``: orthogonal (total) least squares, minimising the sum of squared perpendicular
+        distances of the points to the plane; the plane passes through the centroid and its normal
+        is the right singular vector of the centred points with the smallest singular value.
+        ``'eq1'``: eq. 1 read as the least-squares solution of ``a X + b Y + c Z + 1 = 0`` (``a = A/D``
+        etc.), minimising the sum of squared *algebraic* residuals ``(a X_k + b Y_k + c Z_k + 1)^2``;
+        normal equations ``(sum x_k x_k^T) u = -sum x_k``. (The print of eq. 1 multiplies by the
+        matrix instead of its inverse.) This form cannot represent a plane through the origin and
+        depends on where the origin is.
+
+    Returns
+    -------
+    point : numpy.ndarray, shape (..., 3)
+        A point of the plane (mm): the centroid for ``'svd'``, the foot of the centroid for ``'eq1'``.
+    normal : numpy.ndarray, shape (..., 3)
+        Unit normal, oriented so that the points run counter-clockwise about it.
+
+    Raises
+    ------
+    ValueError
+        Bad points; unknown method; for ``'eq1'`` a plane passing (nearly) through the origin.
+    """
+    pts = _check_circle_points(points)
+    if method not in PLANE_METHODS:
+        raise ValueError(f"method must be one of {PLANE_METHODS}, got {method!r}")
+    centroid = pts.mean(axis=-2)
+    centred = pts - centroid[..., None, :]
+    _, _, vt = np.linalg.svd(centred)
+    normal = vt[..., -1, :]
+    if method == "eq1":
+        spread = np.linalg.norm(centred, axis=-1).max(axis=-1)
+        offset = np.abs(np.einsum("...i,...i->...", normal, centroid))
+        if np.any(offset <= 1e-6 * spread):
+            raise ValueError("eq. 1 (a X + b Y + c Z + 1 = 0) cannot represent a plane through the origin")
+        m = np.einsum("...ki,...kj->...ij", pts, pts)
+        u = np.linalg.solve(m, -pts.sum(axis=-2)[..., None])[..., 0]
+        unorm = np.linalg.norm(u, axis=-1, keepdims=True)
+        normal = u / unorm
+        # foot of the centroid on u.x + 1 = 0
+        t = (np.einsum("...i,...i->...", u, centroid) + 1.0) / unorm[..., 0] ** 2
+        point = centroid - t[..., None] * u
+    else:
+        point = centroid
+    return point, _orient(normal, pts)
+
+
+def plane_basis(normal) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors ``(e1, e2)`` spanning the plane with unit ``normal``, ``e1 x e2 = normal``."""
+    n = _unit(as_finite(normal, "normal"), "normal")
+    # the coordinate axis least aligned with n
+    k = np.argmin(np.abs(n), axis=-1)
+    axis = np.eye(3)[k]
+    e1 = _unit(np.cross(axis, n), "normal")
+    e2 = np.cross(n, e1)
+    return e1, e2
+
+
+def to_plane(points, origin, normal) -> np.ndarray:
+    """2D coordinates (mm) of ``points`` (..., m, 3) in the plane frame ``(origin, e1, e2)``."""
+    e1, e2 = plane_basis(normal)
+    r = np.asarray(points, float) - np.asarray(origin, float)[..., None, :]
+    return np.stack([np.einsum("...ki,...i->...k", r, e1), np.einsum("...ki,...i->...k", r, e2)], axis=-1)
+
+
+def from_plane(uv, origin, normal) -> np.ndarray:
+    """3D points (mm) from plane coordinates ``uv`` (..., m, 2); inverse of :func:`to_plane`."""
+    e1, e2 = plane_basis(normal)
+    uv = np.asarray(uv, float)
+    return (np.asarray(origin, float)[..., None, :] + uv[..., :1] * e1[..., None, :]
+            + uv[..., 1:2] * e2[..., None, :])
+
+
+def bisectors(points, normal, through: str = "midpoint"):
+    """Perpendicular bisectors of the chords between adjacent points (Section II-B-2, eq. 3).
+
+    Line ``g`` (``g = 1 .. n-1``) belongs to the chord from ``X_g`` to ``X_{g+1}``; it lies in the
+    plane with unit ``normal`` and is perpendicular to the chord: direction ``(m_g, n_g, p_g) =
+    (X_{g+1} - X_g) x normal``, normalised.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., n, 3)
+        Points in their order around the circle (mm).
+    normal : array_like, shape (..., 3)
+        Plane normal (need not be unit).
+    through : {'midpoint', 'first_point'}
+        The point the line passes through: the chord's midpoint (a true perpendicular bisector), or
+        the fitting point ``X_g`` itself (eqs. 4-5 as printed use ``X_g`` as the line's point).
+
+    Returns
+    -------
+    line_points : numpy.ndarray, shape (..., n-1, 3)
+    directions : numpy.ndarray, shape (..., n-1, 3)
+        Unit directions.
+    """
+    pts = as_points(points, min_points=2)
+    check_distinct(pts)
+    if through not in THROUGH:
+        raise ValueError(f"through must be one of {THROUGH}, got {through!r}")
+    n = _unit(as_finite(normal, "normal"), "normal")
+    a, b = pts[..., :-1, :], pts[..., 1:, :]
+    chord = b - a
+    d = np.cross(chord, n[..., None, :])
+    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    if np.any(norm <= 1e-12 * np.linalg.norm(chord, axis=-1, keepdims=True)):
+        raise ValueError("normal: a chord is parallel to the plane normal (points not in the plane)")
+    d = d / norm
+    p = 0.5 * (a + b) if through == "midpoint" else a.copy()
+    return p, d
+
+
+def line_distances(center, line_points, directions) -> np.ndarray:
+    """Distances (mm) from ``center`` to each line (``dd_g`` of eq. 5; the terms of eqs. 4 and 8).
+
+    Computed as ``|(o - P_g) x u_g| / |u_g|``, without the cancellation of
+    ``sqrt(|o - P|^2 - ((o - P).u)^2)``.
+
+    Parameters
+    ----------
+    center : array_like, shape (..., 3)
+    line_points : array_like, shape (..., m, 3)
+    directions : array_like, shape (..., m, 3)
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., m)
+    """
+    o = as_finite(center, "center")
+    p = as_points(line_points, min_points=1, name="line_points")
+    u = as_points(directions, min_points=1, name="directions")
+    if o.shape[-1:] != (3,):
+        raise ValueError(f"center must have shape (..., 3), got {o.shape}")
+    u = _unit(u, "directions")
+    r = o[..., None, :] - p
+    return np.linalg.norm(np.cross(r, u), axis=-1)
+
+
+def _squared_meeting(p, u, w):
+    """Closed-form minimiser of sum w |(I - u u^T)(x - p)|^2, relative to a reference point."""
+    ref = np.einsum("...g,...gi->...i", w, p) / w.sum(axis=-1)[..., None]
+    q = p - ref[..., None, :]
+    proj = np.eye(3) - u[..., :, None] * u[..., None, :]
+    a = np.einsum("...g,...gij->...ij", w, proj)
+    rhs = np.einsum("...g,...gij,...gj->...i", w, proj, q)
+    # directions all parallel -> the lines do not fix a point
+    ev = np.linalg.eigvalsh(a)
+    if np.any(ev[..., 0] <= 1e-10 * ev[..., -1]):
+        raise ValueError("lines: directions (nearly) parallel, no unique meeting point")
+    return ref + np.linalg.solve(a, rhs[..., None])[..., 0]
+
+
+def _pair_closest(p1, u1, p2, u2):
+    """Midpoint of the common perpendicular of two lines (their intersection when they meet)."""
+    r = p2 - p1
+    b = np.einsum("...i,...i->...", u1, u2)
+    d1 = np.einsum("...i,...i->...", u1, r)
+    d2 = np.einsum("...i,...i->...", u2, r)
+    den = 1.0 - b * b
+    den = np.where(den <= 1e-14, np.nan, den)
+    s = (d1 - b * d2) / den
+    t = (b * d1 - d2) / den
+    return 0.5 * (p1 + s[..., None] * u1 + p2 + t[..., None] * u2)
+
+
+def meeting_point(line_points, directions, weights=None, objective: str = "squared") -> np.ndarray:
+    """The point nearest to a set of lines (Section II-B-3, eq. 4; weighted: eq. 8).
+
+    Parameters
+    ----------
+    line_points : array_like, shape (..., m, 3)
+        A point of each line (mm), ``m >= 2``.
+    directions : array_like, shape (..., m, 3)
+        Directions (need not be unit), not all parallel.
+    weights : array_like, shape (..., m), optional
+        Non-negative weights ``QL_g`` (eq. 8); ``None`` gives equal weights (eq. 4).
+    objective : {'squared', 'sum'}
+        ``'squared'``: minimise ``sum_g w_g d_g^2``; the closed form solves the normal equations
+        ``sum_g w_g (I - u_g u_g^T) (x - P_g) = 0``. For lines lying in one plane this 3x3 system is
+        regular (its eigenvector along the plane normal has eigenvalue ``sum w``), so no constraint is
+        needed; it is solved relative to the weighted mean line point to avoid cancellation at large
+        coordinates. ``'sum'``: minimise ``sum_g w_g d_g`` (eqs. 4 and 8 as printed, a sum of
+        distances): iteratively re-weighted least squares (Weiszfeld) from the squared solution, at
+        most 500 iterations or until the step is below 1e-13 of the lines' spread, then compared with
+        every pairwise meeting point of two lines (where a piecewise-linear minimum sits) and the
+        lowest objective kept.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        The meeting point (mm).
+    """
+    p = as_points(line_points, min_points=2, name="line_points")
+    u = as_points(directions, min_points=2, name="directions")
+    if p.shape[-2:] != u.shape[-2:]:
+        raise ValueError(f"line_points {p.shape} and directions {u.shape} must match")
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    u = _unit(u, "directions")
+    batch = np.broadcast_shapes(p.shape[:-2], u.shape[:-2])
+    m = p.shape[-2]
+    if weights is None:
+        w = np.ones(batch + (m,))
+    else:
+        w = as_finite(weights, "weights")
+        if w.shape[-1:] != (m,):
+            raise ValueError(f"weights must have shape (..., {m}), got {w.shape}")
+        if np.any(w < 0) or np.any(w.sum(axis=-1) <= 0):
+            raise ValueError("weights must be non-negative with a positive sum")
+        batch = np.broadcast_shapes(batch, w.shape[:-1])
+    p = np.broadcast_to(p, batch + (m, 3))
+    u = np.broadcast_to(u, batch + (m, 3))
+    w = np.broadcast_to(w, batch + (m,))
+    x = _squared_meeting(p, u, w)
+    if objective == "squared":
+        return x
+
+    scale = np.linalg.norm(p - p.mean(axis=-2, keepdims=True), axis=-1).max(axis=-1)
+    scale = np.maximum(scale, 1.0)
+    floor = 1e-15 * scale
+    for _ in range(_SUM_MAX_ITER):
+        d = line_distances(x, p, u)
+        w_eff = w / np.maximum(d, floor[..., None])
+        x_new = _squared_meeting(p, u, w_eff)
+        step = np.linalg.norm(x_new - x, axis=-1)
+        x = x_new
+        if np.all(step <= _SUM_RTOL * scale):
+            break
+
+    def objective_of(c):
+        return np.einsum("...g,...g->...", w, line_distances(c, p, u))
+
+    best, best_val = x, objective_of(x)
+    for i in range(m):
+        for j in range(i + 1, m):
+            c = _pair_closest(p[..., i, :], u[..., i, :], p[..., j, :], u[..., j, :])
+            ok = np.all(np.isfinite(c), axis=-1)
+            c = np.where(ok[..., None], c, x)
+            val = objective_of(c)
+            better = ok & (val < best_val)
+            best = np.where(better[..., None], c, best)
+            best_val = np.where(better, val, best_val)
+    return best
+
+
+def _pair_radii(points, center):
+    r = np.linalg.norm(points - center[..., None, :], axis=-1)
+    return r, 0.5 * (r[..., :-1] + r[..., 1:])
+
+
+def distance_weights(distances, rule: str = "distance") -> np.ndarray:
+    """Normalised radius weights of the bisectors from their distances to the centre (eq. 6).
+
+    Parameters
+    ----------
+    distances : array_like, shape (..., m)
+        ``dd_g`` (mm), from :func:`line_distances`.
+    rule : {'distance', 'inverse_distance', 'equal'}
+        ``'distance'``: ``QO_g = dd_g / sum dd`` (eq. 6 as printed: a line far from the centre gets
+        *more* weight, although the text of Section II-B-4 calls that line less reliable);
+        ``'inverse_distance'``: ``dd_g^-1 / sum dd^-1`` (what the text argues for, and the form of
+        eq. 15); ``'equal'``: ``1 / m``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., m)
+        Weights summing to 1.
+    """
+    d = as_finite(distances, "distances")
+    if d.ndim < 1 or np.any(d < 0):
+        raise ValueError("distances must be a non-negative array of shape (..., m)")
+    if rule == "distance":
+        s = d.sum(axis=-1, keepdims=True)
+        if np.any(s == 0):
+            raise ValueError("distances: all zero (lines meet exactly), eq. 6 is 0/0")
+        return d / s
+    if rule == "inverse_distance":
+        if np.any(d == 0):
+            raise ValueError("distances: a zero distance has infinite inverse weight")
+        inv = 1.0 / d
+        return inv / inv.sum(axis=-1, keepdims=True)
+    if rule == "equal":
+        return np.full(d.shape, 1.0 / d.shape[-1])
+    raise ValueError(f"rule must be one of ('distance', 'inverse_distance', 'equal'), got {rule!r}")
+
+
+def weighted_radius(points, center, weights=None) -> np.ndarray:
+    """Weighted radius ``R_DQ`` of eq. 7 (mm).
+
+    ``R = sum_g w_g (|o - X_g| + |o - X_{g+1}|) / 2`` over the ``n - 1`` adjacent pairs, with the
+    weights normalised to sum 1: a weighted mean of the pair-mean radii, so it always lies between the
+    smallest and largest point distance ``|o - X_k|``.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., n, 3)
+    center : array_like, shape (..., 3)
+    weights : array_like, shape (..., n-1), optional
+        Non-negative, positive sum; ``None`` gives equal weights.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+    """
+    pts = as_points(points, min_points=2)
+    o = as_finite(center, "center")
+    if o.shape[-1:] != (3,):
+        raise ValueError(f"center must have shape (..., 3), got {o.shape}")
+    _, pair = _pair_radii(pts, o)
+    if weights is None:
+        w = np.ones(pair.shape)
+    else:
+        w = as_finite(weights, "weights")
+        if w.shape[-1:] != pair.shape[-1:]:
+            raise ValueError(f"weights must have shape (..., {pair.shape[-1]}), got {w.shape}")
+        if np.any(w < 0) or np.any(w.sum(axis=-1) <= 0):
+            raise ValueError("weights must be non-negative with a positive sum")
+    return np.einsum("...g,...g->...", w, pair) / w.sum(axis=-1)
+
+
+# ----------------------------------------------------------------------------------------------
+# classical fits
+
+
+def circumcircle(points):
+    """Circle through three points (mm): centre (..., 3), radius (...), unit normal (..., 3).
+
+    Closed form relative to the first point, ``o = a + (|v|^2 (u x v) x u ... )`` written as
+    ``o = a + ((|u|^2 v - |v|^2 u) x (u x v)) ... `` see code; exact for any three non-collinear points.
+    """
+    pts = _check_circle_points(points)
+    if pts.shape[-2] != 3:
+        raise ValueError(f"circumcircle needs exactly 3 points, got {pts.shape[-2]}")
+    a = pts[..., 0, :]
+    u = pts[..., 1, :] - a
+    v = pts[..., 2, :] - a
+    w = np.cross(u, v)
+    ww = np.einsum("...i,...i->...", w, w)
+    uu = np.einsum("...i,...i->...", u, u)
+    vv = np.einsum("...i,...i->...", v, v)
+    rel = np.cross(uu[..., None] * v - vv[..., None] * u, w) / (2.0 * ww[..., None])
+    center = a + rel
+    radius = np.linalg.norm(rel, axis=-1)
+    return center, radius, _unit(w, "points")
+
+
+def sphere_fit(points):
+    """Algebraic least-squares sphere (eq. 2): centre (..., 3) and radius (...) in mm.
+
+    Minimises ``sum_k (|x_k|^2 - 2 c.x_k - e)^2`` over ``c`` and ``e = R^2 - |c|^2`` (the linear form
+    of ``(X - a)^2 + (Y - b)^2 + (Z - c)^2 - R^2 = 0``), in coordinates relative to the centroid to
+    avoid cancellation. Four points in general position give the sphere through them; coplanar points
+    leave the sphere undetermined (ValueError).
+    """
+    pts = as_points(points, min_points=4)
+    check_not_collinear(pts)
+    ref = pts.mean(axis=-2)
+    q = pts - ref[..., None, :]
+    a = np.concatenate([2.0 * q, np.ones(q.shape[:-1] + (1,))], axis=-1)
+    b = np.einsum("...ki,...ki->...k", q, q)
+    ata = np.einsum("...ki,...kj->...ij", a, a)
+    sv = np.linalg.svd(ata, compute_uv=False)
+    if np.any(sv[..., -1] <= 1e-13 * sv[..., 0]):
+        raise ValueError("points: coplanar or too few, the sphere of eq. 2 is undetermined")
+    sol = np.linalg.solve(ata, np.einsum("...ki,...k->...i", a, b)[..., None])[..., 0]
+    c = sol[..., :3]
+    r2 = sol[..., 3] + np.einsum("...i,...i->...", c, c)
+    return ref + c, np.sqrt(np.maximum(r2, 0.0))
+
+
+def kasa_circle(points, method: str = "svd"):
+    """Kasa (algebraic) circle in the fitted plane: centre (..., 3), radius (...), normal (..., 3).
+
+    Projects the points onto the plane of :func:`fit_plane` and minimises
+    ``sum_k (|x_k - c|^2 - R^2)^2`` in the plane's 2D coordinates (linear least squares).
+    """
+    pts = _check_circle_points(points)
+    origin, normal = fit_plane(pts, method)
+    uv = to_plane(pts, origin, normal)
+    ref = uv.mean(axis=-2)
+    q = uv - ref[..., None, :]
+    a = np.concatenate([2.0 * q, np.ones(q.shape[:-1] + (1,))], axis=-1)
+    b = np.einsum("...ki,...ki->...k", q, q)
+    sol = np.linalg.solve(np.einsum("...ki,...kj->...ij", a, a),
+                          np.einsum("...ki,...k->...i", a, b)[..., None])[..., 0]
+    c2 = sol[..., :2]
+    r = np.sqrt(sol[..., 2] + np.einsum("...i,...i->...", c2, c2))
+    center = from_plane((ref + c2)[..., None, :], origin, normal)[..., 0, :]
+    return center, r, normal
+
+
+def geometric_circle(points, method: str = "svd", iterations: int = 50):
+    """Orthogonal (geometric) least-squares circle in the fitted plane: centre, radius, normal.
+
+    Minimises ``sum_k (|x_k - c| - R)^2`` over the in-plane centre and ``R`` by Gauss-Newton from the
+    Kasa solution (fixed ``iterations``, stops early when the step is below 1e-14 of the radius).
+    """
+    pts = _check_circle_points(points)
+    origin, normal = fit_plane(pts, method)
+    center0, r0, _ = kasa_circle(pts, method)
+    uv = to_plane(pts, origin, normal)
+    c = to_plane(center0[..., None, :], origin, normal)[..., 0, :]
+    r = r0.copy()
+    for _ in range(iterations):
+        diff = uv - c[..., None, :]
+        dist = np.linalg.norm(diff, axis=-1)
+        res = dist - r[..., None]
+        jac = np.concatenate([-diff / dist[..., None], -np.ones(dist.shape + (1,))], axis=-1)
+        jtj = np.einsum("...ki,...kj->...ij", jac, jac)
+        step = -np.linalg.solve(jtj, np.einsum("...ki,...k->...i", jac, res)[..., None])[..., 0]
+        c = c + step[..., :2]
+        r = r + step[..., 2]
+        if np.all(np.linalg.norm(step, axis=-1) <= 1e-14 * np.abs(r)):
+            break
+    center = from_plane(c[..., None, :], origin, normal)[..., 0, :]
+    return center, r, normal
+
+
+@dataclass(frozen=True)
+class ClassicalFit:
+    """Result of :func:`classical_fit`; unpacks as ``center, radius = fit``."""
+
+    center: np.ndarray
+    radius: np.ndarray
+    normal: np.ndarray
+    variant: str
+
+    def __iter__(self):
+        return iter((self.center, self.radius))
+
+
+CLASSICAL_VARIANTS = {
+    "sphere_plane_eq1": "sphere of eq. 2 through/fitted to all points, cut by the eq.-1 plane: centre = "
+                        "foot of the sphere centre on the plane, R = sqrt(R_s^2 - h^2)",
+    "sphere_plane_svd": "as sphere_plane_eq1 with the orthogonal (SVD) plane",
+    "sphere_center": "sphere of eq. 2 reported as is (its centre and radius)",
+    "kasa_plane": "Kasa algebraic circle of all points in the SVD plane",
+    "geometric_plane": "orthogonal least-squares circle of all points in the SVD plane",
+    "circumcircle_first3": "circle through the first three points only (A, B, C)",
+    "circumcircle_last3": "circle through the last three points only (B, C, D)",
+}
+"""Named readings of the classical space-circle fit (Section II-B-2, eqs. 1-2)."""
+
+
+def classical_fit(points, variant: str = "sphere_plane_eq1") -> ClassicalFit:
+    """Classical space-circle fit (Section II-B-2, eqs. 1-2) under a named reading.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., n, 3)
+        Points on the circle (mm); ``n >= 4`` for the sphere readings, ``n >= 3`` otherwise.
+    variant : str
+        A key of :data:`CLASSICAL_VARIANTS`. The text describes a sphere fit (eq. 2) intersected with
+        the fitted plane (eq. 1): ``'sphere_plane_eq1'`` is that reading. The print's tables are
+        explained by ``'circumcircle_first3'`` (see :mod:`rotref.reproduce.circle`).
+
+    Returns
+    -------
+    ClassicalFit
+        ``center`` (..., 3) and ``radius`` (...) in mm, unit ``normal`` (..., 3).
+    """
+    pts = _check_circle_points(points)
+    if variant not in CLASSICAL_VARIANTS:
+        raise ValueError(f"unknown classical variant {variant!r}; known: {', '.join(CLASSICAL_VARIANTS)}")
+    if variant.startswith("sphere"):
+        sc, sr = sphere_fit(pts)
+        if variant == "sphere_center":
+            _, normal = fit_plane(pts, "svd")
+            return ClassicalFit(sc, sr, normal, variant)
+        point, normal = fit_plane(pts, "eq1" if variant.endswith("eq1") else "svd")
+        h = np.einsum("...i,...i->...", sc - point, normal)
+        center = sc - h[..., None] * normal
+        r2 = sr**2 - h**2
+        if np.any(r2 < 0):
+            raise ValueError("points: the fitted sphere does not reach the fitted plane")
+        return ClassicalFit(center, np.sqrt(r2), normal, variant)
+    if variant == "kasa_plane":
+        c, r, n = kasa_circle(pts, "svd")
+    elif variant == "geometric_plane":
+        c, r, n = geometric_circle(pts, "svd")
+    elif variant == "circumcircle_first3":
+        c, r, n = circumcircle(pts[..., :3, :])
+    else:
+        c, r, n = circumcircle(pts[..., -3:, :])
+    return ClassicalFit(c, r, _orient(n, pts), variant)
+
+
+# ----------------------------------------------------------------------------------------------
+# equal-weight bisector method
+
+
+@dataclass(frozen=True)
+class EqualWeightVariant:
+    """One reading of the equal-weight method (Section II-B, eqs. 1 and 3-7).
+
+    Attributes
+    ----------
+    name : str
+    plane : {'svd', 'eq1'}
+        How the plane of the bisectors is fitted (eq. 1).
+    through : {'midpoint', 'first_point'}
+        Which point each bisector passes through (eq. 3 vs eqs. 4-5 as printed).
+    objective : {'squared', 'sum'}
+        Sum of squared distances or of distances in eq. 4.
+    radius_weights : {'distance', 'inverse_distance', 'equal', 'point_mean'}
+        Weights of eq. 7: ``'distance'`` = eq. 6 as printed; ``'point_mean'`` = plain mean of the
+        distances from the centre to the points (not eq. 7).
+    """
+
+    name: str
+    plane: str = "svd"
+    through: str = "midpoint"
+    objective: str = "squared"
+    radius_weights: str = "distance"
+
+    def __post_init__(self):
+        for attr, allowed in (("plane", PLANE_METHODS), ("through", THROUGH), ("objective", OBJECTIVES),
+                              ("radius_weights", RADIUS_WEIGHTS)):
+            if getattr(self, attr) not in allowed:
+                raise ValueError(f"{attr} must be one of {allowed}, got {getattr(self, attr)!r}")
+
+
+EQUAL_WEIGHT_VARIANTS = {
+    "as_printed": EqualWeightVariant("as_printed", plane="eq1", through="first_point", objective="sum",
+                                     radius_weights="distance"),
+    "geometric": EqualWeightVariant("geometric", plane="svd", through="midpoint", objective="squared",
+                                    radius_weights="equal"),
+    "midpoint_squared_eq6": EqualWeightVariant("midpoint_squared_eq6", plane="svd", through="midpoint",
+                                               objective="squared", radius_weights="distance"),
+}
+"""Named readings: ``as_printed`` takes eqs. 1, 4-7 literally; ``geometric`` is the textbook
+perpendicular-bisector least squares; ``midpoint_squared_eq6`` is the reading that explains Table 14's
+centre (see :mod:`rotref.reproduce.circle`)."""
+
+
+@dataclass(frozen=True)
+class EqualWeightFit:
+    """Result of :func:`equal_weight_fit` (all lengths in mm)."""
+
+    center: np.ndarray
+    radius: np.ndarray
+    normal: np.ndarray
+    line_points: np.ndarray
+    directions: np.ndarray
+    distances: np.ndarray
+    weights: np.ndarray
+    variant: EqualWeightVariant = field(default=None)
+
+    def __iter__(self):
+        return iter((self.center, self.radius))
+
+
+def _variant(variant) -> EqualWeightVariant:
+    if isinstance(variant, EqualWeightVariant):
+        return variant
+    if variant in EQUAL_WEIGHT_VARIANTS:
+        return EQUAL_WEIGHT_VARIANTS[variant]
+    raise ValueError(f"unknown equal-weight variant {variant!r}; known: {', '.join(EQUAL_WEIGHT_VARIANTS)}")
+
+
+def equal_weight_fit(points, variant="midpoint_squared_eq6") -> EqualWeightFit:
+    """Equal-weight bisector method (Section II-B, eqs. 1, 3-7).
+
+    Functional model: the points lie on a circle; every perpendicular bisector of a chord between
+    adjacent points passes through its centre. Steps: fit the plane (eq. 1); build the ``n - 1``
+    bisectors in it (eq. 3); take as centre ``o`` the point minimising the (squared or plain) sum of
+    distances to the bisectors with equal weights (eq. 4); compute each line's distance ``dd_g``
+    (eq. 5), the radius weights (eq. 6) and the weighted radius (eq. 7).
+
+    Parameters
+    ----------
+    points : array_like, shape (..., n, 3)
+        Points in order around the circle (mm), ``n >= 3``.
+    variant : str or EqualWeightVariant
+
+    Returns
+    -------
+    EqualWeightFit
+    """
+    v = _variant(variant)
+    pts = _check_circle_points(points)
+    _, normal = fit_plane(pts, v.plane)
+    lp, ld = bisectors(pts, normal, v.through)
+    center = meeting_point(lp, ld, None, v.objective)
+    dist = line_distances(center, lp, ld)
+    if v.radius_weights == "point_mean":
+        weights = distance_weights(dist, "equal")
+        radius = np.linalg.norm(pts - center[..., None, :], axis=-1).mean(axis=-1)
+    else:
+        scale = np.linalg.norm(pts - pts.mean(axis=-2, keepdims=True), axis=-1).max(axis=-1)
+        exact = dist.max(axis=-1) <= 1e-10 * scale
+        if v.radius_weights in ("distance", "inverse_distance") and np.any(exact):
+            # lines meet (to rounding): eq. 6 is 0/0 there; every pair radius is then the same, so
+            # equal weights give the same radius without amplifying rounding noise
+            safe = np.where(exact[..., None], 1.0, dist)
+            weights = np.where(exact[..., None], distance_weights(dist, "equal"),
+                               distance_weights(safe, v.radius_weights))
+        else:
+            weights = distance_weights(dist, v.radius_weights)
+        radius = weighted_radius(pts, center, weights)
+    return EqualWeightFit(center, radius, normal, lp, ld, dist, weights, v)
+
+
+def with_options(variant, **changes) -> EqualWeightVariant:
+    """A copy of a named variant with some options changed (name updated)."""
+    v = _variant(variant)
+    name = changes.pop("name", None) or v.name + "+" + ",".join(f"{k}={val}" for k, val in changes.items())
+    return replace(v, name=name, **changes)
