@@ -75,3 +75,24 @@ def test_inferred_true_radii_follow_from_tables_20_21():
         measured, error = t.iloc[0], t.iloc[1]
         assert np.allclose(np.abs(measured - paper.fact(name)), error, atol=5e-4)
         assert np.allclose(100 * error / paper.fact(name), t.iloc[2], atol=5e-4)
+
+
+def test_tables_1_and_2_are_different_experiments():
+    assert paper.tables().loc[1, "experiment"] == "verification"
+    assert paper.tables().loc[2, "experiment"] == "engineering"
+    assert paper.table(1).abs().to_numpy().max() <= 500
+    assert paper.table(2).abs().to_numpy().min() > 100
+
+
+def test_result_tables_belong_to_their_experiment_by_scale():
+    # verification-scale centres (hundreds of mm) in Tables 10, 14; engineering (about -1e4) in 13, 15
+    for n in (10, 14):
+        assert paper.table(n).iloc[0, 0] < 1000
+    for n in (13, 15):
+        assert paper.table(n).iloc[0, 0] < -10000
+
+
+def test_distortion_coefficients_cannot_be_per_mm():
+    k1 = paper.table(4).loc["k_1", "Numerical value"]
+    x, y = 10.0, 0.0  # a point 10 mm from the image centre
+    assert abs(k1 * x * (x * x + y * y)) > 100  # eq. 10 with mm coordinates: > 100 mm of distortion

@@ -55,7 +55,7 @@ def equation() -> Equation:
     chord = sp.sqrt((o1[0] - o2[0]) ** 2 + (o1[1] - o2[1]) ** 2)
     assert abs(sp.N(d - chord, 40)) < 1e-35 and abs(sp.N(d - d_acos, 40)) < 1e-35
     findings = [Finding(
-        "eq14_ratio_is_one", "Section II-C-2, eq. 14", "garbled_equation", 1,
+        "eq14_ratio_is_one", "Section II-C-2, eq. 14", "garbled_equation", 2,
         "The arccos argument is printed as a ratio of two products of the same norms (|h1O2| and |h1o2| differ "
         "only in case), which is identically 1, so the angle is 0 and every DOO_gt, hence every weight of "
         "eq. 15, is 0 or undefined. Read as the angle between the ideal bisector and h1 -> o2 from their "

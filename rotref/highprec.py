@@ -1,0 +1,436 @@
+"""High-precision reference computations for the oracle's test vectors (mpmath, 50 digits).
+
+Every function here is written from the mathematics of Section II of the paper, independently of
+rotref's float code (:mod:`rotref.circle`, :mod:`rotref.camera`, ...), so that a test vector computed
+here certifies that code rather than repeating it. Inputs are plain Python numbers or nested lists
+(taken as exact binary values); outputs are nested lists of :class:`mpmath.mpf`. Work precision is set
+locally with ``mpmath.workdps`` (never globally); the default is :data:`DIGITS` significant digits.
+
+Stages and their functional models
+----------------------------------
+plane, ``svd``
+    Total least squares: the unit normal ``n`` minimises ``sum_k (n . (P_k - c))^2`` with ``c`` the
+    centroid; ``n`` is the eigenvector of the smallest eigenvalue of the scatter matrix. The plane is
+    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention: the component of ``n`` of largest
+    magnitude is positive (first such component on ties).
+plane, ``eq1``
+    Eq. 1 with ``D = 1``: ``(a, b, c)`` minimise ``sum_k (a X_k + b Y_k + c Z_k + 1)^2`` (algebraic
+    residual), i.e. solve ``(sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k``. A plane through the origin
+    makes that matrix singular (no such ``(a, b, c)``).
+classical_circle, ``three_points``
+    Circumcircle of the first three points.
+classical_circle, ``sphere_plane``
+    Eq. 2, the linearised sphere fit ``|P|^2 = 2 a . P + (R^2 - |a|^2)`` in least squares, cut with
+    the total-least-squares plane: centre = sphere centre projected on the plane, radius
+    ``sqrt(R^2 - h^2)`` with ``h`` the distance of the sphere centre from the plane.
+bisectors
+    For adjacent points ``P_g, P_{g+1}`` (g = 1..i-1): unit direction ``(P_{g+1} - P_g) x n`` /
+    norm, through the chord's midpoint (``through='midpoint'``) or through ``P_g``
+    (``through='first_point'``, the point eq. 4 uses).
+meeting_point, ``squared``
+    The point ``o`` minimising ``sum_g w_g d_g(o)^2`` (eq. 8 with squared distances; eq. 4 when all
+    ``w_g`` are equal), ``d_g`` the distance from ``o`` to line g: solve
+    ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
+weighted_radius
+    Eq. 7: ``R = sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with the weights normalised to sum 1.
+equal_weight
+    plane (svd) -> bisectors (midpoint) -> meeting point (squared, equal weights) -> eq. 7 radius with
+    equal weights (``variant='mean'``) or with the weights of eq. 6 as printed,
+    ``QO_g = dd_g / sum dd`` (``variant='eq6_printed'``), or their inverses normalised
+    (``variant='inverse_distance'``).
+distortion
+    Eqs. 10-11 (``printed``) or the standard Brown model (``brown``), and the first-order inverse of
+    eqs. 12-13, ``x_A = x_a - delta(x_a)``.
+projection
+    Eq. 9: ``x = -f u / w - dx``, ``y = -f v / w - dy`` with ``(u, v, w) = R^T (X - X_S)``, the
+    rotation matrix rows ``(a1 a2 a3), (b1 b2 b3), (c1 c2 c3)`` of eq. 9; the sign of the
+    principal-point term is a variant (``minus`` as printed, ``plus``, ``none``).
+"""
+
+from __future__ import annotations
+
+import mpmath
+from mpmath import mp, mpf
+
+DIGITS = 50
+"""Significant decimal digits of the reference computations."""
+
+__all__ = [
+    "DIGITS", "plane_svd", "plane_eq1", "circle_three_points", "sphere_fit", "circle_sphere_plane",
+    "bisectors", "meeting_point_squared", "weighted_radius", "line_distances", "equal_weight",
+    "distortion_offset", "undistort_first_order", "rotation_matrix", "project", "STAGES", "evaluate",
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# small exact-arithmetic helpers (lists of mpf)
+
+def _v(x):
+    return [mpf(t) for t in x]
+
+
+def _pts(points):
+    return [_v(p) for p in points]
+
+
+def _sub(a, b):
+    return [x - y for x, y in zip(a, b)]
+
+
+def _add(a, b):
+    return [x + y for x, y in zip(a, b)]
+
+
+def _scale(s, a):
+    return [s * x for x in a]
+
+
+def _dot(a, b):
+    return sum((x * y for x, y in zip(a, b)), mpf(0))
+
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _norm(a):
+    return mpmath.sqrt(_dot(a, a))
+
+
+def _unit(a, what="vector"):
+    n = _norm(a)
+    if n == 0:
+        raise ValueError(f"{what} has zero length")
+    return _scale(1 / n, a)
+
+
+def _solve(matrix, rhs, what):
+    """Solve a small dense system; ValueError when it is singular at working precision."""
+    A = mpmath.matrix(matrix)
+    scale = max(abs(x) for x in A) or mpf(1)
+    det = mpmath.det(A / scale)
+    if abs(det) <= mpmath.mpf(10) ** (-(mp.dps - 5)):
+        raise ValueError(f"{what}: singular system")
+    x = mpmath.lu_solve(A, mpmath.matrix(rhs))
+    return [x[j] for j in range(len(rhs))]
+
+
+def _check_points(points, minimum=3):
+    pts = _pts(points)
+    if len(pts) < minimum:
+        raise ValueError(f"need at least {minimum} points, got {len(pts)}")
+    for p in pts:
+        if len(p) != 3:
+            raise ValueError("points must have 3 coordinates")
+        if not all(mpmath.isfinite(x) for x in p):
+            raise ValueError("points contain NaN or infinite values")
+    for j in range(len(pts)):
+        for k in range(j + 1, len(pts)):
+            if _sub(pts[j], pts[k]) == [0, 0, 0]:
+                raise ValueError("repeated points")
+    return pts
+
+
+def _centroid(pts):
+    n = len(pts)
+    return [sum((p[j] for p in pts), mpf(0)) / n for j in range(3)]
+
+
+def _scatter(pts, centre):
+    d = [_sub(p, centre) for p in pts]
+    return [[sum((q[j] * q[k] for q in d), mpf(0)) for k in range(3)] for j in range(3)]
+
+
+def _canonical_sign(n):
+    big = max(range(3), key=lambda j: (abs(n[j]), -j))
+    return n if n[big] > 0 else _scale(-1, n)
+
+
+# ----------------------------------------------------------------------------------------------
+# plane (Section II-B-1, eq. 1)
+
+def plane_svd(points):
+    """Total-least-squares plane: ``(normal, offset)`` with ``normal . X + offset = 0``."""
+    pts = _check_points(points)
+    c = _centroid(pts)
+    S = mpmath.matrix(_scatter(pts, c))
+    evals, evecs = mpmath.eigsy(S)
+    order = sorted(range(3), key=lambda j: evals[j])
+    lo, mid, hi = (evals[j] for j in order)
+    if hi == 0 or mid <= mpf(10) ** (-(mp.dps - 5)) * hi:
+        raise ValueError("collinear points: the plane is not determined")
+    if mid - lo <= mpf(10) ** (-(mp.dps - 5)) * hi:
+        raise ValueError("plane normal not unique (two equal smallest eigenvalues)")
+    j = order[0]
+    n = _canonical_sign(_unit([evecs[0, j], evecs[1, j], evecs[2, j]]))
+    return {"normal": n, "offset": -_dot(n, c)}
+
+
+def plane_eq1(points):
+    """Eq. 1 (``D = 1``): coefficients ``(a, b, c)`` of ``a X + b Y + c Z + 1 = 0``."""
+    pts = _check_points(points)
+    M = [[sum((p[j] * p[k] for p in pts), mpf(0)) for k in range(3)] for j in range(3)]
+    r = [-sum((p[j] for p in pts), mpf(0)) for j in range(3)]
+    plane_svd(points)  # refuses collinear input with the same message
+    try:
+        coef = _solve(M, r, "eq. 1")
+    except ValueError:
+        raise ValueError("plane passes through the origin: eq. 1 (D = 1) cannot represent it") from None
+    return {"coefficients": coef}
+
+
+# ----------------------------------------------------------------------------------------------
+# classical circle (Section II-B-2, eq. 2)
+
+def circle_three_points(points):
+    """Circumcircle of the first three points: ``{'center', 'radius'}``."""
+    pts = _check_points(points)
+    a, b, c = pts[:3]
+    u, v = _sub(b, a), _sub(c, a)
+    w = _cross(u, v)
+    w2 = _dot(w, w)
+    if w2 <= mpf(10) ** (-(mp.dps - 5)) * _dot(u, u) * _dot(v, v):
+        raise ValueError("collinear points: no circle passes through them")
+    num = _cross(_sub(_scale(_dot(u, u), v), _scale(_dot(v, v), u)), w)
+    centre = _add(a, _scale(1 / (2 * w2), num))
+    return {"center": centre, "radius": _norm(_sub(a, centre))}
+
+
+def sphere_fit(points):
+    """Eq. 2: linearised least-squares sphere, ``(centre, radius)``; needs non-coplanar points."""
+    pts = _check_points(points, 4)
+    rows = [[2 * p[0], 2 * p[1], 2 * p[2], mpf(1)] for p in pts]
+    rhs = [_dot(p, p) for p in pts]
+    N = [[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(4)] for j in range(4)]
+    v = [sum((r[j] * y for r, y in zip(rows, rhs)), mpf(0)) for j in range(4)]
+    try:
+        u = _solve(N, v, "eq. 2")
+    except ValueError:
+        raise ValueError("coplanar points: the sphere of eq. 2 is not determined") from None
+    centre = u[:3]
+    R2 = u[3] + _dot(centre, centre)
+    return centre, mpmath.sqrt(R2)
+
+
+def circle_sphere_plane(points):
+    """Eq. 2 sphere cut with the total-least-squares plane: ``{'center', 'radius'}``."""
+    plane = plane_svd(points)
+    s, R = sphere_fit(points)
+    n = plane["normal"]
+    h = _dot(n, s) + plane["offset"]
+    centre = _sub(s, _scale(h, n))
+    r2 = R * R - h * h
+    if r2 <= 0:
+        raise ValueError("the fitted sphere does not reach the fitted plane")
+    return {"center": centre, "radius": mpmath.sqrt(r2)}
+
+
+# ----------------------------------------------------------------------------------------------
+# bisectors, meeting point, radius (Section II-B-2 to II-B-4, eqs. 3-8)
+
+def bisectors(points, normal, through="midpoint"):
+    """Perpendicular bisectors of adjacent chords: ``{'points', 'directions'}`` (unit directions)."""
+    pts = _check_points(points, 2)
+    n = _v(normal)
+    if through not in ("midpoint", "first_point"):
+        raise ValueError(f"through must be 'midpoint' or 'first_point', got {through!r}")
+    out_p, out_d = [], []
+    for a, b in zip(pts[:-1], pts[1:]):
+        d = _cross(_sub(b, a), n)
+        out_d.append(_unit(d, "bisector direction (chord parallel to the normal)"))
+        out_p.append(_scale(mpf(1) / 2, _add(a, b)) if through == "midpoint" else a)
+    return {"points": out_p, "directions": out_d}
+
+
+def line_distances(center, line_points, directions):
+    """Distances from ``center`` to each line (eq. 5)."""
+    o = _v(center)
+    out = []
+    for p, d in zip(_pts(line_points), _pts(directions)):
+        u = _unit(d, "direction")
+        r = _sub(o, p)
+        out.append(_norm(_sub(r, _scale(_dot(r, u), u))))
+    return out
+
+
+def meeting_point_squared(line_points, directions, weights=None):
+    """Point minimising the weighted sum of squared distances to the lines (eq. 8 squared)."""
+    P, D = _pts(line_points), _pts(directions)
+    w = [mpf(1)] * len(P) if weights is None else _v(weights)
+    if len(P) < 2 or len(P) != len(D) or len(w) != len(P):
+        raise ValueError("need at least two lines, with one direction and one weight per line")
+    if any(x < 0 for x in w) or sum(w) == 0:
+        raise ValueError("weights must be non-negative and not all zero")
+    A = [[mpf(0)] * 3 for _ in range(3)]
+    rhs = [mpf(0)] * 3
+    for p, d, wg in zip(P, D, w):
+        u = _unit(d, "direction")
+        proj = [[(1 if j == k else 0) - u[j] * u[k] for k in range(3)] for j in range(3)]
+        for j in range(3):
+            for k in range(3):
+                A[j][k] += wg * proj[j][k]
+            rhs[j] += wg * _dot(proj[j], p)
+    try:
+        return _solve(A, rhs, "meeting point")
+    except ValueError:
+        raise ValueError("parallel lines: the meeting point is not determined") from None
+
+
+def weighted_radius(points, center, weights):
+    """Eq. 7: ``sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with ``w`` normalised to sum 1."""
+    pts, o, w = _pts(points), _v(center), _v(weights)
+    if len(w) != len(pts) - 1:
+        raise ValueError("need one weight per adjacent pair of points")
+    total = sum(w)
+    if any(x < 0 for x in w) or total == 0:
+        raise ValueError("weights must be non-negative and not all zero")
+    return sum((wg / total * (_norm(_sub(o, a)) + _norm(_sub(o, b))) / 2
+                for wg, a, b in zip(w, pts[:-1], pts[1:])), mpf(0))
+
+
+EQUAL_WEIGHT_VARIANTS = ("mean", "eq6_printed", "inverse_distance")
+
+
+def equal_weight(points, variant="mean"):
+    """Equal-weight centre (eq. 4 squared) and eq. 7 radius: ``{'center', 'radius'}``."""
+    if variant not in EQUAL_WEIGHT_VARIANTS:
+        raise ValueError(f"variant must be one of {EQUAL_WEIGHT_VARIANTS}, got {variant!r}")
+    pts = _check_points(points)
+    plane = plane_svd(points)
+    lines = bisectors(points, plane["normal"])
+    o = meeting_point_squared(lines["points"], lines["directions"])
+    if variant == "mean":
+        w = [mpf(1)] * (len(pts) - 1)
+    else:
+        dd = line_distances(o, lines["points"], lines["directions"])
+        if variant == "eq6_printed":
+            w = dd
+        else:
+            if any(x == 0 for x in dd):
+                raise ValueError("a bisector passes exactly through the centre: inverse weight undefined")
+            w = [1 / x for x in dd]
+    return {"center": o, "radius": weighted_radius(points, o, w)}
+
+
+# ----------------------------------------------------------------------------------------------
+# camera (Section II-C-2, eqs. 9-13)
+
+DISTORTION_KEYS = ("k1", "k2", "q1", "q2", "s1", "s2")
+
+
+def distortion_offset(xy, coefficients, model="printed"):
+    """Eqs. 10-11 (``printed``) or the Brown model (``brown``): offsets ``[[dx, dy], ...]``."""
+    k1, k2, q1, q2, s1, s2 = (mpf(coefficients.get(k, 0)) for k in DISTORTION_KEYS)
+    out = []
+    for x, y in (_v(p) for p in xy):
+        r2 = x * x + y * y
+        if model == "printed":
+            dx = k1 * x * r2 + q1 * (3 * x * x + y * y) + 2 * q2 * x * y + s1 * r2
+            dy = k2 * y * r2 + q2 * (3 * x * x + y * y) + 2 * q1 * x * y + s2 * r2
+        elif model == "brown":
+            radial = k1 * r2 + k2 * r2 * r2
+            dx = x * radial + q1 * (3 * x * x + y * y) + 2 * q2 * x * y + s1 * r2
+            dy = y * radial + q2 * (x * x + 3 * y * y) + 2 * q1 * x * y + s2 * r2
+        else:
+            raise ValueError(f"unknown distortion model {model!r}")
+        out.append([dx, dy])
+    return out
+
+
+def undistort_first_order(xy, coefficients, model="printed"):
+    """Eqs. 12-13: ``x_A = x_a - delta(x_a)`` (distortion evaluated at the measured point)."""
+    return [_sub(_v(p), d) for p, d in zip(xy, distortion_offset(xy, coefficients, model))]
+
+
+def rotation_matrix(phi, omega, kappa):
+    """Rows ``(a1 a2 a3), (b1 b2 b3), (c1 c2 c3)`` of eq. 9 (angles in rad)."""
+    p, o, k = mpf(phi), mpf(omega), mpf(kappa)
+    sp_, cp = mpmath.sin(p), mpmath.cos(p)
+    so, co = mpmath.sin(o), mpmath.cos(o)
+    sk, ck = mpmath.sin(k), mpmath.cos(k)
+    return [
+        [cp * ck - sp * so * sk, -cp * sk - sp * so * ck, -sp * co],
+        [co * sk, co * ck, -so],
+        [sp * ck + cp * so * sk, -sp * sk + cp * so * ck, cp * co],
+    ]
+
+
+def project(points, position, angles, focal_length, principal_point=(0, 0), sign="minus"):
+    """Eq. 9: image coordinates (mm) ``[[x, y], ...]`` of object points."""
+    R = rotation_matrix(*angles)
+    S = _v(position)
+    f = mpf(focal_length)
+    s = {"minus": -1, "plus": 1, "none": 0}[sign]
+    dx, dy = _v(principal_point)
+    out = []
+    for P in _pts(points):
+        d = _sub(P, S)
+        u, v, w = (sum((R[r][c] * d[r] for r in range(3)), mpf(0)) for c in range(3))
+        if w == 0:
+            raise ValueError("point in the plane of the projection centre")
+        out.append([-f * u / w + s * dx, -f * v / w + s * dy])
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# dispatch used by rotref.vectors: (stage, variant, inputs) -> expected (dict of mpf trees)
+
+def _plane(variant, inp):
+    return plane_svd(inp["points"]) if variant == "svd" else plane_eq1(inp["points"])
+
+
+def _classical(variant, inp):
+    if variant == "three_points":
+        return circle_three_points(inp["points"])
+    return circle_sphere_plane(inp["points"])
+
+
+def _bisectors(variant, inp):
+    return bisectors(inp["points"], inp["normal"], through=variant)
+
+
+def _meeting(variant, inp):
+    return {"center": meeting_point_squared(inp["line_points"], inp["directions"], inp.get("weights"))}
+
+
+def _radius(variant, inp):
+    return {"radius": weighted_radius(inp["points"], inp["center"], inp["weights"])}
+
+
+def _equal(variant, inp):
+    return equal_weight(inp["points"], variant)
+
+
+def _distortion(variant, inp):
+    return {"offset": distortion_offset(inp["xy"], inp["coefficients"], variant),
+            "undistorted": undistort_first_order(inp["xy"], inp["coefficients"], variant)}
+
+
+def _projection(variant, inp):
+    return {"image": project(inp["points"], inp["position"], inp["angles"], inp["focal_length"],
+                             inp["principal_point"], variant)}
+
+
+STAGES = {
+    "plane": (_plane, ("svd", "eq1")),
+    "classical_circle": (_classical, ("three_points", "sphere_plane")),
+    "bisectors": (_bisectors, ("midpoint", "first_point")),
+    "meeting_point": (_meeting, ("squared",)),
+    "weighted_radius": (_radius, ("eq7",)),
+    "equal_weight": (_equal, EQUAL_WEIGHT_VARIANTS),
+    "distortion": (_distortion, ("printed", "brown")),
+    "projection": (_projection, ("minus", "plus", "none")),
+}
+"""stage -> (function(variant, inputs) -> expected, variants)."""
+
+
+def evaluate(stage, variant, inputs, dps=DIGITS):
+    """Expected values of one vector at ``dps`` significant digits (dict of nested mpf lists)."""
+    try:
+        fn, variants = STAGES[stage]
+    except KeyError:
+        raise ValueError(f"unknown stage {stage!r}") from None
+    if variant not in variants:
+        raise ValueError(f"unknown variant {variant!r} of stage {stage!r}")
+    with mpmath.workdps(dps):
+        return fn(variant, inputs)

@@ -1,0 +1,325 @@
+"""Weights of the perpendicular bisectors from the lens-distortion model (Section II-C-2, eqs. 12-15).
+
+For every photo ``t`` and every bisector ``g`` (the chord between fitting points ``g`` and ``g + 1``)
+the paper builds, in the image plane (Figs. 7-8):
+
+* ``a, b``  the measured image points of the two fitting points (Tables 6/7, distorted);
+* ``A, B``  the ideal (distortion-free) image points, ``A = a - δ(a)`` (eqs. 12-13);
+* ``h1 = (a + b) / 2`` and ``H1 = (A + B) / 2``, the images of the foot of the bisector;
+* ``o2``  the image of the current circle centre by the collinearity equations (eq. 9);
+* ``o1``  a point at the same distance from ``h1`` as ``o2`` but along the *ideal* bisector direction.
+
+The triangle ``h1 o1 o2`` is isosceles with apex ``h1`` (Fig. 8), so its base is::
+
+    DOO_gt = |o1 o2| = 2 |h1 o2| sin(theta / 2)                                     (eq. 14, derived)
+
+with ``theta`` the angle at ``h1`` between the ideal bisector direction and the measured direction
+``h1 -> o2``. (The printed eq. 14 takes the arccos of a ratio whose numerator and denominator are the
+same product of norms, which is identically 1; it is garbled. Read as a dot product of the vectors
+``H1 -> h1`` and ``h1 -> o2`` it becomes the ``distortion_shift`` reading below.) Eq. 15 then
+normalises the reciprocal sums over the photos::
+
+    QL_g = (sum_t DOO_gt)^-1 / sum_g (sum_t DOO_gt)^-1                               (eq. 15)
+
+What the paper leaves open is a set of named choices, collected in :class:`WeightingVariant`:
+
+``direction`` (the "ideal bisector" in the image)
+    ``distortion_shift``: the line through ``H1`` and ``h1`` (Fig. 8 puts ``h1`` on the line
+    ``H1 o1``; the dot-product reading of the printed eq. 14);
+    ``ideal_perpendicular``: the perpendicular to ``AB`` (the image-plane bisector of the ideal chord),
+    oriented towards ``o2``;
+    ``ideal_midpoint_to_centre``: the line ``H1 -> o2``;
+    ``ideal_centre``: ``H1 -> o1`` with ``o1`` the ideal projection of the centre and ``o2 = o1 +
+    δ(o1)`` its distorted image (the labels of Fig. 7 taken literally);
+    ``chord_rotation``: ``theta`` is the angle between the chords ``ab`` and ``AB`` (equal to the
+    angle between their perpendiculars);
+    ``projected_bisector``: the image of the 3-D bisector (eq. 3 reading: in the fitted plane,
+    perpendicular to the chord, through its midpoint), projected by eq. 9.
+``distortion_model``
+    ``printed`` (eqs. 10-11 as printed, ``k1`` on x and ``k2`` on y) or ``brown`` (standard radial
+    model); see :mod:`rotref.camera`.
+``distortion_units``
+    ``mm``: coefficients applied to image coordinates in mm (as eqs. 12-13 are written);
+    ``focal``: applied to coordinates normalised by the focal length (``x / f``), as the MATLAB
+    calibrator that produced Table 4 defines them.
+``principal_point_sign``
+    how Table 4's ``(Δx, Δy)`` enters eq. 9 (``minus`` as printed, ``plus``, ``none``).
+``weight_sense``
+    ``inverse`` (eq. 15: a larger offset gives a smaller weight) or ``direct`` (proportional).
+
+All lengths are image-plane mm unless said otherwise.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from rotref._validate import as_finite, as_points
+from rotref.camera import distortion_offset, project, undistort_first_order
+
+__all__ = [
+    "DIRECTIONS", "DISTORTION_UNITS", "WEIGHT_SENSES", "WeightingVariant", "AS_PRINTED", "variants",
+    "ideal_image_points", "chord_midpoints", "angle_between", "centre_offset", "bisector_offsets",
+    "normalised_weights", "bisector_weights", "DISTORTION_KEYS",
+]
+
+DIRECTIONS = ("distortion_shift", "ideal_perpendicular", "ideal_midpoint_to_centre", "ideal_centre",
+              "chord_rotation", "projected_bisector")
+DISTORTION_UNITS = ("mm", "focal")
+WEIGHT_SENSES = ("inverse", "direct")
+DISTORTION_KEYS = ("k1", "k2", "q1", "q2", "s1", "s2")
+
+
+@dataclass(frozen=True)
+class WeightingVariant:
+    """One reading of Section II-C-2 (see the module docstring for every field)."""
+
+    direction: str = "distortion_shift"
+    distortion_model: str = "printed"
+    distortion_units: str = "mm"
+    principal_point_sign: str = "minus"
+    weight_sense: str = "inverse"
+
+    def __post_init__(self):
+        allowed = {"direction": DIRECTIONS, "distortion_model": ("printed", "brown"),
+                   "distortion_units": DISTORTION_UNITS, "principal_point_sign": ("minus", "plus", "none"),
+                   "weight_sense": WEIGHT_SENSES}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value not in allowed[f.name]:
+                raise ValueError(f"{f.name} must be one of {allowed[f.name]}, got {value!r}")
+
+    @property
+    def name(self) -> str:
+        """Short label used in the reproduction record."""
+        return (f"{self.direction}|{self.distortion_model}-{self.distortion_units}|"
+                f"pp-{self.principal_point_sign}|{self.weight_sense}")
+
+
+AS_PRINTED = WeightingVariant()
+"""Closest to the print: eq. 14 as a dot product (``distortion_shift``), eqs. 10-13 in mm, eq. 9's
+minus sign, eq. 15's reciprocal."""
+
+
+def variants() -> list[WeightingVariant]:
+    """Every combination of the named choices (the search space of the reproduction): 6*2*2*3*2 = 144."""
+    return [WeightingVariant(*combo) for combo in itertools.product(
+        DIRECTIONS, ("printed", "brown"), DISTORTION_UNITS, ("minus", "plus", "none"), WEIGHT_SENSES)]
+
+
+def _coefficients(distortion) -> dict:
+    if distortion is None:
+        return {k: 0.0 for k in DISTORTION_KEYS}
+    unknown = set(distortion) - set(DISTORTION_KEYS)
+    if unknown:
+        raise ValueError(f"unknown distortion coefficients {sorted(unknown)}; expected {DISTORTION_KEYS}")
+    return {k: float(as_finite(distortion.get(k, 0.0), k)) for k in DISTORTION_KEYS}
+
+
+def _scale(units: str, focal_length: float) -> float:
+    if units not in DISTORTION_UNITS:
+        raise ValueError(f"distortion_units must be one of {DISTORTION_UNITS}, got {units!r}")
+    return float(focal_length) if units == "focal" else 1.0
+
+
+def ideal_image_points(image_points, distortion, model="printed", units="mm", focal_length=1.0):
+    """Distortion-free image points ``A = a - δ(a)`` by eqs. 12-13 (image-plane mm).
+
+    Parameters
+    ----------
+    image_points : array_like, shape (..., n, 2)
+        Measured (distorted) image points ``a`` (mm).
+    distortion : mapping
+        Coefficients ``k1, k2, q1, q2, s1, s2`` (Table 4); missing ones are 0.
+    model : {'printed', 'brown'}
+    units : {'mm', 'focal'}
+        ``focal``: the model is applied to ``a / f`` and the result scaled back by ``f``.
+    focal_length : float
+        ``f`` (mm), used only when ``units='focal'``.
+    """
+    xy = as_points(image_points, min_points=1, name="image_points", dim=2)
+    s = _scale(units, focal_length)
+    return s * undistort_first_order(xy / s, model=model, **_coefficients(distortion))
+
+
+def _distort(xy, distortion, model, units, focal_length):
+    s = _scale(units, focal_length)
+    return xy + s * distortion_offset(xy / s, model=model, **_coefficients(distortion))
+
+
+def chord_midpoints(image_points) -> np.ndarray:
+    """Midpoints of consecutive image points, shape (..., n-1, 2) (``h1`` or ``H1`` of Fig. 7)."""
+    xy = as_points(image_points, min_points=2, name="image_points", dim=2)
+    return 0.5 * (xy[..., :-1, :] + xy[..., 1:, :])
+
+
+def angle_between(u, v) -> np.ndarray:
+    """Unsigned angle (rad, in [0, pi]) between 2-D vectors ``u`` and ``v`` (last axis)."""
+    u = as_finite(u, "u")
+    v = as_finite(v, "v")
+    nu = np.linalg.norm(u, axis=-1)
+    nv = np.linalg.norm(v, axis=-1)
+    if np.any(nu == 0) or np.any(nv == 0):
+        raise ValueError("angle_between: a direction vector has zero length (coincident image points)")
+    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    dot = (u * v).sum(axis=-1)
+    return np.abs(np.arctan2(cross, dot))
+
+
+def centre_offset(apex_to_centre_length, theta) -> np.ndarray:
+    """Eq. 14 as derived from Fig. 8: base ``|o1 o2| = 2 |h1 o2| sin(theta / 2)`` of the isosceles triangle.
+
+    Parameters
+    ----------
+    apex_to_centre_length : array_like
+        ``|h1 o2|`` (image-plane mm).
+    theta : array_like
+        Apex angle (rad) between the ideal and the measured bisector direction.
+    """
+    length = as_finite(apex_to_centre_length, "apex_to_centre_length")
+    theta = as_finite(theta, "theta")
+    if np.any(length < 0):
+        raise ValueError("apex_to_centre_length must be non-negative")
+    return 2.0 * length * np.sin(0.5 * theta)
+
+
+def _perpendicular(v):
+    return np.stack([-v[..., 1], v[..., 0]], axis=-1)
+
+
+def _towards(d, target):
+    sign = np.where((d * target).sum(axis=-1, keepdims=True) < 0, -1.0, 1.0)
+    return d * sign
+
+
+def _plane_normal(points):
+    centred = points - points.mean(axis=-2, keepdims=True)
+    return np.linalg.svd(centred)[2][..., -1, :]
+
+
+def bisector_offsets(image_points, centre, camera, distortion, variant: WeightingVariant = AS_PRINTED,
+                     points=None) -> np.ndarray:
+    """``DOO_gt`` of one photo for every bisector (eq. 14), image-plane mm.
+
+    Parameters
+    ----------
+    image_points : array_like, shape (n, 2)
+        Measured image points of the ``n`` fitting points in this photo (mm), in fitting order.
+    centre : array_like, shape (3,)
+        Current circle centre in object space (mm); its image is ``o2`` (eq. 9).
+    camera : mapping
+        ``position`` (3,) mm, ``angles`` (phi, omega, kappa) rad, ``focal_length`` mm,
+        ``principal_point`` (Δx, Δy) mm.
+    distortion : mapping
+        ``k1 .. s2`` (Table 4).
+    variant : WeightingVariant
+    points : array_like, shape (n, 3), optional
+        Object coordinates of the fitting points; required for ``projected_bisector``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n - 1,)
+    """
+    a = as_points(image_points, min_points=3, name="image_points", dim=2)
+    if a.ndim != 2:
+        raise ValueError(f"image_points of one photo must have shape (n, 2), got {a.shape}")
+    centre = as_finite(centre, "centre")
+    if centre.shape != (3,):
+        raise ValueError(f"centre must have shape (3,), got {centre.shape}")
+    f = float(camera["focal_length"])
+    model, units = variant.distortion_model, variant.distortion_units
+    ideal = ideal_image_points(a, distortion, model, units, f)
+    h1 = chord_midpoints(a)
+    H1 = chord_midpoints(ideal)
+    o = project(centre, camera["position"], camera["angles"], f, camera.get("principal_point", (0.0, 0.0)),
+                variant.principal_point_sign)
+    o2 = np.broadcast_to(o, h1.shape)
+    measured = o2 - h1
+    d = variant.direction
+    if d == "ideal_centre":
+        o2 = np.broadcast_to(_distort(o, distortion, model, units, f), h1.shape)
+        measured = o2 - h1
+        theta = angle_between(o - H1, measured)
+    elif d == "distortion_shift":
+        theta = angle_between(h1 - H1, measured)
+    elif d == "ideal_perpendicular":
+        theta = angle_between(_towards(_perpendicular(ideal[1:] - ideal[:-1]), measured), measured)
+    elif d == "ideal_midpoint_to_centre":
+        theta = angle_between(o2 - H1, measured)
+    elif d == "chord_rotation":
+        u, v = ideal[1:] - ideal[:-1], a[1:] - a[:-1]
+        theta = angle_between(u, v)
+    else:  # projected_bisector
+        if points is None:
+            raise ValueError("the projected_bisector reading needs the object points of the fitting points")
+        P = as_points(points, min_points=a.shape[0], name="points")
+        if P.shape != (a.shape[0], 3):
+            raise ValueError(f"points must have shape ({a.shape[0]}, 3) to match image_points, got {P.shape}")
+        normal = _plane_normal(P)
+        foot = 0.5 * (P[:-1] + P[1:])
+        along = np.cross(normal, P[1:] - P[:-1])
+        along /= np.linalg.norm(along, axis=-1, keepdims=True)
+        span = np.linalg.norm(P[1:] - P[:-1], axis=-1, keepdims=True)
+        ends = project(np.stack([foot, foot + along * span], axis=0), camera["position"], camera["angles"], f,
+                       camera.get("principal_point", (0.0, 0.0)), variant.principal_point_sign)
+        theta = angle_between(_towards(ends[1] - ends[0], measured), measured)
+    return centre_offset(np.linalg.norm(measured, axis=-1), theta)
+
+
+def normalised_weights(offsets, sense: str = "inverse") -> np.ndarray:
+    """Eq. 15: weights of the bisectors from ``DOO_gt``, shape (p, n-1) -> (n-1,), summing to 1.
+
+    ``inverse`` (as printed): ``QL_g = (sum_t DOO_gt)^-1 / sum_g (sum_t DOO_gt)^-1``;
+    ``direct``: ``QL_g = sum_t DOO_gt / sum_g sum_t DOO_gt``.
+    """
+    doo = as_finite(offsets, "offsets")
+    if doo.ndim != 2 or doo.shape[1] < 1:
+        raise ValueError(f"offsets must have shape (photos, bisectors), got {doo.shape}")
+    if sense not in WEIGHT_SENSES:
+        raise ValueError(f"sense must be one of {WEIGHT_SENSES}, got {sense!r}")
+    if np.any(doo < 0):
+        raise ValueError("offsets must be non-negative")
+    total = doo.sum(axis=0)
+    if sense == "inverse":
+        if np.any(total == 0):
+            raise ValueError("a bisector has zero offset in every photo: its reciprocal weight is infinite")
+        raw = 1.0 / total
+    else:
+        if total.sum() == 0:
+            raise ValueError("every offset is zero: direct weights are undefined")
+        raw = total
+    return raw / raw.sum()
+
+
+def bisector_weights(points, image_points, cameras, distortion, centre,
+                     variant: WeightingVariant = AS_PRINTED):
+    """Weights ``QL_g`` (eq. 15) of the ``n - 1`` bisectors and the offsets ``DOO_gt`` behind them.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Object coordinates of the fitting points (mm), used by ``projected_bisector`` only.
+    image_points : array_like, shape (p, n, 2)
+        Measured image points in each of the ``p`` photos (mm).
+    cameras : sequence of mappings, length p
+        See :func:`bisector_offsets`.
+    distortion : mapping
+    centre : array_like, shape (3,)
+    variant : WeightingVariant
+
+    Returns
+    -------
+    weights : numpy.ndarray, shape (n-1,)
+    offsets : numpy.ndarray, shape (p, n-1)
+    """
+    xy = as_points(image_points, min_points=3, name="image_points", dim=2)
+    if xy.ndim != 3:
+        raise ValueError(f"image_points must have shape (photos, n, 2), got {xy.shape}")
+    if len(cameras) != xy.shape[0]:
+        raise ValueError(f"got {len(cameras)} cameras for {xy.shape[0]} photos")
+    doo = np.stack([bisector_offsets(xy[t], centre, cameras[t], distortion, variant, points)
+                    for t in range(xy.shape[0])])
+    return normalised_weights(doo, variant.weight_sense), doo
