@@ -39,13 +39,15 @@ __all__ = [
     "meeting_point", "distance_weights", "weighted_radius", "circumcircle", "sphere_fit",
     "kasa_circle", "geometric_circle", "classical_fit", "equal_weight_fit", "EqualWeightVariant",
     "EqualWeightFit", "ClassicalFit", "EQUAL_WEIGHT_VARIANTS", "CLASSICAL_VARIANTS",
-    "PLANE_METHODS", "THROUGH", "OBJECTIVES", "RADIUS_WEIGHTS",
+    "PLANE_METHODS", "THROUGH", "OBJECTIVES", "RADIUS_WEIGHTS", "RADIUS_FROM", "foot_radius",
+    "with_options",
 ]
 
 PLANE_METHODS = ("svd", "eq1")
 THROUGH = ("midpoint", "first_point")
 OBJECTIVES = ("squared", "sum")
 RADIUS_WEIGHTS = ("distance", "inverse_distance", "equal", "point_mean")
+RADIUS_FROM = ("points", "line_points")
 
 _SUM_MAX_ITER = 500
 _SUM_RTOL = 1e-13
@@ -400,6 +402,41 @@ def weighted_radius(points, center, weights=None) -> np.ndarray:
     return np.einsum("...g,...g->...", w, pair) / w.sum(axis=-1)
 
 
+def foot_radius(center, line_points, weights=None) -> np.ndarray:
+    """Weighted mean distance (mm) from ``center`` to the bisectors' own points.
+
+    ``R = sum_g w_g |o - P_g| / sum_g w_g``. With bisectors through the chord midpoints this is the
+    mean distance from the centre to the feet of the bisectors (the chord midpoints, ``h_g`` of
+    Fig. 7), i.e. eq. 7 evaluated with ``X_g = X_{g+1} = P_g``. On an exact circle it equals
+    ``sqrt(R^2 - (c_g / 2)^2)`` for chord length ``c_g``, not the radius ``R``: it is *shorter* than
+    the radius. This is the reading that reproduces the printed equal-weight radii (Tables 14 and 21).
+
+    Parameters
+    ----------
+    center : array_like, shape (..., 3)
+    line_points : array_like, shape (..., m, 3)
+    weights : array_like, shape (..., m), optional
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+    """
+    o = as_finite(center, "center")
+    p = as_points(line_points, min_points=1, name="line_points")
+    if o.shape[-1:] != (3,):
+        raise ValueError(f"center must have shape (..., 3), got {o.shape}")
+    r = np.linalg.norm(p - o[..., None, :], axis=-1)
+    if weights is None:
+        w = np.ones(r.shape)
+    else:
+        w = as_finite(weights, "weights")
+        if w.shape[-1:] != r.shape[-1:]:
+            raise ValueError(f"weights must have shape (..., {r.shape[-1]}), got {w.shape}")
+        if np.any(w < 0) or np.any(w.sum(axis=-1) <= 0):
+            raise ValueError("weights must be non-negative with a positive sum")
+    return np.einsum("...g,...g->...", w, r) / w.sum(axis=-1)
+
+
 # ----------------------------------------------------------------------------------------------
 # classical fits
 
@@ -407,8 +444,9 @@ def weighted_radius(points, center, weights=None) -> np.ndarray:
 def circumcircle(points):
     """Circle through three points (mm): centre (..., 3), radius (...), unit normal (..., 3).
 
-    Closed form relative to the first point, ``o = a + (|v|^2 (u x v) x u ... )`` written as
-    ``o = a + ((|u|^2 v - |v|^2 u) x (u x v)) ... `` see code; exact for any three non-collinear points.
+    With ``u = B - A``, ``v = C - A`` and ``w = u x v``, the circumcentre is
+    ``A + ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2)``, evaluated relative to ``A`` so that large
+    coordinates do not cancel. Exact (no fitting) for three non-collinear points.
     """
     pts = _check_circle_points(points)
     if pts.shape[-2] != 3:
@@ -587,6 +625,10 @@ class EqualWeightVariant:
     radius_weights : {'distance', 'inverse_distance', 'equal', 'point_mean'}
         Weights of eq. 7: ``'distance'`` = eq. 6 as printed; ``'point_mean'`` = plain mean of the
         distances from the centre to the points (not eq. 7).
+    radius_from : {'points', 'line_points'}
+        What the radius of eq. 7 is measured to: the fitting points ``X_g, X_{g+1}`` (eq. 7 as
+        printed, a true radius) or each bisector's own point ``P_g`` (:func:`foot_radius`; with
+        midpoint bisectors the chord midpoints, which lie *inside* the circle).
     """
 
     name: str
@@ -594,10 +636,11 @@ class EqualWeightVariant:
     through: str = "midpoint"
     objective: str = "squared"
     radius_weights: str = "distance"
+    radius_from: str = "points"
 
     def __post_init__(self):
         for attr, allowed in (("plane", PLANE_METHODS), ("through", THROUGH), ("objective", OBJECTIVES),
-                              ("radius_weights", RADIUS_WEIGHTS)):
+                              ("radius_weights", RADIUS_WEIGHTS), ("radius_from", RADIUS_FROM)):
             if getattr(self, attr) not in allowed:
                 raise ValueError(f"{attr} must be one of {allowed}, got {getattr(self, attr)!r}")
 
@@ -609,10 +652,15 @@ EQUAL_WEIGHT_VARIANTS = {
                                     radius_weights="equal"),
     "midpoint_squared_eq6": EqualWeightVariant("midpoint_squared_eq6", plane="svd", through="midpoint",
                                                objective="squared", radius_weights="distance"),
+    "midpoint_squared_eq6_feet": EqualWeightVariant("midpoint_squared_eq6_feet", plane="svd",
+                                                    through="midpoint", objective="squared",
+                                                    radius_weights="distance", radius_from="line_points"),
 }
 """Named readings: ``as_printed`` takes eqs. 1, 4-7 literally; ``geometric`` is the textbook
-perpendicular-bisector least squares; ``midpoint_squared_eq6`` is the reading that explains Table 14's
-centre (see :mod:`rotref.reproduce.circle`)."""
+perpendicular-bisector least squares with the plain mean radius; ``midpoint_squared_eq6`` is the
+textbook centre with eqs. 6-7 as printed; ``midpoint_squared_eq6_feet`` measures eq. 7's radius to
+the chord midpoints instead of the points: the reading that explains Tables 14 and 21 (found by the
+search in :mod:`rotref.reproduce.circle`)."""
 
 
 @dataclass(frozen=True)
@@ -667,7 +715,8 @@ def equal_weight_fit(points, variant="midpoint_squared_eq6") -> EqualWeightFit:
     dist = line_distances(center, lp, ld)
     if v.radius_weights == "point_mean":
         weights = distance_weights(dist, "equal")
-        radius = np.linalg.norm(pts - center[..., None, :], axis=-1).mean(axis=-1)
+        ref = pts if v.radius_from == "points" else lp
+        radius = np.linalg.norm(ref - center[..., None, :], axis=-1).mean(axis=-1)
     else:
         scale = np.linalg.norm(pts - pts.mean(axis=-2, keepdims=True), axis=-1).max(axis=-1)
         exact = dist.max(axis=-1) <= 1e-10 * scale
@@ -679,7 +728,10 @@ def equal_weight_fit(points, variant="midpoint_squared_eq6") -> EqualWeightFit:
                                distance_weights(safe, v.radius_weights))
         else:
             weights = distance_weights(dist, v.radius_weights)
-        radius = weighted_radius(pts, center, weights)
+        if v.radius_from == "points":
+            radius = weighted_radius(pts, center, weights)
+        else:
+            radius = foot_radius(center, lp, weights)
     return EqualWeightFit(center, radius, normal, lp, ld, dist, weights, v)
 
 

@@ -11,8 +11,8 @@ Stages and their functional models
 plane, ``svd``
     Total least squares: the unit normal ``n`` minimises ``sum_k (n . (P_k - c))^2`` with ``c`` the
     centroid; ``n`` is the eigenvector of the smallest eigenvalue of the scatter matrix. The plane is
-    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention: the component of ``n`` of largest
-    magnitude is positive (first such component on ties).
+    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention (as rotref.circle): the points run counter-clockwise
+    about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0`` with ``r_k`` the centred points.
 plane, ``eq1``
     Eq. 1 with ``D = 1``: ``(a, b, c)`` minimise ``sum_k (a X_k + b Y_k + c Z_k + 1)^2`` (algebraic
     residual), i.e. solve ``(sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k``. A plane through the origin
@@ -141,9 +141,15 @@ def _scatter(pts, centre):
     return [[sum((q[j] * q[k] for q in d), mpf(0)) for k in range(3)] for j in range(3)]
 
 
-def _canonical_sign(n):
-    big = max(range(3), key=lambda j: (abs(n[j]), -j))
-    return n if n[big] > 0 else _scale(-1, n)
+def _orient(n, pts):
+    """Flip ``n`` so that the points run counter-clockwise about it (sum of consecutive cross
+    products of the centred points has a positive component along ``n``; ``+`` when it is zero)."""
+    c = _centroid(pts)
+    r = [_sub(p, c) for p in pts]
+    area = [mpf(0)] * 3
+    for a, b in zip(r[:-1], r[1:]):
+        area = _add(area, _cross(a, b))
+    return _scale(-1, n) if _dot(area, n) < 0 else n
 
 
 # ----------------------------------------------------------------------------------------------
@@ -162,7 +168,7 @@ def plane_svd(points):
     if mid - lo <= mpf(10) ** (-(mp.dps - 5)) * hi:
         raise ValueError("plane normal not unique (two equal smallest eigenvalues)")
     j = order[0]
-    n = _canonical_sign(_unit([evecs[0, j], evecs[1, j], evecs[2, j]]))
+    n = _orient(_unit([evecs[0, j], evecs[1, j], evecs[2, j]]), pts)
     return {"normal": n, "offset": -_dot(n, c)}
 
 
@@ -176,7 +182,7 @@ def plane_eq1(points):
         coef = _solve(M, r, "eq. 1")
     except ValueError:
         raise ValueError("plane passes through the origin: eq. 1 (D = 1) cannot represent it") from None
-    return {"coefficients": coef}
+    return {"coefficients": coef, "normal": _orient(_unit(coef), pts)}
 
 
 # ----------------------------------------------------------------------------------------------

@@ -93,6 +93,7 @@ class GeneratedFunction:
     equation: str
     module: str
     shape: tuple = ()
+    returns: str = ""
 
 
 def fmt(x, digits: int = 6) -> str:

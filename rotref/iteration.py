@@ -1,0 +1,251 @@
+"""The weighted iteration of Section II-D (Fig. 9): eq. 8 objective, eq. 16 stopping rule, eq. 7 radius.
+
+Functional model. The ``n`` fitting points ``P_g`` (mm) define ``n - 1`` perpendicular bisectors
+(through the chord midpoint, in the fitted plane, perpendicular to the chord; Section II-B). With
+bisector weights ``QL_g`` (eq. 15, :mod:`rotref.weighting`) the weighted centre minimises
+
+* ``objective='sum'`` (eq. 8 as printed): ``QDYD(O) = sum_g QL_g d_g(O)``, or
+* ``objective='squared'``: ``sum_g QL_g d_g(O)^2`` (closed form; the reading that reproduces the
+  X, Y of Table 17 loops 1-2 from the printed weights),
+
+``d_g`` the distance (mm) from ``O`` to bisector ``g``. The radius is eq. 7 with the same weights:
+``R = sum_g QL_g (|O P_g| + |O P_{g+1}|) / 2``. The loop of Fig. 9 starts from the equal-weight
+centre, recomputes the weights from the current centre, refits the centre, and stops when the eq. 16
+value ``QDYD(O) <= threshold``; when the cap is reached first it returns the iteration with the
+smallest ``QDYD``. ``QDYD`` is always the printed eq. 8/16 quantity (weighted sum of distances).
+
+The geometric helpers come from :mod:`rotref.circle` when it provides them, else from the private
+equivalents below (same definitions).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rotref._validate import as_finite, as_points, degeneracy
+from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
+
+__all__ = ["IterationVariant", "IterationRecord", "FitResult", "fit_plane", "bisector_lines",
+           "line_distances", "weighted_meeting_point", "weighted_radius", "weighted_objective",
+           "weighted_fit", "OBJECTIVES", "PLANE_METHODS"]
+
+OBJECTIVES = ("squared", "sum")
+PLANE_METHODS = ("svd", "eq1")
+
+
+@dataclass(frozen=True)
+class IterationVariant:
+    """Reading of the loop: the weighting reading, the eq. 8 objective and the plane fit."""
+
+    weighting: WeightingVariant = AS_PRINTED
+    objective: str = "squared"
+    plane: str = "svd"
+
+    def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if self.plane not in PLANE_METHODS:
+            raise ValueError(f"plane must be one of {PLANE_METHODS}, got {self.plane!r}")
+
+    @property
+    def name(self) -> str:
+        return f"{self.weighting.name}|{self.objective}|plane-{self.plane}"
+
+
+def _checked_points(points) -> np.ndarray:
+    P = as_points(points, min_points=3)
+    if P.ndim != 2:
+        raise ValueError(f"points must have shape (n, 3), got {P.shape}")
+    why = str(degeneracy(P))
+    if why:
+        raise ValueError(f"points cannot define a circle: {why}")
+    return P
+
+
+def fit_plane(points, method: str = "svd"):
+    """Plane of the fitting points: ``(point on it, unit normal)``.
+
+    ``svd``: total least squares (normal = last right singular vector of the centred points);
+    ``eq1``: eq. 1, the algebraic fit ``A X + B Y + C Z + D = 0`` with ``D`` scaled to 1.
+    """
+    P = _checked_points(points)
+    c = P.mean(axis=0)
+    if method == "svd":
+        n = np.linalg.svd(P - c)[2][-1]
+    elif method == "eq1":
+        v = np.linalg.solve(P.T @ P, -P.sum(axis=0))
+        n = v / np.linalg.norm(v)
+    else:
+        raise ValueError(f"method must be one of {PLANE_METHODS}, got {method!r}")
+    return c, n
+
+
+def bisector_lines(points, normal):
+    """Bisectors of consecutive points: foot = chord midpoint, unit direction = normal x chord (eq. 3).
+
+    Returns ``(line_points, directions)``, each of shape (n-1, 3).
+    """
+    P = _checked_points(points)
+    n = as_finite(normal, "normal")
+    foot = 0.5 * (P[:-1] + P[1:])
+    d = np.cross(n, P[1:] - P[:-1])
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    return foot, d
+
+
+def line_distances(centre, line_points, directions) -> np.ndarray:
+    """Distances (mm) from ``centre`` to each line (eq. 5, ``dd_g``)."""
+    v = as_finite(centre, "centre") - line_points
+    along = (v * directions).sum(axis=-1, keepdims=True)
+    return np.linalg.norm(v - along * directions, axis=-1)
+
+
+def _weights(weights, m):
+    w = as_finite(weights, "weights")
+    if w.shape != (m,):
+        raise ValueError(f"weights must have shape ({m},), got {w.shape}")
+    if np.any(w < 0) or w.sum() <= 0:
+        raise ValueError("weights must be non-negative and not all zero")
+    return w
+
+
+def weighted_meeting_point(line_points, directions, weights, objective: str = "squared") -> np.ndarray:
+    """Centre minimising the weighted distances to the bisectors (eq. 8).
+
+    ``squared``: solves ``sum_g w_g (I - d_g d_g^T)(O - p_g) = 0`` exactly.
+    ``sum``: minimises ``sum_g w_g d_g(O)`` by iteratively reweighted least squares from the squared
+    solution (converged to 1e-12 mm).
+    """
+    w = _weights(weights, len(line_points))
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+
+    def solve(ww):
+        proj = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
+        M = (ww[:, None, None] * proj).sum(axis=0)
+        rhs = (ww[:, None, None] * proj @ line_points[:, :, None]).sum(axis=0)[:, 0]
+        if np.linalg.cond(M) > 1e12:
+            raise ValueError("the bisectors are parallel: they have no meeting point")
+        return np.linalg.solve(M, rhs)
+
+    O = solve(w)
+    if objective == "sum":
+        for _ in range(2000):
+            d = np.maximum(line_distances(O, line_points, directions), 1e-12)
+            new = solve(w / d)
+            if np.linalg.norm(new - O) < 1e-12:
+                O = new
+                break
+            O = new
+    return O
+
+
+def weighted_radius(points, centre, weights) -> float:
+    """Eq. 7: ``R = sum_g w_g (|O P_g| + |O P_{g+1}|) / 2`` with ``w`` normalised to sum 1 (mm)."""
+    P = _checked_points(points)
+    w = _weights(weights, P.shape[0] - 1)
+    r = np.linalg.norm(P - as_finite(centre, "centre"), axis=-1)
+    return float((w / w.sum() * 0.5 * (r[:-1] + r[1:])).sum())
+
+
+def weighted_objective(centre, line_points, directions, weights) -> float:
+    """Eq. 8 / eq. 16 left side: ``QDYD = sum_g w_g d_g(O)`` (mm)."""
+    w = _weights(weights, len(line_points))
+    return float((w * line_distances(centre, line_points, directions)).sum())
+
+
+@dataclass
+class IterationRecord:
+    """One loop of Fig. 9."""
+
+    loop: int
+    weights: np.ndarray
+    offsets: np.ndarray
+    centre: np.ndarray
+    radius: float
+    objective: float
+
+
+@dataclass
+class FitResult:
+    """All loops, the one chosen by Fig. 9, and why the loop stopped."""
+
+    records: list = field(default_factory=list)
+    chosen: int = 0
+    stopped: str = "threshold"
+    threshold: float = 4.0
+
+    @property
+    def result(self) -> IterationRecord:
+        return self.records[self.chosen]
+
+    @property
+    def first_below_threshold(self):
+        """Loop number (1-based) at which eq. 16 first holds, or None."""
+        for r in self.records:
+            if r.objective <= self.threshold:
+                return r.loop
+        return None
+
+
+def weighted_fit(points, image_points, cameras, distortion, start_center, threshold: float = 4.0,
+                 max_iterations: int = 10, variant: IterationVariant = IterationVariant(),
+                 run_all: bool = False) -> FitResult:
+    """Weighted iterative radius prediction (Fig. 9).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        Fitting points in object space (mm), in order around the circle.
+    image_points : array_like, shape (p, n, 2)
+        Their measured image points in each photo (mm).
+    cameras : sequence of p mappings
+        Exterior and interior orientation (see :func:`rotref.weighting.bisector_offsets`).
+    distortion : mapping
+        ``k1 .. s2``.
+    start_center : array_like, shape (3,)
+        Equal-weight centre (mm) the loop starts from.
+    threshold : float
+        ``YZ_RD`` of eq. 16 (mm); the paper uses 4 mm.
+    max_iterations : int
+        Cap ``n`` of Fig. 9 (the paper: 10).
+    variant : IterationVariant
+    run_all : bool
+        Keep looping to the cap even after eq. 16 holds (to compare with the paper's three loops);
+        the chosen loop is still the one Fig. 9 would output.
+
+    Returns
+    -------
+    FitResult
+    """
+    P = _checked_points(points)
+    centre = as_finite(start_center, "start_center")
+    if centre.shape != (3,):
+        raise ValueError(f"start_center must have shape (3,), got {centre.shape}")
+    if not (np.isfinite(threshold) and threshold >= 0):
+        raise ValueError("threshold must be a non-negative number (mm)")
+    if int(max_iterations) != max_iterations or max_iterations < 1:
+        raise ValueError("max_iterations must be a positive integer")
+    _, normal = fit_plane(P, variant.plane)
+    feet, dirs = bisector_lines(P, normal)
+    out = FitResult(threshold=float(threshold))
+    stop_at = None
+    for k in range(1, int(max_iterations) + 1):
+        w, doo = bisector_weights(P, image_points, cameras, distortion, centre, variant.weighting)
+        centre = weighted_meeting_point(feet, dirs, w, variant.objective)
+        rec = IterationRecord(loop=k, weights=w, offsets=doo, centre=centre,
+                              radius=weighted_radius(P, centre, w),
+                              objective=weighted_objective(centre, feet, dirs, w))
+        out.records.append(rec)
+        if stop_at is None and rec.objective <= threshold:
+            stop_at = k - 1
+            if not run_all:
+                break
+    if stop_at is not None:
+        out.chosen, out.stopped = stop_at, "threshold"
+    else:
+        out.chosen = int(np.argmin([r.objective for r in out.records]))
+        out.stopped = "cap"
+    return out
