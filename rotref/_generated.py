@@ -44,6 +44,8 @@ def bisector_direction(ax, ay, az, bx, by, bz, nx, ny, nz):
     Notes
     -----
     Generated from ``rotref.symbolic.bisector`` (paper eq. 3); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     ax = numpy.asarray(ax, dtype=float)
     ay = numpy.asarray(ay, dtype=float)
@@ -86,6 +88,8 @@ def collinearity_jacobian(X, Y, Z, Xs, Ys, Zs, phi, omega, kappa, f):
     Notes
     -----
     Generated from ``rotref.symbolic.camera`` (paper eq. 9); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     X = numpy.asarray(X, dtype=float)
     Y = numpy.asarray(Y, dtype=float)
@@ -183,6 +187,8 @@ def collinearity_xy(X, Y, Z, Xs, Ys, Zs, phi, omega, kappa, f):
     Notes
     -----
     Generated from ``rotref.symbolic.camera`` (paper eq. 9); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     X = numpy.asarray(X, dtype=float)
     Y = numpy.asarray(Y, dtype=float)
@@ -238,6 +244,8 @@ def distortion_offset_brown(x, y, k1, k2, p1, p2, s1, s2):
     Notes
     -----
     Generated from ``rotref.symbolic.distortion`` (paper eq. 10, 11); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     x = numpy.asarray(x, dtype=float)
     y = numpy.asarray(y, dtype=float)
@@ -281,6 +289,8 @@ def distortion_offset_printed(x, y, k1, k2, q1, q2, s1, s2):
     Notes
     -----
     Generated from ``rotref.symbolic.distortion`` (paper eq. 10, 11); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     x = numpy.asarray(x, dtype=float)
     y = numpy.asarray(y, dtype=float)
@@ -325,6 +335,8 @@ def o1o2_distance(h1x, h1y, o2x, o2y, ux, uy):
     Notes
     -----
     Generated from ``rotref.symbolic.eq14`` (paper eq. 14); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     h1x = numpy.asarray(h1x, dtype=float)
     h1y = numpy.asarray(h1y, dtype=float)
@@ -360,6 +372,8 @@ def point_line_distance(px, py, pz, lx, ly, lz, m, n, p):
     Notes
     -----
     Generated from ``rotref.symbolic.distance`` (paper eq. 4, 5); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     px = numpy.asarray(px, dtype=float)
     py = numpy.asarray(py, dtype=float)
@@ -398,6 +412,8 @@ def rotation_matrix(phi, omega, kappa):
     Notes
     -----
     Generated from ``rotref.symbolic.camera`` (paper eq. 9); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     phi = numpy.asarray(phi, dtype=float)
     omega = numpy.asarray(omega, dtype=float)
@@ -447,6 +463,8 @@ def undistort_first_order_printed(x, y, k1, k2, q1, q2, s1, s2):
     Notes
     -----
     Generated from ``rotref.symbolic.distortion`` (paper eq. 12, 13); do not edit.
+    A numerical kernel without input checks: degenerate inputs give inf or nan; the stage
+    modules validate their inputs (rotref._validate) before calling it.
     """
     x = numpy.asarray(x, dtype=float)
     y = numpy.asarray(y, dtype=float)

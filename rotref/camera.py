@@ -42,6 +42,11 @@ def rotation_matrix(phi, omega, kappa) -> np.ndarray:
         ``R[..., 2, :] = (c1, c2, c3)``.
     """
     phi, omega, kappa = np.broadcast_arrays(*(as_finite(a, "angles") for a in (phi, omega, kappa)))
+    return _rotation_unchecked(phi, omega, kappa)
+
+
+def _rotation_unchecked(phi, omega, kappa) -> np.ndarray:
+    """:func:`rotation_matrix` without input checks (for inner loops that already validated)."""
     sp, cp = np.sin(phi), np.cos(phi)
     so, co = np.sin(omega), np.cos(omega)
     sk, ck = np.sin(kappa), np.cos(kappa)
@@ -169,11 +174,12 @@ def undistort(xy, model: str = "printed", iterations: int = 50, tol: float = 1e-
     """
     xy = as_finite(xy, "xy")
     x0 = xy.copy()
-    for _ in range(iterations):
-        new = xy - distortion_offset(x0, model=model, **coefficients)
-        if np.all(np.abs(new - x0) <= tol * np.maximum(1.0, np.abs(xy))):
-            return new
-        if not np.all(np.isfinite(new)):
-            break
-        x0 = new
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(iterations):
+            new = xy - distortion_offset(x0, model=model, **coefficients) if np.all(np.isfinite(x0)) else x0
+            if not np.all(np.isfinite(new)):
+                break
+            if np.all(np.abs(new - x0) <= tol * np.maximum(1.0, np.abs(xy))):
+                return new
+            x0 = new
     raise ValueError("inverse distortion did not converge (distortion too strong for these coordinates)")

@@ -51,6 +51,7 @@ RADIUS_FROM = ("points", "line_points")
 
 _SUM_MAX_ITER = 500
 _SUM_RTOL = 1e-13
+_SUM_SMOOTH = 1e-8  # smoothing of |d| in the re-weighting, relative to the lines' spread
 
 
 def _unit(v: np.ndarray, name: str = "vector") -> np.ndarray:
@@ -220,17 +221,18 @@ def line_distances(center, line_points, directions) -> np.ndarray:
     return np.linalg.norm(np.cross(r, u), axis=-1)
 
 
-def _squared_meeting(p, u, w):
+def _squared_meeting(p, u, w, check: bool = True):
     """Closed-form minimiser of sum w |(I - u u^T)(x - p)|^2, relative to a reference point."""
     ref = np.einsum("...g,...gi->...i", w, p) / w.sum(axis=-1)[..., None]
     q = p - ref[..., None, :]
     proj = np.eye(3) - u[..., :, None] * u[..., None, :]
     a = np.einsum("...g,...gij->...ij", w, proj)
     rhs = np.einsum("...g,...gij,...gj->...i", w, proj, q)
-    # directions all parallel -> the lines do not fix a point
-    ev = np.linalg.eigvalsh(a)
-    if np.any(ev[..., 0] <= 1e-10 * ev[..., -1]):
-        raise ValueError("lines: directions (nearly) parallel, no unique meeting point")
+    if check:
+        # directions all parallel -> the lines do not fix a point
+        ev = np.linalg.eigvalsh(a)
+        if np.any(ev[..., 0] <= 1e-10 * ev[..., -1]):
+            raise ValueError("lines: directions (nearly) parallel, no unique meeting point")
     return ref + np.linalg.solve(a, rhs[..., None])[..., 0]
 
 
@@ -301,11 +303,11 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
 
     scale = np.linalg.norm(p - p.mean(axis=-2, keepdims=True), axis=-1).max(axis=-1)
     scale = np.maximum(scale, 1.0)
-    floor = 1e-15 * scale
+    smooth = _SUM_SMOOTH * scale
     for _ in range(_SUM_MAX_ITER):
         d = line_distances(x, p, u)
-        w_eff = w / np.maximum(d, floor[..., None])
-        x_new = _squared_meeting(p, u, w_eff)
+        w_eff = w / np.sqrt(d**2 + smooth[..., None] ** 2)
+        x_new = _squared_meeting(p, u, w_eff, check=False)
         step = np.linalg.norm(x_new - x, axis=-1)
         x = x_new
         if np.all(step <= _SUM_RTOL * scale):
@@ -469,8 +471,11 @@ def sphere_fit(points):
 
     Minimises ``sum_k (|x_k|^2 - 2 c.x_k - e)^2`` over ``c`` and ``e = R^2 - |c|^2`` (the linear form
     of ``(X - a)^2 + (Y - b)^2 + (Z - c)^2 - R^2 = 0``), in coordinates relative to the centroid to
-    avoid cancellation. Four points in general position give the sphere through them; coplanar points
-    leave the sphere undetermined (ValueError).
+    avoid cancellation. Four points in general position give the sphere through them. Exactly
+    coplanar points (to 1e-12 relative in the normal matrix) leave a family of spheres through their
+    circle; the minimum-norm solution is then returned, whose centre lies in the points' plane.
+    Nearly coplanar noisy points give a large, ill-determined sphere (Tables 9, 12: R_s 1449 and
+    3486 mm), which is why the intersection with the plane matters.
     """
     pts = as_points(points, min_points=4)
     check_not_collinear(pts)
@@ -479,10 +484,10 @@ def sphere_fit(points):
     a = np.concatenate([2.0 * q, np.ones(q.shape[:-1] + (1,))], axis=-1)
     b = np.einsum("...ki,...ki->...k", q, q)
     ata = np.einsum("...ki,...kj->...ij", a, a)
-    sv = np.linalg.svd(ata, compute_uv=False)
-    if np.any(sv[..., -1] <= 1e-13 * sv[..., 0]):
-        raise ValueError("points: coplanar or too few, the sphere of eq. 2 is undetermined")
-    sol = np.linalg.solve(ata, np.einsum("...ki,...k->...i", a, b)[..., None])[..., 0]
+    # minimum-norm solution: for (numerically) coplanar points the spheres through the circle form a
+    # family; the smallest-norm member, relative to the centroid, is the one centred in the plane
+    sol = np.einsum("...ij,...j->...i", np.linalg.pinv(ata, rcond=1e-12, hermitian=True),
+                    np.einsum("...ki,...k->...i", a, b))
     c = sol[..., :3]
     r2 = sol[..., 3] + np.einsum("...i,...i->...", c, c)
     return ref + c, np.sqrt(np.maximum(r2, 0.0))

@@ -61,7 +61,9 @@ def _docstring(spec) -> str:
     if spec.returns:
         lines.append("    " + spec.returns)
     lines += ["", "Notes", "-----",
-              f"Generated from ``{spec.module}`` (paper eq. {spec.equation}); do not edit."]
+              f"Generated from ``{spec.module}`` (paper eq. {spec.equation}); do not edit.",
+              "A numerical kernel without input checks: degenerate inputs give inf or nan; the stage",
+              "modules validate their inputs (rotref._validate) before calling it."]
     body = "\n".join(("    " + ln).rstrip() for ln in lines)
     return '    """' + body.lstrip() + '\n    """'
 

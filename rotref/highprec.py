@@ -17,12 +17,14 @@ plane, ``eq1``
     Eq. 1 with ``D = 1``: ``(a, b, c)`` minimise ``sum_k (a X_k + b Y_k + c Z_k + 1)^2`` (algebraic
     residual), i.e. solve ``(sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k``. A plane through the origin
     makes that matrix singular (no such ``(a, b, c)``).
-classical_circle, ``three_points``
-    Circumcircle of the first three points.
-classical_circle, ``sphere_plane``
-    Eq. 2, the linearised sphere fit ``|P|^2 = 2 a . P + (R^2 - |a|^2)`` in least squares, cut with
-    the total-least-squares plane: centre = sphere centre projected on the plane, radius
-    ``sqrt(R^2 - h^2)`` with ``h`` the distance of the sphere centre from the plane.
+classical_circle (variant names of ``rotref.circle.CLASSICAL_VARIANTS``)
+    ``circumcircle_first3`` / ``circumcircle_last3``: circle through the first / last three points.
+    ``sphere_center``: eq. 2, the linearised sphere fit ``|P|^2 = 2 s . P + (R^2 - |s|^2)`` in least
+    squares (needs 4 non-coplanar points). ``sphere_plane_svd`` / ``sphere_plane_eq1``: that sphere
+    cut with the svd / eq. 1 plane: centre = foot of the sphere centre on the plane, radius
+    ``sqrt(R^2 - h^2)``, ``h`` the distance of the sphere centre from the plane. ``kasa_plane``: the
+    algebraic (Kasa) circle of the points projected on the svd plane. ``geometric_plane``: the
+    orthogonal least-squares circle in the svd plane (Gauss-Newton to working precision).
 bisectors
     For adjacent points ``P_g, P_{g+1}`` (g = 1..i-1): unit direction ``(P_{g+1} - P_g) x n`` /
     norm, through the chord's midpoint (``through='midpoint'``) or through ``P_g``
@@ -33,11 +35,10 @@ meeting_point, ``squared``
     ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
 weighted_radius
     Eq. 7: ``R = sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with the weights normalised to sum 1.
-equal_weight
+equal_weight (variant names of ``rotref.circle.EQUAL_WEIGHT_VARIANTS``, squared objective only)
     plane (svd) -> bisectors (midpoint) -> meeting point (squared, equal weights) -> eq. 7 radius with
-    equal weights (``variant='mean'``) or with the weights of eq. 6 as printed,
-    ``QO_g = dd_g / sum dd`` (``variant='eq6_printed'``), or their inverses normalised
-    (``variant='inverse_distance'``).
+    equal weights (``geometric``) or with the weights of eq. 6 as printed, ``QO_g = dd_g / sum dd``
+    (``midpoint_squared_eq6``).
 distortion
     Eqs. 10-11 (``printed``) or the standard Brown model (``brown``), and the first-order inverse of
     eqs. 12-13, ``x_A = x_a - delta(x_a)``.
@@ -189,9 +190,11 @@ def plane_eq1(points):
 # classical circle (Section II-B-2, eq. 2)
 
 def circle_three_points(points):
-    """Circumcircle of the first three points: ``{'center', 'radius'}``."""
+    """Circumcircle of exactly three points: ``{'center', 'radius'}``."""
     pts = _check_points(points)
-    a, b, c = pts[:3]
+    if len(pts) != 3:
+        raise ValueError(f"the circumcircle needs exactly 3 points, got {len(pts)}")
+    a, b, c = pts
     u, v = _sub(b, a), _sub(c, a)
     w = _cross(u, v)
     w2 = _dot(w, w)
@@ -205,6 +208,7 @@ def circle_three_points(points):
 def sphere_fit(points):
     """Eq. 2: linearised least-squares sphere, ``(centre, radius)``; needs non-coplanar points."""
     pts = _check_points(points, 4)
+    plane_svd(points)  # refuses collinear points
     rows = [[2 * p[0], 2 * p[1], 2 * p[2], mpf(1)] for p in pts]
     rhs = [_dot(p, p) for p in pts]
     N = [[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(4)] for j in range(4)]
@@ -218,17 +222,108 @@ def sphere_fit(points):
     return centre, mpmath.sqrt(R2)
 
 
-def circle_sphere_plane(points):
-    """Eq. 2 sphere cut with the total-least-squares plane: ``{'center', 'radius'}``."""
-    plane = plane_svd(points)
+def circle_sphere_plane(points, plane="svd"):
+    """Eq. 2 sphere cut with the plane (``'svd'`` or ``'eq1'``): ``{'center', 'radius'}``.
+
+    Centre = foot of the sphere centre on the plane, radius ``sqrt(R_s^2 - h^2)``.
+    """
     s, R = sphere_fit(points)
-    n = plane["normal"]
-    h = _dot(n, s) + plane["offset"]
+    if plane == "svd":
+        pl = plane_svd(points)
+        n, h = pl["normal"], _dot(pl["normal"], s) + pl["offset"]
+    else:
+        u = plane_eq1(points)["coefficients"]
+        un = _norm(u)
+        n, h = _scale(1 / un, u), (_dot(u, s) + 1) / un
     centre = _sub(s, _scale(h, n))
     r2 = R * R - h * h
     if r2 <= 0:
         raise ValueError("the fitted sphere does not reach the fitted plane")
     return {"center": centre, "radius": mpmath.sqrt(r2)}
+
+
+def _plane_frame(points):
+    """Centroid, unit normal (svd) and an orthonormal in-plane basis of the points."""
+    pts = _pts(points)
+    pl = plane_svd(points)
+    n = pl["normal"]
+    k = min(range(3), key=lambda j: (abs(n[j]), j))
+    axis = [mpf(1) if j == k else mpf(0) for j in range(3)]
+    e1 = _unit(_cross(axis, n))
+    e2 = _cross(n, e1)
+    c = _centroid(pts)
+    uv = [[_dot(_sub(p, c), e1), _dot(_sub(p, c), e2)] for p in pts]
+    return c, e1, e2, uv
+
+
+def _kasa_2d(uv):
+    rows = [[2 * q[0], 2 * q[1], mpf(1)] for q in uv]
+    rhs = [q[0] ** 2 + q[1] ** 2 for q in uv]
+    N = [[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(3)] for j in range(3)]
+    v = [sum((r[j] * y for r, y in zip(rows, rhs)), mpf(0)) for j in range(3)]
+    sol = _solve(N, v, "Kasa circle")
+    return sol[:2], mpmath.sqrt(sol[2] + sol[0] ** 2 + sol[1] ** 2)
+
+
+def circle_kasa_plane(points):
+    """Kasa circle (minimise ``sum (|q - c|^2 - R^2)^2``) of the points projected on the svd plane."""
+    _check_points(points)
+    c, e1, e2, uv = _plane_frame(points)
+    c2, r = _kasa_2d(uv)
+    return {"center": _add(c, _add(_scale(c2[0], e1), _scale(c2[1], e2))), "radius": r}
+
+
+def circle_geometric_plane(points, max_iter=500):
+    """Orthogonal least-squares circle (minimise ``sum (|q - c| - R)^2``) in the svd plane.
+
+    Gauss-Newton from the Kasa circle at working precision until the step is below
+    ``10^-(dps-5)`` of the radius; ValueError if that does not happen.
+    """
+    _check_points(points)
+    c0, e1, e2, uv = _plane_frame(points)
+    c, r = _kasa_2d(uv)
+    for _ in range(max_iter):
+        J, res = [], []
+        for q in uv:
+            d = [q[0] - c[0], q[1] - c[1]]
+            dist = mpmath.sqrt(d[0] ** 2 + d[1] ** 2)
+            res.append(dist - r)
+            J.append([-d[0] / dist, -d[1] / dist, mpf(-1)])
+        JTJ = [[sum((row[j] * row[k] for row in J), mpf(0)) for k in range(3)] for j in range(3)]
+        JTr = [-sum((row[j] * e for row, e in zip(J, res)), mpf(0)) for j in range(3)]
+        step = _solve(JTJ, JTr, "geometric circle")
+        c = [c[0] + step[0], c[1] + step[1]]
+        r = r + step[2]
+        if max(abs(x) for x in step) <= mpf(10) ** (-(mp.dps - 5)) * abs(r):
+            return {"center": _add(c0, _add(_scale(c[0], e1), _scale(c[1], e2))), "radius": r}
+    raise ValueError("geometric circle: Gauss-Newton did not converge")
+
+
+CLASSICAL_VARIANTS = ("sphere_plane_eq1", "sphere_plane_svd", "sphere_center", "kasa_plane",
+                      "geometric_plane", "circumcircle_first3", "circumcircle_last3")
+"""Names as in :data:`rotref.circle.CLASSICAL_VARIANTS`."""
+
+
+def classical_circle(points, variant):
+    """Classical space circle under a named reading: ``{'center', 'radius'}``."""
+    pts = _check_points(points)
+    plane_svd(points)  # refuses collinear input
+    if variant == "sphere_plane_eq1":
+        return circle_sphere_plane(points, "eq1")
+    if variant == "sphere_plane_svd":
+        return circle_sphere_plane(points, "svd")
+    if variant == "sphere_center":
+        s, R = sphere_fit(points)
+        return {"center": s, "radius": R}
+    if variant == "kasa_plane":
+        return circle_kasa_plane(points)
+    if variant == "geometric_plane":
+        return circle_geometric_plane(points)
+    if variant == "circumcircle_first3":
+        return circle_three_points(points[:3])
+    if variant == "circumcircle_last3":
+        return circle_three_points(points[-3:])
+    raise ValueError(f"unknown classical variant {variant!r}")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -294,27 +389,40 @@ def weighted_radius(points, center, weights):
                 for wg, a, b in zip(w, pts[:-1], pts[1:])), mpf(0))
 
 
-EQUAL_WEIGHT_VARIANTS = ("mean", "eq6_printed", "inverse_distance")
+EQUAL_WEIGHT_VARIANTS = {
+    "geometric": {"plane": "svd", "through": "midpoint", "radius_weights": "equal"},
+    "midpoint_squared_eq6": {"plane": "svd", "through": "midpoint", "radius_weights": "distance"},
+}
+"""Named readings (as in :data:`rotref.circle.EQUAL_WEIGHT_VARIANTS`; the squared objective only)."""
 
 
-def equal_weight(points, variant="mean"):
-    """Equal-weight centre (eq. 4 squared) and eq. 7 radius: ``{'center', 'radius'}``."""
-    if variant not in EQUAL_WEIGHT_VARIANTS:
-        raise ValueError(f"variant must be one of {EQUAL_WEIGHT_VARIANTS}, got {variant!r}")
+def equal_weight(points, variant="midpoint_squared_eq6"):
+    """Equal-weight method: centre = squared meeting point of the bisectors (eq. 4 squared), radius
+    = eq. 7 with the weights of the variant: ``{'center', 'radius'}``.
+
+    ``radius_weights``: ``equal``; ``distance`` (eq. 6 as printed, ``dd_g / sum dd``);
+    ``inverse_distance`` (``dd_g^-1 / sum dd^-1``). When every ``dd_g`` is exactly zero (the lines
+    meet) eq. 6 is 0/0 and equal weights are used: every pair radius is then the same, so this is the
+    limit of the radius.
+    """
+    try:
+        opts = EQUAL_WEIGHT_VARIANTS[variant]
+    except KeyError:
+        raise ValueError(f"unknown equal-weight variant {variant!r}") from None
     pts = _check_points(points)
-    plane = plane_svd(points)
-    lines = bisectors(points, plane["normal"])
+    n = plane_svd(points)["normal"] if opts["plane"] == "svd" else plane_eq1(points)["normal"]
+    lines = bisectors(points, n, opts["through"])
     o = meeting_point_squared(lines["points"], lines["directions"])
-    if variant == "mean":
+    dd = line_distances(o, lines["points"], lines["directions"])
+    rule = opts["radius_weights"]
+    if rule == "equal" or all(x == 0 for x in dd):
         w = [mpf(1)] * (len(pts) - 1)
+    elif rule == "distance":
+        w = dd
     else:
-        dd = line_distances(o, lines["points"], lines["directions"])
-        if variant == "eq6_printed":
-            w = dd
-        else:
-            if any(x == 0 for x in dd):
-                raise ValueError("a bisector passes exactly through the centre: inverse weight undefined")
-            w = [1 / x for x in dd]
+        if any(x == 0 for x in dd):
+            raise ValueError("a bisector passes exactly through the centre: inverse weight undefined")
+        w = [1 / x for x in dd]
     return {"center": o, "radius": weighted_radius(points, o, w)}
 
 
@@ -351,7 +459,7 @@ def undistort_first_order(xy, coefficients, model="printed"):
 def rotation_matrix(phi, omega, kappa):
     """Rows ``(a1 a2 a3), (b1 b2 b3), (c1 c2 c3)`` of eq. 9 (angles in rad)."""
     p, o, k = mpf(phi), mpf(omega), mpf(kappa)
-    sp_, cp = mpmath.sin(p), mpmath.cos(p)
+    sp, cp = mpmath.sin(p), mpmath.cos(p)
     so, co = mpmath.sin(o), mpmath.cos(o)
     sk, ck = mpmath.sin(k), mpmath.cos(k)
     return [
@@ -366,6 +474,8 @@ def project(points, position, angles, focal_length, principal_point=(0, 0), sign
     R = rotation_matrix(*angles)
     S = _v(position)
     f = mpf(focal_length)
+    if not f > 0:
+        raise ValueError("focal length must be positive")
     s = {"minus": -1, "plus": 1, "none": 0}[sign]
     dx, dy = _v(principal_point)
     out = []
@@ -386,9 +496,7 @@ def _plane(variant, inp):
 
 
 def _classical(variant, inp):
-    if variant == "three_points":
-        return circle_three_points(inp["points"])
-    return circle_sphere_plane(inp["points"])
+    return classical_circle(inp["points"], variant)
 
 
 def _bisectors(variant, inp):
@@ -419,11 +527,11 @@ def _projection(variant, inp):
 
 STAGES = {
     "plane": (_plane, ("svd", "eq1")),
-    "classical_circle": (_classical, ("three_points", "sphere_plane")),
+    "classical_circle": (_classical, CLASSICAL_VARIANTS),
     "bisectors": (_bisectors, ("midpoint", "first_point")),
     "meeting_point": (_meeting, ("squared",)),
     "weighted_radius": (_radius, ("eq7",)),
-    "equal_weight": (_equal, EQUAL_WEIGHT_VARIANTS),
+    "equal_weight": (_equal, tuple(EQUAL_WEIGHT_VARIANTS)),
     "distortion": (_distortion, ("printed", "brown")),
     "projection": (_projection, ("minus", "plus", "none")),
 }

@@ -122,19 +122,25 @@ def weighted_meeting_point(line_points, directions, weights, objective: str = "s
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
 
-    def solve(ww):
+    def solve(ww, check=True):
         proj = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
         M = (ww[:, None, None] * proj).sum(axis=0)
         rhs = (ww[:, None, None] * proj @ line_points[:, :, None]).sum(axis=0)[:, 0]
-        if np.linalg.cond(M) > 1e12:
+        if check and np.linalg.cond(M) > 1e12:
             raise ValueError("the bisectors are parallel: they have no meeting point")
         return np.linalg.solve(M, rhs)
+
+    def _normal_equations(ww):
+        proj = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
+        M = (ww[:, None, None] * proj).sum(axis=0)
+        rhs = (ww[:, None, None] * proj @ line_points[:, :, None]).sum(axis=0)[:, 0]
+        return M, rhs
 
     O = solve(w)
     if objective == "sum":
         for _ in range(2000):
-            d = np.maximum(line_distances(O, line_points, directions), 1e-12)
-            new = solve(w / d)
+            d = np.maximum(line_distances(O, line_points, directions), 1e-9)
+            new = np.linalg.lstsq(*_normal_equations(w / d), rcond=None)[0]
             if np.linalg.norm(new - O) < 1e-12:
                 O = new
                 break

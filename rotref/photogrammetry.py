@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rotref._validate import as_finite, as_points
-from rotref.camera import PRINCIPAL_POINT_SIGNS, rotation_matrix, undistort
+from rotref.camera import PRINCIPAL_POINT_SIGNS, _rotation_unchecked, rotation_matrix, undistort
 
 __all__ = [
     "DISTORTION_UNITS", "ResectionResult", "IntersectionResult", "ideal_image_points",
@@ -90,14 +90,15 @@ def ideal_image_points(image_points, focal_length, distortion=None, units: str =
     if unknown:
         raise ValueError(f"unknown distortion coefficients: {sorted(unknown)}")
     f = _focal(focal_length)
-    if units == "normalised":
-        return f * undistort(xy / f, model="brown", **coeff)
-    return undistort(xy, model="printed", **coeff)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if units == "normalised":
+            return f * undistort(xy / f, model="brown", **coeff)
+        return undistort(xy, model="printed", **coeff)
 
 
 def _project(points, position, angles, f, pp_term):
     """Collinearity (eq. 9) without input checks; returns (xy, w)."""
-    R = rotation_matrix(angles[..., 0], angles[..., 1], angles[..., 2])
+    R = _rotation_unchecked(angles[..., 0], angles[..., 1], angles[..., 2])
     d = points - position[..., None, :]
     uvw = np.einsum("...ji,...nj->...ni", R, d)
     w = uvw[..., 2]
@@ -206,12 +207,18 @@ def _linear_position(R, obj, img_reduced, f):
 
 
 def initial_orientation(object_points, image_points, focal_length, principal_point=(0.0, 0.0),
-                        principal_point_sign: str = "minus", steps: int = 12) -> np.ndarray:
-    """Starting value ``(X_S, Y_S, Z_S, phi, omega, kappa)`` for :func:`resection`, with no prior.
+                        principal_point_sign: str = "minus", steps: int = 12, candidates: int = 1,
+                        in_front: bool = True) -> np.ndarray:
+    """Starting values ``(X_S, Y_S, Z_S, phi, omega, kappa)`` for :func:`resection`, with no prior.
 
     Searches a grid of ``steps x (steps/2 + 1) x steps`` rotations; for each, the projection centre
-    follows by linear least squares (:func:`_linear_position`); the candidate with the smallest image
-    residual among those with every point in front of the camera (``w < 0``) wins.
+    follows by linear least squares (:func:`_linear_position`); candidates with every point in front of
+    the camera (``w < 0``; with ``in_front=False`` also all behind it) are ranked by their image residual.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (6,) for ``candidates == 1``, else (k, 6) with ``k <= candidates``, best first.
     """
     obj = as_points(object_points, 3, "object_points")
     img = as_points(image_points, 3, "image_points", dim=2)
@@ -222,42 +229,73 @@ def initial_orientation(object_points, image_points, focal_length, principal_poi
     pos = _linear_position(R, obj, img - pp_term, f)
     xy, w = _project(obj[None], pos, angles, f, pp_term)
     cost = ((xy - img) ** 2).sum(axis=(-1, -2))
-    cost = np.where(np.all(w < 0, axis=-1), cost, np.inf)
+    one_side = np.all(w < 0, axis=-1) | (not in_front) & np.all(w > 0, axis=-1)
+    cost = np.where(one_side, cost, np.inf)
     if not np.isfinite(cost).any():
         raise ValueError("resection: no rotation places all control points in front of the camera")
-    best = int(np.argmin(cost))
-    return np.concatenate([pos[best], angles[best]])
+    order = np.argsort(cost)[:candidates]
+    order = order[np.isfinite(cost[order])]
+    out = np.concatenate([pos[order], angles[order]], axis=-1)
+    return out[0] if candidates == 1 else out
+
+
+_STEP_FRACTIONS = 0.5 ** np.arange(21)
 
 
 def _gauss_newton(residual, x0, scale, max_iterations, tol):
+    """Gauss-Newton for a batch of independent problems, vectorised over the batch.
+
+    ``residual`` maps parameters of shape ``(B, J, m)`` to residuals ``(B, J, N)`` (problem ``b`` of the
+    batch uses its own data). The Jacobian is taken by central differences with steps ``1e-6 * scale``;
+    each step is shortened by halving until the cost does not grow. A problem has converged when its
+    step is below ``tol * scale``, or below ``1e-7 * scale`` while its cost no longer decreases (the
+    floating-point floor of a problem with non-zero residuals).
+
+    Returns ``x (B, m)``, ``r (B, N)``, ``iterations (B,)``, ``converged (B,)``.
+    """
     x = np.array(x0, dtype=float)
-    r = residual(x)
-    for it in range(1, max_iterations + 1):
-        h = 1e-6 * scale
-        J = np.empty((r.size, x.size))
-        for k in range(x.size):
-            e = np.zeros_like(x)
-            e[k] = h[k]
-            J[:, k] = (residual(x + e) - residual(x - e)) / (2 * h[k])
-        step, *_ = np.linalg.lstsq(J, -r, rcond=None)
-        # step halving keeps Gauss-Newton monotone far from the solution
-        cost = r @ r
-        lam = 1.0
-        while True:
-            x_new = x + lam * step
-            r_new = residual(x_new)
-            if np.all(np.isfinite(r_new)) and r_new @ r_new <= cost * (1 + 1e-12) or lam < 1e-6:
+    B, m = x.shape
+    scale = np.broadcast_to(np.asarray(scale, dtype=float), (m,))
+    h = 1e-6 * scale
+    eye = np.eye(m) * h
+    r = residual(x[:, None, :], np.arange(B))[:, 0]
+    done = np.zeros(B, dtype=bool)
+    iters = np.zeros(B, dtype=int)
+    with np.errstate(all="ignore"):
+        for it in range(1, max_iterations + 1):
+            act = np.flatnonzero(~done)
+            if act.size == 0:
                 break
-            lam /= 2
-        x, r = x_new, r_new
-        if np.all(np.abs(lam * step) <= tol * scale):
-            return x, r, it, True
-    return x, r, max_iterations, False
+            xa, ra = x[act], r[act]
+            pert = np.concatenate([xa[:, None, :] + eye, xa[:, None, :] - eye], axis=1)
+            rp = residual(pert, act)
+            J = np.swapaxes((rp[:, :m] - rp[:, m:]) / (2 * h[:, None]), 1, 2)  # (b, N, m)
+            JtJ = np.einsum("bni,bnj->bij", J, J)
+            Jtr = np.einsum("bni,bn->bi", J, ra)
+            diag = np.maximum(np.einsum("bii->bi", JtJ), 1e-300)
+            step = -np.linalg.solve(JtJ + 1e-14 * diag[:, :, None] * np.eye(m), Jtr[..., None])[..., 0]
+            trial = xa[:, None, :] + _STEP_FRACTIONS[None, :, None] * step[:, None, :]
+            rt = residual(trial, act)
+            cost0 = (ra**2).sum(-1)
+            cost = (rt**2).sum(-1)
+            cost = np.where(np.isfinite(cost), cost, np.inf)
+            ok = cost <= cost0[:, None] * (1 + 1e-12)
+            pick = np.where(ok.any(1), ok.argmax(1), len(_STEP_FRACTIONS) - 1)
+            lam = _STEP_FRACTIONS[pick]
+            x[act] = trial[np.arange(act.size), pick]
+            r[act] = rt[np.arange(act.size), pick]
+            iters[act] = it
+            small = np.max(np.abs(lam[:, None] * step) / scale, axis=-1)
+            new_cost = cost[np.arange(act.size), pick]
+            conv = (small <= tol) | ((small <= 1e-7) & (cost0 - new_cost <= 1e-14 * np.maximum(cost0, 1e-300)))
+            done[act[conv]] = True
+    return x, r, iters, done & np.all(np.isfinite(x), axis=-1)
 
 
 def resection(object_points, image_points, focal_length, principal_point=(0.0, 0.0),
               principal_point_sign: str = "minus", distortion=None, distortion_units: str = "normalised",
-              initial=None, max_iterations: int = 100, tol: float = 1e-12) -> ResectionResult:
+              initial=None, starts: int = 8, in_front: bool = True, max_iterations: int = 100,
+              tol: float = 1e-12) -> ResectionResult:
     """Space resection of one photo by least squares on the collinearity equations (eq. 9).
 
     Functional model: ``x_i = -f u_i / w_i + s Δx``, ``y_i = -f v_i / w_i + s Δy`` with
@@ -280,7 +318,16 @@ def resection(object_points, image_points, focal_length, principal_point=(0.0, 0
         Distortion coefficients; the measured points are corrected first (:func:`ideal_image_points`).
     distortion_units : {'none', 'normalised', 'mm'}
     initial : array_like, shape (6,), optional
-        Starting value; by default :func:`initial_orientation`.
+        Starting value ``(X_S, Y_S, Z_S, phi, omega, kappa)``. By default the ``starts`` best grid
+        candidates of :func:`initial_orientation` are each iterated and the converged solution with
+        the smallest residual (all points in front of the camera) is returned.
+    starts : int
+        Number of grid starting values tried when ``initial`` is not given.
+    in_front : bool
+        Require every control point in front of the camera (``w < 0``). With ``False`` the solution
+        with the smallest residual is returned even if the camera faces away from the points: the
+        collinearity equations alone cannot tell, and such a solution reproduces the images of a
+        camera that faces the points with one image axis mirrored.
 
     Returns
     -------
@@ -300,22 +347,30 @@ def resection(object_points, image_points, focal_length, principal_point=(0.0, 0
     pp_term = _check_sign(principal_point_sign) * as_finite(principal_point, "principal_point")
     img = ideal_image_points(img, f, distortion, distortion_units)
     if initial is None:
-        x0 = initial_orientation(obj, img, f, principal_point, principal_point_sign)
+        starts = initial_orientation(obj, img, f, principal_point, principal_point_sign, candidates=starts,
+                                     in_front=in_front)
     else:
-        x0 = as_finite(initial, "initial").reshape(6)
+        starts = as_finite(initial, "initial").reshape(1, 6)
 
-    def residual(p):
-        xy, _ = _project(obj, p[:3], p[3:], f, pp_term)
-        return (img - xy).ravel()
+    def residual(p, index=None):
+        # p: (B, J, 6) -> (B, J, 2n); every start shares the same data
+        xy, _ = _project(obj, p[..., :3], p[..., 3:], f, pp_term)
+        return (img - xy).reshape(p.shape[:-1] + (-1,))
 
     spread = float(np.max(np.ptp(obj, axis=0)))
     scale = np.array([spread] * 3 + [1.0] * 3)
-    x, r, it, ok = _gauss_newton(residual, x0, scale, max_iterations, tol)
-    if not ok or not np.all(np.isfinite(x)):
-        raise ValueError(f"resection did not converge in {max_iterations} iterations")
-    _, w = _project(obj, x[:3], x[3:], f, pp_term)
-    if np.any(w >= 0):
-        raise ValueError("resection converged to a solution with control points behind the camera")
+    xs, rs, its, oks = _gauss_newton(residual, starts, scale, max_iterations, tol)
+    _, w = _project(obj, xs[:, :3], xs[:, 3:], f, pp_term)
+    front = np.all(w < 0, axis=-1) if in_front else np.ones(len(xs), dtype=bool)
+    valid = oks & front
+    if not valid.any():
+        failure = ("converged only to solutions with control points behind the camera" if oks.any()
+                   else "did not converge")
+        raise ValueError(f"resection {failure} (from {len(starts)} starting values, "
+                         f"{max_iterations} iterations each)")
+    cost = np.where(valid, (rs**2).sum(-1), np.inf)
+    k = int(np.argmin(cost))
+    x, r, it = xs[k], rs[k], int(its[k])
     n = obj.shape[0]
     red = 2 * n - 6
     res = r.reshape(n, 2)
@@ -400,22 +455,22 @@ def intersect(image_points, cameras, focal_length=None, principal_point=(0.0, 0.
     batch = img.shape[:-2]
     flat = img.reshape(-1, p, 2)
     flat = np.stack([ideal_image_points(flat[:, k], fs[k], distortion, distortion_units) for k in range(p)], axis=1)
-    out = np.empty((flat.shape[0], 3))
-    res = np.empty_like(flat)
-    iters = np.empty(flat.shape[0], dtype=int)
     scale = np.full(3, max(1.0, float(np.max(np.ptp(pos, axis=0)))))
-    for i, obs in enumerate(flat):
-        def residual(X, obs=obs):
-            r = np.empty((p, 2))
-            for k in range(p):
-                xy, _ = _project(X[None], pos[k], ang[k], fs[k], ppts[k])
-                r[k] = obs[k] - xy[0]
-            return r.ravel()
-        x0 = linear_intersection(obs, pos, ang, fs, ppts)
-        x, r, it, ok = _gauss_newton(residual, x0, scale, max_iterations, tol)
-        if not ok or not np.all(np.isfinite(x)):
-            raise ValueError(f"forward intersection did not converge for point {i}")
-        out[i], res[i], iters[i] = x, r.reshape(p, 2), it
+
+    def residual(X, index):
+        # X: (B, J, 3) -> (B, J, 2p); problem b uses the observations of point index[b]
+        obs = flat[index]
+        r = []
+        for k in range(p):
+            xy, _ = _project(X[..., None, :], pos[k], ang[k], fs[k], ppts[k])
+            r.append(obs[:, None, k, :] - xy[..., 0, :])
+        return np.concatenate(r, axis=-1)
+
+    x0 = np.array([linear_intersection(obs, pos, ang, fs, ppts) for obs in flat])
+    out, r, iters, ok = _gauss_newton(residual, x0, scale, max_iterations, tol)
+    if not ok.all():
+        raise ValueError(f"forward intersection did not converge for point(s) {np.flatnonzero(~ok).tolist()}")
+    res = r.reshape(-1, p, 2)
     red = 2 * p - 3
     sigma0 = np.sqrt((res**2).sum(axis=(-1, -2)) / red)
     return IntersectionResult(points=out.reshape(batch + (3,)), residuals=res.reshape(batch + (p, 2)),

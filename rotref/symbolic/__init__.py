@@ -124,3 +124,20 @@ def main(argv: list[str] | None = None) -> int:
 
 __all__ = ["VERDICTS", "Equation", "Finding", "GeneratedFunction", "REGISTRY", "equation", "equations",
            "findings", "codegen_specs", "main"]
+
+
+def markdown_record(n: int) -> str:
+    """Markdown summary of equation ``n``: verdict, readings, counterexample, notes and findings."""
+    e = equation(n)
+    ids = {id(f): fid for fid, f in findings()}
+    lines = [f"**Verdict: {e.verdict}.**", "", f"*Printed, as read:* {e.printed_reading}", "",
+             f"*Derived:* {e.derived_summary}"]
+    if e.counterexample:
+        lines += ["", f"*Counterexample:* {e.counterexample}"]
+    if e.notes:
+        lines += ["", f"*Notes:* {e.notes}"]
+    if e.garbled:
+        lines += ["", "*Garbled or misprinted parts:* " + "; ".join(e.garbled)]
+    for f in e.findings:
+        lines += ["", f"- {ids[id(f)]} ({f.kind}, severity {f.severity}): {f.finding} Evidence: {f.evidence}"]
+    return "\n".join(lines)

@@ -65,6 +65,8 @@ def printed_xy():
     return (x - dx_pp, y - dy_pp)
 
 
+LATEX_NAMES = {Xs: "X_S", Ys: "Y_S", Zs: "Z_S"}
+
 JAC_PARAMS = (Xs, Ys, Zs, phi, omega, kappa, X, Y, Z)
 
 
@@ -117,7 +119,11 @@ def equation() -> Equation:
               "the fraction by a line break (layout only).",
         findings=findings,
         values=dict(checks=ch, two_dx=abs(diff_if_offset), two_dy=abs(dy_if_offset)),
-        derived_latex=r"R = R_\varphi R_\omega R_\kappa = " + sp.latex(R) + r",\quad x = " + sp.latex(x_der),
+        printed_latex=r",\quad ".join(sp.latex(e, symbol_names=LATEX_NAMES) for e in (
+            sp.Eq(sp.Symbol("x_o2"), x_pr), sp.Eq(sp.Symbol("y_o2"), printed_xy()[1]))),
+        derived_latex=(r"R = R_\varphi R_\omega R_\kappa = " + sp.latex(R) + r",\quad x = "
+                       + sp.latex(x_der, symbol_names=LATEX_NAMES) + r",\quad y = "
+                       + sp.latex(derived_xy()[1], symbol_names=LATEX_NAMES)),
     )
 
 

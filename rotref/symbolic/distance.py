@@ -103,6 +103,18 @@ def cancellation_demo():
     return float(e_pr), float(e_dr), float(ref)
 
 
+def l1_vertex_demo(n=401):
+    """Sum of distances to three coplanar lines x = 0, y = 0, x + y = 1, minimised on a grid over
+    [-0.5, 1.5]^2: returns (minimum, argmin, value at the centroid of the triangle)."""
+    import numpy as np
+    g = np.linspace(-0.5, 1.5, n)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    F = np.abs(X) + np.abs(Y) + np.abs(X + Y - 1) / np.sqrt(2)
+    j = np.unravel_index(np.argmin(F), F.shape)
+    c = 1 / 3
+    return float(F[j]), (float(X[j]), float(Y[j])), float(abs(c) + abs(c) + abs(2 * c - 1) / np.sqrt(2))
+
+
 def equation_4() -> Equation:
     eq0 = formula_equivalence()
     assert eq0 == 0
@@ -112,7 +124,8 @@ def equation_4() -> Equation:
     half_chords = [sp.sqrt(sum((u - v) ** 2 for u, v in zip(P1, P2))) / 2 for P1, P2 in zip(CIRCLE[:-1], CIRCLE[1:])]
     assert [sp.simplify(u - v) for u, v in zip(d_pt, half_chords)] == [0, 0, 0]
     e_pr, e_dr, ref = cancellation_demo()
-    values = dict(distances_midpoint=d_mid, distances_point=d_pt, dyd_derived=sum(d_mid),
+    l1_min, l1_arg, l1_centroid = l1_vertex_demo()
+    values = dict(l1_min=l1_min, l1_argmin=l1_arg, l1_centroid=l1_centroid,distances_midpoint=d_mid, distances_point=d_pt, dyd_derived=sum(d_mid),
                   dyd_printed=sum(d_pt), half_chords=half_chords, float_rel_error_printed=e_pr,
                   float_rel_error_cross=e_dr)
     pts_txt = "; ".join(fmt_vec(q) for q in CIRCLE)
@@ -141,7 +154,9 @@ def equation_4() -> Equation:
         counterexample=f"exact circle x^2+y^2 = 25 through {pts_txt}, O = centre: derived DYD = {fmt(sum(d_mid))}, "
                        f"printed (anchor P_g) = {fmt(sum(d_pt))}",
         notes="Sum of distances (an L1-type, non-smooth objective), as the text says. For lines lying in one "
-              "plane it is piecewise linear there, so its minimum sits where two bisectors cross. The foot-point "
+              "plane it is piecewise linear there, so its minimum sits where two bisectors cross (lines x = 0, y = 0, "
+              f"x + y = 1: minimum {fmt(l1_min, 4)} at {fmt_vec(l1_arg, 3)}, against {fmt(l1_centroid, 4)} at the "
+              "centroid). The foot-point "
               "form loses digits at 1e4 mm coordinates: float64 relative error "
               f"{fmt(e_pr, 2)} against {fmt(e_dr, 2)} for |(P-L) x d|/|d| (distance {fmt(ref, 4)} mm).",
         garbled=("line anchored at fitting point X_g instead of chord midpoint",),
@@ -225,7 +240,7 @@ def equation_16() -> Equation:
                         "the iterate of smallest QDYD when the iteration limit is reached.",
         counterexample=f"circle of eq. 4 scaled to radius 50 mm, O = centre, QL = {fmt_vec(CE_WEIGHTS)}, "
                        f"YZ_RD = 4 mm: derived QDYD = {fmt(scale * q_der)} (stops), printed = "
-                       f"{fmt(scale * q_pr)} (never stops)",
+                       f"{fmt(scale * q_pr)} (does not stop at the true centre)",
         notes="Same structure as eq. 8; inherits its anchor difference. Threshold 4 mm and at most 10 "
               "iterations are stated in Section III-D.",
         garbled=("anchor X_g",),

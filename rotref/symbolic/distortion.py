@@ -41,11 +41,25 @@ def brown_offset(x=x, y=y, k1=k1, k2=k2, p1=p1, p2=p2, s1=s1, s2=s2):
     return dx, dy
 
 
+def printed_terms():
+    """Printed (radial, decentering, thin prism) terms per axis."""
+    r2 = x ** 2 + y ** 2
+    return ((k1 * x * r2, q1 * (3 * x ** 2 + y ** 2) + 2 * q2 * x * y, s1 * r2),
+            (k2 * y * r2, q2 * (3 * x ** 2 + y ** 2) + 2 * q1 * x * y, s2 * r2))
+
+
+def brown_terms(p1=q1, p2=q2):
+    """Standard (radial, decentering, thin prism) terms per axis (decentering coefficients named q)."""
+    r2 = x ** 2 + y ** 2
+    radial = k1 * r2 + k2 * r2 ** 2
+    return ((x * radial, p1 * (r2 + 2 * x ** 2) + 2 * p2 * x * y, s1 * r2),
+            (y * radial, p2 * (r2 + 2 * y ** 2) + 2 * p1 * x * y, s2 * r2))
+
+
 def term_differences():
-    """Printed minus Brown, per axis, with q = p (decentering) and identical thin-prism terms."""
-    pr = printed_offset()
-    br = brown_offset(p1=q1, p2=q2)
-    return tuple(sp.factor(sp.expand(u - v)) for u, v in zip(pr, br))
+    """Printed minus standard per axis and per term: ((radial, decentering, thin prism) for x, for y)."""
+    return tuple(tuple(sp.factor(sp.expand(u - v)) for u, v in zip(pa, ba))
+                 for pa, ba in zip(printed_terms(), brown_terms()))
 
 
 def printed_first_order(xa=x, ya=y, **coef):
@@ -166,13 +180,14 @@ def equation_10_11(eq: int) -> Equation:
         derived_summary=("dx = x(k1 r^2 + k2 r^4) + p1(r^2+2x^2) + 2 p2 x y + s1 r^2 (Brown-Conrady + thin prism)"
                          if eq == 10 else
                          "dy = y(k1 r^2 + k2 r^4) + p2(r^2+2y^2) + 2 p1 x y + s2 r^2 (Brown-Conrady + thin prism)"),
-        counterexample=(f"printed - standard = {sp.sstr(diffs[j])}; Table 4 at the corner (normalised reading): "
+        counterexample=(f"printed - standard: radial {sp.sstr(diffs[j][0])}, decentering {sp.sstr(diffs[j][1])}, "
+                        f"thin prism {sp.sstr(diffs[j][2])}; Table 4 at the corner (normalised reading): "
                         f"printed {fmt(nm['printed'][j])} mm, standard {fmt(nm['brown'][j])} mm"),
         notes=("Decentering and thin-prism x terms agree with the standard; only the radial term differs."
                if eq == 10 else
                "Radial term uses k2 alone; decentering term has x and y exchanged; thin prism agrees."),
         findings=findings,
-        values=dict(difference=diffs[j], paper=nums, decentering=(dec_pr, dec_br)),
+        values=dict(difference=sum(diffs[j]), term_differences=diffs[j], paper=nums, decentering=(dec_pr, dec_br)),
     )
 
 

@@ -45,6 +45,20 @@ def printed_expression():
     return 2 * L * sp.sin(sp.acos(LH * L / (LH * L)) / 2)
 
 
+def small_angle_demo(offset=1e-7):
+    """Float64 relative errors of the arccos and atan2 forms against 50 digits, for o2 at ``offset`` mm
+    beside the bisector, 1 mm from h1 (theta about ``offset`` rad)."""
+    import mpmath
+    args = (h1x, h1y, o2x, o2y, ux, uy)
+    vals = (0.0, 0.0, offset, 1.0, 0.0, 1.0)
+    f_acos = sp.lambdify(args, derived_distance_arccos(), "math")
+    f_atan = sp.lambdify(args, derived_distance(), "math")
+    ref = sp.lambdify(args, derived_distance(), "mpmath")
+    with mpmath.workdps(50):
+        r = ref(*[mpmath.mpf(v) for v in vals])
+        return float(abs((f_acos(*vals) - r) / r)), float(abs((f_atan(*vals) - r) / r))
+
+
 def equation() -> Equation:
     pr = printed_expression()           # SymPy reduces the ratio to 1 and the whole expression to 0
     assert pr == 0
@@ -63,6 +77,7 @@ def equation() -> Equation:
         f"h1 = (0, 0), o2 = (0.02, 1) mm, bisector direction (0, 1): printed |o1o2| = {pr}; derived "
         f"{fmt(d, 8)} mm (= the distance from o2 to o1 = (0, |h1o2|))",
         "tests/test_symbolic.py::test_eq14_printed_ratio_is_one")]
+    err_acos, err_atan = small_angle_demo()
     Lsym, th = sp.symbols(r"|\vec{h_1o_2}| theta", positive=True)
     return Equation(
         eq=14, name="|o1 o2| from the simplified triangle of Fig. 8",
@@ -77,11 +92,15 @@ def equation() -> Equation:
         derived_summary="|o1o2| = 2 |h1o2| sin(theta/2), cos theta = |u.v|/(|u||v|), v = o2 - h1, u the ideal "
                         "bisector direction in the image (isosceles triangle h1 o1 o2 with |h1o1| = |h1o2|).",
         counterexample=f"h1 = (0,0), o2 = (0.02, 1) mm, u = (0, 1): printed 0, derived {fmt(d, 8)} mm",
-        notes="Assumptions: apex h1, o1 on the ideal bisector through h1, equal legs, angle taken between the "
-              "line and h1 -> o2 (orientation of u irrelevant). atan2 replaces arccos in the code for small "
-              "angles (same value).",
+        notes="Assumptions: (A1) h1 is the apex of the triangle h1 o1 o2; (A2) o1 lies on the ideal bisector "
+              "through h1 (direction u); (A3) equal legs |h1 o1| = |h1 o2|; (A4) theta is the angle between "
+              "the line u and h1 -> o2, in [0, pi/2], so the orientation of u does not matter. The code "
+              "evaluates theta with atan2(|u x v|, |u . v|), equal to the arccos form but accurate for small "
+              "angles: at theta = 1e-7 rad the float64 arccos form is off by "
+              f"{fmt(err_acos, 2)} relative, the atan2 form by {fmt(err_atan, 2)}.",
         garbled=("arccos argument identically 1", "O2 / o2 case"),
-        findings=findings, values=dict(printed=pr, derived=d, derived_arccos=d_acos),
+        findings=findings, values=dict(printed=pr, derived=d, derived_arccos=d_acos, float_rel_error_arccos=err_acos,
+                                        float_rel_error_atan2=err_atan),
         printed_latex=r"|\vec{o_1o_2}| = 2 \cdot |\vec{h_1o_2}| \cdot \sin \left[\frac{1}{2} \cdot \arccos "
                       r"\left(\frac{|\vec{H_1h_1}| \cdot |\vec{h_1O_2}|}{|\vec{H_1h_1}| \cdot |\vec{h_1o_2}|} "
                       r"\right) \right] \equiv 0",

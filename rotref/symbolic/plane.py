@@ -124,13 +124,13 @@ def equation() -> Equation:
                 f"printed matrix differs from minus the derived one only at {diffs_vs_minus_M}; with the inverse "
                 f"restored but the entry left as printed the same points give {fmt_vec(with_inverse)}",
                 "tests/test_symbolic.py::test_eq1_entry_23_misprint"),
-        Finding("eq1_sign", "Section II-B-1, eq. 1", "sign_error", 2,
+        Finding("eq1_sign", "Section II-B-1, eq. 1", "garbled_equation", 2,
                 "Both the matrix and the right-hand vector are printed negated, so even with the inverse restored "
                 "and entry (2,3) corrected the result is minus (A/D, B/D, C/D); exactly one of the two should carry "
                 "the minus sign.",
                 f"inverse restored and entry fixed: {fmt_vec(inv_fixed)} = -{fmt_vec(true)}",
                 "tests/test_symbolic.py::test_eq1_sign_pattern"),
-        Finding("eq1_origin", "Section II-B-1, eq. 1", "method_limitation", 2,
+        Finding("eq1_origin", "Section II-B-1, eq. 1", "missing_information", 2,
                 "Normalising D to 1 cannot represent a plane through the origin: for points on such a plane the "
                 "normal matrix is singular (its null vector is the plane normal), and near the origin it is "
                 "ill-conditioned.",

@@ -22,6 +22,8 @@ U_MEANING = (2 * a, 2 * b, 2 * c, R ** 2 - a ** 2 - b ** 2 - c ** 2)
 SAMPLE_POINTS = tuple(tuple(map(sp.Integer, p)) for p in
                       ((6, 2, 3), (1, 7, 3), (1, 2, 8), (1, 2, -2), (4, 6, 3)))
 SAMPLE_TRUE = (1, 2, 3, 5)
+#: a centre at the coordinate scale of Table 2 (mm)
+TABLE2_SCALE_OFFSET = (-10000.0, -1000.0, 1500.0)
 
 
 def derived_normal_equations():
@@ -73,14 +75,16 @@ def coplanar_determinant():
     return evaluate(N, [tuple(map(sp.Integer, p)) for p in pts]).det()
 
 
-def near_coplanar_condition(z_noise=(0.0, 0.05, -0.05, 0.02), radius=550.0):
+def near_coplanar_condition(z_noise=(0.0, 0.05, -0.05, 0.02), radius=550.0, offset=(0.0, 0.0, 0.0)):
     """2-norm condition number of N for four points at 0, 30, 60, 90 deg on a circle of ``radius`` mm
-    whose heights are perturbed by ``z_noise`` mm (a paper-like case: RD = 1100 mm, four points)."""
+    whose heights are perturbed by ``z_noise`` mm (a paper-like case: RD = 1100 mm, four points),
+    the circle centred at ``offset`` (mm)."""
     with mpmath.workdps(50):
         pts = []
         for ang, dz in zip((0, 30, 60, 90), z_noise):
             t = mpmath.radians(ang)
-            pts.append((radius * mpmath.cos(t), radius * mpmath.sin(t), mpmath.mpf(dz)))
+            pts.append((offset[0] + radius * mpmath.cos(t), offset[1] + radius * mpmath.sin(t),
+                        offset[2] + mpmath.mpf(dz)))
         A = mpmath.matrix([[p[0], p[1], p[2], 1] for p in pts])
         N = A.T * A
         s = mpmath.svd_r(N, compute_uv=False)
@@ -106,12 +110,13 @@ def equation() -> Equation:
     diffs = entry_differences(P, -N)
     det_cop = coplanar_determinant()
     cond = near_coplanar_condition()
+    cond_offset = near_coplanar_condition(offset=TABLE2_SCALE_OFFSET)
     read_inv = centre_radius_from_printed_lhs(with_inverse)
     read_fix23 = centre_radius_from_printed_lhs(inv_fix23)
     read_all = centre_radius_from_printed_lhs(inv_fix_all)
     values = dict(true=true, u_true=tuple(u_true), literal=tuple(literal), with_inverse=tuple(with_inverse),
                   inverse_fix23=tuple(inv_fix23), inverse_fix_all=tuple(inv_fix_all),
-                  entries_differing_from_minus_N=diffs, det_coplanar=det_cop, cond_near_coplanar=cond,
+                  entries_differing_from_minus_N=diffs, det_coplanar=det_cop, cond_near_coplanar=cond, cond_near_coplanar_offset=cond_offset,
                   centre_radius_inverse=read_inv, centre_radius_fix23=read_fix23, centre_radius_fix_all=read_all)
     pts_txt = "; ".join(fmt_vec(p) for p in pts)
     findings = [
@@ -128,7 +133,7 @@ def equation() -> Equation:
                 f"{fmt_vec(read_inv[:3])}, R = {fmt(read_inv[3])}; only (2,3) fixed: centre "
                 f"{fmt_vec(read_fix23[:3])}, R = {fmt(read_fix23[3])}",
                 "tests/test_symbolic.py::test_eq2_entry_misprints"),
-        Finding("eq2_sign", "Section II-B-2, eq. 2 (left-hand side)", "sign_error", 2,
+        Finding("eq2_sign", "Section II-B-2, eq. 2 (left-hand side)", "garbled_equation", 2,
                 "With both entries fixed the printed matrix is -N, which returns -u: the last unknown "
                 "(a^2+b^2+c^2-R^2) then comes out right but 2a, 2b, 2c come out negated, so no single reading "
                 "makes the print consistent.",
@@ -136,12 +141,16 @@ def equation() -> Equation:
                 f"(2, 4, 6, -11); implied centre {fmt_vec(read_all[:3])}",
                 "tests/test_symbolic.py::test_eq2_sign_pattern"),
         Finding("eq2_coplanar", "Section II-B-2, eq. 2 with Section III data (4 points per circle)",
-                "method_limitation", 2,
+                "missing_information", 2,
                 "Points on one circle are coplanar, so the sphere through them is not unique: the 4x4 normal "
                 "matrix is singular for exactly concyclic points and badly conditioned for the paper's few, "
-                "nearly coplanar points; the sphere centre is then fixed by the noise along the circle's axis.",
+                "nearly coplanar points; the sphere centre is then fixed by the noise along the circle's axis. "
+                "At the coordinate scale of Table 2 the unscaled normal equations are beyond float64 (condition "
+                "number above 1/eps = 4.5e15) unless the coordinates are centred first.",
                 f"det N = {fmt(det_cop)} for 4 points on x^2+y^2 = 25, z = 0; condition number "
-                f"{fmt(cond, 3)} for 4 points on a 550 mm circle with heights perturbed by at most 0.05 mm",
+                f"{fmt(cond, 3)} for 4 points on a 550 mm circle with heights perturbed by at most 0.05 mm, "
+                f"{fmt(cond_offset, 3)} for the same circle centred at {fmt_vec(TABLE2_SCALE_OFFSET)} mm "
+                f"(the scale of Table 2)",
                 "tests/test_symbolic.py::test_eq2_coplanar_singular"),
     ]
     u = sp.Matrix(U_MEANING)

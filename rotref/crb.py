@@ -1,0 +1,281 @@
+"""Cramér-Rao lower bound for a circle's centre and radius from n noisy points (Chernov & Lesort 2004).
+
+Functional model
+----------------
+Point ``k`` (k = 1..n) is observed as ``x_k = c + R (cos phi_k e1 + sin phi_k e2) + eps_k`` with
+independent isotropic Gaussian noise ``eps_k ~ N(0, sigma^2 I)`` (mm). The parameters of interest are
+the centre ``c`` and radius ``R``; the angular positions ``phi_k`` are unknown nuisance parameters (the
+"functional" model of Chernov & Lesort 2004, Section 2), as is the orientation of the plane in 3D.
+
+Fisher information
+------------------
+In the plane, the Jacobian of point ``k`` with respect to ``(a, b, R, phi_1..phi_n)`` is
+``[I_2, u_k, R t_k e_k^T]`` with ``u_k = (cos phi_k, sin phi_k)`` and ``t_k = (-sin phi_k, cos phi_k)``,
+so the full information is ``J^T J / sigma^2`` (:func:`full_fisher_information`). Each ``phi_k``
+column is ``R t_k``, orthogonal to ``u_k``; eliminating the nuisance parameters (Schur complement)
+projects every point's rows onto its radial direction and leaves::
+
+    F = (1 / sigma^2) sum_k w_k w_k^T,    w_k = (cos phi_k, sin phi_k, 1)          (reduced, 3x3)
+
+(:func:`fisher_information`); the bound is ``cov(a, b, R) >= F^-1``. The test suite re-derives the
+Schur complement with SymPy; the runtime does not import SymPy.
+
+In 3D the plane adds three parameters: the centre's component along the normal and two tilts. Their
+score directions are along the normal (a tilt about ``e2`` moves point ``k`` by ``-R cos phi_k`` along
+the normal, one about ``e1`` by ``R sin phi_k``), orthogonal to every in-plane direction, so with
+isotropic noise the in-plane and out-of-plane blocks decouple exactly: the bound for ``R`` and the
+in-plane centre is the 2D one, and the out-of-plane centre component has the bound
+``sigma^2 [ (sum_k v_k v_k^T)^-1 ]_00`` with ``v_k = (1, R cos phi_k, R sin phi_k)``.
+
+The bound is attained to first order in ``sigma`` by the geometric (maximum-likelihood) fit and by the
+algebraic fits of :mod:`rotref.estimators` (Chernov & Lesort 2004; Al-Sharadqah & Chernov 2009), so a
+Monte Carlo of those estimators at small noise must give ``RMSE / sqrt(CRB) -> 1``; at larger noise
+and on short arcs second-order bias and heavy tails take over.
+
+This module also holds the small helpers that sample points for such Monte Carlo checks and
+summarise their errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotref._validate import as_finite
+
+__all__ = [
+    "fisher_information", "full_fisher_information", "normal_information", "CircleCRB", "circle_crb",
+    "arc_angles", "chord_angles", "sample_arc_points", "error_summary",
+]
+
+
+def _angles_radius(radius, angles, min_points=3):
+    phi = as_finite(angles, "angles")
+    if phi.ndim < 1 or phi.shape[-1] < min_points:
+        raise ValueError(f"angles must have shape (..., n) with n >= {min_points}, got {phi.shape}")
+    r = as_finite(radius, "radius")
+    if np.any(r <= 0):
+        raise ValueError("radius must be positive")
+    return phi, r
+
+
+def _sigma(sigma):
+    s = as_finite(sigma, "sigma")
+    if np.any(s <= 0):
+        raise ValueError("sigma must be positive")
+    return s
+
+
+def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
+    """Reduced Fisher information of ``(a, b, R)`` with the angles eliminated (units 1/mm^2).
+
+    Parameters
+    ----------
+    radius : float or array_like, shape (...)
+        True radius ``R`` (mm). It does not enter the reduced information (kept for a uniform API).
+    angles : array_like, shape (..., n)
+        True angular positions ``phi_k`` (rad) of the ``n >= 3`` points.
+    sigma : float or array_like, shape (...)
+        Noise standard deviation per coordinate (mm).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3, 3)
+        ``sum_k w_k w_k^T / sigma^2`` with ``w_k = (cos phi_k, sin phi_k, 1)``.
+    """
+    phi, _ = _angles_radius(radius, angles)
+    s = _sigma(sigma)
+    w = np.stack([np.cos(phi), np.sin(phi), np.ones_like(phi)], axis=-1)
+    return np.einsum("...ki,...kj->...ij", w, w) / (np.asarray(s)[..., None, None] ** 2)
+
+
+def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
+    """Fisher information of ``(a, b, R, phi_1, ..., phi_n)`` in the plane, shape (..., 3 + n, 3 + n).
+
+    ``J^T J / sigma^2`` with the ``2n x (3 + n)`` Jacobian of the stacked point coordinates; singular
+    structure free for ``n >= 3`` points on at least three distinct angles. Used to check the Schur
+    complement behind :func:`fisher_information`.
+    """
+    phi, r = _angles_radius(radius, angles)
+    s = _sigma(sigma)
+    n = phi.shape[-1]
+    c, sn = np.cos(phi), np.sin(phi)
+    jac = np.zeros(phi.shape[:-1] + (n, 2, 3 + n))
+    jac[..., :, 0, 0] = 1.0
+    jac[..., :, 1, 1] = 1.0
+    jac[..., :, 0, 2] = c
+    jac[..., :, 1, 2] = sn
+    k = np.arange(n)
+    rr = np.asarray(r)[..., None]
+    jac[..., k, 0, 3 + k] = -rr * sn
+    jac[..., k, 1, 3 + k] = rr * c
+    jac = jac.reshape(phi.shape[:-1] + (2 * n, 3 + n))
+    return np.einsum("...ki,...kj->...ij", jac, jac) / (np.asarray(s)[..., None, None] ** 2)
+
+
+def normal_information(radius, angles, sigma=1.0) -> np.ndarray:
+    """Fisher information of (out-of-plane centre component, tilt about e2, tilt about e1), (..., 3, 3).
+
+    ``sum_k v_k v_k^T / sigma^2`` with ``v_k = (1, R cos phi_k, R sin phi_k)`` (signs of the tilts do
+    not matter for the bound).
+    """
+    phi, r = _angles_radius(radius, angles)
+    s = _sigma(sigma)
+    rr = np.asarray(r)[..., None]
+    v = np.stack([np.ones_like(phi), rr * np.cos(phi), rr * np.sin(phi)], axis=-1)
+    return np.einsum("...ki,...kj->...ij", v, v) / (np.asarray(s)[..., None, None] ** 2)
+
+
+@dataclass(frozen=True)
+class CircleCRB:
+    """Cramér-Rao bounds (mm^2) for one geometry or a batch of them.
+
+    Attributes
+    ----------
+    covariance : numpy.ndarray, shape (..., 3, 3)
+        Lower bound of the covariance of the in-plane centre ``(a, b)`` and ``R``.
+    radius_var : numpy.ndarray, shape (...)
+    center_var : numpy.ndarray, shape (...)
+        In-plane centre, ``var(a) + var(b)``.
+    normal_var : numpy.ndarray, shape (...)
+        Out-of-plane centre component (3D only; NaN for ``dim=2``).
+    """
+
+    covariance: np.ndarray
+    radius_var: np.ndarray
+    center_var: np.ndarray
+    normal_var: np.ndarray
+
+    @property
+    def radius_std(self) -> np.ndarray:
+        """Square root of :attr:`radius_var` (mm)."""
+        return np.sqrt(self.radius_var)
+
+    @property
+    def center_var_3d(self) -> np.ndarray:
+        """Bound on the expected squared 3D distance of the centre estimate from the truth (mm^2)."""
+        return self.center_var + self.normal_var
+
+
+def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
+    """Cramér-Rao lower bound for the centre and radius (Chernov & Lesort 2004), see module docstring.
+
+    Parameters
+    ----------
+    radius : float or array_like
+        True radius (mm).
+    angles : array_like, shape (..., n)
+        True angular positions of the points (rad), ``n >= 3``, not all equal.
+    sigma : float or array_like
+        Noise standard deviation per coordinate (mm).
+    dim : {2, 3}
+        3 adds the out-of-plane centre bound (the in-plane bounds are the same in 2D and 3D).
+
+    Returns
+    -------
+    CircleCRB
+    """
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+    info = fisher_information(radius, angles, sigma)
+    if np.any(np.linalg.cond(info) > 1e14):
+        raise ValueError("angles: the Fisher information is singular (fewer than 3 distinct angles)")
+    cov = np.linalg.inv(info)
+    if dim == 3:
+        ninfo = normal_information(radius, angles, sigma)
+        normal_var = np.linalg.inv(ninfo)[..., 0, 0]
+    else:
+        normal_var = np.full(cov.shape[:-2], np.nan)
+    return CircleCRB(cov, cov[..., 2, 2], cov[..., 0, 0] + cov[..., 1, 1], normal_var)
+
+
+def arc_angles(span, n: int) -> np.ndarray:
+    """``n`` equally spaced angles (rad) covering ``span`` (rad), centred on 0: shape (n,)."""
+    span = float(as_finite(span, "span"))
+    if not (0 < span <= 2 * np.pi) or int(n) != n or n < 3:
+        raise ValueError(f"need 0 < span <= 2 pi and integer n >= 3, got span={span}, n={n}")
+    if np.isclose(span, 2 * np.pi):
+        return np.linspace(-np.pi, np.pi, int(n), endpoint=False)
+    return np.linspace(-span / 2, span / 2, int(n))
+
+
+def chord_angles(points, radius) -> np.ndarray:
+    """Angular positions (rad, first at 0) of ordered points with the given radius, from chord lengths.
+
+    Adjacent points ``k, k+1`` at distance ``c_k`` subtend ``2 arcsin(c_k / (2 R))``; returns the
+    cumulative sum, shape (..., n). Used to take a geometry's spacing from a table of points.
+    """
+    pts = as_finite(points, "points")
+    r = float(as_finite(radius, "radius"))
+    chords = np.linalg.norm(np.diff(pts, axis=-2), axis=-1)
+    if np.any(chords > 2 * r):
+        raise ValueError("points: a chord is longer than the diameter 2R")
+    steps = 2.0 * np.arcsin(chords / (2.0 * r))
+    return np.concatenate([np.zeros(steps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)], axis=-1)
+
+
+def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 0.0),
+                      normal=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Noisy 3D points on a circle: ``c + R (cos phi e1 + sin phi e2) + N(0, sigma^2 I_3)``.
+
+    Parameters
+    ----------
+    radius : float
+    angles : array_like, shape (n,)
+    sigma : float
+        Per-coordinate noise (mm), isotropic in 3D.
+    batch : int
+    rng : numpy.random.Generator
+    center, normal : array_like, shape (3,)
+        Position and orientation of the circle (any non-zero normal).
+
+    Returns
+    -------
+    numpy.ndarray, shape (batch, n, 3)
+    """
+    phi, r = _angles_radius(radius, angles)
+    nrm = as_finite(normal, "normal")
+    nrm = nrm / np.linalg.norm(nrm)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(nrm, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(nrm, e1)
+    clean = as_finite(center, "center") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    return clean + float(sigma) * rng.standard_normal((int(batch),) + clean.shape)
+
+
+def error_summary(estimates, truth: float, crb_std: float | None = None, trim: float = 0.05) -> dict:
+    """Bias, RMSE, median absolute error and trimmed RMSE of scalar estimates (NaN = failed fit).
+
+    Parameters
+    ----------
+    estimates : array_like, shape (m,)
+    truth : float
+    crb_std : float, optional
+        Square root of the Cramér-Rao bound; adds ``efficiency = rmse / crb_std`` and
+        ``trimmed_efficiency``.
+    trim : float
+        Fraction of the largest absolute errors left out of ``trimmed_rmse``.
+
+    Returns
+    -------
+    dict
+        ``bias, rmse, median_abs, trimmed_rmse, failures`` (fraction of NaN) and, with ``crb_std``,
+        ``efficiency, trimmed_efficiency``. All Python floats.
+    """
+    est = np.asarray(estimates, dtype=float).ravel()
+    ok = np.isfinite(est)
+    err = est[ok] - float(truth)
+    out = {"failures": float(1.0 - ok.mean()) if est.size else float("nan")}
+    if err.size == 0:
+        out.update(bias=float("nan"), rmse=float("nan"), median_abs=float("nan"), trimmed_rmse=float("nan"))
+    else:
+        a = np.abs(err)
+        keep = np.sort(a)[: max(1, int(np.floor((1.0 - trim) * a.size)))]
+        out.update(bias=float(err.mean()), rmse=float(np.sqrt(np.mean(err**2))),
+                   median_abs=float(np.median(a)), trimmed_rmse=float(np.sqrt(np.mean(keep**2))))
+    if crb_std is not None:
+        out["efficiency"] = out["rmse"] / float(crb_std)
+        out["trimmed_efficiency"] = out["trimmed_rmse"] / float(crb_std)
+    return out

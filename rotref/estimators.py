@@ -1,0 +1,823 @@
+"""Batch circle estimators for 3D points: the paper's methods and the field's standard fits.
+
+Every estimator takes ``points`` of shape ``(batch, n, 3)`` (object-space mm; any number of leading
+batch axes is accepted and flattened) and returns ``(centers, radii, reasons)``:
+
+* ``centers`` ``(batch, 3)`` mm, ``radii`` ``(batch,)`` mm;
+* ``reasons`` ``(batch,)`` object array of strings, ``''`` for a good fit, otherwise why the member
+  has no fit (its centre and radius are then NaN). A degenerate member never fails the batch.
+
+No estimator loops over the batch in Python; the iterative ones (geometric least squares) loop over
+iterations on the still-active members only.
+
+Functional model
+----------------
+The ``n`` points lie near a circle in 3D. All estimators except the paper's two 3D constructions first
+fit the orthogonal (total least squares) plane through the points, express them in 2D coordinates of
+an orthonormal basis of that plane, fit a circle there and map the centre back (:func:`fit_plane`,
+:func:`to_plane`). With isotropic Gaussian noise the out-of-plane and in-plane parameters are
+decoupled to first order (see :mod:`rotref.crb`), so fitting the plane first loses nothing.
+
+Estimators (keys of :data:`ESTIMATORS`)
+---------------------------------------
+``paper_classical``
+    The circle through the first three points (the reading that explains Tables 10 and 13; see
+    :mod:`rotref.circle`, variant ``circumcircle_first3``).
+``paper_sphere_plane``
+    Eqs. 1-2 as described in Section II-B-2: the algebraic least-squares sphere through the points
+    cut by the fitted plane (needs ``n >= 4`` points not all coplanar).
+``paper_equal_weight``
+    Section II-B, eqs. 3-7 with equal weights: the point minimising the sum of squared distances to
+    the perpendicular bisectors of adjacent chords (lines in the fitted plane through the chord
+    midpoints), and the radius of eq. 7 with equal weights (``rotref.circle`` variant ``geometric``).
+``paper_equal_weight_eq6``
+    As ``paper_equal_weight`` but with the radius weights of eq. 6 as printed (``dd_g / sum dd``),
+    the reading that explains Table 14 (``rotref.circle`` variant ``midpoint_squared_eq6``).
+``kasa``
+    Kasa (1976): minimises ``sum (|x_k - c|^2 - R^2)^2`` (linear least squares).
+``pratt``
+    Pratt (1987): the algebraic circle ``A z + B x + C y + D = 0`` (``z = x^2 + y^2``) minimising
+    ``sum (A z_k + B x_k + C y_k + D)^2`` subject to ``B^2 + C^2 - 4 A D = 1``.
+``taubin``
+    Taubin (1991): the same algebraic distance subject to the mean squared gradient being 1,
+    ``4 A^2 mean(z) + 4 A B mean(x) + 4 A C mean(y) + B^2 + C^2 = 1``.
+``hyper``
+    Al-Sharadqah and Chernov (2009), "Hyper": constraint matrix ``2 N_Taubin - N_Pratt``, which
+    removes the second-order essential bias of the algebraic fits.
+``geometric``
+    Orthogonal (geometric) least squares, ``sum (|x_k - c| - R)^2``, by a vectorised
+    Levenberg-Marquardt from the Hyper fit; the maximum-likelihood estimate in the plane for
+    isotropic Gaussian noise.
+
+Algebraic fits are computed in coordinates centred on the centroid and scaled to unit root-mean-square
+distance, which keeps the moment matrices well conditioned.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rotref._validate import as_points, degeneracy
+
+__all__ = [
+    "ESTIMATORS", "PAPER_ESTIMATORS", "fit_plane", "to_plane", "from_plane", "kasa", "pratt", "taubin",
+    "hyper", "geometric", "paper_classical", "paper_sphere_plane", "paper_equal_weight",
+    "paper_equal_weight_eq6", "bisector_meeting_point", "circle_2d", "REASONS", "measured_images",
+    "paper_weighted",
+]
+
+REASONS = {
+    "": "good fit",
+    "repeated points": "two points coincide",
+    "collinear points": "all points on one line; no circle",
+    "fit is a line": "the algebraic fit degenerated to a straight line (infinite radius)",
+    "no real circle": "the fitted conic has a negative squared radius",
+    "did not converge": "geometric least squares did not converge within the iteration limit",
+    "radius diverged": "geometric least squares ran off to an (almost) straight line",
+    "sphere undetermined": "points coplanar (or fewer than 4): the sphere of eq. 2 is not defined",
+    "sphere misses plane": "the fitted sphere does not reach the fitted plane",
+}
+"""Every reason string an estimator may report, with its meaning."""
+
+_RTOL = 1e-9          # relative tolerance of rotref._validate.degeneracy
+_SCREEN = 1e3         # pre-screen margin: members within this factor of the tolerance are checked exactly
+
+
+# ----------------------------------------------------------------------------------------------
+# input handling and degeneracy
+
+
+def _flatten(points, min_points: int = 3):
+    pts = as_points(points, min_points=min_points)
+    lead = pts.shape[:-2]
+    return np.ascontiguousarray(pts.reshape((-1,) + pts.shape[-2:])), lead
+
+
+def _unflatten(lead, centers, radii, reasons):
+    return centers.reshape(lead + (3,)), radii.reshape(lead), reasons.reshape(lead)
+
+
+def _sym3_eigen(sxx, syy, szz, sxy, sxz, syz):
+    """Smallest and largest eigenvalue of batched symmetric 3x3 matrices (closed form, Smith 1961)."""
+    q = (sxx + syy + szz) / 3.0
+    axx, ayy, azz = sxx - q, syy - q, szz - q
+    p = np.sqrt((axx * axx + ayy * ayy + azz * azz + 2.0 * (sxy * sxy + sxz * sxz + syz * syz)) / 6.0)
+    p_safe = np.where(p > 0, p, 1.0)
+    det = (axx * (ayy * azz - syz * syz) - sxy * (sxy * azz - syz * sxz) + sxz * (sxy * syz - ayy * sxz))
+    phi = np.arccos(np.clip(det / (2.0 * p_safe**3), -1.0, 1.0)) / 3.0
+    lam_max = q + 2.0 * p * np.cos(phi)
+    lam_min = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return lam_min, lam_max
+
+
+def _cross(a, b):
+    """Cross product of vectors given as component tuples ``(x, y, z)`` of equal-shape arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _eigenvector(s, lam):
+    """Unit eigenvector (component tuple) of batched symmetric 3x3 matrices ``s = (sxx, syy, szz, sxy,
+    sxz, syz)`` for eigenvalue ``lam``: the largest cross product of two rows of ``S - lam I``."""
+    sxx, syy, szz, sxy, sxz, syz = s
+    r0, r1, r2 = (sxx - lam, sxy, sxz), (sxy, syy - lam, syz), (sxz, syz, szz - lam)
+    best = _cross(r0, r1)
+    nb = best[0] ** 2 + best[1] ** 2 + best[2] ** 2
+    for cand in (_cross(r0, r2), _cross(r1, r2)):
+        nc = cand[0] ** 2 + cand[1] ** 2 + cand[2] ** 2
+        take = nc > nb
+        best = tuple(np.where(take, c, b) for c, b in zip(cand, best))
+        nb = np.where(take, nc, nb)
+    norm = np.sqrt(nb)
+    norm = np.where(norm > 0, norm, 1.0)
+    return tuple(c / norm for c in best), nb
+
+
+def _components(pts: np.ndarray) -> np.ndarray:
+    """(batch, n, 3) -> contiguous (3, n, batch): sums over the points become fast row additions."""
+    return np.ascontiguousarray(np.transpose(pts, (2, 1, 0)))
+
+
+def _scatter(d):
+    """Unique entries of the scatter matrix of centred components ``d`` (3, n, batch)."""
+    dx, dy, dz = d
+    return ((dx * dx).sum(0), (dy * dy).sum(0), (dz * dz).sum(0),
+            (dx * dy).sum(0), (dx * dz).sum(0), (dy * dz).sum(0))
+
+
+def _plane_components(comp):
+    """Plane fit on components (3, n, b): centroid (3, b), centred (3, n, b), normal, e1, e2 (tuples)."""
+    centroid = comp.mean(axis=1)
+    d = comp - centroid[:, None, :]
+    s = _scatter(d)
+    lam_min, lam_max = _sym3_eigen(*s)
+    normal, _ = _eigenvector(s, lam_min)
+    e1, ne1 = _eigenvector(s, lam_max)
+    dot = e1[0] * normal[0] + e1[1] * normal[1] + e1[2] * normal[2]
+    e1 = tuple(a - dot * nn for a, nn in zip(e1, normal))
+    ne1 = np.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    bad = ne1 < 0.5
+    if np.any(bad):  # isotropic spread within the plane: any in-plane direction will do
+        use_x = np.abs(normal[0]) < 0.9
+        helper = (np.where(use_x, 1.0, 0.0), np.where(use_x, 0.0, 1.0), np.zeros_like(normal[0]))
+        alt = _cross(normal, helper)
+        na = np.sqrt(alt[0] ** 2 + alt[1] ** 2 + alt[2] ** 2)
+        e1 = tuple(np.where(bad, a / na, b / np.where(ne1 > 0, ne1, 1.0)) for a, b in zip(alt, e1))
+    else:
+        e1 = tuple(a / ne1 for a in e1)
+    e2 = _cross(normal, e1)
+    return centroid, d, normal, e1, e2
+
+
+def fit_plane(points):
+    """Orthogonal least-squares plane of each batch member (Section II-B-1, eq. 1 in TLS form).
+
+    Minimises the sum of squared distances of the points to the plane; the plane passes through the
+    centroid and its normal is the eigenvector of the smallest eigenvalue of the scatter matrix
+    (computed in closed form, no LAPACK call per member).
+
+    Parameters
+    ----------
+    points : array_like, shape (batch, n, 3)
+
+    Returns
+    -------
+    centroid : numpy.ndarray, shape (batch, 3)
+    normal : numpy.ndarray, shape (batch, 3)
+        Unit normal (sign arbitrary).
+    basis : numpy.ndarray, shape (batch, 2, 3)
+        Orthonormal in-plane vectors ``e1`` (direction of largest spread) and ``e2 = normal x e1``.
+    """
+    pts, lead = _flatten(points)
+    centroid, _, normal, e1, e2 = _plane_components(_components(pts))
+    basis = np.stack([np.stack(e1, axis=-1), np.stack(e2, axis=-1)], axis=-2)
+    return (centroid.T.reshape(lead + (3,)), np.stack(normal, axis=-1).reshape(lead + (3,)),
+            basis.reshape(lead + (2, 3)))
+
+
+def to_plane(points, centroid, basis) -> np.ndarray:
+    """2D plane coordinates (mm) ``((X - centroid) . e1, (X - centroid) . e2)``, shape (batch, n, 2)."""
+    return np.einsum("...ni,...ki->...nk", np.asarray(points) - centroid[..., None, :], basis)
+
+
+def from_plane(uv, centroid, basis) -> np.ndarray:
+    """3D points (mm) from plane coordinates: ``centroid + u e1 + v e2``; ``uv`` (batch, 2) -> (batch, 3)."""
+    return centroid + np.einsum("...k,...ki->...i", uv, basis)
+
+
+def _reasons(pts: np.ndarray, comp: np.ndarray | None = None) -> np.ndarray:
+    """Per-member degeneracy reasons by :func:`rotref._validate.degeneracy`, run only on the members a
+    cheap pre-screen (smallest pairwise distance, planar spread) puts within 1000 times its tolerance."""
+    comp = _components(pts) if comp is None else comp
+    n = comp.shape[1]
+    d = comp - comp.mean(axis=1)[:, None, :]
+    scale2 = (d * d).sum(0).max(0)
+    min_d2 = None
+    for i in range(n - 1):
+        diff = comp[:, i + 1:, :] - comp[:, i:i + 1, :]
+        m = (diff * diff).sum(0).min(0)
+        min_d2 = m if min_d2 is None else np.minimum(min_d2, m)
+    s = _scatter(d)
+    lam_min, lam_max = _sym3_eigen(*s)
+    lam_mid = s[0] + s[1] + s[2] - lam_min - lam_max
+    tol2 = (_SCREEN * _RTOL) ** 2
+    suspect = (min_d2 <= tol2 * scale2) | (lam_mid <= tol2 * np.maximum(lam_max, 0.0)) | (scale2 == 0)
+    out = np.full(pts.shape[0], "", dtype=object)
+    if np.any(suspect):
+        out[suspect] = degeneracy(pts[suspect], _RTOL)
+    return out
+
+
+def _finish(centers, radii, reasons, extra_bad=None, extra_reason=""):
+    """Apply reasons: NaN where a reason is set; ``extra_bad`` adds ``extra_reason`` to good members."""
+    reasons = reasons.copy()
+    if extra_bad is not None:
+        add = extra_bad & (reasons == "")
+        reasons[add] = extra_reason
+    bad = reasons != ""
+    bad |= ~np.isfinite(radii) | ~np.all(np.isfinite(centers), axis=-1)
+    reasons[bad & (reasons == "")] = "no real circle"
+    centers = np.where(bad[:, None], np.nan, centers)
+    radii = np.where(bad, np.nan, radii)
+    return centers, radii, reasons
+
+
+def _safe(pts: np.ndarray, reasons: np.ndarray) -> np.ndarray:
+    """Replace degenerate members by a harmless triangle so the vectorised algebra cannot fail on them."""
+    bad = reasons != ""
+    if not np.any(bad):
+        return pts
+    n = pts.shape[-2]
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    dummy = np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
+    return np.where(bad[:, None, None], dummy, pts)
+
+
+# ----------------------------------------------------------------------------------------------
+# 2D fits on components qx, qy of shape (n, batch), centred on the centroid and scaled to unit RMS
+
+
+def _normalise_2d(qx, qy):
+    rx, ry = qx.mean(0), qy.mean(0)
+    qx, qy = qx - rx, qy - ry
+    scale = np.sqrt((qx * qx + qy * qy).mean(0))
+    scale = np.where(scale > 0, scale, 1.0)
+    return qx / scale, qy / scale, (rx, ry), scale
+
+
+def _moments(qx, qy):
+    z = qx * qx + qy * qy
+    return ((qx * qx).mean(0), (qy * qy).mean(0), (qx * qy).mean(0), (qx * z).mean(0), (qy * z).mean(0),
+            (z * z).mean(0))
+
+
+def _kasa_2d(qx, qy):
+    """Kasa on centred data: ``min sum (z + D x + E y + F)^2`` gives ``F = -mean z`` and
+    ``[Mxx Mxy; Mxy Myy] [D E]^T = -[Mxz Myz]^T``; centre ``-(D, E) / 2``, ``R^2 = (D^2 + E^2) / 4 - F``."""
+    mxx, myy, mxy, mxz, myz, _ = _moments(qx, qy)
+    det = mxx * myy - mxy * mxy
+    ok = det > 1e-14 * (mxx + myy) ** 2
+    det = np.where(ok, det, 1.0)
+    dd = -(myy * mxz - mxy * myz) / det
+    ee = -(mxx * myz - mxy * mxz) / det
+    r2 = (dd * dd + ee * ee) / 4.0 + (mxx + myy)
+    r = np.sqrt(np.where(ok & (r2 >= 0), r2, np.nan))
+    return np.where(ok, -dd / 2.0, np.nan), np.where(ok, -ee / 2.0, np.nan), r
+
+
+def _taubin_newton(qx, qy, iterations: int = 20):
+    """Taubin fit by Newton's method on its characteristic polynomial from 0 (Chernov's
+    ``TaubinNewton``), vectorised with a fixed number of steps; a cheap start for geometric LS."""
+    mxx, myy, mxy, mxz, myz, mzz = _moments(qx, qy)
+    mz = mxx + myy
+    cov = mxx * myy - mxy * mxy
+    var_z = mzz - mz * mz
+    a3 = 4.0 * mz
+    a2 = -3.0 * mz * mz - mzz
+    a1 = var_z * mz + 4.0 * cov * mz - mxz * mxz - myz * myz
+    a0 = mxz * (mxz * myy - myz * mxy) + myz * (myz * mxx - mxz * mxy) - var_z * cov
+    x = np.zeros_like(mz)
+    y = a0.copy()
+    for _ in range(iterations):
+        dy = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
+        xn = x - y / np.where(dy != 0, dy, 1.0)
+        yn = a0 + xn * (a1 + xn * (a2 + xn * a3))
+        keep = (np.abs(yn) <= np.abs(y)) & np.isfinite(xn) & (xn >= 0)
+        x = np.where(keep, xn, x)
+        y = np.where(keep, yn, y)
+    det = x * x - x * mz + cov
+    det = np.where(det != 0, det, np.nan)
+    cx = (mxz * (myy - x) - myz * mxy) / det / 2.0
+    cy = (myz * (mxx - x) - mxz * mxy) / det / 2.0
+    return cx, cy, np.sqrt(cx * cx + cy * cy + mz)
+
+
+def _conic_to_circle(a):
+    """Circle of the algebraic parameters ``a = (A, B, C, D)`` (batch, 4) of ``A z + B x + C y + D = 0``."""
+    big = np.max(np.abs(a), axis=-1)
+    line = np.abs(a[..., 0]) <= 1e-12 * big
+    a0 = np.where(line, 1.0, a[..., 0])
+    cx, cy = -a[..., 1] / (2.0 * a0), -a[..., 2] / (2.0 * a0)
+    disc = a[..., 1] ** 2 + a[..., 2] ** 2 - 4.0 * a[..., 0] * a[..., 3]
+    r = np.sqrt(np.where(disc >= 0, disc, np.nan)) / (2.0 * np.abs(a0))
+    return np.where(line, np.nan, cx), np.where(line, np.nan, cy), np.where(line, np.nan, r), line
+
+
+def _constrained_algebraic(qx, qy, kind: str):
+    """Pratt or Hyper: ``min a^T M a`` subject to ``a^T N a = 1``, by the batched SVD method of Chernov's
+    ``HyperSVD``: with ``Z = U S V^T`` the design matrix ``[z x y 1]`` and ``W = V S V^T``, the wanted
+    eigenvector of ``W N^-1 W`` is the one of the second-smallest eigenvalue (``N`` has exactly one
+    negative eigenvalue), and ``a = W^-1 a*``. Exact data (``S_4 = 0``) gives ``a = V_4``."""
+    x, y = qx.T, qy.T
+    zmat = np.stack([x * x + y * y, x, y, np.ones_like(x)], axis=-1)
+    b, n, _ = zmat.shape
+    if n < 4:  # pad with zero rows so that V is 4x4; zero rows do not change Z^T Z
+        zmat = np.concatenate([zmat, np.zeros((b, 4 - n, 4))], axis=1)
+    _, s, vt = np.linalg.svd(zmat, full_matrices=False)
+    v = np.swapaxes(vt, -1, -2)
+    exact = s[:, 3] <= 1e-12 * s[:, 0]
+    ninv = np.zeros((b, 4, 4))
+    ninv[:, 1, 1] = ninv[:, 2, 2] = 1.0
+    if kind == "hyper":  # inverse of [[8 zbar, 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [2, 0, 0, 0]]
+        ninv[:, 0, 3] = ninv[:, 3, 0] = 0.5
+        ninv[:, 3, 3] = -2.0 * zmat[:, :n, 0].mean(-1)
+    elif kind == "pratt":  # inverse of [[0, 0, 0, -2], [0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]]
+        ninv[:, 0, 3] = ninv[:, 3, 0] = -0.5
+    else:
+        raise ValueError(f"unknown constrained algebraic fit {kind!r}")
+    a = v[:, :, 3].copy()
+    reg = ~exact
+    if np.any(reg):
+        vr, sr = v[reg], s[reg]
+        w = np.einsum("bij,bj,bkj->bik", vr, sr, vr)
+        mat = w @ ninv[reg] @ w
+        _, evec = np.linalg.eigh(0.5 * (mat + np.swapaxes(mat, -1, -2)))
+        a[reg] = np.einsum("bij,bj,bkj,bk->bi", vr, 1.0 / sr, vr, evec[:, :, 1])
+    return _conic_to_circle(a)
+
+
+def _taubin_2d(qx, qy):
+    """Taubin's fit by Chernov's ``TaubinSVD``: smallest right singular vector of ``[z0 x y]`` with
+    ``z0 = (z - mean z) / (2 sqrt(mean z))`` (centred data), then ``A = a_1 / (2 sqrt(mean z))``,
+    ``D = -mean(z) A``."""
+    x, y = qx.T, qy.T
+    z = x * x + y * y
+    zbar = z.mean(-1)
+    root = 2.0 * np.sqrt(zbar)
+    z0 = (z - zbar[:, None]) / root[:, None]
+    _, _, vt = np.linalg.svd(np.stack([z0, x, y], axis=-1), full_matrices=False)
+    a = vt[:, 2, :]
+    a0 = a[:, 0] / root
+    return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
+
+
+def _geometric_2d(qx, qy, max_iter: int = 100, tol: float = 1e-10):
+    """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
+
+    Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
+    solution, so the first steps are plain Gauss-Newton (``lam = 0``). Each step solves
+    ``(J^T J + lam diag(J^T J)) delta = -J^T r`` in closed form; a step is kept only if it lowers the
+    cost (then ``lam`` is divided by 10), otherwise ``lam`` becomes ``max(10 lam, 1e-3)``. A member
+    stops when a kept step is below ``tol (1 + R)``, the cost is zero to rounding, or a rejected step
+    changes the cost by less than 1e-12 of it. Finished members are dropped from the arrays once they
+    are half of them.
+
+    Returns ``cx, cy, r`` (batch,) and reasons (batch,) ('' or 'did not converge' / 'radius diverged').
+    """
+    n, b = qx.shape
+    cx, cy, r = _taubin_newton(qx, qy)
+    kx, ky, kr = _kasa_2d(qx, qy)
+    fallback = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
+    cx, cy, r = np.where(fallback, kx, cx), np.where(fallback, ky, cy), np.where(fallback, kr, r)
+    no_start = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
+    cx, cy, r = np.where(no_start, 0.0, cx), np.where(no_start, 0.0, cy), np.where(no_start, 1.0, r)
+    converged = np.zeros(b, dtype=bool)
+    diverged = np.zeros(b, dtype=bool)
+    idx = np.flatnonzero(~no_start)
+    ax, ay = qx[:, idx], qy[:, idx]
+    acx, acy, ar = cx[idx], cy[idx], r[idx]
+    alam = np.zeros(idx.size)
+    live = np.ones(idx.size, dtype=bool)
+    dx, dy = ax - acx, ay - acy
+    d = np.sqrt(dx * dx + dy * dy)
+    res = d - ar
+    cost = (res * res).sum(0)
+    nf = float(n)
+    for _ in range(max_iter):
+        if idx.size == 0:
+            break
+        d_safe = np.where(d > 0, d, 1e-300)
+        jx, jy = -dx / d_safe, -dy / d_safe
+        a11, a22, a12 = (jx * jx).sum(0), (jy * jy).sum(0), (jx * jy).sum(0)
+        a13, a23 = -jx.sum(0), -jy.sum(0)
+        g1, g2, g3 = (jx * res).sum(0), (jy * res).sum(0), -res.sum(0)
+        damp = 1.0 + alam
+        m11, m22, m33 = a11 * damp, a22 * damp, nf * damp
+        c11 = m22 * m33 - a23 * a23
+        c12 = a13 * a23 - a12 * m33
+        c13 = a12 * a23 - m22 * a13
+        c22 = m11 * m33 - a13 * a13
+        c23 = a12 * a13 - m11 * a23
+        c33 = m11 * m22 - a12 * a12
+        det = m11 * c11 + a12 * c12 + a13 * c13
+        det = np.where(det != 0, det, 1e-300)
+        s1 = -(c11 * g1 + c12 * g2 + c13 * g3) / det
+        s2 = -(c12 * g1 + c22 * g2 + c23 * g3) / det
+        s3 = -(c13 * g1 + c23 * g2 + c33 * g3) / det
+        ncx, ncy, nr = acx + s1, acy + s2, ar + s3
+        ndx, ndy = ax - ncx, ay - ncy
+        nd = np.sqrt(ndx * ndx + ndy * ndy)
+        nres = nd - nr
+        ncost = (nres * nres).sum(0)
+        better = ncost < cost
+        step = np.sqrt(s1 * s1 + s2 * s2 + s3 * s3)
+        done = (better & (step <= tol * (1.0 + np.abs(nr)))) | (cost <= 1e-28 * nf) \
+            | (~better & (np.abs(cost - ncost) <= 1e-12 * cost))
+        acx, acy, ar = np.where(better, ncx, acx), np.where(better, ncy, acy), np.where(better, nr, ar)
+        dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
+        d, res = np.where(better, nd, d), np.where(better, nres, res)
+        cost = np.where(better, ncost, cost)
+        alam = np.where(better, alam * 0.1, np.maximum(alam * 10.0, 1e-3))
+        runaway = (np.abs(ar) > 1e7) | (alam > 1e16)
+        finished = live & (done | runaway)
+        if np.any(finished):
+            fi = idx[finished]
+            cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
+            converged[fi] = done[finished] & ~runaway[finished]
+            diverged[fi] = runaway[finished] & (np.abs(ar[finished]) > 1e7)
+            live &= ~finished
+            if not np.any(live):
+                idx = idx[:0]
+                break
+            if live.sum() < 0.5 * live.size:
+                keep = live
+                idx = idx[keep]
+                ax, ay, dx, dy, d, res = (arr[:, keep] for arr in (ax, ay, dx, dy, d, res))
+                acx, acy, ar, alam, cost = (arr[keep] for arr in (acx, acy, ar, alam, cost))
+                live = np.ones(idx.size, dtype=bool)
+    if idx.size:
+        li = idx[live]
+        cx[li], cy[li], r[li] = acx[live], acy[live], ar[live]
+    reasons = np.full(b, "", dtype=object)
+    reasons[~converged] = "did not converge"
+    reasons[diverged] = "radius diverged"
+    reasons[no_start] = "no real circle"
+    bad = reasons != ""
+    return np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons
+
+
+def _fit_2d(qx, qy, method: str):
+    """Dispatch a 2D fit on normalised components; returns cx, cy, r and reasons ('' where fine)."""
+    b = qx.shape[1]
+    reasons = np.full(b, "", dtype=object)
+    if method == "kasa":
+        cx, cy, r = _kasa_2d(qx, qy)
+    elif method in ("pratt", "hyper"):
+        cx, cy, r, line = _constrained_algebraic(qx, qy, method)
+        reasons[line] = "fit is a line"
+    elif method == "taubin":
+        cx, cy, r, line = _taubin_2d(qx, qy)
+        reasons[line] = "fit is a line"
+    elif method == "geometric":
+        cx, cy, r, reasons = _geometric_2d(qx, qy)
+    else:
+        raise ValueError(f"unknown 2D circle method {method!r}; choose kasa, pratt, taubin, hyper, geometric")
+    return cx, cy, r, reasons
+
+
+def circle_2d(q, method: str):
+    """Circle fit to 2D points: centre (batch, 2) and radius (batch,) in the units of ``q``.
+
+    Parameters
+    ----------
+    q : array_like, shape (batch, n, 2)
+    method : {'kasa', 'pratt', 'taubin', 'hyper', 'geometric'}
+
+    Returns
+    -------
+    center, radius, reasons
+        NaN and a reason (see :data:`REASONS`) for members without a fit.
+    """
+    pts = as_points(q, min_points=3, name="q", dim=2)
+    lead = pts.shape[:-2]
+    pts = pts.reshape((-1,) + pts.shape[-2:])
+    qx, qy, (rx, ry), scale = _normalise_2d(np.ascontiguousarray(pts[..., 0].T),
+                                            np.ascontiguousarray(pts[..., 1].T))
+    cx, cy, r, reasons = _fit_2d(qx, qy, method)
+    center = np.stack([rx + cx * scale, ry + cy * scale], axis=-1)
+    return center.reshape(lead + (2,)), (r * scale).reshape(lead), reasons.reshape(lead)
+
+
+# ----------------------------------------------------------------------------------------------
+# public estimators
+
+
+def _prepare(points):
+    """Validated (batch, n, 3) points, their components, reasons, and degenerate members replaced."""
+    pts, lead = _flatten(points)
+    comp = _components(pts)
+    reasons = _reasons(pts, comp)
+    if np.any(reasons != ""):
+        pts = _safe(pts, reasons)
+        comp = _components(pts)
+    return pts, comp, reasons, lead
+
+
+def _in_plane(points, method: str):
+    pts, comp, reasons, lead = _prepare(points)
+    centroid, d, normal, e1, e2 = _plane_components(comp)
+    u = d[0] * e1[0] + d[1] * e1[1] + d[2] * e1[2]
+    v = d[0] * e2[0] + d[1] * e2[1] + d[2] * e2[2]
+    qx, qy, (rx, ry), scale = _normalise_2d(u, v)
+    cx, cy, r, fit_reasons = _fit_2d(qx, qy, method)
+    cu, cv = rx + cx * scale, ry + cy * scale
+    center = np.stack([centroid[k] + cu * e1[k] + cv * e2[k] for k in range(3)], axis=-1)
+    reasons = np.where(reasons == "", fit_reasons, reasons).astype(object)
+    return _unflatten(lead, *_finish(center, r * scale, reasons))
+
+
+def kasa(points):
+    """Kasa fit in the fitted plane: minimises ``sum (|x_k - c|^2 - R^2)^2``. See module docstring."""
+    return _in_plane(points, "kasa")
+
+
+def pratt(points):
+    """Pratt fit in the fitted plane (algebraic distance, constraint ``B^2 + C^2 - 4AD = 1``)."""
+    return _in_plane(points, "pratt")
+
+
+def taubin(points):
+    """Taubin fit in the fitted plane (algebraic distance normalised by its mean squared gradient)."""
+    return _in_plane(points, "taubin")
+
+
+def hyper(points):
+    """Hyper fit (Al-Sharadqah & Chernov 2009) in the fitted plane: no essential bias to second order."""
+    return _in_plane(points, "hyper")
+
+
+def geometric(points):
+    """Geometric least squares ``min sum (|x_k - c| - R)^2`` in the fitted plane (vectorised LM)."""
+    return _in_plane(points, "geometric")
+
+
+def paper_classical(points):
+    """Circle through the first three points (the reading of Tables 10/13), in 3D closed form.
+
+    ``o = A + ((|u|^2 v - |v|^2 u) x (u x v)) / (2 |u x v|^2)`` with ``u = B - A``, ``v = C - A`` and
+    ``R = |o - A|``. Points after the third are ignored.
+    """
+    pts, lead = _flatten(points)
+    tri = np.ascontiguousarray(pts[:, :3, :])
+    reasons = _reasons(tri)
+    safe = _safe(tri, reasons)
+    a = safe[:, 0, :]
+    u, v = safe[:, 1, :] - a, safe[:, 2, :] - a
+    w = np.cross(u, v)
+    ww = np.einsum("bi,bi->b", w, w)
+    uu, vv = np.einsum("bi,bi->b", u, u), np.einsum("bi,bi->b", v, v)
+    rel = np.cross(uu[:, None] * v - vv[:, None] * u, w) / (2.0 * ww[:, None])
+    return _unflatten(lead, *_finish(a + rel, np.linalg.norm(rel, axis=-1), reasons))
+
+
+def paper_sphere_plane(points):
+    """Eqs. 1-2: algebraic least-squares sphere ``|X|^2 = 2 c.X + e`` cut by the orthogonal plane.
+
+    The circle's centre is the foot of the sphere centre on the plane and ``R = sqrt(R_s^2 - h^2)``
+    with ``h`` the distance of the sphere centre from the plane. Four points give the sphere through
+    them; it is undetermined when the points are coplanar, which makes this fit unstable for points
+    that lie close to a plane (they always do on a circle).
+    """
+    pts, lead = _flatten(points)
+    reasons = _reasons(pts)
+    b, n, _ = pts.shape
+    if n < 4:
+        reasons = np.where(reasons == "", "sphere undetermined", reasons).astype(object)
+    safe = _safe(pts, reasons)
+    centroid, normal, _ = fit_plane(safe)
+    q = safe - centroid[:, None, :]
+    scale = np.sqrt(np.einsum("bni,bni->b", q, q) / n)
+    scale = np.where(scale > 0, scale, 1.0)
+    q = q / scale[:, None, None]
+    amat = np.concatenate([2.0 * q, np.ones((b, n, 1))], axis=-1)
+    rhs = np.einsum("bni,bni->bn", q, q)
+    sv = np.linalg.svd(amat, compute_uv=False)
+    und = sv[:, -1] <= 1e-10 * sv[:, 0] if n >= 4 else np.ones(b, dtype=bool)
+    reasons = reasons.copy()
+    reasons[und & (reasons == "")] = "sphere undetermined"
+    ata = np.einsum("bni,bnj->bij", amat, amat)
+    ata[und] = np.eye(4)
+    sol = np.linalg.solve(ata, np.einsum("bni,bn->bi", amat, rhs)[..., None])[..., 0]
+    c = sol[:, :3]
+    rs2 = sol[:, 3] + np.einsum("bi,bi->b", c, c)
+    h = np.einsum("bi,bi->b", c, normal)
+    r2 = rs2 - h * h
+    miss = r2 < 0
+    reasons[miss & (reasons == "")] = "sphere misses plane"
+    center = centroid + (c - h[:, None] * normal) * scale[:, None]
+    radius = np.sqrt(np.where(miss, np.nan, r2)) * scale
+    return _unflatten(lead, *_finish(center, radius, reasons))
+
+
+def _bisector_lines(comp, normal):
+    """Chord midpoints ``m_g`` and unit bisector directions ``u_g = normal x chord_g / |...|`` as
+    component tuples of (n - 1, batch) arrays."""
+    chord = comp[:, 1:, :] - comp[:, :-1, :]
+    mid = 0.5 * (comp[:, 1:, :] + comp[:, :-1, :])
+    u = _cross(tuple(nn[None, :] for nn in normal), tuple(chord))
+    nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    nu = np.where(nu > 0, nu, 1.0)
+    return tuple(mid), tuple(c / nu for c in u)
+
+
+def _meeting_point(mid, u, w=None):
+    """Closed-form minimiser of ``sum_g w_g |(I - u_g u_g^T)(o - m_g)|^2`` (components in, (3, b) out)."""
+    ref = tuple(m[0] for m in mid)  # relative to the first midpoint against cancellation
+    m = tuple(mm - r0 for mm, r0 in zip(mid, ref))
+    ux, uy, uz = u
+    if w is None:
+        sw = float(ux.shape[0])
+        pxx, pyy, pzz = sw - (ux * ux).sum(0), sw - (uy * uy).sum(0), sw - (uz * uz).sum(0)
+        pxy, pxz, pyz = -(ux * uy).sum(0), -(ux * uz).sum(0), -(uy * uz).sum(0)
+        um = ux * m[0] + uy * m[1] + uz * m[2]
+        bx, by, bz = ((mm - um * uu).sum(0) for mm, uu in zip(m, u))
+    else:
+        sw = w.sum(0)
+        pxx, pyy, pzz = sw - (w * ux * ux).sum(0), sw - (w * uy * uy).sum(0), sw - (w * uz * uz).sum(0)
+        pxy, pxz, pyz = -(w * ux * uy).sum(0), -(w * ux * uz).sum(0), -(w * uy * uz).sum(0)
+        um = ux * m[0] + uy * m[1] + uz * m[2]
+        bx, by, bz = ((w * (mm - um * uu)).sum(0) for mm, uu in zip(m, u))
+    c11 = pyy * pzz - pyz * pyz
+    c12 = pxz * pyz - pxy * pzz
+    c13 = pxy * pyz - pyy * pxz
+    c22 = pxx * pzz - pxz * pxz
+    c23 = pxy * pxz - pxx * pyz
+    c33 = pxx * pyy - pxy * pxy
+    det = pxx * c11 + pxy * c12 + pxz * c13
+    singular = np.abs(det) <= 1e-12 * np.abs(sw) ** 3
+    det = np.where(singular, 1.0, det)
+    o = (ref[0] + (c11 * bx + c12 * by + c13 * bz) / det,
+         ref[1] + (c12 * bx + c22 * by + c23 * bz) / det,
+         ref[2] + (c13 * bx + c23 * by + c33 * bz) / det)
+    return o, singular
+
+
+def bisector_meeting_point(points, normal=None, weights=None):
+    """Least-squares meeting point of the adjacent-chord perpendicular bisectors (eqs. 3-4, squared).
+
+    Bisector ``g`` passes through the chord midpoint ``m_g = (X_g + X_{g+1}) / 2`` with unit direction
+    ``u_g = normal x (X_{g+1} - X_g) / |...|`` (in the plane, perpendicular to the chord). The point
+    minimises ``sum_g w_g |(I - u_g u_g^T)(o - m_g)|^2``, i.e. solves
+    ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) m_g`` (closed-form 3x3 by cofactors).
+
+    Parameters
+    ----------
+    points : array_like, shape (batch, n, 3)
+        Points in order around the circle (mm).
+    normal : array_like, shape (batch, 3), optional
+        Plane normal; default the orthogonal plane's (:func:`fit_plane`).
+    weights : array_like, shape (batch, n - 1), optional
+        Line weights (``QL_g`` of eq. 8); default equal.
+
+    Returns
+    -------
+    center : numpy.ndarray, shape (batch, 3)
+    singular : numpy.ndarray of bool, shape (batch,)
+        Members whose bisectors are all parallel (no meeting point).
+    """
+    pts, lead = _flatten(points)
+    comp = _components(pts)
+    if normal is None:
+        _, _, nrm, _, _ = _plane_components(comp)
+    else:
+        nn = np.broadcast_to(np.asarray(normal, dtype=float).reshape(-1, 3), (pts.shape[0], 3))
+        nrm = (nn[:, 0], nn[:, 1], nn[:, 2])
+    w = None if weights is None else np.ascontiguousarray(
+        np.broadcast_to(np.asarray(weights, dtype=float).reshape(-1, pts.shape[1] - 1),
+                        (pts.shape[0], pts.shape[1] - 1)).T)
+    mid, u = _bisector_lines(comp, nrm)
+    o, singular = _meeting_point(mid, u, w)
+    return np.stack(o, axis=-1).reshape(lead + (3,)), singular.reshape(lead)
+
+
+def _equal_weight(points, radius_rule: str):
+    pts, comp, reasons, lead = _prepare(points)
+    _, _, normal, _, _ = _plane_components(comp)
+    mid, u = _bisector_lines(comp, normal)
+    o, singular = _meeting_point(mid, u)
+    rel = tuple(c - oc[None, :] for c, oc in zip(comp, o))
+    r_pts = np.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
+    pair = 0.5 * (r_pts[1:] + r_pts[:-1])
+    if radius_rule == "equal":
+        radius = pair.mean(0)
+    else:  # eq. 6 as printed: weights proportional to the distance of the centre from each bisector
+        to_o = tuple(oc[None, :] - mm for oc, mm in zip(o, mid))
+        along = to_o[0] * u[0] + to_o[1] * u[1] + to_o[2] * u[2]
+        perp = tuple(t - along * uu for t, uu in zip(to_o, u))
+        dist = np.sqrt(perp[0] ** 2 + perp[1] ** 2 + perp[2] ** 2)
+        tot = dist.sum(0)
+        exact = dist.max(0) <= 1e-10 * r_pts.max(0)  # lines meet: eq. 6 is 0/0, every pair radius agrees
+        wts = np.where(exact, 1.0 / dist.shape[0], dist / np.where(tot > 0, tot, 1.0))
+        radius = (wts * pair).sum(0)
+    return _unflatten(lead, *_finish(np.stack(o, axis=-1), radius, reasons, singular, "collinear points"))
+
+
+def paper_equal_weight(points):
+    """Equal-weight bisector method, eqs. 3-7 with equal weights (``rotref.circle`` variant ``geometric``).
+
+    Centre: :func:`bisector_meeting_point` with the orthogonal plane's normal. Radius (eq. 7, equal
+    weights): ``R = mean_g (|o - X_g| + |o - X_{g+1}|) / 2``.
+    """
+    return _equal_weight(points, "equal")
+
+
+def paper_equal_weight_eq6(points):
+    """Equal-weight centre with eq. 6's printed radius weights ``dd_g / sum dd`` (explains Table 14)."""
+    return _equal_weight(points, "eq6")
+
+
+ESTIMATORS = {
+    "paper_classical": paper_classical,
+    "paper_sphere_plane": paper_sphere_plane,
+    "paper_equal_weight": paper_equal_weight,
+    "paper_equal_weight_eq6": paper_equal_weight_eq6,
+    "kasa": kasa,
+    "pratt": pratt,
+    "taubin": taubin,
+    "hyper": hyper,
+    "geometric": geometric,
+}
+"""Name -> estimator ``f(points (batch, n, 3)) -> (centers (batch, 3), radii (batch,), reasons (batch,))``."""
+
+PAPER_ESTIMATORS = ("paper_classical", "paper_sphere_plane", "paper_equal_weight", "paper_equal_weight_eq6")
+"""The keys of :data:`ESTIMATORS` that implement the paper's own constructions."""
+
+
+# ----------------------------------------------------------------------------------------------
+# the paper's weighted method (needs cameras; not vectorised)
+
+
+def measured_images(points, cameras, distortion, model: str = "printed") -> np.ndarray:
+    """Image points (image-plane mm) a camera would measure: eq. 9 projection plus the distortion
+    offset of eqs. 10-11 (``measured = ideal + delta(ideal)``, coefficients applied in mm).
+
+    Parameters
+    ----------
+    points : array_like, shape (batch, n, 3)
+    cameras : sequence of p mappings with ``position``, ``angles``, ``focal_length``, ``principal_point``
+    distortion : mapping ``k1 .. s2``
+
+    Returns
+    -------
+    numpy.ndarray, shape (batch, p, n, 2)
+    """
+    from rotref.camera import distortion_offset, project
+
+    pts = as_points(points)
+    out = []
+    for cam in cameras:
+        xy = project(pts, cam["position"], cam["angles"], cam["focal_length"],
+                     cam.get("principal_point", (0.0, 0.0)))
+        out.append(xy + distortion_offset(xy, model=model, **distortion))
+    return np.stack(out, axis=-3)
+
+
+def paper_weighted(points, image_points, cameras, distortion, threshold: float = 4.0, max_iterations: int = 10,
+                   variant=None):
+    """The weighted iteration of Sections II-C/II-D (eqs. 8-16) for a batch, one member at a time.
+
+    :func:`rotref.iteration.weighted_fit` takes one point set, so this wrapper loops over the batch in
+    Python (about 10 ms per member); it starts every member from its own :func:`paper_equal_weight`
+    centre. ``variant`` defaults to the reading the reproduction records
+    (:data:`rotref.reproduce.weighted.WEIGHTING` with :data:`~rotref.reproduce.weighted.MEETING`).
+
+    Parameters
+    ----------
+    points : array_like, shape (batch, n, 3)
+    image_points : array_like, shape (batch, p, n, 2)
+    cameras, distortion
+        As for :func:`measured_images`.
+
+    Returns
+    -------
+    centers (batch, 3), radii (batch,), reasons (batch,)
+        A member whose loop raises ValueError gets NaN and the error message as its reason.
+    """
+    from rotref.iteration import IterationVariant, weighted_fit
+
+    if variant is None:
+        from rotref.reproduce.weighted import MEETING, WEIGHTING
+        variant = IterationVariant(WEIGHTING, *MEETING)
+    pts, lead = _flatten(points)
+    img = np.asarray(image_points, dtype=float).reshape((pts.shape[0],) + np.shape(image_points)[-3:])
+    start, _, reasons = paper_equal_weight(pts)
+    centers = np.full((pts.shape[0], 3), np.nan)
+    radii = np.full(pts.shape[0], np.nan)
+    for k in np.flatnonzero(reasons == ""):
+        try:
+            res = weighted_fit(pts[k], img[k], cameras, distortion, start[k], threshold=threshold,
+                               max_iterations=max_iterations, variant=variant).result
+        except ValueError as exc:
+            reasons[k] = str(exc)
+            continue
+        centers[k], radii[k] = res.centre, res.radius
+    return _unflatten(lead, centers, radii, reasons)

@@ -1,0 +1,518 @@
+"""Reproduction of Tables 8, 9, 11 and 12 (Section III-B-2): space resection and forward intersection.
+
+Paths (see :mod:`rotref.reproduce.record`):
+
+``stage``
+    Table 8 (11) by resection of each photo from Tables 1 + 6 (2 + 7), with Tables 4 and 5;
+    Table 9 (12) by intersection from the *printed* exterior orientation of Table 8 (11) and the
+    image points of Table 6 (7).
+``end_to_end``
+    Table 8 (11) as on the stage path (its inputs are raw inputs), and Table 9 (12) by intersection
+    from *our* resection.
+
+Readings (variants). The paper names the method (its ref. [19]) but not these choices:
+
+``control``
+    ``1-4`` (the control points of Section III-A-1) or ``1-4+ab`` (the pointer points a, b as extra
+    control points; Tables 1-2 give their object coordinates).
+``pp``
+    principal-point sign of eq. 9: ``minus`` (as printed), ``plus``, ``none``.
+``dist``
+    distortion correction of the measured points: ``none``, ``normalised`` (MATLAB's convention,
+    coefficients on ``x / f``), ``mm`` (eqs. 10-11 in mm); see
+    :data:`rotref.photogrammetry.DISTORTION_UNITS`.
+``axes``
+    image axes ``as_printed`` or ``rotated`` (``(x, y) -> (y, -x)``: portrait photos read as landscape).
+``f``
+    ``table5`` (f1 for the verification test, f2 for the engineering test, Section III-A-2) or
+    ``swapped``.
+``branch``
+    ``front``: the camera must face the control points (``w < 0`` in eq. 9); ``any``: the least-squares
+    solution with the smallest residual on either side (the collinearity equations alone allow a
+    camera facing away, which is the mirror image of a camera facing the points).
+
+Angles are compared modulo ``2 pi`` (the rotation of eq. 9 is periodic): the recomputed angle is the
+representative of ours nearest the print (:func:`rotref.photogrammetry.wrap_to_reference`). This is
+what makes Table 11's ``26.583`` and ``31.458`` comparable at all; reading them as degrees is checked
+separately (:func:`degree_reading_residuals`).
+
+Search: every combination above (144 for resection, :data:`RESECTION_VARIANTS`; 18 for intersection,
+which needs neither control points nor a branch, :data:`INTERSECTION_VARIANTS`)
+is run on both experiments; the reading chosen for a stage is the one with the smallest score
+``sum log10(1 + |diff| / half_unit)`` over *both* tables of the stage (Tables 8 and 11 together; 9 and
+12 together), i.e. the smallest geometric-mean miss in units of the printed precision. No number is
+fitted; one reading holds for a whole stage.
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import lru_cache
+
+import numpy as np
+
+from rotref import paper
+from rotref.photogrammetry import intersect, resection, wrap_to_reference
+from rotref.reproduce.record import half_unit, make_row, rounding_spread
+
+EXPERIMENTS = ("verification", "engineering")
+_TABLES = {  # object points, image points, exterior orientation, test points, focal-length row
+    "verification": dict(obj=1, img=6, eo=8, pts=9, f="f_1 (mm)", f_other="f_2 (mm)"),
+    "engineering": dict(obj=2, img=7, eo=11, pts=12, f="f_2 (mm)", f_other="f_1 (mm)"),
+}
+CONTROL_SETS = {"1-4": ("1", "2", "3", "4"), "1-4+ab": ("1", "2", "3", "4", "a", "b")}
+PP_SIGNS = ("minus", "plus", "none")
+DISTORTIONS = ("none", "normalised", "mm")
+AXES = ("as_printed", "rotated")
+FOCALS = ("table5", "swapped")
+BRANCHES = ("front", "any")
+
+RESECTION_VARIANTS = [dict(control=c, pp=p, dist=d, axes=a, f=f, branch=b)
+                      for c, p, d, a, f, b in itertools.product(CONTROL_SETS, PP_SIGNS, DISTORTIONS, AXES, FOCALS,
+                                                                BRANCHES)]
+"""All readings searched for the resection stage (144)."""
+INTERSECTION_VARIANTS = [dict(pp=p, dist=d, axes=a, f="table5")
+                         for p, d, a in itertools.product(PP_SIGNS, DISTORTIONS, AXES)]
+"""All readings searched for the intersection stage (18): the printed exterior orientation fixes the
+control points, and the focal length is Table 5's (swapping it is already rejected by resection)."""
+AS_PRINTED = dict(control="1-4", pp="minus", dist="none", axes="as_printed", f="table5", branch="front")
+"""The literal reading: control points 1-4, eq. 9 with its minus sign, no distortion (Section II-C
+uses distortion only for weights), axes as printed, Table 5's focal length per experiment."""
+
+N_SAMPLES = 150
+"""Monte Carlo samples for the rounding spread (seeded)."""
+
+
+def variant_name(v: dict) -> str:
+    """Stable text name of a reading, e.g. ``control=1-4;pp=minus;dist=none;axes=as_printed;f=table5``."""
+    return ";".join(f"{k}={v[k]}" for k in ("control", "pp", "dist", "axes", "f", "branch") if k in v)
+
+
+def _check_experiment(experiment: str) -> dict:
+    if experiment not in _TABLES:
+        raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {experiment!r}")
+    return _TABLES[experiment]
+
+
+def _camera_constants(experiment: str, v: dict) -> tuple[float, np.ndarray, dict]:
+    t = _check_experiment(experiment)
+    t4, t5 = paper.table(4).iloc[:, 0], paper.table(5).iloc[:, 0]
+    f = float(t5[t["f"] if v.get("f", "table5") == "table5" else t["f_other"]])
+    pp = np.array([t4["Δx (mm)"], t4["Δy (mm)"]], dtype=float)
+    dist = {"k1": t4["k_1"], "k2": t4["k_2"], "q1": t4["q_1"], "q2": t4["q_2"], "s1": t4["s_1"], "s2": t4["s_2"]}
+    return f, pp, dist
+
+
+def _axes(xy: np.ndarray, axes: str) -> np.ndarray:
+    if axes == "as_printed":
+        return xy
+    if axes == "rotated":
+        return np.stack([xy[..., 1], -xy[..., 0]], axis=-1)
+    raise ValueError(f"axes must be one of {AXES}, got {axes!r}")
+
+
+def image_points(experiment: str, labels) -> np.ndarray:
+    """Table 6 (7) image points of ``labels``, shape (n, 2 photos, 2) (mm)."""
+    t = paper.table(_check_experiment(experiment)["img"])
+    return t.loc[list(labels)].to_numpy(dtype=float).reshape(len(labels), 2, 2)
+
+
+def test_labels(experiment: str) -> list[str]:
+    """Row labels of the test points in the image table (A-D; DA-DD)."""
+    t = paper.table(_check_experiment(experiment)["img"])
+    return list(t.index[6:])
+
+
+def _solve_resection(experiment, v, obj, img, f, pp, dist, initial=None):
+    """Resect both photos; ``img`` (n, 2, 2). Returns list of ResectionResult."""
+    out = []
+    for side in range(2):
+        init = None if initial is None else initial[side]
+        out.append(resection(obj, _axes(img[:, side], v["axes"]), f, pp, v["pp"],
+                             distortion=dist if v["dist"] != "none" else None,
+                             distortion_units=v["dist"], initial=init, in_front=v.get("branch", "front") == "front"))
+    return out
+
+
+def resect_experiment(experiment: str, variant: dict | None = None) -> list:
+    """Our space resection of the left and right photos under ``variant`` (default :data:`AS_PRINTED`)."""
+    v = dict(AS_PRINTED, **(variant or {}))
+    t = _check_experiment(experiment)
+    labels = CONTROL_SETS[v["control"]]
+    obj = paper.table(t["obj"]).loc[list(labels)].to_numpy(dtype=float)
+    f, pp, dist = _camera_constants(experiment, v)
+    return _solve_resection(experiment, v, obj, image_points(experiment, labels), f, pp, dist)
+
+
+def _cameras(positions, angles, f, pp):
+    return [dict(position=np.asarray(p, float), angles=np.asarray(a, float), focal_length=float(f),
+                 principal_point=np.asarray(pp, float)) for p, a in zip(positions, angles)]
+
+
+def printed_orientation(experiment: str) -> tuple[np.ndarray, np.ndarray]:
+    """Printed exterior orientation of Table 8 (11): positions (2, 3) mm and angles (2, 3) rad as printed."""
+    eo = paper.table(_check_experiment(experiment)["eo"]).to_numpy(dtype=float).T
+    return eo[:, :3], eo[:, 3:]
+
+
+def printed_cameras(experiment: str) -> dict:
+    """Printed cameras of Tables 8/11 with Tables 4-5, and the printed test points of Tables 9/12.
+
+    Returns ``{'points': (4, 3), 'cameras': [left, right], 'variant': str}``; each camera has
+    ``position`` (mm), ``angles`` (phi, omega, kappa; rad, as printed), ``focal_length`` (mm, Table 5)
+    and ``principal_point`` ((Δx, Δy) mm, Table 4; it enters eq. 9 with the ``variant``'s sign).
+    """
+    t = _check_experiment(experiment)
+    f, pp, _ = _camera_constants(experiment, AS_PRINTED)
+    pos, ang = printed_orientation(experiment)
+    return {"points": paper.table(t["pts"]).to_numpy(dtype=float), "cameras": _cameras(pos, ang, f, pp),
+            "variant": "printed;" + variant_name(chosen_intersection_variant())}
+
+
+def _intersect_points(experiment, v, positions, angles, f, pp, dist, img):
+    cams = _cameras(positions, angles, f, pp)
+    return intersect(_axes(img, v["axes"]), cams, f, pp, v["pp"],
+                     distortion=dist if v["dist"] != "none" else None, distortion_units=v["dist"])
+
+
+def end_to_end(experiment: str) -> dict:
+    """Test points of Table 9 (12) from raw inputs: our resection, then our intersection.
+
+    Uses the resection reading chosen by the search (:func:`chosen_resection_variant`) for both steps.
+    Returns ``{'points': (4, 3) mm, 'cameras': [left, right] (as :func:`printed_cameras`),
+    'variant': str}``; camera angles are canonical (:func:`rotref.photogrammetry.canonical_angles`).
+    """
+    _check_experiment(experiment)
+    v = chosen_resection_variant()
+    return _end_to_end(experiment, variant_name(v))
+
+
+@lru_cache(maxsize=None)
+def _end_to_end(experiment: str, name: str) -> dict:
+    v = dict(kv.split("=") for kv in name.split(";"))
+    res = resect_experiment(experiment, v)
+    f, pp, dist = _camera_constants(experiment, v)
+    pos = [r.position for r in res]
+    ang = [r.angles for r in res]
+    pts = _intersect_points(experiment, v, pos, ang, f, pp, dist, image_points(experiment, test_labels(experiment)))
+    return {"points": pts.points, "cameras": _cameras(pos, ang, f, pp), "variant": "end_to_end;" + name}
+
+
+# ---------------------------------------------------------------------------------------------------
+# the variant search
+
+def _resection_values(experiment, v) -> np.ndarray:
+    """(6, 2) table-shaped values (X, Y, Z, phi, omega, kappa) x (left, right), angles wrapped to the print."""
+    res = resect_experiment(experiment, v)
+    _, ang_p = printed_orientation(experiment)
+    vals = np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])]) for k, r in enumerate(res)])
+    return vals.T
+
+
+def _table_half_units(n: int) -> np.ndarray:
+    pr = paper.printed(n)
+    return np.vectorize(half_unit)(pr.to_numpy(dtype=str))
+
+
+def _score(diff, hu) -> float:
+    """Sum over a table of ``log10(1 + |diff| / half_unit)``: 0 when every number is reproduced; each
+    printed number counts by the order of magnitude of its miss, so no single cell dominates."""
+    return float(np.sum(np.log10(1.0 + np.abs(diff) / hu)))
+
+
+@lru_cache(maxsize=None)
+def resection_search() -> list[tuple[str, float]]:
+    """Every resection reading with its score (:func:`_score` summed over Tables 8 and 11).
+
+    A reading that fails (no convergence, points behind the camera) scores ``inf``. Sorted, best first.
+    """
+    out = []
+    for v in RESECTION_VARIANTS:
+        s = 0.0
+        for e in EXPERIMENTS:
+            n = _TABLES[e]["eo"]
+            try:
+                vals = _resection_values(e, v)
+            except ValueError:
+                s = np.inf
+                break
+            s += _score(vals - paper.table(n).to_numpy(dtype=float), _table_half_units(n))
+        out.append((variant_name(v), s))
+    return sorted(out, key=lambda t: t[1])
+
+
+def _intersection_stage_values(experiment, v) -> np.ndarray:
+    f, pp, dist = _camera_constants(experiment, v)
+    pos, ang = printed_orientation(experiment)
+    return _intersect_points(experiment, v, pos, ang, f, pp, dist,
+                             image_points(experiment, test_labels(experiment))).points
+
+
+@lru_cache(maxsize=None)
+def intersection_search() -> list[tuple[str, float]]:
+    """Every intersection reading with its score over Tables 9 and 12 (as :func:`resection_search`)."""
+    out = []
+    for v in INTERSECTION_VARIANTS:
+        s = 0.0
+        for e in EXPERIMENTS:
+            n = _TABLES[e]["pts"]
+            try:
+                vals = _intersection_stage_values(e, v)
+            except ValueError:
+                s = np.inf
+                break
+            s += _score(vals - paper.table(n).to_numpy(dtype=float), _table_half_units(n))
+        out.append((variant_name(v), s))
+    return sorted(out, key=lambda t: t[1])
+
+
+def _parse(name: str) -> dict:
+    return dict(kv.split("=") for kv in name.split(";"))
+
+
+def chosen_resection_variant() -> dict:
+    """The resection reading that best explains Tables 8 and 11 together (see the module docstring)."""
+    return _parse(resection_search()[0][0])
+
+
+def chosen_intersection_variant() -> dict:
+    """The intersection reading that best explains Tables 9 and 12 together."""
+    return _parse(intersection_search()[0][0])
+
+
+def readings_searched() -> dict:
+    """How many readings each search ran (recorded in the notes of the rows)."""
+    return {"resection": len(RESECTION_VARIANTS), "intersection": len(INTERSECTION_VARIANTS)}
+
+
+# ---------------------------------------------------------------------------------------------------
+# diagnostics (findings, never used to set a status)
+
+def printed_reprojection(experiment: str, principal_point_sign: str = "minus") -> dict:
+    """Image residuals (Table 6/7 minus reprojection) of the control and pointer points under the printed
+    exterior orientation of Table 8/11 and Table 5's focal length; mm and pixels (4.14 μm, Table 3)."""
+    from rotref.camera import project
+    t = _check_experiment(experiment)
+    labels = list(CONTROL_SETS["1-4+ab"])
+    obj = paper.table(t["obj"]).loc[labels].to_numpy(dtype=float)
+    f, pp, _ = _camera_constants(experiment, AS_PRINTED)
+    pos, ang = printed_orientation(experiment)
+    img = image_points(experiment, labels)
+    res = np.stack([img[:, k] - project(obj, pos[k], ang[k], f, pp, principal_point_sign) for k in range(2)], axis=1)
+    pixel_mm = 4.14e-3
+    return {"labels": labels, "residuals_mm": res, "residuals_pixels": res / pixel_mm,
+            "rms_mm": float(np.sqrt((res**2).mean()))}
+
+
+def degree_reading_residuals(experiment: str = "engineering") -> float:
+    """RMS image residual (mm) of the control points when the printed angles are read as degrees."""
+    from rotref.camera import project
+    t = _check_experiment(experiment)
+    labels = list(CONTROL_SETS["1-4"])
+    obj = paper.table(t["obj"]).loc[labels].to_numpy(dtype=float)
+    f, pp, _ = _camera_constants(experiment, AS_PRINTED)
+    pos, ang = printed_orientation(experiment)
+    img = image_points(experiment, labels)
+    res = np.stack([img[:, k] - project(obj, pos[k], np.deg2rad(ang[k]), f, pp, "minus") for k in range(2)])
+    return float(np.sqrt((res**2).mean()))
+
+
+def implied_focal_length(experiment: str, variant: dict | None = None) -> np.ndarray:
+    """Per photo, the focal length (mm) whose resection (control 1-4) lands nearest the printed centre.
+
+    A diagnostic of which ``f`` the authors must have used: a 1-D scan of ``f`` then golden-section
+    refinement of ``|X_S(f) - X_S printed|``. Not used for any status.
+    """
+    from scipy.optimize import minimize_scalar
+    v = dict(AS_PRINTED, **(variant or {}))
+    t = _check_experiment(experiment)
+    labels = CONTROL_SETS[v["control"]]
+    obj = paper.table(t["obj"]).loc[list(labels)].to_numpy(dtype=float)
+    _, pp, dist = _camera_constants(experiment, v)
+    img = image_points(experiment, labels)
+    pos_p, _ = printed_orientation(experiment)
+    out = []
+    for side in range(2):
+        def gap(f):
+            r = resection(obj, img[:, side], f, pp, v["pp"], in_front=v["branch"] == "front")
+            return float(np.linalg.norm(r.position - pos_p[side]))
+        out.append(minimize_scalar(gap, bounds=(40.0, 80.0), method="bounded",
+                                   options={"xatol": 1e-6}).x)
+    return np.array(out)
+
+
+# ---------------------------------------------------------------------------------------------------
+# rows
+
+def _eo_spread(experiment, v, base) -> np.ndarray:
+    """Rounding spread (6, 2) of the resection outputs from Tables 1/2, 6/7, 4, 5 printed inputs."""
+    t = _check_experiment(experiment)
+    labels = list(CONTROL_SETS[v["control"]])
+    obj_pr = paper.printed(t["obj"]).loc[labels]
+    img_pr = paper.printed(t["img"]).loc[labels]
+    f, pp, dist = _camera_constants(experiment, v)
+    x0 = np.concatenate([obj_pr.to_numpy(float).ravel(), img_pr.to_numpy(float).ravel(), pp, [f]])
+    hu = np.concatenate([np.vectorize(half_unit)(obj_pr.to_numpy(str)).ravel(),
+                         np.vectorize(half_unit)(img_pr.to_numpy(str)).ravel(),
+                         np.vectorize(half_unit)(paper.printed(4).iloc[:2, 0].to_numpy(str)),
+                         [half_unit(paper.printed(5).iloc[0, 0])]])
+    n = len(labels)
+    init = [np.concatenate([base[:3, k], base[3:, k]]) for k in range(2)]
+
+    def func(x):
+        obj = x[:3 * n].reshape(n, 3)
+        img = x[3 * n:7 * n].reshape(n, 2, 2)
+        pp_s, f_s = x[7 * n:7 * n + 2], x[-1]
+        res = _solve_resection(experiment, v, obj, img, f_s, pp_s, dist, initial=init)
+        return np.array([np.concatenate([r.position, wrap_to_reference(r.angles, base[3:, k])])
+                         for k, r in enumerate(res)]).T
+
+    return rounding_spread(func, x0, hu, n_samples=N_SAMPLES)
+
+
+def _points_spread(experiment, v, with_eo_inputs: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Intersection values (4, 3) and their rounding spread.
+
+    ``with_eo_inputs``: the stage path rounds Table 8/11 (printed) and the test points of Table 6/7;
+    otherwise (end to end) the resection inputs are rounded as well and both steps rerun.
+    """
+    t = _check_experiment(experiment)
+    f, pp, dist = _camera_constants(experiment, v)
+    tl = test_labels(experiment)
+    img_pr = paper.printed(t["img"]).loc[tl]
+    pp_hu = np.vectorize(half_unit)(paper.printed(4).iloc[:2, 0].to_numpy(str))
+    f_hu = half_unit(paper.printed(5).loc[_TABLES[experiment]["f"]].iloc[0])
+    m = 4 * len(tl)
+    if with_eo_inputs:
+        eo_pr = paper.printed(t["eo"])
+        pos, ang = printed_orientation(experiment)
+        x0 = np.concatenate([img_pr.to_numpy(float).ravel(), pos.ravel(), ang.ravel(), pp, [f]])
+        hu = np.concatenate([np.vectorize(half_unit)(img_pr.to_numpy(str)).ravel(),
+                             np.vectorize(half_unit)(eo_pr.to_numpy(str)).T.ravel(), pp_hu, [f_hu]])
+
+        def func(x):
+            img = x[:m].reshape(-1, 2, 2)
+            p, a = x[m:m + 6].reshape(2, 3), x[m + 6:m + 12].reshape(2, 3)
+            return _intersect_points(experiment, v, p, a, x[-1], x[m + 12:m + 14], dist, img).points
+    else:
+        labels = list(CONTROL_SETS[v["control"]])
+        obj_pr = paper.printed(t["obj"]).loc[labels]
+        cimg_pr = paper.printed(t["img"]).loc[labels]
+        n = len(labels)
+        x0 = np.concatenate([img_pr.to_numpy(float).ravel(), obj_pr.to_numpy(float).ravel(),
+                             cimg_pr.to_numpy(float).ravel(), pp, [f]])
+        hu = np.concatenate([np.vectorize(half_unit)(img_pr.to_numpy(str)).ravel(),
+                             np.vectorize(half_unit)(obj_pr.to_numpy(str)).ravel(),
+                             np.vectorize(half_unit)(cimg_pr.to_numpy(str)).ravel(), pp_hu, [f_hu]])
+        base = resect_experiment(experiment, v)
+        init = [r.parameters for r in base]
+
+        def func(x):
+            img = x[:m].reshape(-1, 2, 2)
+            obj = x[m:m + 3 * n].reshape(n, 3)
+            cimg = x[m + 3 * n:m + 7 * n].reshape(n, 2, 2)
+            pp_s, f_s = x[m + 7 * n:m + 7 * n + 2], x[-1]
+            res = _solve_resection(experiment, v, obj, cimg, f_s, pp_s, dist, initial=init)
+            return _intersect_points(experiment, v, [r.position for r in res], [r.angles for r in res],
+                                     f_s, pp_s, dist, img).points
+    return func(x0), rounding_spread(func, x0, hu, n_samples=N_SAMPLES)
+
+
+def _table_rows(n, values, spread, variant, path, note):
+    pr = paper.printed(n)
+    rows = []
+    for i, r in enumerate(pr.index):
+        for j, c in enumerate(pr.columns):
+            rows.append(make_row(n, r, c, pr.iloc[i, j], values[i, j], spread[i, j], variant, path, note))
+    return rows
+
+
+@lru_cache(maxsize=None)
+def _all_rows() -> tuple:
+    counts = readings_searched()
+    v_res = chosen_resection_variant()
+    v_int = chosen_intersection_variant()
+    rows = []
+    for e in EXPERIMENTS:
+        t = _TABLES[e]
+        eo_vals = _resection_values(e, v_res)
+        eo_spread = _eo_spread(e, v_res, eo_vals)
+        note = (f"resection of Tables {t['obj']} + {t['img']} (control {v_res['control']}); angles compared "
+                f"modulo 2 pi; best of {counts['resection']} readings searched")
+        for path in ("stage", "end_to_end"):
+            rows += _table_rows(t["eo"], eo_vals, eo_spread, "resection;" + variant_name(v_res), path, note)
+        vals, spread = _points_spread(e, v_int, with_eo_inputs=True)
+        note = (f"intersection from printed Table {t['eo']} and Table {t['img']}; "
+                f"best of {counts['intersection']} readings searched")
+        rows += _table_rows(t["pts"], vals, spread, "intersection;" + variant_name(v_int), "stage", note)
+        vals, spread = _points_spread(e, v_res, with_eo_inputs=False)
+        note = (f"our resection (Tables {t['obj']} + {t['img']}) then intersection, one camera model "
+                f"(the chosen resection reading)")
+        rows += _table_rows(t["pts"], vals, spread, "end_to_end;" + variant_name(v_res), "end_to_end", note)
+    return tuple(rows)
+
+
+def rows() -> list:
+    """Rows of the reproduction record for every printed number of Tables 8, 9, 11, 12 on both paths."""
+    return list(_all_rows())
+
+
+# ---------------------------------------------------------------------------------------------------
+# helpers for the notebooks
+
+def comparison(table: int, path: str = "stage"):
+    """Printed beside recomputed for one table and path: ``(values, statuses)`` DataFrames.
+
+    ``values`` has, for every printed column, the columns ``'<col> printed'``, ``'<col> ours'`` and
+    ``'<col> diff'``; ``statuses`` has the same shape, each cell holding the status of its number.
+    """
+    import pandas as pd
+    sel = [r for r in rows() if r.table == table and r.path == path]
+    if not sel:
+        raise ValueError(f"no rows for table {table} on path {path!r}")
+    pr = paper.printed(table)
+    vals = pd.DataFrame(index=pr.index)
+    stats = pd.DataFrame(index=pr.index)
+    lookup = {(r.row, r.column): r for r in sel}
+    for c in pr.columns:
+        rr = [lookup[(i, c)] for i in pr.index]
+        for suffix, get in (("printed", lambda r: r.printed), ("ours", lambda r: f"{r.recomputed:.4f}"),
+                            ("diff", lambda r: f"{r.recomputed - float(r.printed):+.4f}")):
+            vals[f"{c} {suffix}"] = [get(r) for r in rr]
+            stats[f"{c} {suffix}"] = [r.status for r in rr]
+    return vals, stats
+
+
+def focal_scan(experiment: str, focal_lengths) -> np.ndarray:
+    """Largest |our end-to-end test point - Table 9 (12)| (mm) for each trial focal length.
+
+    Diagnostic only (finding P01): resection from points 1-4 with the chosen reading, then
+    intersection, with ``f`` replaced by each trial value.
+    """
+    t = _check_experiment(experiment)
+    v = chosen_resection_variant()
+    obj = paper.table(t["obj"]).loc[list(CONTROL_SETS[v["control"]])].to_numpy(dtype=float)
+    img = image_points(experiment, CONTROL_SETS[v["control"]])
+    test = image_points(experiment, test_labels(experiment))
+    printed_pts = paper.table(t["pts"]).to_numpy(dtype=float)
+    _, pp, dist = _camera_constants(experiment, v)
+    out = []
+    for f in np.atleast_1d(focal_lengths):
+        res = _solve_resection(experiment, v, obj, img, float(f), pp, dist)
+        pts = _intersect_points(experiment, v, [r.position for r in res], [r.angles for r in res], float(f), pp,
+                                dist, test).points
+        out.append(np.abs(pts - printed_pts).max())
+    return np.array(out)
+
+
+def main(argv: list[str]) -> int:  # pragma: no cover - thin CLI
+    """Print this stage's rows as CSV (the full record is written by ``python -m rotref reproduce``)."""
+    import csv
+    import sys
+    from rotref._cli import ArgumentParser
+    from rotref.reproduce.record import COLUMNS
+    ArgumentParser(prog="python -m rotref.reproduce.photogrammetry", description=__doc__.splitlines()[0]).parse_args(argv)
+    w = csv.DictWriter(sys.stdout, fieldnames=COLUMNS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(r.as_dict() for r in rows())
+    return 0

@@ -1,0 +1,356 @@
+"""Reproduction of Tables 16-19: weights of the bisectors and results of the weighted iteration.
+
+Two paths (see :mod:`rotref.reproduce.record`):
+
+``stage``
+    Table 16 loop 1 from Table 14's printed centre with Tables 4, 5 (f_1), 6, 8 and 9; Table 16 loop
+    ``k + 1`` from Table 17 loop ``k``'s printed centre; Table 17 loop ``k`` from Table 16 loop ``k``'s
+    printed weights and Table 9 (weighted meeting point, eq. 8; radius eq. 7). Likewise Tables 18/19
+    with Tables 4, 5 (f_2), 7, 11 and 12, except that the engineering equal-weight centre is not
+    printed (Table 15 repeats Table 13, the classical fit), so Table 18 loop 1 starts from *our*
+    equal-weight centre of Table 12 (unweighted squared meeting point, the reading that reproduces
+    Table 14 for the verification test).
+``end_to_end``
+    the photogrammetry stage's own cameras and points (:func:`rotref.reproduce.photogrammetry.end_to_end`)
+    through the equal-weight centre and the whole loop of Fig. 9; omitted while that module is absent.
+
+The weighting reading is found by a documented search over :func:`rotref.weighting.variants`
+(:func:`search_weighting`), scored on Tables 16 and 18 loop 1 *jointly* (one reading for both
+experiments, for the whole table); the meeting-point reading by a search over
+:data:`rotref.iteration.OBJECTIVES` x :data:`rotref.iteration.PLANE_METHODS` scored on Table 17.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from rotref import paper
+from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, bisector_lines, fit_plane,
+                              weighted_fit, weighted_meeting_point, weighted_objective, weighted_radius)
+from rotref.reproduce.record import make_row, rounding_spread, status_for
+from rotref.weighting import AS_PRINTED, DISTORTION_KEYS, WeightingVariant, bisector_weights, variants
+
+__all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
+           "stage_weights", "stage_results", "radius_bounds", "rows", "N_SAMPLES",
+           "printed_objective", "weight_sum_deviation", "our_loop"]
+
+N_SAMPLES = 200
+
+EXPERIMENTS = {
+    "verification": dict(image_table=6, labels=["A", "B", "C", "D"], camera_table=8,
+                         camera_columns=["left photo", "right photo"], focal="f_1 (mm)", points_table=9,
+                         weights_table=16, results_table=17, start_table=14),
+    "engineering": dict(image_table=7, labels=["DA", "DB", "DC", "DD"], camera_table=11,
+                        camera_columns=["Left photo", "Right photo"], focal="f_2 (mm)", points_table=12,
+                        weights_table=18, results_table=19, start_table=None),
+}
+
+# No weighting reading reproduces Table 16 or 18 (best of the search: worst weight difference 0.21),
+# so the record uses the reading closest to the print; the search result is reported beside it.
+WEIGHTING = AS_PRINTED
+# The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y).
+MEETING = ("squared", "svd")
+
+_XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
+_ANG = ["ψ (rad)", "ω (rad)", "κ (rad)"]
+_SIDES = ("left", "right")
+
+
+def _experiment(experiment: str) -> dict:
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
+    return EXPERIMENTS[experiment]
+
+
+def printed_inputs(experiment: str):
+    """The printed inputs of the weighting stage as one flat vector with its rounding half-units.
+
+    Returns
+    -------
+    values, half_units : numpy.ndarray
+        Flat: image points (2 photos x 4 points x 2), camera positions and angles (2 x 6), focal
+        length, Table 4 (Δx, Δy, k1, k2, q1, q2, s1, s2), object points (4 x 3).
+    unpack : callable
+        ``unpack(values) -> (points (4,3), image_points (2,4,2), cameras, distortion)``.
+    """
+    e = _experiment(experiment)
+    img_p, img_h = paper.table(e["image_table"]), paper.half_unit(e["image_table"])
+    cols = [f"{c}-{s} (mm)" for s in _SIDES for c in ("x", "y")]
+    img = img_p.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
+    img_h = img_h.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
+    cam_p, cam_h = paper.table(e["camera_table"]), paper.half_unit(e["camera_table"])
+    cam = cam_p.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
+    cam_hh = cam_h.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
+    f = paper.table(5).loc[e["focal"], "Numerical value"]
+    f_h = paper.half_unit(5).loc[e["focal"], "Numerical value"]
+    t4 = paper.table(4)["Numerical value"].to_numpy()
+    # Table 4 prints q1, q2, s1, s2 as "0": coefficients not estimated (exact zeros), not numbers
+    # rounded to an integer, so they carry no rounding error.
+    t4_h = np.where(t4 == 0, 0.0, paper.half_unit(4)["Numerical value"].to_numpy())
+    pts = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    pts_h = paper.half_unit(e["points_table"]).loc[:, _XYZ].to_numpy()
+    values = np.concatenate([img.ravel(), cam.ravel(), [f], t4, pts.ravel()])
+    halves = np.concatenate([img_h.ravel(), cam_hh.ravel(), [f_h], t4_h, pts_h.ravel()])
+
+    def unpack(v):
+        v = np.asarray(v, dtype=float)
+        image_points = v[:16].reshape(2, 4, 2)
+        c = v[16:28].reshape(2, 6)
+        focal = v[28]
+        pp = v[29:31]
+        distortion = dict(zip(DISTORTION_KEYS, v[31:37]))
+        points = v[37:49].reshape(4, 3)
+        cameras = [dict(position=c[t, :3], angles=c[t, 3:], focal_length=focal, principal_point=pp)
+                   for t in range(2)]
+        return points, image_points, cameras, distortion
+
+    return values, halves, unpack
+
+
+def _equal_weight_centre(points, plane="svd", objective="squared"):
+    _, n = fit_plane(points, plane)
+    feet, dirs = bisector_lines(points, n)
+    return weighted_meeting_point(feet, dirs, np.ones(len(feet)), objective)
+
+
+def _start_centre(experiment: str, points) -> tuple[np.ndarray, str]:
+    e = _experiment(experiment)
+    if e["start_table"] is not None:
+        return paper.table(e["start_table"]).iloc[0, :3].to_numpy(), f"Table {e['start_table']} centre"
+    return _equal_weight_centre(points, *MEETING[::-1]), "our equal-weight centre of Table 12 (not printed)"
+
+
+def _centres(experiment: str, points):
+    """Centre each printed loop starts from: loop 1 the equal-weight centre, loop k+1 the printed loop k."""
+    e = _experiment(experiment)
+    start, where = _start_centre(experiment, points)
+    res = paper.table(e["results_table"])
+    out = [(start, where)]
+    for k in range(len(res) - 1):
+        out.append((res.iloc[k, :3].to_numpy(), f"Table {e['results_table']} {res.index[k]} centre"))
+    return out
+
+
+def stage_weights(experiment: str, variant: WeightingVariant = None, values=None):
+    """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3)."""
+    variant = WEIGHTING if variant is None else variant
+    v0, _, unpack = printed_inputs(experiment)
+    points, image_points, cameras, distortion = unpack(v0 if values is None else values)
+    out = []
+    for centre, _ in _centres(experiment, points):
+        out.append(bisector_weights(points, image_points, cameras, distortion, centre, variant)[0])
+    return np.array(out)
+
+
+def _meeting(points, weights, objective, plane):
+    _, n = fit_plane(points, plane)
+    feet, dirs = bisector_lines(points, n)
+    centre = weighted_meeting_point(feet, dirs, weights, objective)
+    return centre, weighted_radius(points, centre, weights), weighted_objective(centre, feet, dirs, weights)
+
+
+def stage_results(experiment: str, objective: str = None, plane: str = None, inputs=None):
+    """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
+
+    ``inputs``: flat vector ``[weights (loops x 3), points (4 x 3)]``; default the printed values.
+    """
+    objective = MEETING[0] if objective is None else objective
+    plane = MEETING[1] if plane is None else plane
+    w, p = _stage_result_inputs(experiment)[:2] if inputs is None else _split(experiment, inputs)
+    return np.array([np.append(*_meeting(p, wk, objective, plane)[:2]) for wk in w])
+
+
+def _stage_result_inputs(experiment):
+    e = _experiment(experiment)
+    w = paper.table(e["weights_table"]).to_numpy()
+    p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    hw = paper.half_unit(e["weights_table"]).to_numpy()
+    hp = paper.half_unit(e["points_table"]).loc[:, _XYZ].to_numpy()
+    return w, p, np.concatenate([w.ravel(), p.ravel()]), np.concatenate([hw.ravel(), hp.ravel()])
+
+
+def _split(experiment, v):
+    loops = len(paper.table(_experiment(experiment)["weights_table"]))
+    v = np.asarray(v, dtype=float)
+    return v[:3 * loops].reshape(loops, 3), v[3 * loops:].reshape(4, 3)
+
+
+def radius_bounds(experiment: str) -> np.ndarray:
+    """Smallest and largest distance (mm) from each printed loop centre to the printed points, (loops, 2).
+
+    Eq. 7 is a weighted mean of such distances (weights >= 0), so its value must lie in this range.
+    """
+    e = _experiment(experiment)
+    res = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
+    p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    d = np.linalg.norm(p[None] - res[:, None], axis=-1)
+    return np.stack([d.min(axis=1), d.max(axis=1)], axis=1)
+
+
+def printed_objective(experiment: str) -> np.ndarray:
+    """Eq. 16's ``QDYD`` (mm) at each printed loop: printed weights, printed centre, bisectors of the printed points.
+
+    The paper's threshold is 4 mm (Section III-D); a value below it means Fig. 9 stops at that loop.
+    """
+    e = _experiment(experiment)
+    w = paper.table(e["weights_table"]).to_numpy()
+    c = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
+    p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    _, n = fit_plane(p, MEETING[1])
+    feet, dirs = bisector_lines(p, n)
+    return np.array([weighted_objective(c[k], feet, dirs, w[k]) for k in range(len(w))])
+
+
+def weight_sum_deviation(experiment: str) -> np.ndarray:
+    """``sum_g Q_g - 1`` of each printed row of Table 16 / 18 (eq. 15 makes the sum exactly 1)."""
+    e = _experiment(experiment)
+    from decimal import Decimal
+    pr = paper.printed(e["weights_table"])
+    return np.array([float(sum(Decimal(x) for x in pr.loc[i]) - 1) for i in pr.index])
+
+
+def our_loop(experiment: str, run_all: bool = True):
+    """Fig. 9 on the printed inputs (stage inputs, the record's readings), from the same start as Table 16/18 loop 1."""
+    v0, _, unpack = printed_inputs(experiment)
+    points, image_points, cameras, distortion = unpack(v0)
+    start, _ = _start_centre(experiment, points)
+    return weighted_fit(points, image_points, cameras, distortion, start,
+                        threshold=paper.fact("termination_threshold"),
+                        max_iterations=int(paper.fact("max_iterations")),
+                        variant=IterationVariant(WEIGHTING, *MEETING), run_all=run_all)
+
+
+@lru_cache(maxsize=None)
+def search_weighting():
+    """Score every weighting reading on loop 1 of Tables 16 and 18 together.
+
+    Returns a list of ``(score, variant, max_diff_verification, max_diff_engineering)`` sorted by
+    score = the larger of the two worst absolute weight differences. The search holds
+    ``len(variants())`` readings.
+    """
+    out = []
+    for v in variants():
+        diffs = []
+        for exp in EXPERIMENTS:
+            printed_w = paper.table(EXPERIMENTS[exp]["weights_table"]).iloc[0].to_numpy()
+            try:
+                w = stage_weights(exp, v)[0]
+                diffs.append(float(np.abs(w - printed_w).max()))
+            except ValueError:
+                diffs.append(np.inf)
+        out.append((max(diffs), v, diffs[0], diffs[1]))
+    out.sort(key=lambda t: (t[0], t[1].name))
+    return out
+
+
+@lru_cache(maxsize=None)
+def search_meeting():
+    """Score every meeting-point reading on the centres of Tables 17 and 19 (radii are contradicted).
+
+    Returns ``(explained, (objective, plane), max_diff_verification, max_diff_engineering)`` sorted by
+    the number ``explained`` of the 18 printed centre coordinates whose status would be ``reproduced``
+    or ``within_rounding`` (most first), then by the worst difference.
+    """
+    out = []
+    for obj in OBJECTIVES:
+        for plane in PLANE_METHODS:
+            explained, worst = 0, []
+            for exp in EXPERIMENTS:
+                pr = paper.printed(EXPERIMENTS[exp]["results_table"])
+                _, _, v0, h = _stage_result_inputs(exp)
+                ours = stage_results(exp, obj, plane)
+                spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h,
+                                         n_samples=N_SAMPLES)
+                for k in range(len(pr)):
+                    for j in range(3):
+                        explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
+                worst.append(float(np.abs(ours[:, :3] - pr.iloc[:, :3].astype(float).to_numpy()).max()))
+            out.append((explained, (obj, plane), worst[0], worst[1]))
+    out.sort(key=lambda t: (-t[0], max(t[2], t[3])))
+    return out
+
+
+def _rows_weights(experiment: str) -> list:
+    e = _experiment(experiment)
+    v0, h, unpack = printed_inputs(experiment)
+    ours = stage_weights(experiment)
+    spread = rounding_spread(lambda v: stage_weights(experiment, values=v), v0, h, n_samples=N_SAMPLES)
+    pr = paper.printed(e["weights_table"])
+    starts = _centres(experiment, unpack(v0)[0])
+    rows = []
+    for k, label in enumerate(pr.index):
+        for j, col in enumerate(pr.columns):
+            best = search_weighting()[0]
+            note = (f"weights from {starts[k][1]}; eqs. 12-15 as printed; none of {len(variants())} readings "
+                    f"reproduces Tables 16 and 18 (best {best[1].name}: worst weight difference "
+                    f"{best[0]:.3f})")
+            rows.append(make_row(e["weights_table"], label, col, pr.iloc[k, j], ours[k, j], spread[k, j],
+                                 WEIGHTING.name, "stage", note))
+    return rows
+
+
+def _rows_results(experiment: str) -> list:
+    e = _experiment(experiment)
+    _, _, v0, h = _stage_result_inputs(experiment)
+    ours = stage_results(experiment)
+    spread = rounding_spread(lambda v: stage_results(experiment, inputs=v), v0, h, n_samples=N_SAMPLES)
+    pr = paper.printed(e["results_table"])
+    bounds = radius_bounds(experiment)
+    variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|radius-eq7"
+    rows = []
+    for k, label in enumerate(pr.index):
+        for j, col in enumerate(pr.columns):
+            note = f"from Table {e['weights_table']} {label} weights and Table {e['points_table']} points"
+            contradicted = False
+            if j == 3:
+                lo, hi = bounds[k]
+                R = float(pr.iloc[k, j])
+                if not lo <= R <= hi:
+                    contradicted = True
+                    note = (f"eq. 7 is a weighted mean of the distances from the centre to the points; from "
+                            f"this row's printed centre they range {lo:.3f}-{hi:.3f} mm, so R = {R} is impossible")
+            rows.append(make_row(e["results_table"], label, col, pr.iloc[k, j], ours[k, j], spread[k, j],
+                                 variant, "stage", note, contradicted=contradicted))
+    return rows
+
+
+def _end_to_end_rows(experiment: str) -> list:
+    try:
+        from rotref.reproduce import photogrammetry
+    except ModuleNotFoundError:
+        return []
+    if not hasattr(photogrammetry, "end_to_end"):
+        return []
+    e = _experiment(experiment)
+    data = photogrammetry.end_to_end(experiment)
+    points = np.asarray(data["points"], dtype=float)
+    cameras = data["cameras"]
+    v0, _, unpack = printed_inputs(experiment)
+    _, image_points, _, distortion = unpack(v0)
+    variant = IterationVariant(WEIGHTING, *MEETING)
+    start = _equal_weight_centre(points, MEETING[1], MEETING[0])
+    fit = weighted_fit(points, image_points, cameras, distortion, start, threshold=paper.fact("termination_threshold"),
+                       max_iterations=int(paper.fact("max_iterations")), variant=variant, run_all=True)
+    rows = []
+    note = (f"whole pipeline: photogrammetry end_to_end -> equal-weight centre -> Fig. 9 loop; eq. 16 holds "
+            f"from loop {fit.first_below_threshold}")
+    for tab, values in ((e["weights_table"], [r.weights for r in fit.records]),
+                        (e["results_table"], [np.append(r.centre, r.radius) for r in fit.records])):
+        pr = paper.printed(tab)
+        for k, label in enumerate(pr.index):
+            for j, col in enumerate(pr.columns):
+                rows.append(make_row(tab, label, col, pr.iloc[k, j], values[k][j], 0.0,
+                                     variant.name, "end_to_end", note))
+    return rows
+
+
+def rows() -> list:
+    """Every printed number of Tables 16-19 on the stage path (and end_to_end when available)."""
+    out = []
+    for exp in EXPERIMENTS:
+        out += _rows_weights(exp) + _rows_results(exp)
+    for exp in EXPERIMENTS:
+        out += _end_to_end_rows(exp)
+    return out

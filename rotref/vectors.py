@@ -1,0 +1,593 @@
+"""The oracle's test vectors: ``python -m rotref vectors [--out FILE]``.
+
+Each vector gives one stage of the method (plane, classical circle, bisectors, meeting point, radius,
+equal-weight fit, distortion, projection) an input and, for a valid input, the values an
+implementation must return, computed independently at 50 significant digits by
+:mod:`rotref.highprec` and rounded to the nearest double. The file format is described by
+``data/vectors.schema.json`` and in the book's oracle chapter; in short, per vector:
+
+``id``
+    stable name ``<stage>-<case>-<variant>``;
+``stage``, ``variant``
+    the stage and the named reading of the paper it follows (names as in :mod:`rotref.circle` and
+    :mod:`rotref.camera`);
+``inputs``
+    the stage's arguments; numbers are doubles taken as exact; a non-finite number is written as the
+    string ``"NaN"``, ``"Infinity"`` or ``"-Infinity"`` (JSON has no such numbers);
+``expected``
+    (valid vectors) the output fields, numbers or nested lists of numbers;
+``tolerance``
+    per output field, the largest accepted absolute error of any of its numbers:
+    ``max(1e-12 * max(1, |expected|), 2e4 * B)`` rounded up to two significant digits, where
+    ``B = 2^-53 * sum_i |d expected / d input_i| * |input_i|`` is the first-order change caused by
+    rounding every input to double precision (``sensitivity.rounding_bound``); the factor 2e4 leaves
+    room for float algorithms about four digits less accurate than a backward-stable one;
+``accuracy``
+    per field, the number of correct significant digits of the double in ``expected`` (compared with a
+    70-digit recomputation), capped at 15 as in NIST StRD;
+``sensitivity``
+    per field, ``max_abs_partial``: the largest ``|d expected / d input_i|`` (central differences at
+    60 digits over every numeric input), and ``rounding_bound`` (``B`` above);
+``result``
+    ``valid``, or ``invalid`` when an implementation must refuse the input; it passes an invalid
+    vector by reporting ``{"error": "<message>"}`` instead of numbers;
+``flags``, ``comment``
+    why the vector exists; every flag is explained in the file's ``notes``.
+
+Output is deterministic: the same rotref and mpmath give the same file, byte for byte.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import sys
+from pathlib import Path
+
+import mpmath
+
+from rotref import __version__, highprec
+from rotref._cli import ArgumentParser
+
+__all__ = ["FORMAT_VERSION", "NOTES", "build", "dumps", "main", "encode_number", "decode_inputs"]
+
+FORMAT_VERSION = "1.0"
+SCHEMA_NAME = "vectors.schema.json"
+ACCURACY_CAP = 15
+TOLERANCE_FACTOR = 2e4
+RELATIVE_FLOOR = 1e-12
+SENSITIVITY_DIGITS = 60
+CHECK_DIGITS = 70
+UNIT_ROUNDOFF = 2.0 ** -53
+ILL_CONDITIONED = 1e6
+
+NOTES = {
+    "PaperVerification": "Inputs are the printed numbers of the paper's verification test: the test points A-D of "
+                         "Table 9 (forward intersection), with Table 8, 14 and 16 where a stage needs a camera, "
+                         "a centre or weights.",
+    "PaperEngineering": "Inputs are the printed numbers of the paper's simulated engineering test: the test points "
+                        "of Table 12 (about 1e4 mm from the origin, spanning about 700 mm), with Tables 11 and 18.",
+    "NoiseFree": "The points lie exactly (in binary) on a known circle built from integer vectors, so the exact "
+                 "centre and radius are known; the generator checks that the 50-digit result equals them.",
+    "LinesMeet": "The bisectors of a noise-free circle meet exactly, so every line distance dd_g is 0 and eq. 6's "
+                 "weights are 0/0; the radius is then taken with equal weights (its limit, since every pair "
+                 "radius is the same). rotref.circle does the same.",
+    "NoisyShortArc": "3 to 10 points on a short arc with seeded Gaussian noise (Python's random.Random), rounded "
+                     "to 1e-4 mm: the situation the paper targets (few points, short arc).",
+    "LargeOffset": "Coordinates about 1e4 mm from the origin with a span of about 1e2 mm: sums of squares and "
+                   "uncentred normal equations lose digits to cancellation.",
+    "NearlyCollinear": "The points are almost on a line (a very short arc of a very large circle): the centre "
+                       "and radius are ill-conditioned.",
+    "NearlyCoplanar": "The sphere fit of eq. 2 on points that are almost coplanar: the sphere is barely "
+                      "determined and its centre extremely sensitive (the classical method's breakdown).",
+    "NearOrigin": "The fitted plane passes close to the origin: eq. 1's coefficients (a, b, c) with D = 1 are "
+                  "large and ill-conditioned.",
+    "IllConditioned": "Added automatically when some field's relative condition number, rounding_bound / "
+                      "(2^-53 * largest |expected| of the field), exceeds 1e6: the expected value is still "
+                      "correct to the stated accuracy, but a float implementation loses six or more digits and "
+                      "the tolerance is correspondingly wide.",
+    "PlaneThroughOrigin": "The points lie on a plane through the origin. Valid for the svd plane; invalid for "
+                          "eq. 1, whose normalisation D = 1 cannot represent such a plane.",
+    "TooFewPoints": "Fewer points than the stage needs (3 for a plane or circle, 4 for the sphere of eq. 2).",
+    "RepeatedPoints": "Two input points coincide exactly.",
+    "CollinearPoints": "All points lie exactly on one line: no plane or circle is determined.",
+    "CoplanarPoints": "Exactly coplanar points given to the sphere fit of eq. 2, which they do not determine.",
+    "NonFinite": "An input coordinate is NaN or infinite (written as the string 'NaN', 'Infinity' or "
+                 "'-Infinity').",
+    "PointInCameraPlane": "An object point lies in the plane through the projection centre parallel to the "
+                          "image (w = 0 in eq. 9): it has no image.",
+    "PaperCalibration": "Distortion coefficients of Table 4 applied to image coordinates in mm as eqs. 10-13 "
+                        "print them (Table 4's values are probably for normalised coordinates; the offsets are "
+                        "then large, which the vector records rather than judges).",
+    "Synthetic": "Constructed inputs (no paper numbers).",
+}
+"""Every flag a vector can carry, and what it means."""
+
+HEADER = [
+    "Test vectors for rotref, the reference implementation of Lu et al., IEEE Access 9 (2021), "
+    "'A weighting radius prediction iteration optimization algorithm ...' (Section II, eqs. 1-13).",
+    "Expected values are computed at 50 significant digits with mpmath (rotref.highprec), independently of "
+    "rotref's float code, and rounded to the nearest double.",
+    "A valid vector passes when every number of every expected field is within that field's tolerance "
+    "(absolute error). An invalid vector passes when the implementation refuses it: in a results file, "
+    "the vector's entry is {\"error\": \"<message>\"} (CSV: a row id,error,<message>).",
+    "Results file for 'python -m rotref check VECTORS RESULTS': JSON {\"results\": {\"<id>\": {<field>: "
+    "<value>}}} or CSV with header id,field,value, where field is a path such as center.0 or "
+    "directions.1.2.",
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# encoding
+
+def encode_number(x):
+    """A float for JSON: finite numbers as floats, NaN and infinities as strings."""
+    x = float(x)
+    if math.isnan(x):
+        return "NaN"
+    if math.isinf(x):
+        return "Infinity" if x > 0 else "-Infinity"
+    return x
+
+
+def _encode(tree):
+    if isinstance(tree, dict):
+        return {k: _encode(v) for k, v in tree.items()}
+    if isinstance(tree, (list, tuple)):
+        return [_encode(v) for v in tree]
+    if isinstance(tree, str):
+        return tree
+    return encode_number(tree)
+
+
+_SPECIAL = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
+
+
+def decode_inputs(tree):
+    """Inverse of the encoding: strings 'NaN', 'Infinity', '-Infinity' back to floats."""
+    if isinstance(tree, dict):
+        return {k: decode_inputs(v) for k, v in tree.items()}
+    if isinstance(tree, list):
+        return [decode_inputs(v) for v in tree]
+    if isinstance(tree, str) and tree in _SPECIAL:
+        return _SPECIAL[tree]
+    return tree
+
+
+def _leaves(tree, path=()):
+    """(path, value) of every number in a tree of dicts and lists."""
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _leaves(v, path + (k,))
+    elif isinstance(tree, (list, tuple)):
+        for j, v in enumerate(tree):
+            yield from _leaves(v, path + (j,))
+    else:
+        yield path, tree
+
+
+def _replace(tree, path, value):
+    if not path:
+        return value
+    if isinstance(tree, dict):
+        out = dict(tree)
+    else:
+        out = list(tree)
+    out[path[0]] = _replace(tree[path[0]], path[1:], value)
+    return out
+
+
+def _to_float(tree):
+    if isinstance(tree, dict):
+        return {k: _to_float(v) for k, v in tree.items()}
+    if isinstance(tree, (list, tuple)):
+        return [_to_float(v) for v in tree]
+    return float(tree)
+
+
+def _round_up(x: float, digits: int = 2) -> float:
+    if x <= 0:
+        return 0.0
+    e = math.floor(math.log10(x)) - (digits - 1)
+    m = math.ceil(x / 10.0 ** e - 1e-9)
+    return float(f"{m}e{e}")
+
+
+def _sig(x, digits: int = 3) -> float:
+    return float(f"{float(x):.{digits}g}")
+
+
+# ----------------------------------------------------------------------------------------------
+# certification of one vector
+
+
+def _numeric_paths(inputs):
+    return [p for p, v in _leaves(inputs) if isinstance(v, (int, float)) and not isinstance(v, bool)]
+
+
+def _certify(stage, variant, inputs):
+    """expected, tolerance, accuracy, sensitivity, auto flags of a valid vector."""
+    exact = highprec.evaluate(stage, variant, inputs)
+    expected = _to_float(exact)
+    check = highprec.evaluate(stage, variant, inputs, dps=CHECK_DIGITS)
+    paths = _numeric_paths(inputs)
+    fields = list(exact)
+    max_partial = {f: mpmath.mpf(0) for f in fields}
+    bound = {f: mpmath.mpf(0) for f in fields}
+    with mpmath.workdps(SENSITIVITY_DIGITS):
+        per_leaf = {}
+        for path in paths:
+            x = mpmath.mpf(_get(inputs, path))
+            h = mpmath.mpf(10) ** -25 * max(1, abs(x))
+            up = highprec.evaluate(stage, variant, _replace(inputs, path, x + h), dps=SENSITIVITY_DIGITS)
+            dn = highprec.evaluate(stage, variant, _replace(inputs, path, x - h), dps=SENSITIVITY_DIGITS)
+            for f in fields:
+                for (lp, a), (_, b) in zip(_leaves(up[f]), _leaves(dn[f])):
+                    d = abs((a - b) / (2 * h))
+                    max_partial[f] = max(max_partial[f], d)
+                    key = (f, lp)
+                    per_leaf[key] = per_leaf.get(key, mpmath.mpf(0)) + d * abs(x)
+        for (f, _), s in per_leaf.items():
+            bound[f] = max(bound[f], s * UNIT_ROUNDOFF)
+    tolerance, accuracy, sensitivity, flags = {}, {}, {}, []
+    scale = max([abs(float(_get(inputs, p))) for p in paths] + [1.0])
+    for f in fields:
+        vals = [abs(v) for _, v in _leaves(expected[f])]
+        mag = max(vals) if vals else 0.0
+        tol = max(RELATIVE_FLOOR * max(1.0, mag), TOLERANCE_FACTOR * float(bound[f]))
+        tolerance[f] = _round_up(tol)
+        digits = ACCURACY_CAP
+        for (_, e), (_, c) in zip(_leaves(expected[f]), _leaves(check[f])):
+            with mpmath.workdps(CHECK_DIGITS):
+                err = abs(mpmath.mpf(e) - c)
+                if err != 0:
+                    ref = abs(c) if c != 0 else mpmath.mpf(1)
+                    digits = min(digits, int(mpmath.floor(-mpmath.log10(err / ref))))
+        accuracy[f] = max(0, digits)
+        sensitivity[f] = {"max_abs_partial": _sig(max_partial[f]), "rounding_bound": _sig(bound[f])}
+        if mag > 1e-25 * scale and float(bound[f]) > ILL_CONDITIONED * UNIT_ROUNDOFF * mag:
+            flags.append("IllConditioned")
+    return expected, tolerance, accuracy, sensitivity, sorted(set(flags))
+
+
+def _get(tree, path):
+    for p in path:
+        tree = tree[p]
+    return tree
+
+
+def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=None):
+    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds."""
+    inputs = _floats(inputs)
+    try:
+        highprec.evaluate(stage, variant, inputs)
+        found = "valid"
+    except ValueError as exc:
+        found, reason = "invalid", str(exc)
+    if found != result:
+        raise RuntimeError(f"vector {vid}: expected {result}, the 50-digit code says {found}")
+    vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _encode(inputs)}
+    if result == "valid":
+        expected, tol, acc, sens, auto = _certify(stage, variant, inputs)
+        if exact is not None:
+            _assert_exact(vid, expected, exact, tol)
+        vec.update(expected=expected, tolerance=tol, accuracy=acc, sensitivity=sens)
+        flags = list(flags) + [f for f in auto if f not in flags]
+    else:
+        comment = f"{comment} (refused by rotref.highprec: {reason})"
+    unknown = [f for f in flags if f not in NOTES]
+    if unknown:
+        raise RuntimeError(f"vector {vid}: undocumented flags {unknown}")
+    vec.update(result=result, flags=list(flags), comment=comment)
+    return vec
+
+
+def _assert_exact(vid, expected, exact, tol):
+    for f, val in exact.items():
+        for (p, e), (_, x) in zip(_leaves(expected[f]), _leaves(val)):
+            if abs(e - x) > 1e-12 * max(1.0, abs(x)):
+                raise RuntimeError(f"vector {vid}: {f}{list(p)} = {e!r}, exact answer {x!r}")
+
+
+def _floats(tree):
+    if isinstance(tree, dict):
+        return {k: _floats(v) for k, v in tree.items()}
+    if isinstance(tree, (list, tuple)):
+        return [_floats(v) for v in tree]
+    return float(tree)
+
+
+# ----------------------------------------------------------------------------------------------
+# inputs
+
+def _paper_points(n):
+    from rotref.paper import table
+
+    return table(n).to_numpy().tolist()
+
+
+def _paper_values(n):
+    from rotref.paper import table
+
+    return table(n)
+
+
+def _circle(center, u, v, pairs, scale=1):
+    """Points ``center + (a u + b v) * scale`` for integer ``(a, b)`` on a circle, ``|u| = |v|``."""
+    return [[c + scale * (a * ui + b * vi) for c, ui, vi in zip(center, u, v)] for a, b in pairs]
+
+
+def _unit3(v):
+    n = math.sqrt(sum(x * x for x in v))
+    return [x / n for x in v]
+
+
+def _cross3(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def noisy_arc(seed, n, radius, span_deg, sigma, offset=(0.0, 0.0, 0.0), decimals=4):
+    """``n`` points on an arc (random plane and start), Gaussian noise ``sigma`` (mm), rounded."""
+    rng = random.Random(seed)
+    normal = _unit3([rng.gauss(0, 1) for _ in range(3)])
+    axis = [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0]
+    e1 = _unit3(_cross3(axis, normal))
+    e2 = _cross3(normal, e1)
+    centre = [o + rng.uniform(-100, 100) for o in offset]
+    start = rng.uniform(0, 2 * math.pi)
+    span = math.radians(span_deg)
+    pts = []
+    for k in range(n):
+        t = start + span * k / (n - 1)
+        p = [c + radius * (math.cos(t) * a + math.sin(t) * b) + rng.gauss(0, sigma)
+             for c, a, b in zip(centre, e1, e2)]
+        pts.append([round(x, decimals) for x in p])
+    return pts
+
+
+# Pythagorean pairs on the circle of radius 5 (in units of |u| = |v| = 3)
+PAIRS5 = [(5, 0), (3, 4), (0, 5), (-3, 4), (-4, -3), (4, -3)]
+U_TILT, V_TILT = (1, 2, 2), (2, 1, -2)  # orthogonal, both of length 3; normal along (-2, 2, -1)
+
+
+def _cases():
+    """Yield the keyword arguments of every vector, in file order."""
+    pv, pe = _paper_points(9), _paper_points(12)
+    paper = (("paper-verification", pv, "PaperVerification"), ("paper-engineering", pe, "PaperEngineering"))
+    classical = highprec.CLASSICAL_VARIANTS
+    equal = tuple(highprec.EQUAL_WEIGHT_VARIANTS)
+
+    # --- the paper's two experiments, every variant of every stage
+    for case, pts, flag in paper:
+        where = "Table 9" if flag == "PaperVerification" else "Table 12"
+        for variant in ("svd", "eq1"):
+            yield dict(vid=f"plane-{case}-{variant}", stage="plane", variant=variant, inputs={"points": pts},
+                       flags=[flag], comment=f"plane of the test points A-D of {where}")
+        for variant in classical:
+            yield dict(vid=f"classical_circle-{case}-{variant}", stage="classical_circle", variant=variant,
+                       inputs={"points": pts}, flags=[flag],
+                       comment=f"classical space circle of {where}, reading {variant}")
+        normal = _to_float(highprec.evaluate("plane", "svd", {"points": pts})["normal"])
+        for variant in ("midpoint", "first_point"):
+            yield dict(vid=f"bisectors-{case}-{variant}", stage="bisectors", variant=variant,
+                       inputs={"points": pts, "normal": normal}, flags=[flag],
+                       comment=f"bisectors of the chords AB, BC, CD of {where} in the svd plane")
+        for variant in equal:
+            yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
+                       inputs={"points": pts}, flags=[flag],
+                       comment=f"equal-weight method on {where}, reading {variant}")
+        lines = _to_float(highprec.evaluate("bisectors", "midpoint", {"points": pts, "normal": normal}))
+        wtable = 16 if flag == "PaperVerification" else 18
+        weights = _paper_values(wtable).iloc[0].to_list()
+        yield dict(vid=f"meeting_point-{case}-equal", stage="meeting_point", variant="squared",
+                   inputs={"line_points": lines["points"], "directions": lines["directions"]}, flags=[flag],
+                   comment=f"squared meeting point of the midpoint bisectors of {where}, equal weights (eq. 4)")
+        yield dict(vid=f"meeting_point-{case}-table{wtable}", stage="meeting_point", variant="squared",
+                   inputs={"line_points": lines["points"], "directions": lines["directions"],
+                           "weights": weights}, flags=[flag],
+                   comment=f"squared meeting point (eq. 8) with the loop-1 weights of Table {wtable}")
+        centre = highprec.evaluate("meeting_point", "squared",
+                                   {"line_points": lines["points"], "directions": lines["directions"]})
+        yield dict(vid=f"weighted_radius-{case}-table{wtable}", stage="weighted_radius", variant="eq7",
+                   inputs={"points": pts, "center": _to_float(centre["center"]), "weights": weights},
+                   flags=[flag], comment=f"eq. 7 radius about the equal-weight centre with the loop-1 weights "
+                                         f"of Table {wtable}")
+
+    # --- noise-free circles with exact answers
+    flat = _circle((10, 20, 30), (1, 0, 0), (0, 1, 0), PAIRS5[:4])
+    tilted = _circle((7, -4, 12), U_TILT, V_TILT, PAIRS5)
+    offset = _circle((10000, -10000, 5000), U_TILT, V_TILT, PAIRS5[:5], scale=4)
+    exact_sets = (
+        ("noisefree-flat4", flat, [10, 20, 30], 5, [], "4 points of the circle centre (10, 20, 30), radius 5, "
+                                                       "in the plane Z = 30"),
+        ("noisefree-tilted6", tilted, [7, -4, 12], 15, [], "6 points of the circle centre (7, -4, 12), radius "
+                                                          "15, in the plane with normal (-2, 2, -1)/3"),
+        ("noisefree-offset5", offset, [10000, -10000, 5000], 60, ["LargeOffset"],
+         "5 points of the circle centre (1e4, -1e4, 5e3), radius 60, tilted plane"),
+    )
+    for case, pts, c, r, extra, text in exact_sets:
+        ex = {"center": c, "radius": r}
+        for variant in ("circumcircle_first3", "kasa_plane", "geometric_plane"):
+            yield dict(vid=f"classical_circle-{case}-{variant}", stage="classical_circle", variant=variant,
+                       inputs={"points": pts}, flags=["NoiseFree", "Synthetic"] + extra, comment=text, exact=ex)
+        for variant in equal:
+            fl = ["NoiseFree", "Synthetic"] + extra + (["LinesMeet"] if variant == "midpoint_squared_eq6" else [])
+            yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
+                       inputs={"points": pts}, flags=fl, comment=text, exact=ex)
+        yield dict(vid=f"plane-{case}-svd", stage="plane", variant="svd", inputs={"points": pts},
+                   flags=["NoiseFree", "Synthetic"] + extra, comment=text)
+    # plane coefficients known exactly: Z = 30 -> (0, 0, -1/30) is not a double; use Z = 32 instead
+    yield dict(vid="plane-noisefree-z32-eq1", stage="plane", variant="eq1",
+               inputs={"points": _circle((10, 20, 32), (1, 0, 0), (0, 1, 0), PAIRS5[:4])},
+               flags=["NoiseFree", "Synthetic"], comment="plane Z = 32: eq. 1 coefficients (0, 0, -1/32)",
+               exact={"coefficients": [0, 0, -1 / 32]})
+    yield dict(vid="bisectors-noisefree-tilted6-midpoint", stage="bisectors", variant="midpoint",
+               inputs={"points": tilted, "normal": [-2 / 3, 2 / 3, -1 / 3]}, flags=["NoiseFree", "Synthetic"],
+               comment="bisectors of a tilted noise-free circle; every line passes through (7, -4, 12)")
+
+    # --- noisy short arcs of 3-10 points
+    for n in range(3, 11):
+        seed = 100 + n
+        radius = 250.0 + 50 * n
+        span = 40.0 + 8 * n
+        pts = noisy_arc(seed, n, radius, span, 0.1)
+        text = (f"seed {seed}: {n} points on a {span:g} degree arc of radius {radius:g} mm, noise sigma 0.1 mm, "
+                f"rounded to 1e-4 mm")
+        yield dict(vid=f"equal_weight-arc{n}-midpoint_squared_eq6", stage="equal_weight",
+                   variant="midpoint_squared_eq6", inputs={"points": pts}, flags=["NoisyShortArc", "Synthetic"],
+                   comment=text)
+        yield dict(vid=f"equal_weight-arc{n}-geometric", stage="equal_weight", variant="geometric",
+                   inputs={"points": pts}, flags=["NoisyShortArc", "Synthetic"], comment=text)
+        variants = ("kasa_plane", "geometric_plane") + (("sphere_plane_svd",) if n >= 4 else ())
+        for variant in variants:
+            yield dict(vid=f"classical_circle-arc{n}-{variant}", stage="classical_circle", variant=variant,
+                       inputs={"points": pts}, flags=["NoisyShortArc", "Synthetic"]
+                       + (["NearlyCoplanar"] if variant.startswith("sphere") else []), comment=text)
+    big = noisy_arc(7, 6, 400.0, 50.0, 0.05, offset=(12000.0, -8000.0, 3000.0))
+    for variant in equal:
+        yield dict(vid=f"equal_weight-offset-arc6-{variant}", stage="equal_weight", variant=variant,
+                   inputs={"points": big}, flags=["LargeOffset", "NoisyShortArc", "Synthetic"],
+                   comment="seed 7: 6 points on a 50 degree arc of radius 400 mm about 1.4e4 mm from the origin")
+    for variant in ("svd", "eq1"):
+        yield dict(vid=f"plane-offset-arc6-{variant}", stage="plane", variant=variant, inputs={"points": big},
+                   flags=["LargeOffset", "NoisyShortArc", "Synthetic"],
+                   comment="seed 7: 6 points about 1.4e4 mm from the origin")
+
+    # --- near-degenerate
+    # 3 exact points of the circle centre (0, 1000001, 0), radius 1000001 (from the triple 2000, 999999,
+    # 1000001): chord 4000 mm, sagitta 2 mm
+    far = [[-2000, 2, 0], [0, 0, 0], [2000, 2, 0]]
+    yield dict(vid="classical_circle-nearly-collinear-circumcircle_first3", stage="classical_circle",
+               variant="circumcircle_first3", inputs={"points": far}, flags=["NearlyCollinear", "Synthetic"],
+               comment="3 exact points of a circle of radius 1000001 mm on a chord of 4000 mm (sagitta 2 mm)",
+               exact={"center": [0, 1000001, 0], "radius": 1000001})
+    yield dict(vid="equal_weight-nearly-collinear-geometric", stage="equal_weight", variant="geometric",
+               inputs={"points": far}, flags=["NearlyCollinear", "NoiseFree", "Synthetic"],
+               comment="the same 3 points: two bisectors crossing at a very small angle",
+               exact={"center": [0, 1000001, 0], "radius": 1000001})
+    lift = [[x, y, z + dz] for (x, y, z), dz in zip(flat, (0.0, 1e-6, -1e-6, 2e-6))]
+    for variant in ("sphere_center", "sphere_plane_svd"):
+        yield dict(vid=f"classical_circle-nearly-coplanar-{variant}", stage="classical_circle", variant=variant,
+                   inputs={"points": lift}, flags=["NearlyCoplanar", "Synthetic"],
+                   comment="the 4 points of noisefree-flat4 moved off their plane by at most 2e-6 mm")
+    origin_plane = [[1, 2, -3], [4, -1, -3], [-2, 5, -3], [3, 3, -6]]
+    yield dict(vid="plane-origin-svd", stage="plane", variant="svd", inputs={"points": origin_plane},
+               flags=["PlaneThroughOrigin", "Synthetic"], comment="4 points of the plane X + Y + Z = 0",
+               exact={"normal": [-(3 ** -0.5)] * 3, "offset": 0})
+    near = [[x, y, z + 1 / 64] for x, y, z in origin_plane]
+    yield dict(vid="plane-near-origin-eq1", stage="plane", variant="eq1", inputs={"points": near},
+               flags=["NearOrigin", "Synthetic"], comment="4 points of the plane X + Y + Z = 1/64",
+               exact={"coefficients": [-64, -64, -64]})
+
+    # --- camera: distortion (eqs. 10-13) and projection (eq. 9)
+    t4 = _paper_values(4).iloc[:, 0]
+    coef = {"k1": t4["k_1"], "k2": t4["k_2"], "q1": t4["q_1"], "q2": t4["q_2"], "s1": t4["s_1"], "s2": t4["s_2"]}
+    t6 = _paper_values(6)
+    left = t6[["x-left (mm)", "y-left (mm)"]].loc[["A", "B", "C", "D"]].to_numpy().tolist()
+    for variant in ("printed", "brown"):
+        yield dict(vid=f"distortion-paper-verification-left-{variant}", stage="distortion", variant=variant,
+                   inputs={"xy": left, "coefficients": coef}, flags=["PaperVerification", "PaperCalibration"],
+                   comment="Table 6 left-photo image points of A-D with the Table 4 coefficients")
+    synth = {"k1": 2e-5, "k2": -3e-5, "q1": 1e-5, "q2": -2e-5, "s1": 5e-6, "s2": -4e-6}
+    grid = [[-12.0, 8.5], [0.0, 0.0], [3.25, -7.75], [17.9, 11.9]]
+    for variant in ("printed", "brown"):
+        yield dict(vid=f"distortion-synthetic-{variant}", stage="distortion", variant=variant,
+                   inputs={"xy": grid, "coefficients": synth}, flags=["Synthetic"],
+                   comment="small synthetic coefficients on four image points (mm) of a full-frame sensor")
+    t8, t5 = _paper_values(8), _paper_values(5)
+    cam = t8["left photo"].to_list()
+    pp = [_paper_values(4).iloc[0, 0], _paper_values(4).iloc[1, 0]]
+    for variant in ("minus", "plus", "none"):
+        yield dict(vid=f"projection-paper-verification-left-{variant}", stage="projection", variant=variant,
+                   inputs={"points": pv, "position": cam[:3], "angles": cam[3:], "focal_length": t5.iloc[0, 0],
+                           "principal_point": pp}, flags=["PaperVerification"],
+                   comment="Table 9 points through the left photo of Table 8 (f_1 of Table 5, offset of Table 4), "
+                           f"principal-point sign {variant}")
+    t11 = _paper_values(11)
+    cam_e = t11["Left photo"].to_list()
+    yield dict(vid="projection-paper-engineering-left-minus", stage="projection", variant="minus",
+               inputs={"points": pe, "position": cam_e[:3], "angles": cam_e[3:], "focal_length": t5.iloc[1, 0],
+                       "principal_point": pp}, flags=["PaperEngineering"],
+               comment="Table 12 points through the left photo of Table 11 (angles as printed, not reduced)")
+
+    # --- invalid inputs
+    bad = [
+        ("equal_weight-too-few-geometric", "equal_weight", "geometric", {"points": pv[:2]}, ["TooFewPoints"],
+         "two points of Table 9"),
+        ("classical_circle-too-few-sphere_center", "classical_circle", "sphere_center", {"points": pv[:3]},
+         ["TooFewPoints"], "three points of Table 9 for the 4-parameter sphere of eq. 2"),
+        ("plane-too-few-svd", "plane", "svd", {"points": pv[:2]}, ["TooFewPoints"], "two points"),
+        ("equal_weight-repeated-midpoint_squared_eq6", "equal_weight", "midpoint_squared_eq6",
+         {"points": [pv[0], pv[1], pv[1], pv[3]]}, ["RepeatedPoints"], "Table 9 with B given twice"),
+        ("classical_circle-repeated-circumcircle_first3", "classical_circle", "circumcircle_first3",
+         {"points": [pv[0], pv[0], pv[2]]}, ["RepeatedPoints"], "A, A, C of Table 9"),
+        ("equal_weight-collinear-geometric", "equal_weight", "geometric",
+         {"points": [[0, 0, 0], [1, 2, 3], [2, 4, 6], [3, 6, 9]]}, ["CollinearPoints", "Synthetic"],
+         "4 points on the line through the origin with direction (1, 2, 3)"),
+        ("classical_circle-collinear-kasa_plane", "classical_circle", "kasa_plane",
+         {"points": [[10, 0, 0], [20, 0, 0], [35, 0, 0]]}, ["CollinearPoints", "Synthetic"], "3 points on the X axis"),
+        ("plane-collinear-svd", "plane", "svd", {"points": [[0, 0, 0], [1, 1, 1], [2, 2, 2]]},
+         ["CollinearPoints", "Synthetic"], "3 points on a line"),
+        ("classical_circle-coplanar-sphere_center", "classical_circle", "sphere_center", {"points": flat},
+         ["CoplanarPoints", "Synthetic"], "the 4 coplanar points of noisefree-flat4"),
+        ("classical_circle-coplanar-sphere_plane_eq1", "classical_circle", "sphere_plane_eq1", {"points": flat},
+         ["CoplanarPoints", "Synthetic"], "the 4 coplanar points of noisefree-flat4"),
+        ("plane-origin-eq1", "plane", "eq1", {"points": origin_plane}, ["PlaneThroughOrigin", "Synthetic"],
+         "4 points of the plane X + Y + Z = 0"),
+        ("equal_weight-nan-geometric", "equal_weight", "geometric",
+         {"points": [pv[0], [pv[1][0], math.nan, pv[1][2]], pv[2], pv[3]]}, ["NonFinite"], "Table 9 with Y_B NaN"),
+        ("equal_weight-inf-midpoint_squared_eq6", "equal_weight", "midpoint_squared_eq6",
+         {"points": [pv[0], pv[1], pv[2], [math.inf, pv[3][1], pv[3][2]]]}, ["NonFinite"],
+         "Table 9 with X_D infinite"),
+        ("classical_circle-inf-circumcircle_first3", "classical_circle", "circumcircle_first3",
+         {"points": [pv[0], [pv[1][0], pv[1][1], -math.inf], pv[2]]}, ["NonFinite"], "Table 9 with Z_B = -inf"),
+        ("projection-camera-plane-minus", "projection", "minus",
+         {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": 50,
+          "principal_point": [0, 0]}, ["PointInCameraPlane", "Synthetic"],
+         "camera at the origin looking along -Z; the second point has Z = 0"),
+    ]
+    for vid, stage, variant, inputs, flags, text in bad:
+        yield dict(vid=vid, stage=stage, variant=variant, inputs=inputs, flags=flags, comment=text, result="invalid")
+
+
+def build() -> dict:
+    """The whole vector file as a JSON-ready dict."""
+    vectors = [_vector(**case) for case in _cases()]
+    ids = [v["id"] for v in vectors]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise RuntimeError(f"duplicate vector ids {dup}")
+    used = sorted({f for v in vectors for f in v["flags"]})
+    return {
+        "schema": SCHEMA_NAME,
+        "version": FORMAT_VERSION,
+        "generator": f"rotref {__version__} (rotref.highprec, mpmath {mpmath.__version__}, "
+                     f"{highprec.DIGITS} significant digits)",
+        "header": HEADER,
+        "numberOfVectors": len(vectors),
+        "notes": {f: NOTES[f] for f in used},
+        "vectors": vectors,
+    }
+
+
+def dumps(doc: dict) -> str:
+    """Deterministic JSON text of a vector file (ends with a newline)."""
+    return json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    """``python -m rotref vectors [--out FILE]``: write the test vectors (to stdout by default)."""
+    parser = ArgumentParser(prog="python -m rotref vectors", description="write the oracle's JSON test vectors")
+    parser.add_argument("--out", default="-", help="output file (default: standard output)")
+    args = parser.parse_args(argv)
+    text = dumps(build())
+    if args.out == "-":
+        sys.stdout.write(text)
+    else:
+        Path(args.out).write_text(text, encoding="utf-8")
+        doc = json.loads(text)
+        valid = sum(v["result"] == "valid" for v in doc["vectors"])
+        print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({valid} valid, "
+              f"{len(doc['vectors']) - valid} invalid)", file=sys.stderr)
+    return 0

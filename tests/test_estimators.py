@@ -1,0 +1,223 @@
+"""rotref.estimators: exact recovery, batch shapes, per-member degeneracy, agreement with references."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given, settings, strategies as st
+
+from rotref import circle as C
+from rotref import estimators as E
+from rotref.bench import loop_fit_geometric
+from rotref.crb import arc_angles, sample_arc_points
+from rotref.paper import table
+
+# paper_sphere_plane is undetermined on exactly coplanar points (tested separately)
+EXACT = [k for k in E.ESTIMATORS if k != "paper_sphere_plane"]
+IN_PLANE = ["kasa", "pratt", "taubin", "hyper", "geometric"]
+
+
+def random_rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    return q * np.sign(np.diag(r))
+
+
+def circles(seed, batch, n, radius, span, sigma=0.0, offset=1e3):
+    """Batch of points on circles with random centres and planes (one geometry per member)."""
+    rng = np.random.default_rng(seed)
+    q = np.stack([random_rotation(rng) for _ in range(batch)])
+    centre = rng.uniform(-offset, offset, (batch, 3))
+    t = np.linspace(0.0, span, n)[None, :] + rng.uniform(0, 2 * np.pi, (batch, 1))
+    pts = centre[:, None, :] + radius * (np.cos(t)[..., None] * q[:, None, 0, :]
+                                         + np.sin(t)[..., None] * q[:, None, 1, :])
+    return pts + sigma * rng.normal(size=pts.shape), centre
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(3, 10), st.floats(1.0, 5000.0), st.floats(0.3, 6.0))
+def test_exact_circles_recovered(seed, n, radius, span):
+    pts, centre = circles(seed, 6, n, radius, span)
+    for name in EXACT:
+        c, r, why = E.ESTIMATORS[name](pts)
+        assert list(why) == [""] * 6, name
+        np.testing.assert_allclose(r, radius, rtol=1e-7, err_msg=name)
+        np.testing.assert_allclose(c, centre, atol=1e-7 * (radius + 1e3), err_msg=name)
+
+
+def test_sphere_plane_needs_four_non_coplanar_points():
+    pts, _ = circles(1, 3, 4, 100.0, 2.0)
+    _, r, why = E.paper_sphere_plane(pts)
+    assert set(why) == {"sphere undetermined"} and np.all(np.isnan(r))
+    _, r, why = E.paper_sphere_plane(pts[:, :3])
+    assert set(why) == {"sphere undetermined"}
+    noisy, _ = circles(1, 3, 4, 100.0, 2.0, sigma=0.5)
+    c, r, why = E.paper_sphere_plane(noisy)
+    ref = [C.classical_fit(p, "sphere_plane_svd") for p in noisy]
+    np.testing.assert_allclose(r, [f.radius for f in ref], rtol=1e-8)
+    np.testing.assert_allclose(c, np.stack([f.center for f in ref]), rtol=1e-9, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", list(E.ESTIMATORS))
+def test_leading_batch_axes_and_single_member(name):
+    pts, _ = circles(3, 6, 5, 50.0, 1.5, sigma=0.1)
+    c, r, why = E.ESTIMATORS[name](pts.reshape(2, 3, 5, 3))
+    assert c.shape == (2, 3, 3) and r.shape == (2, 3) and why.shape == (2, 3)
+    c1, r1, _ = E.ESTIMATORS[name](pts[0])
+    assert c1.shape == (3,) and r1.shape == ()
+    np.testing.assert_allclose(r1, r.reshape(-1)[0], rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(E.ESTIMATORS))
+def test_degenerate_members_flagged_not_fatal(name):
+    pts, _ = circles(4, 4, 4, 80.0, 1.5, sigma=0.2)
+    pts[1] = np.linspace([0.0, 0, 0], [3.0, 1, 2], 4)        # collinear
+    pts[2, 1] = pts[2, 0]                                     # repeated point
+    c, r, why = E.ESTIMATORS[name](pts)
+    assert why[1] == "collinear points" and why[2] == "repeated points"
+    assert np.all(np.isnan(r[1:3])) and np.all(np.isnan(c[1:3]))
+    assert why[0] == "" and why[3] == "" and np.all(np.isfinite(r[[0, 3]]))
+    assert set(why) <= set(E.REASONS)
+
+
+@pytest.mark.parametrize("bad, msg", [
+    (np.zeros((4, 2)), "3 coordinates"), (np.zeros(3), "shape"), (np.zeros((2, 3)), "at least 3"),
+    (np.full((4, 3), np.nan), "NaN"), ("abc", "numeric"),
+])
+def test_bad_input_raises(bad, msg):
+    for f in E.ESTIMATORS.values():
+        with pytest.raises(ValueError, match=msg):
+            f(bad)
+
+
+@pytest.mark.parametrize("tab", [9, 12])
+def test_paper_estimators_agree_with_rotref_circle(tab):
+    pts = table(tab).loc[:, ["X (mm)", "Y (mm)", "Z (mm)"]].to_numpy()
+    pairs = [("paper_classical", C.classical_fit(pts, "circumcircle_first3")),
+             ("paper_sphere_plane", C.classical_fit(pts, "sphere_plane_svd")),
+             ("paper_equal_weight", C.equal_weight_fit(pts, "geometric")),
+             ("paper_equal_weight_eq6", C.equal_weight_fit(pts, "midpoint_squared_eq6")),
+             ("kasa", C.classical_fit(pts, "kasa_plane")),
+             ("geometric", C.classical_fit(pts, "geometric_plane"))]
+    for name, ref in pairs:
+        c, r, why = E.ESTIMATORS[name](pts[None])
+        assert why[0] == ""
+        np.testing.assert_allclose(r[0], ref.radius, rtol=1e-9, err_msg=name)
+        np.testing.assert_allclose(c[0], ref.center, rtol=1e-10, atol=1e-8, err_msg=name)
+
+
+def test_batch_equals_rotref_circle_on_noisy_batch():
+    pts, _ = circles(5, 50, 6, 300.0, 1.2, sigma=2.0)
+    c, r, _ = E.paper_equal_weight(pts)
+    ref = C.equal_weight_fit(pts, "geometric")
+    np.testing.assert_allclose(r, ref.radius, rtol=1e-9)
+    np.testing.assert_allclose(c, ref.center, rtol=1e-9, atol=1e-7)
+
+
+def test_geometric_matches_scipy_least_squares():
+    pts, _ = circles(6, 25, 5, 125.0, 1.0, sigma=2.0)
+    c, r, why = E.geometric(pts)
+    ref = [loop_fit_geometric(p) for p in pts]
+    assert set(why) == {""}
+    # scipy stops at its default xtol/ftol = 1e-8; ours goes further, so compare costs and loosely values
+    np.testing.assert_allclose(r, [x[1] for x in ref], rtol=1e-5)
+    np.testing.assert_allclose(c, np.stack([x[0] for x in ref]), atol=1e-2)
+
+    def cost(p, centre, radius):
+        _, normal, _ = E.fit_plane(p)
+        rel = p - centre
+        in_plane = rel - np.outer(rel @ normal, normal)
+        return np.sum((np.linalg.norm(in_plane, axis=1) - radius) ** 2)
+
+    for k in range(len(pts)):
+        assert cost(pts[k], c[k], r[k]) <= cost(pts[k], *ref[k]) * (1 + 1e-10)
+
+
+def _reference_algebraic(q, kind):
+    """Direct generalised eigenproblem M a = eta N a (scipy), smallest non-negative finite eta."""
+    x, y = q[:, 0], q[:, 1]
+    z = x * x + y * y
+    zm = np.stack([z, x, y, np.ones_like(x)], axis=1)
+    m = zm.T @ zm / len(x)
+    mz, mx, my = z.mean(), x.mean(), y.mean()
+    if kind == "pratt":
+        n = np.array([[0, 0, 0, -2], [0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0.0]])
+    elif kind == "taubin":
+        n = np.array([[4 * mz, 2 * mx, 2 * my, 0], [2 * mx, 1, 0, 0], [2 * my, 0, 1, 0], [0, 0, 0, 0.0]])
+    else:
+        n = np.array([[8 * mz, 4 * mx, 4 * my, 2], [4 * mx, 1, 0, 0], [4 * my, 0, 1, 0], [2, 0, 0, 0.0]])
+    eta, vec = scipy.linalg.eig(m, n)
+    eta = np.real(eta)
+    ok = np.isfinite(eta) & (eta > -1e-12)
+    a = np.real(vec[:, np.flatnonzero(ok)[np.argmin(eta[ok])]])
+    centre = -a[1:3] / (2 * a[0])
+    return centre, np.sqrt(a[1] ** 2 + a[2] ** 2 - 4 * a[0] * a[3]) / (2 * abs(a[0]))
+
+
+@pytest.mark.parametrize("kind", ["pratt", "taubin", "hyper"])
+def test_algebraic_fits_match_generalised_eigenproblem(kind):
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 1.5, 6)
+    q = np.stack([3 + 10 * np.cos(t), -2 + 10 * np.sin(t)], axis=-1) + 0.3 * rng.normal(size=(20, 6, 2))
+    c, r, why = E.circle_2d(q, kind)
+    for k in range(20):
+        cr, rr = _reference_algebraic(q[k], kind)
+        np.testing.assert_allclose(r[k], rr, rtol=1e-8)
+        np.testing.assert_allclose(c[k], cr, rtol=1e-8, atol=1e-8)
+
+
+def test_algebraic_fits_differ_from_each_other_on_noisy_data():
+    rng = np.random.default_rng(8)
+    t = np.linspace(0.0, 1.0, 5)
+    q = np.stack([10 * np.cos(t), 10 * np.sin(t)], axis=-1) + 0.5 * rng.normal(size=(10, 5, 2))
+    radii = {k: E.circle_2d(q, k)[1] for k in IN_PLANE}
+    for a in IN_PLANE:
+        for b in IN_PLANE:
+            if a < b:
+                assert np.max(np.abs(radii[a] - radii[b])) > 1e-6, (a, b)
+
+
+def test_short_arc_bias_order():
+    """Kasa shrinks the radius on short arcs; Hyper removes the essential bias (Al-Sharadqah & Chernov)."""
+    rng = np.random.default_rng(9)
+    pts = sample_arc_points(100.0, arc_angles(np.radians(60), 8), 1.0, 4000, rng)
+    bias = {k: np.nanmedian(E.ESTIMATORS[k](pts)[1]) - 100.0 for k in ("kasa", "hyper", "geometric")}
+    assert bias["kasa"] < -1.0
+    assert abs(bias["hyper"]) < abs(bias["kasa"]) / 3
+
+
+def test_fit_plane_and_round_trip():
+    pts, _ = circles(10, 8, 5, 40.0, 2.0, sigma=0.5)
+    centroid, normal, basis = E.fit_plane(pts)
+    ref = np.linalg.svd(pts - pts.mean(axis=1, keepdims=True))[2][:, -1]
+    np.testing.assert_allclose(np.abs(np.einsum("bi,bi->b", normal, ref)), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("bki,bi->bk", basis, normal), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("bki,bli->bkl", basis, basis), np.broadcast_to(np.eye(2), (8, 2, 2)),
+                               atol=1e-12)
+    uv = E.to_plane(pts, centroid, basis)
+    back = E.from_plane(uv[:, 0], centroid, basis)
+    off = pts[:, 0] - back
+    np.testing.assert_allclose(np.cross(off, normal), 0.0, atol=1e-9)
+
+
+def test_bisector_meeting_point_weights_and_normal():
+    pts, centre = circles(11, 5, 5, 60.0, 2.0)
+    o, singular = E.bisector_meeting_point(pts, weights=np.full((5, 4), 0.25))
+    assert not singular.any()
+    np.testing.assert_allclose(o, centre, atol=1e-8)
+    _, normal, _ = E.fit_plane(pts)
+    o2, _ = E.bisector_meeting_point(pts, normal=normal)
+    np.testing.assert_allclose(o2, centre, atol=1e-8)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_rigid_motion_equivariance(seed):
+    pts, _ = circles(seed, 4, 6, 90.0, 1.8, sigma=1.0)
+    rng = np.random.default_rng(seed + 1)
+    q = random_rotation(rng)
+    shift = rng.uniform(-500, 500, 3)
+    moved = pts @ q.T + shift
+    for name in E.ESTIMATORS:
+        c, r, _ = E.ESTIMATORS[name](pts)
+        c2, r2, _ = E.ESTIMATORS[name](moved)
+        np.testing.assert_allclose(r2, r, rtol=1e-7, err_msg=name)
+        np.testing.assert_allclose(c2, c @ q.T + shift, atol=1e-6 * 600, err_msg=name)

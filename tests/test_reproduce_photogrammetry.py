@@ -1,0 +1,174 @@
+"""Reproduction of Tables 8, 9, 11, 12 (rotref.reproduce.photogrammetry) and the findings P01-P11.
+
+Each ``test_pNN_*`` holds the evidence of register row PNN in data/inconsistencies/photogrammetry.csv.
+"""
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from rotref import paper
+from rotref.camera import camera_coordinates, distortion_offset
+from rotref.photogrammetry import canonical_angles, ideal_image_points, intersect, resection
+from rotref.reproduce import photogrammetry as P
+
+PP = (-0.0787, -0.1242)
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return P.rows()
+
+
+def _by(rows, table, path):
+    return [r for r in rows if r.table == table and r.path == path]
+
+
+def _counts(rows, table, path):
+    return dict(Counter(r.status for r in _by(rows, table, path)))
+
+
+def test_every_printed_number_has_a_row_on_both_paths(rows):
+    for table in (8, 9, 11, 12):
+        n = paper.printed(table).size
+        assert len(_by(rows, table, "stage")) == n and len(_by(rows, table, "end_to_end")) == n
+
+
+def test_statuses(rows):
+    assert _counts(rows, 8, "stage") == {"not_reproduced": 11, "reproduced": 1}
+    assert _counts(rows, 9, "stage") == {"not_reproduced": 10, "within_rounding": 2}
+    assert _counts(rows, 11, "stage") == {"not_reproduced": 3, "reproduced": 5, "within_rounding": 4}
+    assert _counts(rows, 12, "stage") == {"within_rounding": 12}
+    assert _counts(rows, 8, "end_to_end") == _counts(rows, 8, "stage")
+    assert _counts(rows, 9, "end_to_end") == {"not_reproduced": 10, "within_rounding": 2}
+    assert _counts(rows, 11, "end_to_end") == _counts(rows, 11, "stage")
+    assert _counts(rows, 12, "end_to_end") == {"not_reproduced": 8, "within_rounding": 4}
+
+
+def test_search_is_recorded_and_chooses_one_reading_per_stage():
+    assert P.readings_searched() == {"resection": 144, "intersection": 18}
+    assert P.variant_name(P.chosen_resection_variant()) == \
+        "control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"
+    assert P.variant_name(P.chosen_intersection_variant()) == "pp=none;dist=normalised;axes=as_printed;f=table5"
+    scores = dict(P.resection_search())
+    # the discriminating choices: Table 5's focal length, axes as printed, and the mirrored branch
+    assert scores["control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"] + 5 < \
+        min(scores["control=1-4;pp=none;dist=none;axes=rotated;f=table5;branch=any"],
+            scores["control=1-4;pp=none;dist=none;axes=as_printed;f=swapped;branch=any"])
+    assert scores["control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=front"] > 90
+
+
+def test_api_for_other_stages():
+    for e in P.EXPERIMENTS:
+        for d in (P.end_to_end(e), P.printed_cameras(e)):
+            assert set(d) == {"points", "cameras", "variant"} and d["points"].shape == (4, 3)
+            assert len(d["cameras"]) == 2
+            for cam in d["cameras"]:
+                assert set(cam) == {"position", "angles", "focal_length", "principal_point"}
+    assert np.allclose(P.printed_cameras("engineering")["points"], paper.table(12).to_numpy())
+    with pytest.raises(ValueError, match="experiment"):
+        P.end_to_end("validation")
+
+
+def _end_to_end_points(experiment, f):
+    obj = paper.table(P._TABLES[experiment]["obj"]).loc[list("1234")].to_numpy(float)
+    img = P.image_points(experiment, list("1234"))
+    cams = []
+    for k in range(2):
+        r = resection(obj, img[:, k], f, PP, "none", in_front=False)
+        cams.append(dict(position=r.position, angles=r.angles))
+    return intersect(P.image_points(experiment, P.test_labels(experiment)), cams, f, PP, "none").points
+
+
+def test_p01_table8_implies_a_focal_length_other_than_f1(rows):
+    x_left = [r for r in _by(rows, 8, "stage") if r.row == "X (mm)" and r.column == "left photo"][0]
+    assert abs(x_left.recomputed - 3885.0) < 0.1 and x_left.status == "not_reproduced"
+    f_implied = P.implied_focal_length("verification")
+    assert np.allclose(f_implied, [52.592, 52.589], atol=2e-3)
+    table9 = paper.table(9).to_numpy()
+    assert np.abs(_end_to_end_points("verification", 52.59) - table9).max() < 0.05
+    assert np.abs(_end_to_end_points("verification", 57.30) - table9).max() > 2.0
+
+
+def test_p02_table9_does_not_follow_from_table8(rows):
+    stage = _by(rows, 9, "stage")
+    worst = max(stage, key=lambda r: r.abs_diff)
+    assert (worst.row, worst.column) == ("D", "Y (mm)") and abs(worst.abs_diff - 8.905) < 0.01
+    assert sum(r.status == "not_reproduced" for r in stage) == 10
+    assert all(1.5 < r.tolerance < 3.2 for r in stage)
+
+
+def test_p03_engineering_cameras_face_away_from_the_scene():
+    for experiment, n, sign in (("verification", 1, -1), ("engineering", 2, 1)):
+        obj = paper.table(n).to_numpy(float)
+        pos, ang = P.printed_orientation(experiment)
+        for k in range(2):
+            assert np.all(sign * camera_coordinates(obj, pos[k], ang[k])[:, 2] > 3000)
+    v = P.chosen_resection_variant()
+    mirrored = [r.sigma0 for r in P.resect_experiment("engineering", v)]
+    facing = [r.sigma0 for r in P.resect_experiment("engineering", dict(v, branch="front"))]
+    assert np.allclose(mirrored, [0.206, 0.162], atol=1e-3) and np.allclose(facing, [2.217, 1.465], atol=1e-3)
+
+
+def test_p04_table11_angles_are_unreduced_radians(rows):
+    _, ang = P.printed_orientation("engineering")
+    canon = canonical_angles(ang)
+    assert np.allclose(canon[0, [0, 2]], [1.450, 0.042], atol=1e-3) and np.isclose(canon[1, 2], -0.002, atol=1e-3)
+    angles = [r for r in _by(rows, 11, "stage") if "rad" in r.row]
+    assert Counter(r.status for r in angles) == {"reproduced": 5, "within_rounding": 1}
+    assert max(r.abs_diff for r in angles) < 0.00051
+    assert P.degree_reading_residuals("engineering") > 1e4
+
+
+def test_p05_table4_coefficients_are_not_per_mm():
+    k = dict(k1=-0.1097, k2=-0.0137)
+    xy = np.array([[10.270, 2.575]])
+    assert np.isclose(distortion_offset(xy, model="printed", **k)[0, 0], -126.30, atol=0.01)
+    with pytest.raises(ValueError, match="did not converge"):
+        ideal_image_points(xy, 65.32, k, "mm")
+    shift = np.abs(ideal_image_points(xy, 57.30, k, "normalised") - xy).max()
+    assert 0.035 < shift < 0.045
+    failed = [name for name, s in P.resection_search() if np.isinf(s)]
+    assert len(failed) == 48 and all("dist=mm" in n for n in failed)
+
+
+def test_p06_printed_orientation_does_not_reproject_control_points():
+    ver, eng = P.printed_reprojection("verification"), P.printed_reprojection("engineering")
+    assert np.isclose(ver["rms_mm"], 0.294, atol=1e-3) and np.isclose(np.abs(ver["residuals_pixels"]).max(), 158.8, atol=0.1)
+    assert np.isclose(eng["rms_mm"], 0.118, atol=1e-3) and np.isclose(np.abs(eng["residuals_pixels"]).max(), 81.1, atol=0.1)
+    v = P.chosen_resection_variant()
+    ours = [np.sqrt((r.residuals**2).mean()) for e in P.EXPERIMENTS for r in P.resect_experiment(e, v)]
+    assert np.allclose(ours, [0.019, 0.015, 0.103, 0.081], atol=1e-3)
+
+
+def test_p07_table7_exceeds_the_landscape_sensor():
+    t7, t6 = paper.table(7).to_numpy(), paper.table(6).to_numpy()
+    half_short = paper.fact("sensor_height") / 2
+    assert np.abs(t7[:, [1, 3]]).max() == 14.229 > half_short > np.abs(t7[:, [0, 2]]).max() == 10.270
+    assert np.abs(t6).max() < half_short
+
+
+def test_p08_first_angle_label():
+    for n in (8, 11):
+        assert list(paper.table(n).index[3:]) == ["ψ (rad)", "ω (rad)", "κ (rad)"]
+
+
+def test_p09_engineering_test_point_labels():
+    assert list(paper.table(7).index[6:]) == ["DA", "DB", "DC", "DD"]
+    assert list(paper.table(12).index) == ["A", "B", "C", "D"] == list(paper.table(9).index)
+
+
+def test_p10_printed_precision_exceeds_rounding_spread(rows):
+    def spread(table, unit="mm"):
+        return [r.tolerance - 0.0005 for r in _by(rows, table, "stage") if unit in r.row or unit in r.column]
+    assert 4.9 < min(spread(8)) and max(spread(8)) < 7.8
+    assert 1.9 < min(spread(11)) and max(spread(11)) < 2.6
+    assert 32.0 < max(spread(12)) < 33.0
+
+
+def test_p11_engineering_positions_imply_a_slightly_larger_f2(rows):
+    f_implied = P.implied_focal_length("engineering", dict(branch="any"))
+    assert np.allclose(f_implied, [65.369, 65.359], atol=2e-3)
+    xs = [r for r in _by(rows, 11, "stage") if r.row == "X (mm)"]
+    assert all(9 < r.abs_diff < 11 and r.status == "not_reproduced" for r in xs)
