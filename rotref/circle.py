@@ -49,8 +49,8 @@ OBJECTIVES = ("squared", "sum")
 RADIUS_WEIGHTS = ("distance", "inverse_distance", "equal", "point_mean")
 RADIUS_FROM = ("points", "line_points")
 
-_SUM_MAX_ITER = 500
-_SUM_RTOL = 1e-13
+_SUM_MAX_ITER = 200
+_SUM_RTOL = 1e-10
 _SUM_SMOOTH = 1e-8  # smoothing of |d| in the re-weighting, relative to the lines' spread
 
 

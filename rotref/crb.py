@@ -46,7 +46,7 @@ from rotref._validate import as_finite
 
 __all__ = [
     "fisher_information", "full_fisher_information", "normal_information", "CircleCRB", "circle_crb",
-    "arc_angles", "chord_angles", "sample_arc_points", "error_summary",
+    "arc_angles", "chord_angles", "sample_arc_points", "error_summary", "paper_geometry", "monte_carlo",
 ]
 
 
@@ -216,7 +216,7 @@ def chord_angles(points, radius) -> np.ndarray:
 
 
 def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 0.0),
-                      normal=(0.0, 0.0, 1.0)) -> np.ndarray:
+                      normal=(0.0, 0.0, 1.0), e1=None) -> np.ndarray:
     """Noisy 3D points on a circle: ``c + R (cos phi e1 + sin phi e2) + N(0, sigma^2 I_3)``.
 
     Parameters
@@ -229,6 +229,8 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
     rng : numpy.random.Generator
     center, normal : array_like, shape (3,)
         Position and orientation of the circle (any non-zero normal).
+    e1 : array_like, shape (3,), optional
+        Direction of angle 0 (made orthogonal to ``normal``); default an arbitrary in-plane direction.
 
     Returns
     -------
@@ -237,9 +239,15 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
     phi, r = _angles_radius(radius, angles)
     nrm = as_finite(normal, "normal")
     nrm = nrm / np.linalg.norm(nrm)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(nrm, helper)
-    e1 /= np.linalg.norm(e1)
+    if e1 is None:
+        helper = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(nrm, helper)
+    else:
+        e1 = as_finite(e1, "e1")
+        e1 = e1 - (e1 @ nrm) * nrm
+        if np.linalg.norm(e1) == 0:
+            raise ValueError("e1 must not be parallel to the normal")
+    e1 = e1 / np.linalg.norm(e1)
     e2 = np.cross(nrm, e1)
     clean = as_finite(center, "center") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
     return clean + float(sigma) * rng.standard_normal((int(batch),) + clean.shape)
@@ -279,3 +287,65 @@ def error_summary(estimates, truth: float, crb_std: float | None = None, trim: f
         out["efficiency"] = out["rmse"] / float(crb_std)
         out["trimmed_efficiency"] = out["trimmed_rmse"] / float(crb_std)
     return out
+
+
+def paper_geometry(points, radius) -> dict:
+    """A test geometry taken from a table of ordered points (Tables 9 and 12) and the true radius.
+
+    The circle gets the plane and centre of the geometric fit to the points (so it sits where the
+    paper's cameras look), the true ``radius``, and the points' angular spacing from their chord
+    lengths (:func:`chord_angles`), the first point at angle 0 and the second at a positive angle.
+
+    Returns
+    -------
+    dict
+        ``center`` (3,), ``normal`` (3,), ``e1`` (3,), ``angles`` (n,) rad, ``span_deg``, ``radius``,
+        ``spacing_mm`` (n - 1,) chord lengths.
+    """
+    from rotref.estimators import fit_plane, geometric
+
+    pts = as_finite(points, "points")
+    center, _, why = geometric(pts[None])
+    if why[0]:
+        raise ValueError(f"points: {why[0]}")
+    _, normal, _ = fit_plane(pts[None])
+    center, normal = center[0], normal[0]
+    e1 = pts[0] - center
+    e1 = e1 - (e1 @ normal) * normal
+    e1 /= np.linalg.norm(e1)
+    if np.cross(e1, pts[1] - center) @ normal < 0:
+        normal = -normal
+    phi = chord_angles(pts, radius)
+    return {"center": center, "normal": normal, "e1": e1, "angles": phi, "span_deg": float(np.degrees(phi[-1])),
+            "radius": float(radius), "spacing_mm": np.linalg.norm(np.diff(pts, axis=0), axis=1)}
+
+
+def monte_carlo(radius, angles, sigma, trials: int, seed: int, estimators=None, center=(0.0, 0.0, 0.0),
+                normal=(0.0, 0.0, 1.0), e1=None, trim: float = 0.05) -> list:
+    """Radius errors of batch estimators on ``trials`` noisy draws of one geometry, against the CRB.
+
+    Draws :func:`sample_arc_points` with a generator seeded by ``seed``, runs every estimator of
+    ``estimators`` (default :data:`rotref.estimators.ESTIMATORS`) on the same draws, and summarises
+    the radius error by :func:`error_summary` with the CRB of :func:`circle_crb`.
+
+    Returns
+    -------
+    list of dict
+        One per estimator: ``estimator, radius, sigma, n, span_deg, crb_std`` and the
+        :func:`error_summary` fields (all Python scalars).
+    """
+    from rotref.estimators import ESTIMATORS
+
+    names = list(ESTIMATORS) if estimators is None else list(estimators)
+    phi = as_finite(angles, "angles")
+    rng = np.random.default_rng(seed)
+    pts = sample_arc_points(radius, phi, sigma, trials, rng, center, normal, e1)
+    bound = float(circle_crb(radius, phi, sigma).radius_std)
+    rows = []
+    for name in names:
+        _, r, _ = ESTIMATORS[name](pts)
+        row = {"estimator": name, "radius": float(radius), "sigma": float(sigma), "n": int(phi.size),
+               "span_deg": float(np.degrees(phi.max() - phi.min())), "crb_std": bound}
+        row.update(error_summary(r, radius, bound, trim))
+        rows.append(row)
+    return rows

@@ -144,13 +144,22 @@ def _scatter(d):
             (dx * dy).sum(0), (dx * dz).sum(0), (dy * dz).sum(0))
 
 
-def _plane_components(comp):
-    """Plane fit on components (3, n, b): centroid (3, b), centred (3, n, b), normal, e1, e2 (tuples)."""
+def _plane_stats(comp):
+    """Centroid (3, b), centred components (3, n, b), scatter entries and extreme eigenvalues."""
     centroid = comp.mean(axis=1)
     d = comp - centroid[:, None, :]
     s = _scatter(d)
     lam_min, lam_max = _sym3_eigen(*s)
+    return centroid, d, s, lam_min, lam_max
+
+
+def _plane_components(comp, need_basis: bool = True, stats=None):
+    """Plane fit on components (3, n, b): centroid (3, b), centred (3, n, b), normal, e1, e2 (tuples;
+    ``e1 = e2 = None`` without ``need_basis``). ``stats`` reuses :func:`_plane_stats` of ``comp``."""
+    centroid, d, s, lam_min, lam_max = _plane_stats(comp) if stats is None else stats
     normal, _ = _eigenvector(s, lam_min)
+    if not need_basis:
+        return centroid, d, normal, None, None
     e1, ne1 = _eigenvector(s, lam_max)
     dot = e1[0] * normal[0] + e1[1] * normal[1] + e1[2] * normal[2]
     e1 = tuple(a - dot * nn for a, nn in zip(e1, normal))
@@ -204,20 +213,18 @@ def from_plane(uv, centroid, basis) -> np.ndarray:
     return centroid + np.einsum("...k,...ki->...i", uv, basis)
 
 
-def _reasons(pts: np.ndarray, comp: np.ndarray | None = None) -> np.ndarray:
+def _reasons(pts: np.ndarray, comp: np.ndarray | None = None, stats=None) -> np.ndarray:
     """Per-member degeneracy reasons by :func:`rotref._validate.degeneracy`, run only on the members a
     cheap pre-screen (smallest pairwise distance, planar spread) puts within 1000 times its tolerance."""
     comp = _components(pts) if comp is None else comp
     n = comp.shape[1]
-    d = comp - comp.mean(axis=1)[:, None, :]
+    _, d, s, lam_min, lam_max = _plane_stats(comp) if stats is None else stats
     scale2 = (d * d).sum(0).max(0)
     min_d2 = None
     for i in range(n - 1):
         diff = comp[:, i + 1:, :] - comp[:, i:i + 1, :]
         m = (diff * diff).sum(0).min(0)
         min_d2 = m if min_d2 is None else np.minimum(min_d2, m)
-    s = _scatter(d)
-    lam_min, lam_max = _sym3_eigen(*s)
     lam_mid = s[0] + s[1] + s[2] - lam_min - lam_max
     tol2 = (_SCREEN * _RTOL) ** 2
     suspect = (min_d2 <= tol2 * scale2) | (lam_mid <= tol2 * np.maximum(lam_max, 0.0)) | (scale2 == 0)
@@ -512,19 +519,22 @@ def circle_2d(q, method: str):
 
 
 def _prepare(points):
-    """Validated (batch, n, 3) points, their components, reasons, and degenerate members replaced."""
+    """Validated (batch, n, 3) points, their components, reasons (degenerate members replaced by a
+    harmless triangle), the plane statistics of the components, and the leading batch shape."""
     pts, lead = _flatten(points)
     comp = _components(pts)
-    reasons = _reasons(pts, comp)
+    stats = _plane_stats(comp)
+    reasons = _reasons(pts, comp, stats)
     if np.any(reasons != ""):
         pts = _safe(pts, reasons)
         comp = _components(pts)
-    return pts, comp, reasons, lead
+        stats = _plane_stats(comp)
+    return pts, comp, reasons, lead, stats
 
 
 def _in_plane(points, method: str):
-    pts, comp, reasons, lead = _prepare(points)
-    centroid, d, normal, e1, e2 = _plane_components(comp)
+    pts, comp, reasons, lead, stats = _prepare(points)
+    centroid, d, normal, e1, e2 = _plane_components(comp, stats=stats)
     u = d[0] * e1[0] + d[1] * e1[1] + d[2] * e1[2]
     v = d[0] * e2[0] + d[1] * e2[1] + d[2] * e2[2]
     qx, qy, (rx, ry), scale = _normalise_2d(u, v)
@@ -687,7 +697,7 @@ def bisector_meeting_point(points, normal=None, weights=None):
     pts, lead = _flatten(points)
     comp = _components(pts)
     if normal is None:
-        _, _, nrm, _, _ = _plane_components(comp)
+        _, _, nrm, _, _ = _plane_components(comp, need_basis=False)
     else:
         nn = np.broadcast_to(np.asarray(normal, dtype=float).reshape(-1, 3), (pts.shape[0], 3))
         nrm = (nn[:, 0], nn[:, 1], nn[:, 2])
@@ -700,8 +710,8 @@ def bisector_meeting_point(points, normal=None, weights=None):
 
 
 def _equal_weight(points, radius_rule: str):
-    pts, comp, reasons, lead = _prepare(points)
-    _, _, normal, _, _ = _plane_components(comp)
+    pts, comp, reasons, lead, stats = _prepare(points)
+    _, _, normal, _, _ = _plane_components(comp, need_basis=False, stats=stats)
     mid, u = _bisector_lines(comp, normal)
     o, singular = _meeting_point(mid, u)
     rel = tuple(c - oc[None, :] for c, oc in zip(comp, o))

@@ -22,7 +22,9 @@ classical_circle (variant names of ``rotref.circle.CLASSICAL_VARIANTS``)
     ``sphere_center``: eq. 2, the linearised sphere fit ``|P|^2 = 2 s . P + (R^2 - |s|^2)`` in least
     squares (needs 4 non-coplanar points). ``sphere_plane_svd`` / ``sphere_plane_eq1``: that sphere
     cut with the svd / eq. 1 plane: centre = foot of the sphere centre on the plane, radius
-    ``sqrt(R^2 - h^2)``, ``h`` the distance of the sphere centre from the plane. ``kasa_plane``: the
+    ``sqrt(R^2 - h^2)``, ``h`` the distance of the sphere centre from the plane. For exactly coplanar
+    points the sphere is not determined (``sphere_center`` refuses), but every sphere that fits
+    equally well cuts the plane in the same circle, the Kasa circle in the plane, which is returned. ``kasa_plane``: the
     algebraic (Kasa) circle of the points projected on the svd plane. ``geometric_plane``: the
     orthogonal least-squares circle in the svd plane (Gauss-Newton to working precision).
 bisectors
@@ -106,14 +108,28 @@ def _unit(a, what="vector"):
 
 
 def _solve(matrix, rhs, what):
-    """Solve a small dense system; ValueError when it is singular at working precision."""
-    A = mpmath.matrix(matrix)
-    scale = max(abs(x) for x in A) or mpf(1)
-    det = mpmath.det(A / scale)
-    if abs(det) <= mpmath.mpf(10) ** (-(mp.dps - 5)):
-        raise ValueError(f"{what}: singular system")
-    x = mpmath.lu_solve(A, mpmath.matrix(rhs))
-    return [x[j] for j in range(len(rhs))]
+    """Solve a small dense system by Gaussian elimination with partial pivoting.
+
+    ValueError when a pivot is below ``10^-(dps-5)`` times the largest entry (singular at working
+    precision).
+    """
+    n = len(rhs)
+    A = [[mpf(x) for x in row] + [mpf(b)] for row, b in zip(matrix, rhs)]
+    scale = max(abs(x) for row in A for x in row[:n])
+    tiny = mpf(10) ** (-(mp.dps - 5)) * scale
+    for col in range(n):
+        piv = max(range(col, n), key=lambda r: abs(A[r][col]))
+        if scale == 0 or abs(A[piv][col]) <= tiny:
+            raise ValueError(f"{what}: singular system")
+        A[col], A[piv] = A[piv], A[col]
+        for r in range(col + 1, n):
+            f = A[r][col] / A[col][col]
+            if f:
+                A[r] = [x - f * y for x, y in zip(A[r], A[col])]
+    x = [mpf(0)] * n
+    for r in range(n - 1, -1, -1):
+        x[r] = (A[r][n] - sum((A[r][c] * x[c] for c in range(r + 1, n)), mpf(0))) / A[r][r]
+    return x
 
 
 def _check_points(points, minimum=3):
@@ -158,6 +174,24 @@ def _orient(n, pts):
 
 def plane_svd(points):
     """Total-least-squares plane: ``(normal, offset)`` with ``normal . X + offset = 0``."""
+    key = (tuple(tuple(mpf(x) for x in p) for p in points), mp.dps)
+    if key not in _PLANE_CACHE:
+        if len(_PLANE_CACHE) > 4096:
+            _PLANE_CACHE.clear()
+        try:
+            _PLANE_CACHE[key] = _plane_svd(points)
+        except ValueError as exc:
+            _PLANE_CACHE[key] = exc
+    out = _PLANE_CACHE[key]
+    if isinstance(out, ValueError):
+        raise ValueError(str(out))
+    return {"normal": list(out["normal"]), "offset": out["offset"]}
+
+
+_PLANE_CACHE: dict = {}
+
+
+def _plane_svd(points):
     pts = _check_points(points)
     c = _centroid(pts)
     S = mpmath.matrix(_scatter(pts, c))
@@ -209,8 +243,11 @@ def sphere_fit(points):
     """Eq. 2: linearised least-squares sphere, ``(centre, radius)``; needs non-coplanar points."""
     pts = _check_points(points, 4)
     plane_svd(points)  # refuses collinear points
-    rows = [[2 * p[0], 2 * p[1], 2 * p[2], mpf(1)] for p in pts]
-    rhs = [_dot(p, p) for p in pts]
+    # the same least-squares problem written relative to the centroid (a change of variables)
+    ref = _centroid(pts)
+    q = [_sub(p, ref) for p in pts]
+    rows = [[2 * p[0], 2 * p[1], 2 * p[2], mpf(1)] for p in q]
+    rhs = [_dot(p, p) for p in q]
     N = [[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(4)] for j in range(4)]
     v = [sum((r[j] * y for r, y in zip(rows, rhs)), mpf(0)) for j in range(4)]
     try:
@@ -219,7 +256,7 @@ def sphere_fit(points):
         raise ValueError("coplanar points: the sphere of eq. 2 is not determined") from None
     centre = u[:3]
     R2 = u[3] + _dot(centre, centre)
-    return centre, mpmath.sqrt(R2)
+    return _add(ref, centre), mpmath.sqrt(R2)
 
 
 def circle_sphere_plane(points, plane="svd"):
@@ -227,7 +264,15 @@ def circle_sphere_plane(points, plane="svd"):
 
     Centre = foot of the sphere centre on the plane, radius ``sqrt(R_s^2 - h^2)``.
     """
-    s, R = sphere_fit(points)
+    try:
+        s, R = sphere_fit(points)
+    except ValueError as exc:
+        if not str(exc).startswith("coplanar"):
+            raise
+        # exactly coplanar points: the spheres fitting equally well differ by a shift of the centre
+        # along the normal with R^2 - h^2 unchanged, so they all cut the plane in one circle, the
+        # Kasa circle of the points in their plane
+        return circle_kasa_plane(points)
     if plane == "svd":
         pl = plane_svd(points)
         n, h = pl["normal"], _dot(pl["normal"], s) + pl["offset"]

@@ -92,7 +92,10 @@ NOTES = {
     "TooFewPoints": "Fewer points than the stage needs (3 for a plane or circle, 4 for the sphere of eq. 2).",
     "RepeatedPoints": "Two input points coincide exactly.",
     "CollinearPoints": "All points lie exactly on one line: no plane or circle is determined.",
-    "CoplanarPoints": "Exactly coplanar points given to the sphere fit of eq. 2, which they do not determine.",
+    "CoplanarPoints": "Exactly coplanar points given to the sphere fit of eq. 2. The sphere is not determined "
+                      "(a one-parameter family of spheres fits equally well), so sphere_center must refuse them; "
+                      "every sphere of the family cuts the plane in the same circle (the Kasa circle of the "
+                      "points in their plane), so the sphere_plane readings are valid and give that circle.",
     "NonFinite": "An input coordinate is NaN or infinite (written as the string 'NaN', 'Infinity' or "
                  "'-Infinity').",
     "PointInCameraPlane": "An object point lies in the plane through the projection centre parallel to the "
@@ -415,6 +418,11 @@ def _cases():
             fl = ["NoiseFree", "Synthetic"] + extra + (["LinesMeet"] if variant == "midpoint_squared_eq6" else [])
             yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
                        inputs={"points": pts}, flags=fl, comment=text, exact=ex)
+        for variant in ("sphere_plane_svd", "sphere_plane_eq1"):
+            yield dict(vid=f"classical_circle-{case}-{variant}", stage="classical_circle", variant=variant,
+                       inputs={"points": pts}, flags=["NoiseFree", "CoplanarPoints", "Synthetic"] + extra,
+                       comment=text + "; the sphere of eq. 2 is not determined but its cut with the plane is",
+                       exact=ex)
         yield dict(vid=f"plane-{case}-svd", stage="plane", variant="svd", inputs={"points": pts},
                    flags=["NoiseFree", "Synthetic"] + extra, comment=text)
     # plane coefficients known exactly: Z = 30 -> (0, 0, -1/30) is not a double; use Z = 32 instead
@@ -530,8 +538,6 @@ def _cases():
         ("plane-collinear-svd", "plane", "svd", {"points": [[0, 0, 0], [1, 1, 1], [2, 2, 2]]},
          ["CollinearPoints", "Synthetic"], "3 points on a line"),
         ("classical_circle-coplanar-sphere_center", "classical_circle", "sphere_center", {"points": flat},
-         ["CoplanarPoints", "Synthetic"], "the 4 coplanar points of noisefree-flat4"),
-        ("classical_circle-coplanar-sphere_plane_eq1", "classical_circle", "sphere_plane_eq1", {"points": flat},
          ["CoplanarPoints", "Synthetic"], "the 4 coplanar points of noisefree-flat4"),
         ("plane-origin-eq1", "plane", "eq1", {"points": origin_plane}, ["PlaneThroughOrigin", "Synthetic"],
          "4 points of the plane X + Y + Z = 0"),

@@ -77,3 +77,12 @@ def test_table4_coefficients_in_mm_cannot_be_inverted():
     # Table 4's k1 = -0.1097 applied to mm coordinates (eqs. 10-11 literally) has no convergent inverse
     with pytest.raises(ValueError, match="did not converge"):
         camera.undistort([[10.27, 2.575]], model="printed", k1=-0.1097, k2=-0.0137)
+
+
+def test_point_a_with_table8_left_camera_projects_near_table6():
+    # the lead's first check: Table 9's A through Table 8's left camera, f_1, principal point minus sign
+    from rotref import paper
+    eo = paper.table(8)["left photo"].to_numpy()
+    xy = camera.project(paper.table(9).loc["A"].to_numpy(), eo[:3], eo[3:], 57.30, (-0.0787, -0.1242))
+    assert np.allclose(xy, [0.842, -0.661], atol=5e-4)
+    assert np.abs(xy - paper.table(6).loc["A", ["x-left (mm)", "y-left (mm)"]].to_numpy()).max() > 0.1

@@ -226,3 +226,17 @@ def test_bad_options_raise_value_error():
         C.weighted_radius(pts, pts[0], [1, 2])
     with pytest.raises(ValueError, match="radius_from"):
         C.EqualWeightVariant("x", radius_from="centre")
+
+
+def test_agrees_with_generated_kernels():
+    gen = pytest.importorskip("rotref._generated")
+    pts, centre, r, normal = circle_points(21, n=5)
+    pts = pts + np.random.default_rng(2).normal(scale=1.0, size=pts.shape)
+    _, n = C.fit_plane(pts)
+    p, d = C.bisectors(pts, n)
+    a, b = pts[:-1], pts[1:]
+    g = np.stack(gen.bisector_direction(*a.T, *b.T, *np.broadcast_to(n, a.shape).T), axis=-1)
+    assert np.allclose(g / np.linalg.norm(g, axis=-1, keepdims=True), d, rtol=0, atol=1e-12)
+    o = centre + 3.0
+    dist = gen.point_line_distance(*np.broadcast_to(o, p.shape).T, *p.T, *d.T)
+    assert np.allclose(dist, C.line_distances(o, p, d), rtol=1e-12)

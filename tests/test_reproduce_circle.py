@@ -9,6 +9,7 @@ import pytest
 from rotref import circle as C, paper
 from rotref.paper import DATA_DIR
 from rotref.reproduce import circle as R
+from rotref.reproduce import KINDS, REGISTER_COLUMNS
 from rotref.reproduce.record import rounding_spread
 
 
@@ -41,9 +42,8 @@ def test_fit_table_statuses(table):
 
 def test_summary_statuses():
     for table in (20, 21):
-        for method in ["Classical algorithm", "equal weight algorithm", "weighted algorithm"]:
-            for row in ["Measured value (mm)", "Measurement error (mm) (Absolute value)",
-                        "Relative error (Absolute value) (%)"]:
+        for method in paper.printed(table).columns:
+            for row in paper.printed(table).index:
                 expected = "contradicted" if (table, method, row) == (20, "equal weight algorithm",
                                                                       "Measured value (mm)") else "reproduced"
                 assert status(table, row, method) == expected, (table, row, method)
@@ -227,6 +227,8 @@ def test_register_rows_have_tests():
     with open(DATA_DIR / "inconsistencies" / "circle.csv", encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["id"] for r in rows] == [f"C{i:02d}" for i in range(1, len(rows) + 1)]
+    assert list(rows[0]) == REGISTER_COLUMNS
+    assert all(r["kind"] in KINDS and r["severity"] in ("1", "2", "3") for r in rows)
     names = set(globals())
     for r in rows:
         test = r["test"]

@@ -88,7 +88,12 @@ def test_p01_table8_implies_a_focal_length_other_than_f1(rows):
     assert np.allclose(f_implied, [52.592, 52.589], atol=2e-3)
     table9 = paper.table(9).to_numpy()
     assert np.abs(_end_to_end_points("verification", 52.59) - table9).max() < 0.05
-    assert np.abs(_end_to_end_points("verification", 57.30) - table9).max() > 2.0
+    ours = _end_to_end_points("verification", 57.30)
+    assert np.abs(ours - table9).max() > 2.0
+    # downstream: the classical circle (the reading that reproduces Table 10) through our points
+    from rotref.circle import classical_fit
+    assert np.isclose(classical_fit(table9, "circumcircle_first3").radius, 133.268, atol=5e-3)
+    assert np.isclose(classical_fit(ours, "circumcircle_first3").radius, 130.649, atol=5e-3)
 
 
 def test_p02_table9_does_not_follow_from_table8(rows):

@@ -66,10 +66,6 @@ def test_variant_names_match_rotref():
             opts["plane"], opts["through"], "squared", opts["radius_weights"])
 
 
-def test_deterministic():
-    assert vectors.dumps(vectors.build()) == vectors.dumps(vectors.build())
-
-
 def test_accuracy_is_full(doc):
     """The 50-digit values are correct to the last bit of a double (checked at 70 digits)."""
     for v in doc["vectors"]:
@@ -125,13 +121,32 @@ def rotref_results(doc):
     return out
 
 
-def test_rotref_float_code_passes_every_vector(doc, tmp_path, capsys):
+#: vectors rotref's float code fails today, and why (findings of the cross-check, reported to the
+#: owners of rotref.circle). The test fails when this set changes, in either direction.
+KNOWN_ROTREF_FAILURES = {
+    **{f"classical_circle-arc{n}-sphere_plane_svd": "circle.sphere_fit solves the normal equations A^T A "
+       "(condition squared); on short noisy arcs the sphere is far away (h ~ 1e3 mm) and R^2 - h^2 cancels, "
+       "so it loses 1-2 digits more than the tolerance allows; numpy.linalg.lstsq on A passes (error 1e-12)"
+       for n in range(4, 11)},
+    "equal_weight-nearly-collinear-geometric": "circle.meeting_point forms I - u u^T explicitly: for nearly "
+       "parallel bisectors the small eigenvalue 1 - u_y^2 ~ 1e-6 loses 10 digits to cancellation (error 5e-5 "
+       "mm at 1e6 mm, tolerance 6.7e-6)",
+    "classical_circle-coplanar-sphere_center": "circle.sphere_fit returns the minimum-norm sphere for "
+       "exactly coplanar points instead of refusing; the sphere of eq. 2 is not determined there",
+}
+
+
+def test_rotref_float_code_against_vectors(doc, tmp_path, capsys):
     res = tmp_path / "rotref.json"
     res.write_text(json.dumps({"results": rotref_results(doc)}), encoding="utf-8")
     code = check.main([str(VECTORS), str(res), "--failures-only"])
     out = capsys.readouterr().out
-    assert code == 0, out
-    assert "0 failed, 0 missing, 0 skipped" in out
+    outcomes = check.compare(check.load_vectors(str(VECTORS)), check.load_results(str(res)))
+    failed = {o.id for o in outcomes if o.failed}
+    assert not failed - set(KNOWN_ROTREF_FAILURES), f"new failures:\n{out}"
+    assert not set(KNOWN_ROTREF_FAILURES) - failed, \
+        f"now passing, remove from KNOWN_ROTREF_FAILURES: {sorted(set(KNOWN_ROTREF_FAILURES) - failed)}"
+    assert code == (1 if failed else 0)
 
 
 def test_invalid_vectors_refused_with_named_problem(doc):

@@ -51,9 +51,8 @@ EQUAL_WEIGHT = circle.EQUAL_WEIGHT_VARIANTS["midpoint_squared_eq6_feet"]
 """The equal-weight reading chosen by :func:`search_equal_weight`."""
 
 _CELLS = ["O X (mm)", "O Y (mm)", "O Z (mm)", "R (mm)"]
-_METHODS = ["Classical algorithm", "equal weight algorithm", "weighted algorithm"]
-_SUMMARY_ROWS = ["Measured value (mm)", "Measurement error (mm) (Absolute value)",
-                 "Relative error (Absolute value) (%)"]
+_METHODS = list(paper.printed(20).columns)  # classical, equal weight, weighted
+_SUMMARY_ROWS = list(paper.printed(20).index)  # measured value, absolute error, relative error
 
 
 def _exp(experiment: str) -> dict:
