@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from rotref import _generated
 from rotref._validate import as_finite
 
 __all__ = [
@@ -46,14 +47,8 @@ def rotation_matrix(phi, omega, kappa) -> np.ndarray:
 
 
 def _rotation_unchecked(phi, omega, kappa) -> np.ndarray:
-    """:func:`rotation_matrix` without input checks (for inner loops that already validated)."""
-    sp, cp = np.sin(phi), np.cos(phi)
-    so, co = np.sin(omega), np.cos(omega)
-    sk, ck = np.sin(kappa), np.cos(kappa)
-    a = np.stack([cp * ck - sp * so * sk, -cp * sk - sp * so * ck, -sp * co], axis=-1)
-    b = np.stack([co * sk, co * ck, -so], axis=-1)
-    c = np.stack([sp * ck + cp * so * sk, -sp * sk + cp * so * ck, cp * co], axis=-1)
-    return np.stack([a, b, c], axis=-2)
+    """:func:`rotation_matrix` without input checks (generated from :mod:`rotref.symbolic.camera`)."""
+    return _generated.rotation_matrix(phi, omega, kappa)
 
 
 def camera_coordinates(points, position, angles) -> np.ndarray:
@@ -141,14 +136,10 @@ def distortion_offset(xy, k1=0.0, k2=0.0, q1=0.0, q2=0.0, s1=0.0, s2=0.0, model:
     if xy.shape[-1:] != (2,):
         raise ValueError(f"xy must have shape (..., 2), got {xy.shape}")
     x, y = xy[..., 0], xy[..., 1]
-    r2 = x * x + y * y
     if model == "printed":
-        dx = k1 * x * r2 + q1 * (3 * x * x + y * y) + 2 * q2 * x * y + s1 * r2
-        dy = k2 * y * r2 + q2 * (3 * x * x + y * y) + 2 * q1 * x * y + s2 * r2
+        dx, dy = _generated.distortion_offset_printed(x, y, k1, k2, q1, q2, s1, s2)
     elif model == "brown":
-        radial = k1 * r2 + k2 * r2 * r2
-        dx = x * radial + q1 * (3 * x * x + y * y) + 2 * q2 * x * y + s1 * r2
-        dy = y * radial + q2 * (x * x + 3 * y * y) + 2 * q1 * x * y + s2 * r2
+        dx, dy = _generated.distortion_offset_brown(x, y, k1, k2, q1, q2, s1, s2)
     elif model == "none":
         dx, dy = np.zeros_like(x), np.zeros_like(y)
     else:

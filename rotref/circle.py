@@ -118,8 +118,9 @@ def fit_plane(points, method: str = "svd"):
         offset = np.abs(np.einsum("...i,...i->...", normal, centroid))
         if np.any(offset <= 1e-6 * spread):
             raise ValueError("eq. 1 (a X + b Y + c Z + 1 = 0) cannot represent a plane through the origin")
-        m = np.einsum("...ki,...kj->...ij", pts, pts)
-        u = np.linalg.solve(m, -pts.sum(axis=-2)[..., None])[..., 0]
+        # least squares of pts @ u = -1 by QR (the normal equations of eq. 1 square the condition)
+        q, r = np.linalg.qr(pts)
+        u = np.linalg.solve(r, -q.sum(axis=-2)[..., None])[..., 0]
         unorm = np.linalg.norm(u, axis=-1, keepdims=True)
         normal = u / unorm
         # foot of the centroid on u.x + 1 = 0
@@ -236,19 +237,6 @@ def _squared_meeting(p, u, w, check: bool = True):
     return ref + np.linalg.solve(a, rhs[..., None])[..., 0]
 
 
-def _pair_closest(p1, u1, p2, u2):
-    """Midpoint of the common perpendicular of two lines (their intersection when they meet)."""
-    r = p2 - p1
-    b = np.einsum("...i,...i->...", u1, u2)
-    d1 = np.einsum("...i,...i->...", u1, r)
-    d2 = np.einsum("...i,...i->...", u2, r)
-    den = 1.0 - b * b
-    den = np.where(den <= 1e-14, np.nan, den)
-    s = (d1 - b * d2) / den
-    t = (b * d1 - d2) / den
-    return 0.5 * (p1 + s[..., None] * u1 + p2 + t[..., None] * u2)
-
-
 def meeting_point(line_points, directions, weights=None, objective: str = "squared") -> np.ndarray:
     """The point nearest to a set of lines (Section II-B-3, eq. 4; weighted: eq. 8).
 
@@ -266,10 +254,12 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
         regular (its eigenvector along the plane normal has eigenvalue ``sum w``), so no constraint is
         needed; it is solved relative to the weighted mean line point to avoid cancellation at large
         coordinates. ``'sum'``: minimise ``sum_g w_g d_g`` (eqs. 4 and 8 as printed, a sum of
-        distances): iteratively re-weighted least squares (Weiszfeld) from the squared solution, at
-        most 500 iterations or until the step is below 1e-13 of the lines' spread, then compared with
-        every pairwise meeting point of two lines (where a piecewise-linear minimum sits) and the
-        lowest objective kept.
+        distances): iteratively re-weighted least squares (Weiszfeld, ``|d|`` smoothed to
+        ``sqrt(d^2 + (1e-8 s)^2)``, ``s`` the spread of the line points) from the squared solution,
+        at most 200 iterations or until the step is below 1e-10 s; then the exact minimiser along
+        each line (bisection on the derivative, which is monotone because the objective is convex)
+        is tried too, and the lowest objective kept. The minimum of a sum of distances usually sits
+        on one of the lines, a kink that re-weighting approaches only slowly.
 
     Returns
     -------
@@ -317,16 +307,45 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
         return np.einsum("...g,...g->...", w, line_distances(c, p, u))
 
     best, best_val = x, objective_of(x)
-    for i in range(m):
-        for j in range(i + 1, m):
-            c = _pair_closest(p[..., i, :], u[..., i, :], p[..., j, :], u[..., j, :])
-            ok = np.all(np.isfinite(c), axis=-1)
-            c = np.where(ok[..., None], c, x)
-            val = objective_of(c)
-            better = ok & (val < best_val)
-            best = np.where(better[..., None], c, best)
-            best_val = np.where(better, val, best_val)
+    # the minimum of a sum of distances often sits on one of the lines (a kink IRLS approaches
+    # slowly): minimise exactly along each line and keep the lowest value
+    for g in range(m):
+        c = _min_along_line(p, u, w, g, x, scale)
+        val = objective_of(c)
+        better = val < best_val
+        best = np.where(better[..., None], c, best)
+        best_val = np.where(better, val, best_val)
     return best
+
+
+def _min_along_line(p, u, w, g, x0, scale, iterations: int = 200):
+    """Minimiser over points ``p_g + t u_g`` of ``sum_h w_h d_h`` (convex in t): bisection on the
+    derivative over a bracket that contains the foot of ``x0`` and every line's closest approach."""
+    pg, ug = p[..., g, :], u[..., g, :]
+    others = [h for h in range(p.shape[-2]) if h != g]
+    ph, uh, wh = p[..., others, :], u[..., others, :], w[..., others]
+    t0 = np.einsum("...i,...i->...", x0 - pg, ug)
+    reach = np.abs(t0) + 4.0 * scale + np.linalg.norm(ph - pg[..., None, :], axis=-1).max(axis=-1)
+    lo, hi = -reach, reach
+    # component of u_g perpendicular to each other line
+    ug_perp = ug[..., None, :] - np.einsum("...hi,...i->...h", uh, ug)[..., None] * uh
+
+    def slope(t):
+        r = (pg + t[..., None] * ug)[..., None, :] - ph
+        r_perp = r - np.einsum("...hi,...hi->...h", r, uh)[..., None] * uh
+        dist = np.linalg.norm(r_perp, axis=-1)
+        num = np.einsum("...hi,...hi->...h", r_perp, ug_perp)
+        return np.einsum("...h,...h->...", wh, num / np.maximum(dist, 1e-300))
+
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        up = slope(mid) > 0
+        hi = np.where(up, mid, hi)
+        lo = np.where(up, lo, mid)
+        if np.all(hi - lo <= 1e-15 * reach):
+            break
+    t = 0.5 * (lo + hi)
+    return pg + t[..., None] * ug
 
 
 def _pair_radii(points, center):
@@ -345,7 +364,8 @@ def distance_weights(distances, rule: str = "distance") -> np.ndarray:
         ``'distance'``: ``QO_g = dd_g / sum dd`` (eq. 6 as printed: a line far from the centre gets
         *more* weight, although the text of Section II-B-4 calls that line less reliable);
         ``'inverse_distance'``: ``dd_g^-1 / sum dd^-1`` (what the text argues for, and the form of
-        eq. 15); ``'equal'``: ``1 / m``.
+        eq. 15; a line at distance 0 takes all the weight, the limit of the formula);
+        ``'equal'``: ``1 / m``.
 
     Returns
     -------
@@ -361,9 +381,10 @@ def distance_weights(distances, rule: str = "distance") -> np.ndarray:
             raise ValueError("distances: all zero (lines meet exactly), eq. 6 is 0/0")
         return d / s
     if rule == "inverse_distance":
-        if np.any(d == 0):
-            raise ValueError("distances: a zero distance has infinite inverse weight")
-        inv = 1.0 / d
+        zero = d == 0
+        has_zero = zero.any(axis=-1, keepdims=True)
+        # a line through the centre takes all the weight (the limit of d^-1 / sum d^-1)
+        inv = np.where(has_zero, zero.astype(float), 1.0 / np.where(zero, 1.0, d))
         return inv / inv.sum(axis=-1, keepdims=True)
     if rule == "equal":
         return np.full(d.shape, 1.0 / d.shape[-1])

@@ -561,7 +561,7 @@ def _equal(variant, inp):
 
 
 def _distortion(variant, inp):
-    return {"offset": distortion_offset(inp["xy"], inp["coefficients"], variant),
+    return {"delta": distortion_offset(inp["xy"], inp["coefficients"], variant),
             "undistorted": undistort_first_order(inp["xy"], inp["coefficients"], variant)}
 
 

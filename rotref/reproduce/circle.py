@@ -413,3 +413,25 @@ def in_plane_geometry(experiment: str) -> dict:
     return dict(points=to2(pts), midpoints=to2(fit.line_points), directions=dirs,
                 centres={k: to2(v)[0] for k, v in centres.items()}, radii=radii,
                 off_plane=(pts - origin) @ normal)
+
+
+def weighted_radius_readings(experiment: str) -> dict:
+    """Radius of each printed weighted loop (Table 17 or 19) recomputed from its own printed centre.
+
+    Readings: eq. 7 to the points with the printed bisector weights (Table 16/18), and eq. 7 to the
+    chord midpoints with eq. 6 weights (proportional to each bisector's distance from that centre),
+    the reading that explains the equal-weight radii (:data:`EQUAL_WEIGHT`). Returns arrays of the
+    three loops: ``printed``, ``points_printed_weights``, ``midpoints_eq6``.
+    """
+    e = _exp(experiment)
+    pts = points(experiment)
+    res = paper.table(e["weighted"]).to_numpy()
+    q = paper.table(16 if experiment == "verification" else 18).to_numpy()
+    _, normal = circle.fit_plane(pts, EQUAL_WEIGHT.plane)
+    lp, ld = circle.bisectors(pts, normal, EQUAL_WEIGHT.through)
+    centres = res[:, :3]
+    d = circle.line_distances(centres, lp[None], ld[None])
+    return dict(printed=res[:, 3],
+                points_printed_weights=circle.weighted_radius(np.broadcast_to(pts, (3,) + pts.shape), centres, q),
+                midpoints_eq6=circle.foot_radius(centres, np.broadcast_to(lp, (3,) + lp.shape),
+                                                 circle.distance_weights(d, "distance")))

@@ -120,7 +120,7 @@ class Row:
 
     def as_dict(self) -> dict:
         d = asdict(self)
-        digits = printed_decimals(self.printed) + 4
+        digits = printed_decimals(self.printed) + 3
         def fmt(x):
             return "" if not np.isfinite(x) else f"{float(x):.{digits}f}"
         d["recomputed"] = fmt(self.recomputed)
