@@ -25,6 +25,7 @@ seeded (radius 125 mm, 90 degree arc, 1 mm noise), so two runs time the same wor
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -38,6 +39,7 @@ __all__ = ["main", "bench_points", "time_batch", "time_loop", "loop_fit_geometri
            "run"]
 
 DEFAULT_SIZES = (1000, 100000)
+MAX_SIZE = 1_000_000  # Pratt and Hyper need about 1.7 GiB of working arrays at this size
 
 
 def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
@@ -160,12 +162,14 @@ def _table(rows) -> str:
 
 def _positive_int(text: str) -> int:
     try:
-        value = int(float(text))
+        number = float(text)
     except ValueError:
-        raise ValueError(f"not a number: {text!r}") from None
-    if value < 1 or value != float(text):
-        raise ValueError(f"expected a positive integer, got {text!r}")
-    return value
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if not (np.isfinite(number) and number >= 1 and number == int(number)):
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if number > MAX_SIZE:
+        raise argparse.ArgumentTypeError(f"at most {MAX_SIZE:.0e} circles per batch, got {text!r}")
+    return int(number)
 
 
 def main(argv: list[str] | None = None) -> int:

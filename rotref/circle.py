@@ -18,12 +18,18 @@ perpendicular bisectors (eq. 3)
 meeting point (eqs. 4 and 8)
     :func:`meeting_point`: the point minimising the (weighted) sum of squared distances to the lines
     (closed form) or the sum of plain distances (eqs. 4 and 8 taken literally; iteratively
-    re-weighted least squares).
+    re-weighted least squares polished by an exact search along each line).
 radius (eqs. 5-7)
     :func:`line_distances` (``dd_g`` of eq. 5), :func:`distance_weights` (``QO_g`` of eq. 6) and
-    :func:`weighted_radius` (``R_DQ`` of eq. 7).
+    :func:`weighted_radius` (``R_DQ`` of eq. 7, distances to the points); :func:`foot_radius` (the
+    same mean with distances to the bisectors' own points: the chord midpoints, which is what the
+    paper's printed radii turn out to be).
 whole method
     :func:`equal_weight_fit` with a named :class:`EqualWeightVariant`.
+
+Accuracy: every estimator recovers a noise-free circle to better than 1e-9 relative at coordinates of
+1e4 mm (tests/test_circle.py), except readings that are wrong on an exact circle by construction
+(bisectors through the first point of the chord; radius measured to the chord midpoints).
 """
 
 from __future__ import annotations
@@ -691,7 +697,13 @@ search in :mod:`rotref.reproduce.circle`)."""
 
 @dataclass(frozen=True)
 class EqualWeightFit:
-    """Result of :func:`equal_weight_fit` (all lengths in mm)."""
+    """Result of :func:`equal_weight_fit` (all lengths in mm); unpacks as ``center, radius = fit``.
+
+    ``center`` (..., 3); ``radius`` (...); unit plane ``normal`` (..., 3); the bisectors'
+    ``line_points`` and unit ``directions`` (..., n-1, 3); ``distances`` ``dd_g`` of eq. 5 from the
+    centre to each bisector (..., n-1); the radius ``weights`` used in eq. 7 (..., n-1, summing to 1);
+    the ``variant``.
+    """
 
     center: np.ndarray
     radius: np.ndarray
@@ -762,7 +774,20 @@ def equal_weight_fit(points, variant="midpoint_squared_eq6") -> EqualWeightFit:
 
 
 def with_options(variant, **changes) -> EqualWeightVariant:
-    """A copy of a named variant with some options changed (name updated)."""
+    """A copy of a variant with some options changed.
+
+    Parameters
+    ----------
+    variant : str or EqualWeightVariant
+        A key of :data:`EQUAL_WEIGHT_VARIANTS` or a variant.
+    **changes
+        New values of ``plane``, ``through``, ``objective``, ``radius_weights``, ``radius_from``;
+        ``name`` sets the new name (default: the old name with the changes appended).
+
+    Returns
+    -------
+    EqualWeightVariant
+    """
     v = _variant(variant)
     name = changes.pop("name", None) or v.name + "+" + ",".join(f"{k}={val}" for k, val in changes.items())
     return replace(v, name=name, **changes)

@@ -60,11 +60,17 @@ def _angles_radius(radius, angles, min_points=3):
     return phi, r
 
 
-def _sigma(sigma):
+def _sigma(sigma, phi=None):
+    """Positive noise level(s) shaped to broadcast over the points: ``(..., 1)`` for one value per
+    geometry, ``(..., n)`` when ``sigma`` has one value per point (same number of axes as the angles)."""
     s = as_finite(sigma, "sigma")
     if np.any(s <= 0):
         raise ValueError("sigma must be positive")
-    return s
+    if phi is None:
+        return s
+    if s.ndim == phi.ndim and s.ndim >= 1 and s.shape[-1] == phi.shape[-1]:
+        return s
+    return s[..., None]
 
 
 def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
@@ -76,8 +82,9 @@ def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
         True radius ``R`` (mm). It does not enter the reduced information (kept for a uniform API).
     angles : array_like, shape (..., n)
         True angular positions ``phi_k`` (rad) of the ``n >= 3`` points.
-    sigma : float or array_like, shape (...)
-        Noise standard deviation per coordinate (mm).
+    sigma : float or array_like, shape (...) or (..., n)
+        Noise standard deviation per coordinate (mm), one per geometry or one per point (then the
+        information is ``sum_k w_k w_k^T / sigma_k^2``).
 
     Returns
     -------
@@ -85,9 +92,9 @@ def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
         ``sum_k w_k w_k^T / sigma^2`` with ``w_k = (cos phi_k, sin phi_k, 1)``.
     """
     phi, _ = _angles_radius(radius, angles)
-    s = _sigma(sigma)
-    w = np.stack([np.cos(phi), np.sin(phi), np.ones_like(phi)], axis=-1)
-    return np.einsum("...ki,...kj->...ij", w, w) / (np.asarray(s)[..., None, None] ** 2)
+    s = _sigma(sigma, phi)
+    w = np.stack([np.cos(phi), np.sin(phi), np.ones_like(phi)], axis=-1) / s[..., None]
+    return np.einsum("...ki,...kj->...ij", w, w)
 
 
 def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
@@ -98,7 +105,7 @@ def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
     complement behind :func:`fisher_information`.
     """
     phi, r = _angles_radius(radius, angles)
-    s = _sigma(sigma)
+    s = _sigma(sigma, phi)
     n = phi.shape[-1]
     c, sn = np.cos(phi), np.sin(phi)
     jac = np.zeros(phi.shape[:-1] + (n, 2, 3 + n))
@@ -110,8 +117,9 @@ def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
     rr = np.asarray(r)[..., None]
     jac[..., k, 0, 3 + k] = -rr * sn
     jac[..., k, 1, 3 + k] = rr * c
+    jac = jac / s[..., :, None, None]
     jac = jac.reshape(phi.shape[:-1] + (2 * n, 3 + n))
-    return np.einsum("...ki,...kj->...ij", jac, jac) / (np.asarray(s)[..., None, None] ** 2)
+    return np.einsum("...ki,...kj->...ij", jac, jac)
 
 
 def normal_information(radius, angles, sigma=1.0) -> np.ndarray:
@@ -121,10 +129,10 @@ def normal_information(radius, angles, sigma=1.0) -> np.ndarray:
     not matter for the bound).
     """
     phi, r = _angles_radius(radius, angles)
-    s = _sigma(sigma)
+    s = _sigma(sigma, phi)
     rr = np.asarray(r)[..., None]
-    v = np.stack([np.ones_like(phi), rr * np.cos(phi), rr * np.sin(phi)], axis=-1)
-    return np.einsum("...ki,...kj->...ij", v, v) / (np.asarray(s)[..., None, None] ** 2)
+    v = np.stack([np.ones_like(phi), rr * np.cos(phi), rr * np.sin(phi)], axis=-1) / s[..., None]
+    return np.einsum("...ki,...kj->...ij", v, v)
 
 
 @dataclass(frozen=True)
@@ -168,7 +176,8 @@ def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
     angles : array_like, shape (..., n)
         True angular positions of the points (rad), ``n >= 3``, not all equal.
     sigma : float or array_like
-        Noise standard deviation per coordinate (mm).
+        Noise standard deviation per coordinate (mm): one per geometry, or one per point (same shape
+        as ``angles``).
     dim : {2, 3}
         3 adds the out-of-plane centre bound (the in-plane bounds are the same in 2D and 3D).
 
@@ -223,8 +232,8 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
     ----------
     radius : float
     angles : array_like, shape (n,)
-    sigma : float
-        Per-coordinate noise (mm), isotropic in 3D.
+    sigma : float or array_like, shape (n,)
+        Per-coordinate noise (mm), isotropic in 3D; one value, or one per point.
     batch : int
     rng : numpy.random.Generator
     center, normal : array_like, shape (3,)
@@ -250,7 +259,11 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
     e1 = e1 / np.linalg.norm(e1)
     e2 = np.cross(nrm, e1)
     clean = as_finite(center, "center") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
-    return clean + float(sigma) * rng.standard_normal((int(batch),) + clean.shape)
+    s = _sigma(sigma)
+    if s.ndim not in (0, 1) or (s.ndim == 1 and s.shape != phi.shape):
+        raise ValueError(f"sigma must be a number or have shape {phi.shape}, got {s.shape}")
+    s = s[:, None] if s.ndim == 1 else s
+    return clean + s * rng.standard_normal((int(batch),) + clean.shape)
 
 
 def error_summary(estimates, truth: float, crb_std: float | None = None, trim: float = 0.05) -> dict:

@@ -46,8 +46,12 @@ Estimators (keys of :data:`ESTIMATORS`)
     removes the second-order essential bias of the algebraic fits.
 ``geometric``
     Orthogonal (geometric) least squares, ``sum (|x_k - c| - R)^2``, by a vectorised
-    Levenberg-Marquardt from the Hyper fit; the maximum-likelihood estimate in the plane for
+    Levenberg-Marquardt from the Taubin fit; the maximum-likelihood estimate in the plane for
     isotropic Gaussian noise.
+
+The paper's weighted iteration (Sections II-C/II-D) needs cameras and is not in the registry:
+:func:`paper_weighted` wraps :func:`rotref.iteration.weighted_fit` in a loop over the batch, because
+that function fits one point set per call.
 
 Algebraic fits are computed in coordinates centred on the centroid and scaled to unit root-mean-square
 distance, which keeps the moment matrices well conditioned.
@@ -63,7 +67,7 @@ __all__ = [
     "ESTIMATORS", "PAPER_ESTIMATORS", "fit_plane", "to_plane", "from_plane", "kasa", "pratt", "taubin",
     "hyper", "geometric", "paper_classical", "paper_sphere_plane", "paper_equal_weight",
     "paper_equal_weight_eq6", "bisector_meeting_point", "circle_2d", "REASONS", "measured_images",
-    "paper_weighted",
+    "paper_weighted", "distortion_magnitudes",
 ]
 
 REASONS = {
@@ -377,16 +381,18 @@ def _taubin_2d(qx, qy):
     return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
 
 
-def _geometric_2d(qx, qy, max_iter: int = 100, tol: float = 1e-10):
+def _geometric_2d(qx, qy, max_iter: int = 500, tol: float = 1e-10):
     """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
 
     Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
     solution, so the first steps are plain Gauss-Newton (``lam = 0``). Each step solves
     ``(J^T J + lam diag(J^T J)) delta = -J^T r`` in closed form; a step is kept only if it lowers the
-    cost (then ``lam`` is divided by 10), otherwise ``lam`` becomes ``max(10 lam, 1e-3)``. A member
-    stops when a kept step is below ``tol (1 + R)``, the cost is zero to rounding, or a rejected step
-    changes the cost by less than 1e-12 of it. Finished members are dropped from the arrays once they
-    are half of them.
+    cost (then ``lam`` is divided by 10), otherwise ``lam`` becomes ``max(10 lam, 1e-3)``, at most
+    1e12. A member stops when a kept step is below ``tol (1 + R)``, the cost is zero to rounding, or a
+    rejected step changes the cost by less than 1e-12 of it; one whose radius passes 1e7 spreads is
+    reported as diverged. Finished members are dropped from the arrays once they are half of them.
+    Near-collinear draws on short arcs can need a few hundred iterations, hence ``max_iter = 500``
+    (only the unfinished members are iterated).
 
     Returns ``cx, cy, r`` (batch,) and reasons (batch,) ('' or 'did not converge' / 'radius diverged').
     """
@@ -443,14 +449,14 @@ def _geometric_2d(qx, qy, max_iter: int = 100, tol: float = 1e-10):
         dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
         d, res = np.where(better, nd, d), np.where(better, nres, res)
         cost = np.where(better, ncost, cost)
-        alam = np.where(better, alam * 0.1, np.maximum(alam * 10.0, 1e-3))
-        runaway = (np.abs(ar) > 1e7) | (alam > 1e16)
+        alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
+        runaway = np.abs(ar) > 1e7
         finished = live & (done | runaway)
         if np.any(finished):
             fi = idx[finished]
             cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
             converged[fi] = done[finished] & ~runaway[finished]
-            diverged[fi] = runaway[finished] & (np.abs(ar[finished]) > 1e7)
+            diverged[fi] = runaway[finished]
             live &= ~finished
             if not np.any(live):
                 idx = idx[:0]
@@ -464,6 +470,9 @@ def _geometric_2d(qx, qy, max_iter: int = 100, tol: float = 1e-10):
     if idx.size:
         li = idx[live]
         cx[li], cy[li], r[li] = acx[live], acy[live], ar[live]
+    # still walking away at the iteration limit with a radius 1000 times the spread: the cost has
+    # no finite minimum (the best "circle" is a straight line)
+    diverged |= ~converged & ~no_start & (np.abs(r) > 1e3)
     reasons = np.full(b, "", dtype=object)
     reasons[~converged] = "did not converge"
     reasons[diverged] = "radius diverged"
@@ -789,6 +798,21 @@ def measured_images(points, cameras, distortion, model: str = "printed") -> np.n
                      cam.get("principal_point", (0.0, 0.0)))
         out.append(xy + distortion_offset(xy, model=model, **distortion))
     return np.stack(out, axis=-3)
+
+
+def distortion_magnitudes(points, cameras, distortion, model: str = "printed") -> np.ndarray:
+    """Sum over the photos of the length of the distortion offset ``|delta|`` (eqs. 10-11, image-plane
+    mm) at each point's ideal image (eq. 9): shape (batch, n). The paper's premise is that this size
+    tells how far a point is off."""
+    from rotref.camera import distortion_offset, project
+
+    pts = as_points(points)
+    total = np.zeros(pts.shape[:-1])
+    for cam in cameras:
+        xy = project(pts, cam["position"], cam["angles"], cam["focal_length"],
+                     cam.get("principal_point", (0.0, 0.0)))
+        total += np.linalg.norm(distortion_offset(xy, model=model, **distortion), axis=-1)
+    return total
 
 
 def paper_weighted(points, image_points, cameras, distortion, threshold: float = 4.0, max_iterations: int = 10,

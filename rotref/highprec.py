@@ -48,6 +48,13 @@ projection
     Eq. 9: ``x = -f u / w - dx``, ``y = -f v / w - dy`` with ``(u, v, w) = R^T (X - X_S)``, the
     rotation matrix rows ``(a1 a2 a3), (b1 b2 b3), (c1 c2 c3)`` of eq. 9; the sign of the
     principal-point term is a variant (``minus`` as printed, ``plus``, ``none``).
+resection
+    Space resection of one photo from control points: least squares on eq. 9's image residuals over
+    the projection centre and the three angles (Gauss-Newton from a given start, to working
+    precision); angles reduced to phi, kappa in (-pi, pi], omega in [-pi/2, pi/2].
+intersection
+    Forward intersection of one point from its images in two or more oriented photos: least squares
+    on eq. 9's image residuals (Gauss-Newton to working precision), same principal-point variants.
 """
 
 from __future__ import annotations
@@ -61,7 +68,8 @@ DIGITS = 50
 __all__ = [
     "DIGITS", "plane_svd", "plane_eq1", "circle_three_points", "sphere_fit", "circle_sphere_plane",
     "bisectors", "meeting_point_squared", "weighted_radius", "line_distances", "equal_weight",
-    "distortion_offset", "undistort_first_order", "rotation_matrix", "project", "STAGES", "evaluate",
+    "distortion_offset", "undistort_first_order", "rotation_matrix", "project", "intersect", "resect", "STAGES",
+    "evaluate",
 ]
 
 
@@ -533,6 +541,129 @@ def project(points, position, angles, focal_length, principal_point=(0, 0), sign
     return out
 
 
+def _camera(cam, sign):
+    R = rotation_matrix(*cam["angles"])
+    f = mpf(cam["focal_length"])
+    if not f > 0:
+        raise ValueError("focal length must be positive")
+    s = {"minus": -1, "plus": 1, "none": 0}[sign]
+    pp = _v(cam["principal_point"])
+    return R, _v(cam["position"]), f, [s * pp[0], s * pp[1]]
+
+
+def _model(R, S, f, pp, X):
+    """Image point of ``X`` (eq. 9) and its Jacobian d(x, y)/dX."""
+    d = _sub(X, S)
+    cols = [[R[r][c] for r in range(3)] for c in range(3)]  # columns of R
+    u, v, w = (_dot(col, d) for col in cols)
+    if w == 0:
+        raise ValueError("point in the plane of the projection centre")
+    xy = [-f * u / w + pp[0], -f * v / w + pp[1]]
+    jac = [[-f * (cols[0][j] * w - u * cols[2][j]) / (w * w) for j in range(3)],
+           [-f * (cols[1][j] * w - v * cols[2][j]) / (w * w) for j in range(3)]]
+    return xy, jac
+
+
+def intersect(image_points, cameras, sign="minus", max_iter=100):
+    """Forward intersection: the object point minimising the sum of squared image residuals.
+
+    Model: eq. 9 per photo, ``x = -f u / w + s dx`` with ``s`` from ``sign`` (``minus``: -1, as
+    printed). Start: the least-squares meeting point of the photos' rays through the measured image
+    points (each ray ``S + t R (x - s dx, y - s dy, -f)``); then Gauss-Newton with the analytic
+    Jacobian until the step is below ``10^-(dps-5)`` of the base length. Returns ``{'point'}``.
+    """
+    if len(cameras) < 2 or len(image_points) != len(cameras):
+        raise ValueError("need at least two photos and one image point per photo")
+    cams = [_camera(c, sign) for c in cameras]
+    obs = _pts2(image_points)
+    origins, dirs = [], []
+    for (R, S, f, pp), (x, y) in zip(cams, obs):
+        c = [x - pp[0], y - pp[1], -f]
+        origins.append(S)
+        dirs.append([_dot(R[r], c) for r in range(3)])
+    X = meeting_point_squared(origins, dirs)
+    base = max(_norm(_sub(a, b)) for a in origins for b in origins) or mpf(1)
+    for _ in range(max_iter):
+        JTJ = [[mpf(0)] * 3 for _ in range(3)]
+        JTr = [mpf(0)] * 3
+        for (R, S, f, pp), o in zip(cams, obs):
+            xy, J = _model(R, S, f, pp, X)
+            r = [o[0] - xy[0], o[1] - xy[1]]
+            for j in range(3):
+                JTr[j] += J[0][j] * r[0] + J[1][j] * r[1]
+                for k in range(3):
+                    JTJ[j][k] += J[0][j] * J[0][k] + J[1][j] * J[1][k]
+        step = _solve(JTJ, JTr, "intersection")
+        X = _add(X, step)
+        if max(abs(t) for t in step) <= mpf(10) ** (-(mp.dps - 5)) * base:
+            return {"point": X}
+    raise ValueError("forward intersection did not converge")
+
+
+def canonical_angles(angles):
+    """The same rotation with ``phi, kappa`` in ``(-pi, pi]`` and ``omega`` in ``[-pi/2, pi/2]``
+    (``(phi, omega, kappa)`` and ``(phi + pi, pi - omega, kappa + pi)`` give the same matrix)."""
+    phi, omega, kappa = (mpf(a) for a in angles)
+    pi = mp.pi
+    omega = (omega + pi) % (2 * pi) - pi
+    if abs(omega) > pi / 2:
+        phi, kappa = phi + pi, kappa + pi
+        omega = (pi if omega > 0 else -pi) - omega
+    phi = pi - (pi - phi) % (2 * pi)
+    kappa = pi - (pi - kappa) % (2 * pi)
+    return [phi, omega, kappa]
+
+
+def resect(object_points, image_points, focal_length, principal_point, initial, sign="minus", max_iter=200):
+    """Space resection of one photo: the exterior orientation minimising the sum of squared image
+    residuals of the control points (eq. 9), by Gauss-Newton from ``initial`` = (X_S, Y_S, Z_S, phi,
+    omega, kappa) until the step is below ``10^-(dps-5)`` (position relative to the control points'
+    spread). Position derivatives are analytic, angle derivatives central differences at raised
+    precision. Returns ``{'position', 'angles'}`` with the angles reduced by :func:`canonical_angles`.
+    """
+    obj = _check_points(object_points)
+    obs = _pts2(image_points)
+    if len(obs) != len(obj):
+        raise ValueError("one image point per control point is needed")
+    p = _v(initial)
+    spread = max(_norm(_sub(a, b)) for a in obj for b in obj)
+    dps = mp.dps
+
+    def model(params):
+        cam = {"position": params[:3], "angles": params[3:], "focal_length": focal_length,
+               "principal_point": principal_point}
+        R, S, f, pp = _camera(cam, sign)
+        return [_model(R, S, f, pp, X) for X in obj]
+
+    for _ in range(max_iter):
+        base = model(p)
+        rows, res = [], []
+        with mpmath.workdps(dps + 30):
+            h = mpf(10) ** -(dps // 2 + 10)
+            plus = [model(p[:3] + [p[3 + k] + (h if k == j else 0) for k in range(3)]) for j in range(3)]
+            minus = [model(p[:3] + [p[3 + k] - (h if k == j else 0) for k in range(3)]) for j in range(3)]
+            for i, ((xy, J), o) in enumerate(zip(base, obs)):
+                for c in range(2):
+                    ang = [(plus[j][i][0][c] - minus[j][i][0][c]) / (2 * h) for j in range(3)]
+                    rows.append([-J[c][0], -J[c][1], -J[c][2]] + ang)
+                    res.append(o[c] - xy[c])
+        JTJ = [[sum((r[a] * r[b] for r in rows), mpf(0)) for b in range(6)] for a in range(6)]
+        JTr = [sum((r[a] * e for r, e in zip(rows, res)), mpf(0)) for a in range(6)]
+        step = _solve(JTJ, JTr, "resection")
+        p = [x + d for x, d in zip(p, step)]
+        tol = mpf(10) ** (-(dps - 5))
+        if all(abs(d) <= tol * spread for d in step[:3]) and all(abs(d) <= tol for d in step[3:]):
+            return {"position": p[:3], "angles": canonical_angles(p[3:])}
+    raise ValueError("space resection did not converge")
+
+
+def _pts2(xy):
+    out = [_v(p) for p in xy]
+    if any(len(p) != 2 or not all(mpmath.isfinite(t) for t in p) for p in out):
+        raise ValueError("image points must be finite (x, y) pairs")
+    return out
+
+
 # ----------------------------------------------------------------------------------------------
 # dispatch used by rotref.vectors: (stage, variant, inputs) -> expected (dict of mpf trees)
 
@@ -570,6 +701,15 @@ def _projection(variant, inp):
                              inp["principal_point"], variant)}
 
 
+def _intersection(variant, inp):
+    return intersect(inp["image_points"], inp["cameras"], variant)
+
+
+def _resection(variant, inp):
+    return resect(inp["object_points"], inp["image_points"], inp["focal_length"], inp["principal_point"],
+                  inp["initial"], variant)
+
+
 STAGES = {
     "plane": (_plane, ("svd", "eq1")),
     "classical_circle": (_classical, CLASSICAL_VARIANTS),
@@ -579,6 +719,8 @@ STAGES = {
     "equal_weight": (_equal, tuple(EQUAL_WEIGHT_VARIANTS)),
     "distortion": (_distortion, ("printed", "brown")),
     "projection": (_projection, ("minus", "plus", "none")),
+    "intersection": (_intersection, ("minus", "plus", "none")),
+    "resection": (_resection, ("minus", "plus", "none")),
 }
 """stage -> (function(variant, inputs) -> expected, variants)."""
 

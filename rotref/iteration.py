@@ -32,6 +32,8 @@ __all__ = ["IterationVariant", "IterationRecord", "FitResult", "fit_plane", "bis
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS"]
 
 OBJECTIVES = ("squared", "sum")
+_SUM_MAX_ITER = 300   # re-weighting steps for the sum objective (IRLS converges slowly near a kink)
+_SUM_TOL = 1e-10      # mm
 PLANE_METHODS = ("svd", "eq1")
 
 
@@ -116,7 +118,8 @@ def weighted_meeting_point(line_points, directions, weights, objective: str = "s
 
     ``squared``: solves ``sum_g w_g (I - d_g d_g^T)(O - p_g) = 0`` exactly.
     ``sum``: minimises ``sum_g w_g d_g(O)`` by iteratively reweighted least squares from the squared
-    solution (converged to 1e-12 mm).
+    solution (at most 300 steps, stopping when a step is below 1e-10 mm; near a point where two
+    bisectors almost meet the convergence is slow and the result is accurate to about 1e-6 mm).
     """
     w = _weights(weights, len(line_points))
     if objective not in OBJECTIVES:
@@ -138,13 +141,17 @@ def weighted_meeting_point(line_points, directions, weights, objective: str = "s
 
     O = solve(w)
     if objective == "sum":
-        for _ in range(2000):
+        for _ in range(_SUM_MAX_ITER):
             d = np.maximum(line_distances(O, line_points, directions), 1e-9)
-            new = np.linalg.lstsq(*_normal_equations(w / d), rcond=None)[0]
-            if np.linalg.norm(new - O) < 1e-12:
-                O = new
-                break
+            M, rhs = _normal_equations(w / d)
+            try:
+                new = np.linalg.solve(M, rhs)
+            except np.linalg.LinAlgError:
+                new = np.linalg.lstsq(M, rhs, rcond=None)[0]
+            step = np.linalg.norm(new - O)
             O = new
+            if step < _SUM_TOL:
+                break
     return O
 
 

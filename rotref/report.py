@@ -55,28 +55,37 @@ def scoreboard(record: pd.DataFrame, path: str = "stage") -> pd.DataFrame:
     return counts.astype(int)
 
 
+SHORT_STATUS = {"reproduced": "repro&shy;duced", "within_rounding": "within rounding",
+                "not_reproduced": "not repro&shy;duced", "contradicted": "contra&shy;dicted"}
+
+
 def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html") -> str:
-    """The scoreboard as an HTML table: both paths side by side, each count linking to its rows."""
-    captions = tables()["caption"]
+    """The scoreboard as a compact HTML table: both paths side by side, each count linking to its rows."""
+    index = tables()
     boards = {p: scoreboard(record, p) for p in ("stage", "end_to_end")}
     all_tables = sorted(set().union(*(b.index for b in boards.values())))
-    head = ["<th rowspan='2'>Table</th><th rowspan='2'>What it prints</th>"]
+    style = ("<style>.rotref-scoreboard{border-collapse:collapse;font-size:0.85em;width:100%}"
+             ".rotref-scoreboard th,.rotref-scoreboard td{border:1px solid #ddd;padding:2px 5px;line-height:1.2}"
+             ".rotref-scoreboard td.n{text-align:center;min-width:2.2em}"
+             ".rotref-scoreboard td.z{text-align:center;color:#aaa}</style>")
+    head = ["<th rowspan='2'>Table</th><th rowspan='2'>what it prints</th>"]
     head += [f"<th colspan='{len(STATUSES)}'>{'stage path' if p == 'stage' else 'end-to-end path'}</th>"
              for p in boards]
-    sub = "".join(f"<th style='background:{STATUS_COLOURS[s]}'>{STATUS_LABELS[s]}</th>"
+    sub = "".join(f"<th style='background:{STATUS_COLOURS[s]}'>{SHORT_STATUS[s]}</th>"
                   for _ in boards for s in STATUSES)
-    lines = ["<table class='rotref-scoreboard'>", "<thead><tr>" + "".join(head) + "</tr>",
+    lines = [style, "<table class='rotref-scoreboard'>", "<thead><tr>" + "".join(head) + "</tr>",
              f"<tr>{sub}</tr></thead><tbody>"]
     for t in all_tables:
-        cells = [f"<td><a href='{record_page}#t{t}'>{t}</a></td>", f"<td>{html.escape(captions.get(t, ''))}</td>"]
+        short = index["short"].get(t, "") if "short" in index else ""
+        cells = [f"<td><a href='{record_page}#t{t}'>{t}</a></td>", f"<td>{html.escape(short)}</td>"]
         for p, board in boards.items():
             for s in STATUSES:
                 n = int(board.loc[t, s]) if t in board.index else 0
                 if n:
-                    cells.append(f"<td style='background:{STATUS_COLOURS[s]};text-align:center'>"
+                    cells.append(f"<td class='n' style='background:{STATUS_COLOURS[s]}'>"
                                  f"<a href='{record_page}#{anchor(t, p, s)}'>{n}</a></td>")
                 else:
-                    cells.append("<td style='text-align:center;color:#999'>0</td>")
+                    cells.append("<td class='z'>&middot;</td>")
         lines.append("<tr>" + "".join(cells) + "</tr>")
     lines.append("</tbody></table>")
     return "\n".join(lines)

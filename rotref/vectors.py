@@ -98,6 +98,7 @@ NOTES = {
                       "points in their plane), so the sphere_plane readings are valid and give that circle.",
     "NonFinite": "An input coordinate is NaN or infinite (written as the string 'NaN', 'Infinity' or "
                  "'-Infinity').",
+    "TooFewPhotos": "A forward intersection from a single photo: one ray does not fix a point.",
     "PointInCameraPlane": "An object point lies in the plane through the projection centre parallel to the "
                           "image (w = 0 in eq. 9): it has no image.",
     "PaperCalibration": "Distortion coefficients of Table 4 applied to image coordinates in mm as eqs. 10-13 "
@@ -214,7 +215,9 @@ def _certify(stage, variant, inputs):
     exact = highprec.evaluate(stage, variant, inputs)
     expected = _to_float(exact)
     check = highprec.evaluate(stage, variant, inputs, dps=CHECK_DIGITS)
-    paths = _numeric_paths(inputs)
+    paths = [p for p in _numeric_paths(inputs) if p[0] != "initial"]  # a starting value is not data
+    if stage == "resection":  # differentiate from the solution itself: Gauss-Newton then takes 2-3 steps
+        inputs = dict(inputs, initial=list(exact["position"]) + list(exact["angles"]))
     fields = list(exact)
     max_partial = {f: mpmath.mpf(0) for f in fields}
     bound = {f: mpmath.mpf(0) for f in fields}
@@ -519,6 +522,39 @@ def _cases():
                        "principal_point": pp}, flags=["PaperEngineering"],
                comment="Table 12 points through the left photo of Table 11 (angles as printed, not reduced)")
 
+    # --- forward intersection (eq. 9, least squares on the image residuals)
+    for exp, table_img, table_eo, f_row, labels, flag in (
+            ("verification", 6, 8, 0, "ABCD", "PaperVerification"),
+            ("engineering", 7, 11, 1, ("DA", "DB", "DC", "DD"), "PaperEngineering")):
+        img_t, eo = _paper_values(table_img), _paper_values(table_eo)
+        cams = [{"position": eo[c].to_list()[:3], "angles": eo[c].to_list()[3:],
+                 "focal_length": t5.iloc[f_row, 0], "principal_point": pp} for c in eo.columns]
+        variants = ("minus", "plus", "none") if exp == "verification" else ("minus",)
+        for label in labels:
+            obs = [[img_t.loc[label, "x-left (mm)"], img_t.loc[label, "y-left (mm)"]],
+                   [img_t.loc[label, "x-right (mm)"], img_t.loc[label, "y-right (mm)"]]]
+            for variant in (variants if label in ("A", "DA") else ("minus",)):
+                yield dict(vid=f"intersection-paper-{exp}-{label}-{variant}", stage="intersection",
+                           variant=variant, inputs={"image_points": obs, "cameras": cams}, flags=[flag],
+                           comment=f"point {label}: image coordinates of Table {table_img}, photos of Table "
+                                   f"{table_eo}, f of Table 5, principal point of Table 4 (sign {variant}), "
+                                   f"no distortion correction")
+
+    # --- space resection (eq. 9, least squares on the image residuals), verification photos
+    t1 = _paper_values(1)
+    control = t1.to_numpy().tolist()
+    for side, col in enumerate(t8.columns):
+        img = t6.loc[list(t1.index)].iloc[:, 2 * side:2 * side + 2].to_numpy().tolist()
+        for variant in (("minus", "plus", "none") if side == 0 else ("minus",)):
+            yield dict(vid=f"resection-paper-verification-{col.split()[0]}-{variant}", stage="resection",
+                       variant=variant, inputs={"object_points": control, "image_points": img,
+                                                "focal_length": t5.iloc[0, 0], "principal_point": pp,
+                                                "initial": t8[col].to_list()},
+                       flags=["PaperVerification"],
+                       comment=f"{col}: control points 1-4, a, b of Table 1 with their Table 6 image points, f_1, "
+                               f"principal point of Table 4 (sign {variant}), no distortion correction; Gauss-Newton "
+                               f"from the printed orientation of Table 8 (input 'initial', not differentiated)")
+
     # --- invalid inputs
     bad = [
         ("equal_weight-too-few-geometric", "equal_weight", "geometric", {"points": pv[:2]}, ["TooFewPoints"],
@@ -548,6 +584,11 @@ def _cases():
          "Table 9 with X_D infinite"),
         ("classical_circle-inf-circumcircle_first3", "classical_circle", "circumcircle_first3",
          {"points": [pv[0], [pv[1][0], pv[1][1], -math.inf], pv[2]]}, ["NonFinite"], "Table 9 with Z_B = -inf"),
+        ("intersection-one-photo-minus", "intersection", "minus",
+         {"image_points": [[0.704, -0.711]], "cameras": [{"position": [3597.183, 958.45, 1146.403],
+                                                           "angles": [-1.277, -0.196, 0.066],
+                                                           "focal_length": 57.3, "principal_point": [0, 0]}]},
+         ["TooFewPhotos", "PaperVerification"], "point A seen in the left photo only"),
         ("projection-camera-plane-minus", "projection", "minus",
          {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": 50,
           "principal_point": [0, 0]}, ["PointInCameraPlane", "Synthetic"],

@@ -28,7 +28,8 @@ def test_table_and_subset(capsys):
     assert "geometric" in out and "kasa" in out and "extrapolated" in out
 
 
-@pytest.mark.parametrize("argv", [["--sizes", "0"], ["--sizes", "x"], ["--estimators", "nope"], ["--bogus"]])
+@pytest.mark.parametrize("argv", [["--sizes", "0"], ["--sizes", "x"], ["--sizes", "inf"], ["--sizes", "nan"],
+                                  ["--sizes", "2.5"], ["--sizes", "1e12"], ["--estimators", "nope"], ["--bogus"]])
 def test_bad_options_exit_2(argv, capsys):
     assert cli(["bench", *argv]) == 2
     err = capsys.readouterr().err

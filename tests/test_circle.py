@@ -242,3 +242,22 @@ def test_agrees_with_generated_kernels():
     o = centre + 3.0
     dist = gen.point_line_distance(*np.broadcast_to(o, p.shape).T, *p.T, *d.T)
     assert np.allclose(dist, C.line_distances(o, p, d), rtol=1e-12)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seeds)
+def test_sum_objective_reaches_the_minimum(seed):
+    """The 'sum' meeting point is not beaten by a derivative-free search started around it."""
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+    pts = circle_points(seed, radius=150.0, offset=300.0)[0] + rng.normal(scale=1.0, size=(4, 3))
+    _, n = C.fit_plane(pts)
+    p, d = C.bisectors(pts, n)
+    w = rng.uniform(0.2, 1.0, 3)
+    x = C.meeting_point(p, d, w, "sum")
+    f = lambda c: float((w * C.line_distances(c, p, d)).sum())  # noqa: E731
+    best = min(minimize(f, x + rng.normal(scale=0.5, size=3), method="Nelder-Mead",
+                        options=dict(xatol=1e-10, fatol=1e-13, maxiter=20000, maxfev=40000)).fun
+               for _ in range(3))
+    assert f(x) <= best + 1e-9

@@ -17,6 +17,20 @@ def test_reduced_information_is_schur_complement_numeric():
         np.testing.assert_allclose(crb.fisher_information(80.0, phi, 0.7), schur, rtol=1e-10, atol=1e-12)
 
 
+def test_per_point_sigma():
+    phi = np.array([0.0, 0.4, 1.1, 1.5])
+    sig = np.array([0.5, 1.0, 2.0, 1.0])
+    full = crb.full_fisher_information(40.0, phi, sig)
+    a, b, d = full[:3, :3], full[:3, 3:], full[3:, 3:]
+    np.testing.assert_allclose(crb.fisher_information(40.0, phi, sig), a - b @ np.linalg.solve(d, b.T),
+                               rtol=1e-10, atol=1e-12)
+    same = crb.circle_crb(40.0, phi, np.full(4, 0.7))
+    np.testing.assert_allclose(same.radius_var, crb.circle_crb(40.0, phi, 0.7).radius_var, rtol=1e-12)
+    pts = crb.sample_arc_points(40.0, phi, sig, 20000, np.random.default_rng(1))
+    clean = crb.sample_arc_points(40.0, phi, 1e-300, 1, np.random.default_rng(1))[0]
+    np.testing.assert_allclose((pts - clean).std(axis=(0, 2)), sig, rtol=0.03)
+
+
 def test_reduced_information_symbolic():
     """Derive the Schur complement with SymPy (test-time only) and compare it entry by entry."""
     sp = pytest.importorskip("sympy")
@@ -104,3 +118,25 @@ def test_error_summary():
 def test_bad_input(call, msg):
     with pytest.raises(ValueError, match=msg):
         call()
+
+
+def test_paper_geometry_and_monte_carlo_rows():
+    from rotref.paper import table
+
+    pts = table(9).loc[:, ["X (mm)", "Y (mm)", "Z (mm)"]].to_numpy()
+    g = crb.paper_geometry(pts, 125.0)
+    assert g["angles"][0] == 0 and np.all(np.diff(g["angles"]) > 0)
+    assert 85 < g["span_deg"] < 92  # chords of about 64 mm on a 125 mm circle: three steps of ~29.5 deg
+    clean = crb.sample_arc_points(125.0, g["angles"], 1e-12, 1, np.random.default_rng(0), g["center"],
+                                  g["normal"], g["e1"])[0]
+    # the simulated first point lies in the direction of the printed point A from the centre
+    d_sim, d_pt = clean[0] - g["center"], pts[0] - g["center"]
+    assert np.dot(d_sim, d_pt) / np.linalg.norm(d_sim) / np.linalg.norm(d_pt) > 0.999
+    rows = crb.monte_carlo(125.0, g["angles"], 0.5, 200, 3, ["kasa", "geometric"], g["center"], g["normal"],
+                           g["e1"])
+    assert [r["estimator"] for r in rows] == ["kasa", "geometric"]
+    again = crb.monte_carlo(125.0, g["angles"], 0.5, 200, 3, ["kasa", "geometric"], g["center"], g["normal"],
+                            g["e1"])
+    assert rows == again  # seeded
+    for r in rows:
+        assert r["n"] == 4 and r["failures"] == 0.0 and 0.7 < r["efficiency"] < 1.3

@@ -221,3 +221,29 @@ def test_rigid_motion_equivariance(seed):
         c2, r2, _ = E.ESTIMATORS[name](moved)
         np.testing.assert_allclose(r2, r, rtol=1e-7, err_msg=name)
         np.testing.assert_allclose(c2, c @ q.T + shift, atol=1e-6 * 600, err_msg=name)
+
+
+def test_paper_weighted_wrapper_runs_per_member():
+    from rotref.crb import paper_geometry
+    from rotref.reproduce.weighted import printed_inputs
+
+    values, _, unpack = printed_inputs("verification")
+    pts9, _, cameras, distortion = unpack(values)
+    g = paper_geometry(pts9, 125.0)
+    rng = np.random.default_rng(12)
+    pts = sample_arc_points(125.0, g["angles"], 0.5, 4, rng, g["center"], g["normal"], g["e1"])
+    pts[2, 1] = pts[2, 0]  # a degenerate member is reported, not fatal
+    img = E.measured_images(pts, cameras, distortion)
+    assert img.shape == (4, 2, 4, 2)
+    c, r, why = E.paper_weighted(pts, img, cameras, distortion)
+    assert why[2] == "repeated points" and np.isnan(r[2])
+    ok = [0, 1, 3]
+    assert all(why[k] == "" for k in ok)
+    _, r_eq, _ = E.paper_equal_weight(pts)
+    # weighted and equal-weight radii differ only by the reweighting of three bisectors
+    np.testing.assert_allclose(r[ok], r_eq[ok], atol=3.0)
+    # noise-free points: every reading returns the true circle
+    clean = sample_arc_points(125.0, g["angles"], 1e-9, 1, rng, g["center"], g["normal"], g["e1"])
+    c0, r0, _ = E.paper_weighted(clean, E.measured_images(clean, cameras, distortion), cameras, distortion)
+    np.testing.assert_allclose(r0, 125.0, atol=1e-6)
+    np.testing.assert_allclose(c0[0], g["center"], atol=1e-6)

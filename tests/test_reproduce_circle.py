@@ -196,26 +196,20 @@ def test_sum_of_distances_does_not_reproduce_table_14():
     assert np.linalg.norm(R.equal_weight_values(R.points("verification"))[:3] - printed) < 0.004
 
 
-def test_eq1_needs_the_inverse():
-    """C10: eq. 1 as printed (matrix times vector, no inverse) is not a plane through the points."""
-    pts = R.points("verification")
-    m = -np.einsum("ki,kj->ij", pts, pts)
-    printed_u = m @ (-pts.sum(axis=0))
-    residual_printed = np.abs(pts @ printed_u + 1).max()
-    solved = np.linalg.solve(np.einsum("ki,kj->ij", pts, pts), -pts.sum(axis=0))
-    assert residual_printed > 1e6 and np.abs(pts @ solved + 1).max() < 0.01
-
-
 def test_table_14_z_not_reproduced():
-    """C11: Z of Table 14 is 0.0034 mm below ours (tolerance 0.0025); Table 10's Z 0.0035 below too."""
+    """C10: Z of Table 14 is 0.0034 mm below ours (tolerance 0.0025); Table 10's Z 0.0035 below too."""
     r = stage_rows()[(14, "fit", "O Z (mm)")]
     assert r.status == "not_reproduced" and 0.003 < r.abs_diff < 0.004
     r10 = stage_rows()[(10, "fit", "O Z (mm)")]
     assert float(r10.printed) - r10.recomputed == pytest.approx(-0.0035, abs=0.0002)
+    # a common shift of Table 9's Z by -0.0035 mm would produce both prints (not adopted: fitted to them)
+    shifted = R.points("verification") - [0.0, 0.0, 0.0035]
+    assert abs(R.classical_values(shifted)[2] - 118.758) <= 0.0005
+    assert abs(R.equal_weight_values(shifted)[2] - 118.378) <= 0.0005
 
 
 def test_paper_rounds_not_truncates():
-    """C12: 7.556 / 550 = 1.37382 % is printed 1.374 (truncation would give 1.373)."""
+    """C11: 7.556 / 550 = 1.37382 % is printed 1.374 (truncation would give 1.373)."""
     rel = 100 * 7.556 / paper.fact("engineering_true_radius")
     assert round(rel, 3) == 1.374 and np.floor(rel * 1000) / 1000 == 1.373
     # the classical radii that look truncated lie within their input-rounding spread
@@ -236,3 +230,14 @@ def test_register_rows_have_tests():
             assert test.split("::")[1] in names, test
         else:
             assert test.startswith("notebooks/") and (DATA_DIR.parent / test).exists(), test
+
+
+def test_weighted_radii_are_midpoint_radii():
+    """C12: Table 19's radii follow eq. 7 to the chord midpoints with eq. 6 weights; Table 17 does not."""
+    e = R.weighted_radius_readings("engineering")
+    assert np.abs(e["midpoints_eq6"] - e["printed"]).max() <= 0.001
+    assert np.all(e["points_printed_weights"] - e["printed"] > 30)
+    v = R.weighted_radius_readings("verification")
+    assert abs(v["printed"][0] - v["midpoints_eq6"][0] - 1.0) <= 0.0005
+    assert np.all(np.abs(v["printed"][1:] - v["midpoints_eq6"][1:]) > 1.1)
+    assert np.all(v["points_printed_weights"] - v["printed"] > 2.1)

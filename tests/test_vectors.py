@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotref import camera, check, circle, highprec, vectors
+from rotref import camera, check, circle, highprec, photogrammetry, vectors
 
 ROOT = Path(__file__).resolve().parent.parent
 VECTORS = ROOT / "data" / "vectors.json"
@@ -101,6 +101,15 @@ def _rotref(stage, variant, inp):
     if stage == "projection":
         return {"image": camera.project(inp["points"], inp["position"], inp["angles"], inp["focal_length"],
                                         inp["principal_point"], variant)}
+    if stage == "intersection":
+        res = photogrammetry.intersect(inp["image_points"], inp["cameras"], principal_point_sign=variant,
+                                       distortion=None, distortion_units="none")
+        return {"point": res.points}
+    if stage == "resection":
+        res = photogrammetry.resection(inp["object_points"], inp["image_points"], inp["focal_length"],
+                                       inp["principal_point"], variant, distortion=None,
+                                       distortion_units="none", initial=inp["initial"])
+        return {"position": res.position, "angles": res.angles}
     raise AssertionError(f"no rotref function for stage {stage}")
 
 

@@ -37,6 +37,7 @@ __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting"
            "printed_objective", "weight_sum_deviation", "our_loop"]
 
 N_SAMPLES = 200
+SEARCH_SAMPLES = 50  # Monte Carlo samples per reading in search_meeting (a ranking, not the record)
 
 EXPERIMENTS = {
     "verification": dict(image_table=6, labels=["A", "B", "C", "D"], camera_table=8,
@@ -262,7 +263,7 @@ def search_meeting():
                 _, _, v0, h = _stage_result_inputs(exp)
                 ours = stage_results(exp, obj, plane)
                 spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h,
-                                         n_samples=N_SAMPLES)
+                                         n_samples=SEARCH_SAMPLES)
                 for k in range(len(pr)):
                     for j in range(3):
                         explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
