@@ -614,44 +614,68 @@ def canonical_angles(angles):
     return [phi, omega, kappa]
 
 
+def _matmul(A, B):
+    return [[sum((A[i][k] * B[k][j] for k in range(3)), mpf(0)) for j in range(3)] for i in range(3)]
+
+
+def _rotation_factors(phi, omega, kappa):
+    """``R = R_y(phi) R_x(omega) R_z(kappa)`` (equal to the entries of eq. 9) and dR/d(phi, omega, kappa)."""
+    sp, cp = mpmath.sin(phi), mpmath.cos(phi)
+    so, co = mpmath.sin(omega), mpmath.cos(omega)
+    sk, ck = mpmath.sin(kappa), mpmath.cos(kappa)
+    z, o = mpf(0), mpf(1)
+    Ry, dRy = [[cp, z, -sp], [z, o, z], [sp, z, cp]], [[-sp, z, -cp], [z, z, z], [cp, z, -sp]]
+    Rx, dRx = [[o, z, z], [z, co, -so], [z, so, co]], [[z, z, z], [z, -so, -co], [z, co, -so]]
+    Rz, dRz = [[ck, -sk, z], [sk, ck, z], [z, z, o]], [[-sk, -ck, z], [ck, -sk, z], [z, z, z]]
+    R = _matmul(_matmul(Ry, Rx), Rz)
+    dR = [_matmul(_matmul(dRy, Rx), Rz), _matmul(_matmul(Ry, dRx), Rz), _matmul(_matmul(Ry, Rx), dRz)]
+    return R, dR
+
+
+def _resection_rows(params, obj, f, pp):
+    """Model image points and the Jacobian rows d(x, y)/d(X_S, Y_S, Z_S, phi, omega, kappa)."""
+    S, ang = params[:3], params[3:]
+    R, dR = _rotation_factors(*ang)
+    xy_all, rows = [], []
+    for X in obj:
+        d = _sub(X, S)
+        uvw = [sum((R[r][c] * d[r] for r in range(3)), mpf(0)) for c in range(3)]
+        duvw = [[sum((D[r][c] * d[r] for r in range(3)), mpf(0)) for c in range(3)] for D in dR]
+        u, v, w = uvw
+        if w == 0:
+            raise ValueError("control point in the plane of the projection centre")
+        xy_all.append([-f * u / w + pp[0], -f * v / w + pp[1]])
+        for c, num in ((0, u), (1, v)):
+            # d(-f num / w): position part = +f (R[:, c] w - num R[:, 2]) / w^2 (d/dS = -d/dX)
+            pos = [f * (R[j][c] * w - num * R[j][2]) / (w * w) for j in range(3)]
+            angs = [-f * (du[c] * w - num * du[2]) / (w * w) for du in duvw]
+            rows.append(pos + angs)
+    return xy_all, rows
+
+
 def resect(object_points, image_points, focal_length, principal_point, initial, sign="minus", max_iter=200):
     """Space resection of one photo: the exterior orientation minimising the sum of squared image
-    residuals of the control points (eq. 9), by Gauss-Newton from ``initial`` = (X_S, Y_S, Z_S, phi,
-    omega, kappa) until the step is below ``10^-(dps-5)`` (position relative to the control points'
-    spread). Position derivatives are analytic, angle derivatives central differences at raised
-    precision. Returns ``{'position', 'angles'}`` with the angles reduced by :func:`canonical_angles`.
+    residuals of the control points (eq. 9), by Gauss-Newton with the analytic Jacobian from
+    ``initial`` = (X_S, Y_S, Z_S, phi, omega, kappa) until the step is below ``10^-(dps-5)``
+    (position relative to the control points' spread). Returns ``{'position', 'angles'}`` with the
+    angles reduced by :func:`canonical_angles`.
     """
     obj = _check_points(object_points)
     obs = _pts2(image_points)
     if len(obs) != len(obj):
         raise ValueError("one image point per control point is needed")
+    _, _, f, pp = _camera({"position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": focal_length,
+                           "principal_point": principal_point}, sign)
     p = _v(initial)
     spread = max(_norm(_sub(a, b)) for a in obj for b in obj)
-    dps = mp.dps
-
-    def model(params):
-        cam = {"position": params[:3], "angles": params[3:], "focal_length": focal_length,
-               "principal_point": principal_point}
-        R, S, f, pp = _camera(cam, sign)
-        return [_model(R, S, f, pp, X) for X in obj]
-
+    tol = mpf(10) ** (-(mp.dps - 5))
     for _ in range(max_iter):
-        base = model(p)
-        rows, res = [], []
-        with mpmath.workdps(dps + 30):
-            h = mpf(10) ** -(dps // 2 + 10)
-            plus = [model(p[:3] + [p[3 + k] + (h if k == j else 0) for k in range(3)]) for j in range(3)]
-            minus = [model(p[:3] + [p[3 + k] - (h if k == j else 0) for k in range(3)]) for j in range(3)]
-            for i, ((xy, J), o) in enumerate(zip(base, obs)):
-                for c in range(2):
-                    ang = [(plus[j][i][0][c] - minus[j][i][0][c]) / (2 * h) for j in range(3)]
-                    rows.append([-J[c][0], -J[c][1], -J[c][2]] + ang)
-                    res.append(o[c] - xy[c])
+        xy, rows = _resection_rows(p, obj, f, pp)
+        res = [o[c] - m[c] for o, m in zip(obs, xy) for c in range(2)]
         JTJ = [[sum((r[a] * r[b] for r in rows), mpf(0)) for b in range(6)] for a in range(6)]
         JTr = [sum((r[a] * e for r, e in zip(rows, res)), mpf(0)) for a in range(6)]
         step = _solve(JTJ, JTr, "resection")
         p = [x + d for x, d in zip(p, step)]
-        tol = mpf(10) ** (-(dps - 5))
         if all(abs(d) <= tol * spread for d in step[:3]) and all(abs(d) <= tol for d in step[3:]):
             return {"position": p[:3], "angles": canonical_angles(p[3:])}
     raise ValueError("space resection did not converge")

@@ -8,8 +8,8 @@ bisector weights ``QL_g`` (eq. 15, :mod:`rotref.weighting`) the weighted centre 
 * ``objective='squared'``: ``sum_g QL_g d_g(O)^2`` (closed form; the reading that reproduces the
   X, Y of Table 17 loops 1-2 from the printed weights),
 
-``d_g`` the distance (mm) from ``O`` to bisector ``g``. The radius is eq. 7 with the same weights:
-``R = sum_g QL_g (|O P_g| + |O P_{g+1}|) / 2``. The loop of Fig. 9 starts from the equal-weight
+``d_g`` the distance (mm) from ``O`` to bisector ``g``. The radius is eq. 7, as printed with the same
+weights ``R = sum_g QL_g (|O P_g| + |O P_{g+1}|) / 2``, or by another reading (:func:`radius_reading`). The loop of Fig. 9 starts from the equal-weight
 centre, recomputes the weights from the current centre, refits the centre, and stops when the eq. 16
 value ``QDYD(O) <= threshold``; when the cap is reached first it returns the iteration with the
 smallest ``QDYD``. ``QDYD`` is always the printed eq. 8/16 quantity (weighted sum of distances).
@@ -29,9 +29,12 @@ from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "fit_plane", "bisector_lines",
            "line_distances", "weighted_meeting_point", "weighted_radius", "weighted_objective",
-           "weighted_fit", "OBJECTIVES", "PLANE_METHODS"]
+           "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
+           "radius_reading"]
 
 OBJECTIVES = ("squared", "sum")
+RADIUS_FROM = ("points", "midpoints")
+RADIUS_WEIGHTS = ("iteration", "distance", "inverse_distance", "equal")
 _SUM_MAX_ITER = 300   # re-weighting steps for the sum objective (IRLS converges slowly near a kink)
 _SUM_TOL = 1e-10      # mm
 PLANE_METHODS = ("svd", "eq1")
@@ -44,8 +47,14 @@ class IterationVariant:
     weighting: WeightingVariant = AS_PRINTED
     objective: str = "squared"
     plane: str = "svd"
+    radius_from: str = "points"
+    radius_weights: str = "iteration"
 
     def __post_init__(self):
+        if self.radius_from not in RADIUS_FROM:
+            raise ValueError(f"radius_from must be one of {RADIUS_FROM}, got {self.radius_from!r}")
+        if self.radius_weights not in RADIUS_WEIGHTS:
+            raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {self.radius_weights!r}")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if self.plane not in PLANE_METHODS:
@@ -53,7 +62,8 @@ class IterationVariant:
 
     @property
     def name(self) -> str:
-        return f"{self.weighting.name}|{self.objective}|plane-{self.plane}"
+        return (f"{self.weighting.name}|{self.objective}|plane-{self.plane}|"
+                f"R-to-{self.radius_from}-{self.radius_weights}")
 
 
 def _checked_points(points) -> np.ndarray:
@@ -163,6 +173,44 @@ def weighted_radius(points, centre, weights) -> float:
     return float((w / w.sum() * 0.5 * (r[:-1] + r[1:])).sum())
 
 
+def radius_reading(points, centre, weights, radius_from: str = "points", radius_weights: str = "iteration",
+                   plane: str = "svd") -> float:
+    """Radius (mm) by one reading of eq. 7.
+
+    ``radius_from='points'``: eq. 7 as printed, the mean of ``|O P_g|`` and ``|O P_{g+1}|`` per bisector;
+    ``'midpoints'``: the distance ``|O M_g|`` to the chord midpoint (the foot of bisector ``g``), the
+    reading that explains the equal-weight radii of Tables 14 and 21 (register C01).
+    ``radius_weights``: ``iteration`` (the bisector weights ``QL_g``), ``distance`` (eq. 6 as printed,
+    ``dd_g / sum dd``, ``dd_g`` the distance from ``O`` to bisector ``g``), ``inverse_distance``
+    (``dd_g^-1`` normalised), ``equal``.
+    """
+    P = _checked_points(points)
+    O = as_finite(centre, "centre")
+    w = _weights(weights, P.shape[0] - 1)
+    if radius_from not in RADIUS_FROM:
+        raise ValueError(f"radius_from must be one of {RADIUS_FROM}, got {radius_from!r}")
+    if radius_weights not in RADIUS_WEIGHTS:
+        raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {radius_weights!r}")
+    if radius_weights != "iteration":
+        _, n = fit_plane(P, plane)
+        feet, dirs = bisector_lines(P, n)
+        dd = line_distances(O, feet, dirs)
+        if radius_weights == "distance":
+            w = dd
+        elif radius_weights == "inverse_distance":
+            if np.any(dd == 0):
+                raise ValueError("the centre lies on a bisector: inverse-distance weights are infinite")
+            w = 1.0 / dd
+        else:
+            w = np.ones_like(dd)
+        if w.sum() == 0:
+            w = np.ones_like(dd)
+    if radius_from == "points":
+        return weighted_radius(P, O, w)
+    mid = 0.5 * (P[:-1] + P[1:])
+    return float((w / w.sum() * np.linalg.norm(mid - O, axis=-1)).sum())
+
+
 def weighted_objective(centre, line_points, directions, weights) -> float:
     """Eq. 8 / eq. 16 left side: ``QDYD = sum_g w_g d_g(O)`` (mm)."""
     w = _weights(weights, len(line_points))
@@ -249,7 +297,8 @@ def weighted_fit(points, image_points, cameras, distortion, start_center, thresh
         w, doo = bisector_weights(P, image_points, cameras, distortion, centre, variant.weighting)
         centre = weighted_meeting_point(feet, dirs, w, variant.objective)
         rec = IterationRecord(loop=k, weights=w, offsets=doo, centre=centre,
-                              radius=weighted_radius(P, centre, w),
+                              radius=radius_reading(P, centre, w, variant.radius_from, variant.radius_weights,
+                                                    variant.plane),
                               objective=weighted_objective(centre, feet, dirs, w))
         out.records.append(rec)
         if stop_at is None and rec.objective <= threshold:

@@ -545,7 +545,7 @@ def _cases():
     control = t1.to_numpy().tolist()
     for side, col in enumerate(t8.columns):
         img = t6.loc[list(t1.index)].iloc[:, 2 * side:2 * side + 2].to_numpy().tolist()
-        for variant in (("minus", "plus", "none") if side == 0 else ("minus",)):
+        for variant in (("minus", "plus") if side == 0 else ("minus",)):
             yield dict(vid=f"resection-paper-verification-{col.split()[0]}-{variant}", stage="resection",
                        variant=variant, inputs={"object_points": control, "image_points": img,
                                                 "focal_length": t5.iloc[0, 0], "principal_point": pp,

@@ -150,6 +150,8 @@ def test_consistent_radii_change_the_conclusion():
     # the engineering improvement of the weighted method shrinks from 8.8x to 1.12x
     assert e["printed_errors"][0] / e["printed_errors"][2] > 8.8
     assert e["errors"][0] / e["errors"][2] < 1.13
+    # verification: the weighted gain shrinks from 7.4x to 2.6x
+    assert v["printed_errors"][0] / v["printed_errors"][2] > 7.4 and v["errors"][0] / v["errors"][2] < 2.7
 
 
 def test_table_20_equal_weight_radius_contradicts_table_14():

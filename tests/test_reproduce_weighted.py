@@ -71,23 +71,33 @@ def test_table17_z_and_loop3_not_reproduced():
 
 
 def test_table17_radii_contradicted():
-    """W01: every Table 17 radius is below every distance from its printed centre to the Table 9 points."""
+    """W01: every Table 17 radius lies above every centre-to-midpoint and below every centre-to-point distance."""
     b = W.radius_bounds("verification")
     R = paper.table(17)["R (mm)"].to_numpy()
-    assert np.all(R < b[:, 0])
-    assert np.isclose(b[2, 0], 125.594, atol=5e-4) and np.isclose(b[2, 1], 127.288, atol=5e-4)
+    assert np.all(R < b[:, 0, 0]) and np.all(R > b[:, 1, 1])
+    assert np.isclose(b[2, 0, 0], 125.594, atol=5e-4) and np.isclose(b[2, 0, 1], 127.288, atol=5e-4)
+    assert np.isclose(b[0, 1, 1], 122.627, atol=5e-4)
     assert all(status(17, k, "R (mm)") == "contradicted" for k in ("loop1", "loop2", "loop3"))
+    ours = W.stage_results("verification")[:, 3]
+    assert np.isclose(R[0] - ours[0], 1.000, atol=5e-4)  # loop 1: a one-unit slip in the units digit
+    assert np.all(R[1:] - ours[1:] > 1.1)
 
 
-def test_table19_radii_contradicted():
-    """W02: Table 19 radii 557.6 mm against distances 585.9-593.8 mm; eq. 7 gives 588.45 mm (error 38.4 mm)."""
+def test_table19_radii_are_to_chord_midpoints():
+    """W02: Table 19 radii are impossible by eq. 7 as printed but follow from it measured to the chord
+    midpoints with eq. 6's distance weights (not Table 18's weights)."""
     b = W.radius_bounds("engineering")
     R = paper.table(19)["R (mm)"].to_numpy()
-    assert np.all(R < b[:, 0] - 28)
-    assert all(status(19, k, "R (mm)") == "contradicted" for k in ("loop1", "loop2", "loop3"))
-    ours = W.stage_results("engineering")[2, 3]
-    assert np.isclose(ours, 588.447, atol=1e-3)
-    assert ours - paper.fact("engineering_true_radius") > 38.0
+    assert np.all(R < b[:, 0, 0] - 28)
+    assert all(status(19, k, "R (mm)") in ("reproduced", "within_rounding") for k in ("loop1", "loop2", "loop3"))
+    ours = W.stage_results("engineering")[:, 3]
+    assert np.allclose(ours, R, atol=2e-3)
+    search = W.search_radius()
+    assert len(search) == 8 and search[0][1] == W.RADIUS == ("midpoints", "distance") and search[0][0] == 3
+    as_printed = W.stage_results("engineering", radius=("points", "iteration"))[2, 3]
+    assert np.isclose(as_printed, 588.447, atol=1e-3)
+    with_ql = W.stage_results("engineering", radius=("midpoints", "iteration"))[2, 3]
+    assert with_ql - R[2] > 0.2
 
 
 def test_threshold_stops_verification_after_loop1():
@@ -158,6 +168,7 @@ def test_register_fragment():
         assert reader.fieldnames == ["id", "where", "kind", "severity", "finding", "evidence", "test"]
         rows = list(reader)
     names = set(globals())
+    assert len(rows) >= 10
     for r in rows:
         assert r["id"].startswith("W")
         for node in r["test"].split(";"):

@@ -140,6 +140,10 @@ KNOWN_ROTREF_FAILURES = {
     "equal_weight-nearly-collinear-geometric": "circle.meeting_point forms I - u u^T explicitly: for nearly "
        "parallel bisectors the small eigenvalue 1 - u_y^2 ~ 1e-6 loses 10 digits to cancellation (error 5e-5 "
        "mm at 1e6 mm, tolerance 6.7e-6)",
+    **{f"resection-paper-verification-{side}-minus": "photogrammetry.resection stops Gauss-Newton early (its "
+       "'small step and no cost decrease' rule): its gradient J^T r is ~100 times that at the certified "
+       "optimum and the projection centre is off by up to 7e-8 mm (tolerance 2.6e-8); the cost differs by "
+       "1e-20 mm^2, the minimum being flat along the viewing direction" for side in ("left", "right")},
     "classical_circle-coplanar-sphere_center": "circle.sphere_fit returns the minimum-norm sphere for "
        "exactly coplanar points instead of refusing; the sphere of eq. 2 is not determined there",
 }

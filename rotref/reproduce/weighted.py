@@ -27,14 +27,15 @@ from functools import lru_cache
 import numpy as np
 
 from rotref import paper
-from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, bisector_lines, fit_plane,
-                              weighted_fit, weighted_meeting_point, weighted_objective, weighted_radius)
+from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIUS_FROM, RADIUS_WEIGHTS,
+                              bisector_lines, fit_plane, radius_reading, weighted_fit, weighted_meeting_point,
+                              weighted_objective)
 from rotref.reproduce.record import make_row, rounding_spread, status_for
 from rotref.weighting import AS_PRINTED, DISTORTION_KEYS, WeightingVariant, bisector_weights, variants
 
 __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
            "stage_weights", "stage_results", "radius_bounds", "rows", "N_SAMPLES",
-           "printed_objective", "weight_sum_deviation", "our_loop"]
+           "printed_objective", "weight_sum_deviation", "our_loop", "search_radius", "RADIUS"]
 
 N_SAMPLES = 200
 SEARCH_SAMPLES = 50  # Monte Carlo samples per reading in search_meeting (a ranking, not the record)
@@ -53,6 +54,9 @@ EXPERIMENTS = {
 WEIGHTING = AS_PRINTED
 # The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y).
 MEETING = ("squared", "svd")
+# The radius reading that wins the search over RADIUS_FROM x RADIUS_WEIGHTS (search_radius): eq. 7 to the
+# chord midpoints with eq. 6's distance weights, the same reading that explains Tables 14 and 21 (C01).
+RADIUS = ("midpoints", "distance")
 
 _XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
 _ANG = ["ψ (rad)", "ω (rad)", "κ (rad)"]
@@ -145,22 +149,24 @@ def stage_weights(experiment: str, variant: WeightingVariant = None, values=None
     return np.array(out)
 
 
-def _meeting(points, weights, objective, plane):
+def _meeting(points, weights, objective, plane, radius):
     _, n = fit_plane(points, plane)
     feet, dirs = bisector_lines(points, n)
     centre = weighted_meeting_point(feet, dirs, weights, objective)
-    return centre, weighted_radius(points, centre, weights), weighted_objective(centre, feet, dirs, weights)
+    R = radius_reading(points, centre, weights, radius[0], radius[1], plane)
+    return centre, R, weighted_objective(centre, feet, dirs, weights)
 
 
-def stage_results(experiment: str, objective: str = None, plane: str = None, inputs=None):
+def stage_results(experiment: str, objective: str = None, plane: str = None, inputs=None, radius=None):
     """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
 
     ``inputs``: flat vector ``[weights (loops x 3), points (4 x 3)]``; default the printed values.
     """
     objective = MEETING[0] if objective is None else objective
     plane = MEETING[1] if plane is None else plane
+    radius = RADIUS if radius is None else radius
     w, p = _stage_result_inputs(experiment)[:2] if inputs is None else _split(experiment, inputs)
-    return np.array([np.append(*_meeting(p, wk, objective, plane)[:2]) for wk in w])
+    return np.array([np.append(*_meeting(p, wk, objective, plane, radius)[:2]) for wk in w])
 
 
 def _stage_result_inputs(experiment):
@@ -179,15 +185,63 @@ def _split(experiment, v):
 
 
 def radius_bounds(experiment: str) -> np.ndarray:
-    """Smallest and largest distance (mm) from each printed loop centre to the printed points, (loops, 2).
+    """Range (mm) any weighted mean of eq. 7's distances can take from each printed loop centre, (loops, 2, 2).
 
-    Eq. 7 is a weighted mean of such distances (weights >= 0), so its value must lie in this range.
+    ``[k, 0]``: smallest and largest distance to the printed points (eq. 7 as printed);
+    ``[k, 1]``: smallest and largest distance to the chord midpoints (the reading of register C01).
+    With weights >= 0 summing to 1 the radius must lie in one of the two ranges.
     """
     e = _experiment(experiment)
     res = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
     p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    mid = 0.5 * (p[:-1] + p[1:])
     d = np.linalg.norm(p[None] - res[:, None], axis=-1)
-    return np.stack([d.min(axis=1), d.max(axis=1)], axis=1)
+    m = np.linalg.norm(mid[None] - res[:, None], axis=-1)
+    return np.stack([np.stack([d.min(axis=1), d.max(axis=1)], axis=1),
+                     np.stack([m.min(axis=1), m.max(axis=1)], axis=1)], axis=1)
+
+
+@lru_cache(maxsize=None)
+def search_radius():
+    """Score the radius readings (:data:`RADIUS_FROM` x :data:`RADIUS_WEIGHTS`) on Tables 17 and 19.
+
+    Each reading is applied to the printed centre and weights of every loop; the score is the number of
+    the 6 printed radii it explains (``reproduced`` or ``within_rounding``, spread from rounding the
+    centre, the weights and the points), then the worst difference.
+    """
+    out = []
+    for rf in RADIUS_FROM:
+        for rw in RADIUS_WEIGHTS:
+            explained, worst = 0, []
+            for exp in EXPERIMENTS:
+                e = EXPERIMENTS[exp]
+                pr = paper.printed(e["results_table"])
+                v0, h = _radius_inputs(exp)
+                ours = _radii_from_printed(exp, v0, (rf, rw))
+                spread = rounding_spread(lambda v: _radii_from_printed(exp, v, (rf, rw)), v0, h,
+                                         n_samples=SEARCH_SAMPLES)
+                for k in range(len(pr)):
+                    explained += status_for(pr.iloc[k, 3], ours[k], spread[k]) != "not_reproduced"
+                worst.append(float(np.abs(ours - pr.iloc[:, 3].astype(float).to_numpy()).max()))
+            out.append((explained, (rf, rw), worst[0], worst[1]))
+    out.sort(key=lambda t: (-t[0], max(t[2], t[3])))
+    return out
+
+
+def _radius_inputs(experiment):
+    e = _experiment(experiment)
+    c = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
+    hc = paper.half_unit(e["results_table"]).iloc[:, :3].to_numpy()
+    _, _, v, h = _stage_result_inputs(experiment)
+    return np.concatenate([c.ravel(), v]), np.concatenate([hc.ravel(), h])
+
+
+def _radii_from_printed(experiment, values, radius):
+    """Radius of each printed loop from its printed centre, weights and the printed points."""
+    loops = len(paper.table(_experiment(experiment)["results_table"]))
+    c = np.asarray(values[:3 * loops], dtype=float).reshape(loops, 3)
+    w, p = _split(experiment, values[3 * loops:])
+    return np.array([radius_reading(p, c[k], w[k], radius[0], radius[1], MEETING[1]) for k in range(loops)])
 
 
 def printed_objective(experiment: str) -> np.ndarray:
@@ -220,7 +274,7 @@ def our_loop(experiment: str, run_all: bool = True):
     return weighted_fit(points, image_points, cameras, distortion, start,
                         threshold=paper.fact("termination_threshold"),
                         max_iterations=int(paper.fact("max_iterations")),
-                        variant=IterationVariant(WEIGHTING, *MEETING), run_all=run_all)
+                        variant=IterationVariant(WEIGHTING, *MEETING, *RADIUS), run_all=run_all)
 
 
 @lru_cache(maxsize=None)
@@ -299,19 +353,22 @@ def _rows_results(experiment: str) -> list:
     spread = rounding_spread(lambda v: stage_results(experiment, inputs=v), v0, h, n_samples=N_SAMPLES)
     pr = paper.printed(e["results_table"])
     bounds = radius_bounds(experiment)
-    variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|radius-eq7"
+    variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|R-to-{RADIUS[0]}-{RADIUS[1]}"
     rows = []
     for k, label in enumerate(pr.index):
         for j, col in enumerate(pr.columns):
             note = f"from Table {e['weights_table']} {label} weights and Table {e['points_table']} points"
             contradicted = False
             if j == 3:
-                lo, hi = bounds[k]
+                (plo, phi), (mlo, mhi) = bounds[k]
                 R = float(pr.iloc[k, j])
-                if not lo <= R <= hi:
+                note += (f"; radius by eq. 7 to the chord midpoints with eq. 6 weights (best of "
+                         f"{len(RADIUS_FROM) * len(RADIUS_WEIGHTS)} radius readings, as for Table 14)")
+                if not (plo <= R <= phi or mlo <= R <= mhi):
                     contradicted = True
-                    note = (f"eq. 7 is a weighted mean of the distances from the centre to the points; from "
-                            f"this row's printed centre they range {lo:.3f}-{hi:.3f} mm, so R = {R} is impossible")
+                    note = (f"no weighted mean of eq. 7's distances gives R = {R}: from this row's printed "
+                            f"centre the points are {plo:.3f}-{phi:.3f} mm away and the chord midpoints "
+                            f"{mlo:.3f}-{mhi:.3f} mm; recomputed value: eq. 7 to the midpoints with eq. 6 weights")
             rows.append(make_row(e["results_table"], label, col, pr.iloc[k, j], ours[k, j], spread[k, j],
                                  variant, "stage", note, contradicted=contradicted))
     return rows
@@ -330,7 +387,7 @@ def _end_to_end_rows(experiment: str) -> list:
     cameras = data["cameras"]
     v0, _, unpack = printed_inputs(experiment)
     _, image_points, _, distortion = unpack(v0)
-    variant = IterationVariant(WEIGHTING, *MEETING)
+    variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
     start = _equal_weight_centre(points, MEETING[1], MEETING[0])
     fit = weighted_fit(points, image_points, cameras, distortion, start, threshold=paper.fact("termination_threshold"),
                        max_iterations=int(paper.fact("max_iterations")), variant=variant, run_all=True)
