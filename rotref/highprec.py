@@ -430,6 +430,131 @@ def meeting_point_squared(line_points, directions, weights=None):
         raise ValueError("parallel lines: the meeting point is not determined") from None
 
 
+def _sum_terms(o, P, U, w, skip=None):
+    """Value, gradient and Hessian of ``sum_g w_g d_g(o)`` over the lines other than ``skip``."""
+    val, grad = mpf(0), [mpf(0)] * 3
+    hess = [[mpf(0)] * 3 for _ in range(3)]
+    for g, (p, u, wg) in enumerate(zip(P, U, w)):
+        if g == skip or wg == 0:
+            continue
+        q = _sub(o, p)
+        r = _sub(q, _scale(_dot(q, u), u))
+        d = _norm(r)
+        if d == 0:
+            return None
+        val += wg * d
+        for j in range(3):
+            grad[j] += wg * r[j] / d
+            for k in range(3):
+                proj = (1 if j == k else 0) - u[j] * u[k]
+                hess[j][k] += wg * (proj - r[j] * r[k] / (d * d)) / d
+    return val, grad, hess
+
+
+def _line_minimum(P, U, w, g, t0, scale, tol, max_iter=400):
+    """Minimiser along line g of the other lines' weighted distances (convex in t): safeguarded
+    Newton on the derivative inside a bracket where it changes sign; None if it cannot be found."""
+    p, u = P[g], U[g]
+
+    def deriv(t):
+        terms = _sum_terms(_add(p, _scale(t, u)), P, U, w, skip=g)
+        if terms is None:
+            return None
+        _, grad, hess = terms
+        hu = [sum((hess[j][k] * u[k] for k in range(3)), mpf(0)) for j in range(3)]
+        return _dot(grad, u), _dot(u, hu)
+
+    lo, hi, step = t0, t0, scale
+    dlo = deriv(lo)
+    if dlo is None:
+        return None
+    if dlo[0] == 0:
+        return t0
+    direction = -1 if dlo[0] > 0 else 1
+    for _ in range(200):  # expand until the derivative changes sign
+        hi = t0 + direction * step
+        dhi = deriv(hi)
+        if dhi is None:
+            return None
+        if (dhi[0] > 0) != (dlo[0] > 0):
+            break
+        step *= 2
+    else:
+        return None
+    if lo > hi:
+        lo, hi = hi, lo
+    t = (lo + hi) / 2
+    for _ in range(max_iter):
+        d = deriv(t)
+        if d is None:
+            return None
+        g1, h1 = d
+        if g1 > 0:
+            hi = t
+        else:
+            lo = t
+        new = t - g1 / h1 if h1 > 0 else None
+        if new is None or not (lo < new < hi):
+            new = (lo + hi) / 2
+        if abs(new - t) <= tol * scale or hi - lo <= tol * scale:
+            return new
+        t = new
+    return None
+
+
+def meeting_point_sum(line_points, directions, weights=None, max_iter=200):
+    """Point minimising ``sum_g w_g d_g(o)`` (eqs. 4 and 8 as printed: plain distances).
+
+    The objective is convex but not smooth on the lines themselves, where its minimum often lies.
+    Certified by candidates: for each line g, the minimiser of the other terms along line g (1-D
+    Newton); it is the minimum when the subgradient condition ``|(I - u_g u_g^T) G| <= w_g`` holds, G
+    the gradient of the other terms. Otherwise damped Newton in 3-D from the squared meeting point,
+    accepted when the gradient vanishes to working precision away from every line. ValueError when
+    neither certifies a minimum.
+    """
+    P, U = _pts(line_points), [_unit(d, "direction") for d in _pts(directions)]
+    w = [mpf(1)] * len(P) if weights is None else _v(weights)
+    start = meeting_point_squared(line_points, directions, weights)
+    scale = max([_norm(_sub(a, b)) for a in P for b in P] + [mpf(1)])
+    tol = mpf(10) ** (-(mp.dps - 8))
+    best = None
+    for g, (p, u) in enumerate(zip(P, U)):
+        t = _line_minimum(P, U, w, g, _dot(_sub(start, p), u), scale, tol)
+        if t is None:
+            continue
+        o = _add(p, _scale(t, u))
+        terms = _sum_terms(o, P, U, w, skip=g)
+        if terms is None:
+            continue
+        val, grad, _ = terms
+        perp = _sub(grad, _scale(_dot(grad, u), u))
+        if _norm(perp) <= w[g] * (1 - mpf(10) ** -20):
+            if best is None or val < best[0]:
+                best = (val, o)
+    if best is not None:
+        return best[1]
+    o = start
+    for _ in range(max_iter):
+        terms = _sum_terms(o, P, U, w)
+        if terms is None:
+            break
+        val, grad, hess = terms
+        step = _solve(hess, [-x for x in grad], "sum-of-distances Newton step")
+        lam = mpf(1)
+        while lam > mpf(10) ** -30:
+            trial = _add(o, _scale(lam, step))
+            tt = _sum_terms(trial, P, U, w)
+            if tt is not None and tt[0] <= val:
+                break
+            lam /= 2
+        o = trial
+        if _norm(step) * lam <= tol * scale:
+            if _norm(_sum_terms(o, P, U, w)[1]) <= mpf(10) ** (-(mp.dps // 2)) * max(w):
+                return o
+            break
+    raise ValueError("sum-of-distances meeting point could not be certified")
+
+
 def weighted_radius(points, center, weights):
     """Eq. 7: ``sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with ``w`` normalised to sum 1."""
     pts, o, w = _pts(points), _v(center), _v(weights)
@@ -445,8 +570,9 @@ def weighted_radius(points, center, weights):
 EQUAL_WEIGHT_VARIANTS = {
     "geometric": {"plane": "svd", "through": "midpoint", "radius_weights": "equal"},
     "midpoint_squared_eq6": {"plane": "svd", "through": "midpoint", "radius_weights": "distance"},
+    "as_printed": {"plane": "eq1", "through": "first_point", "objective": "sum", "radius_weights": "distance"},
 }
-"""Named readings (as in :data:`rotref.circle.EQUAL_WEIGHT_VARIANTS`; the squared objective only)."""
+"""Named readings (as in :data:`rotref.circle.EQUAL_WEIGHT_VARIANTS`); objective ``squared`` unless given."""
 
 
 def equal_weight(points, variant="midpoint_squared_eq6"):
@@ -465,7 +591,10 @@ def equal_weight(points, variant="midpoint_squared_eq6"):
     pts = _check_points(points)
     n = plane_svd(points)["normal"] if opts["plane"] == "svd" else plane_eq1(points)["normal"]
     lines = bisectors(points, n, opts["through"])
-    o = meeting_point_squared(lines["points"], lines["directions"])
+    if opts.get("objective", "squared") == "sum":
+        o = meeting_point_sum(lines["points"], lines["directions"])
+    else:
+        o = meeting_point_squared(lines["points"], lines["directions"])
     dd = line_distances(o, lines["points"], lines["directions"])
     rule = opts["radius_weights"]
     if rule == "equal" or all(x == 0 for x in dd):
@@ -704,7 +833,8 @@ def _bisectors(variant, inp):
 
 
 def _meeting(variant, inp):
-    return {"center": meeting_point_squared(inp["line_points"], inp["directions"], inp.get("weights"))}
+    fn = meeting_point_squared if variant == "squared" else meeting_point_sum
+    return {"center": fn(inp["line_points"], inp["directions"], inp.get("weights"))}
 
 
 def _radius(variant, inp):
@@ -738,7 +868,7 @@ STAGES = {
     "plane": (_plane, ("svd", "eq1")),
     "classical_circle": (_classical, CLASSICAL_VARIANTS),
     "bisectors": (_bisectors, ("midpoint", "first_point")),
-    "meeting_point": (_meeting, ("squared",)),
+    "meeting_point": (_meeting, ("squared", "sum")),
     "weighted_radius": (_radius, ("eq7",)),
     "equal_weight": (_equal, tuple(EQUAL_WEIGHT_VARIANTS)),
     "distortion": (_distortion, ("printed", "brown")),

@@ -110,7 +110,7 @@ NOTES = {
 
 HEADER = [
     "Test vectors for rotref, the reference implementation of Lu et al., IEEE Access 9 (2021), "
-    "'A weighting radius prediction iteration optimization algorithm ...' (Section II, eqs. 1-13).",
+    "DOI 10.1109/ACCESS.2021.3117079 (Section II, eqs. 1-13; Section III for the photogrammetry).",
     "Expected values are computed at 50 significant digits with mpmath (rotref.highprec), independently of "
     "rotref's float code, and rounded to the nearest double.",
     "A valid vector passes when every number of every expected field is within that field's tolerance "
@@ -393,6 +393,11 @@ def _cases():
                    inputs={"line_points": lines["points"], "directions": lines["directions"],
                            "weights": weights}, flags=[flag],
                    comment=f"squared meeting point (eq. 8) with the loop-1 weights of Table {wtable}")
+        yield dict(vid=f"meeting_point-{case}-table{wtable}-sum", stage="meeting_point", variant="sum",
+                   inputs={"line_points": lines["points"], "directions": lines["directions"],
+                           "weights": weights}, flags=[flag],
+                   comment=f"sum-of-distances meeting point (eq. 8 as printed) with the loop-1 weights of Table "
+                           f"{wtable}")
         centre = highprec.evaluate("meeting_point", "squared",
                                    {"line_points": lines["points"], "directions": lines["directions"]})
         yield dict(vid=f"weighted_radius-{case}-table{wtable}", stage="weighted_radius", variant="eq7",
@@ -419,6 +424,11 @@ def _cases():
                        inputs={"points": pts}, flags=["NoiseFree", "Synthetic"] + extra, comment=text, exact=ex)
         for variant in equal:
             fl = ["NoiseFree", "Synthetic"] + extra + (["LinesMeet"] if variant == "midpoint_squared_eq6" else [])
+            if variant == "as_printed":  # lines through X_g (eqs. 4-5 as printed) miss the centre
+                yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
+                           inputs={"points": pts}, flags=fl, comment=text + "; the literal reading (lines through "
+                           "the first point of each chord) does not return this circle")
+                continue
             yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
                        inputs={"points": pts}, flags=fl, comment=text, exact=ex)
         for variant in ("sphere_plane_svd", "sphere_plane_eq1"):
@@ -534,7 +544,7 @@ def _cases():
             obs = [[img_t.loc[label, "x-left (mm)"], img_t.loc[label, "y-left (mm)"]],
                    [img_t.loc[label, "x-right (mm)"], img_t.loc[label, "y-right (mm)"]]]
             for variant in (variants if label in ("A", "DA") else ("minus",)):
-                yield dict(vid=f"intersection-paper-{exp}-{label}-{variant}", stage="intersection",
+                yield dict(vid=f"intersection-paper-{exp}-{label.lower()}-{variant}", stage="intersection",
                            variant=variant, inputs={"image_points": obs, "cameras": cams}, flags=[flag],
                            comment=f"point {label}: image coordinates of Table {table_img}, photos of Table "
                                    f"{table_eo}, f of Table 5, principal point of Table 4 (sign {variant}), "

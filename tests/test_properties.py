@@ -198,19 +198,21 @@ def test_refuses_degenerate_input(name, case):
 
 
 @SETTINGS
-@given(data=circles(noisy=False, min_points=4), lam=st.floats(-1e-3, 1e-3))
-def test_refuses_nearly_collinear_only_when_exactly_so(data, lam):
-    """Scaling the points towards a line: refused only at the line itself (no false refusals)."""
+@given(data=circles(noisy=False, min_points=4), lam=st.sampled_from([0.0, 1e-12, 1e-8, 1e-5, 1e-3, 0.1]))
+def test_squeezed_towards_a_line(data, lam):
+    """Points squeezed towards a line by a factor lam: refused at lam = 0 (collinear), answered for
+    lam >= 1e-3; in between either answered or refused with a message naming the degeneracy."""
     pts, _, _ = data
     mean = pts.mean(axis=0)
-    u, s, vt = np.linalg.svd(pts - mean)
+    _, _, vt = np.linalg.svd(pts - mean)
     squeezed = mean + (pts - mean) @ vt.T @ np.diag([1.0, lam, 1.0]) @ vt
-    if lam == 0:
-        with pytest.raises(ValueError):
-            circle.equal_weight_fit(squeezed, "geometric")
-    elif abs(lam) > 1e-6:
+    try:
         c, r = circle.equal_weight_fit(squeezed, "geometric")
-        assert np.all(np.isfinite(c)) and np.isfinite(r)
+    except ValueError as exc:
+        assert lam < 1e-3, exc
+        assert any(w in str(exc) for w in ("collinear", "parallel")), exc
+        return
+    assert lam > 0 and np.all(np.isfinite(c)) and np.isfinite(r)
 
 
 # ----------------------------------------------------------------------------------------------

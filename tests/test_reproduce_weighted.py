@@ -4,7 +4,6 @@ import csv
 from functools import lru_cache
 
 import numpy as np
-import pytest
 
 from rotref import paper
 from rotref.camera import distortion_offset, rotation_matrix

@@ -63,7 +63,7 @@ def test_variant_names_match_rotref():
     for name, opts in highprec.EQUAL_WEIGHT_VARIANTS.items():
         v = circle.EQUAL_WEIGHT_VARIANTS[name]
         assert (v.plane, v.through, v.objective, v.radius_weights) == (
-            opts["plane"], opts["through"], "squared", opts["radius_weights"])
+            opts["plane"], opts["through"], opts.get("objective", "squared"), opts["radius_weights"])
 
 
 def test_accuracy_is_full(doc):

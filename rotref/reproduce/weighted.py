@@ -15,9 +15,14 @@ Two paths (see :mod:`rotref.reproduce.record`):
     through the equal-weight centre and the whole loop of Fig. 9; omitted while that module is absent.
 
 The weighting reading is found by a documented search over :func:`rotref.weighting.variants`
-(:func:`search_weighting`), scored on Tables 16 and 18 loop 1 *jointly* (one reading for both
-experiments, for the whole table); the meeting-point reading by a search over
-:data:`rotref.iteration.OBJECTIVES` x :data:`rotref.iteration.PLANE_METHODS` scored on Table 17.
+(:func:`search_weighting`), scored on Tables 16 and 18 *jointly* (one reading for both
+experiments, for the whole table); no reading comes near them, so the record uses the reading
+closest to the print (:data:`rotref.weighting.AS_PRINTED`); the meeting-point reading by a search over
+:data:`rotref.iteration.OBJECTIVES` x :data:`rotref.iteration.PLANE_METHODS` (:func:`search_meeting`)
+and the radius reading by one over :data:`rotref.iteration.RADIUS_FROM` x
+:data:`rotref.iteration.RADIUS_WEIGHTS` (:func:`search_radius`), both scored on Tables 17 and 19 by
+the number of printed values they explain. Findings: register entries W01-W11
+(``data/inconsistencies/weighted.csv``).
 """
 
 from __future__ import annotations
@@ -277,10 +282,15 @@ def our_loop(experiment: str, run_all: bool = True):
                         variant=IterationVariant(WEIGHTING, *MEETING, *RADIUS), run_all=run_all)
 
 
+# loops whose starting centre is printed (engineering loop 1 starts from our own centre, W08)
+_PRINTED_START_LOOPS = {"verification": [0, 1, 2], "engineering": [1, 2]}
+
+
 @lru_cache(maxsize=None)
 def search_weighting():
-    """Score every weighting reading on loop 1 of Tables 16 and 18 together.
+    """Score every weighting reading on Tables 16 and 18 together.
 
+    Only loops whose starting centre is printed are scored (all of Table 16; loops 2-3 of Table 18).
     Returns a list of ``(score, variant, max_diff_verification, max_diff_engineering)`` sorted by
     score = the larger of the two worst absolute weight differences. The search holds
     ``len(variants())`` readings.
@@ -289,9 +299,10 @@ def search_weighting():
     for v in variants():
         diffs = []
         for exp in EXPERIMENTS:
-            printed_w = paper.table(EXPERIMENTS[exp]["weights_table"]).iloc[0].to_numpy()
+            loops = _PRINTED_START_LOOPS[exp]
+            printed_w = paper.table(EXPERIMENTS[exp]["weights_table"]).to_numpy()[loops]
             try:
-                w = stage_weights(exp, v)[0]
+                w = stage_weights(exp, v)[loops]
                 diffs.append(float(np.abs(w - printed_w).max()))
             except ValueError:
                 diffs.append(np.inf)
