@@ -181,6 +181,7 @@ def _plane_components(comp, need_basis: bool = True, stats=None):
     return centroid, d, normal, e1, e2
 
 
+# vectorised copy of rotref.circle.fit_plane: closed-form 3x3 eigen, no batched SVD (bench speed)
 def fit_plane(points):
     """Orthogonal least-squares plane of each batch member (Section II-B-1, eq. 1 in TLS form).
 
@@ -637,6 +638,7 @@ def paper_sphere_plane(points):
     return _unflatten(lead, *_finish(center, radius, reasons))
 
 
+# vectorised copy of rotref.circle.bisectors/meeting_point: >5e5 fits/s (via circle.py ~1e5-2.4e5/s)
 def _bisector_lines(comp, normal):
     """Chord midpoints ``m_g`` and unit bisector directions ``u_g = normal x chord_g / |...|`` as
     component tuples of (n - 1, batch) arrays."""

@@ -35,12 +35,19 @@ meeting_point, ``squared``
     The point ``o`` minimising ``sum_g w_g d_g(o)^2`` (eq. 8 with squared distances; eq. 4 when all
     ``w_g`` are equal), ``d_g`` the distance from ``o`` to line g: solve
     ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
+meeting_point, ``sum``
+    The point minimising ``sum_g w_g d_g(o)`` (eqs. 4 and 8 as printed, plain distances): convex but
+    not smooth on the lines, where the minimum usually lies; certified by the subgradient condition
+    on each line, or by damped Newton when the minimum is a smooth point.
 weighted_radius
     Eq. 7: ``R = sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with the weights normalised to sum 1.
 equal_weight (variant names of ``rotref.circle.EQUAL_WEIGHT_VARIANTS``, squared objective only)
     plane (svd) -> bisectors (midpoint) -> meeting point (squared, equal weights) -> eq. 7 radius with
     equal weights (``geometric``) or with the weights of eq. 6 as printed, ``QO_g = dd_g / sum dd``
-    (``midpoint_squared_eq6``).
+    (``midpoint_squared_eq6``); ``midpoint_squared_eq6_feet`` takes eq. 7's distances to the chord
+    midpoints (the bisectors' feet) instead of the points; ``as_printed`` reads eqs. 1, 4-7 literally:
+    the eq. 1 plane, lines through the first point of each chord, the sum of plain distances (see
+    ``meeting_point, sum``) and eq. 6's weights.
 distortion
     Eqs. 10-11 (``printed``) or the standard Brown model (``brown``), and the first-order inverse of
     eqs. 12-13, ``x_A = x_a - delta(x_a)``.
@@ -571,6 +578,8 @@ EQUAL_WEIGHT_VARIANTS = {
     "geometric": {"plane": "svd", "through": "midpoint", "radius_weights": "equal"},
     "midpoint_squared_eq6": {"plane": "svd", "through": "midpoint", "radius_weights": "distance"},
     "as_printed": {"plane": "eq1", "through": "first_point", "objective": "sum", "radius_weights": "distance"},
+    "midpoint_squared_eq6_feet": {"plane": "svd", "through": "midpoint", "radius_weights": "distance",
+                                  "radius_from": "line_points"},
 }
 """Named readings (as in :data:`rotref.circle.EQUAL_WEIGHT_VARIANTS`); objective ``squared`` unless given."""
 
@@ -605,6 +614,10 @@ def equal_weight(points, variant="midpoint_squared_eq6"):
         if any(x == 0 for x in dd):
             raise ValueError("a bisector passes exactly through the centre: inverse weight undefined")
         w = [1 / x for x in dd]
+    if opts.get("radius_from", "points") == "line_points":  # distances to the bisectors' own points
+        total = sum(w)
+        radius = sum((wg / total * _norm(_sub(o, p)) for wg, p in zip(w, _pts(lines["points"]))), mpf(0))
+        return {"center": o, "radius": radius}
     return {"center": o, "radius": weighted_radius(points, o, w)}
 
 

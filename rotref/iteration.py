@@ -9,13 +9,14 @@ bisector weights ``QL_g`` (eq. 15, :mod:`rotref.weighting`) the weighted centre 
   X, Y of Table 17 loops 1-2 from the printed weights),
 
 ``d_g`` the distance (mm) from ``O`` to bisector ``g``. The radius is eq. 7, as printed with the same
-weights ``R = sum_g QL_g (|O P_g| + |O P_{g+1}|) / 2``, or by another reading (:func:`radius_reading`). The loop of Fig. 9 starts from the equal-weight
-centre, recomputes the weights from the current centre, refits the centre, and stops when the eq. 16
-value ``QDYD(O) <= threshold``; when the cap is reached first it returns the iteration with the
-smallest ``QDYD``. ``QDYD`` is always the printed eq. 8/16 quantity (weighted sum of distances).
+weights ``R = sum_g QL_g (|O P_g| + |O P_{g+1}|) / 2``, or by another reading (:func:`radius_reading`).
+The loop of Fig. 9 starts from the equal-weight centre, recomputes the weights from the current
+centre, refits the centre, and stops when the eq. 16 value ``QDYD(O) <= threshold``; when the cap is
+reached first it returns the iteration with the smallest ``QDYD``. ``QDYD`` is always the printed
+eq. 8/16 quantity (weighted sum of distances).
 
-The geometric helpers come from :mod:`rotref.circle` when it provides them, else from the private
-equivalents below (same definitions).
+The geometry (plane, bisectors, distances, meeting point, eq. 7 radius) is :mod:`rotref.circle`'s;
+this module adds the reading of eq. 7's weights, the eq. 16 objective and the loop of Fig. 9.
 """
 
 from __future__ import annotations
@@ -24,20 +25,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rotref import circle
 from rotref._validate import as_finite, as_points, degeneracy
 from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "fit_plane", "bisector_lines",
-           "line_distances", "weighted_meeting_point", "weighted_radius", "weighted_objective",
+           "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
            "radius_reading"]
 
-OBJECTIVES = ("squared", "sum")
+OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
 RADIUS_WEIGHTS = ("iteration", "distance", "inverse_distance", "equal")
-_SUM_MAX_ITER = 300   # re-weighting steps for the sum objective (IRLS converges slowly near a kink)
-_SUM_TOL = 1e-10      # mm
-PLANE_METHODS = ("svd", "eq1")
+PLANE_METHODS = circle.PLANE_METHODS    # ("svd", "eq1")
 
 
 @dataclass(frozen=True)
@@ -77,41 +77,24 @@ def _checked_points(points) -> np.ndarray:
 
 
 def fit_plane(points, method: str = "svd"):
-    """Plane of the fitting points: ``(point on it, unit normal)``.
+    """Plane of the fitting points (eq. 1): ``(point on it, unit normal)``.
 
-    ``svd``: total least squares (normal = last right singular vector of the centred points);
-    ``eq1``: eq. 1, the algebraic fit ``A X + B Y + C Z + D = 0`` with ``D`` scaled to 1.
+    :func:`rotref.circle.fit_plane` on checked points (shape (n, 3), ``n >= 3``, not collinear, no
+    repeats). ``svd``: total least squares through the centroid; ``eq1``: eq. 1's algebraic fit
+    ``A X + B Y + C Z + D = 0`` with ``D`` scaled to 1 (the point is then the foot of the centroid).
+    The normal is oriented so that the points run counter-clockwise about it.
     """
-    P = _checked_points(points)
-    c = P.mean(axis=0)
-    if method == "svd":
-        n = np.linalg.svd(P - c)[2][-1]
-    elif method == "eq1":
-        v = np.linalg.solve(P.T @ P, -P.sum(axis=0))
-        n = v / np.linalg.norm(v)
-    else:
-        raise ValueError(f"method must be one of {PLANE_METHODS}, got {method!r}")
-    return c, n
+    return circle.fit_plane(_checked_points(points), method)
 
 
 def bisector_lines(points, normal):
-    """Bisectors of consecutive points: foot = chord midpoint, unit direction = normal x chord (eq. 3).
+    """Perpendicular bisectors of consecutive points (eq. 3), by :func:`rotref.circle.bisectors`.
 
-    Returns ``(line_points, directions)``, each of shape (n-1, 3).
+    Foot = chord midpoint, unit direction in the plane with ``normal``, perpendicular to the chord
+    (``chord x normal``; only the line matters here). Returns ``(line_points, directions)``, each of
+    shape (n-1, 3).
     """
-    P = _checked_points(points)
-    n = as_finite(normal, "normal")
-    foot = 0.5 * (P[:-1] + P[1:])
-    d = np.cross(n, P[1:] - P[:-1])
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    return foot, d
-
-
-def line_distances(centre, line_points, directions) -> np.ndarray:
-    """Distances (mm) from ``centre`` to each line (eq. 5, ``dd_g``)."""
-    v = as_finite(centre, "centre") - line_points
-    along = (v * directions).sum(axis=-1, keepdims=True)
-    return np.linalg.norm(v - along * directions, axis=-1)
+    return circle.bisectors(_checked_points(points), normal, through="midpoint")
 
 
 def _weights(weights, m):
@@ -124,65 +107,31 @@ def _weights(weights, m):
 
 
 def weighted_meeting_point(line_points, directions, weights, objective: str = "squared") -> np.ndarray:
-    """Centre minimising the weighted distances to the bisectors (eq. 8).
+    """Centre (mm) minimising the weighted distances to the bisectors (eq. 8).
 
-    ``squared``: solves ``sum_g w_g (I - d_g d_g^T)(O - p_g) = 0`` exactly.
-    ``sum``: minimises ``sum_g w_g d_g(O)`` by iteratively reweighted least squares from the squared
-    solution (at most 300 steps, stopping when a step is below 1e-10 mm; near a point where two
-    bisectors almost meet the convergence is slow and the result is accurate to about 1e-6 mm).
+    ``squared``: ``sum_g w_g d_g(O)^2``, closed form; ``sum``: ``sum_g w_g d_g(O)`` (eq. 8 as printed),
+    re-weighted least squares polished by an exact search along each line (both
+    :func:`rotref.circle.meeting_point`). ``weights`` has shape (m,).
     """
     w = _weights(weights, len(line_points))
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-
-    def solve(ww, check=True):
-        proj = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
-        M = (ww[:, None, None] * proj).sum(axis=0)
-        rhs = (ww[:, None, None] * proj @ line_points[:, :, None]).sum(axis=0)[:, 0]
-        if check and np.linalg.cond(M) > 1e12:
-            raise ValueError("the bisectors are parallel: they have no meeting point")
-        return np.linalg.solve(M, rhs)
-
-    def _normal_equations(ww):
-        proj = np.eye(3)[None] - directions[:, :, None] * directions[:, None, :]
-        M = (ww[:, None, None] * proj).sum(axis=0)
-        rhs = (ww[:, None, None] * proj @ line_points[:, :, None]).sum(axis=0)[:, 0]
-        return M, rhs
-
-    O = solve(w)
-    if objective == "sum":
-        for _ in range(_SUM_MAX_ITER):
-            d = np.maximum(line_distances(O, line_points, directions), 1e-9)
-            M, rhs = _normal_equations(w / d)
-            try:
-                new = np.linalg.solve(M, rhs)
-            except np.linalg.LinAlgError:
-                new = np.linalg.lstsq(M, rhs, rcond=None)[0]
-            step = np.linalg.norm(new - O)
-            O = new
-            if step < _SUM_TOL:
-                break
-    return O
-
-
-def weighted_radius(points, centre, weights) -> float:
-    """Eq. 7: ``R = sum_g w_g (|O P_g| + |O P_{g+1}|) / 2`` with ``w`` normalised to sum 1 (mm)."""
-    P = _checked_points(points)
-    w = _weights(weights, P.shape[0] - 1)
-    r = np.linalg.norm(P - as_finite(centre, "centre"), axis=-1)
-    return float((w / w.sum() * 0.5 * (r[:-1] + r[1:])).sum())
+    return circle.meeting_point(line_points, directions, w, objective)
 
 
 def radius_reading(points, centre, weights, radius_from: str = "points", radius_weights: str = "iteration",
                    plane: str = "svd") -> float:
     """Radius (mm) by one reading of eq. 7.
 
-    ``radius_from='points'``: eq. 7 as printed, the mean of ``|O P_g|`` and ``|O P_{g+1}|`` per bisector;
-    ``'midpoints'``: the distance ``|O M_g|`` to the chord midpoint (the foot of bisector ``g``), the
-    reading that explains the equal-weight radii of Tables 14 and 21 (register C01).
-    ``radius_weights``: ``iteration`` (the bisector weights ``QL_g``), ``distance`` (eq. 6 as printed,
-    ``dd_g / sum dd``, ``dd_g`` the distance from ``O`` to bisector ``g``), ``inverse_distance``
-    (``dd_g^-1`` normalised), ``equal``.
+    ``radius_from='points'``: eq. 7 as printed, the mean of ``|O P_g|`` and ``|O P_{g+1}|`` per bisector
+    (:func:`rotref.circle.weighted_radius`); ``'midpoints'``: the distance ``|O M_g|`` to the chord
+    midpoint (the foot of bisector ``g``; :func:`rotref.circle.foot_radius`), the reading that explains
+    the equal-weight radii of Tables 14 and 21 (register C01).
+    ``radius_weights``: ``iteration`` (the bisector weights ``QL_g``), or eq. 6's rules of
+    :func:`rotref.circle.distance_weights` on ``dd_g``, the distance from ``O`` to bisector ``g``:
+    ``distance`` (eq. 6 as printed, ``dd_g / sum dd``), ``inverse_distance`` (``dd_g^-1`` normalised;
+    a bisector through ``O`` takes all the weight), ``equal``. When every ``dd_g`` is 0 the
+    ``distance`` rule falls back to equal weights (all pair radii are then the same).
     """
     P = _checked_points(points)
     O = as_finite(centre, "centre")
@@ -193,28 +142,22 @@ def radius_reading(points, centre, weights, radius_from: str = "points", radius_
         raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {radius_weights!r}")
     if radius_weights != "iteration":
         _, n = fit_plane(P, plane)
-        feet, dirs = bisector_lines(P, n)
-        dd = line_distances(O, feet, dirs)
-        if radius_weights == "distance":
-            w = dd
-        elif radius_weights == "inverse_distance":
-            if np.any(dd == 0):
-                raise ValueError("the centre lies on a bisector: inverse-distance weights are infinite")
-            w = 1.0 / dd
-        else:
-            w = np.ones_like(dd)
-        if w.sum() == 0:
-            w = np.ones_like(dd)
+        dd = circle.line_distances(O, *bisector_lines(P, n))
+        rule = "equal" if radius_weights == "distance" and not dd.any() else radius_weights
+        w = circle.distance_weights(dd, rule)
     if radius_from == "points":
-        return weighted_radius(P, O, w)
-    mid = 0.5 * (P[:-1] + P[1:])
-    return float((w / w.sum() * np.linalg.norm(mid - O, axis=-1)).sum())
+        return float(circle.weighted_radius(P, O, w))
+    return float(circle.foot_radius(O, 0.5 * (P[:-1] + P[1:]), w))
 
 
 def weighted_objective(centre, line_points, directions, weights) -> float:
-    """Eq. 8 / eq. 16 left side: ``QDYD = sum_g w_g d_g(O)`` (mm)."""
+    """Eq. 8 / eq. 16 left side: ``QDYD = sum_g w_g d_g(O)`` (mm).
+
+    ``d_g`` by :func:`rotref.circle.line_distances`; ``weights`` has shape (m,) and is used as given
+    (the printed ``QL_g`` sum to 1).
+    """
     w = _weights(weights, len(line_points))
-    return float((w * line_distances(centre, line_points, directions)).sum())
+    return float((w * circle.line_distances(centre, line_points, directions)).sum())
 
 
 @dataclass

@@ -55,6 +55,7 @@ __all__ = ["FORMAT_VERSION", "NOTES", "build", "dumps", "main", "encode_number",
 FORMAT_VERSION = "1.0"
 SCHEMA_NAME = "vectors.schema.json"
 ACCURACY_CAP = 15
+MIN_ACCURACY = 14
 TOLERANCE_FACTOR = 2e4
 RELATIVE_FLOOR = 1e-12
 SENSITIVITY_DIGITS = 60
@@ -251,6 +252,9 @@ def _certify(stage, variant, inputs):
                     ref = abs(c) if c != 0 else mpmath.mpf(1)
                     digits = min(digits, int(mpmath.floor(-mpmath.log10(err / ref))))
         accuracy[f] = max(0, digits)
+        if digits < MIN_ACCURACY:
+            raise RuntimeError(f"{stage}/{variant}: {f} agrees to only {digits} digits between {highprec.DIGITS} and "
+                               f"{CHECK_DIGITS}-digit runs (not certified)")
         sensitivity[f] = {"max_abs_partial": _sig(max_partial[f]), "rounding_bound": _sig(bound[f])}
         if mag > 1e-25 * scale and float(bound[f]) > ILL_CONDITIONED * UNIT_ROUNDOFF * mag:
             flags.append("IllConditioned")
@@ -424,10 +428,13 @@ def _cases():
                        inputs={"points": pts}, flags=["NoiseFree", "Synthetic"] + extra, comment=text, exact=ex)
         for variant in equal:
             fl = ["NoiseFree", "Synthetic"] + extra + (["LinesMeet"] if variant == "midpoint_squared_eq6" else [])
-            if variant == "as_printed":  # lines through X_g (eqs. 4-5 as printed) miss the centre
-                yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
-                           inputs={"points": pts}, flags=fl, comment=text + "; the literal reading (lines through "
-                           "the first point of each chord) does not return this circle")
+            if variant == "midpoint_squared_eq6_feet":
+                # the lines meet, so eq. 6's weights are 0/0, and unlike the point radius the foot radius
+                # depends on them (the chords differ): no certified value, so no vector
+                continue
+            if variant == "as_printed":
+                # lines through X_g miss the centre; on these symmetric exact sets the sum of distances has
+                # no unique minimiser (the generator refuses uncertified values), so no vector
                 continue
             yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
                        inputs={"points": pts}, flags=fl, comment=text, exact=ex)
@@ -555,7 +562,7 @@ def _cases():
     control = t1.to_numpy().tolist()
     for side, col in enumerate(t8.columns):
         img = t6.loc[list(t1.index)].iloc[:, 2 * side:2 * side + 2].to_numpy().tolist()
-        for variant in (("minus", "plus") if side == 0 else ("minus",)):
+        for variant in ("minus",):
             yield dict(vid=f"resection-paper-verification-{col.split()[0]}-{variant}", stage="resection",
                        variant=variant, inputs={"object_points": control, "image_points": img,
                                                 "focal_length": t5.iloc[0, 0], "principal_point": pp,

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from rotref.iteration import (IterationVariant, bisector_lines, fit_plane, line_distances, weighted_fit,
-                              weighted_meeting_point, weighted_objective, weighted_radius)
+from rotref.circle import line_distances, weighted_radius
+from rotref.iteration import (IterationVariant, bisector_lines, fit_plane, radius_reading, weighted_fit,
+                              weighted_meeting_point, weighted_objective)
 from rotref.weighting import WeightingVariant
 from tests.test_weighting import DIST, synthetic
 
@@ -55,6 +56,11 @@ def test_meeting_point_and_radius_exact():
         c = weighted_meeting_point(feet, dirs, w, obj)
         assert np.allclose(c, centre, atol=1e-9)
     assert np.isclose(weighted_radius(pts, centre, w), 40.0, rtol=1e-12)
+    for rule in ("iteration", "distance", "inverse_distance", "equal"):
+        assert np.isclose(radius_reading(pts, centre, w, "points", rule), 40.0, rtol=1e-12)
+    half_chords = 0.5 * np.linalg.norm(pts[1:] - pts[:-1], axis=-1)
+    midpoint_radius = (w * np.sqrt(40.0**2 - half_chords**2)).sum() / w.sum()
+    assert np.isclose(radius_reading(pts, centre, w, "midpoints"), midpoint_radius, rtol=1e-12)
     assert weighted_objective(centre, feet, dirs, w) < 1e-9
     assert np.allclose(line_distances(centre, feet, dirs), 0.0, atol=1e-9)
 

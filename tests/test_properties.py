@@ -23,7 +23,8 @@ from hypothesis import strategies as st
 from rotref import check, circle, vectors
 
 ROOT = Path(__file__).resolve().parent.parent
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=40, deadline=None, derandomize=True, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
 def _estimators():
@@ -109,7 +110,10 @@ def _fit(name, pts):
 
 
 def _symmetries(name, data, q, shift, scale):
-    pts, _, radius = data
+    pts, centre, radius = data
+    if ESTIMATORS[name][1]:  # eq. 1 cannot represent a plane through (or very near) the origin
+        normal = np.linalg.svd(pts - pts.mean(axis=0))[2][-1]
+        assume(abs(normal @ pts.mean(axis=0)) > 1e-3 * (np.linalg.norm(centre) + radius))
     base = _fit(name, pts)
     if base is None:
         return

@@ -235,7 +235,7 @@ def test_register_rows_have_tests():
 
 
 def test_weighted_radii_are_midpoint_radii():
-    """C12: Table 19's radii follow eq. 7 to the chord midpoints with eq. 6 weights; Table 17 does not."""
+    """W02: Table 19's radii follow eq. 7 to the chord midpoints with eq. 6 weights; Table 17 does not."""
     e = R.weighted_radius_readings("engineering")
     assert np.abs(e["midpoints_eq6"] - e["printed"]).max() <= 0.001
     assert np.all(e["points_printed_weights"] - e["printed"] > 30)

@@ -64,6 +64,7 @@ def test_variant_names_match_rotref():
         v = circle.EQUAL_WEIGHT_VARIANTS[name]
         assert (v.plane, v.through, v.objective, v.radius_weights) == (
             opts["plane"], opts["through"], opts.get("objective", "squared"), opts["radius_weights"])
+        assert getattr(v, "radius_from", "points") == opts.get("radius_from", "points")
 
 
 def test_accuracy_is_full(doc):

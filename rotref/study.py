@@ -1,0 +1,259 @@
+"""Monte Carlo study of the paper's radius estimators against standard circle fits and the Cramér-Rao bound.
+
+The loops, grids and summaries behind ``notebooks/monte_carlo.ipynb``. Every function is pure: it takes
+its seed (or seeds) as an argument, draws with :func:`numpy.random.default_rng`, and returns plain
+dicts or :class:`pandas.DataFrame` objects. Lengths are in mm, angles of the geometries in rad (their
+summaries in degrees, as named).
+
+Noise model throughout: independent isotropic Gaussian errors of standard deviation ``sigma`` (mm) on
+each coordinate of each 3D point (per point in :func:`premise_study`). Efficiency is
+``RMSE(R) / sqrt(CRB(R))`` with the bound of :func:`rotref.crb.circle_crb`.
+
+The estimators are those of :data:`rotref.estimators.ESTIMATORS` (batch, ``(..., n, 3)`` in) and the
+weighted iteration of Sections II-C/II-D (:func:`rotref.estimators.paper_weighted`, with the paper's
+cameras and lens distortion, Tables 4, 5, 8 and 11).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+
+import numpy as np
+import pandas as pd
+
+from rotref import crb, paper
+from rotref import estimators as E
+
+__all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_difference", "paper_geometry_study",
+           "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info"]
+
+GEOMETRY_TABLES = {"verification": 9, "engineering": 12}
+"""Printed table of the four test points of each experiment (Tables 9 and 12)."""
+_TRUE_RADIUS_FACT = {"verification": "verification_true_radius", "engineering": "engineering_true_radius"}
+_ERROR_TABLES = {"verification": 20, "engineering": 21}
+_XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
+MEDIAN_TO_SIGMA = 0.6745
+"""Median of |N(0, 1)|: median absolute error / 0.6745 estimates a Gaussian standard deviation."""
+
+
+def paper_geometries() -> dict[str, dict]:
+    """The two experiments' geometries, true radii, cameras and lens distortion.
+
+    For each experiment the printed test points (Table 9 or 12), the true radius
+    (:func:`rotref.paper.fact`), the simulated arc of :func:`rotref.crb.paper_geometry` (plane and
+    centre of the geometric fit to the printed points, point angles from the printed chords) and the
+    paper's cameras and distortion (:func:`rotref.reproduce.weighted.printed_inputs`).
+
+    Returns
+    -------
+    dict
+        ``{"verification": g, "engineering": g}``; each ``g`` has keys ``table``, ``radius`` (mm),
+        ``points`` (4, 3) mm, ``cameras``, ``distortion`` and those of
+        :func:`rotref.crb.paper_geometry` (``angles`` rad, ``center``, ``normal``, ``e1``,
+        ``span_deg``, ``spacing_mm``).
+    """
+    from rotref.reproduce.weighted import printed_inputs
+
+    out = {}
+    for name, table in GEOMETRY_TABLES.items():
+        radius = paper.fact(_TRUE_RADIUS_FACT[name])
+        pts = paper.table(table).loc[:, _XYZ].to_numpy(float)
+        g = dict(table=table, radius=radius, points=pts, **crb.paper_geometry(pts, radius))
+        values, _, unpack = printed_inputs(name)
+        _, _, g["cameras"], g["distortion"] = unpack(values)
+        out[name] = g
+    return out
+
+
+def geometry_table(geometries: dict) -> pd.DataFrame:
+    """One row per geometry: table, true radius (mm), arc span (deg), point steps (deg), chords (mm)."""
+    return pd.DataFrame({name: {"table": g["table"], "true radius (mm)": g["radius"],
+                                "arc span (deg)": g["span_deg"],
+                                "point steps (deg)": np.round(np.degrees(np.diff(g["angles"])), 2).tolist(),
+                                "chords (mm)": np.round(g["spacing_mm"], 1).tolist()}
+                         for name, g in geometries.items()}).T
+
+
+def implied_noise(geometries: dict) -> pd.DataFrame:
+    """Noise level of the printed points, two ways, from the free geometric circle fit.
+
+    The residuals of :func:`rotref.estimators.geometric` (out-of-plane distances and in-plane radial
+    distances: ``2n`` components, 6 fitted parameters) give ``sqrt(sum r^2 / (2n - 6))``; the radius
+    error against the true radius divided by the CRB standard deviation at ``sigma = 1`` mm gives the
+    ``sigma`` that would explain that error.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: geometry names; columns ``geometric R (mm)``, ``R error (mm)``, ``residual sigma (mm)``,
+        ``CRB std of R at sigma = 1 mm``, ``sigma the R error implies (mm)``.
+    """
+    rows = {}
+    for name, g in geometries.items():
+        c, r, _ = E.geometric(g["points"][None])
+        _, normal, _ = E.fit_plane(g["points"][None])
+        rel = g["points"] - c[0]
+        h = rel @ normal[0]
+        radial = np.linalg.norm(rel - np.outer(h, normal[0]), axis=1) - r[0]
+        sigma_hat = float(np.sqrt((np.sum(h ** 2) + np.sum(radial ** 2)) / (2 * len(rel) - 6)))
+        bound1 = float(crb.circle_crb(g["radius"], g["angles"], 1.0).radius_std)
+        err = float(r[0] - g["radius"])
+        rows[name] = {"geometric R (mm)": float(r[0]), "R error (mm)": err, "residual sigma (mm)": sigma_hat,
+                      "CRB std of R at sigma = 1 mm": bound1, "sigma the R error implies (mm)": abs(err) / bound1}
+    return pd.DataFrame(rows).T
+
+
+def paired_difference(radii_a, radii_b, truth: float) -> dict:
+    """Mean of ``(a - truth)^2 - (b - truth)^2`` over paired draws, its standard error and z score.
+
+    Negative ``mean_diff`` means estimator ``a`` has the smaller mean squared radius error on the
+    same draws. ``radii_b`` is cut to the length of ``radii_a``.
+    """
+    a = np.asarray(radii_a, float)
+    b = np.asarray(radii_b, float)[: a.size]
+    d = (a - truth) ** 2 - (b - truth) ** 2
+    mean, se = float(np.mean(d)), float(np.std(d, ddof=1) / np.sqrt(d.size))
+    return {"mean_diff": mean, "se": se, "z": mean / se}
+
+
+def _weighted_radii(pts, g):
+    img = E.measured_images(pts, g["cameras"], g["distortion"])
+    return E.paper_weighted(pts, img, g["cameras"], g["distortion"])[1]
+
+
+def paper_geometry_study(geometries: dict, sigmas, trials: int, trials_weighted: int, seed: int = 1000,
+                         kept_sigma: float = 1.0):
+    """Every estimator at the paper's geometries over a range of isotropic noise levels.
+
+    Cell ``(geometry i, sigma j)`` draws ``trials`` point sets with the generator seeded
+    ``seed + 10 i + j`` (:func:`rotref.crb.sample_arc_points`); every batch estimator runs on all of
+    them, :func:`rotref.estimators.paper_weighted` (one Python-level loop per set) on the first
+    ``trials_weighted``. Each radius error is summarised by :func:`rotref.crb.error_summary` against
+    the CRB of :func:`rotref.crb.circle_crb`.
+
+    Returns
+    -------
+    summary : pandas.DataFrame
+        One row per geometry, sigma and estimator: ``geometry``, ``sigma``, ``estimator``, ``trials``,
+        ``crb_std`` and the columns of :func:`rotref.crb.error_summary` (``rmse``, ``efficiency``, ...).
+    paired : pandas.DataFrame
+        :func:`paired_difference` of the weighted iteration against ``paper_equal_weight`` and
+        ``geometric`` on the same draws, per geometry and sigma (column ``versus``).
+    kept : dict
+        ``{geometry: {estimator: radii}}`` at ``kept_sigma``, the first ``trials_weighted`` draws.
+    """
+    rows, paired, kept = [], [], {}
+    for gi, (name, g) in enumerate(geometries.items()):
+        for si, sigma in enumerate(sigmas):
+            rng = np.random.default_rng(seed + 10 * gi + si)
+            pts = crb.sample_arc_points(g["radius"], g["angles"], sigma, trials, rng, g["center"], g["normal"],
+                                        g["e1"])
+            bound = float(crb.circle_crb(g["radius"], g["angles"], sigma).radius_std)
+            radii = {k: est(pts)[1] for k, est in E.ESTIMATORS.items()}
+            radii["paper_weighted"] = _weighted_radii(pts[:trials_weighted], g)
+            if sigma == kept_sigma:
+                kept[name] = {k: r[:trials_weighted] for k, r in radii.items()}
+            for k, r in radii.items():
+                rows.append({"geometry": name, "sigma": sigma, "estimator": k, "trials": len(r), "crb_std": bound,
+                             **crb.error_summary(r, g["radius"], bound)})
+            for other in ("paper_equal_weight", "geometric"):
+                paired.append({"geometry": name, "sigma": sigma, "versus": other,
+                               **paired_difference(radii["paper_weighted"], radii[other], g["radius"])})
+    return pd.DataFrame(rows), pd.DataFrame(paired), kept
+
+
+PREMISE_ESTIMATORS = ("paper_classical", "paper_equal_weight", "kasa", "geometric")
+
+
+def premise_study(geometries: dict, sigma0s=(1.0, 2.0), trials: int = 400, seed: int = 2000):
+    """The weighting on its own premise: each point's noise proportional to its distortion offset.
+
+    Point ``k`` gets isotropic noise ``sigma_k = sigma0 * m_k / mean(m)``, with ``m_k`` the summed
+    magnitude of the distortion offsets of its images in both photos (eqs. 10-11, Table 4;
+    :func:`rotref.estimators.distortion_magnitudes` on the noise-free arc). Cell ``(geometry i,
+    sigma0 j)`` is seeded ``seed + 10 i + j``; the bound is the per-point CRB.
+
+    Returns
+    -------
+    summary : pandas.DataFrame
+        ``geometry``, ``sigma0``, ``estimator`` and the :func:`rotref.crb.error_summary` columns.
+    paired : pandas.DataFrame
+        :func:`paired_difference` of ``paper_weighted`` against ``paper_equal_weight`` per cell.
+    ratios : dict
+        ``{geometry: m / mean(m)}``, the relative noise level of each point (array of 4).
+    """
+    rows, paired, ratios = [], [], {}
+    for gi, (name, g) in enumerate(geometries.items()):
+        clean = crb.sample_arc_points(g["radius"], g["angles"], 1e-300, 1, np.random.default_rng(0),
+                                      g["center"], g["normal"], g["e1"])
+        mag = E.distortion_magnitudes(clean, g["cameras"], g["distortion"])[0]
+        ratios[name] = mag / mag.mean()
+        for si, sigma0 in enumerate(sigma0s):
+            sig = sigma0 * ratios[name]
+            rng = np.random.default_rng(seed + 10 * gi + si)
+            pts = crb.sample_arc_points(g["radius"], g["angles"], sig, trials, rng, g["center"], g["normal"],
+                                        g["e1"])
+            bound = float(crb.circle_crb(g["radius"], g["angles"], sig).radius_std)
+            radii = {k: E.ESTIMATORS[k](pts)[1] for k in PREMISE_ESTIMATORS}
+            radii["paper_weighted"] = _weighted_radii(pts, g)
+            for k, r in radii.items():
+                rows.append({"geometry": name, "sigma0": sigma0, "estimator": k,
+                             **crb.error_summary(r, g["radius"], bound)})
+            paired.append({"geometry": name, "sigma0": sigma0,
+                           **paired_difference(radii["paper_weighted"], radii["paper_equal_weight"], g["radius"])})
+    return pd.DataFrame(rows), pd.DataFrame(paired), ratios
+
+
+def grid_study(sigmas, spans_deg, ns, trials: int, radius: float = 125.0, seed: int = 0) -> pd.DataFrame:
+    """Factorial grid of noise, arc span and number of points, every batch estimator on the same draws.
+
+    Cells run in the order sigma, span, n; cell ``c`` (counting from 1) uses
+    :func:`rotref.crb.monte_carlo` with seed ``seed + c``, equally spaced points on an arc of
+    ``span`` degrees (:func:`rotref.crb.arc_angles`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of :func:`rotref.crb.monte_carlo`, plus ``robust_eff`` (median absolute error /
+        0.6745 over the CRB std; 1 for efficient Gaussian errors) and ``rmse_over_median`` (RMSE over
+        that median-based scale; about 1 without heavy tails).
+    """
+    rows, cell = [], seed
+    for sigma in sigmas:
+        for span in spans_deg:
+            for n in ns:
+                cell += 1
+                rows += crb.monte_carlo(radius, crb.arc_angles(np.radians(span), n), sigma, trials, cell)
+    grid = pd.DataFrame(rows)
+    scale = grid.median_abs / MEDIAN_TO_SIGMA
+    grid["robust_eff"] = scale / grid.crb_std
+    grid["rmse_over_median"] = grid.rmse / scale
+    return grid
+
+
+def printed_errors(name: str) -> dict:
+    """Printed absolute radius errors (mm) and measured radii of Table 20 or 21 for one experiment."""
+    t = paper.table(_ERROR_TABLES[name])
+    err = t.loc["Measurement error (mm) (Absolute value)"]
+    return {"classical": float(err["Classical algorithm"]), "weighted": float(err["weighted algorithm"]),
+            "weighted_radius": float(t.loc["Measured value (mm)", "weighted algorithm"])}
+
+
+def chance_as_printed(radii_classical, radii_weighted, truth: float, error_classical: float,
+                      error_weighted: float) -> float:
+    """Fraction of simulated experiments at least as favourable to the weighting as the printed one.
+
+    Counts draws whose three-point (classical) radius error is at least ``error_classical`` while the
+    weighted radius error is at most ``error_weighted`` (errors absolute, mm).
+    """
+    a = np.abs(np.asarray(radii_classical, float) - truth) >= error_classical
+    b = np.abs(np.asarray(radii_weighted, float) - truth) <= error_weighted
+    return float(np.mean(a & b))
+
+
+def machine_info() -> dict:
+    """Python, numpy and machine description, for the benchmark's context."""
+    return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
+            "processor": platform.processor() or "n/a", "system": platform.system(),
+            "cpus visible": os.cpu_count()}
