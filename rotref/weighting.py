@@ -57,6 +57,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from rotref import circle
 from rotref._validate import as_finite, as_points
 from rotref.camera import distortion_offset, project, undistort_first_order
 
@@ -195,11 +196,6 @@ def _towards(d, target):
     return d * sign
 
 
-def _plane_normal(points):
-    centred = points - points.mean(axis=-2, keepdims=True)
-    return np.linalg.svd(centred)[2][..., -1, :]
-
-
 def bisector_offsets(image_points, centre, camera, distortion, variant: WeightingVariant = AS_PRINTED,
                      points=None) -> np.ndarray:
     """``DOO_gt`` of one photo for every bisector (eq. 14), image-plane mm.
@@ -258,10 +254,8 @@ def bisector_offsets(image_points, centre, camera, distortion, variant: Weightin
         P = as_points(points, min_points=a.shape[0], name="points")
         if P.shape != (a.shape[0], 3):
             raise ValueError(f"points must have shape ({a.shape[0]}, 3) to match image_points, got {P.shape}")
-        normal = _plane_normal(P)
-        foot = 0.5 * (P[:-1] + P[1:])
-        along = np.cross(normal, P[1:] - P[:-1])
-        along /= np.linalg.norm(along, axis=-1, keepdims=True)
+        _, normal = circle.fit_plane(P, method="svd")
+        foot, along = circle.bisectors(P, normal, through="midpoint")
         span = np.linalg.norm(P[1:] - P[:-1], axis=-1, keepdims=True)
         ends = project(np.stack([foot, foot + along * span], axis=0), camera["position"], camera["angles"], f,
                        camera.get("principal_point", (0.0, 0.0)), variant.principal_point_sign)

@@ -1,0 +1,476 @@
+"""Figures of the book's chapters, drawn from data that the stages of :mod:`rotref` compute.
+
+Each function takes arrays or records (lengths in mm, image coordinates in image-plane mm, residuals in
+pixels where named), draws one figure with matplotlib and returns the :class:`matplotlib.figure.Figure`.
+No function computes a reproduction result: the numbers come from :mod:`rotref.reproduce`,
+:mod:`rotref.study` and the stage modules, the figures only show them.
+
+The figure is closed in :mod:`matplotlib.pyplot` before it is returned, so a notebook shows it once
+(as the cell's value, or through ``myst_nb.glue``) and a test leaks no open figures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
+
+__all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
+           "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
+           "heavy_tails", "verdict_bars", "equation_display"]
+
+ESTIMATOR_STYLE = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
+                   "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
+                   "paper_weighted": ("tab:purple", "--"), "kasa": ("tab:olive", "-."), "pratt": ("tab:cyan", ":"),
+                   "taubin": ("tab:gray", ":"), "hyper": ("tab:green", "--"), "geometric": ("tab:blue", "-")}
+"""Colour and line style of each estimator of :data:`rotref.estimators.ESTIMATORS` (plus the weighted one)."""
+
+
+def _figure(**kwargs) -> Figure:
+    """A new pyplot figure, already closed in pyplot (it still draws and renders)."""
+    fig = plt.figure(**kwargs)
+    plt.close(fig)
+    return fig
+
+
+def _log_ticks(ax, values) -> None:
+    ax.set_xticks(values, [f"{v:g}" for v in values])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+# --- photogrammetry (Tables 8, 9, 11, 12) ---------------------------------------------------------------
+
+def test_fields(fields: Mapping[str, Mapping]) -> Figure:
+    """Control points, pointer points, test points, cameras and rays of each test field in 3D.
+
+    Parameters
+    ----------
+    fields : mapping
+        ``{experiment: field}``; ``field["objects"]`` (6, 3) object coordinates in mm, control points
+        1-4 then pointer points a, b (Table 1 or 2); ``field["points"]`` (n, 3) our intersected test
+        points; ``field["cameras"]`` our resected cameras and ``field["printed_cameras"]`` those of
+        Table 8 or 11, each a sequence of dicts with a ``"position"`` (3,) in mm (as returned by
+        :func:`rotref.reproduce.photogrammetry.end_to_end` and ``printed_cameras``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One 3D panel per experiment; rays are drawn from our cameras (blue circles) to the test points;
+        printed cameras are orange squares.
+    """
+    fig = _figure(figsize=(11, 5))
+    for k, (experiment, f) in enumerate(fields.items()):
+        ax = fig.add_subplot(1, len(fields), k + 1, projection="3d")
+        obj = np.asarray(f["objects"], float)
+        pts = np.asarray(f["points"], float)
+        ax.scatter(*obj[:4].T, c="k", marker="^", label="control 1-4")
+        ax.scatter(*obj[4:].T, c="tab:purple", marker="^", label="pointer a, b")
+        ax.scatter(*pts.T, c="tab:red", s=12, label="test points (ours)")
+        for cam in f["cameras"]:
+            ax.scatter(*cam["position"], c="tab:blue", marker="o")
+            for X in pts:
+                ax.plot(*np.stack([cam["position"], X]).T, c="tab:blue", lw=0.4)
+        for cam in f["printed_cameras"]:
+            ax.scatter(*cam["position"], c="tab:orange", marker="s")
+        ax.set_xlabel("X (mm)")
+        ax.set_ylabel("Y (mm)")
+        ax.set_zlabel("Z (mm)")
+        ax.set_title(experiment)
+    fig.axes[0].legend(loc="upper left", fontsize=7)
+    return fig
+
+
+def focal_scan(focal_lengths, misses, printed_focal: float) -> Figure:
+    """Largest test-point miss against the focal length used; the last entry is starred.
+
+    Parameters
+    ----------
+    focal_lengths, misses : array_like, shape (m,)
+        Trial focal lengths (mm) and the largest |ours - printed| of the test points (mm) with each
+        (:func:`rotref.reproduce.photogrammetry.focal_scan`); the last pair is the implied focal length.
+    printed_focal : float
+        The printed focal length (mm), drawn as a dashed vertical line.
+    """
+    f, m = np.asarray(focal_lengths, float), np.asarray(misses, float)
+    fig = _figure(figsize=(5, 3.2), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(f[:-1], m[:-1], "o-")
+    ax.plot(f[-1:], m[-1:], "r*", ms=12)
+    ax.axvline(printed_focal, c="k", ls="--", lw=0.8)
+    ax.set_xlabel("focal length used (mm)")
+    ax.set_ylabel("max |ours - Table 9| (mm)")
+    return fig
+
+
+def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
+    """Bar chart of image residuals (pixels) per point, photo and axis, one panel per experiment.
+
+    Parameters
+    ----------
+    reprojections : mapping
+        ``{experiment: r}`` with ``r["labels"]`` (n,) point labels and ``r["residuals_pixels"]``
+        (n, 2, 2) residuals [point, photo (left, right), axis (x, y)] in pixels, as returned by
+        :func:`rotref.reproduce.photogrammetry.printed_reprojection`.
+    """
+    fig = _figure(figsize=(10, 3.2), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(reprojections)))
+    width = 0.2
+    for ax, (experiment, rep) in zip(axes, reprojections.items()):
+        px, labels = np.asarray(rep["residuals_pixels"], float), list(rep["labels"])
+        x = np.arange(len(labels))
+        for k, side in enumerate(("left", "right")):
+            for j, comp in enumerate("xy"):
+                ax.bar(x + (2 * k + j - 1.5) * width, px[:, k, j], width, label=f"{side} {comp}")
+        ax.set_xticks(x, labels)
+        ax.set_ylabel("residual (pixels)")
+        ax.set_title(experiment)
+    axes[0].legend(fontsize=7)
+    return fig
+
+
+# --- circle fits in the plane of the points (Tables 10, 13-15) -----------------------------------------
+
+def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
+    p = np.asarray(g["points"], float)
+    ax.plot(p[:, 0], p[:, 1], "ko", zorder=5)
+    for label, (x, y) in zip("ABCDEFGHIJ", p):
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 6))
+    if show_bisectors:
+        span = 1.3 * max(g["radii"].values())
+        toward = np.asarray(g["centres"][centre_keys[0]], float)
+        for m, d in zip(g["midpoints"], g["directions"]):
+            d = d * np.sign((toward - m) @ d)  # draw each bisector towards the centre
+            ax.plot([m[0] - 0.1 * span * d[0], m[0] + span * d[0]], [m[1] - 0.1 * span * d[1], m[1] + span * d[1]],
+                    color="0.6", lw=0.8)
+            ax.plot(*m, "s", color="0.4", ms=4)
+    t = np.linspace(0, 2 * np.pi, 400)
+    for ckey, rkey, style in circles:
+        c, r = g["centres"][ckey], g["radii"][rkey]
+        ax.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1, label=f"{rkey}: R = {r:.3f} mm")
+    for key, marker in zip(centre_keys, "x+*^vD"):
+        ax.plot(*g["centres"][key], marker, ms=9, label=key)
+    ax.set_aspect("equal")
+    ax.set_xlabel("in-plane u (mm)")
+    ax.set_ylabel("in-plane v (mm)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
+
+
+def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Figure:
+    """Points, chord bisectors, centres and circles of each experiment in the plane of its points.
+
+    Parameters
+    ----------
+    panels : sequence of mappings
+        One panel each: ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
+        in-plane ``points``, ``midpoints`` and bisector ``directions``, named ``centres`` (2,) and
+        ``radii``, all mm), ``title``, ``circles`` (sequence of ``(centre key, radius key, line
+        style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors).
+    show_bisectors : bool
+        Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
+    """
+    fig = _figure(figsize=(12, 7.5))
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    for ax, p in zip(axes, panels):
+        _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
+    fig.tight_layout()
+    return fig
+
+
+# --- the weighted iteration (Tables 16-19) --------------------------------------------------------------
+
+def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figure:
+    """The image-plane construction of eq. 14 for one bisector, under two readings of its direction.
+
+    Parameters
+    ----------
+    measured, ideal : array_like, shape (n, 2)
+        Measured image points (image-plane mm) and the distortion-free points (eqs. 12-13).
+    centre_image : array_like, shape (2,)
+        Image of the circle's centre (eq. 9), image-plane mm.
+    bisector : int
+        Index ``g`` of the chord between points ``g`` and ``g + 1``.
+
+    Notes
+    -----
+    With ``h1``, ``H1`` the measured and ideal chord midpoints and ``o2`` the centre's image, ``o1`` is
+    the point at distance ``|h1 o2|`` from ``h1`` along the ideal bisector direction, taken either as
+    the shift ``H1 -> h1`` or as the perpendicular to the ideal chord; the thick segment ``|o1 o2|`` is
+    the offset ``DOO`` of eq. 14, whose length is given in the legend.
+    """
+    a = np.asarray(measured, float)
+    A = np.asarray(ideal, float)
+    o2 = np.asarray(centre_image, float)
+    g = int(bisector)
+    h1 = 0.5 * (a[g] + a[g + 1])
+    H1 = 0.5 * (A[g] + A[g + 1])
+    L = np.linalg.norm(o2 - h1)
+    chord = A[g + 1] - A[g]
+    perpendicular = np.array([-chord[1], chord[0]])
+    perpendicular *= np.sign(perpendicular @ (o2 - h1))
+
+    fig = _figure(figsize=(6, 6), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(*a[g:g + 2].T, "o-", color="tab:blue", label="measured a, b")
+    ax.plot(*A[g:g + 2].T, "s--", color="tab:green", label="ideal A, B (eqs. 12-13)")
+    ax.plot(*h1, "o", color="tab:blue")
+    ax.annotate("h1", h1, xytext=(5, -12), textcoords="offset points")
+    ax.plot(*H1, "s", color="tab:green")
+    ax.annotate("H1", H1, xytext=(5, 5), textcoords="offset points")
+    ax.plot(*o2, "k*", ms=12, label="o2: image of the centre (eq. 9)")
+    ax.plot(*np.c_[h1, o2], "k:", lw=1)
+    for name, direction, colour in (("distortion_shift (H1 -> h1)", h1 - H1, "tab:red"),
+                                    ("ideal_perpendicular (to AB)", perpendicular, "tab:purple")):
+        o1 = h1 + L * direction / np.linalg.norm(direction)
+        ax.plot(*np.c_[h1, o1], "-", color=colour, lw=1)
+        ax.plot(*np.c_[o1, o2], "-", color=colour, lw=3, alpha=0.6,
+                label=f"DOO, {name}: {np.linalg.norm(o1 - o2):.3f} mm")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (image-plane mm)")
+    ax.set_ylabel("y (image-plane mm)")
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def centre_path(start, paths: Mapping[str, np.ndarray], points, normal) -> Figure:
+    """Centres over the loops, in the plane of the points (left) and along its normal (right).
+
+    Parameters
+    ----------
+    start : array_like, shape (3,)
+        Starting centre (mm); every path is drawn relative to it and starts there.
+    paths : mapping
+        ``{label: centres}`` with ``centres`` of shape (k, 3) in mm, one row per loop.
+    points : array_like, shape (n, 3)
+        Fitting points (mm); the in-plane axis u is their first principal direction about their mean.
+    normal : array_like, shape (3,)
+        Unit normal of their plane; v = normal x u.
+    """
+    start = np.asarray(start, float)
+    pts = np.asarray(points, float)
+    n = np.asarray(normal, float)
+    u = np.linalg.svd(pts - pts.mean(axis=0))[2][0]
+    v = np.cross(n, u)
+    fig = _figure(figsize=(10, 4))
+    ax1, ax2 = fig.subplots(1, 2)
+    k_max = 0
+    for (label, centres), style in zip(paths.items(), ("o-", "s--", "^:", "v-.", "D-")):
+        d = np.vstack([start, np.atleast_2d(centres)]) - start
+        p = np.c_[d @ u, d @ v, d @ n]
+        ax1.plot(p[:, 0], p[:, 1], style, label=label)
+        ax2.plot(range(len(p)), p[:, 2], style, label=label)
+        k_max = max(k_max, len(p))
+    ax1.plot(0, 0, "k*", ms=12, label="start")
+    ax1.set_xlabel("in-plane u (mm)")
+    ax1.set_ylabel("in-plane v (mm)")
+    ax1.set_aspect("equal")
+    ax1.legend(fontsize=8)
+    ax2.set_xticks(range(k_max), ["start"] + [f"loop {k}" for k in range(1, k_max)])
+    ax2.set_ylabel("offset along the normal (mm)")
+    fig.tight_layout()
+    return fig
+
+
+# --- error comparison (Tables 20, 21; Figs. 18-19) -----------------------------------------------------
+
+def radius_errors(results: Mapping[str, Mapping], methods: Sequence[str], figure_numbers=(18, 19),
+                  tables=(20, 21)) -> Figure:
+    """Printed and recomputed absolute radius errors of each method, one panel per experiment.
+
+    Parameters
+    ----------
+    results : mapping
+        ``{experiment: r}`` with ``r["printed_errors"]`` and ``r["errors"]`` (one per method, mm) and
+        ``r["true"]`` (mm), as returned by :func:`rotref.reproduce.circle.consistent_errors`.
+    methods : sequence of str
+        Method names, the bar labels.
+    figure_numbers, tables : sequences of int
+        The paper's figure and table of each experiment, for titles and legends.
+    """
+    fig = _figure(figsize=(11, 4.2), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(results)))
+    x = np.arange(len(methods))
+    for ax, (experiment, r), fig_no, table in zip(axes, results.items(), figure_numbers, tables):
+        ax.bar(x - 0.2, r["printed_errors"], 0.4, label=f"printed (Table {table})")
+        ax.bar(x + 0.2, r["errors"], 0.4, label="radii consistent with the methods")
+        ax.set_xticks(x, methods)
+        ax.set_ylabel("absolute radius error (mm)")
+        ax.set_title(f"Fig. {fig_no}: {experiment} test (true R = {r['true']:g} mm)")
+        ax.legend(fontsize=8)
+    return fig
+
+
+# --- Monte Carlo study (rotref.study) --------------------------------------------------------------------
+
+def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Figure:
+    """Radius RMSE against noise at each geometry, every estimator, with the CRB (thick grey).
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        Rows of :func:`rotref.study.paper_geometry_study` (``geometry``, ``sigma``, ``estimator``,
+        ``rmse``, ``crb_std``; mm).
+    geometries : mapping
+        ``{name: g}`` of :func:`rotref.study.paper_geometries` (for ``radius`` and ``span_deg``).
+    sigmas : sequence of float
+        Noise levels (mm) for the x ticks.
+    """
+    fig = _figure(figsize=(11, 4.2))
+    axes = fig.subplots(1, len(geometries))
+    for ax, (name, g) in zip(np.atleast_1d(axes), geometries.items()):
+        sub = summary[summary.geometry == name]
+        for k, (color, ls) in ESTIMATOR_STYLE.items():
+            s = sub[sub.estimator == k]
+            ax.plot(s.sigma, s.rmse, color=color, ls=ls, marker="o", ms=3, label=k)
+        s = sub[sub.estimator == "geometric"]
+        ax.plot(s.sigma, s.crb_std, color="black", lw=2, alpha=0.4, label="CRB")
+        n = len(g["points"]) if "points" in g else len(g["angles"])
+        ax.set(xscale="log", yscale="log", xlabel="noise sigma (mm)", ylabel="RMSE of R (mm)",
+               title=f"{name}: R = {g['radius']:.0f} mm, {g['span_deg']:.0f} deg, {n} points")
+        _log_ticks(ax, sigmas)
+        ax.grid(alpha=0.3, which="both")
+    np.atleast_1d(axes)[-1].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] | None = None) -> Figure:
+    """Efficiency (RMSE over sqrt(CRB) of R, log scale) against the number of points, one panel per span.
+
+    Parameters
+    ----------
+    grid : pandas.DataFrame
+        Rows of :func:`rotref.study.grid_study` (``sigma``, ``span_deg``, ``n``, ``estimator``,
+        ``efficiency``).
+    spans : sequence of float
+        Arc spans (degrees), one panel each.
+    sigma : float
+        The noise level (mm) shown.
+    estimators : sequence of str, optional
+        Estimators drawn (default: those of :data:`ESTIMATOR_STYLE` present in ``grid``).
+    """
+    names = [k for k in ESTIMATOR_STYLE if k in set(grid.estimator)] if estimators is None else list(estimators)
+    fig = _figure(figsize=(13, 3.6))
+    axes = np.atleast_1d(fig.subplots(1, len(spans), sharey=True))
+    sub = grid[grid.sigma == sigma]
+    for ax, span in zip(axes, spans):
+        s = sub[sub.span_deg.round() == span]
+        for k in names:
+            color, ls = ESTIMATOR_STYLE[k]
+            t = s[s.estimator == k]
+            ax.plot(t.n, t.efficiency, color=color, ls=ls, marker="o", ms=3, label=k)
+        ax.axhline(1.0, color="black", lw=0.8)
+        ax.set(yscale="log", xlabel="number of points n", title=f"span {span} deg", ylim=(0.5, 300))
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("RMSE / sqrt(CRB) of R")
+    axes[-1].legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+HEAVY_TAIL_ESTIMATORS = ("geometric", "hyper", "kasa", "paper_equal_weight", "paper_classical")
+
+
+def heavy_tails(cells, sigmas, title: str = "30 deg arc, 4 points",
+                estimators: Sequence[str] = HEAVY_TAIL_ESTIMATORS) -> Figure:
+    """RMSE-based and median-based efficiency against noise for one arc and number of points.
+
+    Parameters
+    ----------
+    cells : pandas.DataFrame
+        Rows of :func:`rotref.study.grid_study` for one span and ``n`` (``sigma``, ``estimator``,
+        ``efficiency``, ``trimmed_efficiency``, ``robust_eff``).
+    sigmas : sequence of float
+        Noise levels (mm) for the x ticks.
+    title : str
+        Describes the cells, used in the panel titles.
+    estimators : sequence of str
+        Estimators drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Left: RMSE (circles) and trimmed RMSE (crosses) over the CRB; right: median absolute error /
+        0.6745 over the CRB.
+    """
+    fig = _figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    for k in estimators:
+        color, ls = ESTIMATOR_STYLE[k]
+        t = cells[cells.estimator == k]
+        axes[0].plot(t.sigma, t.efficiency, color=color, ls=ls, marker="o", label=f"{k} RMSE")
+        axes[0].plot(t.sigma, t.trimmed_efficiency, color=color, ls=ls, marker="x", alpha=0.5)
+        axes[1].plot(t.sigma, t.robust_eff, color=color, ls=ls, marker="o", label=k)
+    axes[0].set(xscale="log", yscale="log", xlabel="sigma (mm)", ylabel="RMSE / sqrt(CRB) (o), trimmed 5 % (x)",
+                title=f"{title}: RMSE")
+    axes[1].set(xscale="log", yscale="log", xlabel="sigma (mm)", ylabel="(median |err| / 0.6745) / sqrt(CRB)",
+                title=f"{title}: median-based")
+    for ax in axes:
+        ax.axhline(1.0, color="black", lw=0.8)
+        ax.grid(alpha=0.3, which="both")
+        _log_ticks(ax, sigmas)
+        ax.yaxis.set_minor_formatter(NullFormatter())
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+VERDICT_ESTIMATORS = ("paper_classical", "paper_sphere_plane", "paper_equal_weight", "paper_weighted", "kasa",
+                      "hyper", "geometric")
+
+
+def verdict_bars(efficiency, trials, sigma: float = 1.0, estimators: Sequence[str] = VERDICT_ESTIMATORS) -> Figure:
+    """Bars of efficiency per estimator and geometry, with one Monte Carlo standard error.
+
+    Parameters
+    ----------
+    efficiency : pandas.DataFrame
+        Index estimators, one column per geometry (RMSE over sqrt(CRB) of R); the first column is drawn
+        light, the second dark.
+    trials : pandas.DataFrame
+        Same shape, the number of draws behind each value; the standard error of an RMSE ratio is
+        taken as ``value / sqrt(2 trials)``.
+    sigma : float
+        Noise level (mm), for the title.
+    estimators : sequence of str
+        Estimators drawn, in order.
+    """
+    labels = list(estimators)
+    x = np.arange(len(labels))
+    colours = [ESTIMATOR_STYLE[k][0] for k in labels]
+    fig = _figure(figsize=(8, 3.8))
+    ax = fig.subplots()
+    cols = list(efficiency.columns)
+    width = 0.76 / len(cols)
+    for j, name in enumerate(cols):
+        e = efficiency[name].reindex(labels)
+        err = e / np.sqrt(2 * trials[name].reindex(labels))
+        ax.bar(x + (j - (len(cols) - 1) / 2) * width, e, width, yerr=err, capsize=2, label=f"{name} geometry",
+               color=colours, alpha=0.55 + 0.4 * j / max(len(cols) - 1, 1), edgecolor="black")
+    ax.axhline(1.0, color="black", lw=1)
+    ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
+    ax.set(ylabel="RMSE / sqrt(CRB) of R",
+           title=f"sigma = {sigma:g} mm, the paper's geometries (light: {cols[0]})")
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    return fig
+
+
+# --- equations (not a figure) -----------------------------------------------------------------------------
+
+def equation_display(n: int) -> list:
+    """IPython display objects for equation ``n``: printed form, derived form and its verdict record.
+
+    Imports :mod:`rotref.symbolic` (SymPy) and :mod:`IPython.display` when called, so importing
+    :mod:`rotref.plots` loads neither. Use as ``display(*equation_display(n))``.
+    """
+    from IPython.display import Markdown, Math
+
+    from rotref import symbolic
+
+    e = symbolic.equation(n)
+    return [Markdown("Printed:"), Math(e.latex("printed")), Markdown("Derived:"), Math(e.latex("derived")),
+            Markdown(symbolic.markdown_record(n))]
