@@ -11,8 +11,9 @@ Stages and their functional models
 plane, ``svd``
     Total least squares: the unit normal ``n`` minimises ``sum_k (n . (P_k - c))^2`` with ``c`` the
     centroid; ``n`` is the eigenvector of the smallest eigenvalue of the scatter matrix. The plane is
-    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention (as rotref.circle): the points run counter-clockwise
-    about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0`` with ``r_k`` the centred points.
+    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention (as rotref.circle): the points run
+    counter-clockwise about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0`` with ``r_k`` the centred
+    points.
 plane, ``eq1``
     Eq. 1 with ``D = 1``: ``(a, b, c)`` minimise ``sum_k (a X_k + b Y_k + c Z_k + 1)^2`` (algebraic
     residual), i.e. solve ``(sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k``. A plane through the origin
@@ -24,8 +25,8 @@ classical_circle (variant names of ``rotref.circle.CLASSICAL_VARIANTS``)
     cut with the svd / eq. 1 plane: centre = foot of the sphere centre on the plane, radius
     ``sqrt(R^2 - h^2)``, ``h`` the distance of the sphere centre from the plane. For exactly coplanar
     points the sphere is not determined (``sphere_center`` refuses), but every sphere that fits
-    equally well cuts the plane in the same circle, the Kasa circle in the plane, which is returned. ``kasa_plane``: the
-    algebraic (Kasa) circle of the points projected on the svd plane. ``geometric_plane``: the
+    equally well cuts the plane in the same circle, the Kasa circle in the plane, which is returned.
+    ``kasa_plane``: the algebraic (Kasa) circle of the points projected on the svd plane. ``geometric_plane``: the
     orthogonal least-squares circle in the svd plane (Gauss-Newton to working precision).
 bisectors
     For adjacent points ``P_g, P_{g+1}`` (g = 1..i-1): unit direction ``(P_{g+1} - P_g) x n`` /
@@ -41,7 +42,7 @@ meeting_point, ``sum``
     on each line, or by damped Newton when the minimum is a smooth point.
 weighted_radius
     Eq. 7: ``R = sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with the weights normalised to sum 1.
-equal_weight (variant names of ``rotref.circle.EQUAL_WEIGHT_VARIANTS``, squared objective only)
+equal_weight (variant names of ``rotref.circle.EQUAL_WEIGHT_VARIANTS``)
     plane (svd) -> bisectors (midpoint) -> meeting point (squared, equal weights) -> eq. 7 radius with
     equal weights (``geometric``) or with the weights of eq. 6 as printed, ``QO_g = dd_g / sum dd``
     (``midpoint_squared_eq6``); ``midpoint_squared_eq6_feet`` takes eq. 7's distances to the chord

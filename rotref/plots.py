@@ -235,7 +235,7 @@ def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figu
     return fig
 
 
-def centre_path(start, paths: Mapping[str, np.ndarray], points, normal) -> Figure:
+def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_label: str = "start") -> Figure:
     """Centres over the loops, in the plane of the points (left) and along its normal (right).
 
     Parameters
@@ -248,6 +248,8 @@ def centre_path(start, paths: Mapping[str, np.ndarray], points, normal) -> Figur
         Fitting points (mm); the in-plane axis u is their first principal direction about their mean.
     normal : array_like, shape (3,)
         Unit normal of their plane; v = normal x u.
+    start_label : str
+        Legend entry of the starting centre.
     """
     start = np.asarray(start, float)
     pts = np.asarray(points, float)
@@ -263,7 +265,7 @@ def centre_path(start, paths: Mapping[str, np.ndarray], points, normal) -> Figur
         ax1.plot(p[:, 0], p[:, 1], style, label=label)
         ax2.plot(range(len(p)), p[:, 2], style, label=label)
         k_max = max(k_max, len(p))
-    ax1.plot(0, 0, "k*", ms=12, label="start")
+    ax1.plot(0, 0, "k*", ms=12, label=start_label)
     ax1.set_xlabel("in-plane u (mm)")
     ax1.set_ylabel("in-plane v (mm)")
     ax1.set_aspect("equal")

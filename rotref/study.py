@@ -59,7 +59,9 @@ def paper_geometries() -> dict[str, dict]:
     for name, table in GEOMETRY_TABLES.items():
         radius = paper.fact(_TRUE_RADIUS_FACT[name])
         pts = paper.table(table).loc[:, _XYZ].to_numpy(float)
-        g = dict(table=table, radius=radius, points=pts, **crb.paper_geometry(pts, radius))
+        g = dict(table=table, radius=radius)
+        g.update(crb.paper_geometry(pts, radius))
+        g["points"] = pts
         values, _, unpack = printed_inputs(name)
         _, _, g["cameras"], g["distortion"] = unpack(values)
         out[name] = g

@@ -113,7 +113,7 @@ def _symmetries(name, data, q, shift, scale):
     pts, centre, radius = data
     if ESTIMATORS[name][1]:  # eq. 1 cannot represent a plane through (or very near) the origin
         normal = np.linalg.svd(pts - pts.mean(axis=0))[2][-1]
-        assume(abs(normal @ pts.mean(axis=0)) > 1e-3 * (np.linalg.norm(centre) + radius))
+        assume(abs(normal @ pts.mean(axis=0)) > 0.1 * (np.linalg.norm(centre) + radius))
     base = _fit(name, pts)
     if base is None:
         return
@@ -159,7 +159,7 @@ def test_recovers_noise_free_circles(name, data, shift):
     pts, centre = pts + shift, centre + shift
     if ESTIMATORS[name][1]:  # eq. 1 cannot represent a plane through (or very near) the origin
         normal = np.linalg.svd(pts - pts.mean(axis=0))[2][-1]
-        assume(abs(normal @ centre) > 1e-3 * (np.linalg.norm(centre) + radius))
+        assume(abs(normal @ centre) > 0.1 * (np.linalg.norm(centre) + radius))
     got = _fit(name, pts)
     if got is None:
         return

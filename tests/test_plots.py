@@ -1,0 +1,95 @@
+"""Every figure function of rotref.plots returns a Figure on the paper's data (Agg backend, no display)."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from rotref import paper, plots, study  # noqa: E402
+from rotref.camera import project  # noqa: E402
+from rotref.reproduce import circle as rc  # noqa: E402
+from rotref.reproduce import photogrammetry as P  # noqa: E402
+from rotref.reproduce import weighted as W  # noqa: E402
+from rotref.weighting import ideal_image_points  # noqa: E402
+
+
+def check(fig):
+    assert isinstance(fig, Figure)
+    assert fig.axes
+    fig.canvas.draw()  # renders without error
+    assert not plt.get_fignums(), "plot functions leave no open pyplot figures"
+
+
+def test_test_fields_and_reprojection():
+    fields = {e: dict(objects=paper.table(n).to_numpy(float), **P.end_to_end(e),
+                      printed_cameras=P.printed_cameras(e)["cameras"])
+              for e, n in (("verification", 1), ("engineering", 2))}
+    check(plots.test_fields(fields))
+    check(plots.reprojection_residuals({e: P.printed_reprojection(e) for e in P.EXPERIMENTS}))
+
+
+def test_focal_scan():
+    f = np.array([55.0, 57.3, 52.59])
+    check(plots.focal_scan(f, P.focal_scan("verification", f), printed_focal=57.30))
+
+
+@pytest.mark.parametrize("show_bisectors", [True, False])
+def test_in_plane_fits(show_bisectors):
+    key = "equal weight (ours)"
+    panels = [dict(geometry=rc.in_plane_geometry(e), title=e,
+                   circles=[(key, "equal weight to points (eq. 7)", "C0-")], centres=[key])
+              for e in rc.EXPERIMENTS]
+    check(plots.in_plane_fits(panels, show_bisectors=show_bisectors))
+
+
+def test_weighting_figures():
+    values, _, unpack = W.printed_inputs("verification")
+    points, images, cameras, distortion = unpack(values)
+    cam = cameras[0]
+    start = paper.table(14).iloc[0, :3].to_numpy()
+    o2 = project(start, cam["position"], cam["angles"], cam["focal_length"], cam["principal_point"])
+    check(plots.weighting_construction(images[0], ideal_image_points(images[0], distortion), o2, bisector=1))
+    centred = points - points.mean(axis=0)
+    normal = np.linalg.svd(centred)[2][-1]
+    paths = {"printed (Table 17)": paper.table(17).iloc[:, :3].to_numpy(),
+             "stage": W.stage_results("verification")[:, :3]}
+    check(plots.centre_path(start, paths, points, normal, start_label="Table 14"))
+
+
+def test_radius_errors():
+    res = {e: rc.consistent_errors(e) for e in rc.EXPERIMENTS}
+    check(plots.radius_errors(res, ["classical", "equal weight", "weighted"]))
+
+
+def test_monte_carlo_figures():
+    geometries = study.paper_geometries()
+    summary, paired, kept = study.paper_geometry_study(geometries, [0.5, 1.0], trials=40, trials_weighted=3)
+    assert set(paired.versus) == {"paper_equal_weight", "geometric"} and set(kept) == set(geometries)
+    check(plots.rmse_against_noise(summary, geometries, [0.5, 1.0]))
+    at1 = summary[summary.sigma == 1.0].set_index(["geometry", "estimator"])
+    cols = list(geometries)
+    check(plots.verdict_bars(at1.efficiency.unstack("geometry")[cols], at1.trials.unstack("geometry")[cols]))
+    grid = study.grid_study([0.5, 1.0], [30, 90], [4, 6], trials=40)
+    check(plots.grid_efficiency(grid, [30, 90], sigma=1.0))
+    check(plots.heavy_tails(grid[(grid.span_deg.round() == 30) & (grid.n == 4)], [0.5, 1.0]))
+
+
+def test_study_is_seeded():
+    geometries = study.paper_geometries()
+    a = study.grid_study([1.0], [60], [4], trials=30, seed=5)
+    b = study.grid_study([1.0], [60], [4], trials=30, seed=5)
+    assert a.equals(b)
+    p1 = study.premise_study(geometries, (1.0,), trials=3, seed=7)[0]
+    p2 = study.premise_study(geometries, (1.0,), trials=3, seed=7)[0]
+    assert p1.equals(p2)
+    assert 0.0 <= study.chance_as_printed([1.0, 3.0], [2.0, 2.0], 2.0, 0.5, 0.1) <= 1.0
+
+
+def test_equation_display():
+    pytest.importorskip("IPython")
+    shown = plots.equation_display(7)
+    assert len(shown) == 5 and all(hasattr(s, "_repr_markdown_") or hasattr(s, "_repr_latex_") for s in shown)
