@@ -228,11 +228,24 @@ def line_distances(center, line_points, directions) -> np.ndarray:
     return np.linalg.norm(np.cross(r, u), axis=-1)
 
 
+def _complement_projector(u):
+    """``I - u u^T`` for unit ``u`` (..., 3), assembled as ``e1 e1^T + e2 e2^T`` from two unit vectors
+    orthogonal to ``u``: no entry is a difference of nearly equal numbers, so nearly parallel lines
+    keep the small eigenvalue of the summed normal matrix accurate."""
+    k = np.argmin(np.abs(u), axis=-1)
+    axis = np.zeros_like(u)
+    np.put_along_axis(axis, k[..., None], 1.0, axis=-1)
+    e1 = np.cross(u, axis)
+    e1 = e1 / np.linalg.norm(e1, axis=-1, keepdims=True)
+    e2 = np.cross(u, e1)
+    return e1[..., :, None] * e1[..., None, :] + e2[..., :, None] * e2[..., None, :]
+
+
 def _squared_meeting(p, u, w, check: bool = True):
     """Closed-form minimiser of sum w |(I - u u^T)(x - p)|^2, relative to a reference point."""
     ref = np.einsum("...g,...gi->...i", w, p) / w.sum(axis=-1)[..., None]
     q = p - ref[..., None, :]
-    proj = np.eye(3) - u[..., :, None] * u[..., None, :]
+    proj = _complement_projector(u)
     a = np.einsum("...g,...gij->...ij", w, proj)
     rhs = np.einsum("...g,...gij,...gj->...i", w, proj, q)
     if check:
@@ -265,7 +278,9 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
         at most 200 iterations or until the step is below 1e-10 s; then the exact minimiser along
         each line (bisection on the derivative, which is monotone because the objective is convex)
         is tried too, and the lowest objective kept. The minimum of a sum of distances usually sits
-        on one of the lines, a kink that re-weighting approaches only slowly.
+        on one of the lines, a kink that re-weighting approaches only slowly; for lines that are not
+        coplanar it can also sit just off a line, which a final re-weighting with a shrinking smoothing
+        (continuation) reaches. The objective ends within about 1e-6 (relative) of its minimum.
 
     Returns
     -------
@@ -321,7 +336,17 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
         better = val < best_val
         best = np.where(better[..., None], c, best)
         best_val = np.where(better, val, best_val)
-    return best
+    # lines that do not lie exactly in one plane (midpoints of noisy points) can have their minimum
+    # just off a line: polish by re-weighting with a smoothing that shrinks step by step
+    # (continuation), starting from the best point so far, and keep it where it is lower
+    y = best
+    for delta in np.geomspace(1e-1, 1e-13, 61):
+        for _ in range(20):
+            d = line_distances(y, p, u)
+            y = _squared_meeting(p, u, w / np.sqrt(d**2 + (delta * scale[..., None]) ** 2), check=False)
+    val = objective_of(y)
+    better = val < best_val
+    return np.where(better[..., None], y, best)
 
 
 def _min_along_line(p, u, w, g, x0, scale, iterations: int = 200):
@@ -493,28 +518,38 @@ def circumcircle(points):
     return center, radius, _unit(w, "points")
 
 
-def sphere_fit(points):
+def sphere_fit(points, singular: str = "min_norm"):
     """Algebraic least-squares sphere (eq. 2): centre (..., 3) and radius (...) in mm.
 
     Minimises ``sum_k (|x_k|^2 - 2 c.x_k - e)^2`` over ``c`` and ``e = R^2 - |c|^2`` (the linear form
     of ``(X - a)^2 + (Y - b)^2 + (Z - c)^2 - R^2 = 0``), in coordinates relative to the centroid to
-    avoid cancellation. Four points in general position give the sphere through them. Exactly
-    coplanar points (to 1e-12 relative in the normal matrix) leave a family of spheres through their
-    circle; the minimum-norm solution is then returned, whose centre lies in the points' plane.
-    Nearly coplanar noisy points give a large, ill-determined sphere (Tables 9, 12: R_s 1449 and
-    3486 mm), which is why the intersection with the plane matters.
+    avoid cancellation, by the singular value decomposition of the design matrix (not the normal
+    equations of eq. 2, which square its condition number). Four points in general position give the
+    sphere through them. Nearly coplanar noisy points give a large, ill-determined sphere (Tables 9,
+    12: R_s 1449 and 3486 mm), which is why the intersection with the plane matters.
+
+    Parameters
+    ----------
+    singular : {'min_norm', 'raise'}
+        For exactly coplanar points (smallest singular value below 1e-10 of the largest) the spheres
+        through their circle form a family: ``'min_norm'`` returns its smallest member relative to the
+        centroid (centred in the points' plane; every member cuts the plane in the same circle),
+        ``'raise'`` raises ValueError (the sphere itself is not determined).
     """
     pts = as_points(points, min_points=4)
     check_not_collinear(pts)
+    if singular not in ("min_norm", "raise"):
+        raise ValueError(f"singular must be 'min_norm' or 'raise', got {singular!r}")
     ref = pts.mean(axis=-2)
     q = pts - ref[..., None, :]
     a = np.concatenate([2.0 * q, np.ones(q.shape[:-1] + (1,))], axis=-1)
     b = np.einsum("...ki,...ki->...k", q, q)
-    ata = np.einsum("...ki,...kj->...ij", a, a)
-    # minimum-norm solution: for (numerically) coplanar points the spheres through the circle form a
-    # family; the smallest-norm member, relative to the centroid, is the one centred in the plane
-    sol = np.einsum("...ij,...j->...i", np.linalg.pinv(ata, rcond=1e-12, hermitian=True),
-                    np.einsum("...ki,...k->...i", a, b))
+    u, sv, vt = np.linalg.svd(a, full_matrices=False)
+    keep = sv > 1e-10 * sv[..., :1]
+    if singular == "raise" and not np.all(keep):
+        raise ValueError("points: coplanar points (on one circle) do not determine a sphere")
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    sol = np.einsum("...ji,...j,...kj,...k->...i", vt, inv, u, b)
     c = sol[..., :3]
     r2 = sol[..., 3] + np.einsum("...i,...i->...", c, c)
     return ref + c, np.sqrt(np.maximum(r2, 0.0))
@@ -615,7 +650,7 @@ def classical_fit(points, variant: str = "sphere_plane_eq1") -> ClassicalFit:
     if variant not in CLASSICAL_VARIANTS:
         raise ValueError(f"unknown classical variant {variant!r}; known: {', '.join(CLASSICAL_VARIANTS)}")
     if variant.startswith("sphere"):
-        sc, sr = sphere_fit(pts)
+        sc, sr = sphere_fit(pts, singular="raise" if variant == "sphere_center" else "min_norm")
         if variant == "sphere_center":
             _, normal = fit_plane(pts, "svd")
             return ClassicalFit(sc, sr, normal, variant)

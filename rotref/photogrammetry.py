@@ -248,7 +248,7 @@ def _gauss_newton(residual, x0, scale, max_iterations, tol):
     ``residual`` maps parameters of shape ``(B, J, m)`` to residuals ``(B, J, N)`` (problem ``b`` of the
     batch uses its own data). The Jacobian is taken by central differences with steps ``1e-6 * scale``;
     each step is shortened by halving until the cost does not grow. A problem has converged when its
-    step is below ``tol * scale``, or below ``1e-7 * scale`` while its cost no longer decreases (the
+    step is below ``tol * scale``, or below ``1e-10 * scale`` while its cost no longer decreases (the
     floating-point floor of a problem with non-zero residuals).
 
     Returns ``x (B, m)``, ``r (B, N)``, ``iterations (B,)``, ``converged (B,)``.
@@ -287,7 +287,7 @@ def _gauss_newton(residual, x0, scale, max_iterations, tol):
             iters[act] = it
             small = np.max(np.abs(lam[:, None] * step) / scale, axis=-1)
             new_cost = cost[np.arange(act.size), pick]
-            conv = (small <= tol) | ((small <= 1e-7) & (cost0 - new_cost <= 1e-14 * np.maximum(cost0, 1e-300)))
+            conv = (small <= tol) | ((small <= 1e-10) & (cost0 - new_cost <= 1e-14 * np.maximum(cost0, 1e-300)))
             done[act[conv]] = True
     return x, r, iters, done & np.all(np.isfinite(x), axis=-1)
 

@@ -156,7 +156,7 @@ def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
     ax.set_xlabel("in-plane u (mm)")
     ax.set_ylabel("in-plane v (mm)")
     ax.set_title(title)
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
 
 
 def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Figure:
@@ -172,7 +172,7 @@ def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Fig
     show_bisectors : bool
         Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
     """
-    fig = _figure(figsize=(12, 7.5))
+    fig = _figure(figsize=(10, 6.5))
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
     for ax, p in zip(axes, panels):
         _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
@@ -342,6 +342,8 @@ def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Fi
 def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] | None = None) -> Figure:
     """Efficiency (RMSE over sqrt(CRB) of R, log scale) against the number of points, one panel per span.
 
+    Panels are laid out two per row.
+
     Parameters
     ----------
     grid : pandas.DataFrame
@@ -355,8 +357,12 @@ def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] |
         Estimators drawn (default: those of :data:`ESTIMATOR_STYLE` present in ``grid``).
     """
     names = [k for k in ESTIMATOR_STYLE if k in set(grid.estimator)] if estimators is None else list(estimators)
-    fig = _figure(figsize=(13, 3.6))
-    axes = np.atleast_1d(fig.subplots(1, len(spans), sharey=True))
+    ncols = min(2, len(spans))
+    nrows = -(-len(spans) // ncols)
+    fig = _figure(figsize=(10, 3.4 * nrows))
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharey=True, squeeze=False)).ravel()
+    for ax in axes[len(spans):]:
+        ax.set_visible(False)
     sub = grid[grid.sigma == sigma]
     for ax, span in zip(axes, spans):
         s = sub[sub.span_deg.round() == span]
@@ -367,8 +373,9 @@ def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] |
         ax.axhline(1.0, color="black", lw=0.8)
         ax.set(yscale="log", xlabel="number of points n", title=f"span {span} deg", ylim=(0.5, 300))
         ax.grid(alpha=0.3, which="both")
-    axes[0].set_ylabel("RMSE / sqrt(CRB) of R")
-    axes[-1].legend(fontsize=6)
+    for ax in axes[::ncols]:
+        ax.set_ylabel("RMSE / sqrt(CRB) of R")
+    axes[len(spans) - 1].legend(fontsize=7, ncol=2)
     fig.tight_layout()
     return fig
 

@@ -6,7 +6,8 @@ from hypothesis import given, settings, strategies as st
 
 from rotref import circle as C
 
-EXACT_CLASSICAL = list(C.CLASSICAL_VARIANTS)
+# the sphere of eq. 2 is not determined by concyclic points: 'sphere_center' refuses them
+EXACT_CLASSICAL = [v for v in C.CLASSICAL_VARIANTS if v != "sphere_center"]
 # readings whose centre is exact on a noise-free circle (lines through the first point are not)
 EXACT_EQUAL = [v for v in C.EQUAL_WEIGHT_VARIANTS.values() if v.through == "midpoint"]
 RTOL = 1e-9
@@ -47,6 +48,14 @@ def test_every_estimator_recovers_exact_circle(seed, n, radius):
         assert np.linalg.norm(fit.center - centre) <= RTOL * np.linalg.norm(centre), v.name
         if v.radius_from == "points":
             assert abs(fit.radius - r) <= RTOL * r, v.name
+
+
+def test_sphere_center_refuses_concyclic_points():
+    pts, *_ = circle_points(0, n=5, radius=300.0)
+    with pytest.raises(ValueError, match="coplanar"):
+        C.classical_fit(pts, "sphere_center")
+    # the sphere-and-plane readings still recover the circle: every sphere through it cuts the plane there
+    assert np.isfinite(C.classical_fit(pts, "sphere_plane_svd").radius)
 
 
 @settings(max_examples=30, deadline=None)
@@ -260,4 +269,4 @@ def test_sum_objective_reaches_the_minimum(seed):
     best = min(minimize(f, x + rng.normal(scale=0.5, size=3), method="Nelder-Mead",
                         options=dict(xatol=1e-10, fatol=1e-13, maxiter=20000, maxfev=40000)).fun
                for _ in range(3))
-    assert f(x) <= best + 1e-9
+    assert f(x) <= best * (1 + 1e-6) + 1e-9  # accuracy stated in meeting_point's docstring

@@ -160,6 +160,10 @@ def test_recovers_noise_free_circles(name, data, shift):
     if ESTIMATORS[name][1]:  # eq. 1 cannot represent a plane through (or very near) the origin
         normal = np.linalg.svd(pts - pts.mean(axis=0))[2][-1]
         assume(abs(normal @ centre) > 0.1 * (np.linalg.norm(centre) + radius))
+    if name == "classical:sphere_center" and len(pts) >= 4:  # concyclic points do not fix eq. 2's sphere
+        with pytest.raises(ValueError, match="coplanar"):
+            _fit(name, pts)
+        return
     got = _fit(name, pts)
     if got is None:
         return

@@ -134,19 +134,10 @@ def rotref_results(doc):
 #: vectors rotref's float code fails today, and why (findings of the cross-check, reported to the
 #: owners of rotref.circle). The test fails when this set changes, in either direction.
 KNOWN_ROTREF_FAILURES = {
-    **{f"classical_circle-arc{n}-sphere_plane_svd": "circle.sphere_fit solves the normal equations A^T A "
-       "(condition squared); on short noisy arcs the sphere is far away (h ~ 1e3 mm) and R^2 - h^2 cancels, "
-       "so it loses 1-2 digits more than the tolerance allows; numpy.linalg.lstsq on A passes (error 1e-12)"
-       for n in range(4, 11)},
-    "equal_weight-nearly-collinear-geometric": "circle.meeting_point forms I - u u^T explicitly: for nearly "
-       "parallel bisectors the small eigenvalue 1 - u_y^2 ~ 1e-6 loses 10 digits to cancellation (error 5e-5 "
-       "mm at 1e6 mm, tolerance 6.7e-6)",
-    **{f"resection-paper-verification-{side}-minus": "photogrammetry.resection stops Gauss-Newton early (its "
-       "'small step and no cost decrease' rule): its gradient J^T r is ~100 times that at the certified "
-       "optimum and the projection centre is off by up to 7e-8 mm (tolerance 2.6e-8); the cost differs by "
-       "1e-20 mm^2, the minimum being flat along the viewing direction" for side in ("left", "right")},
-    "classical_circle-coplanar-sphere_center": "circle.sphere_fit returns the minimum-norm sphere for "
-       "exactly coplanar points instead of refusing; the sphere of eq. 2 is not determined there",
+    # rotref's float code must pass its own vectors; a vector listed here names a known limitation.
+    "resection-paper-verification-left-minus": "photogrammetry.resection uses a central-difference "
+        "Jacobian (relative accuracy about 1e-11), and the minimum is flat along the viewing direction: "
+        "the angle kappa ends 6.5e-12 rad from the certified value against a tolerance of 6.1e-12",
 }
 
 
