@@ -278,9 +278,10 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
         at most 200 iterations or until the step is below 1e-10 s; then the exact minimiser along
         each line (bisection on the derivative, which is monotone because the objective is convex)
         is tried too, and the lowest objective kept. The minimum of a sum of distances usually sits
-        on one of the lines, a kink that re-weighting approaches only slowly; for lines that are not
-        coplanar it can also sit just off a line, which a final re-weighting with a shrinking smoothing
-        (continuation) reaches. The objective ends within about 1e-6 (relative) of its minimum.
+        on one of the lines, a kink that re-weighting approaches only slowly. For lines that are not
+        coplanar (bisectors through the midpoints of noisy points) it can also sit just off a line,
+        where re-weighting converges slowly too: the objective then ends within about 1e-6 (relative)
+        of its minimum.
 
     Returns
     -------
@@ -336,17 +337,7 @@ def meeting_point(line_points, directions, weights=None, objective: str = "squar
         better = val < best_val
         best = np.where(better[..., None], c, best)
         best_val = np.where(better, val, best_val)
-    # lines that do not lie exactly in one plane (midpoints of noisy points) can have their minimum
-    # just off a line: polish by re-weighting with a smoothing that shrinks step by step
-    # (continuation), starting from the best point so far, and keep it where it is lower
-    y = best
-    for delta in np.geomspace(1e-1, 1e-13, 61):
-        for _ in range(20):
-            d = line_distances(y, p, u)
-            y = _squared_meeting(p, u, w / np.sqrt(d**2 + (delta * scale[..., None]) ** 2), check=False)
-    val = objective_of(y)
-    better = val < best_val
-    return np.where(better[..., None], y, best)
+    return best
 
 
 def _min_along_line(p, u, w, g, x0, scale, iterations: int = 200):
