@@ -522,7 +522,8 @@ def sphere_fit(points, singular: str = "min_norm"):
     Parameters
     ----------
     singular : {'min_norm', 'raise'}
-        For exactly coplanar points (smallest singular value below 1e-10 of the largest) the spheres
+        For coplanar points (smallest singular value of the design matrix below 1e-7 of the largest:
+        beyond that the sphere's cut with the plane loses its accuracy in float arithmetic) the spheres
         through their circle form a family: ``'min_norm'`` returns its smallest member relative to the
         centroid (centred in the points' plane; every member cuts the plane in the same circle),
         ``'raise'`` raises ValueError (the sphere itself is not determined).
@@ -536,7 +537,7 @@ def sphere_fit(points, singular: str = "min_norm"):
     a = np.concatenate([2.0 * q, np.ones(q.shape[:-1] + (1,))], axis=-1)
     b = np.einsum("...ki,...ki->...k", q, q)
     u, sv, vt = np.linalg.svd(a, full_matrices=False)
-    keep = sv > 1e-10 * sv[..., :1]
+    keep = sv > 1e-7 * sv[..., :1]
     if singular == "raise" and not np.all(keep):
         raise ValueError("points: coplanar points (on one circle) do not determine a sphere")
     inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
