@@ -44,8 +44,10 @@ def test_summary_statuses():
     for table in (20, 21):
         for method in paper.printed(table).columns:
             for row in paper.printed(table).index:
-                expected = "contradicted" if (table, method, row) == (20, "equal weight algorithm",
-                                                                      "Measured value (mm)") else "reproduced"
+                # Table 20's equal-weight radius contradicts Table 14 (C05); its weighted radius is Table 17's
+                # loop-3 radius, impossible from that loop's own centre (W01)
+                expected = "contradicted" if (table, row) == (20, "Measured value (mm)") and method in (
+                    "equal weight algorithm", "weighted algorithm") else "reproduced"
                 assert status(table, row, method) == expected, (table, row, method)
 
 

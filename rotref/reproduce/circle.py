@@ -273,10 +273,19 @@ def _stage_summary(experiment: str) -> list:
     e = _exp(experiment)
     c = float(paper.table(e["classical"]).iloc[0, 3])
     w = float(paper.table(e["weighted"]).iloc[-1, 3])
-    measured = {_METHODS[0]: (c, 0.0, False), _METHODS[2]: (w, 0.0, False)}
+    # the weighted radius is the loop-3 radius of Table 17/19: impossible when no weighted mean of the
+    # distances from that loop's printed centre (to the points, or to the chord midpoints) can give it
+    from rotref.reproduce.weighted import radius_bounds
+
+    (p_lo, p_hi), (m_lo, m_hi) = radius_bounds(experiment)[-1]
+    w_impossible = not (p_lo <= w <= p_hi) and not (m_lo <= w <= m_hi)
+    measured = {_METHODS[0]: (c, 0.0, False), _METHODS[2]: (w, 0.0, w_impossible)}
     variants = {_METHODS[0]: f"printed Table {e['classical']}", _METHODS[2]: f"printed Table {e['weighted']} loop3"}
     notes = {_METHODS[0]: f"compared with Table {e['classical']}'s R",
-             _METHODS[2]: f"compared with Table {e['weighted']}'s loop-3 R"}
+             _METHODS[2]: f"compared with Table {e['weighted']}'s loop-3 R"
+             + (f"; impossible: it lies outside the distances from that loop's printed centre to the points "
+                f"({p_lo:.3f}-{p_hi:.3f} mm) and to the chord midpoints ({m_lo:.3f}-{m_hi:.3f} mm), register W01"
+                if w_impossible else "")}
     if experiment == "verification":
         t14 = float(paper.table(14).iloc[0, 3])
         measured[_METHODS[1]] = (t14, 0.0, True)
