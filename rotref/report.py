@@ -92,9 +92,17 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html") -> s
 
 
 def record_blocks_html(record: pd.DataFrame) -> str:
-    """Every record row, grouped by table, path and status, each group under an anchor."""
-    out = []
-    cols = ["row", "column", "printed", "recomputed", "abs_diff", "tolerance", "status", "variant", "note"]
+    """Every record row, grouped by table, path and status, each group under an anchor.
+
+    Each number takes one line (printed, ours, difference, tolerance); the reading (variant) and the
+    note follow in small print, once per block where all its rows share them.
+    """
+    style = ("<style>.rotref-rec{border-collapse:collapse;font-size:0.85em;margin-bottom:4px}"
+             ".rotref-rec td,.rotref-rec th{padding:1px 6px;border-bottom:1px solid #eee;text-align:right}"
+             ".rotref-rec td.l,.rotref-rec th.l{text-align:left}"
+             ".rotref-meta{font-size:0.78em;color:#444;margin:0 0 2px 0}</style>")
+    out = [style]
+    num = ["printed", "recomputed", "abs_diff", "tolerance"]
     for t, by_table in record.groupby("table", sort=True):
         out.append(f"<h3 id='t{t}'>Table {t}</h3>")
         for p in ("stage", "end_to_end"):
@@ -105,7 +113,25 @@ def record_blocks_html(record: pd.DataFrame) -> str:
                     continue
                 out.append(f"<h4 id='{anchor(t, p, s)}'>Table {t}, {p.replace('_', '-')} path: "
                            f"{STATUS_LABELS[s]} ({len(block)})</h4>")
-                out.append(styled(block[cols]).to_html())
+                shared = {c: block[c].iloc[0] for c in ("variant", "note") if block[c].nunique() == 1}
+                head = "".join(f"<th class='l'>{c}</th>" for c in ("row", "column")) + "".join(
+                    f"<th>{c.replace('_', ' ')}</th>" for c in num)
+                rows = [f"<table class='rotref-rec'><thead><tr>{head}</tr></thead><tbody>"]
+                for _, r in block.iterrows():
+                    cells = (f"<td class='l'>{html.escape(str(r['row']))}</td>"
+                             f"<td class='l'>{html.escape(str(r['column']))}</td>"
+                             + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in num))
+                    rows.append(f"<tr style='background:{STATUS_COLOURS[s]}'>{cells}</tr>")
+                    own = [f"{c}: {html.escape(str(r[c]))}" for c in ("variant", "note")
+                           if c not in shared and str(r[c])]
+                    if own:
+                        rows.append(f"<tr><td class='l' colspan='6'><span class='rotref-meta'>"
+                                    f"{' &middot; '.join(own)}</span></td></tr>")
+                rows.append("</tbody></table>")
+                out.extend(rows)
+                for c, v in shared.items():
+                    if str(v):
+                        out.append(f"<p class='rotref-meta'><b>{c}</b>: {html.escape(str(v))}</p>")
     return "\n".join(out)
 
 
@@ -175,3 +201,26 @@ def unbacked_register_rows(register: pd.DataFrame) -> list[str]:
         if not ok:
             bad.append(row["id"])
     return bad
+
+
+SEVERITY_COLOURS = {1: "#ef9a9a", 2: "#ffcc80", 3: "#e0e0e0"}
+
+
+def register_html(register: pd.DataFrame) -> str:
+    """The register as readable blocks, one per entry (anchored by its id), grouped by severity."""
+    out = ["<style>.rotref-entry{border-left:6px solid #ccc;padding:4px 10px;margin:10px 0;"
+           "background:#fafafa}.rotref-entry p{margin:4px 0}.rotref-entry .ev{font-size:0.9em;color:#333}"
+           ".rotref-entry .tst{font-size:0.8em;color:#555;font-family:monospace}</style>"]
+    for severity, block in register.groupby("severity", sort=True):
+        out.append(f"<h3 id='severity-{severity}'>Severity {severity}: {SEVERITY_LABELS[severity]} "
+                   f"({len(block)})</h3>")
+        for _, r in block.iterrows():
+            out.append(
+                f"<div class='rotref-entry' id='{html.escape(r['id'])}' "
+                f"style='border-left-color:{SEVERITY_COLOURS[severity]}'>"
+                f"<p><b>{html.escape(r['id'])}</b> &middot; <i>{html.escape(r['kind'])}</i> &middot; "
+                f"{html.escape(r['where'])}</p>"
+                f"<p>{html.escape(r['finding'])}</p>"
+                f"<p class='ev'><b>Evidence:</b> {html.escape(r['evidence'])}</p>"
+                f"<p class='tst'>held by: {html.escape(r['test'])}</p></div>")
+    return "\n".join(out)
