@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rotref import _generated
+
 from rotref._validate import as_finite, as_points
 from rotref.camera import PRINCIPAL_POINT_SIGNS, _rotation_unchecked, rotation_matrix, undistort
 
@@ -242,11 +244,14 @@ def initial_orientation(object_points, image_points, focal_length, principal_poi
 _STEP_FRACTIONS = 0.5 ** np.arange(21)
 
 
-def _gauss_newton(residual, x0, scale, max_iterations, tol):
+def _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian=None):
     """Gauss-Newton for a batch of independent problems, vectorised over the batch.
 
     ``residual`` maps parameters of shape ``(B, J, m)`` to residuals ``(B, J, N)`` (problem ``b`` of the
-    batch uses its own data). The Jacobian is taken by central differences with steps ``1e-6 * scale``;
+    batch uses its own data). ``jacobian``, if given, maps parameters ``(b, m)`` and the problem indices to
+    the exact Jacobian of the residuals ``(b, N, m)`` (the stages pass the collinearity Jacobian generated
+    from :mod:`rotref.symbolic.camera`); otherwise it is taken by central differences with steps
+    ``1e-6 * scale``;
     each step is shortened by halving until the cost does not grow. A problem has converged when its
     step is below ``tol * scale``, or below ``1e-10 * scale`` while its cost no longer decreases (the
     floating-point floor of a problem with non-zero residuals).
@@ -267,9 +272,12 @@ def _gauss_newton(residual, x0, scale, max_iterations, tol):
             if act.size == 0:
                 break
             xa, ra = x[act], r[act]
-            pert = np.concatenate([xa[:, None, :] + eye, xa[:, None, :] - eye], axis=1)
-            rp = residual(pert, act)
-            J = np.swapaxes((rp[:, :m] - rp[:, m:]) / (2 * h[:, None]), 1, 2)  # (b, N, m)
+            if jacobian is not None:
+                J = jacobian(xa, act)  # (b, N, m)
+            else:
+                pert = np.concatenate([xa[:, None, :] + eye, xa[:, None, :] - eye], axis=1)
+                rp = residual(pert, act)
+                J = np.swapaxes((rp[:, :m] - rp[:, m:]) / (2 * h[:, None]), 1, 2)  # (b, N, m)
             JtJ = np.einsum("bni,bnj->bij", J, J)
             Jtr = np.einsum("bni,bn->bi", J, ra)
             diag = np.maximum(np.einsum("bii->bi", JtJ), 1e-300)
@@ -357,9 +365,16 @@ def resection(object_points, image_points, focal_length, principal_point=(0.0, 0
         xy, _ = _project(obj, p[..., :3], p[..., 3:], f, pp_term)
         return (img - xy).reshape(p.shape[:-1] + (-1,))
 
+    def jacobian(p, index=None):
+        # d(residual)/d(X_S, Y_S, Z_S, phi, omega, kappa) = -d(x, y)/d(...), rows x1, y1, x2, y2, ...
+        q = p[:, None, :]
+        J = _generated.collinearity_jacobian(obj[None, :, 0], obj[None, :, 1], obj[None, :, 2],
+                                             q[..., 0], q[..., 1], q[..., 2], q[..., 3], q[..., 4], q[..., 5], f)
+        return -J[..., :6].reshape(p.shape[0], -1, 6)
+
     spread = float(np.max(np.ptp(obj, axis=0)))
     scale = np.array([spread] * 3 + [1.0] * 3)
-    xs, rs, its, oks = _gauss_newton(residual, starts, scale, max_iterations, tol)
+    xs, rs, its, oks = _gauss_newton(residual, starts, scale, max_iterations, tol, jacobian)
     _, w = _project(obj, xs[:, :3], xs[:, 3:], f, pp_term)
     front = np.all(w < 0, axis=-1) if in_front else np.ones(len(xs), dtype=bool)
     valid = oks & front
@@ -466,8 +481,14 @@ def intersect(image_points, cameras, focal_length=None, principal_point=(0.0, 0.
             r.append(obs[:, None, k, :] - xy[..., 0, :])
         return np.concatenate(r, axis=-1)
 
+    def jacobian(X, index=None):
+        # d(residual)/d(X, Y, Z) = -d(x, y)/d(X, Y, Z) per photo, rows x_1, y_1, x_2, y_2, ...
+        blocks = [_generated.collinearity_jacobian(X[:, 0], X[:, 1], X[:, 2], *pos[k], *ang[k], fs[k])[..., 6:]
+                  for k in range(p)]
+        return -np.concatenate(blocks, axis=-2)
+
     x0 = np.array([linear_intersection(obs, pos, ang, fs, ppts) for obs in flat])
-    out, r, iters, ok = _gauss_newton(residual, x0, scale, max_iterations, tol)
+    out, r, iters, ok = _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian)
     if not ok.all():
         raise ValueError(f"forward intersection did not converge for point(s) {np.flatnonzero(~ok).tolist()}")
     res = r.reshape(-1, p, 2)

@@ -135,9 +135,6 @@ def rotref_results(doc):
 #: owners of rotref.circle). The test fails when this set changes, in either direction.
 KNOWN_ROTREF_FAILURES = {
     # rotref's float code must pass its own vectors; a vector listed here names a known limitation.
-    "resection-paper-verification-left-minus": "photogrammetry.resection uses a central-difference "
-        "Jacobian (relative accuracy about 1e-11), and the minimum is flat along the viewing direction: "
-        "the angle kappa ends 6.5e-12 rad from the certified value against a tolerance of 6.1e-12",
 }
 
 
