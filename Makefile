@@ -6,15 +6,25 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.rotref-installed
 JB_FLAGS := --config book/_config.yml --toc book/_toc.yml --path-output book -n -W --keep-going
 
+# Everything the tools write at run time stays inside the clone: caches, kernel files, temp files.
+CACHE := $(CURDIR)/.cache
+export MPLCONFIGDIR := $(CACHE)/matplotlib
+export IPYTHONDIR := $(CACHE)/ipython
+export JUPYTER_RUNTIME_DIR := $(CACHE)/jupyter/runtime
+export JUPYTER_CONFIG_DIR := $(CACHE)/jupyter/config
+export TMPDIR := $(CACHE)/tmp
+
 .PHONY: book test reproduce vectors bench clean
 
 $(STAMP): environment.txt pyproject.toml
+	@mkdir -p $(TMPDIR)
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
 book: $(STAMP)
+	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR)
 	@$(VENV)/bin/jupyter-book build . $(JB_FLAGS) > book/.build.log 2>&1; status=$$?; \
 	  tail -n 25 book/.build.log; \
 	  if [ $$status -ne 0 ]; then \
@@ -23,10 +33,11 @@ book: $(STAMP)
 	  echo "make book: book/_build/html/index.html"
 
 test: $(STAMP)
-	$(PY) -m pytest --nbmake --nbmake-timeout=300 -q tests notebooks
+	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR)
+	$(PY) -m pytest --nbmake --nbmake-timeout=300 -q -p no:cacheprovider --basetemp=$(CACHE)/pytest tests notebooks
 
 reproduce: $(STAMP)
 	$(PY) -m rotref reproduce
 
 clean:
-	rm -rf book/_build book/.build.log .pytest_cache
+	rm -rf book/_build book/.build.log .pytest_cache .cache

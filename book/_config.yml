@@ -5,7 +5,7 @@ author: the rotref project
 copyright: "2026"
 logo: ""
 only_build_toc_files: true
-exclude_patterns: [".venv/*", "_build/*", "book/_build/*", "**.ipynb_checkpoints", ".pytest_cache/*", "README.md"]
+exclude_patterns: [".venv/*", ".cache/*", "_build/*", "book/_build/*", "**.ipynb_checkpoints", ".pytest_cache/*", "README.md"]
 
 execute:
   execute_notebooks: cache

@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT.parent / "shared" / "paper"
 N = 6
 TEXT_SUFFIXES = {".py", ".md", ".ipynb", ".csv", ".yml", ".json", ".txt", ".toml"}
-SKIP_DIRS = {".venv", "_build", ".git", "__pycache__", ".pytest_cache", ".hypothesis", ".jupyter_cache"}
+SKIP_DIRS = {".venv", ".cache", "_build", ".git", "__pycache__", ".pytest_cache", ".hypothesis", ".jupyter_cache"}
 TITLE = ("a weighting radius prediction iteration optimization algorithm used in photogrammetry for "
          "rotary body structure of port hoisting machinery")
 
