@@ -1,7 +1,7 @@
 """No sentence of the paper is copied into the project (a run of 6 or more words of three letters or more in common is flagged).
 
 The paper's text is looked for in ``../shared/paper/`` beside the clone; the test is skipped where it is
-not there. Its title (cited in the README and the book) is allowed.
+not there.
 """
 
 import json
@@ -15,8 +15,6 @@ PAPER = ROOT.parent / "shared" / "paper"
 N = 6
 TEXT_SUFFIXES = {".py", ".md", ".ipynb", ".csv", ".yml", ".json", ".txt", ".toml"}
 SKIP_DIRS = {".venv", ".cache", "_build", ".git", "__pycache__", ".pytest_cache", ".hypothesis", ".jupyter_cache"}
-TITLE = ("a weighting radius prediction iteration optimization algorithm used in photogrammetry for "
-         "rotary body structure of port hoisting machinery")
 
 
 LATEX = {"frac", "cdot", "sum", "sqrt", "left", "right", "begin", "end", "bmatrix", "matrix", "aligned",
@@ -44,7 +42,7 @@ def project_text(path):
 @pytest.mark.skipif(not PAPER.is_dir(), reason="the paper's text is not beside this clone")
 def test_no_copied_wording():
     paper = " ".join(p.read_text(encoding="utf-8", errors="replace") for p in PAPER.glob("*.txt"))
-    paper_shingles = shingles(words(paper)) - shingles(words(TITLE))
+    paper_shingles = shingles(words(paper))
     hits = []
     for path in ROOT.rglob("*"):
         if path.suffix not in TEXT_SUFFIXES or not path.is_file() or SKIP_DIRS & set(path.parts):
