@@ -91,6 +91,7 @@ _SCREEN = 1e3         # pre-screen margin: members within this factor of the tol
 # input handling and degeneracy
 
 
+
 def _flatten(points, min_points: int = 3):
     pts = as_points(points, min_points=min_points)
     lead = pts.shape[:-2]
@@ -101,13 +102,32 @@ def _unflatten(lead, centers, radii, reasons):
     return centers.reshape(lead + (3,)), radii.reshape(lead), reasons.reshape(lead)
 
 
+def _sym3_cofactors(a11, a12, a13, a22, a23, a33):
+    """Cofactors ``(c11, c12, c13, c22, c23, c33)`` and determinant of the symmetric 3x3 matrix
+    ``[[a11, a12, a13], [a12, a22, a23], [a13, a23, a33]]``, elementwise over a batch."""
+    c11 = a22 * a33 - a23 * a23
+    c12 = a13 * a23 - a12 * a33
+    c13 = a12 * a23 - a22 * a13
+    c22 = a11 * a33 - a13 * a13
+    c23 = a12 * a13 - a11 * a23
+    c33 = a11 * a22 - a12 * a12
+    return (c11, c12, c13, c22, c23, c33), a11 * c11 + a12 * c12 + a13 * c13
+
+
+def _sym3_apply(cofactors, b1, b2, b3, det):
+    """``A^-1 b`` from the cofactors and determinant of :func:`_sym3_cofactors` (Cramer's rule)."""
+    c11, c12, c13, c22, c23, c33 = cofactors
+    return ((c11 * b1 + c12 * b2 + c13 * b3) / det,
+            (c12 * b1 + c22 * b2 + c23 * b3) / det,
+            (c13 * b1 + c23 * b2 + c33 * b3) / det)
+
 def _sym3_eigen(sxx, syy, szz, sxy, sxz, syz):
     """Smallest and largest eigenvalue of batched symmetric 3x3 matrices (closed form, Smith 1961)."""
     q = (sxx + syy + szz) / 3.0
     axx, ayy, azz = sxx - q, syy - q, szz - q
     p = np.sqrt((axx * axx + ayy * ayy + azz * azz + 2.0 * (sxy * sxy + sxz * sxz + syz * syz)) / 6.0)
     p_safe = np.where(p > 0, p, 1.0)
-    det = (axx * (ayy * azz - syz * syz) - sxy * (sxy * azz - syz * sxz) + sxz * (sxy * syz - ayy * sxz))
+    det = _sym3_cofactors(axx, sxy, sxz, ayy, syz, azz)[1]
     phi = np.arccos(np.clip(det / (2.0 * p_safe**3), -1.0, 1.0)) / 3.0
     lam_max = q + 2.0 * p * np.cos(phi)
     lam_min = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
@@ -426,17 +446,8 @@ def _geometric_2d(qx, qy, max_iter: int = 500, tol: float = 1e-10):
         g1, g2, g3 = (jx * res).sum(0), (jy * res).sum(0), -res.sum(0)
         damp = 1.0 + alam
         m11, m22, m33 = a11 * damp, a22 * damp, nf * damp
-        c11 = m22 * m33 - a23 * a23
-        c12 = a13 * a23 - a12 * m33
-        c13 = a12 * a23 - m22 * a13
-        c22 = m11 * m33 - a13 * a13
-        c23 = a12 * a13 - m11 * a23
-        c33 = m11 * m22 - a12 * a12
-        det = m11 * c11 + a12 * c12 + a13 * c13
-        det = np.where(det != 0, det, 1e-300)
-        s1 = -(c11 * g1 + c12 * g2 + c13 * g3) / det
-        s2 = -(c12 * g1 + c22 * g2 + c23 * g3) / det
-        s3 = -(c13 * g1 + c23 * g2 + c33 * g3) / det
+        cof, det = _sym3_cofactors(m11, a12, a13, m22, a23, m33)
+        s1, s2, s3 = _sym3_apply(cof, -g1, -g2, -g3, np.where(det != 0, det, 1e-300))
         ncx, ncy, nr = acx + s1, acy + s2, ar + s3
         ndx, ndy = ax - ncx, ay - ncy
         nd = np.sqrt(ndx * ndx + ndy * ndy)
@@ -667,19 +678,10 @@ def _meeting_point(mid, u, w=None):
         pxy, pxz, pyz = -(w * ux * uy).sum(0), -(w * ux * uz).sum(0), -(w * uy * uz).sum(0)
         um = ux * m[0] + uy * m[1] + uz * m[2]
         bx, by, bz = ((w * (mm - um * uu)).sum(0) for mm, uu in zip(m, u))
-    c11 = pyy * pzz - pyz * pyz
-    c12 = pxz * pyz - pxy * pzz
-    c13 = pxy * pyz - pyy * pxz
-    c22 = pxx * pzz - pxz * pxz
-    c23 = pxy * pxz - pxx * pyz
-    c33 = pxx * pyy - pxy * pxy
-    det = pxx * c11 + pxy * c12 + pxz * c13
+    cof, det = _sym3_cofactors(pxx, pxy, pxz, pyy, pyz, pzz)
     singular = np.abs(det) <= 1e-12 * np.abs(sw) ** 3
-    det = np.where(singular, 1.0, det)
-    o = (ref[0] + (c11 * bx + c12 * by + c13 * bz) / det,
-         ref[1] + (c12 * bx + c22 * by + c23 * bz) / det,
-         ref[2] + (c13 * bx + c23 * by + c33 * bz) / det)
-    return o, singular
+    dx, dy, dz = _sym3_apply(cof, bx, by, bz, np.where(singular, 1.0, det))
+    return (ref[0] + dx, ref[1] + dy, ref[2] + dz), singular
 
 
 def bisector_meeting_point(points, normal=None, weights=None):

@@ -29,8 +29,7 @@ from rotref import circle
 from rotref._validate import as_finite, as_points, degeneracy
 from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
-__all__ = ["IterationVariant", "IterationRecord", "FitResult", "fit_plane", "bisector_lines",
-           "weighted_meeting_point", "weighted_objective",
+__all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
            "radius_reading"]
 
@@ -74,27 +73,6 @@ def _checked_points(points) -> np.ndarray:
     if why:
         raise ValueError(f"points cannot define a circle: {why}")
     return P
-
-
-def fit_plane(points, method: str = "svd"):
-    """Plane of the fitting points (eq. 1): ``(point on it, unit normal)``.
-
-    :func:`rotref.circle.fit_plane` on checked points (shape (n, 3), ``n >= 3``, not collinear, no
-    repeats). ``svd``: total least squares through the centroid; ``eq1``: eq. 1's algebraic fit
-    ``A X + B Y + C Z + D = 0`` with ``D`` scaled to 1 (the point is then the foot of the centroid).
-    The normal is oriented so that the points run counter-clockwise about it.
-    """
-    return circle.fit_plane(_checked_points(points), method)
-
-
-def bisector_lines(points, normal):
-    """Perpendicular bisectors of consecutive points (eq. 3), by :func:`rotref.circle.bisectors`.
-
-    Foot = chord midpoint, unit direction in the plane with ``normal``, perpendicular to the chord
-    (``chord x normal``; only the line matters here). Returns ``(line_points, directions)``, each of
-    shape (n-1, 3).
-    """
-    return circle.bisectors(_checked_points(points), normal, through="midpoint")
 
 
 def _weights(weights, m):
@@ -141,8 +119,8 @@ def radius_reading(points, centre, weights, radius_from: str = "points", radius_
     if radius_weights not in RADIUS_WEIGHTS:
         raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {radius_weights!r}")
     if radius_weights != "iteration":
-        _, n = fit_plane(P, plane)
-        dd = circle.line_distances(O, *bisector_lines(P, n))
+        _, n = circle.fit_plane(P, plane)
+        dd = circle.line_distances(O, *circle.bisectors(P, n, through="midpoint"))
         rule = "equal" if radius_weights == "distance" and not dd.any() else radius_weights
         w = circle.distance_weights(dd, rule)
     if radius_from == "points":
@@ -232,8 +210,8 @@ def weighted_fit(points, image_points, cameras, distortion, start_center, thresh
         raise ValueError("threshold must be a non-negative number (mm)")
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError("max_iterations must be a positive integer")
-    _, normal = fit_plane(P, variant.plane)
-    feet, dirs = bisector_lines(P, normal)
+    _, normal = circle.fit_plane(P, variant.plane)
+    feet, dirs = circle.bisectors(P, normal, through="midpoint")
     out = FitResult(threshold=float(threshold))
     stop_at = None
     for k in range(1, int(max_iterations) + 1):

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from rotref import circle
 from rotref.circle import line_distances, weighted_radius
-from rotref.iteration import (IterationVariant, bisector_lines, fit_plane, radius_reading, weighted_fit,
+from rotref.iteration import (IterationVariant, radius_reading, weighted_fit,
                               weighted_meeting_point, weighted_objective)
 from rotref.weighting import WeightingVariant
 from tests.test_weighting import DIST, synthetic
@@ -49,8 +50,8 @@ def test_meeting_point_and_radius_exact():
     n = np.array([0.2, -0.1, 1.0]) / np.linalg.norm([0.2, -0.1, 1.0])
     u = np.cross(n, [1.0, 0, 0]); u /= np.linalg.norm(u); v = np.cross(n, u)
     pts = centre + 40.0 * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * v)
-    _, normal = fit_plane(pts)
-    feet, dirs = bisector_lines(pts, normal)
+    _, normal = circle.fit_plane(pts)
+    feet, dirs = circle.bisectors(pts, normal)
     w = rng.uniform(0.1, 1.0, 4)
     for obj in ("squared", "sum"):
         c = weighted_meeting_point(feet, dirs, w, obj)
@@ -79,7 +80,7 @@ def test_bad_input():
         weighted_fit(points, measured, cameras, DIST, centre, threshold=-1.0)
     with pytest.raises(ValueError, match="objective"):
         IterationVariant(objective="cubic")
-    feet, dirs = bisector_lines(points, fit_plane(points)[1])
+    feet, dirs = circle.bisectors(points, circle.fit_plane(points)[1])
     with pytest.raises(ValueError, match="weights"):
         weighted_meeting_point(feet, dirs, [1.0, 1.0])
     with pytest.raises(ValueError, match="parallel"):

@@ -28,7 +28,7 @@ from itertools import product
 import numpy as np
 
 from rotref import circle, paper
-from rotref.reproduce.record import half_unit, make_row, status_for
+from rotref.reproduce.record import half_unit, make_row, rounding_spread, status_for
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "N_SAMPLES", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
@@ -80,18 +80,8 @@ def equal_weight_values(pts, variant=EQUAL_WEIGHT) -> np.ndarray:
 
 def batched_spread(func, inputs, half_units, n_samples: int = N_SAMPLES, seed: int = SEED,
                    quantile: float = 0.95) -> np.ndarray:
-    """Same as :func:`rotref.reproduce.record.rounding_spread`, evaluated in one batched call.
-
-    ``func`` must accept a leading batch axis. The random draws equal those of ``rounding_spread``
-    with the same seed (one ``uniform`` call per sample in order), so the two agree to rounding.
-    """
-    x0 = np.asarray(inputs, dtype=float)
-    h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape)
-    rng = np.random.default_rng(seed)
-    e = rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * h
-    y0 = np.asarray(func(x0), dtype=float)
-    y = np.asarray(func(x0 + e), dtype=float)
-    return np.quantile(np.abs(y - y0), quantile, axis=0)
+    """:func:`rotref.reproduce.record.rounding_spread` in one batched call (``func`` takes a batch axis)."""
+    return rounding_spread(func, inputs, half_units, n_samples, seed, quantile, batched=True)
 
 
 def _half_units(n: int) -> np.ndarray:

@@ -53,7 +53,7 @@ import numpy as np
 
 from rotref import paper
 from rotref.photogrammetry import intersect, resection, wrap_to_reference
-from rotref.reproduce.record import half_unit, make_row, rounding_spread
+from rotref.reproduce.record import make_row, rounding_spread
 
 EXPERIMENTS = ("verification", "engineering")
 _TABLES = {  # object points, image points, exterior orientation, test points, focal-length row
@@ -209,36 +209,36 @@ def _resection_values(experiment, v) -> np.ndarray:
     return vals.T
 
 
-def _table_half_units(n: int) -> np.ndarray:
-    pr = paper.printed(n)
-    return np.vectorize(half_unit)(pr.to_numpy(dtype=str))
-
-
 def _score(diff, hu) -> float:
     """Sum over a table of ``log10(1 + |diff| / half_unit)``: 0 when every number is reproduced; each
     printed number counts by the order of magnitude of its miss, so no single cell dominates."""
     return float(np.sum(np.log10(1.0 + np.abs(diff) / hu)))
 
 
-@lru_cache(maxsize=None)
-def resection_search() -> list[tuple[str, float]]:
-    """Every resection reading with its score (:func:`_score` summed over Tables 8 and 11).
+def _search(variants, table_key: str, values) -> list[tuple[str, float]]:
+    """Score every reading over both experiments' tables ``_TABLES[e][table_key]``, best first.
 
-    A reading that fails (no convergence, points behind the camera) scores ``inf``. Sorted, best first.
+    A reading that fails for an experiment (no convergence, points behind the camera) scores ``inf``.
     """
     out = []
-    for v in RESECTION_VARIANTS:
+    for v in variants:
         s = 0.0
         for e in EXPERIMENTS:
-            n = _TABLES[e]["eo"]
+            n = _TABLES[e][table_key]
             try:
-                vals = _resection_values(e, v)
+                vals = values(e, v)
             except ValueError:
                 s = np.inf
                 break
-            s += _score(vals - paper.table(n).to_numpy(dtype=float), _table_half_units(n))
+            s += _score(vals - paper.table(n).to_numpy(dtype=float), paper.half_unit(n).to_numpy())
         out.append((variant_name(v), s))
     return sorted(out, key=lambda t: t[1])
+
+
+@lru_cache(maxsize=None)
+def resection_search() -> list[tuple[str, float]]:
+    """Every resection reading with its score (:func:`_score` summed over Tables 8 and 11), best first."""
+    return _search(RESECTION_VARIANTS, "eo", _resection_values)
 
 
 def _intersection_stage_values(experiment, v) -> np.ndarray:
@@ -251,19 +251,7 @@ def _intersection_stage_values(experiment, v) -> np.ndarray:
 @lru_cache(maxsize=None)
 def intersection_search() -> list[tuple[str, float]]:
     """Every intersection reading with its score over Tables 9 and 12 (as :func:`resection_search`)."""
-    out = []
-    for v in INTERSECTION_VARIANTS:
-        s = 0.0
-        for e in EXPERIMENTS:
-            n = _TABLES[e]["pts"]
-            try:
-                vals = _intersection_stage_values(e, v)
-            except ValueError:
-                s = np.inf
-                break
-            s += _score(vals - paper.table(n).to_numpy(dtype=float), _table_half_units(n))
-        out.append((variant_name(v), s))
-    return sorted(out, key=lambda t: t[1])
+    return _search(INTERSECTION_VARIANTS, "pts", _intersection_stage_values)
 
 
 def _parse(name: str) -> dict:
@@ -352,10 +340,10 @@ def _eo_spread(experiment, v, base) -> np.ndarray:
     img_pr = paper.printed(t["img"]).loc[labels]
     f, pp, dist = _camera_constants(experiment, v)
     x0 = np.concatenate([obj_pr.to_numpy(float).ravel(), img_pr.to_numpy(float).ravel(), pp, [f]])
-    hu = np.concatenate([np.vectorize(half_unit)(obj_pr.to_numpy(str)).ravel(),
-                         np.vectorize(half_unit)(img_pr.to_numpy(str)).ravel(),
-                         np.vectorize(half_unit)(paper.printed(4).iloc[:2, 0].to_numpy(str)),
-                         [half_unit(paper.printed(5).iloc[0, 0])]])
+    hu = np.concatenate([paper.half_unit(t["obj"]).loc[labels].to_numpy().ravel(),
+                         paper.half_unit(t["img"]).loc[labels].to_numpy().ravel(),
+                         paper.half_unit(4).iloc[:2, 0].to_numpy(),
+                         [paper.half_unit(5).loc[_TABLES[experiment]["f"]].iloc[0]]])
     n = len(labels)
     init = [np.concatenate([base[:3, k], base[3:, k]]) for k in range(2)]
 
@@ -380,15 +368,14 @@ def _points_spread(experiment, v, with_eo_inputs: bool) -> tuple[np.ndarray, np.
     f, pp, dist = _camera_constants(experiment, v)
     tl = test_labels(experiment)
     img_pr = paper.printed(t["img"]).loc[tl]
-    pp_hu = np.vectorize(half_unit)(paper.printed(4).iloc[:2, 0].to_numpy(str))
-    f_hu = half_unit(paper.printed(5).loc[_TABLES[experiment]["f"]].iloc[0])
+    pp_hu = paper.half_unit(4).iloc[:2, 0].to_numpy()
+    f_hu = paper.half_unit(5).loc[_TABLES[experiment]["f"]].iloc[0]
+    img_hu = paper.half_unit(t["img"]).loc[tl].to_numpy().ravel()
     m = 4 * len(tl)
     if with_eo_inputs:
-        eo_pr = paper.printed(t["eo"])
         pos, ang = printed_orientation(experiment)
         x0 = np.concatenate([img_pr.to_numpy(float).ravel(), pos.ravel(), ang.ravel(), pp, [f]])
-        hu = np.concatenate([np.vectorize(half_unit)(img_pr.to_numpy(str)).ravel(),
-                             np.vectorize(half_unit)(eo_pr.to_numpy(str)).T.ravel(), pp_hu, [f_hu]])
+        hu = np.concatenate([img_hu, paper.half_unit(t["eo"]).to_numpy().T.ravel(), pp_hu, [f_hu]])
 
         def func(x):
             img = x[:m].reshape(-1, 2, 2)
@@ -401,9 +388,8 @@ def _points_spread(experiment, v, with_eo_inputs: bool) -> tuple[np.ndarray, np.
         n = len(labels)
         x0 = np.concatenate([img_pr.to_numpy(float).ravel(), obj_pr.to_numpy(float).ravel(),
                              cimg_pr.to_numpy(float).ravel(), pp, [f]])
-        hu = np.concatenate([np.vectorize(half_unit)(img_pr.to_numpy(str)).ravel(),
-                             np.vectorize(half_unit)(obj_pr.to_numpy(str)).ravel(),
-                             np.vectorize(half_unit)(cimg_pr.to_numpy(str)).ravel(), pp_hu, [f_hu]])
+        hu = np.concatenate([img_hu, paper.half_unit(t["obj"]).loc[labels].to_numpy().ravel(),
+                             paper.half_unit(t["img"]).loc[labels].to_numpy().ravel(), pp_hu, [f_hu]])
         base = resect_experiment(experiment, v)
         init = [r.parameters for r in base]
 

@@ -61,7 +61,7 @@ def status_for(printed: str, recomputed: float, spread: float = 0.0, contradicte
 
 
 def rounding_spread(func, inputs, half_units, n_samples: int = 2000, seed: int = 20211001,
-                    quantile: float = 0.95) -> np.ndarray:
+                    quantile: float = 0.95, batched: bool = False) -> np.ndarray:
     """95th percentile of ``|func(inputs + e) - func(inputs)|`` for uniform rounding errors ``e``.
 
     Parameters
@@ -76,6 +76,9 @@ def rounding_spread(func, inputs, half_units, n_samples: int = 2000, seed: int =
         input that is exact.
     n_samples : int
         Number of Monte Carlo samples (seeded, so the result is reproducible).
+    batched : bool
+        ``func`` accepts a leading batch axis: all samples go through one call (the draws are the
+        same as sample by sample; a ``ValueError`` then fails the whole call).
 
     Returns
     -------
@@ -86,6 +89,9 @@ def rounding_spread(func, inputs, half_units, n_samples: int = 2000, seed: int =
     h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape)
     y0 = np.asarray(func(x0), dtype=float)
     rng = np.random.default_rng(seed)
+    if batched:
+        e = rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * h
+        return np.quantile(np.abs(np.asarray(func(x0 + e), dtype=float) - y0), quantile, axis=0)
     deltas = []
     for _ in range(n_samples):
         e = rng.uniform(-1.0, 1.0, size=x0.shape) * h

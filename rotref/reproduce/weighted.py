@@ -31,9 +31,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from rotref import paper
+from rotref import circle, paper
 from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIUS_FROM, RADIUS_WEIGHTS,
-                              bisector_lines, fit_plane, radius_reading, weighted_fit, weighted_meeting_point,
+                              radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import make_row, rounding_spread, status_for
 from rotref.weighting import AS_PRINTED, DISTORTION_KEYS, WeightingVariant, bisector_weights, variants
@@ -120,8 +120,8 @@ def printed_inputs(experiment: str):
 
 
 def _equal_weight_centre(points, plane="svd", objective="squared"):
-    _, n = fit_plane(points, plane)
-    feet, dirs = bisector_lines(points, n)
+    _, n = circle.fit_plane(points, plane)
+    feet, dirs = circle.bisectors(points, n, through="midpoint")
     return weighted_meeting_point(feet, dirs, np.ones(len(feet)), objective)
 
 
@@ -155,8 +155,8 @@ def stage_weights(experiment: str, variant: WeightingVariant = None, values=None
 
 
 def _meeting(points, weights, objective, plane, radius):
-    _, n = fit_plane(points, plane)
-    feet, dirs = bisector_lines(points, n)
+    _, n = circle.fit_plane(points, plane)
+    feet, dirs = circle.bisectors(points, n, through="midpoint")
     centre = weighted_meeting_point(feet, dirs, weights, objective)
     R = radius_reading(points, centre, weights, radius[0], radius[1], plane)
     return centre, R, weighted_objective(centre, feet, dirs, weights)
@@ -258,8 +258,8 @@ def printed_objective(experiment: str) -> np.ndarray:
     w = paper.table(e["weights_table"]).to_numpy()
     c = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
     p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
-    _, n = fit_plane(p, MEETING[1])
-    feet, dirs = bisector_lines(p, n)
+    _, n = circle.fit_plane(p, MEETING[1])
+    feet, dirs = circle.bisectors(p, n, through="midpoint")
     return np.array([weighted_objective(c[k], feet, dirs, w[k]) for k in range(len(w))])
 
 
