@@ -127,13 +127,14 @@ def test_p04_table11_angles_are_unreduced_radians(rows):
 
 
 def test_p05_table4_coefficients_are_not_per_mm():
-    k = dict(k1=-0.1097, k2=-0.0137)
-    xy = np.array([[10.270, 2.575]])
-    assert np.isclose(distortion_offset(xy, model="printed", **k)[0, 0], -126.30, atol=0.01)
+    k = dict(k1=paper.table(4).loc["k_1"].iloc[0], k2=paper.table(4).loc["k_2"].iloc[0])
+    xy = paper.table(7).loc[["1"], ["x-right (mm)", "y-right (mm)"]].to_numpy()  # (-10.270, 2.575)
+    f2 = paper.table(5).loc["f_2 (mm)"].iloc[0]
+    assert np.isclose(distortion_offset(xy, model="printed", **k)[0, 0], 126.30, atol=0.01)
     with pytest.raises(ValueError, match="did not converge"):
-        ideal_image_points(xy, 65.32, k, "mm")
-    shift = np.abs(ideal_image_points(xy, 57.30, k, "normalised") - xy).max()
-    assert 0.035 < shift < 0.045
+        ideal_image_points(xy, f2, k, "mm")
+    shift = np.abs(ideal_image_points(xy, f2, k, "normalised") - xy).max()
+    assert 0.025 < shift < 0.035
     failed = [name for name, s in P.resection_search() if np.isinf(s)]
     assert len(failed) == 48 and all("dist=mm" in n for n in failed)
 
