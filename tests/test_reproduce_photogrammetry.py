@@ -21,12 +21,12 @@ def rows():
     return P.rows()
 
 
-def _by(rows, table, path):
-    return [r for r in rows if r.table == table and r.path == path]
+def _by(rows, table, path, reading="stated"):
+    return [r for r in rows if r.table == table and r.path == path and r.reading == reading]
 
 
-def _counts(rows, table, path):
-    return dict(Counter(r.status for r in _by(rows, table, path)))
+def _counts(rows, table, path, reading="stated"):
+    return dict(Counter(r.status for r in _by(rows, table, path, reading)))
 
 
 def test_every_printed_number_has_a_row_on_both_paths(rows):
@@ -43,7 +43,30 @@ def test_statuses(rows):
     assert _counts(rows, 8, "end_to_end") == _counts(rows, 8, "stage")
     assert _counts(rows, 9, "end_to_end") == {"not_reproduced": 10, "within_rounding": 2}
     assert _counts(rows, 11, "end_to_end") == _counts(rows, 11, "stage")
-    assert _counts(rows, 12, "end_to_end") == {"not_reproduced": 8, "within_rounding": 4}
+    assert _counts(rows, 12, "end_to_end") == {"not_reproduced": 6, "within_rounding": 6}
+
+
+def test_fitted_focal_lengths_explain_the_photogrammetry_tables(rows):
+    """One parameter per experiment, fitted to the 12 numbers of Table 8 (11), explains Tables 8-9 on
+    both paths; under the stated f the same tables are not reproduced (register P01, P11)."""
+    f1, f2 = P.fitted_focal_length("verification"), P.fitted_focal_length("engineering")
+    assert abs(f1["value"] - 52.595) < 0.01 and 0.01 < f1["se"] < 0.05 and f1["dof"] == 11
+    assert abs(f2["value"] - 65.365) < 0.002 and 0.001 < f2["se"] < 0.01
+    assert f1["p_value"] > 0.5 and f2["p_value"] > 0.01
+    ok = {"reproduced", "within_rounding"}
+    for table in (8, 9):
+        for path in ("stage", "end_to_end"):
+            assert set(_counts(rows, table, path, "fitted")) <= ok, (table, path)
+            assert _counts(rows, table, path, "stated").get("not_reproduced", 0) >= 10
+    assert set(_counts(rows, 11, "stage", "fitted")) <= ok
+    assert _counts(rows, 12, "end_to_end", "fitted") == {"within_rounding": 11, "not_reproduced": 1}
+    assert all(r.fitted == f1["label"] for r in _by(rows, 9, "stage", "fitted"))
+
+
+def test_p12_one_end_to_end_miss_of_table12_is_unexplained(rows):
+    miss = [r for r in _by(rows, 12, "end_to_end", "fitted") if r.status == "not_reproduced"]
+    assert [(r.row, r.column) for r in miss] == [("B", "Z (mm)")]
+    assert 0.40 < miss[0].abs_diff < 0.46 and 0.38 < miss[0].tolerance < 0.42
 
 
 def test_search_is_recorded_and_chooses_one_reading_per_stage():
@@ -101,7 +124,7 @@ def test_p02_table9_does_not_follow_from_table8(rows):
     worst = max(stage, key=lambda r: r.abs_diff)
     assert (worst.row, worst.column) == ("D", "Y (mm)") and abs(worst.abs_diff - 8.905) < 0.01
     assert sum(r.status == "not_reproduced" for r in stage) == 10
-    assert all(1.5 < r.tolerance < 3.2 for r in stage)
+    assert all(1.7 < r.tolerance < 3.4 for r in stage)
 
 
 def test_p03_engineering_cameras_face_away_from_the_scene():
@@ -168,9 +191,9 @@ def test_p09_engineering_test_point_labels():
 def test_p10_printed_precision_exceeds_rounding_spread(rows):
     def spread(table, unit="mm"):
         return [r.tolerance - 0.0005 for r in _by(rows, table, "stage") if unit in r.row or unit in r.column]
-    assert 4.9 < min(spread(8)) and max(spread(8)) < 7.8
-    assert 1.9 < min(spread(11)) and max(spread(11)) < 2.6
-    assert 32.0 < max(spread(12)) < 33.0
+    assert 4.3 < min(spread(8)) and max(spread(8)) < 7.8
+    assert 1.9 < min(spread(11)) and max(spread(11)) < 2.8
+    assert 34.5 < max(spread(12)) < 35.5
 
 
 def test_p11_engineering_positions_imply_a_slightly_larger_f2(rows):
@@ -178,3 +201,20 @@ def test_p11_engineering_positions_imply_a_slightly_larger_f2(rows):
     assert np.allclose(f_implied, [65.369, 65.359], atol=2e-3)
     xs = [r for r in _by(rows, 11, "stage") if r.row == "X (mm)"]
     assert all(9 < r.abs_diff < 11 and r.status == "not_reproduced" for r in xs)
+
+
+def test_p13_table12_as_a_whole_does_not_follow_from_table11(rows):
+    """Every number is inside its tolerance, the residual vector is not (joint verdict), and the verdict
+    holds with four times the record's rounding draws (not an artefact of the estimated covariance)."""
+    from rotref.reproduce.record import N_SAMPLES, group_rows, joint_verdict
+    for reading in ("stated", "fitted"):
+        stage = _by(rows, 12, "stage", reading)
+        assert {r.status for r in stage} == {"within_rounding"}
+        v = joint_verdict(stage)
+        assert v["verdict"] == "inconsistent" and v["statistic"] > 100
+    v = joint_verdict(_by(rows, 12, "stage", "fitted"))
+    assert v["deciding"].startswith("-X (mm) D, +X (mm) B, +X (mm) C")
+    vals, deltas, _ = P._intersection_stage("engineering", "fitted", n_samples=4 * N_SAMPLES)
+    again = group_rows(12, P._cells(12), vals, deltas, "v", "stage", "", reading="fitted")
+    assert joint_verdict(again)["statistic"] > 100
+    assert joint_verdict(_by(rows, 12, "end_to_end", "fitted"))["verdict"] == "consistent"

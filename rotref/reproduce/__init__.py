@@ -7,7 +7,17 @@
   :mod:`rotref.reproduce.photogrammetry` (Tables 8, 9, 11, 12) and :mod:`rotref.reproduce.circle`
   (Tables 10, 13-15, 20, 21) and :mod:`rotref.reproduce.weighted` (Tables 16-19); and
 * ``data/inconsistencies.csv``: the inconsistency register, merged from the fragments in
-  ``data/inconsistencies/*.csv`` (one per area), sorted by severity then id.
+  ``data/inconsistencies/*.csv`` (one per area), sorted by severity then id, with ``record_rows``: how
+  many rows of the record each entry explains;
+* ``data/table_verdicts.csv``: the joint verdict of every table, path and reading
+  (:func:`rotref.reproduce.record.joint_verdict`);
+* ``data/fitted_parameters.csv``: every parameter a reading fits, with its value, standard error and
+  the printed numbers it had to explain;
+* ``data/erratum/tableNN.csv`` (:mod:`rotref.reproduce.erratum`, when present).
+
+Which register entries explain which rows is declared in ``data/inconsistencies/explains.csv``
+(``id,table,path,reading,row,column``; ``*`` matches anything): every row that is not reproduced or
+is contradicted must be matched by at least one entry, and every id there must exist.
 
 ``--check`` writes nothing and exits 1 when either committed file differs from a fresh run.
 """
@@ -16,43 +26,129 @@ from __future__ import annotations
 
 import csv
 import importlib
+import importlib.util
 import io
 import sys
+from functools import lru_cache
 from pathlib import Path
 
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
-from rotref.reproduce.record import COLUMNS, STATUSES
+from rotref.reproduce.record import COLUMNS, STATUSES, joint_verdict
 
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
 REGISTER_COLUMNS = ["id", "where", "kind", "severity", "finding", "evidence", "test"]
+REGISTER_OUTPUT_COLUMNS = REGISTER_COLUMNS + ["record_rows"]
+EXPLAINS_COLUMNS = ["id", "table", "path", "reading", "row", "column"]
+VERDICT_COLUMNS = ["table", "path", "reading", "numbers", "statistic", "dof", "p_value", "verdict", "deciding"]
+FITTED_COLUMNS = ["parameter", "experiment", "stated_value (mm)", "fitted_value (mm)", "standard_error (mm)",
+                  "fitted_to", "numbers", "dof", "statistic", "p_value", "label"]
 KINDS = ("typo", "duplicate", "contradiction", "impossible_value", "unit", "label", "garbled_equation",
          "missing_information", "method_mismatch")
 
 
-def all_rows() -> list[dict]:
-    """Every row of the reproduction record, in a stable order."""
+@lru_cache(maxsize=None)
+def record_rows() -> tuple:
+    """Every :class:`rotref.reproduce.record.Row` of the record, ordered, with ``repeats`` and
+    ``finding`` filled in."""
     rows = []
     for name in STAGE_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        rows.extend(r.as_dict() for r in module.rows())
+        rows.extend(importlib.import_module(name).rows())
     for r in rows:
-        if r["status"] not in STATUSES:
-            raise ValueError(f"row {r['table']}/{r['row']}/{r['column']}: bad status {r['status']!r}")
+        if r.status not in STATUSES:
+            raise ValueError(f"row {r.table}/{r.row}/{r.column}: bad status {r.status!r}")
     path_order = {"stage": 0, "end_to_end": 1}
-    rows.sort(key=lambda r: (int(r["table"]), path_order[r["path"]]))
-    return rows
+    reading_order = {"common": 0, "stated": 1, "fitted": 2}
+    rows.sort(key=lambda r: (int(r.table), path_order[r.path], reading_order[r.reading]))
+    _mark_repeats(rows)
+    _attach_findings(rows, explains())
+    return tuple(rows)
+
+
+def all_rows() -> list[dict]:
+    """Every row of the reproduction record as a dict of its CSV columns, in a stable order."""
+    return [r.as_dict() for r in record_rows()]
+
+
+def _mark_repeats(rows) -> None:
+    """A row that compares the same recomputed number with the same printed text, under the same
+    reading, as an earlier row repeats it (Tables 8/11 end to end repeat the stage; Table 20's end-to-end
+    measured values repeat Tables 10, 14 and 17): it is kept, marked, and not counted again."""
+    seen = {}
+    for r in rows:
+        key = (r.reading, r.printed, f"{r.recomputed:.9e}", r.status)
+        if key in seen:
+            first = seen[key]
+            r.repeats = f"{first.table}|{first.row}|{first.column}|{first.path}"
+        else:
+            seen[key] = r
+
+
+def explains() -> list[dict]:
+    """The declared links from register entries to record rows (``data/inconsistencies/explains.csv``)."""
+    path = DATA_DIR / "inconsistencies" / "explains.csv"
+    with open(path, encoding="utf-8", newline="") as fh:
+        reader = csv.DictReader(fh)
+        if reader.fieldnames != EXPLAINS_COLUMNS:
+            raise ValueError(f"{path.name}: columns must be {EXPLAINS_COLUMNS}, got {reader.fieldnames}")
+        return list(reader)
+
+
+def _matches(link: dict, r) -> bool:
+    def ok(pattern, value):
+        return pattern == "*" or any(p.strip() == str(value) for p in pattern.split("|"))
+    return (ok(link["table"], r.table) and ok(link["path"], r.path) and ok(link["reading"], r.reading)
+            and ok(link["row"], r.row) and ok(link["column"], r.column))
+
+
+def _attach_findings(rows, links) -> None:
+    for r in rows:
+        if r.status in ("not_reproduced", "contradicted"):
+            ids = sorted({link["id"] for link in links if _matches(link, r)})
+            r.finding = ";".join(ids)
+
+
+def unexplained_rows(rows=None) -> list[str]:
+    """Rows that are not reproduced or are contradicted and that no register entry explains."""
+    rows = record_rows() if rows is None else rows
+    return [f"{r.table}|{r.row}|{r.column}|{r.path}|{r.reading}" for r in rows
+            if r.status in ("not_reproduced", "contradicted") and not r.finding]
+
+
+def table_verdicts() -> list[dict]:
+    """The joint verdict (:func:`rotref.reproduce.record.joint_verdict`) of each table, path and reading."""
+    groups = {}
+    for r in record_rows():
+        groups.setdefault((r.table, r.path, r.reading), []).append(r)
+    out = []
+    for (table, path, reading), rows in groups.items():
+        v = joint_verdict(rows)
+        out.append(dict(table=table, path=path, reading=reading, numbers=v["numbers"],
+                        statistic=f"{v['statistic']:.4g}", dof=v["dof"], p_value=f"{v['p_value']:.3g}",
+                        verdict=v["verdict"], deciding=v["deciding"]))
+    return out
+
+
+def fitted_parameters() -> list[dict]:
+    """Every fitted parameter of the record's readings (the two focal lengths)."""
+    from rotref.reproduce.photogrammetry import EXPERIMENTS, fitted_focal_length
+    out = []
+    for e in EXPERIMENTS:
+        f = fitted_focal_length(e)
+        out.append({"parameter": f["label"].split("=")[0], "experiment": e,
+                    "stated_value (mm)": f"{f['stated']:.2f}", "fitted_value (mm)": f"{f['value']:.6f}",
+                    "standard_error (mm)": f"{f['se']:.6f}", "fitted_to": f"Table {f['table']}",
+                    "numbers": f["numbers"], "dof": f["dof"], "statistic": f"{f['statistic']:.4g}",
+                    "p_value": f"{f['p_value']:.3g}", "label": f["label"]})
+    return out
 
 
 def register_rows() -> list[dict]:
     """The inconsistency register merged from ``data/inconsistencies/*.csv``."""
     rows = []
     for path in sorted((DATA_DIR / "inconsistencies").glob("*.csv")):
+        if path.name == "explains.csv":  # the links to the record, not register entries
+            continue
         with open(path, encoding="utf-8", newline="") as fh:
             reader = csv.DictReader(fh)
             if reader.fieldnames != REGISTER_COLUMNS:
@@ -79,12 +175,29 @@ def _to_csv(rows: list[dict], columns: list[str]) -> str:
     return buf.getvalue()
 
 
+def register_with_counts() -> list[dict]:
+    """The register with ``record_rows``: how many (uncounted repeats excluded) record rows each
+    entry explains."""
+    counts = {}
+    for r in record_rows():
+        if r.repeats:
+            continue
+        for i in filter(None, r.finding.split(";")):
+            counts[i] = counts.get(i, 0) + 1
+    return [dict(r, record_rows=counts.get(r["id"], 0)) for r in register_rows()]
+
+
 def outputs() -> dict[Path, str]:
-    """The text of both output files, keyed by path."""
-    return {
+    """The text of every output file, keyed by path."""
+    out = {
         DATA_DIR / "reproduction.csv": _to_csv(all_rows(), COLUMNS),
-        DATA_DIR / "inconsistencies.csv": _to_csv(register_rows(), REGISTER_COLUMNS),
+        DATA_DIR / "inconsistencies.csv": _to_csv(register_with_counts(), REGISTER_OUTPUT_COLUMNS),
+        DATA_DIR / "table_verdicts.csv": _to_csv(table_verdicts(), VERDICT_COLUMNS),
+        DATA_DIR / "fitted_parameters.csv": _to_csv(fitted_parameters(), FITTED_COLUMNS),
     }
+    if importlib.util.find_spec("rotref.reproduce.erratum") is not None:
+        out.update(importlib.import_module("rotref.reproduce.erratum").outputs())
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -98,6 +211,7 @@ def main(argv: list[str]) -> int:
             if old != text:
                 stale.append(path.name)
         elif old != text:
+            path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")
             print(f"wrote {path.relative_to(DATA_DIR.parent)}")
         else:
@@ -105,4 +219,6 @@ def main(argv: list[str]) -> int:
     if stale:
         print(f"out of date: {', '.join(stale)} (run python -m rotref reproduce)", file=sys.stderr)
         return 1
+    if args.check:
+        print(f"up to date: {len(outputs())} files recomputed and equal to the committed ones")
     return 0

@@ -28,7 +28,7 @@ from itertools import product
 import numpy as np
 
 from rotref import circle, paper
-from rotref.reproduce.record import half_unit, make_row, rounding_spread, status_for
+from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, status_for
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "N_SAMPLES", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
@@ -204,148 +204,159 @@ def consistent_errors(experiment: str) -> dict:
 # rows
 
 
-def _fit_rows(table: int, values, spread, variant: str, path: str, note: str, contradicted=False) -> list:
-    cells = _printed_cells(table)
-    return [make_row(table, "fit", col, p, val, s, variant, path, note, contradicted)
-            for col, p, val, s in zip(_CELLS, cells, values, spread)]
+def _fit_cells(table: int) -> list[tuple[str, str, str]]:
+    return [("fit", col, p) for col, p in zip(_CELLS, _printed_cells(table))]
 
 
 def _stage_rows(experiment: str) -> list:
     e = _exp(experiment)
-    pts = points(experiment)
+    pts, hu = points(experiment), _half_units(e["points"])
     out = []
-    cv = classical_values(pts)
-    out += _fit_rows(e["classical"], cv, _spread("classical", experiment, CLASSICAL), CLASSICAL, "stage",
-                     f"circle through the first three points of Table {e['points']}; chosen among "
-                     f"{N_CLASSICAL_READINGS} classical readings (the text's 4-point sphere/plane fit "
-                     "does not match)")
-    ev = equal_weight_values(pts)
-    es = _spread("equal", experiment, EQUAL_WEIGHT)
+    cv, cd = propagate(lambda p: classical_values(p), pts, hu, batched=True)
+    out += group_rows(e["classical"], _fit_cells(e["classical"]), cv, cd, CLASSICAL, "stage",
+                      f"circle through the first three points of Table {e['points']}; chosen among "
+                      f"{N_CLASSICAL_READINGS} classical readings (the text's 4-point sphere/plane fit "
+                      "does not match)")
+    ev, ed = propagate(lambda p: equal_weight_values(p), pts, hu, batched=True)
     note = (f"Table {e['points']}: bisectors through chord midpoints, squared distances, eq. 6 weights, "
             f"eq. 7 radius measured to the chord midpoints; chosen among {N_EQUAL_WEIGHT_READINGS} readings")
     if experiment == "verification":
-        out += _fit_rows(14, ev, es, _ew_key(EQUAL_WEIGHT), "stage", note)
+        out += group_rows(14, _fit_cells(14), ev, ed, _ew_key(EQUAL_WEIGHT), "stage", note)
     else:
-        out += _fit_rows(15, ev, es, _ew_key(EQUAL_WEIGHT), "stage",
-                         "every cell repeats Table 13 (classical fit) and R differs from Table 21's "
-                         "equal-weight radius 562.348: the equal-weight result is not printed; " + note,
-                         contradicted=True)
+        out += group_rows(15, _fit_cells(15), ev, ed, _ew_key(EQUAL_WEIGHT), "stage",
+                          "every cell repeats Table 13 (classical fit) and R differs from Table 21's "
+                          "equal-weight radius 562.348: the equal-weight result is not printed; " + note,
+                          contradicted=True)
     return out
 
 
-def _summary_rows(experiment: str, measured: dict, path: str, variants: dict, notes: dict) -> list:
-    """Rows of Table 20/21: measured value vs ``measured``; errors recomputed from the printed values."""
+def _summary_group(experiment: str, path: str, compared, compared_d, measured, measured_d, variants: dict,
+                   notes: dict, kinds: dict, contradicted: dict, reading: str = "common", fitted: str = "") -> list:
+    """Rows of Table 20/21.
+
+    Row "measured value": ``compared`` (3,), the value each printed measured value is compared with,
+    and its draws ``compared_d`` (m, 3). Rows "absolute error" and "relative error": from ``measured``
+    (3,) (the printed measured values on the stage path, ours end to end) and the true radius, with the
+    draws ``measured_d`` (m, 3) of the same propagation.
+    """
     e = _exp(experiment)
     n = e["summary"]
     pr = paper.printed(n)
     true = paper.fact(e["true"])
-    out = []
-    for method in _METHODS:
-        if method not in measured:
-            continue
-        value, spread, contradicted = measured[method]
-        out.append(make_row(n, _SUMMARY_ROWS[0], method, pr.loc[_SUMMARY_ROWS[0], method], value, spread,
-                            variants[method], path, notes[method], contradicted))
-        # errors: on the stage path from the printed measured value, end_to_end from ours
-        m = float(pr.loc[_SUMMARY_ROWS[0], method]) if path == "stage" else value
-        src = "from the printed measured value" if path == "stage" else "from our measured value"
-        err = abs(m - true)
-        out.append(make_row(n, _SUMMARY_ROWS[1], method, pr.loc[_SUMMARY_ROWS[1], method], err,
-                            0.0 if path == "stage" else spread, f"|R - {true:g}|", path,
-                            f"{src}; true radius {true:g} mm (facts.csv)"))
-        out.append(make_row(n, _SUMMARY_ROWS[2], method, pr.loc[_SUMMARY_ROWS[2], method], 100 * err / true,
-                            0.0 if path == "stage" else 100 * spread / true, f"100 |R - {true:g}| / {true:g}",
-                            path, f"{src}; true radius {true:g} mm (facts.csv)"))
-    return out
+    m = np.asarray(measured, dtype=float)
+    md = np.asarray(measured_d, dtype=float)
+    err, errd = np.abs(m - true), np.abs(m + md - true) - np.abs(m - true)
+    values = np.concatenate([np.asarray(compared, dtype=float), err, 100 * err / true])
+    draws = np.concatenate([np.asarray(compared_d, dtype=float), errd, 100 * errd / true], axis=1)
+    cells, var, note, kind, bad = [], [], [], [], []
+    src = "from the printed measured value" if path == "stage" else "from our measured value"
+    for i, label in enumerate(_SUMMARY_ROWS):
+        for method in _METHODS:
+            cells.append((label, method, pr.loc[label, method]))
+            if i == 0:
+                var.append(variants[method])
+                note.append(notes[method])
+                kind.append(kinds[method])
+                bad.append(contradicted.get(method, False))
+            else:
+                var.append(f"|R - {true:g}|" if i == 1 else f"100 |R - {true:g}| / {true:g}")
+                note.append(f"{src}; true radius {true:g} mm (facts.csv)")
+                kind.append("consistency" if path == "stage" else "recomputed")
+                bad.append(False)
+    return group_rows(n, cells, values, draws, var, path, note, bad, kind, reading, fitted)
 
 
 def _stage_summary(experiment: str) -> list:
+    """Table 20/21 on the stage path: each measured value against the printed table it summarises
+    (a consistency check; the engineering equal-weight value, which no table prints, against our
+    recomputation from Table 12), and the errors from the printed measured values. Rounded inputs:
+    the printed radii compared with, the printed measured values (for the errors) and, for the
+    engineering equal-weight value, Table 12."""
     e = _exp(experiment)
+    n = e["summary"]
+    pr = paper.printed(n)
+    printed_m = pr.loc[_SUMMARY_ROWS[0], _METHODS].astype(float).to_numpy()
+    h_m = np.array([half_unit(x) for x in pr.loc[_SUMMARY_ROWS[0], _METHODS]])
     c = float(paper.table(e["classical"]).iloc[0, 3])
     w = float(paper.table(e["weighted"]).iloc[-1, 3])
-    # the weighted radius is the loop-3 radius of Table 17/19: impossible when no weighted mean of the
-    # distances from that loop's printed centre (to the points, or to the chord midpoints) can give it
+    hc = float(paper.half_unit(e["classical"]).iloc[0, 3])
+    hw = float(paper.half_unit(e["weighted"]).iloc[-1, 3])
     from rotref.reproduce.weighted import radius_bounds
 
     (p_lo, p_hi), (m_lo, m_hi) = radius_bounds(experiment)[-1]
     w_impossible = not (p_lo <= w <= p_hi) and not (m_lo <= w <= m_hi)
-    measured = {_METHODS[0]: (c, 0.0, False), _METHODS[2]: (w, 0.0, w_impossible)}
+    pts, hp = points(experiment), _half_units(e["points"])
+    if experiment == "verification":
+        eq, heq = float(paper.table(14).iloc[0, 3]), float(paper.half_unit(14).iloc[0, 3])
+    else:
+        eq, heq = float(equal_weight_values(pts)[3]), 0.0
+    x0 = np.concatenate([[c, eq, w], printed_m, pts.ravel()])
+    hu = np.concatenate([[hc, heq, hw], h_m, hp.ravel() if experiment == "engineering" else 0 * hp.ravel()])
+
+    def func(x):
+        x = np.atleast_2d(x)
+        eq_s = x[:, 1] if experiment == "verification" else equal_weight_values(x[:, 6:].reshape(-1, 4, 3))[:, 3]
+        # row 0 compares the summarised values; rows 1-2 follow from the printed measured values
+        return np.concatenate([np.stack([x[:, 0], eq_s, x[:, 2]], axis=1), x[:, 3:6]], axis=1)
+
+    y0, d = propagate(func, x0, hu, batched=True)
+    y0, d = y0.ravel(), d.reshape(len(d), -1)
     variants = {_METHODS[0]: f"printed Table {e['classical']}", _METHODS[2]: f"printed Table {e['weighted']} loop3"}
     notes = {_METHODS[0]: f"compared with Table {e['classical']}'s R",
              _METHODS[2]: f"compared with Table {e['weighted']}'s loop-3 R"
              + (f"; impossible: it lies outside the distances from that loop's printed centre to the points "
                 f"({p_lo:.3f}-{p_hi:.3f} mm) and to the chord midpoints ({m_lo:.3f}-{m_hi:.3f} mm), register W01"
                 if w_impossible else "")}
+    kinds = {_METHODS[0]: "consistency", _METHODS[2]: "consistency"}
+    bad = {_METHODS[2]: w_impossible}
     if experiment == "verification":
-        t14 = float(paper.table(14).iloc[0, 3])
-        measured[_METHODS[1]] = (t14, 0.0, True)
+        ours = float(equal_weight_values(pts)[3])
         variants[_METHODS[1]] = "printed Table 14"
-        ours = float(equal_weight_values(points(experiment))[3])
         notes[_METHODS[1]] = (f"Table 14 prints 123.642 and our recomputation from Table 9 gives {ours:.4f}; "
                               "122.642 differs in one digit (the errors in this column follow 122.642)")
+        kinds[_METHODS[1]] = "consistency"
+        bad[_METHODS[1]] = True
     else:
-        ours = float(equal_weight_values(points(experiment))[3])
-        measured[_METHODS[1]] = (ours, float(_spread("equal", experiment, EQUAL_WEIGHT)[3]), False)
         variants[_METHODS[1]] = _ew_key(EQUAL_WEIGHT)
         notes[_METHODS[1]] = ("no equal-weight centre table is printed (Table 15 repeats Table 13): compared with "
                               "our recomputation from Table 12")
-    return _summary_rows(experiment, measured, "stage", variants, notes)
+        kinds[_METHODS[1]] = "recomputed"
+    return _summary_group(experiment, "stage", y0[:3], d[:, :3], printed_m, d[:, 3:6], variants, notes, kinds, bad)
 
 
-def _end_to_end_points(experiment: str):
-    try:
-        from rotref.reproduce import photogrammetry
-    except ModuleNotFoundError:
-        return None, None
-    if not hasattr(photogrammetry, "end_to_end"):
-        return None, None
-    data = photogrammetry.end_to_end(experiment)
-    return np.asarray(data["points"], dtype=float), data
-
-
-def _end_to_end_weighted(experiment: str, pts, data):
-    """Loop-3-equivalent radius of the whole Fig. 9 loop from our points, or None if unavailable."""
-    try:
-        from rotref import iteration
-        from rotref.reproduce import weighted
-    except ModuleNotFoundError:
-        return None
-    if not (hasattr(iteration, "weighted_fit") and hasattr(weighted, "printed_inputs")):
-        return None
-    v0, _, unpack = weighted.printed_inputs(experiment)
-    _, image_points, _, distortion = unpack(v0)
-    variant = iteration.IterationVariant(weighted.WEIGHTING, *weighted.MEETING)
-    start = equal_weight_values(pts)[:3]
-    fit = iteration.weighted_fit(pts, image_points, data["cameras"], distortion, start,
-                                 threshold=paper.fact("termination_threshold"),
-                                 max_iterations=int(paper.fact("max_iterations")), variant=variant)
-    return float(fit.records[fit.chosen].radius), variant.name
-
-
-def _end_to_end_rows(experiment: str) -> list:
-    pts, data = _end_to_end_points(experiment)
-    if pts is None:
-        return []
+def _end_to_end_rows(experiment: str, reading: str) -> list:
+    """Tables 10/13, 14/15 and 20/21 from the end-to-end chain's points and the whole Fig. 9 loop, with
+    the chain's rounding draws (:func:`rotref.reproduce.photogrammetry.chain`)."""
+    from rotref.reproduce import photogrammetry, weighted
+    ch = photogrammetry.chain(experiment, reading)
+    fit = photogrammetry.fitted_focal_length(experiment)
+    fitted = fit["label"] if reading == "fitted" else ""
     e = _exp(experiment)
-    out = []
-    note = "our photogrammetry's test points (end_to_end) through the stage's reading"
+    pts, draws = ch["points"], ch["points"] + ch["points_deltas"]
+    note = "our photogrammetry's test points (end_to_end) through the stage's reading" + (
+        f", fitted f = {fit['value']:.4f} mm" if reading == "fitted" else f", Table 5's f = {fit['stated']:g} mm")
     cv = classical_values(pts)
-    out += _fit_rows(e["classical"], cv, [0.0] * 4, CLASSICAL, "end_to_end", note)
+    cd = classical_values(draws) - cv
     ev = equal_weight_values(pts)
+    ed = equal_weight_values(draws) - ev
+    out = group_rows(e["classical"], _fit_cells(e["classical"]), cv, cd, CLASSICAL, "end_to_end", note,
+                     reading=reading, fitted=fitted)
     if experiment == "verification":
-        out += _fit_rows(14, ev, [0.0] * 4, _ew_key(EQUAL_WEIGHT), "end_to_end", note)
+        out += group_rows(14, _fit_cells(14), ev, ed, _ew_key(EQUAL_WEIGHT), "end_to_end", note,
+                          reading=reading, fitted=fitted)
     else:
-        out += _fit_rows(15, ev, [0.0] * 4, _ew_key(EQUAL_WEIGHT), "end_to_end",
-                         "Table 15 repeats Table 13; " + note, contradicted=True)
-    measured = {_METHODS[0]: (float(cv[3]), 0.0, False), _METHODS[1]: (float(ev[3]), 0.0, False)}
-    variants = {_METHODS[0]: CLASSICAL, _METHODS[1]: _ew_key(EQUAL_WEIGHT)}
-    notes = {_METHODS[0]: note, _METHODS[1]: note}
-    w = _end_to_end_weighted(experiment, pts, data)
-    if w is not None:
-        measured[_METHODS[2]] = (w[0], 0.0, False)
-        variants[_METHODS[2]] = w[1]
-        notes[_METHODS[2]] = "whole Fig. 9 loop from our points and cameras (rotref.iteration.weighted_fit)"
-    out += _summary_rows(experiment, measured, "end_to_end", variants, notes)
+        out += group_rows(15, _fit_cells(15), ev, ed, _ew_key(EQUAL_WEIGHT), "end_to_end",
+                          "Table 15 repeats Table 13; " + note, contradicted=True, reading=reading, fitted=fitted)
+    loops = weighted.chain_loops(experiment, reading)
+    w, wd = loops["results"][-1, 3], loops["results_deltas"][:, -1, 3]
+    measured = np.array([cv[3], ev[3], w])
+    deltas = np.stack([cd[:, 3], ed[:, 3], wd], axis=1)
+    variants = {_METHODS[0]: CLASSICAL, _METHODS[1]: _ew_key(EQUAL_WEIGHT), _METHODS[2]: loops["variant"].name}
+    notes = {_METHODS[0]: note, _METHODS[1]: note,
+             _METHODS[2]: f"whole Fig. 9 loop from our points and cameras, loop {weighted.LOOPS} as the paper prints"}
+    kinds = dict.fromkeys(_METHODS, "recomputed")
+    out += _summary_group(experiment, "end_to_end", measured, deltas, measured, deltas, variants, notes, kinds, {},
+                          reading, fitted)
     return out
 
 
@@ -356,7 +367,8 @@ def rows() -> list:
         out += _stage_rows(exp)
         out += _stage_summary(exp)
     for exp in EXPERIMENTS:
-        out += _end_to_end_rows(exp)
+        for reading in ("stated", "fitted"):
+            out += _end_to_end_rows(exp, reading)
     return out
 
 

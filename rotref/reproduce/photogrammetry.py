@@ -53,7 +53,7 @@ import numpy as np
 
 from rotref import paper
 from rotref.photogrammetry import intersect, resection, wrap_to_reference
-from rotref.reproduce.record import make_row, rounding_spread
+from rotref.reproduce.record import propagate
 
 EXPERIMENTS = ("verification", "engineering")
 _TABLES = {  # object points, image points, exterior orientation, test points, focal-length row
@@ -330,111 +330,234 @@ def implied_focal_length(experiment: str, variant: dict | None = None) -> np.nda
 
 
 # ---------------------------------------------------------------------------------------------------
-# rows
+# rounding draws, the fitted focal length, rows
 
-def _eo_spread(experiment, v, base) -> np.ndarray:
-    """Rounding spread (6, 2) of the resection outputs from Tables 1/2, 6/7, 4, 5 printed inputs."""
-    t = _check_experiment(experiment)
-    labels = list(CONTROL_SETS[v["control"]])
-    obj_pr = paper.printed(t["obj"]).loc[labels]
-    img_pr = paper.printed(t["img"]).loc[labels]
-    f, pp, dist = _camera_constants(experiment, v)
-    x0 = np.concatenate([obj_pr.to_numpy(float).ravel(), img_pr.to_numpy(float).ravel(), pp, [f]])
-    hu = np.concatenate([paper.half_unit(t["obj"]).loc[labels].to_numpy().ravel(),
-                         paper.half_unit(t["img"]).loc[labels].to_numpy().ravel(),
-                         paper.half_unit(4).iloc[:2, 0].to_numpy(),
-                         [paper.half_unit(5).loc[_TABLES[experiment]["f"]].iloc[0]]])
-    n = len(labels)
-    init = [np.concatenate([base[:3, k], base[3:, k]]) for k in range(2)]
-
-    def func(x):
-        obj = x[:3 * n].reshape(n, 3)
-        img = x[3 * n:7 * n].reshape(n, 2, 2)
-        pp_s, f_s = x[7 * n:7 * n + 2], x[-1]
-        res = _solve_resection(experiment, v, obj, img, f_s, pp_s, dist, initial=init)
-        return np.array([np.concatenate([r.position, wrap_to_reference(r.angles, base[3:, k])])
-                         for k, r in enumerate(res)]).T
-
-    return rounding_spread(func, x0, hu, n_samples=N_SAMPLES)
+READINGS = ("stated", "fitted")
+"""``stated``: Table 5's focal length of the experiment (a rounded printed input);
+``fitted``: the focal length estimated from the experiment's exterior-orientation table
+(:func:`fitted_focal_length`), held fixed."""
 
 
-def _points_spread(experiment, v, with_eo_inputs: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Intersection values (4, 3) and their rounding spread.
+def _raw_inputs(experiment: str, v: dict, f: float, f_rounded: bool):
+    """The printed inputs of the whole chain from raw data, flat, with their half units and an unpacker.
 
-    ``with_eo_inputs``: the stage path rounds Table 8/11 (printed) and the test points of Table 6/7;
-    otherwise (end to end) the resection inputs are rounded as well and both steps rerun.
+    Order: control object points (n x 3, Table 1/2), control image points (n x 2 photos x 2, Table
+    6/7), test image points (4 x 2 x 2), principal point (2, Table 4), k1, k2 (Table 4; q1 .. s2 are
+    printed as exact zeros), focal length (Table 5, or the fitted value with no rounding).
     """
     t = _check_experiment(experiment)
-    f, pp, dist = _camera_constants(experiment, v)
+    labels = list(CONTROL_SETS[v["control"]])
     tl = test_labels(experiment)
-    img_pr = paper.printed(t["img"]).loc[tl]
-    pp_hu = paper.half_unit(4).iloc[:2, 0].to_numpy()
-    f_hu = paper.half_unit(5).loc[_TABLES[experiment]["f"]].iloc[0]
-    img_hu = paper.half_unit(t["img"]).loc[tl].to_numpy().ravel()
-    m = 4 * len(tl)
-    if with_eo_inputs:
-        pos, ang = printed_orientation(experiment)
-        x0 = np.concatenate([img_pr.to_numpy(float).ravel(), pos.ravel(), ang.ravel(), pp, [f]])
-        hu = np.concatenate([img_hu, paper.half_unit(t["eo"]).to_numpy().T.ravel(), pp_hu, [f_hu]])
+    _, pp, dist = _camera_constants(experiment, v)
+    t4h = paper.half_unit(4).iloc[:, 0]
+    x0 = np.concatenate([paper.table(t["obj"]).loc[labels].to_numpy(float).ravel(),
+                         image_points(experiment, labels).ravel(), image_points(experiment, tl).ravel(),
+                         pp, [dist["k1"], dist["k2"]], [f]])
+    hu = np.concatenate([paper.half_unit(t["obj"]).loc[labels].to_numpy().ravel(),
+                         paper.half_unit(t["img"]).loc[labels].to_numpy().ravel(),
+                         paper.half_unit(t["img"]).loc[tl].to_numpy().ravel(),
+                         paper.half_unit(4).iloc[:2, 0].to_numpy(), [t4h["k_1"], t4h["k_2"]],
+                         [paper.half_unit(5).loc[t["f"]].iloc[0] if f_rounded else 0.0]])
+    n, m = len(labels), len(tl)
 
-        def func(x):
-            img = x[:m].reshape(-1, 2, 2)
-            p, a = x[m:m + 6].reshape(2, 3), x[m + 6:m + 12].reshape(2, 3)
-            return _intersect_points(experiment, v, p, a, x[-1], x[m + 12:m + 14], dist, img).points
-    else:
-        labels = list(CONTROL_SETS[v["control"]])
-        obj_pr = paper.printed(t["obj"]).loc[labels]
-        cimg_pr = paper.printed(t["img"]).loc[labels]
-        n = len(labels)
-        x0 = np.concatenate([img_pr.to_numpy(float).ravel(), obj_pr.to_numpy(float).ravel(),
-                             cimg_pr.to_numpy(float).ravel(), pp, [f]])
-        hu = np.concatenate([img_hu, paper.half_unit(t["obj"]).loc[labels].to_numpy().ravel(),
-                             paper.half_unit(t["img"]).loc[labels].to_numpy().ravel(), pp_hu, [f_hu]])
-        base = resect_experiment(experiment, v)
-        init = [r.parameters for r in base]
-
-        def func(x):
-            img = x[:m].reshape(-1, 2, 2)
-            obj = x[m:m + 3 * n].reshape(n, 3)
-            cimg = x[m + 3 * n:m + 7 * n].reshape(n, 2, 2)
-            pp_s, f_s = x[m + 7 * n:m + 7 * n + 2], x[-1]
-            res = _solve_resection(experiment, v, obj, cimg, f_s, pp_s, dist, initial=init)
-            return _intersect_points(experiment, v, [r.position for r in res], [r.angles for r in res],
-                                     f_s, pp_s, dist, img).points
-    return func(x0), rounding_spread(func, x0, hu, n_samples=N_SAMPLES)
+    def unpack(x):
+        i = 0
+        def take(k):
+            nonlocal i
+            i += k
+            return x[i - k:i]
+        obj = take(3 * n).reshape(n, 3)
+        cimg = take(4 * n).reshape(n, 2, 2)
+        timg = take(4 * m).reshape(m, 2, 2)
+        pp_s = take(2)
+        k12 = take(2)
+        d = dict(dist, k1=float(k12[0]), k2=float(k12[1]))
+        return obj, cimg, timg, pp_s, d, float(take(1)[0])
+    return x0, hu, unpack
 
 
-def _table_rows(n, values, spread, variant, path, note):
+@lru_cache(maxsize=None)
+def chain(experiment: str, reading: str) -> dict:
+    """The chain from raw inputs under the chosen resection reading, at its values and under rounding.
+
+    ``reading`` is ``stated`` (Table 5's f, rounded like every printed input) or ``fitted``
+    (:func:`fitted_focal_length`, held fixed). Returns ``eo`` (6, 2) and ``points`` (4, 3) at the
+    printed inputs ``x0``; ``eo_deltas`` (m, 6, 2), ``points_deltas`` (m, 4, 3), ``positions`` / ``angles``
+    (m, 2, 3) and ``inputs`` (m, k) for the ``m`` rounding draws (all must succeed)
+    (:func:`rotref.reproduce.record.propagate`), ``unpack`` for ``inputs``, and ``focal_length``.
+    The downstream stages of the end-to-end path reuse these draws.
+    """
+    if reading not in READINGS:
+        raise ValueError(f"reading must be one of {READINGS}, got {reading!r}")
+    v = chosen_resection_variant()
+    f_stated = _camera_constants(experiment, v)[0]
+    f = f_stated if reading == "stated" else fitted_focal_length(experiment)["value"]
+    x0, hu, unpack = _raw_inputs(experiment, v, f, reading == "stated")
+    _, ang_p = printed_orientation(experiment)
+    base = _solve_resection(experiment, v, *_unpack_resection(unpack(x0)))
+    init = [r.parameters for r in base]
+
+    def func(x):
+        obj, cimg, timg, pp_s, d, f_s = unpack(x)
+        res = _solve_resection(experiment, v, obj, cimg, f_s, pp_s, d, initial=init)
+        pos = [r.position for r in res]
+        ang = [wrap_to_reference(r.angles, ang_p[k]) for k, r in enumerate(res)]
+        pts = _intersect_points(experiment, v, pos, ang, f_s, pp_s, d, timg).points
+        return np.concatenate([np.ravel(pos), np.ravel(ang), np.ravel(pts)])
+
+    from rotref.reproduce.record import N_SAMPLES as n_samples, SEED
+    y0, deltas = propagate(func, x0, hu)
+    rng = np.random.default_rng(SEED)
+    e = rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * hu
+    # the accepted draws, for the stages downstream (propagate drops draws that fail; none do here)
+    if len(deltas) != n_samples:
+        raise ValueError(f"{experiment}: {n_samples - len(deltas)} rounding draws failed in the chain")
+    inputs = x0 + e
+    pos, ang, pts = y0[:6].reshape(2, 3), y0[6:12].reshape(2, 3), y0[12:].reshape(4, 3)
+    dpos, dang = deltas[:, :6].reshape(-1, 2, 3), deltas[:, 6:12].reshape(-1, 2, 3)
+    eo = np.concatenate([pos, ang], axis=1).T
+    eo_deltas = np.concatenate([dpos, dang], axis=2).transpose(0, 2, 1)
+    return dict(eo=eo, points=pts, eo_deltas=eo_deltas, points_deltas=deltas[:, 12:].reshape(-1, 4, 3),
+                positions=pos + dpos, angles=ang + dang, inputs=inputs, x0=x0, unpack=unpack,
+                focal_length=f, variant=v)
+
+
+def _unpack_resection(parts):
+    obj, cimg, _, pp_s, d, f_s = parts
+    return obj, cimg, f_s, pp_s, d
+
+
+def _residuals_at(experiment: str, f: float) -> np.ndarray:
+    """Our Table 8 (11) minus the print, flat (12,), with the chosen reading and focal length ``f``."""
+    v = dict(chosen_resection_variant())
+    t = _check_experiment(experiment)
+    labels = CONTROL_SETS[v["control"]]
+    obj = paper.table(t["obj"]).loc[list(labels)].to_numpy(dtype=float)
+    _, pp, dist = _camera_constants(experiment, v)
+    res = _solve_resection(experiment, v, obj, image_points(experiment, labels), f, pp, dist)
+    _, ang_p = printed_orientation(experiment)
+    vals = np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])])
+                     for k, r in enumerate(res)]).T
+    return (vals - paper.table(t["eo"]).to_numpy(dtype=float)).ravel()
+
+
+@lru_cache(maxsize=None)
+def fitted_focal_length(experiment: str) -> dict:
+    """The focal length that best explains the printed exterior orientation of the experiment.
+
+    Declared fit, once per experiment: the 12 printed numbers of Table 8 (verification) or Table 11
+    (engineering) are explained by the chosen resection reading with one free parameter, the focal
+    length ``f`` (mm), by generalised least squares: minimise ``r(f)^T C^-1 r(f)``, where ``r`` is our
+    resection minus the print and ``C`` the covariance that rounding the other printed inputs (Tables
+    1/2, 6/7, 4) and the printed outputs cause, estimated at the stated f by the record's draws
+    (:func:`rotref.reproduce.record.propagate`). Standard error ``(J^T C^-1 J)^(-1/2)`` with ``J = dr/df``.
+
+    Returns ``value``, ``se`` (mm), ``stated`` (Table 5), ``table``, ``numbers`` (12), ``dof`` (11),
+    ``statistic`` (the minimum), ``p_value`` (chi-square, ``dof``) and ``label`` (e.g.
+    ``f_1=52.5961(8) mm from Table 8``).
+    """
+    from scipy.optimize import minimize_scalar
+    from scipy.stats import chi2
+    from rotref.reproduce.record import format_estimate
+
+    t = _check_experiment(experiment)
+    v = chosen_resection_variant()
+    f_stated = _camera_constants(experiment, v)[0]
+    x0, hu, unpack = _raw_inputs(experiment, v, f_stated, False)
+    base = resect_experiment(experiment, v)
+    init = [r.parameters for r in base]
+    _, ang_p = printed_orientation(experiment)
+
+    def eo_of(x):
+        obj, cimg, _, pp_s, d, f_s = unpack(x)
+        res = _solve_resection(experiment, v, obj, cimg, f_s, pp_s, d, initial=init)
+        return np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])])
+                         for k, r in enumerate(res)]).T.ravel()
+
+    _, deltas = propagate(eo_of, x0, hu)
+    h_out = paper.half_unit(t["eo"]).to_numpy().ravel()
+    c = np.cov(deltas, rowvar=False) + np.diag(h_out ** 2 / 3.0)
+    ci = np.linalg.inv(c)
+    objective = lambda f: float(_residuals_at(experiment, f) @ ci @ _residuals_at(experiment, f))  # noqa: E731
+    guess = implied_focal_length(experiment, v).mean()
+    opt = minimize_scalar(objective, bounds=(guess - 1.0, guess + 1.0), method="bounded",
+                          options={"xatol": 1e-7})
+    step = 1e-4
+    jac = (_residuals_at(experiment, opt.x + step) - _residuals_at(experiment, opt.x - step)) / (2 * step)
+    se = float(1.0 / np.sqrt(jac @ ci @ jac))
+    dof = 12 - 1
+    symbol = t["f"].split(" ")[0]
+    return dict(value=float(opt.x), se=se, stated=float(f_stated), table=t["eo"], numbers=12, dof=dof,
+                statistic=float(opt.fun), p_value=float(chi2.sf(opt.fun, dof)),
+                label=f"{symbol}={format_estimate(float(opt.x), se)} mm from Table {t['eo']}")
+
+
+def _cells(n: int) -> list[tuple[str, str, str]]:
     pr = paper.printed(n)
-    rows = []
-    for i, r in enumerate(pr.index):
-        for j, c in enumerate(pr.columns):
-            rows.append(make_row(n, r, c, pr.iloc[i, j], values[i, j], spread[i, j], variant, path, note))
-    return rows
+    return [(r, c, pr.loc[r, c]) for r in pr.index for c in pr.columns]
+
+
+def _intersection_stage(experiment: str, reading: str, n_samples: int | None = None):
+    """Table 9 (12) from the printed Table 8 (11): values (4, 3) and rounding deltas (m, 4, 3).
+
+    Rounded inputs: test image points (Table 6/7), the printed exterior orientation, the principal
+    point, k1, k2 and, under the stated reading, f (Table 5).
+    """
+    t = _check_experiment(experiment)
+    v = chosen_intersection_variant()
+    f_stated, pp, dist = _camera_constants(experiment, v)
+    f = f_stated if reading == "stated" else fitted_focal_length(experiment)["value"]
+    tl = test_labels(experiment)
+    pos, ang = printed_orientation(experiment)
+    t4h = paper.half_unit(4).iloc[:, 0]
+    x0 = np.concatenate([image_points(experiment, tl).ravel(), pos.ravel(), ang.ravel(), pp,
+                         [dist["k1"], dist["k2"]], [f]])
+    hu = np.concatenate([paper.half_unit(t["img"]).loc[tl].to_numpy().ravel(),
+                         paper.half_unit(t["eo"]).to_numpy().T.ravel(), paper.half_unit(4).iloc[:2, 0].to_numpy(),
+                         [t4h["k_1"], t4h["k_2"]],
+                         [paper.half_unit(5).loc[t["f"]].iloc[0] if reading == "stated" else 0.0]])
+    m = 4 * len(tl)
+
+    def func(x):
+        img = x[:m].reshape(-1, 2, 2)
+        p, a = x[m:m + 6].reshape(2, 3), x[m + 6:m + 12].reshape(2, 3)
+        d = dict(dist, k1=float(x[m + 14]), k2=float(x[m + 15]))
+        return _intersect_points(experiment, v, p, a, x[-1], x[m + 12:m + 14], d, img).points
+
+    y0, deltas = propagate(func, x0, hu) if n_samples is None else propagate(func, x0, hu, n_samples)
+    return y0, deltas, v
 
 
 @lru_cache(maxsize=None)
 def _all_rows() -> tuple:
+    from rotref.reproduce.record import group_rows
     counts = readings_searched()
     v_res = chosen_resection_variant()
     v_int = chosen_intersection_variant()
     rows = []
     for e in EXPERIMENTS:
         t = _TABLES[e]
-        eo_vals = _resection_values(e, v_res)
-        eo_spread = _eo_spread(e, v_res, eo_vals)
-        note = (f"resection of Tables {t['obj']} + {t['img']} (control {v_res['control']}); angles compared "
-                f"modulo 2 pi; best of {counts['resection']} readings searched")
-        for path in ("stage", "end_to_end"):
-            rows += _table_rows(t["eo"], eo_vals, eo_spread, "resection;" + variant_name(v_res), path, note)
-        vals, spread = _points_spread(e, v_int, with_eo_inputs=True)
-        note = (f"intersection from printed Table {t['eo']} and Table {t['img']}; "
-                f"best of {counts['intersection']} readings searched")
-        rows += _table_rows(t["pts"], vals, spread, "intersection;" + variant_name(v_int), "stage", note)
-        vals, spread = _points_spread(e, v_res, with_eo_inputs=False)
-        note = (f"our resection (Tables {t['obj']} + {t['img']}) then intersection, one camera model "
-                f"(the chosen resection reading)")
-        rows += _table_rows(t["pts"], vals, spread, "end_to_end;" + variant_name(v_res), "end_to_end", note)
+        for reading in READINGS:
+            fit = fitted_focal_length(e)
+            fitted = fit["label"] if reading == "fitted" else ""
+            f_text = (f"fitted f = {fit['value']:.4f} mm" if reading == "fitted"
+                      else f"Table 5's f = {fit['stated']:g} mm")
+            ch = chain(e, reading)
+            note = (f"resection of Tables {t['obj']} + {t['img']} (control {v_res['control']}), {f_text}; angles "
+                    f"compared modulo 2 pi; best of {counts['resection']} readings searched")
+            for path in ("stage", "end_to_end"):
+                rows += group_rows(t["eo"], _cells(t["eo"]), ch["eo"], ch["eo_deltas"],
+                                   "resection;" + variant_name(v_res), path, note, reading=reading, fitted=fitted)
+            vals, deltas, _ = _intersection_stage(e, reading)
+            note = (f"intersection from printed Table {t['eo']} and Table {t['img']}, {f_text}; "
+                    f"best of {counts['intersection']} readings searched")
+            rows += group_rows(t["pts"], _cells(t["pts"]), vals, deltas, "intersection;" + variant_name(v_int),
+                               "stage", note, reading=reading, fitted=fitted)
+            note = (f"our resection (Tables {t['obj']} + {t['img']}) then intersection, one camera model "
+                    f"(the chosen resection reading), {f_text}")
+            rows += group_rows(t["pts"], _cells(t["pts"]), ch["points"], ch["points_deltas"],
+                               "end_to_end;" + variant_name(v_res), "end_to_end", note, reading=reading,
+                               fitted=fitted)
     return tuple(rows)
 
 

@@ -35,7 +35,7 @@ from rotref import circle, paper
 from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIUS_FROM, RADIUS_WEIGHTS,
                               radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
-from rotref.reproduce.record import make_row, rounding_spread, status_for
+from rotref.reproduce.record import group_rows, propagate, rounding_spread, status_for
 from rotref.weighting import AS_PRINTED, DISTORTION_KEYS, WeightingVariant, bisector_weights, variants
 
 __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
@@ -338,88 +338,133 @@ def search_meeting():
     return out
 
 
-def _rows_weights(experiment: str) -> list:
+def _rows_weights(experiment: str, reading: str) -> list:
+    """Table 16 (18) on the stage path under one focal-length reading (``stated``: Table 5's f, rounded;
+    ``fitted``: :func:`rotref.reproduce.photogrammetry.fitted_focal_length`, held fixed)."""
+    from rotref.reproduce.photogrammetry import fitted_focal_length
     e = _experiment(experiment)
     v0, h, unpack = printed_inputs(experiment)
-    ours = stage_weights(experiment)
-    spread = rounding_spread(lambda v: stage_weights(experiment, values=v), v0, h, n_samples=N_SAMPLES)
+    v0, h = v0.copy(), h.copy()
+    fit = fitted_focal_length(experiment)
+    if reading == "fitted":
+        v0[28], h[28] = fit["value"], 0.0
+    ours, deltas = propagate(lambda v: stage_weights(experiment, values=v), v0, h)
     pr = paper.printed(e["weights_table"])
     starts = _centres(experiment, unpack(v0)[0])
-    rows = []
+    best = search_weighting()[0]
+    f_text = f"fitted f = {fit['value']:.4f} mm" if reading == "fitted" else f"Table 5's f = {fit['stated']:g} mm"
+    cells, notes = [], []
     for k, label in enumerate(pr.index):
-        for j, col in enumerate(pr.columns):
-            best = search_weighting()[0]
-            note = (f"weights from {starts[k][1]}; eqs. 12-15 as printed; none of {len(variants())} readings "
-                    f"reproduces Tables 16 and 18 (best {best[1].name}: worst weight difference "
-                    f"{best[0]:.3f})")
-            rows.append(make_row(e["weights_table"], label, col, pr.iloc[k, j], ours[k, j], spread[k, j],
-                                 WEIGHTING.name, "stage", note))
-    return rows
+        for col in pr.columns:
+            cells.append((label, col, pr.loc[label, col]))
+            notes.append(f"weights from {starts[k][1]}, {f_text}; eqs. 12-15 as printed; none of {len(variants())} "
+                         f"readings reproduces Tables 16 and 18 (best {best[1].name}: worst weight difference "
+                         f"{best[0]:.3f})")
+    return group_rows(e["weights_table"], cells, ours, deltas, WEIGHTING.name, "stage", notes, reading=reading,
+                      fitted=fit["label"] if reading == "fitted" else "")
 
 
 def _rows_results(experiment: str) -> list:
     e = _experiment(experiment)
     _, _, v0, h = _stage_result_inputs(experiment)
-    ours = stage_results(experiment)
-    spread = rounding_spread(lambda v: stage_results(experiment, inputs=v), v0, h, n_samples=N_SAMPLES)
+    ours, deltas = propagate(lambda v: stage_results(experiment, inputs=v), v0, h)
     pr = paper.printed(e["results_table"])
     bounds = radius_bounds(experiment)
     variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|R-to-{RADIUS[0]}-{RADIUS[1]}"
-    rows = []
+    cells, notes, contradicted = [], [], []
     for k, label in enumerate(pr.index):
         for j, col in enumerate(pr.columns):
             note = f"from Table {e['weights_table']} {label} weights and Table {e['points_table']} points"
-            contradicted = False
+            bad = False
             if j == 3:
                 (plo, phi), (mlo, mhi) = bounds[k]
                 R = float(pr.iloc[k, j])
                 note += (f"; radius by eq. 7 to the chord midpoints with eq. 6 weights (best of "
                          f"{len(RADIUS_FROM) * len(RADIUS_WEIGHTS)} radius readings, as for Table 14)")
                 if not (plo <= R <= phi or mlo <= R <= mhi):
-                    contradicted = True
+                    bad = True
                     note = (f"no weighted mean of eq. 7's distances gives R = {R}: from this row's printed "
                             f"centre the points are {plo:.3f}-{phi:.3f} mm away and the chord midpoints "
                             f"{mlo:.3f}-{mhi:.3f} mm; recomputed value: eq. 7 to the midpoints with eq. 6 weights")
-            rows.append(make_row(e["results_table"], label, col, pr.iloc[k, j], ours[k, j], spread[k, j],
-                                 variant, "stage", note, contradicted=contradicted))
-    return rows
+            cells.append((label, col, pr.iloc[k, j]))
+            notes.append(note)
+            contradicted.append(bad)
+    return group_rows(e["results_table"], cells, ours, deltas, variant, "stage", notes, contradicted)
 
 
-def _end_to_end_rows(experiment: str) -> list:
-    try:
-        from rotref.reproduce import photogrammetry
-    except ModuleNotFoundError:
-        return []
-    if not hasattr(photogrammetry, "end_to_end"):
-        return []
-    e = _experiment(experiment)
-    data = photogrammetry.end_to_end(experiment)
-    points = np.asarray(data["points"], dtype=float)
-    cameras = data["cameras"]
-    v0, _, unpack = printed_inputs(experiment)
-    _, image_points, _, distortion = unpack(v0)
+LOOPS = 3
+"""Loops of Fig. 9 the paper prints (Tables 16-19)."""
+
+
+@lru_cache(maxsize=None)
+def chain_loops(experiment: str, reading: str) -> dict:
+    """The whole Fig. 9 loop on the end-to-end chain (:func:`rotref.reproduce.photogrammetry.chain`).
+
+    For the chain's values and each of its rounding draws: our points and cameras, the equal-weight
+    start (:data:`MEETING`), then :data:`LOOPS` loops under the record's reading (``run_all``, as the
+    paper prints three loops). Returns ``weights`` (3, 3), ``results`` (3, 4: centre, radius) and their
+    ``weights_deltas`` (m, 3, 3), ``results_deltas`` (m, 3, 4) (NaN where a draw fails), and
+    ``first_below_threshold`` of the full loop at the chain's values.
+    """
+    from rotref.reproduce.photogrammetry import chain
+    ch = chain(experiment, reading)
     variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
-    start = _equal_weight_centre(points, MEETING[1], MEETING[0])
-    fit = weighted_fit(points, image_points, cameras, distortion, start, threshold=paper.fact("termination_threshold"),
-                       max_iterations=int(paper.fact("max_iterations")), variant=variant, run_all=True)
+    threshold = paper.fact("termination_threshold")
+
+    def run(points, positions, angles, x, max_iterations=LOOPS):
+        _, _, timg, pp_s, d, f_s = ch["unpack"](x)
+        cameras = [dict(position=positions[k], angles=angles[k], focal_length=f_s, principal_point=pp_s)
+                   for k in range(2)]
+        start = _equal_weight_centre(points, MEETING[1], MEETING[0])
+        fit = weighted_fit(points, timg.transpose(1, 0, 2), cameras, d, start, threshold=threshold,
+                           max_iterations=max_iterations, variant=variant, run_all=True)
+        return fit, (np.array([r.weights for r in fit.records[:LOOPS]]),
+                     np.array([np.append(r.centre, r.radius) for r in fit.records[:LOOPS]]))
+
+    x0 = ch["x0"]
+    pos0 = ch["eo"][:3].T
+    ang0 = ch["eo"][3:].T
+    full, (w0, r0) = run(ch["points"], pos0, ang0, x0, int(paper.fact("max_iterations")))
+    wd, rd = [], []
+    for k in range(len(ch["inputs"])):
+        try:
+            _, (w, r) = run(ch["points"] + ch["points_deltas"][k], ch["positions"][k], ch["angles"][k],
+                            ch["inputs"][k])
+            wd.append(w - w0)
+            rd.append(r - r0)
+        except ValueError:
+            wd.append(np.full(w0.shape, np.nan))
+            rd.append(np.full(r0.shape, np.nan))
+    return dict(weights=w0, results=r0, weights_deltas=np.array(wd), results_deltas=np.array(rd),
+                first_below_threshold=full.first_below_threshold, variant=variant)
+
+
+def _end_to_end_rows(experiment: str, reading: str) -> list:
+    from rotref.reproduce.photogrammetry import fitted_focal_length
+    e = _experiment(experiment)
+    loops = chain_loops(experiment, reading)
+    fit = fitted_focal_length(experiment)
+    fitted = fit["label"] if reading == "fitted" else ""
+    f_text = f"fitted f = {fit['value']:.4f} mm" if reading == "fitted" else f"Table 5's f = {fit['stated']:g} mm"
+    note = (f"whole pipeline, {f_text}: photogrammetry end_to_end -> equal-weight centre -> Fig. 9 loop; eq. 16 "
+            f"holds from loop {loops['first_below_threshold']}")
     rows = []
-    note = (f"whole pipeline: photogrammetry end_to_end -> equal-weight centre -> Fig. 9 loop; eq. 16 holds "
-            f"from loop {fit.first_below_threshold}")
-    for tab, values in ((e["weights_table"], [r.weights for r in fit.records]),
-                        (e["results_table"], [np.append(r.centre, r.radius) for r in fit.records])):
+    for tab, values, deltas in ((e["weights_table"], loops["weights"], loops["weights_deltas"]),
+                                (e["results_table"], loops["results"], loops["results_deltas"])):
         pr = paper.printed(tab)
-        for k, label in enumerate(pr.index):
-            for j, col in enumerate(pr.columns):
-                rows.append(make_row(tab, label, col, pr.iloc[k, j], values[k][j], 0.0,
-                                     variant.name, "end_to_end", note))
+        cells = [(label, col, pr.loc[label, col]) for label in pr.index for col in pr.columns]
+        rows += group_rows(tab, cells, values, deltas, loops["variant"].name, "end_to_end", note,
+                           reading=reading, fitted=fitted)
     return rows
 
 
 def rows() -> list:
-    """Every printed number of Tables 16-19 on the stage path (and end_to_end when available)."""
+    """Every printed number of Tables 16-19 on the stage path and end to end, under both focal-length
+    readings where f enters (Tables 16 and 18 and every end-to-end row)."""
     out = []
     for exp in EXPERIMENTS:
-        out += _rows_weights(exp) + _rows_results(exp)
+        out += _rows_weights(exp, "stated") + _rows_weights(exp, "fitted") + _rows_results(exp)
     for exp in EXPERIMENTS:
-        out += _end_to_end_rows(exp)
+        for reading in ("stated", "fitted"):
+            out += _end_to_end_rows(exp, reading)
     return out
