@@ -396,18 +396,22 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--check", action="store_true", help="compare with the committed files, write nothing")
     args = parser.parse_args(argv)
     root = DATA_DIR.parent
+
+    def shown(path):
+        return path.relative_to(root) if path.is_relative_to(root) else path
+
     stale = []
     for path, text in outputs().items():
         old = path.read_text(encoding="utf-8") if path.exists() else None
         if old == text:
             if not args.check:
-                print(f"unchanged {path.relative_to(root)}")
+                print(f"unchanged {shown(path)}")
         elif args.check:
             stale.append(path.name)
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")
-            print(f"wrote {path.relative_to(root)}")
+            print(f"wrote {shown(path)}")
     if stale:
         print(f"out of date: {', '.join(stale)} (run python -m rotref.reproduce.erratum)", file=sys.stderr)
         return 1
