@@ -17,6 +17,7 @@ parts:
     chapters:
       - file: notebooks/register
       - file: notebooks/record
+      - file: notebooks/erratum
   - caption: Beyond the paper
     chapters:
       - file: notebooks/oracle

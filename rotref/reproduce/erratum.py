@@ -54,7 +54,7 @@ from rotref.paper import DATA_DIR
 from rotref.reproduce.record import printed_decimals
 
 __all__ = ["COLUMNS", "TABLES", "OUT_DIR", "READING_ORDER", "readings", "corrected", "tables", "to_csv",
-           "outputs", "write", "summary", "main"]
+           "outputs", "write", "summary", "view", "notes", "main"]
 
 COLUMNS = ["table", "row", "column", "unit", "printed", "reading_value", "reading", "reading_status",
            "corrected_value", "corrected_method", "corrected_minus_printed"]
@@ -389,6 +389,26 @@ def summary(frames: dict[int, pd.DataFrame] | None = None) -> pd.DataFrame:
                             printed_relative=float(sub.loc[2, "printed"]),
                             corrected_relative=sub.loc[2, "corrected_value"]))
     return pd.DataFrame(out)
+
+
+def view(frame: pd.DataFrame) -> pd.DataFrame:
+    """One erratum table for reading: printed beside (a) and (b), numbers as text (as in the CSV).
+
+    Columns: ``row``, ``column``, ``printed``, ``(a) value``, ``(a) status``, ``(b) value``,
+    ``(b) - printed``; the long texts of ``reading`` and ``corrected_method`` are in :func:`notes`.
+    """
+    text = pd.read_csv(io.StringIO(to_csv(frame)), dtype=str, keep_default_na=False)
+    return pd.DataFrame({"row": text["row"], "column": text["column"], "printed": text["printed"],
+                         "(a) value": text["reading_value"],
+                         "(a) status": text["reading_status"].str.replace("_", " "),
+                         "(b) value": text["corrected_value"], "(b) - printed": text["corrected_minus_printed"]})
+
+
+def notes(frame: pd.DataFrame) -> pd.DataFrame:
+    """The distinct readings (a) and methods (b) of one erratum table, in order of first appearance."""
+    out = [("(a) reading", r) for r in dict.fromkeys(frame["reading"])]
+    out += [("(b) method", m) for m in dict.fromkeys(frame["corrected_method"])]
+    return pd.DataFrame(out, columns=["column", "text"])
 
 
 def main(argv: list[str]) -> int:
