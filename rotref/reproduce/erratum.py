@@ -17,7 +17,7 @@ printed number, with the columns of :data:`COLUMNS`:
     * Tables 8/11: space resection with the focal length that Table 5 states, under the resection
       reading the record chose (:func:`rotref.reproduce.photogrammetry.chosen_resection_variant`);
     * Tables 9/12: forward intersection from the printed Table 8/11 with Table 5's focal length;
-    * Tables 10/13: the classical fit of Section II-A on all four points of Table 9/12 (the sphere
+    * Tables 10/13: the classical fit of Section II-B-2 on all four points of Table 9/12 (the sphere
       of eq. 2 cut by the fitted plane, ``sphere_plane_svd``);
     * Tables 14/15: the equal-weight centre of the record's reading with eq. 7's radius measured to
       the points (not to the chord midpoints);
@@ -360,7 +360,12 @@ def path_of(n: int, out_dir: Path | None = None) -> Path:
 
 
 def outputs(out_dir: Path | None = None, record: pd.DataFrame | None = None) -> dict[Path, str]:
-    """The text of every erratum file, keyed by path (as :func:`rotref.reproduce.outputs`)."""
+    """The text of every erratum file, keyed by path (as :func:`rotref.reproduce.outputs`).
+
+    ``record`` defaults to the committed ``data/reproduction.csv``; to build the erratum from a record
+    computed in the same run, pass ``pandas.DataFrame(rotref.reproduce.all_rows())`` (the same text
+    results: values are read from the record's formatted ``recomputed`` column either way).
+    """
     return {path_of(n, out_dir): to_csv(frame) for n, frame in tables(record).items()}
 
 
