@@ -28,9 +28,10 @@ STATUS_LABELS = {
 SEVERITY_LABELS = {1: "changes a conclusion", 2: "changes or blocks a number", 3: "cosmetic"}
 
 
-def load_record() -> pd.DataFrame:
-    """The reproduction record, with ``printed`` kept as text."""
-    return pd.read_csv(DATA_DIR / "reproduction.csv", dtype={"printed": str, "row": str, "column": str,
+def load_record(source=None) -> pd.DataFrame:
+    """The reproduction record, with ``printed`` kept as text (``source``: a path or file object,
+    default ``data/reproduction.csv``)."""
+    return pd.read_csv(DATA_DIR / "reproduction.csv" if source is None else source, dtype={"printed": str, "row": str, "column": str,
                                                            "variant": str, "note": str},
                        keep_default_na=False)
 
@@ -41,97 +42,164 @@ def load_register() -> pd.DataFrame:
         severity=lambda d: d["severity"].astype(int))
 
 
-def anchor(table: int, path: str, status: str) -> str:
-    """HTML id of the block of record rows for one table, path and status."""
-    return f"t{int(table)}-{path}-{status}"
+READING_SETS = {"stated": ("stated", "common"), "fitted": ("fitted", "common")}
+"""The rows each reading counts: its own and those that depend on no fitted parameter."""
+READING_LABELS = {"stated": "f as stated (Table 5)", "fitted": "f fitted (Tables 8, 11)"}
+PATH_LABELS = {"stage": "stage path", "end_to_end": "end-to-end path"}
 
 
-def scoreboard(record: pd.DataFrame, path: str = "stage") -> pd.DataFrame:
-    """Counts of printed numbers per table (rows) and status (columns) on one path."""
-    sub = record[record["path"] == path]
+def anchor(table: int, path: str, status: str, reading: str = "") -> str:
+    """HTML id of the block of record rows for one table, path, reading and status."""
+    return f"t{int(table)}-{path}-{reading + '-' if reading else ''}{status}"
+
+
+def counted(record: pd.DataFrame, path: str, reading: str, kind: str = "recomputed") -> pd.DataFrame:
+    """The rows of one path that count under ``reading`` (``stated`` or ``fitted``): of one ``kind``,
+    repeats left out."""
+    return record[(record["path"] == path) & record["reading"].isin(READING_SETS[reading])
+                  & (record["kind"] == kind) & (record["repeats"] == "")]
+
+
+def scoreboard(record: pd.DataFrame, path: str = "stage", reading: str = "fitted",
+               kind: str = "recomputed") -> pd.DataFrame:
+    """Counts of printed numbers per table (rows) and status (columns) on one path and reading."""
+    sub = counted(record, path, reading, kind)
     counts = sub.groupby(["table", "status"]).size().unstack(fill_value=0)
     counts = counts.reindex(columns=list(STATUSES), fill_value=0)
     counts["total"] = counts.sum(axis=1)
     return counts.astype(int)
 
 
+def headline(record: pd.DataFrame) -> dict:
+    """Counts for the front page: ``{(path, reading): {status: n, 'total': n}}`` of recomputed numbers,
+    and ``('consistency', reading)`` of the consistency checks (stage path), repeats not counted."""
+    out = {}
+    for path in PATH_LABELS:
+        for reading in READING_SETS:
+            c = counted(record, path, reading)["status"].value_counts()
+            out[(path, reading)] = {s: int(c.get(s, 0)) for s in STATUSES} | {"total": int(c.sum())}
+    for reading in READING_SETS:
+        c = counted(record, "stage", reading, "consistency")["status"].value_counts()
+        out[("consistency", reading)] = {s: int(c.get(s, 0)) for s in STATUSES} | {"total": int(c.sum())}
+    return out
+
+
+def load_verdicts() -> pd.DataFrame:
+    """The joint verdict of every table, path and reading (``data/table_verdicts.csv``)."""
+    return pd.read_csv(DATA_DIR / "table_verdicts.csv", keep_default_na=False)
+
+
+def verdict_for(verdicts: pd.DataFrame, table: int, path: str, reading: str) -> pd.Series | None:
+    """The verdict row of a table that counts under ``reading`` (its own reading, else ``common``)."""
+    for r in READING_SETS[reading]:
+        hit = verdicts[(verdicts["table"] == table) & (verdicts["path"] == path) & (verdicts["reading"] == r)]
+        if len(hit):
+            return hit.iloc[0]
+    return None
+
+
 SHORT_STATUS = {"reproduced": "repro&shy;duced", "within_rounding": "within rounding",
                 "not_reproduced": "not repro&shy;duced", "contradicted": "contra&shy;dicted"}
+STATUS_MARKS = {"reproduced": "R", "within_rounding": "W", "not_reproduced": "N", "contradicted": "C"}
 
 
-def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html") -> str:
-    """The scoreboard as a compact HTML table: both paths side by side, each count linking to its rows."""
+def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verdicts=None) -> str:
+    """The scoreboard as a compact HTML table.
+
+    One row per table; four cells, one per path and focal-length reading, each holding the counts of
+    recomputed numbers by status (as coloured badges linking to their rows) and the table's joint
+    verdict (``joint: ok`` or ``joint: no``, with its p-value in the tooltip). Consistency checks and
+    repeated rows are not counted here.
+    """
+    verdicts = load_verdicts() if verdicts is None else verdicts
     index = tables()
-    boards = {p: scoreboard(record, p) for p in ("stage", "end_to_end")}
+    keys = [(p, r) for p in PATH_LABELS for r in READING_SETS]
+    boards = {k: scoreboard(record, *k) for k in keys}
     all_tables = sorted(set().union(*(b.index for b in boards.values())))
     style = ("<style>.rotref-scoreboard{border-collapse:collapse;font-size:0.85em;width:100%}"
-             ".rotref-scoreboard th,.rotref-scoreboard td{border:1px solid #ddd;padding:2px 5px;line-height:1.2}"
-             ".rotref-scoreboard td.n{text-align:center;min-width:2.2em}"
-             ".rotref-scoreboard td.z{text-align:center;color:#aaa}</style>")
-    head = ["<th rowspan='2'>Table</th><th rowspan='2'>what it prints</th>"]
-    head += [f"<th colspan='{len(STATUSES)}'>{'stage path' if p == 'stage' else 'end-to-end path'}</th>"
-             for p in boards]
-    sub = "".join(f"<th style='background:{STATUS_COLOURS[s]}'>{SHORT_STATUS[s]}</th>"
-                  for _ in boards for s in STATUSES)
-    lines = [style, "<table class='rotref-scoreboard'>", "<thead><tr>" + "".join(head) + "</tr>",
-             f"<tr>{sub}</tr></thead><tbody>"]
+             ".rotref-scoreboard th,.rotref-scoreboard td{border:1px solid #8884;padding:2px 4px;line-height:1.3}"
+             ".rotref-badge{display:inline-block;min-width:1.6em;text-align:center;border-radius:3px;"
+             "margin:1px;color:#000;text-decoration:none}"
+             ".rotref-joint{font-size:0.8em;white-space:nowrap}"
+             ".rotref-sb-wrap{overflow-x:auto}</style>")
+    head = ("<tr><th rowspan='2'>Table</th><th rowspan='2'>what it prints</th>"
+            + "".join(f"<th colspan='2'>{PATH_LABELS[p]}</th>" for p in PATH_LABELS) + "</tr><tr>"
+            + "".join(f"<th>{READING_LABELS[r]}</th>" for _, r in keys) + "</tr>")
+    legend = " ".join(f"<span class='rotref-badge' style='background:{STATUS_COLOURS[s]}'>{STATUS_MARKS[s]}</span>"
+                      f" {STATUS_LABELS[s]}" for s in STATUSES)
+    lines = [style, f"<p class='rotref-sb-legend'>{legend}</p>", "<div class='rotref-sb-wrap'>",
+             "<table class='rotref-scoreboard'>", f"<thead>{head}</thead><tbody>"]
     for t in all_tables:
         short = index["short"].get(t, "") if "short" in index else ""
         cells = [f"<td><a href='{record_page}#t{t}'>{t}</a></td>", f"<td>{html.escape(short)}</td>"]
-        for p, board in boards.items():
+        for p, r in keys:
+            board = boards[(p, r)]
+            badges = []
             for s in STATUSES:
                 n = int(board.loc[t, s]) if t in board.index else 0
                 if n:
-                    cells.append(f"<td class='n' style='background:{STATUS_COLOURS[s]}'>"
-                                 f"<a href='{record_page}#{anchor(t, p, s)}'>{n}</a></td>")
-                else:
-                    cells.append("<td class='z'>&middot;</td>")
+                    badges.append(f"<a class='rotref-badge' style='background:{STATUS_COLOURS[s]}' "
+                                  f"title='{n} {STATUS_LABELS[s]}' href='{record_page}#t{t}'>{n}{STATUS_MARKS[s]}</a>")
+            v = verdict_for(verdicts, t, p, r)
+            if v is not None:
+                ok = v["verdict"] == "consistent"
+                badges.append(f"<span class='rotref-joint' title='Mahalanobis {v['statistic']} on {v['dof']} dof, "
+                              f"p = {v['p_value']}'>joint: {'ok' if ok else 'no'}</span>")
+            cells.append(f"<td>{' '.join(badges) or '&middot;'}</td>")
         lines.append("<tr>" + "".join(cells) + "</tr>")
-    lines.append("</tbody></table>")
+    lines.append("</tbody></table></div>")
     return "\n".join(lines)
 
 
 def record_blocks_html(record: pd.DataFrame) -> str:
-    """Every record row, grouped by table, path and status, each group under an anchor.
+    """Every record row, grouped by table, path, reading and status, each group under an anchor.
 
-    Each number takes one line (printed, ours, difference, tolerance); the reading (variant) and the
-    note follow in small print, once per block where all its rows share them.
+    Each number takes one line (printed, ours, difference, tolerance, the tolerance in half units of
+    the printed digit, the kind of check and the register entries that explain a miss); the reading
+    (variant) and the note follow in small print, once per block where all its rows share them.
     """
     style = ("<style>.rotref-rec{border-collapse:collapse;font-size:0.85em;margin-bottom:4px}"
-             ".rotref-rec td,.rotref-rec th{padding:1px 6px;border-bottom:1px solid #eee;text-align:right}"
+             ".rotref-rec td,.rotref-rec th{padding:1px 6px;border-bottom:1px solid #8883;text-align:right}"
              ".rotref-rec td.l,.rotref-rec th.l{text-align:left}"
-             ".rotref-meta{font-size:0.78em;color:#444;margin:0 0 2px 0}</style>")
+             ".rotref-rec-wrap{overflow-x:auto}"
+             ".rotref-meta{font-size:0.78em;margin:0 0 2px 0}</style>")
     out = [style]
-    num = ["printed", "recomputed", "abs_diff", "tolerance"]
+    num = ["printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units"]
+    labels = {"abs_diff": "|diff|", "tolerance_half_units": "tolerance (half units)"}
     for t, by_table in record.groupby("table", sort=True):
         out.append(f"<h3 id='t{t}'>Table {t}</h3>")
         for p in ("stage", "end_to_end"):
-            by_path = by_table[by_table["path"] == p]
-            for s in STATUSES:
-                block = by_path[by_path["status"] == s]
-                if block.empty:
-                    continue
-                out.append(f"<h4 id='{anchor(t, p, s)}'>Table {t}, {p.replace('_', '-')} path: "
-                           f"{STATUS_LABELS[s]} ({len(block)})</h4>")
-                shared = {c: block[c].iloc[0] for c in ("variant", "note") if block[c].nunique() == 1}
-                head = "".join(f"<th class='l'>{c}</th>" for c in ("row", "column")) + "".join(
-                    f"<th>{c.replace('_', ' ')}</th>" for c in num)
-                rows = [f"<table class='rotref-rec'><thead><tr>{head}</tr></thead><tbody>"]
-                for _, r in block.iterrows():
-                    cells = (f"<td class='l'>{html.escape(str(r['row']))}</td>"
-                             f"<td class='l'>{html.escape(str(r['column']))}</td>"
-                             + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in num))
-                    rows.append(f"<tr style='background:{STATUS_COLOURS[s]}'>{cells}</tr>")
-                    own = [f"{c}: {html.escape(str(r[c]))}" for c in ("variant", "note")
-                           if c not in shared and str(r[c])]
-                    if own:
-                        rows.append(f"<tr><td class='l' colspan='6'><span class='rotref-meta'>"
-                                    f"{' &middot; '.join(own)}</span></td></tr>")
-                rows.append("</tbody></table>")
-                out.extend(rows)
-                for c, v in shared.items():
-                    if str(v):
-                        out.append(f"<p class='rotref-meta'><b>{c}</b>: {html.escape(str(v))}</p>")
+            for rd in ("common", "stated", "fitted"):
+                by_path = by_table[(by_table["path"] == p) & (by_table["reading"] == rd)]
+                for s in STATUSES:
+                    block = by_path[by_path["status"] == s]
+                    if block.empty:
+                        continue
+                    what = "" if rd == "common" else f", {READING_LABELS[rd]}"
+                    out.append(f"<h4 id='{anchor(t, p, s, rd)}'>Table {t}, {PATH_LABELS[p]}{what}: "
+                               f"{STATUS_LABELS[s]} ({len(block)})</h4>")
+                    shared = {c: block[c].iloc[0] for c in ("variant", "fitted", "note") if block[c].nunique() == 1}
+                    head = "".join(f"<th class='l'>{c}</th>" for c in ("row", "column")) + "".join(
+                        f"<th>{labels.get(c, c)}</th>" for c in num) + "<th class='l'>kind</th><th class='l'>finding</th>"
+                    rows = [f"<div class='rotref-rec-wrap'><table class='rotref-rec'><thead><tr>{head}</tr></thead><tbody>"]
+                    for _, r in block.iterrows():
+                        finding = " ".join(html.escape(i) for i in str(r["finding"]).split(";") if i)
+                        rep = f" (repeats {html.escape(str(r['repeats']).replace('|', ' '))})" if r["repeats"] else ""
+                        cells = (f"<td class='l'>{html.escape(str(r['row']))}</td>"
+                                 f"<td class='l'>{html.escape(str(r['column']))}</td>"
+                                 + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in num)
+                                 + f"<td class='l'>{r['kind']}{rep}</td><td class='l'>{finding}</td>")
+                        rows.append(f"<tr style='background:{STATUS_COLOURS[s]};color:#000'>{cells}</tr>")
+                        own = [f"{c}: {html.escape(str(r[c]))}" for c in ("variant", "fitted", "note")
+                               if c not in shared and str(r[c])]
+                        if own:
+                            rows.append(f"<tr><td class='l' colspan='9'><span class='rotref-meta'>"
+                                        f"{' &middot; '.join(own)}</span></td></tr>")
+                    rows.append("</tbody></table></div>")
+                    out.extend(rows)
+                    for c, v in shared.items():
+                        if str(v):
+                            out.append(f"<p class='rotref-meta'><b>{c}</b>: {html.escape(str(v))}</p>")
     return "\n".join(out)
 
 
@@ -148,6 +216,12 @@ def colour_cells(frame: pd.DataFrame, statuses: pd.DataFrame):
     def colours(_):
         return statuses.map(lambda s: f"background-color: {STATUS_COLOURS.get(s, '')}" if s in STATUS_COLOURS else "")
     return frame.style.apply(colours, axis=None)
+
+
+def explained_counts(register: pd.DataFrame) -> pd.DataFrame:
+    """Register entries that explain record rows, with how many (the ``record_rows`` column)."""
+    sub = register[register["record_rows"].astype(int) > 0]
+    return sub[["id", "severity", "where", "record_rows"]].sort_values("record_rows", ascending=False)
 
 
 def register_summary(register: pd.DataFrame) -> pd.DataFrame:
@@ -222,5 +296,7 @@ def register_html(register: pd.DataFrame) -> str:
                 f"{html.escape(r['where'])}</p>"
                 f"<p>{html.escape(r['finding'])}</p>"
                 f"<p class='ev'><b>Evidence:</b> {html.escape(r['evidence'])}</p>"
-                f"<p class='tst'>held by: {html.escape(r['test'])}</p></div>")
+                + (f"<p class='ev'><b>Explains</b> {int(r['record_rows'])} row(s) of the reproduction record "
+                   f"(column <code>finding</code>).</p>" if str(r.get("record_rows", "0")) not in ("", "0") else "")
+                + f"<p class='tst'>held by: {html.escape(r['test'])}</p></div>")
     return "\n".join(out)

@@ -36,3 +36,90 @@ def test_status_rules():
     assert status_for("123.642", 123.642, contradicted=True) == "contradicted"
     row = make_row(10, "fit", "R (mm)", "133.268", 133.26897, 0.002, "v", "stage")
     assert row.status == "within_rounding" and abs(row.tolerance - 0.0025) < 1e-12
+
+
+# ---------------------------------------------------------------------------------------------------
+# issue 14: one tolerance method, kinds, repeats, findings, verdicts, fitted parameters
+
+from rotref.reproduce import (explains, fitted_parameters, record_rows, register_with_counts,  # noqa: E402
+                              unexplained_rows)
+from rotref.reproduce.record import KINDS, READINGS, joint_verdict  # noqa: E402
+
+
+def test_every_row_that_fails_names_a_register_entry_that_exists():
+    assert unexplained_rows() == []
+    ids = {r["id"] for r in register_rows()}
+    record = report.load_record()
+    failing = record[record["status"].isin(["not_reproduced", "contradicted"])]
+    assert len(failing) > 100
+    for finding in failing["finding"]:
+        assert finding and set(finding.split(";")) <= ids, finding
+    assert {link["id"] for link in explains()} <= ids
+
+
+def test_a_failing_row_without_a_finding_is_caught():
+    rows = [r for r in record_rows() if r.status == "not_reproduced"][:1]
+    import copy
+    row = copy.copy(rows[0])
+    row.finding = ""
+    assert unexplained_rows([row]) != []
+
+
+def test_register_counts_the_rows_each_entry_explains():
+    counts = {r["id"]: r["record_rows"] for r in register_with_counts()}
+    assert counts["P01"] > 40 and counts["W09"] > 50 and counts["C06"] == 12
+    committed = report.load_register()
+    assert "record_rows" in committed.columns
+
+
+def test_no_row_has_a_zero_input_spread():
+    for r in record_rows():
+        assert r.tolerance > half_unit(r.printed) * (1 + 1e-9), (r.table, r.row, r.column, r.path)
+        assert r.samples is not None and len(r.samples) > 150
+
+
+def test_kinds_readings_and_repeats():
+    record = report.load_record()
+    assert set(record["kind"]) == set(KINDS) and set(record["reading"]) <= set(READINGS)
+    consistency = record[record["kind"] == "consistency"]
+    assert set(consistency["table"]) == {20, 21} and set(consistency["path"]) == {"stage"}
+    # Tables 8 and 11 end to end are the stage computation again: marked, not counted twice
+    e2e8 = record[(record["table"].isin([8, 11])) & (record["path"] == "end_to_end")]
+    assert (e2e8["repeats"] != "").all()
+    assert (record.loc[record["fitted"] != "", "reading"] == "fitted").all()
+    assert set(record.loc[record["reading"] == "fitted", "table"]) == {8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19,
+                                                                       20, 21}
+    hu = record["tolerance"].astype(float) / record["printed"].map(half_unit)
+    assert ((hu - record["tolerance_half_units"].astype(float)).abs() < 0.06).all()
+
+
+def test_table_verdicts_cover_every_table_and_path():
+    v = pd.read_csv(report.DATA_DIR / "table_verdicts.csv")
+    for t in range(8, 22):
+        for path in ("stage", "end_to_end"):
+            assert ((v["table"] == t) & (v["path"] == path)).any(), (t, path)
+    assert set(v["verdict"]) == {"consistent", "inconsistent"}
+    ok = v.set_index(["table", "path", "reading"])["verdict"]
+    assert ok[(8, "stage", "fitted")] == "consistent" and ok[(8, "stage", "stated")] == "inconsistent"
+    assert ok[(9, "end_to_end", "fitted")] == "consistent" and ok[(12, "stage", "fitted")] == "inconsistent"
+
+
+def test_joint_verdict_tells_a_common_shift_from_a_pattern():
+    """A shift along the draws' common direction is consistent; the same size against it is not."""
+    import numpy as np
+    rng = np.random.default_rng(1)
+    common = rng.uniform(-1, 1, size=(400, 1))
+    draws = common @ np.ones((1, 3)) + 0.01 * rng.uniform(-1, 1, size=(400, 3))
+    def rows_with(residual):
+        return [make_row(10, "fit", c, "100.000", 100 + x, 0.0, "v", "stage", samples=draws[:, i], group="g")
+                for i, (c, x) in enumerate(zip("abc", residual))]
+    assert joint_verdict(rows_with([0.8, 0.8, 0.8]))["verdict"] == "consistent"
+    assert joint_verdict(rows_with([0.8, -0.8, 0.8]))["verdict"] == "inconsistent"
+
+
+def test_fitted_parameters_are_declared():
+    fp = fitted_parameters()
+    assert [f["parameter"] for f in fp] == ["f_1", "f_2"]
+    assert all(f["numbers"] == 12 and f["dof"] == 11 for f in fp)
+    committed = pd.read_csv(report.DATA_DIR / "fitted_parameters.csv")
+    assert list(committed["fitted_to"]) == ["Table 8", "Table 11"]

@@ -189,14 +189,17 @@ def register_with_counts() -> list[dict]:
 
 def outputs() -> dict[Path, str]:
     """The text of every output file, keyed by path."""
+    record_text = _to_csv(all_rows(), COLUMNS)
     out = {
-        DATA_DIR / "reproduction.csv": _to_csv(all_rows(), COLUMNS),
+        DATA_DIR / "reproduction.csv": record_text,
         DATA_DIR / "inconsistencies.csv": _to_csv(register_with_counts(), REGISTER_OUTPUT_COLUMNS),
         DATA_DIR / "table_verdicts.csv": _to_csv(table_verdicts(), VERDICT_COLUMNS),
         DATA_DIR / "fitted_parameters.csv": _to_csv(fitted_parameters(), FITTED_COLUMNS),
     }
     if importlib.util.find_spec("rotref.reproduce.erratum") is not None:
-        out.update(importlib.import_module("rotref.reproduce.erratum").outputs())
+        from rotref.report import load_record
+        record = load_record(io.StringIO(record_text))
+        out.update(importlib.import_module("rotref.reproduce.erratum").outputs(record=record))
     return out
 
 

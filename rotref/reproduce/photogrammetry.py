@@ -569,26 +569,30 @@ def rows() -> list:
 # ---------------------------------------------------------------------------------------------------
 # helpers for the notebooks
 
-def comparison(table: int, path: str = "stage"):
-    """Printed beside recomputed for one table and path: ``(values, statuses)`` DataFrames.
+def comparison(table: int, path: str = "stage", reading: str = "fitted", record=None):
+    """Printed beside recomputed for one table, path and focal-length reading: ``(values, statuses)``.
 
-    ``values`` has, for every printed column, the columns ``'<col> printed'``, ``'<col> ours'`` and
-    ``'<col> diff'``; ``statuses`` has the same shape, each cell holding the status of its number.
+    Read from the record (``record``: a frame like :func:`rotref.report.load_record`, default the
+    committed ``data/reproduction.csv``), so nothing is recomputed. ``values`` has, for every printed
+    column, the columns ``'<col> printed'``, ``'<col> ours'`` and ``'<col> diff'``; ``statuses`` has the
+    same shape, each cell holding the status of its number.
     """
     import pandas as pd
-    sel = [r for r in rows() if r.table == table and r.path == path]
-    if not sel:
-        raise ValueError(f"no rows for table {table} on path {path!r}")
+    from rotref.report import load_record
+    record = load_record() if record is None else record
+    sel = record[(record["table"] == table) & (record["path"] == path) & (record["reading"] == reading)]
+    if sel.empty:
+        raise ValueError(f"no rows for table {table} on path {path!r} under reading {reading!r}")
     pr = paper.printed(table)
     vals = pd.DataFrame(index=pr.index)
     stats = pd.DataFrame(index=pr.index)
-    lookup = {(r.row, r.column): r for r in sel}
+    lookup = {(r["row"], r["column"]): r for _, r in sel.iterrows()}
     for c in pr.columns:
         rr = [lookup[(i, c)] for i in pr.index]
-        for suffix, get in (("printed", lambda r: r.printed), ("ours", lambda r: f"{r.recomputed:.4f}"),
-                            ("diff", lambda r: f"{r.recomputed - float(r.printed):+.4f}")):
+        for suffix, get in (("printed", lambda r: r["printed"]), ("ours", lambda r: f"{float(r['recomputed']):.4f}"),
+                            ("diff", lambda r: f"{float(r['recomputed']) - float(r['printed']):+.4f}")):
             vals[f"{c} {suffix}"] = [get(r) for r in rr]
-            stats[f"{c} {suffix}"] = [r.status for r in rr]
+            stats[f"{c} {suffix}"] = [r["status"] for r in rr]
     return vals, stats
 
 
