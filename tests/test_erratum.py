@@ -57,57 +57,32 @@ def test_csv_keeps_printed_precision_plus_three_digits():
 
 
 # ---------------------------------------------------------------------------------------------------
-# (a) from the record, both versions of its columns
-
-
-def test_reading_equals_the_records_stage_row_today(frames):
-    record = report.load_record()
-    if "reading" in record.columns:
-        pytest.skip("the record has a reading column; see test_reading_prefers_the_fitted_reading")
-    stage = record[record["path"] == "stage"].set_index(["table", "row", "column"])
-    for n, f in frames.items():
-        for r in f.itertuples(index=False):
-            s = stage.loc[(n, r.row, r.column)]
-            assert r.reading == s["variant"] and r.reading_status == s["status"]
-            assert (np.isnan(r.reading_value) and s["recomputed"] == "") or r.reading_value == float(s["recomputed"])
-
-
-def _new_style(record: pd.DataFrame) -> pd.DataFrame:
-    """Today's record in the lead's new shape: Table 8 stated + fitted, every other number common."""
-    rec = record.drop(columns=[c for c in ("reading", "fitted") if c in record.columns]).copy()
-    rec["reading"], rec["fitted"] = "common", ""
-    t8 = rec[(rec["table"] == 8) & (rec["path"] == "stage")]
-    stated = t8.assign(reading="stated")
-    fitted = t8.assign(reading="fitted", fitted="f_1=52.590(3) mm from Table 8", status="reproduced",
-                       recomputed=[f"{float(x) + 1:.6f}" for x in t8["recomputed"]])
-    e2e = fitted.assign(path="end_to_end", recomputed="0.0")
-    rest = rec.drop(index=t8.index)
-    # fitted rows placed before the stated ones and after: the choice must not depend on row order
-    return pd.concat([rest, fitted, stated, e2e], ignore_index=True)
+# (a) from the record
 
 
 def test_reading_prefers_the_fitted_reading():
+    """Column (a) is the record's fitted reading where there is one (Tables 8, 9, 11, 12, 16, 18), the
+    common rows elsewhere; with the fitted rows removed it falls back to the stated ones."""
     today = report.load_record()
-    new = _new_style(today)
-    got = erratum.readings(new)
+    got = erratum.readings(today)
     t8 = got[got["table"] == 8]
     assert len(t8) == 12
-    assert (t8["reading_status"] == "reproduced").all()
-    assert t8["reading"].str.endswith("; f_1=52.590(3) mm from Table 8").all()
-    old = erratum.readings(today).set_index(["table", "row", "column"])
-    for r in t8.itertuples(index=False):
-        assert r.reading_value == pytest.approx(old.loc[(8, r.row, r.column), "reading_value"] + 1, abs=1e-6)
-    t10 = got[got["table"] == 10].reset_index(drop=True)
-    assert list(t10["reading"]) == list(old.loc[10, "reading"])
-    # the whole erratum builds from the new shape, (b) unchanged
-    frames = erratum.tables(new)
-    assert (frames[8]["reading_status"] == "reproduced").all()
-    assert np.allclose(frames[8]["corrected_value"], erratum.tables(today)[8]["corrected_value"])
+    assert set(t8["reading_status"]) <= {"reproduced", "within_rounding"}
+    assert t8["reading"].str.contains("from Table 8").all()
+    fit = today[(today["table"] == 8) & (today["path"] == "stage") & (today["reading"] == "fitted")]
+    assert np.allclose(sorted(t8["reading_value"].astype(float)), sorted(fit["recomputed"].astype(float)))
+    stated_only = erratum.readings(today[today["reading"] != "fitted"])
+    s8 = stated_only[stated_only["table"] == 8]
+    assert (s8["reading_status"] == "not_reproduced").sum() >= 10
+    t10 = got[got["table"] == 10]
+    assert (t10["reading"] == "circumcircle_first3").all()
+    frames = erratum.tables(today)
+    assert set(frames[8]["reading_status"]) <= {"reproduced", "within_rounding"}
 
 
 def test_reading_rejects_a_bad_record():
     today = report.load_record()
-    new = _new_style(today)
+    new = today
     with pytest.raises(ValueError, match="unknown values in the record's reading column"):
         erratum.readings(new.assign(reading=new["reading"].replace("common", "both")))
     with pytest.raises(ValueError, match="two stage rows of Table 8"):
