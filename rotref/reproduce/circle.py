@@ -15,9 +15,10 @@ Paths (see :mod:`rotref.reproduce.record`):
 
 Readings are chosen by documented searches (:func:`search_classical`, :func:`search_equal_weight`)
 scored on both experiments at once; a test checks that the constants below are still the winners.
-The tolerance of each stage row adds to half a printed unit the 95th-percentile spread of the
-output when Table 9 (12) is perturbed by uniform rounding errors of half a unit (0.0005 mm),
-:data:`N_SAMPLES` seeded samples.
+The tolerance of every row comes from :func:`rotref.reproduce.record.propagate` (the record's one
+method: seeded uniform rounding of every printed input that feeds the number); end to end, the draws
+are those of the whole chain from Tables 1-7 (:func:`rotref.reproduce.photogrammetry.chain`).
+:data:`N_SAMPLES` is only the sample count of the reading searches (a ranking, not the record).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "N_SAMPLES", "points", "c
            "search_equal_weight", "consistent_errors", "rows"]
 
 N_SAMPLES = 2000
+"""Samples of the rounding spread in the reading searches (not the record's rows)."""
 SEED = 20211001
 
 EXPERIMENTS = {

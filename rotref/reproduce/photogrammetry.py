@@ -40,8 +40,15 @@ Search: every combination above (144 for resection, :data:`RESECTION_VARIANTS`; 
 which needs neither control points nor a branch, :data:`INTERSECTION_VARIANTS`)
 is run on both experiments; the reading chosen for a stage is the one with the smallest score
 ``sum log10(1 + |diff| / half_unit)`` over *both* tables of the stage (Tables 8 and 11 together; 9 and
-12 together), i.e. the smallest geometric-mean miss in units of the printed precision. No number is
-fitted; one reading holds for a whole stage.
+12 together), i.e. the smallest geometric-mean miss in units of the printed precision. One reading
+holds for a whole stage.
+
+Focal-length readings (column ``reading`` of the record). Every row that depends on the focal length
+is recorded twice: ``stated`` uses Table 5's value (a rounded printed input), ``fitted`` the value
+estimated once per experiment from its exterior-orientation table (:func:`fitted_focal_length`: one
+parameter fitted to the 12 numbers of Table 8, or of Table 11, by generalised least squares, 11 degrees
+of freedom left), written to ``data/fitted_parameters.csv``. The discrete choices of the chosen
+readings are the same under both.
 """
 
 from __future__ import annotations
@@ -78,9 +85,6 @@ control points, and the focal length is Table 5's (swapping it is already reject
 AS_PRINTED = dict(control="1-4", pp="minus", dist="none", axes="as_printed", f="table5", branch="front")
 """The literal reading: control points 1-4, eq. 9 with its minus sign, no distortion (Section II-C
 uses distortion only for weights), axes as printed, Table 5's focal length per experiment."""
-
-N_SAMPLES = 150
-"""Monte Carlo samples for the rounding spread (seeded)."""
 
 
 def variant_name(v: dict) -> str:

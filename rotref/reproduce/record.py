@@ -8,7 +8,7 @@ A printed number is compared with our recomputation in two steps, both fixed bef
 ``within_rounding``
     not reproduced, but ``|recomputed - printed| <= half_unit(printed) + spread``, where ``spread`` is
     the 95th percentile of the change in our output when every printed input of the stage is moved by
-    a uniform rounding error within half a unit of its own last digit (:func:`rounding_spread`). The
+    a uniform rounding error within half a unit of its own last digit (:func:`propagate`). The
     authors computed from unrounded inputs; this is how far that alone can move the result.
 ``not_reproduced``
     outside both.

@@ -42,7 +42,7 @@ __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting"
            "stage_weights", "stage_results", "radius_bounds", "rows", "N_SAMPLES",
            "printed_objective", "weight_sum_deviation", "our_loop", "search_radius", "RADIUS"]
 
-N_SAMPLES = 200
+from rotref.reproduce.record import N_SAMPLES  # noqa: E402  (the record's one sample count)
 SEARCH_SAMPLES = 50  # Monte Carlo samples per reading in search_meeting (a ranking, not the record)
 
 EXPERIMENTS = {
