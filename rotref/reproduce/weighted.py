@@ -143,15 +143,37 @@ def _centres(experiment: str, points):
     return out
 
 
-def stage_weights(experiment: str, variant: WeightingVariant = None, values=None):
-    """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3)."""
+def stage_weights(experiment: str, variant: WeightingVariant = None, values=None, centres=None):
+    """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3).
+
+    ``centres``: the printed start centres (loops, 3) to use instead of Tables 14/17 (19) as printed
+    (a NaN row: the centre is computed from the points, as engineering loop 1 is).
+    """
     variant = WEIGHTING if variant is None else variant
     v0, _, unpack = printed_inputs(experiment)
     points, image_points, cameras, distortion = unpack(v0 if values is None else values)
     out = []
-    for centre, _ in _centres(experiment, points):
+    for k, (centre, _) in enumerate(_centres(experiment, points)):
+        if centres is not None and np.all(np.isfinite(centres[k])):
+            centre = np.asarray(centres[k], dtype=float)
         out.append(bisector_weights(points, image_points, cameras, distortion, centre, variant)[0])
     return np.array(out)
+
+
+def _printed_start_centres(experiment: str):
+    """The printed centres the loops of Table 16 (18) start from, (loops, 3), with their half units; the
+    engineering loop 1 starts from our own centre (NaN row, no rounding)."""
+    e = _experiment(experiment)
+    res, hres = paper.table(e["results_table"]), paper.half_unit(e["results_table"])
+    c = [res.iloc[k, :3].to_numpy(float) for k in range(len(res) - 1)]
+    h = [hres.iloc[k, :3].to_numpy(float) for k in range(len(res) - 1)]
+    if e["start_table"] is not None:
+        c.insert(0, paper.table(e["start_table"]).iloc[0, :3].to_numpy(float))
+        h.insert(0, paper.half_unit(e["start_table"]).iloc[0, :3].to_numpy(float))
+    else:
+        c.insert(0, np.full(3, np.nan))
+        h.insert(0, np.zeros(3))
+    return np.array(c), np.array(h)
 
 
 def _meeting(points, weights, objective, plane, radius):
@@ -340,7 +362,8 @@ def search_meeting():
 
 def _rows_weights(experiment: str, reading: str) -> list:
     """Table 16 (18) on the stage path under one focal-length reading (``stated``: Table 5's f, rounded;
-    ``fitted``: :func:`rotref.reproduce.photogrammetry.fitted_focal_length`, held fixed)."""
+    ``fitted``: :func:`rotref.reproduce.photogrammetry.fitted_focal_length`, held fixed). Rounded
+    inputs: :func:`printed_inputs` and the printed centres each loop starts from."""
     from rotref.reproduce.photogrammetry import fitted_focal_length
     e = _experiment(experiment)
     v0, h, unpack = printed_inputs(experiment)
@@ -348,7 +371,18 @@ def _rows_weights(experiment: str, reading: str) -> list:
     fit = fitted_focal_length(experiment)
     if reading == "fitted":
         v0[28], h[28] = fit["value"], 0.0
-    ours, deltas = propagate(lambda v: stage_weights(experiment, values=v), v0, h)
+    c0, hc = _printed_start_centres(experiment)
+    n = len(v0)
+    x0 = np.concatenate([v0, np.nan_to_num(c0, nan=0.0).ravel()])
+    hx = np.concatenate([h, hc.ravel()])
+    nan_rows = ~np.isfinite(c0).all(axis=1)
+
+    def func(x):
+        c = x[n:].reshape(c0.shape).copy()
+        c[nan_rows] = np.nan
+        return stage_weights(experiment, values=x[:n], centres=c)
+
+    ours, deltas = propagate(func, x0, hx)
     pr = paper.printed(e["weights_table"])
     starts = _centres(experiment, unpack(v0)[0])
     best = search_weighting()[0]
