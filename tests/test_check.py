@@ -183,8 +183,8 @@ MALFORMED_CSV = {
     "bad_header": "vector,field,value\nx,radius,1\n",
     "cells": "id,field,value\nplane-paper-verification-svd,offset\n",
     "not_number": "id,field,value\nplane-paper-verification-svd,offset,twelve\n",
-    "duplicate": "id,field,value\na,radius,1\na,radius,2\n",
-    "error_and_numbers": "id,field,value\na,radius,1\na,error,no\n",
+    "duplicate": "id,field,value\nplane-paper-verification-svd,offset,1\nplane-paper-verification-svd,offset,2\n",
+    "error_and_numbers": "id,field,value\nplane-paper-verification-svd,offset,1\nplane-paper-verification-svd,error,no\n",
     "nul": "id,field,value\na,radius,1\x00\n",
     "empty_id": "id,field,value\n,radius,1\n",
 }

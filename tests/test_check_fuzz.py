@@ -1,0 +1,190 @@
+"""Fuzzing the checker's readers (hypothesis, derandomised in conftest.py): sizes, depth, number
+formats and encodings give either the right verdict or one clean line and exit 2; and a 50 MB input
+is read in bounded memory."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rotref import __main__ as cli
+from rotref import check
+
+ROOT = Path(__file__).resolve().parent.parent
+VECTORS = ROOT / "data" / "vectors.json"
+PLANE = "plane-paper-verification-svd"
+FUZZ = settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+
+VECS = check.load_vectors(str(VECTORS))
+BY_ID = {v["id"]: v for v in VECS}
+
+
+def run_cli(path, *extra):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(["check", str(VECTORS), str(path), "--id", PLANE, *extra])
+    return code, out.getvalue(), err.getvalue()
+
+
+def clean(code, err):
+    if code == 2:
+        assert err.count("\n") == 1 and err.startswith("rotref check: error:"), err
+    else:
+        assert code in (0, 1) and err == "", err
+
+
+@FUZZ
+@given(n=st.integers(0, 12), depth=st.integers(0, 12))
+def test_sizes_and_depths(tmp_path_factory, n, depth):
+    """normal given as n numbers wrapped in depth extra lists: passes only as the right shape."""
+    want = BY_ID[PLANE]["expected"]
+    normal = (want["normal"] + [0.0] * n)[:n]
+    for _ in range(depth):
+        normal = [normal]
+    p = tmp_path_factory.mktemp("f") / "r.json"
+    p.write_text(json.dumps({"results": {PLANE: {"normal": normal, "offset": want["offset"]}}}), encoding="utf-8")
+    code, out, err = run_cli(p)
+    clean(code, err)
+    assert code == (0 if (n == 3 and depth == 0) else 2), (n, depth, out, err)
+
+
+number_format = st.sampled_from(["repr", "e", "E+", "g17", "int_plus_fraction", "padded"])
+
+
+def formatted(x: float, how: str) -> str:
+    if how == "repr":
+        return repr(x)
+    if how == "e":
+        return f"{x:.17e}"
+    if how == "E+":
+        return f"{x:.16E}".replace("E", "E+").replace("E+-", "E-").replace("E++", "E+")
+    if how == "g17":
+        return f"{x:.17g}"
+    if how == "int_plus_fraction":
+        return f"{x:.20f}"
+    mantissa, exponent = f"{x:.17e}".split("e")
+    return f"{mantissa}e{exponent[0]}00{exponent[1:]}"  # exponent with leading zeros
+
+
+@FUZZ
+@given(how=number_format, shift=st.sampled_from([0.0, 0.5, 0.999, 1.001, 3.0, math.nan, math.inf]),
+       fmt=st.sampled_from(["json", "csv"]))
+def test_number_formats(tmp_path_factory, how, shift, fmt):
+    """Every way of writing a double gives the same verdict: pass within tolerance, fail outside."""
+    vec = BY_ID[PLANE]
+    tol = vec["tolerance"]["offset"]
+    leaves = {k: x for f in vec["leaves"].values() for k, x in f.items()}
+    leaves["offset"] = leaves["offset"] + shift * tol
+    folder = tmp_path_factory.mktemp("f")
+
+    def text(x):
+        if math.isnan(x):
+            return "NaN"
+        if math.isinf(x):
+            return "Infinity"
+        return formatted(x, how)
+
+    if fmt == "csv":
+        p = folder / "r.csv"
+        p.write_text("id,field,value\n" + "".join(f"{PLANE},{k},{text(x)}\n" for k, x in leaves.items()))
+    else:
+        p = folder / "r.json"
+        normal = "[" + ", ".join(text(leaves[f"normal.{j}"]) for j in range(3)) + "]"
+        p.write_text('{"results": {"%s": {"normal": %s, "offset": %s}}}' % (PLANE, normal, text(leaves["offset"])))
+    code, out, err = run_cli(p)
+    clean(code, err)
+    within = math.isfinite(shift) and shift <= 0.999
+    assert code == (0 if within else 1), (how, shift, fmt, out)
+
+
+@FUZZ
+@given(message=st.text(max_size=30), encoding=st.sampled_from(["utf-8", "utf-8-sig", "utf-16", "latin-1",
+                                                               "surrogates"]),
+       fmt=st.sampled_from(["json", "csv"]))
+def test_encodings(tmp_path_factory, message, encoding, fmt):
+    """A refusal message in any encoding: read (UTF-8, with or without BOM) or refused in one line."""
+    if fmt == "json":
+        text = json.dumps({"results": {PLANE: {"error": message}}}, ensure_ascii=encoding == "surrogates")
+    else:
+        safe = message.replace('"', '""')
+        text = f'id,field,value\n{PLANE},error,"{safe}"\n'
+    if encoding == "surrogates":
+        data = text.replace(PLANE, PLANE + "\ud800" if fmt == "csv" else PLANE).encode("utf-8", "surrogatepass")
+        if fmt == "json":
+            data = data.replace(b'"error": "', b'"error": "\\udfff')
+    else:
+        try:
+            data = text.encode(encoding)
+        except UnicodeEncodeError:
+            return
+    p = tmp_path_factory.mktemp("f") / f"r.{fmt}"
+    p.write_bytes(data)
+    code, out, err = run_cli(p)
+    clean(code, err)
+    ascii_only = all(ord(c) < 128 for c in text)
+    if encoding in ("utf-8", "utf-8-sig") or (encoding == "latin-1" and ascii_only):
+        if fmt == "csv" and ("\x00" in message or "\r" in message or message.strip() != message or "\n" in message):
+            return  # CSV cells: NUL is refused, whitespace is stripped, newlines need care; not the point here
+        assert code == 1 and "refused a valid input" in out, (encoding, message, out, err)
+    elif encoding in ("utf-16", "surrogates"):
+        assert code == 2 and ("UTF-8" in err or "surrogate" in err or "NUL" in err), err
+
+
+@FUZZ
+@given(blob=st.binary(max_size=400), suffix=st.sampled_from([".json", ".csv", ".txt"]))
+def test_garbage_gives_one_line(tmp_path_factory, blob, suffix):
+    p = tmp_path_factory.mktemp("f") / f"r{suffix}"
+    p.write_bytes(blob)
+    code, _, err = run_cli(p)
+    clean(code, err)
+
+
+def _child_check(path):
+    """Run the checker on ``path`` in a child process; (exit code, peak resident memory in bytes)."""
+    code = ("import resource, sys\nfrom rotref.__main__ import main\n"
+            f"c = main(['check', {str(VECTORS)!r}, {str(path)!r}, '--failures-only'])\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\nsys.exit(c)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    return p.returncode, int(p.stderr.strip().splitlines()[-1]) * 1024, p.stdout
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_50_mb_input_bounded(tmp_path, fmt):
+    """A results file just under the 50 MB limit (own results plus padding for unknown ids) is read,
+    checked and passes; peak memory stays below 12 times the file size (measured about 6 times)."""
+    doc = json.loads(VECTORS.read_text(encoding="utf-8"))
+    own = {v["id"]: (v["expected"] if v["result"] != "invalid" else {"error": "refused"}) for v in doc["vectors"]}
+    limit = check.MAX_BYTES - 1024 * 1024
+    if fmt == "json":
+        head = json.dumps({"results": own})[:-2]
+        row = ", ".join(repr(1234.5678 + k / 7) for k in range(1000))
+        pad = f', "pad-@": {{"center": [{row}], "converged": true}}'
+        count = (limit - len(head)) // len(pad)
+        text = head + "".join(pad.replace("@", str(k)) for k in range(count)) + "}}"
+    else:
+        lines = ["id,field,value"]
+        for v in VECS:
+            if v["result"] == "invalid":
+                lines.append(f"{v['id']},error,refused")
+            else:
+                lines += [f"{v['id']},{k},{x!r}" for f in v["leaves"].values() for k, x in f.items()]
+        head = "\n".join(lines) + "\n"
+        pad = "pad-@,center.0,1234.5678901234\n"
+        count = (limit - len(head)) // (len(pad) + 6)
+        text = head + "".join(pad.replace("@", str(k)) for k in range(count))
+    p = tmp_path / f"big.{fmt}"
+    p.write_text(text, encoding="utf-8")
+    size = p.stat().st_size
+    assert 40e6 < size < check.MAX_BYTES
+    code, peak, out = _child_check(p)
+    assert code == 0, out[-500:]
+    assert peak < 12 * size, (peak, size)
