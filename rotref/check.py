@@ -299,6 +299,12 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
     if not items:
         raise ValueError(f"{where}: holds no vectors (an empty file checks nothing)")
     if validate:
+        if not isinstance(doc.get("vectors"), list):  # Wycheproof layout: validate its flat equivalent
+            groups = [{k: v for k, v in g.items() if k != "tests"} for g in doc["testGroups"] if isinstance(g, dict)]
+            for g, full in zip(groups, doc["testGroups"]):
+                g.setdefault("tcIds", [t.get("tcId") for t in full.get("tests", []) if isinstance(t, dict)])
+            doc = dict(doc, testGroups=groups, vectors=items)
+            text = json.dumps(doc, sort_keys=True)
         _validate_schema(doc, path, text)
     count = doc.get("numberOfVectors")
     if count is not None and count != len(items):
@@ -322,7 +328,7 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
         tc = vec.get("tcId")
         item = {"id": vid, "stage": stage, "variant": str(vec.get("variant", "")), "result": result,
                 "tcId": tc if isinstance(tc, int) and not isinstance(tc, bool) else None,
-                "flags": list(vec.get("flags") or [])}
+                "flags": list(vec.get("flags") or []), "objective": vec.get("objective")}
         if result != "invalid":
             expected, tolerance = vec.get("expected"), vec.get("tolerance")
             if not isinstance(expected, dict) or not expected:
@@ -572,6 +578,8 @@ def compare(vectors: list[dict], results: dict, results_path: str = "results", s
                     worst = (ratio, err, tol, name)
         status = "fail" if problems else "pass"
         detail = "; ".join(problems[:3]) + (f"; ... ({len(problems)} in all)" if len(problems) > 3 else "")
+        if problems and _is_number(vec.get("objective")):
+            detail += f" (certified objective {vec['objective']:.6g}: compare yours)"
         out.append(Outcome(vid, stage, status, worst[1], worst[2], detail, worst_field=worst[3],
                            digits=digits if math.isfinite(digits) else math.nan, **base))
     return out

@@ -60,6 +60,14 @@ resection
     Space resection of one photo from control points: least squares on eq. 9's image residuals over
     the projection centre and the three angles (Gauss-Newton from a given start, to working
     precision); angles reduced to phi, kappa in (-pi, pi], omega in [-pi/2, pi/2].
+circle_fit, circle_fit_2d
+    The field's standard fits (Kasa, Pratt, Taubin, Hyper, geometric) of 2D points, or of 3D points in
+    their svd plane; computed on centred coordinates (every one of them is translation invariant).
+    Pratt and Hyper by the generalised eigenproblem ``M a = eta N a`` (smallest ``eta >= 0`` with
+    ``a^T N a > 0``), Taubin by its 3x3 reduction, geometric by Gauss-Newton from Kasa.
+weighting, iteration
+    Eqs. 12-15 under the reading ``as_printed`` of :mod:`rotref.weighting` and the loop of Fig. 9
+    under the record's readings (:mod:`rotref.reproduce.weighted`); see :mod:`rotref.spec`.
 intersection
     Forward intersection of one point from its images in two or more oriented photos: least squares
     on eq. 9's image residuals (Gauss-Newton to working precision), same principal-point variants.
@@ -77,7 +85,8 @@ __all__ = [
     "DIGITS", "plane_svd", "plane_eq1", "circle_three_points", "sphere_fit", "circle_sphere_plane",
     "bisectors", "meeting_point_squared", "weighted_radius", "line_distances", "equal_weight",
     "distortion_offset", "undistort_first_order", "rotation_matrix", "project", "intersect", "resect", "STAGES",
-    "evaluate",
+    "evaluate", "FIT_METHODS", "circle_fit", "circle_fit_2d", "fit_objective", "objective", "bisector_weights",
+    "weighted_iteration",
 ]
 
 
@@ -832,6 +841,223 @@ def _pts2(xy):
 
 
 # ----------------------------------------------------------------------------------------------
+# the field's standard circle fits (Kasa, Pratt, Taubin, Hyper, geometric), 2D and 3D in-plane
+
+FIT_METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
+"""Names as in :mod:`rotref.estimators`."""
+
+
+def _check_points_2d(points):
+    pts = [_v(p) for p in points]
+    if len(pts) < 3:
+        raise ValueError(f"need at least 3 points, got {len(pts)}")
+    for p in pts:
+        if len(p) != 2:
+            raise ValueError("points must have 2 coordinates")
+        if not all(mpmath.isfinite(x) for x in p):
+            raise ValueError("points contain NaN or infinite values")
+    for j in range(len(pts)):
+        for k in range(j + 1, len(pts)):
+            if pts[j] == pts[k]:
+                raise ValueError("repeated points")
+    n = len(pts)
+    c = [sum((p[j] for p in pts), mpf(0)) / n for j in range(2)]
+    q = [_sub(p, c) for p in pts]
+    sxx = sum((x * x for x, _ in q), mpf(0))
+    syy = sum((y * y for _, y in q), mpf(0))
+    sxy = sum((x * y for x, y in q), mpf(0))
+    half, root = (sxx + syy) / 2, mpmath.sqrt(((sxx - syy) / 2) ** 2 + sxy * sxy)
+    if half + root == 0 or (half - root) <= mpf(10) ** (-(mp.dps - 5)) * (half + root):
+        raise ValueError("collinear points: no circle is determined")
+    return c, q
+
+
+def _circle_of(a):
+    A, B, C, D = a
+    big = max(abs(x) for x in a)
+    if abs(A) <= mpf(10) ** (-(mp.dps - 10)) * big:
+        raise ValueError("the algebraic fit is a line (infinite radius)")
+    disc = B * B + C * C - 4 * A * D
+    if disc <= 0:
+        raise ValueError("the fitted conic is not a real circle")
+    return [-B / (2 * A), -C / (2 * A)], mpmath.sqrt(disc) / (2 * abs(A))
+
+
+def _constrained(q, kind):
+    """Pratt / Hyper on centred 2D points: ``min a^T M a`` s.t. ``a^T N a = 1`` (generalised eigenproblem)."""
+    rows = [[x * x + y * y, x, y, mpf(1)] for x, y in q]
+    M = mpmath.matrix([[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(4)] for j in range(4)])
+    zbar = sum((r[0] for r in rows), mpf(0)) / len(rows)
+    if kind == "pratt":
+        N = [[0, 0, 0, -2], [0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]]
+    else:  # hyper: 2 N_Taubin - N_Pratt on centred data
+        N = [[8 * zbar, 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [2, 0, 0, 0]]
+    N = mpmath.matrix(N)
+    evals, evecs = mpmath.eig(mpmath.inverse(N) * M)
+    scale = max(abs(x) for x in M)
+    best = None
+    for j, lam in enumerate(evals):
+        if abs(mpmath.im(lam)) > mpf(10) ** (-(mp.dps - 10)) * scale:
+            continue
+        a = [mpmath.re(evecs[i, j]) for i in range(4)]
+        norm = sum((a[i] * N[i, k] * a[k] for i in range(4) for k in range(4)), mpf(0))
+        if norm <= 0:
+            continue
+        a = [x / mpmath.sqrt(norm) for x in a]
+        eta = sum((a[i] * M[i, k] * a[k] for i in range(4) for k in range(4)), mpf(0))
+        if best is None or eta < best[0]:
+            best = (eta, a)
+    if best is None:
+        raise ValueError(f"{kind} fit: no admissible eigenvector")
+    return _circle_of(best[1])
+
+
+def _taubin(q):
+    """Taubin on centred 2D points: ``D = -A mean(z)``, then the smallest eigenvector of the 3x3
+    scatter of ``((z - mean z) / (2 sqrt(mean z)), x, y)``."""
+    z = [x * x + y * y for x, y in q]
+    zbar = sum(z, mpf(0)) / len(z)
+    root = 2 * mpmath.sqrt(zbar)
+    rows = [[(zk - zbar) / root, x, y] for zk, (x, y) in zip(z, q)]
+    S = mpmath.matrix([[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(3)] for j in range(3)])
+    evals, evecs = mpmath.eigsy(S)
+    j = min(range(3), key=lambda i: evals[i])
+    a0, b, c = (evecs[i, j] for i in range(3))
+    A = a0 / root
+    return _circle_of([A, b, c, -zbar * A])
+
+
+def _geometric_2d(q, max_iter=500):
+    c, r = _kasa_2d(q)
+    for _ in range(max_iter):
+        J, res = [], []
+        for p in q:
+            d = [p[0] - c[0], p[1] - c[1]]
+            dist = mpmath.sqrt(d[0] ** 2 + d[1] ** 2)
+            res.append(dist - r)
+            J.append([-d[0] / dist, -d[1] / dist, mpf(-1)])
+        JTJ = [[sum((row[j] * row[k] for row in J), mpf(0)) for k in range(3)] for j in range(3)]
+        JTr = [-sum((row[j] * e for row, e in zip(J, res)), mpf(0)) for j in range(3)]
+        step = _solve(JTJ, JTr, "geometric circle")
+        c = [c[0] + step[0], c[1] + step[1]]
+        r = r + step[2]
+        if max(abs(x) for x in step) <= mpf(10) ** (-(mp.dps - 5)) * abs(r):
+            return c, r
+    raise ValueError("geometric circle: Gauss-Newton did not converge")
+
+
+def _fit_centred(q, method):
+    if method == "kasa":
+        return _kasa_2d(q)
+    if method in ("pratt", "hyper"):
+        return _constrained(q, method)
+    if method == "taubin":
+        return _taubin(q)
+    if method == "geometric":
+        return _geometric_2d(q)
+    raise ValueError(f"unknown circle fit {method!r}")
+
+
+def fit_objective(q, center, radius, method):
+    """The certified objective of a fit at its solution: Kasa ``sum (|q - c|^2 - R^2)^2``, geometric
+    ``sum (|q - c| - R)^2``; None for the constrained algebraic fits."""
+    if method == "kasa":
+        return sum(((_norm(_sub(p, center)) ** 2 - radius ** 2) ** 2 for p in q), mpf(0))
+    if method == "geometric":
+        return sum(((_norm(_sub(p, center)) - radius) ** 2 for p in q), mpf(0))
+    return None
+
+
+def circle_fit_2d(points, method):
+    """A standard fit of 2D points: ``{'center': [x, y], 'radius'}``."""
+    c, q = _check_points_2d(points)
+    centre, r = _fit_centred(q, method)
+    return {"center": _add(c, centre), "radius": r}
+
+
+def circle_fit(points, method):
+    """A standard fit of 3D points in their total-least-squares plane: ``{'center', 'radius'}``."""
+    _check_points(points)
+    c, e1, e2, uv = _plane_frame(points)
+    centre, r = _fit_centred(uv, method)
+    return {"center": _add(c, _add(_scale(centre[0], e1), _scale(centre[1], e2))), "radius": r}
+
+
+def objective(stage, variant, inputs, dps=DIGITS):
+    """Certified objective (residual sum of squares) of a fit's solution, or None when it has none."""
+    method = {"kasa_plane": "kasa", "geometric_plane": "geometric"}.get(variant, variant) \
+        if stage in ("classical_circle", "circle_fit", "circle_fit_2d") else None
+    if method not in ("kasa", "geometric"):
+        return None
+    with mpmath.workdps(dps):
+        out = evaluate(stage, variant, inputs, dps)
+        if stage == "circle_fit_2d":
+            return fit_objective(_pts2(inputs["points"]), out["center"], out["radius"], method)
+        c, e1, e2, uv = _plane_frame(inputs["points"])
+        d = _sub(out["center"], c)
+        return fit_objective(uv, [_dot(d, e1), _dot(d, e2)], out["radius"], method)
+
+
+# ----------------------------------------------------------------------------------------------
+# bisector weights (eqs. 12-15, reading 'as_printed') and the weighted iteration (Fig. 9, 'record')
+
+def _angle(u, v):
+    nu, nv = _norm(u), _norm(v)
+    if nu == 0 or nv == 0:
+        raise ValueError("a direction has zero length (coincident image points)")
+    return abs(mpmath.atan2(u[0] * v[1] - u[1] * v[0], _dot(u, v)))
+
+
+def bisector_weights(images, cameras, coefficients, center):
+    """Weights ``QL_g`` (eq. 15) and offsets ``DOO_gt`` (eq. 14 as the base of Fig. 8's triangle)."""
+    if len(images) != len(cameras) or not images:
+        raise ValueError("need one camera per photo")
+    doo = []
+    for img, cam in zip(images, cameras):
+        a = _pts2(img)
+        if len(a) < 3:
+            raise ValueError(f"need at least 3 points, got {len(a)}")
+        ideal = undistort_first_order(a, coefficients, "printed")
+        h1 = [_scale(mpf(1) / 2, _add(p, q)) for p, q in zip(a[:-1], a[1:])]
+        H1 = [_scale(mpf(1) / 2, _add(p, q)) for p, q in zip(ideal[:-1], ideal[1:])]
+        o2 = project([center], cam["position"], cam["angles"], cam["focal_length"], cam["principal_point"],
+                     "minus")[0]
+        row = []
+        for h, H in zip(h1, H1):
+            measured = _sub(o2, h)
+            row.append(2 * _norm(measured) * mpmath.sin(_angle(_sub(h, H), measured) / 2))
+        doo.append(row)
+    total = [sum((r[g] for r in doo), mpf(0)) for g in range(len(doo[0]))]
+    if any(t == 0 for t in total):
+        raise ValueError("a bisector has zero offset in every photo: its reciprocal weight is infinite")
+    raw = [1 / t for t in total]
+    s = sum(raw)
+    return {"weights": [x / s for x in raw], "offsets": doo}
+
+
+def weighted_iteration(points, images, cameras, coefficients, center, threshold, max_iterations):
+    """Fig. 9 under the record's readings: ``{'center', 'radius', 'qdyd', 'loop'}`` of the chosen loop."""
+    _check_points(points)
+    n = plane_svd(points)["normal"]
+    lines = bisectors(points, n, "midpoint")
+    feet, dirs = lines["points"], lines["directions"]
+    o = _v(center)
+    records = []
+    for k in range(1, int(max_iterations) + 1):
+        w = bisector_weights(images, cameras, coefficients, o)["weights"]
+        o = meeting_point_squared(feet, dirs, w)
+        dd = line_distances(o, feet, dirs)
+        qdyd = sum((wg * d for wg, d in zip(w, dd)), mpf(0))
+        w6 = dd if any(d != 0 for d in dd) else [mpf(1)] * len(dd)
+        total = sum(w6)
+        radius = sum((wg / total * _norm(_sub(o, p)) for wg, p in zip(w6, feet)), mpf(0))
+        records.append({"center": o, "radius": radius, "qdyd": qdyd, "loop": mpf(k)})
+        if qdyd <= threshold:
+            return records[-1]
+    return min(records, key=lambda r: r["qdyd"])
+
+
+# ----------------------------------------------------------------------------------------------
 # dispatch used by rotref.vectors: (stage, variant, inputs) -> expected (dict of mpf trees)
 
 def _plane(variant, inp):
@@ -878,6 +1104,23 @@ def _resection(variant, inp):
                   inp["initial"], variant)
 
 
+def _circle_fit(variant, inp):
+    return circle_fit(inp["points"], variant)
+
+
+def _circle_fit_2d(variant, inp):
+    return circle_fit_2d(inp["points"], variant)
+
+
+def _weighting(variant, inp):
+    return bisector_weights(inp["images"], inp["cameras"], inp["coefficients"], inp["center"])
+
+
+def _iteration(variant, inp):
+    return weighted_iteration(inp["points"], inp["images"], inp["cameras"], inp["coefficients"], inp["center"],
+                              inp["threshold"], inp["max_iterations"])
+
+
 STAGES = {
     "plane": (_plane, ("svd", "eq1")),
     "classical_circle": (_classical, CLASSICAL_VARIANTS),
@@ -889,6 +1132,10 @@ STAGES = {
     "projection": (_projection, ("minus", "plus", "none")),
     "intersection": (_intersection, ("minus", "plus", "none")),
     "resection": (_resection, ("minus", "plus", "none")),
+    "circle_fit": (_circle_fit, FIT_METHODS),
+    "circle_fit_2d": (_circle_fit_2d, FIT_METHODS),
+    "weighting": (_weighting, ("as_printed",)),
+    "iteration": (_iteration, ("record",)),
 }
 """stage -> (function(variant, inputs) -> expected, variants)."""
 

@@ -28,17 +28,35 @@ implementation must return, computed independently at 50 significant digits by
 ``sensitivity``
     per field, ``max_abs_partial``: the largest ``|d expected / d input_i|`` (central differences at
     60 digits over every numeric input), and ``rounding_bound`` (``B`` above);
+``tcId``
+    an integer, 1, 2, ... in file order (Wycheproof's test-case id), beside the string ``id``;
 ``result``
     ``valid``, or ``invalid`` when an implementation must refuse the input; it passes an invalid
-    vector by reporting ``{"error": "<message>"}`` instead of numbers;
+    vector by reporting ``{"error": "<message>"}`` instead of numbers; ``acceptable`` when either is
+    defensible (its flags say why; every acceptable vector carries ``RefusalAllowed``): a refusal
+    passes, and so does an answer within tolerance of ``expected``;
+``objective``
+    (fits that have one) the certified value of what the fit minimises at the expected solution, as
+    NIST StRD gives the residual sum of squares: a solver that stops early shows a larger value;
+``difficulty``
+    (graded data sets) ``lower``, ``average`` or ``higher``, the NIST StRD grades, by conditioning:
+    arc length, noise and distance from the origin;
 ``flags``, ``comment``
     why the vector exists; every flag is explained in the file's ``notes``.
+
+Test groups
+-----------
+``testGroups`` lists one group per stage and variant, in order of first appearance, with the
+functional model of :func:`rotref.spec.group_model` (words, formula, what is minimised, units,
+conventions, refusals) and the ``tcIds`` of its vectors; the flat ``vectors`` list stays as it was
+in version 1 (with the new fields added), so a client of version 1 keeps working.
 
 Output is deterministic: the same rotref and mpmath give the same file, byte for byte.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import random
@@ -47,12 +65,12 @@ from pathlib import Path
 
 import mpmath
 
-from rotref import __version__, highprec
+from rotref import __version__, highprec, spec
 from rotref._cli import ArgumentParser
 
 __all__ = ["FORMAT_VERSION", "NOTES", "build", "dumps", "main", "encode_number", "decode_inputs"]
 
-FORMAT_VERSION = "1.0"
+FORMAT_VERSION = "2.0"
 SCHEMA_NAME = "vectors.schema.json"
 ACCURACY_CAP = 15
 MIN_ACCURACY = 14
@@ -62,6 +80,7 @@ SENSITIVITY_DIGITS = 60
 CHECK_DIGITS = 70
 UNIT_ROUNDOFF = 2.0 ** -53
 ILL_CONDITIONED = 1e6
+DIFFICULTIES = ("lower", "average", "higher")
 
 NOTES = {
     "PaperVerification": "Inputs are the printed numbers of the paper's verification test: the test points A-D of "
@@ -106,6 +125,22 @@ NOTES = {
                         "print them (Table 4's values are probably for normalised coordinates; the offsets are "
                         "then large, which the vector records rather than judges).",
     "Synthetic": "Constructed inputs (no paper numbers).",
+    "RefusalAllowed": "The input is so close to degenerate that refusing it is as defensible as answering "
+                      "(result 'acceptable'): a refusal passes, and an answer passes when it is within tolerance "
+                      "of the certified one.",
+    "StandardFit": "One of the field's standard circle fits (Kasa, Pratt, Taubin, Hyper, geometric) that "
+                   "rotref.estimators implements and third-party libraries offer.",
+    "Graded": "A data set of the NIST StRD kind graded by difficulty ('difficulty' field): lower = long arc, small "
+              "noise, near the origin; average = quarter arc, more noise, about 1e3 mm away; higher = short arc, "
+              "more noise, about 1e4 mm from the origin.",
+    "ExactlyThreePoints": "Exactly three points: every circle fit must return the circle through them (a "
+                          "least-squares solver must not refuse a square system).",
+    "PointsBehindCamera": "The certified least-squares minimum has the control points behind the camera (w > 0 "
+                          "in eq. 9); it is the one next to the printed orientation, which a solver that insists "
+                          "on points in front (w < 0) will not return.",
+    "PaperWeighting": "Inputs of the weighted stages from the paper's printed tables (image points of Table 6/7, "
+                      "photos of Table 8/11, f of Table 5, distortion of Table 4) under the readings of the "
+                      "reproduction record.",
 }
 """Every flag a vector can carry, and what it means."""
 
@@ -119,7 +154,11 @@ HEADER = [
     "the vector's entry is {\"error\": \"<message>\"} (CSV: a row id,error,<message>).",
     "Results file for 'python -m rotref check VECTORS RESULTS': JSON {\"results\": {\"<id>\": {<field>: "
     "<value>}}} or CSV with header id,field,value, where field is a path such as center.0 or "
-    "directions.1.2.",
+    "directions.1.2. 'python -m rotref vectors --template' writes a skeleton.",
+    "Each test group (testGroups) states the functional model of one stage and variant: an implementation can "
+    "be written from it alone. A vector with result 'acceptable' passes when refused or when answered within "
+    "tolerance. 'objective' is the certified value of what a fit minimises; 'difficulty' grades data sets as "
+    "NIST StRD does.",
 ]
 
 
@@ -267,25 +306,35 @@ def _get(tree, path):
     return tree
 
 
-def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=None):
-    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds."""
+def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=None, difficulty=None):
+    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
+    ``acceptable`` vector is one it answers)."""
     inputs = _floats(inputs)
     try:
         highprec.evaluate(stage, variant, inputs)
         found = "valid"
     except ValueError as exc:
         found, reason = "invalid", str(exc)
-    if found != result:
+    if found != ("valid" if result == "acceptable" else result):
         raise RuntimeError(f"vector {vid}: expected {result}, the 50-digit code says {found}")
+    if (result == "acceptable") != ("RefusalAllowed" in flags):
+        raise RuntimeError(f"vector {vid}: an acceptable vector, and only one, carries the flag RefusalAllowed")
     vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _encode(inputs)}
-    if result == "valid":
+    if result != "invalid":
         expected, tol, acc, sens, auto = _certify(stage, variant, inputs)
         if exact is not None:
             _assert_exact(vid, expected, exact, tol)
         vec.update(expected=expected, tolerance=tol, accuracy=acc, sensitivity=sens)
+        rss = highprec.objective(stage, variant, inputs)
+        if rss is not None:
+            vec["objective"] = float(rss)
         flags = list(flags) + [f for f in auto if f not in flags]
     else:
         comment = f"{comment} (refused by rotref.highprec: {reason})"
+    if difficulty is not None:
+        if difficulty not in DIFFICULTIES:
+            raise RuntimeError(f"vector {vid}: difficulty must be one of {DIFFICULTIES}")
+        vec["difficulty"] = difficulty
     unknown = [f for f in flags if f not in NOTES]
     if unknown:
         raise RuntimeError(f"vector {vid}: undocumented flags {unknown}")
@@ -496,9 +545,14 @@ def _cases():
                exact={"center": [0, 1000001, 0], "radius": 1000001})
     lift = [[x, y, z + dz] for (x, y, z), dz in zip(flat, (0.0, 1e-6, -1e-6, 2e-6))]
     for variant in ("sphere_center", "sphere_plane_svd"):
+        acceptable = variant == "sphere_center"
         yield dict(vid=f"classical_circle-nearly-coplanar-{variant}", stage="classical_circle", variant=variant,
-                   inputs={"points": lift}, flags=["NearlyCoplanar", "Synthetic"],
-                   comment="the 4 points of noisefree-flat4 moved off their plane by at most 2e-6 mm")
+                   inputs={"points": lift},
+                   flags=["NearlyCoplanar", "Synthetic"] + (["RefusalAllowed"] if acceptable else []),
+                   comment="the 4 points of noisefree-flat4 moved off their plane by at most 2e-6 mm"
+                   + ("; the sphere's centre is about 1e6 times as sensitive as the points, so refusing is as "
+                      "defensible as answering" if acceptable else ""),
+                   result="acceptable" if acceptable else "valid")
     origin_plane = [[1, 2, -3], [4, -1, -3], [-2, 5, -3], [3, 3, -6]]
     yield dict(vid="plane-origin-svd", stage="plane", variant="svd", inputs={"points": origin_plane},
                flags=["PlaneThroughOrigin", "Synthetic"], comment="4 points of the plane X + Y + Z = 0",
@@ -615,13 +669,145 @@ def _cases():
         yield dict(vid=vid, stage=stage, variant=variant, inputs=inputs, flags=flags, comment=text, result="invalid")
 
 
+def noisy_arc_2d(seed, n, radius, span_deg, sigma, offset=(0.0, 0.0), decimals=4):
+    """``n`` 2D points on an arc (random start), Gaussian noise ``sigma`` (mm), rounded."""
+    rng = random.Random(seed)
+    centre = [o + rng.uniform(-100, 100) for o in offset]
+    start = rng.uniform(0, 2 * math.pi)
+    span = math.radians(span_deg)
+    pts = []
+    for k in range(n):
+        t = start + span * k / (n - 1)
+        pts.append([round(c + radius * f(t) + rng.gauss(0, sigma), decimals)
+                    for c, f in zip(centre, (math.cos, math.sin))])
+    return pts
+
+
+#: StRD-style grades of the standard-fit data sets: (points, radius mm, arc degrees, noise mm, offset mm)
+GRADES = {
+    "lower": (10, 100.0, 300.0, 0.01, 0.0),
+    "average": (8, 500.0, 90.0, 0.1, 1e3),
+    "higher": (6, 1000.0, 20.0, 0.2, 1e4),
+}
+
+
+def _standard_fit_cases():
+    """Vectors of the field's standard fits (rotref.estimators.kasa ... geometric), 2D and 3D in-plane."""
+    methods = highprec.FIT_METHODS
+    sets = []
+    for k, (grade, (n, radius, span, sigma, off)) in enumerate(GRADES.items()):
+        extra = (["LargeOffset"] if off else []) + (["NoisyShortArc"] if span <= 90 else [])
+        text = (f"seed {200 + k}: {n} points on a {span:g} degree arc of radius {radius:g} mm, noise sigma {sigma:g} "
+                f"mm, rounded to 1e-4 mm, about {off:g} mm from the origin")
+        sets.append((f"{grade}", "circle_fit_2d", noisy_arc_2d(200 + k, n, radius, span, sigma, (off, -off)),
+                     ["Graded"] + extra, text, None, grade))
+        sets.append((f"{grade}", "circle_fit", noisy_arc(300 + k, n, radius, span, sigma, (off, -off, off / 2)),
+                     ["Graded"] + extra, text.replace(f"seed {200 + k}", f"seed {300 + k}") + ", tilted plane",
+                     None, grade))
+    three2 = [[8, -2], [6, 2], [-1, 1]]
+    three3 = _circle((10, 20, 30), U_TILT, V_TILT, PAIRS5[:3])
+    sets.append(("three", "circle_fit_2d", three2, ["ExactlyThreePoints", "NoiseFree"],
+                 "3 points of the circle centre (3, -2), radius 5", {"center": [3, -2], "radius": 5}, None))
+    sets.append(("three", "circle_fit", three3, ["ExactlyThreePoints", "NoiseFree"],
+                 "3 points of the circle centre (10, 20, 30), radius 15, tilted plane",
+                 {"center": [10, 20, 30], "radius": 15}, None))
+    exact2 = [[1000 + 8 * a, -2000 + 8 * b] for a, b in PAIRS5]
+    sets.append(("noisefree6", "circle_fit_2d", exact2, ["NoiseFree", "LargeOffset"],
+                 "6 points of the circle centre (1000, -2000), radius 40", {"center": [1000, -2000], "radius": 40},
+                 None))
+    sets.append(("noisefree6", "circle_fit", _circle((7, -4, 12), U_TILT, V_TILT, PAIRS5), ["NoiseFree"],
+                 "6 points of the circle centre (7, -4, 12), radius 15, normal (-2, 2, -1)/3",
+                 {"center": [7, -4, 12], "radius": 15}, None))
+    for case, stage, pts, flags, text, exact, grade in sets:
+        for m in methods:
+            yield dict(vid=f"{stage}-{case}-{m}", stage=stage, variant=m, inputs={"points": pts},
+                       flags=["StandardFit"] + flags + ["Synthetic"], comment=text, exact=exact, difficulty=grade)
+    bad2 = {"repeated": ([[0, 0], [30, 40], [30, 40], [50, 0]], ["RepeatedPoints"], "the second point twice"),
+            "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"], "4 points on the line y = 2x"),
+            "nan": ([[0, 0], [30, math.nan], [50, 0]], ["NonFinite"], "a NaN coordinate"),
+            "too-few": ([[0, 0], [30, 40]], ["TooFewPoints"], "two points")}
+    for case, (pts, flags, text) in bad2.items():
+        for m in methods:
+            yield dict(vid=f"circle_fit_2d-{case}-{m}", stage="circle_fit_2d", variant=m, inputs={"points": pts},
+                       flags=["StandardFit"] + flags + ["Synthetic"], comment=text, result="invalid")
+    rep3 = [[0, 0, 0], [30, 40, 0], [30, 40, 0], [50, 0, 0]]
+    for m in methods:
+        yield dict(vid=f"circle_fit-repeated-{m}", stage="circle_fit", variant=m, inputs={"points": rep3},
+                   flags=["StandardFit", "RepeatedPoints", "Synthetic"], comment="the second point twice",
+                   result="invalid")
+
+
+def _weighted_cases():
+    """Vectors of the weighting stage, the weighted iteration and the engineering resection."""
+    from rotref import paper
+    from rotref.reproduce import weighted as rw
+
+    for exp, table in (("verification", 14), ("engineering", None)):
+        values, _, unpack = rw.printed_inputs(exp)
+        points, images, cameras, distortion = unpack(values)
+        points, images = points.tolist(), images.tolist()
+        cams = [{"position": list(map(float, c["position"])), "angles": list(map(float, c["angles"])),
+                 "focal_length": float(c["focal_length"]), "principal_point": list(map(float, c["principal_point"]))}
+                for c in cameras]
+        coef = {k: float(v) for k, v in distortion.items()}
+        if table is not None:
+            start = paper.table(table).iloc[0, :3].to_numpy().tolist()
+            where = f"the equal-weight centre of Table {table}"
+        else:
+            start = _to_float(highprec.evaluate("equal_weight", "geometric", {"points": points})["center"])
+            where = "the 50-digit equal-weight centre (squared meeting point of the midpoint bisectors), rounded"
+        flag = "PaperVerification" if exp == "verification" else "PaperEngineering"
+        yield dict(vid=f"weighting-paper-{exp}-as_printed", stage="weighting", variant="as_printed",
+                   inputs={"images": images, "cameras": cams, "coefficients": coef, "center": start},
+                   flags=[flag, "PaperWeighting", "PaperCalibration"],
+                   comment=f"loop-1 weights of the {exp} test from {where}")
+        yield dict(vid=f"iteration-paper-{exp}-record", stage="iteration", variant="record",
+                   inputs={"points": points, "images": images, "cameras": cams, "coefficients": coef,
+                           "center": start, "threshold": float(paper.fact("termination_threshold")),
+                           "max_iterations": float(paper.fact("max_iterations"))},
+                   flags=[flag, "PaperWeighting", "PaperCalibration"],
+                   comment=f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
+    # engineering resection (Table 2 control points, Table 7 image points, f_2, start Table 11)
+    t2, t7, t11, t5, t4 = (paper.table(k) for k in (2, 7, 11, 5, 4))
+    pp = [t4.iloc[0, 0], t4.iloc[1, 0]]
+    for side, col in enumerate(t11.columns):
+        img = t7.loc[list(t2.index)].iloc[:, 2 * side:2 * side + 2].to_numpy().tolist()
+        yield dict(vid=f"resection-paper-engineering-{col.split()[0].lower()}-minus", stage="resection",
+                   variant="minus", inputs={"object_points": t2.to_numpy().tolist(), "image_points": img,
+                                            "focal_length": t5.iloc[1, 0], "principal_point": pp,
+                                            "initial": t11[col].to_list()},
+                   flags=["PaperEngineering", "PointsBehindCamera"],
+                   comment=f"{col}: control points of Table 2 with their Table 7 image points, f_2, principal point "
+                           f"of Table 4 (sign minus), no distortion correction; Gauss-Newton from the printed "
+                           f"orientation of Table 11 (input 'initial', not differentiated)")
+
+
+_ORDER = ("id", "tcId", "stage", "variant", "inputs", "expected", "tolerance", "accuracy", "sensitivity",
+          "objective", "difficulty", "result", "flags", "comment")
+
+
+def test_groups(vectors: list[dict]) -> list[dict]:
+    """One group per (stage, variant), in order of first appearance: the model and the group's tcIds."""
+    groups: dict = {}
+    for v in vectors:
+        key = (v["stage"], v["variant"])
+        if key not in groups:
+            groups[key] = {"stage": v["stage"], "variant": v["variant"],
+                           "model": spec.group_model(v["stage"], v["variant"]), "tcIds": []}
+        groups[key]["tcIds"].append(v["tcId"])
+    return list(groups.values())
+
+
 def build() -> dict:
     """The whole vector file as a JSON-ready dict."""
-    vectors = [_vector(**case) for case in _cases()]
+    vectors = [_vector(**case) for case in itertools.chain(_cases(), _standard_fit_cases(), _weighted_cases())]
     ids = [v["id"] for v in vectors]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise RuntimeError(f"duplicate vector ids {dup}")
+    for k, v in enumerate(vectors, start=1):
+        v["tcId"] = k
+    vectors = [{key: v[key] for key in _ORDER if key in v} for v in vectors]
     used = sorted({f for v in vectors for f in v["flags"]})
     return {
         "schema": SCHEMA_NAME,
@@ -631,8 +817,39 @@ def build() -> dict:
         "header": HEADER,
         "numberOfVectors": len(vectors),
         "notes": {f: NOTES[f] for f in used},
+        "testGroups": test_groups(vectors),
         "vectors": vectors,
     }
+
+
+def template(vectors_path) -> dict:
+    """A results skeleton for a vector file: every valid or acceptable vector's expected shape filled
+    with the string "NaN" (which fails until replaced), every invalid vector an empty entry (to be
+    replaced by numbers or {"error": "<message>"})."""
+    from rotref import check
+
+    out = {}
+    for v in check.load_vectors(str(vectors_path)):
+        if v["result"] == "invalid":
+            out[v["id"]] = {}
+        else:
+            out[v["id"]] = {f: _nan_like(t) for f, t in v["expected"].items()}
+    return {"results": out}
+
+
+def _nan_like(tree):
+    return [_nan_like(t) for t in tree] if isinstance(tree, list) else "NaN"
+
+
+def parse_args(argv: list[str]):
+    """The command line of ``python -m rotref vectors`` (every option is defined here)."""
+    parser = ArgumentParser(prog="python -m rotref vectors", description="write the oracle's JSON test vectors")
+    parser.add_argument("--out", default="-", help="output file (default: standard output)")
+    parser.add_argument("--template", action="store_true",
+                        help="write a results skeleton for the vector file instead (see --vectors)")
+    parser.add_argument("--vectors", default=None,
+                        help="vector file the template is for (default: rotref's data/vectors.json)")
+    return parser.parse_args(argv)
 
 
 def dumps(doc: dict) -> str:
@@ -641,17 +858,27 @@ def dumps(doc: dict) -> str:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m rotref vectors [--out FILE]``: write the test vectors (to stdout by default)."""
-    parser = ArgumentParser(prog="python -m rotref vectors", description="write the oracle's JSON test vectors")
-    parser.add_argument("--out", default="-", help="output file (default: standard output)")
-    args = parser.parse_args(argv)
+    """``python -m rotref vectors [--out FILE] [--template [--vectors FILE]]``: write the test vectors or a
+    results skeleton (to stdout by default)."""
+    args = parse_args(argv)
+    if args.template:
+        from rotref.paper import DATA_DIR
+
+        text = dumps(template(args.vectors or DATA_DIR / "vectors.json"))
+        if args.out == "-":
+            sys.stdout.write(text)
+        else:
+            Path(args.out).write_text(text, encoding="utf-8")
+        return 0
+    elif args.vectors is not None:
+        raise ValueError("--vectors goes with --template")
     text = dumps(build())
     if args.out == "-":
         sys.stdout.write(text)
     else:
         Path(args.out).write_text(text, encoding="utf-8")
         doc = json.loads(text)
-        valid = sum(v["result"] == "valid" for v in doc["vectors"])
-        print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({valid} valid, "
-              f"{len(doc['vectors']) - valid} invalid)", file=sys.stderr)
+        count = {r: sum(v["result"] == r for v in doc["vectors"]) for r in ("valid", "invalid", "acceptable")}
+        print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({count['valid']} valid, {count['invalid']} invalid, "
+              f"{count['acceptable']} acceptable)", file=sys.stderr)
     return 0

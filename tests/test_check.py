@@ -25,7 +25,7 @@ def own_expected(doc):
     """Every valid vector's own expected values, every invalid vector refused."""
     res = {}
     for v in doc["vectors"]:
-        res[v["id"]] = v["expected"] if v["result"] == "valid" else {"error": "refused"}
+        res[v["id"]] = v["expected"] if v["result"] != "invalid" else {"error": "refused"}
     return json.loads(json.dumps(res))  # a copy: tests modify it
 
 
@@ -74,7 +74,7 @@ def test_pass_only_valid_entries(doc, tmp_path, capsys):
     res = {v["id"]: v["expected"] for v in doc["vectors"] if v["result"] == "valid"}
     code, out, _ = run(capsys, VECTORS, write(tmp_path, "r.json", {"results": res}))
     assert code == 0
-    n_invalid = sum(v["result"] == "invalid" for v in doc["vectors"])
+    n_invalid = sum(v["result"] != "valid" for v in doc["vectors"])  # invalid and acceptable
     assert f"{n_invalid} skipped" in out
 
 
@@ -223,3 +223,136 @@ def test_malformed_vectors_file_exit_2(doc, tmp_path, capsys):
 def test_usage_error_exit_2(capsys):
     code, _, err = run(capsys, VECTORS)
     assert code == 2 and err.count("\n") == 1
+
+
+# ----------------------------------------------------------------------------------------------
+# filters, the JSON report, digits agreed, acceptable vectors, the template, --help
+
+
+def test_stage_filter_checks_only_that_stage(doc, tmp_path, capsys):
+    res = {v["id"]: v["expected"] for v in doc["vectors"] if v["stage"] == "plane" and v["result"] == "valid"}
+    res.update({v["id"]: {"error": "no"} for v in doc["vectors"] if v["stage"] == "plane" and v["result"] == "invalid"})
+    path = write(tmp_path, "r.json", {"results": res})
+    code, out, _ = run(capsys, VECTORS, path)
+    assert code == 1  # unfiltered, every other valid vector is missing
+    code, out, _ = run(capsys, VECTORS, path, "--stage", "plane")
+    assert code == 0, out
+    n_plane = sum(v["stage"] == "plane" for v in doc["vectors"])
+    body = out.splitlines()
+    assert len(body) == 1 + n_plane + 1 and all(" plane " in line for line in body[1:-1])
+    assert f"{len(doc['vectors']) - n_plane} filtered out" in body[-1]
+
+
+def test_variant_and_id_filters(doc, tmp_path, capsys):
+    v = first_valid(doc, "equal_weight")
+    path = write(tmp_path, "r.json", {"results": {v["id"]: v["expected"]}})
+    code, out, _ = run(capsys, VECTORS, path, "--id", v["id"])
+    assert code == 0 and out.count("PASS") == 1
+    code, out, _ = run(capsys, VECTORS, path, "--id", str(v["tcId"]))
+    assert code == 0 and out.count("PASS") == 1
+    code, out, _ = run(capsys, VECTORS, path, "--stage", "equal_weight", "--variant", v["variant"])
+    assert code == 1 and "MISSING" in out and v["id"] not in out.splitlines()[-1]
+    for bad in (["--stage", "no_such_stage"], ["--variant", "nope"], ["--id", "nothing-here"]):
+        code, _, err = run(capsys, VECTORS, path, *bad)
+        assert code == 2 and err.count("\n") == 1, bad
+
+
+def test_json_report_validates(doc, tmp_path, capsys):
+    import jsonschema
+
+    schema = json.loads((ROOT / "data" / "check-report.schema.json").read_text(encoding="utf-8"))
+    jsonschema.Draft7Validator.check_schema(schema)
+    res = own_expected(doc)
+    v = first_valid(doc, "classical_circle")
+    res[v["id"]]["radius"] = v["expected"]["radius"] * (1 + 1e-7)
+    w = first_valid(doc, "plane")
+    del res[w["id"]]
+    path = write(tmp_path, "r.json", {"results": res})
+    code, out, _ = run(capsys, VECTORS, path, "--json")
+    report = json.loads(out)
+    jsonschema.validate(report, schema, cls=jsonschema.Draft7Validator)
+    assert code == 1 and report["summary"]["exitCode"] == 1
+    by_id = {o["id"]: o for o in report["outcomes"]}
+    assert by_id[v["id"]]["verdict"] == "fail" and by_id[v["id"]]["worstField"] == "radius"
+    assert 6.5 < by_id[v["id"]]["digitsAgreed"] < 7.5  # a relative error of 1e-7: 7 digits
+    assert by_id[w["id"]]["verdict"] == "missing"
+    exact = next(o for o in report["outcomes"] if o["verdict"] == "pass" and o["worstError"] == 0)
+    assert exact["digitsAgreed"] == 15
+    assert all(o["tcId"] == k for k, o in enumerate(report["outcomes"], start=1))
+    out_file = tmp_path / "report.json"
+    code, table, _ = run(capsys, VECTORS, path, "--json", out_file, "--stage", "plane")
+    filtered = json.loads(out_file.read_text())
+    jsonschema.validate(filtered, schema, cls=jsonschema.Draft7Validator)
+    assert filtered["filters"] == {"stage": ["plane"]} and table.splitlines()[0].startswith("id ")
+    assert filtered["summary"]["filteredOut"] == len(doc["vectors"]) - sum(
+        x["stage"] == "plane" for x in doc["vectors"])
+
+
+def test_digits_agreed_is_strd_lre():
+    assert check.digits_agreed(1.0, 1.0) == 15
+    assert check.digits_agreed(1.001, 1.0) == pytest.approx(3.0, abs=1e-9)
+    assert check.digits_agreed(2e-9, 0.0) == pytest.approx(-__import__("math").log10(2e-9))
+    assert check.digits_agreed(5.0, 1.0) == 0.0
+    assert check.digits_agreed(float("nan"), 1.0) == 0.0
+
+
+def test_acceptable_rule(doc, tmp_path, capsys):
+    acc = [v for v in doc["vectors"] if v["result"] == "acceptable"]
+    assert acc and all("RefusalAllowed" in v["flags"] for v in acc)
+    v = acc[0]
+    res = own_expected(doc)
+    for entry, want in (({"error": "too close to coplanar"}, 0), (v["expected"], 0), (None, 0)):
+        r = json.loads(json.dumps(res))
+        if entry is None:
+            del r[v["id"]]
+        else:
+            r[v["id"]] = entry
+        code, out, _ = run(capsys, VECTORS, write(tmp_path, "r.json", {"results": r}))
+        assert code == want, out[-400:]
+    bad = json.loads(json.dumps(res))
+    bad[v["id"]]["radius"] += 10 * v["tolerance"]["radius"]
+    code, out, _ = run(capsys, VECTORS, write(tmp_path, "r.json", {"results": bad}))
+    assert code == 1 and v["id"] in out.splitlines()[-1]
+
+
+def test_wycheproof_layout_read_the_same(doc, tmp_path, capsys):
+    """testGroups[].tests[] instead of the flat list: same verdicts."""
+    by_tc = {v["tcId"]: v for v in doc["vectors"]}
+    groups = []
+    for g in doc["testGroups"]:
+        tests = [{k: x for k, x in by_tc[t].items() if k not in ("stage", "variant")} for t in g["tcIds"]]
+        groups.append({"stage": g["stage"], "variant": g["variant"], "model": g["model"], "tests": tests})
+    wyche = {k: x for k, x in doc.items() if k not in ("vectors", "testGroups")}
+    wyche["testGroups"] = groups
+    vfile = write(tmp_path, "wyche.json", wyche)
+    res = own_expected(doc)
+    v = first_valid(doc, "plane")
+    res[v["id"]]["offset"] += 1
+    rfile = write(tmp_path, "r.json", {"results": res})
+    code1, out1, _ = run(capsys, VECTORS, rfile)
+    code2, out2, _ = run(capsys, vfile, rfile)
+    assert code1 == code2 == 1 and out1.splitlines()[-1] == out2.splitlines()[-1] == f"FAILED: {v['id']}"
+
+
+def test_template_skeleton(doc, tmp_path, capsys):
+    tfile = tmp_path / "template.json"
+    assert cli.main(["vectors", "--template", "--out", str(tfile)]) == 0
+    skeleton = json.loads(tfile.read_text())["results"]
+    assert set(skeleton) == {v["id"] for v in doc["vectors"]}
+    code, out, err = run(capsys, VECTORS, tfile)
+    assert code == 1 and err == ""  # every vector fails until filled in, none is malformed
+    n_pass = out.count(" PASS ")
+    assert n_pass == 0, out
+    for v in doc["vectors"]:  # fill it in
+        skeleton[v["id"]] = v["expected"] if v["result"] != "invalid" else {"error": "refused"}
+    code, _, _ = run(capsys, VECTORS, write(tmp_path, "filled.json", {"results": skeleton}))
+    assert code == 0
+
+
+def test_help_states_exit_codes():
+    p = subprocess.run([sys.executable, "-m", "rotref", "check", "--help"], capture_output=True, text=True)
+    assert p.returncode == 0
+    for code, meaning in check.EXIT_CODES.items():
+        assert f"  {code}  " in p.stdout and meaning.split()[0] in p.stdout
+    for option in ("--stage", "--variant", "--id", "--json"):
+        assert option in p.stdout

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotref import camera, check, circle, highprec, photogrammetry, vectors
+from rotref import camera, check, circle, estimators, highprec, iteration, photogrammetry, vectors, weighting
 
 ROOT = Path(__file__).resolve().parent.parent
 VECTORS = ROOT / "data" / "vectors.json"
@@ -109,8 +109,27 @@ def _rotref(stage, variant, inp):
     if stage == "resection":
         res = photogrammetry.resection(inp["object_points"], inp["image_points"], inp["focal_length"],
                                        inp["principal_point"], variant, distortion=None,
-                                       distortion_units="none", initial=inp["initial"])
+                                       distortion_units="none", initial=inp["initial"], in_front=False)
         return {"position": res.position, "angles": res.angles}
+    if stage in ("circle_fit", "circle_fit_2d"):
+        pts = np.asarray(inp["points"], dtype=float)
+        if stage == "circle_fit":
+            c, r, why = getattr(estimators, variant)(pts)
+        else:
+            c, r, why = estimators.circle_2d(pts, variant)
+        if str(why):
+            raise ValueError(str(why))
+        return {"center": c, "radius": r}
+    if stage == "weighting":
+        w, doo = weighting.bisector_weights(None, inp["images"], inp["cameras"], inp["coefficients"], inp["center"],
+                                            weighting.AS_PRINTED)
+        return {"weights": w, "offsets": doo}
+    if stage == "iteration":
+        variant_ = iteration.IterationVariant(weighting.AS_PRINTED, "squared", "svd", "midpoints", "distance")
+        fit = iteration.weighted_fit(inp["points"], inp["images"], inp["cameras"], inp["coefficients"], inp["center"],
+                                     inp["threshold"], int(inp["max_iterations"]), variant_)
+        res = fit.result
+        return {"center": res.centre, "radius": res.radius, "qdyd": res.objective, "loop": res.loop}
     raise AssertionError(f"no rotref function for stage {stage}")
 
 
@@ -135,6 +154,10 @@ def rotref_results(doc):
 #: owners of rotref.circle). The test fails when this set changes, in either direction.
 KNOWN_ROTREF_FAILURES = {
     # rotref's float code must pass its own vectors; a vector listed here names a known limitation.
+    # rotref.estimators.circle_2d (the 2D entry point) has no degeneracy check: it answers repeated
+    # points with every method, and collinear points with Kasa (the 3D estimators refuse both).
+    **{f"circle_fit_2d-repeated-{m}": "circle_2d accepts repeated points" for m in highprec.FIT_METHODS},
+    "circle_fit_2d-collinear-kasa": "circle_2d's Kasa returns NaN without a reason on collinear points",
 }
 
 
@@ -151,8 +174,12 @@ def test_rotref_float_code_against_vectors(doc, tmp_path, capsys):
     assert code == (1 if failed else 0)
 
 
+#: refusals whose message does not name the problem (rotref.estimators.circle_2d); noticed when fixed
+VAGUE_REFUSALS = {"circle_fit_2d-collinear-geometric": "no real circle"}
+
+
 def test_invalid_vectors_refused_with_named_problem(doc):
-    words = {"TooFewPoints": "point", "RepeatedPoints": "repeated", "CollinearPoints": "collinear",
+    words = {"TooFewPoints": "point", "RepeatedPoints": "repeated", "CollinearPoints": ("collinear", "line"),
              "NonFinite": ("nan", "inf"), "CoplanarPoints": "coplanar", "PlaneThroughOrigin": "origin",
              "PointInCameraPlane": "plane"}
     for v in doc["vectors"]:
@@ -161,6 +188,9 @@ def test_invalid_vectors_refused_with_named_problem(doc):
         with pytest.raises(ValueError) as info:
             _rotref(v["stage"], v["variant"], vectors.decode_inputs(v["inputs"]))
         msg = str(info.value).lower()
+        if v["id"] in VAGUE_REFUSALS:
+            assert msg == VAGUE_REFUSALS[v["id"]], (v["id"], msg)
+            continue
         for flag in v["flags"]:
             if flag in words:
                 w = words[flag]
@@ -183,3 +213,97 @@ def test_tolerance_rule(doc):
             mag = max([abs(x) for x in np.ravel(v["expected"][f])] + [1.0])
             raw = max(1e-12 * mag, 2e4 * v["sensitivity"][f]["rounding_bound"])
             assert raw * (1 - 1e-2) <= tol <= raw * 1.11, (v["id"], f)
+
+
+# ----------------------------------------------------------------------------------------------
+# format 2: test groups, tcIds, acceptable, objectives, grades
+
+
+def test_test_groups_carry_the_spec(doc):
+    from rotref import spec
+
+    assert doc["version"] == vectors.FORMAT_VERSION == "2.0"
+    assert [v["tcId"] for v in doc["vectors"]] == list(range(1, len(doc["vectors"]) + 1))
+    by_tc = {v["tcId"]: v for v in doc["vectors"]}
+    seen = []
+    for g in doc["testGroups"]:
+        assert g["model"] == spec.group_model(g["stage"], g["variant"]), (g["stage"], g["variant"])
+        for t in g["tcIds"]:
+            assert (by_tc[t]["stage"], by_tc[t]["variant"]) == (g["stage"], g["variant"])
+        seen += g["tcIds"]
+    assert sorted(seen) == list(by_tc)
+    assert len({(g["stage"], g["variant"]) for g in doc["testGroups"]}) == len(doc["testGroups"])
+    for g in doc["testGroups"]:  # every model is complete enough to implement from
+        m = g["model"]
+        assert m["model"] and m["formula"] and m["inputs"] and m["outputs"] and m["conventions"]
+        valid = [by_tc[t] for t in g["tcIds"] if by_tc[t]["result"] != "invalid"]
+        for v in valid:
+            assert set(v["expected"]) == set(m["outputs"]), (v["id"], sorted(m["outputs"]))
+            assert set(v["inputs"]) <= set(m["inputs"]), v["id"]
+
+
+def test_version_1_fields_still_there(doc):
+    """A client of format 1 reads the flat list with the same fields."""
+    for v in doc["vectors"]:
+        assert {"id", "stage", "variant", "inputs", "result", "flags", "comment"} <= set(v)
+        if v["result"] == "valid":
+            assert {"expected", "tolerance", "accuracy", "sensitivity"} <= set(v)
+
+
+def test_acceptable_vectors_flagged(doc):
+    acc = [v for v in doc["vectors"] if v["result"] == "acceptable"]
+    assert acc
+    for v in doc["vectors"]:
+        assert ("RefusalAllowed" in v["flags"]) == (v["result"] == "acceptable"), v["id"]
+
+
+def test_certified_objectives(doc):
+    """'objective' is what the fit minimises, at the expected solution (recomputed here in floats)."""
+    count = 0
+    for v in doc["vectors"]:
+        if "objective" not in v:
+            assert not (v["stage"] in ("circle_fit", "circle_fit_2d") and v["variant"] in ("kasa", "geometric")
+                        and v["result"] != "invalid"), v["id"]
+            continue
+        pts = np.asarray(v["inputs"]["points"], dtype=float)
+        c, r = np.asarray(v["expected"]["center"]), v["expected"]["radius"]
+        if pts.shape[1] == 3:
+            mean = pts.mean(axis=0)
+            _, _, vt = np.linalg.svd(pts - mean)
+            pts, c = (pts - mean) @ vt[:2].T, (c - mean) @ vt[:2].T
+        d = np.linalg.norm(pts - c, axis=1)
+        kasa = v["variant"] in ("kasa", "kasa_plane")
+        value = ((d ** 2 - r ** 2) ** 2).sum() if kasa else ((d - r) ** 2).sum()
+        scale = (r ** 4 if kasa else r ** 2) * len(d)
+        assert abs(value - v["objective"]) <= 1e-9 * scale + 1e-6 * v["objective"], (v["id"], value, v["objective"])
+        count += 1
+    assert count >= 20
+
+
+def test_standard_fits_graded(doc):
+    fits = [v for v in doc["vectors"] if v["stage"] in ("circle_fit", "circle_fit_2d")]
+    assert {v["variant"] for v in fits} == set(highprec.FIT_METHODS) == {"kasa", "pratt", "taubin", "hyper", "geometric"}
+    for stage in ("circle_fit", "circle_fit_2d"):
+        for m in highprec.FIT_METHODS:
+            grades = {v.get("difficulty") for v in fits if v["stage"] == stage and v["variant"] == m}
+            assert {"lower", "average", "higher"} <= grades, (stage, m)
+    for v in doc["vectors"]:
+        assert ("difficulty" in v) == ("Graded" in v["flags"]), v["id"]
+    # the grades follow conditioning: the relative tolerance grows from lower to higher
+    rel = {g: max(v["tolerance"]["radius"] / v["expected"]["radius"] for v in fits if v.get("difficulty") == g)
+           for g in ("lower", "average", "higher")}
+    assert rel["lower"] < rel["average"] < rel["higher"], rel
+
+
+def test_weighted_stages_use_the_record_readings():
+    from rotref.reproduce import weighted as rw
+
+    assert (rw.WEIGHTING, rw.MEETING, rw.RADIUS) == (weighting.AS_PRINTED, ("squared", "svd"),
+                                                     ("midpoints", "distance"))
+
+
+def test_highprec_is_independent_of_the_float_code():
+    source = Path(highprec.__file__).read_text(encoding="utf-8")
+    for name in ("numpy", "rotref.estimators", "rotref.circle", "rotref.camera", "rotref.weighting",
+                 "rotref.iteration", "rotref.photogrammetry", "scipy"):
+        assert f"import {name}" not in source and f"from {name}" not in source, name

@@ -1,0 +1,191 @@
+"""Third-party circle fits run through the oracle's checker: scikit-image and circle-fit.
+
+Each *peer* is one library function, paired with the test groups (stage, variant) whose functional
+model it claims to implement (:data:`PEERS`). :func:`run_peer` feeds it the inputs of those vectors
+(3D vectors are projected on their total-least-squares plane, as the vectors' model says, fitted in
+2D and mapped back), writes what it returns, or the exception it raises as a refusal, into a results
+dict and lets :func:`rotref.check.compare` judge it. Nothing here is tuned: each function is called
+as its documentation says, with its default options unless the peer's name says otherwise.
+
+Pinned versions (``environment.txt``): scikit-image 0.26.0, circle-fit 0.2.1. :data:`EXPECTED` holds
+the verdicts seen with them; the book's peers chapter asserts that they still hold, so a release that
+changes one is noticed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotref import check, vectors
+
+__all__ = ["PEERS", "EXPECTED", "Peer", "captured_stderr", "project_to_plane", "run_peer", "run_all", "verdicts",
+           "versions"]
+
+
+@contextlib.contextmanager
+def captured_stderr(sink: list):
+    """Capture what C or Fortran code writes to file descriptor 2 (LAPACK's messages) into ``sink``."""
+    fd = 2
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), fd)
+        try:
+            yield sink
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read().decode("utf-8", "replace")
+            if text:
+                sink.append(text)
+
+
+def project_to_plane(points):
+    """Centroid, in-plane basis (e1, e2) and 2D coordinates of 3D points on their TLS plane."""
+    p = np.asarray(points, dtype=float)
+    c = p.mean(axis=0)
+    _, _, vt = np.linalg.svd(p - c)
+    e1, e2 = vt[0], vt[1]
+    return c, e1, e2, np.stack([(p - c) @ e1, (p - c) @ e2], axis=-1)
+
+
+# ----------------------------------------------------------------------------------------------
+# the library calls (each returns centre (2,), radius or raises)
+
+
+def _skimage(xy):
+    from skimage.measure import CircleModel
+
+    model = CircleModel.from_estimate(np.asarray(xy, dtype=float))
+    if not model:
+        raise ValueError(f"CircleModel: {model}")
+    return np.asarray(model.center, dtype=float), float(model.radius)
+
+
+def _circle_fit(name, **options):
+    def fit(xy):
+        import circle_fit
+
+        out = getattr(circle_fit, name)(np.asarray(xy, dtype=float), **options)
+        return np.array(out[:2], dtype=float), float(out[2])
+
+    return fit
+
+
+def _circle_fit_lm(**options):
+    def fit(xy):
+        import circle_fit
+
+        xy = np.asarray(xy, dtype=float)
+        start = circle_fit.hyperLSQ(xy)[:3]  # the start its documentation suggests (an algebraic fit)
+        out = circle_fit.lm(xy, np.array(start, dtype=float), **options)
+        return np.array(out[:2], dtype=float), float(out[2])
+
+    return fit
+
+
+@dataclass(frozen=True)
+class Peer:
+    """A library function and the (stage, variant) groups whose model it implements."""
+
+    name: str
+    library: str
+    fit: object
+    groups: tuple
+    note: str
+
+
+_FITS = lambda method: (("circle_fit_2d", method), ("circle_fit", method))  # noqa: E731
+_NOISEFREE = ("noisefree6", "three")
+
+PEERS = [
+    Peer("skimage CircleModel.from_estimate", "scikit-image", _skimage,
+         _FITS("kasa") + (("classical_circle", "kasa_plane"),),
+         "documented as total least squares; the algorithm is the algebraic (Kasa) fit"),
+    Peer("skimage CircleModel vs geometric", "scikit-image", _skimage, _FITS("geometric"),
+         "the same call judged against the geometric fit its docstring names: a different objective"),
+    Peer("circle_fit.standardLSQ", "circle-fit", _circle_fit("standardLSQ"), _FITS("kasa"),
+         "Kasa's linear least squares, in uncentred coordinates"),
+    Peer("circle_fit.prattSVD", "circle-fit", _circle_fit("prattSVD"), _FITS("pratt"), "Pratt by SVD"),
+    Peer("circle_fit.taubinSVD", "circle-fit", _circle_fit("taubinSVD"), _FITS("taubin"), "Taubin by SVD"),
+    Peer("circle_fit.hyperSVD", "circle-fit", _circle_fit("hyperSVD"), _FITS("hyper"), "Hyper by SVD"),
+    Peer("circle_fit.hyperLSQ", "circle-fit", _circle_fit("hyperLSQ"), _FITS("hyper"), "Hyper by least squares"),
+    Peer("circle_fit.least_squares_circle", "circle-fit", _circle_fit("least_squares_circle"), _FITS("geometric"),
+         "geometric fit by scipy.optimize.leastsq"),
+    Peer("circle_fit.lm (defaults)", "circle-fit", _circle_fit_lm(), _FITS("geometric"),
+         "Levenberg-Marquardt from hyperLSQ with its default epsilon = 1e-5"),
+    Peer("circle_fit.lm (epsilon 1e-15)", "circle-fit", _circle_fit_lm(epsilon=1e-15, iter_max=500),
+         _FITS("geometric"), "the same with a tight stopping rule"),
+    Peer("circle_fit.kmh", "circle-fit", _circle_fit("kmh"), _FITS("kasa"),
+         "a consistent algebraic fit (its own objective): judged on the noise-free vectors only, where every "
+         "fit must give the exact circle"),
+]
+"""Every peer function checked, with the test groups it is judged on."""
+
+
+def _inputs_2d(vec):
+    """2D points for the peer and a function mapping its 2D answer back to the vector's space."""
+    pts = vectors.decode_inputs(vec["inputs"])["points"]
+    if vec["stage"] == "circle_fit_2d":
+        return np.asarray(pts, dtype=float), lambda c, r: {"center": list(map(float, c)), "radius": r}
+    arr = np.asarray(pts, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        return arr[:, :2], lambda c, r: {"center": [float(c[0]), float(c[1]), 0.0], "radius": r}
+    c0, e1, e2, uv = project_to_plane(arr)
+    return uv, lambda c, r: {"center": (c0 + c[0] * e1 + c[1] * e2).tolist(), "radius": r}
+
+
+def _selected(peer: Peer, vecs):
+    out = [v for v in vecs if (v["stage"], v["variant"]) in peer.groups]
+    if peer.name.startswith("circle_fit.kmh"):
+        out = [v for v in out if v["result"] != "valid" or v["id"].split("-")[1] in _NOISEFREE]
+    return out
+
+
+def run_peer(peer: Peer, doc: dict, vecs: list[dict]):
+    """``(outcomes, stderr text)`` of one peer on its vectors (``doc``: the vector file, ``vecs``:
+    :func:`rotref.check.load_vectors` of it)."""
+    chosen = {v["id"] for v in _selected(peer, vecs)}
+    results, noise = {}, []
+    with captured_stderr(noise), np.errstate(all="ignore"):
+        for vec in doc["vectors"]:
+            if vec["id"] not in chosen:
+                continue
+            xy, back = _inputs_2d(vec)
+            try:
+                centre, radius = peer.fit(xy)
+                if not (np.all(np.isfinite(centre)) and math.isfinite(radius)):
+                    raise ValueError("non-finite answer")
+                results[vec["id"]] = back(centre, radius)
+            except Exception as exc:  # noqa: BLE001 - any exception of a library is its refusal
+                results[vec["id"]] = {"error": f"{type(exc).__name__}: {exc}"[:200]}
+    outcomes = check.compare(vecs, results, ids=chosen)
+    return [o for o in outcomes if o.selected], "".join(noise), results
+
+
+def run_all(doc: dict, vecs: list[dict]) -> dict:
+    """``{peer name: (outcomes, stderr text, results)}`` for every peer of :data:`PEERS`."""
+    return {p.name: run_peer(p, doc, vecs) for p in PEERS}
+
+
+def verdicts(outcomes) -> dict:
+    """Compact summary: counts per verdict and the ids that failed."""
+    count = {s: sum(o.status == s for o in outcomes) for s in ("pass", "fail", "missing", "skipped")}
+    return {"pass": count["pass"], "fail": count["fail"],
+            "failed": sorted(o.id for o in outcomes if o.status == "fail")}
+
+
+def versions() -> dict:
+    from importlib.metadata import version
+
+    return {"scikit-image": version("scikit-image"), "circle-fit": version("circle-fit")}
+
+
+EXPECTED: dict = {}
+"""Peer name -> :func:`verdicts` seen with the pinned versions (filled in below)."""
