@@ -20,6 +20,8 @@ parts:
   - caption: Beyond the paper
     chapters:
       - file: notebooks/oracle
+      - file: notebooks/specification
+      - file: notebooks/peers
       - file: notebooks/monte_carlo
   - caption: Using rotref
     chapters:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 
@@ -24,22 +25,28 @@ import numpy as np
 
 from rotref import check, vectors
 
-__all__ = ["PEERS", "EXPECTED", "Peer", "captured_stderr", "project_to_plane", "run_peer", "run_all", "verdicts",
-           "versions"]
+__all__ = ["PEERS", "EXPECTED", "REASONS", "Peer", "captured_stderr", "project_to_plane", "run_peer", "run_all",
+           "verdicts", "reason", "fit_function", "origin_shift", "versions"]
 
 
 @contextlib.contextmanager
 def captured_stderr(sink: list):
-    """Capture what C or Fortran code writes to file descriptor 2 (LAPACK's messages) into ``sink``."""
-    fd = 2
-    saved = os.dup(fd)
+    """Capture what C or Fortran code writes to file descriptors 1 and 2 (LAPACK's ``xerbla`` messages)
+    into ``sink``, so that it neither litters a notebook nor goes unseen."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
     with tempfile.TemporaryFile(mode="w+b") as tmp:
-        os.dup2(tmp.fileno(), fd)
+        for fd in saved:
+            os.dup2(tmp.fileno(), fd)
         try:
             yield sink
         finally:
-            os.dup2(saved, fd)
-            os.close(saved)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            for fd, copy in saved.items():
+                os.dup2(copy, fd)
+                os.close(copy)
             tmp.seek(0)
             text = tmp.read().decode("utf-8", "replace")
             if text:
@@ -110,14 +117,15 @@ PEERS = [
          "documented as total least squares; the algorithm is the algebraic (Kasa) fit"),
     Peer("skimage CircleModel vs geometric", "scikit-image", _skimage, _FITS("geometric"),
          "the same call judged against the geometric fit its docstring names: a different objective"),
-    Peer("circle_fit.standardLSQ", "circle-fit", _circle_fit("standardLSQ"), _FITS("kasa"),
-         "Kasa's linear least squares, in uncentred coordinates"),
+    Peer("circle_fit.standardLSQ", "circle-fit", _circle_fit("standardLSQ"), _FITS("geometric"),
+         "geometric fit: scipy.optimize.leastsq over the centre from the centroid, radius = mean distance"),
     Peer("circle_fit.prattSVD", "circle-fit", _circle_fit("prattSVD"), _FITS("pratt"), "Pratt by SVD"),
     Peer("circle_fit.taubinSVD", "circle-fit", _circle_fit("taubinSVD"), _FITS("taubin"), "Taubin by SVD"),
     Peer("circle_fit.hyperSVD", "circle-fit", _circle_fit("hyperSVD"), _FITS("hyper"), "Hyper by SVD"),
-    Peer("circle_fit.hyperLSQ", "circle-fit", _circle_fit("hyperLSQ"), _FITS("hyper"), "Hyper by least squares"),
+    Peer("circle_fit.hyperLSQ", "circle-fit", _circle_fit("hyperLSQ"), _FITS("hyper"),
+         "Hyper by Newton on its characteristic polynomial"),
     Peer("circle_fit.least_squares_circle", "circle-fit", _circle_fit("least_squares_circle"), _FITS("geometric"),
-         "geometric fit by scipy.optimize.leastsq"),
+         "deprecated alias of standardLSQ"),
     Peer("circle_fit.lm (defaults)", "circle-fit", _circle_fit_lm(), _FITS("geometric"),
          "Levenberg-Marquardt from hyperLSQ with its default epsilon = 1e-5"),
     Peer("circle_fit.lm (epsilon 1e-15)", "circle-fit", _circle_fit_lm(epsilon=1e-15, iter_max=500),
@@ -165,7 +173,8 @@ def run_peer(peer: Peer, doc: dict, vecs: list[dict]):
                 results[vec["id"]] = back(centre, radius)
             except Exception as exc:  # noqa: BLE001 - any exception of a library is its refusal
                 results[vec["id"]] = {"error": f"{type(exc).__name__}: {exc}"[:200]}
-    outcomes = check.compare(vecs, results, ids=chosen)
+    leaves = check._results_from_json({"results": results}, f"{peer.name} results", check._shapes(vecs))
+    outcomes = check.compare(vecs, leaves, ids=chosen)
     return [o for o in outcomes if o.selected], "".join(noise), results
 
 
@@ -181,11 +190,165 @@ def verdicts(outcomes) -> dict:
             "failed": sorted(o.id for o in outcomes if o.status == "fail")}
 
 
+REASONS = {
+    "objective": "minimises another objective (the Kasa fit, judged as the geometric one)",
+    "three": "raises an exception on exactly three points",
+    "degenerate": "accepts degenerate input (repeated, collinear or too few points)",
+    "origin": "its result depends on where the origin is (data centred at the origin)",
+    "stopping": "its iteration stops too early (a loose stopping rule)",
+    "radius": "its radius is off: Taubin's formula sqrt(xc^2 + yc^2 + mean z) with the Hyper centre",
+}
+"""Why a peer fails a vector (the kinds of :func:`reason`)."""
+
+
+def reason(peer: Peer, outcome) -> str:
+    """Why ``peer`` failed ``outcome`` (one of :data:`REASONS`), from the checker's verdict."""
+    if outcome.detail.startswith("accepted an invalid input"):
+        return REASONS["degenerate"]
+    if outcome.detail.startswith("refused a valid input") and "IndexError" in outcome.detail:
+        return REASONS["three"]
+    if peer.name.endswith("vs geometric"):
+        return REASONS["objective"]
+    if peer.name in ("circle_fit.standardLSQ", "circle_fit.least_squares_circle"):
+        return REASONS["origin"]
+    if peer.name == "circle_fit.hyperLSQ" and outcome.worst_field == "radius":
+        return REASONS["radius"]
+    if peer.name.startswith(("circle_fit.lm", "circle_fit.kmh")):
+        return REASONS["stopping"]
+    raise ValueError(f"no reason known for {peer.name} failing {outcome.id}: {outcome.detail[:80]}")
+
+
+def fit_function(name: str):
+    """The call of one library function on (n, 2) points -> (centre, radius): ``'skimage'`` or a
+    ``circle_fit`` function name."""
+    return _skimage if name == "skimage" else _circle_fit(name)
+
+
+def origin_shift(fit, xy) -> float:
+    """How far (mm) a fit's centre moves, relative to the points, when they are moved so that their
+    centroid is at the origin: 0 up to rounding for a translation-invariant fit."""
+    xy = np.asarray(xy, dtype=float)
+    shift = xy.mean(axis=0)
+    c1, _ = fit(xy)
+    c2, _ = fit(xy - shift)
+    return float(np.linalg.norm((c2 + shift) - c1))
+
+
 def versions() -> dict:
     from importlib.metadata import version
 
     return {"scikit-image": version("scikit-image"), "circle-fit": version("circle-fit")}
 
 
-EXPECTED: dict = {}
-"""Peer name -> :func:`verdicts` seen with the pinned versions (filled in below)."""
+EXPECTED = {  # seen with scikit-image 0.26.0 and circle-fit 0.2.1
+    "skimage CircleModel.from_estimate": {
+        "pass": 27, "fail": 2,
+        "failed": [
+            "circle_fit-repeated-kasa",
+            "circle_fit_2d-repeated-kasa",
+        ]},
+    "skimage CircleModel vs geometric": {
+        "pass": 7, "fail": 8,
+        "failed": [
+            "circle_fit-average-geometric",
+            "circle_fit-higher-geometric",
+            "circle_fit-lower-geometric",
+            "circle_fit-repeated-geometric",
+            "circle_fit_2d-average-geometric",
+            "circle_fit_2d-higher-geometric",
+            "circle_fit_2d-lower-geometric",
+            "circle_fit_2d-repeated-geometric",
+        ]},
+    "circle_fit.standardLSQ": {
+        "pass": 6, "fail": 9,
+        "failed": [
+            "circle_fit-average-geometric",
+            "circle_fit-higher-geometric",
+            "circle_fit-lower-geometric",
+            "circle_fit-noisefree6-geometric",
+            "circle_fit-repeated-geometric",
+            "circle_fit-three-geometric",
+            "circle_fit_2d-collinear-geometric",
+            "circle_fit_2d-repeated-geometric",
+            "circle_fit_2d-too-few-geometric",
+        ]},
+    "circle_fit.prattSVD": {
+        "pass": 11, "fail": 4,
+        "failed": [
+            "circle_fit-repeated-pratt",
+            "circle_fit-three-pratt",
+            "circle_fit_2d-repeated-pratt",
+            "circle_fit_2d-three-pratt",
+        ]},
+    "circle_fit.taubinSVD": {
+        "pass": 13, "fail": 2,
+        "failed": [
+            "circle_fit-repeated-taubin",
+            "circle_fit_2d-repeated-taubin",
+        ]},
+    "circle_fit.hyperSVD": {
+        "pass": 11, "fail": 4,
+        "failed": [
+            "circle_fit-repeated-hyper",
+            "circle_fit-three-hyper",
+            "circle_fit_2d-repeated-hyper",
+            "circle_fit_2d-three-hyper",
+        ]},
+    "circle_fit.hyperLSQ": {
+        "pass": 7, "fail": 8,
+        "failed": [
+            "circle_fit-average-hyper",
+            "circle_fit-higher-hyper",
+            "circle_fit-lower-hyper",
+            "circle_fit-repeated-hyper",
+            "circle_fit_2d-average-hyper",
+            "circle_fit_2d-higher-hyper",
+            "circle_fit_2d-lower-hyper",
+            "circle_fit_2d-repeated-hyper",
+        ]},
+    "circle_fit.least_squares_circle": {
+        "pass": 6, "fail": 9,
+        "failed": [
+            "circle_fit-average-geometric",
+            "circle_fit-higher-geometric",
+            "circle_fit-lower-geometric",
+            "circle_fit-noisefree6-geometric",
+            "circle_fit-repeated-geometric",
+            "circle_fit-three-geometric",
+            "circle_fit_2d-collinear-geometric",
+            "circle_fit_2d-repeated-geometric",
+            "circle_fit_2d-too-few-geometric",
+        ]},
+    "circle_fit.lm (defaults)": {
+        "pass": 7, "fail": 8,
+        "failed": [
+            "circle_fit-average-geometric",
+            "circle_fit-higher-geometric",
+            "circle_fit-lower-geometric",
+            "circle_fit-repeated-geometric",
+            "circle_fit_2d-average-geometric",
+            "circle_fit_2d-higher-geometric",
+            "circle_fit_2d-lower-geometric",
+            "circle_fit_2d-repeated-geometric",
+        ]},
+    "circle_fit.lm (epsilon 1e-15)": {
+        "pass": 12, "fail": 3,
+        "failed": [
+            "circle_fit-average-geometric",
+            "circle_fit-repeated-geometric",
+            "circle_fit_2d-repeated-geometric",
+        ]},
+    "circle_fit.kmh": {
+        "pass": 1, "fail": 8,
+        "failed": [
+            "circle_fit-noisefree6-kasa",
+            "circle_fit-repeated-kasa",
+            "circle_fit-three-kasa",
+            "circle_fit_2d-collinear-kasa",
+            "circle_fit_2d-noisefree6-kasa",
+            "circle_fit_2d-repeated-kasa",
+            "circle_fit_2d-three-kasa",
+            "circle_fit_2d-too-few-kasa",
+        ]},
+}
+"""Peer name -> :func:`verdicts` seen with the pinned versions (the book asserts them)."""

@@ -415,3 +415,38 @@ def group_model(stage: str, variant: str) -> dict:
         "conventions": list(COMMON) + list(s.get("conventions", [])),
         "refuses": list(v.get("refuses", [])),
     }
+
+
+# ----------------------------------------------------------------------------------------------
+# rendering for the book's Specification chapter (CommonMark; formulas separately as LaTeX)
+
+
+def _bullets(items) -> str:
+    return "\n".join(f"- {x}" for x in items)
+
+
+def stage_markdown(stage: str) -> str:
+    """The stage's title, inputs, outputs and conventions as CommonMark (from :data:`STAGES`)."""
+    s = STAGES[stage]
+    lines = [f"**{s['title']}** (stage `{stage}`)", "", "Inputs:", "",
+             _bullets(f"`{k}`: {v}" for k, v in s["inputs"].items())]
+    if s.get("outputs"):
+        lines += ["", "Outputs:", "", _bullets(f"`{k}`: {v}" for k, v in s["outputs"].items())]
+    if s.get("conventions"):
+        lines += ["", "Conventions:", "", _bullets(s["conventions"])]
+    return "\n".join(lines)
+
+
+def variant_markdown(stage: str, variant: str, vector_ids=()) -> str:
+    """One variant's model, what it minimises, its refusals and its vectors, as CommonMark."""
+    m = group_model(stage, variant)
+    lines = [f"*Variant `{variant}`.* {m['model']}"]
+    if STAGES[stage]["variants"][variant].get("outputs"):
+        lines += ["", "Outputs: " + "; ".join(f"`{k}`: {v}" for k, v in m["outputs"].items()) + "."]
+    lines += ["", f"Minimised: {m['minimises'] or 'nothing (a closed-form construction)'}."]
+    if m["objective"]:
+        lines += ["", f"Certified objective (`objective` of the vectors): {m['objective']}."]
+    lines += ["", "Refused: " + ("; ".join(m["refuses"]) if m["refuses"] else "nothing beyond malformed input") + "."]
+    ids = list(vector_ids)
+    lines += ["", f"Vectors ({len(ids)}): " + (", ".join(f"`{i}`" for i in ids) if ids else "none yet") + "."]
+    return "\n".join(lines)
