@@ -841,6 +841,20 @@ def _nan_like(tree):
     return [_nan_like(t) for t in tree] if isinstance(tree, list) else "NaN"
 
 
+def _write_stdout(text: str):
+    """Write to standard output; a reader that went away (``vectors | head``) is not an error."""
+    import os
+
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):
+            pass
+
+
 def parse_args(argv: list[str]):
     """The command line of ``python -m rotref vectors`` (every option is defined here)."""
     parser = ArgumentParser(prog="python -m rotref vectors", description="write the oracle's JSON test vectors")
@@ -866,7 +880,7 @@ def main(argv: list[str]) -> int:
 
         text = dumps(template(args.vectors or DATA_DIR / "vectors.json"))
         if args.out == "-":
-            sys.stdout.write(text)
+            _write_stdout(text)
         else:
             Path(args.out).write_text(text, encoding="utf-8")
         return 0
@@ -874,7 +888,7 @@ def main(argv: list[str]) -> int:
         raise ValueError("--vectors goes with --template")
     text = dumps(build())
     if args.out == "-":
-        sys.stdout.write(text)
+        _write_stdout(text)
     else:
         Path(args.out).write_text(text, encoding="utf-8")
         doc = json.loads(text)

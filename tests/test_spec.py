@@ -1,0 +1,125 @@
+"""The vector file is self-describing: implementations written here from the test groups' model texts
+alone (plain numpy, no rotref code) pass the checker on those groups; and the texts have one source."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rotref import check, spec
+
+ROOT = Path(__file__).resolve().parent.parent
+VECTORS = ROOT / "data" / "vectors.json"
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return json.loads(VECTORS.read_text(encoding="utf-8"))
+
+
+def decode(tree):
+    if isinstance(tree, list):
+        return [decode(t) for t in tree]
+    return {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}.get(tree, tree) \
+        if isinstance(tree, str) else tree
+
+
+def refuse_points(p):
+    """The refusals the models list for point sets: too few, non-finite, repeated, collinear."""
+    if len(p) < 3:
+        raise ValueError("too few points")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("non-finite coordinate")
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
+    if np.any(d[np.triu_indices(len(p), 1)] == 0):
+        raise ValueError("repeated points")
+    s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
+    if s[1] <= 1e-12 * s[0]:
+        raise ValueError("collinear points")
+
+
+def plane_svd(points):
+    """From the model of plane/svd: TLS normal, signed so that sum r_k x r_{k+1} . n > 0; offset = -n . c."""
+    p = np.asarray(points, dtype=float)
+    refuse_points(p)
+    c = p.mean(axis=0)
+    r = p - c
+    n = np.linalg.eigh(r.T @ r)[1][:, 0]
+    if np.cross(r[:-1], r[1:]).sum(axis=0) @ n < 0:
+        n = -n
+    return {"normal": n.tolist(), "offset": float(-n @ c)}
+
+
+def kasa_2d(q):
+    a = np.column_stack([2 * q, np.ones(len(q))])
+    sol = np.linalg.lstsq(a, (q * q).sum(axis=1), rcond=None)[0]
+    return sol[:2], math.sqrt(sol[2] + sol[:2] @ sol[:2])
+
+
+def geometric_2d(q):
+    """From the model: minimise sum (|q - c| - R)^2; Gauss-Newton from the Kasa circle."""
+    c, r = kasa_2d(q)
+    for _ in range(200):
+        d = q - c
+        dist = np.linalg.norm(d, axis=1)
+        jac = np.column_stack([-d / dist[:, None], -np.ones(len(q))])
+        step = np.linalg.lstsq(jac, -(dist - r), rcond=None)[0]
+        c, r = c + step[:2], r + step[2]
+        if np.abs(step).max() <= 1e-15 * r:
+            break
+    return c, r
+
+
+def circle_2d(points, method):
+    p = np.asarray(points, dtype=float)
+    refuse_points(p)
+    mean = p.mean(axis=0)  # the fits are translation invariant: work relative to the centroid
+    c, r = (kasa_2d if method == "kasa" else geometric_2d)(p - mean)
+    return {"center": (c + mean).tolist(), "radius": float(r)}
+
+
+def results_for(doc, groups):
+    out = {}
+    for v in doc["vectors"]:
+        key = (v["stage"], v["variant"])
+        if key not in groups:
+            continue
+        try:
+            out[v["id"]] = groups[key](decode(v["inputs"]["points"]))
+        except ValueError as exc:
+            out[v["id"]] = {"error": str(exc)}
+    return out
+
+
+def test_written_from_the_group_models_passes(doc, tmp_path, capsys):
+    groups = {("plane", "svd"): plane_svd,
+              ("circle_fit_2d", "kasa"): lambda p: circle_2d(p, "kasa"),
+              ("circle_fit_2d", "geometric"): lambda p: circle_2d(p, "geometric")}
+    models = {(g["stage"], g["variant"]): g["model"] for g in doc["testGroups"]}
+    for key in groups:  # what this implementation was written from
+        assert key in models and models[key]["formula"]
+    res = tmp_path / "r.json"
+    res.write_text(json.dumps({"results": results_for(doc, groups)}), encoding="utf-8")
+    args = [str(VECTORS), str(res), "--stage", "plane,circle_fit_2d", "--variant", "svd,kasa,geometric"]
+    code = check.main(args)
+    out = capsys.readouterr().out
+    assert code == 0, out
+    n = sum((v["stage"], v["variant"]) in groups for v in doc["vectors"])
+    assert out.count(" PASS ") + out.count(" SKIPPED ") == n and n >= 20
+
+
+def test_one_source_for_the_texts(doc):
+    for g in doc["testGroups"]:
+        assert g["model"] == spec.group_model(g["stage"], g["variant"])
+    with pytest.raises(ValueError, match="no specification"):
+        spec.group_model("plane", "nope")
+    for stage in spec.stages():
+        for variant in spec.variants(stage):
+            m = spec.group_model(stage, variant)
+            assert m["model"] and m["formula"] and m["inputs"] and m["outputs"], (stage, variant)
+            text = spec.variant_markdown(stage, variant, ["x-1"])
+            assert m["model"] in text and "`x-1`" in text
