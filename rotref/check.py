@@ -56,7 +56,7 @@ from pathlib import Path
 from rotref._cli import ArgumentParser
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "EXIT_CODES", "Outcome", "load_vectors", "load_results", "compare",
-           "format_table", "summary", "report", "digits_agreed", "parse_args", "main"]
+           "format_table", "summary", "report", "digits_agreed", "parse_args", "main", "results_from_dict"]
 
 MAX_BYTES = 50 * 1024 * 1024
 """Largest vector or results file accepted (bytes)."""
@@ -89,8 +89,8 @@ class Outcome:
     id: str
     stage: str
     status: str  # 'pass', 'fail', 'missing', 'skipped'
-    worst_error: float  # largest absolute error relative to its tolerance (nan when not applicable)
-    worst_tolerance: float  # the tolerance of that error's field
+    worst_error: float  # absolute error of the number with the largest error / tolerance (nan: none compared)
+    worst_tolerance: float  # the tolerance of that number's field
     detail: str = ""
     variant: str = ""
     result: str = "valid"
@@ -474,6 +474,11 @@ def _shapes(vectors):
     return {v["id"]: dict(v.get("expected", {})) for v in vectors}
 
 
+def results_from_dict(doc: dict, vectors: list[dict] | None = None, where: str = "results") -> Results:
+    """As :func:`load_results`, for a results object already in memory (``{"results": {...}}``)."""
+    return _results_from_json(doc, where, _shapes(vectors))
+
+
 def load_results(path: str, vectors: list[dict] | None = None) -> Results:
     """``{vector id: {"error": message} or {field path: number}}`` from a JSON or CSV results file.
 
@@ -652,7 +657,11 @@ def _split(values):
 
 def parse_args(argv: list[str]):
     """The command line of ``python -m rotref check`` (every option is defined here)."""
-    epilog = "exit status:\n" + "\n".join(f"  {k}  {v}" for k, v in EXIT_CODES.items())
+    epilog = ("exit status:\n" + "\n".join(f"  {k}  {v}" for k, v in EXIT_CODES.items())
+              + "\n\nnumbers in RESULTS: JSON numbers of any length, the strings \"NaN\", \"Infinity\", "
+                "\"-Infinity\" or the bare\ntokens NaN, Infinity, -Infinity; a non-finite number fails its vector "
+                "(status 1).\nfields a vector does not expect are ignored; an entry with \"error\" and numbers is "
+                "malformed (2).")
     parser = ArgumentParser(prog="python -m rotref check",
                             description="compare an implementation's results with the test vectors",
                             epilog=epilog, formatter_class=__import__("argparse").RawDescriptionHelpFormatter)

@@ -173,7 +173,7 @@ def run_peer(peer: Peer, doc: dict, vecs: list[dict]):
                 results[vec["id"]] = back(centre, radius)
             except Exception as exc:  # noqa: BLE001 - any exception of a library is its refusal
                 results[vec["id"]] = {"error": f"{type(exc).__name__}: {exc}"[:200]}
-    leaves = check._results_from_json({"results": results}, f"{peer.name} results", check._shapes(vecs))
+    leaves = check.results_from_dict({"results": results}, vecs, f"{peer.name} results")
     outcomes = check.compare(vecs, leaves, ids=chosen)
     return [o for o in outcomes if o.selected], "".join(noise), results
 
