@@ -97,6 +97,7 @@ class Outcome:
     tc_id: int | None = None
     worst_field: str | None = None
     digits: float = math.nan  # digits agreed (LRE), smallest over the numbers
+    objective: tuple | None = None  # (certified, computed from the entry, its rounding bound) for fits
     selected: bool = True
 
     @property
@@ -329,6 +330,8 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
         item = {"id": vid, "stage": stage, "variant": str(vec.get("variant", "")), "result": result,
                 "tcId": tc if isinstance(tc, int) and not isinstance(tc, bool) else None,
                 "flags": list(vec.get("flags") or []), "objective": vec.get("objective")}
+        if _is_number(vec.get("objective")) and stage in _OBJECTIVE_STAGES:
+            item["points"] = vec.get("inputs", {}).get("points")
         if result != "invalid":
             expected, tolerance = vec.get("expected"), vec.get("tolerance")
             if not isinstance(expected, dict) or not expected:
@@ -525,6 +528,41 @@ def _legacy_shape_check(vid, field, expected_leaves, given, path):
                          f"({len(given_here)} of {len(expected_leaves)} numbers)")
 
 
+_OBJECTIVE_STAGES = ("classical_circle", "circle_fit", "circle_fit_2d")
+
+
+def _entry_objective(vec, entry):
+    """(certified objective, the same objective at the entry's centre and radius, a bound of the
+    rounding error of the latter) or None.
+
+    Kasa: ``sum (|q - c|^2 - R^2)^2``; geometric: ``sum (|q - c| - R)^2``; for 3D points ``q`` and ``c``
+    are taken in the total-least-squares plane of the points (as the vectors' model says).
+    """
+    pts, cert = vec.get("points"), vec.get("objective")
+    if pts is None or not _is_number(cert):
+        return None
+    try:
+        import numpy as np
+
+        p = np.array([[_number(x) for x in row] for row in pts], dtype=float)
+        dim = p.shape[1]
+        c = np.array([entry[f"center.{j}"] for j in range(dim)], dtype=float)
+        r = float(entry["radius"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(c)) and math.isfinite(r)):
+        return None
+    if dim == 3:
+        mean = p.mean(axis=0)
+        basis = np.linalg.svd(p - mean)[2][:2]
+        p, c = (p - mean) @ basis.T, (c - mean) @ basis.T
+    d = np.linalg.norm(p - c, axis=1)
+    kasa = vec["variant"] in ("kasa", "kasa_plane")
+    res, size = (d * d - r * r, d * d + r * r) if kasa else (d - r, d + abs(r))
+    rounding = 16 * 2.0 ** -53 * float((2 * np.abs(res) * size).sum() + (size * size).sum() * 2.0 ** -53)
+    return float(cert), float((res * res).sum()), rounding
+
+
 def _select(vec, stages, variants, ids) -> bool:
     return ((not stages or vec["stage"] in stages) and (not variants or vec["variant"] in variants)
             and (not ids or vec["id"] in ids or str(vec.get("tcId")) in ids))
@@ -583,10 +621,14 @@ def compare(vectors: list[dict], results: dict, results_path: str = "results", s
                     worst = (ratio, err, tol, name)
         status = "fail" if problems else "pass"
         detail = "; ".join(problems[:3]) + (f"; ... ({len(problems)} in all)" if len(problems) > 3 else "")
-        if problems and _is_number(vec.get("objective")):
-            detail += f" (certified objective {vec['objective']:.6g}: compare yours)"
+        objective = _entry_objective(vec, entry)
+        if problems and objective is not None:
+            cert, mine, rounding = objective
+            relation = ("higher: the solver stopped early or found another minimum" if mine - cert > rounding
+                        else "not higher, to rounding: the objective is flat there")
+            detail += f" (objective {mine:.10g}, certified {cert:.10g}; {relation})"
         out.append(Outcome(vid, stage, status, worst[1], worst[2], detail, worst_field=worst[3],
-                           digits=digits if math.isfinite(digits) else math.nan, **base))
+                           digits=digits if math.isfinite(digits) else math.nan, objective=objective, **base))
     return out
 
 
@@ -646,7 +688,10 @@ def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknow
                       "tolerance": _num(o.worst_tolerance),
                       "errorOverTolerance": None if math.isnan(o.ratio) else
                       (o.ratio if math.isfinite(o.ratio) else "Infinity"),
-                      "digitsAgreed": _num(o.digits), "detail": o.detail}
+                      "digitsAgreed": _num(o.digits),
+                      "objective": None if o.objective is None else
+                      {"certified": o.objective[0], "computed": o.objective[1]},
+                      "detail": o.detail}
                      for o in outcomes],
     }
 

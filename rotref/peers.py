@@ -26,7 +26,7 @@ import numpy as np
 from rotref import check, vectors
 
 __all__ = ["PEERS", "EXPECTED", "REASONS", "Peer", "captured_stderr", "project_to_plane", "run_peer", "run_all",
-           "verdicts", "reason", "fit_function", "origin_shift", "versions"]
+           "verdicts", "reason", "objective_relation", "fit_function", "origin_shift", "versions"]
 
 
 @contextlib.contextmanager
@@ -195,7 +195,8 @@ REASONS = {
     "three": "raises an exception on exactly three points",
     "degenerate": "accepts degenerate input (repeated, collinear or too few points)",
     "origin": "its result depends on where the origin is (data centred at the origin)",
-    "stopping": "its iteration stops too early (a loose stopping rule)",
+    "stopping": "its iteration stops too early (a loose stopping rule): its objective is higher",
+    "flat": "off by a few tolerances where the objective is flat: equal to the certified one to rounding",
     "radius": "its radius is off: Taubin's formula sqrt(xc^2 + yc^2 + mean z) with the Hyper centre",
 }
 """Why a peer fails a vector (the kinds of :func:`reason`)."""
@@ -214,8 +215,19 @@ def reason(peer: Peer, outcome) -> str:
     if peer.name == "circle_fit.hyperLSQ" and outcome.worst_field == "radius":
         return REASONS["radius"]
     if peer.name.startswith(("circle_fit.lm", "circle_fit.kmh")):
+        obj = outcome.objective
+        if obj is not None and obj[1] - obj[0] <= obj[2]:
+            return REASONS["flat"]
         return REASONS["stopping"]
     raise ValueError(f"no reason known for {peer.name} failing {outcome.id}: {outcome.detail[:80]}")
+
+
+def objective_relation(outcome) -> str:
+    """``higher``, ``equal to rounding`` or ``-``: the peer's objective against the certified one."""
+    if outcome.objective is None:
+        return "-"
+    certified, computed, rounding = outcome.objective
+    return "higher" if computed - certified > rounding else "equal to rounding"
 
 
 def fit_function(name: str):

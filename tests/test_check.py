@@ -356,3 +356,23 @@ def test_help_states_exit_codes():
         assert f"  {code}  " in p.stdout and meaning.split()[0] in p.stdout
     for option in ("--stage", "--variant", "--id", "--json"):
         assert option in p.stdout
+
+
+def test_objective_tells_an_early_stop(doc, tmp_path, capsys):
+    """A geometric fit off its minimum: the checker computes its objective and says it is higher."""
+    v = next(x for x in doc["vectors"] if x["id"] == "circle_fit-average-geometric")
+    res = own_expected(doc)
+    res[v["id"]]["center"][0] += 1000 * v["tolerance"]["center"]
+    path = write(tmp_path, "r.json", {"results": res})
+    code, out, _ = run(capsys, VECTORS, path, "--id", v["id"])
+    assert code == 1 and "higher: the solver stopped early" in out
+    code, out, _ = run(capsys, VECTORS, path, "--id", v["id"], "--json")
+    o = json.loads(out)["outcomes"][[x["id"] for x in doc["vectors"]].index(v["id"])]
+    assert o["objective"]["certified"] == v["objective"] < o["objective"]["computed"]
+    res[v["id"]] = json.loads(json.dumps(v["expected"]))
+    res[v["id"]]["radius"] += 1e-3  # not a minimum either: also higher
+    code, out, _ = run(capsys, VECTORS, write(tmp_path, "r2.json", {"results": res}), "--id", v["id"])
+    assert code == 1 and "higher: the solver" in out
+    res[v["id"]]["radius"] = v["expected"]["radius"] + 2 * v["tolerance"]["radius"]  # a hair off: flat
+    code, out, _ = run(capsys, VECTORS, write(tmp_path, "r3.json", {"results": res}), "--id", v["id"])
+    assert code == 1 and "not higher, to rounding" in out
