@@ -189,3 +189,32 @@ def test_50_mb_input_bounded(tmp_path, fmt):
     code, peak, out = _child_check(p)
     assert code == 0, out[-500:]
     assert peak < 12 * size, (peak, size)
+
+
+SMALL = json.loads(VECTORS.read_text(encoding="utf-8"))
+SMALL = dict(SMALL, vectors=SMALL["vectors"][:6], numberOfVectors=6)
+junk = st.sampled_from([None, True, -1, 1e400, "NaN", "", "x" * 3, [], {}, [[[]]], {"a": [1]}, 2 ** 80])
+
+
+@FUZZ
+@given(k=st.integers(0, 5), key=st.sampled_from(["id", "tcId", "stage", "variant", "inputs", "expected",
+                                                 "tolerance", "result", "flags", "comment", "accuracy"]),
+       value=junk, delete=st.booleans())
+def test_vector_file_mutations_clean(tmp_path_factory, k, key, value, delete):
+    """A vector file with one field of one vector deleted or replaced: read, or one line and exit 2."""
+    doc = json.loads(json.dumps(SMALL))
+    if delete:
+        doc["vectors"][k].pop(key, None)
+    else:
+        doc["vectors"][k][key] = value
+    folder = tmp_path_factory.mktemp("v")
+    p = folder / "v.json"
+    p.write_text(json.dumps(doc), encoding="utf-8")
+    r = folder / "r.json"
+    r.write_text(json.dumps({"results": {}}), encoding="utf-8")
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(["check", str(p), str(r)])
+    clean(code, err.getvalue())
+    if key in ("id", "stage", "result", "inputs", "tcId") or (key == "expected" and doc["vectors"][k]["result"] != "invalid"):
+        assert code == 2, (key, value, delete)
