@@ -160,8 +160,8 @@ def _child_check(path):
 @pytest.mark.parametrize("fmt", ["json", "csv"])
 def test_50_mb_input_bounded(tmp_path, fmt):
     """A JSON results file just under the 50 MB limit (20 MB of CSV; own results plus padding for unknown
-    ids) is read, checked and passes; peak memory stays below 12 times the file size (measured about 6
-    times for JSON)."""
+    ids) is read, checked and passes; peak memory above that of a tiny results file stays below 10 times
+    the file size (measured: 0.9 times for 50 MB of JSON, 2.5 times for 20 MB of CSV)."""
     doc = json.loads(VECTORS.read_text(encoding="utf-8"))
     own = {v["id"]: (v["expected"] if v["result"] != "invalid" else {"error": "refused"}) for v in doc["vectors"]}
     limit = check.MAX_BYTES - 1024 * 1024 if fmt == "json" else 20 * 1024 * 1024  # CSV rows are slower to make
@@ -188,7 +188,10 @@ def test_50_mb_input_bounded(tmp_path, fmt):
     assert (40e6 if fmt == "json" else 16e6) < size < check.MAX_BYTES
     code, peak, out = _child_check(p)
     assert code == 0, out[-500:]
-    assert peak < 12 * size, (peak, size)
+    small = tmp_path / f"small.{fmt}"
+    small.write_text(head + ("}}" if fmt == "json" else ""), encoding="utf-8")
+    _, base, _ = _child_check(small)  # the interpreter, numpy, jsonschema and the vectors
+    assert peak - base < 10 * size, (peak, base, size)
 
 
 SMALL = json.loads(VECTORS.read_text(encoding="utf-8"))
