@@ -48,6 +48,10 @@ sphinx:
     - sphinx-mathjax-offline
   config:
     html_show_copyright: false
+    # rotref.tables / book/_ext: table, status and print styles (light and dark), folded-table printing
+    html_static_path: ["book/_static"]
+    html_css_files: ["rotref.css"]
+    html_js_files: ["rotref.js"]
     nb_merge_streams: true
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_theme_options:

@@ -1,0 +1,345 @@
+"""Tables for reading: one helper, :func:`show_table`, that turns a DataFrame into a captioned HTML table.
+
+Nothing here computes a result; it only lays a frame out for the book. The rendering is done by
+:class:`pandas.io.formats.style.Styler` (escaping, caption, per-cell CSS classes); colours come from
+CSS classes defined in ``book/_static/rotref.css`` (light and dark mode, screen and print), never from
+inline colours.
+
+API (stable: notebooks call it as below)
+----------------------------------------
+::
+
+    from rotref.tables import show_table
+    show_table(df, "Printed beside recomputed, Table 14", number="5.1",
+               labels={"abs_diff": "|difference|"}, units={"abs_diff": "mm"},
+               precision="printed", status_column="status",
+               summary_rows=None, download="data/reproduction.csv")
+
+The call returns a :class:`Table`; as the last value of a cell (or through ``display``) it shows as
+HTML. Its ``.html`` attribute is the markup, ``.frame`` the formatted text frame (strings, as shown).
+
+``df``
+    Any DataFrame. Its index is never shown: put what it carries into a column first
+    (``df.reset_index()``) if a reader needs it. Every row and every column is shown; nothing is
+    truncated (no "...").
+``caption`` (str)
+    What the table shows, in words. Printed above the table as "Table N. caption".
+``number`` (str or int, optional)
+    The table's number within the book, e.g. ``"5.2"`` (chapter 5, second table). Also gives the
+    table an anchor ``id="table-5-2"``.
+``labels`` (dict, optional)
+    Column name -> human label. Columns not named get a default: known record columns
+    (``printed``, ``recomputed``, ``abs_diff``, ``tolerance``, ``status``, ``variant``, ...) have fixed
+    labels (:data:`DEFAULT_LABELS`), other snake_case names become words ("worst_engineering" ->
+    "Worst engineering").
+``units`` (dict, optional)
+    Column name -> unit, appended as "Label (unit)".
+``precision`` (int, dict or str, optional)
+    Decimals of the numeric (float) columns: an int for all of them, a dict column -> decimals (columns
+    not named fall back to the default), or the name of a column of printed text (e.g. ``"printed"``):
+    then every float of a row gets one decimal more than that row's printed text has. Default: if the
+    frame has a text column ``printed``, that per-row rule; otherwise four significant digits of the
+    column's largest magnitude (at most 6 decimals). Integers stay integers; a column of text (e.g.
+    the printed values) is shown exactly as given. NaN shows as an en dash.
+``status_column`` (str, optional)
+    Column of statuses (``reproduced``, ``within_rounding``, ``not_reproduced``, ``contradicted``; any
+    other value is shown plain). The cell shows the status as a word and a colour (CSS class
+    ``rotref-status-<value>``). Default: the column ``status`` if there is one. Pass ``False`` to
+    switch the detection off.
+``cell_status`` (DataFrame, optional)
+    A frame of statuses of the same shape as ``df``: every cell is coloured by its own status (as
+    :func:`rotref.report.colour_cells` did), the word is added in small print after the value.
+``summary_rows`` (int, DataFrame or None)
+    Only for long tables (more than ``max_rows`` rows, default 25): what shows above the fold. An int
+    shows the first that many rows; a DataFrame is shown as the summary (same formatting rules);
+    ``None`` gives counts per status when there is a status column, else the first 10 rows. The full
+    table follows, folded under a ``<details>`` toggle.
+``download`` (str, optional)
+    Path of the CSV (or JSON) file the table comes from, relative to the repository root
+    (``"data/reproduction.csv"``). A link "Download data/reproduction.csv" is added under the table;
+    the book's extension (``book/_ext/rotref_links.py``) copies ``data/`` into the built book so the
+    link works from every page. ``root`` (default ``"../"``, right for pages in ``notebooks/``) is
+    the page's path to the book's root.
+
+Register ids (C05, P07, ...) and test names (``tests/test_x.py::test_y``) in cells are turned into links
+by the book's extension, which also processes raw HTML output; the helper leaves them as text.
+
+Wide tables scroll inside their own box (``div.rotref-table-scroll``, ``overflow-x: auto``), so no
+column is hidden; in print they wrap instead and the folded rows are opened.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from pandas.io.formats.style import Styler
+
+__all__ = ["show_table", "Table", "DEFAULT_LABELS", "STATUS_WORDS", "MAX_ROWS", "decimals_of", "label_for"]
+
+MAX_ROWS = 25
+"""Tables with more rows than this show a summary and fold the full rows under a toggle."""
+
+DEFAULT_LABELS = {
+    "table": "Table", "row": "Row", "column": "Column", "printed": "Printed",
+    "recomputed": "Recomputed (ours)", "abs_diff": "|Difference|", "tolerance": "Tolerance",
+    "status": "Status", "variant": "Reading (variant)", "path": "Path", "note": "Note",
+    "eq": "Eq.", "id": "Id", "where": "Where", "kind": "Kind", "severity": "Severity", "test": "Held by",
+    "n": "n", "sigma": "σ",
+}
+"""Labels of the columns of the reproduction record and the register."""
+
+STATUS_WORDS = {"reproduced": "reproduced", "within_rounding": "within rounding",
+                "not_reproduced": "not reproduced", "contradicted": "contradicted"}
+"""The statuses of :data:`rotref.reproduce.record.STATUSES`, as words."""
+
+_DASH = "\u2013"
+
+
+def label_for(column, labels: Mapping | None = None, units: Mapping | None = None) -> str:
+    """The human label of one column: ``labels``, :data:`DEFAULT_LABELS` or the words of the name."""
+    labels, units = labels or {}, units or {}
+    if column in labels:
+        text = str(labels[column])
+    elif column in DEFAULT_LABELS:
+        text = DEFAULT_LABELS[column]
+    elif isinstance(column, tuple):
+        text = " / ".join(str(c) for c in column if str(c))
+    else:
+        text = str(column)
+        if "_" in text and " " not in text:
+            text = text.replace("_", " ")
+            text = text[:1].upper() + text[1:]
+    if column in units and units[column]:
+        text = f"{text} ({units[column]})"
+    return text
+
+
+_NUMBER = re.compile(r"^\s*[-+\u2212]?(\d*)(?:\.(\d*))?(?:[eE][-+]?\d+)?\s*$")
+
+
+def decimals_of(text) -> int | None:
+    """Number of decimals of a printed number given as text (``"123.642"`` -> 3); None if not a number."""
+    m = _NUMBER.match(str(text))
+    if not m or not (m.group(1) or m.group(2)):
+        return None
+    return len(m.group(2) or "")
+
+
+def _auto_decimals(values: pd.Series) -> int:
+    finite = values[np.isfinite(values.to_numpy(float))]
+    if finite.empty:
+        return 3
+    big = float(np.abs(finite).max())
+    if big == 0:
+        return 1
+    return int(min(6, max(0, 3 - math.floor(math.log10(big)))))
+
+
+def _fmt_float(x, decimals: int) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)) or pd.isna(x):
+        return _DASH
+    return f"{float(x):.{decimals}f}"
+
+
+def _fmt_other(x) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return _DASH
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return str(x)
+
+
+def _format_frame(df: pd.DataFrame, precision) -> tuple[pd.DataFrame, set]:
+    """Every cell as display text; also the set of numeric columns (right-aligned)."""
+    out = pd.DataFrame(index=range(len(df)), columns=df.columns, dtype=object)
+    numeric = set()
+    row_rule = None
+    if isinstance(precision, str):
+        if precision not in df.columns:
+            raise ValueError(f"precision names column {precision!r}, which the frame does not have")
+        row_rule = precision
+    elif precision is None and "printed" in df.columns and not pd.api.types.is_numeric_dtype(df["printed"]):
+        row_rule = "printed"
+    row_decimals = None
+    if row_rule is not None:
+        row_decimals = [decimals_of(t) for t in df[row_rule]]
+    for col in df.columns:
+        s = df[col]
+        if pd.api.types.is_float_dtype(s):
+            numeric.add(col)
+            if isinstance(precision, Mapping) and col in precision:
+                d = int(precision[col])
+                out[col] = [_fmt_float(x, d) for x in s]
+            elif isinstance(precision, (int, np.integer)) and not isinstance(precision, bool):
+                out[col] = [_fmt_float(x, int(precision)) for x in s]
+            elif row_decimals is not None:
+                fallback = _auto_decimals(s)
+                out[col] = [_fmt_float(x, fallback if d is None else d + 1) for x, d in zip(s, row_decimals)]
+            else:
+                d = _auto_decimals(s)
+                out[col] = [_fmt_float(x, d) for x in s]
+        else:
+            out[col] = [_fmt_other(x) for x in s]
+            if (pd.api.types.is_integer_dtype(s) and not pd.api.types.is_bool_dtype(s)) or (
+                    len(s) and all(decimals_of(t) is not None for t in out[col] if t not in ("", _DASH))
+                    and any(t not in ("", _DASH) for t in out[col])):
+                numeric.add(col)  # integers, and text that is a printed number, align right
+    return out, numeric
+
+
+def _slug(number) -> str:
+    return "table-" + re.sub(r"[^0-9A-Za-z]+", "-", str(number)).strip("-")
+
+
+@dataclass
+class Table:
+    """A rendered table: ``html`` is its markup, ``frame`` the cells as shown (text)."""
+
+    html: str
+    frame: pd.DataFrame
+    caption: str
+    number: str | None = None
+    summary: pd.DataFrame | None = field(default=None, repr=False)
+
+    def _repr_html_(self) -> str:
+        return self.html
+
+    def __repr__(self) -> str:
+        head = f"Table {self.number}. " if self.number else ""
+        return f"{head}{self.caption} ({len(self.frame)} rows)"
+
+
+def _styled_html(df: pd.DataFrame, caption: str | None, labels, units, precision, status_column,
+                 cell_status: pd.DataFrame | None, uid: str) -> tuple[str, pd.DataFrame]:
+    text, numeric = _format_frame(df, precision)
+    classes = pd.DataFrame("", index=text.index, columns=text.columns)
+    for col in text.columns:
+        classes[col] = "num" if col in numeric else "txt"
+    if status_column:
+        raw = df[status_column].astype(str).to_numpy()
+        text[status_column] = [STATUS_WORDS.get(v, v) for v in raw]
+        classes[status_column] = [f"rotref-status rotref-status-{v}" if v in STATUS_WORDS else "txt"
+                                  for v in raw]
+    if cell_status is not None:
+        for j, col in enumerate(text.columns):
+            for i in range(len(text)):
+                v = str(cell_status.iat[i, j])
+                if v in STATUS_WORDS:
+                    classes.iat[i, j] += f" rotref-status rotref-status-{v}"
+                    text.iat[i, j] = f"{text.iat[i, j]}\u00a0({STATUS_WORDS[v]})"
+    shown = text.copy()
+    shown.columns = [label_for(c, labels, units) for c in df.columns]
+    classes.columns = shown.columns
+    if not shown.columns.is_unique:
+        raise ValueError(f"two columns get the same label: {list(shown.columns)}")
+    sty = (Styler(shown, cell_ids=False).hide(axis="index").set_uuid(uid).set_td_classes(classes)
+           .format(escape="html").format_index(escape="html", axis=1)
+           .set_table_attributes('class="rotref-t"'))
+    if caption:
+        sty = sty.set_caption(html.escape(caption))
+    markup = sty.to_html(max_rows=len(shown) + 1, max_columns=len(shown.columns) + 1, doctype_html=False)
+    markup = re.sub(r'<style type="text/css">\s*</style>\s*', "", markup)
+    return markup, text
+
+
+def _status_counts(df: pd.DataFrame, status_column: str) -> pd.DataFrame:
+    counts = df[status_column].astype(str).value_counts()
+    order = [s for s in STATUS_WORDS if s in counts.index] + [s for s in counts.index if s not in STATUS_WORDS]
+    return pd.DataFrame({status_column: order, "rows": [int(counts[s]) for s in order]})
+
+
+def show_table(df: pd.DataFrame, caption: str, *, number=None, labels: Mapping | None = None,
+               units: Mapping | None = None, precision=None, status_column=None,
+               cell_status: pd.DataFrame | None = None, summary_rows=None, download: str | None = None,
+               root: str = "../", max_rows: int = MAX_ROWS) -> Table:
+    """A captioned, numbered table for the book (see the module docstring for every argument).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The rows to show; the index is dropped (never shown).
+    caption : str
+        The caption, in words.
+
+    Returns
+    -------
+    Table
+        Displays as HTML in a notebook; ``.html`` is the markup.
+
+    Raises
+    ------
+    ValueError
+        If ``df`` is not a DataFrame, ``caption`` is empty, a named column (labels, units, precision,
+        status_column) is not in the frame, or ``cell_status`` has another shape.
+    """
+    if not isinstance(df, pd.DataFrame):
+        raise ValueError(f"show_table needs a pandas DataFrame, got {type(df).__name__}")
+    if not isinstance(caption, str) or not caption.strip():
+        raise ValueError("show_table needs a caption (what the table shows, in words)")
+    df = df.reset_index(drop=True)
+    for what, mapping in (("labels", labels), ("units", units),
+                          ("precision", precision if isinstance(precision, Mapping) else None)):
+        missing = [k for k in (mapping or {}) if k not in df.columns]
+        if missing:
+            raise ValueError(f"{what} names columns the frame does not have: {missing}")
+    if status_column is None:
+        status_column = "status" if "status" in df.columns else None
+    elif status_column is False:
+        status_column = None
+    elif status_column not in df.columns:
+        raise ValueError(f"status_column {status_column!r} is not a column of the frame")
+    if cell_status is not None:
+        cell_status = pd.DataFrame(cell_status).reset_index(drop=True)
+        if cell_status.shape != df.shape:
+            raise ValueError(f"cell_status has shape {cell_status.shape}, the frame {df.shape}")
+    if not isinstance(max_rows, int) or max_rows < 1:
+        raise ValueError(f"max_rows must be a positive int, got {max_rows!r}")
+
+    number = None if number is None else str(number)
+    uid = _slug(number) if number else f"t{zlib.crc32(caption.encode()):08x}"
+    title = f"Table {number}. {caption}" if number else caption
+    long = len(df) > max_rows
+
+    parts = [f'<div class="rotref-table"' + (f' id="{_slug(number)}"' if number else "") + ">"]
+    summary = None
+    if long:
+        if summary_rows is None:
+            summary = _status_counts(df, status_column) if status_column else df.head(10)
+            note = (f"counts per status of its {len(df)} rows" if status_column
+                    else f"first 10 of {len(df)} rows")
+        elif isinstance(summary_rows, pd.DataFrame):
+            summary, note = summary_rows.reset_index(drop=True), f"summary of {len(df)} rows"
+        elif isinstance(summary_rows, (int, np.integer)) and not isinstance(summary_rows, bool) and summary_rows > 0:
+            summary, note = df.head(int(summary_rows)), f"first {int(summary_rows)} of {len(df)} rows"
+        else:
+            raise ValueError(f"summary_rows must be a positive int, a DataFrame or None, got {summary_rows!r}")
+        s_status = status_column if status_column in summary.columns else None
+        s_prec = precision if not isinstance(precision, str) or precision in summary.columns else None
+        s_html, _ = _styled_html(summary, f"{title} ({note}; all rows below)", labels and
+                                 {k: v for k, v in labels.items() if k in summary.columns},
+                                 units and {k: v for k, v in units.items() if k in summary.columns},
+                                 s_prec if not isinstance(s_prec, Mapping) else
+                                 {k: v for k, v in s_prec.items() if k in summary.columns},
+                                 s_status, None, uid + "-s")
+        parts.append(f'<div class="rotref-table-scroll" tabindex="0">{s_html}</div>')
+        full_html, text = _styled_html(df, None, labels, units, precision, status_column, cell_status, uid)
+        parts.append(f'<details class="rotref-table-all"><summary>All {len(df)} rows</summary>'
+                     f'<div class="rotref-table-scroll" tabindex="0">{full_html}</div></details>')
+    else:
+        full_html, text = _styled_html(df, title, labels, units, precision, status_column, cell_status, uid)
+        parts.append(f'<div class="rotref-table-scroll" tabindex="0">{full_html}</div>')
+    if download:
+        path = str(download).lstrip("./")
+        parts.append(f'<p class="rotref-table-download"><a href="{html.escape(root + path)}" download>'
+                     f"Download <code>{html.escape(path)}</code></a></p>")
+    parts.append("</div>")
+    return Table(html="\n".join(parts), frame=text, caption=caption, number=number, summary=summary)
