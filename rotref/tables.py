@@ -5,7 +5,7 @@ Nothing here computes a result; it only lays a frame out for the book. The rende
 CSS classes defined in ``book/_static/rotref.css`` (light and dark mode, screen and print), never from
 inline colours.
 
-API (stable: notebooks call it as below)
+API (stable: notebooks call it as below; :func:`variant_columns` splits "k=v;k=v" readings into columns)
 ----------------------------------------
 ::
 
@@ -24,9 +24,11 @@ HTML. Its ``.html`` attribute is the markup, ``.frame`` the formatted text frame
     truncated (no "...").
 ``caption`` (str)
     What the table shows, in words. Printed above the table as "Table N. caption".
-``number`` (str or int, optional)
-    The table's number within the book, e.g. ``"5.2"`` (chapter 5, second table). Also gives the
-    table an anchor ``id="table-5-2"``.
+``number`` (int or str, optional)
+    The table's number. An int is its number within the chapter: the book's extension prefixes the
+    chapter's number from the table of contents, so ``number=2`` in chapter 5 prints "Table 5.2."
+    (outside the book, "Table 2."). A str is printed as given. Gives the table an anchor
+    ``id="table-2"`` (unique within the page).
 ``labels`` (dict, optional)
     Column name -> human label. Columns not named get a default: known record columns
     (``printed``, ``recomputed``, ``abs_diff``, ``tolerance``, ``status``, ``variant``, ...) have fixed
@@ -61,6 +63,7 @@ HTML. Its ``.html`` attribute is the markup, ``.frame`` the formatted text frame
     link works from every page. ``root`` (default ``"../"``, right for pages in ``notebooks/``) is
     the page's path to the book's root.
 
+Text cells may hold inline math as ``$...$`` (typeset by MathJax); everything else is escaped.
 Register ids (C05, P07, ...) and test names (``tests/test_x.py::test_y``) in cells are turned into links
 by the book's extension, which also processes raw HTML output; the helper leaves them as text.
 
@@ -81,7 +84,10 @@ import numpy as np
 import pandas as pd
 from pandas.io.formats.style import Styler
 
-__all__ = ["show_table", "Table", "DEFAULT_LABELS", "STATUS_WORDS", "MAX_ROWS", "decimals_of", "label_for"]
+__all__ = ["show_table", "variant_columns", "Table", "DEFAULT_LABELS", "STATUS_WORDS", "MAX_ROWS", "decimals_of", "label_for"]
+
+SHORT_TEXT = 24
+"""Text columns whose longest cell has at most this many characters never wrap."""
 
 MAX_ROWS = 25
 """Tables with more rows than this show a summary and fold the full rows under a toggle."""
@@ -116,6 +122,8 @@ def label_for(column, labels: Mapping | None = None, units: Mapping | None = Non
         if "_" in text and " " not in text:
             text = text.replace("_", " ")
             text = text[:1].upper() + text[1:]
+    if text[:1].islower() and len(text) > 2 and not text[1:2].isupper():
+        text = text[:1].upper() + text[1:]
     if column in units and units[column]:
         text = f"{text} ({units[column]})"
     return text
@@ -218,12 +226,13 @@ class Table:
         return f"{head}{self.caption} ({len(self.frame)} rows)"
 
 
-def _styled_html(df: pd.DataFrame, caption: str | None, labels, units, precision, status_column,
+def _styled_html(df: pd.DataFrame, caption_id: str, labels, units, precision, status_column,
                  cell_status: pd.DataFrame | None, uid: str) -> tuple[str, pd.DataFrame]:
     text, numeric = _format_frame(df, precision)
     classes = pd.DataFrame("", index=text.index, columns=text.columns)
     for col in text.columns:
-        classes[col] = "num" if col in numeric else "txt"
+        short = text[col].map(len).max() <= SHORT_TEXT if len(text) else True
+        classes[col] = "num" if col in numeric else ("txt nw" if short else "txt")
     if status_column:
         raw = df[status_column].astype(str).to_numpy()
         text[status_column] = [STATUS_WORDS.get(v, v) for v in raw]
@@ -241,14 +250,27 @@ def _styled_html(df: pd.DataFrame, caption: str | None, labels, units, precision
     classes.columns = shown.columns
     if not shown.columns.is_unique:
         raise ValueError(f"two columns get the same label: {list(shown.columns)}")
+    shown = shown.map(_cell_html)
     sty = (Styler(shown, cell_ids=False).hide(axis="index").set_uuid(uid).set_td_classes(classes)
-           .format(escape="html").format_index(escape="html", axis=1)
-           .set_table_attributes('class="rotref-t"'))
-    if caption:
-        sty = sty.set_caption(html.escape(caption))
+           .format_index(escape="html", axis=1)
+           .set_table_attributes(f'class="rotref-t" aria-labelledby="{caption_id}"'))
     markup = sty.to_html(max_rows=len(shown) + 1, max_columns=len(shown.columns) + 1, doctype_html=False)
     markup = re.sub(r'<style type="text/css">\s*</style>\s*', "", markup)
     return markup, text
+
+
+_INLINE_MATH = re.compile(r"\$([^$\n]+?)\$")
+
+
+def _cell_html(text: str) -> str:
+    """A cell's text as HTML: escaped, with ``$...$`` spans typeset by MathJax (as Sphinx marks math)."""
+    parts, pos = [], 0
+    for m in _INLINE_MATH.finditer(text):
+        parts.append(html.escape(text[pos:m.start()], quote=False))
+        parts.append(f'<span class="math notranslate nohighlight">\\({html.escape(m.group(1), quote=False)}\\)</span>')
+        pos = m.end()
+    parts.append(html.escape(text[pos:], quote=False))
+    return "".join(parts)
 
 
 def _status_counts(df: pd.DataFrame, status_column: str) -> pd.DataFrame:
@@ -304,12 +326,19 @@ def show_table(df: pd.DataFrame, caption: str, *, number=None, labels: Mapping |
     if not isinstance(max_rows, int) or max_rows < 1:
         raise ValueError(f"max_rows must be a positive int, got {max_rows!r}")
 
+    local = isinstance(number, (int, np.integer)) and not isinstance(number, bool)
     number = None if number is None else str(number)
     uid = _slug(number) if number else f"t{zlib.crc32(caption.encode()):08x}"
-    title = f"Table {number}. {caption}" if number else caption
+    if number and local:   # the book's extension prefixes the chapter number: "Table 5.2."
+        title = f'<span class="rotref-tabnum" data-local="{number}">Table {number}.</span> {html.escape(caption)}'
+    elif number:
+        title = f"Table {html.escape(number)}. {html.escape(caption)}"
+    else:
+        title = html.escape(caption)
     long = len(df) > max_rows
 
     parts = [f'<div class="rotref-table"' + (f' id="{_slug(number)}"' if number else "") + ">"]
+    cap_id = f"{uid}-caption"
     summary = None
     if long:
         if summary_rows is None:
@@ -324,22 +353,54 @@ def show_table(df: pd.DataFrame, caption: str, *, number=None, labels: Mapping |
             raise ValueError(f"summary_rows must be a positive int, a DataFrame or None, got {summary_rows!r}")
         s_status = status_column if status_column in summary.columns else None
         s_prec = precision if not isinstance(precision, str) or precision in summary.columns else None
-        s_html, _ = _styled_html(summary, f"{title} ({note}; all rows below)", labels and
+        title = f"{title} ({html.escape(note)}; all rows below)"
+        s_html, _ = _styled_html(summary, cap_id, labels and
                                  {k: v for k, v in labels.items() if k in summary.columns},
                                  units and {k: v for k, v in units.items() if k in summary.columns},
                                  s_prec if not isinstance(s_prec, Mapping) else
                                  {k: v for k, v in s_prec.items() if k in summary.columns},
                                  s_status, None, uid + "-s")
         parts.append(f'<div class="rotref-table-scroll" tabindex="0">{s_html}</div>')
-        full_html, text = _styled_html(df, None, labels, units, precision, status_column, cell_status, uid)
+        full_html, text = _styled_html(df, cap_id, labels, units, precision, status_column, cell_status, uid)
         parts.append(f'<details class="rotref-table-all"><summary>All {len(df)} rows</summary>'
                      f'<div class="rotref-table-scroll" tabindex="0">{full_html}</div></details>')
     else:
-        full_html, text = _styled_html(df, title, labels, units, precision, status_column, cell_status, uid)
+        full_html, text = _styled_html(df, cap_id, labels, units, precision, status_column, cell_status, uid)
         parts.append(f'<div class="rotref-table-scroll" tabindex="0">{full_html}</div>')
+    # the caption sits above the scroll box (a <caption> would scroll with the table and be squeezed to
+    # the width of a narrow one); the table names it with aria-labelledby
+    parts.insert(1, f'<p class="rotref-table-caption" id="{cap_id}">{title}</p>')
     if download:
         path = str(download).lstrip("./")
         parts.append(f'<p class="rotref-table-download"><a href="{html.escape(root + path)}" download>'
                      f"Download <code>{html.escape(path)}</code></a></p>")
     parts.append("</div>")
     return Table(html="\n".join(parts), frame=text, caption=caption, number=number, summary=summary)
+
+
+def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";") -> pd.DataFrame:
+    """``df`` with a column of readings such as ``"plane=svd;through=midpoint"`` split into one column
+    per option (``plane``, ``through``), in place of the original column; parts without ``=`` go to a
+    column named after ``column``. The frame itself is not changed.
+
+    Raises
+    ------
+    ValueError
+        If ``column`` is not in ``df``.
+    """
+    if column not in df.columns:
+        raise ValueError(f"variant_columns: {column!r} is not a column of the frame")
+    rows = []
+    for text in df[column].astype(str):
+        row = {}
+        for part in filter(None, text.split(sep)):
+            key, eq, value = part.partition("=")
+            if eq:
+                row[key.strip()] = value.strip()
+            else:
+                row[column] = (row.get(column, "") + sep + part).strip(sep)
+        rows.append(row)
+    options = pd.DataFrame(rows, index=df.index).fillna("")
+    at = list(df.columns).index(column)
+    left, right = df.iloc[:, :at], df.iloc[:, at + 1:]
+    return pd.concat([left, options, right], axis=1)

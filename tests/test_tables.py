@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rotref.tables import decimals_of, label_for, show_table
+from rotref.tables import decimals_of, label_for, show_table, variant_columns
 
 
 def record_like(n=3):
@@ -30,7 +30,10 @@ def cells(markup):
 
 def test_caption_number_anchor_and_no_index():
     t = show_table(record_like(), "Printed beside recomputed", number="5.1")
-    assert "<caption>Table 5.1. Printed beside recomputed</caption>" in t.html
+    local = show_table(record_like(), "c", number=2)
+    assert '<span class="rotref-tabnum" data-local="2">Table 2.</span> c' in local.html
+    assert '<p class="rotref-table-caption" id="table-5-1-caption">Table 5.1. Printed beside recomputed</p>' in t.html
+    assert 'aria-labelledby="table-5-1-caption"' in t.html
     assert 'id="table-5-1"' in t.html
     assert "row_heading" not in t.html and "blank" not in t.html   # no index column
     assert "100" not in "".join(cells(t.html))                        # the index values are gone
@@ -110,7 +113,7 @@ def test_long_table_summary_and_all_rows_folded_with_download():
 
 def test_html_is_escaped():
     t = show_table(pd.DataFrame({"a<b": ["<script>x</script> & y"]}), "caption <i>")
-    assert "<script>" not in t.html and "&lt;script&gt;" in t.html and "a&lt;b" in t.html
+    assert "<script>" not in t.html and "&lt;script&gt;" in t.html and "A&lt;b" in t.html
     assert "caption &lt;i&gt;" in t.html
 
 
@@ -133,3 +136,18 @@ def test_bad_frame_or_caption():
         show_table(pd.DataFrame({"a": [1]}), "  ")
     with pytest.raises(ValueError, match="summary_rows"):
         show_table(record_like(30), "c", summary_rows="x")
+
+
+def test_variant_columns_split_readings():
+    df = pd.DataFrame({"variant": ["plane=svd;through=midpoint", "plane=eq1;bare"], "matched": [4, 3]})
+    out = variant_columns(df)
+    assert list(out.columns) == ["plane", "through", "variant", "matched"]
+    assert out["through"].tolist() == ["midpoint", ""] and out["variant"].tolist() == ["", "bare"]
+    with pytest.raises(ValueError, match="not a column"):
+        variant_columns(df, "nope")
+
+
+def test_inline_math_in_text_cells_is_typeset_and_short_text_does_not_wrap():
+    t = show_table(pd.DataFrame({"name": ["$QO_g$, weights <x>"], "long": ["w " * 30]}), "c")
+    assert '<span class="math notranslate nohighlight">\\(QO_g\\)</span>, weights &lt;x&gt;' in t.html
+    assert "txt nw" in t.html and t.html.count("txt nw") == 1
