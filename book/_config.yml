@@ -18,7 +18,7 @@ html:
   use_repository_button: false
   use_issues_button: false
   use_edit_page_button: false
-  use_download_button: false
+  use_download_button: true
   use_fullscreen_button: false
   home_page_in_navbar: true
   comments:
@@ -36,6 +36,10 @@ latex:
   latex_documents:
     targetname: rotref.tex
 
+bibtex_bibfiles:
+  - book/references.bib
+bibtex_reference_style: author_year
+
 parse:
   myst_enable_extensions:
     - dollarmath
@@ -46,15 +50,25 @@ parse:
 sphinx:
   extra_extensions:
     - sphinx-mathjax-offline
+  # book/_ext/rotref_links.py: register ids and test names become links, page contents, data copies
+  local_extensions:
+    rotref_links: _ext
   config:
     html_show_copyright: false
+    # the book's own figures and tables are numbered by chapter ("Figure 5.1"); the paper's are
+    # always written "paper Fig. N" / "Table N" in the text
+    numfig: true
+    numfig_secnum_depth: 1
+    numfig_format: {figure: "Figure %s", table: "Table %s", code-block: "Listing %s", section: "Section %s"}
     # rotref.tables / book/_ext: table, status and print styles (light and dark), folded-table printing
     html_static_path: ["book/_static"]
     html_css_files: ["rotref.css"]
     html_js_files: ["rotref.js"]
     nb_merge_streams: true
+    # Markdown outputs (e.g. the equation records) are parsed as MyST: $...$ math, roles
+    nb_render_markdown_format: myst
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_theme_options:
-      use_download_button: false
+      use_download_button: true
       show_navbar_depth: 1
       navigation_with_keys: false

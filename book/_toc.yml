@@ -1,11 +1,13 @@
 format: jb-book
 root: notebooks/intro
 parts:
-  - caption: The paper and its method
+  - numbered: true
+    caption: The paper and its method
     chapters:
       - file: book/method
       - file: notebooks/equations
-  - caption: Reproduction, stage by stage
+  - numbered: true
+    caption: Reproduction, stage by stage
     chapters:
       - file: notebooks/inputs
       - file: notebooks/photogrammetry
@@ -13,14 +15,18 @@ parts:
       - file: notebooks/equal_weight
       - file: notebooks/weighted_iteration
       - file: notebooks/error_comparison
-  - caption: Records
+  - numbered: true
+    caption: Records
     chapters:
       - file: notebooks/register
       - file: notebooks/record
-  - caption: Beyond the paper
+  - numbered: true
+    caption: Beyond the paper
     chapters:
       - file: notebooks/oracle
       - file: notebooks/monte_carlo
-  - caption: Using rotref
+  - numbered: true
+    caption: Using rotref
     chapters:
       - file: book/reproduce
+      - file: book/references
