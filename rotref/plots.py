@@ -11,6 +11,8 @@ The figure is closed in :mod:`matplotlib.pyplot` before it is returned, so a not
 
 from __future__ import annotations
 
+import functools
+import re
 from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
@@ -20,13 +22,29 @@ from matplotlib.ticker import NullFormatter
 
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
-           "heavy_tails", "verdict_bars", "equation_display"]
+           "heavy_tails", "verdict_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
 
 ESTIMATOR_STYLE = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
                    "paper_weighted": ("tab:purple", "--"), "kasa": ("tab:olive", "-."), "pratt": ("tab:cyan", ":"),
                    "taubin": ("tab:gray", ":"), "hyper": ("tab:green", "--"), "geometric": ("tab:blue", "-")}
 """Colour and line style of each estimator of :data:`rotref.estimators.ESTIMATORS` (plus the weighted one)."""
+
+
+READABLE = {"font.size": 12, "axes.titlesize": 12.5, "axes.labelsize": 12, "xtick.labelsize": 11,
+            "ytick.labelsize": 11, "legend.fontsize": 11, "legend.frameon": False, "figure.dpi": 100,
+            "savefig.dpi": 100}
+"""Font sizes for figures shown at the book's page width (about 730 px): every text at least 11 pt
+at 100 dpi, so it reads at the same size as the prose when the figure is scaled to the column."""
+
+
+def _readable(func):
+    """Run a figure function under :data:`READABLE` (sizes are fixed when the texts are created)."""
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with plt.rc_context(READABLE):
+            return func(*args, **kwargs)
+    return wrapper
 
 
 def _figure(**kwargs) -> Figure:
@@ -36,6 +54,18 @@ def _figure(**kwargs) -> Figure:
     return fig
 
 
+def _legend_below(fig, axes, ncol: int = 3) -> None:
+    """One legend for the whole figure, under the panels (needs the constrained layout)."""
+    handles, labels, seen = [], [], set()
+    for ax in np.atleast_1d(axes).ravel():
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in seen and not lab.startswith("_"):
+                seen.add(lab)
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol)
+
+
 def _log_ticks(ax, values) -> None:
     ax.set_xticks(values, [f"{v:g}" for v in values])
     ax.xaxis.set_minor_formatter(NullFormatter())
@@ -43,6 +73,7 @@ def _log_ticks(ax, values) -> None:
 
 # --- photogrammetry (Tables 8, 9, 11, 12) ---------------------------------------------------------------
 
+@_readable
 def test_fields(fields: Mapping[str, Mapping]) -> Figure:
     """Control points, pointer points, test points, cameras and rays of each test field in 3D.
 
@@ -61,7 +92,7 @@ def test_fields(fields: Mapping[str, Mapping]) -> Figure:
         One 3D panel per experiment; rays are drawn from our cameras (blue circles) to the test points;
         printed cameras are orange squares.
     """
-    fig = _figure(figsize=(11, 5))
+    fig = _figure(figsize=(9, 5.2), layout="constrained")
     for k, (experiment, f) in enumerate(fields.items()):
         ax = fig.add_subplot(1, len(fields), k + 1, projection="3d")
         obj = np.asarray(f["objects"], float)
@@ -79,10 +110,14 @@ def test_fields(fields: Mapping[str, Mapping]) -> Figure:
         ax.set_ylabel("Y (mm)")
         ax.set_zlabel("Z (mm)")
         ax.set_title(experiment)
-    fig.axes[0].legend(loc="upper left", fontsize=7)
+        ax.tick_params(labelsize=9)
+    fig.axes[0].scatter([], [], c="tab:blue", marker="o", label="cameras (ours)")
+    fig.axes[0].scatter([], [], c="tab:orange", marker="s", label="cameras (printed)")
+    _legend_below(fig, fig.axes, ncol=3)
     return fig
 
 
+@_readable
 def focal_scan(focal_lengths, misses, printed_focal: float) -> Figure:
     """Largest test-point miss against the focal length used; the last entry is starred.
 
@@ -95,7 +130,7 @@ def focal_scan(focal_lengths, misses, printed_focal: float) -> Figure:
         The printed focal length (mm), drawn as a dashed vertical line.
     """
     f, m = np.asarray(focal_lengths, float), np.asarray(misses, float)
-    fig = _figure(figsize=(5, 3.2), layout="constrained")
+    fig = _figure(figsize=(6, 3.6), layout="constrained")
     ax = fig.subplots()
     ax.plot(f[:-1], m[:-1], "o-")
     ax.plot(f[-1:], m[-1:], "r*", ms=12)
@@ -105,6 +140,7 @@ def focal_scan(focal_lengths, misses, printed_focal: float) -> Figure:
     return fig
 
 
+@_readable
 def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
     """Bar chart of image residuals (pixels) per point, photo and axis, one panel per experiment.
 
@@ -115,7 +151,7 @@ def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
         (n, 2, 2) residuals [point, photo (left, right), axis (x, y)] in pixels, as returned by
         :func:`rotref.reproduce.photogrammetry.printed_reprojection`.
     """
-    fig = _figure(figsize=(10, 3.2), layout="constrained")
+    fig = _figure(figsize=(9, 4), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(reprojections)))
     width = 0.2
     for ax, (experiment, rep) in zip(axes, reprojections.items()):
@@ -127,7 +163,7 @@ def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
         ax.set_xticks(x, labels)
         ax.set_ylabel("residual (pixels)")
         ax.set_title(experiment)
-    axes[0].legend(fontsize=7)
+    _legend_below(fig, axes, ncol=4)
     return fig
 
 
@@ -156,9 +192,10 @@ def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
     ax.set_xlabel("in-plane u (mm)")
     ax.set_ylabel("in-plane v (mm)")
     ax.set_title(title)
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1, fontsize=10.5)
 
 
+@_readable
 def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Figure:
     """Points, chord bisectors, centres and circles of each experiment in the plane of its points.
 
@@ -172,16 +209,16 @@ def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Fig
     show_bisectors : bool
         Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
     """
-    fig = _figure(figsize=(10, 6.5))
+    fig = _figure(figsize=(9, 7), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
     for ax, p in zip(axes, panels):
         _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
-    fig.tight_layout()
     return fig
 
 
 # --- the weighted iteration (Tables 16-19) --------------------------------------------------------------
 
+@_readable
 def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figure:
     """The image-plane construction of eq. 14 for one bisector, under two readings of its direction.
 
@@ -212,7 +249,7 @@ def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figu
     perpendicular = np.array([-chord[1], chord[0]])
     perpendicular *= np.sign(perpendicular @ (o2 - h1))
 
-    fig = _figure(figsize=(6, 6), layout="constrained")
+    fig = _figure(figsize=(6.5, 8), layout="constrained")
     ax = fig.subplots()
     ax.plot(*a[g:g + 2].T, "o-", color="tab:blue", label="measured a, b")
     ax.plot(*A[g:g + 2].T, "s--", color="tab:green", label="ideal A, B (eqs. 12-13)")
@@ -231,10 +268,11 @@ def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figu
     ax.set_aspect("equal")
     ax.set_xlabel("x (image-plane mm)")
     ax.set_ylabel("y (image-plane mm)")
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=1)
     return fig
 
 
+@_readable
 def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_label: str = "start") -> Figure:
     """Centres over the loops, in the plane of the points (left) and along its normal (right).
 
@@ -256,7 +294,7 @@ def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_la
     n = np.asarray(normal, float)
     u = np.linalg.svd(pts - pts.mean(axis=0))[2][0]
     v = np.cross(n, u)
-    fig = _figure(figsize=(10, 4))
+    fig = _figure(figsize=(9, 4.6), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     k_max = 0
     for (label, centres), style in zip(paths.items(), ("o-", "s--", "^:", "v-.", "D-")):
@@ -269,15 +307,15 @@ def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_la
     ax1.set_xlabel("in-plane u (mm)")
     ax1.set_ylabel("in-plane v (mm)")
     ax1.set_aspect("equal")
-    ax1.legend(fontsize=8)
     ax2.set_xticks(range(k_max), ["start"] + [f"loop {k}" for k in range(1, k_max)])
     ax2.set_ylabel("offset along the normal (mm)")
-    fig.tight_layout()
+    _legend_below(fig, [ax1, ax2], ncol=2)
     return fig
 
 
 # --- error comparison (Tables 20, 21; Figs. 18-19) -----------------------------------------------------
 
+@_readable
 def radius_errors(results: Mapping[str, Mapping], methods: Sequence[str], figure_numbers=(18, 19),
                   tables=(20, 21)) -> Figure:
     """Printed and recomputed absolute radius errors of each method, one panel per experiment.
@@ -292,21 +330,22 @@ def radius_errors(results: Mapping[str, Mapping], methods: Sequence[str], figure
     figure_numbers, tables : sequences of int
         The paper's figure and table of each experiment, for titles and legends.
     """
-    fig = _figure(figsize=(11, 4.2), layout="constrained")
+    fig = _figure(figsize=(9, 4.4), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(results)))
     x = np.arange(len(methods))
     for ax, (experiment, r), fig_no, table in zip(axes, results.items(), figure_numbers, tables):
-        ax.bar(x - 0.2, r["printed_errors"], 0.4, label=f"printed (Table {table})")
+        ax.bar(x - 0.2, r["printed_errors"], 0.4, label="printed (Tables 20, 21)")
         ax.bar(x + 0.2, r["errors"], 0.4, label="radii consistent with the methods")
         ax.set_xticks(x, methods)
         ax.set_ylabel("absolute radius error (mm)")
-        ax.set_title(f"Fig. {fig_no}: {experiment} test (true R = {r['true']:g} mm)")
-        ax.legend(fontsize=8)
+        ax.set_title(f"{experiment} test, true R = {r['true']:g} mm\n(Table {table}, paper Fig. {fig_no})")
+    _legend_below(fig, axes, ncol=2)
     return fig
 
 
 # --- Monte Carlo study (rotref.study) --------------------------------------------------------------------
 
+@_readable
 def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Figure:
     """Radius RMSE against noise at each geometry, every estimator, with the CRB (thick grey).
 
@@ -320,7 +359,7 @@ def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Fi
     sigmas : sequence of float
         Noise levels (mm) for the x ticks.
     """
-    fig = _figure(figsize=(11, 4.2))
+    fig = _figure(figsize=(9, 5.6), layout="constrained")
     axes = fig.subplots(1, len(geometries))
     for ax, (name, g) in zip(np.atleast_1d(axes), geometries.items()):
         sub = summary[summary.geometry == name]
@@ -330,15 +369,15 @@ def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Fi
         s = sub[sub.estimator == "geometric"]
         ax.plot(s.sigma, s.crb_std, color="black", lw=2, alpha=0.4, label="CRB")
         n = len(g["points"]) if "points" in g else len(g["angles"])
-        ax.set(xscale="log", yscale="log", xlabel="noise sigma (mm)", ylabel="RMSE of R (mm)",
-               title=f"{name}: R = {g['radius']:.0f} mm, {g['span_deg']:.0f} deg, {n} points")
+        ax.set(xscale="log", yscale="log", xlabel="noise σ (mm)", ylabel="RMSE of R (mm)",
+               title=f"{name}\nR = {g['radius']:.0f} mm, {g['span_deg']:.0f} deg, {n} points")
         _log_ticks(ax, sigmas)
         ax.grid(alpha=0.3, which="both")
-    np.atleast_1d(axes)[-1].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    _legend_below(fig, axes, ncol=3)
     return fig
 
 
+@_readable
 def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] | None = None) -> Figure:
     """Efficiency (RMSE over sqrt(CRB) of R, log scale) against the number of points, one panel per span.
 
@@ -359,7 +398,7 @@ def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] |
     names = [k for k in ESTIMATOR_STYLE if k in set(grid.estimator)] if estimators is None else list(estimators)
     ncols = min(2, len(spans))
     nrows = -(-len(spans) // ncols)
-    fig = _figure(figsize=(10, 3.4 * nrows))
+    fig = _figure(figsize=(9, 3.4 * nrows + 1.4), layout="constrained")
     axes = np.atleast_1d(fig.subplots(nrows, ncols, sharey=True, squeeze=False)).ravel()
     for ax in axes[len(spans):]:
         ax.set_visible(False)
@@ -374,15 +413,15 @@ def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] |
         ax.set(yscale="log", xlabel="number of points n", title=f"span {span} deg", ylim=(0.5, 300))
         ax.grid(alpha=0.3, which="both")
     for ax in axes[::ncols]:
-        ax.set_ylabel("RMSE / sqrt(CRB) of R")
-    axes[len(spans) - 1].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+        ax.set_ylabel("RMSE / √CRB of R")
+    _legend_below(fig, axes[:len(spans)], ncol=3)
     return fig
 
 
 HEAVY_TAIL_ESTIMATORS = ("geometric", "hyper", "kasa", "paper_equal_weight", "paper_classical")
 
 
+@_readable
 def heavy_tails(cells, sigmas, title: str = "30 deg arc, 4 points",
                 estimators: Sequence[str] = HEAVY_TAIL_ESTIMATORS) -> Figure:
     """RMSE-based and median-based efficiency against noise for one arc and number of points.
@@ -405,25 +444,24 @@ def heavy_tails(cells, sigmas, title: str = "30 deg arc, 4 points",
         Left: RMSE (circles) and trimmed RMSE (crosses) over the CRB; right: median absolute error /
         0.6745 over the CRB.
     """
-    fig = _figure(figsize=(11, 4))
+    fig = _figure(figsize=(9, 5), layout="constrained")
     axes = fig.subplots(1, 2)
     for k in estimators:
         color, ls = ESTIMATOR_STYLE[k]
         t = cells[cells.estimator == k]
-        axes[0].plot(t.sigma, t.efficiency, color=color, ls=ls, marker="o", label=f"{k} RMSE")
+        axes[0].plot(t.sigma, t.efficiency, color=color, ls=ls, marker="o", label=k)
         axes[0].plot(t.sigma, t.trimmed_efficiency, color=color, ls=ls, marker="x", alpha=0.5)
         axes[1].plot(t.sigma, t.robust_eff, color=color, ls=ls, marker="o", label=k)
-    axes[0].set(xscale="log", yscale="log", xlabel="sigma (mm)", ylabel="RMSE / sqrt(CRB) (o), trimmed 5 % (x)",
-                title=f"{title}: RMSE")
-    axes[1].set(xscale="log", yscale="log", xlabel="sigma (mm)", ylabel="(median |err| / 0.6745) / sqrt(CRB)",
-                title=f"{title}: median-based")
+    axes[0].set(xscale="log", yscale="log", xlabel="σ (mm)", ylabel="RMSE / √CRB (o), 5 %-trimmed (x)",
+                title=f"{title}:\nRMSE")
+    axes[1].set(xscale="log", yscale="log", xlabel="σ (mm)", ylabel="(median |error| / 0.6745) / √CRB",
+                title=f"{title}:\nmedian-based")
     for ax in axes:
         ax.axhline(1.0, color="black", lw=0.8)
         ax.grid(alpha=0.3, which="both")
         _log_ticks(ax, sigmas)
         ax.yaxis.set_minor_formatter(NullFormatter())
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
+    _legend_below(fig, axes, ncol=3)
     return fig
 
 
@@ -431,6 +469,7 @@ VERDICT_ESTIMATORS = ("paper_classical", "paper_sphere_plane", "paper_equal_weig
                       "hyper", "geometric")
 
 
+@_readable
 def verdict_bars(efficiency, trials, sigma: float = 1.0, estimators: Sequence[str] = VERDICT_ESTIMATORS) -> Figure:
     """Bars of efficiency per estimator and geometry, with one Monte Carlo standard error.
 
@@ -450,7 +489,7 @@ def verdict_bars(efficiency, trials, sigma: float = 1.0, estimators: Sequence[st
     labels = list(estimators)
     x = np.arange(len(labels))
     colours = [ESTIMATOR_STYLE[k][0] for k in labels]
-    fig = _figure(figsize=(8, 3.8))
+    fig = _figure(figsize=(9, 4.6), layout="constrained")
     ax = fig.subplots()
     cols = list(efficiency.columns)
     width = 0.76 / len(cols)
@@ -460,26 +499,137 @@ def verdict_bars(efficiency, trials, sigma: float = 1.0, estimators: Sequence[st
         ax.bar(x + (j - (len(cols) - 1) / 2) * width, e, width, yerr=err, capsize=2, label=f"{name} geometry",
                color=colours, alpha=0.55 + 0.4 * j / max(len(cols) - 1, 1), edgecolor="black")
     ax.axhline(1.0, color="black", lw=1)
-    ax.set_xticks(x, labels, rotation=25, ha="right", fontsize=8)
-    ax.set(ylabel="RMSE / sqrt(CRB) of R",
-           title=f"sigma = {sigma:g} mm, the paper's geometries (light: {cols[0]})")
+    ax.set_xticks(x, labels, rotation=25, ha="right")
+    ax.set(ylabel="RMSE / √CRB of R",
+           title=f"σ = {sigma:g} mm, the paper's geometries (light: {cols[0]})")
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
     return fig
 
 
 # --- equations (not a figure) -----------------------------------------------------------------------------
 
+_TERM = r"-?(?:[A-Za-z_][\w.]*|\d[\w.]*|\((?:[^()]|\([^()]*\))*\))"
+_SYMPY_EXPR = re.compile(rf"(?<![\w*^])({_TERM}(?:\s*(?:\*\*|\*|/|\s[-+]\s)\s*{_TERM})+)")
+_CARET_TOKEN = re.compile(r"\S*\^\S*")
+
+
+def _to_latex(expr: str) -> str | None:
+    """LaTeX of a SymPy-syntax expression such as ``-k2*x*(x**2 + y**2)**2`` (None if it does not parse)."""
+    import sympy as sp
+    from sympy.parsing.sympy_parser import parse_expr
+
+    try:
+        names = {w: sp.Symbol(w) for w in re.findall(r"[A-Za-z_]\w*", expr)}
+        return sp.latex(parse_expr(expr, local_dict=names, evaluate=False))
+    except Exception:  # noqa: BLE001 - any text that is not an expression stays text
+        return None
+
+
+def _caret_math(token: str) -> str:
+    body = token.rstrip(",;:.")
+    tail = token[len(body):]
+    body = re.sub(r"\^\((-?[\w.]+)\)|\^(-?[\w.]+)", lambda m: "^{" + (m.group(1) or m.group(2)) + "}", body)
+    body = re.sub(r"_(\w{2,})", r"_{\1}", body)
+    body = body.replace("sum_", r"\sum_").replace("|", r"\vert ")
+    return f"${body}${tail}"
+
+
+def _escape_markdown(text: str) -> str:
+    return re.sub(r"([\\`*<])", r"\\\1", text)
+
+
+def prose_math(text: str) -> str:
+    """Markdown for a sentence of the equation records, with its ASCII math typeset as LaTeX.
+
+    SymPy-syntax expressions (``x**2 + y**2``, ``k1*x*(...)``) become ``$...$`` through
+    :func:`sympy.latex`; other tokens with a caret (``r^2``, ``M^-1``, ``(3x^2+y^2)``) become inline math
+    with braced exponents; every other character is escaped, so that no ``*`` or ``**`` is read as
+    emphasis.
+    """
+    out, pos = [], 0
+    for m in _SYMPY_EXPR.finditer(text):
+        if "*" not in m.group(1):
+            continue
+        tex = _to_latex(m.group(1))
+        if tex is None:
+            continue
+        out.append(("text", text[pos:m.start(1)]))
+        out.append(("math", f"${tex}$"))
+        pos = m.end(1)
+    out.append(("text", text[pos:]))
+    parts = []
+    for kind, piece in out:
+        if kind == "math":
+            parts.append(piece)
+            continue
+        last = 0
+        for m in _CARET_TOKEN.finditer(piece):
+            parts.append(_escape_markdown(piece[last:m.start()]))
+            parts.append(_caret_math(m.group(0)))
+            last = m.end()
+        parts.append(_escape_markdown(piece[last:]))
+    return "".join(parts)
+
+
+def equation_record_markdown(n: int) -> str:
+    """Markdown of equation ``n``'s record (verdict, readings, counterexample, notes, findings).
+
+    The same content as :func:`rotref.symbolic.markdown_record`, with the ASCII math of its text
+    typeset (:func:`prose_math`) and each part under a label of its own.
+    """
+    from rotref import symbolic
+
+    e = symbolic.equation(n)
+    ids = {id(f): fid for fid, f in symbolic.findings()}
+    lines = [f"**Verdict: {e.verdict}.**", "", f"**Printed, as read.** {prose_math(e.printed_reading)}", "",
+             f"**Derived.** {prose_math(e.derived_summary)}"]
+    if e.counterexample:
+        lines += ["", f"**Counterexample.** {prose_math(e.counterexample)}"]
+    if e.notes:
+        lines += ["", f"**Notes.** {prose_math(e.notes)}"]
+    if e.garbled:
+        lines += ["", "**Garbled or misprinted parts:** " + "; ".join(prose_math(g) for g in e.garbled) + "."]
+    if e.findings:
+        lines += ["", "**Findings:**", ""]
+        for f in e.findings:
+            lines += [f"- {ids[id(f)]} ({f.kind.replace('_', ' ')}, severity {f.severity}): {prose_math(f.finding)} "
+                      f"*Evidence:* {prose_math(f.evidence)}"]
+    return "\n".join(lines)
+
+
+EQUATION_TITLES = {
+    4: "$DYD$, the sum of centre-to-bisector distances",
+    5: "$dd_g$, distance from the equal-weight centre to bisector $g$",
+    6: "$QO_g$, normalised bisector weights for the radius",
+    7: "$R_{DQ}$, the weighted radius",
+    8: "$QDYD$, weighted sum of centre-to-bisector distances",
+    9: r"collinearity equations, $\varphi$-$\omega$-$\kappa$ rotation",
+    14: "$|o_1 o_2|$ from the simplified triangle of paper Fig. 8",
+    15: "$QL_g$, normalised inverse-sum weights",
+    16: r"stopping rule $QDYD \le YZ_{RD}$",
+}
+"""Titles of the equations whose names in :mod:`rotref.symbolic` carry ASCII symbols, with LaTeX math."""
+
+
+def equation_title(n: int, name: str) -> str:
+    """The title of equation ``n`` for the book: :data:`EQUATION_TITLES` or its name as given."""
+    return EQUATION_TITLES.get(int(n), name)
+
+
 def equation_display(n: int) -> list:
     """IPython display objects for equation ``n``: printed form, derived form and its verdict record.
 
-    Imports :mod:`rotref.symbolic` (SymPy) and :mod:`IPython.display` when called, so importing
-    :mod:`rotref.plots` loads neither. Use as ``display(*equation_display(n))``.
+    The two forms are LaTeX from :func:`sympy.latex` (:meth:`rotref.symbolic.Equation.latex`), shown
+    by :class:`IPython.display.Math` (display math: a wide one scrolls in its own box); the record is
+    :func:`equation_record_markdown`. Imports :mod:`rotref.symbolic` (SymPy) and
+    :mod:`IPython.display` when called, so importing :mod:`rotref.plots` loads neither. Use as
+    ``display(*equation_display(n))``.
     """
     from IPython.display import Markdown, Math
 
     from rotref import symbolic
 
     e = symbolic.equation(n)
-    return [Markdown("Printed:"), Math(e.latex("printed")), Markdown("Derived:"), Math(e.latex("derived")),
-            Markdown(symbolic.markdown_record(n))]
+    return [Markdown("**As printed** (as the extraction reads it):"), Math(e.latex("printed")),
+            Markdown("**Derived** from the geometry (SymPy):"), Math(e.latex("derived")),
+            Markdown(equation_record_markdown(n))]

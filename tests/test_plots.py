@@ -1,5 +1,7 @@
 """Every figure function of rotref.plots returns a Figure on the paper's data (Agg backend, no display)."""
 
+import re
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -93,3 +95,28 @@ def test_equation_display():
     pytest.importorskip("IPython")
     shown = plots.equation_display(7)
     assert len(shown) == 5 and all(hasattr(s, "_repr_markdown_") or hasattr(s, "_repr_latex_") for s in shown)
+
+
+def _outside_math(markdown):
+    return re.sub(r"\$[^$]*\$", "", markdown)
+
+
+def test_prose_math_typesets_ascii_math():
+    md = plots.prose_math("radial -k2*x*(x**2 + y**2)**2, decentering 0; M^-1 v and r^2 + 1")
+    assert r"$- k_{2} x \left(x^{2} + y^{2}\right)^{2}$" in md
+    assert "$M^{-1}$" in md and "$r^{2}$" in md
+    rest = _outside_math(md)
+    assert "**" not in rest and "^" not in rest
+
+
+def test_equation_records_have_no_ascii_math_outside_latex():
+    for n in range(1, 17):
+        rest = _outside_math(plots.equation_record_markdown(n))
+        rest = re.sub(r"\*\*[A-Z][^*]*\*\*", "", rest)   # the bold labels
+        assert "**" not in rest and "^" not in rest and "sqrt(" not in rest, (n, rest)
+
+
+def test_figures_use_readable_fonts():
+    fig = plots.focal_scan(np.array([55.0, 57.3, 52.59]), np.array([1.0, 0.5, 0.2]), printed_focal=57.30)
+    ax = fig.axes[0]
+    assert ax.xaxis.label.get_fontsize() >= 11 and min(t.get_fontsize() for t in ax.get_xticklabels()) >= 10
