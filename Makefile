@@ -41,3 +41,13 @@ reproduce: $(STAMP)
 
 clean:
 	rm -rf book/_build book/.build.log .pytest_cache .cache
+
+# --- make pdf: the whole book as one PDF, offline (single-page HTML printed by headless Chromium through
+# Playwright, book/_ext/print_pdf.py). Needs /usr/bin/chromium; not part of `make test`.
+.PHONY: pdf
+pdf: $(STAMP)
+	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR)
+	@$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output book \
+	  --builder singlehtml -n --keep-going > book/.pdf.log 2>&1 || { tail -n 40 book/.pdf.log; \
+	  echo "make pdf: single-page build FAILED (log: book/.pdf.log)"; exit 1; }
+	$(PY) book/_ext/print_pdf.py book/_build/singlehtml/index.html book/_build/rotref.pdf
