@@ -38,7 +38,6 @@ latex:
 
 bibtex_bibfiles:
   - book/references.bib
-bibtex_reference_style: author_year
 
 parse:
   myst_enable_extensions:
@@ -65,6 +64,7 @@ sphinx:
     html_css_files: ["rotref.css"]
     html_js_files: ["rotref.js"]
     nb_merge_streams: true
+    bibtex_reference_style: author_year
     # Markdown outputs (e.g. the equation records) are parsed as MyST: $...$ math, roles
     nb_render_markdown_format: myst
     suppress_warnings: ["mystnb.unknown_mime_type"]

@@ -31,11 +31,12 @@ ESTIMATOR_STYLE = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("
 """Colour and line style of each estimator of :data:`rotref.estimators.ESTIMATORS` (plus the weighted one)."""
 
 
-READABLE = {"font.size": 12, "axes.titlesize": 12.5, "axes.labelsize": 12, "xtick.labelsize": 11,
-            "ytick.labelsize": 11, "legend.fontsize": 11, "legend.frameon": False, "figure.dpi": 100,
+READABLE = {"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "xtick.labelsize": 10,
+            "ytick.labelsize": 10, "legend.fontsize": 10, "legend.frameon": False, "figure.dpi": 100,
             "savefig.dpi": 100}
-"""Font sizes for figures shown at the book's page width (about 730 px): every text at least 11 pt
-at 100 dpi, so it reads at the same size as the prose when the figure is scaled to the column."""
+"""Figure style for the book. Figures are at most 7.2 in wide, about the book's column at 100 dpi, so
+they are shown near their own size; every text is then at least 10 pt (14 px), the size of the
+prose's small print, and legends sit under the panels instead of over the data."""
 
 
 def _readable(func):
@@ -92,7 +93,7 @@ def test_fields(fields: Mapping[str, Mapping]) -> Figure:
         One 3D panel per experiment; rays are drawn from our cameras (blue circles) to the test points;
         printed cameras are orange squares.
     """
-    fig = _figure(figsize=(9, 5.2), layout="constrained")
+    fig = _figure(figsize=(7.2, 4.8), layout="constrained")
     for k, (experiment, f) in enumerate(fields.items()):
         ax = fig.add_subplot(1, len(fields), k + 1, projection="3d")
         obj = np.asarray(f["objects"], float)
@@ -151,7 +152,7 @@ def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
         (n, 2, 2) residuals [point, photo (left, right), axis (x, y)] in pixels, as returned by
         :func:`rotref.reproduce.photogrammetry.printed_reprojection`.
     """
-    fig = _figure(figsize=(9, 4), layout="constrained")
+    fig = _figure(figsize=(7.2, 3.8), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(reprojections)))
     width = 0.2
     for ax, (experiment, rep) in zip(axes, reprojections.items()):
@@ -183,16 +184,17 @@ def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
                     color="0.6", lw=0.8)
             ax.plot(*m, "s", color="0.4", ms=4)
     t = np.linspace(0, 2 * np.pi, 400)
-    for ckey, rkey, style in circles:
+    for k, (ckey, rkey, style) in enumerate(circles):
         c, r = g["centres"][ckey], g["radii"][rkey]
-        ax.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1, label=f"{rkey}: R = {r:.3f} mm")
+        line, = ax.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1.2, label=rkey)
+        ax.text(0.5, -0.24 - 0.08 * k, f"R = {r:.3f} mm ({rkey})" if len(rkey) < 20 else f"R = {r:.3f} mm",
+                color=line.get_color(), transform=ax.transAxes, ha="center", va="top")
     for key, marker in zip(centre_keys, "x+*^vD"):
-        ax.plot(*g["centres"][key], marker, ms=9, label=key)
+        ax.plot(*g["centres"][key], marker, ms=9, label=f"centre: {key}")
     ax.set_aspect("equal")
     ax.set_xlabel("in-plane u (mm)")
     ax.set_ylabel("in-plane v (mm)")
     ax.set_title(title)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=1, fontsize=10.5)
 
 
 @_readable
@@ -202,17 +204,19 @@ def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Fig
     Parameters
     ----------
     panels : sequence of mappings
-        One panel each: ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
+        One panel each (one legend under all panels; each circle's radius is written in its panel in
+        the circle's colour): ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
         in-plane ``points``, ``midpoints`` and bisector ``directions``, named ``centres`` (2,) and
         ``radii``, all mm), ``title``, ``circles`` (sequence of ``(centre key, radius key, line
         style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors).
     show_bisectors : bool
         Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
     """
-    fig = _figure(figsize=(9, 7), layout="constrained")
+    fig = _figure(figsize=(7.2, 5.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
     for ax, p in zip(axes, panels):
         _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
+    _legend_below(fig, axes, ncol=1)
     return fig
 
 
@@ -249,22 +253,22 @@ def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figu
     perpendicular = np.array([-chord[1], chord[0]])
     perpendicular *= np.sign(perpendicular @ (o2 - h1))
 
-    fig = _figure(figsize=(6.5, 8), layout="constrained")
+    fig = _figure(figsize=(6.2, 7.4), layout="constrained")
     ax = fig.subplots()
-    ax.plot(*a[g:g + 2].T, "o-", color="tab:blue", label="measured a, b")
-    ax.plot(*A[g:g + 2].T, "s--", color="tab:green", label="ideal A, B (eqs. 12-13)")
+    ax.plot(*a[g:g + 2].T, "o-", color="tab:blue", label="measured $a, b$")
+    ax.plot(*A[g:g + 2].T, "s--", color="tab:green", label="ideal $A, B$ (eqs. 12-13)")
     ax.plot(*h1, "o", color="tab:blue")
-    ax.annotate("h1", h1, xytext=(5, -12), textcoords="offset points")
+    ax.annotate("$h_1$", h1, xytext=(5, -12), textcoords="offset points")
     ax.plot(*H1, "s", color="tab:green")
-    ax.annotate("H1", H1, xytext=(5, 5), textcoords="offset points")
-    ax.plot(*o2, "k*", ms=12, label="o2: image of the centre (eq. 9)")
+    ax.annotate("$H_1$", H1, xytext=(5, 5), textcoords="offset points")
+    ax.plot(*o2, "k*", ms=12, label="$o_2$: image of the centre (eq. 9)")
     ax.plot(*np.c_[h1, o2], "k:", lw=1)
-    for name, direction, colour in (("distortion_shift (H1 -> h1)", h1 - H1, "tab:red"),
-                                    ("ideal_perpendicular (to AB)", perpendicular, "tab:purple")):
+    for name, direction, colour in ((r"distortion_shift ($H_1 \to h_1$)", h1 - H1, "tab:red"),
+                                    ("ideal_perpendicular (to $AB$)", perpendicular, "tab:purple")):
         o1 = h1 + L * direction / np.linalg.norm(direction)
         ax.plot(*np.c_[h1, o1], "-", color=colour, lw=1)
         ax.plot(*np.c_[o1, o2], "-", color=colour, lw=3, alpha=0.6,
-                label=f"DOO, {name}: {np.linalg.norm(o1 - o2):.3f} mm")
+                label=f"$DOO$, {name}: {np.linalg.norm(o1 - o2):.3f} mm")
     ax.set_aspect("equal")
     ax.set_xlabel("x (image-plane mm)")
     ax.set_ylabel("y (image-plane mm)")
@@ -294,7 +298,7 @@ def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_la
     n = np.asarray(normal, float)
     u = np.linalg.svd(pts - pts.mean(axis=0))[2][0]
     v = np.cross(n, u)
-    fig = _figure(figsize=(9, 4.6), layout="constrained")
+    fig = _figure(figsize=(7.2, 4.4), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
     k_max = 0
     for (label, centres), style in zip(paths.items(), ("o-", "s--", "^:", "v-.", "D-")):
@@ -330,7 +334,7 @@ def radius_errors(results: Mapping[str, Mapping], methods: Sequence[str], figure
     figure_numbers, tables : sequences of int
         The paper's figure and table of each experiment, for titles and legends.
     """
-    fig = _figure(figsize=(9, 4.4), layout="constrained")
+    fig = _figure(figsize=(7.2, 4.2), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(results)))
     x = np.arange(len(methods))
     for ax, (experiment, r), fig_no, table in zip(axes, results.items(), figure_numbers, tables):
@@ -359,7 +363,7 @@ def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Fi
     sigmas : sequence of float
         Noise levels (mm) for the x ticks.
     """
-    fig = _figure(figsize=(9, 5.6), layout="constrained")
+    fig = _figure(figsize=(7.2, 5.6), layout="constrained")
     axes = fig.subplots(1, len(geometries))
     for ax, (name, g) in zip(np.atleast_1d(axes), geometries.items()):
         sub = summary[summary.geometry == name]
@@ -398,7 +402,7 @@ def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] |
     names = [k for k in ESTIMATOR_STYLE if k in set(grid.estimator)] if estimators is None else list(estimators)
     ncols = min(2, len(spans))
     nrows = -(-len(spans) // ncols)
-    fig = _figure(figsize=(9, 3.4 * nrows + 1.4), layout="constrained")
+    fig = _figure(figsize=(7.2, 3.0 * nrows + 1.4), layout="constrained")
     axes = np.atleast_1d(fig.subplots(nrows, ncols, sharey=True, squeeze=False)).ravel()
     for ax in axes[len(spans):]:
         ax.set_visible(False)
@@ -444,7 +448,7 @@ def heavy_tails(cells, sigmas, title: str = "30 deg arc, 4 points",
         Left: RMSE (circles) and trimmed RMSE (crosses) over the CRB; right: median absolute error /
         0.6745 over the CRB.
     """
-    fig = _figure(figsize=(9, 5), layout="constrained")
+    fig = _figure(figsize=(7.2, 4.8), layout="constrained")
     axes = fig.subplots(1, 2)
     for k in estimators:
         color, ls = ESTIMATOR_STYLE[k]
@@ -489,7 +493,7 @@ def verdict_bars(efficiency, trials, sigma: float = 1.0, estimators: Sequence[st
     labels = list(estimators)
     x = np.arange(len(labels))
     colours = [ESTIMATOR_STYLE[k][0] for k in labels]
-    fig = _figure(figsize=(9, 4.6), layout="constrained")
+    fig = _figure(figsize=(7.2, 4.4), layout="constrained")
     ax = fig.subplots()
     cols = list(efficiency.columns)
     width = 0.76 / len(cols)

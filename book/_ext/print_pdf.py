@@ -27,7 +27,16 @@ def main(argv: list[str]) -> int:
     if not Path(CHROMIUM).exists():
         print(f"print_pdf: {CHROMIUM} not found (apt-get install chromium)", file=sys.stderr)
         return 2
+    import re
+
     from playwright.sync_api import sync_playwright
+
+    redirect = re.search(r'http-equiv="Refresh" content="0; url=([^"]+)"', src.read_text(encoding="utf-8"))
+    if redirect:  # jupyter-book's index.html only points at the root page, which holds the whole book;
+        # that page's links are written relative to the output's root, so print a copy placed there
+        page_file = (src.parent / redirect.group(1)).resolve()
+        src = src.parent / "_whole_book.html"
+        src.write_text(page_file.read_text(encoding="utf-8"), encoding="utf-8")
 
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM,
@@ -37,7 +46,7 @@ def main(argv: list[str]) -> int:
         page.wait_for_function("() => !window.MathJax || (MathJax.startup && MathJax.startup.promise)",
                                timeout=60000)
         page.evaluate("() => window.MathJax && MathJax.startup.promise")
-        page.evaluate("() => document.querySelectorAll('details').forEach(d => { d.open = true; })")
+        page.evaluate("() => document.querySelectorAll('details.rotref-table-all').forEach(d => { d.open = true; })")
         page.emulate_media(media="print")
         out.parent.mkdir(parents=True, exist_ok=True)
         page.pdf(path=str(out), format="A4", print_background=True,

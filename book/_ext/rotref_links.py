@@ -60,7 +60,7 @@ def valid_ids(root: Path) -> set[str]:
 
 def _root_prefix(builder, docname: str) -> str:
     """Relative path from a page to the output's root."""
-    if builder.name == "singlehtml":
+    if builder.name == "singlehtml":  # one page, whose links are written relative to the output's root
         return ""
     return "../" * docname.count("/")
 

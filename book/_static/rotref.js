@@ -2,7 +2,7 @@
 (function () {
   var opened = [];
   window.addEventListener("beforeprint", function () {
-    document.querySelectorAll("details").forEach(function (d) {
+    document.querySelectorAll("details.rotref-table-all").forEach(function (d) {
       if (!d.open) { d.open = true; opened.push(d); }
     });
   });
