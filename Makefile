@@ -46,8 +46,8 @@ clean:
 # Playwright, book/_ext/print_pdf.py). Needs /usr/bin/chromium; not part of `make test`.
 .PHONY: pdf
 pdf: $(STAMP)
-	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR)
+	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR) book/_build
 	@$(VENV)/bin/jupyter-book build . --config book/_config.yml --toc book/_toc.yml --path-output book \
-	  --builder singlehtml -n --keep-going > book/.pdf.log 2>&1 || { tail -n 40 book/.pdf.log; \
-	  echo "make pdf: single-page build FAILED (log: book/.pdf.log)"; exit 1; }
+	  --builder singlehtml -n --keep-going > book/_build/pdf.log 2>&1 || { tail -n 40 book/_build/pdf.log; \
+	  echo "make pdf: single-page build FAILED (log: book/_build/pdf.log)"; exit 1; }
 	$(PY) book/_ext/print_pdf.py book/_build/singlehtml/index.html book/_build/rotref.pdf
