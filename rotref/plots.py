@@ -184,17 +184,18 @@ def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
                     color="0.6", lw=0.8)
             ax.plot(*m, "s", color="0.4", ms=4)
     t = np.linspace(0, 2 * np.pi, 400)
-    for k, (ckey, rkey, style) in enumerate(circles):
+    radii = []
+    for ckey, rkey, style in circles:
         c, r = g["centres"][ckey], g["radii"][rkey]
-        line, = ax.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1.2, label=rkey)
-        ax.text(0.5, -0.24 - 0.08 * k, f"R = {r:.3f} mm ({rkey})" if len(rkey) < 20 else f"R = {r:.3f} mm",
-                color=line.get_color(), transform=ax.transAxes, ha="center", va="top")
+        ax.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1.2, label=rkey)
+        kind = "dashed" if "--" in style else "dotted" if ":" in style else "dash-dot" if "-." in style else "solid"
+        radii.append(f"{r:.3f} mm ({kind})")
     for key, marker in zip(centre_keys, "x+*^vD"):
         ax.plot(*g["centres"][key], marker, ms=9, label=f"centre: {key}")
     ax.set_aspect("equal")
     ax.set_xlabel("in-plane u (mm)")
     ax.set_ylabel("in-plane v (mm)")
-    ax.set_title(title)
+    ax.set_title("\n".join([title] + [f"R = {r}" for r in radii]), fontsize=10.5)
 
 
 @_readable
@@ -204,8 +205,8 @@ def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Fig
     Parameters
     ----------
     panels : sequence of mappings
-        One panel each (one legend under all panels; each circle's radius is written in its panel in
-        the circle's colour): ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
+        One panel each (one legend under all panels; each circle's radius is given in its panel's
+        title, by line style): ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
         in-plane ``points``, ``midpoints`` and bisector ``directions``, named ``centres`` (2,) and
         ``radii``, all mm), ``title``, ``circles`` (sequence of ``(centre key, radius key, line
         style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors).
