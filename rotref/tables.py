@@ -86,7 +86,7 @@ from pandas.io.formats.style import Styler
 
 __all__ = ["show_table", "variant_columns", "Table", "DEFAULT_LABELS", "STATUS_WORDS", "MAX_ROWS", "decimals_of", "label_for"]
 
-SHORT_TEXT = 24
+SHORT_TEXT = 12
 """Text columns whose longest cell has at most this many characters never wrap."""
 
 MAX_ROWS = 25
@@ -378,10 +378,13 @@ def show_table(df: pd.DataFrame, caption: str, *, number=None, labels: Mapping |
     return Table(html="\n".join(parts), frame=text, caption=caption, number=number, summary=summary)
 
 
-def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";") -> pd.DataFrame:
+def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";",
+                    names=None) -> pd.DataFrame:
     """``df`` with a column of readings such as ``"plane=svd;through=midpoint"`` split into one column
-    per option (``plane``, ``through``), in place of the original column; parts without ``=`` go to a
-    column named after ``column``. The frame itself is not changed.
+    per option (``plane``, ``through``), in place of the original column. Parts without ``=`` take the
+    next of ``names`` (positional options, e.g. ``"squared|svd"`` with ``sep="|"``,
+    ``names=["objective", "plane"]``), or, when those run out, go to a column named after ``column``.
+    The frame itself is not changed.
 
     Raises
     ------
@@ -391,12 +394,17 @@ def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";") -
     if column not in df.columns:
         raise ValueError(f"variant_columns: {column!r} is not a column of the frame")
     rows = []
+    names = list(names or [])
     for text in df[column].astype(str):
         row = {}
+        positional = 0
         for part in filter(None, text.split(sep)):
             key, eq, value = part.partition("=")
             if eq:
                 row[key.strip()] = value.strip()
+            elif positional < len(names):
+                row[names[positional]] = part.strip()
+                positional += 1
             else:
                 row[column] = (row.get(column, "") + sep + part).strip(sep)
         rows.append(row)

@@ -145,9 +145,12 @@ def test_variant_columns_split_readings():
     assert out["through"].tolist() == ["midpoint", ""] and out["variant"].tolist() == ["", "bare"]
     with pytest.raises(ValueError, match="not a column"):
         variant_columns(df, "nope")
+    pos = variant_columns(pd.DataFrame({"reading": ["squared|svd", "sum|eq1|x"]}), "reading", sep="|",
+                          names=["objective", "plane"])
+    assert pos.to_dict("list") == {"objective": ["squared", "sum"], "plane": ["svd", "eq1"], "reading": ["", "x"]}
 
 
 def test_inline_math_in_text_cells_is_typeset_and_short_text_does_not_wrap():
-    t = show_table(pd.DataFrame({"name": ["$QO_g$, weights <x>"], "long": ["w " * 30]}), "c")
+    t = show_table(pd.DataFrame({"name": ["$QO_g$, weights <x>"], "short": ["O X (mm)"]}), "c")
     assert '<span class="math notranslate nohighlight">\\(QO_g\\)</span>, weights &lt;x&gt;' in t.html
-    assert "txt nw" in t.html and t.html.count("txt nw") == 1
+    assert t.html.count("txt nw") == 1 and 'col1 txt nw" >O X (mm)' in t.html
