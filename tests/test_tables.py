@@ -154,3 +154,19 @@ def test_inline_math_in_text_cells_is_typeset_and_short_text_does_not_wrap():
     t = show_table(pd.DataFrame({"name": ["$QO_g$, weights <x>"], "short": ["O X (mm)"]}), "c")
     assert '<span class="math notranslate nohighlight">\\(QO_g\\)</span>, weights &lt;x&gt;' in t.html
     assert t.html.count("txt nw") == 1 and 'col1 txt nw" >O X (mm)' in t.html
+
+
+def test_book_extension_links_only_register_ids_outside_code_and_links():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "book" / "_ext"))
+    import rotref_links
+
+    out = rotref_links.link_html(
+        "<p>C05 and X99, <code>C05</code> <a href='x'>C05</a> held by tests/test_a.py::test_b</p>",
+        {"C05"}, lambda i: f"register.html#{i}", lambda p: f"../{p}")
+    assert out.count('href="register.html#C05"') == 1 and "X99" in out and "<code>C05</code>" in out
+    assert '<a class="reference download rotref-test" href="../tests/test_a.py">tests/test_a.py::test_b</a>' in out
+    assert rotref_links.number_tables('<span class="rotref-tabnum" data-local="2">Table 2.</span>', "5") == \
+        '<span class="rotref-tabnum" data-local="2">Table 5.2.</span>'
