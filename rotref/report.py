@@ -119,13 +119,13 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verd
     style = ("<style>.rotref-scoreboard{border-collapse:collapse;font-size:0.85em;width:100%}"
              ".rotref-scoreboard th,.rotref-scoreboard td{border:1px solid #8884;padding:2px 4px;line-height:1.3}"
              ".rotref-badge{display:inline-block;min-width:1.6em;text-align:center;border-radius:3px;"
-             "margin:1px;color:#000;text-decoration:none}"
+             "margin:1px;text-decoration:none}"
              ".rotref-joint{font-size:0.8em;white-space:nowrap}"
              ".rotref-sb-wrap{overflow-x:auto}</style>")
     head = ("<tr><th rowspan='2'>Table</th><th rowspan='2'>what it prints</th>"
             + "".join(f"<th colspan='2'>{PATH_LABELS[p]}</th>" for p in PATH_LABELS) + "</tr><tr>"
             + "".join(f"<th>{READING_LABELS[r]}</th>" for _, r in keys) + "</tr>")
-    legend = " ".join(f"<span class='rotref-badge' style='background:{STATUS_COLOURS[s]}'>{STATUS_MARKS[s]}</span>"
+    legend = " ".join(f"<span class='rotref-badge rotref-status-{s}'>{STATUS_MARKS[s]}</span>"
                       f" {STATUS_LABELS[s]}" for s in STATUSES)
     lines = [style, f"<p class='rotref-sb-legend'>{legend}</p>", "<div class='rotref-sb-wrap'>",
              "<table class='rotref-scoreboard'>", f"<thead>{head}</thead><tbody>"]
@@ -138,7 +138,7 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verd
             for s in STATUSES:
                 n = int(board.loc[t, s]) if t in board.index else 0
                 if n:
-                    badges.append(f"<a class='rotref-badge' style='background:{STATUS_COLOURS[s]}' "
+                    badges.append(f"<a class='rotref-badge rotref-status-{s}' "
                                   f"title='{n} {STATUS_LABELS[s]}' href='{record_page}#t{t}'>{n}{STATUS_MARKS[s]}</a>")
             v = verdict_for(verdicts, t, p, r)
             if v is not None:
@@ -189,7 +189,7 @@ def record_blocks_html(record: pd.DataFrame) -> str:
                                  f"<td class='l'>{html.escape(str(r['column']))}</td>"
                                  + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in num)
                                  + f"<td class='l'>{r['kind']}{rep}</td><td class='l'>{finding}</td>")
-                        rows.append(f"<tr style='background:{STATUS_COLOURS[s]};color:#000'>{cells}</tr>")
+                        rows.append(f"<tr class='rotref-status-{s}'>{cells}</tr>")
                         own = [f"{c}: {html.escape(str(r[c]))}" for c in ("variant", "fitted", "note")
                                if c not in shared and str(r[c])]
                         if own:
@@ -282,9 +282,9 @@ SEVERITY_COLOURS = {1: "#ef9a9a", 2: "#ffcc80", 3: "#e0e0e0"}
 
 def register_html(register: pd.DataFrame) -> str:
     """The register as readable blocks, one per entry (anchored by its id), grouped by severity."""
-    out = ["<style>.rotref-entry{border-left:6px solid #ccc;padding:4px 10px;margin:10px 0;"
-           "background:#fafafa}.rotref-entry p{margin:4px 0}.rotref-entry .ev{font-size:0.9em;color:#333}"
-           ".rotref-entry .tst{font-size:0.8em;color:#555;font-family:monospace}</style>"]
+    out = ["<style>.rotref-entry{border-left:6px solid #8886;padding:4px 10px;margin:10px 0;"
+           "background:#8881}.rotref-entry p{margin:4px 0}.rotref-entry .ev{font-size:0.9em}"
+           ".rotref-entry .tst{font-size:0.8em;font-family:monospace}</style>"]
     for severity, block in register.groupby("severity", sort=True):
         out.append(f"<h3 id='severity-{severity}'>Severity {severity}: {SEVERITY_LABELS[severity]} "
                    f"({len(block)})</h3>")
