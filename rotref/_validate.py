@@ -58,32 +58,24 @@ def as_points(x, min_points: int = 3, name: str = "points", dim: int = 3) -> np.
     return arr
 
 
-def _scale(points: np.ndarray) -> np.ndarray:
-    centred = points - points.mean(axis=-2, keepdims=True)
-    return np.sqrt((centred**2).sum(axis=-1).max(axis=-1))
-
-
 def degeneracy(points: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     """Per batch member, why a set of points cannot define a circle ('' when it can).
 
     Returns an array of strings of the batch shape: ``'repeated points'`` when two points coincide
-    (closer than ``rtol`` times the spread of the set), ``'collinear points'`` when all points lie on
-    one line (second singular value of the centred set below ``rtol`` times the first).
+    (closer than ``rtol`` times the spread of the set, its largest distance from the centroid),
+    ``'collinear points'`` when all points lie on one line (second singular value of the centred set
+    below ``rtol`` times the first). The verdicts are those of the geometry core
+    (:func:`rotref.circle.core_degeneracy`), which every fit of rotref uses, so a set refused here is
+    flagged with the same reason by the batch estimators. Points may have 2 or 3 coordinates.
     """
+    from rotref.circle import degeneracy as core
+
     pts = np.asarray(points, dtype=float)
-    scale = _scale(pts)
-    diff = pts[..., :, None, :] - pts[..., None, :, :]
-    dist = np.sqrt((diff**2).sum(axis=-1))
-    n = pts.shape[-2]
-    iu = np.triu_indices(n, k=1)
-    min_dist = dist[..., iu[0], iu[1]].min(axis=-1)
-    sv = np.linalg.svd(pts - pts.mean(axis=-2, keepdims=True), compute_uv=False)
-    out = np.full(pts.shape[:-2], "", dtype=object)
-    collinear = sv[..., 1] <= rtol * np.maximum(sv[..., 0], np.finfo(float).tiny)
-    repeated = min_dist <= rtol * np.maximum(scale, np.finfo(float).tiny)
-    out[collinear] = "collinear points"
-    out[repeated] = "repeated points"
-    return out
+    if pts.shape[-1] == 2:
+        pts = np.concatenate([pts, np.zeros(pts.shape[:-1] + (1,))], axis=-1)
+    if pts.shape[-1] != 3:
+        raise ValueError(f"points must have 2 or 3 coordinates, got shape {pts.shape}")
+    return core(pts, rtol)
 
 
 def check_distinct(points: np.ndarray, name: str = "points", rtol: float = 1e-9) -> None:

@@ -1,32 +1,40 @@
-"""``python -m rotref bench``: fits per second of every batch estimator against a per-fit Python loop.
+"""``python -m rotref bench``: fits per second of every batch estimator against the strongest peers.
 
-What is timed
--------------
-* **batch**: one call of ``rotref.estimators.ESTIMATORS[name]`` on ``(N, 4, 3)`` points (the full 3D
-  pipeline: input checks, per-member degeneracy screening, plane fit, circle fit, mapping back);
+What is timed (same run, same seeded inputs: radius 125 mm, 90 degree arc, tilted plane, 1 mm noise)
+----------------------------------------------------------------------------------------------------
+* **project** (``kind='batch'``): one call of ``rotref.estimators.ESTIMATORS[name]`` on ``(N, n, 3)``
+  points, the full 3D pipeline (input checks, degeneracy screening, plane, circle, mapping back);
   best of ``--repeat`` calls.
-* **loop**: what a typical user writes without a batch API, one fit per circle in a Python loop with
-  :func:`scipy.optimize.least_squares`:
-
-  - for the bisector estimators (``paper_equal_weight*``): SVD plane, the ``n - 1`` bisectors, and
-    ``least_squares`` on the point's distances to them, then the eq.-7 radius;
-  - for every other estimator: SVD plane, 2D coordinates, and ``least_squares`` (``method='lm'``) on
-    the geometric residuals ``|q_k - c| - R`` from the centroid start.
-
-  The loop is timed on the first ``--loop-subset`` circles (default 300) and its rate extrapolated
-  to ``N``: a per-fit loop costs the same per fit at any ``N``.
+* **numpy batch Kasa** (peer, ``kind='batch'``): :func:`numpy_batch_kasa`, a hand-vectorised numpy
+  Kasa fit of the same batch (batched ``eigh`` of the 3x3 scatter for the plane, then the 2x2 normal
+  equations in it), no screening: what a numpy user would write for speed.
+* **per-fit loops** (peers, ``kind='loop'``): a Python loop over the circles, each fit an SVD plane
+  and a 2D fit by scikit-image ``CircleModel.from_estimate`` (0.26; an algebraic, Kasa-type fit),
+  circle-fit ``taubinSVD`` / ``hyperLSQ`` (0.2.1), a plain numpy Kasa, or
+  :func:`scipy.optimize.least_squares` on the geometric residuals. A loop is timed on
+  ``--loop-subset`` circles and its rate extrapolated (a per-fit loop costs the same per fit at any
+  batch size).
 * **peak memory**: :mod:`tracemalloc` peak (MiB) of one extra batch call (numpy reports its buffers
   to tracemalloc); timing runs are made without tracing.
 
-``--json`` prints a list of ``{"estimator", "n", "batch_fits_per_s", "loop_fits_per_s", "ratio",
-"peak_mib"}``; otherwise a table. Progress goes to stderr when it is a terminal. The circles are
-seeded (radius 125 mm, 90 degree arc, 1 mm noise), so two runs time the same work.
+The cost is measured against ``n`` (``--ns``, points per circle, at ``--circles`` circles) and against
+the batch size (``--sizes``, at 4 points, for the project's paper methods and Kasa and the numpy
+batch Kasa). Every row carries ``ratio_to_numpy_batch_kasa`` (its rate over the numpy batch Kasa's
+at the same ``n`` and batch size; loops: at the ``n`` sweep's batch size).
+
+``--json`` prints one document: ``machine``, ``config``, ``peers`` (name -> what it is), ``rows``
+and ``ratios`` (per ``n``: every method's rate over the numpy batch Kasa's, and the project's rates
+over the fastest per-fit loop's); otherwise a table. ``--out FILE`` also writes the JSON there
+(``data/bench.json`` is the committed measurement the Monte Carlo chapter shows).
+Timings are never asserted by tests: they depend on the machine and its load.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import sys
 import time
 import tracemalloc
@@ -36,10 +44,14 @@ import numpy as np
 from rotref._cli import ArgumentParser
 
 __all__ = ["main", "bench_points", "time_batch", "time_loop", "loop_fit_geometric", "loop_fit_bisector",
-           "run"]
+           "numpy_batch_kasa", "LOOP_PEERS", "PEERS", "run", "machine_info"]
 
-DEFAULT_SIZES = (1000, 100000)
+DEFAULT_NS = (4, 16, 64, 256)
+DEFAULT_CIRCLES = 2000
+DEFAULT_SIZES = (1000, 10000)
+SWEEP_ESTIMATORS = ("paper_classical", "paper_equal_weight", "paper_equal_weight_eq6", "kasa", "geometric")
 MAX_SIZE = 1_000_000  # Pratt and Hyper need about 1.7 GiB of working arrays at this size
+BATCH_KASA = "numpy_batch_kasa"
 
 
 def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
@@ -51,14 +63,47 @@ def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
                              normal=(0.1, -0.2, 1.0))
 
 
+# ----------------------------------------------------------------------------------------------
+# peers
+
+
+def numpy_batch_kasa(points):
+    """Hand-vectorised numpy Kasa fit of a batch ``(N, n, 3)``: the peer the project must beat.
+
+    Plane: batched ``eigh`` of the 3x3 scatter of the centred points (normal = eigenvector of the
+    smallest eigenvalue). Circle: Kasa in the plane, ``min sum (|x_k - c|^2 - R^2)^2``, as the 2x2
+    normal equations of the centred coordinates. No input checks, no degeneracy screening.
+    Returns centres (N, 3) and radii (N,) in mm.
+    """
+    pts = np.asarray(points, dtype=float)
+    centroid = pts.mean(axis=1)
+    d = pts - centroid[:, None, :]
+    _, vec = np.linalg.eigh(np.einsum("bni,bnj->bij", d, d))
+    e = vec[:, :, 1:].transpose(0, 2, 1)               # in-plane axes (the two largest)
+    uv = np.einsum("bni,bki->bnk", d, e)
+    u, v = uv[..., 0], uv[..., 1]
+    z = u * u + v * v
+    suu, svv, suv = (u * u).mean(1), (v * v).mean(1), (u * v).mean(1)
+    suz, svz = (u * z).mean(1), (v * z).mean(1)
+    det = suu * svv - suv * suv
+    cu = 0.5 * (svv * suz - suv * svz) / det
+    cv = 0.5 * (suu * svz - suv * suz) / det
+    radius = np.sqrt(cu * cu + cv * cv + suu + svv)
+    return centroid + cu[:, None] * e[:, 0] + cv[:, None] * e[:, 1], radius
+
+
+def _plane_2d(points):
+    c = points.mean(axis=0)
+    d = points - c
+    basis = np.linalg.svd(d)[2][:2]
+    return c, basis, d @ basis.T
+
+
 def loop_fit_geometric(points):
     """One geometric circle fit the way a user would write it: SVD plane + ``least_squares``."""
     from scipy.optimize import least_squares
 
-    c = points.mean(axis=0)
-    d = points - c
-    basis = np.linalg.svd(d)[2][:2]
-    uv = d @ basis.T
+    c, basis, uv = _plane_2d(points)
 
     def residual(x):
         return np.hypot(uv[:, 0] - x[0], uv[:, 1] - x[1]) - x[2]
@@ -87,8 +132,60 @@ def loop_fit_bisector(points):
     return o, float(np.mean(0.5 * (r[1:] + r[:-1])))
 
 
-def _loop_kind(name: str):
-    return loop_fit_bisector if name.startswith("paper_equal_weight") else loop_fit_geometric
+def loop_fit_skimage(points):
+    """SVD plane + scikit-image ``CircleModel.from_estimate`` (0.26) on the 2D coordinates."""
+    from skimage.measure import CircleModel
+
+    c, basis, uv = _plane_2d(points)
+    model = CircleModel.from_estimate(uv)
+    if not model:
+        return np.full(3, np.nan), np.nan
+    return c + np.asarray(model.center) @ basis, float(model.radius)
+
+
+def _circle_fit(name):
+    def fit(points):
+        import circle_fit
+
+        c, basis, uv = _plane_2d(points)
+        xc, yc, r, _ = getattr(circle_fit, name)(uv)
+        return c + np.array([xc, yc]) @ basis, float(r)
+
+    fit.__name__ = f"loop_fit_circle_fit_{name}"
+    fit.__doc__ = f"SVD plane + circle-fit ``{name}`` (0.2.1) on the 2D coordinates."
+    return fit
+
+
+def loop_fit_numpy_kasa(points):
+    """SVD plane + a plain numpy Kasa (``lstsq`` of ``2 c.x + e = |x|^2``) per fit."""
+    c, basis, uv = _plane_2d(points)
+    a = np.column_stack([2.0 * uv, np.ones(len(uv))])
+    sol = np.linalg.lstsq(a, (uv**2).sum(axis=1), rcond=None)[0]
+    return c + sol[:2] @ basis, float(np.sqrt(sol[2] + sol[:2] @ sol[:2]))
+
+
+LOOP_PEERS = {
+    "skimage_CircleModel": loop_fit_skimage,
+    "circle_fit_taubinSVD": _circle_fit("taubinSVD"),
+    "circle_fit_hyperLSQ": _circle_fit("hyperLSQ"),
+    "numpy_kasa_loop": loop_fit_numpy_kasa,
+    "scipy_least_squares": loop_fit_geometric,
+}
+"""Per-fit peers: name -> ``fit(points (n, 3)) -> (centre (3,), radius)``."""
+
+PEERS = {
+    BATCH_KASA: "hand-vectorised numpy batch Kasa (batched eigh of the 3x3 scatter, 2x2 normal equations)",
+    "skimage_CircleModel": "per-fit loop: SVD plane + scikit-image 0.26 CircleModel.from_estimate",
+    "circle_fit_taubinSVD": "per-fit loop: SVD plane + circle-fit 0.2.1 taubinSVD",
+    "circle_fit_hyperLSQ": "per-fit loop: SVD plane + circle-fit 0.2.1 hyperLSQ",
+    "numpy_kasa_loop": "per-fit loop: SVD plane + numpy lstsq Kasa",
+    "scipy_least_squares": "per-fit loop: SVD plane + scipy.optimize.least_squares (LM) on geometric residuals",
+}
+"""Every peer of the bench with what it is."""
+
+
+# ----------------------------------------------------------------------------------------------
+# timing
 
 
 def time_batch(fn, points, repeat: int = 3) -> float:
@@ -120,8 +217,23 @@ def _peak_mib(fn, points) -> float:
     return peak / 2**20
 
 
-def run(sizes=DEFAULT_SIZES, estimators=None, loop_subset: int = 300, repeat: int = 3, progress=None) -> list:
-    """Benchmark rows (see the module docstring); ``progress(msg)`` is called before each step."""
+def machine_info() -> dict:
+    """Python, numpy and machine description, for the benchmark's context."""
+    return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
+            "processor": platform.processor() or "n/a", "system": platform.system(),
+            "cpus visible": os.cpu_count(), "load average (1 min)": float(os.getloadavg()[0])
+            if hasattr(os, "getloadavg") else None}
+
+
+def _batch_row(name, fn, pts, repeat, peer):
+    t = time_batch(fn, pts, repeat)
+    return {"method": name, "peer": peer, "kind": "batch", "n": int(pts.shape[1]), "circles": int(len(pts)),
+            "fits_per_s": float(len(pts) / t), "peak_mib": float(_peak_mib(fn, pts))}
+
+
+def run(ns=DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes=DEFAULT_SIZES, estimators=None,
+        loop_subset: int = 100, repeat: int = 3, progress=None) -> dict:
+    """The benchmark document (see the module docstring); ``progress(msg)`` is called before each step."""
     from rotref.estimators import ESTIMATORS
 
     names = list(ESTIMATORS) if estimators is None else list(estimators)
@@ -130,34 +242,62 @@ def run(sizes=DEFAULT_SIZES, estimators=None, loop_subset: int = 300, repeat: in
         raise ValueError(f"unknown estimator(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
     say = progress or (lambda msg: None)
     rows = []
-    loop_rate = {}
-    for size in sizes:
-        pts = bench_points(int(size))
+    for n in ns:
+        pts = bench_points(int(circles), int(n))
         for name in names:
-            kind = _loop_kind(name)
-            if kind not in loop_rate:
-                m = min(int(loop_subset), len(pts))
-                say(f"loop baseline {kind.__name__} on {m} circles")
-                time_loop(kind, pts[:3])  # warm-up: imports and first-call costs are not timed
-                loop_rate[kind] = m / time_loop(kind, pts[:m])
-            say(f"{name}: batch of {size}")
-            fn = ESTIMATORS[name]
-            t = time_batch(fn, pts, repeat)
-            peak = _peak_mib(fn, pts)
-            batch_rate = size / t
-            rows.append({"estimator": name, "n": int(size), "batch_fits_per_s": float(batch_rate),
-                         "loop_fits_per_s": float(loop_rate[kind]),
-                         "ratio": float(batch_rate / loop_rate[kind]), "peak_mib": float(peak)})
-    return rows
-
-
-def _table(rows) -> str:
-    head = f"{'estimator':<24} {'n':>8} {'batch fits/s':>14} {'loop fits/s':>12} {'ratio':>9} {'peak MiB':>9}"
-    lines = [head, "-" * len(head)]
+            say(f"n={n}: {name}, batch of {circles}")
+            rows.append(_batch_row(name, ESTIMATORS[name], pts, repeat, False))
+        say(f"n={n}: {BATCH_KASA}")
+        rows.append(_batch_row(BATCH_KASA, numpy_batch_kasa, pts, repeat, True))
+        m = min(int(loop_subset), len(pts))
+        for peer, fit in LOOP_PEERS.items():
+            say(f"n={n}: loop {peer} on {m} circles")
+            time_loop(fit, pts[:2])  # warm-up: imports and first-call costs are not timed
+            rate = m / time_loop(fit, pts[:m])
+            rows.append({"method": peer, "peer": True, "kind": "loop", "n": int(n), "circles": int(circles),
+                         "fits_per_s": float(rate), "peak_mib": None})
+    sweep = [x for x in names if x in SWEEP_ESTIMATORS]
+    for size in sizes:
+        if int(size) == int(circles) and 4 in ns:
+            continue  # already measured by the n sweep
+        pts = bench_points(int(size), 4)
+        for name in sweep:
+            say(f"n=4: {name}, batch of {size}")
+            rows.append(_batch_row(name, ESTIMATORS[name], pts, repeat, False))
+        rows.append(_batch_row(BATCH_KASA, numpy_batch_kasa, pts, repeat, True))
+    ref = {(r["n"], r["circles"]): r["fits_per_s"] for r in rows if r["method"] == BATCH_KASA}
     for r in rows:
-        lines.append(f"{r['estimator']:<24} {r['n']:>8d} {r['batch_fits_per_s']:>14.4g} "
-                     f"{r['loop_fits_per_s']:>12.4g} {r['ratio']:>9.1f} {r['peak_mib']:>9.1f}")
+        r["ratio_to_numpy_batch_kasa"] = float(r["fits_per_s"] / ref[(r["n"], r["circles"])])
+    ratios = {}
+    for n in ns:
+        at = [r for r in rows if r["n"] == n and r["circles"] == circles]
+        best_loop = max((r for r in at if r["kind"] == "loop"), key=lambda r: r["fits_per_s"])
+        ratios[str(n)] = {
+            "to_numpy_batch_kasa": {r["method"]: r["ratio_to_numpy_batch_kasa"] for r in at},
+            "fastest_loop": best_loop["method"],
+            "to_fastest_loop": {r["method"]: float(r["fits_per_s"] / best_loop["fits_per_s"])
+                                for r in at if not r["peer"]},
+        }
+    return {"machine": machine_info(),
+            "config": {"ns": [int(n) for n in ns], "circles": int(circles), "sizes": [int(s) for s in sizes],
+                       "loop_subset": int(loop_subset), "repeat": int(repeat),
+                       "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
+            "peers": dict(PEERS), "rows": rows, "ratios": ratios}
+
+
+def _table(doc) -> str:
+    head = (f"{'method':<24} {'kind':<5} {'n':>4} {'circles':>8} {'fits/s':>11} {'/batch Kasa':>11} "
+            f"{'peak MiB':>9}")
+    lines = [head, "-" * len(head)]
+    for r in doc["rows"]:
+        peak = "" if r["peak_mib"] is None else f"{r['peak_mib']:.1f}"
+        lines.append(f"{r['method']:<24} {r['kind']:<5} {r['n']:>4d} {r['circles']:>8d} {r['fits_per_s']:>11.4g} "
+                     f"{r['ratio_to_numpy_batch_kasa']:>11.3g} {peak:>9}")
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# command line
 
 
 def _positive_int(text: str) -> int:
@@ -172,18 +312,29 @@ def _positive_int(text: str) -> int:
     return int(number)
 
 
+def _points_per_circle(text: str) -> int:
+    n = _positive_int(text)
+    if n < 4:
+        raise argparse.ArgumentTypeError(f"points per circle must be at least 4, got {text!r}")
+    return n
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point of ``python -m rotref bench``."""
     parser = ArgumentParser(prog="python -m rotref bench",
-                            description="Fits per second of each batch estimator against a per-fit "
-                                        "scipy.optimize.least_squares loop (loop timed on a subset and "
-                                        "extrapolated), circles of 4 points.")
-    parser.add_argument("--json", action="store_true", help="print the rows as a JSON list")
+                            description="Fits per second of each batch estimator against a numpy batch Kasa "
+                                        "and per-fit loops of scikit-image, circle-fit, numpy and scipy.")
+    parser.add_argument("--json", action="store_true", help="print the document as JSON")
+    parser.add_argument("--out", default=None, help="also write the JSON document to this file")
+    parser.add_argument("--ns", nargs="+", type=_points_per_circle, default=list(DEFAULT_NS),
+                        help="points per circle, default 4 16 64 256")
+    parser.add_argument("--circles", type=_positive_int, default=DEFAULT_CIRCLES,
+                        help=f"batch size of the n sweep, default {DEFAULT_CIRCLES}")
     parser.add_argument("--sizes", nargs="+", type=_positive_int, default=list(DEFAULT_SIZES),
-                        help="batch sizes (number of circles), default 1000 100000")
+                        help="batch sizes of the size sweep (4 points), default 1000 10000")
     parser.add_argument("--estimators", nargs="+", default=None, help="subset of the estimators")
-    parser.add_argument("--loop-subset", type=_positive_int, default=300,
-                        help="circles the per-fit loop is timed on (rate extrapolated), default 300")
+    parser.add_argument("--loop-subset", type=_positive_int, default=100,
+                        help="circles each per-fit loop is timed on (rate extrapolated), default 100")
     parser.add_argument("--repeat", type=_positive_int, default=3, help="batch timings, best kept")
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     tty = sys.stderr.isatty()
@@ -192,10 +343,10 @@ def main(argv: list[str] | None = None) -> int:
         if tty:
             print(f"[bench] {msg}", file=sys.stderr, flush=True)
 
-    rows = run(args.sizes, args.estimators, args.loop_subset, args.repeat, progress)
-    if args.json:
-        print(json.dumps(rows, indent=1))
-    else:
-        print(_table(rows))
-        print(f"(loop rate measured on min({args.loop_subset}, n) circles and extrapolated)")
+    doc = run(args.ns, args.circles, args.sizes, args.estimators, args.loop_subset, args.repeat, progress)
+    text = json.dumps(doc, indent=1)
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+    print(text if args.json else _table(doc) + "\n(loop rates measured on a subset and extrapolated)")
     return 0

@@ -77,6 +77,295 @@ def _orient(normal: np.ndarray, points: np.ndarray) -> np.ndarray:
     return normal * s[..., None]
 
 
+# ----------------------------------------------------------------------------------------------
+# the batch geometry core (shared with rotref.estimators)
+#
+# Everything below works on a flat batch in *component layout*: a point set (B, n, 3) becomes three
+# contiguous (n, B) arrays, so that a sum over the points is a row addition over the whole batch and
+# every step is O(n) elementwise work per circle, with no LAPACK call per member and no Python loop
+# over the batch or over point pairs. Nothing here validates: the public functions do that once.
+
+RTOL = 1e-9
+"""Relative tolerance of the degeneracy verdicts (:func:`core_degeneracy`)."""
+
+_PAIRWISE_MAX_N = 16  # up to this many points the repeated-point test compares every pair directly
+_REFINE_BELOW = 1e-4  # plane_frame refines members whose second squared spread is below this of the first
+
+
+def components(pts: np.ndarray) -> np.ndarray:
+    """``(B, n, 3)`` points -> contiguous ``(3, n, B)`` components (the core's layout).
+
+    Copied in blocks of members (a plain transposing copy strides through memory and costs more
+    than the whole fit at large ``n``)."""
+    b, n = pts.shape[0], pts.shape[1]
+    out = np.empty((pts.shape[2], n, b))
+    step = max(64, 32768 // max(n, 1))
+    for lo in range(0, b, step):
+        out[:, :, lo:lo + step] = pts[lo:lo + step].transpose(2, 1, 0)
+    return out
+
+
+def _rotate(a, v, p: int, q: int):
+    """One Jacobi rotation annihilating ``a[p][q]`` of batched symmetric 3x3 matrices ``a`` (nested
+    lists of (B,) arrays, updated in place, symmetric storage kept) and accumulating it into ``v``.
+
+    ``t = tan(phi) = 2 a_pq sgn(d) / (|d| + sqrt(d^2 + 4 a_pq^2))`` with ``d = a_qq - a_pp`` (the
+    smaller root, no division by a tiny ``a_pq``); ``t = 0`` where ``a_pq = 0``."""
+    apq = a[p][q]
+    diff = a[q][q] - a[p][p]
+    two = apq + apq
+    den = np.abs(diff) + np.hypot(diff, two)
+    t = np.where(diff < 0, -two, two) / np.where(den > 0, den, 1.0)
+    c = 1.0 / np.sqrt(t * t + 1.0)
+    s = t * c
+    r = 3 - p - q
+    arp, arq = a[r][p], a[r][q]
+    a[r][p] = a[p][r] = c * arp - s * arq
+    a[r][q] = a[q][r] = s * arp + c * arq
+    tapq = t * apq
+    a[p][p] = a[p][p] - tapq
+    a[q][q] = a[q][q] + tapq
+    a[p][q] = a[q][p] = np.zeros_like(apq)
+    for k in range(3):
+        vkp, vkq = v[k][p], v[k][q]
+        v[k][p] = c * vkp - s * vkq
+        v[k][q] = s * vkp + c * vkq
+
+
+def _jacobi(a, sweeps: int):
+    """Eigen-decomposition of batched symmetric 3x3 matrices by cyclic Jacobi sweeps.
+
+    ``a``: nested 3x3 list of (B,) arrays. Returns the eigenvalues (list of 3, descending) and the
+    eigenvectors as the columns of a nested 3x3 list ``v`` (``v[i][k]``: component ``i`` of vector
+    ``k``). Jacobi is used because its rotations are computed from the entries themselves: on a
+    nearly diagonal matrix (the refinement step of :func:`plane_frame`) it keeps the small
+    eigenvalues and their vectors to full relative accuracy, where a closed form loses them.
+    """
+    a = [list(row) for row in a]
+    one, nil = np.ones_like(a[0][0]), np.zeros_like(a[0][0])
+    v = [[one if i == k else nil for k in range(3)] for i in range(3)]
+    for _ in range(sweeps):
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            _rotate(a, v, p, q)
+    lam = [a[0][0], a[1][1], a[2][2]]
+    for i, j in ((0, 1), (1, 2), (0, 1)):  # sort descending, columns follow
+        swap = lam[j] > lam[i]
+        lam[i], lam[j] = np.where(swap, lam[j], lam[i]), np.where(swap, lam[i], lam[j])
+        for k in range(3):
+            v[k][i], v[k][j] = np.where(swap, v[k][j], v[k][i]), np.where(swap, v[k][i], v[k][j])
+    return lam, v
+
+
+def _scatter(q):
+    """Nested 3x3 list of the second moments ``sum_k q_i q_j`` of components ``q`` (3, n, B)."""
+    s = [[None] * 3 for _ in range(3)]
+    for i in range(3):
+        for j in range(i, 3):
+            s[i][j] = s[j][i] = np.einsum("kb,kb->b", q[i], q[j])
+    return s
+
+
+def plane_frame(comp: np.ndarray):
+    """Orthogonal (total least squares) plane of each member, with its frame and spreads.
+
+    Model: the plane through the centroid minimising the sum of squared perpendicular distances
+    (eq. 1 in TLS form); its normal is the right singular vector of the centred points with the
+    smallest singular value. Computed without a per-member SVD: a Jacobi eigen-decomposition of the
+    3x3 scatter gives a first frame; the centred points are projected onto it and the scatter of the
+    *projected* coordinates (nearly diagonal, and free of the cancellation that forming the scatter
+    of the raw coordinates causes when two eigenvalues are far below the largest: short arcs,
+    near-collinear sets) is diagonalised again by Jacobi, which fixes the small eigenvalues and their
+    vectors to the accuracy of an SVD of the centred points.
+
+    Parameters
+    ----------
+    comp : numpy.ndarray, shape (3, n, B)
+        Components (mm), see :func:`components`.
+
+    Returns
+    -------
+    centroid : numpy.ndarray, shape (3, B)
+    frame : numpy.ndarray, shape (3, 3, B)
+        ``frame[k]`` is unit vector ``k`` (components along axis 1): ``e1`` (largest spread), ``e2``,
+        and the normal ``e3`` (smallest spread); right-handed, sign of ``e3`` arbitrary.
+    coords : numpy.ndarray, shape (3, n, B)
+        The centred points in that frame (mm): in-plane ``coords[0], coords[1]``, out-of-plane
+        ``coords[2]``.
+    spread2 : numpy.ndarray, shape (3, B)
+        Sums of squared coordinates along each frame vector (the squared singular values, mm^2),
+        descending.
+    """
+    centroid = comp.mean(axis=1)
+    d = comp - centroid[:, None, :]
+    _, v = _jacobi(_scatter(d), sweeps=4)
+    frame = np.array(v).transpose(1, 0, 2)             # frame[k] = vector k (components, B)
+    coords = np.einsum("inb,kib->knb", d, frame)
+    spread2 = np.einsum("knb,knb->kb", coords, coords)
+    # Refinement where the second spread is far below the first (short arcs, near-collinear sets):
+    # there the scatter's rounding (1e-16 of the largest eigenvalue) is not small against the
+    # others, so the frame is rotated by a second Jacobi on the scatter of the projected points.
+    # Elsewhere the first frame is already exact to rounding for the fits (an error angle a between
+    # e2 and the normal changes the in-plane coordinates by a factor cos a = 1 - O(1e-20)).
+    ill = np.flatnonzero(~(spread2[1] > _REFINE_BELOW * spread2[0]))
+    if ill.size:
+        q = coords[:, :, ill]
+        _, w = _jacobi(_scatter(q), sweeps=2)
+        w = np.array(w)
+        frame[:, :, ill] = np.einsum("kib,kjb->jib", frame[:, :, ill], w)
+        coords[:, :, ill] = np.einsum("knb,kjb->jnb", q, w)
+        spread2[:, ill] = np.einsum("knb,knb->kb", coords[:, :, ill], coords[:, :, ill])
+        order = np.argsort(-spread2[:, ill], axis=0)   # keep the frame sorted by spread
+        frame[:, :, ill] = np.take_along_axis(frame[:, :, ill], order[:, None, :], axis=0)
+        coords[:, :, ill] = np.take_along_axis(coords[:, :, ill], order[:, None, :], axis=0)
+        spread2[:, ill] = np.take_along_axis(spread2[:, ill], order, axis=0)
+    # right-handed: e3 = e1 x e2 (flip e3 and its coordinate where needed)
+    e1, e2, e3 = frame
+    cross = np.stack([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                      e1[0] * e2[1] - e1[1] * e2[0]])
+    flip = np.where(np.einsum("ib,ib->b", cross, e3) < 0, -1.0, 1.0)
+    frame[2] *= flip
+    coords[2] *= flip
+    return centroid, frame, coords, spread2
+
+
+def core_degeneracy(comp: np.ndarray, spread2: np.ndarray | None = None, rtol: float = RTOL,
+                    coords: np.ndarray | None = None) -> np.ndarray:
+    """Why each member cannot define a circle (``''`` when it can), in O(n) (O(n log n) beyond 16 points).
+
+    ``'repeated points'``: two points closer than ``rtol`` times the spread (the largest distance
+    from the centroid); ``'collinear points'``: second singular value of the centred points at most
+    ``rtol`` times the first. The singular values and centred coordinates come from
+    :func:`plane_frame` (pass its ``coords`` and ``spread2`` to reuse them). Repeated points: up to
+    16 points every pair is compared (vectorised over the pairs); beyond, the points are sorted along
+    ``e1`` and ``e2`` of the frame: when all gaps between neighbours along either axis exceed the
+    tolerance, no two points can be that close (a pair's distance is at least its gap along any
+    axis), and only the members without that certificate are compared pair by pair.
+
+    Parameters
+    ----------
+    comp : numpy.ndarray, shape (3, n, B)
+    spread2 : numpy.ndarray, shape (3, B), optional
+    rtol : float
+    coords : numpy.ndarray, shape (3, n, B), optional
+
+    Returns
+    -------
+    numpy.ndarray of str, shape (B,)
+    """
+    n, b = comp.shape[1], comp.shape[2]
+    if coords is None or spread2 is None:
+        _, _, coords, spread2 = plane_frame(comp)
+    tiny = np.finfo(float).tiny
+    scale = np.sqrt(np.einsum("inb,inb->nb", coords, coords).max(axis=0))
+    tol = rtol * np.maximum(scale, tiny)
+    collinear = np.sqrt(np.maximum(spread2[1], 0.0)) <= rtol * np.maximum(np.sqrt(spread2[0]), tiny)
+    if n <= _PAIRWISE_MAX_N:
+        repeated = _pairwise_min(coords) <= tol
+    else:
+        repeated = np.zeros(b, dtype=bool)
+        suspect = np.flatnonzero(~(np.diff(np.sort(coords[0], axis=0), axis=0).min(axis=0) > tol))
+        if suspect.size:
+            gap2 = np.diff(np.sort(coords[1][:, suspect], axis=0), axis=0).min(axis=0)
+            suspect = suspect[~(gap2 > tol[suspect])]
+        if suspect.size:
+            repeated[suspect] = _pairwise_min(coords[:, :, suspect]) <= tol[suspect]
+    out = np.full(b, "", dtype=object)
+    out[collinear] = "collinear points"
+    out[repeated] = "repeated points"
+    return out
+
+
+def _pairwise_min(comp: np.ndarray) -> np.ndarray:
+    """Smallest distance between two points of each member (components (3, n, B)): for each offset
+    ``k`` the differences of all points ``k`` apart at once (n - 1 vectorised steps, every pair once)."""
+    n = comp.shape[1]
+    best = np.full(comp.shape[2], np.inf)
+    for k in range(1, n):
+        diff = comp[:, k:, :] - comp[:, :-k, :]
+        np.minimum(best, (diff * diff).sum(axis=0).min(axis=0), out=best)
+    return np.sqrt(best)
+
+
+def bisector_centre_2d(u: np.ndarray, v: np.ndarray, weights=None):
+    """Least-squares meeting point of the perpendicular bisectors of adjacent chords, in the plane.
+
+    With in-plane coordinates ``(u, v)`` (n, B) the bisector of chord ``g`` (points ``g, g+1``) is
+    the line ``h_g . x = (|x_{g+1}|^2 - |x_g|^2) / 2`` with ``h_g = x_{g+1} - x_g``; its distance from
+    ``x`` is ``|h_g . x - c_g| / |h_g|``. Minimising ``sum_g w_g (h_g . x - c_g)^2 / |h_g|^2`` gives
+    2x2 normal equations, solved by Cramer's rule. This is the in-plane part of the 3D problem of
+    eq. 4 (squared) for bisectors lying in the plane through the chord midpoints (their distance to
+    a 3D point splits into the in-plane distance and the offset along the normal).
+
+    Returns
+    -------
+    centre : tuple of two (B,) arrays
+    singular : numpy.ndarray of bool, shape (B,)
+        All bisectors (nearly) parallel: no meeting point (relative determinant below 1e-12).
+    """
+    hu, hv = u[1:] - u[:-1], v[1:] - v[:-1]
+    l2 = hu * hu + hv * hv
+    inv = 1.0 / np.where(l2 > 0, l2, 1.0)
+    if weights is not None:
+        inv = inv * weights
+    cg = 0.5 * (hu * (u[1:] + u[:-1]) + hv * (v[1:] + v[:-1]))  # = (|x_{g+1}|^2 - |x_g|^2) / 2
+    au, av = hu * inv, hv * inv
+    a11 = np.einsum("gb,gb->b", au, hu)
+    a12 = np.einsum("gb,gb->b", au, hv)
+    a22 = np.einsum("gb,gb->b", av, hv)
+    b1 = np.einsum("gb,gb->b", au, cg)
+    b2 = np.einsum("gb,gb->b", av, cg)
+    det = a11 * a22 - a12 * a12
+    singular = det <= 1e-12 * (a11 + a22) ** 2
+    det = np.where(singular, 1.0, det)
+    return ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det), singular
+
+
+def bisector_centre(centroid, frame, coords, weights=None):
+    """Least-squares meeting point (3D, eq. 4 squared; eq. 8 with ``weights``) of the perpendicular
+    bisectors of adjacent chords, lying in the orthogonal plane and passing through the chord
+    midpoints, from the output of :func:`plane_frame`.
+
+    The squared distance of a point to such a bisector splits into its in-plane part and its offset
+    along the normal, so the in-plane centre is :func:`bisector_centre_2d` and the normal coordinate
+    is the (weighted) mean normal coordinate of the chord midpoints.
+
+    Returns
+    -------
+    centre : numpy.ndarray, shape (3, B)
+    local : tuple of three (B,) arrays
+        The centre's frame coordinates (relative to the centroid).
+    singular : numpy.ndarray of bool, shape (B,)
+    """
+    (cu, cv), singular = bisector_centre_2d(coords[0], coords[1], weights)
+    wm = 0.5 * (coords[2][1:] + coords[2][:-1])
+    if weights is None:
+        cw = wm.mean(axis=0)
+    else:
+        cw = np.einsum("gb,gb->b", weights, wm) / weights.sum(axis=0)
+    centre = centroid + cu * frame[0] + cv * frame[1] + cw * frame[2]
+    return centre, (cu, cv, cw), singular
+
+
+def _frame_of(pts: np.ndarray):
+    """:func:`plane_frame` of points (..., n, 3): centroid (..., 3), frame (..., 3, 3) (rows e1, e2,
+    normal), coordinates (..., n, 3) and squared spreads (..., 3)."""
+    lead, n = pts.shape[:-2], pts.shape[-2]
+    flat = pts.reshape((-1, n, 3))
+    c, frame, coords, spread2 = plane_frame(components(flat))
+    return (c.T.reshape(lead + (3,)), np.transpose(frame, (2, 0, 1)).reshape(lead + (3, 3)),
+            np.transpose(coords, (2, 1, 0)).reshape(lead + (n, 3)), spread2.T.reshape(lead + (3,)))
+
+
+def degeneracy(points, rtol: float = RTOL) -> np.ndarray:
+    """Per batch member of ``points`` (..., n, 3), why it cannot define a circle ('' when it can):
+    :func:`core_degeneracy` (the verdicts every fit of rotref shares). No validation."""
+    pts = np.asarray(points, dtype=float)
+    lead, n = pts.shape[:-2], pts.shape[-2]
+    if pts.size == 0:
+        return np.full(lead, "", dtype=object)
+    return core_degeneracy(components(pts.reshape((-1, n, pts.shape[-1]))), rtol=rtol).reshape(lead)
+
+
 def _check_circle_points(points, name="points") -> np.ndarray:
     pts = as_points(points, min_points=3, name=name)
     check_not_collinear(pts, name=name)
@@ -116,10 +405,9 @@ def fit_plane(points, method: str = "svd"):
     if method not in PLANE_METHODS:
         raise ValueError(f"method must be one of {PLANE_METHODS}, got {method!r}")
     centroid = pts.mean(axis=-2)
-    centred = pts - centroid[..., None, :]
-    _, _, vt = np.linalg.svd(centred)
-    normal = vt[..., -1, :]
+    normal = _frame_of(pts)[1][..., 2, :]
     if method == "eq1":
+        centred = pts - centroid[..., None, :]
         spread = np.linalg.norm(centred, axis=-1).max(axis=-1)
         offset = np.abs(np.einsum("...i,...i->...", normal, centroid))
         if np.any(offset <= 1e-6 * spread):
@@ -241,19 +529,42 @@ def _complement_projector(u):
     return e1[..., :, None] * e1[..., None, :] + e2[..., :, None] * e2[..., None, :]
 
 
-def _squared_meeting(p, u, w, check: bool = True):
-    """Closed-form minimiser of sum w |(I - u u^T)(x - p)|^2, relative to a reference point."""
+def meeting_core(p, u, w, screen: bool = True):
+    """Closed-form minimiser of ``sum_g w_g |(I - u_g u_g^T)(x - p_g)|^2`` over a batch of line sets.
+
+    ``p`` (..., m, 3) line points, ``u`` (..., m, 3) unit directions, ``w`` (..., m) weights. Solved
+    relative to the weighted mean line point (no cancellation at large coordinates), with the normal
+    matrix assembled from :func:`_complement_projector`. With ``screen`` the members whose directions
+    are (nearly) all parallel (smallest eigenvalue of the normal matrix at most 1e-10 of the largest)
+    are reported and left out of the solve, so one of them never fails the batch; they get NaN.
+
+    Returns
+    -------
+    x : numpy.ndarray, shape (..., 3)
+    singular : numpy.ndarray of bool, shape (...)
+    """
     ref = np.einsum("...g,...gi->...i", w, p) / w.sum(axis=-1)[..., None]
     q = p - ref[..., None, :]
     proj = _complement_projector(u)
     a = np.einsum("...g,...gij->...ij", w, proj)
     rhs = np.einsum("...g,...gij,...gj->...i", w, proj, q)
-    if check:
+    if not screen:
+        return ref + np.linalg.solve(a, rhs[..., None])[..., 0], np.zeros(a.shape[:-2], dtype=bool)
+    ev = np.linalg.eigvalsh(a)
+    singular = ~(ev[..., 0] > 1e-10 * ev[..., -1])
+    x = np.full(ref.shape, np.nan)
+    ok = ~singular
+    x[ok] = ref[ok] + np.linalg.solve(a[ok], rhs[ok][..., None])[..., 0]
+    return x, singular
+
+
+def _squared_meeting(p, u, w, check: bool = True):
+    """:func:`meeting_core`, raising ValueError (``check``) when the lines do not fix a point."""
+    x, singular = meeting_core(p, u, w, screen=check)
+    if np.any(singular):
         # directions all parallel -> the lines do not fix a point
-        ev = np.linalg.eigvalsh(a)
-        if np.any(ev[..., 0] <= 1e-10 * ev[..., -1]):
-            raise ValueError("lines: directions (nearly) parallel, no unique meeting point")
-    return ref + np.linalg.solve(a, rhs[..., None])[..., 0]
+        raise ValueError("lines: directions (nearly) parallel, no unique meeting point")
+    return x
 
 
 def meeting_point(line_points, directions, weights=None, objective: str = "squared") -> np.ndarray:
@@ -776,7 +1087,16 @@ def equal_weight_fit(points, variant="midpoint_squared_eq6") -> EqualWeightFit:
     pts = _check_circle_points(points)
     _, normal = fit_plane(pts, v.plane)
     lp, ld = bisectors(pts, normal, v.through)
-    center = meeting_point(lp, ld, None, v.objective)
+    if v.plane == "svd" and v.through == "midpoint" and v.objective == "squared":
+        # the core's closed form (the same code as rotref.estimators.paper_equal_weight)
+        lead, n = pts.shape[:-2], pts.shape[-2]
+        c0, frame, coords, _ = plane_frame(components(pts.reshape((-1, n, 3))))
+        centre, _, singular = bisector_centre(c0, frame, coords)
+        if np.any(singular):
+            raise ValueError("lines: directions (nearly) parallel, no unique meeting point")
+        center = centre.T.reshape(lead + (3,))
+    else:
+        center = meeting_point(lp, ld, None, v.objective)
     dist = line_distances(center, lp, ld)
     if v.radius_weights == "point_mean":
         weights = distance_weights(dist, "equal")

@@ -61,7 +61,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rotref._validate import as_points, degeneracy
+from rotref import circle as C
+from rotref._validate import as_points
 
 __all__ = [
     "ESTIMATORS", "PAPER_ESTIMATORS", "fit_plane", "to_plane", "from_plane", "kasa", "pratt", "taubin",
@@ -83,13 +84,8 @@ REASONS = {
 }
 """Every reason string an estimator may report, with its meaning."""
 
-_RTOL = 1e-9          # relative tolerance of rotref._validate.degeneracy
-_SCREEN = 1e3         # pre-screen margin: members within this factor of the tolerance are checked exactly
-
-
 # ----------------------------------------------------------------------------------------------
-# input handling and degeneracy
-
+# input handling, the shared geometry core (rotref.circle) and degeneracy
 
 
 def _flatten(points, min_points: int = 3):
@@ -121,93 +117,14 @@ def _sym3_apply(cofactors, b1, b2, b3, det):
             (c12 * b1 + c22 * b2 + c23 * b3) / det,
             (c13 * b1 + c23 * b2 + c33 * b3) / det)
 
-def _sym3_eigen(sxx, syy, szz, sxy, sxz, syz):
-    """Smallest and largest eigenvalue of batched symmetric 3x3 matrices (closed form, Smith 1961)."""
-    q = (sxx + syy + szz) / 3.0
-    axx, ayy, azz = sxx - q, syy - q, szz - q
-    p = np.sqrt((axx * axx + ayy * ayy + azz * azz + 2.0 * (sxy * sxy + sxz * sxz + syz * syz)) / 6.0)
-    p_safe = np.where(p > 0, p, 1.0)
-    det = _sym3_cofactors(axx, sxy, sxz, ayy, syz, azz)[1]
-    phi = np.arccos(np.clip(det / (2.0 * p_safe**3), -1.0, 1.0)) / 3.0
-    lam_max = q + 2.0 * p * np.cos(phi)
-    lam_min = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
-    return lam_min, lam_max
 
-
-def _cross(a, b):
-    """Cross product of vectors given as component tuples ``(x, y, z)`` of equal-shape arrays."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _eigenvector(s, lam):
-    """Unit eigenvector (component tuple) of batched symmetric 3x3 matrices ``s = (sxx, syy, szz, sxy,
-    sxz, syz)`` for eigenvalue ``lam``: the largest cross product of two rows of ``S - lam I``."""
-    sxx, syy, szz, sxy, sxz, syz = s
-    r0, r1, r2 = (sxx - lam, sxy, sxz), (sxy, syy - lam, syz), (sxz, syz, szz - lam)
-    best = _cross(r0, r1)
-    nb = best[0] ** 2 + best[1] ** 2 + best[2] ** 2
-    for cand in (_cross(r0, r2), _cross(r1, r2)):
-        nc = cand[0] ** 2 + cand[1] ** 2 + cand[2] ** 2
-        take = nc > nb
-        best = tuple(np.where(take, c, b) for c, b in zip(cand, best))
-        nb = np.where(take, nc, nb)
-    norm = np.sqrt(nb)
-    norm = np.where(norm > 0, norm, 1.0)
-    return tuple(c / norm for c in best), nb
-
-
-def _components(pts: np.ndarray) -> np.ndarray:
-    """(batch, n, 3) -> contiguous (3, n, batch): sums over the points become fast row additions."""
-    return np.ascontiguousarray(np.transpose(pts, (2, 1, 0)))
-
-
-def _scatter(d):
-    """Unique entries of the scatter matrix of centred components ``d`` (3, n, batch)."""
-    dx, dy, dz = d
-    return ((dx * dx).sum(0), (dy * dy).sum(0), (dz * dz).sum(0),
-            (dx * dy).sum(0), (dx * dz).sum(0), (dy * dz).sum(0))
-
-
-def _plane_stats(comp):
-    """Centroid (3, b), centred components (3, n, b), scatter entries and extreme eigenvalues."""
-    centroid = comp.mean(axis=1)
-    d = comp - centroid[:, None, :]
-    s = _scatter(d)
-    lam_min, lam_max = _sym3_eigen(*s)
-    return centroid, d, s, lam_min, lam_max
-
-
-def _plane_components(comp, need_basis: bool = True, stats=None):
-    """Plane fit on components (3, n, b): centroid (3, b), centred (3, n, b), normal, e1, e2 (tuples;
-    ``e1 = e2 = None`` without ``need_basis``). ``stats`` reuses :func:`_plane_stats` of ``comp``."""
-    centroid, d, s, lam_min, lam_max = _plane_stats(comp) if stats is None else stats
-    normal, _ = _eigenvector(s, lam_min)
-    if not need_basis:
-        return centroid, d, normal, None, None
-    e1, ne1 = _eigenvector(s, lam_max)
-    dot = e1[0] * normal[0] + e1[1] * normal[1] + e1[2] * normal[2]
-    e1 = tuple(a - dot * nn for a, nn in zip(e1, normal))
-    ne1 = np.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
-    bad = ne1 < 0.5
-    if np.any(bad):  # isotropic spread within the plane: any in-plane direction will do
-        use_x = np.abs(normal[0]) < 0.9
-        helper = (np.where(use_x, 1.0, 0.0), np.where(use_x, 0.0, 1.0), np.zeros_like(normal[0]))
-        alt = _cross(normal, helper)
-        na = np.sqrt(alt[0] ** 2 + alt[1] ** 2 + alt[2] ** 2)
-        e1 = tuple(np.where(bad, a / na, b / np.where(ne1 > 0, ne1, 1.0)) for a, b in zip(alt, e1))
-    else:
-        e1 = tuple(a / ne1 for a in e1)
-    e2 = _cross(normal, e1)
-    return centroid, d, normal, e1, e2
-
-
-# vectorised copy of rotref.circle.fit_plane: closed-form 3x3 eigen, no batched SVD (bench speed)
 def fit_plane(points):
     """Orthogonal least-squares plane of each batch member (Section II-B-1, eq. 1 in TLS form).
 
     Minimises the sum of squared distances of the points to the plane; the plane passes through the
-    centroid and its normal is the eigenvector of the smallest eigenvalue of the scatter matrix
-    (computed in closed form, no LAPACK call per member).
+    centroid and its normal is the direction of smallest spread. Computed by the geometry core
+    (:func:`rotref.circle.plane_frame`: Jacobi on the scatter, refined on the projected points), the
+    same code as :func:`rotref.circle.fit_plane`.
 
     Parameters
     ----------
@@ -222,10 +139,10 @@ def fit_plane(points):
         Orthonormal in-plane vectors ``e1`` (direction of largest spread) and ``e2 = normal x e1``.
     """
     pts, lead = _flatten(points)
-    centroid, _, normal, e1, e2 = _plane_components(_components(pts))
-    basis = np.stack([np.stack(e1, axis=-1), np.stack(e2, axis=-1)], axis=-2)
-    return (centroid.T.reshape(lead + (3,)), np.stack(normal, axis=-1).reshape(lead + (3,)),
-            basis.reshape(lead + (2, 3)))
+    centroid, frame, _, _ = C.plane_frame(C.components(pts))
+    frame = np.transpose(frame, (2, 0, 1))
+    return (centroid.T.reshape(lead + (3,)), frame[:, 2].reshape(lead + (3,)),
+            frame[:, :2].reshape(lead + (2, 3)))
 
 
 def to_plane(points, centroid, basis) -> np.ndarray:
@@ -236,27 +153,6 @@ def to_plane(points, centroid, basis) -> np.ndarray:
 def from_plane(uv, centroid, basis) -> np.ndarray:
     """3D points (mm) from plane coordinates: ``centroid + u e1 + v e2``; ``uv`` (batch, 2) -> (batch, 3)."""
     return centroid + np.einsum("...k,...ki->...i", uv, basis)
-
-
-def _reasons(pts: np.ndarray, comp: np.ndarray | None = None, stats=None) -> np.ndarray:
-    """Per-member degeneracy reasons by :func:`rotref._validate.degeneracy`, run only on the members a
-    cheap pre-screen (smallest pairwise distance, planar spread) puts within 1000 times its tolerance."""
-    comp = _components(pts) if comp is None else comp
-    n = comp.shape[1]
-    _, d, s, lam_min, lam_max = _plane_stats(comp) if stats is None else stats
-    scale2 = (d * d).sum(0).max(0)
-    min_d2 = None
-    for i in range(n - 1):
-        diff = comp[:, i + 1:, :] - comp[:, i:i + 1, :]
-        m = (diff * diff).sum(0).min(0)
-        min_d2 = m if min_d2 is None else np.minimum(min_d2, m)
-    lam_mid = s[0] + s[1] + s[2] - lam_min - lam_max
-    tol2 = (_SCREEN * _RTOL) ** 2
-    suspect = (min_d2 <= tol2 * scale2) | (lam_mid <= tol2 * np.maximum(lam_max, 0.0)) | (scale2 == 0)
-    out = np.full(pts.shape[0], "", dtype=object)
-    if np.any(suspect):
-        out[suspect] = degeneracy(pts[suspect], _RTOL)
-    return out
 
 
 def _finish(centers, radii, reasons, extra_bad=None, extra_reason=""):
@@ -273,18 +169,36 @@ def _finish(centers, radii, reasons, extra_bad=None, extra_reason=""):
     return centers, radii, reasons
 
 
+def _harmless(n: int) -> np.ndarray:
+    """``n`` points on the unit circle in the plane z = 0 (stand-ins for degenerate members)."""
+    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
+
+
 def _safe(pts: np.ndarray, reasons: np.ndarray) -> np.ndarray:
-    """Replace degenerate members by a harmless triangle so the vectorised algebra cannot fail on them."""
+    """Replace degenerate members by a harmless polygon so the vectorised algebra cannot fail on them."""
     bad = reasons != ""
     if not np.any(bad):
         return pts
-    n = pts.shape[-2]
-    t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-    dummy = np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
-    return np.where(bad[:, None, None], dummy, pts)
+    return np.where(bad[:, None, None], _harmless(pts.shape[-2]), pts)
 
 
-# ----------------------------------------------------------------------------------------------
+def _prepare(points):
+    """Validated points -> flat points (batch, n, 3), the core's plane frame ``(centroid, frame,
+    coords)`` (component layout; degenerate members' coordinates replaced by a harmless polygon),
+    the reasons of :func:`rotref.circle.core_degeneracy`, and the leading batch shape."""
+    pts, lead = _flatten(points)
+    comp = C.components(pts)
+    centroid, frame, coords, spread2 = C.plane_frame(comp)
+    reasons = C.core_degeneracy(comp, spread2, coords=coords)
+    bad = reasons != ""
+    if np.any(bad):
+        coords = coords.copy()
+        coords[:, :, bad] = _harmless(pts.shape[1]).T[:, :, None]
+    return pts, (centroid, frame, coords), reasons, lead
+
+
+
 # 2D fits on components qx, qy of shape (n, batch), centred on the centroid and scaled to unit RMS
 
 
@@ -539,29 +453,12 @@ def circle_2d(q, method: str):
 # public estimators
 
 
-def _prepare(points):
-    """Validated (batch, n, 3) points, their components, reasons (degenerate members replaced by a
-    harmless triangle), the plane statistics of the components, and the leading batch shape."""
-    pts, lead = _flatten(points)
-    comp = _components(pts)
-    stats = _plane_stats(comp)
-    reasons = _reasons(pts, comp, stats)
-    if np.any(reasons != ""):
-        pts = _safe(pts, reasons)
-        comp = _components(pts)
-        stats = _plane_stats(comp)
-    return pts, comp, reasons, lead, stats
-
-
 def _in_plane(points, method: str):
-    pts, comp, reasons, lead, stats = _prepare(points)
-    centroid, d, normal, e1, e2 = _plane_components(comp, stats=stats)
-    u = d[0] * e1[0] + d[1] * e1[1] + d[2] * e1[2]
-    v = d[0] * e2[0] + d[1] * e2[1] + d[2] * e2[2]
-    qx, qy, (rx, ry), scale = _normalise_2d(u, v)
+    _, (centroid, frame, coords), reasons, lead = _prepare(points)
+    qx, qy, (rx, ry), scale = _normalise_2d(coords[0], coords[1])
     cx, cy, r, fit_reasons = _fit_2d(qx, qy, method)
     cu, cv = rx + cx * scale, ry + cy * scale
-    center = np.stack([centroid[k] + cu * e1[k] + cv * e2[k] for k in range(3)], axis=-1)
+    center = (centroid + cu * frame[0] + cv * frame[1]).T
     reasons = np.where(reasons == "", fit_reasons, reasons).astype(object)
     return _unflatten(lead, *_finish(center, r * scale, reasons))
 
@@ -595,11 +492,12 @@ def paper_classical(points):
     """Circle through the first three points (the reading of Tables 10/13), in 3D closed form.
 
     ``o = A + ((|u|^2 v - |v|^2 u) x (u x v)) / (2 |u x v|^2)`` with ``u = B - A``, ``v = C - A`` and
-    ``R = |o - A|``. Points after the third are ignored.
+    ``R = |o - A|``. Points after the third are ignored; the three are screened by
+    :func:`rotref.circle.core_degeneracy` like every other fit.
     """
     pts, lead = _flatten(points)
     tri = np.ascontiguousarray(pts[:, :3, :])
-    reasons = _reasons(tri)
+    reasons = C.core_degeneracy(C.components(tri))
     safe = _safe(tri, reasons)
     a = safe[:, 0, :]
     u, v = safe[:, 1, :] - a, safe[:, 2, :] - a
@@ -615,73 +513,37 @@ def paper_sphere_plane(points):
 
     The circle's centre is the foot of the sphere centre on the plane and ``R = sqrt(R_s^2 - h^2)``
     with ``h`` the distance of the sphere centre from the plane. Four points give the sphere through
-    them; it is undetermined when the points are coplanar, which makes this fit unstable for points
-    that lie close to a plane (they always do on a circle).
+    them; it is undetermined when the points are coplanar (smallest singular value of the design
+    matrix at most 1e-10 of the largest), which makes this fit unstable for points that lie close to
+    a plane (they always do on a circle). Solved by the batched SVD of the design matrix (in
+    coordinates centred and scaled to unit RMS), so an undetermined member is flagged and never
+    fails the batch.
     """
-    pts, lead = _flatten(points)
-    reasons = _reasons(pts)
+    pts, (centroid, frame, coords), reasons, lead = _prepare(points)
     b, n, _ = pts.shape
     if n < 4:
         reasons = np.where(reasons == "", "sphere undetermined", reasons).astype(object)
-    safe = _safe(pts, reasons)
-    centroid, normal, _ = fit_plane(safe)
-    q = safe - centroid[:, None, :]
+    q = np.transpose(coords, (2, 1, 0))  # centred points in the frame (batch, n, 3)
     scale = np.sqrt(np.einsum("bni,bni->b", q, q) / n)
     scale = np.where(scale > 0, scale, 1.0)
     q = q / scale[:, None, None]
     amat = np.concatenate([2.0 * q, np.ones((b, n, 1))], axis=-1)
     rhs = np.einsum("bni,bni->bn", q, q)
-    sv = np.linalg.svd(amat, compute_uv=False)
-    und = sv[:, -1] <= 1e-10 * sv[:, 0] if n >= 4 else np.ones(b, dtype=bool)
+    uu, sv, vt = np.linalg.svd(amat, full_matrices=False)
+    und = ~(sv[:, -1] > 1e-10 * sv[:, 0]) if n >= 4 else np.ones(b, dtype=bool)
     reasons = reasons.copy()
     reasons[und & (reasons == "")] = "sphere undetermined"
-    ata = np.einsum("bni,bnj->bij", amat, amat)
-    ata[und] = np.eye(4)
-    sol = np.linalg.solve(ata, np.einsum("bni,bn->bi", amat, rhs)[..., None])[..., 0]
-    c = sol[:, :3]
+    inv = 1.0 / np.where(sv > 0, sv, 1.0)
+    sol = np.einsum("bji,bj,bkj,bk->bi", vt, inv, uu, rhs)
+    c = sol[:, :3]                       # sphere centre in frame coordinates (scaled)
     rs2 = sol[:, 3] + np.einsum("bi,bi->b", c, c)
-    h = np.einsum("bi,bi->b", c, normal)
+    h = c[:, 2]                          # its distance from the plane (frame axis 3 is the normal)
     r2 = rs2 - h * h
     miss = r2 < 0
     reasons[miss & (reasons == "")] = "sphere misses plane"
-    center = centroid + (c - h[:, None] * normal) * scale[:, None]
+    center = (centroid + (c[:, 0] * scale) * frame[0] + (c[:, 1] * scale) * frame[1]).T
     radius = np.sqrt(np.where(miss, np.nan, r2)) * scale
     return _unflatten(lead, *_finish(center, radius, reasons))
-
-
-# vectorised copy of rotref.circle.bisectors/meeting_point: >5e5 fits/s (via circle.py ~1e5-2.4e5/s)
-def _bisector_lines(comp, normal):
-    """Chord midpoints ``m_g`` and unit bisector directions ``u_g = normal x chord_g / |...|`` as
-    component tuples of (n - 1, batch) arrays."""
-    chord = comp[:, 1:, :] - comp[:, :-1, :]
-    mid = 0.5 * (comp[:, 1:, :] + comp[:, :-1, :])
-    u = _cross(tuple(nn[None, :] for nn in normal), tuple(chord))
-    nu = np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
-    nu = np.where(nu > 0, nu, 1.0)
-    return tuple(mid), tuple(c / nu for c in u)
-
-
-def _meeting_point(mid, u, w=None):
-    """Closed-form minimiser of ``sum_g w_g |(I - u_g u_g^T)(o - m_g)|^2`` (components in, (3, b) out)."""
-    ref = tuple(m[0] for m in mid)  # relative to the first midpoint against cancellation
-    m = tuple(mm - r0 for mm, r0 in zip(mid, ref))
-    ux, uy, uz = u
-    if w is None:
-        sw = float(ux.shape[0])
-        pxx, pyy, pzz = sw - (ux * ux).sum(0), sw - (uy * uy).sum(0), sw - (uz * uz).sum(0)
-        pxy, pxz, pyz = -(ux * uy).sum(0), -(ux * uz).sum(0), -(uy * uz).sum(0)
-        um = ux * m[0] + uy * m[1] + uz * m[2]
-        bx, by, bz = ((mm - um * uu).sum(0) for mm, uu in zip(m, u))
-    else:
-        sw = w.sum(0)
-        pxx, pyy, pzz = sw - (w * ux * ux).sum(0), sw - (w * uy * uy).sum(0), sw - (w * uz * uz).sum(0)
-        pxy, pxz, pyz = -(w * ux * uy).sum(0), -(w * ux * uz).sum(0), -(w * uy * uz).sum(0)
-        um = ux * m[0] + uy * m[1] + uz * m[2]
-        bx, by, bz = ((w * (mm - um * uu)).sum(0) for mm, uu in zip(m, u))
-    cof, det = _sym3_cofactors(pxx, pxy, pxz, pyy, pyz, pzz)
-    singular = np.abs(det) <= 1e-12 * np.abs(sw) ** 3
-    dx, dy, dz = _sym3_apply(cof, bx, by, bz, np.where(singular, 1.0, det))
-    return (ref[0] + dx, ref[1] + dy, ref[2] + dz), singular
 
 
 def bisector_meeting_point(points, normal=None, weights=None):
@@ -689,8 +551,10 @@ def bisector_meeting_point(points, normal=None, weights=None):
 
     Bisector ``g`` passes through the chord midpoint ``m_g = (X_g + X_{g+1}) / 2`` with unit direction
     ``u_g = normal x (X_{g+1} - X_g) / |...|`` (in the plane, perpendicular to the chord). The point
-    minimises ``sum_g w_g |(I - u_g u_g^T)(o - m_g)|^2``, i.e. solves
-    ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) m_g`` (closed-form 3x3 by cofactors).
+    minimises ``sum_g w_g |(I - u_g u_g^T)(o - m_g)|^2``. With the default normal (the orthogonal
+    plane's) this is the core's :func:`rotref.circle.bisector_centre` (in-plane 2x2 normal
+    equations plus the mean normal offset); with a given ``normal`` the general 3D form
+    :func:`rotref.circle.meeting_core`.
 
     Parameters
     ----------
@@ -705,50 +569,54 @@ def bisector_meeting_point(points, normal=None, weights=None):
     -------
     center : numpy.ndarray, shape (batch, 3)
     singular : numpy.ndarray of bool, shape (batch,)
-        Members whose bisectors are all parallel (no meeting point).
+        Members whose bisectors are all parallel (no meeting point); their centre is NaN.
     """
     pts, lead = _flatten(points)
-    comp = _components(pts)
-    if normal is None:
-        _, _, nrm, _, _ = _plane_components(comp, need_basis=False)
-    else:
-        nn = np.broadcast_to(np.asarray(normal, dtype=float).reshape(-1, 3), (pts.shape[0], 3))
-        nrm = (nn[:, 0], nn[:, 1], nn[:, 2])
+    b, n, _ = pts.shape
     w = None if weights is None else np.ascontiguousarray(
-        np.broadcast_to(np.asarray(weights, dtype=float).reshape(-1, pts.shape[1] - 1),
-                        (pts.shape[0], pts.shape[1] - 1)).T)
-    mid, u = _bisector_lines(comp, nrm)
-    o, singular = _meeting_point(mid, u, w)
-    return np.stack(o, axis=-1).reshape(lead + (3,)), singular.reshape(lead)
+        np.broadcast_to(np.asarray(weights, dtype=float).reshape(-1, n - 1), (b, n - 1)))
+    if normal is None:
+        centroid, frame, coords, _ = C.plane_frame(C.components(pts))
+        o, _, singular = C.bisector_centre(centroid, frame, coords, None if w is None else w.T)
+        o = np.where(singular, np.nan, o).T
+    else:
+        nn = np.broadcast_to(np.asarray(normal, dtype=float).reshape(-1, 3), (b, 3))
+        chord = pts[:, 1:] - pts[:, :-1]
+        u = np.cross(nn[:, None, :], chord)
+        u = u / np.where((norm := np.linalg.norm(u, axis=-1, keepdims=True)) > 0, norm, 1.0)
+        o, singular = C.meeting_core(0.5 * (pts[:, 1:] + pts[:, :-1]), u, np.ones((b, n - 1)) if w is None else w)
+    return o.reshape(lead + (3,)), singular.reshape(lead)
 
 
 def _equal_weight(points, radius_rule: str):
-    pts, comp, reasons, lead, stats = _prepare(points)
-    _, _, normal, _, _ = _plane_components(comp, need_basis=False, stats=stats)
-    mid, u = _bisector_lines(comp, normal)
-    o, singular = _meeting_point(mid, u)
-    rel = tuple(c - oc[None, :] for c, oc in zip(comp, o))
-    r_pts = np.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
+    pts, (centroid, frame, coords), reasons, lead = _prepare(points)
+    centre, (cu, cv, cw), singular = C.bisector_centre(centroid, frame, coords)
+    du, dv, dw = coords[0] - cu, coords[1] - cv, coords[2] - cw
+    r_pts = np.sqrt(du * du + dv * dv + dw * dw)
     pair = 0.5 * (r_pts[1:] + r_pts[:-1])
     if radius_rule == "equal":
         radius = pair.mean(0)
     else:  # eq. 6 as printed: weights proportional to the distance of the centre from each bisector
-        to_o = tuple(oc[None, :] - mm for oc, mm in zip(o, mid))
-        along = to_o[0] * u[0] + to_o[1] * u[1] + to_o[2] * u[2]
-        perp = tuple(t - along * uu for t, uu in zip(to_o, u))
-        dist = np.sqrt(perp[0] ** 2 + perp[1] ** 2 + perp[2] ** 2)
+        hu, hv = coords[0][1:] - coords[0][:-1], coords[1][1:] - coords[1][:-1]
+        mu, mv = 0.5 * (du[1:] + du[:-1]), 0.5 * (dv[1:] + dv[:-1])   # midpoint - centre, in plane
+        l2 = hu * hu + hv * hv
+        inplane = (hu * mu + hv * mv) / np.sqrt(np.where(l2 > 0, l2, 1.0))
+        off = 0.5 * (dw[1:] + dw[:-1])
+        dist = np.sqrt(inplane * inplane + off * off)
         tot = dist.sum(0)
-        exact = dist.max(0) <= 1e-10 * r_pts.max(0)  # lines meet: eq. 6 is 0/0, every pair radius agrees
+        spread = np.sqrt((coords * coords).sum(0).max(0))
+        exact = dist.max(0) <= 1e-10 * spread  # lines meet: eq. 6 is 0/0, every pair radius agrees
         wts = np.where(exact, 1.0 / dist.shape[0], dist / np.where(tot > 0, tot, 1.0))
         radius = (wts * pair).sum(0)
-    return _unflatten(lead, *_finish(np.stack(o, axis=-1), radius, reasons, singular, "collinear points"))
+    return _unflatten(lead, *_finish(centre.T, radius, reasons, singular, "collinear points"))
 
 
 def paper_equal_weight(points):
     """Equal-weight bisector method, eqs. 3-7 with equal weights (``rotref.circle`` variant ``geometric``).
 
-    Centre: :func:`bisector_meeting_point` with the orthogonal plane's normal. Radius (eq. 7, equal
-    weights): ``R = mean_g (|o - X_g| + |o - X_{g+1}|) / 2``.
+    Centre: :func:`rotref.circle.bisector_centre` (the core's closed form, also used by
+    :func:`rotref.circle.equal_weight_fit`). Radius (eq. 7, equal weights):
+    ``R = mean_g (|o - X_g| + |o - X_{g+1}|) / 2``.
     """
     return _equal_weight(points, "equal")
 
@@ -756,6 +624,7 @@ def paper_equal_weight(points):
 def paper_equal_weight_eq6(points):
     """Equal-weight centre with eq. 6's printed radius weights ``dd_g / sum dd`` (explains Table 14)."""
     return _equal_weight(points, "eq6")
+
 
 
 ESTIMATORS = {
@@ -826,7 +695,7 @@ def paper_weighted(points, image_points, cameras, distortion, threshold: float =
     :func:`rotref.iteration.weighted_fit` takes one point set, so this wrapper loops over the batch in
     Python (about 10 ms per member); it starts every member from its own :func:`paper_equal_weight`
     centre. ``variant`` defaults to the reading the reproduction records
-    (:data:`rotref.reproduce.weighted.WEIGHTING` with :data:`~rotref.reproduce.weighted.MEETING`).
+    (:data:`rotref.weighting.WEIGHTING` with :data:`rotref.iteration.MEETING`).
 
     Parameters
     ----------
@@ -843,7 +712,8 @@ def paper_weighted(points, image_points, cameras, distortion, threshold: float =
     from rotref.iteration import IterationVariant, weighted_fit
 
     if variant is None:
-        from rotref.reproduce.weighted import MEETING, WEIGHTING
+        from rotref.iteration import MEETING
+        from rotref.weighting import WEIGHTING
         variant = IterationVariant(WEIGHTING, *MEETING)
     pts, lead = _flatten(points)
     img = np.asarray(image_points, dtype=float).reshape((pts.shape[0],) + np.shape(image_points)[-3:])

@@ -31,12 +31,17 @@ from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading"]
+           "radius_reading", "MEETING"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
 RADIUS_WEIGHTS = ("iteration", "distance", "inverse_distance", "equal")
 PLANE_METHODS = circle.PLANE_METHODS    # ("svd", "eq1")
+
+# The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y) in
+# rotref.reproduce.weighted.search_meeting.
+MEETING = ("squared", "svd")
+"""``(objective, plane)`` of the weighted meeting point the reproduction records."""
 
 
 @dataclass(frozen=True)

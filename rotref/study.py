@@ -43,7 +43,7 @@ def paper_geometries() -> dict[str, dict]:
     For each experiment the printed test points (Table 9 or 12), the true radius
     (:func:`rotref.paper.fact`), the simulated arc of :func:`rotref.crb.paper_geometry` (plane and
     centre of the geometric fit to the printed points, point angles from the printed chords) and the
-    paper's cameras and distortion (:func:`rotref.reproduce.weighted.printed_inputs`).
+    paper's cameras and distortion (:func:`rotref.weighting.printed_inputs`).
 
     Returns
     -------
@@ -53,7 +53,7 @@ def paper_geometries() -> dict[str, dict]:
         :func:`rotref.crb.paper_geometry` (``angles`` rad, ``center``, ``normal``, ``e1``,
         ``span_deg``, ``spacing_mm``).
     """
-    from rotref.reproduce.weighted import printed_inputs
+    from rotref.weighting import printed_inputs
 
     out = {}
     for name, table in GEOMETRY_TABLES.items():

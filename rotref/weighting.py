@@ -57,14 +57,15 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from rotref import circle
+from rotref import circle, paper
 from rotref._validate import as_finite, as_points
 from rotref.camera import distortion_offset, project, undistort_first_order
 
 __all__ = [
     "DIRECTIONS", "DISTORTION_UNITS", "WEIGHT_SENSES", "WeightingVariant", "AS_PRINTED", "variants",
     "ideal_image_points", "chord_midpoints", "angle_between", "centre_offset", "bisector_offsets",
-    "normalised_weights", "bisector_weights", "DISTORTION_KEYS",
+    "normalised_weights", "bisector_weights", "DISTORTION_KEYS", "WEIGHTING", "EXPERIMENTS",
+    "printed_inputs",
 ]
 
 DIRECTIONS = ("distortion_shift", "ideal_perpendicular", "ideal_midpoint_to_centre", "ideal_centre",
@@ -103,6 +104,12 @@ class WeightingVariant:
 AS_PRINTED = WeightingVariant()
 """Closest to the print: eq. 14 as a dot product (``distortion_shift``), eqs. 10-13 in mm, eq. 9's
 minus sign, eq. 15's reciprocal."""
+
+# No weighting reading reproduces Table 16 or 18 (best of the search in rotref.reproduce.weighted: worst
+# weight difference 0.21), so the record uses the reading closest to the print; the search result is
+# reported beside it.
+WEIGHTING = AS_PRINTED
+"""The weighting reading the reproduction records (:mod:`rotref.reproduce.weighted` imports it)."""
 
 
 def variants() -> list[WeightingVariant]:
@@ -317,3 +324,73 @@ def bisector_weights(points, image_points, cameras, distortion, centre,
     doo = np.stack([bisector_offsets(xy[t], centre, cameras[t], distortion, variant, points)
                     for t in range(xy.shape[0])])
     return normalised_weights(doo, variant.weight_sense), doo
+
+
+# ----------------------------------------------------------------------------------------------
+# the paper's printed inputs of this stage (Tables 4-9, 11, 12)
+
+EXPERIMENTS = {
+    "verification": dict(image_table=6, labels=["A", "B", "C", "D"], camera_table=8,
+                         camera_columns=["left photo", "right photo"], focal="f_1 (mm)", points_table=9,
+                         weights_table=16, results_table=17, start_table=14),
+    "engineering": dict(image_table=7, labels=["DA", "DB", "DC", "DD"], camera_table=11,
+                        camera_columns=["Left photo", "Right photo"], focal="f_2 (mm)", points_table=12,
+                        weights_table=18, results_table=19, start_table=None),
+}
+"""The two experiments: which printed tables hold the image points, cameras, focal length, fitting
+points, weights, results and start centre of the weighted stage."""
+
+_XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
+_ANG = ["ψ (rad)", "ω (rad)", "κ (rad)"]
+_SIDES = ("left", "right")
+
+
+def _experiment(experiment: str) -> dict:
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
+    return EXPERIMENTS[experiment]
+
+
+def printed_inputs(experiment: str):
+    """The printed inputs of the weighting stage as one flat vector with its rounding half-units.
+
+    Returns
+    -------
+    values, half_units : numpy.ndarray
+        Flat: image points (2 photos x 4 points x 2), camera positions and angles (2 x 6), focal
+        length, Table 4 (Δx, Δy, k1, k2, q1, q2, s1, s2), object points (4 x 3).
+    unpack : callable
+        ``unpack(values) -> (points (4,3), image_points (2,4,2), cameras, distortion)``.
+    """
+    e = _experiment(experiment)
+    img_p, img_h = paper.table(e["image_table"]), paper.half_unit(e["image_table"])
+    cols = [f"{c}-{s} (mm)" for s in _SIDES for c in ("x", "y")]
+    img = img_p.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
+    img_h = img_h.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
+    cam_p, cam_h = paper.table(e["camera_table"]), paper.half_unit(e["camera_table"])
+    cam = cam_p.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
+    cam_hh = cam_h.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
+    f = paper.table(5).loc[e["focal"], "Numerical value"]
+    f_h = paper.half_unit(5).loc[e["focal"], "Numerical value"]
+    t4 = paper.table(4)["Numerical value"].to_numpy()
+    # Table 4 prints q1, q2, s1, s2 as "0": coefficients not estimated (exact zeros), not numbers
+    # rounded to an integer, so they carry no rounding error.
+    t4_h = np.where(t4 == 0, 0.0, paper.half_unit(4)["Numerical value"].to_numpy())
+    pts = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    pts_h = paper.half_unit(e["points_table"]).loc[:, _XYZ].to_numpy()
+    values = np.concatenate([img.ravel(), cam.ravel(), [f], t4, pts.ravel()])
+    halves = np.concatenate([img_h.ravel(), cam_hh.ravel(), [f_h], t4_h, pts_h.ravel()])
+
+    def unpack(v):
+        v = np.asarray(v, dtype=float)
+        image_points = v[:16].reshape(2, 4, 2)
+        c = v[16:28].reshape(2, 6)
+        focal = v[28]
+        pp = v[29:31]
+        distortion = dict(zip(DISTORTION_KEYS, v[31:37]))
+        points = v[37:49].reshape(4, 3)
+        cameras = [dict(position=c[t, :3], angles=c[t, 3:], focal_length=focal, principal_point=pp)
+                   for t in range(2)]
+        return points, image_points, cameras, distortion
+
+    return values, halves, unpack

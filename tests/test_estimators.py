@@ -63,7 +63,9 @@ def test_leading_batch_axes_and_single_member(name):
     assert c.shape == (2, 3, 3) and r.shape == (2, 3) and why.shape == (2, 3)
     c1, r1, _ = E.ESTIMATORS[name](pts[0])
     assert c1.shape == (3,) and r1.shape == ()
-    np.testing.assert_allclose(r1, r.reshape(-1)[0], rtol=1e-12)
+    # the sums of a lone member may round in another order than in a batch; the iterative fit
+    # stops within its step tolerance (1e-10 of the scale), so it agrees to that, the others to 1e-12
+    np.testing.assert_allclose(r1, r.reshape(-1)[0], rtol=1e-9 if name == "geometric" else 1e-12)
 
 
 @pytest.mark.parametrize("name", list(E.ESTIMATORS))
@@ -225,7 +227,7 @@ def test_rigid_motion_equivariance(seed):
 
 def test_paper_weighted_wrapper_runs_per_member():
     from rotref.crb import paper_geometry
-    from rotref.reproduce.weighted import printed_inputs
+    from rotref.weighting import printed_inputs
 
     values, _, unpack = printed_inputs("verification")
     pts9, _, cameras, distortion = unpack(values)

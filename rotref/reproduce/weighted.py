@@ -36,7 +36,9 @@ from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIU
                               radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import make_row, rounding_spread, status_for
-from rotref.weighting import AS_PRINTED, DISTORTION_KEYS, WeightingVariant, bisector_weights, variants
+from rotref.iteration import MEETING
+from rotref.weighting import (AS_PRINTED, DISTORTION_KEYS, EXPERIMENTS, WEIGHTING, WeightingVariant, _ANG,
+                              _SIDES, _XYZ, _experiment, bisector_weights, printed_inputs, variants)
 
 __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
            "stage_weights", "stage_results", "radius_bounds", "rows", "N_SAMPLES",
@@ -45,78 +47,9 @@ __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting"
 N_SAMPLES = 200
 SEARCH_SAMPLES = 50  # Monte Carlo samples per reading in search_meeting (a ranking, not the record)
 
-EXPERIMENTS = {
-    "verification": dict(image_table=6, labels=["A", "B", "C", "D"], camera_table=8,
-                         camera_columns=["left photo", "right photo"], focal="f_1 (mm)", points_table=9,
-                         weights_table=16, results_table=17, start_table=14),
-    "engineering": dict(image_table=7, labels=["DA", "DB", "DC", "DD"], camera_table=11,
-                        camera_columns=["Left photo", "Right photo"], focal="f_2 (mm)", points_table=12,
-                        weights_table=18, results_table=19, start_table=None),
-}
-
-# No weighting reading reproduces Table 16 or 18 (best of the search: worst weight difference 0.21),
-# so the record uses the reading closest to the print; the search result is reported beside it.
-WEIGHTING = AS_PRINTED
-# The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y).
-MEETING = ("squared", "svd")
 # The radius reading that wins the search over RADIUS_FROM x RADIUS_WEIGHTS (search_radius): eq. 7 to the
 # chord midpoints with eq. 6's distance weights, the same reading that explains Tables 14 and 21 (C01).
 RADIUS = ("midpoints", "distance")
-
-_XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
-_ANG = ["ψ (rad)", "ω (rad)", "κ (rad)"]
-_SIDES = ("left", "right")
-
-
-def _experiment(experiment: str) -> dict:
-    if experiment not in EXPERIMENTS:
-        raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
-    return EXPERIMENTS[experiment]
-
-
-def printed_inputs(experiment: str):
-    """The printed inputs of the weighting stage as one flat vector with its rounding half-units.
-
-    Returns
-    -------
-    values, half_units : numpy.ndarray
-        Flat: image points (2 photos x 4 points x 2), camera positions and angles (2 x 6), focal
-        length, Table 4 (Δx, Δy, k1, k2, q1, q2, s1, s2), object points (4 x 3).
-    unpack : callable
-        ``unpack(values) -> (points (4,3), image_points (2,4,2), cameras, distortion)``.
-    """
-    e = _experiment(experiment)
-    img_p, img_h = paper.table(e["image_table"]), paper.half_unit(e["image_table"])
-    cols = [f"{c}-{s} (mm)" for s in _SIDES for c in ("x", "y")]
-    img = img_p.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
-    img_h = img_h.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
-    cam_p, cam_h = paper.table(e["camera_table"]), paper.half_unit(e["camera_table"])
-    cam = cam_p.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
-    cam_hh = cam_h.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
-    f = paper.table(5).loc[e["focal"], "Numerical value"]
-    f_h = paper.half_unit(5).loc[e["focal"], "Numerical value"]
-    t4 = paper.table(4)["Numerical value"].to_numpy()
-    # Table 4 prints q1, q2, s1, s2 as "0": coefficients not estimated (exact zeros), not numbers
-    # rounded to an integer, so they carry no rounding error.
-    t4_h = np.where(t4 == 0, 0.0, paper.half_unit(4)["Numerical value"].to_numpy())
-    pts = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
-    pts_h = paper.half_unit(e["points_table"]).loc[:, _XYZ].to_numpy()
-    values = np.concatenate([img.ravel(), cam.ravel(), [f], t4, pts.ravel()])
-    halves = np.concatenate([img_h.ravel(), cam_hh.ravel(), [f_h], t4_h, pts_h.ravel()])
-
-    def unpack(v):
-        v = np.asarray(v, dtype=float)
-        image_points = v[:16].reshape(2, 4, 2)
-        c = v[16:28].reshape(2, 6)
-        focal = v[28]
-        pp = v[29:31]
-        distortion = dict(zip(DISTORTION_KEYS, v[31:37]))
-        points = v[37:49].reshape(4, 3)
-        cameras = [dict(position=c[t, :3], angles=c[t, 3:], focal_length=focal, principal_point=pp)
-                   for t in range(2)]
-        return points, image_points, cameras, distortion
-
-    return values, halves, unpack
 
 
 def _equal_weight_centre(points, plane="svd", objective="squared"):
