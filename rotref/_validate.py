@@ -1,6 +1,7 @@
 """Input checks shared by every public function of rotref.
 
-Each check raises :class:`ValueError` with a message that names the argument and the problem, so that
+The geometric verdicts (repeated or collinear points) belong to the geometry core,
+:func:`rotref.circle.degeneracy`. Each check raises :class:`ValueError` with a message that names the argument and the problem, so that
 a caller (or the command line, which prints the message as one line) knows what to fix.
 """
 
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_points", "check_distinct", "check_not_collinear", "degeneracy", "as_finite"]
+__all__ = ["as_points", "as_finite"]
 
 
 def as_finite(x, name: str = "value") -> np.ndarray:
@@ -56,39 +57,3 @@ def as_points(x, min_points: int = 3, name: str = "points", dim: int = 3) -> np.
     if arr.shape[-2] < min_points:
         raise ValueError(f"{name}: need at least {min_points} points, got {arr.shape[-2]}")
     return arr
-
-
-def degeneracy(points: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
-    """Per batch member, why a set of points cannot define a circle ('' when it can).
-
-    Returns an array of strings of the batch shape: ``'repeated points'`` when two points coincide
-    (closer than ``rtol`` times the spread of the set, its largest distance from the centroid),
-    ``'collinear points'`` when all points lie on one line (second singular value of the centred set
-    below ``rtol`` times the first). The verdicts are those of the geometry core
-    (:func:`rotref.circle.core_degeneracy`), which every fit of rotref uses, so a set refused here is
-    flagged with the same reason by the batch estimators. Points may have 2 or 3 coordinates.
-    """
-    from rotref.circle import degeneracy as core
-
-    pts = np.asarray(points, dtype=float)
-    if pts.shape[-1] == 2:
-        pts = np.concatenate([pts, np.zeros(pts.shape[:-1] + (1,))], axis=-1)
-    if pts.shape[-1] != 3:
-        raise ValueError(f"points must have 2 or 3 coordinates, got shape {pts.shape}")
-    return core(pts, rtol)
-
-
-def check_distinct(points: np.ndarray, name: str = "points", rtol: float = 1e-9) -> None:
-    """ValueError if any two points of any batch member coincide."""
-    reasons = degeneracy(points, rtol)
-    if np.any(reasons == "repeated points"):
-        raise ValueError(f"{name}: repeated points (two points coincide)")
-
-
-def check_not_collinear(points: np.ndarray, name: str = "points", rtol: float = 1e-9) -> None:
-    """ValueError if the points of any batch member are collinear (or repeated)."""
-    reasons = degeneracy(points, rtol)
-    if np.any(reasons == "repeated points"):
-        raise ValueError(f"{name}: repeated points (two points coincide)")
-    if np.any(reasons == "collinear points"):
-        raise ValueError(f"{name}: collinear points (no unique circle passes through them)")

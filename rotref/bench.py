@@ -22,9 +22,10 @@ the batch size (``--sizes``, at 4 points, for the project's paper methods and Ka
 batch Kasa). Every row carries ``ratio_to_numpy_batch_kasa`` (its rate over the numpy batch Kasa's
 at the same ``n`` and batch size; loops: at the ``n`` sweep's batch size).
 
-``--json`` prints one document: ``machine``, ``config``, ``peers`` (name -> what it is), ``rows``
-and ``ratios`` (per ``n``: every method's rate over the numpy batch Kasa's, and the project's rates
-over the fastest per-fit loop's); otherwise a table. ``--out FILE`` also writes the JSON there
+``--json`` prints one document: ``machine``, ``config``, ``peers`` (name -> what it is), ``rows``,
+``ratios`` (per ``n``: every method's rate over the numpy batch Kasa's, and the project's rates
+over the fastest per-fit loop's) and ``robustness`` (:func:`robustness`: accuracy and verdicts on
+noise-free short arcs and (near-)collinear sets); otherwise a table. ``--out FILE`` also writes the JSON there
 (``data/bench.json`` is the committed measurement the Monte Carlo chapter shows).
 Timings are never asserted by tests: they depend on the machine and its load.
 """
@@ -44,7 +45,8 @@ import numpy as np
 from rotref._cli import ArgumentParser
 
 __all__ = ["main", "bench_points", "time_batch", "time_loop", "loop_fit_geometric", "loop_fit_bisector",
-           "numpy_batch_kasa", "LOOP_PEERS", "PEERS", "run", "machine_info"]
+           "numpy_batch_kasa", "LOOP_PEERS", "PEERS", "run", "machine_info", "robustness", "arc_sets",
+           "line_sets"]
 
 DEFAULT_NS = (4, 16, 64, 256)
 DEFAULT_CIRCLES = 2000
@@ -185,6 +187,77 @@ PEERS = {
 
 
 # ----------------------------------------------------------------------------------------------
+# robustness: the figures of issue 12 (noise-free short arcs, collinear sets, one singular member)
+
+
+def _rotations(rng, batch):
+    q, r = np.linalg.qr(rng.normal(size=(batch, 3, 3)))
+    return q * np.sign(np.diagonal(r, axis1=-2, axis2=-1))[:, None, :]
+
+
+def arc_sets(span_deg: float, batch: int, n: int = 4, radius: float = 125.0, offset=(250.0, 250.0, 120.0),
+             seed: int = 1):
+    """Noise-free points on arcs of ``span_deg`` degrees (random planes and start angles), their
+    true centres ``offset`` (mm): ``(points (batch, n, 3), centres (batch, 3))``."""
+    rng = np.random.default_rng(seed)
+    q = _rotations(rng, batch)
+    t = np.deg2rad(span_deg) * np.linspace(0.0, 1.0, n)[None] + rng.uniform(0, 2 * np.pi, (batch, 1))
+    centre = np.broadcast_to(np.asarray(offset, float), (batch, 3))
+    pts = centre[:, None] + radius * (np.cos(t)[..., None] * q[:, None, :, 0] + np.sin(t)[..., None] * q[:, None, :, 1])
+    return pts, np.array(centre)
+
+
+def line_sets(offset: float, batch: int, n: int = 4, seed: int = 2):
+    """Points on random lines (spread about 1000 mm, anywhere within 1 m of the origin), each moved
+    ``+-offset`` mm (random signs) across the line: exactly collinear for ``offset = 0``."""
+    rng = np.random.default_rng(seed)
+    q = _rotations(rng, batch)
+    t = rng.uniform(-500.0, 500.0, (batch, n))
+    side = offset * rng.choice([-1.0, 1.0], (batch, n))
+    return (rng.uniform(-1e3, 1e3, (batch, 1, 3)) + t[..., None] * q[:, None, :, 0]
+            + side[..., None] * q[:, None, :, 1])
+
+
+def robustness(batch: int = 1000, radius: float = 125.0) -> dict:
+    """Per estimator: worst unflagged centre error (mm) and number of unflagged members off by more
+    than 1e-4 R on noise-free arcs of 1, 0.1 and 0.01 degree; unflagged members among exactly
+    collinear sets and near-collinear sets (offsets 1e-12 and 1e-6 mm) and how many of those the
+    reference (:func:`rotref.circle.degeneracy`) refuses that the estimator flags with the same
+    reason; and the members fitted when one of ``batch`` noisy arcs of 60 degrees (0.01 mm, so that
+    the sphere of eq. 2 is determined) is collinear."""
+    from rotref.circle import degeneracy
+    from rotref.estimators import ESTIMATORS
+
+    out = {}
+    arcs = {s: arc_sets(s, batch) for s in (1.0, 0.1, 0.01)}
+    lines = {o: line_sets(o, batch) for o in (0.0, 1e-12, 1e-6)}
+    refused = {o: degeneracy(p) for o, p in lines.items()}
+    one_bad, _ = arc_sets(60.0, batch)
+    one_bad = one_bad + 0.01 * np.random.default_rng(3).normal(size=one_bad.shape)  # not coplanar
+    one_bad[batch // 2] = np.linspace([0.0, 0.0, 0.0], [3.0, 1.0, 2.0], one_bad.shape[1])
+    for name, fn in ESTIMATORS.items():
+        res = {}
+        for span, (pts, centre) in arcs.items():
+            c, _, why = fn(pts)
+            err = np.linalg.norm(c - centre, axis=-1)[why == ""]
+            res[f"arc {span:g} deg"] = {"unflagged": int(err.size),
+                                        "max_error_mm": float(err.max()) if err.size else None,
+                                        "unflagged_off_1e-4_R": int((err > 1e-4 * radius).sum())}
+        for off, pts in lines.items():
+            _, _, why = fn(pts)
+            ref = refused[off] != ""
+            res[f"line offset {off:g} mm"] = {"unflagged": int((why == "").sum()), "refused_by_reference": int(ref.sum()),
+                                              "flagged_with_same_reason": int((why[ref] == refused[off][ref]).sum())}
+        try:
+            _, _, why = fn(one_bad)
+            res["one singular member"] = {"fitted": int((why == "").sum()), "of": batch}
+        except Exception as exc:  # the figure of the issue: the whole batch failed
+            res["one singular member"] = {"fitted": 0, "of": batch, "error": type(exc).__name__}
+        out[name] = res
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
 # timing
 
 
@@ -232,7 +305,7 @@ def _batch_row(name, fn, pts, repeat, peer):
 
 
 def run(ns=DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes=DEFAULT_SIZES, estimators=None,
-        loop_subset: int = 100, repeat: int = 3, progress=None) -> dict:
+        loop_subset: int = 100, repeat: int = 3, progress=None, robust_sets: int = 1000) -> dict:
     """The benchmark document (see the module docstring); ``progress(msg)`` is called before each step."""
     from rotref.estimators import ESTIMATORS
 
@@ -282,7 +355,7 @@ def run(ns=DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes=DEFAULT_SIZES, esti
             "config": {"ns": [int(n) for n in ns], "circles": int(circles), "sizes": [int(s) for s in sizes],
                        "loop_subset": int(loop_subset), "repeat": int(repeat),
                        "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
-            "peers": dict(PEERS), "rows": rows, "ratios": ratios}
+            "peers": dict(PEERS), "rows": rows, "ratios": ratios, "robustness": robustness(int(robust_sets))}
 
 
 def _table(doc) -> str:
@@ -336,6 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--loop-subset", type=_positive_int, default=100,
                         help="circles each per-fit loop is timed on (rate extrapolated), default 100")
     parser.add_argument("--repeat", type=_positive_int, default=3, help="batch timings, best kept")
+    parser.add_argument("--robust-sets", type=_positive_int, default=1000,
+                        help="point sets per case of the robustness figures, default 1000")
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     tty = sys.stderr.isatty()
 
@@ -343,7 +418,8 @@ def main(argv: list[str] | None = None) -> int:
         if tty:
             print(f"[bench] {msg}", file=sys.stderr, flush=True)
 
-    doc = run(args.ns, args.circles, args.sizes, args.estimators, args.loop_subset, args.repeat, progress)
+    doc = run(args.ns, args.circles, args.sizes, args.estimators, args.loop_subset, args.repeat, progress,
+              args.robust_sets)
     text = json.dumps(doc, indent=1)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from rotref._validate import as_finite, as_points, check_distinct, check_not_collinear
+from rotref._validate import as_finite, as_points
 
 __all__ = [
     "fit_plane", "plane_basis", "to_plane", "from_plane", "bisectors", "line_distances",
@@ -300,7 +300,8 @@ def bisector_centre_2d(u: np.ndarray, v: np.ndarray, weights=None):
     -------
     centre : tuple of two (B,) arrays
     singular : numpy.ndarray of bool, shape (B,)
-        All bisectors (nearly) parallel: no meeting point (relative determinant below 1e-12).
+        All bisectors (nearly) parallel: no meeting point (smallest eigenvalue of the normal matrix at
+        most 1e-10 of the sum of the weights, as :func:`meeting_core`).
     """
     hu, hv = u[1:] - u[:-1], v[1:] - v[:-1]
     l2 = hu * hu + hv * hv
@@ -315,7 +316,12 @@ def bisector_centre_2d(u: np.ndarray, v: np.ndarray, weights=None):
     b1 = np.einsum("gb,gb->b", au, cg)
     b2 = np.einsum("gb,gb->b", av, cg)
     det = a11 * a22 - a12 * a12
-    singular = det <= 1e-12 * (a11 + a22) ** 2
+    # smallest eigenvalue det / lam_max against the sum of the weights (the 3D normal matrix's largest
+    # eigenvalue, along the normal): the rule of meeting_core, 1e-10
+    tr = a11 + a22
+    lam_max = 0.5 * tr + np.sqrt(np.maximum(0.25 * (a11 - a22) ** 2 + a12 * a12, 0.0))
+    wsum = float(u.shape[0] - 1) if weights is None else weights.sum(axis=0)
+    singular = ~(det > 1e-10 * wsum * lam_max)
     det = np.where(singular, 1.0, det)
     return ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det), singular
 
@@ -357,13 +363,39 @@ def _frame_of(pts: np.ndarray):
 
 
 def degeneracy(points, rtol: float = RTOL) -> np.ndarray:
-    """Per batch member of ``points`` (..., n, 3), why it cannot define a circle ('' when it can):
-    :func:`core_degeneracy` (the verdicts every fit of rotref shares). No validation."""
+    """Per batch member, why a set of points cannot define a circle ('' when it can).
+
+    Returns an array of strings of the batch shape of ``points`` (..., n, 2 or 3): ``'repeated
+    points'`` when two points coincide (closer than ``rtol`` times the spread of the set, its largest
+    distance from the centroid), ``'collinear points'`` when all points lie on one line (second
+    singular value of the centred set at most ``rtol`` times the first). These are the verdicts of
+    :func:`core_degeneracy`, which every fit of rotref uses (the reference functions here refuse
+    such sets with a ValueError, the batch estimators flag them with the same reason). No validation.
+    """
     pts = np.asarray(points, dtype=float)
+    if pts.shape[-1] == 2:
+        pts = np.concatenate([pts, np.zeros(pts.shape[:-1] + (1,))], axis=-1)
+    if pts.ndim < 2 or pts.shape[-1] != 3:
+        raise ValueError(f"points must have shape (..., n, 2 or 3), got {pts.shape}")
     lead, n = pts.shape[:-2], pts.shape[-2]
     if pts.size == 0:
         return np.full(lead, "", dtype=object)
-    return core_degeneracy(components(pts.reshape((-1, n, pts.shape[-1]))), rtol=rtol).reshape(lead)
+    return core_degeneracy(components(pts.reshape((-1, n, 3))), rtol=rtol).reshape(lead)
+
+
+def check_distinct(points: np.ndarray, name: str = "points", rtol: float = RTOL) -> None:
+    """ValueError if any two points of any batch member coincide."""
+    if np.any(degeneracy(points, rtol) == "repeated points"):
+        raise ValueError(f"{name}: repeated points (two points coincide)")
+
+
+def check_not_collinear(points: np.ndarray, name: str = "points", rtol: float = RTOL) -> None:
+    """ValueError if the points of any batch member are collinear (or repeated)."""
+    reasons = degeneracy(points, rtol)
+    if np.any(reasons == "repeated points"):
+        raise ValueError(f"{name}: repeated points (two points coincide)")
+    if np.any(reasons == "collinear points"):
+        raise ValueError(f"{name}: collinear points (no unique circle passes through them)")
 
 
 def _check_circle_points(points, name="points") -> np.ndarray:

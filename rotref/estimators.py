@@ -420,7 +420,8 @@ def _fit_2d(qx, qy, method: str):
         cx, cy, r, line = _taubin_2d(qx, qy)
         reasons[line] = "fit is a line"
     elif method == "geometric":
-        cx, cy, r, reasons = _geometric_2d(qx, qy)
+        with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged below
+            cx, cy, r, reasons = _geometric_2d(qx, qy)
     else:
         raise ValueError(f"unknown 2D circle method {method!r}; choose kasa, pratt, taubin, hyper, geometric")
     return cx, cy, r, reasons
@@ -497,7 +498,9 @@ def paper_classical(points):
     """
     pts, lead = _flatten(points)
     tri = np.ascontiguousarray(pts[:, :3, :])
-    reasons = C.core_degeneracy(C.components(tri))
+    # as the reference (rotref.circle.classical_fit): all points screened first, then the three
+    reasons = C.core_degeneracy(C.components(pts))
+    reasons = np.where(reasons == "", C.core_degeneracy(C.components(tri)), reasons).astype(object)
     safe = _safe(tri, reasons)
     a = safe[:, 0, :]
     u, v = safe[:, 1, :] - a, safe[:, 2, :] - a

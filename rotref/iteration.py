@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rotref import circle
-from rotref._validate import as_finite, as_points, degeneracy
+from rotref._validate import as_finite, as_points
 from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
@@ -74,7 +74,7 @@ def _checked_points(points) -> np.ndarray:
     P = as_points(points, min_points=3)
     if P.ndim != 2:
         raise ValueError(f"points must have shape (n, 3), got {P.shape}")
-    why = str(degeneracy(P))
+    why = str(circle.degeneracy(P))
     if why:
         raise ValueError(f"points cannot define a circle: {why}")
     return P
