@@ -135,6 +135,38 @@ def normal_information(radius, angles, sigma=1.0) -> np.ndarray:
     return np.einsum("...ki,...kj->...ij", v, v)
 
 
+def _inplane_covariance(radius, angles, sigma) -> np.ndarray:
+    """Inverse of :func:`fisher_information`, computed so that short arcs keep their digits.
+
+    On an arc of small span the columns ``cos phi`` and ``1`` of the information's factor are nearly
+    equal (the centre along the arc's middle direction and the radius are nearly confounded), and a
+    direct inverse loses about four digits per factor ten of span. With the angles measured from the
+    arc's middle direction ``m`` and the parameters ``(p, q, R)`` = (centre along ``m`` plus ``R``,
+    centre across ``m``, ``R``), the factor's columns become ``cos t``, ``sin t`` and
+    ``1 - cos t = 2 sin^2(t / 2)`` (no cancellation); they are equilibrated and inverted, and the
+    covariance is mapped back to ``(a, b, R)`` exactly (``a`` along ``m`` is ``p - R``)."""
+    phi, _ = _angles_radius(radius, angles)
+    s = _sigma(sigma, phi)
+    m = np.arctan2(np.sin(phi).mean(axis=-1), np.cos(phi).mean(axis=-1))[..., None]
+    t = phi - m
+    w = np.stack([np.cos(t), np.sin(t), 2.0 * np.sin(0.5 * t) ** 2], axis=-1) / s[..., None]
+    scale = np.sqrt((w * w).sum(axis=-2))                      # column norms (..., 3)
+    if np.any(scale[..., 1:] <= 1e-300):
+        raise ValueError("angles: the Fisher information is singular (fewer than 3 distinct angles)")
+    ws = w / scale[..., None, :]
+    info = np.einsum("...ki,...kj->...ij", ws, ws)
+    if np.any(np.linalg.cond(info) > 1e14):
+        raise ValueError("angles: the Fisher information is singular (fewer than 3 distinct angles)")
+    cov_pqr = np.linalg.inv(info) / (scale[..., :, None] * scale[..., None, :])
+    # (a_m, b_m, R) = (p - R, q, R), then rotate (a_m, b_m) back by m
+    mm = np.zeros(cov_pqr.shape)
+    c, sn = np.cos(m[..., 0]), np.sin(m[..., 0])
+    mm[..., 0, 0], mm[..., 0, 1], mm[..., 0, 2] = c, -sn, -c
+    mm[..., 1, 0], mm[..., 1, 1], mm[..., 1, 2] = sn, c, -sn
+    mm[..., 2, 2] = 1.0
+    return np.einsum("...ij,...jk,...lk->...il", mm, cov_pqr, mm)
+
+
 @dataclass(frozen=True)
 class CircleCRB:
     """Cramér-Rao bounds (mm^2) for one geometry or a batch of them.
@@ -187,10 +219,7 @@ def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
     """
     if dim not in (2, 3):
         raise ValueError(f"dim must be 2 or 3, got {dim!r}")
-    info = fisher_information(radius, angles, sigma)
-    if np.any(np.linalg.cond(info) > 1e14):
-        raise ValueError("angles: the Fisher information is singular (fewer than 3 distinct angles)")
-    cov = np.linalg.inv(info)
+    cov = _inplane_covariance(radius, angles, sigma)
     if dim == 3:
         ninfo = normal_information(radius, angles, sigma)
         normal_var = np.linalg.inv(ninfo)[..., 0, 0]

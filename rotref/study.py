@@ -26,7 +26,8 @@ from rotref import crb, paper
 from rotref import estimators as E
 
 __all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_difference", "paper_geometry_study",
-           "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info"]
+           "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info",
+           "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios"]
 
 GEOMETRY_TABLES = {"verification": 9, "engineering": 12}
 """Printed table of the four test points of each experiment (Tables 9 and 12)."""
@@ -259,3 +260,106 @@ def machine_info() -> dict:
     return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
             "processor": platform.processor() or "n/a", "system": platform.system(),
             "cpus visible": os.cpu_count()}
+
+
+# ----------------------------------------------------------------------------------------------
+# short arcs against the bound, and the benchmark figure
+
+
+def short_arc_study(spans_deg=(0.1, 1.0, 10.0, 30.0), n: int = 8, trials: int = 1000, radius: float = 125.0,
+                    noise_to_sagitta: float = 1e-2, seed: int = 3000) -> pd.DataFrame:
+    """Accuracy of every batch estimator on short arcs, against the Cramér-Rao bound.
+
+    For each span, ``n`` equally spaced points on an arc of that many degrees of a circle of
+    ``radius`` mm, with noise ``sigma = noise_to_sagitta * s`` (mm), ``s = R (1 - cos(span / 2))``
+    the arc's sagitta: small against the arc's curvature, so that first-order theory applies and an
+    efficient estimator reaches RMSE/sqrt(CRB) = 1 even at a tenth of a degree, where the geometry
+    itself (the plane, the bisectors) must be computed to nearly full precision. Cell ``c`` (from 1)
+    uses seed ``seed + c`` (:func:`rotref.crb.monte_carlo`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The rows of :func:`rotref.crb.monte_carlo` plus ``robust_eff`` (median absolute error / 0.6745
+        over the CRB std).
+    """
+    rows = []
+    for c, span in enumerate(spans_deg, start=1):
+        half = np.radians(span) / 2.0
+        sigma = noise_to_sagitta * radius * 2.0 * np.sin(half / 2.0) ** 2  # R (1 - cos(half)), no cancellation
+        rows += crb.monte_carlo(radius, crb.arc_angles(np.radians(span), n), sigma, trials, seed + c)
+    out = pd.DataFrame(rows)
+    out["robust_eff"] = out.median_abs / MEDIAN_TO_SIGMA / out.crb_std
+    return out
+
+
+def plot_short_arcs(short: pd.DataFrame, column: str = "robust_eff"):
+    """Efficiency (``column`` of :func:`short_arc_study`, log scale) against the arc span, one line per
+    estimator; 1 is the bound."""
+    import matplotlib.pyplot as plt
+
+    from rotref.plots import ESTIMATOR_STYLE
+
+    fig = plt.figure(figsize=(7.5, 4.2))
+    plt.close(fig)
+    ax = fig.subplots()
+    for k in dict.fromkeys(short.estimator):
+        color, ls = ESTIMATOR_STYLE.get(k, ("black", "-"))
+        t = short[short.estimator == k].sort_values("span_deg")
+        ax.plot(t.span_deg, t[column], color=color, ls=ls, marker="o", ms=3, label=k)
+    ax.axhline(1.0, color="0.5", lw=3, alpha=0.5)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("arc span (degrees)")
+    ax.set_ylabel("radius error scale / sqrt(CRB)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def load_bench(path=None) -> dict:
+    """The committed benchmark document (``data/bench.json``, written by
+    ``python -m rotref bench --json --out data/bench.json``)."""
+    import json
+    from pathlib import Path
+
+    p = Path(__file__).resolve().parent.parent / "data" / "bench.json" if path is None else Path(path)
+    return json.loads(p.read_text(encoding="utf-8"))
+
+
+def bench_ratios(doc: dict) -> pd.DataFrame:
+    """Fits per second of every method (rows) at every ``n`` (columns) of the bench's n sweep, over
+    the numpy batch Kasa's at the same ``n``."""
+    circles = doc["config"]["circles"]
+    rows = [r for r in doc["rows"] if r["circles"] == circles]
+    return pd.DataFrame(rows).pivot_table(index="method", columns="n", values="ratio_to_numpy_batch_kasa",
+                                          sort=False)
+
+
+def plot_bench(doc: dict):
+    """Fits per second against points per circle, every estimator and peer, from a bench document
+    (:func:`load_bench`): project estimators solid, the numpy batch Kasa thick dashed, per-fit loops
+    dotted (log-log)."""
+    import matplotlib.pyplot as plt
+
+    from rotref.plots import ESTIMATOR_STYLE
+
+    fig = plt.figure(figsize=(8.0, 4.8))
+    plt.close(fig)
+    ax = fig.subplots()
+    circles = doc["config"]["circles"]
+    rows = [r for r in doc["rows"] if r["circles"] == circles]
+    for m in dict.fromkeys(r["method"] for r in rows):
+        at = sorted((r for r in rows if r["method"] == m), key=lambda r: r["n"])
+        peer, kind = at[0]["peer"], at[0]["kind"]
+        color, _ = ESTIMATOR_STYLE.get(m, ("black" if kind == "batch" else None, "-"))
+        style = "-" if not peer else ("--" if kind == "batch" else ":")
+        ax.plot([r["n"] for r in at], [r["fits_per_s"] for r in at], style, color=color, marker="o", ms=3,
+                lw=2.5 if peer and kind == "batch" else 1.4, label=m)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("points per circle n")
+    ax.set_ylabel(f"fits per second ({circles} circles)")
+    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
