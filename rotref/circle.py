@@ -916,6 +916,9 @@ def geometric_circle(points, method: str = "svd", iterations: int = 50):
 
     Minimises ``sum_k (|x_k - c| - R)^2`` over the in-plane centre and ``R`` by Gauss-Newton from the
     Kasa solution (fixed ``iterations``, stops early when the step is below 1e-14 of the radius).
+    Each step is the least-squares solution of the linearised problem by the SVD of the Jacobian
+    (not its normal equations, whose condition is the square: on an arc of 0.01 degree that is
+    about 1e15 and the solve fails); a member whose step is already below the tolerance stays put.
     """
     pts = _check_circle_points(points)
     origin, normal = fit_plane(pts, method)
@@ -923,16 +926,20 @@ def geometric_circle(points, method: str = "svd", iterations: int = 50):
     uv = to_plane(pts, origin, normal)
     c = to_plane(center0[..., None, :], origin, normal)[..., 0, :]
     r = r0.copy()
+    done = np.zeros(r.shape, dtype=bool)
     for _ in range(iterations):
         diff = uv - c[..., None, :]
         dist = np.linalg.norm(diff, axis=-1)
         res = dist - r[..., None]
         jac = np.concatenate([-diff / dist[..., None], -np.ones(dist.shape + (1,))], axis=-1)
-        jtj = np.einsum("...ki,...kj->...ij", jac, jac)
-        step = -np.linalg.solve(jtj, np.einsum("...ki,...k->...i", jac, res)[..., None])[..., 0]
+        u, sv, vt = np.linalg.svd(jac, full_matrices=False)
+        inv = np.where(sv > 1e-15 * sv[..., :1], 1.0 / np.where(sv > 0, sv, 1.0), 0.0)
+        step = -np.einsum("...ji,...j,...kj,...k->...i", vt, inv, u, res)
+        step = np.where(done[..., None], 0.0, step)
         c = c + step[..., :2]
         r = r + step[..., 2]
-        if np.all(np.linalg.norm(step, axis=-1) <= 1e-14 * np.abs(r)):
+        done |= np.linalg.norm(step, axis=-1) <= 1e-14 * np.abs(r)
+        if np.all(done):
             break
     center = from_plane(c[..., None, :], origin, normal)[..., 0, :]
     return center, r, normal

@@ -517,34 +517,39 @@ def paper_sphere_plane(points):
     The circle's centre is the foot of the sphere centre on the plane and ``R = sqrt(R_s^2 - h^2)``
     with ``h`` the distance of the sphere centre from the plane. Four points give the sphere through
     them; it is undetermined when the points are coplanar (smallest singular value of the design
-    matrix at most 1e-10 of the largest), which makes this fit unstable for points that lie close to
-    a plane (they always do on a circle). Solved by the batched SVD of the design matrix (in
-    coordinates centred and scaled to unit RMS), so an undetermined member is flagged and never
-    fails the batch.
+    matrix ``[2 q, 1]`` at most 1e-10 of the largest), which makes this fit unstable for points that
+    lie close to a plane (they always do on a circle).
+
+    Solved in the core's plane frame (:func:`rotref.circle.plane_frame`), with ``q`` the centred
+    points scaled to unit RMS: there the columns of ``q`` are orthogonal to the column of ones, so
+    ``e = mean |q|^2`` and ``2 (q^T q) c = q^T |q|^2``, a 3x3 system that the frame makes diagonal to
+    rounding (solved by cofactors); the singular values of the design matrix are
+    ``2 sqrt(spread)`` and ``sqrt(n)``. With ``h = c_3`` the circle's radius is
+    ``sqrt(e + c_1^2 + c_2^2)`` (no cancellation). No LAPACK call per member; an undetermined member
+    is flagged and never fails the batch.
     """
     pts, (centroid, frame, coords), reasons, lead = _prepare(points)
     b, n, _ = pts.shape
-    if n < 4:
-        reasons = np.where(reasons == "", "sphere undetermined", reasons).astype(object)
-    q = np.transpose(coords, (2, 1, 0))  # centred points in the frame (batch, n, 3)
-    scale = np.sqrt(np.einsum("bni,bni->b", q, q) / n)
+    scale = np.sqrt((coords * coords).sum(axis=(0, 1)) / n)
     scale = np.where(scale > 0, scale, 1.0)
-    q = q / scale[:, None, None]
-    amat = np.concatenate([2.0 * q, np.ones((b, n, 1))], axis=-1)
-    rhs = np.einsum("bni,bni->bn", q, q)
-    uu, sv, vt = np.linalg.svd(amat, full_matrices=False)
-    und = ~(sv[:, -1] > 1e-10 * sv[:, 0]) if n >= 4 else np.ones(b, dtype=bool)
+    q = coords / scale
+    q2 = (q * q).sum(axis=0)
+    e = q2.mean(axis=0)
+    qq = [[None] * 3 for _ in range(3)]
+    for i in range(3):
+        for j in range(i, 3):
+            qq[i][j] = qq[j][i] = (q[i] * q[j]).sum(axis=0)
+    rhs = [0.5 * (q[i] * q2).sum(axis=0) for i in range(3)]
+    sv2 = np.stack([4.0 * qq[0][0], 4.0 * qq[1][1], 4.0 * qq[2][2], np.full(b, float(n))])
+    und = ~(np.sqrt(sv2.min(axis=0)) > 1e-10 * np.sqrt(sv2.max(axis=0))) if n >= 4 else np.ones(b, dtype=bool)
     reasons = reasons.copy()
     reasons[und & (reasons == "")] = "sphere undetermined"
-    inv = 1.0 / np.where(sv > 0, sv, 1.0)
-    sol = np.einsum("bji,bj,bkj,bk->bi", vt, inv, uu, rhs)
-    c = sol[:, :3]                       # sphere centre in frame coordinates (scaled)
-    rs2 = sol[:, 3] + np.einsum("bi,bi->b", c, c)
-    h = c[:, 2]                          # its distance from the plane (frame axis 3 is the normal)
-    r2 = rs2 - h * h
+    cof, det = _sym3_cofactors(qq[0][0], qq[0][1], qq[0][2], qq[1][1], qq[1][2], qq[2][2])
+    c1, c2, _ = _sym3_apply(cof, *rhs, np.where(und | (det == 0), 1.0, det))
+    r2 = e + c1 * c1 + c2 * c2
     miss = r2 < 0
     reasons[miss & (reasons == "")] = "sphere misses plane"
-    center = (centroid + (c[:, 0] * scale) * frame[0] + (c[:, 1] * scale) * frame[1]).T
+    center = (centroid + (c1 * scale) * frame[0] + (c2 * scale) * frame[1]).T
     radius = np.sqrt(np.where(miss, np.nan, r2)) * scale
     return _unflatten(lead, *_finish(center, radius, reasons))
 
