@@ -3,8 +3,7 @@
 What is timed (same run, same seeded inputs: radius 125 mm, 90 degree arc, tilted plane, 1 mm noise)
 ----------------------------------------------------------------------------------------------------
 * **project** (``kind='batch'``): one call of ``rotref.estimators.ESTIMATORS[name]`` on ``(N, n, 3)``
-  points, the full 3D pipeline (input checks, degeneracy screening, plane, circle, mapping back);
-  best of ``--repeat`` calls.
+  points, the full 3D pipeline (input checks, degeneracy screening, plane, circle, mapping back).
 * **numpy batch Kasa** (peer, ``kind='batch'``): :func:`numpy_batch_kasa`, a hand-vectorised numpy
   Kasa fit of the same batch (batched ``eigh`` of the 3x3 scatter for the plane, then the 2x2 normal
   equations in it), no screening: what a numpy user would write for speed.
@@ -14,6 +13,8 @@ What is timed (same run, same seeded inputs: radius 125 mm, 90 degree arc, tilte
   :func:`scipy.optimize.least_squares` on the geometric residuals. A loop is timed on
   ``--loop-subset`` circles and its rate extrapolated (a per-fit loop costs the same per fit at any
   batch size).
+* every method is timed in ``--repeat`` interleaved rounds (each round times each method once) and
+  its best time kept, so that a burst of load on a shared machine does not favour one of them.
 * **peak memory**: :mod:`tracemalloc` peak (MiB) of one extra batch call (numpy reports its buffers
   to tracemalloc); timing runs are made without tracing.
 
@@ -298,10 +299,33 @@ def machine_info() -> dict:
             if hasattr(os, "getloadavg") else None}
 
 
-def _batch_row(name, fn, pts, repeat, peer):
-    t = time_batch(fn, pts, repeat)
-    return {"method": name, "peer": peer, "kind": "batch", "n": int(pts.shape[1]), "circles": int(len(pts)),
-            "fits_per_s": float(len(pts) / t), "peak_mib": float(_peak_mib(fn, pts))}
+def _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label):
+    """Best wall times of every batch function on ``pts`` and every loop on ``pts[:m]``, timed in
+    ``repeat`` interleaved rounds (each round times every method once), so that a burst of load on a
+    shared machine cannot favour one method over another."""
+    best = {k: np.inf for k in list(batch_fns) + list(loop_fns)}
+    for fit in loop_fns.values():
+        time_loop(fit, pts[:2])  # warm-up: imports and first-call costs are not timed
+    for rnd in range(max(1, repeat)):
+        say(f"{label}: round {rnd + 1} of {repeat}")
+        for k, fn in batch_fns.items():
+            best[k] = min(best[k], time_batch(fn, pts, 1))
+        for k, fit in loop_fns.items():
+            best[k] = min(best[k], time_loop(fit, pts[:m]))
+    return best
+
+
+def _rows(batch_fns, loop_fns, pts, m, repeat, say, label):
+    best = _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label)
+    n, size = int(pts.shape[1]), int(len(pts))
+    rows = []
+    for k, fn in batch_fns.items():
+        rows.append({"method": k, "peer": k == BATCH_KASA, "kind": "batch", "n": n, "circles": size,
+                     "fits_per_s": float(size / best[k]), "peak_mib": float(_peak_mib(fn, pts))})
+    for k in loop_fns:
+        rows.append({"method": k, "peer": True, "kind": "loop", "n": n, "circles": size,
+                     "fits_per_s": float(m / best[k]), "peak_mib": None})
+    return rows
 
 
 def run(ns=DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes=DEFAULT_SIZES, estimators=None,
@@ -317,27 +341,16 @@ def run(ns=DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes=DEFAULT_SIZES, esti
     rows = []
     for n in ns:
         pts = bench_points(int(circles), int(n))
-        for name in names:
-            say(f"n={n}: {name}, batch of {circles}")
-            rows.append(_batch_row(name, ESTIMATORS[name], pts, repeat, False))
-        say(f"n={n}: {BATCH_KASA}")
-        rows.append(_batch_row(BATCH_KASA, numpy_batch_kasa, pts, repeat, True))
-        m = min(int(loop_subset), len(pts))
-        for peer, fit in LOOP_PEERS.items():
-            say(f"n={n}: loop {peer} on {m} circles")
-            time_loop(fit, pts[:2])  # warm-up: imports and first-call costs are not timed
-            rate = m / time_loop(fit, pts[:m])
-            rows.append({"method": peer, "peer": True, "kind": "loop", "n": int(n), "circles": int(circles),
-                         "fits_per_s": float(rate), "peak_mib": None})
+        batch_fns = {name: ESTIMATORS[name] for name in names} | {BATCH_KASA: numpy_batch_kasa}
+        rows += _rows(batch_fns, LOOP_PEERS, pts, min(int(loop_subset), len(pts)), repeat, say,
+                      f"n={n}, {circles} circles")
     sweep = [x for x in names if x in SWEEP_ESTIMATORS]
     for size in sizes:
         if int(size) == int(circles) and 4 in ns:
             continue  # already measured by the n sweep
         pts = bench_points(int(size), 4)
-        for name in sweep:
-            say(f"n=4: {name}, batch of {size}")
-            rows.append(_batch_row(name, ESTIMATORS[name], pts, repeat, False))
-        rows.append(_batch_row(BATCH_KASA, numpy_batch_kasa, pts, repeat, True))
+        batch_fns = {name: ESTIMATORS[name] for name in sweep} | {BATCH_KASA: numpy_batch_kasa}
+        rows += _rows(batch_fns, {}, pts, 0, repeat, say, f"n=4, {size} circles")
     ref = {(r["n"], r["circles"]): r["fits_per_s"] for r in rows if r["method"] == BATCH_KASA}
     for r in rows:
         r["ratio_to_numpy_batch_kasa"] = float(r["fits_per_s"] / ref[(r["n"], r["circles"])])

@@ -27,6 +27,18 @@ radius (eqs. 5-7)
 whole method
     :func:`equal_weight_fit` with a named :class:`EqualWeightVariant`.
 
+Batch core
+----------
+The geometry shared with :mod:`rotref.estimators` (one code, covered by the oracle's vectors through
+the functions above): :func:`components` (the ``(3, n, B)`` layout), :func:`plane_frame` (orthogonal
+plane, in-plane basis and coordinates, by a Jacobi eigen-decomposition of the scatter refined on the
+projected points where the spreads are far apart: as accurate as an SVD of the centred points on
+short arcs and near-collinear sets, with no LAPACK call per member), :func:`core_degeneracy` (the
+repeated / collinear verdicts, O(n)), :func:`bisector_centre` (meeting point of the chord bisectors
+in the plane) and :func:`meeting_core` (the general 3D closed form). The core does not validate; the
+public functions here validate once and then call it (:func:`fit_plane`, :func:`degeneracy`,
+:func:`meeting_point`, :func:`equal_weight_fit`).
+
 Accuracy: every estimator recovers a noise-free circle to better than 1e-9 relative at coordinates of
 1e4 mm (tests/test_circle.py), except readings that are wrong on an exact circle by construction
 (bisectors through the first point of the chord; radius measured to the chord midpoints).
@@ -46,7 +58,8 @@ __all__ = [
     "kasa_circle", "geometric_circle", "classical_fit", "equal_weight_fit", "EqualWeightVariant",
     "EqualWeightFit", "ClassicalFit", "EQUAL_WEIGHT_VARIANTS", "CLASSICAL_VARIANTS",
     "PLANE_METHODS", "THROUGH", "OBJECTIVES", "RADIUS_WEIGHTS", "RADIUS_FROM", "foot_radius",
-    "with_options",
+    "with_options", "degeneracy", "check_distinct", "check_not_collinear", "components", "plane_frame",
+    "core_degeneracy", "bisector_centre", "bisector_centre_2d", "meeting_core", "RTOL",
 ]
 
 PLANE_METHODS = ("svd", "eq1")

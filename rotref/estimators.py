@@ -10,6 +10,13 @@ batch axes is accepted and flattened) and returns ``(centers, radii, reasons)``:
 No estimator loops over the batch in Python; the iterative ones (geometric least squares) loop over
 iterations on the still-active members only.
 
+The geometry is the one of :mod:`rotref.circle` (its batch core): the plane frame
+(:func:`rotref.circle.plane_frame`), the degeneracy verdicts (:func:`rotref.circle.core_degeneracy`,
+the same reasons as the reference's ValueErrors) and the bisectors' meeting point
+(:func:`rotref.circle.bisector_centre`). Inputs are validated once here, at the public boundary;
+the core does not check again. Every step costs O(n) per circle (the repeated-point verdict beyond
+16 points sorts, O(n log n)).
+
 Functional model
 ----------------
 The ``n`` points lie near a circle in 3D. All estimators except the paper's two 3D constructions first
@@ -25,7 +32,7 @@ Estimators (keys of :data:`ESTIMATORS`)
     :mod:`rotref.circle`, variant ``circumcircle_first3``).
 ``paper_sphere_plane``
     Eqs. 1-2 as described in Section II-B-2: the algebraic least-squares sphere through the points
-    cut by the fitted plane (needs ``n >= 4`` points not all coplanar).
+    cut by the fitted plane (needs ``n >= 4`` points not all coplanar; solved in the plane frame).
 ``paper_equal_weight``
     Section II-B, eqs. 3-7 with equal weights: the point minimising the sum of squared distances to
     the perpendicular bisectors of adjacent chords (lines in the fitted plane through the chord
