@@ -28,7 +28,9 @@ at the same ``n`` and batch size; loops: at the ``n`` sweep's batch size).
 over the fastest per-fit loop's) and ``robustness`` (:func:`robustness`: accuracy and verdicts on
 noise-free short arcs and (near-)collinear sets); otherwise a table. ``--out FILE`` also writes the JSON there
 (``data/bench.json`` is the committed measurement the Monte Carlo chapter shows).
-Timings are never asserted by tests: they depend on the machine and its load.
+Timings are never asserted by tests: they depend on the machine and its load. On a shared machine
+run it with ``OPENBLAS_NUM_THREADS=1`` (recorded under ``machine``): per-fit LAPACK calls with
+more threads than free cores slow the loops down by an order of magnitude.
 """
 
 from __future__ import annotations
@@ -296,7 +298,8 @@ def machine_info() -> dict:
     return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
             "processor": platform.processor() or "n/a", "system": platform.system(),
             "cpus visible": os.cpu_count(), "load average (1 min)": float(os.getloadavg()[0])
-            if hasattr(os, "getloadavg") else None}
+            if hasattr(os, "getloadavg") else None,
+            "BLAS threads": {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}}
 
 
 def _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label):

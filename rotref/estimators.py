@@ -619,7 +619,7 @@ def _equal_weight(points, radius_rule: str):
         off = 0.5 * (dw[1:] + dw[:-1])
         dist = np.sqrt(inplane * inplane + off * off)
         tot = dist.sum(0)
-        spread = np.sqrt((coords * coords).sum(0).max(0))
+        spread = np.sqrt(np.einsum("knb,knb->nb", coords, coords).max(0))
         exact = dist.max(0) <= 1e-10 * spread  # lines meet: eq. 6 is 0/0, every pair radius agrees
         wts = np.where(exact, 1.0 / dist.shape[0], dist / np.where(tot > 0, tot, 1.0))
         radius = (wts * pair).sum(0)
