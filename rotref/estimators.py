@@ -497,25 +497,36 @@ def geometric(points):
 
 
 def paper_classical(points):
-    """Circle through the first three points (the reading of Tables 10/13), in 3D closed form.
+    """Circle through the first three points (the reading of Tables 10/13).
 
-    ``o = A + ((|u|^2 v - |v|^2 u) x (u x v)) / (2 |u x v|^2)`` with ``u = B - A``, ``v = C - A`` and
-    ``R = |o - A|``. Points after the third are ignored; the three are screened by
-    :func:`rotref.circle.core_degeneracy` like every other fit.
+    In the core's plane frame of the three points (:func:`rotref.circle.plane_frame`, relative to
+    their centroid) the circumcentre of ``a, b, c`` is ``a + (|u|^2 J v - |v|^2 J u) / (2 u x v)``
+    with ``u = b - a``, ``v = c - a`` and ``J`` the quarter turn; ``R = |o - a|``. Points after the
+    third are ignored. As the reference (:func:`rotref.circle.classical_fit`, variant
+    ``circumcircle_first3``), all points are screened first and then the three, by
+    :func:`rotref.circle.core_degeneracy`.
     """
     pts, lead = _flatten(points)
     tri = np.ascontiguousarray(pts[:, :3, :])
-    # as the reference (rotref.circle.classical_fit): all points screened first, then the three
-    reasons = C.core_degeneracy(C.components(pts))
-    reasons = np.where(reasons == "", C.core_degeneracy(C.components(tri)), reasons).astype(object)
-    safe = _safe(tri, reasons)
-    a = safe[:, 0, :]
-    u, v = safe[:, 1, :] - a, safe[:, 2, :] - a
-    w = np.cross(u, v)
-    ww = np.einsum("bi,bi->b", w, w)
-    uu, vv = np.einsum("bi,bi->b", u, u), np.einsum("bi,bi->b", v, v)
-    rel = np.cross(uu[:, None] * v - vv[:, None] * u, w) / (2.0 * ww[:, None])
-    return _unflatten(lead, *_finish(a + rel, np.linalg.norm(rel, axis=-1), reasons))
+    comp = C.components(tri)
+    centroid, frame, coords, spread2 = C.plane_frame(comp)
+    reasons = C.core_degeneracy(comp, spread2, coords=coords)
+    if pts.shape[1] > 3:
+        first = C.core_degeneracy(C.components(pts))
+        reasons = np.where(first == "", reasons, first).astype(object)
+    bad = reasons != ""
+    if np.any(bad):
+        coords = coords.copy()
+        coords[:, :, bad] = _harmless(3).T[:, :, None]
+    ux, uy = coords[0][1] - coords[0][0], coords[1][1] - coords[1][0]
+    vx, vy = coords[0][2] - coords[0][0], coords[1][2] - coords[1][0]
+    uu, vv = ux * ux + uy * uy, vx * vx + vy * vy
+    den = 2.0 * (ux * vy - uy * vx)
+    den = np.where(den != 0, den, np.nan)
+    ox, oy = (vy * uu - uy * vv) / den, (ux * vv - vx * uu) / den
+    cu, cv = coords[0][0] + ox, coords[1][0] + oy
+    centre = (centroid + cu * frame[0] + cv * frame[1]).T
+    return _unflatten(lead, *_finish(centre, np.sqrt(ox * ox + oy * oy), reasons))
 
 
 def paper_sphere_plane(points):
