@@ -26,17 +26,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rotref import circle
-from rotref._validate import as_finite, as_points, degeneracy
+from rotref._validate import as_finite, as_points
 from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading"]
+           "radius_reading", "MEETING"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
 RADIUS_WEIGHTS = ("iteration", "distance", "inverse_distance", "equal")
 PLANE_METHODS = circle.PLANE_METHODS    # ("svd", "eq1")
+
+# The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y) in
+# rotref.reproduce.weighted.search_meeting.
+MEETING = ("squared", "svd")
+"""``(objective, plane)`` of the weighted meeting point the reproduction records."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +74,7 @@ def _checked_points(points) -> np.ndarray:
     P = as_points(points, min_points=3)
     if P.ndim != 2:
         raise ValueError(f"points must have shape (n, 3), got {P.shape}")
-    why = str(degeneracy(P))
+    why = str(circle.degeneracy(P))
     if why:
         raise ValueError(f"points cannot define a circle: {why}")
     return P
