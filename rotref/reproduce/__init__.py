@@ -124,7 +124,7 @@ def table_verdicts() -> list[dict]:
     for (table, path, reading), rows in groups.items():
         v = joint_verdict(rows)
         out.append(dict(table=table, path=path, reading=reading, numbers=v["numbers"],
-                        statistic=f"{v['statistic']:.4g}", dof=v["dof"], p_value=f"{v['p_value']:.3g}",
+                        statistic=f"{v['statistic']:.3g}", dof=v["dof"], p_value=f"{v['p_value']:.2g}",
                         verdict=v["verdict"], deciding=v["deciding"]))
     return out
 
