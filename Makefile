@@ -1,10 +1,19 @@
-# Two commands: `make book` and `make test`. Both create .venv (Python 3.11) if it is missing and
-# install environment.txt and rotref into it; re-running them with nothing changed is quick.
-PYTHON ?= $(shell command -v python3.11 || command -v python3)
+# `make book` and `make test` are the two commands a reader needs; `make help` lists all of them.
+# Every target creates .venv on first use and installs environment.lock (every package, build tools
+# included, pinned with hashes) and rotref into it; with nothing changed, re-running is quick.
+#
+# Python: 3.11, 3.12 or 3.13. The first of python3.11, python3.12, python3.13, python3 on PATH is
+# used, or the one you name: `make test PYTHON=/path/to/python3.13` (remove .venv to switch).
+PYTHON ?= $(shell for p in python3.11 python3.12 python3.13 python3; do \
+                    command -v $$p >/dev/null 2>&1 && { command -v $$p; break; }; done)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.rotref-installed
-JB_FLAGS := --config book/_config.yml --toc book/_toc.yml --path-output book -n -W --keep-going
+# pytest-xdist workers for `make test`: one per logical CPU (2 here); `make test JOBS=1` for one
+JOBS ?= logical
+PYTEST_ARGS ?=
+# the lock tool, used by `make lock` only (installed into .cache/lock-tools, not into .venv)
+UV_VERSION := 0.13.8
 
 # Everything the tools write at run time stays inside the clone: caches, kernel files, temp files.
 CACHE := $(CURDIR)/.cache
@@ -14,30 +23,79 @@ export JUPYTER_RUNTIME_DIR := $(CACHE)/jupyter/runtime
 export JUPYTER_CONFIG_DIR := $(CACHE)/jupyter/config
 export TMPDIR := $(CACHE)/tmp
 
-.PHONY: book test reproduce vectors bench clean
+PYVERSION = $$($(PY) -c 'import platform; print(platform.python_version())')
 
-$(STAMP): environment.txt pyproject.toml
+.PHONY: setup help book test reproduce vectors bench lock clean
+
+# `make` alone: create/update .venv, then list the commands
+setup: $(STAMP) help
+
+help:
+	@echo "make book       build the book: book/_build/html/index.html"
+	@echo "make test       run every test and execute every notebook once (pytest -n $(JOBS))"
+	@echo "make reproduce  recompute the paper's tables: data/reproduction.csv, data/inconsistencies.csv"
+	@echo "make vectors    rewrite the oracle's test vectors: data/vectors.json"
+	@echo "make bench      benchmark the estimators (prints a table, writes nothing)"
+	@echo "make lock       re-resolve environment.txt + environment-build.txt into environment.lock (needs PyPI)"
+	@echo "make clean      remove the built book, caches and temp files (keeps .venv)"
+	@echo "Python for a new .venv: $(PYTHON) (override: make PYTHON=...)"
+	@echo "Other commands: activate the environment first (. .venv/bin/activate), then python -m rotref --help"
+
+$(STAMP): environment.lock pyproject.toml
 	@mkdir -p $(TMPDIR)
-	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@if [ ! -x $(PY) ]; then \
+	  if [ -z "$(PYTHON)" ]; then echo "make: no python3.11/3.12/3.13/python3 on PATH; name one: make PYTHON=..."; exit 1; fi; \
+	  $(PYTHON) -c 'import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))' || { \
+	    echo "make: $(PYTHON) is Python $$($(PYTHON) -V 2>&1 | cut -d' ' -f2); rotref needs 3.11, 3.12 or 3.13 (make PYTHON=...)"; exit 1; }; \
+	  echo "make: [setup 1/3] creating $(VENV) with $(PYTHON) (Python $$($(PYTHON) -V 2>&1 | cut -d' ' -f2))"; \
+	  $(PYTHON) -m venv $(VENV) || exit 1; \
+	else echo "make: [setup 1/3] $(VENV) exists (Python $(PYVERSION)); updating it from environment.lock"; fi
+	@echo "make: [setup 2/3] installing the $$(grep -c '^[a-z0-9]' environment.lock) packages pinned in environment.lock;"
+	@echo "      the first time this downloads about 220 MB (about 1 GB once installed) and takes 2-5 min;"
+	@echo "      later runs take them from pip's cache"
+	$(PY) -m pip install --disable-pip-version-check --no-input --require-hashes -r environment.lock
+	@echo "make: [setup 3/3] installing rotref itself (editable, with the locked setuptools)"
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-input --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
+	@echo "make: $(VENV) ready: Python $(PYVERSION), $$(du -sh $(VENV) | cut -f1) installed"
 
 book: $(STAMP)
-	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR)
-	@$(VENV)/bin/jupyter-book build . $(JB_FLAGS) > book/.build.log 2>&1; status=$$?; \
-	  tail -n 25 book/.build.log; \
-	  if [ $$status -ne 0 ]; then \
-	    for f in book/_build/html/reports/*.log; do [ -f "$$f" ] && { echo "=== $$f"; tail -n 60 "$$f"; }; done; \
-	    echo "make book: FAILED (full log: book/.build.log)"; exit $$status; fi; \
-	  echo "make book: book/_build/html/index.html"
+	@echo "make book: Python $(PYVERSION) in $(VENV)"
+	@$(PY) -m rotref._book
 
 test: $(STAMP)
-	@mkdir -p $(TMPDIR) $(MPLCONFIGDIR) $(JUPYTER_RUNTIME_DIR)
-	$(PY) -m pytest --nbmake --nbmake-timeout=300 -q -p no:cacheprovider --basetemp=$(CACHE)/pytest tests notebooks
+	@mkdir -p $(TMPDIR)
+	@echo "make test: Python $(PYVERSION) in $(VENV); $(words $(wildcard tests/test_*.py)) test files and $(words \
+	  $(wildcard notebooks/*.ipynb)) notebooks (each executed once), then the book built from them,"
+	@echo "           on $(JOBS) cores with pytest-xdist (about 3-4 min on 2 cores)"
+	$(PY) -m pytest -n $(JOBS) --dist loadgroup --no-loadscope-reorder -p no:cacheprovider \
+	  --basetemp=$(CACHE)/pytest --durations=10 $(PYTEST_ARGS) tests
 
 reproduce: $(STAMP)
 	$(PY) -m rotref reproduce
 
+vectors: $(STAMP)
+	$(PY) -m rotref vectors --out data/vectors.json
+
+bench: $(STAMP)
+	$(PY) -m rotref bench
+
+# Re-resolve the lock: every package of environment.txt + environment-build.txt and everything they
+# need, for Python 3.11-3.13 on every platform (uv's universal mode; "fewest" picks one version of
+# each package for all three Pythons), with the hashes of every file. Versions already in the lock are
+# kept where they still fit; `make lock UPGRADE=1` takes the newest. Needs PyPI only.
+lock:
+	@test -x $(CACHE)/lock-tools/bin/uv || { \
+	  echo "make lock: installing uv $(UV_VERSION) into .cache/lock-tools"; \
+	  $(PYTHON) -m venv $(CACHE)/lock-tools && \
+	  $(CACHE)/lock-tools/bin/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION); }
+	UV_CACHE_DIR=$(CACHE)/uv $(CACHE)/lock-tools/bin/uv pip compile --quiet --universal \
+	  --fork-strategy fewest --python-version 3.11 --index-url https://pypi.org/simple \
+	  --generate-hashes --custom-compile-command "make lock" $(if $(UPGRADE),--upgrade) \
+	  environment.txt environment-build.txt -o environment.lock
+	@echo "make lock: environment.lock pins $$(grep -c '^[a-z0-9]' environment.lock) packages; run make to install them"
+
 clean:
 	rm -rf book/_build book/.build.log .pytest_cache .cache
+
+# ---- targets of other work go below this line (issue 11: `make pdf`) ----

@@ -174,10 +174,17 @@ def _positive_int(text: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point of ``python -m rotref bench``."""
+    from rotref._cli import Progress, add_quiet
+
     parser = ArgumentParser(prog="python -m rotref bench",
                             description="Fits per second of each batch estimator against a per-fit "
-                                        "scipy.optimize.least_squares loop (loop timed on a subset and "
-                                        "extrapolated), circles of 4 points.")
+                                        "scipy.optimize.least_squares loop\n(loop timed on a subset and "
+                                        "extrapolated), circles of 4 points. Writes nothing.",
+                            examples=("python -m rotref bench                      # table, sizes 1000 and 100000",
+                                      "python -m rotref bench --sizes 1000 --json  # quick, as JSON",
+                                      "python -m rotref bench --estimators kasa paper_equal_weight"),
+                            exit_codes={0: "benchmarked", 2: "bad option, e.g. an unknown estimator "
+                                                             "(one line on stderr)"})
     parser.add_argument("--json", action="store_true", help="print the rows as a JSON list")
     parser.add_argument("--sizes", nargs="+", type=_positive_int, default=list(DEFAULT_SIZES),
                         help="batch sizes (number of circles), default 1000 100000")
@@ -185,14 +192,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--loop-subset", type=_positive_int, default=300,
                         help="circles the per-fit loop is timed on (rate extrapolated), default 300")
     parser.add_argument("--repeat", type=_positive_int, default=3, help="batch timings, best kept")
+    add_quiet(parser)
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
-    tty = sys.stderr.isatty()
-
-    def progress(msg):
-        if tty:
-            print(f"[bench] {msg}", file=sys.stderr, flush=True)
-
-    rows = run(args.sizes, args.estimators, args.loop_subset, args.repeat, progress)
+    progress = Progress("rotref bench", quiet=args.quiet)
+    rows = run(args.sizes, args.estimators, args.loop_subset, args.repeat, progress.say)
     if args.json:
         print(json.dumps(rows, indent=1))
     else:

@@ -328,7 +328,14 @@ def summary(outcomes: list[Outcome], unknown: int = 0) -> str:
 def main(argv: list[str]) -> int:
     """``python -m rotref check VECTORS RESULTS [--failures-only]``; exit 0 pass, 1 fail, 2 bad input."""
     parser = ArgumentParser(prog="python -m rotref check",
-                            description="compare an implementation's results with the test vectors")
+                            description="Compare an implementation's results with the test vectors; one line per "
+                                        "vector\n(see the module docstring of rotref.check for the rules).",
+                            examples=("python -m rotref check data/vectors.json results.json",
+                                      "python -m rotref check data/vectors.json results.csv --failures-only"),
+                            exit_codes={0: "every valid vector passes and no invalid vector is accepted",
+                                        1: "some vector fails (each failing vector is named)",
+                                        2: "a file is missing, too large, not UTF-8 or malformed "
+                                           "(one line on stderr)"})
     parser.add_argument("vectors", help="vector file written by 'python -m rotref vectors'")
     parser.add_argument("results", help="results file: JSON {\"results\": {...}} or CSV id,field,value")
     parser.add_argument("--failures-only", action="store_true", help="list only failing or missing vectors")

@@ -157,10 +157,22 @@ def out_of_step(path: Path = TARGET) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv not in ([], ["--check"]):
-        raise ValueError("usage: python -m rotref.codegen [--check]")
-    if argv == ["--check"]:
+    """``python -m rotref.codegen [--check]``: write ``rotref/_generated.py``, or check it is in step."""
+    from rotref._cli import ArgumentParser
+
+    parser = ArgumentParser(
+        prog="python -m rotref.codegen",
+        description="Regenerate rotref/_generated.py from the SymPy derivations in rotref.symbolic\n"
+                    "(eqs. 1-16; common subexpressions eliminated, printed for NumPy).",
+        examples=("python -m rotref.codegen --check   # is the committed file in step with its derivation?",
+                  "python -m rotref.codegen           # rewrite rotref/_generated.py"),
+        exit_codes={0: "written, or (--check) in step",
+                    1: "--check: the committed file differs; the differing functions are named",
+                    2: "bad option (one line on stderr)"})
+    parser.add_argument("--check", action="store_true",
+                        help="regenerate in memory and compare with the committed file; write nothing")
+    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    if args.check:
         stale = out_of_step()
         if stale:
             print("rotref/_generated.py is out of step with rotref.symbolic; functions: " + ", ".join(stale)
@@ -177,5 +189,5 @@ if __name__ == "__main__":
     try:
         sys.exit(main())
     except ValueError as exc:
-        print(f"rotref.codegen: error: {exc}", file=sys.stderr)
+        print(f"rotref.codegen: error: {' '.join(str(exc).split())}", file=sys.stderr)
         sys.exit(2)

@@ -641,17 +641,28 @@ def dumps(doc: dict) -> str:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m rotref vectors [--out FILE]``: write the test vectors (to stdout by default)."""
-    parser = ArgumentParser(prog="python -m rotref vectors", description="write the oracle's JSON test vectors")
+    """``python -m rotref vectors [--out FILE] [--quiet]``: write the test vectors (to stdout by default)."""
+    from rotref._cli import Progress, add_quiet
+
+    parser = ArgumentParser(
+        prog="python -m rotref vectors",
+        description="Write the oracle's JSON test vectors: inputs, certified expected values (computed with\n"
+                    "mpmath at high precision) and tolerances, valid and invalid cases.",
+        examples=("python -m rotref vectors --out data/vectors.json   # the committed file (make vectors)",
+                  "python -m rotref vectors | head                    # to standard output"),
+        exit_codes={0: "written", 2: "bad option or unwritable file (one line on stderr)"})
     parser.add_argument("--out", default="-", help="output file (default: standard output)")
+    add_quiet(parser)
     args = parser.parse_args(argv)
-    text = dumps(build())
+    with Progress("rotref vectors", quiet=args.quiet).task("computing the vectors at high precision"):
+        text = dumps(build())
     if args.out == "-":
         sys.stdout.write(text)
     else:
         Path(args.out).write_text(text, encoding="utf-8")
         doc = json.loads(text)
         valid = sum(v["result"] == "valid" for v in doc["vectors"])
-        print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({valid} valid, "
-              f"{len(doc['vectors']) - valid} invalid)", file=sys.stderr)
+        if not args.quiet:
+            print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({valid} valid, "
+                  f"{len(doc['vectors']) - valid} invalid)", file=sys.stderr)
     return 0

@@ -1,16 +1,17 @@
-"""The book builds offline with warnings as errors, has every chapter and loads nothing from another host."""
+"""The book builds offline with warnings as errors, has every chapter and loads nothing from another host.
+
+The build is the session fixture ``built_book`` (tests/conftest.py): the notebooks executed once in
+this run, then jupyter-book with ``-n -W --keep-going``.
+"""
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-HTML = ROOT / "book" / "_build" / "html"
-JB = Path(sys.executable).parent / "jupyter-book"
+pytestmark = pytest.mark.xdist_group("book")
 
 
 def toc_files():
@@ -22,12 +23,8 @@ def toc_files():
 
 
 @pytest.fixture(scope="module")
-def built():
-    cmd = [str(JB), "build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml",
-           "--path-output", "book", "-n", "-W", "--keep-going"]
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
-    return HTML
+def built(built_book):
+    return built_book
 
 
 def test_every_chapter_is_built(built):

@@ -1,11 +1,19 @@
-"""The command line: usage errors give one line on stderr and exit status 2."""
+"""The command line: usage errors give one line on stderr and exit status 2; every command explains
+itself (--help with examples and exit codes, --version); progress only on a terminal; every make
+target the README names has a recipe."""
 
+import io
+import json
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from rotref.__main__ import main
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def run(*args):
@@ -33,3 +41,99 @@ def test_bad_option_one_line():
 def test_help_exits_0(capsys):
     assert main(["--help"]) == 0
     assert "reproduce" in capsys.readouterr().out
+
+
+def test_version():
+    from rotref import __version__
+
+    proc = run("--version")
+    assert proc.returncode == 0 and proc.stdout.strip() == f"rotref {__version__}"
+
+
+def test_top_level_help_explains_itself(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "IEEE Access" in out and "examples:" in out and "exit status:" in out
+    for command in ("reproduce", "vectors", "check", "bench", "rotref.codegen"):
+        assert command in out
+
+
+@pytest.mark.parametrize("args", [["-m", "rotref", c, "--help"] for c in ("reproduce", "vectors", "check", "bench")]
+                         + [["-m", "rotref.codegen", "--help"]], ids=lambda a: " ".join(a[1:-1]))
+def test_every_help_has_description_examples_and_exit_codes(args):
+    proc = subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert out.startswith("usage: python -m ")
+    assert "examples:" in out and "exit status:" in out and "  0  " in out and "  2  " in out
+    assert proc.stderr == ""
+
+
+def test_codegen_bad_option_one_line():
+    proc = subprocess.run([sys.executable, "-m", "rotref.codegen", "--nope"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+class FakeTerminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_only_on_a_terminal_and_not_when_quiet():
+    from rotref._cli import Progress
+
+    for stream, quiet, shown in ((FakeTerminal(), False, True), (FakeTerminal(), True, False),
+                                 (io.StringIO(), False, False)):
+        progress = Progress("rotref x", quiet=quiet, stream=stream, interval=0.01)
+        progress.say("step one")
+        with progress.task("working"):
+            pass
+        text = stream.getvalue()
+        assert ("rotref x: step one" in text and "working ... done" in text) is shown, (quiet, text)
+        assert (text != "") is shown
+
+
+def test_reproduce_check_says_what_it_checked(monkeypatch, capsys):
+    import rotref.reproduce as rep
+
+    committed = {p: p.read_text(encoding="utf-8") for p in (rep.DATA_DIR / "reproduction.csv",
+                                                             rep.DATA_DIR / "inconsistencies.csv")}
+    monkeypatch.setattr(rep, "outputs", lambda: dict(committed))
+    assert rep.main(["--check"]) == 0
+    out = capsys.readouterr()
+    assert "up to date" in out.out and "data/reproduction.csv" in out.out and "rows" in out.out
+    assert out.err == ""  # not a terminal: no progress
+    assert rep.main(["--check", "--quiet"]) == 0
+    assert capsys.readouterr().out == ""
+    changed = dict(committed)
+    changed[rep.DATA_DIR / "reproduction.csv"] += "x\n"
+    monkeypatch.setattr(rep, "outputs", lambda: changed)
+    assert rep.main(["--check", "--quiet"]) == 1
+
+
+def test_vectors_quiet_writes_only_the_file(monkeypatch, tmp_path, capsys):
+    import rotref.vectors as vec
+
+    monkeypatch.setattr(vec, "build", lambda: {"vectors": [{"result": "valid"}]})
+    out = tmp_path / "v.json"
+    assert vec.main(["--out", str(out), "--quiet"]) == 0
+    assert json.loads(out.read_text()) == {"vectors": [{"result": "valid"}]}
+    assert capsys.readouterr() == ("", "")
+    assert vec.main(["--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().err
+
+
+MAKE_TARGETS = {"vectors": "rotref vectors --out data/vectors.json", "bench": "rotref bench",
+                "reproduce": "rotref reproduce", "lock": "uv pip compile", "clean": "rm -rf",
+                "book": "rotref._book", "test": "pytest -n"}
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make not installed")
+@pytest.mark.parametrize("target", sorted(MAKE_TARGETS))
+def test_every_make_target_has_a_recipe(target):
+    # -n: print the commands without running them; -o: take the environment as installed
+    proc = subprocess.run(["make", "-n", "-o", ".venv/.rotref-installed", target], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert MAKE_TARGETS[target] in proc.stdout

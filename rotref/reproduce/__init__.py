@@ -88,21 +88,39 @@ def outputs() -> dict[Path, str]:
 
 
 def main(argv: list[str]) -> int:
-    parser = ArgumentParser(prog="python -m rotref reproduce", description=__doc__.splitlines()[0])
+    from rotref._cli import Progress, add_quiet
+
+    parser = ArgumentParser(
+        prog="python -m rotref reproduce",
+        description=__doc__.splitlines()[0] + "\n(data/reproduction.csv and data/inconsistencies.csv).",
+        examples=("python -m rotref reproduce            # rewrite both records",
+                  "python -m rotref reproduce --check    # compare with the committed files, write nothing"),
+        exit_codes={0: "written, or (--check) both committed files match a fresh run",
+                    1: "--check: a committed file differs from a fresh run (named on stderr)",
+                    2: "bad option or malformed input data (one line on stderr)"})
     parser.add_argument("--check", action="store_true", help="compare with the committed files, write nothing")
+    add_quiet(parser)
     args = parser.parse_args(argv)
-    stale = []
-    for path, text in outputs().items():
+    progress = Progress("rotref reproduce", quiet=args.quiet)
+    with progress.task("recomputing Tables 8-21 and merging the register"):
+        texts = outputs()
+    stale, checked = [], []
+    for path, text in texts.items():
+        rel = path.relative_to(DATA_DIR.parent)
         old = path.read_text(encoding="utf-8") if path.exists() else None
         if args.check:
             if old != text:
                 stale.append(path.name)
+            checked.append(f"{rel} ({text.count(chr(10)) - 1} rows)")
         elif old != text:
             path.write_text(text, encoding="utf-8")
-            print(f"wrote {path.relative_to(DATA_DIR.parent)}")
-        else:
-            print(f"unchanged {path.relative_to(DATA_DIR.parent)}")
+            if not args.quiet:
+                print(f"wrote {rel}")
+        elif not args.quiet:
+            print(f"unchanged {rel}")
     if stale:
         print(f"out of date: {', '.join(stale)} (run python -m rotref reproduce)", file=sys.stderr)
         return 1
+    if args.check and not args.quiet:
+        print(f"up to date: {' and '.join(checked)} match a fresh recomputation")
     return 0

@@ -1,0 +1,383 @@
+"""Build tooling for the book (``make book``, ``make test``): not part of rotref's API.
+
+``python -m rotref._book`` executes the notebooks of ``book/_toc.yml`` that need it, two at a time,
+into the cache that jupyter-book reads (``execute.cache`` of ``book/_config.yml``), then runs
+jupyter-book, whose own output is shown live (and kept in ``book/.build.log``). jupyter-book then finds
+every notebook in its cache and executes nothing itself.
+
+Why the notebooks are executed here and not by jupyter-book:
+
+* both cores are used (jupyter-book executes one notebook at a time);
+* ``make test`` executes each notebook once: the notebook tests (``tests/test_notebooks.py``) store
+  the executed copy in the same cache and the book-build test reuses it (:func:`ensure_executed`);
+* each notebook's progress and time are shown as it ends;
+* the kernels talk to this process over IPC sockets in ``$JUPYTER_RUNTIME_DIR`` (inside the clone)
+  rather than unencrypted local TCP, about which ipykernel warns once per kernel.
+
+A notebook is executed again when its code changed (the cache is keyed on the code cells) or when its
+cached copy is older than anything in ``rotref/``, ``data/`` or the installed environment
+(``.venv/.rotref-installed``): cached outputs never describe older code or data.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import dataclasses
+import datetime as dt
+import fcntl
+import json
+import multiprocessing
+import os
+import re
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BOOK = ROOT / "book"
+CONFIG = BOOK / "_config.yml"
+TOC = BOOK / "_toc.yml"
+HTML = BOOK / "_build" / "html"
+LOG = BOOK / ".build.log"
+CLONE_CACHE = ROOT / ".cache"
+RUNS = CLONE_CACHE / "notebook-runs"
+STAMP = ROOT / ".venv" / ".rotref-installed"
+JB_ARGS = ["build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml", "--path-output", "book",
+           "-n", "-W", "--keep-going"]
+ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
+
+
+def keep_caches_in_clone() -> None:
+    """Point matplotlib, IPython and Jupyter at ``.cache/`` in the clone unless already set (``make`` sets them)."""
+    for var, sub in (("MPLCONFIGDIR", "matplotlib"), ("IPYTHONDIR", "ipython"),
+                     ("JUPYTER_RUNTIME_DIR", "jupyter/runtime"), ("JUPYTER_CONFIG_DIR", "jupyter/config")):
+        os.environ.setdefault(var, str(CLONE_CACHE / sub))
+        Path(os.environ[var]).mkdir(parents=True, exist_ok=True)
+
+
+def _config() -> dict:
+    import yaml
+
+    return yaml.safe_load(CONFIG.read_text(encoding="utf-8"))
+
+
+def cache_dir() -> Path:
+    """jupyter-book's notebook cache (``execute.cache`` of ``book/_config.yml``, relative to the root)."""
+    return ROOT / _config()["execute"]["cache"]
+
+
+def toc_notebooks() -> list[Path]:
+    """The notebooks of ``book/_toc.yml``, in reading order."""
+    import yaml
+
+    toc = yaml.safe_load(TOC.read_text(encoding="utf-8"))
+    files = [toc["root"]]
+
+    def walk(entries):
+        for entry in entries:
+            if "file" in entry:
+                files.append(entry["file"])
+            walk(entry.get("sections", []))
+
+    for part in toc.get("parts", []):
+        walk(part.get("chapters", []))
+    walk(toc.get("chapters", []))
+    return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").is_file()]
+
+
+def all_notebooks() -> list[Path]:
+    """Every notebook under ``notebooks/``, sorted by name."""
+    return sorted((ROOT / "notebooks").glob("*.ipynb"))
+
+
+def inputs_mtime() -> float:
+    """Newest modification time of what a notebook's outputs depend on besides its own code."""
+    newest = STAMP.stat().st_mtime if STAMP.exists() else 0.0
+    for top, pattern in (("rotref", "*.py"), ("data", "*")):
+        for p in (ROOT / top).rglob(pattern):
+            if p.is_file() and "__pycache__" not in p.parts:
+                newest = max(newest, p.stat().st_mtime)
+    return newest
+
+
+# ---------------------------------------------------------------------------------------- executing
+
+def _kernel_manager_class():
+    """A KernelManager over IPC sockets in ``$JUPYTER_RUNTIME_DIR`` (TCP if that path is too long for a socket)."""
+    from jupyter_client.manager import KernelManager
+    from jupyter_core.paths import jupyter_runtime_dir
+    from traitlets import default
+
+    class IPCKernelManager(KernelManager):
+        @default("transport")
+        def _default_transport(self):
+            # AF_UNIX socket paths are limited to about 107 bytes; "-<port>" is appended to this prefix
+            return "ipc" if len(self._ipc_prefix()) < 96 else "tcp"
+
+        @default("ip")
+        def _default_ip(self):
+            return self._ipc_prefix() if self.transport == "ipc" else super()._ip_default()
+
+        def _ipc_prefix(self):
+            if not hasattr(self, "_prefix"):
+                Path(jupyter_runtime_dir()).mkdir(parents=True, exist_ok=True)
+                self._prefix = str(Path(jupyter_runtime_dir()) / f"kernel-{uuid.uuid4().hex[:10]}")
+            return self._prefix
+
+    return IPCKernelManager
+
+
+@dataclasses.dataclass
+class Outcome:
+    """One notebook's execution: ``error`` is None when every cell ran (every ``assert`` held)."""
+
+    name: str
+    seconds: float
+    error: str | None = None
+
+
+def execute(path: Path):
+    """Execute one notebook as jupyter-book would (its folder as working directory, the book's timeout).
+
+    Returns ``(notebook, Outcome)``; the notebook carries its outputs.
+    """
+    import nbformat
+    from jupyter_cache.executors.utils import single_nb_execution
+
+    keep_caches_in_clone()
+    nb = nbformat.read(path, as_version=4)
+    conf = _config()["execute"]
+    result = single_nb_execution(nb, cwd=str(path.parent), timeout=conf.get("timeout", 300),
+                                 allow_errors=conf.get("allow_errors", False), meta_override=True,
+                                 kernel_manager_class=_kernel_manager_class())
+    error = None
+    if result.err is not None:
+        error = str(result.err).strip() or type(result.err).__name__
+    return nb, Outcome(path.name, round(result.time, 2), error)
+
+
+class _Lock:
+    """An exclusive ``flock`` on ``path`` (created); ``blocking=False`` raises BlockingIOError when held."""
+
+    def __init__(self, path: Path, blocking: bool = True):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.fh = open(path, "a+")
+        try:
+            fcntl.flock(self.fh, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        except BaseException:
+            self.fh.close()
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        fcntl.flock(self.fh, fcntl.LOCK_UN)
+        self.fh.close()
+
+
+def _open_cache():
+    from jupyter_cache import get_cache
+
+    return get_cache(str(cache_dir()))
+
+
+def store(path: Path, nb, outcome: Outcome) -> None:
+    """Put an executed notebook into jupyter-book's cache, as jupyter-book itself would."""
+    from jupyter_cache.base import CacheBundleIn
+
+    with _Lock(cache_dir().parent / ".jupyter_cache.lock"):
+        _open_cache().cache_notebook_bundle(
+            CacheBundleIn(nb, str(path), data={"execution_seconds": outcome.seconds}),
+            check_validity=False, overwrite=True)
+
+
+def cached_at(path: Path) -> tuple[float, float] | None:
+    """``(when, seconds)`` of the cached execution of this notebook's current code, or None."""
+    import nbformat
+
+    with _Lock(cache_dir().parent / ".jupyter_cache.lock"):
+        try:
+            record = _open_cache().match_cache_notebook(nbformat.read(path, as_version=4))
+        except KeyError:
+            return None
+    created = record.created
+    if created.tzinfo is None:  # SQLite drops the zone of jupyter-cache's UTC times
+        created = created.replace(tzinfo=dt.timezone.utc)
+    return created.timestamp(), float(record.data.get("execution_seconds") or 0.0)
+
+
+def ensure_executed(path: Path, run_id: str, blocking: bool = True) -> Outcome | None:
+    """Execute ``path`` once per test run ``run_id`` and cache it; later calls return the same Outcome.
+
+    Several processes (pytest-xdist workers) may call this: a file lock per notebook makes one of them
+    execute it and the others wait for it (``blocking=False``: return None at once instead).
+    """
+    marker = RUNS / run_id / f"{path.stem}.json"
+    try:
+        lock = _Lock(marker.with_suffix(".lock"), blocking)
+    except BlockingIOError:
+        return None
+    with lock:
+        if marker.exists():
+            return Outcome(**json.loads(marker.read_text(encoding="utf-8")))
+        nb, outcome = execute(path)
+        if outcome.error is None:
+            store(path, nb, outcome)
+        marker.write_text(json.dumps(dataclasses.asdict(outcome)), encoding="utf-8")
+        return outcome
+
+
+def ensure_all_executed(paths, run_id: str, poll: float = 0.5) -> list[Outcome]:
+    """:func:`ensure_executed` for every path; notebooks another process is executing are waited for last."""
+    outcomes, pending = {}, list(paths)
+    while pending:
+        for path in list(pending):
+            outcome = ensure_executed(path, run_id, blocking=False)
+            if outcome is not None:
+                outcomes[path] = outcome
+                pending.remove(path)
+        if pending:
+            time.sleep(poll)
+    return [outcomes[p] for p in paths]
+
+
+def _execute_for_pool(path: str):
+    nb, outcome = execute(Path(path))
+    return path, nb, outcome
+
+
+# ---------------------------------------------------------------------------------------- building
+
+class _Tee:
+    """Copies a child's output to the terminal live (as is) or, when not a terminal, line by line
+    without colour codes; the log file always gets the plain lines."""
+
+    def __init__(self, out, log):
+        self.out, self.log = out, log
+        self.tty = hasattr(out, "isatty") and out.isatty()
+        self.partial = ""
+
+    def feed(self, text: str) -> None:
+        if self.tty:
+            self.out.write(text)
+            self.out.flush()
+        self.partial += text
+        *lines, self.partial = re.split(r"\r\n|\r|\n", self.partial)
+        for line in lines:
+            self._line(line)
+
+    def close(self) -> None:
+        if self.partial:
+            self._line(self.partial)
+            self.partial = ""
+
+    def _line(self, line: str) -> None:
+        plain = ANSI.sub("", line).rstrip()
+        if not plain:
+            return
+        self.log.write(plain + "\n")
+        if not self.tty:
+            self.out.write(plain + "\n")
+            self.out.flush()
+
+
+def build_html(force_all: bool = False, out=None, log_path: Path = LOG) -> int:
+    """Run jupyter-book (``--all``: re-read every page); its output goes live to ``out`` and to ``log_path``."""
+    out = sys.stdout if out is None else out
+    keep_caches_in_clone()
+    jb = Path(sys.executable).parent / "jupyter-book"
+    cmd = [str(jb), *JB_ARGS] + (["--all"] if force_all else [])
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "w", encoding="utf-8") as log:
+        tee = _Tee(out, log)
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        decoder = __import__("codecs").getincrementaldecoder("utf-8")("replace")
+        while chunk := os.read(proc.stdout.fileno(), 65536):
+            tee.feed(decoder.decode(chunk))
+        tee.feed(decoder.decode(b"", final=True))
+        tee.close()
+        return proc.wait()
+
+
+def _fmt(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds // 60:.0f} min {seconds % 60:02.0f} s"
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rotref._cli import ArgumentParser, Progress
+
+    parser = ArgumentParser(
+        prog="python -m rotref._book",
+        description="Build the book (what `make book` runs): execute the notebooks that changed, or\n"
+                    "whose cached outputs are older than rotref/, data/ or .venv, two at a time, into\n"
+                    "jupyter-book's cache; then build book/_build/html with jupyter-book.",
+        examples=("python -m rotref._book", "python -m rotref._book --all --jobs 1"),
+        exit_codes={0: "built", 1: "a notebook failed or jupyter-book reported a warning or error"})
+    parser.add_argument("--all", action="store_true", help="execute every notebook and re-read every page")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="notebooks executed at once (default: 2, or 1 on one core)")
+    args = parser.parse_args(argv)
+    keep_caches_in_clone()
+    progress = Progress("make book", stream=sys.stdout)
+    say = (lambda msg: print(f"make book: {msg}", flush=True))
+    start = time.monotonic()
+
+    notebooks = toc_notebooks()
+    newest = inputs_mtime()
+    todo, last_seconds = [], 0.0
+    for path in notebooks:
+        hit = None if args.all else cached_at(path)
+        if hit is None or hit[0] < newest:
+            todo.append((path, "new" if hit is None else "stale"))
+            last_seconds += hit[1] if hit else 0.0
+    if not todo:
+        say(f"[1/2] {len(notebooks)} notebooks unchanged since their cached run (nothing to execute)")
+    else:
+        jobs = max(1, min(args.jobs, len(todo)))
+        guess = (f"last run took {_fmt(last_seconds)} of kernel time" if last_seconds
+                 else "about 1-2 min the first time on 2 cores")
+        say(f"[1/2] executing {len(todo)} of {len(notebooks)} notebooks, {jobs} at a time ({guess})")
+        failed = []
+        ctx = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            futures = {pool.submit(_execute_for_pool, str(p)): p for p, _ in todo}
+            done = 0
+            with progress.task(f"running {len(todo)} notebooks"):
+                for fut in cf.as_completed(futures):
+                    path, nb, outcome = fut.result()
+                    done += 1
+                    if outcome.error is None:
+                        store(Path(path), nb, outcome)
+                    else:
+                        failed.append(outcome)
+                    status = "ok" if outcome.error is None else "FAILED"
+                    line = f"      [{done:>2}/{len(todo)}] {outcome.name:<28} {status:<6} {outcome.seconds:6.1f} s"
+                    progress.echo(line)
+        if failed:
+            for outcome in failed:
+                print(f"\n=== {outcome.name} failed:\n{outcome.error}", flush=True)
+            say(f"FAILED: {', '.join(o.name for o in failed)} (see above)")
+            return 1
+    force_all = args.all or any(reason == "stale" for _, reason in todo)
+    say(f"[2/2] building HTML with jupyter-book ({'every page' if force_all else 'changed pages only'}; "
+        f"about 1 min the first time), log in {LOG.relative_to(ROOT)}")
+    status = build_html(force_all=force_all)
+    if status != 0:
+        for report in sorted((HTML / "reports").glob("*.log")):
+            print(f"=== {report}\n" + "\n".join(report.read_text(errors="replace").splitlines()[-60:]))
+        say(f"FAILED (exit {status}; full log: {LOG.relative_to(ROOT)})")
+        return 1
+    say(f"done in {_fmt(time.monotonic() - start)}: {(HTML / 'index.html').relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except ValueError as exc:
+        print(f"rotref._book: error: {exc}", file=sys.stderr)
+        sys.exit(2)
