@@ -98,7 +98,7 @@ def inputs_mtime() -> float:
     newest = STAMP.stat().st_mtime if STAMP.exists() else 0.0
     for top, pattern in (("rotref", "*.py"), ("data", "*")):
         for p in (ROOT / top).rglob(pattern):
-            if p.is_file() and "__pycache__" not in p.parts:
+            if p.is_file() and "__pycache__" not in p.parts and p != Path(__file__).resolve():
                 newest = max(newest, p.stat().st_mtime)
     return newest
 
@@ -328,19 +328,22 @@ def main(argv: list[str] | None = None) -> int:
 
     notebooks = toc_notebooks()
     newest = inputs_mtime()
-    todo, last_seconds = [], 0.0
+    todo, last = [], {}
     for path in notebooks:
-        hit = None if args.all else cached_at(path)
-        if hit is None or hit[0] < newest:
+        hit = cached_at(path)
+        if args.all or hit is None or hit[0] < newest:
             todo.append((path, "new" if hit is None else "stale"))
-            last_seconds += hit[1] if hit else 0.0
+            last[path] = hit[1] if hit else 0.0
+    todo.sort(key=lambda item: -last[item[0]])  # longest first (as last time), so the two queues end together
+    last_seconds = sum(last.values())
     if not todo:
         say(f"[1/2] {len(notebooks)} notebooks unchanged since their cached run (nothing to execute)")
     else:
         jobs = max(1, min(args.jobs, len(todo)))
-        guess = (f"last run took {_fmt(last_seconds)} of kernel time" if last_seconds
+        guess = (f"last time {_fmt(last_seconds)} of notebook time: about {_fmt(last_seconds / jobs)} "
+                 f"{jobs} at a time" if last_seconds
                  else "about 1-2 min the first time on 2 cores")
-        say(f"[1/2] executing {len(todo)} of {len(notebooks)} notebooks, {jobs} at a time ({guess})")
+        say(f"[1/2] executing {len(todo)} of {len(notebooks)} notebooks ({guess})")
         failed = []
         ctx = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
