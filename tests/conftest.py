@@ -42,15 +42,21 @@ def pytest_unconfigure(config):
         shutil.rmtree(_book.RUNS / os.environ[RUN_VAR], ignore_errors=True)
 
 
+# The notebooks that take longest (as `make book` reports), started first so that both workers end
+# together; a hint for the order only, nothing depends on it.
+SLOW_NOTEBOOKS = ("monte_carlo", "weighted_iteration", "equal_weight", "photogrammetry", "equations")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Run order (xdist hands out work in this order with --no-loadscope-reorder): the notebooks first
-    (the longest items), then the book's group, then everything else."""
+    """Run order (xdist hands out work in this order with --no-loadscope-reorder): the notebooks first,
+    slowest first, then the book's group, then everything else in collection order."""
     def rank(item):
-        if item.nodeid.startswith("tests/test_notebooks.py"):
-            return 0
+        if item.nodeid.startswith("tests/test_notebooks.py::test_notebook_runs["):
+            stem = item.callspec.id
+            return (0, SLOW_NOTEBOOKS.index(stem) if stem in SLOW_NOTEBOOKS else len(SLOW_NOTEBOOKS))
         if item.get_closest_marker("xdist_group") is not None:
-            return 1
-        return 2
+            return (1, 0)
+        return (2, 0)
 
     items.sort(key=rank)  # stable: collection order within each rank
 
