@@ -316,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
                     "whose cached outputs are older than rotref/, data/ or .venv, two at a time, into\n"
                     "jupyter-book's cache; then build book/_build/html with jupyter-book.",
         examples=("python -m rotref._book", "python -m rotref._book --all --jobs 1"),
-        exit_codes={0: "built", 1: "a notebook failed or jupyter-book reported a warning or error"})
+        exit_codes={0: "built", 1: "a notebook failed or jupyter-book reported a warning or error",
+                    2: "bad option (one line on stderr)"})
     parser.add_argument("--all", action="store_true", help="execute every notebook and re-read every page")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="notebooks executed at once (default: 2, or 1 on one core)")
@@ -342,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = max(1, min(args.jobs, len(todo)))
         guess = (f"last time {_fmt(last_seconds)} of notebook time: about {_fmt(last_seconds / jobs)} "
                  f"{jobs} at a time" if last_seconds
-                 else "about 1-2 min the first time on 2 cores")
+                 else "about 2-3 min the first time on 2 cores")
         say(f"[1/2] executing {len(todo)} of {len(notebooks)} notebooks ({guess})")
         failed = []
         ctx = multiprocessing.get_context("spawn")
@@ -367,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
     force_all = args.all or any(reason == "stale" for _, reason in todo)
     say(f"[2/2] building HTML with jupyter-book ({'every page' if force_all else 'changed pages only'}; "
-        f"about 1 min the first time), log in {LOG.relative_to(ROOT)}")
+        f"under a minute the first time), log in {LOG.relative_to(ROOT)}")
     status = build_html(force_all=force_all)
     if status != 0:
         for report in sorted((HTML / "reports").glob("*.log")):

@@ -60,3 +60,31 @@ def test_no_page_loads_from_another_host(built):
             if re.match(r"^(https?:)?//", url.strip()):
                 offenders.append(f"{path.relative_to(built)}: {url}")
     assert offenders == []
+
+
+def test_book_build_executes_nothing_itself(built):
+    # every notebook comes from the cache filled by this run's notebook tests: one execution per
+    # notebook per run, and no kernel (nor ipykernel's TCP warning) in the build log
+    from rotref import _book
+
+    log = (ROOT / ".cache" / "book-test.log").read_text(encoding="utf-8")
+    notebooks = _book.toc_notebooks()
+    for path in notebooks:
+        assert f"{path}: Using cached notebook" in log, path.name
+    assert "Executing notebook" not in log
+    assert "without encryption" not in log
+    assert "WARNING" not in log
+
+
+def test_build_output_is_plain_when_not_a_terminal():
+    import io
+
+    from rotref import _book
+
+    out, log = io.StringIO(), io.StringIO()
+    tee = _book._Tee(out, log)
+    tee.feed("\x1b[01mreading sources... \x1b[39;49;00m[ 50%] a\r")
+    tee.feed("reading sources... [100%] b\n\x1b[32mbuild succeeded.\x1b[0m")
+    tee.close()
+    expected = "reading sources... [ 50%] a\nreading sources... [100%] b\nbuild succeeded.\n"
+    assert out.getvalue() == expected and log.getvalue() == expected
