@@ -24,6 +24,11 @@ export JUPYTER_CONFIG_DIR := $(CACHE)/jupyter/config
 export TMPDIR := $(CACHE)/tmp
 
 PYVERSION = $$($(PY) -c 'import platform; print(platform.python_version())')
+# PYTHON=... names the Python of a new .venv; say so when an existing .venv has another one
+ifeq ($(origin PYTHON),command line)
+CHECK_PY = @want=$$($(PYTHON) -c 'import platform; print(platform.python_version())'); have=$(PYVERSION); \
+  [ "$$want" = "$$have" ] || echo "make: note: .venv has Python $$have, not $$want ($(PYTHON)); remove .venv to switch"
+endif
 
 .PHONY: setup help book test reproduce vectors bench lock clean
 
@@ -52,7 +57,7 @@ $(STAMP): environment.lock pyproject.toml
 	else echo "make: [setup 1/3] $(VENV) exists (Python $(PYVERSION)); updating it from environment.lock"; fi
 	@echo "make: [setup 2/3] installing the $$(grep -c '^[a-z0-9]' environment.lock) packages pinned in environment.lock;"
 	@echo "      the first time this downloads about 220 MB (about 1 GB once installed) and takes 2-5 min;"
-	@echo "      later runs take them from pip's cache"
+	@echo "      later runs take them from pip's cache. pip is silent for a minute or two while it unpacks them."
 	$(PY) -m pip install --disable-pip-version-check --no-input --require-hashes -r environment.lock
 	@echo "make: [setup 3/3] installing rotref itself (editable, with the locked setuptools)"
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-input --no-deps --no-build-isolation -e .
@@ -60,10 +65,12 @@ $(STAMP): environment.lock pyproject.toml
 	@echo "make: $(VENV) ready: Python $(PYVERSION), $$(du -sh $(VENV) | cut -f1) installed"
 
 book: $(STAMP)
+	$(CHECK_PY)
 	@echo "make book: Python $(PYVERSION) in $(VENV)"
 	@$(PY) -m rotref._book
 
 test: $(STAMP)
+	$(CHECK_PY)
 	@mkdir -p $(TMPDIR)
 	@echo "make test: Python $(PYVERSION) in $(VENV); $(words $(wildcard tests/test_*.py)) test files and $(words \
 	  $(wildcard notebooks/*.ipynb)) notebooks (each executed once), then the book built from them,"
