@@ -56,7 +56,7 @@ $(STAMP): environment.lock pyproject.toml
 	  $(PYTHON) -m venv $(VENV) || exit 1; \
 	else echo "make: [setup 1/3] $(VENV) exists (Python $(PYVERSION)); updating it from environment.lock"; fi
 	@echo "make: [setup 2/3] installing the $$(grep -c '^[a-z0-9]' environment.lock) packages pinned in environment.lock;"
-	@echo "      the first time this downloads about 220 MB (about 1 GB once installed) and takes 2-5 min;"
+	@echo "      the first time this downloads about 230 MB (about 1 GB once installed) and takes 2-5 min;"
 	@echo "      later runs take them from pip's cache. pip is silent for a minute or two while it unpacks them."
 	$(PY) -m pip install --disable-pip-version-check --no-input --require-hashes -r environment.lock
 	@echo "make: [setup 3/3] installing rotref itself (editable, with the locked setuptools)"
