@@ -92,9 +92,9 @@ bench: $(STAMP)
 # each package for all three Pythons), with the hashes of every file. Versions already in the lock are
 # kept where they still fit; `make lock UPGRADE=1` takes the newest. Needs PyPI only.
 lock:
-	@test -x $(CACHE)/lock-tools/bin/uv || { \
+	@$(CACHE)/lock-tools/bin/uv --version 2>/dev/null | grep -qx "uv $(UV_VERSION).*" || { \
 	  echo "make lock: installing uv $(UV_VERSION) into .cache/lock-tools"; \
-	  $(PYTHON) -m venv $(CACHE)/lock-tools && \
+	  rm -rf $(CACHE)/lock-tools && $(PYTHON) -m venv $(CACHE)/lock-tools && \
 	  $(CACHE)/lock-tools/bin/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION); }
 	UV_CACHE_DIR=$(CACHE)/uv $(CACHE)/lock-tools/bin/uv pip compile --quiet --universal \
 	  --fork-strategy fewest --python-version 3.11 --index-url https://pypi.org/simple \
