@@ -60,7 +60,9 @@ $(STAMP): environment.lock pyproject.toml
 	@echo "      later runs take them from pip's cache. pip is silent for a minute or two while it unpacks them."
 	$(PY) -m pip install --disable-pip-version-check --no-input --require-hashes -r environment.lock
 	@echo "make: [setup 3/3] installing rotref itself (editable, with the locked setuptools)"
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-input --no-deps --no-build-isolation -e .
+	@# -qq: errors only; hides setuptools' notice "Editable installation ... folders with the same name as
+	@# your package may take precedence", which is informational (rotref/ here IS the package)
+	$(PY) -m pip install -qq --disable-pip-version-check --no-input --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 	@echo "make: $(VENV) ready: Python $(PYVERSION), $$(du -sh $(VENV) | cut -f1) installed"
 
