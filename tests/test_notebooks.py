@@ -22,3 +22,36 @@ def test_notebook_runs(path, notebook_run):
     outcome = _book.ensure_executed(path, notebook_run)
     if outcome.error is not None:
         pytest.fail(f"{path.name} failed:\n{outcome.error}", pytrace=False)
+
+
+def test_a_failing_assert_fails_the_notebook(tmp_path):
+    import nbformat
+
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1"),
+                                         nbformat.v4.new_code_cell("assert x == 2, 'x is not 2'")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    path = tmp_path / "failing.ipynb"
+    nbformat.write(nb, path)
+    executed, outcome = _book.execute(path)
+    assert outcome.error is not None and "x is not 2" in outcome.error
+    assert executed.cells[0].execution_count == 1
+
+
+def test_each_notebook_is_executed_once_per_run(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_execute(path):
+        calls.append(path.name)
+        return None, _book.Outcome(path.name, 1.0, None if path.stem == "good" else "boom")
+
+    monkeypatch.setattr(_book, "execute", fake_execute)
+    monkeypatch.setattr(_book, "store", lambda *args: None)
+    monkeypatch.setattr(_book, "RUNS", tmp_path / "runs")
+    good, bad = tmp_path / "good.ipynb", tmp_path / "bad.ipynb"
+    for _ in range(2):
+        assert _book.ensure_executed(good, "run-a").error is None
+        assert _book.ensure_executed(bad, "run-a").error == "boom"
+    assert [o.name for o in _book.ensure_all_executed([good, bad], "run-a")] == ["good.ipynb", "bad.ipynb"]
+    assert calls == ["good.ipynb", "bad.ipynb"]
+    _book.ensure_executed(good, "run-b")  # a new run executes again
+    assert calls == ["good.ipynb", "bad.ipynb", "good.ipynb"]
