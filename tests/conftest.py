@@ -42,21 +42,35 @@ def pytest_unconfigure(config):
         shutil.rmtree(_book.RUNS / os.environ[RUN_VAR], ignore_errors=True)
 
 
-# The notebooks that take longest (as `make book` reports), started first so that both workers end
-# together; a hint for the order only, nothing depends on it.
-SLOW_NOTEBOOKS = ("monte_carlo", "weighted_iteration", "equal_weight", "photogrammetry", "equations")
+# The items that take longest (as `make test --durations` and `make book` report), started first so
+# that both workers end together. A hint for the order only: nothing depends on it, and a name that
+# no longer exists is ignored.
+SLOW_FIRST = (
+    "tests/test_notebooks.py::test_notebook_runs[monte_carlo]",
+    "tests/test_vectors.py::test_committed_file_is_current",
+    "tests/test_notebooks.py::test_notebook_runs[weighted_iteration]",
+    "tests/test_notebooks.py::test_notebook_runs[equal_weight]",
+    "tests/test_notebooks.py::test_notebook_runs[photogrammetry]",
+    "tests/test_reproduce_weighted.py::test_meeting_reading_is_the_search_winner",
+    "tests/test_reproduce.py::test_committed_files_equal_a_fresh_run",
+    "tests/test_reproduce_circle.py::test_equal_weight_search_winner",
+    "tests/test_notebooks.py::test_notebook_runs[equations]",
+)
 
 
 def pytest_collection_modifyitems(config, items):
-    """Run order (xdist hands out work in this order with --no-loadscope-reorder): the notebooks first,
-    slowest first, then the book's group, then everything else in collection order."""
+    """Run order (xdist hands out work in this order with --no-loadscope-reorder): the slow items
+    above, then the other notebooks, then the book's group (its notebooks are executed by then, or
+    it executes them itself), then everything else in collection order."""
     def rank(item):
-        if item.nodeid.startswith("tests/test_notebooks.py::test_notebook_runs["):
-            stem = item.callspec.id
-            return (0, SLOW_NOTEBOOKS.index(stem) if stem in SLOW_NOTEBOOKS else len(SLOW_NOTEBOOKS))
-        if item.get_closest_marker("xdist_group") is not None:
+        nodeid = item.nodeid.split("@")[0]  # xdist appends "@group" to grouped items
+        if nodeid in SLOW_FIRST:
+            return (0, SLOW_FIRST.index(nodeid))
+        if nodeid.startswith("tests/test_notebooks.py::test_notebook_runs["):
             return (1, 0)
-        return (2, 0)
+        if item.get_closest_marker("xdist_group") is not None:
+            return (2, 0)
+        return (3, 0)
 
     items.sort(key=rank)  # stable: collection order within each rank
 
