@@ -343,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
         jobs = max(1, min(args.jobs, len(todo)))
         guess = (f"last time {_fmt(last_seconds)} of notebook time: about {_fmt(last_seconds / jobs)} "
                  f"{jobs} at a time" if last_seconds
-                 else "about 2-3 min the first time on 2 cores")
+                 else "about 1.5-3 min the first time on 2 cores")
         say(f"[1/2] executing {len(todo)} of {len(notebooks)} notebooks ({guess})")
         failed = []
         ctx = multiprocessing.get_context("spawn")
