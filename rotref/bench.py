@@ -410,9 +410,17 @@ def _points_per_circle(text: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line entry point of ``python -m rotref bench``."""
+    from rotref._cli import Progress, add_quiet
+
     parser = ArgumentParser(prog="python -m rotref bench",
                             description="Fits per second of each batch estimator against a numpy batch Kasa "
-                                        "and per-fit loops of scikit-image, circle-fit, numpy and scipy.")
+                                        "and per-fit loops of scikit-image, circle-fit,\nnumpy and scipy, in the "
+                                        "same run on the same inputs; cost against n and batch size, peak memory.",
+                            examples=("python -m rotref bench                              # table",
+                                      "python -m rotref bench --json --out data/bench.json  # the committed run",
+                                      "python -m rotref bench --ns 4 16 --sizes 1000 --estimators kasa"),
+                            exit_codes={0: "benchmarked", 2: "bad option, e.g. an unknown estimator "
+                                                             "(one line on stderr)"})
     parser.add_argument("--json", action="store_true", help="print the document as JSON")
     parser.add_argument("--out", default=None, help="also write the JSON document to this file")
     parser.add_argument("--ns", nargs="+", type=_points_per_circle, default=list(DEFAULT_NS),
@@ -427,14 +435,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=_positive_int, default=3, help="batch timings, best kept")
     parser.add_argument("--robust-sets", type=_positive_int, default=1000,
                         help="point sets per case of the robustness figures, default 1000")
+    add_quiet(parser)
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
-    tty = sys.stderr.isatty()
-
-    def progress(msg):
-        if tty:
-            print(f"[bench] {msg}", file=sys.stderr, flush=True)
-
-    doc = run(args.ns, args.circles, args.sizes, args.estimators, args.loop_subset, args.repeat, progress,
+    progress = Progress("rotref bench", quiet=args.quiet)
+    doc = run(args.ns, args.circles, args.sizes, args.estimators, args.loop_subset, args.repeat, progress.say,
               args.robust_sets)
     text = json.dumps(doc, indent=1)
     if args.out:

@@ -708,8 +708,12 @@ def parse_args(argv: list[str]):
                 "(status 1).\nfields a vector does not expect are ignored; an entry with \"error\" and numbers is "
                 "malformed (2).")
     parser = ArgumentParser(prog="python -m rotref check",
-                            description="compare an implementation's results with the test vectors",
-                            epilog=epilog, formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+                            description="Compare an implementation's results with the test vectors; one line per "
+                                        "vector\n(see the module docstring of rotref.check for the rules).",
+                            epilog="examples:\n  python -m rotref check data/vectors.json results.json\n"
+                                   "  python -m rotref check --stage plane --json report.json data/vectors.json "
+                                   "results.json\n  python -m rotref check data/vectors.json results.csv "
+                                   "--failures-only\n\n" + epilog)
     parser.add_argument("vectors", help="vector file written by 'python -m rotref vectors'")
     parser.add_argument("results", help="results file: JSON {\"results\": {...}} or CSV id,field,value")
     parser.add_argument("--failures-only", action="store_true", help="list only failing or missing vectors")

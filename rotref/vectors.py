@@ -857,12 +857,23 @@ def _write_stdout(text: str):
 
 def parse_args(argv: list[str]):
     """The command line of ``python -m rotref vectors`` (every option is defined here)."""
-    parser = ArgumentParser(prog="python -m rotref vectors", description="write the oracle's JSON test vectors")
+    from rotref._cli import add_quiet
+
+    parser = ArgumentParser(
+        prog="python -m rotref vectors",
+        description="Write the oracle's JSON test vectors: inputs, certified expected values (computed with\n"
+                    "mpmath at high precision), tolerances and the functional model of every test group;\n"
+                    "or, with --template, a results skeleton for them.",
+        examples=("python -m rotref vectors --out data/vectors.json   # the committed file (make vectors)",
+                  "python -m rotref vectors | head                    # to standard output",
+                  "python -m rotref vectors --template --out results.json   # a skeleton to fill in"),
+        exit_codes={0: "written", 2: "bad option or unwritable file (one line on stderr)"})
     parser.add_argument("--out", default="-", help="output file (default: standard output)")
     parser.add_argument("--template", action="store_true",
                         help="write a results skeleton for the vector file instead (see --vectors)")
     parser.add_argument("--vectors", default=None,
                         help="vector file the template is for (default: rotref's data/vectors.json)")
+    add_quiet(parser)
     return parser.parse_args(argv)
 
 
@@ -872,8 +883,10 @@ def dumps(doc: dict) -> str:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m rotref vectors [--out FILE] [--template [--vectors FILE]]``: write the test vectors or a
-    results skeleton (to stdout by default)."""
+    """``python -m rotref vectors [--out FILE] [--template [--vectors FILE]] [--quiet]``: write the test
+    vectors or a results skeleton (to stdout by default)."""
+    from rotref._cli import Progress
+
     args = parse_args(argv)
     if args.template:
         from rotref.paper import DATA_DIR
@@ -886,13 +899,15 @@ def main(argv: list[str]) -> int:
         return 0
     elif args.vectors is not None:
         raise ValueError("--vectors goes with --template")
-    text = dumps(build())
+    with Progress("rotref vectors", quiet=args.quiet).task("computing the vectors at high precision"):
+        text = dumps(build())
     if args.out == "-":
         _write_stdout(text)
     else:
         Path(args.out).write_text(text, encoding="utf-8")
         doc = json.loads(text)
         count = {r: sum(v["result"] == r for v in doc["vectors"]) for r in ("valid", "invalid", "acceptable")}
-        print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({count['valid']} valid, {count['invalid']} invalid, "
-              f"{count['acceptable']} acceptable)", file=sys.stderr)
+        if not args.quiet:
+            print(f"wrote {args.out}: {len(doc['vectors'])} vectors ({count['valid']} valid, {count['invalid']} "
+                  f"invalid, {count['acceptable']} acceptable)", file=sys.stderr)
     return 0

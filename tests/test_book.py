@@ -1,16 +1,17 @@
-"""The book builds offline with warnings as errors, has every chapter and loads nothing from another host."""
+"""The book builds offline with warnings as errors, has every chapter and loads nothing from another host.
+
+The build is the session fixture ``built_book`` (tests/conftest.py): the notebooks executed once in
+this run, then jupyter-book with ``-n -W --keep-going``.
+"""
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-HTML = ROOT / "book" / "_build" / "html"
-JB = Path(sys.executable).parent / "jupyter-book"
+pytestmark = pytest.mark.xdist_group("book")
 
 
 def toc_files():
@@ -22,12 +23,8 @@ def toc_files():
 
 
 @pytest.fixture(scope="module")
-def built():
-    cmd = [str(JB), "build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml",
-           "--path-output", "book", "-n", "-W", "--keep-going"]
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-4000:]
-    return HTML
+def built(built_book):
+    return built_book
 
 
 def test_every_chapter_is_built(built):
@@ -63,3 +60,31 @@ def test_no_page_loads_from_another_host(built):
             if re.match(r"^(https?:)?//", url.strip()):
                 offenders.append(f"{path.relative_to(built)}: {url}")
     assert offenders == []
+
+
+def test_book_build_executes_nothing_itself(built):
+    # every notebook comes from the cache filled by this run's notebook tests: one execution per
+    # notebook per run, and no kernel (nor ipykernel's TCP warning) in the build log
+    from rotref import _book
+
+    log = (ROOT / ".cache" / "book-test.log").read_text(encoding="utf-8")
+    notebooks = _book.toc_notebooks()
+    for path in notebooks:
+        assert f"{path}: Using cached notebook" in log, path.name
+    assert "Executing notebook" not in log
+    assert "without encryption" not in log
+    assert "WARNING" not in log
+
+
+def test_build_output_is_plain_when_not_a_terminal():
+    import io
+
+    from rotref import _book
+
+    out, log = io.StringIO(), io.StringIO()
+    tee = _book._Tee(out, log)
+    tee.feed("\x1b[01mreading sources... \x1b[39;49;00m[ 50%] a\r")
+    tee.feed("reading sources... [100%] b\n\x1b[32mbuild succeeded.\x1b[0m")
+    tee.close()
+    expected = "reading sources... [ 50%] a\nreading sources... [100%] b\nbuild succeeded.\n"
+    assert out.getvalue() == expected and log.getvalue() == expected
