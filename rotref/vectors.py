@@ -740,7 +740,7 @@ def _standard_fit_cases():
 def _weighted_cases():
     """Vectors of the weighting stage, the weighted iteration and the engineering resection."""
     from rotref import paper
-    from rotref.reproduce import weighted as rw
+    from rotref import weighting as rw
 
     for exp, table in (("verification", 14), ("engineering", None)):
         values, _, unpack = rw.printed_inputs(exp)
