@@ -140,6 +140,10 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verd
                 if n:
                     badges.append(f"<a class='rotref-badge rotref-status-{s}' "
                                   f"title='{n} {STATUS_LABELS[s]}' href='{record_page}#t{t}'>{n}{STATUS_MARKS[s]}</a>")
+            mine = record[(record["table"] == t) & (record["path"] == p) & record["reading"].isin(READING_SETS[r])]
+            if len(mine) and (mine["repeats"] != "").all():
+                cells.append("<td><span class='rotref-joint'>same as the stage path</span></td>")
+                continue
             v = verdict_for(verdicts, t, p, r)
             if v is not None:
                 ok = v["verdict"] == "consistent"
@@ -165,7 +169,7 @@ def record_blocks_html(record: pd.DataFrame) -> str:
              ".rotref-meta{font-size:0.78em;margin:0 0 2px 0}</style>")
     out = [style]
     num = ["printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units"]
-    labels = {"abs_diff": "|diff|", "tolerance_half_units": "tolerance (half units)"}
+    labels = {"abs_diff": "|diff|", "tolerance_half_units": "half units", "recomputed": "ours"}
     for t, by_table in record.groupby("table", sort=True):
         out.append(f"<h3 id='t{t}'>Table {t}</h3>")
         for p in ("stage", "end_to_end"):
@@ -179,21 +183,20 @@ def record_blocks_html(record: pd.DataFrame) -> str:
                     out.append(f"<h4 id='{anchor(t, p, s, rd)}'>Table {t}, {PATH_LABELS[p]}{what}: "
                                f"{STATUS_LABELS[s]} ({len(block)})</h4>")
                     shared = {c: block[c].iloc[0] for c in ("variant", "fitted", "note") if block[c].nunique() == 1}
-                    head = "".join(f"<th class='l'>{c}</th>" for c in ("row", "column")) + "".join(
-                        f"<th>{labels.get(c, c)}</th>" for c in num) + "<th class='l'>kind</th><th class='l'>finding</th>"
+                    head = "<th class='l'>number</th>" + "".join(
+                        f"<th>{labels.get(c, c)}</th>" for c in num) + "<th class='l'>finding</th><th class='l'>kind</th>"
                     rows = [f"<div class='rotref-rec-wrap'><table class='rotref-rec'><thead><tr>{head}</tr></thead><tbody>"]
                     for _, r in block.iterrows():
                         finding = " ".join(html.escape(i) for i in str(r["finding"]).split(";") if i)
                         rep = f" (repeats {html.escape(str(r['repeats']).replace('|', ' '))})" if r["repeats"] else ""
-                        cells = (f"<td class='l'>{html.escape(str(r['row']))}</td>"
-                                 f"<td class='l'>{html.escape(str(r['column']))}</td>"
+                        cells = (f"<td class='l'>{html.escape(str(r['row']))}, {html.escape(str(r['column']))}</td>"
                                  + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in num)
-                                 + f"<td class='l'>{r['kind']}{rep}</td><td class='l'>{finding}</td>")
+                                 + f"<td class='l'>{finding}</td><td class='l'>{r['kind']}{rep}</td>")
                         rows.append(f"<tr class='rotref-status-{s}'>{cells}</tr>")
                         own = [f"{c}: {html.escape(str(r[c]))}" for c in ("variant", "fitted", "note")
                                if c not in shared and str(r[c])]
                         if own:
-                            rows.append(f"<tr><td class='l' colspan='9'><span class='rotref-meta'>"
+                            rows.append(f"<tr><td class='l' colspan='8'><span class='rotref-meta'>"
                                         f"{' &middot; '.join(own)}</span></td></tr>")
                     rows.append("</tbody></table></div>")
                     out.extend(rows)
