@@ -60,6 +60,7 @@ __all__ = [
     "PLANE_METHODS", "THROUGH", "OBJECTIVES", "RADIUS_WEIGHTS", "RADIUS_FROM", "foot_radius",
     "with_options", "degeneracy", "check_distinct", "check_not_collinear", "components", "plane_frame",
     "core_degeneracy", "bisector_centre", "bisector_centre_2d", "meeting_core", "RTOL",
+    "circumcentre_rounding_bound", "CIRCUMCENTRE_RTOL",
 ]
 
 PLANE_METHODS = ("svd", "eq1")
@@ -100,6 +101,11 @@ def _orient(normal: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 RTOL = 1e-9
 """Relative tolerance of the degeneracy verdicts (:func:`core_degeneracy`)."""
+
+CIRCUMCENTRE_RTOL = 1e-4
+"""Largest first-order centre error, relative to the radius, that rounding the inputs may cause in the
+circle through three points before the batch flags it (:func:`circumcentre_rounding_bound`); the
+accuracy promised for unflagged noise-free fits (issue 12)."""
 
 _PAIRWISE_MAX_N = 16  # up to this many points the repeated-point test compares every pair directly
 _REFINE_BELOW = 1e-4  # plane_frame refines members whose second squared spread is below this of the first
@@ -297,6 +303,36 @@ def _pairwise_min(comp: np.ndarray) -> np.ndarray:
         diff = comp[:, k:, :] - comp[:, :-k, :]
         np.minimum(best, (diff * diff).sum(axis=0).min(axis=0), out=best)
     return np.sqrt(best)
+
+
+def circumcentre_rounding_bound(u, v, scale):
+    """First-order bound on the circumcentre's error, relative to the radius, from rounding the inputs.
+
+    Three points ``a, b, c`` in plane coordinates, ``u = b - a`` and ``v = c - a`` (tuples of two
+    (B,) arrays, mm), whose coordinates each carry an error of at most ``delta = eps * scale``
+    (``scale`` (B,) mm: the largest absolute input coordinate, so that points far from the origin
+    count with the resolution they were stored at). The centre ``o`` solves
+    ``M o = r`` with the rows of ``M`` the chords ``u, v`` and ``r_k = (|x_k|^2 - |a|^2) / 2``; moving
+    each point by ``delta`` changes every residual by at most ``2 R delta``, and
+    ``1 / sigma_min(M) <= P / |u x v|`` (``P`` the perimeter), so the centre moves by at most
+    ``2 sqrt(2) delta P R / |u x v|``. Returned divided by ``R``: on a short arc of angle ``theta``
+    between the outer points this is about ``45 delta / (R theta^2)``. It bounds what the data allow
+    however the circle is computed: the exact circle through the rounded points is off by a fraction
+    of it (up to about a half on noise-free arcs, tests/test_core.py), and rotref's float code adds
+    little to that.
+
+    Returns
+    -------
+    numpy.ndarray, shape (B,)
+        ``inf`` where the three points are exactly collinear in the plane.
+    """
+    (ux, uy), (vx, vy) = u, v
+    cross = np.abs(ux * vy - uy * vx)
+    perimeter = np.hypot(ux, uy) + np.hypot(vx, vy) + np.hypot(vx - ux, vy - uy)
+    delta = np.finfo(float).eps * np.asarray(scale, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(cross > 0, 2.0 * np.sqrt(2.0) * delta * perimeter / np.where(cross > 0, cross, 1.0),
+                        np.inf)
 
 
 def bisector_centre_2d(u: np.ndarray, v: np.ndarray, weights=None):

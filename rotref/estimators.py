@@ -86,6 +86,8 @@ REASONS = {
     "no real circle": "the fitted conic has a negative squared radius",
     "did not converge": "geometric least squares did not converge within the iteration limit",
     "radius diverged": "geometric least squares ran off to an (almost) straight line",
+    "nearly collinear points": ("the three points of the circumcircle lie so close to a line that the rounding of "
+                                "their coordinates alone may move its centre by more than 1e-4 R"),
     "sphere undetermined": "points coplanar (or fewer than 4): the sphere of eq. 2 is not defined",
     "sphere misses plane": "the fitted sphere does not reach the fitted plane",
 }
@@ -504,7 +506,11 @@ def paper_classical(points):
     with ``u = b - a``, ``v = c - a`` and ``J`` the quarter turn; ``R = |o - a|``. Points after the
     third are ignored. As the reference (:func:`rotref.circle.classical_fit`, variant
     ``circumcircle_first3``), all points are screened first and then the three, by
-    :func:`rotref.circle.core_degeneracy`.
+    :func:`rotref.circle.core_degeneracy`. A member whose three points are so nearly collinear that
+    the rounding of their coordinates may move the centre by more than
+    :data:`rotref.circle.CIRCUMCENTRE_RTOL` of the radius
+    (:func:`rotref.circle.circumcentre_rounding_bound`: short arcs far from the origin, e.g. three of
+    14 points on 0.01 degree at 1e4 mm) is flagged ``'nearly collinear points'``.
     """
     pts, lead = _flatten(points)
     tri = np.ascontiguousarray(pts[:, :3, :])
@@ -526,7 +532,11 @@ def paper_classical(points):
     ox, oy = (vy * uu - uy * vv) / den, (ux * vv - vx * uu) / den
     cu, cv = coords[0][0] + ox, coords[1][0] + oy
     centre = (centroid + cu * frame[0] + cv * frame[1]).T
-    return _unflatten(lead, *_finish(centre, np.sqrt(ox * ox + oy * oy), reasons))
+    # the circle through three close points of a short arc far from the origin is not determined by
+    # their float coordinates: flag it rather than return a centre off by more than 1e-4 R
+    ill = ~(C.circumcentre_rounding_bound((ux, uy), (vx, vy), np.abs(tri).max(axis=(1, 2)))
+            <= C.CIRCUMCENTRE_RTOL)
+    return _unflatten(lead, *_finish(centre, np.sqrt(ox * ox + oy * oy), reasons, ill, "nearly collinear points"))
 
 
 def paper_sphere_plane(points):

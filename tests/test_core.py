@@ -5,9 +5,11 @@ and offsets up to 1e4 mm (hypothesis, derandomised in conftest.py); the figures 
 fixed cases (rotref.bench.robustness).
 """
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from rotref import bench
 from rotref import circle as C
@@ -133,6 +135,9 @@ def test_noise_free_circles_within_1e_6_R(seed, n, radius, span, offset):
 @settings(max_examples=20)
 @given(st.integers(0, 2**31 - 1), st.integers(3, 16), st.sampled_from([0.01, 0.03, 0.1, 0.3]),
        st.sampled_from([0.0, 250.0, 1e4]))
+# drawn only when other modules are imported first (hypothesis mines the literals of the loaded local
+# modules): three of 14 points on 0.01 degree at 1e4 mm, the circumcircle of paper_classical 0.018 mm off
+@example(seed=0, n=14, span=0.01, offset=1e4)
 def test_short_arcs_within_1e_4_R_or_flagged(seed, n, span, offset):
     pts, centre = arc(seed, 20, n, span, R, offset)
     for name in COPLANAR_OK:
@@ -140,6 +145,38 @@ def test_short_arcs_within_1e_4_R_or_flagged(seed, n, span, offset):
         ok = why == ""
         err = np.linalg.norm(c[ok] - centre[ok], axis=1)
         assert np.all(err <= 1e-4 * R), (name, err.max())
+
+
+def _exact_circumcentre(p):
+    """Circumcentre of three float points in exact rational arithmetic (what the data determine)."""
+    a, b, c = ([Fraction(float(x)) for x in q] for q in p)
+    u, v = [y - x for x, y in zip(a, b)], [y - x for x, y in zip(a, c)]
+    w = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    uu, vv, ww = (sum(x * x for x in q) for q in (u, v, w))
+    m = [uu * y - vv * x for x, y in zip(u, v)]
+    rel = [m[1] * w[2] - m[2] * w[1], m[2] * w[0] - m[0] * w[2], m[0] * w[1] - m[1] * w[0]]
+    return np.array([float(x + r / (2 * ww)) for x, r in zip(a, rel)])
+
+
+@pytest.mark.parametrize("seed, n, span, offset", [(0, 14, 0.01, 1e4), (1, 16, 0.01, 1e4), (2, 8, 0.03, 1e4),
+                                                   (3, 5, 0.01, 250.0), (4, 40, 1.0, 1e4), (5, 4, 60.0, 0.0)])
+def test_circumcentre_rounding_bound(seed, n, span, offset):
+    """The bound of rotref.circle.circumcentre_rounding_bound exceeds the error of the exact circle
+    through the first three (rounded) points; paper_classical flags exactly where it passes
+    CIRCUMCENTRE_RTOL, and is otherwise as accurate as the data."""
+    pts, centre = arc(seed, 20, n, span, R, offset)
+    c, _, why = E.paper_classical(pts)
+    _, frame, coords, _ = C.plane_frame(C.components(pts[:, :3]))
+    u = (coords[0][1] - coords[0][0], coords[1][1] - coords[1][0])
+    v = (coords[0][2] - coords[0][0], coords[1][2] - coords[1][0])
+    bound = C.circumcentre_rounding_bound(u, v, np.abs(pts[:, :3]).max(axis=(1, 2)))
+    exact_err = np.array([np.linalg.norm(_exact_circumcentre(p[:3]) - t) for p, t in zip(pts, centre)]) / R
+    assert np.all(exact_err <= bound)
+    np.testing.assert_array_equal(why == "nearly collinear points", bound > C.CIRCUMCENTRE_RTOL)
+    ok = why == ""
+    assert np.all(np.linalg.norm(c[ok] - centre[ok], axis=1) <= R * (bound[ok] + 1e-12))
+    if (seed, n) == (0, 14):  # the case of the ordering failure: the data themselves miss 1e-4 R
+        assert exact_err.max() > 1e-4 and not ok.any()
 
 
 def test_acceptance_figures_of_issue_12():
