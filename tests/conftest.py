@@ -19,6 +19,20 @@ from hypothesis import settings
 
 from rotref import _book
 
+# Hypothesis seeds some draws with literal constants it reads from the local modules already imported
+# (hypothesis.internal.conjecture.providers._get_local_constants), so which rotref modules a worker
+# happened to import before a property test would change its "derandomised" examples. Importing every
+# rotref module here, before any test runs, makes the examples the same whatever the order of the tests
+# or their spread over xdist workers.
+import importlib  # noqa: E402
+import pkgutil  # noqa: E402
+
+import rotref  # noqa: E402
+
+for _m in pkgutil.walk_packages(rotref.__path__, "rotref."):
+    if _m.name not in ("rotref.__main__",):
+        importlib.import_module(_m.name)
+
 settings.register_profile("reproducible", derandomize=True, database=None, deadline=None)
 settings.register_profile("explore", deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "reproducible"))

@@ -213,7 +213,11 @@ def test_p13_table12_as_a_whole_does_not_follow_from_table11(rows):
         v = joint_verdict(stage)
         assert v["verdict"] == "inconsistent" and v["statistic"] > 100
     v = joint_verdict(_by(rows, 12, "stage", "fitted"))
-    assert v["deciding"].startswith("-X (mm) D, +X (mm) B, +X (mm) C")
+    assert v["deciding"].startswith("-0.6") and "Y (mm) D" in v["deciding"].split(",")[0]
+    assert "Y (mm) A" in v["deciding"].split(",")[1] and v["deciding"].split(",")[1].strip().startswith("+")
+    miss = {(r.row, r.column): r.recomputed - float(r.printed) for r in _by(rows, 12, "stage", "fitted")}
+    assert all(-18 < miss[(p, "X (mm)")] < -14 for p in "ABCD")  # the common part rounding can produce
+    assert 1.4 < miss[("A", "Y (mm)")] - miss[("D", "Y (mm)")] < 1.8
     vals, deltas, _ = P._intersection_stage("engineering", "fitted", n_samples=4 * N_SAMPLES)
     again = group_rows(12, P._cells(12), vals, deltas, "v", "stage", "", reading="fitted")
     assert joint_verdict(again)["statistic"] > 100

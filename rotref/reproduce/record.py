@@ -270,9 +270,9 @@ def joint_verdict(rows: list[Row]) -> dict:
     referred to chi-square with one degree of freedom per number: a common shift that shared inputs
     produce costs little, a pattern they cannot produce costs much, even when each number alone is
     inside its tolerance. Returns ``numbers``, ``statistic``, ``dof``, ``p_value``, ``verdict``
-    (``consistent`` / ``inconsistent`` at :data:`VERDICT_P`) and ``deciding``: the principal direction of
-    ``C`` that contributes most to the statistic, as its largest loadings (``+X (mm) A`` ...) with its
-    share of the statistic.
+    (``consistent`` / ``inconsistent`` at :data:`VERDICT_P`) and ``deciding``: the direction of misses
+    that decides, ``C^-1 r`` normalised, as its largest components (up to three of at least 0.25, e.g.
+    ``-0.71 X (mm) D, +0.50 X (mm) B``: D's X missing in the opposite sense to B's weighs most).
     """
     from scipy.stats import chi2
 
@@ -283,17 +283,17 @@ def joint_verdict(rows: list[Row]) -> dict:
         raise ValueError(f"rows of one verdict must share one propagation, got groups {sorted(groups)}")
     d = np.stack([x.samples for x in rows], axis=1)
     c = np.atleast_2d(np.cov(d, rowvar=False)) + np.diag(h ** 2 / 3.0)
-    lam, vec = np.linalg.eigh(c)
-    z = vec.T @ r / np.sqrt(lam)
-    stat = float(np.sum(z ** 2))
-    k = int(np.argmax(z ** 2))
-    load = vec[:, k] * np.sign(z[k])
-    top = np.argsort(-np.abs(load))[:3]
-    names = [f"{'+' if load[i] > 0 else '-'}{rows[i].column} {rows[i].row}" for i in top if abs(load[i]) > 0.2]
+    w = np.linalg.solve(c, r)
+    stat = float(r @ w)
+    # The deciding direction: w = C^-1 r, the normal of the statistic's level surface at r (the pattern
+    # of misses along which the statistic grows fastest). Unique, unlike the eigenvectors of C, whose
+    # basis is arbitrary where eigenvalues coincide (as they do where only output rounding acts).
+    load = w / np.linalg.norm(w) if stat > 0 else w
+    top = [i for i in np.argsort(-np.abs(load))[:3] if abs(load[i]) >= 0.25]
+    deciding = ", ".join(f"{load[i]:+.2f} {rows[i].column} {rows[i].row}" for i in top)
     p = float(chi2.sf(stat, len(rows)))
     return dict(numbers=len(rows), statistic=stat, dof=len(rows), p_value=p,
-                verdict="consistent" if p >= VERDICT_P else "inconsistent",
-                deciding=f"{', '.join(names)} ({100 * z[k] ** 2 / stat:.0f}% of the statistic)" if stat > 0 else "")
+                verdict="consistent" if p >= VERDICT_P else "inconsistent", deciding=deciding)
 
 
 def format_estimate(value: float, se: float) -> str:
