@@ -46,7 +46,8 @@ SKIP_PARENTS = (nodes.reference, nodes.literal, nodes.literal_block, nodes.math,
                 nodes.raw, nodes.title, nodes.FixedTextElement, nodes.target, nodes.comment)
 COPIED = re.compile(r"^(?:data/[\w./-]+\.(?:csv|json)|tests/test_\w+\.py)$")
 """Paths, written as inline code in a page, that become links to the copy in the built book."""
-COPIES = ("data/*.csv", "data/*.json", "data/inconsistencies/*.csv", "data/paper/*.csv", "tests/*.py")
+COPIES = ("data/*.csv", "data/*.json", "data/inconsistencies/*.csv", "data/paper/*.csv", "data/erratum/*.csv",
+          "tests/*.py")
 
 
 def valid_ids(root: Path) -> set[str]:
