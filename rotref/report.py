@@ -144,6 +144,8 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verd
             if len(mine) and (mine["repeats"] != "").all():
                 cells.append("<td><span class='rotref-joint'>same as the stage path</span></td>")
                 continue
+            if not badges and (mine["kind"] == "consistency").any():
+                badges.append("<span class='rotref-joint'>consistency checks only</span>")
             v = verdict_for(verdicts, t, p, r)
             if v is not None:
                 ok = v["verdict"] == "consistent"

@@ -25,7 +25,8 @@ Readings (variants). The paper names the method (its ref. [19]) but not these ch
     image axes ``as_printed`` or ``rotated`` (``(x, y) -> (y, -x)``: portrait photos read as landscape).
 ``f``
     ``table5`` (f1 for the verification test, f2 for the engineering test, Section III-A-2) or
-    ``swapped``.
+    ``swapped``; in the record, rows under the fitted focal length carry ``f=fitted``
+    (:func:`fitted_focal_length`).
 ``branch``
     ``front``: the camera must face the control points (``w < 0`` in eq. 9); ``any``: the least-squares
     solution with the smallest residual on either side (the collinearity equations alone allow a
@@ -547,20 +548,22 @@ def _all_rows() -> tuple:
             f_text = (f"fitted f = {fit['value']:.4f} mm" if reading == "fitted"
                       else f"Table 5's f = {fit['stated']:g} mm")
             ch = chain(e, reading)
+            name_res = variant_name(dict(v_res, f="fitted") if reading == "fitted" else v_res)
+            name_int = variant_name(dict(v_int, f="fitted") if reading == "fitted" else v_int)
             note = (f"resection of Tables {t['obj']} + {t['img']} (control {v_res['control']}), {f_text}; angles "
                     f"compared modulo 2 pi; best of {counts['resection']} readings searched")
             for path in ("stage", "end_to_end"):
                 rows += group_rows(t["eo"], _cells(t["eo"]), ch["eo"], ch["eo_deltas"],
-                                   "resection;" + variant_name(v_res), path, note, reading=reading, fitted=fitted)
+                                   "resection;" + name_res, path, note, reading=reading, fitted=fitted)
             vals, deltas, _ = _intersection_stage(e, reading)
             note = (f"intersection from printed Table {t['eo']} and Table {t['img']}, {f_text}; "
                     f"best of {counts['intersection']} readings searched")
-            rows += group_rows(t["pts"], _cells(t["pts"]), vals, deltas, "intersection;" + variant_name(v_int),
+            rows += group_rows(t["pts"], _cells(t["pts"]), vals, deltas, "intersection;" + name_int,
                                "stage", note, reading=reading, fitted=fitted)
             note = (f"our resection (Tables {t['obj']} + {t['img']}) then intersection, one camera model "
                     f"(the chosen resection reading), {f_text}")
             rows += group_rows(t["pts"], _cells(t["pts"]), ch["points"], ch["points_deltas"],
-                               "end_to_end;" + variant_name(v_res), "end_to_end", note, reading=reading,
+                               "end_to_end;" + name_res, "end_to_end", note, reading=reading,
                                fitted=fitted)
     return tuple(rows)
 
