@@ -412,3 +412,17 @@ def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";",
     at = list(df.columns).index(column)
     left, right = df.iloc[:, :at], df.iloc[:, at + 1:]
     return pd.concat([left, options, right], axis=1)
+
+
+def show_indexed(data, caption: str, **kwargs) -> "Table":
+    """:func:`show_table` for a Series or a DataFrame whose index carries information (a pivot table,
+    a result indexed by estimator): the index levels become the first columns, every column label
+    becomes text (a tuple of a MultiIndex joined by spaces); the other arguments are those of
+    :func:`show_table` (``status_column`` defaults to ``False`` here)."""
+    frame = data.to_frame() if isinstance(data, pd.Series) else data
+    if not isinstance(frame.index, pd.RangeIndex) or frame.index.name is not None:
+        frame = frame.reset_index()
+    frame = frame.copy()
+    frame.columns = [" ".join(str(x) for x in c) if isinstance(c, tuple) else str(c) for c in frame.columns]
+    kwargs.setdefault("status_column", False)
+    return show_table(frame, caption, **kwargs)
