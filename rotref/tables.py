@@ -421,6 +421,8 @@ def show_indexed(data, caption: str, **kwargs) -> "Table":
     :func:`show_table` (``status_column`` defaults to ``False`` here)."""
     frame = data.to_frame() if isinstance(data, pd.Series) else data
     if not isinstance(frame.index, pd.RangeIndex) or frame.index.name is not None:
+        if frame.index.nlevels == 1 and frame.index.name is None:
+            frame = frame.rename_axis(" ")  # an unnamed index: its column gets no label
         frame = frame.reset_index()
     frame = frame.copy()
     frame.columns = [" ".join(str(x) for x in c) if isinstance(c, tuple) else str(c) for c in frame.columns]
