@@ -351,22 +351,8 @@ def circle_geometric_plane(points, max_iter=500):
     """
     _check_points(points)
     c0, e1, e2, uv = _plane_frame(points)
-    c, r = _kasa_2d(uv)
-    for _ in range(max_iter):
-        J, res = [], []
-        for q in uv:
-            d = [q[0] - c[0], q[1] - c[1]]
-            dist = mpmath.sqrt(d[0] ** 2 + d[1] ** 2)
-            res.append(dist - r)
-            J.append([-d[0] / dist, -d[1] / dist, mpf(-1)])
-        JTJ = [[sum((row[j] * row[k] for row in J), mpf(0)) for k in range(3)] for j in range(3)]
-        JTr = [-sum((row[j] * e for row, e in zip(J, res)), mpf(0)) for j in range(3)]
-        step = _solve(JTJ, JTr, "geometric circle")
-        c = [c[0] + step[0], c[1] + step[1]]
-        r = r + step[2]
-        if max(abs(x) for x in step) <= mpf(10) ** (-(mp.dps - 5)) * abs(r):
-            return {"center": _add(c0, _add(_scale(c[0], e1), _scale(c[1], e2))), "radius": r}
-    raise ValueError("geometric circle: Gauss-Newton did not converge")
+    c, r = _geometric_2d(uv, max_iter)
+    return {"center": _add(c0, _add(_scale(c[0], e1), _scale(c[1], e2))), "radius": r}
 
 
 CLASSICAL_VARIANTS = ("sphere_plane_eq1", "sphere_plane_svd", "sphere_center", "kasa_plane",

@@ -94,6 +94,15 @@ _FITS = {
     },
 }
 
+
+def _in_plane_fit(fit: str, name: str) -> dict:
+    """A classical-fit variant that projects the points on their plane, then fits circle ``fit`` there."""
+    return {"model": _IN_PLANE + f" The circle is the {name} fit.",
+            "formula": _FITS[fit]["formula"],
+            "minimises": _FITS[fit]["minimises"] + ", in the plane",
+            "objective": _FITS[fit]["objective"] + ", q_k the in-plane coordinates",
+            "refuses": _POINTS_REFUSED}
+
 STAGES = {
     "plane": {
         "title": "Plane through the points (Section II-B-1, eq. 1)",
@@ -149,20 +158,8 @@ STAGES = {
                 "minimises": "as sphere_center, then a construction",
                 "refuses": _POINTS_REFUSED + ["fewer than 4 points", "a plane through the origin"],
             },
-            "kasa_plane": {
-                "model": _IN_PLANE + " The circle is the Kasa fit.",
-                "formula": _FITS["kasa"]["formula"],
-                "minimises": _FITS["kasa"]["minimises"] + ", in the plane",
-                "objective": _FITS["kasa"]["objective"] + ", q_k the in-plane coordinates",
-                "refuses": _POINTS_REFUSED,
-            },
-            "geometric_plane": {
-                "model": _IN_PLANE + " The circle is the geometric (orthogonal) least-squares fit.",
-                "formula": _FITS["geometric"]["formula"],
-                "minimises": _FITS["geometric"]["minimises"] + ", in the plane",
-                "objective": _FITS["geometric"]["objective"] + ", q_k the in-plane coordinates",
-                "refuses": _POINTS_REFUSED,
-            },
+            "kasa_plane": _in_plane_fit("kasa", "Kasa"),
+            "geometric_plane": _in_plane_fit("geometric", "geometric (orthogonal) least-squares"),
             "circumcircle_first3": {
                 "model": "The circle through the first three points (the others are ignored): with u = B - A, "
                          "v = C - A, w = u x v the centre is A + ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2).",

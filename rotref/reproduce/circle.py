@@ -23,7 +23,6 @@ are those of the whole chain from Tables 1-7 (:func:`rotref.reproduce.photogramm
 
 from __future__ import annotations
 
-from functools import lru_cache
 from itertools import product
 
 import numpy as np
@@ -88,15 +87,6 @@ def batched_spread(func, inputs, half_units, n_samples: int = N_SAMPLES, seed: i
 
 def _half_units(n: int) -> np.ndarray:
     return paper.half_unit(n).to_numpy()
-
-
-@lru_cache(maxsize=None)
-def _spread(kind: str, experiment: str, variant_key) -> np.ndarray:
-    e = _exp(experiment)
-    pts, hu = points(experiment), _half_units(e["points"])
-    if kind == "classical":
-        return batched_spread(lambda p: classical_values(p, variant_key), pts, hu)
-    return batched_spread(lambda p: equal_weight_values(p, variant_key), pts, hu)
 
 
 def _printed_cells(n: int) -> list[str]:
@@ -331,12 +321,10 @@ def _end_to_end_rows(experiment: str, reading: str) -> list:
     the chain's rounding draws (:func:`rotref.reproduce.photogrammetry.chain`)."""
     from rotref.reproduce import photogrammetry, weighted
     ch = photogrammetry.chain(experiment, reading)
-    fit = photogrammetry.fitted_focal_length(experiment)
-    fitted = fit["label"] if reading == "fitted" else ""
+    fitted, f_text = photogrammetry.reading_texts(experiment, reading)
     e = _exp(experiment)
     pts, draws = ch["points"], ch["points"] + ch["points_deltas"]
-    note = "our photogrammetry's test points (end_to_end) through the stage's reading" + (
-        f", fitted f = {fit['value']:.4f} mm" if reading == "fitted" else f", Table 5's f = {fit['stated']:g} mm")
+    note = f"our photogrammetry's test points (end_to_end) through the stage's reading, {f_text}"
     cv = classical_values(pts)
     cd = classical_values(draws) - cv
     ev = equal_weight_values(pts)

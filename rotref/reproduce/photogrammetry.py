@@ -410,13 +410,11 @@ def chain(experiment: str, reading: str) -> dict:
         pts = _intersect_points(experiment, v, pos, ang, f_s, pp_s, d, timg).points
         return np.concatenate([np.ravel(pos), np.ravel(ang), np.ravel(pts)])
 
-    from rotref.reproduce.record import N_SAMPLES as n_samples, SEED
+    from rotref.reproduce.record import rounding_draws
     y0, deltas = propagate(func, x0, hu)
-    rng = np.random.default_rng(SEED)
-    e = rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * hu
-    # the accepted draws, for the stages downstream (propagate drops draws that fail; none do here)
-    if len(deltas) != n_samples:
-        raise ValueError(f"{experiment}: {n_samples - len(deltas)} rounding draws failed in the chain")
+    _, e = rounding_draws(x0, hu)  # the same draws, for the stages downstream
+    if len(deltas) != len(e):  # propagate drops draws that fail; none may here, or they would misalign
+        raise ValueError(f"{experiment}: {len(e) - len(deltas)} rounding draws failed in the chain")
     inputs = x0 + e
     pos, ang, pts = y0[:6].reshape(2, 3), y0[6:12].reshape(2, 3), y0[12:].reshape(4, 3)
     dpos, dang = deltas[:, :6].reshape(-1, 2, 3), deltas[:, 6:12].reshape(-1, 2, 3)
@@ -497,6 +495,15 @@ def fitted_focal_length(experiment: str) -> dict:
                 label=f"{symbol}={format_estimate(float(opt.x), se)} mm from Table {t['eo']}")
 
 
+def reading_texts(experiment: str, reading: str) -> tuple[str, str]:
+    """``(fitted, focal)`` of a row under a focal-length reading: the record's ``fitted`` column (the
+    fitted parameter's label, empty under ``stated``) and a phrase for its note."""
+    fit = fitted_focal_length(experiment)
+    if reading == "fitted":
+        return fit["label"], f"fitted f = {fit['value']:.4f} mm"
+    return "", f"Table 5's f = {fit['stated']:g} mm"
+
+
 def _cells(n: int) -> list[tuple[str, str, str]]:
     pr = paper.printed(n)
     return [(r, c, pr.loc[r, c]) for r in pr.index for c in pr.columns]
@@ -543,10 +550,7 @@ def _all_rows() -> tuple:
     for e in EXPERIMENTS:
         t = _TABLES[e]
         for reading in READINGS:
-            fit = fitted_focal_length(e)
-            fitted = fit["label"] if reading == "fitted" else ""
-            f_text = (f"fitted f = {fit['value']:.4f} mm" if reading == "fitted"
-                      else f"Table 5's f = {fit['stated']:g} mm")
+            fitted, f_text = reading_texts(e, reading)
             ch = chain(e, reading)
             name_res = variant_name(dict(v_res, f="fitted") if reading == "fitted" else v_res)
             name_int = variant_name(dict(v_int, f="fitted") if reading == "fitted" else v_int)

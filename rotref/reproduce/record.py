@@ -99,7 +99,8 @@ def rounding_spread(func, inputs, half_units, n_samples: int = 2000, seed: int =
     ----------
     func : callable
         Maps an array shaped like ``inputs`` to an array of outputs (any shape). It is called once per
-        sample; a sample for which it raises ``ValueError`` is skipped.
+        sample; a sample for which it raises ``ValueError`` or gives a non-finite value is skipped
+        (:func:`propagate`).
     inputs : array_like
         The printed inputs of the stage, as floats.
     half_units : array_like
@@ -116,24 +117,7 @@ def rounding_spread(func, inputs, half_units, n_samples: int = 2000, seed: int =
     numpy.ndarray
         The spread of each output, shaped like ``func(inputs)``.
     """
-    x0 = np.asarray(inputs, dtype=float)
-    h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape)
-    y0 = np.asarray(func(x0), dtype=float)
-    rng = np.random.default_rng(seed)
-    if batched:
-        e = rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * h
-        return np.quantile(np.abs(np.asarray(func(x0 + e), dtype=float) - y0), quantile, axis=0)
-    deltas = []
-    for _ in range(n_samples):
-        e = rng.uniform(-1.0, 1.0, size=x0.shape) * h
-        try:
-            y = np.asarray(func(x0 + e), dtype=float)
-        except ValueError:
-            continue
-        deltas.append(np.abs(y - y0))
-    if not deltas:
-        return np.full(y0.shape, np.nan)
-    return np.quantile(np.stack(deltas), quantile, axis=0)
+    return spread_of(propagate(func, inputs, half_units, n_samples, seed, batched)[1], quantile)
 
 
 @dataclass
@@ -202,6 +186,15 @@ def make_row(table: int, row: str, column: str, printed: str, recomputed: float,
 # one propagation method for every row
 
 
+def rounding_draws(inputs, half_units, n_samples: int = N_SAMPLES, seed: int = SEED):
+    """``(x0, e)``: the printed inputs as floats and ``n_samples`` seeded uniform rounding errors ``e``
+    (shape ``(n_samples,) + x0.shape``) within ``±half_units``; the draws of :func:`propagate`."""
+    x0 = np.asarray(inputs, dtype=float)
+    h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape)
+    rng = np.random.default_rng(seed)
+    return x0, rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * h
+
+
 def propagate(func, inputs, half_units, n_samples: int = N_SAMPLES, seed: int = SEED,
               batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Values and rounding changes of ``func`` at the printed ``inputs``.
@@ -212,11 +205,8 @@ def propagate(func, inputs, half_units, n_samples: int = N_SAMPLES, seed: int = 
     for every draw that ``func`` accepts (a draw for which it raises ``ValueError`` or returns a
     non-finite value is dropped). With ``batched`` the draws go through one call (leading batch axis).
     """
-    x0 = np.asarray(inputs, dtype=float)
-    h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape)
+    x0, e = rounding_draws(inputs, half_units, n_samples, seed)
     y0 = np.asarray(func(x0), dtype=float)
-    rng = np.random.default_rng(seed)
-    e = rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * h
     if batched:
         y = np.asarray(func(x0 + e), dtype=float)
     else:

@@ -297,7 +297,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
     """Table 16 (18) on the stage path under one focal-length reading (``stated``: Table 5's f, rounded;
     ``fitted``: :func:`rotref.reproduce.photogrammetry.fitted_focal_length`, held fixed). Rounded
     inputs: :func:`printed_inputs` and the printed centres each loop starts from."""
-    from rotref.reproduce.photogrammetry import fitted_focal_length
+    from rotref.reproduce.photogrammetry import fitted_focal_length, reading_texts
     e = _experiment(experiment)
     v0, h, unpack = printed_inputs(experiment)
     v0, h = v0.copy(), h.copy()
@@ -319,7 +319,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
     pr = paper.printed(e["weights_table"])
     starts = _centres(experiment, unpack(v0)[0])
     best = search_weighting()[0]
-    f_text = f"fitted f = {fit['value']:.4f} mm" if reading == "fitted" else f"Table 5's f = {fit['stated']:g} mm"
+    fitted, f_text = reading_texts(experiment, reading)
     cells, notes = [], []
     for k, label in enumerate(pr.index):
         for col in pr.columns:
@@ -328,7 +328,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
                          f"readings reproduces Tables 16 and 18 (best {best[1].name}: worst weight difference "
                          f"{best[0]:.3f})")
     return group_rows(e["weights_table"], cells, ours, deltas, WEIGHTING.name, "stage", notes, reading=reading,
-                      fitted=fit["label"] if reading == "fitted" else "")
+                      fitted=fitted)
 
 
 def _rows_results(experiment: str) -> list:
@@ -407,12 +407,10 @@ def chain_loops(experiment: str, reading: str) -> dict:
 
 
 def _end_to_end_rows(experiment: str, reading: str) -> list:
-    from rotref.reproduce.photogrammetry import fitted_focal_length
+    from rotref.reproduce.photogrammetry import reading_texts
     e = _experiment(experiment)
     loops = chain_loops(experiment, reading)
-    fit = fitted_focal_length(experiment)
-    fitted = fit["label"] if reading == "fitted" else ""
-    f_text = f"fitted f = {fit['value']:.4f} mm" if reading == "fitted" else f"Table 5's f = {fit['stated']:g} mm"
+    fitted, f_text = reading_texts(experiment, reading)
     note = (f"whole pipeline, {f_text}: photogrammetry end_to_end -> equal-weight centre -> Fig. 9 loop; eq. 16 "
             f"holds from loop {loops['first_below_threshold']}")
     rows = []
