@@ -86,7 +86,8 @@ def headline(record: pd.DataFrame) -> dict:
 
 def load_verdicts() -> pd.DataFrame:
     """The joint verdict of every table, path and reading (``data/table_verdicts.csv``)."""
-    return pd.read_csv(DATA_DIR / "table_verdicts.csv", keep_default_na=False)
+    return pd.read_csv(DATA_DIR / "table_verdicts.csv", keep_default_na=False,
+                       dtype={"p_value": str, "p_misses": str, "deciding": str})
 
 
 def verdict_for(verdicts: pd.DataFrame, table: int, path: str, reading: str) -> pd.Series | None:
@@ -103,12 +104,16 @@ SHORT_STATUS = {"reproduced": "repro&shy;duced", "within_rounding": "within roun
 STATUS_MARKS = {"reproduced": "R", "within_rounding": "W", "not_reproduced": "N", "contradicted": "C"}
 
 
+JOINT_WORDS = {"consistent": "ok", "inconsistent": "no", "borderline": "borderline"}
+"""The scoreboard's word for each joint verdict."""
+
+
 def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verdicts=None) -> str:
     """The scoreboard as a compact HTML table.
 
     One row per table; four cells, one per path and focal-length reading, each holding the counts of
     recomputed numbers by status (as coloured badges linking to their rows) and the table's joint
-    verdict (``joint: ok`` or ``joint: no``, with its p-value in the tooltip). Consistency checks and
+    verdict (``joint: ok``, ``joint: no`` or ``joint: borderline``, with its p-value in the tooltip). Consistency checks and
     repeated rows are not counted here.
     """
     verdicts = load_verdicts() if verdicts is None else verdicts
@@ -148,9 +153,9 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verd
                 badges.append("<span class='rotref-joint'>consistency checks only</span>")
             v = verdict_for(verdicts, t, p, r)
             if v is not None:
-                ok = v["verdict"] == "consistent"
+                word = JOINT_WORDS.get(v["verdict"], v["verdict"])
                 badges.append(f"<span class='rotref-joint' title='Mahalanobis {v['statistic']} on {v['dof']} dof, "
-                              f"p = {v['p_value']}'>joint: {'ok' if ok else 'no'}</span>")
+                              f"p = {v['p_value']} (counted from the rounding draws)'>joint: {word}</span>")
             cells.append(f"<td>{' '.join(badges) or '&middot;'}</td>")
         lines.append("<tr>" + "".join(cells) + "</tr>")
     lines.append("</tbody></table></div>")

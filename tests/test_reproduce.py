@@ -7,9 +7,11 @@ from rotref.reproduce import outputs, register_rows
 from rotref.reproduce.record import COLUMNS, STATUSES, half_unit, make_row, status_for
 
 
-def test_committed_files_equal_a_fresh_run():
-    for path, text in outputs().items():
-        assert path.read_text(encoding="utf-8") == text, f"{path.name} is stale: run python -m rotref reproduce"
+def test_committed_files_agree_with_a_fresh_run():
+    """Within the stated numerical tolerances (rotref.reproduce.compare); statuses and texts exactly."""
+    from rotref.reproduce import check_outputs
+    bad = [(c.name, c.differences[:5]) for c in check_outputs(outputs()) if not c.ok]
+    assert bad == [], bad
 
 
 def test_record_columns_and_statuses():
@@ -75,7 +77,7 @@ def test_register_counts_the_rows_each_entry_explains():
 def test_no_row_has_a_zero_input_spread():
     for r in record_rows():
         assert r.tolerance > half_unit(r.printed) * (1 + 1e-9), (r.table, r.row, r.column, r.path)
-        assert r.samples is not None and len(r.samples) > 150
+        assert r.deltas is not None and len(r.deltas) >= 2 and len(r.deltas) % 2 == 0
 
 
 def test_kinds_readings_and_repeats():
@@ -94,24 +96,25 @@ def test_kinds_readings_and_repeats():
 
 
 def test_table_verdicts_cover_every_table_and_path():
-    v = pd.read_csv(report.DATA_DIR / "table_verdicts.csv")
+    v = report.load_verdicts()
     for t in range(8, 22):
         for path in ("stage", "end_to_end"):
             assert ((v["table"] == t) & (v["path"] == path)).any(), (t, path)
-    assert set(v["verdict"]) == {"consistent", "inconsistent"}
+    assert set(v["verdict"]) <= {"consistent", "inconsistent", "borderline"}
     ok = v.set_index(["table", "path", "reading"])["verdict"]
     assert ok[(8, "stage", "fitted")] == "consistent" and ok[(8, "stage", "stated")] == "inconsistent"
     assert ok[(9, "end_to_end", "fitted")] == "consistent" and ok[(12, "stage", "fitted")] == "inconsistent"
 
 
 def test_joint_verdict_tells_a_common_shift_from_a_pattern():
-    """A shift along the draws' common direction is consistent; the same size against it is not."""
+    """A shift along the inputs' common direction is consistent; the same size against it is not."""
     import numpy as np
-    rng = np.random.default_rng(1)
-    common = rng.uniform(-1, 1, size=(400, 1))
-    draws = common @ np.ones((1, 3)) + 0.01 * rng.uniform(-1, 1, size=(400, 3))
+    from rotref.reproduce.record import propagate
+    # one shared input moves all three outputs alike; three small private inputs move them apart
+    x0, h = np.zeros(4), np.array([1.0, 0.01, 0.01, 0.01])
+    _, deltas = propagate(lambda x: x[0] + x[1:], x0, h)
     def rows_with(residual):
-        return [make_row(10, "fit", c, "100.000", 100 + x, 0.0, "v", "stage", samples=draws[:, i], group="g")
+        return [make_row(10, "fit", c, "100.000", 100 + x, 0.0, "v", "stage", deltas=deltas[:, i], group="g")
                 for i, (c, x) in enumerate(zip("abc", residual))]
     assert joint_verdict(rows_with([0.8, 0.8, 0.8]))["verdict"] == "consistent"
     assert joint_verdict(rows_with([0.8, -0.8, 0.8]))["verdict"] == "inconsistent"

@@ -71,8 +71,8 @@ def test_rows_are_valid_and_record_readings_searched():
 def test_batched_spread_equals_record_rounding_spread():
     pts = R.points("verification")
     f = lambda p: R.classical_values(p)  # noqa: E731
-    a = R.batched_spread(f, pts, 0.0005, n_samples=200)
-    b = rounding_spread(f, pts, 0.0005, n_samples=200, seed=R.SEED)
+    a = R.batched_spread(f, pts, 0.0005)
+    b = rounding_spread(f, pts, 0.0005)
     assert np.allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
@@ -80,14 +80,14 @@ def test_batched_spread_equals_record_rounding_spread():
 
 
 def test_classical_search_winner_is_the_circumcircle_of_a_b_c():
-    res = R.search_classical(n_samples=300)
+    res = R.search_classical()
     assert len(res) == R.N_CLASSICAL_READINGS
     assert res[0]["variant"] == R.CLASSICAL and res[0]["matched"] == 8
     assert all(d["matched"] == 0 for d in res[1:])
 
 
 def test_equal_weight_search_winner():
-    res = R.search_equal_weight(n_samples=200)
+    res = R.search_equal_weight()
     assert len(res) == R.N_EQUAL_WEIGHT_READINGS == len({d["variant"] for d in res})
     assert res[0]["variant"] == R._ew_key(R.EQUAL_WEIGHT)
     assert res[0]["matched"] == 4  # all but Table 14's Z

@@ -51,6 +51,7 @@ def test_fitted_focal_lengths_explain_the_photogrammetry_tables(rows):
     both paths; under the stated f the same tables are not reproduced (register P01, P11)."""
     f1, f2 = P.fitted_focal_length("verification"), P.fitted_focal_length("engineering")
     assert abs(f1["value"] - 52.595) < 0.01 and 0.01 < f1["se"] < 0.05 and f1["dof"] == 11
+    assert f1["direction"].shape == (12,) and f2["direction"].shape == (12,)
     assert abs(f2["value"] - 65.365) < 0.002 and 0.001 < f2["se"] < 0.01
     assert f1["p_value"] > 0.5 and f2["p_value"] > 0.01
     ok = {"reproduced", "within_rounding"}
@@ -59,14 +60,34 @@ def test_fitted_focal_lengths_explain_the_photogrammetry_tables(rows):
             assert set(_counts(rows, table, path, "fitted")) <= ok, (table, path)
             assert _counts(rows, table, path, "stated").get("not_reproduced", 0) >= 10
     assert set(_counts(rows, 11, "stage", "fitted")) <= ok
-    assert _counts(rows, 12, "end_to_end", "fitted") == {"within_rounding": 11, "not_reproduced": 1}
+    # Table 12 end to end: every miss under the fitted f_2 is a chance miss of the 95 % rule (P12)
+    from rotref.reproduce import record_rows
+    assert all(r.finding == "P12" for r in _by(record_rows(), 12, "end_to_end", "fitted")
+               if r.status == "not_reproduced")
     assert all(r.fitted == f1["label"] for r in _by(rows, 9, "stage", "fitted"))
 
 
-def test_p12_one_end_to_end_miss_of_table12_is_unexplained(rows):
-    miss = [r for r in _by(rows, 12, "end_to_end", "fitted") if r.status == "not_reproduced"]
-    assert [(r.row, r.column) for r in miss] == [("B", "Z (mm)")]
-    assert 0.40 < miss[0].abs_diff < 0.46 and 0.38 < miss[0].tolerance < 0.42
+def test_p12_a_chance_miss_is_recorded_as_such():
+    """A miss in a table that is consistent as a whole, and that rounding alone produces often enough,
+    is recorded as P12 (a false alarm of the per-number 95 % rule), never left unexplained; a miss in an
+    inconsistent table never is."""
+    from rotref.reproduce import _verdicts, record_rows
+    from rotref.reproduce.record import VERDICT_P
+    rows = record_rows()
+    verdicts = dict(_verdicts())
+    chance = [r for r in rows if "P12" in r.finding.split(";")]
+    assert chance, "the register's P12 explains no row: update or remove the entry"
+    for r in chance:
+        v = verdicts[(r.table, r.path, r.reading)]
+        assert r.status == "not_reproduced" and r.finding == "P12"
+        assert v["verdict"] != "inconsistent" and v["p_misses"] >= VERDICT_P
+    # the case the register describes: Table 12 end to end under the fitted f_2
+    v12 = verdicts[(12, "end_to_end", "fitted")]
+    assert v12["verdict"] == "consistent" and v12["misses"] >= 1 and v12["p_misses"] > 0.1
+    assert 0.3 < v12["chance_misses"] < 1.0
+    for key, v in verdicts.items():
+        if v["verdict"] == "inconsistent":
+            assert not any("P12" in r.finding for r in rows if (r.table, r.path, r.reading) == key)
 
 
 def test_search_is_recorded_and_chooses_one_reading_per_stage():
@@ -124,7 +145,7 @@ def test_p02_table9_does_not_follow_from_table8(rows):
     worst = max(stage, key=lambda r: r.abs_diff)
     assert (worst.row, worst.column) == ("D", "Y (mm)") and abs(worst.abs_diff - 8.905) < 0.01
     assert sum(r.status == "not_reproduced" for r in stage) == 10
-    assert all(1.7 < r.tolerance < 3.4 for r in stage)
+    assert all(1.7 < r.tolerance < 3.45 for r in stage)
 
 
 def test_p03_engineering_cameras_face_away_from_the_scene():
@@ -193,7 +214,7 @@ def test_p10_printed_precision_exceeds_rounding_spread(rows):
         return [r.tolerance - 0.0005 for r in _by(rows, table, "stage") if unit in r.row or unit in r.column]
     assert 4.3 < min(spread(8)) and max(spread(8)) < 7.8
     assert 1.9 < min(spread(11)) and max(spread(11)) < 2.8
-    assert 34.5 < max(spread(12)) < 35.5
+    assert 33.5 < max(spread(12)) < 34.5
 
 
 def test_p11_engineering_positions_imply_a_slightly_larger_f2(rows):
@@ -205,20 +226,19 @@ def test_p11_engineering_positions_imply_a_slightly_larger_f2(rows):
 
 def test_p13_table12_as_a_whole_does_not_follow_from_table11(rows):
     """Every number is inside its tolerance, the residual vector is not (joint verdict), and the verdict
-    holds with four times the record's rounding draws (not an artefact of the estimated covariance)."""
-    from rotref.reproduce.record import N_SAMPLES, group_rows, joint_verdict
+    holds under other seeds of the null draws (not an artefact of the counted p-value)."""
+    from rotref.reproduce.record import joint_verdict
     for reading in ("stated", "fitted"):
         stage = _by(rows, 12, "stage", reading)
         assert {r.status for r in stage} == {"within_rounding"}
         v = joint_verdict(stage)
         assert v["verdict"] == "inconsistent" and v["statistic"] > 100
     v = joint_verdict(_by(rows, 12, "stage", "fitted"))
-    assert v["deciding"].startswith("-0.6") and "Y (mm) D" in v["deciding"].split(",")[0]
+    assert v["deciding"].startswith("-0.7") and "Y (mm) D" in v["deciding"].split(",")[0]
     assert "Y (mm) A" in v["deciding"].split(",")[1] and v["deciding"].split(",")[1].strip().startswith("+")
     miss = {(r.row, r.column): r.recomputed - float(r.printed) for r in _by(rows, 12, "stage", "fitted")}
     assert all(-18 < miss[(p, "X (mm)")] < -14 for p in "ABCD")  # the common part rounding can produce
     assert 1.4 < miss[("A", "Y (mm)")] - miss[("D", "Y (mm)")] < 1.8
-    vals, deltas, _ = P._intersection_stage("engineering", "fitted", n_samples=4 * N_SAMPLES)
-    again = group_rows(12, P._cells(12), vals, deltas, "v", "stage", "", reading="fitted")
-    assert joint_verdict(again)["statistic"] > 100
+    for seed in (1, 2):
+        assert joint_verdict(_by(rows, 12, "stage", "fitted"), seed=seed, n_draws=20_000)["verdict"] == "inconsistent"
     assert joint_verdict(_by(rows, 12, "end_to_end", "fitted"))["verdict"] == "consistent"

@@ -19,7 +19,9 @@ Which register entries explain which rows is declared in ``data/inconsistencies/
 (``id,table,path,reading,row,column``; ``*`` matches anything): every row that is not reproduced or
 is contradicted must be matched by at least one entry, and every id there must exist.
 
-``--check`` writes nothing and exits 1 when either committed file differs from a fresh run.
+``--check`` writes nothing and exits 1 when a committed file differs from a fresh run beyond the
+numerical tolerances of :mod:`rotref.reproduce.compare` (statuses, verdicts and texts exactly).
+Re-recording is the separate, deliberate ``python -m rotref reproduce`` (``make reproduce``).
 """
 
 from __future__ import annotations
@@ -34,13 +36,14 @@ from pathlib import Path
 
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
-from rotref.reproduce.record import COLUMNS, STATUSES, joint_verdict
+from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, joint_verdict
 
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
 REGISTER_COLUMNS = ["id", "where", "kind", "severity", "finding", "evidence", "test"]
 REGISTER_OUTPUT_COLUMNS = REGISTER_COLUMNS + ["record_rows"]
 EXPLAINS_COLUMNS = ["id", "table", "path", "reading", "row", "column"]
-VERDICT_COLUMNS = ["table", "path", "reading", "numbers", "statistic", "dof", "p_value", "verdict", "deciding"]
+VERDICT_COLUMNS = ["table", "path", "reading", "numbers", "statistic", "dof", "p_value", "p_se", "p_chi2",
+                   "verdict", "misses", "chance_misses", "p_misses", "deciding", "p_method"]
 FITTED_COLUMNS = ["parameter", "experiment", "stated_value (mm)", "fitted_value (mm)", "standard_error (mm)",
                   "fitted_to", "numbers", "dof", "statistic", "p_value", "label"]
 KINDS = ("typo", "duplicate", "contradiction", "impossible_value", "unit", "label", "garbled_equation",
@@ -48,9 +51,8 @@ KINDS = ("typo", "duplicate", "contradiction", "impossible_value", "unit", "labe
 
 
 @lru_cache(maxsize=None)
-def record_rows() -> tuple:
-    """Every :class:`rotref.reproduce.record.Row` of the record, ordered, with ``repeats`` and
-    ``finding`` filled in."""
+def _stage_rows() -> tuple:
+    """Every row of the stage modules, ordered, with ``repeats`` and the declared findings filled in."""
     rows = []
     for name in STAGE_MODULES:
         rows.extend(importlib.import_module(name).rows())
@@ -65,9 +67,50 @@ def record_rows() -> tuple:
     return tuple(rows)
 
 
-def all_rows() -> list[dict]:
+def fitted_directions() -> dict:
+    """``(table, reading) -> direction`` for every table whose numbers a parameter was fitted to: the
+    change of its residual vector per unit of that parameter (the focal lengths, fitted to Tables 8
+    and 11 under the ``fitted`` reading), in the order of the table's rows in the record."""
+    from rotref.reproduce.photogrammetry import EXPERIMENTS, _TABLES, fitted_focal_length
+    return {(_TABLES[e]["eo"], "fitted"): fitted_focal_length(e)["direction"] for e in EXPERIMENTS}
+
+
+@lru_cache(maxsize=None)
+def _verdicts(seed: int = SEED) -> tuple:
+    """``((table, path, reading), verdict dict)`` for every group of the record, in record order."""
+    groups = {}
+    for r in _stage_rows():
+        groups.setdefault((r.table, r.path, r.reading), []).append(r)
+    directions = fitted_directions()
+    return tuple((key, joint_verdict(rows, directions.get((key[0], key[2])), seed=seed))
+                 for key, rows in groups.items())
+
+
+@lru_cache(maxsize=None)
+def record_rows(seed: int = SEED) -> tuple:
+    """Every :class:`rotref.reproduce.record.Row` of the record, ordered, with ``repeats`` and
+    ``finding`` filled in. A miss that no declared entry explains, in a table that is consistent with
+    rounding as a whole and whose number of misses rounding alone produces often enough
+    (``p_misses >= VERDICT_P``), is recorded as the chance miss it is (register P12)."""
+    import copy
+    verdicts = dict(_verdicts(seed))
+    rows = [copy.copy(r) for r in _stage_rows()]
+    for r in rows:
+        v = verdicts[(r.table, r.path, r.reading)]
+        if (r.status == "not_reproduced" and not r.finding and v["verdict"] != "inconsistent"
+                and v["p_misses"] >= VERDICT_P):
+            r.finding = CHANCE_MISS
+    return tuple(rows)
+
+
+CHANCE_MISS = "P12"
+"""The register entry of a per-number miss that rounding alone explains (a false alarm of the 95 %
+rule in a table that is consistent as a whole)."""
+
+
+def all_rows(seed: int = SEED) -> list[dict]:
     """Every row of the reproduction record as a dict of its CSV columns, in a stable order."""
-    return [r.as_dict() for r in record_rows()]
+    return [r.as_dict() for r in record_rows(seed)]
 
 
 def _mark_repeats(rows) -> None:
@@ -115,18 +158,25 @@ def unexplained_rows(rows=None) -> list[str]:
             if r.status in ("not_reproduced", "contradicted") and not r.finding]
 
 
-def table_verdicts() -> list[dict]:
-    """The joint verdict (:func:`rotref.reproduce.record.joint_verdict`) of each table, path and reading."""
-    groups = {}
-    for r in record_rows():
-        groups.setdefault((r.table, r.path, r.reading), []).append(r)
+def table_verdicts(seed: int = SEED) -> list[dict]:
+    """The joint verdict (:func:`rotref.reproduce.record.joint_verdict`) of each table, path and reading,
+    as the rows of ``data/table_verdicts.csv``."""
     out = []
-    for (table, path, reading), rows in groups.items():
-        v = joint_verdict(rows)
+    for (table, path, reading), v in _verdicts(seed):
         out.append(dict(table=table, path=path, reading=reading, numbers=v["numbers"],
-                        statistic=f"{v['statistic']:.3g}", dof=v["dof"], p_value=f"{v['p_value']:.2g}",
-                        verdict=v["verdict"], deciding=v["deciding"]))
+                        statistic=f"{v['statistic']:.4g}", dof=v["dof"], p_value=_p_text(v["p_value"], v["draws"]),
+                        p_se=f"{v['p_se']:.2g}", p_chi2=f"{v['p_chi2']:.3g}", verdict=v["verdict"],
+                        misses=v["misses"], chance_misses=f"{v['chance_misses']:.3f}",
+                        p_misses=_p_text(v["p_misses"], v["draws"]), deciding=v["deciding"],
+                        p_method=f"counted from {v['draws']} seeded draws of the linearised rounding"))
     return out
+
+
+def _p_text(p: float, draws: int) -> str:
+    """A counted p-value to 3 significant digits; at its floor ``1 / (draws + 1)`` it is an upper bound."""
+    if p <= 1.0 / (draws + 1) * (1 + 1e-12):
+        return f"<{2.0 / (draws + 1):.1g}"
+    return f"{p:.3g}"
 
 
 def fitted_parameters() -> list[dict]:
@@ -175,11 +225,11 @@ def _to_csv(rows: list[dict], columns: list[str]) -> str:
     return buf.getvalue()
 
 
-def register_with_counts() -> list[dict]:
+def register_with_counts(seed: int = SEED) -> list[dict]:
     """The register with ``record_rows``: how many (uncounted repeats excluded) record rows each
     entry explains."""
     counts = {}
-    for r in record_rows():
+    for r in record_rows(seed):
         if r.repeats:
             continue
         for i in filter(None, r.finding.split(";")):
@@ -187,13 +237,13 @@ def register_with_counts() -> list[dict]:
     return [dict(r, record_rows=counts.get(r["id"], 0)) for r in register_rows()]
 
 
-def outputs() -> dict[Path, str]:
-    """The text of every output file, keyed by path."""
-    record_text = _to_csv(all_rows(), COLUMNS)
+def outputs(seed: int = SEED) -> dict[Path, str]:
+    """The text of every output file, keyed by path (``seed``: of the null draws of the verdicts)."""
+    record_text = _to_csv(all_rows(seed), COLUMNS)
     out = {
         DATA_DIR / "reproduction.csv": record_text,
-        DATA_DIR / "inconsistencies.csv": _to_csv(register_with_counts(), REGISTER_OUTPUT_COLUMNS),
-        DATA_DIR / "table_verdicts.csv": _to_csv(table_verdicts(), VERDICT_COLUMNS),
+        DATA_DIR / "inconsistencies.csv": _to_csv(register_with_counts(seed), REGISTER_OUTPUT_COLUMNS),
+        DATA_DIR / "table_verdicts.csv": _to_csv(table_verdicts(seed), VERDICT_COLUMNS),
         DATA_DIR / "fitted_parameters.csv": _to_csv(fitted_parameters(), FITTED_COLUMNS),
     }
     if importlib.util.find_spec("rotref.reproduce.erratum") is not None:
@@ -203,6 +253,13 @@ def outputs() -> dict[Path, str]:
     return out
 
 
+def check_outputs(texts: dict[Path, str]) -> list:
+    """Compare fresh output texts with the committed files (:mod:`rotref.reproduce.compare`)."""
+    from rotref.reproduce.compare import compare_text
+    return [compare_text(path.name, path.read_text(encoding="utf-8") if path.exists() else None, text)
+            for path, text in texts.items()]
+
+
 def main(argv: list[str]) -> int:
     from rotref._cli import Progress, add_quiet
 
@@ -210,35 +267,52 @@ def main(argv: list[str]) -> int:
         prog="python -m rotref reproduce",
         description=__doc__.splitlines()[0] + "\n(data/reproduction.csv, data/inconsistencies.csv, "
                     "data/table_verdicts.csv, data/fitted_parameters.csv, data/erratum/).",
-        examples=("python -m rotref reproduce            # rewrite the records",
-                  "python -m rotref reproduce --check    # compare with the committed files, write nothing"),
-        exit_codes={0: "written, or (--check) every committed file matches a fresh run",
-                    1: "--check: a committed file differs from a fresh run (named on stderr)",
+        examples=("python -m rotref reproduce            # re-record: rewrite the committed records",
+                  "python -m rotref reproduce --check    # verify: compare with the committed files, write nothing",
+                  "python -m rotref reproduce --check --seed 3   # verify under other null draws of the verdicts"),
+        exit_codes={0: "written, or (--check) every committed file agrees with a fresh run within its tolerances",
+                    1: "--check: a number moved beyond its tolerance, or a status, verdict or text differs",
                     2: "bad option or malformed input data (one line on stderr)"})
-    parser.add_argument("--check", action="store_true", help="compare with the committed files, write nothing")
+    parser.add_argument("--check", action="store_true",
+                        help="compare with the committed files within the stated numerical tolerances "
+                             "(rotref.reproduce.compare), write nothing")
+    parser.add_argument("--seed", type=int, default=SEED,
+                        help=f"seed of the null draws that count the tables' p-values (default {SEED}); "
+                             "no status depends on it, only verdicts labelled borderline may")
     add_quiet(parser)
     args = parser.parse_args(argv)
     progress = Progress("rotref reproduce", quiet=args.quiet)
     with progress.task("recomputing Tables 8-21 and merging the register"):
-        texts = outputs()
-    stale, checked = [], []
+        texts = outputs(args.seed)
+    if args.check:
+        results = check_outputs(texts)
+        bad = [c for c in results if not c.ok]
+        if not args.quiet or bad:
+            for c in results:
+                state = "agrees" if c.ok else f"DIFFERS ({len(c.differences)})"
+                moved = (f"; {c.moved} numbers moved within tolerance, most: {c.largest[1]}" if c.moved else "")
+                print(f"{c.name}: {c.rows} rows, {state}{moved}", file=sys.stderr if bad else sys.stdout)
+                for line in c.differences[:20]:
+                    print(f"  {line}", file=sys.stderr)
+                if len(c.differences) > 20:
+                    print(f"  ... and {len(c.differences) - 20} more", file=sys.stderr)
+        if bad:
+            print(f"reproduce --check: {len(bad)} of {len(results)} files differ from a fresh recomputation "
+                  "beyond the stated tolerances (listed above); the committed record was left as it is",
+                  file=sys.stderr)
+            return 1
+        if not args.quiet:
+            print(f"reproduce --check: all {len(results)} files agree with a fresh recomputation "
+                  f"(seed {args.seed})")
+        return 0
     for path, text in texts.items():
         rel = path.relative_to(DATA_DIR.parent)
         old = path.read_text(encoding="utf-8") if path.exists() else None
-        if args.check:
-            if old != text:
-                stale.append(path.name)
-            checked.append(f"{rel} ({text.count(chr(10)) - 1} rows)")
-        elif old != text:
+        if old != text:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(text, encoding="utf-8")
             if not args.quiet:
                 print(f"wrote {rel}")
         elif not args.quiet:
             print(f"unchanged {rel}")
-    if stale:
-        print(f"out of date: {', '.join(stale)} (run python -m rotref reproduce)", file=sys.stderr)
-        return 1
-    if args.check and not args.quiet:
-        print(f"up to date: {len(checked)} files match a fresh recomputation: {', '.join(checked)}")
     return 0

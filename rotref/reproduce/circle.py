@@ -16,9 +16,9 @@ Paths (see :mod:`rotref.reproduce.record`):
 Readings are chosen by documented searches (:func:`search_classical`, :func:`search_equal_weight`)
 scored on both experiments at once; a test checks that the constants below are still the winners.
 The tolerance of every row comes from :func:`rotref.reproduce.record.propagate` (the record's one
-method: seeded uniform rounding of every printed input that feeds the number); end to end, the draws
-are those of the whole chain from Tables 1-7 (:func:`rotref.reproduce.photogrammetry.chain`).
-:data:`N_SAMPLES` is only the sample count of the reading searches (a ranking, not the record).
+method: the linearised, deterministic propagation of uniform rounding of every printed input that
+feeds the number); end to end, the design points are those of the whole chain from Tables 1-7
+(:func:`rotref.reproduce.photogrammetry.chain`). The reading searches use the same propagation.
 """
 
 from __future__ import annotations
@@ -30,13 +30,10 @@ import numpy as np
 from rotref import circle, paper
 from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, status_for
 
-__all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "N_SAMPLES", "points", "classical_values",
+__all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
            "search_equal_weight", "consistent_errors", "rows"]
 
-N_SAMPLES = 2000
-"""Samples of the rounding spread in the reading searches (not the record's rows)."""
-SEED = 20211001
 
 EXPERIMENTS = {
     "verification": dict(points=9, classical=10, equal=14, weighted=17, summary=20,
@@ -79,10 +76,9 @@ def equal_weight_values(pts, variant=EQUAL_WEIGHT) -> np.ndarray:
     return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def batched_spread(func, inputs, half_units, n_samples: int = N_SAMPLES, seed: int = SEED,
-                   quantile: float = 0.95) -> np.ndarray:
+def batched_spread(func, inputs, half_units, quantile: float = 0.95) -> np.ndarray:
     """:func:`rotref.reproduce.record.rounding_spread` in one batched call (``func`` takes a batch axis)."""
-    return rounding_spread(func, inputs, half_units, n_samples, seed, quantile, batched=True)
+    return rounding_spread(func, inputs, half_units, quantile, batched=True)
 
 
 def _half_units(n: int) -> np.ndarray:
@@ -102,7 +98,7 @@ def _matches(printed_cells, values, spread) -> int:
 # searches
 
 
-def search_classical(n_samples: int = 500) -> list[dict]:
+def search_classical() -> list[dict]:
     """Score every reading of :data:`rotref.circle.CLASSICAL_VARIANTS` on Tables 10 and 13 together.
 
     Returns one dict per reading: ``variant``, ``matched`` (cells of the 8 reproduced or within
@@ -115,7 +111,7 @@ def search_classical(n_samples: int = 500) -> list[dict]:
             e = _exp(exp)
             pts = points(exp)
             vals = classical_values(pts, v)
-            sp = batched_spread(lambda p: classical_values(p, v), pts, _half_units(e["points"]), n_samples)
+            sp = batched_spread(lambda p: classical_values(p, v), pts, _half_units(e["points"]))
             cells = _printed_cells(e["classical"])
             matched += _matches(cells, vals, sp)
             score += sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in zip(cells, vals, sp))
@@ -134,7 +130,7 @@ def equal_weight_readings() -> list[circle.EqualWeightVariant]:
     return out
 
 
-def search_equal_weight(n_samples: int = 200) -> list[dict]:
+def search_equal_weight() -> list[dict]:
     """Score every :func:`equal_weight_readings` reading on Table 14 (4 cells, from Table 9) and the
     equal-weight radius of Table 21 (1 cell, from Table 12) together; best first (as
     :func:`search_classical`)."""
@@ -144,9 +140,9 @@ def search_equal_weight(n_samples: int = 200) -> list[dict]:
     for v in equal_weight_readings():
         p9, p12 = points("verification"), points("engineering")
         vals9 = equal_weight_values(p9, v)
-        sp9 = batched_spread(lambda p: equal_weight_values(p, v), p9, _half_units(9), n_samples)
+        sp9 = batched_spread(lambda p: equal_weight_values(p, v), p9, _half_units(9))
         val21 = equal_weight_values(p12, v)[3]
-        sp21 = batched_spread(lambda p: equal_weight_values(p, v)[..., 3], p12, _half_units(12), n_samples)
+        sp21 = batched_spread(lambda p: equal_weight_values(p, v)[..., 3], p12, _half_units(12))
         cells = list(zip(t14, vals9, sp9)) + [(t21, val21, float(sp21))]
         matched = sum(status_for(p, val, s) in ("reproduced", "within_rounding") for p, val, s in cells)
         score = sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in cells)

@@ -410,11 +410,9 @@ def chain(experiment: str, reading: str) -> dict:
         pts = _intersect_points(experiment, v, pos, ang, f_s, pp_s, d, timg).points
         return np.concatenate([np.ravel(pos), np.ravel(ang), np.ravel(pts)])
 
-    from rotref.reproduce.record import rounding_draws
+    from rotref.reproduce.record import rounding_design
     y0, deltas = propagate(func, x0, hu)
-    _, e = rounding_draws(x0, hu)  # the same draws, for the stages downstream
-    if len(deltas) != len(e):  # propagate drops draws that fail; none may here, or they would misalign
-        raise ValueError(f"{experiment}: {len(e) - len(deltas)} rounding draws failed in the chain")
+    _, e = rounding_design(x0, hu)  # the same design points, for the stages downstream
     inputs = x0 + e
     pos, ang, pts = y0[:6].reshape(2, 3), y0[6:12].reshape(2, 3), y0[12:].reshape(4, 3)
     dpos, dang = deltas[:, :6].reshape(-1, 2, 3), deltas[:, 6:12].reshape(-1, 2, 3)
@@ -444,6 +442,12 @@ def _residuals_at(experiment: str, f: float) -> np.ndarray:
     return (vals - paper.table(t["eo"]).to_numpy(dtype=float)).ravel()
 
 
+FOCAL_STEP = 1e-4
+"""Step (mm) of the central difference ``dr/df`` in :func:`fitted_focal_length`."""
+FOCAL_TOL = 1e-10
+"""The Gauss-Newton iteration of :func:`fitted_focal_length` stops when its step is below this (mm)."""
+
+
 @lru_cache(maxsize=None)
 def fitted_focal_length(experiment: str) -> dict:
     """The focal length that best explains the printed exterior orientation of the experiment.
@@ -452,16 +456,19 @@ def fitted_focal_length(experiment: str) -> dict:
     (engineering) are explained by the chosen resection reading with one free parameter, the focal
     length ``f`` (mm), by generalised least squares: minimise ``r(f)^T C^-1 r(f)``, where ``r`` is our
     resection minus the print and ``C`` the covariance that rounding the other printed inputs (Tables
-    1/2, 6/7, 4) and the printed outputs cause, estimated at the stated f by the record's draws
-    (:func:`rotref.reproduce.record.propagate`). Standard error ``(J^T C^-1 J)^(-1/2)`` with ``J = dr/df``.
+    1/2, 6/7, 4) and the printed outputs cause, propagated at the stated f
+    (:func:`rotref.reproduce.record.propagate`, :func:`rotref.reproduce.record.covariance_of`). Solved
+    by Gauss-Newton from the focal length the positions imply, with ``J = dr/df`` by central
+    differences (step :data:`FOCAL_STEP`), until the step is below :data:`FOCAL_TOL` mm, far below
+    the standard error ``(J^T C^-1 J)^(-1/2)``.
 
     Returns ``value``, ``se`` (mm), ``stated`` (Table 5), ``table``, ``numbers`` (12), ``dof`` (11),
-    ``statistic`` (the minimum), ``p_value`` (chi-square, ``dof``) and ``label`` (e.g.
-    ``f_1=52.5961(8) mm from Table 8``).
+    ``statistic`` (the minimum), ``p_value`` (chi-square, ``dof``), ``direction`` (``J`` at the
+    solution, (12,): the change of the residual per mm of f, which the joint verdict of the same 12
+    numbers projects off) and ``label`` (e.g. ``f_1=52.595(24) mm from Table 8``).
     """
-    from scipy.optimize import minimize_scalar
     from scipy.stats import chi2
-    from rotref.reproduce.record import format_estimate
+    from rotref.reproduce.record import covariance_of, format_estimate
 
     t = _check_experiment(experiment)
     v = chosen_resection_variant()
@@ -479,20 +486,30 @@ def fitted_focal_length(experiment: str) -> dict:
 
     _, deltas = propagate(eo_of, x0, hu)
     h_out = paper.half_unit(t["eo"]).to_numpy().ravel()
-    c = np.cov(deltas, rowvar=False) + np.diag(h_out ** 2 / 3.0)
+    c = covariance_of(deltas) + np.diag(h_out ** 2 / 3.0)
     ci = np.linalg.inv(c)
-    objective = lambda f: float(_residuals_at(experiment, f) @ ci @ _residuals_at(experiment, f))  # noqa: E731
-    guess = implied_focal_length(experiment, v).mean()
-    opt = minimize_scalar(objective, bounds=(guess - 1.0, guess + 1.0), method="bounded",
-                          options={"xatol": 1e-7})
-    step = 1e-4
-    jac = (_residuals_at(experiment, opt.x + step) - _residuals_at(experiment, opt.x - step)) / (2 * step)
+    ci = 0.5 * (ci + ci.T)
+
+    def jacobian(f):
+        return (_residuals_at(experiment, f + FOCAL_STEP) - _residuals_at(experiment, f - FOCAL_STEP)) / (2 * FOCAL_STEP)
+
+    f = float(implied_focal_length(experiment, v).mean())
+    for _ in range(50):
+        r, jac = _residuals_at(experiment, f), jacobian(f)
+        step = -float(jac @ ci @ r) / float(jac @ ci @ jac)
+        f += step
+        if abs(step) < FOCAL_TOL:
+            break
+    else:
+        raise ValueError(f"{experiment}: the focal-length fit did not converge (last step {step:.2g} mm)")
+    r, jac = _residuals_at(experiment, f), jacobian(f)
+    stat = float(r @ ci @ r)
     se = float(1.0 / np.sqrt(jac @ ci @ jac))
     dof = 12 - 1
     symbol = t["f"].split(" ")[0]
-    return dict(value=float(opt.x), se=se, stated=float(f_stated), table=t["eo"], numbers=12, dof=dof,
-                statistic=float(opt.fun), p_value=float(chi2.sf(opt.fun, dof)),
-                label=f"{symbol}={format_estimate(float(opt.x), se)} mm from Table {t['eo']}")
+    return dict(value=f, se=se, stated=float(f_stated), table=t["eo"], numbers=12, dof=dof,
+                statistic=stat, p_value=float(chi2.sf(stat, dof)), direction=jac,
+                label=f"{symbol}={format_estimate(f, se)} mm from Table {t['eo']}")
 
 
 def reading_texts(experiment: str, reading: str) -> tuple[str, str]:
@@ -509,7 +526,7 @@ def _cells(n: int) -> list[tuple[str, str, str]]:
     return [(r, c, pr.loc[r, c]) for r in pr.index for c in pr.columns]
 
 
-def _intersection_stage(experiment: str, reading: str, n_samples: int | None = None):
+def _intersection_stage(experiment: str, reading: str):
     """Table 9 (12) from the printed Table 8 (11): values (4, 3) and rounding deltas (m, 4, 3).
 
     Rounded inputs: test image points (Table 6/7), the printed exterior orientation, the principal
@@ -536,7 +553,7 @@ def _intersection_stage(experiment: str, reading: str, n_samples: int | None = N
         d = dict(dist, k1=float(x[m + 14]), k2=float(x[m + 15]))
         return _intersect_points(experiment, v, p, a, x[-1], x[m + 12:m + 14], d, img).points
 
-    y0, deltas = propagate(func, x0, hu) if n_samples is None else propagate(func, x0, hu, n_samples)
+    y0, deltas = propagate(func, x0, hu)
     return y0, deltas, v
 
 

@@ -7,9 +7,9 @@ A printed number is compared with our recomputation in two steps, both fixed bef
     last printed digit.
 ``within_rounding``
     not reproduced, but ``|recomputed - printed| <= half_unit(printed) + spread``, where ``spread`` is
-    the 95th percentile of the change in our output when every printed input of the stage is moved by
-    a uniform rounding error within half a unit of its own last digit (:func:`propagate`). The
-    authors computed from unrounded inputs; this is how far that alone can move the result.
+    the 95th percentile of the change in our output when every printed input of the stage carries an
+    independent rounding error, uniform within half a unit of its own last digit (:func:`propagate`).
+    The authors computed from unrounded inputs; this is how far that alone can move the result.
 ``not_reproduced``
     outside both.
 ``contradicted``
@@ -20,11 +20,16 @@ The ``tolerance`` column of a row holds ``half_unit + spread``, and ``tolerance_
 in half units of the printed digit (1 means "rounding of the output alone"; 40 means a check forty
 times blunter than the print).
 
-One tolerance method for every row: each group of rows (one table, one path, one reading) is computed
-by a function of the printed numbers that feed it, and :func:`propagate` runs that function on
-:data:`N_SAMPLES` seeded draws of uniform rounding errors of every one of those inputs. The spread of a
-row is the 95th percentile of its ``|change|``; the joint samples of a group also give its covariance
-for the table's joint verdict (:func:`joint_verdict`).
+One tolerance method for every row (column ``tolerance_method``, :data:`TOLERANCE_METHOD`): each group
+of rows (one table, one path, one reading) is computed by a function of the printed numbers that feed
+it, and :func:`propagate` evaluates that function on a deterministic design: every rounded input moved
+alone to either end of its rounding interval. The central differences are the chain's Jacobian times
+the half units (:func:`sensitivities`); the spread of a row is the exact 95 % quantile of the
+linearised change (:func:`abs_quantile`: a sum of independent uniform errors, computed from its
+characteristic function, not sampled), and the group's covariance ``S^T S / 3`` feeds the table's
+joint verdict (:func:`joint_verdict`). Nothing in a row depends on a seed or on the order of draws.
+Where the linearisation is in doubt (resection, the weighted loop) a Monte Carlo of the nonlinear
+chain cross-checks it (:mod:`rotref.reproduce.crosscheck`).
 
 Further columns:
 
@@ -39,7 +44,18 @@ Further columns:
     a repeat is shown but never counted twice.
 ``finding``
     the register entries (``;``-separated ids) that explain a row that is not reproduced or is
-    contradicted (``data/inconsistencies/explains.csv``).
+    contradicted (``data/inconsistencies/explains.csv``; P12 for a miss that rounding alone produces by
+    chance in a table that is consistent as a whole).
+``check_tolerance``
+    how far a recomputation of this row on another machine may move before ``reproduce --check``
+    calls it different: :func:`check_tolerance`.
+``borderline``
+    empty, or why the row's status is not decided with margin: its difference lies within
+    ``check_tolerance`` of a threshold (half a unit, or the tolerance).
+
+Digits kept: ``recomputed``, ``abs_diff`` and ``tolerance`` are written with three decimals more than
+the printed number, far below what the rounding of the inputs decides (the tolerance) and far above the
+numerical noise between machines (``check_tolerance``).
 """
 
 from __future__ import annotations
@@ -49,17 +65,31 @@ from dataclasses import dataclass, field
 import numpy as np
 
 COLUMNS = ["table", "row", "column", "printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units",
-           "status", "kind", "reading", "fitted", "variant", "path", "repeats", "finding", "note"]
+           "status", "kind", "reading", "fitted", "variant", "path", "repeats", "finding", "tolerance_method",
+           "check_tolerance", "borderline", "note"]
 STATUSES = ("reproduced", "within_rounding", "not_reproduced", "contradicted")
 PATHS = ("stage", "end_to_end")
 KINDS = ("recomputed", "consistency")
 READINGS = ("stated", "fitted", "common")
-N_SAMPLES = 200
-"""Monte Carlo samples of the input rounding, the same for every row of the record."""
+QUANTILE = 0.95
+"""The spread of a row is this quantile of ``|change|`` under the input rounding."""
+TOLERANCE_METHOD = "linear (central differences at +/-h, exact 95% quantile)"
+"""How every row's tolerance is made (the ``tolerance_method`` column)."""
 SEED = 20211001
-"""Seed of those samples: the same draws for every group with the same inputs."""
+"""Default seed of the only random draws of the record: the null draws that count a table's p-value
+(:func:`joint_verdict`). ``python -m rotref reproduce --seed N`` changes it; no status depends on it."""
+NULL_DRAWS = 100_000
+"""Draws of the rounding errors (under the linearised chain) that count a table's p-value."""
 VERDICT_P = 0.01
 """A table's residual vector is ``inconsistent`` with rounding when its p-value is below this."""
+MARGIN_SE = 3.0
+"""A verdict is ``borderline`` when its counted p-value lies within this many Monte Carlo standard
+errors of :data:`VERDICT_P`."""
+CHECK_FRACTION = 1e-3
+"""``reproduce --check`` allows a recomputed number to move by this fraction of its rounding tolerance."""
+CONDITIONING_EPS = 1e-10
+"""Relative accuracy assumed of one evaluation of a chain (its iterative solves converge to 1e-12
+relative; BLAS kernels differ in the last bits): the conditioning bound of :func:`check_tolerance`."""
 
 
 def printed_decimals(printed: str) -> int:
@@ -91,33 +121,53 @@ def status_for(printed: str, recomputed: float, spread: float = 0.0, contradicte
     return "not_reproduced"
 
 
-def rounding_spread(func, inputs, half_units, n_samples: int = 2000, seed: int = 20211001,
-                    quantile: float = 0.95, batched: bool = False) -> np.ndarray:
-    """95th percentile of ``|func(inputs + e) - func(inputs)|`` for uniform rounding errors ``e``.
+def rounding_spread(func, inputs, half_units, quantile: float = QUANTILE, batched: bool = False) -> np.ndarray:
+    """95th percentile of ``|func(inputs + e) - func(inputs)|`` for uniform rounding errors ``e``, linearised.
 
     Parameters
     ----------
     func : callable
-        Maps an array shaped like ``inputs`` to an array of outputs (any shape). It is called once per
-        sample; a sample for which it raises ``ValueError`` or gives a non-finite value is skipped
-        (:func:`propagate`).
+        Maps an array shaped like ``inputs`` to an array of outputs (any shape).
     inputs : array_like
         The printed inputs of the stage, as floats.
     half_units : array_like
         Half a unit of the last printed digit of each input (broadcast against ``inputs``); 0 for an
         input that is exact.
-    n_samples : int
-        Number of Monte Carlo samples (seeded, so the result is reproducible).
+    quantile : float
+        The quantile of ``|change|`` (0.95).
     batched : bool
-        ``func`` accepts a leading batch axis: all samples go through one call (the draws are the
-        same as sample by sample; a ``ValueError`` then fails the whole call).
+        ``func`` accepts a leading batch axis: the whole design goes through one call.
 
     Returns
     -------
     numpy.ndarray
-        The spread of each output, shaped like ``func(inputs)``.
+        The spread of each output, shaped like ``func(inputs)`` (:func:`propagate`, :func:`spread_of`).
     """
-    return spread_of(propagate(func, inputs, half_units, n_samples, seed, batched)[1], quantile)
+    return spread_of(propagate(func, inputs, half_units, batched)[1], quantile)
+
+
+def check_tolerance(tolerance: float, recomputed: float) -> float:
+    """How far a recomputed number may move between machines before ``reproduce --check`` objects.
+
+    ``max(CHECK_FRACTION * tolerance, CONDITIONING_EPS * max(1, |recomputed|))``: a thousandth of the
+    rounding tolerance that decides the row, or the numerical accuracy of one evaluation of the chain,
+    whichever is larger. Differences between OpenBLAS kernels and Pythons are measured to be far below
+    it (README, Portability).
+    """
+    r = abs(float(recomputed)) if np.isfinite(recomputed) else 0.0
+    return max(CHECK_FRACTION * float(tolerance), CONDITIONING_EPS * max(1.0, r))
+
+
+def borderline_reason(printed: str, recomputed: float, tolerance: float, margin: float) -> str:
+    """Why a status is not decided with ``margin`` (empty when it is): the difference lies within
+    ``margin`` of half a printed unit or of the tolerance, so noise of that size could change it."""
+    if not np.isfinite(recomputed):
+        return ""
+    diff = abs(float(recomputed) - float(printed))
+    for name, edge in (("half a printed unit", half_unit(printed)), ("the tolerance", tolerance)):
+        if abs(diff - edge) <= margin:
+            return f"|diff| {diff:.3g} lies within {margin:.2g} of {name} ({edge:.6g})"
+    return ""
 
 
 @dataclass
@@ -139,10 +189,11 @@ class Row:
     fitted: str = ""
     repeats: str = ""
     finding: str = ""
-    samples: np.ndarray | None = field(default=None, repr=False, compare=False)
-    """Changes of the recomputed value under the rounding draws (aligned within a group); not written."""
+    tolerance_method: str = TOLERANCE_METHOD
+    deltas: np.ndarray | None = field(default=None, repr=False, compare=False)
+    """Changes of the recomputed value on the group's rounding design (:func:`propagate`); not written."""
     group: str = field(default="", repr=False, compare=False)
-    """Identifier of the propagation the samples came from (rows of one group share the draws)."""
+    """Identifier of the propagation the deltas came from (rows of one group share the design)."""
 
     @property
     def abs_diff(self) -> float:
@@ -152,8 +203,19 @@ class Row:
     def tolerance_half_units(self) -> float:
         return self.tolerance / half_unit(self.printed)
 
+    @property
+    def check_tolerance(self) -> float:
+        return check_tolerance(self.tolerance, self.recomputed)
+
+    @property
+    def borderline(self) -> str:
+        if self.status == "contradicted":
+            return ""
+        return borderline_reason(self.printed, self.recomputed, self.tolerance, self.check_tolerance)
+
     def as_dict(self) -> dict:
-        d = {k: getattr(self, k) for k in COLUMNS if k not in ("abs_diff", "tolerance_half_units")}
+        derived = ("abs_diff", "tolerance_half_units", "check_tolerance", "borderline")
+        d = {k: getattr(self, k) for k in COLUMNS if k not in derived}
         digits = printed_decimals(self.printed) + 3
         def fmt(x):
             return "" if not np.isfinite(x) else f"{float(x):.{digits}f}"
@@ -161,12 +223,14 @@ class Row:
         d["abs_diff"] = fmt(self.abs_diff) if np.isfinite(self.recomputed) else ""
         d["tolerance"] = fmt(self.tolerance)
         d["tolerance_half_units"] = f"{self.tolerance_half_units:.1f}"
+        d["check_tolerance"] = f"{self.check_tolerance:.2g}"
+        d["borderline"] = self.borderline
         return {k: d[k] for k in COLUMNS}
 
 
 def make_row(table: int, row: str, column: str, printed: str, recomputed: float, spread: float,
              variant: str, path: str, note: str = "", contradicted: bool = False, kind: str = "recomputed",
-             reading: str = "common", fitted: str = "", samples=None, group: str = "") -> Row:
+             reading: str = "common", fitted: str = "", deltas=None, group: str = "") -> Row:
     """Build a :class:`Row`, computing tolerance and status from the rules above."""
     if path not in PATHS:
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
@@ -179,67 +243,162 @@ def make_row(table: int, row: str, column: str, printed: str, recomputed: float,
                recomputed=float(recomputed), tolerance=half_unit(printed) + spread,
                status=status_for(printed, recomputed, spread, contradicted),
                variant=variant, path=path, note=note, kind=kind, reading=reading, fitted=fitted,
-               samples=None if samples is None else np.asarray(samples, dtype=float), group=group)
+               deltas=None if deltas is None else np.asarray(deltas, dtype=float), group=group)
 
 
 # ---------------------------------------------------------------------------------------------------
-# one propagation method for every row
+# one propagation method for every row: linear, deterministic
 
 
-def rounding_draws(inputs, half_units, n_samples: int = N_SAMPLES, seed: int = SEED):
-    """``(x0, e)``: the printed inputs as floats and ``n_samples`` seeded uniform rounding errors ``e``
-    (shape ``(n_samples,) + x0.shape``) within ``±half_units``; the draws of :func:`propagate`."""
-    x0 = np.asarray(inputs, dtype=float)
-    h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape)
-    rng = np.random.default_rng(seed)
-    return x0, rng.uniform(-1.0, 1.0, size=(n_samples,) + x0.shape) * h
+def rounding_design(inputs, half_units) -> tuple[np.ndarray, np.ndarray]:
+    """``(x0, e)``: the printed inputs as floats and the deterministic design of :func:`propagate`.
 
-
-def propagate(func, inputs, half_units, n_samples: int = N_SAMPLES, seed: int = SEED,
-              batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Values and rounding changes of ``func`` at the printed ``inputs``.
-
-    Draws ``n_samples`` seeded uniform errors ``e`` within ``±half_units`` of every input (the draws
-    depend only on the seed and the inputs' shape, so two groups fed by the same inputs see the same
-    draws) and returns ``(y0, deltas)``: ``y0 = func(inputs)`` and ``deltas[k] = func(inputs + e_k) - y0``
-    for every draw that ``func`` accepts (a draw for which it raises ``ValueError`` or returns a
-    non-finite value is dropped). With ``batched`` the draws go through one call (leading batch axis).
+    ``e`` has shape ``(2 m,) + x0.shape`` for the ``m`` inputs with a non-zero half unit ``h_i``:
+    rows ``2 i`` and ``2 i + 1`` move input ``i`` alone by ``+h_i`` and ``-h_i`` (the ends of its
+    rounding interval). No random numbers: the design depends only on the inputs' half units.
     """
-    x0, e = rounding_draws(inputs, half_units, n_samples, seed)
+    x0 = np.asarray(inputs, dtype=float)
+    h = np.broadcast_to(np.asarray(half_units, dtype=float), x0.shape).ravel()
+    if np.any(~np.isfinite(h)) or np.any(h < 0):
+        raise ValueError("half units must be finite and non-negative")
+    moved = np.flatnonzero(h > 0)
+    e = np.zeros((2 * len(moved), x0.size))
+    e[2 * np.arange(len(moved)), moved] = h[moved]
+    e[2 * np.arange(len(moved)) + 1, moved] = -h[moved]
+    return x0, e.reshape((2 * len(moved),) + x0.shape)
+
+
+def propagate(func, inputs, half_units, batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Value of ``func`` at the printed ``inputs`` and its changes on the rounding design.
+
+    Returns ``(y0, deltas)``: ``y0 = func(inputs)`` and ``deltas[k] = func(inputs + e_k) - y0`` for the
+    design ``e`` of :func:`rounding_design` (each rounded input moved alone to either end of its
+    rounding interval, ``±h_i``). Stages downstream of a chain evaluate their own outputs at the same
+    design points, so their deltas line up with these. From the deltas, :func:`sensitivities` gives
+    the central-difference change per half unit of each input, and :func:`spread_of` and
+    :func:`covariance_of` the linear propagation of uniform rounding errors.
+
+    Every design point must succeed: a ``ValueError`` or a non-finite value at one of them means that
+    rounding alone can break the computation, and is raised (naming the input).
+    """
+    x0, e = rounding_design(inputs, half_units)
     y0 = np.asarray(func(x0), dtype=float)
     if batched:
-        y = np.asarray(func(x0 + e), dtype=float)
+        y = np.asarray(func(x0 + e), dtype=float).reshape((len(e),) + y0.shape)
     else:
         out = []
-        for k in range(n_samples):
+        for k in range(len(e)):
             try:
                 out.append(np.asarray(func(x0 + e[k]), dtype=float))
-            except ValueError:
-                out.append(np.full(y0.shape, np.nan))
-        y = np.stack(out)
+            except ValueError as exc:
+                raise ValueError(f"input {_moved_index(e, k)} moved by its rounding breaks the computation: "
+                                 f"{exc}") from exc
+        y = np.stack(out) if out else np.zeros((0,) + y0.shape)
     d = y - y0
-    ok = np.all(np.isfinite(d.reshape(len(d), -1)), axis=1)
-    return y0, d[ok]
+    bad = ~np.all(np.isfinite(d.reshape(len(d), -1)), axis=1)
+    if bad.any():
+        raise ValueError(f"input {_moved_index(e, int(np.flatnonzero(bad)[0]))} moved by its rounding gives a "
+                         "non-finite result")
+    return y0, d
 
 
-def spread_of(deltas, quantile: float = 0.95) -> np.ndarray:
-    """95th percentile of ``|deltas|`` over the samples (axis 0): the spread of each output."""
+def _moved_index(e: np.ndarray, k: int) -> int:
+    return int(np.flatnonzero(e[k].ravel())[0])
+
+
+def sensitivities(deltas) -> np.ndarray:
+    """Change of each output per half unit of each rounded input, ``(m, ...)``: the central difference
+    ``(f(x + h_i) - f(x - h_i)) / 2`` from the design deltas of :func:`propagate`."""
     d = np.asarray(deltas, dtype=float)
-    if len(d) == 0:
-        return np.full(d.shape[1:], np.nan)
-    return np.quantile(np.abs(d), quantile, axis=0)
+    if len(d) % 2:
+        raise ValueError(f"design deltas come in +/- pairs, got {len(d)} rows")
+    return 0.5 * (d[0::2] - d[1::2])
+
+
+def curvatures(deltas) -> np.ndarray:
+    """Second-order part of the design deltas, ``(f(x + h_i) + f(x - h_i)) / 2 - f(x)``, ``(m, ...)``:
+    how far each output departs from its linearisation at the ends of each input's rounding interval."""
+    d = np.asarray(deltas, dtype=float)
+    return 0.5 * (d[0::2] + d[1::2])
+
+
+def covariance_of(deltas) -> np.ndarray:
+    """Covariance of the outputs (flattened) under independent uniform rounding of every input,
+    linearised: ``S^T S / 3`` with ``S`` the :func:`sensitivities` (a uniform error on ``±h`` has
+    variance ``h^2 / 3``)."""
+    s = sensitivities(deltas)
+    s = s.reshape(len(s), -1)
+    return s.T @ s / 3.0
+
+
+def abs_quantile(coefficients, quantile: float = QUANTILE) -> float:
+    """Quantile of ``|sum_i a_i U_i|`` for independent ``U_i`` uniform on ``[-1, 1]``, computed, not sampled.
+
+    The sum ``X`` lies in ``[-A, A]`` with ``A = sum |a_i|``; its characteristic function is
+    ``phi(t) = prod_i sin(a_i t) / (a_i t)``. Expanding the density in a Fourier series of period
+    ``2 A`` (which holds it without overlap) gives, for ``0 <= x <= A``,
+    ``P(|X| <= x) = x / A + sum_{k >= 1} phi(pi k / A) 2 sin(pi k x / A) / (pi k)``. The series is
+    summed until the bound on its remainder from the three largest ``|a_i|`` is below 1e-9 (at most
+    2^18 terms), and the quantile found by bisection to 1e-12 relative. With one input the series
+    vanishes (the uniform's own quantile ``quantile * A``); with many it tends to the normal one.
+    """
+    a = np.abs(np.asarray(coefficients, dtype=float).ravel())
+    a = np.sort(a[a > 0])[::-1]
+    if len(a) == 0:
+        return 0.0
+    total = float(a.sum())
+    a = a / total  # work in units of A: X / A has support [-1, 1], period 2, frequencies pi k
+    top = np.pad(a[:3], (0, max(0, 3 - len(a))))
+    terms = 0
+    if len(a) > 1:
+        # remainder bound: sum_{k>K} 2 / (pi k) * prod_{j<=3, a_j>0} 1 / (a_j pi k)
+        nz = top[top > 0]
+        p = len(nz)
+        c = 2.0 / np.pi * np.prod(1.0 / (nz * np.pi))
+        # sum_{k>K} k^-(1+p) <= K^-p / p
+        terms = int(min(2 ** 18, max(64, np.ceil((c / (p * 1e-9)) ** (1.0 / p)))))
+    k = np.arange(1, terms + 1, dtype=float)
+    if terms:
+        w = np.pi * k
+        phi = np.ones(terms)
+        for aj in a:
+            phi *= np.sinc(aj * k)  # numpy's sinc(z) = sin(pi z) / (pi z)
+        coef = phi * 2.0 / w
+    def cdf(x: float) -> float:
+        return x + (float(coef @ np.sin(w * x)) if terms else 0.0)
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if cdf(mid) < quantile:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-12 * hi:
+            break
+    return 0.5 * (lo + hi) * total
+
+
+def spread_of(deltas, quantile: float = QUANTILE) -> np.ndarray:
+    """The spread of each output: the ``quantile`` (95 %) of ``|change|`` when every rounded input
+    moves by an independent uniform error within half a unit of its last printed digit, linearised
+    (:func:`sensitivities`, :func:`abs_quantile`). Shaped like one output."""
+    s = sensitivities(deltas)
+    flat = s.reshape(len(s), -1)
+    out = np.array([abs_quantile(flat[:, j], quantile) for j in range(flat.shape[1])])
+    return out.reshape(s.shape[1:])
 
 
 def group_rows(table: int, cells, values, deltas, variant, path: str, note, contradicted=None,
                kind="recomputed", reading: str = "common", fitted: str = "", group: str = "") -> list[Row]:
     """Rows of one group: ``cells`` is a list of ``(row, column, printed)``; ``values`` (d,) and
-    ``deltas`` (samples, d) in the same order; ``variant``, ``note``, ``contradicted`` and ``kind``
-    may be one value or one per cell."""
+    ``deltas`` (design points, d) in the same order (:func:`propagate`); ``variant``, ``note``,
+    ``contradicted`` and ``kind`` may be one value or one per cell."""
     values = np.asarray(values, dtype=float).ravel()
     deltas = np.asarray(deltas, dtype=float).reshape(len(deltas), -1)
-    deltas = deltas[np.all(np.isfinite(deltas), axis=1)]  # draws that failed downstream
     if len(cells) != values.size or deltas.shape[1] != values.size:
-        raise ValueError(f"table {table}: {len(cells)} cells, {values.size} values, {deltas.shape[1]} samples")
+        raise ValueError(f"table {table}: {len(cells)} cells, {values.size} values, {deltas.shape[1]} deltas")
+    if not np.all(np.isfinite(deltas)):
+        raise ValueError(f"table {table}: a rounding design point failed downstream (non-finite deltas)")
     spread = spread_of(deltas)
     each = lambda x, i: x[i] if isinstance(x, (list, tuple)) else x  # noqa: E731
     contradicted = False if contradicted is None else contradicted
@@ -249,41 +408,98 @@ def group_rows(table: int, cells, values, deltas, variant, path: str, note, cont
             for i, (r, c, p) in enumerate(cells)]
 
 
-def joint_verdict(rows: list[Row]) -> dict:
+def _deciding(load: np.ndarray, names: list[str]) -> str:
+    """Up to three components of the deciding direction of at least 0.25, largest first; ties of the
+    rounded value broken by the name, so the order never depends on the last bits."""
+    keep = [i for i in range(len(load)) if round(abs(float(load[i])), 2) >= 0.25]
+    keep.sort(key=lambda i: (-round(abs(float(load[i])), 2), names[i]))
+    return ", ".join(f"{load[i]:+.2f} {names[i]}" for i in keep[:3])
+
+
+def joint_verdict(rows: list[Row], fitted_direction=None, seed: int = SEED, n_draws: int = NULL_DRAWS) -> dict:
     """Test the residual vector of a set of rows (one table, path and reading) against rounding.
 
     Under the hypothesis that the authors ran our computation on unrounded inputs and rounded its
     outputs, the residual ``r = ours - printed`` is the change that rounding the printed inputs causes
-    plus the rounding of the printed outputs. Its covariance ``C`` is the sample covariance of the
-    rows' joint rounding draws (:func:`propagate`) plus ``diag(h^2 / 3)`` for the output rounding
-    (``h`` half a printed unit). The statistic is the squared Mahalanobis distance ``r^T C^-1 r``,
-    referred to chi-square with one degree of freedom per number: a common shift that shared inputs
-    produce costs little, a pattern they cannot produce costs much, even when each number alone is
-    inside its tolerance. Returns ``numbers``, ``statistic``, ``dof``, ``p_value``, ``verdict``
-    (``consistent`` / ``inconsistent`` at :data:`VERDICT_P`) and ``deciding``: the direction of misses
-    that decides, ``C^-1 r`` normalised, as its largest components (up to three of at least 0.25, e.g.
-    ``-0.71 X (mm) D, +0.50 X (mm) B``: D's X missing in the opposite sense to B's weighs most).
+    plus the rounding of the printed outputs: ``r = S^T u + h v`` with ``S`` the rows' sensitivities
+    (:func:`sensitivities`), ``u`` and ``v`` independent and uniform on ``[-1, 1]`` and ``h`` half a
+    printed unit of each output. Its covariance is ``C = S^T S / 3 + diag(h^2 / 3)``. The statistic is
+    the squared Mahalanobis distance ``r^T C^-1 r``: a common shift that shared inputs produce costs
+    little, a pattern they cannot produce costs much, even when each number alone is inside its
+    tolerance.
+
+    The p-value is counted from ``n_draws`` seeded draws of ``(u, v)``, because under uniform rounding
+    the statistic is not chi-square distributed (its tail is lighter): ``p = (1 + #{T* >= T}) /
+    (n_draws + 1)``, with Monte Carlo standard error ``p_se``; ``p_chi2`` gives the chi-square value
+    for comparison. ``fitted_direction`` (d,), when a parameter was fitted to these same numbers, is
+    the change of ``r`` per unit of that parameter: the residual and every draw are then projected off
+    it (generalised least squares), and ``dof`` is one less.
+
+    The verdict is ``consistent`` when ``p - MARGIN_SE p_se > VERDICT_P``, ``inconsistent`` when
+    ``p + MARGIN_SE p_se < VERDICT_P``, else ``borderline`` (the seed could decide it). The same draws
+    count the per-number misses that rounding alone produces (``|r_i| > tolerance_i``): ``misses``
+    observed, ``chance_misses`` expected, ``p_misses`` = P(at least as many). ``deciding`` is the
+    direction of misses that decides, ``C^-1 r`` normalised, as its largest components (up to three of
+    at least 0.25, e.g. ``-0.71 X (mm) D, +0.50 X (mm) B``).
     """
     from scipy.stats import chi2
 
+    groups = {x.group for x in rows}
+    if len(groups) != 1 or any(x.deltas is None for x in rows):
+        raise ValueError(f"rows of one verdict must share one propagation, got groups {sorted(groups)}")
     r = np.array([x.recomputed - float(x.printed) for x in rows])
     h = np.array([half_unit(x.printed) for x in rows])
-    groups = {x.group for x in rows}
-    if len(groups) != 1 or any(x.samples is None for x in rows):
-        raise ValueError(f"rows of one verdict must share one propagation, got groups {sorted(groups)}")
-    d = np.stack([x.samples for x in rows], axis=1)
-    c = np.atleast_2d(np.cov(d, rowvar=False)) + np.diag(h ** 2 / 3.0)
-    w = np.linalg.solve(c, r)
-    stat = float(r @ w)
-    # The deciding direction: w = C^-1 r, the normal of the statistic's level surface at r (the pattern
-    # of misses along which the statistic grows fastest). Unique, unlike the eigenvectors of C, whose
-    # basis is arbitrary where eigenvalues coincide (as they do where only output rounding acts).
-    load = w / np.linalg.norm(w) if stat > 0 else w
-    top = [i for i in np.argsort(-np.abs(load))[:3] if abs(load[i]) >= 0.25]
-    deciding = ", ".join(f"{load[i]:+.2f} {rows[i].column} {rows[i].row}" for i in top)
-    p = float(chi2.sf(stat, len(rows)))
-    return dict(numbers=len(rows), statistic=stat, dof=len(rows), p_value=p,
-                verdict="consistent" if p >= VERDICT_P else "inconsistent", deciding=deciding)
+    tol = np.array([x.tolerance for x in rows])
+    s = sensitivities(np.stack([x.deltas for x in rows], axis=1))  # (m, d)
+    c = s.T @ s / 3.0 + np.diag(h ** 2 / 3.0)
+    w_mat = np.linalg.inv(c)
+    w_mat = 0.5 * (w_mat + w_mat.T)
+    dof = len(rows)
+    g = None
+    if fitted_direction is not None:
+        g = np.asarray(fitted_direction, dtype=float).ravel()
+        if g.shape != r.shape:
+            raise ValueError(f"fitted_direction has {g.size} entries for {r.size} numbers")
+        dof -= 1
+
+    def project(x):
+        if g is None:
+            return x
+        wg = w_mat @ g
+        return x - np.outer(x @ wg, g) / float(g @ wg) if x.ndim == 2 else x - g * float(x @ wg) / float(g @ wg)
+
+    rp = project(r)
+    stat = float(rp @ w_mat @ rp)
+    misses = int(np.sum(np.abs(r) > tol * (1 + 1e-12)))
+    rng = np.random.default_rng(seed)
+    exceed, miss_counts = 0, np.zeros(len(rows) + 1, dtype=np.int64)
+    chunk = 20_000
+    for start in range(0, n_draws, chunk):
+        k = min(chunk, n_draws - start)
+        u = rng.uniform(-1.0, 1.0, size=(k, len(s)))
+        v = rng.uniform(-1.0, 1.0, size=(k, len(rows)))
+        rs = project(u @ s + v * h)
+        t = np.sum((rs @ w_mat) * rs, axis=1)
+        exceed += int(np.sum(t >= stat))
+        miss_counts += np.bincount(np.sum(np.abs(rs) > tol, axis=1), minlength=len(rows) + 1)
+    p = (1 + exceed) / (n_draws + 1)
+    se = float(np.sqrt(p * (1 - p) / n_draws))
+    if p - MARGIN_SE * se > VERDICT_P:
+        verdict = "consistent"
+    elif p + MARGIN_SE * se < VERDICT_P:
+        verdict = "inconsistent"
+    else:
+        verdict = "borderline"
+    chance = float(np.arange(len(rows) + 1) @ miss_counts / n_draws)
+    p_misses = (1 + int(miss_counts[misses:].sum())) / (n_draws + 1)
+    # The deciding direction: C^-1 r, the normal of the statistic's level surface at r (the pattern of
+    # misses along which the statistic grows fastest). Unique, unlike the eigenvectors of C.
+    wr = w_mat @ rp
+    load = wr / np.linalg.norm(wr) if stat > 0 else wr
+    names = [f"{x.column} {x.row}" for x in rows]
+    return dict(numbers=len(rows), statistic=stat, dof=dof, p_value=p, p_se=se, p_chi2=float(chi2.sf(stat, dof)),
+                verdict=verdict, misses=misses, chance_misses=chance, p_misses=p_misses,
+                deciding=_deciding(load, names), draws=n_draws, seed=seed)
 
 
 def format_estimate(value: float, se: float) -> str:

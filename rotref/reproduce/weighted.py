@@ -41,11 +41,9 @@ from rotref.weighting import (AS_PRINTED, DISTORTION_KEYS, EXPERIMENTS, WEIGHTIN
                               _SIDES, _XYZ, _experiment, bisector_weights, printed_inputs, variants)
 
 __all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
-           "stage_weights", "stage_results", "radius_bounds", "rows", "N_SAMPLES",
+           "stage_weights", "stage_results", "radius_bounds", "rows",
            "printed_objective", "weight_sum_deviation", "our_loop", "search_radius", "RADIUS"]
 
-from rotref.reproduce.record import N_SAMPLES  # noqa: E402  (the record's one sample count)
-SEARCH_SAMPLES = 50  # Monte Carlo samples per reading in search_meeting (a ranking, not the record)
 
 # The radius reading that wins the search over RADIUS_FROM x RADIUS_WEIGHTS (search_radius): eq. 7 to the
 # chord midpoints with eq. 6's distance weights, the same reading that explains Tables 14 and 21 (C01).
@@ -178,8 +176,7 @@ def search_radius():
                 pr = paper.printed(e["results_table"])
                 v0, h = _radius_inputs(exp)
                 ours = _radii_from_printed(exp, v0, (rf, rw))
-                spread = rounding_spread(lambda v: _radii_from_printed(exp, v, (rf, rw)), v0, h,
-                                         n_samples=SEARCH_SAMPLES)
+                spread = rounding_spread(lambda v: _radii_from_printed(exp, v, (rf, rw)), v0, h)
                 for k in range(len(pr)):
                     explained += status_for(pr.iloc[k, 3], ours[k], spread[k]) != "not_reproduced"
                 worst.append(float(np.abs(ours - pr.iloc[:, 3].astype(float).to_numpy()).max()))
@@ -282,8 +279,7 @@ def search_meeting():
                 pr = paper.printed(EXPERIMENTS[exp]["results_table"])
                 _, _, v0, h = _stage_result_inputs(exp)
                 ours = stage_results(exp, obj, plane)
-                spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h,
-                                         n_samples=SEARCH_SAMPLES)
+                spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h)
                 for k in range(len(pr)):
                     for j in range(3):
                         explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"

@@ -1,0 +1,200 @@
+"""Compare a fresh recomputation of the record with the committed files, within stated tolerances.
+
+``python -m rotref reproduce --check`` never compares float text byte for byte: another CPU, BLAS
+kernel or Python changes the last digits of a resection or a least-squares solve. Each file has rules
+(:data:`RULES`): which columns identify a row (``key``), which are numbers and how far each may move
+(``numeric``: a function of the committed row giving the allowed absolute difference), and which are
+text compared exactly (everything else: statuses, verdicts, readings, findings, notes). A file
+without rules (the register) is compared exactly.
+
+The numerical tolerances:
+
+``reproduction.csv``
+    ``recomputed``, ``abs_diff``, ``tolerance``: the row's own ``check_tolerance``
+    (:func:`rotref.reproduce.record.check_tolerance`: a thousandth of its rounding tolerance, or the
+    conditioning bound); ``tolerance_half_units`` the same in half units plus the 0.05 of its
+    one-decimal text; ``check_tolerance`` 10 % (two significant digits).
+``table_verdicts.csv``
+    ``statistic`` 0.1 % (four significant digits); ``p_value`` and ``p_misses`` three Monte Carlo
+    standard errors (the same seeded draws on every machine, so only draws whose statistic sits
+    within numerical noise of the observed one can count differently); ``p_chi2`` 1 %;
+    ``chance_misses`` 0.002; ``deciding``: the same components in the same order, each within 0.02.
+``fitted_parameters.csv``
+    ``fitted_value`` a thousandth of its standard error; ``standard_error``, ``statistic`` 0.1 %;
+    ``p_value`` 1 %.
+``erratum/tableNN.csv``
+    ``reading_value``, ``corrected_value``, ``corrected_minus_printed``: a hundredth of half a unit
+    of the printed number.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Callable
+
+from rotref.reproduce.record import CHECK_FRACTION, half_unit
+
+Allowed = Callable[[dict], float]
+
+
+def _rel(fraction: float, column: str) -> Allowed:
+    return lambda row: fraction * abs(_num(row[column]))
+
+
+def _p_allowed(column: str) -> Allowed:
+    def allowed(row: dict) -> float:
+        p = _num(row[column].lstrip("<"))
+        draws = int(re.search(r"(\d+)", row.get("p_method", "100000") or "100000").group(1))
+        return 3.0 * math.sqrt(max(p * (1 - p), 1e-12) / draws) + 1e-12
+    return allowed
+
+
+def _record_allowed(row: dict) -> float:
+    return _num(row["check_tolerance"]) * 1.05  # the text has two significant digits
+
+
+def _half_units_allowed(row: dict) -> float:
+    return _record_allowed(row) / half_unit(row["printed"]) + 0.05 + 1e-9
+
+
+def _erratum_allowed(row: dict) -> float:
+    return 1e-2 * half_unit(row["printed"]) + 1e-10 * abs(_num(row["printed"]))
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How one file is compared: its key columns and, per numeric column, the allowed difference."""
+
+    key: tuple[str, ...]
+    numeric: dict[str, Allowed] = field(default_factory=dict)
+    special: dict[str, Callable[[str, str], bool]] = field(default_factory=dict)
+
+
+def _same_deciding(old: str, new: str) -> bool:
+    def parse(text):
+        out = []
+        for part in filter(None, (p.strip() for p in text.split(","))):
+            value, _, name = part.partition(" ")
+            out.append((float(value), name))
+        return out
+    a, b = parse(old), parse(new)
+    return [n for _, n in a] == [n for _, n in b] and all(abs(x - y) <= 0.02 for (x, _), (y, _) in zip(a, b))
+
+
+RULES: dict[str, Rule] = {
+    "reproduction.csv": Rule(
+        key=("table", "row", "column", "path", "reading"),
+        numeric={"recomputed": _record_allowed, "abs_diff": _record_allowed, "tolerance": _record_allowed,
+                 "tolerance_half_units": _half_units_allowed, "check_tolerance": _rel(0.1, "check_tolerance")}),
+    "table_verdicts.csv": Rule(
+        key=("table", "path", "reading"),
+        numeric={"statistic": _rel(1e-3, "statistic"), "p_value": _p_allowed("p_value"),
+                 "p_se": _rel(0.1, "p_se"), "p_chi2": _rel(1e-2, "p_chi2"),
+                 "chance_misses": lambda row: 2e-3, "p_misses": _p_allowed("p_misses")},
+        special={"deciding": _same_deciding}),
+    "fitted_parameters.csv": Rule(
+        key=("parameter",),
+        numeric={"fitted_value (mm)": lambda row: 1e-3 * _num(row["standard_error (mm)"]),
+                 "standard_error (mm)": _rel(1e-3, "standard_error (mm)"),
+                 "statistic": _rel(1e-3, "statistic"), "p_value": _rel(1e-2, "p_value")}),
+}
+_ERRATUM = Rule(key=("table", "row", "column"),
+                numeric={"reading_value": _erratum_allowed, "corrected_value": _erratum_allowed,
+                         "corrected_minus_printed": _erratum_allowed})
+
+
+def rule_for(name: str) -> Rule | None:
+    """The comparison rule of an output file (by its name), or ``None`` for an exact comparison."""
+    if re.fullmatch(r"table\d\d\.csv", name):
+        return _ERRATUM
+    return RULES.get(name)
+
+
+def _num(text: str) -> float:
+    text = str(text).strip().lstrip("<")
+    return float(text) if text else math.nan
+
+
+@dataclass
+class Comparison:
+    """The outcome for one file: ``differences`` beyond tolerance (text lines) and the largest move of
+    a number that stayed within it (``moved``: count; ``largest``: (fraction of its allowance, text))."""
+
+    name: str
+    rows: int = 0
+    differences: list[str] = field(default_factory=list)
+    moved: int = 0
+    largest: tuple[float, str] = (0.0, "")
+
+    @property
+    def ok(self) -> bool:
+        return not self.differences
+
+
+def compare_text(name: str, old: str | None, new: str) -> Comparison:
+    """Compare the committed text ``old`` of output file ``name`` with a fresh ``new`` under its rule."""
+    out = Comparison(name, rows=max(new.count("\n") - 1, 0))
+    if old is None:
+        out.differences.append("the committed file is missing")
+        return out
+    rule = rule_for(name)
+    if rule is None:
+        if old != new:
+            a, b = old.splitlines(), new.splitlines()
+            first = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+            out.differences.append(f"line {first + 1} differs (compared exactly)")
+        return out
+    ra, rb = list(csv.DictReader(io.StringIO(old))), list(csv.DictReader(io.StringIO(new)))
+    cols_a = next(csv.reader(io.StringIO(old)), [])
+    cols_b = next(csv.reader(io.StringIO(new)), [])
+    if cols_a != cols_b:
+        out.differences.append(f"columns differ: committed {cols_a}, fresh {cols_b}")
+        return out
+    key = lambda r: tuple(r[k] for k in rule.key)  # noqa: E731
+    ka, kb = [key(r) for r in ra], [key(r) for r in rb]
+    if ka != kb:
+        missing, extra = sorted(set(ka) - set(kb)), sorted(set(kb) - set(ka))
+        what = []
+        if missing:
+            what.append(f"{len(missing)} committed rows missing, e.g. {'/'.join(missing[0])}")
+        if extra:
+            what.append(f"{len(extra)} new rows, e.g. {'/'.join(extra[0])}")
+        out.differences.append("; ".join(what) or "rows in another order")
+        return out
+    for a, b in zip(ra, rb):
+        where = "/".join(key(a))
+        for col in cols_a:
+            x, y = a[col], b[col]
+            if x == y:
+                continue
+            if col in rule.numeric:
+                allowed = rule.numeric[col](a)
+                diff = abs(_num(x) - _num(y))
+                if col.startswith("p_") and (x.startswith("<") or y.startswith("<")):
+                    ok = x.startswith("<") and y.startswith("<")
+                else:
+                    ok = diff <= allowed
+                if ok:
+                    out.moved += 1
+                    frac = diff / allowed if allowed > 0 else 0.0
+                    if frac >= out.largest[0]:
+                        out.largest = (frac, f"{where} {col}: {x} -> {y} (moved {diff:.2g}, "
+                                             f"{100 * frac:.2g} % of the {allowed:.2g} allowed)")
+                else:
+                    out.differences.append(f"{where} {col}: committed {x}, fresh {y} "
+                                           f"(moved {diff:.3g}, allowed {allowed:.3g})")
+            elif col in rule.special:
+                if rule.special[col](x, y):
+                    out.moved += 1
+                else:
+                    out.differences.append(f"{where} {col}: committed {x!r}, fresh {y!r}")
+            else:
+                out.differences.append(f"{where} {col}: committed {x!r}, fresh {y!r} (compared exactly)")
+    return out
+
+
+__all__ = ["RULES", "Rule", "Comparison", "compare_text", "rule_for", "CHECK_FRACTION"]

@@ -1,0 +1,147 @@
+"""The record does not depend on the machine, the seed or a tie (issue 17).
+
+- the propagation is deterministic and its quantile is computed, not sampled;
+- ``reproduce --check`` compares numbers within stated tolerances and texts exactly, and fails on a
+  real change;
+- under other seeds of the null draws, no status and no verdict changes except those labelled
+  borderline.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from rotref.reproduce import compare, record as R
+
+
+# ---------------------------------------------------------------------------------------------------
+# the propagation
+
+
+def test_design_moves_each_rounded_input_alone_to_both_ends():
+    x0, e = R.rounding_design([1.0, 2.0, 3.0], [0.5, 0.0, 0.05])
+    assert e.shape == (4, 3)
+    assert np.array_equal(e, [[0.5, 0, 0], [-0.5, 0, 0], [0, 0, 0.05], [0, 0, -0.05]])
+    with pytest.raises(ValueError, match="half units"):
+        R.rounding_design([1.0], [-1.0])
+
+
+def test_linear_function_is_propagated_exactly():
+    a = np.array([[1.0, 0.0], [2.0, -1.0], [0.5, 3.0]])  # outputs y = x @ a
+    h = np.array([0.1, 0.2, 0.05])
+    _, d = R.propagate(lambda x: x @ a, np.zeros(3), h)
+    assert np.allclose(R.sensitivities(d), a * h[:, None])
+    assert np.allclose(R.curvatures(d), 0.0)
+    assert np.allclose(R.covariance_of(d), (a * h[:, None]).T @ (a * h[:, None]) / 3)
+
+
+def test_a_failing_design_point_is_an_error_not_a_dropped_draw():
+    def f(x):
+        if x[0] > 0:
+            raise ValueError("boom")
+        return x
+    with pytest.raises(ValueError, match="input 0"):
+        R.propagate(f, np.zeros(2), [1.0, 1.0])
+
+
+def test_quantile_of_one_uniform_is_exact():
+    assert R.abs_quantile([2.0]) == pytest.approx(1.9, rel=1e-10)
+    assert R.abs_quantile([0.0, -3.0]) == pytest.approx(2.85, rel=1e-10)
+    assert R.abs_quantile([]) == 0.0
+
+
+def test_quantile_of_two_equal_uniforms_is_the_triangle_quantile():
+    # |U1 + U2| has density (2 - x) / 2 on [0, 2]: P(|X| <= x) = x - x^2 / 4 = 0.95 at x = 2 - 2 sqrt(0.05)
+    assert R.abs_quantile([1.0, 1.0]) == pytest.approx(2 - 2 * np.sqrt(0.05), rel=1e-7)
+
+
+def test_quantile_of_many_uniforms_tends_to_the_normal_one():
+    a = np.ones(400)
+    assert R.abs_quantile(a) == pytest.approx(1.959964 * np.sqrt(400 / 3), rel=2e-3)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0.01, 10.0), min_size=1, max_size=8), st.integers(0, 2**31))
+def test_quantile_agrees_with_a_large_monte_carlo(coefs, seed):
+    """Property: the computed quantile lies within the Monte Carlo error of 200 000 draws."""
+    a = np.array(coefs)
+    rng = np.random.default_rng(seed)
+    x = np.abs(rng.uniform(-1, 1, size=(200_000, len(a))) @ a)
+    q = R.abs_quantile(a)
+    frac = np.mean(x <= q)
+    assert abs(frac - 0.95) < 5 * np.sqrt(0.95 * 0.05 / len(x))
+
+
+# ---------------------------------------------------------------------------------------------------
+# the check
+
+
+def _record_text(recomputed="100.0004", status="reproduced", tol="0.0005"):
+    head = ",".join(R.COLUMNS)
+    vals = dict(table="10", row="fit", column="R (mm)", printed="100.000", recomputed=recomputed,
+                abs_diff=f"{abs(float(recomputed) - 100):.6f}", tolerance=tol, tolerance_half_units="1.0",
+                status=status, kind="recomputed", reading="common", fitted="", variant="v", path="stage",
+                repeats="", finding="", tolerance_method=R.TOLERANCE_METHOD,
+                check_tolerance="5e-07", borderline="", note="n")
+    return head + "\n" + ",".join(f'"{vals[c]}"' for c in R.COLUMNS) + "\n"
+
+
+def test_check_accepts_noise_and_rejects_a_change():
+    old = _record_text()
+    assert compare.compare_text("reproduction.csv", old, old).ok
+    moved = compare.compare_text("reproduction.csv", old, _record_text("100.0004002"))
+    assert moved.ok and moved.moved >= 1
+    bad = compare.compare_text("reproduction.csv", old, _record_text("100.0010"))
+    assert not bad.ok and "recomputed" in bad.differences[0]
+    status = compare.compare_text("reproduction.csv", old, _record_text(status="within_rounding"))
+    assert not status.ok and "status" in status.differences[0]
+
+
+def test_check_compares_the_register_exactly():
+    assert not compare.compare_text("inconsistencies.csv", "a\n1\n", "a\n2\n").ok
+    assert compare.compare_text("inconsistencies.csv", "a\n1\n", "a\n1\n").ok
+
+
+def test_deciding_directions_compare_by_component():
+    same = compare._same_deciding("-0.71 X (mm) D, +0.50 X (mm) B", "-0.72 X (mm) D, +0.49 X (mm) B")
+    assert same and not compare._same_deciding("-0.71 X (mm) D, +0.50 X (mm) B", "+0.50 X (mm) B, -0.71 X (mm) D")
+
+
+def test_deciding_ties_are_broken_by_the_rounded_value_then_the_name():
+    load = np.array([0.5000000001, -0.4999999999, 0.3, 0.1])
+    text = R._deciding(load, ["b", "a", "c", "d"])
+    assert text == "-0.50 a, +0.50 b, +0.30 c"
+
+
+def test_check_tolerance_is_a_small_fraction_of_the_rounding_tolerance():
+    assert R.check_tolerance(2.7, 7570.24) == pytest.approx(2.7e-3)
+    assert R.check_tolerance(1e-9, 1e4) == pytest.approx(1e-6)  # the conditioning bound
+
+
+def test_the_check_never_tells_the_user_to_overwrite_the_record(capsys, monkeypatch):
+    from rotref import reproduce
+    monkeypatch.setattr(reproduce, "outputs", lambda seed=R.SEED: {
+        reproduce.DATA_DIR / "inconsistencies.csv": "changed\n"})
+    assert reproduce.main(["--check", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "DIFFERS" in err and "run python -m rotref reproduce" not in err
+
+
+# ---------------------------------------------------------------------------------------------------
+# seeds
+
+
+def test_no_status_or_verdict_depends_on_the_seed():
+    """Three other seeds of the null draws: every status and finding is the same, and every verdict
+    too, except those labelled borderline under either seed."""
+    from rotref.reproduce import _verdicts, record_rows
+    base_rows = [(r.status, r.finding) for r in record_rows()]
+    base = dict(_verdicts())
+    for seed in (1, 2, 3):
+        assert [(r.status, r.finding) for r in record_rows(seed)] == base_rows, seed
+        for key, v in _verdicts(seed):
+            b = base[key]
+            if "borderline" in (v["verdict"], b["verdict"]):
+                continue
+            assert v["verdict"] == b["verdict"], (seed, key, v["p_value"], b["p_value"])
+            assert v["misses"] == b["misses"]
