@@ -8,8 +8,13 @@ dict and lets :func:`rotref.check.compare` judge it. Nothing here is tuned: each
 as its documentation says, with its default options unless the peer's name says otherwise.
 
 Pinned versions (``environment.txt``): scikit-image 0.26.0, circle-fit 0.2.1. :data:`EXPECTED` holds
-the verdicts seen with them; the book's peers chapter asserts that they still hold, so a release that
-changes one is noticed.
+the vectors seen failing with them. Only verdicts decided with margin are compared with it
+(:func:`margin_verdict`: worst error / tolerance below :data:`CLEAR_PASS_BELOW` or above
+:data:`CLEAR_FAIL_ABOVE`; a refusal or an accepted invalid input is decided by what happened). A
+verdict inside that band is ``borderline``: it may change with the CPU, the BLAS kernel or the
+Python, so it is shown with its ratio and never asserted. :func:`record_mismatches` lists the
+margin-decided verdicts that differ from the record; the peers chapter and ``tests/test_peers.py``
+assert that there are none, so a release that changes one is noticed.
 """
 
 from __future__ import annotations
@@ -25,8 +30,17 @@ import numpy as np
 
 from rotref import check, vectors
 
-__all__ = ["PEERS", "EXPECTED", "REASONS", "Peer", "captured_stderr", "project_to_plane", "run_peer", "run_all",
-           "verdicts", "reason", "objective_relation", "fit_function", "origin_shift", "versions"]
+__all__ = ["PEERS", "EXPECTED", "REASONS", "CLEAR_PASS_BELOW", "CLEAR_FAIL_ABOVE", "MARGINS", "Peer",
+           "captured_stderr", "project_to_plane", "run_peer", "run_all", "verdicts", "margin_verdict",
+           "outcome_margin", "margin_counts", "record_mismatches", "reason", "objective_relation",
+           "fit_function", "origin_shift", "versions"]
+
+CLEAR_PASS_BELOW = 0.1
+"""Worst error / tolerance below this: a pass with a factor of 10 to spare (a clear pass)."""
+CLEAR_FAIL_ABOVE = 10.0
+"""Worst error / tolerance above this: a fail by more than a factor of 10 (a clear fail)."""
+MARGINS = ("clear pass", "borderline", "clear fail")
+"""The verdicts with their margin, as :func:`margin_verdict` names them."""
 
 
 @contextlib.contextmanager
@@ -190,6 +204,114 @@ def verdicts(outcomes) -> dict:
             "failed": sorted(o.id for o in outcomes if o.status == "fail")}
 
 
+def margin_verdict(ratio: float) -> str:
+    """The verdict on a worst error / tolerance, with its margin.
+
+    Parameters
+    ----------
+    ratio : float
+        The worst error over its tolerance (:attr:`rotref.check.Outcome.ratio`): 0 or more, ``inf``
+        for an answer that is not finite.
+
+    Returns
+    -------
+    str
+        ``"clear pass"`` below :data:`CLEAR_PASS_BELOW`, ``"clear fail"`` above
+        :data:`CLEAR_FAIL_ABOVE`, ``"borderline"`` from one to the other, both included. A borderline
+        verdict may come out either way on another machine (CPU, BLAS kernel, Python), so it is shown,
+        never asserted.
+
+    Raises
+    ------
+    ValueError
+        If ``ratio`` is not a real number, is NaN or is negative.
+    """
+    if isinstance(ratio, bool) or not isinstance(ratio, (int, float, np.integer, np.floating)):
+        raise ValueError(f"margin_verdict needs a real number (error / tolerance), got {type(ratio).__name__}")
+    ratio = float(ratio)
+    if math.isnan(ratio) or ratio < 0:
+        raise ValueError(f"margin_verdict needs an error / tolerance of 0 or more, got {ratio!r}")
+    if ratio < CLEAR_PASS_BELOW:
+        return "clear pass"
+    if ratio > CLEAR_FAIL_ABOVE:
+        return "clear fail"
+    return "borderline"
+
+
+def outcome_margin(outcome: check.Outcome) -> str:
+    """:func:`margin_verdict` of one checker outcome.
+
+    Parameters
+    ----------
+    outcome : rotref.check.Outcome
+        A verdict of :func:`rotref.check.compare` (status ``pass``, ``fail`` or ``missing``).
+
+    Returns
+    -------
+    str
+        One of :data:`MARGINS`. An outcome that compared no number (a refusal, an accepted invalid
+        input, a missing entry: its ratio is NaN) is decided by what happened, not by a number: a
+        clear pass or a clear fail, as its status says.
+
+    Raises
+    ------
+    ValueError
+        If the outcome was skipped (not judged) or its status is unknown.
+    """
+    if outcome.status not in ("pass", "fail", "missing"):
+        raise ValueError(f"{outcome.id}: a {outcome.status!r} outcome has no verdict to classify")
+    if math.isnan(outcome.ratio):
+        return "clear pass" if outcome.status == "pass" else "clear fail"
+    return margin_verdict(outcome.ratio)
+
+
+def margin_counts(outcomes) -> dict[str, int]:
+    """How many of ``outcomes`` (checker outcomes) are of each kind of :data:`MARGINS`.
+
+    Parameters
+    ----------
+    outcomes : iterable of rotref.check.Outcome
+        Judged outcomes (none skipped).
+
+    Returns
+    -------
+    dict
+        ``{"clear pass": int, "borderline": int, "clear fail": int}``.
+    """
+    kinds = [outcome_margin(o) for o in outcomes]
+    return {m: kinds.count(m) for m in MARGINS}
+
+
+def record_mismatches(runs: dict) -> list[str]:
+    """The verdicts decided with margin that differ from :data:`EXPECTED`.
+
+    Parameters
+    ----------
+    runs : dict
+        :func:`run_all`'s ``{peer name: (outcomes, stderr text, results)}``.
+
+    Returns
+    -------
+    list of str
+        One line per disagreement ("peer: vector is a clear pass, recorded failing", or a peer that
+        has no record, or a recorded vector the peer was not judged on); empty when every clear pass
+        and every clear fail agrees with the record. Borderline verdicts are never compared.
+    """
+    out = [f"{name}: no recorded verdicts" for name in runs if name not in EXPECTED]
+    out += [f"{name}: recorded, but not run" for name in EXPECTED if name not in runs]
+    for name, (outcomes, _, _) in runs.items():
+        failing = set(EXPECTED.get(name, ()))
+        judged = {o.id for o in outcomes}
+        out += [f"{name}: {vid} is recorded failing but was not judged" for vid in sorted(failing - judged)]
+        for o in outcomes:
+            kind = outcome_margin(o)
+            if kind == "clear pass" and o.id in failing:
+                out.append(f"{name}: {o.id} is a clear pass (error / tolerance {o.ratio:.3g}), recorded failing")
+            elif kind == "clear fail" and o.id not in failing:
+                out.append(f"{name}: {o.id} is a clear fail ({o.detail[:80]}), recorded passing")
+    return out
+
+
 REASONS = {
     "objective": "minimises another objective (the Kasa fit, judged as the geometric one)",
     "three": "raises an exception on exactly three points",
@@ -253,114 +375,94 @@ def versions() -> dict:
 
 
 EXPECTED = {  # seen with scikit-image 0.26.0 and circle-fit 0.2.1
-    "skimage CircleModel.from_estimate": {
-        "pass": 27, "fail": 2,
-        "failed": [
-            "circle_fit-repeated-kasa",
-            "circle_fit_2d-repeated-kasa",
-        ]},
-    "skimage CircleModel vs geometric": {
-        "pass": 7, "fail": 8,
-        "failed": [
-            "circle_fit-average-geometric",
-            "circle_fit-higher-geometric",
-            "circle_fit-lower-geometric",
-            "circle_fit-repeated-geometric",
-            "circle_fit_2d-average-geometric",
-            "circle_fit_2d-higher-geometric",
-            "circle_fit_2d-lower-geometric",
-            "circle_fit_2d-repeated-geometric",
-        ]},
-    "circle_fit.standardLSQ": {
-        "pass": 6, "fail": 9,
-        "failed": [
-            "circle_fit-average-geometric",
-            "circle_fit-higher-geometric",
-            "circle_fit-lower-geometric",
-            "circle_fit-noisefree6-geometric",
-            "circle_fit-repeated-geometric",
-            "circle_fit-three-geometric",
-            "circle_fit_2d-collinear-geometric",
-            "circle_fit_2d-repeated-geometric",
-            "circle_fit_2d-too-few-geometric",
-        ]},
-    "circle_fit.prattSVD": {
-        "pass": 11, "fail": 4,
-        "failed": [
-            "circle_fit-repeated-pratt",
-            "circle_fit-three-pratt",
-            "circle_fit_2d-repeated-pratt",
-            "circle_fit_2d-three-pratt",
-        ]},
-    "circle_fit.taubinSVD": {
-        "pass": 13, "fail": 2,
-        "failed": [
-            "circle_fit-repeated-taubin",
-            "circle_fit_2d-repeated-taubin",
-        ]},
-    "circle_fit.hyperSVD": {
-        "pass": 11, "fail": 4,
-        "failed": [
-            "circle_fit-repeated-hyper",
-            "circle_fit-three-hyper",
-            "circle_fit_2d-repeated-hyper",
-            "circle_fit_2d-three-hyper",
-        ]},
-    "circle_fit.hyperLSQ": {
-        "pass": 7, "fail": 8,
-        "failed": [
-            "circle_fit-average-hyper",
-            "circle_fit-higher-hyper",
-            "circle_fit-lower-hyper",
-            "circle_fit-repeated-hyper",
-            "circle_fit_2d-average-hyper",
-            "circle_fit_2d-higher-hyper",
-            "circle_fit_2d-lower-hyper",
-            "circle_fit_2d-repeated-hyper",
-        ]},
-    "circle_fit.least_squares_circle": {
-        "pass": 6, "fail": 9,
-        "failed": [
-            "circle_fit-average-geometric",
-            "circle_fit-higher-geometric",
-            "circle_fit-lower-geometric",
-            "circle_fit-noisefree6-geometric",
-            "circle_fit-repeated-geometric",
-            "circle_fit-three-geometric",
-            "circle_fit_2d-collinear-geometric",
-            "circle_fit_2d-repeated-geometric",
-            "circle_fit_2d-too-few-geometric",
-        ]},
-    "circle_fit.lm (defaults)": {
-        "pass": 7, "fail": 8,
-        "failed": [
-            "circle_fit-average-geometric",
-            "circle_fit-higher-geometric",
-            "circle_fit-lower-geometric",
-            "circle_fit-repeated-geometric",
-            "circle_fit_2d-average-geometric",
-            "circle_fit_2d-higher-geometric",
-            "circle_fit_2d-lower-geometric",
-            "circle_fit_2d-repeated-geometric",
-        ]},
-    "circle_fit.lm (epsilon 1e-15)": {
-        "pass": 12, "fail": 3,
-        "failed": [
-            "circle_fit-average-geometric",
-            "circle_fit-repeated-geometric",
-            "circle_fit_2d-repeated-geometric",
-        ]},
-    "circle_fit.kmh": {
-        "pass": 1, "fail": 8,
-        "failed": [
-            "circle_fit-noisefree6-kasa",
-            "circle_fit-repeated-kasa",
-            "circle_fit-three-kasa",
-            "circle_fit_2d-collinear-kasa",
-            "circle_fit_2d-noisefree6-kasa",
-            "circle_fit_2d-repeated-kasa",
-            "circle_fit_2d-three-kasa",
-            "circle_fit_2d-too-few-kasa",
-        ]},
+    "skimage CircleModel.from_estimate": [
+        "circle_fit-repeated-kasa",
+        "circle_fit_2d-repeated-kasa",
+    ],
+    "skimage CircleModel vs geometric": [
+        "circle_fit-average-geometric",
+        "circle_fit-higher-geometric",
+        "circle_fit-lower-geometric",
+        "circle_fit-repeated-geometric",
+        "circle_fit_2d-average-geometric",
+        "circle_fit_2d-higher-geometric",
+        "circle_fit_2d-lower-geometric",
+        "circle_fit_2d-repeated-geometric",
+    ],
+    "circle_fit.standardLSQ": [
+        "circle_fit-average-geometric",
+        "circle_fit-higher-geometric",
+        "circle_fit-lower-geometric",
+        "circle_fit-noisefree6-geometric",
+        "circle_fit-repeated-geometric",
+        "circle_fit-three-geometric",
+        "circle_fit_2d-collinear-geometric",
+        "circle_fit_2d-repeated-geometric",
+        "circle_fit_2d-too-few-geometric",
+    ],
+    "circle_fit.prattSVD": [
+        "circle_fit-repeated-pratt",
+        "circle_fit-three-pratt",
+        "circle_fit_2d-repeated-pratt",
+        "circle_fit_2d-three-pratt",
+    ],
+    "circle_fit.taubinSVD": [
+        "circle_fit-repeated-taubin",
+        "circle_fit_2d-repeated-taubin",
+    ],
+    "circle_fit.hyperSVD": [
+        "circle_fit-repeated-hyper",
+        "circle_fit-three-hyper",
+        "circle_fit_2d-repeated-hyper",
+        "circle_fit_2d-three-hyper",
+    ],
+    "circle_fit.hyperLSQ": [
+        "circle_fit-average-hyper",
+        "circle_fit-higher-hyper",
+        "circle_fit-lower-hyper",
+        "circle_fit-repeated-hyper",
+        "circle_fit_2d-average-hyper",
+        "circle_fit_2d-higher-hyper",
+        "circle_fit_2d-lower-hyper",
+        "circle_fit_2d-repeated-hyper",
+    ],
+    "circle_fit.least_squares_circle": [
+        "circle_fit-average-geometric",
+        "circle_fit-higher-geometric",
+        "circle_fit-lower-geometric",
+        "circle_fit-noisefree6-geometric",
+        "circle_fit-repeated-geometric",
+        "circle_fit-three-geometric",
+        "circle_fit_2d-collinear-geometric",
+        "circle_fit_2d-repeated-geometric",
+        "circle_fit_2d-too-few-geometric",
+    ],
+    "circle_fit.lm (defaults)": [
+        "circle_fit-average-geometric",
+        "circle_fit-higher-geometric",
+        "circle_fit-lower-geometric",
+        "circle_fit-repeated-geometric",
+        "circle_fit_2d-average-geometric",
+        "circle_fit_2d-higher-geometric",
+        "circle_fit_2d-lower-geometric",
+        "circle_fit_2d-repeated-geometric",
+    ],
+    "circle_fit.lm (epsilon 1e-15)": [
+        "circle_fit-average-geometric",  # borderline: error / tolerance 0.16 to 9.4 with the BLAS kernel
+        "circle_fit-repeated-geometric",
+        "circle_fit_2d-repeated-geometric",
+    ],
+    "circle_fit.kmh": [
+        "circle_fit-noisefree6-kasa",
+        "circle_fit-repeated-kasa",
+        "circle_fit-three-kasa",
+        "circle_fit_2d-collinear-kasa",
+        "circle_fit_2d-noisefree6-kasa",
+        "circle_fit_2d-repeated-kasa",
+        "circle_fit_2d-three-kasa",
+        "circle_fit_2d-too-few-kasa",
+    ],
 }
-"""Peer name -> :func:`verdicts` seen with the pinned versions (the book asserts them)."""
+"""Peer name -> the ids of the vectors it was seen failing with the pinned versions. Only the verdicts
+decided with margin are compared with it (:func:`record_mismatches`); a borderline one is listed as it
+came out when the record was made."""
