@@ -38,9 +38,12 @@ setup: $(STAMP) help
 help:
 	@echo "make book       build the book: book/_build/html/index.html"
 	@echo "make test       run every test and execute every notebook once (pytest -n $(JOBS))"
+	@echo "make test-platforms  run reproduce --check, the peers chapter and the vectors self-check under other"
+	@echo "                     OpenBLAS kernels, BLAS thread counts and Pythons"
 	@echo "make reproduce  recompute the paper's tables: data/reproduction.csv, data/inconsistencies.csv"
 	@echo "make vectors    rewrite the oracle's test vectors: data/vectors.json"
 	@echo "make bench      benchmark the estimators (prints a table, writes nothing)"
+	@echo "make pdf        the whole book as one PDF: book/_build/rotref.pdf (needs Chromium: /usr/bin/chromium)"
 	@echo "make lock       re-resolve environment.txt + environment-build.txt into environment.lock (needs PyPI)"
 	@echo "make clean      remove the built book, caches and temp files (keeps .venv)"
 	@echo "Python for a new .venv: $(PYTHON) (override: make PYTHON=...)"
