@@ -8,9 +8,10 @@ vectors     write the oracle's JSON test vectors
 check       compare another implementation's results with the test vectors
 bench       fits per second of every estimator, batch against a per-fit loop
 
-``python -m rotref --version`` prints the version; ``python -m rotref <command> --help`` explains a
-command, with examples and its exit codes. A mistake in the input (a missing or malformed file, a bad
-option) prints one line on stderr and exits with status 2.
+``python -m rotref`` alone (or ``--help``) lists the commands; ``python -m rotref --version`` (or
+``<command> --version``) prints the version; ``python -m rotref <command> --help`` explains a command,
+with examples and its exit codes. A mistake in the input (a missing or malformed file, a bad option)
+prints one line on stderr and exits with status 2.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ EXIT_CODES = {0: "success",
 
 def _usage() -> str:
     lines = ["usage: python -m rotref <command> [options]",
-             "       python -m rotref --version | --help",
+             "       python -m rotref [--help] | --version | <command> --version",
              "",
              f"rotref {__version__}: reproduction and reference implementation (oracle) of Lu et al.,",
              "IEEE Access 9 (2021), centre and radius of a circle from a few photogrammetric 3D points.",
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(_usage())
-        return 0 if argv else 2
+        return 0
     if argv[0] in ("-V", "--version"):
         print(f"rotref {__version__}")
         return 0

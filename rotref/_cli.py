@@ -2,17 +2,23 @@
 
 * :class:`ArgumentParser`: a usage error becomes a ValueError (one line on stderr, exit 2, printed by
   ``rotref.__main__``); ``examples`` and ``exit_codes`` are appended to ``--help``.
+* :class:`ArgumentParser` also gives every command ``-V/--version`` (prints ``rotref <version>``, exit 0),
+  which works without the command's required arguments.
 * :class:`Progress`: what a long command is doing, on stderr, only when stderr is a terminal and
   ``--quiet`` was not given; piped or redirected output stays clean.
+* :func:`strip_ansi`, :func:`for_stream`: text without terminal colour codes, for files and pipes.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import re
 import sys
 import threading
 import time
+
+from rotref import __version__
 
 #: exit codes shared by every command; a command adds its own (``check``: 1 = some result is wrong)
 EXIT_CODES = {0: "success", 2: "bad input: a missing or malformed file or a bad option (one line on stderr)"}
@@ -39,9 +45,58 @@ class ArgumentParser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
         kwargs.setdefault("epilog", epilog(examples, exit_codes))
         super().__init__(*args, **kwargs)
+        # argparse acts on --version as it meets it, before it looks for missing required arguments
+        self.add_argument("-V", "--version", action="version", version=f"rotref {__version__}",
+                          help="print the version and exit")
 
     def error(self, message):  # noqa: D102 - argparse API
         raise ValueError(f"{message} (see --help)")
+
+
+# ECMA-48 escape sequences: CSI (colours, cursor moves: ESC [ ... final byte), OSC (ESC ] ... BEL or
+# ESC \\) and the others (ESC, intermediate bytes, one final byte: ESC ( B, ESC 7, ...)
+_ANSI = re.compile(r"\x1b(?:\[[0-?]*[ -/]*[@-~]|\][^\x07\x1b]*(?:\x07|\x1b\\)|[ -/]*[0-~])")
+
+
+def strip_ansi(text: str) -> str:
+    """``text`` without terminal escape sequences (colours, cursor moves, window titles).
+
+    Parameters
+    ----------
+    text : str
+        Text that may hold escape sequences, e.g. an IPython traceback or Sphinx's coloured output.
+
+    Returns
+    -------
+    str
+        The same text with every escape sequence removed; everything else is kept as it is.
+    """
+    return _ANSI.sub("", text)
+
+
+def for_stream(text: str, stream=None) -> str:
+    """``text`` as it should be written to ``stream`` (default stdout): unchanged on a terminal,
+    without escape sequences (:func:`strip_ansi`) when the stream is a file or a pipe.
+
+    Parameters
+    ----------
+    text : str
+        What is to be written.
+    stream : file-like, optional
+        Where it goes; a stream without ``isatty`` counts as not a terminal.
+
+    Returns
+    -------
+    str
+        ``text``, or ``text`` without escape sequences.
+    """
+    stream = sys.stdout if stream is None else stream
+    isatty = getattr(stream, "isatty", None)
+    try:
+        tty = bool(isatty and isatty())
+    except ValueError:  # a closed stream
+        tty = False
+    return text if tty else strip_ansi(text)
 
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:

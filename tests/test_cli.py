@@ -20,9 +20,11 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "rotref", *args], capture_output=True, text=True, timeout=120)
 
 
-def test_no_command_prints_usage_and_exits_2():
+def test_no_command_prints_the_commands_and_exits_0():
     proc = run()
-    assert proc.returncode == 2 and "usage" in proc.stdout
+    assert proc.returncode == 0 and proc.stdout.startswith("usage: python -m rotref") and proc.stderr == ""
+    for command in ("reproduce", "vectors", "check", "bench"):
+        assert f"  {command} " in proc.stdout
 
 
 def test_unknown_command_one_line():
@@ -48,6 +50,25 @@ def test_version():
 
     proc = run("--version")
     assert proc.returncode == 0 and proc.stdout.strip() == f"rotref {__version__}"
+
+
+@pytest.mark.parametrize("args", [["-m", "rotref", c] for c in ("reproduce", "vectors", "check", "bench")]
+                         + [["-m", "rotref.codegen"], ["-m", "rotref._book"]], ids=lambda a: " ".join(a[1:]))
+@pytest.mark.parametrize("flag", ["--version", "-V"])
+def test_every_command_prints_the_version(args, flag):
+    # before anything else: check's required arguments are not asked for, nothing is computed
+    from rotref import __version__
+
+    proc = subprocess.run([sys.executable, *args, flag], capture_output=True, text=True, timeout=120)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, f"rotref {__version__}\n", "")
+
+
+def test_version_in_process_exits_0(capsys):
+    from rotref import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out == f"rotref {__version__}\n"
 
 
 def test_top_level_help_explains_itself(capsys):
