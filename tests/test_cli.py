@@ -147,7 +147,7 @@ def test_vectors_quiet_writes_only_the_file(monkeypatch, tmp_path, capsys):
 
 MAKE_TARGETS = {"vectors": "rotref vectors --out data/vectors.json", "bench": "rotref bench",
                 "reproduce": "rotref reproduce", "lock": "uv pip compile", "clean": "rm -rf",
-                "book": "rotref._book", "test": "pytest -n"}
+                "book": "rotref._book", "test": "pytest -n", "pdf": "print_pdf.py"}
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="make not installed")
@@ -158,3 +158,12 @@ def test_every_make_target_has_a_recipe(target):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert MAKE_TARGETS[target] in proc.stdout
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make not installed")
+def test_make_help_names_every_target():
+    proc = subprocess.run(["make", "-s", "-o", ".venv/.rotref-installed", "help"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for target in MAKE_TARGETS:
+        assert f"make {target} " in proc.stdout, target
