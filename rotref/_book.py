@@ -2,8 +2,10 @@
 
 ``python -m rotref._book`` executes the notebooks of ``book/_toc.yml`` that need it, two at a time,
 into the cache that jupyter-book reads (``execute.cache`` of ``book/_config.yml``), then runs
-jupyter-book, whose own output is shown live (and kept in ``book/.build.log``). jupyter-book then finds
-every notebook in its cache and executes nothing itself.
+jupyter-book, whose own output is shown live (and kept in full, without colour codes, in
+``book/.build.log``). The live view leaves out what only fills the screen (:func:`live_line`: the
+parser configuration dumps, one line per copied image). jupyter-book then finds every notebook in its
+cache and executes nothing itself. On a file or a pipe nothing written here carries colour codes.
 
 Why the notebooks are executed here and not by jupyter-book:
 
@@ -36,6 +38,8 @@ import time
 import uuid
 from pathlib import Path
 
+from rotref._cli import ArgumentParser, Progress, for_stream, strip_ansi
+
 ROOT = Path(__file__).resolve().parent.parent
 BOOK = ROOT / "book"
 CONFIG = BOOK / "_config.yml"
@@ -47,7 +51,9 @@ RUNS = CLONE_CACHE / "notebook-runs"
 STAMP = ROOT / ".venv" / ".rotref-installed"
 JB_ARGS = ["build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml", "--path-output", "book",
            "-n", "-W", "--keep-going"]
-ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
+# jupyter-book's lines that the live view shortens or leaves out (they stay in the log)
+_CONFIG_DUMP = re.compile(r"^(.*?\b(?:MdParserConfig|NbParserConfig))\(.*$")
+_COPYING_IMAGES = "copying images..."
 
 
 def keep_caches_in_clone() -> None:
@@ -252,19 +258,47 @@ def _execute_for_pool(path: str):
 
 # ---------------------------------------------------------------------------------------- building
 
+def live_line(plain: str, previous: str = "") -> str | None:
+    """What the live view of a jupyter-book build shows for one line of its output.
+
+    Parameters
+    ----------
+    plain : str
+        The line, without colour codes.
+    previous : str, optional
+        The line before it (without colour codes), to tell the first of a run of lines from the others.
+
+    Returns
+    -------
+    str or None
+        ``None`` to leave the line out; otherwise the line, or a short form of it: myst's and myst-nb's
+        configuration dumps (``myst v3.0.1: MdParserConfig(...)``, several thousand characters each)
+        become their head, ``MdParserConfig(...)``; of Sphinx's ``copying images... [ 5%] a.png``
+        lines (one per figure) the first becomes ``copying images... (one line per image in the log)``
+        and the others are left out. The log keeps every line in full.
+    """
+    match = _CONFIG_DUMP.match(plain)
+    if match:
+        return f"{match.group(1)}(...)"
+    if plain.startswith(_COPYING_IMAGES):
+        if previous.startswith(_COPYING_IMAGES):
+            return None
+        return f"{_COPYING_IMAGES} (one line per image in the log)"
+    return plain
+
+
 class _Tee:
-    """Copies a child's output to the terminal live (as is) or, when not a terminal, line by line
-    without colour codes; the log file always gets the plain lines."""
+    """Copies a child's output line by line to ``out`` live (with its colours on a terminal, without
+    them otherwise), leaving out or shortening what :func:`live_line` says; the log file always gets
+    every line in full, without colour codes."""
 
     def __init__(self, out, log):
         self.out, self.log = out, log
         self.tty = hasattr(out, "isatty") and out.isatty()
         self.partial = ""
+        self.previous = ""
 
     def feed(self, text: str) -> None:
-        if self.tty:
-            self.out.write(text)
-            self.out.flush()
         self.partial += text
         *lines, self.partial = re.split(r"\r\n|\r|\n", self.partial)
         for line in lines:
@@ -276,12 +310,14 @@ class _Tee:
             self.partial = ""
 
     def _line(self, line: str) -> None:
-        plain = ANSI.sub("", line).rstrip()
+        plain = strip_ansi(line).rstrip()
         if not plain:
             return
         self.log.write(plain + "\n")
-        if not self.tty:
-            self.out.write(plain + "\n")
+        shown = live_line(plain, self.previous)
+        self.previous = plain
+        if shown is not None:
+            self.out.write((line.rstrip() if self.tty and shown == plain else shown) + "\n")
             self.out.flush()
 
 
@@ -308,7 +344,6 @@ def _fmt(seconds: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rotref._cli import ArgumentParser, Progress
 
     parser = ArgumentParser(
         prog="python -m rotref._book",
@@ -362,8 +397,8 @@ def main(argv: list[str] | None = None) -> int:
                     line = f"      [{done:>2}/{len(todo)}] {outcome.name:<28} {status:<6} {outcome.seconds:6.1f} s"
                     progress.echo(line)
         if failed:
-            for outcome in failed:
-                print(f"\n=== {outcome.name} failed:\n{outcome.error}", flush=True)
+            for outcome in failed:  # IPython's tracebacks are coloured: plain on a file or a pipe
+                print(for_stream(f"\n=== {outcome.name} failed:\n{outcome.error}"), flush=True)
             say(f"FAILED: {', '.join(o.name for o in failed)} (see above)")
             return 1
     force_all = args.all or any(reason == "stale" for _, reason in todo)
@@ -372,7 +407,7 @@ def main(argv: list[str] | None = None) -> int:
     status = build_html(force_all=force_all)
     if status != 0:
         for report in sorted((HTML / "reports").glob("*.log")):
-            print(f"=== {report}\n" + "\n".join(report.read_text(errors="replace").splitlines()[-60:]))
+            print(for_stream(f"=== {report}\n" + "\n".join(report.read_text(errors="replace").splitlines()[-60:])))
         say(f"FAILED (exit {status}; full log: {LOG.relative_to(ROOT)})")
         return 1
     say(f"done in {_fmt(time.monotonic() - start)}: {(HTML / 'index.html').relative_to(ROOT)}")

@@ -101,6 +101,61 @@ class FakeTerminal(io.StringIO):
         return True
 
 
+COLOURED = "\x1b[0;31mAssertionError\x1b[0m: \x1b[1mx\x1b[0m is not 2\x1b]0;title\x07 \x1b(B\x1b[?25hdone"
+
+
+def test_strip_ansi_removes_every_escape_sequence_and_nothing_else():
+    from rotref._cli import strip_ansi
+
+    assert strip_ansi(COLOURED) == "AssertionError: x is not 2 done"
+    text = "plain [ 50%] a.png: 10 % of 3 [x]\tend\n"
+    assert strip_ansi(text) == text
+
+
+def test_for_stream_keeps_colours_on_a_terminal_only():
+    from rotref._cli import for_stream
+
+    assert for_stream(COLOURED, FakeTerminal()) == COLOURED
+    assert for_stream(COLOURED, io.StringIO()) == "AssertionError: x is not 2 done"
+    assert for_stream(COLOURED, object()) == "AssertionError: x is not 2 done"  # no isatty: a file
+
+
+def test_live_book_output_shortens_config_dumps_and_image_lines():
+    from rotref._book import live_line
+
+    dump = "myst v3.0.1: MdParserConfig(commonmark_only=False, gfm_only=False, " + "x=1, " * 500 + "y=2)"
+    assert live_line(dump) == "myst v3.0.1: MdParserConfig(...)"
+    assert live_line("myst-nb v1.4.0: NbParserConfig(custom_formats={}, metadata_key='mystnb')") == \
+        "myst-nb v1.4.0: NbParserConfig(...)"
+    first, second = "copying images... [ 33%] a.png", "copying images... [ 67%] b.png"
+    assert live_line(first, "writing additional pages... search done") == \
+        "copying images... (one line per image in the log)"
+    assert live_line(second, first) is None
+    for line in ("reading sources... [ 50%] notebooks/peers", "build succeeded.", "WARNING: something"):
+        assert live_line(line, first) == line
+
+
+@pytest.mark.parametrize("out", [io.StringIO(), FakeTerminal()], ids=["piped", "terminal"])
+def test_book_build_output_filtered_live_and_kept_in_full_in_the_log(out):
+    from rotref import _book
+
+    log = io.StringIO()
+    tee = _book._Tee(out, log)
+    dump = "\x1b[01mmyst v3.0.1:\x1b[39;49;00m MdParserConfig(" + "a=1, " * 200 + "b=2)\n"
+    tee.feed(dump)
+    for i, name in enumerate("abc"):
+        tee.feed(f"\x1b[01mcopying images... \x1b[39;49;00m[{i}%] \x1b[33m{name}.png\x1b[39;49;00m\n")
+    tee.feed("\x1b[01mbuild succeeded.\x1b[39;49;00m\n")
+    tee.close()
+    assert "\x1b" not in log.getvalue() and log.getvalue().count("\n") == 5 and "a=1, " * 200 in log.getvalue()
+    shown = out.getvalue().splitlines()
+    assert [_book.strip_ansi(line) for line in shown] == [
+        "myst v3.0.1: MdParserConfig(...)", "copying images... (one line per image in the log)",
+        "build succeeded."]
+    # colours stay on a terminal, never in a pipe or a file
+    assert ("\x1b[01mbuild succeeded." in shown[-1]) is isinstance(out, FakeTerminal)
+
+
 def test_progress_only_on_a_terminal_and_not_when_quiet():
     from rotref._cli import Progress
 

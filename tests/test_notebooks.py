@@ -5,9 +5,13 @@ book-build test (``built_book`` in tests/conftest.py) finds it. ``pytest --nbmak
 still runs one notebook on its own.
 """
 
+import io
+import sys
+
 import pytest
 
 from rotref import _book
+from rotref._cli import for_stream
 
 NOTEBOOKS = _book.all_notebooks()
 
@@ -21,7 +25,8 @@ def test_every_book_notebook_is_tested():
 def test_notebook_runs(path, notebook_run):
     outcome = _book.ensure_executed(path, notebook_run)
     if outcome.error is not None:
-        pytest.fail(f"{path.name} failed:\n{outcome.error}", pytrace=False)
+        # IPython colours its tracebacks: keep the colours on a terminal, not in a piped or saved report
+        pytest.fail(for_stream(f"{path.name} failed:\n{outcome.error}", sys.__stdout__), pytrace=False)
 
 
 def test_a_failing_assert_fails_the_notebook(tmp_path):
@@ -34,6 +39,8 @@ def test_a_failing_assert_fails_the_notebook(tmp_path):
     nbformat.write(nb, path)
     executed, outcome = _book.execute(path)
     assert outcome.error is not None and "x is not 2" in outcome.error
+    plain = for_stream(outcome.error, io.StringIO())  # the report as a pipe or a file gets it: no colour codes
+    assert "x is not 2" in plain and "\x1b" not in plain
     assert executed.cells[0].execution_count == 1
 
 
