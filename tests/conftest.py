@@ -7,9 +7,14 @@
   anything again. Under pytest-xdist (``make test``: ``-n 2 --dist loadgroup``) the book's tests share
   the group ``book``, so one worker builds it once; the notebooks are spread over both workers and a
   file lock per notebook keeps a notebook from being executed twice.
+* Progress: pytest prints a dot as each test ends, so a run whose first tests are notebooks of a minute
+  or more would sit silent. :class:`SlowProgress` prints one line as each long item (every notebook,
+  the slow tests of :data:`SLOW_FIRST`, the book's build) starts and one as it ends, with its outcome
+  and duration; under xdist the controller prints them, from the workers' start and report events.
 """
 
 import os
+import re
 import shutil
 import uuid
 from pathlib import Path
@@ -49,6 +54,7 @@ def pytest_configure(config):
     # controller, which configures before it starts them); names the per-run notebook markers.
     if not hasattr(config, "workerinput"):
         os.environ[RUN_VAR] = uuid.uuid4().hex
+        config.pluginmanager.register(SlowProgress(config), "rotref-slow-progress")
 
 
 def pytest_unconfigure(config):
@@ -70,6 +76,64 @@ SLOW_FIRST = (
     "tests/test_reproduce_circle.py::test_equal_weight_search_winner",
     "tests/test_notebooks.py::test_notebook_runs[equations]",
 )
+
+
+NOTEBOOK_TEST = re.compile(r"tests/test_notebooks\.py::test_notebook_runs\[(?P<name>[^\]]+)\]")
+BOOK_FILES = ("tests/test_book.py::", "tests/test_browser.py::")
+
+
+class SlowProgress:
+    """One line as each long item starts and one as it ends (registered on the controller only).
+
+    Long items: every notebook's test, the tests of :data:`SLOW_FIRST`, and the first test of the
+    book's group (its set-up builds the book). Everything else keeps pytest's dots.
+    """
+
+    def __init__(self, config):
+        self.config = config
+        self.book_announced = False
+        self.shown = set()  # node ids whose start line was printed
+
+    def label(self, nodeid: str) -> str | None:
+        """What the progress line calls this test, or None for a test that is not shown."""
+        base = nodeid.split("@")[0]  # xdist appends "@group" to grouped items
+        match = NOTEBOOK_TEST.fullmatch(base)
+        if match:
+            return f"notebook {match.group('name')}"
+        if base in SLOW_FIRST:
+            return base
+        return None
+
+    def say(self, text: str) -> None:
+        reporter = self.config.pluginmanager.get_plugin("terminalreporter")
+        if reporter is None or self.config.getoption("verbose") < 0:  # no terminal output, or -q
+            return
+        # pytest's dots do not end their line: end it, so that the line stands alone (the dots go on below)
+        if getattr(getattr(reporter, "_tw", None), "width_of_current_line", 0):
+            reporter.write("\n")
+        reporter.write_line(f"rotref: {text}")
+
+    def pytest_runtest_logstart(self, nodeid, location):
+        label = self.label(nodeid)
+        if label is None and not self.book_announced and nodeid.startswith(BOOK_FILES):
+            self.book_announced = True
+            label = "the book (executing what the notebook tests left, then jupyter-book)"
+        if label is not None:
+            self.shown.add(nodeid)
+            self.say(f"started {label}")
+
+    def pytest_runtest_logreport(self, report):
+        if report.nodeid not in self.shown:
+            return
+        label = self.label(report.nodeid)
+        if label is None:  # the book's first test: its set-up is the build
+            if report.when == "setup":
+                self.shown.discard(report.nodeid)
+                self.say(f"the book: {'built' if report.passed else report.outcome} ({report.duration:.0f} s)")
+            return
+        if report.when == "call" or (report.when == "setup" and not report.passed):
+            self.shown.discard(report.nodeid)
+            self.say(f"{label}: {report.outcome} ({report.duration:.0f} s)")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -62,3 +62,14 @@ def test_each_notebook_is_executed_once_per_run(tmp_path, monkeypatch):
     assert calls == ["good.ipynb", "bad.ipynb"]
     _book.ensure_executed(good, "run-b")  # a new run executes again
     assert calls == ["good.ipynb", "bad.ipynb", "good.ipynb"]
+
+
+def test_long_items_get_a_progress_line(pytestconfig):
+    # `make test` prints a line as each notebook (and each slow test) starts and ends: not the others
+    import conftest
+
+    progress = conftest.SlowProgress(pytestconfig)
+    assert progress.label("tests/test_notebooks.py::test_notebook_runs[peers]") == "notebook peers"
+    assert progress.label("tests/test_notebooks.py::test_notebook_runs[record]@book") == "notebook record"
+    assert progress.label(conftest.SLOW_FIRST[1]) == conftest.SLOW_FIRST[1]
+    assert progress.label("tests/test_cli.py::test_version") is None
