@@ -20,9 +20,11 @@ def run(*args):
     return subprocess.run([sys.executable, "-m", "rotref", *args], capture_output=True, text=True, timeout=120)
 
 
-def test_no_command_prints_usage_and_exits_2():
+def test_no_command_prints_the_commands_and_exits_0():
     proc = run()
-    assert proc.returncode == 2 and "usage" in proc.stdout
+    assert proc.returncode == 0 and proc.stdout.startswith("usage: python -m rotref") and proc.stderr == ""
+    for command in ("reproduce", "vectors", "check", "bench"):
+        assert f"  {command} " in proc.stdout
 
 
 def test_unknown_command_one_line():
@@ -48,6 +50,25 @@ def test_version():
 
     proc = run("--version")
     assert proc.returncode == 0 and proc.stdout.strip() == f"rotref {__version__}"
+
+
+@pytest.mark.parametrize("args", [["-m", "rotref", c] for c in ("reproduce", "vectors", "check", "bench")]
+                         + [["-m", "rotref.codegen"], ["-m", "rotref._book"]], ids=lambda a: " ".join(a[1:]))
+@pytest.mark.parametrize("flag", ["--version", "-V"])
+def test_every_command_prints_the_version(args, flag):
+    # before anything else: check's required arguments are not asked for, nothing is computed
+    from rotref import __version__
+
+    proc = subprocess.run([sys.executable, *args, flag], capture_output=True, text=True, timeout=120)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, f"rotref {__version__}\n", "")
+
+
+def test_version_in_process_exits_0(capsys):
+    from rotref import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["check", "--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out == f"rotref {__version__}\n"
 
 
 def test_top_level_help_explains_itself(capsys):
@@ -78,6 +99,61 @@ def test_codegen_bad_option_one_line():
 class FakeTerminal(io.StringIO):
     def isatty(self):
         return True
+
+
+COLOURED = "\x1b[0;31mAssertionError\x1b[0m: \x1b[1mx\x1b[0m is not 2\x1b]0;title\x07 \x1b(B\x1b[?25hdone"
+
+
+def test_strip_ansi_removes_every_escape_sequence_and_nothing_else():
+    from rotref._cli import strip_ansi
+
+    assert strip_ansi(COLOURED) == "AssertionError: x is not 2 done"
+    text = "plain [ 50%] a.png: 10 % of 3 [x]\tend\n"
+    assert strip_ansi(text) == text
+
+
+def test_for_stream_keeps_colours_on_a_terminal_only():
+    from rotref._cli import for_stream
+
+    assert for_stream(COLOURED, FakeTerminal()) == COLOURED
+    assert for_stream(COLOURED, io.StringIO()) == "AssertionError: x is not 2 done"
+    assert for_stream(COLOURED, object()) == "AssertionError: x is not 2 done"  # no isatty: a file
+
+
+def test_live_book_output_shortens_config_dumps_and_image_lines():
+    from rotref._book import live_line
+
+    dump = "myst v3.0.1: MdParserConfig(commonmark_only=False, gfm_only=False, " + "x=1, " * 500 + "y=2)"
+    assert live_line(dump) == "myst v3.0.1: MdParserConfig(...)"
+    assert live_line("myst-nb v1.4.0: NbParserConfig(custom_formats={}, metadata_key='mystnb')") == \
+        "myst-nb v1.4.0: NbParserConfig(...)"
+    first, second = "copying images... [ 33%] a.png", "copying images... [ 67%] b.png"
+    assert live_line(first, "writing additional pages... search done") == \
+        "copying images... (one line per image in the log)"
+    assert live_line(second, first) is None
+    for line in ("reading sources... [ 50%] notebooks/peers", "build succeeded.", "WARNING: something"):
+        assert live_line(line, first) == line
+
+
+@pytest.mark.parametrize("out", [io.StringIO(), FakeTerminal()], ids=["piped", "terminal"])
+def test_book_build_output_filtered_live_and_kept_in_full_in_the_log(out):
+    from rotref import _book
+
+    log = io.StringIO()
+    tee = _book._Tee(out, log)
+    dump = "\x1b[01mmyst v3.0.1:\x1b[39;49;00m MdParserConfig(" + "a=1, " * 200 + "b=2)\n"
+    tee.feed(dump)
+    for i, name in enumerate("abc"):
+        tee.feed(f"\x1b[01mcopying images... \x1b[39;49;00m[{i}%] \x1b[33m{name}.png\x1b[39;49;00m\n")
+    tee.feed("\x1b[01mbuild succeeded.\x1b[39;49;00m\n")
+    tee.close()
+    assert "\x1b" not in log.getvalue() and log.getvalue().count("\n") == 5 and "a=1, " * 200 in log.getvalue()
+    shown = out.getvalue().splitlines()
+    assert [_book.strip_ansi(line) for line in shown] == [
+        "myst v3.0.1: MdParserConfig(...)", "copying images... (one line per image in the log)",
+        "build succeeded."]
+    # colours stay on a terminal, never in a pipe or a file
+    assert ("\x1b[01mbuild succeeded." in shown[-1]) is isinstance(out, FakeTerminal)
 
 
 def test_progress_only_on_a_terminal_and_not_when_quiet():
@@ -126,7 +202,7 @@ def test_vectors_quiet_writes_only_the_file(monkeypatch, tmp_path, capsys):
 
 MAKE_TARGETS = {"vectors": "rotref vectors --out data/vectors.json", "bench": "rotref bench",
                 "reproduce": "rotref reproduce", "lock": "uv pip compile", "clean": "rm -rf",
-                "book": "rotref._book", "test": "pytest -n"}
+                "book": "rotref._book", "test": "pytest -n", "pdf": "print_pdf.py"}
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="make not installed")
@@ -137,3 +213,12 @@ def test_every_make_target_has_a_recipe(target):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert MAKE_TARGETS[target] in proc.stdout
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make not installed")
+def test_make_help_names_every_target():
+    proc = subprocess.run(["make", "-s", "-o", ".venv/.rotref-installed", "help"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for target in MAKE_TARGETS:
+        assert f"make {target} " in proc.stdout, target
