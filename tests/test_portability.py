@@ -145,3 +145,50 @@ def test_no_status_or_verdict_depends_on_the_seed():
                 continue
             assert v["verdict"] == b["verdict"], (seed, key, v["p_value"], b["p_value"])
             assert v["misses"] == b["misses"]
+
+
+# ---------------------------------------------------------------------------------------------------
+# the Monte Carlo cross-check of the linearisation (data/linearity.csv)
+
+
+def test_cross_check_covers_the_nonlinear_stages_with_enough_draws():
+    from rotref.reproduce import crosscheck as C
+    rows = C.load_linearity()
+    assert {(r["reading"]) for r in rows} == {"stated", "fitted"}
+    assert {int(r["table"]) for r in rows} == {8, 9, 11, 12, 16, 17, 18, 19}
+    assert all(int(r["draws"]) >= 10_000 and int(r["failed_draws"]) == 0 for r in rows)
+    ratio = np.array([float(r["ratio"]) for r in rows if r["ratio"]])
+    # the linear spread is the Monte Carlo one to within a few per cent for most rows
+    assert 0.9 < np.median(ratio) < 1.1
+
+
+def test_every_row_the_cross_check_would_change_is_labelled_borderline():
+    from rotref.reproduce import crosscheck as C, record_rows
+    labels = {(str(r.table), r.row, r.column, r.path, r.reading): r.borderline for r in record_rows()}
+    for r in C.load_linearity():
+        key = (r["table"], r["row"], r["column"], r["path"], r["reading"])
+        if r["agrees"] != "yes":
+            assert "Monte Carlo" in labels[key], key
+        else:
+            assert "Monte Carlo" not in labels[key], key
+
+
+def test_a_fresh_small_cross_check_agrees_with_the_committed_one():
+    """The committed file is not a dead number: 300 fresh draws (another seed) of one task give spreads
+    within their joint Monte Carlo error of the committed 10 000."""
+    from rotref.reproduce import crosscheck as C
+    committed = {(r["table"], r["row"], r["column"], r["path"], r["reading"]): r for r in C.load_linearity()}
+    fresh = C.cross_check(draws=300, seed=7, workers=1, tasks=(("verification", "fitted"),))
+    assert len(fresh) == 57
+    for r in fresh:
+        c = committed[(str(r["table"]), r["row"], r["column"], r["path"], r["reading"])]
+        se = np.hypot(float(r["spread_mc_se"]), float(c["spread_mc_se"]))
+        assert abs(float(r["spread_mc"]) - float(c["spread_mc"])) <= 5 * se + 1e-9, (r, c)
+
+
+def test_quantile_standard_error_matches_its_definition():
+    from rotref.reproduce.crosscheck import quantile_with_se
+    x = np.random.default_rng(3).uniform(0, 1, 10_000)
+    q, se = quantile_with_se(x)
+    # uniform on [0, 1]: the 0.95 quantile is 0.95 with SE sqrt(0.95 * 0.05 / n) / density 1
+    assert abs(q - 0.95) < 5 * se and se == pytest.approx(np.sqrt(0.95 * 0.05 / 1e4), rel=0.15)

@@ -95,12 +95,26 @@ def record_rows(seed: int = SEED) -> tuple:
     import copy
     verdicts = dict(_verdicts(seed))
     rows = [copy.copy(r) for r in _stage_rows()]
+    disagree = linearity_disagreements()
     for r in rows:
+        r.linearity = disagree.get((str(r.table), r.row, r.column, r.path, r.reading), "")
         v = verdicts[(r.table, r.path, r.reading)]
         if (r.status == "not_reproduced" and not r.finding and v["verdict"] != "inconsistent"
                 and v["p_misses"] >= VERDICT_P):
             r.finding = CHANCE_MISS
     return tuple(rows)
+
+
+def linearity_disagreements() -> dict:
+    """``(table, row, column, path, reading) -> reason`` for every row whose status the committed Monte
+    Carlo cross-check (``data/linearity.csv``, :mod:`rotref.reproduce.crosscheck`) would change."""
+    path = DATA_DIR / "linearity.csv"
+    if not path.exists():
+        return {}
+    with open(path, encoding="utf-8", newline="") as fh:
+        return {(r["table"], r["row"], r["column"], r["path"], r["reading"]):
+                f"Monte Carlo spread {r['spread_mc']} +/- {r['spread_mc_se']} against the linear {r['spread_linear']}: "
+                f"status {r['status_mc']}" for r in csv.DictReader(fh) if r["agrees"] != "yes"}
 
 
 CHANCE_MISS = "P12"
@@ -279,11 +293,19 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=SEED,
                         help=f"seed of the null draws that count the tables' p-values (default {SEED}); "
                              "no status depends on it, only verdicts labelled borderline may")
+    parser.add_argument("--cross-check", action="store_true",
+                        help="also run the Monte Carlo cross-check of the linearised tolerances "
+                             "(rotref.reproduce.crosscheck: data/linearity.csv; about half an hour on 2 cores)")
     add_quiet(parser)
     args = parser.parse_args(argv)
     progress = Progress("rotref reproduce", quiet=args.quiet)
     with progress.task("recomputing Tables 8-21 and merging the register"):
         texts = outputs(args.seed)
+    if args.cross_check:
+        from rotref.reproduce import crosscheck
+        with progress.task(f"Monte Carlo cross-check: {crosscheck.DRAWS} draws of the nonlinear chain per "
+                           "experiment and reading"):
+            texts[DATA_DIR / "linearity.csv"] = _to_csv(crosscheck.cross_check(), crosscheck.COLUMNS)
     if args.check:
         results = check_outputs(texts)
         bad = [c for c in results if not c.ok]

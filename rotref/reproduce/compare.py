@@ -22,6 +22,8 @@ The numerical tolerances:
 ``fitted_parameters.csv``
     ``fitted_value`` a thousandth of its standard error; ``standard_error``, ``statistic`` 0.1 %;
     ``p_value`` 1 %.
+``linearity.csv`` (only with ``--cross-check``)
+    the same seeded draws on every machine: spreads 0.2 %, their standard errors 5 %, ratios 0.003.
 ``erratum/tableNN.csv``
     ``reading_value``, ``corrected_value``, ``corrected_minus_printed``: a hundredth of half a unit
     of the printed number.
@@ -101,6 +103,11 @@ RULES: dict[str, Rule] = {
         numeric={"fitted_value (mm)": lambda row: 1e-3 * _num(row["standard_error (mm)"]),
                  "standard_error (mm)": _rel(1e-3, "standard_error (mm)"),
                  "statistic": _rel(1e-3, "statistic"), "p_value": _rel(1e-2, "p_value")}),
+    "linearity.csv": Rule(
+        key=("table", "row", "column", "path", "reading"),
+        numeric={"recomputed": lambda row: 1e-3 * _num(row["spread_linear"]) + 1e-6,
+                 "spread_linear": _rel(2e-3, "spread_linear"), "spread_mc": _rel(2e-3, "spread_mc"),
+                 "spread_mc_se": _rel(0.05, "spread_mc_se"), "ratio": lambda row: 3e-3}),
 }
 _ERRATUM = Rule(key=("table", "row", "column"),
                 numeric={"reading_value": _erratum_allowed, "corrected_value": _erratum_allowed,

@@ -381,16 +381,12 @@ def _raw_inputs(experiment: str, v: dict, f: float, f_rounded: bool):
     return x0, hu, unpack
 
 
-@lru_cache(maxsize=None)
-def chain(experiment: str, reading: str) -> dict:
-    """The chain from raw inputs under the chosen resection reading, at its values and under rounding.
+def chain_function(experiment: str, reading: str):
+    """The chain from raw inputs as one function: ``(func, x0, hu, unpack, f, variant)``.
 
-    ``reading`` is ``stated`` (Table 5's f, rounded like every printed input) or ``fitted``
-    (:func:`fitted_focal_length`, held fixed). Returns ``eo`` (6, 2) and ``points`` (4, 3) at the
-    printed inputs ``x0``; ``eo_deltas`` (m, 6, 2), ``points_deltas`` (m, 4, 3), ``positions`` / ``angles``
-    (m, 2, 3) and ``inputs`` (m, k) for the ``m`` rounding draws (all must succeed)
-    (:func:`rotref.reproduce.record.propagate`), ``unpack`` for ``inputs``, and ``focal_length``.
-    The downstream stages of the end-to-end path reuse these draws.
+    ``func(x)`` maps the raw printed inputs ``x`` (Tables 1/2, 6/7, 4 and, under ``stated``, Table 5's
+    f; ``hu`` their half units) to our camera positions (2, 3), angles (2, 3) and test points (4, 3),
+    flattened: resection of both photos under the chosen reading, then intersection.
     """
     if reading not in READINGS:
         raise ValueError(f"reading must be one of {READINGS}, got {reading!r}")
@@ -410,16 +406,42 @@ def chain(experiment: str, reading: str) -> dict:
         pts = _intersect_points(experiment, v, pos, ang, f_s, pp_s, d, timg).points
         return np.concatenate([np.ravel(pos), np.ravel(ang), np.ravel(pts)])
 
+    return func, x0, hu, unpack, f, v
+
+
+def split_chain(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(positions, angles, points)`` from :func:`chain_function`'s flat output (leading axes kept)."""
+    y = np.asarray(y, dtype=float)
+    lead = y.shape[:-1]
+    return (y[..., :6].reshape(lead + (2, 3)), y[..., 6:12].reshape(lead + (2, 3)),
+            y[..., 12:].reshape(lead + (4, 3)))
+
+
+def eo_table(positions, angles) -> np.ndarray:
+    """Our Table 8 (11) layout, (..., 6, 2): X, Y, Z, psi, omega, kappa by photo."""
+    return np.swapaxes(np.concatenate([positions, angles], axis=-1), -1, -2)
+
+
+@lru_cache(maxsize=None)
+def chain(experiment: str, reading: str) -> dict:
+    """The chain from raw inputs under the chosen resection reading, at its values and on the rounding design.
+
+    ``reading`` is ``stated`` (Table 5's f, rounded like every printed input) or ``fitted``
+    (:func:`fitted_focal_length`, held fixed). Returns ``eo`` (6, 2) and ``points`` (4, 3) at the
+    printed inputs ``x0``; ``eo_deltas`` (m, 6, 2), ``points_deltas`` (m, 4, 3), ``positions`` / ``angles``
+    (m, 2, 3) and ``inputs`` (m, k) for the ``m`` design points
+    (:func:`rotref.reproduce.record.propagate`), ``unpack`` for ``inputs``, and ``focal_length``.
+    The downstream stages of the end-to-end path reuse these design points.
+    """
     from rotref.reproduce.record import rounding_design
+    func, x0, hu, unpack, f, v = chain_function(experiment, reading)
     y0, deltas = propagate(func, x0, hu)
     _, e = rounding_design(x0, hu)  # the same design points, for the stages downstream
     inputs = x0 + e
-    pos, ang, pts = y0[:6].reshape(2, 3), y0[6:12].reshape(2, 3), y0[12:].reshape(4, 3)
-    dpos, dang = deltas[:, :6].reshape(-1, 2, 3), deltas[:, 6:12].reshape(-1, 2, 3)
-    eo = np.concatenate([pos, ang], axis=1).T
-    eo_deltas = np.concatenate([dpos, dang], axis=2).transpose(0, 2, 1)
-    return dict(eo=eo, points=pts, eo_deltas=eo_deltas, points_deltas=deltas[:, 12:].reshape(-1, 4, 3),
-                positions=pos + dpos, angles=ang + dang, inputs=inputs, x0=x0, unpack=unpack,
+    pos, ang, pts = split_chain(y0)
+    dpos, dang, dpts = split_chain(deltas)
+    return dict(eo=eo_table(pos, ang), points=pts, eo_deltas=eo_table(dpos, dang), points_deltas=dpts,
+                positions=pos + dpos, angles=ang + dang, inputs=inputs, x0=x0, hu=hu, unpack=unpack,
                 focal_length=f, variant=v)
 
 

@@ -51,7 +51,8 @@ Further columns:
     calls it different: :func:`check_tolerance`.
 ``borderline``
     empty, or why the row's status is not decided with margin: its difference lies within
-    ``check_tolerance`` of a threshold (half a unit, or the tolerance).
+    ``check_tolerance`` of a threshold (half a unit, or the tolerance), or the Monte Carlo cross-check
+    of the nonlinear chain gives another status (``data/linearity.csv``).
 
 Digits kept: ``recomputed``, ``abs_diff`` and ``tolerance`` are written with three decimals more than
 the printed number, far below what the rounding of the inputs decides (the tolerance) and far above the
@@ -190,6 +191,9 @@ class Row:
     repeats: str = ""
     finding: str = ""
     tolerance_method: str = TOLERANCE_METHOD
+    linearity: str = ""
+    """Empty, or why the Monte Carlo cross-check of the nonlinear chain could change the status
+    (:mod:`rotref.reproduce.crosscheck`); shown in ``borderline``."""
     deltas: np.ndarray | None = field(default=None, repr=False, compare=False)
     """Changes of the recomputed value on the group's rounding design (:func:`propagate`); not written."""
     group: str = field(default="", repr=False, compare=False)
@@ -211,7 +215,9 @@ class Row:
     def borderline(self) -> str:
         if self.status == "contradicted":
             return ""
-        return borderline_reason(self.printed, self.recomputed, self.tolerance, self.check_tolerance)
+        reasons = [borderline_reason(self.printed, self.recomputed, self.tolerance, self.check_tolerance),
+                   self.linearity]
+        return "; ".join(r for r in reasons if r)
 
     def as_dict(self) -> dict:
         derived = ("abs_diff", "tolerance_half_units", "check_tolerance", "borderline")

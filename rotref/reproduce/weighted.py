@@ -359,23 +359,22 @@ LOOPS = 3
 """Loops of Fig. 9 the paper prints (Tables 16-19)."""
 
 
-@lru_cache(maxsize=None)
-def chain_loops(experiment: str, reading: str) -> dict:
-    """The whole Fig. 9 loop on the end-to-end chain (:func:`rotref.reproduce.photogrammetry.chain`).
+def loop_function(experiment: str, reading: str):
+    """The whole Fig. 9 loop on our cameras and points, as one function of a chain point.
 
-    For the chain's values and each of its rounding draws: our points and cameras, the equal-weight
-    start (:data:`MEETING`), then :data:`LOOPS` loops under the record's reading (``run_all``, as the
-    paper prints three loops). Returns ``weights`` (3, 3), ``results`` (3, 4: centre, radius) and their
-    ``weights_deltas`` (m, 3, 3), ``results_deltas`` (m, 3, 4) (NaN where a draw fails), and
-    ``first_below_threshold`` of the full loop at the chain's values.
+    Returns ``run(points, positions, angles, x, max_iterations=LOOPS)`` -> ``(fit, (weights (3, 3),
+    results (3, 4)))``: the equal-weight start (:data:`MEETING`), then the loops under the record's
+    reading (``run_all``); ``x`` are the chain's raw inputs
+    (:func:`rotref.reproduce.photogrammetry.chain_function`), from which the image points, principal
+    point, distortion and focal length are taken.
     """
-    from rotref.reproduce.photogrammetry import chain
-    ch = chain(experiment, reading)
+    from rotref.reproduce.photogrammetry import chain_function
+    unpack = chain_function(experiment, reading)[3]
     variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
     threshold = paper.fact("termination_threshold")
 
     def run(points, positions, angles, x, max_iterations=LOOPS):
-        _, _, timg, pp_s, d, f_s = ch["unpack"](x)
+        _, _, timg, pp_s, d, f_s = unpack(x)
         cameras = [dict(position=positions[k], angles=angles[k], focal_length=f_s, principal_point=pp_s)
                    for k in range(2)]
         start = _equal_weight_centre(points, MEETING[1], MEETING[0])
@@ -384,20 +383,33 @@ def chain_loops(experiment: str, reading: str) -> dict:
         return fit, (np.array([r.weights for r in fit.records[:LOOPS]]),
                      np.array([np.append(r.centre, r.radius) for r in fit.records[:LOOPS]]))
 
+    return run, variant
+
+
+@lru_cache(maxsize=None)
+def chain_loops(experiment: str, reading: str) -> dict:
+    """The whole Fig. 9 loop on the end-to-end chain (:func:`rotref.reproduce.photogrammetry.chain`).
+
+    For the chain's values and each of its rounding design points: our points and cameras, the
+    equal-weight start (:data:`MEETING`), then :data:`LOOPS` loops under the record's reading
+    (:func:`loop_function`, as the paper prints three loops). Returns ``weights`` (3, 3), ``results``
+    (3, 4: centre, radius) and their ``weights_deltas`` (m, 3, 3), ``results_deltas`` (m, 3, 4), and
+    ``first_below_threshold`` of the full loop at the chain's values. A design point at which the loop
+    fails is an error (:func:`rotref.reproduce.record.propagate`).
+    """
+    from rotref.reproduce.photogrammetry import chain
+    ch = chain(experiment, reading)
+    run, variant = loop_function(experiment, reading)
     x0 = ch["x0"]
     pos0 = ch["eo"][:3].T
     ang0 = ch["eo"][3:].T
     full, (w0, r0) = run(ch["points"], pos0, ang0, x0, int(paper.fact("max_iterations")))
     wd, rd = [], []
     for k in range(len(ch["inputs"])):
-        try:
-            _, (w, r) = run(ch["points"] + ch["points_deltas"][k], ch["positions"][k], ch["angles"][k],
-                            ch["inputs"][k])
-            wd.append(w - w0)
-            rd.append(r - r0)
-        except ValueError:
-            wd.append(np.full(w0.shape, np.nan))
-            rd.append(np.full(r0.shape, np.nan))
+        _, (w, r) = run(ch["points"] + ch["points_deltas"][k], ch["positions"][k], ch["angles"][k],
+                        ch["inputs"][k])
+        wd.append(w - w0)
+        rd.append(r - r0)
     return dict(weights=w0, results=r0, weights_deltas=np.array(wd), results_deltas=np.array(rd),
                 first_below_threshold=full.first_below_threshold, variant=variant)
 
