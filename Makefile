@@ -120,3 +120,25 @@ pdf: book
 	  --builder singlehtml -n --keep-going > book/_build/pdf.log 2>&1 || { tail -n 40 book/_build/pdf.log; \
 	  echo "make pdf: single-page build FAILED (log: book/_build/pdf.log)"; exit 1; }
 	$(PY) book/_ext/print_pdf.py book/_build/singlehtml/index.html book/_build/rotref.pdf
+
+# --- make test-platforms (issue 17): reproduce --check, the peers chapter and the vectors self-check in a
+# matrix of lanes: OpenBLAS kernels (OPENBLAS_CORETYPE, probed first; one the CPU lacks is skipped), 1 and 2
+# BLAS threads, and Pythons 3.12 and 3.13 (pyenv; venvs from environment.lock in .cache/platforms). Not part
+# of `make test`. Driver: rotref/_platforms.py (--help); summary: .cache/platforms/summary.md. Overrides:
+#   make test-platforms KERNELS=native,Prescott,Haswell OTHER_KERNELS=0 THREADS=1 PYTHONS=3.13 CHECKS=vectors
+#   make test-platforms LANES="current:Prescott:2 3.13:native:1"     (exactly these lanes)
+KERNELS ?=
+OTHER_KERNELS ?=
+THREADS ?=
+PYTHONS ?=
+CHECKS ?=
+LANES ?=
+PLATFORMS_ARGS ?=
+PLATFORMS_OPTS = $(strip $(if $(KERNELS),--kernels "$(KERNELS)") \
+  $(if $(OTHER_KERNELS),--other-kernels $(OTHER_KERNELS)) $(if $(THREADS),--threads "$(THREADS)") \
+  $(if $(filter command line environment,$(origin PYTHONS)),--pythons "$(PYTHONS)") \
+  $(if $(CHECKS),--checks "$(CHECKS)") $(foreach l,$(LANES),--lane $(l)) $(PLATFORMS_ARGS))
+.PHONY: test-platforms
+test-platforms: $(STAMP)
+	@mkdir -p $(TMPDIR)
+	$(PY) -m rotref._platforms $(PLATFORMS_OPTS)
