@@ -175,16 +175,16 @@ def test_reproduce_check_says_what_it_checked(monkeypatch, capsys):
 
     committed = {p: p.read_text(encoding="utf-8") for p in (rep.DATA_DIR / "reproduction.csv",
                                                              rep.DATA_DIR / "inconsistencies.csv")}
-    monkeypatch.setattr(rep, "outputs", lambda: dict(committed))
+    monkeypatch.setattr(rep, "outputs", lambda seed=None: dict(committed))
     assert rep.main(["--check"]) == 0
     out = capsys.readouterr()
-    assert "up to date" in out.out and "data/reproduction.csv" in out.out and "rows" in out.out
+    assert "agree" in out.out and "data/reproduction.csv" in out.out and "rows" in out.out
     assert out.err == ""  # not a terminal: no progress
     assert rep.main(["--check", "--quiet"]) == 0
     assert capsys.readouterr().out == ""
     changed = dict(committed)
     changed[rep.DATA_DIR / "reproduction.csv"] += "x\n"
-    monkeypatch.setattr(rep, "outputs", lambda: changed)
+    monkeypatch.setattr(rep, "outputs", lambda seed=None: changed)
     assert rep.main(["--check", "--quiet"]) == 1
 
 

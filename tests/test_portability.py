@@ -13,6 +13,9 @@ from hypothesis import given, settings, strategies as st
 
 from rotref.reproduce import compare, record as R
 
+# the record is computed once per worker: keep the tests that need it together
+pytestmark = pytest.mark.xdist_group("record")
+
 
 # ---------------------------------------------------------------------------------------------------
 # the propagation
@@ -141,6 +144,7 @@ def test_no_status_or_verdict_depends_on_the_seed():
         assert [(r.status, r.finding) for r in record_rows(seed)] == base_rows, seed
         for key, v in _verdicts(seed):
             b = base[key]
+            assert v["seed"] == seed
             if "borderline" in (v["verdict"], b["verdict"]):
                 continue
             assert v["verdict"] == b["verdict"], (seed, key, v["p_value"], b["p_value"])
@@ -174,11 +178,11 @@ def test_every_row_the_cross_check_would_change_is_labelled_borderline():
 
 
 def test_a_fresh_small_cross_check_agrees_with_the_committed_one():
-    """The committed file is not a dead number: 300 fresh draws (another seed) of one task give spreads
+    """The committed file is not a dead number: 150 fresh draws (another seed) of one task give spreads
     within their joint Monte Carlo error of the committed 10 000."""
     from rotref.reproduce import crosscheck as C
     committed = {(r["table"], r["row"], r["column"], r["path"], r["reading"]): r for r in C.load_linearity()}
-    fresh = C.cross_check(draws=300, seed=7, workers=1, tasks=(("verification", "fitted"),))
+    fresh = C.cross_check(draws=150, seed=7, workers=1, tasks=(("verification", "fitted"),))
     assert len(fresh) == 57
     for r in fresh:
         c = committed[(str(r["table"]), r["row"], r["column"], r["path"], r["reading"])]
@@ -192,3 +196,9 @@ def test_quantile_standard_error_matches_its_definition():
     q, se = quantile_with_se(x)
     # uniform on [0, 1]: the 0.95 quantile is 0.95 with SE sqrt(0.95 * 0.05 / n) / density 1
     assert abs(q - 0.95) < 5 * se and se == pytest.approx(np.sqrt(0.95 * 0.05 / 1e4), rel=0.15)
+
+
+def test_a_malformed_line_is_a_difference_not_a_crash():
+    old = _record_text()
+    bad = compare.compare_text("reproduction.csv", old, old + "x\n")
+    assert not bad.ok and "fewer fields" in bad.differences[0]

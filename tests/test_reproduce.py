@@ -1,10 +1,14 @@
 """The committed reproduction record and register equal a fresh run, and are well formed."""
 
 import pandas as pd
+import pytest
 
 from rotref import report
 from rotref.reproduce import outputs, register_rows
 from rotref.reproduce.record import COLUMNS, STATUSES, half_unit, make_row, status_for
+
+# the record is computed once per worker: keep the tests that need it together
+pytestmark = pytest.mark.xdist_group("record")
 
 
 def test_committed_files_agree_with_a_fresh_run():

@@ -182,14 +182,14 @@ def table_verdicts(seed: int = SEED) -> list[dict]:
                         p_se=f"{v['p_se']:.2g}", p_chi2=f"{v['p_chi2']:.3g}", verdict=v["verdict"],
                         misses=v["misses"], chance_misses=f"{v['chance_misses']:.3f}",
                         p_misses=_p_text(v["p_misses"], v["draws"]), deciding=v["deciding"],
-                        p_method=f"counted from {v['draws']} seeded draws of the linearised rounding"))
+                        p_method=f"counted from {v['draws']} draws (seed {v['seed']}) of the linearised rounding"))
     return out
 
 
 def _p_text(p: float, draws: int) -> str:
     """A counted p-value to 3 significant digits; at its floor ``1 / (draws + 1)`` it is an upper bound."""
     if p <= 1.0 / (draws + 1) * (1 + 1e-12):
-        return f"<{2.0 / (draws + 1):.1g}"
+        return f"<{3.0 / draws:.1g}"  # the 95 % upper bound when no draw reaches the statistic
     return f"{p:.3g}"
 
 
@@ -310,10 +310,11 @@ def main(argv: list[str]) -> int:
         results = check_outputs(texts)
         bad = [c for c in results if not c.ok]
         if not args.quiet or bad:
-            for c in results:
+            for path, c in zip(texts, results):
                 state = "agrees" if c.ok else f"DIFFERS ({len(c.differences)})"
                 moved = (f"; {c.moved} numbers moved within tolerance, most: {c.largest[1]}" if c.moved else "")
-                print(f"{c.name}: {c.rows} rows, {state}{moved}", file=sys.stderr if bad else sys.stdout)
+                print(f"{path.relative_to(DATA_DIR.parent)}: {c.rows} rows, {state}{moved}",
+                      file=sys.stderr if bad else sys.stdout)
                 for line in c.differences[:20]:
                     print(f"  {line}", file=sys.stderr)
                 if len(c.differences) > 20:

@@ -15,10 +15,12 @@ The numerical tolerances:
     conditioning bound); ``tolerance_half_units`` the same in half units plus the 0.05 of its
     one-decimal text; ``check_tolerance`` 10 % (two significant digits).
 ``table_verdicts.csv``
-    ``statistic`` 0.1 % (four significant digits); ``p_value`` and ``p_misses`` three Monte Carlo
-    standard errors (the same seeded draws on every machine, so only draws whose statistic sits
-    within numerical noise of the observed one can count differently); ``p_chi2`` 1 %;
-    ``chance_misses`` 0.002; ``deciding``: the same components in the same order, each within 0.02.
+    ``statistic`` 0.1 % (four significant digits); ``p_value`` and ``p_misses`` five Monte Carlo
+    standard errors (:data:`P_SE`: with the committed seed the draws are the same on every machine;
+    under ``--seed N`` they are independent); ``p_se`` half of itself plus 1e-6 (it is the standard error of a count near its floor);
+    ``p_chi2`` 1 %; ``chance_misses`` 0.01 plus 5 % (the misses of correlated numbers come together); ``verdict``
+    exactly unless either is ``borderline``; ``deciding``: the same components in the same order, each
+    within 0.02.
 ``fitted_parameters.csv``
     ``fitted_value`` a thousandth of its standard error; ``standard_error``, ``statistic`` 0.1 %;
     ``p_value`` 1 %.
@@ -51,8 +53,23 @@ def _p_allowed(column: str) -> Allowed:
     def allowed(row: dict) -> float:
         p = _num(row[column].lstrip("<"))
         draws = int(re.search(r"(\d+)", row.get("p_method", "100000") or "100000").group(1))
-        return 3.0 * math.sqrt(max(p * (1 - p), 1e-12) / draws) + 1e-12
+        return P_SE * math.sqrt(max(p * (1 - p), 1.0 / draws) / draws) + 1e-12
     return allowed
+
+
+P_SE = 5.0
+"""Counted p-values may differ by this many Monte Carlo standard errors (enough for two independent
+seeds, ``3 sqrt(2)``; with the same seed they are equal but for draws at the observed statistic)."""
+
+
+def _same_verdict(old: str, new: str) -> bool:
+    """Verdicts agree, or one of them is ``borderline`` (decided by the seed, and labelled so)."""
+    return old == new or "borderline" in (old, new)
+
+
+def _same_method(old: str, new: str) -> bool:
+    """How a p-value was counted: the same but for the seed."""
+    return re.sub(r"seed \d+", "seed N", old) == re.sub(r"seed \d+", "seed N", new)
 
 
 def _record_allowed(row: dict) -> float:
@@ -95,9 +112,9 @@ RULES: dict[str, Rule] = {
     "table_verdicts.csv": Rule(
         key=("table", "path", "reading"),
         numeric={"statistic": _rel(1e-3, "statistic"), "p_value": _p_allowed("p_value"),
-                 "p_se": _rel(0.1, "p_se"), "p_chi2": _rel(1e-2, "p_chi2"),
-                 "chance_misses": lambda row: 2e-3, "p_misses": _p_allowed("p_misses")},
-        special={"deciding": _same_deciding}),
+                 "p_se": lambda row: 0.5 * _num(row["p_se"]) + 1e-6, "p_chi2": _rel(1e-2, "p_chi2"),
+                 "chance_misses": lambda row: 0.01 + 0.05 * _num(row["chance_misses"]), "p_misses": _p_allowed("p_misses")},
+        special={"deciding": _same_deciding, "verdict": _same_verdict, "p_method": _same_method}),
     "fitted_parameters.csv": Rule(
         key=("parameter",),
         numeric={"fitted_value (mm)": lambda row: 1e-3 * _num(row["standard_error (mm)"]),
@@ -161,6 +178,12 @@ def compare_text(name: str, old: str | None, new: str) -> Comparison:
     if cols_a != cols_b:
         out.differences.append(f"columns differ: committed {cols_a}, fresh {cols_b}")
         return out
+    for label, rows in (("committed", ra), ("fresh", rb)):
+        bad = [i + 2 for i, r in enumerate(rows) if None in r or None in r.values()]
+        if bad:
+            out.differences.append(f"{label} file: line {bad[0]} has {'more' if None in rows[bad[0] - 2] else 'fewer'} "
+                                   f"fields than its header")
+            return out
     key = lambda r: tuple(r[k] for k in rule.key)  # noqa: E731
     ka, kb = [key(r) for r in ra], [key(r) for r in rb]
     if ka != kb:
@@ -181,8 +204,8 @@ def compare_text(name: str, old: str | None, new: str) -> Comparison:
             if col in rule.numeric:
                 allowed = rule.numeric[col](a)
                 diff = abs(_num(x) - _num(y))
-                if col.startswith("p_") and (x.startswith("<") or y.startswith("<")):
-                    ok = x.startswith("<") and y.startswith("<")
+                if x.startswith("<") and y.startswith("<"):
+                    ok = True  # both below the floor of their draws
                 else:
                     ok = diff <= allowed
                 if ok:
