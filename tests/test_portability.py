@@ -34,7 +34,7 @@ def test_linear_function_is_propagated_exactly():
     h = np.array([0.1, 0.2, 0.05])
     _, d = R.propagate(lambda x: x @ a, np.zeros(3), h)
     assert np.allclose(R.sensitivities(d), a * h[:, None])
-    assert np.allclose(R.curvatures(d), 0.0)
+    assert np.allclose(d[0::2] + d[1::2], 0.0)  # no second-order part
     assert np.allclose(R.covariance_of(d), (a * h[:, None]).T @ (a * h[:, None]) / 3)
 
 

@@ -40,7 +40,7 @@ import re
 from dataclasses import dataclass, field
 from typing import Callable
 
-from rotref.reproduce.record import CHECK_FRACTION, half_unit
+from rotref.reproduce.record import half_unit
 
 Allowed = Callable[[dict], float]
 
@@ -227,4 +227,4 @@ def compare_text(name: str, old: str | None, new: str) -> Comparison:
     return out
 
 
-__all__ = ["RULES", "Rule", "Comparison", "compare_text", "rule_for", "CHECK_FRACTION"]
+__all__ = ["RULES", "Rule", "Comparison", "compare_text", "rule_for"]

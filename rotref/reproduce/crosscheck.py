@@ -59,7 +59,8 @@ def _draws(x0: np.ndarray, hu: np.ndarray, n: int, seed: int, task: int) -> np.n
 def _evaluators(experiment: str, reading: str):
     from rotref.reproduce.photogrammetry import chain_function
     from rotref.reproduce.weighted import loop_function
-    return chain_function(experiment, reading), loop_function(experiment, reading)[0]
+    chain = chain_function(experiment, reading)
+    return chain, loop_function(chain[3])[0]
 
 
 def chain_outputs(experiment: str, reading: str, x: np.ndarray) -> np.ndarray:
@@ -103,19 +104,21 @@ def quantile_with_se(values: np.ndarray, q: float = 0.95) -> tuple[float, float]
 
 
 def _cells(experiment: str):
+    """``(cells, index)``: each record row the draws reach as ``(table, (row, column, printed), path)``,
+    and its column in :func:`chain_outputs` (whose blocks are, in order, the tables below)."""
     from rotref.reproduce.photogrammetry import _TABLES, _cells as cells_of
     from rotref.weighting import EXPERIMENTS as W
     t, w = _TABLES[experiment], W[experiment]
-    eo, pts = cells_of(t["eo"]), cells_of(t["pts"])
-    weights, results = cells_of(w["weights_table"]), cells_of(w["results_table"])
-    out = [(t["eo"], c, p) for c, p in zip(eo, ("stage",) * len(eo))]
-    out += [(t["eo"], c, "end_to_end") for c in eo]
-    out += [(t["pts"], c, "end_to_end") for c in pts]
-    out += [(w["weights_table"], c, "end_to_end") for c in weights]
-    out += [(w["results_table"], c, "end_to_end") for c in results]
-    # column index into chain_outputs for each entry
-    index = list(range(12)) + list(range(12)) + list(range(12, 24)) + list(range(24, 33)) + list(range(33, 45))
-    return out, index
+    blocks = [(t["eo"], ("stage", "end_to_end")), (t["pts"], ("end_to_end",)),
+              (w["weights_table"], ("end_to_end",)), (w["results_table"], ("end_to_end",))]
+    cells, index, start = [], [], 0
+    for table, paths in blocks:
+        block = cells_of(table)
+        for path in paths:
+            cells += [(table, c, path) for c in block]
+            index += range(start, start + len(block))
+        start += len(block)
+    return cells, index
 
 
 def cross_check(draws: int = DRAWS, seed: int = SEED, workers: int = 2, tasks=TASKS) -> list[dict]:

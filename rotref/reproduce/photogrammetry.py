@@ -441,7 +441,7 @@ def chain(experiment: str, reading: str) -> dict:
     pos, ang, pts = split_chain(y0)
     dpos, dang, dpts = split_chain(deltas)
     return dict(eo=eo_table(pos, ang), points=pts, eo_deltas=eo_table(dpos, dang), points_deltas=dpts,
-                positions=pos + dpos, angles=ang + dang, inputs=inputs, x0=x0, hu=hu, unpack=unpack,
+                positions=pos + dpos, angles=ang + dang, inputs=inputs, x0=x0, unpack=unpack,
                 focal_length=f, variant=v)
 
 
@@ -487,7 +487,8 @@ def fitted_focal_length(experiment: str) -> dict:
     Returns ``value``, ``se`` (mm), ``stated`` (Table 5), ``table``, ``numbers`` (12), ``dof`` (11),
     ``statistic`` (the minimum), ``p_value`` (chi-square, ``dof``), ``direction`` (``J`` at the
     solution, (12,): the change of the residual per mm of f, which the joint verdict of the same 12
-    numbers projects off) and ``label`` (e.g. ``f_1=52.595(24) mm from Table 8``).
+    numbers projects off) and ``label`` (``f_1=<value>(<standard error>) mm from Table 8``,
+    :func:`rotref.reproduce.record.format_estimate`).
     """
     from scipy.stats import chi2
     from rotref.reproduce.record import covariance_of, format_estimate

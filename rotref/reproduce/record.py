@@ -321,13 +321,6 @@ def sensitivities(deltas) -> np.ndarray:
     return 0.5 * (d[0::2] - d[1::2])
 
 
-def curvatures(deltas) -> np.ndarray:
-    """Second-order part of the design deltas, ``(f(x + h_i) + f(x - h_i)) / 2 - f(x)``, ``(m, ...)``:
-    how far each output departs from its linearisation at the ends of each input's rounding interval."""
-    d = np.asarray(deltas, dtype=float)
-    return 0.5 * (d[0::2] + d[1::2])
-
-
 def covariance_of(deltas) -> np.ndarray:
     """Covariance of the outputs (flattened) under independent uniform rounding of every input,
     linearised: ``S^T S / 3`` with ``S`` the :func:`sensitivities` (a uniform error on ``±h`` has
@@ -350,28 +343,25 @@ def abs_quantile(coefficients, quantile: float = QUANTILE) -> float:
     """
     a = np.abs(np.asarray(coefficients, dtype=float).ravel())
     a = np.sort(a[a > 0])[::-1]
-    if len(a) == 0:
-        return 0.0
     total = float(a.sum())
+    if len(a) <= 1:
+        return quantile * total
     a = a / total  # work in units of A: X / A has support [-1, 1], period 2, frequencies pi k
-    top = np.pad(a[:3], (0, max(0, 3 - len(a))))
-    terms = 0
-    if len(a) > 1:
-        # remainder bound: sum_{k>K} 2 / (pi k) * prod_{j<=3, a_j>0} 1 / (a_j pi k)
-        nz = top[top > 0]
-        p = len(nz)
-        c = 2.0 / np.pi * np.prod(1.0 / (nz * np.pi))
-        # sum_{k>K} k^-(1+p) <= K^-p / p
-        terms = int(min(2 ** 18, max(64, np.ceil((c / (p * 1e-9)) ** (1.0 / p)))))
+    # remainder bound: sum_{k>K} 2 / (pi k) prod_{j<=p} 1 / (a_j pi k) <= c K^-p / p, the p <= 3 largest
+    top = a[:3]
+    p = len(top)
+    c = 2.0 / np.pi * np.prod(1.0 / (top * np.pi))
+    terms = int(min(2 ** 18, max(64, np.ceil((c / (p * 1e-9)) ** (1.0 / p)))))
     k = np.arange(1, terms + 1, dtype=float)
-    if terms:
-        w = np.pi * k
-        phi = np.ones(terms)
-        for aj in a:
-            phi *= np.sinc(aj * k)  # numpy's sinc(z) = sin(pi z) / (pi z)
-        coef = phi * 2.0 / w
+    w = np.pi * k
+    phi = np.ones(terms)
+    for aj in a:
+        phi *= np.sinc(aj * k)  # numpy's sinc(z) = sin(pi z) / (pi z)
+    coef = phi * 2.0 / w
+
     def cdf(x: float) -> float:
-        return x + (float(coef @ np.sin(w * x)) if terms else 0.0)
+        return x + float(coef @ np.sin(w * x))
+
     lo, hi = 0.0, 1.0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
@@ -468,15 +458,16 @@ def joint_verdict(rows: list[Row], fitted_direction=None, seed: int = SEED, n_dr
             raise ValueError(f"fitted_direction has {g.size} entries for {r.size} numbers")
         dof -= 1
 
-    def project(x):
+    def project(x):  # off the fitted direction, in the metric of C^-1 (rows of x, or one vector)
         if g is None:
             return x
         wg = w_mat @ g
-        return x - np.outer(x @ wg, g) / float(g @ wg) if x.ndim == 2 else x - g * float(x @ wg) / float(g @ wg)
+        return x - np.asarray(x @ wg)[..., None] * g / float(g @ wg)
 
     rp = project(r)
     stat = float(rp @ w_mat @ rp)
-    misses = int(np.sum(np.abs(r) > tol * (1 + 1e-12)))
+    misses = sum(status_for(x.printed, x.recomputed, x.tolerance - half_unit(x.printed)) == "not_reproduced"
+                 for x in rows)
     rng = np.random.default_rng(seed)
     exceed, miss_counts = 0, np.zeros(len(rows) + 1, dtype=np.int64)
     chunk = 20_000
@@ -509,7 +500,8 @@ def joint_verdict(rows: list[Row], fitted_direction=None, seed: int = SEED, n_dr
 
 
 def format_estimate(value: float, se: float) -> str:
-    """``52.5961(8)``: the value to the digit of its standard error's first two significant figures."""
+    """The value to the digit of its standard error's first two significant figures, the error in
+    parentheses: ``format_estimate(52.594564, 0.024664)`` -> ``'52.595(25)'``."""
     if not (np.isfinite(se) and se > 0):
         return f"{value:g}"
     digits = max(0, 1 - int(np.floor(np.log10(se))))

@@ -359,17 +359,15 @@ LOOPS = 3
 """Loops of Fig. 9 the paper prints (Tables 16-19)."""
 
 
-def loop_function(experiment: str, reading: str):
+def loop_function(unpack):
     """The whole Fig. 9 loop on our cameras and points, as one function of a chain point.
 
-    Returns ``run(points, positions, angles, x, max_iterations=LOOPS)`` -> ``(fit, (weights (3, 3),
-    results (3, 4)))``: the equal-weight start (:data:`MEETING`), then the loops under the record's
-    reading (``run_all``); ``x`` are the chain's raw inputs
-    (:func:`rotref.reproduce.photogrammetry.chain_function`), from which the image points, principal
-    point, distortion and focal length are taken.
+    ``unpack`` splits the chain's raw inputs (:func:`rotref.reproduce.photogrammetry.chain_function`)
+    into their parts, from which the image points, principal point, distortion and focal length are
+    taken. Returns ``(run, variant)``: ``run(points, positions, angles, x, max_iterations=LOOPS)`` ->
+    ``(fit, (weights (3, 3), results (3, 4)))``, the equal-weight start (:data:`MEETING`), then the
+    loops under the record's reading (``run_all``).
     """
-    from rotref.reproduce.photogrammetry import chain_function
-    unpack = chain_function(experiment, reading)[3]
     variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
     threshold = paper.fact("termination_threshold")
 
@@ -399,7 +397,7 @@ def chain_loops(experiment: str, reading: str) -> dict:
     """
     from rotref.reproduce.photogrammetry import chain
     ch = chain(experiment, reading)
-    run, variant = loop_function(experiment, reading)
+    run, variant = loop_function(ch["unpack"])
     x0 = ch["x0"]
     pos0 = ch["eo"][:3].T
     ang0 = ch["eo"][3:].T
