@@ -30,7 +30,7 @@ CHECK_PY = @want=$$($(PYTHON) -c 'import platform; print(platform.python_version
   [ "$$want" = "$$have" ] || echo "make: note: .venv has Python $$have, not $$want ($(PYTHON)); remove .venv to switch"
 endif
 
-.PHONY: setup help book test reproduce vectors bench lock clean
+.PHONY: setup help book test types reproduce vectors bench lock clean
 
 # `make` alone: create/update .venv, then list the commands
 setup: $(STAMP) help
@@ -80,8 +80,13 @@ test: $(STAMP)
 	@echo "make test: Python $(PYVERSION) in $(VENV); $(words $(wildcard tests/test_*.py)) test files and $(words \
 	  $(wildcard notebooks/*.ipynb)) notebooks (each executed once), then the book built from them,"
 	@echo "           with pytest-xdist -n $(JOBS) ($$($(PY) -c "import os; print(os.cpu_count())") CPUs here; about 5.5 min of pytest on 2 idle CPUs, 11 min when a second run shares them)"
+	@echo "make test: mypy over rotref/ (settings: [tool.mypy] in pyproject.toml)"
+	$(PY) -m mypy
 	$(PY) -m pytest -n $(JOBS) --dist loadgroup --no-loadscope-reorder -p no:cacheprovider \
 	  --basetemp=$(CACHE)/pytest --durations=10 $(PYTEST_ARGS) tests
+
+types: $(STAMP)
+	$(PY) -m mypy
 
 reproduce: $(STAMP)
 	$(PY) -m rotref reproduce

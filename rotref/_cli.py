@@ -17,6 +17,8 @@ import re
 import sys
 import threading
 import time
+from collections.abc import Iterable, Iterator, Mapping
+from typing import TextIO
 
 from rotref import __version__
 
@@ -24,7 +26,7 @@ from rotref import __version__
 EXIT_CODES = {0: "success", 2: "bad input: a missing or malformed file or a bad option (one line on stderr)"}
 
 
-def epilog(examples=(), exit_codes=None) -> str:
+def epilog(examples: Iterable[str] = (), exit_codes: Mapping[int, str] | None = None) -> str:
     """The ``--help`` tail: examples (one command per line) and the exit codes."""
     parts = []
     if examples:
@@ -74,7 +76,7 @@ def strip_ansi(text: str) -> str:
     return _ANSI.sub("", text)
 
 
-def for_stream(text: str, stream=None) -> str:
+def for_stream(text: str, stream: TextIO | None = None) -> str:
     """``text`` as it should be written to ``stream`` (default stdout): unchanged on a terminal,
     without escape sequences (:func:`strip_ansi`) when the stream is a file or a pipe.
 
@@ -115,14 +117,14 @@ class Progress:
     ``quiet`` is true.
     """
 
-    def __init__(self, name: str, quiet: bool = False, stream=None, interval: float = 1.0):
+    def __init__(self, name: str, quiet: bool = False, stream: TextIO | None = None, interval: float = 1.0) -> None:
         self.name = name
         self.stream = sys.stderr if stream is None else stream
         isatty = getattr(self.stream, "isatty", None)
         self.enabled = (not quiet) and bool(isatty and isatty())
         self.interval = interval
         self._lock = threading.Lock()
-        self._current = None  # the task line being shown
+        self._current: str | None = None  # the task line being shown
 
     def say(self, msg: str) -> None:
         """One line of progress."""
@@ -144,7 +146,7 @@ class Progress:
                 self._write(self._current)
 
     @contextlib.contextmanager
-    def task(self, msg: str):
+    def task(self, msg: str) -> Iterator[None]:
         """Show ``msg`` with a running clock until the block ends."""
         if not self.enabled:
             yield
@@ -152,7 +154,7 @@ class Progress:
         start = time.monotonic()
         stop = threading.Event()
 
-        def tick():
+        def tick() -> None:
             while not stop.wait(self.interval):
                 self._status(f"{msg} ... {time.monotonic() - start:.0f} s")
 

@@ -54,6 +54,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from collections.abc import Callable
 
 from rotref._cli import ArgumentParser
 
@@ -460,7 +461,7 @@ def _run(cmd: list[str], env: dict[str, str], log: Path, timeout: float | None =
     return (128 - code if code < 0 else code), text, seconds
 
 
-def ensure_venv(version: str, base: str, say) -> tuple[str | None, str, float]:
+def ensure_venv(version: str, base: str, say: Callable[[str], object]) -> tuple[str | None, str, float]:
     """``.cache/platforms/venv-X.Y`` from ``base``, installed as ``make`` installs ``.venv``.
 
     ``pip install --require-hashes -r environment.lock``, then ``pip install --no-deps

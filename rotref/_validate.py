@@ -7,12 +7,14 @@ a caller (or the command line, which prints the message as one line) knows what 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 __all__ = ["as_points", "as_finite"]
 
 
-def as_finite(x, name: str = "value") -> np.ndarray:
+def as_finite(x: Any, name: str = "value") -> np.ndarray:
     """``x`` as a float array; ValueError if it is not numeric or holds NaN or infinity."""
     try:
         arr = np.asarray(x, dtype=float)
@@ -24,7 +26,7 @@ def as_finite(x, name: str = "value") -> np.ndarray:
     return arr
 
 
-def as_points(x, min_points: int = 3, name: str = "points", dim: int = 3) -> np.ndarray:
+def as_points(x: Any, min_points: int = 3, name: str = "points", dim: int = 3) -> np.ndarray:
     """Validate an array of points with shape ``(..., n, dim)``.
 
     Parameters
