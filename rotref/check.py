@@ -50,9 +50,10 @@ import json
 import math
 import os
 import sys
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
 from pathlib import Path
 
+from rotref import _tree, spec
 from rotref._cli import ArgumentParser
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "EXIT_CODES", "Outcome", "load_vectors", "load_results", "compare",
@@ -67,7 +68,7 @@ MAX_DEPTH = 8
 LRE_CAP = 15
 """Digits agreed are capped at 15, as in NIST StRD."""
 
-REPORT_SCHEMA = "check-report.schema.json"
+REPORT_SCHEMA = spec.SCHEMA_FILES["report"]
 REPORT_VERSION = "1.0"
 
 EXIT_CODES = {
@@ -78,8 +79,8 @@ EXIT_CODES = {
 }
 
 _DATA_DIR = Path(__file__).resolve().parent.parent / "data"
-_SPECIAL = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
-RESULTS = ("valid", "invalid", "acceptable")
+RESULTS = spec.RESULTS
+"""What a vector may require (the registry's :data:`rotref.spec.RESULTS`)."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,7 @@ class Outcome:
 
     id: str
     stage: str
-    status: str  # 'pass', 'fail', 'missing', 'skipped'
+    status: str  # one of rotref.spec.VERDICTS: 'pass', 'fail', 'missing', 'skipped'
     worst_error: float  # absolute error of the number with the largest error / tolerance (nan: none compared)
     worst_tolerance: float  # the tolerance of that number's field
     detail: str = ""
@@ -190,26 +191,23 @@ def _number(x):
             return float(x)
         except OverflowError:
             return math.inf if x > 0 else -math.inf
-    if isinstance(x, str) and x in _SPECIAL:
-        return _SPECIAL[x]
+    if isinstance(x, str) and x in spec.NON_FINITE:
+        return spec.NON_FINITE[x]
     return None
 
 
 def _flatten(tree, prefix: str, where: str) -> dict:
     """``{path: number}`` of a tree of lists of numbers (iterative, depth at most :data:`MAX_DEPTH`)."""
     out = {}
-    stack = [(tree, prefix, 0)]
-    while stack:
-        node, path, depth = stack.pop()
-        x = _number(node)
-        if x is not None:
-            out[path] = x
-        elif isinstance(node, list):
-            if depth >= MAX_DEPTH:
-                raise ValueError(f"{where}: {prefix} is nested deeper than {MAX_DEPTH} lists")
-            stack.extend((v, f"{path}.{j}", depth + 1) for j, v in reversed(list(enumerate(node))))
-        else:
-            raise ValueError(f"{where}: {prefix} must be a number or a list of numbers, got {type(node).__name__}")
+    try:
+        for path, node in _tree.leaves(tree, containers=(list,), max_depth=MAX_DEPTH):
+            x = _number(node)
+            if x is None:
+                raise ValueError(f"{where}: {prefix} must be a number or a list of numbers, got "
+                                 f"{type(node).__name__}")
+            out["".join([prefix] + [f".{j}" for j in path])] = x
+    except _tree.TooDeep:
+        raise ValueError(f"{where}: {prefix} is nested deeper than {MAX_DEPTH} lists") from None
     return out
 
 
@@ -254,7 +252,7 @@ def _validate_schema(doc, path: str, text: str):
         import jsonschema
     except ImportError:  # pragma: no cover - jsonschema is a dependency
         raise ValueError("cannot validate the vector file: the jsonschema package is not installed") from None
-    name = doc.get("schema") if isinstance(doc.get("schema"), str) else "vectors.schema.json"
+    name = doc.get("schema") if isinstance(doc.get("schema"), str) else spec.SCHEMA_FILES["vectors"]
     name = Path(name).name
     where = _find_schema(path, name)
     if where is None:
@@ -647,7 +645,7 @@ def format_table(outcomes: list[Outcome], failures_only: bool = False) -> str:
 
 
 def _counts(outcomes):
-    return {s: sum(o.status == s for o in outcomes) for s in ("pass", "fail", "missing", "skipped")}
+    return {s: sum(o.status == s for o in outcomes) for s in spec.VERDICTS}
 
 
 def summary(outcomes: list[Outcome], unknown: int = 0) -> str:

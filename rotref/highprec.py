@@ -78,6 +78,8 @@ from __future__ import annotations
 import mpmath
 from mpmath import mp, mpf
 
+from rotref import spec
+
 DIGITS = 50
 """Significant decimal digits of the reference computations."""
 
@@ -1108,31 +1110,32 @@ def _iteration(variant, inp):
 
 
 STAGES = {
-    "plane": (_plane, ("svd", "eq1")),
-    "classical_circle": (_classical, CLASSICAL_VARIANTS),
-    "bisectors": (_bisectors, ("midpoint", "first_point")),
-    "meeting_point": (_meeting, ("squared", "sum")),
-    "weighted_radius": (_radius, ("eq7",)),
-    "equal_weight": (_equal, tuple(EQUAL_WEIGHT_VARIANTS)),
-    "distortion": (_distortion, ("printed", "brown")),
-    "projection": (_projection, ("minus", "plus", "none")),
-    "intersection": (_intersection, ("minus", "plus", "none")),
-    "resection": (_resection, ("minus", "plus", "none")),
-    "circle_fit": (_circle_fit, FIT_METHODS),
-    "circle_fit_2d": (_circle_fit_2d, FIT_METHODS),
-    "weighting": (_weighting, ("as_printed",)),
-    "iteration": (_iteration, ("record",)),
+    "plane": _plane,
+    "classical_circle": _classical,
+    "bisectors": _bisectors,
+    "meeting_point": _meeting,
+    "weighted_radius": _radius,
+    "equal_weight": _equal,
+    "distortion": _distortion,
+    "projection": _projection,
+    "intersection": _intersection,
+    "resection": _resection,
+    "circle_fit": _circle_fit,
+    "circle_fit_2d": _circle_fit_2d,
+    "weighting": _weighting,
+    "iteration": _iteration,
 }
-"""stage -> (function(variant, inputs) -> expected, variants)."""
+"""stage -> function(variant, inputs) -> expected; the stages and their variants are those of
+:data:`rotref.spec.STAGES` (the registry)."""
 
 
 def evaluate(stage, variant, inputs, dps=DIGITS):
     """Expected values of one vector at ``dps`` significant digits (dict of nested mpf lists)."""
     try:
-        fn, variants = STAGES[stage]
+        fn = STAGES[stage]
     except KeyError:
         raise ValueError(f"unknown stage {stage!r}") from None
-    if variant not in variants:
+    if variant not in spec.variants(stage):
         raise ValueError(f"unknown variant {variant!r} of stage {stage!r}")
     with mpmath.workdps(dps):
         return fn(variant, inputs)

@@ -11,7 +11,17 @@ Conventions common to every stage (:data:`COMMON`) are stated once and carried b
 
 from __future__ import annotations
 
-__all__ = ["COMMON", "STAGES", "group_model", "stages", "variants"]
+import copy
+import json
+import math
+from collections.abc import Iterable
+from pathlib import Path
+
+__all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSWERED", "CERTIFIED_FIELDS",
+           "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
+           "required_inputs", "outputs", "output_fields", "refusals", "group_model", "stage_markdown",
+           "variant_markdown", "CAMERA_KEYS", "DISTORTION_KEYS", "POINTS_2D_STAGES", "SCHEMA_FILES",
+           "vectors_schema", "report_schema", "schema_text", "write_schemas"]
 
 COMMON = [
     "Numbers in `inputs` are IEEE doubles and are taken as exact; non-finite ones are written as the strings "
@@ -386,12 +396,143 @@ STAGES = {
 objective (definition of the certified objective, when the fit has one), refuses."""
 
 
+# ----------------------------------------------------------------------------------------------
+# the registry's structure: names, fields, results and flags (the schemas' enumerations come from here)
+
+OPTIONAL_INPUTS: dict[str, tuple[str, ...]] = {"meeting_point": ("weights",)}
+"""stage -> the inputs a vector may leave out (every other input of :data:`STAGES` is required)."""
+
+NON_FINITE: dict[str, float] = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
+"""How a non-finite number is written in a vector or results file (JSON has no such numbers)."""
+
+RESULTS: tuple[str, ...] = ("valid", "invalid", "acceptable")
+"""What a vector requires: an answer within tolerance, a refusal, or either."""
+
+ANSWERED: tuple[str, ...] = ("valid", "acceptable")
+"""The results whose vectors carry ``expected``, ``tolerance``, ``accuracy`` and ``sensitivity``."""
+
+CERTIFIED_FIELDS: tuple[str, ...] = ("expected", "tolerance", "accuracy", "sensitivity")
+"""The per-field objects of an answered vector (one entry per output field)."""
+
+REFUSAL_ALLOWED = "RefusalAllowed"
+"""The flag every ``acceptable`` vector carries, and only those (a refusal passes, so does an answer)."""
+
+VERDICTS: tuple[str, ...] = ("pass", "fail", "missing", "skipped")
+"""The checker's verdict on one vector (``fail`` and ``missing`` fail the run)."""
+
+DIFFICULTIES: tuple[str, ...] = ("lower", "average", "higher")
+"""The NIST StRD grades of the graded data sets."""
+
+FLAGS = {
+    "PaperVerification": "Inputs are the printed numbers of the paper's verification test: the test points A-D of "
+                         "Table 9 (forward intersection), with Table 8, 14 and 16 where a stage needs a camera, "
+                         "a centre or weights.",
+    "PaperEngineering": "Inputs are the printed numbers of the paper's simulated engineering test: the test points "
+                        "of Table 12 (about 1e4 mm from the origin, spanning about 700 mm), with Tables 11 and 18.",
+    "NoiseFree": "The points lie exactly (in binary) on a known circle built from integer vectors, so the exact "
+                 "centre and radius are known; the generator checks that the 50-digit result equals them.",
+    "LinesMeet": "The bisectors of a noise-free circle meet exactly, so every line distance dd_g is 0 and eq. 6's "
+                 "weights are 0/0; the radius is then taken with equal weights (its limit, since every pair "
+                 "radius is the same). rotref.circle does the same.",
+    "NoisyShortArc": "3 to 10 points on a short arc with seeded Gaussian noise (Python's random.Random), rounded "
+                     "to 1e-4 mm: the situation the paper targets (few points, short arc).",
+    "LargeOffset": "Coordinates about 1e4 mm from the origin with a span of about 1e2 mm: sums of squares and "
+                   "uncentred normal equations lose digits to cancellation.",
+    "NearlyCollinear": "The points are almost on a line (a very short arc of a very large circle): the centre "
+                       "and radius are ill-conditioned.",
+    "NearlyCoplanar": "The sphere fit of eq. 2 on points that are almost coplanar: the sphere is barely "
+                      "determined and its centre extremely sensitive (the classical method's breakdown).",
+    "NearOrigin": "The fitted plane passes close to the origin: eq. 1's coefficients (a, b, c) with D = 1 are "
+                  "large and ill-conditioned.",
+    "IllConditioned": "Added automatically when some field's relative condition number, rounding_bound / "
+                      "(2^-53 * largest |expected| of the field), exceeds 1e6: the expected value is still "
+                      "correct to the stated accuracy, but a float implementation loses six or more digits and "
+                      "the tolerance is correspondingly wide.",
+    "PlaneThroughOrigin": "The points lie on a plane through the origin. Valid for the svd plane; invalid for "
+                          "eq. 1, whose normalisation D = 1 cannot represent such a plane.",
+    "TooFewPoints": "Fewer points than the stage needs (3 for a plane or circle, 4 for the sphere of eq. 2).",
+    "RepeatedPoints": "Two input points coincide exactly.",
+    "CollinearPoints": "All points lie exactly on one line: no plane or circle is determined.",
+    "CoplanarPoints": "Exactly coplanar points given to the sphere fit of eq. 2. The sphere is not determined "
+                      "(a one-parameter family of spheres fits equally well), so sphere_center must refuse them; "
+                      "every sphere of the family cuts the plane in the same circle (the Kasa circle of the "
+                      "points in their plane), so the sphere_plane readings are valid and give that circle.",
+    "NonFinite": "An input coordinate is NaN or infinite (written as the string 'NaN', 'Infinity' or "
+                 "'-Infinity').",
+    "TooFewPhotos": "A forward intersection from a single photo: one ray does not fix a point.",
+    "PointInCameraPlane": "An object point lies in the plane through the projection centre parallel to the "
+                          "image (w = 0 in eq. 9): it has no image.",
+    "PaperCalibration": "Distortion coefficients of Table 4 applied to image coordinates in mm as eqs. 10-13 "
+                        "print them (Table 4's values are probably for normalised coordinates; the offsets are "
+                        "then large, which the vector records rather than judges).",
+    "Synthetic": "Constructed inputs (no paper numbers).",
+    "RefusalAllowed": "The input is so close to degenerate that refusing it is as defensible as answering "
+                      "(result 'acceptable'): a refusal passes, and an answer passes when it is within tolerance "
+                      "of the certified one.",
+    "StandardFit": "One of the field's standard circle fits (Kasa, Pratt, Taubin, Hyper, geometric) that "
+                   "rotref.estimators implements and third-party libraries offer.",
+    "Graded": "A data set of the NIST StRD kind graded by difficulty ('difficulty' field): lower = long arc, small "
+              "noise, near the origin; average = quarter arc, more noise, about 1e3 mm away; higher = short arc, "
+              "more noise, about 1e4 mm from the origin.",
+    "ExactlyThreePoints": "Exactly three points: every circle fit must return the circle through them (a "
+                          "least-squares solver must not refuse a square system).",
+    "PointsBehindCamera": "The certified least-squares minimum has the control points behind the camera (w > 0 "
+                          "in eq. 9); it is the one next to the printed orientation, which a solver that insists "
+                          "on points in front (w < 0) will not return.",
+    "PaperWeighting": "Inputs of the weighted stages from the paper's printed tables (image points of Table 6/7, "
+                      "photos of Table 8/11, f of Table 5, distortion of Table 4) under the readings of the "
+                      "reproduction record.",
+}
+"""Every flag a vector can carry, and what it means (the file's ``notes`` carry those used)."""
+
+
 def stages() -> list[str]:
+    """The stage names, in the order of :data:`STAGES`."""
     return list(STAGES)
 
 
 def variants(stage: str) -> list[str]:
-    return list(STAGES[stage]["variants"])
+    """The variant names of ``stage``, in the order of :data:`STAGES`."""
+    return list(_stage(stage)["variants"])
+
+
+def _stage(stage: str) -> dict:
+    try:
+        return STAGES[stage]
+    except KeyError:
+        raise ValueError(f"no specification for stage {stage!r}") from None
+
+
+def inputs(stage: str) -> list[str]:
+    """The input names of ``stage``."""
+    return list(_stage(stage)["inputs"])
+
+
+def required_inputs(stage: str) -> list[str]:
+    """The inputs every vector of ``stage`` carries (those of :func:`inputs` not in :data:`OPTIONAL_INPUTS`)."""
+    return [k for k in inputs(stage) if k not in OPTIONAL_INPUTS.get(stage, ())]
+
+
+def outputs(stage: str, variant: str) -> list[str]:
+    """The output fields of one variant (its own ``outputs``, else the stage's)."""
+    s = _stage(stage)
+    if variant not in s["variants"]:
+        raise ValueError(f"no specification for stage {stage!r} variant {variant!r}")
+    return list(s["variants"][variant].get("outputs", s.get("outputs", {})))
+
+
+def output_fields() -> list[str]:
+    """Every output field of every stage and variant, in order of first appearance."""
+    out: dict[str, None] = {}
+    for stage in STAGES:
+        for variant in variants(stage):
+            out.update(dict.fromkeys(outputs(stage, variant)))
+    return list(out)
+
+
+def refusals(stage: str, variant: str) -> list[str]:
+    """What an implementation of one variant must refuse (the words of the vector file)."""
+    return group_model(stage, variant)["refuses"]
 
 
 def group_model(stage: str, variant: str) -> dict:
@@ -418,7 +559,7 @@ def group_model(stage: str, variant: str) -> dict:
 # rendering for the book's Specification chapter (CommonMark; formulas separately as LaTeX)
 
 
-def _bullets(items) -> str:
+def _bullets(items: Iterable[str]) -> str:
     return "\n".join(f"- {x}" for x in items)
 
 
@@ -434,7 +575,7 @@ def stage_markdown(stage: str) -> str:
     return "\n".join(lines)
 
 
-def variant_markdown(stage: str, variant: str, vector_ids=()) -> str:
+def variant_markdown(stage: str, variant: str, vector_ids: Iterable[str] = ()) -> str:
     """One variant's model, what it minimises, its refusals and its vectors, as CommonMark."""
     m = group_model(stage, variant)
     lines = [f"*Variant `{variant}`.* {m['model']}"]
@@ -447,3 +588,115 @@ def variant_markdown(stage: str, variant: str, vector_ids=()) -> str:
     ids = list(vector_ids)
     lines += ["", f"Vectors ({len(ids)}): " + (", ".join(f"`{i}`" for i in ids) if ids else "none yet") + "."]
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# the JSON Schemas' enumerations, generated from the registry (data/*.schema.json are written from here)
+
+CAMERA_KEYS: tuple[str, ...] = tuple(_CAMERA_IN)
+"""The fields of a camera object (``cameras`` inputs)."""
+
+DISTORTION_KEYS: tuple[str, ...] = ("k1", "k2", "q1", "q2", "s1", "s2")
+"""The fields of a ``coefficients`` input (eqs. 10-11)."""
+
+POINTS_2D_STAGES: tuple[str, ...] = ("circle_fit_2d",)
+"""The stages whose ``points`` are 2D (every other stage's are 3D)."""
+
+SCHEMA_FILES: dict[str, str] = {"vectors": "vectors.schema.json", "report": "check-report.schema.json"}
+"""The schema files in ``data/``: the vector file's and the check report's."""
+
+
+def _stage_rules(stage: str) -> list[dict]:
+    """The schema's conditions for one stage: its variants, required inputs and output fields."""
+    names = variants(stage)
+    rules: list[dict] = [{"if": {"properties": {"stage": {"const": stage}}},
+                          "then": {"properties": {"variant": {"enum": names},
+                                                  "inputs": {"required": required_inputs(stage)}}}}]
+    answered = {"result": {"enum": list(ANSWERED)}}
+    own = [v for v in names if "outputs" in STAGES[stage]["variants"][v]]
+    groups = [(v, outputs(stage, v)) for v in names] if own else [(None, outputs(stage, names[0]))]
+    for variant, fields in groups:
+        when = {"stage": {"const": stage}, **({"variant": {"const": variant}} if variant else {}), **answered}
+        rules.append({"if": {"properties": when},
+                      "then": {"properties": {"expected": {"required": fields, "propertyNames": {"enum": fields}}}}})
+    return rules
+
+
+def _result_rules() -> list[dict]:
+    """The schema's conditions on the result: the points' dimension, the refusal flag, the certified fields."""
+    return [
+        {"if": {"properties": {"stage": ({"const": POINTS_2D_STAGES[0]} if len(POINTS_2D_STAGES) == 1
+                                         else {"enum": list(POINTS_2D_STAGES)})}},
+         "then": {"properties": {"inputs": {"properties": {"points": {"$ref": "#/definitions/points2"}}}}},
+         "else": {"properties": {"inputs": {"properties": {"points": {"$ref": "#/definitions/points3"}}}}}},
+        {"if": {"properties": {"result": {"const": "acceptable"}}},
+         "then": {"properties": {"flags": {"contains": {"const": REFUSAL_ALLOWED}}}},
+         "else": {"properties": {"flags": {"not": {"contains": {"const": REFUSAL_ALLOWED}}}}}},
+        {"if": {"properties": {"result": {"enum": list(ANSWERED)}}},
+         "then": {"required": list(CERTIFIED_FIELDS)},
+         "else": {"not": {"anyOf": [{"required": [f]} for f in CERTIFIED_FIELDS]}}},
+    ]
+
+
+def _same_keys(where: str, given: Iterable[str], registry: Iterable[str]) -> None:
+    given, registry = list(given), list(registry)
+    if given != registry:
+        raise ValueError(f"schema {where}: the template has {given}, the registry {registry}")
+
+
+def vectors_schema(template: dict) -> dict:
+    """``data/vectors.schema.json`` with every enumeration and per-stage rule taken from the registry.
+
+    ``template`` is the schema as committed: its structure (types, descriptions) is kept; the stage
+    and variant names, required inputs, output fields, results, difficulties, the non-finite strings,
+    the camera and distortion fields and the test groups' model fields are written from
+    :data:`STAGES` and the constants above. The input types cannot be generated: a ValueError names an
+    input the registry has and the template does not type (or the reverse).
+    """
+    out = copy.deepcopy(template)
+    d = out["definitions"]
+    d["coordinate"]["oneOf"][1]["enum"] = list(NON_FINITE)
+    d["stageName"]["enum"] = stages()
+    all_inputs = list(dict.fromkeys(k for s in STAGES for k in inputs(s)))
+    _same_keys("definitions/inputs", d["inputs"]["properties"], all_inputs)
+    _same_keys("definitions/camera", d["camera"]["properties"], CAMERA_KEYS)
+    d["camera"]["required"] = list(CAMERA_KEYS)
+    coef = d["inputs"]["properties"]["coefficients"]
+    _same_keys("definitions/inputs/coefficients", coef["properties"], DISTORTION_KEYS)
+    coef["required"] = list(DISTORTION_KEYS)
+    vec = d["vector"]
+    for name in CERTIFIED_FIELDS:
+        vec["properties"][name]["propertyNames"]["enum"] = output_fields()
+    vec["properties"]["difficulty"]["enum"] = list(DIFFICULTIES)
+    vec["properties"]["result"]["enum"] = list(RESULTS)
+    vec["allOf"] = [rule for stage in STAGES for rule in _stage_rules(stage)] + _result_rules()
+    model = d["testGroup"]["properties"]["model"]
+    fields = list(group_model(stages()[0], variants(stages()[0])[0]))
+    _same_keys("definitions/testGroup/model", model["properties"], fields)
+    model["required"] = fields
+    return out
+
+
+def report_schema(template: dict) -> dict:
+    """``data/check-report.schema.json`` with the results and verdicts taken from the registry."""
+    out = copy.deepcopy(template)
+    outcome = out["properties"]["outcomes"]["items"]["properties"]
+    outcome["result"]["enum"] = list(RESULTS)
+    outcome["verdict"]["enum"] = list(VERDICTS)
+    return out
+
+
+def schema_text(schema: dict) -> str:
+    """The text of a schema file as committed (one-space indent, a final newline)."""
+    return json.dumps(schema, indent=1, ensure_ascii=False) + "\n"
+
+
+def write_schemas(folder: Path) -> list[Path]:
+    """Rewrite the schema files in ``folder`` from the registry; returns the paths written."""
+    written = []
+    for kind, build in (("vectors", vectors_schema), ("report", report_schema)):
+        path = Path(folder) / SCHEMA_FILES[kind]
+        text = schema_text(build(json.loads(path.read_text(encoding="utf-8"))))
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written

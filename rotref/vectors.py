@@ -56,22 +56,27 @@ Output is deterministic: the same rotref and mpmath give the same file, byte for
 
 from __future__ import annotations
 
-import itertools
+import argparse
 import json
 import math
 import random
 import sys
+from collections.abc import Callable, Iterator
+from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import mpmath
 
-from rotref import __version__, highprec, spec
+from rotref import __version__, _tree, highprec, paper, spec
 from rotref._cli import ArgumentParser
 
-__all__ = ["FORMAT_VERSION", "NOTES", "build", "dumps", "main", "encode_number", "decode_inputs"]
+__all__ = ["FORMAT_VERSION", "SCHEMA_NAME", "NOTES", "DIFFICULTIES", "HEADER", "CASES", "cases_of", "cases",
+           "noisy_arc", "noisy_arc_2d", "GRADES", "test_groups", "build", "template", "parse_args", "dumps", "main",
+           "encode_number", "decode_inputs"]
 
 FORMAT_VERSION = "2.0"
-SCHEMA_NAME = "vectors.schema.json"
+SCHEMA_NAME = spec.SCHEMA_FILES["vectors"]
 ACCURACY_CAP = 15
 MIN_ACCURACY = 14
 TOLERANCE_FACTOR = 2e4
@@ -80,69 +85,10 @@ SENSITIVITY_DIGITS = 60
 CHECK_DIGITS = 70
 UNIT_ROUNDOFF = 2.0 ** -53
 ILL_CONDITIONED = 1e6
-DIFFICULTIES = ("lower", "average", "higher")
+DIFFICULTIES = spec.DIFFICULTIES
 
-NOTES = {
-    "PaperVerification": "Inputs are the printed numbers of the paper's verification test: the test points A-D of "
-                         "Table 9 (forward intersection), with Table 8, 14 and 16 where a stage needs a camera, "
-                         "a centre or weights.",
-    "PaperEngineering": "Inputs are the printed numbers of the paper's simulated engineering test: the test points "
-                        "of Table 12 (about 1e4 mm from the origin, spanning about 700 mm), with Tables 11 and 18.",
-    "NoiseFree": "The points lie exactly (in binary) on a known circle built from integer vectors, so the exact "
-                 "centre and radius are known; the generator checks that the 50-digit result equals them.",
-    "LinesMeet": "The bisectors of a noise-free circle meet exactly, so every line distance dd_g is 0 and eq. 6's "
-                 "weights are 0/0; the radius is then taken with equal weights (its limit, since every pair "
-                 "radius is the same). rotref.circle does the same.",
-    "NoisyShortArc": "3 to 10 points on a short arc with seeded Gaussian noise (Python's random.Random), rounded "
-                     "to 1e-4 mm: the situation the paper targets (few points, short arc).",
-    "LargeOffset": "Coordinates about 1e4 mm from the origin with a span of about 1e2 mm: sums of squares and "
-                   "uncentred normal equations lose digits to cancellation.",
-    "NearlyCollinear": "The points are almost on a line (a very short arc of a very large circle): the centre "
-                       "and radius are ill-conditioned.",
-    "NearlyCoplanar": "The sphere fit of eq. 2 on points that are almost coplanar: the sphere is barely "
-                      "determined and its centre extremely sensitive (the classical method's breakdown).",
-    "NearOrigin": "The fitted plane passes close to the origin: eq. 1's coefficients (a, b, c) with D = 1 are "
-                  "large and ill-conditioned.",
-    "IllConditioned": "Added automatically when some field's relative condition number, rounding_bound / "
-                      "(2^-53 * largest |expected| of the field), exceeds 1e6: the expected value is still "
-                      "correct to the stated accuracy, but a float implementation loses six or more digits and "
-                      "the tolerance is correspondingly wide.",
-    "PlaneThroughOrigin": "The points lie on a plane through the origin. Valid for the svd plane; invalid for "
-                          "eq. 1, whose normalisation D = 1 cannot represent such a plane.",
-    "TooFewPoints": "Fewer points than the stage needs (3 for a plane or circle, 4 for the sphere of eq. 2).",
-    "RepeatedPoints": "Two input points coincide exactly.",
-    "CollinearPoints": "All points lie exactly on one line: no plane or circle is determined.",
-    "CoplanarPoints": "Exactly coplanar points given to the sphere fit of eq. 2. The sphere is not determined "
-                      "(a one-parameter family of spheres fits equally well), so sphere_center must refuse them; "
-                      "every sphere of the family cuts the plane in the same circle (the Kasa circle of the "
-                      "points in their plane), so the sphere_plane readings are valid and give that circle.",
-    "NonFinite": "An input coordinate is NaN or infinite (written as the string 'NaN', 'Infinity' or "
-                 "'-Infinity').",
-    "TooFewPhotos": "A forward intersection from a single photo: one ray does not fix a point.",
-    "PointInCameraPlane": "An object point lies in the plane through the projection centre parallel to the "
-                          "image (w = 0 in eq. 9): it has no image.",
-    "PaperCalibration": "Distortion coefficients of Table 4 applied to image coordinates in mm as eqs. 10-13 "
-                        "print them (Table 4's values are probably for normalised coordinates; the offsets are "
-                        "then large, which the vector records rather than judges).",
-    "Synthetic": "Constructed inputs (no paper numbers).",
-    "RefusalAllowed": "The input is so close to degenerate that refusing it is as defensible as answering "
-                      "(result 'acceptable'): a refusal passes, and an answer passes when it is within tolerance "
-                      "of the certified one.",
-    "StandardFit": "One of the field's standard circle fits (Kasa, Pratt, Taubin, Hyper, geometric) that "
-                   "rotref.estimators implements and third-party libraries offer.",
-    "Graded": "A data set of the NIST StRD kind graded by difficulty ('difficulty' field): lower = long arc, small "
-              "noise, near the origin; average = quarter arc, more noise, about 1e3 mm away; higher = short arc, "
-              "more noise, about 1e4 mm from the origin.",
-    "ExactlyThreePoints": "Exactly three points: every circle fit must return the circle through them (a "
-                          "least-squares solver must not refuse a square system).",
-    "PointsBehindCamera": "The certified least-squares minimum has the control points behind the camera (w > 0 "
-                          "in eq. 9); it is the one next to the printed orientation, which a solver that insists "
-                          "on points in front (w < 0) will not return.",
-    "PaperWeighting": "Inputs of the weighted stages from the paper's printed tables (image points of Table 6/7, "
-                      "photos of Table 8/11, f of Table 5, distortion of Table 4) under the readings of the "
-                      "reproduction record.",
-}
-"""Every flag a vector can carry, and what it means."""
+NOTES = spec.FLAGS
+"""Every flag a vector can carry, and what it means (the registry's :data:`rotref.spec.FLAGS`)."""
 
 HEADER = [
     "Test vectors for rotref, the reference implementation of Lu et al., IEEE Access 9 (2021), "
@@ -165,8 +111,8 @@ HEADER = [
 # ----------------------------------------------------------------------------------------------
 # encoding
 
-def encode_number(x):
-    """A float for JSON: finite numbers as floats, NaN and infinities as strings."""
+def encode_number(x: float) -> float | str:
+    """A float for JSON: finite numbers as floats, NaN and infinities as strings (:data:`rotref.spec.NON_FINITE`)."""
     x = float(x)
     if math.isnan(x):
         return "NaN"
@@ -175,59 +121,19 @@ def encode_number(x):
     return x
 
 
-def _encode(tree):
-    if isinstance(tree, dict):
-        return {k: _encode(v) for k, v in tree.items()}
-    if isinstance(tree, (list, tuple)):
-        return [_encode(v) for v in tree]
-    if isinstance(tree, str):
-        return tree
-    return encode_number(tree)
+def _encode(tree: Any) -> Any:
+    return _tree.map_leaves(lambda x: x if isinstance(x, str) else encode_number(x), tree)
 
 
-_SPECIAL = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
-
-
-def decode_inputs(tree):
+def decode_inputs(tree: Any) -> Any:
     """Inverse of the encoding: strings 'NaN', 'Infinity', '-Infinity' back to floats."""
-    if isinstance(tree, dict):
-        return {k: decode_inputs(v) for k, v in tree.items()}
-    if isinstance(tree, list):
-        return [decode_inputs(v) for v in tree]
-    if isinstance(tree, str) and tree in _SPECIAL:
-        return _SPECIAL[tree]
-    return tree
+    return _tree.map_leaves(lambda x: spec.NON_FINITE[x] if isinstance(x, str) and x in spec.NON_FINITE else x,
+                            tree)
 
 
-def _leaves(tree, path=()):
-    """(path, value) of every number in a tree of dicts and lists."""
-    if isinstance(tree, dict):
-        for k, v in tree.items():
-            yield from _leaves(v, path + (k,))
-    elif isinstance(tree, (list, tuple)):
-        for j, v in enumerate(tree):
-            yield from _leaves(v, path + (j,))
-    else:
-        yield path, tree
-
-
-def _replace(tree, path, value):
-    if not path:
-        return value
-    if isinstance(tree, dict):
-        out = dict(tree)
-    else:
-        out = list(tree)
-    out[path[0]] = _replace(tree[path[0]], path[1:], value)
-    return out
-
-
-def _to_float(tree):
-    if isinstance(tree, dict):
-        return {k: _to_float(v) for k, v in tree.items()}
-    if isinstance(tree, (list, tuple)):
-        return [_to_float(v) for v in tree]
-    return float(tree)
+def _to_float(tree: Any) -> Any:
+    """The tree with every leaf a float (mpf, int or numpy numbers in; Python floats out)."""
+    return _tree.map_leaves(float, tree)
 
 
 def _round_up(x: float, digits: int = 2) -> float:
@@ -247,7 +153,7 @@ def _sig(x, digits: int = 3) -> float:
 
 
 def _numeric_paths(inputs):
-    return [p for p, v in _leaves(inputs) if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    return [p for p, v in _tree.leaves(inputs) if isinstance(v, (int, float)) and not isinstance(v, bool)]
 
 
 def _certify(stage, variant, inputs):
@@ -264,12 +170,12 @@ def _certify(stage, variant, inputs):
     with mpmath.workdps(SENSITIVITY_DIGITS):
         per_leaf = {}
         for path in paths:
-            x = mpmath.mpf(_get(inputs, path))
+            x = mpmath.mpf(_tree.get(inputs, path))
             h = mpmath.mpf(10) ** -25 * max(1, abs(x))
-            up = highprec.evaluate(stage, variant, _replace(inputs, path, x + h), dps=SENSITIVITY_DIGITS)
-            dn = highprec.evaluate(stage, variant, _replace(inputs, path, x - h), dps=SENSITIVITY_DIGITS)
+            up = highprec.evaluate(stage, variant, _tree.replace(inputs, path, x + h), dps=SENSITIVITY_DIGITS)
+            dn = highprec.evaluate(stage, variant, _tree.replace(inputs, path, x - h), dps=SENSITIVITY_DIGITS)
             for f in fields:
-                for (lp, a), (_, b) in zip(_leaves(up[f]), _leaves(dn[f])):
+                for (lp, a), (_, b) in zip(_tree.leaves(up[f]), _tree.leaves(dn[f])):
                     d = abs((a - b) / (2 * h))
                     max_partial[f] = max(max_partial[f], d)
                     key = (f, lp)
@@ -277,14 +183,14 @@ def _certify(stage, variant, inputs):
         for (f, _), s in per_leaf.items():
             bound[f] = max(bound[f], s * UNIT_ROUNDOFF)
     tolerance, accuracy, sensitivity, flags = {}, {}, {}, []
-    scale = max([abs(float(_get(inputs, p))) for p in paths] + [1.0])
+    scale = max([abs(float(_tree.get(inputs, p))) for p in paths] + [1.0])
     for f in fields:
-        vals = [abs(v) for _, v in _leaves(expected[f])]
+        vals = [abs(v) for _, v in _tree.leaves(expected[f])]
         mag = max(vals) if vals else 0.0
         tol = max(RELATIVE_FLOOR * max(1.0, mag), TOLERANCE_FACTOR * float(bound[f]))
         tolerance[f] = _round_up(tol)
         digits = ACCURACY_CAP
-        for (_, e), (_, c) in zip(_leaves(expected[f]), _leaves(check[f])):
+        for (_, e), (_, c) in zip(_tree.leaves(expected[f]), _tree.leaves(check[f])):
             with mpmath.workdps(CHECK_DIGITS):
                 err = abs(mpmath.mpf(e) - c)
                 if err != 0:
@@ -300,16 +206,10 @@ def _certify(stage, variant, inputs):
     return expected, tolerance, accuracy, sensitivity, sorted(set(flags))
 
 
-def _get(tree, path):
-    for p in path:
-        tree = tree[p]
-    return tree
-
-
 def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=None, difficulty=None):
     """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
     ``acceptable`` vector is one it answers)."""
-    inputs = _floats(inputs)
+    inputs = _to_float(inputs)
     try:
         highprec.evaluate(stage, variant, inputs)
         found = "valid"
@@ -317,8 +217,9 @@ def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=N
         found, reason = "invalid", str(exc)
     if found != ("valid" if result == "acceptable" else result):
         raise RuntimeError(f"vector {vid}: expected {result}, the 50-digit code says {found}")
-    if (result == "acceptable") != ("RefusalAllowed" in flags):
-        raise RuntimeError(f"vector {vid}: an acceptable vector, and only one, carries the flag RefusalAllowed")
+    if (result == "acceptable") != (spec.REFUSAL_ALLOWED in flags):
+        raise RuntimeError(f"vector {vid}: an acceptable vector, and only one, carries the flag "
+                           f"{spec.REFUSAL_ALLOWED}")
     vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _encode(inputs)}
     if result != "invalid":
         expected, tol, acc, sens, auto = _certify(stage, variant, inputs)
@@ -344,32 +245,126 @@ def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=N
 
 def _assert_exact(vid, expected, exact, tol):
     for f, val in exact.items():
-        for (p, e), (_, x) in zip(_leaves(expected[f]), _leaves(val)):
+        for (p, e), (_, x) in zip(_tree.leaves(expected[f]), _tree.leaves(val)):
             if abs(e - x) > 1e-12 * max(1.0, abs(x)):
                 raise RuntimeError(f"vector {vid}: {f}{list(p)} = {e!r}, exact answer {x!r}")
 
 
-def _floats(tree):
-    if isinstance(tree, dict):
-        return {k: _floats(v) for k, v in tree.items()}
-    if isinstance(tree, (list, tuple)):
-        return [_floats(v) for v in tree]
-    return float(tree)
+# ----------------------------------------------------------------------------------------------
+# the registry of vector cases: one function per stage
+#
+# A case is the keyword arguments of :func:`_vector`. Each stage's function yields ``(place, case)``;
+# the file lists the cases sorted by place (ties in the order the function yields them), so the
+# vectors of one kind of input (the paper's numbers, noise-free circles, ...) stay together across
+# stages. A place is ``(section, item, ...)``; the sections, in file order:
+
+PAPER, NOISEFREE, NOISY, DEGENERATE, CAMERA, INTERSECTION, RESECTION, INVALID, STANDARD, WEIGHTED = range(10)
+"""Sections of the file. A new stage's vectors go in a new section after the last, so nothing moves."""
+
+Place = tuple[int, ...]
+Case = dict[str, Any]
+CaseFunction = Callable[[], Iterator[tuple[Place, Case]]]
+
+CASES: dict[str, CaseFunction] = {}
+"""stage -> the function yielding its ``(place, case)`` pairs (registered with :func:`cases_of`)."""
+
+
+def cases_of(stage: str) -> Callable[[CaseFunction], CaseFunction]:
+    """Register the function yielding the vectors of ``stage`` (a stage of :data:`rotref.spec.STAGES`)."""
+    if stage not in spec.STAGES:
+        raise ValueError(f"no specification for stage {stage!r} (add it to rotref.spec.STAGES first)")
+
+    def register(fn: CaseFunction) -> CaseFunction:
+        if stage in CASES:
+            raise ValueError(f"the vectors of stage {stage!r} are registered twice")
+        CASES[stage] = fn
+        return fn
+
+    return register
+
+
+def cases() -> list[Case]:
+    """Every case of every registered stage, in file order (each with its ``stage``)."""
+    placed, owner = [], {}
+    for stage, fn in CASES.items():
+        for place, case in fn():
+            if owner.setdefault(place, stage) != stage:
+                raise RuntimeError(f"stages {owner[place]!r} and {stage!r} both place vectors at {place}")
+            placed.append((place, dict(case, stage=stage)))
+    placed.sort(key=lambda pc: pc[0])
+    return [case for _, case in placed]
+
+
+def _case(vid: str, variant: str, inputs: dict, flags: list[str], comment: str, **extra: Any) -> Case:
+    return dict(vid=vid, variant=variant, inputs=inputs, flags=flags, comment=comment, **extra)
+
+
+def _refused(vid: str, variant: str, inputs: dict, flags: list[str], comment: str) -> Case:
+    return _case(vid, variant, inputs, flags, comment, result="invalid")
 
 
 # ----------------------------------------------------------------------------------------------
-# inputs
+# inputs: the paper's printed numbers (through rotref.paper) and constructed ones
 
-def _paper_points(n):
-    from rotref.paper import table
+_EXPERIMENTS = {
+    "verification": dict(flag="PaperVerification", points=9, images=6, labels=("A", "B", "C", "D"), cameras=8,
+                         focal="f_1 (mm)", control=1, weights=16, start=14),
+    "engineering": dict(flag="PaperEngineering", points=12, images=7, labels=("DA", "DB", "DC", "DD"), cameras=11,
+                        focal="f_2 (mm)", control=2, weights=18, start=None),
+}
+"""Which printed tables hold each experiment's test points, image points, photos, focal length, control
+points, loop-1 weights and equal-weight centre."""
 
-    return table(n).to_numpy().tolist()
+_SIDES = ("left", "right")
 
 
-def _paper_values(n):
-    from rotref.paper import table
+def _points(exp: str) -> list[list[float]]:
+    """The test points of an experiment (Table 9 or 12)."""
+    return paper.table(_EXPERIMENTS[exp]["points"]).to_numpy().tolist()
 
-    return table(n)
+
+def _where(exp: str) -> str:
+    return f"Table {_EXPERIMENTS[exp]['points']}"
+
+
+def _focal(exp: str) -> float:
+    return paper.table(5).loc[_EXPERIMENTS[exp]["focal"], "Numerical value"]
+
+
+def _principal_point() -> list[float]:
+    t4 = paper.table(4).iloc[:, 0]
+    return [t4["Δx (mm)"], t4["Δy (mm)"]]
+
+
+def _coefficients() -> dict[str, float]:
+    """The distortion coefficients of Table 4, keyed as the ``coefficients`` input."""
+    t4 = paper.table(4).iloc[:, 0]
+    return {k: t4[f"{k[0]}_{k[1]}"] for k in spec.DISTORTION_KEYS}
+
+
+def _cameras(exp: str) -> list[dict]:
+    """The photos of an experiment (Table 8 or 11) as ``cameras`` inputs, f of Table 5, offset of Table 4."""
+    eo = paper.table(_EXPERIMENTS[exp]["cameras"])
+    return [{"position": eo[c].to_list()[:3], "angles": eo[c].to_list()[3:], "focal_length": _focal(exp),
+             "principal_point": _principal_point()} for c in eo.columns]
+
+
+def _image(exp: str, label: str, side: str) -> list[float]:
+    img = paper.table(_EXPERIMENTS[exp]["images"])
+    return [img.loc[label, f"x-{side} (mm)"], img.loc[label, f"y-{side} (mm)"]]
+
+
+@lru_cache(maxsize=None)
+def _paper_lines(exp: str) -> tuple[list, dict]:
+    """The svd normal of an experiment's test points and their midpoint bisectors (50 digits, rounded)."""
+    pts = _points(exp)
+    normal = _to_float(highprec.evaluate("plane", "svd", {"points": pts})["normal"])
+    return normal, _to_float(highprec.evaluate("bisectors", "midpoint", {"points": pts, "normal": normal}))
+
+
+def _loop1_weights(exp: str) -> tuple[int, list[float]]:
+    t = _EXPERIMENTS[exp]["weights"]
+    return t, paper.table(t).iloc[0].to_list()
 
 
 def _circle(center, u, v, pairs, scale=1):
@@ -386,7 +381,8 @@ def _cross3(a, b):
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def noisy_arc(seed, n, radius, span_deg, sigma, offset=(0.0, 0.0, 0.0), decimals=4):
+def noisy_arc(seed: int, n: int, radius: float, span_deg: float, sigma: float,
+              offset: tuple[float, float, float] = (0.0, 0.0, 0.0), decimals: int = 4) -> list[list[float]]:
     """``n`` points on an arc (random plane and start), Gaussian noise ``sigma`` (mm), rounded."""
     rng = random.Random(seed)
     normal = _unit3([rng.gauss(0, 1) for _ in range(3)])
@@ -405,271 +401,8 @@ def noisy_arc(seed, n, radius, span_deg, sigma, offset=(0.0, 0.0, 0.0), decimals
     return pts
 
 
-# Pythagorean pairs on the circle of radius 5 (in units of |u| = |v| = 3)
-PAIRS5 = [(5, 0), (3, 4), (0, 5), (-3, 4), (-4, -3), (4, -3)]
-U_TILT, V_TILT = (1, 2, 2), (2, 1, -2)  # orthogonal, both of length 3; normal along (-2, 2, -1)
-
-
-def _cases():
-    """Yield the keyword arguments of every vector, in file order."""
-    pv, pe = _paper_points(9), _paper_points(12)
-    paper = (("paper-verification", pv, "PaperVerification"), ("paper-engineering", pe, "PaperEngineering"))
-    classical = highprec.CLASSICAL_VARIANTS
-    equal = tuple(highprec.EQUAL_WEIGHT_VARIANTS)
-
-    # --- the paper's two experiments, every variant of every stage
-    for case, pts, flag in paper:
-        where = "Table 9" if flag == "PaperVerification" else "Table 12"
-        for variant in ("svd", "eq1"):
-            yield dict(vid=f"plane-{case}-{variant}", stage="plane", variant=variant, inputs={"points": pts},
-                       flags=[flag], comment=f"plane of the test points A-D of {where}")
-        for variant in classical:
-            yield dict(vid=f"classical_circle-{case}-{variant}", stage="classical_circle", variant=variant,
-                       inputs={"points": pts}, flags=[flag],
-                       comment=f"classical space circle of {where}, reading {variant}")
-        normal = _to_float(highprec.evaluate("plane", "svd", {"points": pts})["normal"])
-        for variant in ("midpoint", "first_point"):
-            yield dict(vid=f"bisectors-{case}-{variant}", stage="bisectors", variant=variant,
-                       inputs={"points": pts, "normal": normal}, flags=[flag],
-                       comment=f"bisectors of the chords AB, BC, CD of {where} in the svd plane")
-        for variant in equal:
-            yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
-                       inputs={"points": pts}, flags=[flag],
-                       comment=f"equal-weight method on {where}, reading {variant}")
-        lines = _to_float(highprec.evaluate("bisectors", "midpoint", {"points": pts, "normal": normal}))
-        wtable = 16 if flag == "PaperVerification" else 18
-        weights = _paper_values(wtable).iloc[0].to_list()
-        yield dict(vid=f"meeting_point-{case}-equal", stage="meeting_point", variant="squared",
-                   inputs={"line_points": lines["points"], "directions": lines["directions"]}, flags=[flag],
-                   comment=f"squared meeting point of the midpoint bisectors of {where}, equal weights (eq. 4)")
-        yield dict(vid=f"meeting_point-{case}-table{wtable}", stage="meeting_point", variant="squared",
-                   inputs={"line_points": lines["points"], "directions": lines["directions"],
-                           "weights": weights}, flags=[flag],
-                   comment=f"squared meeting point (eq. 8) with the loop-1 weights of Table {wtable}")
-        yield dict(vid=f"meeting_point-{case}-table{wtable}-sum", stage="meeting_point", variant="sum",
-                   inputs={"line_points": lines["points"], "directions": lines["directions"],
-                           "weights": weights}, flags=[flag],
-                   comment=f"sum-of-distances meeting point (eq. 8 as printed) with the loop-1 weights of Table "
-                           f"{wtable}")
-        centre = highprec.evaluate("meeting_point", "squared",
-                                   {"line_points": lines["points"], "directions": lines["directions"]})
-        yield dict(vid=f"weighted_radius-{case}-table{wtable}", stage="weighted_radius", variant="eq7",
-                   inputs={"points": pts, "center": _to_float(centre["center"]), "weights": weights},
-                   flags=[flag], comment=f"eq. 7 radius about the equal-weight centre with the loop-1 weights "
-                                         f"of Table {wtable}")
-
-    # --- noise-free circles with exact answers
-    flat = _circle((10, 20, 30), (1, 0, 0), (0, 1, 0), PAIRS5[:4])
-    tilted = _circle((7, -4, 12), U_TILT, V_TILT, PAIRS5)
-    offset = _circle((10000, -10000, 5000), U_TILT, V_TILT, PAIRS5[:5], scale=4)
-    exact_sets = (
-        ("noisefree-flat4", flat, [10, 20, 30], 5, [], "4 points of the circle centre (10, 20, 30), radius 5, "
-                                                       "in the plane Z = 30"),
-        ("noisefree-tilted6", tilted, [7, -4, 12], 15, [], "6 points of the circle centre (7, -4, 12), radius "
-                                                          "15, in the plane with normal (-2, 2, -1)/3"),
-        ("noisefree-offset5", offset, [10000, -10000, 5000], 60, ["LargeOffset"],
-         "5 points of the circle centre (1e4, -1e4, 5e3), radius 60, tilted plane"),
-    )
-    for case, pts, c, r, extra, text in exact_sets:
-        ex = {"center": c, "radius": r}
-        for variant in ("circumcircle_first3", "kasa_plane", "geometric_plane"):
-            yield dict(vid=f"classical_circle-{case}-{variant}", stage="classical_circle", variant=variant,
-                       inputs={"points": pts}, flags=["NoiseFree", "Synthetic"] + extra, comment=text, exact=ex)
-        for variant in equal:
-            fl = ["NoiseFree", "Synthetic"] + extra + (["LinesMeet"] if variant == "midpoint_squared_eq6" else [])
-            if variant == "midpoint_squared_eq6_feet":
-                # the lines meet, so eq. 6's weights are 0/0, and unlike the point radius the foot radius
-                # depends on them (the chords differ): no certified value, so no vector
-                continue
-            if variant == "as_printed":
-                # lines through X_g miss the centre; on these symmetric exact sets the sum of distances has
-                # no unique minimiser (the generator refuses uncertified values), so no vector
-                continue
-            yield dict(vid=f"equal_weight-{case}-{variant}", stage="equal_weight", variant=variant,
-                       inputs={"points": pts}, flags=fl, comment=text, exact=ex)
-        for variant in ("sphere_plane_svd", "sphere_plane_eq1"):
-            yield dict(vid=f"classical_circle-{case}-{variant}", stage="classical_circle", variant=variant,
-                       inputs={"points": pts}, flags=["NoiseFree", "CoplanarPoints", "Synthetic"] + extra,
-                       comment=text + "; the sphere of eq. 2 is not determined but its cut with the plane is",
-                       exact=ex)
-        yield dict(vid=f"plane-{case}-svd", stage="plane", variant="svd", inputs={"points": pts},
-                   flags=["NoiseFree", "Synthetic"] + extra, comment=text)
-    # plane coefficients known exactly: Z = 30 -> (0, 0, -1/30) is not a double; use Z = 32 instead
-    yield dict(vid="plane-noisefree-z32-eq1", stage="plane", variant="eq1",
-               inputs={"points": _circle((10, 20, 32), (1, 0, 0), (0, 1, 0), PAIRS5[:4])},
-               flags=["NoiseFree", "Synthetic"], comment="plane Z = 32: eq. 1 coefficients (0, 0, -1/32)",
-               exact={"coefficients": [0, 0, -1 / 32]})
-    yield dict(vid="bisectors-noisefree-tilted6-midpoint", stage="bisectors", variant="midpoint",
-               inputs={"points": tilted, "normal": [-2 / 3, 2 / 3, -1 / 3]}, flags=["NoiseFree", "Synthetic"],
-               comment="bisectors of a tilted noise-free circle; every line passes through (7, -4, 12)")
-
-    # --- noisy short arcs of 3-10 points
-    for n in range(3, 11):
-        seed = 100 + n
-        radius = 250.0 + 50 * n
-        span = 40.0 + 8 * n
-        pts = noisy_arc(seed, n, radius, span, 0.1)
-        text = (f"seed {seed}: {n} points on a {span:g} degree arc of radius {radius:g} mm, noise sigma 0.1 mm, "
-                f"rounded to 1e-4 mm")
-        yield dict(vid=f"equal_weight-arc{n}-midpoint_squared_eq6", stage="equal_weight",
-                   variant="midpoint_squared_eq6", inputs={"points": pts}, flags=["NoisyShortArc", "Synthetic"],
-                   comment=text)
-        yield dict(vid=f"equal_weight-arc{n}-geometric", stage="equal_weight", variant="geometric",
-                   inputs={"points": pts}, flags=["NoisyShortArc", "Synthetic"], comment=text)
-        variants = ("kasa_plane", "geometric_plane") + (("sphere_plane_svd",) if n >= 4 else ())
-        for variant in variants:
-            yield dict(vid=f"classical_circle-arc{n}-{variant}", stage="classical_circle", variant=variant,
-                       inputs={"points": pts}, flags=["NoisyShortArc", "Synthetic"]
-                       + (["NearlyCoplanar"] if variant.startswith("sphere") else []), comment=text)
-    big = noisy_arc(7, 6, 400.0, 50.0, 0.05, offset=(12000.0, -8000.0, 3000.0))
-    for variant in equal:
-        yield dict(vid=f"equal_weight-offset-arc6-{variant}", stage="equal_weight", variant=variant,
-                   inputs={"points": big}, flags=["LargeOffset", "NoisyShortArc", "Synthetic"],
-                   comment="seed 7: 6 points on a 50 degree arc of radius 400 mm about 1.4e4 mm from the origin")
-    for variant in ("svd", "eq1"):
-        yield dict(vid=f"plane-offset-arc6-{variant}", stage="plane", variant=variant, inputs={"points": big},
-                   flags=["LargeOffset", "NoisyShortArc", "Synthetic"],
-                   comment="seed 7: 6 points about 1.4e4 mm from the origin")
-
-    # --- near-degenerate
-    # 3 exact points of the circle centre (0, 1000001, 0), radius 1000001 (from the triple 2000, 999999,
-    # 1000001): chord 4000 mm, sagitta 2 mm
-    far = [[-2000, 2, 0], [0, 0, 0], [2000, 2, 0]]
-    yield dict(vid="classical_circle-nearly-collinear-circumcircle_first3", stage="classical_circle",
-               variant="circumcircle_first3", inputs={"points": far}, flags=["NearlyCollinear", "Synthetic"],
-               comment="3 exact points of a circle of radius 1000001 mm on a chord of 4000 mm (sagitta 2 mm)",
-               exact={"center": [0, 1000001, 0], "radius": 1000001})
-    yield dict(vid="equal_weight-nearly-collinear-geometric", stage="equal_weight", variant="geometric",
-               inputs={"points": far}, flags=["NearlyCollinear", "NoiseFree", "Synthetic"],
-               comment="the same 3 points: two bisectors crossing at a very small angle",
-               exact={"center": [0, 1000001, 0], "radius": 1000001})
-    lift = [[x, y, z + dz] for (x, y, z), dz in zip(flat, (0.0, 1e-6, -1e-6, 2e-6))]
-    for variant in ("sphere_center", "sphere_plane_svd"):
-        acceptable = variant == "sphere_center"
-        yield dict(vid=f"classical_circle-nearly-coplanar-{variant}", stage="classical_circle", variant=variant,
-                   inputs={"points": lift},
-                   flags=["NearlyCoplanar", "Synthetic"] + (["RefusalAllowed"] if acceptable else []),
-                   comment="the 4 points of noisefree-flat4 moved off their plane by at most 2e-6 mm"
-                   + ("; the sphere's centre is about 1e6 times as sensitive as the points, so refusing is as "
-                      "defensible as answering" if acceptable else ""),
-                   result="acceptable" if acceptable else "valid")
-    origin_plane = [[1, 2, -3], [4, -1, -3], [-2, 5, -3], [3, 3, -6]]
-    yield dict(vid="plane-origin-svd", stage="plane", variant="svd", inputs={"points": origin_plane},
-               flags=["PlaneThroughOrigin", "Synthetic"], comment="4 points of the plane X + Y + Z = 0",
-               exact={"normal": [-(3 ** -0.5)] * 3, "offset": 0})
-    near = [[x, y, z + 1 / 64] for x, y, z in origin_plane]
-    yield dict(vid="plane-near-origin-eq1", stage="plane", variant="eq1", inputs={"points": near},
-               flags=["NearOrigin", "Synthetic"], comment="4 points of the plane X + Y + Z = 1/64",
-               exact={"coefficients": [-64, -64, -64]})
-
-    # --- camera: distortion (eqs. 10-13) and projection (eq. 9)
-    t4 = _paper_values(4).iloc[:, 0]
-    coef = {"k1": t4["k_1"], "k2": t4["k_2"], "q1": t4["q_1"], "q2": t4["q_2"], "s1": t4["s_1"], "s2": t4["s_2"]}
-    t6 = _paper_values(6)
-    left = t6[["x-left (mm)", "y-left (mm)"]].loc[["A", "B", "C", "D"]].to_numpy().tolist()
-    for variant in ("printed", "brown"):
-        yield dict(vid=f"distortion-paper-verification-left-{variant}", stage="distortion", variant=variant,
-                   inputs={"xy": left, "coefficients": coef}, flags=["PaperVerification", "PaperCalibration"],
-                   comment="Table 6 left-photo image points of A-D with the Table 4 coefficients")
-    synth = {"k1": 2e-5, "k2": -3e-5, "q1": 1e-5, "q2": -2e-5, "s1": 5e-6, "s2": -4e-6}
-    grid = [[-12.0, 8.5], [0.0, 0.0], [3.25, -7.75], [17.9, 11.9]]
-    for variant in ("printed", "brown"):
-        yield dict(vid=f"distortion-synthetic-{variant}", stage="distortion", variant=variant,
-                   inputs={"xy": grid, "coefficients": synth}, flags=["Synthetic"],
-                   comment="small synthetic coefficients on four image points (mm) of a full-frame sensor")
-    t8, t5 = _paper_values(8), _paper_values(5)
-    cam = t8["left photo"].to_list()
-    pp = [_paper_values(4).iloc[0, 0], _paper_values(4).iloc[1, 0]]
-    for variant in ("minus", "plus", "none"):
-        yield dict(vid=f"projection-paper-verification-left-{variant}", stage="projection", variant=variant,
-                   inputs={"points": pv, "position": cam[:3], "angles": cam[3:], "focal_length": t5.iloc[0, 0],
-                           "principal_point": pp}, flags=["PaperVerification"],
-                   comment="Table 9 points through the left photo of Table 8 (f_1 of Table 5, offset of Table 4), "
-                           f"principal-point sign {variant}")
-    t11 = _paper_values(11)
-    cam_e = t11["Left photo"].to_list()
-    yield dict(vid="projection-paper-engineering-left-minus", stage="projection", variant="minus",
-               inputs={"points": pe, "position": cam_e[:3], "angles": cam_e[3:], "focal_length": t5.iloc[1, 0],
-                       "principal_point": pp}, flags=["PaperEngineering"],
-               comment="Table 12 points through the left photo of Table 11 (angles as printed, not reduced)")
-
-    # --- forward intersection (eq. 9, least squares on the image residuals)
-    for exp, table_img, table_eo, f_row, labels, flag in (
-            ("verification", 6, 8, 0, "ABCD", "PaperVerification"),
-            ("engineering", 7, 11, 1, ("DA", "DB", "DC", "DD"), "PaperEngineering")):
-        img_t, eo = _paper_values(table_img), _paper_values(table_eo)
-        cams = [{"position": eo[c].to_list()[:3], "angles": eo[c].to_list()[3:],
-                 "focal_length": t5.iloc[f_row, 0], "principal_point": pp} for c in eo.columns]
-        variants = ("minus", "plus", "none") if exp == "verification" else ("minus",)
-        for label in labels:
-            obs = [[img_t.loc[label, "x-left (mm)"], img_t.loc[label, "y-left (mm)"]],
-                   [img_t.loc[label, "x-right (mm)"], img_t.loc[label, "y-right (mm)"]]]
-            for variant in (variants if label in ("A", "DA") else ("minus",)):
-                yield dict(vid=f"intersection-paper-{exp}-{label.lower()}-{variant}", stage="intersection",
-                           variant=variant, inputs={"image_points": obs, "cameras": cams}, flags=[flag],
-                           comment=f"point {label}: image coordinates of Table {table_img}, photos of Table "
-                                   f"{table_eo}, f of Table 5, principal point of Table 4 (sign {variant}), "
-                                   f"no distortion correction")
-
-    # --- space resection (eq. 9, least squares on the image residuals), verification photos
-    t1 = _paper_values(1)
-    control = t1.to_numpy().tolist()
-    for side, col in enumerate(t8.columns):
-        img = t6.loc[list(t1.index)].iloc[:, 2 * side:2 * side + 2].to_numpy().tolist()
-        for variant in ("minus",):
-            yield dict(vid=f"resection-paper-verification-{col.split()[0]}-{variant}", stage="resection",
-                       variant=variant, inputs={"object_points": control, "image_points": img,
-                                                "focal_length": t5.iloc[0, 0], "principal_point": pp,
-                                                "initial": t8[col].to_list()},
-                       flags=["PaperVerification"],
-                       comment=f"{col}: control points 1-4, a, b of Table 1 with their Table 6 image points, f_1, "
-                               f"principal point of Table 4 (sign {variant}), no distortion correction; Gauss-Newton "
-                               f"from the printed orientation of Table 8 (input 'initial', not differentiated)")
-
-    # --- invalid inputs
-    bad = [
-        ("equal_weight-too-few-geometric", "equal_weight", "geometric", {"points": pv[:2]}, ["TooFewPoints"],
-         "two points of Table 9"),
-        ("classical_circle-too-few-sphere_center", "classical_circle", "sphere_center", {"points": pv[:3]},
-         ["TooFewPoints"], "three points of Table 9 for the 4-parameter sphere of eq. 2"),
-        ("plane-too-few-svd", "plane", "svd", {"points": pv[:2]}, ["TooFewPoints"], "two points"),
-        ("equal_weight-repeated-midpoint_squared_eq6", "equal_weight", "midpoint_squared_eq6",
-         {"points": [pv[0], pv[1], pv[1], pv[3]]}, ["RepeatedPoints"], "Table 9 with B given twice"),
-        ("classical_circle-repeated-circumcircle_first3", "classical_circle", "circumcircle_first3",
-         {"points": [pv[0], pv[0], pv[2]]}, ["RepeatedPoints"], "A, A, C of Table 9"),
-        ("equal_weight-collinear-geometric", "equal_weight", "geometric",
-         {"points": [[0, 0, 0], [1, 2, 3], [2, 4, 6], [3, 6, 9]]}, ["CollinearPoints", "Synthetic"],
-         "4 points on the line through the origin with direction (1, 2, 3)"),
-        ("classical_circle-collinear-kasa_plane", "classical_circle", "kasa_plane",
-         {"points": [[10, 0, 0], [20, 0, 0], [35, 0, 0]]}, ["CollinearPoints", "Synthetic"], "3 points on the X axis"),
-        ("plane-collinear-svd", "plane", "svd", {"points": [[0, 0, 0], [1, 1, 1], [2, 2, 2]]},
-         ["CollinearPoints", "Synthetic"], "3 points on a line"),
-        ("classical_circle-coplanar-sphere_center", "classical_circle", "sphere_center", {"points": flat},
-         ["CoplanarPoints", "Synthetic"], "the 4 coplanar points of noisefree-flat4"),
-        ("plane-origin-eq1", "plane", "eq1", {"points": origin_plane}, ["PlaneThroughOrigin", "Synthetic"],
-         "4 points of the plane X + Y + Z = 0"),
-        ("equal_weight-nan-geometric", "equal_weight", "geometric",
-         {"points": [pv[0], [pv[1][0], math.nan, pv[1][2]], pv[2], pv[3]]}, ["NonFinite"], "Table 9 with Y_B NaN"),
-        ("equal_weight-inf-midpoint_squared_eq6", "equal_weight", "midpoint_squared_eq6",
-         {"points": [pv[0], pv[1], pv[2], [math.inf, pv[3][1], pv[3][2]]]}, ["NonFinite"],
-         "Table 9 with X_D infinite"),
-        ("classical_circle-inf-circumcircle_first3", "classical_circle", "circumcircle_first3",
-         {"points": [pv[0], [pv[1][0], pv[1][1], -math.inf], pv[2]]}, ["NonFinite"], "Table 9 with Z_B = -inf"),
-        ("intersection-one-photo-minus", "intersection", "minus",
-         {"image_points": [[0.704, -0.711]], "cameras": [{"position": [3597.183, 958.45, 1146.403],
-                                                           "angles": [-1.277, -0.196, 0.066],
-                                                           "focal_length": 57.3, "principal_point": [0, 0]}]},
-         ["TooFewPhotos", "PaperVerification"], "point A seen in the left photo only"),
-        ("projection-camera-plane-minus", "projection", "minus",
-         {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": 50,
-          "principal_point": [0, 0]}, ["PointInCameraPlane", "Synthetic"],
-         "camera at the origin looking along -Z; the second point has Z = 0"),
-    ]
-    for vid, stage, variant, inputs, flags, text in bad:
-        yield dict(vid=vid, stage=stage, variant=variant, inputs=inputs, flags=flags, comment=text, result="invalid")
-
-
-def noisy_arc_2d(seed, n, radius, span_deg, sigma, offset=(0.0, 0.0), decimals=4):
+def noisy_arc_2d(seed: int, n: int, radius: float, span_deg: float, sigma: float,
+                 offset: tuple[float, float] = (0.0, 0.0), decimals: int = 4) -> list[list[float]]:
     """``n`` 2D points on an arc (random start), Gaussian noise ``sigma`` (mm), rounded."""
     rng = random.Random(seed)
     centre = [o + rng.uniform(-100, 100) for o in offset]
@@ -683,6 +416,42 @@ def noisy_arc_2d(seed, n, radius, span_deg, sigma, offset=(0.0, 0.0), decimals=4
     return pts
 
 
+# Pythagorean pairs on the circle of radius 5 (in units of |u| = |v| = 3)
+PAIRS5 = [(5, 0), (3, 4), (0, 5), (-3, 4), (-4, -3), (4, -3)]
+U_TILT, V_TILT = (1, 2, 2), (2, 1, -2)  # orthogonal, both of length 3; normal along (-2, 2, -1)
+
+FLAT = _circle((10, 20, 30), (1, 0, 0), (0, 1, 0), PAIRS5[:4])
+TILTED = _circle((7, -4, 12), U_TILT, V_TILT, PAIRS5)
+EXACT_SETS = (
+    ("noisefree-flat4", FLAT, [10, 20, 30], 5, [], "4 points of the circle centre (10, 20, 30), radius 5, "
+                                                   "in the plane Z = 30"),
+    ("noisefree-tilted6", TILTED, [7, -4, 12], 15, [], "6 points of the circle centre (7, -4, 12), radius "
+                                                      "15, in the plane with normal (-2, 2, -1)/3"),
+    ("noisefree-offset5", _circle((10000, -10000, 5000), U_TILT, V_TILT, PAIRS5[:5], scale=4),
+     [10000, -10000, 5000], 60, ["LargeOffset"], "5 points of the circle centre (1e4, -1e4, 5e3), radius 60, "
+                                                 "tilted plane"),
+)
+"""Noise-free circles with exact answers: (case, points, centre, radius, extra flags, comment)."""
+
+# 3 exact points of the circle centre (0, 1000001, 0), radius 1000001 (from the triple 2000, 999999,
+# 1000001): chord 4000 mm, sagitta 2 mm
+FAR = [[-2000, 2, 0], [0, 0, 0], [2000, 2, 0]]
+ORIGIN_PLANE = [[1, 2, -3], [4, -1, -3], [-2, 5, -3], [3, 3, -6]]
+ARCS = range(3, 11)
+"""Point counts of the noisy short arcs."""
+
+
+def _arc(n: int) -> tuple[list[list[float]], str]:
+    """The noisy short arc of ``n`` points and its comment."""
+    seed, radius, span = 100 + n, 250.0 + 50 * n, 40.0 + 8 * n
+    return noisy_arc(seed, n, radius, span, 0.1), (f"seed {seed}: {n} points on a {span:g} degree arc of radius "
+                                                   f"{radius:g} mm, noise sigma 0.1 mm, rounded to 1e-4 mm")
+
+
+def _big_arc() -> list[list[float]]:
+    return noisy_arc(7, 6, 400.0, 50.0, 0.05, offset=(12000.0, -8000.0, 3000.0))
+
+
 #: StRD-style grades of the standard-fit data sets: (points, radius mm, arc degrees, noise mm, offset mm)
 GRADES = {
     "lower": (10, 100.0, 300.0, 0.01, 0.0),
@@ -691,95 +460,361 @@ GRADES = {
 }
 
 
-def _standard_fit_cases():
-    """Vectors of the field's standard fits (rotref.estimators.kasa ... geometric), 2D and 3D in-plane."""
-    methods = highprec.FIT_METHODS
-    sets = []
+# ----------------------------------------------------------------------------------------------
+# the stages' vectors
+
+
+@cases_of("plane")
+def _plane_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        for variant in ("svd", "eq1"):
+            yield (PAPER, e, 0), _case(f"plane-paper-{exp}-{variant}", variant, {"points": _points(exp)},
+                                       [_EXPERIMENTS[exp]["flag"]],
+                                       f"plane of the test points A-D of {_where(exp)}")
+    for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
+        yield (NOISEFREE, s, 3), _case(f"plane-{case}-svd", "svd", {"points": pts},
+                                       ["NoiseFree", "Synthetic"] + extra, text)
+    # plane coefficients known exactly: Z = 30 -> (0, 0, -1/30) is not a double; use Z = 32 instead
+    yield (NOISEFREE, 3), _case("plane-noisefree-z32-eq1", "eq1",
+                                {"points": _circle((10, 20, 32), (1, 0, 0), (0, 1, 0), PAIRS5[:4])},
+                                ["NoiseFree", "Synthetic"], "plane Z = 32: eq. 1 coefficients (0, 0, -1/32)",
+                                exact={"coefficients": [0, 0, -1 / 32]})
+    for variant in ("svd", "eq1"):
+        yield (NOISY, max(ARCS) + 1, 1), _case(f"plane-offset-arc6-{variant}", variant, {"points": _big_arc()},
+                                               ["LargeOffset", "NoisyShortArc", "Synthetic"],
+                                               "seed 7: 6 points about 1.4e4 mm from the origin")
+    yield (DEGENERATE, 3), _case("plane-origin-svd", "svd", {"points": ORIGIN_PLANE},
+                                 ["PlaneThroughOrigin", "Synthetic"], "4 points of the plane X + Y + Z = 0",
+                                 exact={"normal": [-(3 ** -0.5)] * 3, "offset": 0})
+    yield (DEGENERATE, 3), _case("plane-near-origin-eq1", "eq1",
+                                 {"points": [[x, y, z + 1 / 64] for x, y, z in ORIGIN_PLANE]},
+                                 ["NearOrigin", "Synthetic"], "4 points of the plane X + Y + Z = 1/64",
+                                 exact={"coefficients": [-64, -64, -64]})
+    pv = _points("verification")
+    yield (INVALID, 2), _refused("plane-too-few-svd", "svd", {"points": pv[:2]}, ["TooFewPoints"], "two points")
+    yield (INVALID, 7), _refused("plane-collinear-svd", "svd", {"points": [[0, 0, 0], [1, 1, 1], [2, 2, 2]]},
+                                 ["CollinearPoints", "Synthetic"], "3 points on a line")
+    yield (INVALID, 9), _refused("plane-origin-eq1", "eq1", {"points": ORIGIN_PLANE},
+                                 ["PlaneThroughOrigin", "Synthetic"], "4 points of the plane X + Y + Z = 0")
+
+
+@cases_of("classical_circle")
+def _classical_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        for variant in highprec.CLASSICAL_VARIANTS:
+            yield (PAPER, e, 1), _case(f"classical_circle-paper-{exp}-{variant}", variant, {"points": _points(exp)},
+                                       [_EXPERIMENTS[exp]["flag"]],
+                                       f"classical space circle of {_where(exp)}, reading {variant}")
+    for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
+        ex = {"center": c, "radius": r}
+        for variant in ("circumcircle_first3", "kasa_plane", "geometric_plane"):
+            yield (NOISEFREE, s, 0), _case(f"classical_circle-{case}-{variant}", variant, {"points": pts},
+                                           ["NoiseFree", "Synthetic"] + extra, text, exact=ex)
+        for variant in ("sphere_plane_svd", "sphere_plane_eq1"):
+            yield (NOISEFREE, s, 2), _case(
+                f"classical_circle-{case}-{variant}", variant, {"points": pts},
+                ["NoiseFree", "CoplanarPoints", "Synthetic"] + extra,
+                text + "; the sphere of eq. 2 is not determined but its cut with the plane is", exact=ex)
+    for n in ARCS:
+        pts, text = _arc(n)
+        for variant in ("kasa_plane", "geometric_plane") + (("sphere_plane_svd",) if n >= 4 else ()):
+            yield (NOISY, n, 1), _case(f"classical_circle-arc{n}-{variant}", variant, {"points": pts},
+                                       ["NoisyShortArc", "Synthetic"]
+                                       + (["NearlyCoplanar"] if variant.startswith("sphere") else []), text)
+    yield (DEGENERATE, 0), _case("classical_circle-nearly-collinear-circumcircle_first3", "circumcircle_first3",
+                                 {"points": FAR}, ["NearlyCollinear", "Synthetic"],
+                                 "3 exact points of a circle of radius 1000001 mm on a chord of 4000 mm (sagitta "
+                                 "2 mm)", exact={"center": [0, 1000001, 0], "radius": 1000001})
+    lift = [[x, y, z + dz] for (x, y, z), dz in zip(FLAT, (0.0, 1e-6, -1e-6, 2e-6))]
+    for variant in ("sphere_center", "sphere_plane_svd"):
+        acceptable = variant == "sphere_center"
+        yield (DEGENERATE, 2), _case(
+            f"classical_circle-nearly-coplanar-{variant}", variant, {"points": lift},
+            ["NearlyCoplanar", "Synthetic"] + ([spec.REFUSAL_ALLOWED] if acceptable else []),
+            "the 4 points of noisefree-flat4 moved off their plane by at most 2e-6 mm"
+            + ("; the sphere's centre is about 1e6 times as sensitive as the points, so refusing is as "
+               "defensible as answering" if acceptable else ""),
+            result="acceptable" if acceptable else "valid")
+    pv = _points("verification")
+    yield (INVALID, 1), _refused("classical_circle-too-few-sphere_center", "sphere_center", {"points": pv[:3]},
+                                 ["TooFewPoints"], "three points of Table 9 for the 4-parameter sphere of eq. 2")
+    yield (INVALID, 4), _refused("classical_circle-repeated-circumcircle_first3", "circumcircle_first3",
+                                 {"points": [pv[0], pv[0], pv[2]]}, ["RepeatedPoints"], "A, A, C of Table 9")
+    yield (INVALID, 6), _refused("classical_circle-collinear-kasa_plane", "kasa_plane",
+                                 {"points": [[10, 0, 0], [20, 0, 0], [35, 0, 0]]}, ["CollinearPoints", "Synthetic"],
+                                 "3 points on the X axis")
+    yield (INVALID, 8), _refused("classical_circle-coplanar-sphere_center", "sphere_center", {"points": FLAT},
+                                 ["CoplanarPoints", "Synthetic"], "the 4 coplanar points of noisefree-flat4")
+    yield (INVALID, 12), _refused("classical_circle-inf-circumcircle_first3", "circumcircle_first3",
+                                  {"points": [pv[0], [pv[1][0], pv[1][1], -math.inf], pv[2]]}, ["NonFinite"],
+                                  "Table 9 with Z_B = -inf")
+
+
+@cases_of("bisectors")
+def _bisector_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        normal, _ = _paper_lines(exp)
+        for variant in ("midpoint", "first_point"):
+            yield (PAPER, e, 2), _case(f"bisectors-paper-{exp}-{variant}", variant,
+                                       {"points": _points(exp), "normal": normal}, [_EXPERIMENTS[exp]["flag"]],
+                                       f"bisectors of the chords AB, BC, CD of {_where(exp)} in the svd plane")
+    yield (NOISEFREE, 4), _case("bisectors-noisefree-tilted6-midpoint", "midpoint",
+                                {"points": TILTED, "normal": [-2 / 3, 2 / 3, -1 / 3]}, ["NoiseFree", "Synthetic"],
+                                "bisectors of a tilted noise-free circle; every line passes through (7, -4, 12)")
+
+
+@cases_of("meeting_point")
+def _meeting_point_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        _, lines = _paper_lines(exp)
+        wtable, weights = _loop1_weights(exp)
+        flags = [_EXPERIMENTS[exp]["flag"]]
+        given = {"line_points": lines["points"], "directions": lines["directions"]}
+        yield (PAPER, e, 4), _case(f"meeting_point-paper-{exp}-equal", "squared", given, flags,
+                                   f"squared meeting point of the midpoint bisectors of {_where(exp)}, equal "
+                                   f"weights (eq. 4)")
+        yield (PAPER, e, 4), _case(f"meeting_point-paper-{exp}-table{wtable}", "squared",
+                                   dict(given, weights=weights), flags,
+                                   f"squared meeting point (eq. 8) with the loop-1 weights of Table {wtable}")
+        yield (PAPER, e, 4), _case(f"meeting_point-paper-{exp}-table{wtable}-sum", "sum",
+                                   dict(given, weights=weights), flags,
+                                   f"sum-of-distances meeting point (eq. 8 as printed) with the loop-1 weights of "
+                                   f"Table {wtable}")
+
+
+@cases_of("weighted_radius")
+def _weighted_radius_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        _, lines = _paper_lines(exp)
+        wtable, weights = _loop1_weights(exp)
+        centre = highprec.evaluate("meeting_point", "squared",
+                                   {"line_points": lines["points"], "directions": lines["directions"]})
+        yield (PAPER, e, 5), _case(f"weighted_radius-paper-{exp}-table{wtable}", "eq7",
+                                   {"points": _points(exp), "center": _to_float(centre["center"]),
+                                    "weights": weights}, [_EXPERIMENTS[exp]["flag"]],
+                                   f"eq. 7 radius about the equal-weight centre with the loop-1 weights of Table "
+                                   f"{wtable}")
+
+
+@cases_of("equal_weight")
+def _equal_weight_cases() -> Iterator[tuple[Place, Case]]:
+    equal = tuple(highprec.EQUAL_WEIGHT_VARIANTS)
+    for e, exp in enumerate(_EXPERIMENTS):
+        for variant in equal:
+            yield (PAPER, e, 3), _case(f"equal_weight-paper-{exp}-{variant}", variant, {"points": _points(exp)},
+                                       [_EXPERIMENTS[exp]["flag"]],
+                                       f"equal-weight method on {_where(exp)}, reading {variant}")
+    for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
+        for variant in equal:
+            if variant == "midpoint_squared_eq6_feet":
+                # the lines meet, so eq. 6's weights are 0/0, and unlike the point radius the foot radius
+                # depends on them (the chords differ): no certified value, so no vector
+                continue
+            if variant == "as_printed":
+                # lines through X_g miss the centre; on these symmetric exact sets the sum of distances has
+                # no unique minimiser (the generator refuses uncertified values), so no vector
+                continue
+            fl = ["NoiseFree", "Synthetic"] + extra + (["LinesMeet"] if variant == "midpoint_squared_eq6" else [])
+            yield (NOISEFREE, s, 1), _case(f"equal_weight-{case}-{variant}", variant, {"points": pts}, fl, text,
+                                           exact={"center": c, "radius": r})
+    for n in ARCS:
+        pts, text = _arc(n)
+        for variant in ("midpoint_squared_eq6", "geometric"):
+            yield (NOISY, n, 0), _case(f"equal_weight-arc{n}-{variant}", variant, {"points": pts},
+                                       ["NoisyShortArc", "Synthetic"], text)
+    for variant in equal:
+        yield (NOISY, max(ARCS) + 1, 0), _case(
+            f"equal_weight-offset-arc6-{variant}", variant, {"points": _big_arc()},
+            ["LargeOffset", "NoisyShortArc", "Synthetic"],
+            "seed 7: 6 points on a 50 degree arc of radius 400 mm about 1.4e4 mm from the origin")
+    yield (DEGENERATE, 1), _case("equal_weight-nearly-collinear-geometric", "geometric", {"points": FAR},
+                                 ["NearlyCollinear", "NoiseFree", "Synthetic"],
+                                 "the same 3 points: two bisectors crossing at a very small angle",
+                                 exact={"center": [0, 1000001, 0], "radius": 1000001})
+    pv = _points("verification")
+    for k, vid, variant, pts, flags, text in (
+            (0, "too-few-geometric", "geometric", pv[:2], ["TooFewPoints"], "two points of Table 9"),
+            (3, "repeated-midpoint_squared_eq6", "midpoint_squared_eq6", [pv[0], pv[1], pv[1], pv[3]],
+             ["RepeatedPoints"], "Table 9 with B given twice"),
+            (5, "collinear-geometric", "geometric", [[0, 0, 0], [1, 2, 3], [2, 4, 6], [3, 6, 9]],
+             ["CollinearPoints", "Synthetic"], "4 points on the line through the origin with direction (1, 2, 3)"),
+            (10, "nan-geometric", "geometric", [pv[0], [pv[1][0], math.nan, pv[1][2]], pv[2], pv[3]],
+             ["NonFinite"], "Table 9 with Y_B NaN"),
+            (11, "inf-midpoint_squared_eq6", "midpoint_squared_eq6", [pv[0], pv[1], pv[2], [math.inf, pv[3][1],
+                                                                                               pv[3][2]]],
+             ["NonFinite"], "Table 9 with X_D infinite")):
+        yield (INVALID, k), _refused(f"equal_weight-{vid}", variant, {"points": pts}, flags, text)
+
+
+@cases_of("distortion")
+def _distortion_cases() -> Iterator[tuple[Place, Case]]:
+    left = [_image("verification", label, "left") for label in _EXPERIMENTS["verification"]["labels"]]
+    for variant in ("printed", "brown"):
+        yield (CAMERA, 0), _case(f"distortion-paper-verification-left-{variant}", variant,
+                                 {"xy": left, "coefficients": _coefficients()},
+                                 ["PaperVerification", "PaperCalibration"],
+                                 "Table 6 left-photo image points of A-D with the Table 4 coefficients")
+    synth = {"k1": 2e-5, "k2": -3e-5, "q1": 1e-5, "q2": -2e-5, "s1": 5e-6, "s2": -4e-6}
+    grid = [[-12.0, 8.5], [0.0, 0.0], [3.25, -7.75], [17.9, 11.9]]
+    for variant in ("printed", "brown"):
+        yield (CAMERA, 0), _case(f"distortion-synthetic-{variant}", variant, {"xy": grid, "coefficients": synth},
+                                 ["Synthetic"],
+                                 "small synthetic coefficients on four image points (mm) of a full-frame sensor")
+
+
+@cases_of("projection")
+def _projection_cases() -> Iterator[tuple[Place, Case]]:
+    for exp, variants, text in (
+            ("verification", ("minus", "plus", "none"),
+             "Table 9 points through the left photo of Table 8 (f_1 of Table 5, offset of Table 4), principal-point "
+             "sign {variant}"),
+            ("engineering", ("minus",),
+             "Table 12 points through the left photo of Table 11 (angles as printed, not reduced)")):
+        left = dict(_cameras(exp)[0])
+        for variant in variants:
+            yield (CAMERA, 1), _case(f"projection-paper-{exp}-left-{variant}", variant,
+                                     {"points": _points(exp), **left}, [_EXPERIMENTS[exp]["flag"]],
+                                     text.format(variant=variant))
+    yield (INVALID, 14), _refused("projection-camera-plane-minus", "minus",
+                                  {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0],
+                                   "focal_length": 50, "principal_point": [0, 0]},
+                                  ["PointInCameraPlane", "Synthetic"],
+                                  "camera at the origin looking along -Z; the second point has Z = 0")
+
+
+@cases_of("intersection")
+def _intersection_cases() -> Iterator[tuple[Place, Case]]:
+    for exp in _EXPERIMENTS:
+        e = _EXPERIMENTS[exp]
+        cams = _cameras(exp)
+        variants = ("minus", "plus", "none") if exp == "verification" else ("minus",)
+        for label in e["labels"]:
+            obs = [_image(exp, label, side) for side in _SIDES]
+            for variant in (variants if label == e["labels"][0] else ("minus",)):
+                yield (INTERSECTION,), _case(
+                    f"intersection-paper-{exp}-{label.lower()}-{variant}", variant,
+                    {"image_points": obs, "cameras": cams}, [e["flag"]],
+                    f"point {label}: image coordinates of Table {e['images']}, photos of Table {e['cameras']}, f of "
+                    f"Table 5, principal point of Table 4 (sign {variant}), no distortion correction")
+    yield (INVALID, 13), _refused("intersection-one-photo-minus", "minus",
+                                  {"image_points": [[0.704, -0.711]],
+                                   "cameras": [{"position": [3597.183, 958.45, 1146.403],
+                                                "angles": [-1.277, -0.196, 0.066],
+                                                "focal_length": 57.3, "principal_point": [0, 0]}]},
+                                  ["TooFewPhotos", "PaperVerification"], "point A seen in the left photo only")
+
+
+@cases_of("resection")
+def _resection_cases() -> Iterator[tuple[Place, Case]]:
+    texts = {"verification": "control points 1-4, a, b of Table 1 with their Table 6 image points, f_1",
+             "engineering": "control points of Table 2 with their Table 7 image points, f_2"}
+    for exp, place, extra in (("verification", (RESECTION,), []),
+                              ("engineering", (WEIGHTED, 2), ["PointsBehindCamera"])):
+        e = _EXPERIMENTS[exp]
+        control, eo = paper.table(e["control"]), paper.table(e["cameras"])
+        images = paper.table(e["images"]).loc[list(control.index)]
+        for side, col in enumerate(eo.columns):
+            yield place, _case(
+                f"resection-paper-{exp}-{col.split()[0].lower()}-minus", "minus",
+                {"object_points": control.to_numpy().tolist(),
+                 "image_points": images.iloc[:, 2 * side:2 * side + 2].to_numpy().tolist(),
+                 "focal_length": _focal(exp), "principal_point": _principal_point(), "initial": eo[col].to_list()},
+                [e["flag"]] + extra,
+                f"{col}: {texts[exp]}, principal point of Table 4 (sign minus), no distortion correction; "
+                f"Gauss-Newton from the printed orientation of Table {e['cameras']} (input 'initial', not "
+                f"differentiated)")
+
+
+def _standard_sets(stage: str) -> Iterator[tuple[Place, tuple]]:
+    """The data sets of the standard fits for ``circle_fit_2d`` (2D) or ``circle_fit`` (3D, tilted)."""
+    flat = stage == "circle_fit_2d"
     for k, (grade, (n, radius, span, sigma, off)) in enumerate(GRADES.items()):
         extra = (["LargeOffset"] if off else []) + (["NoisyShortArc"] if span <= 90 else [])
-        text = (f"seed {200 + k}: {n} points on a {span:g} degree arc of radius {radius:g} mm, noise sigma {sigma:g} "
-                f"mm, rounded to 1e-4 mm, about {off:g} mm from the origin")
-        sets.append((f"{grade}", "circle_fit_2d", noisy_arc_2d(200 + k, n, radius, span, sigma, (off, -off)),
-                     ["Graded"] + extra, text, None, grade))
-        sets.append((f"{grade}", "circle_fit", noisy_arc(300 + k, n, radius, span, sigma, (off, -off, off / 2)),
-                     ["Graded"] + extra, text.replace(f"seed {200 + k}", f"seed {300 + k}") + ", tilted plane",
-                     None, grade))
-    three2 = [[8, -2], [6, 2], [-1, 1]]
-    three3 = _circle((10, 20, 30), U_TILT, V_TILT, PAIRS5[:3])
-    sets.append(("three", "circle_fit_2d", three2, ["ExactlyThreePoints", "NoiseFree"],
-                 "3 points of the circle centre (3, -2), radius 5", {"center": [3, -2], "radius": 5}, None))
-    sets.append(("three", "circle_fit", three3, ["ExactlyThreePoints", "NoiseFree"],
-                 "3 points of the circle centre (10, 20, 30), radius 15, tilted plane",
-                 {"center": [10, 20, 30], "radius": 15}, None))
-    exact2 = [[1000 + 8 * a, -2000 + 8 * b] for a, b in PAIRS5]
-    sets.append(("noisefree6", "circle_fit_2d", exact2, ["NoiseFree", "LargeOffset"],
-                 "6 points of the circle centre (1000, -2000), radius 40", {"center": [1000, -2000], "radius": 40},
-                 None))
-    sets.append(("noisefree6", "circle_fit", _circle((7, -4, 12), U_TILT, V_TILT, PAIRS5), ["NoiseFree"],
-                 "6 points of the circle centre (7, -4, 12), radius 15, normal (-2, 2, -1)/3",
-                 {"center": [7, -4, 12], "radius": 15}, None))
-    for case, stage, pts, flags, text, exact, grade in sets:
+        seed = (200 if flat else 300) + k
+        text = (f"seed {seed}: {n} points on a {span:g} degree arc of radius {radius:g} mm, noise sigma {sigma:g} "
+                f"mm, rounded to 1e-4 mm, about {off:g} mm from the origin" + ("" if flat else ", tilted plane"))
+        pts = (noisy_arc_2d(seed, n, radius, span, sigma, (off, -off)) if flat
+               else noisy_arc(seed, n, radius, span, sigma, (off, -off, off / 2)))
+        yield (STANDARD, k), (grade, pts, ["Graded"] + extra, text, None, grade)
+    if flat:
+        yield (STANDARD, 3), ("three", [[8, -2], [6, 2], [-1, 1]], ["ExactlyThreePoints", "NoiseFree"],
+                              "3 points of the circle centre (3, -2), radius 5", {"center": [3, -2], "radius": 5},
+                              None)
+        yield (STANDARD, 4), ("noisefree6", [[1000 + 8 * a, -2000 + 8 * b] for a, b in PAIRS5],
+                              ["NoiseFree", "LargeOffset"], "6 points of the circle centre (1000, -2000), radius 40",
+                              {"center": [1000, -2000], "radius": 40}, None)
+    else:
+        yield (STANDARD, 3), ("three", _circle((10, 20, 30), U_TILT, V_TILT, PAIRS5[:3]),
+                              ["ExactlyThreePoints", "NoiseFree"],
+                              "3 points of the circle centre (10, 20, 30), radius 15, tilted plane",
+                              {"center": [10, 20, 30], "radius": 15}, None)
+        yield (STANDARD, 4), ("noisefree6", TILTED, ["NoiseFree"],
+                              "6 points of the circle centre (7, -4, 12), radius 15, normal (-2, 2, -1)/3",
+                              {"center": [7, -4, 12], "radius": 15}, None)
+
+
+def _standard_cases(stage: str, refused: dict) -> Iterator[tuple[Place, Case]]:
+    """The vectors of the field's standard fits (rotref.estimators.kasa ... geometric) for one stage."""
+    methods = spec.variants(stage)
+    for (section, k), (case, pts, flags, text, exact, grade) in _standard_sets(stage):
         for m in methods:
-            yield dict(vid=f"{stage}-{case}-{m}", stage=stage, variant=m, inputs={"points": pts},
-                       flags=["StandardFit"] + flags + ["Synthetic"], comment=text, exact=exact, difficulty=grade)
-    bad2 = {"repeated": ([[0, 0], [30, 40], [30, 40], [50, 0]], ["RepeatedPoints"], "the second point twice"),
-            "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"], "4 points on the line y = 2x"),
-            "nan": ([[0, 0], [30, math.nan], [50, 0]], ["NonFinite"], "a NaN coordinate"),
-            "too-few": ([[0, 0], [30, 40]], ["TooFewPoints"], "two points")}
-    for case, (pts, flags, text) in bad2.items():
+            yield (section, k, int(stage == "circle_fit")), _case(
+                f"{stage}-{case}-{m}", m, {"points": pts}, ["StandardFit"] + flags + ["Synthetic"], text,
+                exact=exact, difficulty=grade)
+    for case, (pts, flags, text) in refused.items():
         for m in methods:
-            yield dict(vid=f"circle_fit_2d-{case}-{m}", stage="circle_fit_2d", variant=m, inputs={"points": pts},
-                       flags=["StandardFit"] + flags + ["Synthetic"], comment=text, result="invalid")
+            yield (STANDARD, 5 + int(stage == "circle_fit")), _refused(
+                f"{stage}-{case}-{m}", m, {"points": pts}, ["StandardFit"] + flags + ["Synthetic"], text)
+
+
+@cases_of("circle_fit")
+def _circle_fit_cases() -> Iterator[tuple[Place, Case]]:
     rep3 = [[0, 0, 0], [30, 40, 0], [30, 40, 0], [50, 0, 0]]
-    for m in methods:
-        yield dict(vid=f"circle_fit-repeated-{m}", stage="circle_fit", variant=m, inputs={"points": rep3},
-                   flags=["StandardFit", "RepeatedPoints", "Synthetic"], comment="the second point twice",
-                   result="invalid")
+    yield from _standard_cases("circle_fit", {"repeated": (rep3, ["RepeatedPoints"], "the second point twice")})
 
 
-def _weighted_cases():
-    """Vectors of the weighting stage, the weighted iteration and the engineering resection."""
-    from rotref import paper
-    from rotref import weighting as rw
+@cases_of("circle_fit_2d")
+def _circle_fit_2d_cases() -> Iterator[tuple[Place, Case]]:
+    yield from _standard_cases("circle_fit_2d", {
+        "repeated": ([[0, 0], [30, 40], [30, 40], [50, 0]], ["RepeatedPoints"], "the second point twice"),
+        "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"], "4 points on the line y = 2x"),
+        "nan": ([[0, 0], [30, math.nan], [50, 0]], ["NonFinite"], "a NaN coordinate"),
+        "too-few": ([[0, 0], [30, 40]], ["TooFewPoints"], "two points")})
 
-    for exp, table in (("verification", 14), ("engineering", None)):
-        values, _, unpack = rw.printed_inputs(exp)
-        points, images, cameras, distortion = unpack(values)
-        points, images = points.tolist(), images.tolist()
-        cams = [{"position": list(map(float, c["position"])), "angles": list(map(float, c["angles"])),
-                 "focal_length": float(c["focal_length"]), "principal_point": list(map(float, c["principal_point"]))}
-                for c in cameras]
-        coef = {k: float(v) for k, v in distortion.items()}
-        if table is not None:
-            start = paper.table(table).iloc[0, :3].to_numpy().tolist()
-            where = f"the equal-weight centre of Table {table}"
-        else:
-            start = _to_float(highprec.evaluate("equal_weight", "geometric", {"points": points})["center"])
-            where = "the 50-digit equal-weight centre (squared meeting point of the midpoint bisectors), rounded"
-        flag = "PaperVerification" if exp == "verification" else "PaperEngineering"
-        yield dict(vid=f"weighting-paper-{exp}-as_printed", stage="weighting", variant="as_printed",
-                   inputs={"images": images, "cameras": cams, "coefficients": coef, "center": start},
-                   flags=[flag, "PaperWeighting", "PaperCalibration"],
-                   comment=f"loop-1 weights of the {exp} test from {where}")
-        yield dict(vid=f"iteration-paper-{exp}-record", stage="iteration", variant="record",
-                   inputs={"points": points, "images": images, "cameras": cams, "coefficients": coef,
-                           "center": start, "threshold": float(paper.fact("termination_threshold")),
-                           "max_iterations": float(paper.fact("max_iterations"))},
-                   flags=[flag, "PaperWeighting", "PaperCalibration"],
-                   comment=f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
-    # engineering resection (Table 2 control points, Table 7 image points, f_2, start Table 11)
-    t2, t7, t11, t5, t4 = (paper.table(k) for k in (2, 7, 11, 5, 4))
-    pp = [t4.iloc[0, 0], t4.iloc[1, 0]]
-    for side, col in enumerate(t11.columns):
-        img = t7.loc[list(t2.index)].iloc[:, 2 * side:2 * side + 2].to_numpy().tolist()
-        yield dict(vid=f"resection-paper-engineering-{col.split()[0].lower()}-minus", stage="resection",
-                   variant="minus", inputs={"object_points": t2.to_numpy().tolist(), "image_points": img,
-                                            "focal_length": t5.iloc[1, 0], "principal_point": pp,
-                                            "initial": t11[col].to_list()},
-                   flags=["PaperEngineering", "PointsBehindCamera"],
-                   comment=f"{col}: control points of Table 2 with their Table 7 image points, f_2, principal point "
-                           f"of Table 4 (sign minus), no distortion correction; Gauss-Newton from the printed "
-                           f"orientation of Table 11 (input 'initial', not differentiated)")
+
+def _weighted_inputs(exp: str) -> tuple[dict, str]:
+    """The printed inputs of the weighted stages (image points, photos, distortion, start) and where the
+    start comes from."""
+    e = _EXPERIMENTS[exp]
+    images = [[_image(exp, label, side) for label in e["labels"]] for side in _SIDES]
+    if e["start"] is not None:
+        start = paper.table(e["start"]).iloc[0, :3].to_numpy().tolist()
+        where = f"the equal-weight centre of Table {e['start']}"
+    else:
+        start = _to_float(highprec.evaluate("equal_weight", "geometric", {"points": _points(exp)})["center"])
+        where = "the 50-digit equal-weight centre (squared meeting point of the midpoint bisectors), rounded"
+    return {"images": images, "cameras": _cameras(exp), "coefficients": _coefficients(), "center": start}, where
+
+
+@cases_of("weighting")
+def _weighting_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        given, where = _weighted_inputs(exp)
+        yield (WEIGHTED, e, 0), _case(f"weighting-paper-{exp}-as_printed", "as_printed", given,
+                                      [_EXPERIMENTS[exp]["flag"], "PaperWeighting", "PaperCalibration"],
+                                      f"loop-1 weights of the {exp} test from {where}")
+
+
+@cases_of("iteration")
+def _iteration_cases() -> Iterator[tuple[Place, Case]]:
+    for e, exp in enumerate(_EXPERIMENTS):
+        given, where = _weighted_inputs(exp)
+        yield (WEIGHTED, e, 1), _case(
+            f"iteration-paper-{exp}-record", "record",
+            {"points": _points(exp), **given, "threshold": float(paper.fact("termination_threshold")),
+             "max_iterations": float(paper.fact("max_iterations"))},
+            [_EXPERIMENTS[exp]["flag"], "PaperWeighting", "PaperCalibration"],
+            f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
 
 
 _ORDER = ("id", "tcId", "stage", "variant", "inputs", "expected", "tolerance", "accuracy", "sensitivity",
@@ -800,7 +835,7 @@ def test_groups(vectors: list[dict]) -> list[dict]:
 
 def build() -> dict:
     """The whole vector file as a JSON-ready dict."""
-    vectors = [_vector(**case) for case in itertools.chain(_cases(), _standard_fit_cases(), _weighted_cases())]
+    vectors = [_vector(**case) for case in cases()]
     ids = [v["id"] for v in vectors]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
@@ -822,7 +857,7 @@ def build() -> dict:
     }
 
 
-def template(vectors_path) -> dict:
+def template(vectors_path: str | Path) -> dict:
     """A results skeleton for a vector file: every valid or acceptable vector's expected shape filled
     with the string "NaN" (which fails until replaced), every invalid vector an empty entry (to be
     replaced by numbers or {"error": "<message>"})."""
@@ -837,11 +872,11 @@ def template(vectors_path) -> dict:
     return {"results": out}
 
 
-def _nan_like(tree):
-    return [_nan_like(t) for t in tree] if isinstance(tree, list) else "NaN"
+def _nan_like(tree: Any) -> Any:
+    return _tree.map_leaves(lambda _: "NaN", tree)
 
 
-def _write_stdout(text: str):
+def _write_stdout(text: str) -> None:
     """Write to standard output; a reader that went away (``vectors | head``) is not an error."""
     import os
 
@@ -855,7 +890,7 @@ def _write_stdout(text: str):
             pass
 
 
-def parse_args(argv: list[str]):
+def parse_args(argv: list[str]) -> argparse.Namespace:
     """The command line of ``python -m rotref vectors`` (every option is defined here)."""
     from rotref._cli import add_quiet
 
@@ -866,11 +901,15 @@ def parse_args(argv: list[str]):
                     "or, with --template, a results skeleton for them.",
         examples=("python -m rotref vectors --out data/vectors.json   # the committed file (make vectors)",
                   "python -m rotref vectors | head                    # to standard output",
-                  "python -m rotref vectors --template --out results.json   # a skeleton to fill in"),
+                  "python -m rotref vectors --template --out results.json   # a skeleton to fill in",
+                  "python -m rotref vectors --schemas                 # rewrite data/*.schema.json from rotref.spec"),
         exit_codes={0: "written", 2: "bad option or unwritable file (one line on stderr)"})
     parser.add_argument("--out", default="-", help="output file (default: standard output)")
     parser.add_argument("--template", action="store_true",
                         help="write a results skeleton for the vector file instead (see --vectors)")
+    parser.add_argument("--schemas", action="store_true",
+                        help="rewrite data/vectors.schema.json and data/check-report.schema.json from the registry "
+                             "(rotref.spec) instead")
     parser.add_argument("--vectors", default=None,
                         help="vector file the template is for (default: rotref's data/vectors.json)")
     add_quiet(parser)
@@ -883,15 +922,18 @@ def dumps(doc: dict) -> str:
 
 
 def main(argv: list[str]) -> int:
-    """``python -m rotref vectors [--out FILE] [--template [--vectors FILE]] [--quiet]``: write the test
-    vectors or a results skeleton (to stdout by default)."""
+    """``python -m rotref vectors [--out FILE] [--template [--vectors FILE]] [--schemas] [--quiet]``: write the
+    test vectors or a results skeleton (to stdout by default), or rewrite the schema files from the registry."""
     from rotref._cli import Progress
 
     args = parse_args(argv)
+    if args.schemas:
+        for path in spec.write_schemas(paper.DATA_DIR):
+            if not args.quiet:
+                print(f"wrote {path}", file=sys.stderr)
+        return 0
     if args.template:
-        from rotref.paper import DATA_DIR
-
-        text = dumps(template(args.vectors or DATA_DIR / "vectors.json"))
+        text = dumps(template(args.vectors or paper.DATA_DIR / "vectors.json"))
         if args.out == "-":
             _write_stdout(text)
         else:

@@ -123,3 +123,48 @@ def test_one_source_for_the_texts(doc):
             assert m["model"] and m["formula"] and m["inputs"] and m["outputs"], (stage, variant)
             text = spec.variant_markdown(stage, variant, ["x-1"])
             assert m["model"] in text and "`x-1`" in text
+
+
+@pytest.mark.parametrize("kind", sorted(spec.SCHEMA_FILES))
+def test_committed_schemas_are_generated_from_the_registry(kind):
+    """data/*.schema.json carry the registry's enumerations (rewrite: python -m rotref vectors --schemas)."""
+    path = ROOT / "data" / spec.SCHEMA_FILES[kind]
+    text = path.read_text(encoding="utf-8")
+    build = spec.vectors_schema if kind == "vectors" else spec.report_schema
+    assert spec.schema_text(build(json.loads(text))) == text, \
+        f"{path.name} is out of step with rotref.spec: run python -m rotref vectors --schemas"
+
+
+def test_schema_enumerations_follow_the_registry():
+    import copy
+
+    schema = json.loads((ROOT / "data" / spec.SCHEMA_FILES["vectors"]).read_text(encoding="utf-8"))
+    d = schema["definitions"]
+    assert d["stageName"]["enum"] == spec.stages()
+    rules = {r["if"]["properties"]["stage"]["const"]: r["then"]["properties"] for r in d["vector"]["allOf"]
+             if set(r["if"]["properties"]) == {"stage"} and "variant" in r["then"]["properties"]}
+    for stage in spec.stages():
+        assert rules[stage]["variant"]["enum"] == spec.variants(stage)
+        assert rules[stage]["inputs"]["required"] == spec.required_inputs(stage)
+    assert d["vector"]["properties"]["result"]["enum"] == list(spec.RESULTS)
+    untyped = copy.deepcopy(schema)
+    del untyped["definitions"]["inputs"]["properties"]["points"]
+    with pytest.raises(ValueError, match="definitions/inputs"):
+        spec.vectors_schema(untyped)
+
+
+def test_the_evaluators_and_the_vectors_cover_the_registry():
+    from rotref import highprec, vectors
+
+    assert list(highprec.STAGES) == spec.stages()
+    assert list(vectors.CASES) == spec.stages()
+    assert set(highprec.CLASSICAL_VARIANTS) == set(spec.variants("classical_circle"))
+    assert set(highprec.EQUAL_WEIGHT_VARIANTS) == set(spec.variants("equal_weight"))
+    with pytest.raises(ValueError, match="unknown variant"):
+        highprec.evaluate("plane", "nope", {"points": [[0, 0, 0]]})
+    with pytest.raises(ValueError, match="no specification for stage"):
+        vectors.cases_of("nope")
+    for stage in spec.stages():
+        for variant in spec.variants(stage):
+            assert spec.outputs(stage, variant) and set(spec.outputs(stage, variant)) <= set(spec.output_fields())
+            assert spec.refusals(stage, variant) == spec.group_model(stage, variant)["refuses"]

@@ -307,3 +307,40 @@ def test_highprec_is_independent_of_the_float_code():
     for name in ("numpy", "rotref.estimators", "rotref.circle", "rotref.camera", "rotref.weighting",
                  "rotref.iteration", "rotref.photogrammetry", "scipy"):
         assert f"import {name}" not in source and f"from {name}" not in source, name
+
+
+def test_the_oracle_reads_the_paper_not_the_stages():
+    """vectors takes its inputs from rotref.paper and its values from rotref.highprec, never from a float stage."""
+    import ast
+
+    tree = ast.parse(Path(vectors.__file__).read_text(encoding="utf-8"))
+    used = {a.name for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom)) for a in n.names}
+    used |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    for name in ("weighting", "iteration", "photogrammetry", "camera", "circle", "estimators", "reproduce"):
+        assert name not in used and f"rotref.{name}" not in used, name
+
+
+def test_cases_are_registered_per_stage_in_file_order(doc):
+    ids = [c["vid"] for c in vectors.cases()]
+    assert ids == [v["id"] for v in doc["vectors"]]
+    assert all(c["vid"].startswith(c["stage"] + "-") for c in vectors.cases())
+    with pytest.raises(ValueError, match="registered twice"):
+        vectors.cases_of("plane")(lambda: iter(()))
+
+
+def test_one_tree_walker():
+    from rotref import _tree
+
+    tree = {"a": [1.0, [2.0, "NaN"]], "b": (3,)}
+    assert list(_tree.leaves(tree)) == [(("a", 0), 1.0), (("a", 1, 0), 2.0), (("a", 1, 1), "NaN"), (("b", 0), 3)]
+    assert _tree.get(tree, ("a", 1, 0)) == 2.0
+    new = _tree.replace(tree, ("a", 1, 0), 5.0)
+    assert new["a"][1][0] == 5.0 and tree["a"][1][0] == 2.0
+    assert math.isnan(vectors.decode_inputs(tree)["a"][1][1])
+    assert vectors._encode({"x": [math.inf, 1]}) == {"x": ["Infinity", 1.0]}
+    deep: list = [1.0]
+    for _ in range(20000):
+        deep = [deep]
+    with pytest.raises(_tree.TooDeep):
+        list(_tree.leaves(deep, max_depth=10))
+    assert len(list(_tree.leaves(deep))) == 1  # no recursion
