@@ -13,9 +13,16 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
+
+if TYPE_CHECKING:
+    from rotref.symbolic import GeneratedFunction
+
+__all__ = ["TARGET", "MARK", "HELPERS", "function_source", "header", "generate_blocks", "render", "split_blocks",
+           "out_of_step", "main"]
 
 TARGET = Path(__file__).resolve().parent / "_generated.py"
 MARK = "# --- generated function: "
@@ -34,19 +41,19 @@ def _printer():
 
 HELPERS = '''
 
-def _full(value, shape):
+def _full(value: numpy.typing.ArrayLike, shape: tuple[int, ...]) -> numpy.ndarray:
     """``value`` as a float array broadcast to ``shape`` (a fresh, writeable array)."""
     return numpy.array(numpy.broadcast_to(numpy.asarray(value, dtype=float), shape))
 
 
-def _stack(values, shape, trailing):
+def _stack(values: tuple, shape: tuple[int, ...], trailing: tuple[int, ...]) -> numpy.ndarray:
     """Stack entries (row-major) into an array of shape ``shape + trailing``."""
     out = numpy.stack([numpy.broadcast_to(numpy.asarray(v, dtype=float), shape) for v in values], axis=-1)
     return out.reshape(tuple(shape) + tuple(trailing))
 '''
 
 
-def _docstring(spec) -> str:
+def _docstring(spec: GeneratedFunction) -> str:
     names = ", ".join(a.name for a in spec.args)
     if spec.kind == "array":
         ret = f"out : ndarray, shape (...,) + {tuple(spec.shape)}"
@@ -81,13 +88,21 @@ def _canonical_cse(exprs):
     return out_repl, [e.xreplace(names) for e in reduced]
 
 
-def function_source(spec) -> str:
+def _returns(spec: GeneratedFunction) -> str:
+    """The return annotation of a generated function."""
+    if spec.kind == "tuple":
+        return "tuple[" + ", ".join(["numpy.ndarray"] * len(spec.outputs)) + "]"
+    return "numpy.ndarray"
+
+
+def function_source(spec: GeneratedFunction) -> str:
     """Python source of one generated function (deterministic)."""
     pr = _printer()
     repl, reduced = _canonical_cse(spec.outputs)
     args = [a.name for a in spec.args]
     lines = [f"{MARK}{spec.name} (from {spec.module}, eq. {spec.equation})",
-             f"def {spec.name}({', '.join(args)}):", _docstring(spec)]
+             f"def {spec.name}(", *(f"    {a}: numpy.typing.ArrayLike," for a in args), f") -> {_returns(spec)}:",
+             _docstring(spec)]
     for a in args:
         lines.append(f"    {a} = numpy.asarray({a}, dtype=float)")
     lines.append(f"    _shape = numpy.broadcast_shapes({', '.join(a + '.shape' for a in args)})")
@@ -109,7 +124,7 @@ def function_source(spec) -> str:
     return "\n".join(lines) + "\n"
 
 
-def header(specs) -> str:
+def header(specs: list[GeneratedFunction]) -> str:
     modules = sorted({s.module for s in specs})
     names = ", ".join(s.name for s in specs)
     return (
@@ -118,7 +133,7 @@ def header(specs) -> str:
         f"with SymPy {sp.__version__}. Functions: {names}.\n\n"
         "Each function is vectorised with numpy over leading batch axes and imports nothing but numpy.\n"
         '"""\n\n'
-        "import numpy\n\n"
+        "import numpy\nimport numpy.typing\n\n"
         f"__all__ = [{', '.join(repr(s.name) for s in specs)}]\n"
     )
 

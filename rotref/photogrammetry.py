@@ -30,7 +30,7 @@ import numpy as np
 from rotref import _generated
 
 from rotref._validate import as_finite, as_points
-from rotref.camera import PRINCIPAL_POINT_SIGNS, _rotation_unchecked, rotation_matrix, undistort
+from rotref.camera import PRINCIPAL_POINT_SIGNS, rotation_matrix, undistort
 
 __all__ = [
     "DISTORTION_UNITS", "ResectionResult", "IntersectionResult", "ideal_image_points",
@@ -98,14 +98,19 @@ def ideal_image_points(image_points, focal_length, distortion=None, units: str =
         return undistort(xy, model="printed", **coeff)
 
 
-def _project(points, position, angles, f, pp_term):
-    """Collinearity (eq. 9) without input checks; returns (xy, w)."""
-    R = _rotation_unchecked(angles[..., 0], angles[..., 1], angles[..., 2])
-    d = points - position[..., None, :]
-    uvw = np.einsum("...ji,...nj->...ni", R, d)
-    w = uvw[..., 2]
-    xy = -f * uvw[..., :2] / w[..., None] + pp_term
-    return xy, w
+def _project(points: np.ndarray, position: np.ndarray, angles: np.ndarray, f: float | np.ndarray,
+             pp_term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Collinearity (eq. 9) without input checks: the generated kernels of :mod:`rotref.symbolic.camera`.
+
+    ``points`` (..., n, 3) object mm; ``position`` and ``angles`` (..., 3), one camera per leading index
+    (mm, rad); ``f`` (mm); ``pp_term`` (2,) the signed principal-point term. Returns the image points
+    ``xy`` (..., n, 2), image mm, and the depths ``w`` (..., n), negative in front of the camera.
+    """
+    X = np.moveaxis(np.asarray(points), -1, 0)
+    S = np.moveaxis(np.asarray(position)[..., None, :], -1, 0)
+    a = np.moveaxis(np.asarray(angles)[..., None, :], -1, 0)
+    x, y = _generated.collinearity_xy(*X, *S, *a, f)
+    return np.stack([x, y], axis=-1) + pp_term, _generated.collinearity_depth(*X, *S, *a)
 
 
 def canonical_angles(angles) -> np.ndarray:

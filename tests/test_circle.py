@@ -239,17 +239,24 @@ def test_bad_options_raise_value_error():
         C.EqualWeightVariant("x", radius_from="centre")
 
 
-def test_agrees_with_generated_kernels():
-    gen = pytest.importorskip("rotref._generated")
+def test_agrees_with_the_derived_equations():
+    """The float bisectors (eq. 3) and line distances (eqs. 4-5) against the SymPy derivations."""
+    sp = pytest.importorskip("sympy")
+    from rotref.symbolic import bisector, distance
+
+    direction = sp.lambdify(bisector.A_PT.T.tolist()[0] + bisector.B_PT.T.tolist()[0]
+                            + bisector.NORMAL.T.tolist()[0], list(bisector.derived_direction()), "numpy")
+    dist_of = sp.lambdify((distance.px, distance.py, distance.pz, distance.lx, distance.ly, distance.lz,
+                           distance.m, distance.n, distance.p), distance.derived_distance(), "numpy")
     pts, centre, r, normal = circle_points(21, n=5)
     pts = pts + np.random.default_rng(2).normal(scale=1.0, size=pts.shape)
     _, n = C.fit_plane(pts)
     p, d = C.bisectors(pts, n)
     a, b = pts[:-1], pts[1:]
-    g = np.stack(gen.bisector_direction(*a.T, *b.T, *np.broadcast_to(n, a.shape).T), axis=-1)
+    g = np.stack(np.broadcast_arrays(*direction(*a.T, *b.T, *np.broadcast_to(n, a.shape).T)), axis=-1)
     assert np.allclose(g / np.linalg.norm(g, axis=-1, keepdims=True), d, rtol=0, atol=1e-12)
     o = centre + 3.0
-    dist = gen.point_line_distance(*np.broadcast_to(o, p.shape).T, *p.T, *d.T)
+    dist = dist_of(*np.broadcast_to(o, p.shape).T, *p.T, *d.T)
     assert np.allclose(dist, C.line_distances(o, p, d), rtol=1e-12)
 
 

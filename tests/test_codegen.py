@@ -31,13 +31,13 @@ def test_check_in_step(capsys):
 
 
 def test_check_names_modified_function(monkeypatch, capsys):
-    from rotref.symbolic import bisector
-    original = bisector.derived_direction
-    monkeypatch.setattr(bisector, "derived_direction", lambda *a, **k: 2 * original(*a, **k))
+    from rotref.symbolic import camera
+    original = camera.derived_depth
+    monkeypatch.setattr(camera, "derived_depth", lambda *a, **k: 2 * original(*a, **k))
     assert codegen.main(["--check"]) == 1
     out = capsys.readouterr().out
-    assert "bisector_direction" in out
-    assert "point_line_distance" not in out and "rotation_matrix" not in out
+    assert "collinearity_depth" in out
+    assert "collinearity_xy" not in out and "rotation_matrix" not in out
 
 
 def test_check_reports_missing_file(tmp_path):
@@ -73,24 +73,22 @@ def test_generated_file_imports_numpy_only_and_has_header():
             mods |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             mods.add(node.module)
-    assert mods == {"numpy"}
+    assert mods == {"numpy", "numpy.typing"}
 
 
 REQUIRED = {
     "rotation_matrix": ["phi", "omega", "kappa"],
     "collinearity_xy": ["X", "Y", "Z", "Xs", "Ys", "Zs", "phi", "omega", "kappa", "f"],
+    "collinearity_depth": ["X", "Y", "Z", "Xs", "Ys", "Zs", "phi", "omega", "kappa"],
     "collinearity_jacobian": ["X", "Y", "Z", "Xs", "Ys", "Zs", "phi", "omega", "kappa", "f"],
     "distortion_offset_printed": ["x", "y", "k1", "k2", "q1", "q2", "s1", "s2"],
     "distortion_offset_brown": ["x", "y", "k1", "k2", "p1", "p2", "s1", "s2"],
-    "undistort_first_order_printed": ["x", "y", "k1", "k2", "q1", "q2", "s1", "s2"],
-    "bisector_direction": ["ax", "ay", "az", "bx", "by", "bz", "nx", "ny", "nz"],
-    "point_line_distance": ["px", "py", "pz", "lx", "ly", "lz", "m", "n", "p"],
-    "o1o2_distance": ["h1x", "h1y", "o2x", "o2y", "ux", "uy"],
 }
 
 
 def test_required_signatures():
     import inspect
+    assert sorted(REQUIRED) == [s.name for s in symbolic.codegen_specs()]
     for name, args in REQUIRED.items():
         assert list(inspect.signature(getattr(gen, name)).parameters) == args, name
         assert "Paper:" in getattr(gen, name).__doc__
@@ -106,15 +104,16 @@ def _sample(name, rng, paper):
     u = rng.uniform
     if name == "rotation_matrix":
         return [_angles(rng, N, 0.3 if paper else np.pi) for _ in range(3)]
-    if name in ("collinearity_xy", "collinearity_jacobian"):
+    if name in ("collinearity_xy", "collinearity_jacobian", "collinearity_depth"):
         base = u(-1.5e4, 1.5e4, 3) if paper else np.zeros(3)
         span = 1e2 if paper else 10.0
         P = base + u(-span, span, (N, 3))
         S = base + np.array([0.0, 0.0, 8 * span]) + u(-span / 10, span / 10, (N, 3))
         ang = [_angles(rng, N, 0.2) for _ in range(3)]
         f = u(50, 70, N) if paper else u(1, 100, N)
-        return [P[:, 0], P[:, 1], P[:, 2], S[:, 0], S[:, 1], S[:, 2], *ang, f]
-    if name in ("distortion_offset_printed", "distortion_offset_brown", "undistort_first_order_printed"):
+        return [P[:, 0], P[:, 1], P[:, 2], S[:, 0], S[:, 1], S[:, 2], *ang] + ([] if name == "collinearity_depth"
+                                                                             else [f])
+    if name in ("distortion_offset_printed", "distortion_offset_brown"):
         lim = 18.0 if paper else 1.0
         xy = [u(-lim, lim, N), u(-lim, lim, N)]
         if paper:
@@ -122,24 +121,6 @@ def _sample(name, rng, paper):
         else:
             coef = [u(-0.2, 0.2, N) for _ in range(6)]
         return xy + coef
-    if name == "bisector_direction":
-        base = u(-1e4, 1e4, 3) if paper else np.zeros(3)
-        span = 1e2 if paper else 1.0
-        a, b = base + u(-span, span, (N, 3)), base + u(-span, span, (N, 3))
-        nrm = u(-1, 1, (N, 3))
-        return [*a.T, *b.T, *nrm.T]
-    if name == "point_line_distance":
-        base = u(-1e4, 1e4, 3) if paper else np.zeros(3)
-        span = 1e2 if paper else 1.0
-        P, L = base + u(-span, span, (N, 3)), base + u(-span, span, (N, 3))
-        d = u(-1, 1, (N, 3))
-        return [*P.T, *L.T, *d.T]
-    if name == "o1o2_distance":
-        lim = 18.0 if paper else 1.0
-        h1 = u(-lim, lim, (N, 2))
-        o2 = h1 + u(-lim / 4, lim / 4, (N, 2))
-        uu = u(-1, 1, (N, 2))
-        return [*h1.T, *o2.T, *uu.T]
     raise KeyError(name)
 
 
@@ -190,8 +171,8 @@ def test_vectorised_over_batch_axes():
     assert J.shape == (4, 5, 2, 9)
     x, y = gen.collinearity_xy(1.0, 2.0, 3.0, 0.0, 0.0, 100.0, 0.0, 0.0, 0.0, 50.0)
     assert np.shape(x) == () and np.isclose(x, -50 * 1 / (3 - 100))
-    d = gen.point_line_distance(np.arange(6.0).reshape(2, 3), 0, 0, 0, 0, 0, 0, 0, 1)
-    assert d.shape == (2, 3)
+    w = gen.collinearity_depth(np.arange(6.0).reshape(2, 3), 0, 0, 0, 0, 0, 0, 0, 0)
+    assert w.shape == (2, 3) and np.all(w == 0)
 
 
 def test_handwritten_camera_module_agrees_with_generated():
@@ -212,8 +193,26 @@ def test_handwritten_camera_module_agrees_with_generated():
         got = cam.distortion_offset(pts, model=model, **coef)
         want = np.stack(fn(*pts.T, *coef.values()), -1)
         assert np.allclose(got, want, rtol=1e-13, atol=1e-16), model
-    got = cam.undistort_first_order(pts, model="printed", **coef)
-    assert np.allclose(got, np.stack(gen.undistort_first_order_printed(*pts.T, *coef.values()), -1), rtol=1e-13)
+
+
+def test_the_runtime_uses_every_generated_kernel():
+    """Each generated function is called by a runtime module (none is kept for the tests alone)."""
+    text = "".join(p.read_text(encoding="utf-8") for p in (ROOT / "rotref").rglob("*.py")
+                   if p.name != "_generated.py" and "symbolic" not in p.parts)
+    for s in symbolic.codegen_specs():
+        assert f"_generated.{s.name}(" in text, s.name
+
+
+def test_projection_is_the_generated_collinearity():
+    """photogrammetry._project is eq. 9 from the generated kernels, with the camera-frame depth w."""
+    from rotref import camera, photogrammetry
+
+    rng = np.random.default_rng(11)
+    P = rng.uniform(-500, 500, (7, 3))
+    S, ang = np.array([100.0, -50.0, 3000.0]), np.array([0.1, -0.2, 0.3])
+    xy, w = photogrammetry._project(P, S, ang, 57.3, np.array([0.5, -0.25]))
+    assert np.allclose(xy, camera.project(P, S, ang, 57.3, (0.5, -0.25), "plus"), rtol=1e-13, atol=1e-13)
+    assert np.allclose(w, camera.camera_coordinates(P, S, ang)[..., 2], rtol=1e-13)
 
 
 hyp = pytest.importorskip("hypothesis")
@@ -232,20 +231,9 @@ def test_property_rotation_orthonormal(phi, omega, kappa):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(_f, min_size=9, max_size=9))
-def test_property_bisector_in_plane_and_perpendicular(v):
-    a, b, nrm = np.array(v[:3]), np.array(v[3:6]), np.array(v[6:]) / 1e4
-    d = np.array(gen.bisector_direction(*a, *b, *nrm))
-    c = b - a
-    assert abs(d @ c) <= 1e-12 * np.linalg.norm(d) * np.linalg.norm(c) + 1e-300
-    assert abs(d @ nrm) <= 1e-12 * np.linalg.norm(d) * np.linalg.norm(nrm) + 1e-300
-
-
-@settings(max_examples=40, deadline=None)
-@given(st.lists(_f, min_size=6, max_size=6), st.floats(-1e3, 1e3), st.floats(0.1, 10))
-def test_property_distance_invariant_along_line_and_scale(v, t, s):
-    P, L = np.array(v[:3]), np.array(v[3:])
-    d = np.array([0.3, -0.5, 0.8])
-    d0 = gen.point_line_distance(*P, *L, *d)
-    d1 = gen.point_line_distance(*P, *(L + t * d), *(s * d))
-    assert np.isclose(d0, d1, rtol=1e-9, atol=1e-9)
+@given(st.lists(_f, min_size=6, max_size=6), _ang, _ang, _ang)
+def test_property_depth_is_the_distance_along_the_optical_axis(v, phi, omega, kappa):
+    P, S = np.array(v[:3]), np.array(v[3:])
+    w = gen.collinearity_depth(*P, *S, phi, omega, kappa)
+    R = gen.rotation_matrix(phi, omega, kappa)
+    assert abs(w - R[:, 2] @ (P - S)) <= 1e-13 * (np.abs(P - S).sum() + 1.0)

@@ -62,7 +62,7 @@ def equations() -> list[Equation]:
 
 def findings() -> list[tuple[str, Finding]]:
     """All equation-level inconsistencies with their ids E01, E02, ... in equation order."""
-    out = []
+    out: list[tuple[str, Finding]] = []
     for e in equations():
         for f in e.findings:
             out.append((f"E{len(out) + 1:02d}", f))
@@ -71,8 +71,7 @@ def findings() -> list[tuple[str, Finding]]:
 
 def codegen_specs() -> list[GeneratedFunction]:
     """Specifications of every generated function, sorted by name (looked up at call time)."""
-    specs = (camera.codegen_specs() + distortion.codegen_specs() + bisector.codegen_specs()
-             + distance.codegen_specs() + eq14.codegen_specs())
+    specs = camera.codegen_specs() + distortion.codegen_specs()
     return sorted(specs, key=lambda s: s.name)
 
 
@@ -124,20 +123,3 @@ def main(argv: list[str] | None = None) -> int:
 
 __all__ = ["VERDICTS", "Equation", "Finding", "GeneratedFunction", "REGISTRY", "equation", "equations",
            "findings", "codegen_specs", "main"]
-
-
-def markdown_record(n: int) -> str:
-    """Markdown summary of equation ``n``: verdict, readings, counterexample, notes and findings."""
-    e = equation(n)
-    ids = {id(f): fid for fid, f in findings()}
-    lines = [f"**Verdict: {e.verdict}.**", "", f"*Printed, as read:* {e.printed_reading}", "",
-             f"*Derived:* {e.derived_summary}"]
-    if e.counterexample:
-        lines += ["", f"*Counterexample:* {e.counterexample}"]
-    if e.notes:
-        lines += ["", f"*Notes:* {e.notes}"]
-    if e.garbled:
-        lines += ["", "*Garbled or misprinted parts:* " + "; ".join(e.garbled)]
-    for f in e.findings:
-        lines += ["", f"- {ids[id(f)]} ({f.kind}, severity {f.severity}): {f.finding} Evidence: {f.evidence}"]
-    return "\n".join(lines)

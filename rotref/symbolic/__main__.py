@@ -4,6 +4,8 @@ import sys
 
 from . import main
 
+__all__: list[str] = []  # a script: nothing to import
+
 if __name__ == "__main__":
     try:
         sys.exit(main())

@@ -6,10 +6,12 @@ Everything here is SymPy-side; the runtime never imports this package.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-import mpmath
 import sympy as sp
+
+__all__ = ["VERDICTS", "Finding", "Equation", "GeneratedFunction", "fmt", "fmt_vec", "cross"]
 
 VERDICTS = ("identical", "equivalent", "differs", "unreadable")
 
@@ -96,7 +98,7 @@ class GeneratedFunction:
     returns: str = ""
 
 
-def fmt(x, digits: int = 6) -> str:
+def fmt(x: float | sp.Basic, digits: int = 6) -> str:
     """Deterministic short decimal text of a number (SymPy, mpmath or float)."""
     v = float(sp.N(x, 30)) if isinstance(x, sp.Basic) else float(x)
     if v == 0.0:
@@ -104,18 +106,10 @@ def fmt(x, digits: int = 6) -> str:
     return f"{v:.{digits}g}"
 
 
-def fmt_vec(xs, digits: int = 6) -> str:
+def fmt_vec(xs: Iterable[float | sp.Basic], digits: int = 6) -> str:
     return "(" + ", ".join(fmt(x, digits) for x in xs) + ")"
 
 
-def mp_eval(args, exprs, values, dps: int = 50):
-    """Evaluate SymPy ``exprs`` at ``values`` (floats) with ``dps`` significant digits (mpmath)."""
-    f = sp.lambdify(args, list(exprs), modules="mpmath")
-    with mpmath.workdps(dps):
-        out = f(*[mpmath.mpf(float(v)) for v in values])
-        return [mpmath.mpf(o) for o in out]
-
-
-def cross(u, v):
+def cross(u: Sequence[sp.Expr] | sp.Matrix, v: Sequence[sp.Expr] | sp.Matrix) -> sp.Matrix:
     """Cross product of two 3-sequences of SymPy expressions, as a 3x1 Matrix."""
     return sp.Matrix(u).cross(sp.Matrix(v))

@@ -7,30 +7,33 @@ fitted by eq. 1, the bisector lies in the plane (``d . n = 0``) and is perpendic
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TypeAlias
+
 import sympy as sp
 
-from ._core import Equation, Finding, GeneratedFunction, cross, fmt_vec
+from ._core import Equation, Finding, cross, fmt_vec
+
+__all__ = ["CE", "derived_direction", "literal_reading", "checks", "equation"]
+
+Vec: TypeAlias = Sequence[sp.Expr] | sp.Matrix
+"""A point or vector: a sequence of SymPy numbers or expressions, or a column Matrix."""
 
 ax, ay, az, bx, by, bz, nx, ny, nz = sp.symbols("ax ay az bx by bz nx ny nz", real=True)
 A_PT, B_PT, NORMAL = sp.Matrix([ax, ay, az]), sp.Matrix([bx, by, bz]), sp.Matrix([nx, ny, nz])
 
 
-def derived_direction(a=A_PT, b=B_PT, n=NORMAL):
+def derived_direction(a: Vec = A_PT, b: Vec = B_PT, n: Vec = NORMAL) -> sp.Matrix:
     """``(m, n, p) = (b - a) x n``: in the fitted plane and perpendicular to the chord."""
     return cross(sp.Matrix(b) - sp.Matrix(a), n)
 
 
-def derived_point(a=A_PT, b=B_PT):
-    """The point the bisector passes through: the chord midpoint."""
-    return (sp.Matrix(a) + sp.Matrix(b)) / 2
-
-
-def literal_reading(a=A_PT, b=B_PT):
+def literal_reading(a: Vec = A_PT, b: Vec = B_PT) -> sp.Matrix:
     """The only literal reading of the printed product: chord (a - b) crossed with the midpoint vector."""
     return cross(sp.Matrix(a) - sp.Matrix(b), (sp.Matrix(a) + sp.Matrix(b)) / 2)
 
 
-def checks():
+def checks() -> dict[str, sp.Expr]:
     d = derived_direction()
     return dict(perpendicular_to_chord=sp.simplify(d.dot(B_PT - A_PT)),
                 in_plane=sp.simplify(d.dot(NORMAL)))
@@ -92,20 +95,3 @@ def equation() -> Equation:
         derived_latex=r"\begin{bmatrix} m \\ n \\ p \end{bmatrix} = (\mathbf{b} - \mathbf{a}) \times \mathbf{n} = "
                       + sp.latex(derived_direction()) + r",\qquad \text{through } \tfrac{1}{2}(\mathbf{a} + \mathbf{b})",
     )
-
-
-def codegen_specs():
-    d = derived_direction()
-    return [GeneratedFunction(
-        name="bisector_direction",
-        args=(ax, ay, az, bx, by, bz, nx, ny, nz),
-        outputs=tuple(d),
-        kind="tuple",
-        doc="Direction (m, n, p) of the perpendicular bisector of chord a-b lying in a plane of normal n.\n\n"
-            "Functional model: ``(m, n, p) = (b - a) x n``; perpendicular to the chord and to the plane\n"
-            "normal, hence inside the fitted plane. Not normalised; units mm^2 if a, b are in mm and n is\n"
-            "dimensionless. The bisector passes through the midpoint (a + b) / 2.\n\n"
-            "Paper: Section II-B-2, eq. 3 (derived reading; the print is unreadable).",
-        equation="3",
-        module="rotref.symbolic.bisector",
-    )]

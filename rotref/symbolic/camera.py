@@ -13,6 +13,10 @@ import sympy as sp
 
 from ._core import Equation, Finding, GeneratedFunction, fmt
 
+__all__ = ["PIXEL_MM", "LATEX_NAMES", "JAC_PARAMS", "r_phi", "r_omega", "r_kappa", "derived_rotation",
+           "printed_rotation", "derived_xy", "derived_depth", "printed_xy", "derived_jacobian", "checks",
+           "equation", "codegen_specs"]
+
 phi, omega, kappa = sp.symbols("phi omega kappa", real=True)
 X, Y, Z, Xs, Ys, Zs, f = sp.symbols("X Y Z Xs Ys Zs f", real=True)
 dx_pp, dy_pp = sp.symbols(r"\Delta_x \Delta_y", real=True)
@@ -22,26 +26,26 @@ TABLE4_DX, TABLE4_DY = sp.Rational(-787, 10000), sp.Rational(-1242, 10000)
 PIXEL_MM = sp.Rational(414, 100000)
 
 
-def r_phi(t=phi):
+def r_phi(t: sp.Expr = phi) -> sp.Matrix:
     """Primary rotation about the Y axis (phi)."""
     return sp.Matrix([[sp.cos(t), 0, -sp.sin(t)], [0, 1, 0], [sp.sin(t), 0, sp.cos(t)]])
 
 
-def r_omega(t=omega):
+def r_omega(t: sp.Expr = omega) -> sp.Matrix:
     """Secondary rotation about the X axis (omega)."""
     return sp.Matrix([[1, 0, 0], [0, sp.cos(t), -sp.sin(t)], [0, sp.sin(t), sp.cos(t)]])
 
 
-def r_kappa(t=kappa):
+def r_kappa(t: sp.Expr = kappa) -> sp.Matrix:
     """Tertiary rotation about the Z axis (kappa)."""
     return sp.Matrix([[sp.cos(t), -sp.sin(t), 0], [sp.sin(t), sp.cos(t), 0], [0, 0, 1]])
 
 
-def derived_rotation():
+def derived_rotation() -> sp.Matrix:
     return r_phi() * r_omega() * r_kappa()
 
 
-def printed_rotation():
+def printed_rotation() -> sp.Matrix:
     """a1..c3 as printed below eq. 9, laid out [[a1,a2,a3],[b1,b2,b3],[c1,c2,c3]]."""
     cp, sp_, co, so, ck, sk = (sp.cos(phi), sp.sin(phi), sp.cos(omega), sp.sin(omega), sp.cos(kappa), sp.sin(kappa))
     return sp.Matrix([
@@ -51,7 +55,7 @@ def printed_rotation():
     ])
 
 
-def derived_xy(R=None):
+def derived_xy(R: sp.Matrix | None = None) -> tuple[sp.Expr, sp.Expr]:
     """Ideal image coordinates (x, y) from the collinearity condition, no principal point."""
     R = derived_rotation() if R is None else R
     d = sp.Matrix([X - Xs, Y - Ys, Z - Zs])
@@ -59,7 +63,14 @@ def derived_xy(R=None):
     return (-f * cam[0] / cam[2], -f * cam[1] / cam[2])
 
 
-def printed_xy():
+def derived_depth(R: sp.Matrix | None = None) -> sp.Expr:
+    """The denominator of eq. 9, ``w = a3 dX + b3 dY + c3 dZ``: the third camera-frame coordinate of
+    ``R^T (P - S)`` (mm), negative for a point in front of the camera."""
+    R = derived_rotation() if R is None else R
+    return (R.T * sp.Matrix([X - Xs, Y - Ys, Z - Zs]))[2]
+
+
+def printed_xy() -> tuple[sp.Expr, sp.Expr]:
     """eq. 9 as printed, with the principal-point term ``- Delta x``, ``- Delta y``."""
     x, y = derived_xy(printed_rotation())
     return (x - dx_pp, y - dy_pp)
@@ -70,12 +81,12 @@ LATEX_NAMES = {Xs: "X_S", Ys: "Y_S", Zs: "Z_S"}
 JAC_PARAMS = (Xs, Ys, Zs, phi, omega, kappa, X, Y, Z)
 
 
-def derived_jacobian():
+def derived_jacobian() -> sp.Matrix:
     x, y = derived_xy()
     return sp.Matrix([[sp.diff(e, q) for q in JAC_PARAMS] for e in (x, y)])
 
 
-def checks():
+def checks() -> dict[str, object]:
     R = derived_rotation()
     return dict(
         orthonormal=sp.simplify(R.T * R - sp.eye(3)) == sp.zeros(3, 3),
@@ -127,7 +138,7 @@ def equation() -> Equation:
     )
 
 
-def codegen_specs():
+def codegen_specs() -> list[GeneratedFunction]:
     R = derived_rotation()
     x, y = derived_xy()
     J = derived_jacobian()
@@ -147,6 +158,13 @@ def codegen_specs():
                 "a2, b2, c2, where dX = X - Xs etc. (object mm), angles in rad, f in image-plane mm; no\n"
                 "principal point and no distortion. Result in the units of f.\n\n"
                 "Paper: Section II-C-2, eq. 9 (without the -Delta x, -Delta y terms).",
+            equation="9", module="rotref.symbolic.camera"),
+        GeneratedFunction(
+            name="collinearity_depth", args=common_args[:-1], outputs=(derived_depth(),), kind="scalar",
+            doc="Depth w of object point (X, Y, Z) in the camera frame: the denominator of eq. 9.\n\n"
+                "Functional model: ``w = a3 dX + b3 dY + c3 dZ`` with dX = X - Xs etc. (object mm) and a3, b3,\n"
+                "c3 the third column of R (angles in rad); ``w < 0`` for a point in front of the camera.\n\n"
+                "Paper: Section II-C-2, eq. 9 (the denominator of both collinearity equations).",
             equation="9", module="rotref.symbolic.camera"),
         GeneratedFunction(
             name="collinearity_jacobian", args=common_args, outputs=tuple(J), kind="array", shape=(2, 9),

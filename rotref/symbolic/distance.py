@@ -10,9 +10,19 @@ print anchors it at the fitting point ``P_g``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TypeAlias
+
 import sympy as sp
 
-from ._core import Equation, Finding, GeneratedFunction, cross, fmt, fmt_vec
+from ._core import Equation, Finding, cross, fmt, fmt_vec
+
+__all__ = ["QL", "YZ", "CIRCLE", "CIRCLE_NORMAL", "CE_WEIGHTS", "printed_term", "derived_distance",
+           "formula_equivalence", "printed_dyd", "derived_dyd", "bisector_distances", "cancellation_demo",
+           "l1_vertex_demo", "equation_4", "equation_5", "equation_8", "equation_16"]
+
+Vec: TypeAlias = Sequence[sp.Expr] | sp.Matrix
+"""A point or vector: a sequence of SymPy numbers or expressions, or a column Matrix."""
 from .bisector import derived_direction
 
 px, py, pz, lx, ly, lz, m, n, p = sp.symbols("px py pz lx ly lz m n p", real=True)
@@ -28,21 +38,21 @@ QL = sp.IndexedBase("QL")
 YZ = sp.Symbol("YZ_RD", positive=True)
 
 
-def printed_term(P=P_, L=L_, d=D_):
+def printed_term(P: Vec = P_, L: Vec = L_, d: Vec = D_) -> sp.Expr:
     """Distance term of eqs. 4, 5, 6, 8, 16 as printed: |P - (L + d t)| with t = d.(P - L)/|d|^2."""
     P, L, d = sp.Matrix(P), sp.Matrix(L), sp.Matrix(d)
     t = d.dot(P - L) / d.dot(d)
     return sp.sqrt(sum((P[j] - (d[j] * t + L[j])) ** 2 for j in range(3)))
 
 
-def derived_distance(P=P_, L=L_, d=D_):
+def derived_distance(P: Vec = P_, L: Vec = L_, d: Vec = D_) -> sp.Expr:
     """|(P - L) x d| / |d|: cancellation-safe point-to-line distance."""
     P, L, d = sp.Matrix(P), sp.Matrix(L), sp.Matrix(d)
     c = cross(P - L, d)
     return sp.sqrt(c.dot(c)) / sp.sqrt(d.dot(d))
 
 
-def formula_equivalence():
+def formula_equivalence() -> sp.Expr:
     """printed_term^2 - derived_distance^2, simplified (0 when the two formulas agree)."""
     return sp.simplify(sp.together(sp.expand(printed_term() ** 2 - derived_distance() ** 2)))
 
@@ -63,11 +73,11 @@ def _mid():
     return tuple((B[g] + B[g + 1]) / 2 for B in (Xg, Yg, Zg))
 
 
-def printed_dyd():
+def printed_dyd() -> sp.Expr:
     return sp.Sum(printed_term(_O(), _Pg(), _Dg()), (g, 1, i - 1))
 
 
-def derived_dyd():
+def derived_dyd() -> sp.Expr:
     return sp.Sum(derived_distance(_O(), _mid(), _Dg()), (g, 1, i - 1))
 
 
@@ -77,7 +87,8 @@ CIRCLE_NORMAL = (0, 0, 1)
 CE_WEIGHTS = (sp.Rational(1, 2), sp.Rational(3, 10), sp.Rational(1, 5))
 
 
-def bisector_distances(O, points=CIRCLE, normal=CIRCLE_NORMAL, anchor="midpoint"):
+def bisector_distances(O: Vec, points: Sequence[Vec] = CIRCLE, normal: Vec = CIRCLE_NORMAL,
+                       anchor: str = "midpoint") -> list[sp.Expr]:
     """Distances from O to the bisectors of consecutive chords (exact SymPy numbers)."""
     out = []
     for P1, P2 in zip(points[:-1], points[1:]):
@@ -87,7 +98,7 @@ def bisector_distances(O, points=CIRCLE, normal=CIRCLE_NORMAL, anchor="midpoint"
     return out
 
 
-def cancellation_demo():
+def cancellation_demo() -> tuple[float, float, float]:
     """Float64 relative errors of the printed foot-point form and the cross-product form at 1e4 mm
     coordinates, against 50-digit mpmath (a paper-scale point 0.3 mm from a line through a point 100 mm away)."""
     import mpmath
@@ -103,7 +114,7 @@ def cancellation_demo():
     return float(e_pr), float(e_dr), float(ref)
 
 
-def l1_vertex_demo(n=401):
+def l1_vertex_demo(n: int = 401) -> tuple[float, tuple[float, float], float]:
     """Sum of distances to three coplanar lines x = 0, y = 0, x + y = 1, minimised on a grid over
     [-0.5, 1.5]^2: returns (minimum, argmin, value at the centroid of the triangle)."""
     import numpy as np
@@ -247,19 +258,3 @@ def equation_16() -> Equation:
         values=dict(derived_stops=bool(scale * q_der <= threshold), printed_stops=bool(scale * q_pr <= threshold),
                     qdyd_derived=scale * q_der, qdyd_printed=scale * q_pr),
     )
-
-
-def codegen_specs():
-    return [GeneratedFunction(
-        name="point_line_distance",
-        args=(px, py, pz, lx, ly, lz, m, n, p),
-        outputs=(derived_distance(),),
-        kind="scalar",
-        doc="Distance from point P to the line through L with direction d = (m, n, p).\n\n"
-            "Functional model: ``|(P - L) x d| / |d|`` (mm if P, L are in mm; d in any unit, not\n"
-            "normalised). Equal to the printed foot-point form but computed from the difference P - L,\n"
-            "so it keeps its accuracy at coordinates of 1e4 mm. For eqs. 4-5 pass the chord midpoint as L.\n\n"
-            "Paper: Section II-B-3/4, eqs. 4-5 (also the terms of eqs. 6, 8, 16).",
-        equation="4, 5",
-        module="rotref.symbolic.distance",
-    )]

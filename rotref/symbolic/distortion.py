@@ -12,10 +12,20 @@ Functional models (image-plane coordinates x, y; r^2 = x^2 + y^2):
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import mpmath
 import sympy as sp
 
 from ._core import Equation, Finding, GeneratedFunction, fmt, fmt_vec
+
+__all__ = ["TABLE5_F1", "CORNER", "printed_offset", "brown_offset", "printed_terms", "brown_terms",
+           "term_differences", "printed_first_order", "exact_inverse_series", "first_order_error_leading",
+           "exact_inverse_numeric", "paper_scale_numbers", "equation_10_11", "equation_12_13",
+           "codegen_specs"]
+
+Num: TypeAlias = sp.Expr | float
+"""A SymPy expression or a number."""
 
 x, y, k1, k2, q1, q2, s1, s2, p1, p2 = sp.symbols("x y k1 k2 q1 q2 s1 s2 p1 p2", real=True)
 tau = sp.Symbol("tau", positive=True)   # bookkeeping scale of all distortion coefficients
@@ -26,14 +36,16 @@ TABLE5_F1 = 57.30
 CORNER = (8688 * 4.14e-3 / 2, 5792 * 4.14e-3 / 2)
 
 
-def printed_offset(x=x, y=y, k1=k1, k2=k2, q1=q1, q2=q2, s1=s1, s2=s2):
+def printed_offset(x: Num = x, y: Num = y, k1: Num = k1, k2: Num = k2, q1: Num = q1, q2: Num = q2, s1: Num = s1,
+                   s2: Num = s2) -> tuple[sp.Expr, sp.Expr]:
     r2 = x ** 2 + y ** 2
     dx = k1 * x * r2 + (q1 * (3 * x ** 2 + y ** 2) + 2 * q2 * x * y) + s1 * r2
     dy = k2 * y * r2 + (q2 * (3 * x ** 2 + y ** 2) + 2 * q1 * x * y) + s2 * r2
     return dx, dy
 
 
-def brown_offset(x=x, y=y, k1=k1, k2=k2, p1=p1, p2=p2, s1=s1, s2=s2):
+def brown_offset(x: Num = x, y: Num = y, k1: Num = k1, k2: Num = k2, p1: Num = p1, p2: Num = p2, s1: Num = s1,
+                 s2: Num = s2) -> tuple[sp.Expr, sp.Expr]:
     r2 = x ** 2 + y ** 2
     radial = k1 * r2 + k2 * r2 ** 2
     dx = x * radial + (p1 * (r2 + 2 * x ** 2) + 2 * p2 * x * y) + s1 * r2
@@ -41,14 +53,14 @@ def brown_offset(x=x, y=y, k1=k1, k2=k2, p1=p1, p2=p2, s1=s1, s2=s2):
     return dx, dy
 
 
-def printed_terms():
+def printed_terms() -> tuple[tuple[sp.Expr, ...], tuple[sp.Expr, ...]]:
     """Printed (radial, decentering, thin prism) terms per axis."""
     r2 = x ** 2 + y ** 2
     return ((k1 * x * r2, q1 * (3 * x ** 2 + y ** 2) + 2 * q2 * x * y, s1 * r2),
             (k2 * y * r2, q2 * (3 * x ** 2 + y ** 2) + 2 * q1 * x * y, s2 * r2))
 
 
-def brown_terms(p1=q1, p2=q2):
+def brown_terms(p1: Num = q1, p2: Num = q2) -> tuple[tuple[sp.Expr, ...], tuple[sp.Expr, ...]]:
     """Standard (radial, decentering, thin prism) terms per axis (decentering coefficients named q)."""
     r2 = x ** 2 + y ** 2
     radial = k1 * r2 + k2 * r2 ** 2
@@ -56,18 +68,18 @@ def brown_terms(p1=q1, p2=q2):
             (y * radial, p2 * (r2 + 2 * y ** 2) + 2 * p1 * x * y, s2 * r2))
 
 
-def term_differences():
+def term_differences() -> tuple[tuple[sp.Expr, ...], ...]:
     """Printed minus standard per axis and per term: ((radial, decentering, thin prism) for x, for y)."""
     return tuple(tuple(sp.factor(sp.expand(u - v)) for u, v in zip(pa, ba))
                  for pa, ba in zip(printed_terms(), brown_terms()))
 
 
-def printed_first_order(xa=x, ya=y, **coef):
+def printed_first_order(xa: Num = x, ya: Num = y, **coef: Num) -> tuple[sp.Expr, sp.Expr]:
     dx, dy = printed_offset(xa, ya, **coef)
     return xa - dx, ya - dy
 
 
-def exact_inverse_series(order=2):
+def exact_inverse_series(order: int = 2) -> tuple[sp.Expr, sp.Expr]:
     """Exact inverse of the printed forward model as a series in the coefficient scale tau.
 
     Returns (x_A, y_A) to ``O(tau^(order+1))``, with the measured point (x, y).
@@ -78,7 +90,7 @@ def exact_inverse_series(order=2):
     dx, dy = printed_offset(xA, yA, *(tau * c for c in (k1, k2, q1, q2, s1, s2)))
     rx = sp.expand(xA + dx - x)
     ry = sp.expand(yA + dy - y)
-    sol = {}
+    sol: dict = {}
     for j in range(order):
         cx = sp.expand(rx.coeff(tau, j + 1).subs(sol))
         cy = sp.expand(ry.coeff(tau, j + 1).subs(sol))
@@ -87,13 +99,14 @@ def exact_inverse_series(order=2):
     return sp.expand(xA.subs(sol)), sp.expand(yA.subs(sol))
 
 
-def first_order_error_leading():
+def first_order_error_leading() -> tuple[sp.Expr, sp.Expr]:
     """Leading term (order tau^2) of exact inverse minus eqs. 12-13: J(x) . delta(x)."""
     ex, ey = exact_inverse_series(2)
     return sp.factor(ex.coeff(tau, 2)), sp.factor(ey.coeff(tau, 2))
 
 
-def exact_inverse_numeric(xa, ya, k1v, k2v, scale=1.0):
+def exact_inverse_numeric(xa: float, ya: float, k1v: float, k2v: float,
+                          scale: float = 1.0) -> tuple[float, float] | None:
     """Solve ``x_a = x_A + dx(x_A, y_A)`` (printed model, q = s = 0) at 50 digits.
 
     Coordinates are divided by ``scale`` before the model is applied (``scale = f`` for coefficients
@@ -109,7 +122,7 @@ def exact_inverse_numeric(xa, ya, k1v, k2v, scale=1.0):
         return float(root[0] * scale), float(root[1] * scale)
 
 
-def paper_scale_numbers():
+def paper_scale_numbers() -> dict[str, dict]:
     """Distortion size and first-order error at the sensor corner for two unit readings of Table 4."""
     cx, cy = CORNER
     out = {}
@@ -125,10 +138,12 @@ def paper_scale_numbers():
     dxn, dyn = (float(w) * F for w in printed_offset(u, v, TABLE4_K1, TABLE4_K2, 0, 0, 0, 0))
     bxn, byn = (float(w) * F for w in brown_offset(u, v, TABLE4_K1, TABLE4_K2, 0, 0, 0, 0))
     xa, ya = cx + dxn, cy + dyn            # a distorted corner point
-    fo = [float(w) for w in printed_first_order(xa / F, ya / F, k1=TABLE4_K1, k2=TABLE4_K2,
-                                                 q1=0, q2=0, s1=0, s2=0)]
-    fo = (fo[0] * F, fo[1] * F)
+    fo_n = [float(w) for w in printed_first_order(xa / F, ya / F, k1=TABLE4_K1, k2=TABLE4_K2,
+                                                   q1=0, q2=0, s1=0, s2=0)]
+    fo = (fo_n[0] * F, fo_n[1] * F)
     ex = exact_inverse_numeric(xa, ya, TABLE4_K1, TABLE4_K2, scale=F)
+    if ex is None:
+        raise ValueError("the exact inverse of the distortion at the sensor corner has no root")
     out["normalised"] = dict(printed=(dxn, dyn), brown=(bxn, byn), k1r2=TABLE4_K1 * (u * u + v * v),
                              distorted=(xa, ya), first_order=fo, exact=ex,
                              first_order_error=(fo[0] - ex[0], fo[1] - ex[1]))
@@ -232,10 +247,9 @@ def equation_12_13(eq: int) -> Equation:
     )
 
 
-def codegen_specs():
+def codegen_specs() -> list[GeneratedFunction]:
     dx, dy = printed_offset()
     bx, by = brown_offset()
-    ux, uy = printed_first_order()
     return [
         GeneratedFunction(
             name="distortion_offset_printed", args=(x, y, k1, k2, q1, q2, s1, s2), outputs=(dx, dy), kind="tuple",
@@ -254,13 +268,4 @@ def codegen_specs():
                 "distorted ones. Units follow x, y.\n\n"
                 "Paper: reference model for Section II-C-2, eqs. 10-11.",
             equation="10, 11", module="rotref.symbolic.distortion"),
-        GeneratedFunction(
-            name="undistort_first_order_printed", args=(x, y, k1, k2, q1, q2, s1, s2), outputs=(ux, uy),
-            kind="tuple",
-            doc="First-order undistortion of eqs. 12-13: (x0, y0) = (x, y) - delta(x, y).\n\n"
-                "Functional model: the printed offsets of eqs. 10-11 evaluated at the measured (distorted)\n"
-                "point and subtracted; one fixed-point step of the exact inverse, error O(k^2 r^5).\n"
-                "Units follow x, y.\n\n"
-                "Paper: Section II-C-2, eqs. 12-13.",
-            equation="12, 13", module="rotref.symbolic.distortion"),
     ]

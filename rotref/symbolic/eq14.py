@@ -15,9 +15,18 @@ Then o1 o2 is the base of an isosceles triangle: ``|o1 o2| = 2 |h1 o2| sin(theta
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TypeAlias
+
 import sympy as sp
 
-from ._core import Equation, Finding, GeneratedFunction, fmt
+from ._core import Equation, Finding, fmt
+
+__all__ = ["CE", "derived_distance", "derived_distance_arccos", "printed_expression", "small_angle_demo",
+           "equation"]
+
+Vec: TypeAlias = Sequence[sp.Expr] | sp.Matrix
+"""A point or vector: a sequence of SymPy numbers or expressions, or a column Matrix."""
 
 h1x, h1y, o2x, o2y, ux, uy = sp.symbols("h1x h1y o2x o2y ux uy", real=True)
 LH, L = sp.symbols(r"|\vec{H_1h_1}| |\vec{h_1o_2}|", positive=True)
@@ -25,14 +34,14 @@ LH, L = sp.symbols(r"|\vec{H_1h_1}| |\vec{h_1o_2}|", positive=True)
 CE = dict(h1=(0, 0), o2=(sp.Rational(2, 100), 1), u=(0, 1))
 
 
-def derived_distance(h1=(h1x, h1y), o2=(o2x, o2y), u=(ux, uy)):
+def derived_distance(h1: Vec = (h1x, h1y), o2: Vec = (o2x, o2y), u: Vec = (ux, uy)) -> sp.Expr:
     vx, vy = o2[0] - h1[0], o2[1] - h1[1]
     leg = sp.sqrt(vx ** 2 + vy ** 2)
     theta = sp.atan2(sp.Abs(u[0] * vy - u[1] * vx), sp.Abs(u[0] * vx + u[1] * vy))
     return 2 * leg * sp.sin(theta / 2)
 
 
-def derived_distance_arccos(h1=(h1x, h1y), o2=(o2x, o2y), u=(ux, uy)):
+def derived_distance_arccos(h1: Vec = (h1x, h1y), o2: Vec = (o2x, o2y), u: Vec = (ux, uy)) -> sp.Expr:
     """Same construction with theta = arccos(|u.v| / (|u||v|)), the form closest to the print."""
     vx, vy = o2[0] - h1[0], o2[1] - h1[1]
     leg = sp.sqrt(vx ** 2 + vy ** 2)
@@ -40,12 +49,12 @@ def derived_distance_arccos(h1=(h1x, h1y), o2=(o2x, o2y), u=(ux, uy)):
     return 2 * leg * sp.sin(sp.acos(cos_t) / 2)
 
 
-def printed_expression():
+def printed_expression() -> sp.Expr:
     """eq. 14 as printed with O2 read as o2: the arccos argument is |H1h1||h1o2| / (|H1h1||h1o2|)."""
     return 2 * L * sp.sin(sp.acos(LH * L / (LH * L)) / 2)
 
 
-def small_angle_demo(offset=1e-7):
+def small_angle_demo(offset: float = 1e-7) -> tuple[float, float]:
     """Float64 relative errors of the arccos and atan2 forms against 50 digits, for o2 at ``offset`` mm
     beside the bisector, 1 mm from h1 (theta about ``offset`` rad)."""
     import mpmath
@@ -108,15 +117,3 @@ def equation() -> Equation:
                       r"\frac{|\mathbf{u}\cdot\vec{h_1o_2}|}{|\mathbf{u}|\,|\vec{h_1o_2}|};\quad "
                       + sp.latex(derived_distance()),
     )
-
-
-def codegen_specs():
-    return [GeneratedFunction(
-        name="o1o2_distance", args=(h1x, h1y, o2x, o2y, ux, uy), outputs=(derived_distance(),), kind="scalar",
-        doc="Image-plane distance |o1 o2| between the ideal and the predicted centre (derived eq. 14).\n\n"
-            "Functional model: isosceles triangle with apex h1 and legs |h1 o1| = |h1 o2|, o1 on the ideal\n"
-            "bisector through h1 with direction u = (ux, uy): ``2 |h1 o2| sin(theta / 2)``, theta the angle\n"
-            "between the line u and h1 -> o2 (in [0, pi/2], evaluated as atan2(|u x v|, |u . v|)).\n"
-            "Inputs and result in image-plane mm (u in any unit).\n\n"
-            "Paper: Section II-C-2, eq. 14 and Figs. 7-8 (derived reading; the print is identically 0).",
-        equation="14", module="rotref.symbolic.eq14")]

@@ -8,9 +8,19 @@ unknowns ``u = (a, b, c) = (A/D, B/D, C/D)``. The objective is ``S(u) = sum_k (a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TypeAlias
+
 import sympy as sp
 
 from ._core import Equation, Finding, fmt, fmt_vec
+
+__all__ = ["UNKNOWNS", "SAMPLE_POINTS", "SAMPLE_TRUE", "S", "objective", "derived_normal_equations",
+           "printed_matrix", "printed_vector", "evaluate", "entry_differences", "origin_plane_determinant",
+           "equation"]
+
+Vec: TypeAlias = Sequence[sp.Expr] | sp.Matrix
+"""A point or vector: a sequence of SymPy numbers or expressions, or a column Matrix."""
 
 k = sp.Symbol("k", integer=True, positive=True)
 i = sp.Symbol("i", integer=True, positive=True)
@@ -26,17 +36,17 @@ SAMPLE_POINTS = tuple(
 SAMPLE_TRUE = (sp.Rational(-1, 10), sp.Rational(1, 20), sp.Rational(-1, 5))
 
 
-def S(expr):
+def S(expr: sp.Expr) -> sp.Expr:
     """``sum_{k=1}^{i} expr`` as an unevaluated SymPy Sum."""
     return sp.Sum(expr, (k, 1, i))
 
 
-def objective():
+def objective() -> sp.Expr:
     """Summand of the least-squares objective of eq. 1 (algebraic distance with D = 1)."""
     return (a * X[k] + b * Y[k] + c * Z[k] + 1) ** 2
 
 
-def derived_normal_equations():
+def derived_normal_equations() -> tuple[sp.Matrix, sp.Matrix]:
     """Normal equations ``M u = r`` of eq. 1, from ``d/du_j`` of the objective (halved).
 
     Returns ``(M, r)`` with entries as Sums over the fitting points.
@@ -49,7 +59,7 @@ def derived_normal_equations():
     return M, r
 
 
-def printed_matrix():
+def printed_matrix() -> sp.Matrix:
     """The 3x3 matrix of eq. 1 as printed (entry (2,3) reads sum Y X)."""
     return sp.Matrix([
         [-S(X[k] ** 2), -S(X[k] * Y[k]), -S(X[k] * Z[k])],
@@ -58,11 +68,11 @@ def printed_matrix():
     ])
 
 
-def printed_vector():
+def printed_vector() -> sp.Matrix:
     return sp.Matrix([-S(X[k]), -S(Y[k]), -S(Z[k])])
 
 
-def evaluate(expr, points):
+def evaluate(expr: sp.Basic, points: Sequence[Vec]) -> sp.Basic:
     """Substitute concrete points into an expression or Matrix containing the Sums."""
     n = len(points)
     rep = {}
@@ -71,7 +81,7 @@ def evaluate(expr, points):
     return sp.simplify(expr.subs(i, n).doit().xreplace(rep))
 
 
-def entry_differences(P, M):
+def entry_differences(P: sp.Matrix, M: sp.Matrix) -> list[tuple[int, int]]:
     """List of (row, col) (1-based) where ``P`` differs from ``M`` after simplification."""
     out = []
     for j in range(P.rows):
@@ -82,7 +92,7 @@ def entry_differences(P, M):
     return out
 
 
-def origin_plane_determinant():
+def origin_plane_determinant() -> sp.Expr:
     """det of the derived normal matrix for four points on the plane X + Y + Z = 0 (through the origin)."""
     M, _ = derived_normal_equations()
     pts = [(1, -1, 0), (0, 1, -1), (1, 0, -1), (2, -1, -1)]

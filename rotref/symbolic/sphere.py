@@ -8,9 +8,19 @@ The normal equations are obtained by differentiating that objective.
 from __future__ import annotations
 
 import mpmath
+from collections.abc import Sequence
+from typing import TypeAlias
+
 import sympy as sp
 
 from ._core import Equation, Finding, fmt, fmt_vec
+
+__all__ = ["U_MEANING", "SAMPLE_POINTS", "SAMPLE_TRUE", "TABLE2_SCALE_OFFSET", "PRINTED_LHS",
+           "derived_normal_equations", "printed_matrix", "printed_vector", "centre_radius_from_printed_lhs",
+           "centre_radius_from_u", "coplanar_determinant", "near_coplanar_condition", "equation"]
+
+Vec: TypeAlias = Sequence[sp.Expr] | sp.Matrix
+"""A point or vector: a sequence of SymPy numbers or expressions, or a column Matrix."""
 from .plane import S, X, Y, Z, evaluate, entry_differences, i, k
 
 a, b, c, R = sp.symbols("a b c R", real=True)
@@ -26,7 +36,7 @@ SAMPLE_TRUE = (1, 2, 3, 5)
 TABLE2_SCALE_OFFSET = (-10000.0, -1000.0, 1500.0)
 
 
-def derived_normal_equations():
+def derived_normal_equations() -> tuple[sp.Matrix, sp.Matrix]:
     """Normal equations ``N u = v`` of the linearised sphere fit (from the gradient, halved)."""
     w = X[k] ** 2 + Y[k] ** 2 + Z[k] ** 2
     row = (X[k], Y[k], Z[k], 1)
@@ -38,7 +48,7 @@ def derived_normal_equations():
     return N, v
 
 
-def printed_matrix():
+def printed_matrix() -> sp.Matrix:
     """The 4x4 matrix of eq. 2 as printed (entry (2,3) reads -sum Y X, entry (4,4) reads +i)."""
     return sp.Matrix([
         [-S(X[k] ** 2), -S(X[k] * Y[k]), -S(X[k] * Z[k]), -S(X[k])],
@@ -48,7 +58,7 @@ def printed_matrix():
     ])
 
 
-def printed_vector():
+def printed_vector() -> sp.Matrix:
     w = X[k] ** 2 + Y[k] ** 2 + Z[k] ** 2
     return sp.Matrix([S(X[k] * w), S(Y[k] * w), S(Z[k] * w), S(w)])
 
@@ -56,26 +66,27 @@ def printed_vector():
 PRINTED_LHS = sp.Matrix([2 * a, 2 * b, 2 * c, a ** 2 + b ** 2 + c ** 2 - R ** 2])
 
 
-def centre_radius_from_printed_lhs(lhs):
+def centre_radius_from_printed_lhs(lhs: Vec) -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
     """(a, b, c, R) implied by a value of the printed left-hand side (NaN-free: R may be imaginary)."""
     aa, bb, cc = (sp.nsimplify(x) / 2 for x in lhs[:3])
     r2 = aa ** 2 + bb ** 2 + cc ** 2 - lhs[3]
     return (aa, bb, cc, sp.sqrt(r2))
 
 
-def centre_radius_from_u(u):
+def centre_radius_from_u(u: Vec) -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
     aa, bb, cc = (x / 2 for x in u[:3])
     return (aa, bb, cc, sp.sqrt(u[3] + aa ** 2 + bb ** 2 + cc ** 2))
 
 
-def coplanar_determinant():
+def coplanar_determinant() -> sp.Expr:
     """det N for four exactly concyclic (hence coplanar) points: the circle x^2 + y^2 = 25, z = 0."""
     N, _ = derived_normal_equations()
     pts = [(5, 0, 0), (3, 4, 0), (0, 5, 0), (-4, 3, 0)]
     return evaluate(N, [tuple(map(sp.Integer, p)) for p in pts]).det()
 
 
-def near_coplanar_condition(z_noise=(0.0, 0.05, -0.05, 0.02), radius=550.0, offset=(0.0, 0.0, 0.0)):
+def near_coplanar_condition(z_noise: Sequence[float] = (0.0, 0.05, -0.05, 0.02), radius: float = 550.0,
+                            offset: Sequence[float] = (0.0, 0.0, 0.0)) -> float:
     """2-norm condition number of N for four points at 0, 30, 60, 90 deg on a circle of ``radius`` mm
     whose heights are perturbed by ``z_noise`` mm (a paper-like case: RD = 1100 mm, four points),
     the circle centred at ``offset`` (mm)."""

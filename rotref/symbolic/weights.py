@@ -11,9 +11,14 @@ Functional models:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import sympy as sp
 
 from ._core import Equation, Finding, fmt, fmt_vec
+
+__all__ = ["QO", "DOO", "CE_DD", "printed_qo", "derived_qo", "radius", "derived_rdq", "printed_rdq",
+           "derived_ql", "printed_ql", "equation_6", "equation_7", "equation_15"]
 
 g, h, t = sp.symbols("g h t", integer=True, positive=True)
 i, pp = sp.symbols("i p", integer=True, positive=True)
@@ -27,7 +32,7 @@ X, Y, Z = sp.IndexedBase("X"), sp.IndexedBase("Y"), sp.IndexedBase("Z")
 CE_DD = (sp.Rational(1, 2), sp.Integer(1), sp.Integer(2))
 
 
-def printed_qo(values=None):
+def printed_qo(values: Sequence[sp.Expr] | None = None) -> sp.Expr | tuple[sp.Expr, ...]:
     """eq. 6 as printed: proportional to dd_g."""
     if values is None:
         return dd[g] / sp.Sum(dd[h], (h, 1, i - 1))
@@ -35,7 +40,7 @@ def printed_qo(values=None):
     return tuple(v / s for v in values)
 
 
-def derived_qo(values=None):
+def derived_qo(values: Sequence[sp.Expr] | None = None) -> sp.Expr | tuple[sp.Expr, ...]:
     """eq. 6 derived from the text: inversely proportional to dd_g, normalised to sum 1."""
     if values is None:
         return (1 / dd[g]) / sp.Sum(1 / dd[h], (h, 1, i - 1))
@@ -43,20 +48,20 @@ def derived_qo(values=None):
     return tuple((1 / v) / s for v in values)
 
 
-def radius(j):
+def radius(j: sp.Expr) -> sp.Expr:
     return sp.sqrt((Xo - X[j]) ** 2 + (Yo - Y[j]) ** 2 + (Zo - Z[j]) ** 2)
 
 
-def derived_rdq():
+def derived_rdq() -> sp.Expr:
     """eq. 7: weighted mean over bisectors of the mean endpoint radius."""
     return sp.Sum(QO[g] * (radius(g) + radius(g + 1)) / 2, (g, 1, i - 1))
 
 
-def printed_rdq():
+def printed_rdq() -> sp.Expr:
     return sp.Sum(QO[g] * (radius(g) + radius(g + 1)) / 2, (g, 1, i - 1))
 
 
-def derived_ql(values=None):
+def derived_ql(values: Sequence[Sequence[sp.Expr]] | None = None) -> sp.Expr | tuple[sp.Expr, ...]:
     """eq. 15: normalised inverses of the per-bisector sums of DOO over the photographs."""
     if values is None:
         return (1 / sp.Sum(DOO[g, t], (t, 1, pp))) / sp.Sum(1 / sp.Sum(DOO[h, t], (t, 1, pp)), (h, 1, i - 1))
@@ -65,7 +70,7 @@ def derived_ql(values=None):
     return tuple((1 / v) / s for v in sums)
 
 
-def printed_ql():
+def printed_ql() -> sp.Expr:
     return sp.Sum(DOO[g, t], (t, 1, pp)) ** -1 / sp.Sum(sp.Sum(DOO[g, t], (t, 1, pp)) ** -1, (g, 1, i - 1))
 
 
