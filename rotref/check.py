@@ -43,6 +43,7 @@ head -1``) does not change the status.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import hashlib
 import io
@@ -50,8 +51,10 @@ import json
 import math
 import os
 import sys
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeGuard
 
 from rotref import _tree, spec
 from rotref._cli import ArgumentParser
@@ -157,7 +160,7 @@ def _no_constant(name):
 
 
 def _parse_json(text: str, path: str, what: str, strict: bool = False):
-    kwargs = {"parse_constant": _no_constant} if strict else {}
+    kwargs: dict[str, Any] = {"parse_constant": _no_constant} if strict else {}
     try:
         return json.loads(text, object_pairs_hook=_no_duplicates, parse_int=_parse_int, **kwargs)
     except json.JSONDecodeError as exc:
@@ -178,7 +181,7 @@ def _text(s: str, where: str, what: str) -> str:
     return s
 
 
-def _is_number(x) -> bool:
+def _is_number(x: object) -> TypeGuard[int | float]:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
@@ -566,8 +569,8 @@ def _select(vec, stages, variants, ids) -> bool:
             and (not ids or vec["id"] in ids or str(vec.get("tcId")) in ids))
 
 
-def compare(vectors: list[dict], results: dict, results_path: str = "results", stages=(), variants=(),
-            ids=()) -> list[Outcome]:
+def compare(vectors: list[dict], results: dict, results_path: str = "results", stages: Collection[str] = (),
+            variants: Collection[str] = (), ids: Collection[str] = ()) -> list[Outcome]:
     """One :class:`Outcome` per vector, in file order; vectors not selected by the filters are skipped."""
     out = []
     for vec in vectors:
@@ -665,7 +668,8 @@ def _num(x):
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
 
 
-def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknown: int = 0, filters=None) -> dict:
+def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknown: int = 0,
+           filters: dict[str, list[str]] | None = None) -> dict:
     """The machine-readable report (``--json``), valid against ``data/check-report.schema.json``."""
     count = _counts(outcomes)
     code = 1 if any(o.failed for o in outcomes) else 0
@@ -698,7 +702,7 @@ def _split(values):
     return {x.strip() for v in values or () for x in v.split(",") if x.strip()}
 
 
-def parse_args(argv: list[str]):
+def parse_args(argv: list[str]) -> argparse.Namespace:
     """The command line of ``python -m rotref check`` (every option is defined here)."""
     epilog = ("exit status:\n" + "\n".join(f"  {k}  {v}" for k, v in EXIT_CODES.items())
               + "\n\nnumbers in RESULTS: JSON numbers of any length, the strings \"NaN\", \"Infinity\", "

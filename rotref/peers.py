@@ -24,11 +24,13 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from rotref import check, vectors
+from rotref import check, spec, vectors
 
 __all__ = ["PEERS", "EXPECTED", "REASONS", "CLEAR_PASS_BELOW", "CLEAR_FAIL_ABOVE", "MARGINS", "Peer",
            "captured_stderr", "project_to_plane", "run_peer", "run_all", "verdicts", "margin_verdict",
@@ -44,7 +46,7 @@ MARGINS = ("clear pass", "borderline", "clear fail")
 
 
 @contextlib.contextmanager
-def captured_stderr(sink: list):
+def captured_stderr(sink: list[str]) -> Iterator[list[str]]:
     """Capture what C or Fortran code writes to file descriptors 1 and 2 (LAPACK's ``xerbla`` messages)
     into ``sink``, so that it neither litters a notebook nor goes unseen."""
     sys.stdout.flush()
@@ -67,7 +69,7 @@ def captured_stderr(sink: list):
                 sink.append(text)
 
 
-def project_to_plane(points):
+def project_to_plane(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Centroid, in-plane basis (e1, e2) and 2D coordinates of 3D points on their TLS plane."""
     p = np.asarray(points, dtype=float)
     c = p.mean(axis=0)
@@ -117,7 +119,7 @@ class Peer:
 
     name: str
     library: str
-    fit: object
+    fit: Callable[[np.ndarray], tuple[np.ndarray, float]]
     groups: tuple
     note: str
 
@@ -170,11 +172,12 @@ def _selected(peer: Peer, vecs):
     return out
 
 
-def run_peer(peer: Peer, doc: dict, vecs: list[dict]):
+def run_peer(peer: Peer, doc: dict, vecs: list[dict]) -> tuple[list[check.Outcome], str, dict]:
     """``(outcomes, stderr text)`` of one peer on its vectors (``doc``: the vector file, ``vecs``:
     :func:`rotref.check.load_vectors` of it)."""
     chosen = {v["id"] for v in _selected(peer, vecs)}
-    results, noise = {}, []
+    results: dict[str, dict] = {}
+    noise: list[str] = []
     with captured_stderr(noise), np.errstate(all="ignore"):
         for vec in doc["vectors"]:
             if vec["id"] not in chosen:
@@ -197,9 +200,10 @@ def run_all(doc: dict, vecs: list[dict]) -> dict:
     return {p.name: run_peer(p, doc, vecs) for p in PEERS}
 
 
-def verdicts(outcomes) -> dict:
+def verdicts(outcomes: Iterable[check.Outcome]) -> dict:
     """Compact summary: counts per verdict and the ids that failed."""
-    count = {s: sum(o.status == s for o in outcomes) for s in ("pass", "fail", "missing", "skipped")}
+    outcomes = list(outcomes)
+    count = {s: sum(o.status == s for o in outcomes) for s in spec.VERDICTS}
     return {"pass": count["pass"], "fail": count["fail"],
             "failed": sorted(o.id for o in outcomes if o.status == "fail")}
 
@@ -265,7 +269,7 @@ def outcome_margin(outcome: check.Outcome) -> str:
     return margin_verdict(outcome.ratio)
 
 
-def margin_counts(outcomes) -> dict[str, int]:
+def margin_counts(outcomes: Iterable[check.Outcome]) -> dict[str, int]:
     """How many of ``outcomes`` (checker outcomes) are of each kind of :data:`MARGINS`.
 
     Parameters
@@ -324,7 +328,7 @@ REASONS = {
 """Why a peer fails a vector (the kinds of :func:`reason`)."""
 
 
-def reason(peer: Peer, outcome) -> str:
+def reason(peer: Peer, outcome: check.Outcome) -> str:
     """Why ``peer`` failed ``outcome`` (one of :data:`REASONS`), from the checker's verdict."""
     if outcome.detail.startswith("accepted an invalid input"):
         return REASONS["degenerate"]
@@ -344,7 +348,7 @@ def reason(peer: Peer, outcome) -> str:
     raise ValueError(f"no reason known for {peer.name} failing {outcome.id}: {outcome.detail[:80]}")
 
 
-def objective_relation(outcome) -> str:
+def objective_relation(outcome: check.Outcome) -> str:
     """``higher``, ``equal to rounding`` or ``-``: the peer's objective against the certified one."""
     if outcome.objective is None:
         return "-"
@@ -352,13 +356,13 @@ def objective_relation(outcome) -> str:
     return "higher" if computed - certified > rounding else "equal to rounding"
 
 
-def fit_function(name: str):
+def fit_function(name: str) -> Callable[[np.ndarray], tuple[np.ndarray, float]]:
     """The call of one library function on (n, 2) points -> (centre, radius): ``'skimage'`` or a
     ``circle_fit`` function name."""
     return _skimage if name == "skimage" else _circle_fit(name)
 
 
-def origin_shift(fit, xy) -> float:
+def origin_shift(fit: Callable[[np.ndarray], tuple[np.ndarray, float]], xy: ArrayLike) -> float:
     """How far (mm) a fit's centre moves, relative to the points, when they are moved so that their
     centroid is at the origin: 0 up to rounding for a translation-invariant fit."""
     xy = np.asarray(xy, dtype=float)

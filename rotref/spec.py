@@ -16,6 +16,7 @@ import json
 import math
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 __all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSWERED", "CERTIFIED_FIELDS",
            "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
@@ -66,7 +67,7 @@ _ALGEBRAIC = ("The circle A (x^2 + y^2) + B x + C y + D = 0 with centre (-B / 2A
               "algebraic distance a^T M a, M = sum_k z_k z_k^T with z_k = (x_k^2 + y_k^2, x_k, y_k, 1), subject "
               "to a^T N a = 1: the generalised eigenvector of M a = eta N a for the smallest non-negative eta.")
 
-_FITS = {
+_FITS: dict[str, dict[str, Any]] = {
     "kasa": {
         "model": "Kasa fit: the algebraic circle of least squares in the squared radii.",
         "formula": r"\min_{c,R} \sum_k \left(|q_k - c|^2 - R^2\right)^2",
@@ -113,7 +114,7 @@ def _in_plane_fit(fit: str, name: str) -> dict:
             "objective": _FITS[fit]["objective"] + ", q_k the in-plane coordinates",
             "refuses": _POINTS_REFUSED}
 
-STAGES = {
+STAGES: dict[str, dict[str, Any]] = {
     "plane": {
         "title": "Plane through the points (Section II-B-1, eq. 1)",
         "inputs": {"points": "(n, 3), mm, n >= 3"},

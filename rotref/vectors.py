@@ -62,6 +62,7 @@ import math
 import random
 import sys
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -285,7 +286,8 @@ def cases_of(stage: str) -> Callable[[CaseFunction], CaseFunction]:
 
 def cases() -> list[Case]:
     """Every case of every registered stage, in file order (each with its ``stage``)."""
-    placed, owner = [], {}
+    placed: list[tuple[Place, Case]] = []
+    owner: dict[Place, str] = {}
     for stage, fn in CASES.items():
         for place, case in fn():
             if owner.setdefault(place, stage) != stage:
@@ -306,11 +308,26 @@ def _refused(vid: str, variant: str, inputs: dict, flags: list[str], comment: st
 # ----------------------------------------------------------------------------------------------
 # inputs: the paper's printed numbers (through rotref.paper) and constructed ones
 
+@dataclass(frozen=True)
+class _Experiment:
+    """Where the printed numbers of one of the paper's experiments are (table numbers of rotref.paper)."""
+
+    flag: str  # the flag of its vectors
+    points: int  # the test points (forward intersection)
+    images: int  # their image points in both photos
+    labels: tuple[str, ...]  # the test points' row labels there
+    cameras: int  # the photos' exterior orientation
+    focal: str  # the row of Table 5
+    control: int  # the control points of the resection
+    weights: int  # the loop-1 weights
+    start: int | None  # the printed equal-weight centre, if any
+
+
 _EXPERIMENTS = {
-    "verification": dict(flag="PaperVerification", points=9, images=6, labels=("A", "B", "C", "D"), cameras=8,
-                         focal="f_1 (mm)", control=1, weights=16, start=14),
-    "engineering": dict(flag="PaperEngineering", points=12, images=7, labels=("DA", "DB", "DC", "DD"), cameras=11,
-                        focal="f_2 (mm)", control=2, weights=18, start=None),
+    "verification": _Experiment(flag="PaperVerification", points=9, images=6, labels=("A", "B", "C", "D"),
+                                cameras=8, focal="f_1 (mm)", control=1, weights=16, start=14),
+    "engineering": _Experiment(flag="PaperEngineering", points=12, images=7, labels=("DA", "DB", "DC", "DD"),
+                               cameras=11, focal="f_2 (mm)", control=2, weights=18, start=None),
 }
 """Which printed tables hold each experiment's test points, image points, photos, focal length, control
 points, loop-1 weights and equal-weight centre."""
@@ -320,15 +337,15 @@ _SIDES = ("left", "right")
 
 def _points(exp: str) -> list[list[float]]:
     """The test points of an experiment (Table 9 or 12)."""
-    return paper.table(_EXPERIMENTS[exp]["points"]).to_numpy().tolist()
+    return paper.table(_EXPERIMENTS[exp].points).to_numpy().tolist()
 
 
 def _where(exp: str) -> str:
-    return f"Table {_EXPERIMENTS[exp]['points']}"
+    return f"Table {_EXPERIMENTS[exp].points}"
 
 
 def _focal(exp: str) -> float:
-    return paper.table(5).loc[_EXPERIMENTS[exp]["focal"], "Numerical value"]
+    return paper.table(5).loc[_EXPERIMENTS[exp].focal, "Numerical value"]
 
 
 def _principal_point() -> list[float]:
@@ -344,13 +361,13 @@ def _coefficients() -> dict[str, float]:
 
 def _cameras(exp: str) -> list[dict]:
     """The photos of an experiment (Table 8 or 11) as ``cameras`` inputs, f of Table 5, offset of Table 4."""
-    eo = paper.table(_EXPERIMENTS[exp]["cameras"])
+    eo = paper.table(_EXPERIMENTS[exp].cameras)
     return [{"position": eo[c].to_list()[:3], "angles": eo[c].to_list()[3:], "focal_length": _focal(exp),
              "principal_point": _principal_point()} for c in eo.columns]
 
 
 def _image(exp: str, label: str, side: str) -> list[float]:
-    img = paper.table(_EXPERIMENTS[exp]["images"])
+    img = paper.table(_EXPERIMENTS[exp].images)
     return [img.loc[label, f"x-{side} (mm)"], img.loc[label, f"y-{side} (mm)"]]
 
 
@@ -363,7 +380,7 @@ def _paper_lines(exp: str) -> tuple[list, dict]:
 
 
 def _loop1_weights(exp: str) -> tuple[int, list[float]]:
-    t = _EXPERIMENTS[exp]["weights"]
+    t = _EXPERIMENTS[exp].weights
     return t, paper.table(t).iloc[0].to_list()
 
 
@@ -422,7 +439,7 @@ U_TILT, V_TILT = (1, 2, 2), (2, 1, -2)  # orthogonal, both of length 3; normal a
 
 FLAT = _circle((10, 20, 30), (1, 0, 0), (0, 1, 0), PAIRS5[:4])
 TILTED = _circle((7, -4, 12), U_TILT, V_TILT, PAIRS5)
-EXACT_SETS = (
+EXACT_SETS: tuple[tuple[str, list, list[int], int, list[str], str], ...] = (
     ("noisefree-flat4", FLAT, [10, 20, 30], 5, [], "4 points of the circle centre (10, 20, 30), radius 5, "
                                                    "in the plane Z = 30"),
     ("noisefree-tilted6", TILTED, [7, -4, 12], 15, [], "6 points of the circle centre (7, -4, 12), radius "
@@ -469,7 +486,7 @@ def _plane_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(_EXPERIMENTS):
         for variant in ("svd", "eq1"):
             yield (PAPER, e, 0), _case(f"plane-paper-{exp}-{variant}", variant, {"points": _points(exp)},
-                                       [_EXPERIMENTS[exp]["flag"]],
+                                       [_EXPERIMENTS[exp].flag],
                                        f"plane of the test points A-D of {_where(exp)}")
     for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
         yield (NOISEFREE, s, 3), _case(f"plane-{case}-svd", "svd", {"points": pts},
@@ -503,7 +520,7 @@ def _classical_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(_EXPERIMENTS):
         for variant in highprec.CLASSICAL_VARIANTS:
             yield (PAPER, e, 1), _case(f"classical_circle-paper-{exp}-{variant}", variant, {"points": _points(exp)},
-                                       [_EXPERIMENTS[exp]["flag"]],
+                                       [_EXPERIMENTS[exp].flag],
                                        f"classical space circle of {_where(exp)}, reading {variant}")
     for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
         ex = {"center": c, "radius": r}
@@ -556,7 +573,7 @@ def _bisector_cases() -> Iterator[tuple[Place, Case]]:
         normal, _ = _paper_lines(exp)
         for variant in ("midpoint", "first_point"):
             yield (PAPER, e, 2), _case(f"bisectors-paper-{exp}-{variant}", variant,
-                                       {"points": _points(exp), "normal": normal}, [_EXPERIMENTS[exp]["flag"]],
+                                       {"points": _points(exp), "normal": normal}, [_EXPERIMENTS[exp].flag],
                                        f"bisectors of the chords AB, BC, CD of {_where(exp)} in the svd plane")
     yield (NOISEFREE, 4), _case("bisectors-noisefree-tilted6-midpoint", "midpoint",
                                 {"points": TILTED, "normal": [-2 / 3, 2 / 3, -1 / 3]}, ["NoiseFree", "Synthetic"],
@@ -568,7 +585,7 @@ def _meeting_point_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(_EXPERIMENTS):
         _, lines = _paper_lines(exp)
         wtable, weights = _loop1_weights(exp)
-        flags = [_EXPERIMENTS[exp]["flag"]]
+        flags = [_EXPERIMENTS[exp].flag]
         given = {"line_points": lines["points"], "directions": lines["directions"]}
         yield (PAPER, e, 4), _case(f"meeting_point-paper-{exp}-equal", "squared", given, flags,
                                    f"squared meeting point of the midpoint bisectors of {_where(exp)}, equal "
@@ -591,7 +608,7 @@ def _weighted_radius_cases() -> Iterator[tuple[Place, Case]]:
                                    {"line_points": lines["points"], "directions": lines["directions"]})
         yield (PAPER, e, 5), _case(f"weighted_radius-paper-{exp}-table{wtable}", "eq7",
                                    {"points": _points(exp), "center": _to_float(centre["center"]),
-                                    "weights": weights}, [_EXPERIMENTS[exp]["flag"]],
+                                    "weights": weights}, [_EXPERIMENTS[exp].flag],
                                    f"eq. 7 radius about the equal-weight centre with the loop-1 weights of Table "
                                    f"{wtable}")
 
@@ -602,7 +619,7 @@ def _equal_weight_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(_EXPERIMENTS):
         for variant in equal:
             yield (PAPER, e, 3), _case(f"equal_weight-paper-{exp}-{variant}", variant, {"points": _points(exp)},
-                                       [_EXPERIMENTS[exp]["flag"]],
+                                       [_EXPERIMENTS[exp].flag],
                                        f"equal-weight method on {_where(exp)}, reading {variant}")
     for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
         for variant in equal:
@@ -648,7 +665,7 @@ def _equal_weight_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("distortion")
 def _distortion_cases() -> Iterator[tuple[Place, Case]]:
-    left = [_image("verification", label, "left") for label in _EXPERIMENTS["verification"]["labels"]]
+    left = [_image("verification", label, "left") for label in _EXPERIMENTS["verification"].labels]
     for variant in ("printed", "brown"):
         yield (CAMERA, 0), _case(f"distortion-paper-verification-left-{variant}", variant,
                                  {"xy": left, "coefficients": _coefficients()},
@@ -673,7 +690,7 @@ def _projection_cases() -> Iterator[tuple[Place, Case]]:
         left = dict(_cameras(exp)[0])
         for variant in variants:
             yield (CAMERA, 1), _case(f"projection-paper-{exp}-left-{variant}", variant,
-                                     {"points": _points(exp), **left}, [_EXPERIMENTS[exp]["flag"]],
+                                     {"points": _points(exp), **left}, [_EXPERIMENTS[exp].flag],
                                      text.format(variant=variant))
     yield (INVALID, 14), _refused("projection-camera-plane-minus", "minus",
                                   {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0],
@@ -688,13 +705,13 @@ def _intersection_cases() -> Iterator[tuple[Place, Case]]:
         e = _EXPERIMENTS[exp]
         cams = _cameras(exp)
         variants = ("minus", "plus", "none") if exp == "verification" else ("minus",)
-        for label in e["labels"]:
+        for label in e.labels:
             obs = [_image(exp, label, side) for side in _SIDES]
-            for variant in (variants if label == e["labels"][0] else ("minus",)):
+            for variant in (variants if label == e.labels[0] else ("minus",)):
                 yield (INTERSECTION,), _case(
                     f"intersection-paper-{exp}-{label.lower()}-{variant}", variant,
-                    {"image_points": obs, "cameras": cams}, [e["flag"]],
-                    f"point {label}: image coordinates of Table {e['images']}, photos of Table {e['cameras']}, f of "
+                    {"image_points": obs, "cameras": cams}, [e.flag],
+                    f"point {label}: image coordinates of Table {e.images}, photos of Table {e.cameras}, f of "
                     f"Table 5, principal point of Table 4 (sign {variant}), no distortion correction")
     yield (INVALID, 13), _refused("intersection-one-photo-minus", "minus",
                                   {"image_points": [[0.704, -0.711]],
@@ -711,17 +728,17 @@ def _resection_cases() -> Iterator[tuple[Place, Case]]:
     for exp, place, extra in (("verification", (RESECTION,), []),
                               ("engineering", (WEIGHTED, 2), ["PointsBehindCamera"])):
         e = _EXPERIMENTS[exp]
-        control, eo = paper.table(e["control"]), paper.table(e["cameras"])
-        images = paper.table(e["images"]).loc[list(control.index)]
+        control, eo = paper.table(e.control), paper.table(e.cameras)
+        images = paper.table(e.images).loc[list(control.index)]
         for side, col in enumerate(eo.columns):
             yield place, _case(
                 f"resection-paper-{exp}-{col.split()[0].lower()}-minus", "minus",
                 {"object_points": control.to_numpy().tolist(),
                  "image_points": images.iloc[:, 2 * side:2 * side + 2].to_numpy().tolist(),
                  "focal_length": _focal(exp), "principal_point": _principal_point(), "initial": eo[col].to_list()},
-                [e["flag"]] + extra,
+                [e.flag] + extra,
                 f"{col}: {texts[exp]}, principal point of Table 4 (sign minus), no distortion correction; "
-                f"Gauss-Newton from the printed orientation of Table {e['cameras']} (input 'initial', not "
+                f"Gauss-Newton from the printed orientation of Table {e.cameras} (input 'initial', not "
                 f"differentiated)")
 
 
@@ -786,10 +803,10 @@ def _weighted_inputs(exp: str) -> tuple[dict, str]:
     """The printed inputs of the weighted stages (image points, photos, distortion, start) and where the
     start comes from."""
     e = _EXPERIMENTS[exp]
-    images = [[_image(exp, label, side) for label in e["labels"]] for side in _SIDES]
-    if e["start"] is not None:
-        start = paper.table(e["start"]).iloc[0, :3].to_numpy().tolist()
-        where = f"the equal-weight centre of Table {e['start']}"
+    images = [[_image(exp, label, side) for label in e.labels] for side in _SIDES]
+    if e.start is not None:
+        start = paper.table(e.start).iloc[0, :3].to_numpy().tolist()
+        where = f"the equal-weight centre of Table {e.start}"
     else:
         start = _to_float(highprec.evaluate("equal_weight", "geometric", {"points": _points(exp)})["center"])
         where = "the 50-digit equal-weight centre (squared meeting point of the midpoint bisectors), rounded"
@@ -801,7 +818,7 @@ def _weighting_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(_EXPERIMENTS):
         given, where = _weighted_inputs(exp)
         yield (WEIGHTED, e, 0), _case(f"weighting-paper-{exp}-as_printed", "as_printed", given,
-                                      [_EXPERIMENTS[exp]["flag"], "PaperWeighting", "PaperCalibration"],
+                                      [_EXPERIMENTS[exp].flag, "PaperWeighting", "PaperCalibration"],
                                       f"loop-1 weights of the {exp} test from {where}")
 
 
@@ -813,7 +830,7 @@ def _iteration_cases() -> Iterator[tuple[Place, Case]]:
             f"iteration-paper-{exp}-record", "record",
             {"points": _points(exp), **given, "threshold": float(paper.fact("termination_threshold")),
              "max_iterations": float(paper.fact("max_iterations"))},
-            [_EXPERIMENTS[exp]["flag"], "PaperWeighting", "PaperCalibration"],
+            [_EXPERIMENTS[exp].flag, "PaperWeighting", "PaperCalibration"],
             f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
 
 
@@ -863,7 +880,7 @@ def template(vectors_path: str | Path) -> dict:
     replaced by numbers or {"error": "<message>"})."""
     from rotref import check
 
-    out = {}
+    out: dict[str, dict] = {}
     for v in check.load_vectors(str(vectors_path)):
         if v["result"] == "invalid":
             out[v["id"]] = {}
