@@ -7,6 +7,14 @@ and outputs with units, the conventions (sign rules, angle reduction, rotation c
 formula, what is minimised, and when an input must be refused.
 
 Conventions common to every stage (:data:`COMMON`) are stated once and carried by every group.
+
+This module is also the oracle's registry: the stage and variant names, their inputs (required or
+optional, :data:`OPTIONAL_INPUTS`) and output fields, the results a vector may require
+(:data:`RESULTS`, the refusal flag :data:`REFUSAL_ALLOWED`), the checker's verdicts, the grades and
+every flag (:data:`FLAGS`) are stated here once. :mod:`rotref.highprec` evaluates the stages named
+here, :mod:`rotref.vectors` registers their vectors, :mod:`rotref.check` judges by these results, and
+the JSON Schemas' enumerations are written from here (:func:`vectors_schema`, :func:`report_schema`;
+``python -m rotref vectors --schemas``), a test holding the committed files to them.
 """
 
 from __future__ import annotations

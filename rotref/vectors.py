@@ -52,6 +52,16 @@ conventions, refusals) and the ``tcIds`` of its vectors; the flat ``vectors`` li
 in version 1 (with the new fields added), so a client of version 1 keeps working.
 
 Output is deterministic: the same rotref and mpmath give the same file, byte for byte.
+
+Adding vectors
+--------------
+* more vectors of an existing stage and variant: the stage's function here (``@cases_of(stage)``),
+  and a new flag, if any, in :data:`rotref.spec.FLAGS`;
+* a new variant or stage: its functional model in :data:`rotref.spec.STAGES` (inputs, outputs,
+  refusals), its 50-digit evaluator in :data:`rotref.highprec.STAGES`, and its vectors here (a new
+  stage's vectors in a new section after the last). Then ``python -m rotref vectors --schemas``
+  (the schemas' enumerations follow the registry; a new input name needs its type in
+  ``data/vectors.schema.json``) and ``python -m rotref vectors --out data/vectors.json``.
 """
 
 from __future__ import annotations
