@@ -40,12 +40,12 @@ def test_every_estimator_recovers_exact_circle(seed, n, radius):
     pts, centre, r, normal = circle_points(seed, n=n, radius=radius)
     for v in EXACT_CLASSICAL:
         fit = C.classical_fit(pts, v)
-        assert np.linalg.norm(fit.center - centre) <= RTOL * np.linalg.norm(centre), v
+        assert np.linalg.norm(fit.centre - centre) <= RTOL * np.linalg.norm(centre), v
         assert abs(fit.radius - r) <= RTOL * r, v
         assert abs(abs(fit.normal @ normal) - 1) <= 1e-9, v
     for v in EXACT_EQUAL:
         fit = C.equal_weight_fit(pts, v)
-        assert np.linalg.norm(fit.center - centre) <= RTOL * np.linalg.norm(centre), v.name
+        assert np.linalg.norm(fit.centre - centre) <= RTOL * np.linalg.norm(centre), v.name
         if v.radius_from == "points":
             assert abs(fit.radius - r) <= RTOL * r, v.name
 
@@ -65,7 +65,7 @@ def test_sum_objective_and_eq1_plane_recover_exact_circle(seed):
     for plane in C.PLANE_METHODS:
         v = C.EqualWeightVariant("t", plane=plane, through="midpoint", objective="sum", radius_weights="equal")
         fit = C.equal_weight_fit(pts, v)
-        assert np.linalg.norm(fit.center - centre) <= RTOL * np.linalg.norm(centre)
+        assert np.linalg.norm(fit.centre - centre) <= RTOL * np.linalg.norm(centre)
         assert abs(fit.radius - r) <= RTOL * r
 
 
@@ -83,7 +83,7 @@ def test_feet_radius_is_the_chord_apothem(seed):
 def test_lines_through_first_point_miss_the_centre():
     pts, centre, r, _ = circle_points(3)
     fit = C.equal_weight_fit(pts, "as_printed")
-    assert np.linalg.norm(fit.center - centre) > 0.01 * r
+    assert np.linalg.norm(fit.centre - centre) > 0.01 * r
 
 
 @settings(max_examples=30, deadline=None)
@@ -99,11 +99,11 @@ def test_rigid_motion_invariance(seed, seed2):
     for v in ["sphere_plane_svd", "kasa_plane", "geometric_plane", "circumcircle_first3"]:
         tol = 1e-6 if v.startswith("sphere") else 1e-8
         a, b = C.classical_fit(pts, v), C.classical_fit(moved, v)
-        assert np.allclose(a.center @ q.T + t, b.center, rtol=0, atol=tol * 10 * (1 + abs(a.radius))), v
+        assert np.allclose(a.centre @ q.T + t, b.centre, rtol=0, atol=tol * 10 * (1 + abs(a.radius))), v
         assert np.isclose(a.radius, b.radius, rtol=tol), v
     for name in ["geometric", "midpoint_squared_eq6", "midpoint_squared_eq6_feet"]:
         a, b = C.equal_weight_fit(pts, name), C.equal_weight_fit(moved, name)
-        assert np.allclose(a.center @ q.T + t, b.center, rtol=0, atol=1e-7 * (1 + abs(a.radius))), name
+        assert np.allclose(a.centre @ q.T + t, b.centre, rtol=0, atol=1e-7 * (1 + abs(a.radius))), name
         assert np.isclose(a.radius, b.radius, rtol=1e-9), name
         assert np.allclose(a.distances, b.distances, rtol=1e-6, atol=1e-9)
 
@@ -112,12 +112,12 @@ def test_batch_axes_lead():
     batch = np.stack([np.stack([circle_points(10 * i + j)[0] for j in range(3)]) for i in range(2)])
     assert batch.shape == (2, 3, 4, 3)
     fit = C.equal_weight_fit(batch, "midpoint_squared_eq6")
-    assert fit.center.shape == (2, 3, 3) and fit.radius.shape == (2, 3)
+    assert fit.centre.shape == (2, 3, 3) and fit.radius.shape == (2, 3)
     assert fit.line_points.shape == (2, 3, 3, 3) and fit.weights.shape == (2, 3, 3)
     single = C.equal_weight_fit(batch[1, 2], "midpoint_squared_eq6")
-    assert np.allclose(fit.center[1, 2], single.center, rtol=1e-12)
+    assert np.allclose(fit.centre[1, 2], single.centre, rtol=1e-12)
     cf = C.classical_fit(batch, "sphere_plane_eq1")
-    assert cf.center.shape == (2, 3, 3)
+    assert cf.centre.shape == (2, 3, 3)
     pt, n = C.fit_plane(batch, "eq1")
     assert pt.shape == (2, 3, 3) and np.allclose(np.linalg.norm(n, axis=-1), 1)
     m = C.meeting_point(fit.line_points, fit.directions, objective="sum")

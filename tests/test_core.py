@@ -14,6 +14,7 @@ from hypothesis import example, given, settings, strategies as st
 from rotref import bench
 from rotref import circle as C
 from rotref import estimators as E
+from rotref.fits.frame import _pairwise_min
 
 R = 125.0
 ALL = list(E.ESTIMATORS)
@@ -195,7 +196,7 @@ def test_acceptance_figures_of_issue_12():
         assert res["one singular member"]["fitted"] == 299, name
     # the reference's accuracy at 0.01 degree, and the estimators within a small factor of it
     pts, centre = bench.arc_sets(0.01, 100)
-    ref = np.stack([C.classical_fit(p, "kasa_plane").center for p in pts])
+    ref = np.stack([C.classical_fit(p, "kasa_plane").centre for p in pts])
     ref_err = np.linalg.norm(ref - centre, axis=1).max()
     for name in ("kasa", "paper_equal_weight", "taubin"):
         c, _, _ = E.ESTIMATORS[name](pts)
@@ -211,14 +212,14 @@ def test_equal_weight_batch_is_the_reference():
     pts = pts + 0.3 * np.random.default_rng(1).normal(size=pts.shape)
     c, r, _ = E.paper_equal_weight(pts)
     ref = C.equal_weight_fit(pts, "geometric")
-    np.testing.assert_allclose(c, ref.center, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c, ref.centre, rtol=0, atol=1e-9)
     np.testing.assert_allclose(r, ref.radius, rtol=1e-12)
     c6, r6, _ = E.paper_equal_weight_eq6(pts)
     ref6 = C.equal_weight_fit(pts, "midpoint_squared_eq6")
     np.testing.assert_allclose(r6, ref6.radius, rtol=1e-11)
     # and the generic 3D meeting point of the same lines agrees with the in-plane closed form
     lp, ld = C.bisectors(pts, ref.normal)
-    np.testing.assert_allclose(C.meeting_point(lp, ld), ref.center, atol=1e-8)
+    np.testing.assert_allclose(C.meeting_point(lp, ld), ref.centre, atol=1e-8)
 
 
 def test_degeneracy_is_linear_beyond_16_points():
@@ -229,7 +230,7 @@ def test_degeneracy_is_linear_beyond_16_points():
     pts[4, 63] = pts[4, 0] + 1e-12
     pts[5, 10] = pts[5, 11] + 1e-6  # close but not repeated at rtol 1e-9 of 125 mm
     got = C.degeneracy(pts)
-    pair = C._pairwise_min(C.components(pts))
+    pair = _pairwise_min(C.components(pts))
     scale = np.linalg.norm(pts - pts.mean(axis=1, keepdims=True), axis=-1).max(axis=1)
     expect = np.where(pair <= 1e-9 * scale, "repeated points", "")
     assert list(got) == list(expect)

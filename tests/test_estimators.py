@@ -53,7 +53,7 @@ def test_sphere_plane_needs_four_non_coplanar_points():
     c, r, why = E.paper_sphere_plane(noisy)
     ref = [C.classical_fit(p, "sphere_plane_svd") for p in noisy]
     np.testing.assert_allclose(r, [f.radius for f in ref], rtol=1e-8)
-    np.testing.assert_allclose(c, np.stack([f.center for f in ref]), rtol=1e-9, atol=1e-8)
+    np.testing.assert_allclose(c, np.stack([f.centre for f in ref]), rtol=1e-9, atol=1e-8)
 
 
 @pytest.mark.parametrize("name", list(E.ESTIMATORS))
@@ -103,7 +103,7 @@ def test_paper_estimators_agree_with_rotref_circle(tab):
         c, r, why = E.ESTIMATORS[name](pts[None])
         assert why[0] == ""
         np.testing.assert_allclose(r[0], ref.radius, rtol=1e-9, err_msg=name)
-        np.testing.assert_allclose(c[0], ref.center, rtol=1e-10, atol=1e-8, err_msg=name)
+        np.testing.assert_allclose(c[0], ref.centre, rtol=1e-10, atol=1e-8, err_msg=name)
 
 
 def test_batch_equals_rotref_circle_on_noisy_batch():
@@ -111,7 +111,7 @@ def test_batch_equals_rotref_circle_on_noisy_batch():
     c, r, _ = E.paper_equal_weight(pts)
     ref = C.equal_weight_fit(pts, "geometric")
     np.testing.assert_allclose(r, ref.radius, rtol=1e-9)
-    np.testing.assert_allclose(c, ref.center, rtol=1e-9, atol=1e-7)
+    np.testing.assert_allclose(c, ref.centre, rtol=1e-9, atol=1e-7)
 
 
 def test_geometric_matches_scipy_least_squares():
@@ -195,7 +195,7 @@ def test_fit_plane_and_round_trip():
     np.testing.assert_allclose(np.einsum("bki,bli->bkl", basis, basis), np.broadcast_to(np.eye(2), (8, 2, 2)),
                                atol=1e-12)
     uv = E.to_plane(pts, centroid, basis)
-    back = E.from_plane(uv[:, 0], centroid, basis)
+    back = E.from_plane(uv[:, :1], centroid, basis)[:, 0]
     off = pts[:, 0] - back
     np.testing.assert_allclose(np.cross(off, normal), 0.0, atol=1e-9)
 

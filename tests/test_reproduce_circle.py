@@ -187,14 +187,14 @@ def test_lines_through_fitting_point_do_not_reproduce():
     printed = paper.table(14).iloc[0, :3].to_numpy()
     for objective in C.OBJECTIVES:
         v = C.with_options(R.EQUAL_WEIGHT, through="first_point", objective=objective)
-        assert np.linalg.norm(C.equal_weight_fit(R.points("verification"), v).center - printed) > 25
+        assert np.linalg.norm(C.equal_weight_fit(R.points("verification"), v).centre - printed) > 25
 
 
 def test_sum_of_distances_does_not_reproduce_table_14():
     """C09: eq. 4's plain sum of distances moves the centre ~1.2 mm from Table 14."""
     printed = paper.table(14).iloc[0, :3].to_numpy()
     v = C.with_options(R.EQUAL_WEIGHT, objective="sum")
-    c = C.equal_weight_fit(R.points("verification"), v).center
+    c = C.equal_weight_fit(R.points("verification"), v).centre
     assert np.allclose(c, [249.485, 256.833, 118.391], atol=0.001)
     assert np.linalg.norm(c - printed) > 1.0
     assert np.linalg.norm(R.equal_weight_values(R.points("verification"))[:3] - printed) < 0.004

@@ -94,7 +94,7 @@ def _rotref(stage, variant, inp):
         return {"radius": circle.weighted_radius(inp["points"], inp["center"], inp["weights"])}
     if stage == "equal_weight":
         fit = circle.equal_weight_fit(inp["points"], variant)
-        return {"center": fit.center, "radius": fit.radius}
+        return {"center": fit.centre, "radius": fit.radius}
     if stage == "distortion":
         xy, coef = inp["xy"], inp["coefficients"]
         return {"delta": camera.distortion_offset(xy, model=variant, **coef),

@@ -67,13 +67,13 @@ def points(experiment: str) -> np.ndarray:
 def classical_values(pts, variant: str = CLASSICAL) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the classical fit under ``variant``."""
     fit = circle.classical_fit(pts, variant)
-    return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
+    return np.concatenate([fit.centre, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
 def equal_weight_values(pts, variant=EQUAL_WEIGHT) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the equal-weight method under ``variant``."""
     fit = circle.equal_weight_fit(pts, variant)
-    return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
+    return np.concatenate([fit.centre, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
 def batched_spread(func, inputs, half_units, quantile: float = 0.95) -> np.ndarray:
@@ -392,8 +392,8 @@ def in_plane_geometry(experiment: str) -> dict:
     fit = circle.equal_weight_fit(pts, EQUAL_WEIGHT)
     cfit = circle.classical_fit(pts, CLASSICAL)
     four = circle.classical_fit(pts, "sphere_plane_svd")
-    centres = {"classical (ours, A-B-C circle)": cfit.center, "classical (text: 4-point sphere x plane)": four.center,
-               "equal weight (ours)": fit.center,
+    centres = {"classical (ours, A-B-C circle)": cfit.centre, "classical (text: 4-point sphere x plane)": four.centre,
+               "equal weight (ours)": fit.centre,
                f"weighted (printed, Table {e['weighted']} loop 3)": paper.table(e["weighted"]).iloc[-1, :3].to_numpy()}
     if experiment == "verification":
         centres["classical (printed, Table 10)"] = paper.table(10).iloc[0, :3].to_numpy()

@@ -1,0 +1,458 @@
+"""The field's standard circle fits in the fitted plane: Kasa, Pratt, Taubin, Hyper, geometric least squares.
+
+Every fit here projects the points on the orthogonal (total least squares) plane
+(:func:`rotref.fits.frame.plane_frame`), fits a circle to the 2D coordinates ``q_k`` and maps the centre
+back. With isotropic Gaussian noise the out-of-plane and in-plane parameters are decoupled to first
+order (see :mod:`rotref.crb`), so fitting the plane first loses nothing. The fits are computed in
+coordinates centred on the centroid and scaled to unit root-mean-square distance, which keeps the
+moment matrices well conditioned.
+
+Functional models (texts: :data:`MODELS`; objectives: :func:`objective`)
+-----------------------------------------------------------------------
+``kasa``
+    Kasa (1976): minimises ``sum_k (|q_k - c|^2 - R^2)^2`` (mm^4; residuals ``|q_k - c|^2 - R^2``),
+    linear least squares.
+``pratt``
+    Pratt (1987): the algebraic circle ``A z + B x + C y + D = 0`` (``z = x^2 + y^2``) minimising
+    ``sum (A z_k + B x_k + C y_k + D)^2`` subject to ``B^2 + C^2 - 4 A D = 1``.
+``taubin``
+    Taubin (1991): the same algebraic distance subject to the mean squared gradient being 1,
+    ``4 A^2 mean(z) + 4 A B mean(x) + 4 A C mean(y) + B^2 + C^2 = 1``.
+``hyper``
+    Al-Sharadqah and Chernov (2009), "Hyper": constraint matrix ``2 N_Taubin - N_Pratt``, which
+    removes the second-order essential bias of the algebraic fits.
+``geometric``
+    Orthogonal (geometric) least squares, ``sum_k (|q_k - c| - R)^2`` (mm^2; residuals
+    ``|q_k - c| - R``), by a vectorised Levenberg-Marquardt from the Taubin fit; the maximum-likelihood
+    estimate in the plane for isotropic Gaussian noise.
+
+Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API, reasons of
+:data:`rotref.fits.frame.REASONS`); :func:`kasa_circle` and :func:`geometric_circle` are strict
+(reference API); all over :func:`fit_in_plane`. Adding a fit: a 2D kernel here, a branch of
+:func:`_fit_2d`, a face, its :data:`MODELS` entry, and its key in :data:`rotref.fits.ESTIMATORS`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rotref._validate import as_points
+from rotref.fits.frame import (finish, frame_and_reasons, orient, prepare, refuse, sym3_apply, sym3_cofactors,
+                               unflatten)
+from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
+
+__all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "objective", "fit_in_plane", "circle_2d", "kasa",
+           "pratt", "taubin", "hyper", "geometric", "kasa_circle", "geometric_circle"]
+
+METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
+"""The in-plane fits, in the order of the specification."""
+
+ALGEBRAIC = ("The circle A (x^2 + y^2) + B x + C y + D = 0 with centre (-B / 2A, -C / 2A) and radius "
+             "sqrt(B^2 + C^2 - 4 A D) / (2 |A|); the coefficient vector a = (A, B, C, D) minimises the "
+             "algebraic distance a^T M a, M = sum_k z_k z_k^T with z_k = (x_k^2 + y_k^2, x_k, y_k, 1), subject "
+             "to a^T N a = 1: the generalised eigenvector of M a = eta N a for the smallest non-negative eta.")
+"""The model shared by the constrained algebraic fits (Pratt, Taubin, Hyper)."""
+
+IN_PLANE = ("The points are projected on the total-least-squares plane and expressed in any orthonormal basis "
+            "(e1, e2) of it with origin c; the circle is fitted to those 2D coordinates and its centre mapped "
+            "back, c + u e1 + v e2. The result does not depend on the basis chosen.")
+"""What every fit of this module does with 3D points."""
+
+MODELS = {
+    "kasa": {
+        "model": "Kasa fit: the algebraic circle of least squares in the squared radii.",
+        "formula": r"\min_{c,R} \sum_k \left(|q_k - c|^2 - R^2\right)^2",
+        "minimises": "sum_k (|q_k - c|^2 - R^2)^2 (mm^4), linear in (c, R^2 - |c|^2)",
+        "objective": "sum_k (|q_k - c|^2 - R^2)^2 at the solution, mm^4",
+    },
+    "pratt": {
+        "model": "Pratt fit: " + ALGEBRAIC + " Pratt's constraint is B^2 + C^2 - 4 A D = 1, N = [[0, 0, 0, -2], "
+                 "[0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]].",
+        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad B^2 + C^2 - 4AD = 1",
+        "minimises": "the algebraic distance sum_k (A z_k + B x_k + C y_k + D)^2 under B^2 + C^2 - 4AD = 1",
+        "objective": None,
+    },
+    "taubin": {
+        "model": "Taubin fit: " + ALGEBRAIC + " Taubin's constraint is the mean squared gradient of the "
+                 "algebraic residual, 4 A^2 mean(x^2 + y^2) + 4 A B mean(x) + 4 A C mean(y) + B^2 + C^2 = 1.",
+        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad \tfrac1n \sum_k |\nabla (a^\top z_k)|^2 = 1",
+        "minimises": "the algebraic distance under Taubin's gradient normalisation",
+        "objective": None,
+    },
+    "hyper": {
+        "model": "Hyper fit (Al-Sharadqah and Chernov, 2009): " + ALGEBRAIC + " Its constraint matrix is "
+                 "N = 2 N_Taubin - N_Pratt, which removes the essential bias to second order in the noise.",
+        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad a^\top (2 N_T - N_P) a = 1",
+        "minimises": "the algebraic distance under the Hyper constraint",
+        "objective": None,
+    },
+    "geometric": {
+        "model": "Geometric (orthogonal) least squares: the circle minimising the sum of squared distances of the "
+                 "points from it; the global minimum is meant (on the vectors given it is the one reached from "
+                 "the Kasa circle by Gauss-Newton).",
+        "formula": r"\min_{c,R} \sum_k \left(|q_k - c| - R\right)^2",
+        "minimises": "sum_k (|q_k - c| - R)^2 (mm^2)",
+        "objective": "sum_k (|q_k - c| - R)^2 at the solution, mm^2",
+    },
+}
+"""Per fit: the functional model, formula, what is minimised and the objective reported (the texts of
+:mod:`rotref.spec` and the vectors)."""
+
+
+def residuals(method: str, q: ArrayLike, centre: ArrayLike, radius: ArrayLike) -> np.ndarray:
+    """The residuals of a fit with an objective: Kasa ``|q_k - c|^2 - R^2`` (mm^2), geometric
+    ``|q_k - c| - R`` (mm); ``q`` (..., n, d), ``centre`` (..., d), ``radius`` (...)."""
+    q, c, r = np.asarray(q, float), np.asarray(centre, float), np.asarray(radius, float)
+    d = np.linalg.norm(q - c[..., None, :], axis=-1)
+    if method == "kasa":
+        return d * d - r[..., None] ** 2
+    if method == "geometric":
+        return d - r[..., None]
+    raise ValueError(f"{method!r} has no residuals of its own (only 'kasa' and 'geometric' do)")
+
+
+def objective(method: str, q: ArrayLike, centre: ArrayLike, radius: ArrayLike) -> np.ndarray:
+    """The objective of a fit (the sum of its squared :func:`residuals`): Kasa mm^4, geometric mm^2."""
+    res = residuals(method, q, centre, radius)
+    return (res * res).sum(axis=-1)
+
+
+def objective_rounding(method: str, q: ArrayLike, centre: ArrayLike, radius: ArrayLike) -> np.ndarray:
+    """A bound of the rounding error of :func:`objective` evaluated in double precision."""
+    q, c, r = np.asarray(q, float), np.asarray(centre, float), np.asarray(radius, float)
+    d = np.linalg.norm(q - c[..., None, :], axis=-1)
+    res = residuals(method, q, c, r)
+    size = d * d + r[..., None] ** 2 if method == "kasa" else d + np.abs(r)[..., None]
+    return 16 * 2.0 ** -53 * ((2 * np.abs(res) * size).sum(axis=-1) + (size * size).sum(axis=-1) * 2.0 ** -53)
+
+def _normalise_2d(qx, qy):
+    rx, ry = qx.mean(0), qy.mean(0)
+    qx, qy = qx - rx, qy - ry
+    scale = np.sqrt((qx * qx + qy * qy).mean(0))
+    scale = np.where(scale > 0, scale, 1.0)
+    return qx / scale, qy / scale, (rx, ry), scale
+
+
+def _moments(qx, qy):
+    z = qx * qx + qy * qy
+    return ((qx * qx).mean(0), (qy * qy).mean(0), (qx * qy).mean(0), (qx * z).mean(0), (qy * z).mean(0),
+            (z * z).mean(0))
+
+
+def _kasa_2d(qx, qy):
+    """Kasa on centred data: ``min sum (z + D x + E y + F)^2`` gives ``F = -mean z`` and
+    ``[Mxx Mxy; Mxy Myy] [D E]^T = -[Mxz Myz]^T``; centre ``-(D, E) / 2``, ``R^2 = (D^2 + E^2) / 4 - F``."""
+    mxx, myy, mxy, mxz, myz, _ = _moments(qx, qy)
+    det = mxx * myy - mxy * mxy
+    ok = det > 1e-14 * (mxx + myy) ** 2
+    det = np.where(ok, det, 1.0)
+    dd = -(myy * mxz - mxy * myz) / det
+    ee = -(mxx * myz - mxy * mxz) / det
+    r2 = (dd * dd + ee * ee) / 4.0 + (mxx + myy)
+    r = np.sqrt(np.where(ok & (r2 >= 0), r2, np.nan))
+    return np.where(ok, -dd / 2.0, np.nan), np.where(ok, -ee / 2.0, np.nan), r
+
+
+def _taubin_newton(qx, qy, iterations: int = 20):
+    """Taubin fit by Newton's method on its characteristic polynomial from 0 (Chernov's
+    ``TaubinNewton``), vectorised with a fixed number of steps; a cheap start for geometric LS."""
+    mxx, myy, mxy, mxz, myz, mzz = _moments(qx, qy)
+    mz = mxx + myy
+    cov = mxx * myy - mxy * mxy
+    var_z = mzz - mz * mz
+    a3 = 4.0 * mz
+    a2 = -3.0 * mz * mz - mzz
+    a1 = var_z * mz + 4.0 * cov * mz - mxz * mxz - myz * myz
+    a0 = mxz * (mxz * myy - myz * mxy) + myz * (myz * mxx - mxz * mxy) - var_z * cov
+    x = np.zeros_like(mz)
+    y = a0.copy()
+    for _ in range(iterations):
+        dy = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
+        xn = x - y / np.where(dy != 0, dy, 1.0)
+        yn = a0 + xn * (a1 + xn * (a2 + xn * a3))
+        keep = (np.abs(yn) <= np.abs(y)) & np.isfinite(xn) & (xn >= 0)
+        x = np.where(keep, xn, x)
+        y = np.where(keep, yn, y)
+    det = x * x - x * mz + cov
+    det = np.where(det != 0, det, np.nan)
+    cx = (mxz * (myy - x) - myz * mxy) / det / 2.0
+    cy = (myz * (mxx - x) - mxz * mxy) / det / 2.0
+    return cx, cy, np.sqrt(cx * cx + cy * cy + mz)
+
+
+def _conic_to_circle(a):
+    """Circle of the algebraic parameters ``a = (A, B, C, D)`` (batch, 4) of ``A z + B x + C y + D = 0``."""
+    big = np.max(np.abs(a), axis=-1)
+    line = np.abs(a[..., 0]) <= 1e-12 * big
+    a0 = np.where(line, 1.0, a[..., 0])
+    cx, cy = -a[..., 1] / (2.0 * a0), -a[..., 2] / (2.0 * a0)
+    disc = a[..., 1] ** 2 + a[..., 2] ** 2 - 4.0 * a[..., 0] * a[..., 3]
+    r = np.sqrt(np.where(disc >= 0, disc, np.nan)) / (2.0 * np.abs(a0))
+    return np.where(line, np.nan, cx), np.where(line, np.nan, cy), np.where(line, np.nan, r), line
+
+
+def _constrained_algebraic(qx, qy, kind: str):
+    """Pratt or Hyper: ``min a^T M a`` subject to ``a^T N a = 1``, by the batched SVD method of Chernov's
+    ``HyperSVD``: with ``Z = U S V^T`` the design matrix ``[z x y 1]`` and ``W = V S V^T``, the wanted
+    eigenvector of ``W N^-1 W`` is the one of the second-smallest eigenvalue (``N`` has exactly one
+    negative eigenvalue), and ``a = W^-1 a*``. Exact data (``S_4 = 0``) gives ``a = V_4``."""
+    x, y = qx.T, qy.T
+    zmat = np.stack([x * x + y * y, x, y, np.ones_like(x)], axis=-1)
+    b, n, _ = zmat.shape
+    if n < 4:  # pad with zero rows so that V is 4x4; zero rows do not change Z^T Z
+        zmat = np.concatenate([zmat, np.zeros((b, 4 - n, 4))], axis=1)
+    _, s, vt = np.linalg.svd(zmat, full_matrices=False)
+    v = np.swapaxes(vt, -1, -2)
+    exact = s[:, 3] <= 1e-12 * s[:, 0]
+    ninv = np.zeros((b, 4, 4))
+    ninv[:, 1, 1] = ninv[:, 2, 2] = 1.0
+    if kind == "hyper":  # inverse of [[8 zbar, 0, 0, 2], [0, 1, 0, 0], [0, 0, 1, 0], [2, 0, 0, 0]]
+        ninv[:, 0, 3] = ninv[:, 3, 0] = 0.5
+        ninv[:, 3, 3] = -2.0 * zmat[:, :n, 0].mean(-1)
+    elif kind == "pratt":  # inverse of [[0, 0, 0, -2], [0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]]
+        ninv[:, 0, 3] = ninv[:, 3, 0] = -0.5
+    else:
+        raise ValueError(f"unknown constrained algebraic fit {kind!r}")
+    a = v[:, :, 3].copy()
+    reg = ~exact
+    if np.any(reg):
+        vr, sr = v[reg], s[reg]
+        w = np.einsum("bij,bj,bkj->bik", vr, sr, vr)
+        mat = w @ ninv[reg] @ w
+        _, evec = np.linalg.eigh(0.5 * (mat + np.swapaxes(mat, -1, -2)))
+        a[reg] = np.einsum("bij,bj,bkj,bk->bi", vr, 1.0 / sr, vr, evec[:, :, 1])
+    return _conic_to_circle(a)
+
+
+def _taubin_2d(qx, qy):
+    """Taubin's fit by Chernov's ``TaubinSVD``: smallest right singular vector of ``[z0 x y]`` with
+    ``z0 = (z - mean z) / (2 sqrt(mean z))`` (centred data), then ``A = a_1 / (2 sqrt(mean z))``,
+    ``D = -mean(z) A``."""
+    x, y = qx.T, qy.T
+    z = x * x + y * y
+    zbar = z.mean(-1)
+    root = 2.0 * np.sqrt(zbar)
+    z0 = (z - zbar[:, None]) / root[:, None]
+    _, _, vt = np.linalg.svd(np.stack([z0, x, y], axis=-1), full_matrices=False)
+    a = vt[:, 2, :]
+    a0 = a[:, 0] / root
+    return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
+
+
+def _geometric_2d(qx, qy, max_iter: int = 500, tol: float = 1e-10):
+    """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
+
+    Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
+    solution, so the first steps are plain Gauss-Newton (``lam = 0``). Each step solves
+    ``(J^T J + lam diag(J^T J)) delta = -J^T r`` in closed form; a step is kept only if it lowers the
+    cost (then ``lam`` is divided by 10), otherwise ``lam`` becomes ``max(10 lam, 1e-3)``, at most
+    1e12. A member stops when a kept step is below ``tol (1 + R)``, the cost is zero to rounding, or a
+    rejected step changes the cost by less than 1e-12 of it; one whose radius passes 1e7 spreads is
+    reported as diverged. Finished members are dropped from the arrays once they are half of them.
+    Near-collinear draws on short arcs can need a few hundred iterations, hence ``max_iter = 500``
+    (only the unfinished members are iterated).
+
+    Returns ``cx, cy, r`` (batch,) and reasons (batch,) ('' or 'did not converge' / 'radius diverged').
+    """
+    n, b = qx.shape
+    cx, cy, r = _taubin_newton(qx, qy)
+    kx, ky, kr = _kasa_2d(qx, qy)
+    fallback = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
+    cx, cy, r = np.where(fallback, kx, cx), np.where(fallback, ky, cy), np.where(fallback, kr, r)
+    no_start = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
+    cx, cy, r = np.where(no_start, 0.0, cx), np.where(no_start, 0.0, cy), np.where(no_start, 1.0, r)
+    converged = np.zeros(b, dtype=bool)
+    diverged = np.zeros(b, dtype=bool)
+    idx = np.flatnonzero(~no_start)
+    ax, ay = qx[:, idx], qy[:, idx]
+    acx, acy, ar = cx[idx], cy[idx], r[idx]
+    alam = np.zeros(idx.size)
+    live = np.ones(idx.size, dtype=bool)
+    dx, dy = ax - acx, ay - acy
+    d = np.sqrt(dx * dx + dy * dy)
+    res = d - ar
+    cost = (res * res).sum(0)
+    nf = float(n)
+    for _ in range(max_iter):
+        if idx.size == 0:
+            break
+        d_safe = np.where(d > 0, d, 1e-300)
+        jx, jy = -dx / d_safe, -dy / d_safe
+        a11, a22, a12 = (jx * jx).sum(0), (jy * jy).sum(0), (jx * jy).sum(0)
+        a13, a23 = -jx.sum(0), -jy.sum(0)
+        g1, g2, g3 = (jx * res).sum(0), (jy * res).sum(0), -res.sum(0)
+        damp = 1.0 + alam
+        m11, m22, m33 = a11 * damp, a22 * damp, nf * damp
+        cof, det = sym3_cofactors(m11, a12, a13, m22, a23, m33)
+        s1, s2, s3 = sym3_apply(cof, -g1, -g2, -g3, np.where(det != 0, det, 1e-300))
+        ncx, ncy, nr = acx + s1, acy + s2, ar + s3
+        ndx, ndy = ax - ncx, ay - ncy
+        nd = np.sqrt(ndx * ndx + ndy * ndy)
+        nres = nd - nr
+        ncost = (nres * nres).sum(0)
+        better = ncost < cost
+        step = np.sqrt(s1 * s1 + s2 * s2 + s3 * s3)
+        done = (better & (step <= tol * (1.0 + np.abs(nr)))) | (cost <= 1e-28 * nf) \
+            | (~better & (np.abs(cost - ncost) <= 1e-12 * cost))
+        acx, acy, ar = np.where(better, ncx, acx), np.where(better, ncy, acy), np.where(better, nr, ar)
+        dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
+        d, res = np.where(better, nd, d), np.where(better, nres, res)
+        cost = np.where(better, ncost, cost)
+        alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
+        runaway = np.abs(ar) > 1e7
+        finished = live & (done | runaway)
+        if np.any(finished):
+            fi = idx[finished]
+            cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
+            converged[fi] = done[finished] & ~runaway[finished]
+            diverged[fi] = runaway[finished]
+            live &= ~finished
+            if not np.any(live):
+                idx = idx[:0]
+                break
+            if live.sum() < 0.5 * live.size:
+                keep = live
+                idx = idx[keep]
+                ax, ay, dx, dy, d, res = (arr[:, keep] for arr in (ax, ay, dx, dy, d, res))
+                acx, acy, ar, alam, cost = (arr[keep] for arr in (acx, acy, ar, alam, cost))
+                live = np.ones(idx.size, dtype=bool)
+    if idx.size:
+        li = idx[live]
+        cx[li], cy[li], r[li] = acx[live], acy[live], ar[live]
+    # still walking away at the iteration limit with a radius 1000 times the spread: the cost has
+    # no finite minimum (the best "circle" is a straight line)
+    diverged |= ~converged & ~no_start & (np.abs(r) > 1e3)
+    reasons = np.full(b, "", dtype=object)
+    reasons[~converged] = "did not converge"
+    reasons[diverged] = "radius diverged"
+    reasons[no_start] = "no real circle"
+    bad = reasons != ""
+    return np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons
+
+
+def _fit_2d(qx, qy, method: str):
+    """Dispatch a 2D fit on normalised components; returns cx, cy, r and reasons ('' where fine)."""
+    b = qx.shape[1]
+    reasons = np.full(b, "", dtype=object)
+    if method == "kasa":
+        cx, cy, r = _kasa_2d(qx, qy)
+    elif method in ("pratt", "hyper"):
+        cx, cy, r, line = _constrained_algebraic(qx, qy, method)
+        reasons[line] = "fit is a line"
+    elif method == "taubin":
+        cx, cy, r, line = _taubin_2d(qx, qy)
+        reasons[line] = "fit is a line"
+    elif method == "geometric":
+        with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged below
+            cx, cy, r, reasons = _geometric_2d(qx, qy)
+    else:
+        raise ValueError(f"unknown 2D circle method {method!r}; choose kasa, pratt, taubin, hyper, geometric")
+    return cx, cy, r, reasons
+
+
+def circle_2d(q: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Circle fit to 2D points: centre (batch, 2) and radius (batch,) in the units of ``q``.
+
+    Parameters
+    ----------
+    q : array_like, shape (batch, n, 2)
+    method : {'kasa', 'pratt', 'taubin', 'hyper', 'geometric'}
+
+    Returns
+    -------
+    center, radius, reasons
+        NaN and a reason (see :data:`REASONS`) for members without a fit.
+    """
+    pts = as_points(q, min_points=3, name="q", dim=2)
+    lead = pts.shape[:-2]
+    pts = pts.reshape((-1,) + pts.shape[-2:])
+    qx, qy, (rx, ry), scale = _normalise_2d(np.ascontiguousarray(pts[..., 0].T),
+                                            np.ascontiguousarray(pts[..., 1].T))
+    cx, cy, r, reasons = _fit_2d(qx, qy, method)
+    center = np.stack([rx + cx * scale, ry + cy * scale], axis=-1)
+    return center.reshape(lead + (2,)), (r * scale).reshape(lead), reasons.reshape(lead)
+
+def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel of every in-plane fit: plane coordinates ``u, v`` (n, B) (mm) -> centre ``(cu, cv)``
+    (B,) each, radius (B,) and the fit's reasons (B,), normalised to unit RMS about the centroid."""
+    qx, qy, (rx, ry), scale = _normalise_2d(u, v)
+    cx, cy, r, reasons = _fit_2d(qx, qy, method)
+    return rx + cx * scale, ry + cy * scale, r * scale, reasons
+
+
+def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    _, (centroid, frame, coords), reasons, lead = prepare(points)
+    cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], method)
+    centre = (centroid + cu * frame[0] + cv * frame[1]).T
+    reasons = np.where(reasons == "", fit_reasons, reasons).astype(object)
+    return unflatten(lead, *finish(centre, r, reasons))
+
+
+def kasa(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kasa fit in the fitted plane: minimises ``sum (|x_k - c|^2 - R^2)^2`` (flagging face)."""
+    return _in_plane(points, "kasa")
+
+
+def pratt(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pratt fit in the fitted plane (algebraic distance, constraint ``B^2 + C^2 - 4AD = 1``)."""
+    return _in_plane(points, "pratt")
+
+
+def taubin(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Taubin fit in the fitted plane (algebraic distance normalised by its mean squared gradient)."""
+    return _in_plane(points, "taubin")
+
+
+def hyper(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hyper fit (Al-Sharadqah & Chernov 2009) in the fitted plane: no essential bias to second order."""
+    return _in_plane(points, "hyper")
+
+
+def geometric(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Geometric least squares ``min sum (|x_k - c| - R)^2`` in the fitted plane (vectorised LM)."""
+    return _in_plane(points, "geometric")
+
+
+
+def _strict(points: ArrayLike, method: str, fit: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The strict face of an in-plane fit in the ``'svd'`` or ``'eq1'`` plane."""
+    pts = as_points(points)
+    if method not in PLANE_METHODS:
+        raise ValueError(f"method must be one of {PLANE_METHODS}, got {method!r}")
+    lead, n = pts.shape[:-2], pts.shape[-2]
+    flat = np.ascontiguousarray(pts.reshape((-1, n, 3)))
+    (centroid, frame, coords), reasons = frame_and_reasons(flat)
+    refuse(reasons)
+    if method == "svd":
+        origin, e1, e2, u, v = centroid.T, frame[0].T, frame[1].T, coords[0], coords[1]
+        normal = orient(frame[2].T, flat)
+    else:
+        origin, normal = _plane(flat, "eq1")
+        e1, e2 = plane_basis(normal)
+        uv = to_plane(flat, origin, np.stack([e1, e2], axis=-2))
+        u, v = np.ascontiguousarray(uv[..., 0].T), np.ascontiguousarray(uv[..., 1].T)
+    cu, cv, r, fit_reasons = fit_in_plane(u, v, fit)
+    refuse(fit_reasons)
+    centre = origin + cu[:, None] * e1 + cv[:, None] * e2
+    return centre.reshape(lead + (3,)), r.reshape(lead), normal.reshape(lead + (3,))
+
+
+def kasa_circle(points: ArrayLike, method: str = "svd") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kasa (algebraic) circle in the fitted plane: centre (..., 3), radius (...), normal (..., 3); strict.
+
+    Minimises ``sum_k (|x_k - c|^2 - R^2)^2`` in the 2D coordinates of the plane of
+    :func:`rotref.fits.plane.fit_plane` (``method``); the kernel of :func:`kasa`. The normal is signed
+    by the points' sense of rotation.
+    """
+    return _strict(points, method, "kasa")
+
+
+def geometric_circle(points: ArrayLike, method: str = "svd") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orthogonal (geometric) least-squares circle in the fitted plane: centre, radius, normal; strict.
+
+    Minimises ``sum_k (|x_k - c| - R)^2`` over the in-plane centre and ``R``: the kernel of
+    :func:`geometric` (Levenberg-Marquardt from the Taubin circle); ValueError when it does not
+    converge or runs off to a straight line.
+    """
+    return _strict(points, method, "geometric")

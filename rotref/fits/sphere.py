@@ -1,0 +1,148 @@
+"""The sphere of eq. 2 and its cut with the fitted plane (the classical fit as the text describes it).
+
+Functional model: the algebraic least-squares sphere ``|X|^2 = 2 s . X + e`` (eq. 2 linearised,
+``e = R_s^2 - |s|^2``) minimising ``sum_k (|X_k|^2 - 2 s . X_k - e)^2`` (mm^4; residuals
+``|X_k|^2 - 2 s . X_k - e``), cut with the orthogonal plane: centre = foot of ``s`` on the plane,
+``R = sqrt(R_s^2 - h^2)``, ``h`` the distance of ``s`` from the plane. Four points give the sphere
+through them; nearly coplanar noisy points give a large, ill-determined sphere (Tables 9, 12: R_s
+1449 and 3486 mm), which is why the cut matters. Texts: :data:`MODELS`.
+
+One kernel (:func:`sphere_kernel`), solved in the core's plane frame (:func:`rotref.fits.frame.plane_frame`)
+with ``q`` the centred points scaled to unit RMS: there the columns of ``q`` are orthogonal to the
+column of ones, so ``e = mean |q|^2`` and ``2 (q^T q) s = q^T |q|^2``, a 3x3 system that the frame
+makes diagonal to rounding (solved by cofactors); the singular values of the design matrix
+``[2 q, 1]`` are ``2 sqrt(spread)`` and ``sqrt(n)``. With ``h = s_3`` the circle's radius is
+``sqrt(e + s_1^2 + s_2^2)`` (no cancellation). No LAPACK call per member.
+
+Undetermined spheres (the smallest singular value of the design matrix at most ``rcond`` of the
+largest): the flagging face :func:`paper_sphere_plane` flags them ``'sphere undetermined'`` (``rcond``
+1e-10); the strict :func:`sphere_fit` either refuses (``singular='raise'``) or returns the smallest
+member of the family of equally good spheres (``'min_norm'``: ``s_3 = 0``, centred in the points'
+plane; every member cuts the plane in the same circle, the Kasa circle of the points), with ``rcond``
+1e-7, below which the sphere's own centre and radius lose their accuracy in float arithmetic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rotref._validate import as_points
+from rotref.fits.frame import (POINTS_REFUSED, finish, flatten, frame_and_reasons, refuse, sym3_apply,
+                               sym3_cofactors, unflatten)
+
+__all__ = ["MODELS", "SPHERE_RCOND", "sphere_kernel", "sphere_fit", "paper_sphere_plane"]
+
+SPHERE_RCOND = {"flag": 1e-10, "raise": 1e-7, "min_norm": 1e-7}
+"""``rcond`` of the undetermined-sphere test per policy (see the module docstring)."""
+
+_SPHERE_REFUSED = POINTS_REFUSED + ["fewer than 4 points"]
+
+MODELS = {
+    "sphere_center": {
+        "model": "Eq. 2: the linearised sphere fit |P|^2 = 2 s . P + (R^2 - |s|^2) in least squares; the "
+                 "output is the sphere's centre s and radius R.",
+        "formula": r"\min_{s,k} \sum_k \left(|P_k|^2 - 2 s \cdot P_k - k\right)^2, \quad R^2 = k + |s|^2",
+        "minimises": "sum_k (|P_k|^2 - 2 s . P_k - k)^2 (mm^4)",
+        "refuses": _SPHERE_REFUSED + ["coplanar points (the sphere is not determined)"],
+    },
+    "sphere_plane_svd": {
+        "model": "The sphere of eq. 2 cut with the total-least-squares plane: centre = foot of s on the "
+                 "plane, radius sqrt(R^2 - h^2), h the distance of s from the plane. For exactly coplanar "
+                 "points every sphere fitting equally well gives the same cut, the Kasa circle of the "
+                 "points in their plane, which is the output.",
+        "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = n \cdot s + \mathrm{offset}",
+        "minimises": "as sphere_center, then a construction",
+        "refuses": _SPHERE_REFUSED + ["a sphere that does not reach the plane"],
+    },
+    "sphere_plane_eq1": {
+        "model": "As sphere_plane_svd, with the plane of eq. 1 (D = 1).",
+        "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = (u \cdot s + 1)/|u|",
+        "minimises": "as sphere_center, then a construction",
+        "refuses": _SPHERE_REFUSED + ["a plane through the origin"],
+    },
+}
+"""The classical readings built on the sphere of eq. 2 (texts of :mod:`rotref.spec`)."""
+
+
+def sphere_kernel(pts: np.ndarray, policy: str) -> tuple[np.ndarray, ...]:
+    """The sphere of eq. 2 of validated flat points (B, n, 3) in their plane frame, no checks.
+
+    ``policy`` in ``('flag', 'raise', 'min_norm')``: undetermined members get reason ``'sphere
+    undetermined'`` (``'flag'``, ``'raise'``) or ``s_3 = 0`` (``'min_norm'``). Returns ``(centroid
+    (3, B), frame (3, 3, B), scale (B,), s (3, B), e (B,), reasons (B,))``: the sphere centre is
+    ``centroid + scale * sum_k s_k frame[k]`` and ``R_s^2 = scale^2 (e + |s|^2)``."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
+    b, n, _ = pts.shape
+    scale = np.sqrt((coords * coords).sum(axis=(0, 1)) / n)
+    scale = np.where(scale > 0, scale, 1.0)
+    q = coords / scale
+    q2 = (q * q).sum(axis=0)
+    e = q2.mean(axis=0)
+    qq = [[None] * 3 for _ in range(3)]
+    for i in range(3):
+        for j in range(i, 3):
+            qq[i][j] = qq[j][i] = (q[i] * q[j]).sum(axis=0)
+    rhs = [0.5 * (q[i] * q2).sum(axis=0) for i in range(3)]
+    sv2 = np.stack([4.0 * qq[0][0], 4.0 * qq[1][1], 4.0 * qq[2][2], np.full(b, float(n))])
+    rcond = SPHERE_RCOND[policy]
+    und = ~(np.sqrt(sv2.min(axis=0)) > rcond * np.sqrt(sv2.max(axis=0))) if n >= 4 else np.ones(b, dtype=bool)
+    reasons = reasons.copy()
+    cof, det = sym3_cofactors(qq[0][0], qq[0][1], qq[0][2], qq[1][1], qq[1][2], qq[2][2])
+    s1, s2, s3 = sym3_apply(cof, *rhs, np.where(und | (det == 0), 1.0, det))
+    if policy == "min_norm" and np.any(und):
+        # the smallest sphere of the family: no component along the normal, the in-plane 2x2 system
+        d2 = qq[0][0] * qq[1][1] - qq[0][1] * qq[0][1]
+        d2 = np.where(d2 != 0, d2, 1.0)
+        m1 = (qq[1][1] * rhs[0] - qq[0][1] * rhs[1]) / d2
+        m2 = (qq[0][0] * rhs[1] - qq[0][1] * rhs[0]) / d2
+        s1, s2, s3 = np.where(und, m1, s1), np.where(und, m2, s2), np.where(und, 0.0, s3)
+    else:
+        reasons[und & (reasons == "")] = "sphere undetermined"
+    return centroid, frame, scale, np.stack([s1, s2, s3]), e, reasons
+
+
+def sphere_fit(points: ArrayLike, singular: str = "min_norm") -> tuple[np.ndarray, np.ndarray]:
+    """Algebraic least-squares sphere (eq. 2): centre (..., 3) and radius (...) in mm; strict face.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., n, 3)
+        ``n >= 4`` points, not collinear.
+    singular : {'min_norm', 'raise'}
+        For coplanar points (smallest singular value of the design matrix below 1e-7 of the largest)
+        the spheres through their circle form a family: ``'min_norm'`` returns its smallest member
+        relative to the centroid (centred in the points' plane), ``'raise'`` raises ValueError.
+    """
+    if singular not in ("min_norm", "raise"):
+        raise ValueError(f"singular must be 'min_norm' or 'raise', got {singular!r}")
+    pts = as_points(points, min_points=4)
+    lead, n = pts.shape[:-2], pts.shape[-2]
+    centroid, frame, scale, s, e, reasons = sphere_kernel(np.ascontiguousarray(pts.reshape((-1, n, 3))), singular)
+    if singular == "raise" and np.any(reasons == "sphere undetermined"):
+        refuse(np.where(reasons == "sphere undetermined", "", reasons))
+        raise ValueError("points: coplanar points (on one circle) do not determine a sphere")
+    refuse(reasons)
+    centre = centroid + scale * np.einsum("kb,kib->ib", s, frame)
+    radius = scale * np.sqrt(np.maximum(e + (s * s).sum(axis=0), 0.0))
+    return centre.T.reshape(lead + (3,)), radius.reshape(lead)
+
+
+def paper_sphere_plane(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eqs. 1-2: the sphere of eq. 2 cut by the orthogonal plane; flagging face (see the module docstring).
+
+    Needs ``n >= 4`` points not all coplanar; an undetermined member is flagged ``'sphere
+    undetermined'``, one whose sphere does not reach the plane ``'sphere misses plane'``.
+
+    Returns
+    -------
+    centres (batch, 3), radii (batch,), reasons (batch,)
+    """
+    pts, lead = flatten(points)
+    centroid, frame, scale, s, e, reasons = sphere_kernel(pts, "flag")
+    r2 = e + s[0] * s[0] + s[1] * s[1]
+    miss = r2 < 0
+    reasons[miss & (reasons == "")] = "sphere misses plane"
+    centre = (centroid + (s[0] * scale) * frame[0] + (s[1] * scale) * frame[1]).T
+    radius = np.sqrt(np.where(miss, np.nan, r2)) * scale
+    return unflatten(lead, *finish(centre, radius, reasons))
