@@ -535,8 +535,9 @@ def _entry_objective(vec, entry):
     """(certified objective, the same objective at the entry's centre and radius, a bound of the
     rounding error of the latter) or None.
 
-    Kasa: ``sum (|q - c|^2 - R^2)^2``; geometric: ``sum (|q - c| - R)^2``; for 3D points ``q`` and ``c``
-    are taken in the total-least-squares plane of the points (as the vectors' model says).
+    The objective is the fit's own (:func:`rotref.fits.inplane.objective`: Kasa or geometric); for 3D
+    points ``q`` and ``c`` are taken in the total-least-squares plane of the points (as the vectors'
+    model says).
     """
     pts, cert = vec.get("points"), vec.get("objective")
     if pts is None or not _is_number(cert):
@@ -556,11 +557,10 @@ def _entry_objective(vec, entry):
         mean = p.mean(axis=0)
         basis = np.linalg.svd(p - mean)[2][:2]
         p, c = (p - mean) @ basis.T, (c - mean) @ basis.T
-    d = np.linalg.norm(p - c, axis=1)
-    kasa = vec["variant"] in ("kasa", "kasa_plane")
-    res, size = (d * d - r * r, d * d + r * r) if kasa else (d - r, d + abs(r))
-    rounding = 16 * 2.0 ** -53 * float((2 * np.abs(res) * size).sum() + (size * size).sum() * 2.0 ** -53)
-    return float(cert), float((res * res).sum()), rounding
+    from rotref.fits.inplane import objective, objective_rounding
+
+    method = "kasa" if vec["variant"] in ("kasa", "kasa_plane") else "geometric"
+    return float(cert), float(objective(method, p, c, r)), float(objective_rounding(method, p, c, r))
 
 
 def _select(vec, stages, variants, ids) -> bool:

@@ -6,49 +6,29 @@ here certifies that code rather than repeating it. Inputs are plain Python numbe
 (taken as exact binary values); outputs are nested lists of :class:`mpmath.mpf`. Work precision is set
 locally with ``mpmath.workdps`` (never globally); the default is :data:`DIGITS` significant digits.
 
-Stages and their functional models
-----------------------------------
-plane, ``svd``
-    Total least squares: the unit normal ``n`` minimises ``sum_k (n . (P_k - c))^2`` with ``c`` the
-    centroid; ``n`` is the eigenvector of the smallest eigenvalue of the scatter matrix. The plane is
-    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention (as rotref.circle): the points run
-    counter-clockwise about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0`` with ``r_k`` the centred
-    points.
-plane, ``eq1``
-    Eq. 1 with ``D = 1``: ``(a, b, c)`` minimise ``sum_k (a X_k + b Y_k + c Z_k + 1)^2`` (algebraic
-    residual), i.e. solve ``(sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k``. A plane through the origin
-    makes that matrix singular (no such ``(a, b, c)``).
+How each fit is computed here
+-----------------------------
+The functional models of the fits are not retyped here: they are the texts of :data:`rotref.fits.MODELS`
+(the same words the vectors and the book carry), listed at the end of this docstring. What follows says
+only how this module evaluates them.
+
+plane
+    ``svd``: the eigenvector of the smallest eigenvalue of the scatter matrix; ``eq1``: the 3x3 normal
+    equations, which a plane through the origin makes singular. Sign convention (as rotref.fits): the
+    points run counter-clockwise about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0``.
 classical_circle (variant names of ``rotref.circle.CLASSICAL_VARIANTS``)
-    ``circumcircle_first3`` / ``circumcircle_last3``: circle through the first / last three points.
-    ``sphere_center``: eq. 2, the linearised sphere fit ``|P|^2 = 2 s . P + (R^2 - |s|^2)`` in least
-    squares (needs 4 non-coplanar points). ``sphere_plane_svd`` / ``sphere_plane_eq1``: that sphere
-    cut with the svd / eq. 1 plane: centre = foot of the sphere centre on the plane, radius
-    ``sqrt(R^2 - h^2)``, ``h`` the distance of the sphere centre from the plane. For exactly coplanar
-    points the sphere is not determined (``sphere_center`` refuses), but every sphere that fits
-    equally well cuts the plane in the same circle, the Kasa circle in the plane, which is returned.
-    ``kasa_plane``: the algebraic (Kasa) circle of the points projected on the svd plane. ``geometric_plane``: the
-    orthogonal least-squares circle in the svd plane (Gauss-Newton to working precision).
-bisectors
-    For adjacent points ``P_g, P_{g+1}`` (g = 1..i-1): unit direction ``(P_{g+1} - P_g) x n`` /
-    norm, through the chord's midpoint (``through='midpoint'``) or through ``P_g``
-    (``through='first_point'``, the point eq. 4 uses).
+    The sphere by its normal equations; for exactly coplanar points the Kasa circle in the plane (every
+    sphere that fits equally well cuts the plane in it). ``geometric_plane``: Gauss-Newton to working
+    precision.
+bisectors, weighted_radius
+    Direct evaluation.
 meeting_point, ``squared``
-    The point ``o`` minimising ``sum_g w_g d_g(o)^2`` (eq. 8 with squared distances; eq. 4 when all
-    ``w_g`` are equal), ``d_g`` the distance from ``o`` to line g: solve
-    ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
+    Solve ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
 meeting_point, ``sum``
-    The point minimising ``sum_g w_g d_g(o)`` (eqs. 4 and 8 as printed, plain distances): convex but
-    not smooth on the lines, where the minimum usually lies; certified by the subgradient condition
-    on each line, or by damped Newton when the minimum is a smooth point.
-weighted_radius
-    Eq. 7: ``R = sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with the weights normalised to sum 1.
+    Convex but not smooth on the lines, where the minimum usually lies; certified by the subgradient
+    condition on each line, or by damped Newton when the minimum is a smooth point.
 equal_weight (variant names of ``rotref.circle.EQUAL_WEIGHT_VARIANTS``)
-    plane (svd) -> bisectors (midpoint) -> meeting point (squared, equal weights) -> eq. 7 radius with
-    equal weights (``geometric``) or with the weights of eq. 6 as printed, ``QO_g = dd_g / sum dd``
-    (``midpoint_squared_eq6``); ``midpoint_squared_eq6_feet`` takes eq. 7's distances to the chord
-    midpoints (the bisectors' feet) instead of the points; ``as_printed`` reads eqs. 1, 4-7 literally:
-    the eq. 1 plane, lines through the first point of each chord, the sum of plain distances (see
-    ``meeting_point, sum``) and eq. 6's weights.
+    The stages above in turn (plane, bisectors, meeting point, eq. 6 weights, eq. 7 radius).
 distortion
     Eqs. 10-11 (``printed``) or the standard Brown model (``brown``), and the first-order inverse of
     eqs. 12-13, ``x_A = x_a - delta(x_a)``.
@@ -61,10 +41,9 @@ resection
     the projection centre and the three angles (Gauss-Newton from a given start, to working
     precision); angles reduced to phi, kappa in (-pi, pi], omega in [-pi/2, pi/2].
 circle_fit, circle_fit_2d
-    The field's standard fits (Kasa, Pratt, Taubin, Hyper, geometric) of 2D points, or of 3D points in
-    their svd plane; computed on centred coordinates (every one of them is translation invariant).
-    Pratt and Hyper by the generalised eigenproblem ``M a = eta N a`` (smallest ``eta >= 0`` with
-    ``a^T N a > 0``), Taubin by its 3x3 reduction, geometric by Gauss-Newton from Kasa.
+    On centred coordinates (every one of the fits is translation invariant). Pratt and Hyper by the
+    generalised eigenproblem ``M a = eta N a`` (smallest ``eta >= 0`` with ``a^T N a > 0``), Taubin by
+    its 3x3 reduction, geometric by Gauss-Newton from Kasa.
 weighting, iteration
     Eqs. 12-15 under the reading ``as_printed`` of :mod:`rotref.weighting` and the loop of Fig. 9
     under the record's readings (:mod:`rotref.reproduce.weighted`); see :mod:`rotref.spec`.
@@ -77,6 +56,13 @@ from __future__ import annotations
 
 import mpmath
 from mpmath import mp, mpf
+
+from rotref.fits import models_text as _models_text
+
+__doc__ = (__doc__ or "") + """
+Functional models of the fits (:data:`rotref.fits.MODELS`)
+----------------------------------------------------------
+""" + _models_text() + "\n"
 
 DIGITS = 50
 """Significant decimal digits of the reference computations."""

@@ -11,6 +11,11 @@ Conventions common to every stage (:data:`COMMON`) are stated once and carried b
 
 from __future__ import annotations
 
+from rotref.fits import bisector as _bisector, classical as _classical, equal_weight as _equal_weight
+from rotref.fits import inplane as _inplane, plane as _plane
+from rotref.fits.frame import POINTS_REFUSED as _POINTS_REFUSED
+from rotref.fits.plane import NORMAL_SIGN as _NORMAL_SIGN
+
 __all__ = ["COMMON", "STAGES", "group_model", "stages", "variants"]
 
 COMMON = [
@@ -24,17 +29,6 @@ COMMON = [
 ]
 """Conventions shared by every stage."""
 
-_NORMAL_SIGN = ("Plane-normal sign rule: with r_k = P_k - c the points relative to their centroid c, the normal n "
-                "is oriented so that sum_k (r_k x r_{k+1}) . n > 0 (the points run counter-clockwise seen from "
-                "the tip of n); the sum is never zero for the vectors given.")
-_SVD_PLANE = ("The plane is the total-least-squares plane: through the centroid c, normal n = the eigenvector of "
-              "the smallest eigenvalue of the scatter matrix sum_k (P_k - c)(P_k - c)^T, signed by the "
-              "plane-normal sign rule.")
-_IN_PLANE = ("The points are projected on the total-least-squares plane and expressed in any orthonormal basis "
-             "(e1, e2) of it with origin c; the circle is fitted to those 2D coordinates and its centre mapped "
-             "back, c + u e1 + v e2. The result does not depend on the basis chosen.")
-_POINTS_REFUSED = ["fewer than 3 points", "two points equal", "all points on one line",
-                   "a NaN or infinite coordinate"]
 _ROTATION = ("Rotation convention: R = R_y(phi) R_x(omega) R_z(kappa) with R_y(phi) = [[cos phi, 0, -sin phi], "
              "[0, 1, 0], [sin phi, 0, cos phi]], R_x(omega) = [[1, 0, 0], [0, cos omega, -sin omega], "
              "[0, sin omega, cos omega]], R_z(kappa) = [[cos kappa, -sin kappa, 0], [sin kappa, cos kappa, 0], "
@@ -51,148 +45,26 @@ _CAMERA_IN = {"position": "projection centre X_S (3,), mm",
               "principal_point": "(dx, dy) (2,), mm"}
 _DISTORTION_IN = {"coefficients": "object with k1, k2, q1, q2, s1, s2 (applied to image coordinates in mm)"}
 
-_ALGEBRAIC = ("The circle A (x^2 + y^2) + B x + C y + D = 0 with centre (-B / 2A, -C / 2A) and radius "
-              "sqrt(B^2 + C^2 - 4 A D) / (2 |A|); the coefficient vector a = (A, B, C, D) minimises the "
-              "algebraic distance a^T M a, M = sum_k z_k z_k^T with z_k = (x_k^2 + y_k^2, x_k, y_k, 1), subject "
-              "to a^T N a = 1: the generalised eigenvector of M a = eta N a for the smallest non-negative eta.")
-
-_FITS = {
-    "kasa": {
-        "model": "Kasa fit: the algebraic circle of least squares in the squared radii.",
-        "formula": r"\min_{c,R} \sum_k \left(|q_k - c|^2 - R^2\right)^2",
-        "minimises": "sum_k (|q_k - c|^2 - R^2)^2 (mm^4), linear in (c, R^2 - |c|^2)",
-        "objective": "sum_k (|q_k - c|^2 - R^2)^2 at the solution, mm^4",
-    },
-    "pratt": {
-        "model": "Pratt fit: " + _ALGEBRAIC + " Pratt's constraint is B^2 + C^2 - 4 A D = 1, N = [[0, 0, 0, -2], "
-                 "[0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]].",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad B^2 + C^2 - 4AD = 1",
-        "minimises": "the algebraic distance sum_k (A z_k + B x_k + C y_k + D)^2 under B^2 + C^2 - 4AD = 1",
-        "objective": None,
-    },
-    "taubin": {
-        "model": "Taubin fit: " + _ALGEBRAIC + " Taubin's constraint is the mean squared gradient of the "
-                 "algebraic residual, 4 A^2 mean(x^2 + y^2) + 4 A B mean(x) + 4 A C mean(y) + B^2 + C^2 = 1.",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad \tfrac1n \sum_k |\nabla (a^\top z_k)|^2 = 1",
-        "minimises": "the algebraic distance under Taubin's gradient normalisation",
-        "objective": None,
-    },
-    "hyper": {
-        "model": "Hyper fit (Al-Sharadqah and Chernov, 2009): " + _ALGEBRAIC + " Its constraint matrix is "
-                 "N = 2 N_Taubin - N_Pratt, which removes the essential bias to second order in the noise.",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad a^\top (2 N_T - N_P) a = 1",
-        "minimises": "the algebraic distance under the Hyper constraint",
-        "objective": None,
-    },
-    "geometric": {
-        "model": "Geometric (orthogonal) least squares: the circle minimising the sum of squared distances of the "
-                 "points from it; the global minimum is meant (on the vectors given it is the one reached from "
-                 "the Kasa circle by Gauss-Newton).",
-        "formula": r"\min_{c,R} \sum_k \left(|q_k - c| - R\right)^2",
-        "minimises": "sum_k (|q_k - c| - R)^2 (mm^2)",
-        "objective": "sum_k (|q_k - c| - R)^2 at the solution, mm^2",
-    },
-}
-
-
-def _in_plane_fit(fit: str, name: str) -> dict:
-    """A classical-fit variant that projects the points on their plane, then fits circle ``fit`` there."""
-    return {"model": _IN_PLANE + f" The circle is the {name} fit.",
-            "formula": _FITS[fit]["formula"],
-            "minimises": _FITS[fit]["minimises"] + ", in the plane",
-            "objective": _FITS[fit]["objective"] + ", q_k the in-plane coordinates",
-            "refuses": _POINTS_REFUSED}
-
 STAGES = {
     "plane": {
         "title": "Plane through the points (Section II-B-1, eq. 1)",
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "conventions": [_NORMAL_SIGN],
-        "variants": {
-            "svd": {
-                "model": _SVD_PLANE + " The plane is n . X + offset = 0: offset = -n . c (mm) is the signed "
-                                      "distance of the origin from the plane along n.",
-                "formula": r"\min_{|n|=1} \sum_k \left(n \cdot (P_k - c)\right)^2, \quad "
-                           r"\mathrm{offset} = -n \cdot c",
-                "minimises": "sum_k (n . (P_k - c))^2, the squared orthogonal distances (mm^2)",
-                "outputs": {"normal": "(3,), unit", "offset": "mm"},
-                "refuses": _POINTS_REFUSED,
-            },
-            "eq1": {
-                "model": "Eq. 1 with D = 1: the coefficients (a, b, c) of a X + b Y + c Z + 1 = 0 minimise the "
-                         "algebraic residual, i.e. solve (sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k. normal is "
-                         "(a, b, c) / |(a, b, c)| signed by the plane-normal sign rule.",
-                "formula": r"\min_{a,b,c} \sum_k (a X_k + b Y_k + c Z_k + 1)^2",
-                "minimises": "sum_k (a X_k + b Y_k + c Z_k + 1)^2 (dimensionless)",
-                "outputs": {"coefficients": "(3,), 1/mm", "normal": "(3,), unit"},
-                "refuses": _POINTS_REFUSED + ["a plane through the origin (D = 1 cannot represent it)"],
-            },
-        },
+        "variants": _plane.MODELS,
     },
     "classical_circle": {
         "title": "Classical space circle (Section II-B-2, eqs. 1-2) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
         "conventions": [_NORMAL_SIGN],
-        "variants": {
-            "sphere_center": {
-                "model": "Eq. 2: the linearised sphere fit |P|^2 = 2 s . P + (R^2 - |s|^2) in least squares; the "
-                         "output is the sphere's centre s and radius R.",
-                "formula": r"\min_{s,k} \sum_k \left(|P_k|^2 - 2 s \cdot P_k - k\right)^2, \quad R^2 = k + |s|^2",
-                "minimises": "sum_k (|P_k|^2 - 2 s . P_k - k)^2 (mm^4)",
-                "refuses": _POINTS_REFUSED + ["fewer than 4 points", "coplanar points (the sphere is not "
-                                                                      "determined)"],
-            },
-            "sphere_plane_svd": {
-                "model": "The sphere of eq. 2 cut with the total-least-squares plane: centre = foot of s on the "
-                         "plane, radius sqrt(R^2 - h^2), h the distance of s from the plane. For exactly coplanar "
-                         "points every sphere fitting equally well gives the same cut, the Kasa circle of the "
-                         "points in their plane, which is the output.",
-                "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = n \cdot s + \mathrm{offset}",
-                "minimises": "as sphere_center, then a construction",
-                "refuses": _POINTS_REFUSED + ["fewer than 4 points", "a sphere that does not reach the plane"],
-            },
-            "sphere_plane_eq1": {
-                "model": "As sphere_plane_svd, with the plane of eq. 1 (D = 1).",
-                "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = (u \cdot s + 1)/|u|",
-                "minimises": "as sphere_center, then a construction",
-                "refuses": _POINTS_REFUSED + ["fewer than 4 points", "a plane through the origin"],
-            },
-            "kasa_plane": _in_plane_fit("kasa", "Kasa"),
-            "geometric_plane": _in_plane_fit("geometric", "geometric (orthogonal) least-squares"),
-            "circumcircle_first3": {
-                "model": "The circle through the first three points (the others are ignored): with u = B - A, "
-                         "v = C - A, w = u x v the centre is A + ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2).",
-                "formula": r"o = A + \frac{(|u|^2 v - |v|^2 u) \times w}{2 |w|^2}, \quad r = |o - A|",
-                "minimises": None,
-                "refuses": _POINTS_REFUSED,
-            },
-            "circumcircle_last3": {
-                "model": "As circumcircle_first3 with the last three points.",
-                "formula": r"o = A + \frac{(|u|^2 v - |v|^2 u) \times w}{2 |w|^2}, \quad r = |o - A|",
-                "minimises": None,
-                "refuses": _POINTS_REFUSED,
-            },
-        },
+        "variants": _classical.MODELS,
     },
     "bisectors": {
         "title": "Perpendicular bisectors of adjacent chords (Section II-B-2, eq. 3)",
         "inputs": {"points": "(n, 3), mm", "normal": "(3,), the plane normal (used as given)"},
         "outputs": {"points": "(n-1, 3), mm, a point of each line",
                     "directions": "(n-1, 3), unit, (P_{g+1} - P_g) x n normalised (this sign)"},
-        "variants": {
-            "midpoint": {"model": "Line g passes through the chord midpoint (P_g + P_{g+1}) / 2 with direction "
-                                  "(P_{g+1} - P_g) x n / |(P_{g+1} - P_g) x n|.",
-                         "formula": r"p_g = \tfrac12 (P_g + P_{g+1}), \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
-                                    r"{|(P_{g+1} - P_g) \times n|}",
-                         "minimises": None,
-                         "refuses": ["two adjacent points equal", "a chord parallel to the normal"]},
-            "first_point": {"model": "As midpoint, but line g passes through P_g (the point eq. 4 names).",
-                            "formula": r"p_g = P_g, \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
-                                       r"{|(P_{g+1} - P_g) \times n|}",
-                            "minimises": None,
-                            "refuses": ["two adjacent points equal", "a chord parallel to the normal"]},
-        },
+        "variants": _bisector.BISECTOR_MODELS,
     },
     "meeting_point": {
         "title": "Meeting point of lines (Section II-B-3, eqs. 4-5 and 8)",
@@ -201,62 +73,20 @@ STAGES = {
         "outputs": {"center": "(3,), mm"},
         "conventions": ["d_g(o) is the distance from o to line g: |(I - u_g u_g^T)(o - p_g)| with u_g the unit "
                         "direction."],
-        "variants": {
-            "squared": {"model": "The point minimising the weighted sum of squared distances to the lines: solve "
-                                 "sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g.",
-                        "formula": r"\min_o \sum_g w_g\, d_g(o)^2",
-                        "minimises": "sum_g w_g d_g(o)^2 (mm^2)",
-                        "refuses": ["fewer than 2 lines", "parallel lines", "negative or all-zero weights"]},
-            "sum": {"model": "The point minimising the weighted sum of plain distances (eqs. 4 and 8 as printed); "
-                             "convex, and its minimum usually lies on one of the lines.",
-                    "formula": r"\min_o \sum_g w_g\, d_g(o)",
-                    "minimises": "sum_g w_g d_g(o) (mm)",
-                    "refuses": ["fewer than 2 lines", "parallel lines", "negative or all-zero weights"]},
-        },
+        "variants": _bisector.MEETING_MODELS,
     },
     "weighted_radius": {
         "title": "Weighted radius (Section II-B-4, eq. 7)",
         "inputs": {"points": "(n, 3), mm", "center": "(3,), mm", "weights": "(n-1,), one per chord"},
         "outputs": {"radius": "mm"},
-        "variants": {
-            "eq7": {"model": "The weighted mean, over the chords, of the mean distance of the centre from the two "
-                             "chord ends, with the weights normalised to sum 1.",
-                    "formula": r"R = \sum_g \frac{w_g}{\sum_h w_h} \cdot \frac{|o - P_g| + |o - P_{g+1}|}{2}",
-                    "minimises": None,
-                    "refuses": ["a weight count other than n - 1", "negative or all-zero weights"]},
-        },
+        "variants": _bisector.RADIUS_MODELS,
     },
     "equal_weight": {
         "title": "The equal-weight method (Section II-B, eqs. 3-7) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": [_NORMAL_SIGN, "dd_g = d_g(o), the distance of the centre from bisector g (eq. 5)."],
-        "variants": {
-            "geometric": {"model": "Plane: svd. Lines: bisectors through the chord midpoints. Centre: the squared "
-                                   "meeting point with equal weights. Radius: eq. 7 with equal weights.",
-                          "formula": r"o = \arg\min_o \sum_g d_g(o)^2, \quad R = \tfrac{1}{n-1} \sum_g "
-                                     r"\tfrac12 (|o - P_g| + |o - P_{g+1}|)",
-                          "minimises": "sum_g d_g(o)^2 for the centre",
-                          "refuses": _POINTS_REFUSED},
-            "midpoint_squared_eq6": {"model": "As geometric, but eq. 7's weights are eq. 6 as printed, QO_g = dd_g / "
-                                              "sum dd; when every dd_g is exactly 0 (the lines meet) equal weights "
-                                              "are used, the limit.",
-                                     "formula": r"QO_g = dd_g / \sum_h dd_h",
-                                     "minimises": "sum_g d_g(o)^2 for the centre",
-                                     "refuses": _POINTS_REFUSED},
-            "midpoint_squared_eq6_feet": {"model": "As midpoint_squared_eq6, but the radius is the weighted mean "
-                                                   "distance of the centre from the chord midpoints (the feet of "
-                                                   "the bisectors).",
-                                          "formula": r"R = \sum_g QO_g\, |o - \tfrac12 (P_g + P_{g+1})|",
-                                          "minimises": "sum_g d_g(o)^2 for the centre",
-                                          "refuses": _POINTS_REFUSED},
-            "as_printed": {"model": "Eqs. 1, 4-7 read literally: the eq. 1 plane, lines through the first point of "
-                                    "each chord, the sum of plain distances (meeting_point 'sum') and eq. 6's "
-                                    "weights in eq. 7.",
-                           "formula": r"o = \arg\min_o \sum_g d_g(o), \quad QO_g = dd_g / \sum_h dd_h",
-                           "minimises": "sum_g d_g(o) for the centre",
-                           "refuses": _POINTS_REFUSED + ["a plane through the origin"]},
-        },
+        "conventions": _equal_weight.CONVENTIONS,
+        "variants": _equal_weight.MODELS,
     },
     "distortion": {
         "title": "Lens distortion and its first-order correction (Section II-C-2, eqs. 10-13)",
@@ -321,8 +151,8 @@ STAGES = {
         "title": "The field's standard circle fits, for 3D points, in their plane",
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": [_IN_PLANE],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _FITS.items()},
+        "conventions": [_inplane.IN_PLANE],
+        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _inplane.MODELS.items()},
     },
     "circle_fit_2d": {
         "title": "The field's standard circle fits, for 2D points",
@@ -331,7 +161,7 @@ STAGES = {
         "conventions": ["q_k are the input points themselves. Every fit here is invariant under translation and "
                         "rotation of the points (an implementation whose answer depends on where the origin is "
                         "fails the LargeOffset vectors)."],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _FITS.items()},
+        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _inplane.MODELS.items()},
     },
     "weighting": {
         "title": "Bisector weights from lens distortion (Section II-C-2, eqs. 12-15)",

@@ -44,7 +44,7 @@ from rotref.fits.frame import REASONS
 from rotref.fits.inplane import geometric, hyper, kasa, objective, pratt, taubin
 from rotref.fits.sphere import paper_sphere_plane
 
-__all__ = ["ESTIMATORS", "PAPER_ESTIMATORS", "REASONS", "Estimator", "objective", "bisector", "circumcircle",
+__all__ = ["ESTIMATORS", "PAPER_ESTIMATORS", "REASONS", "MODELS", "Estimator", "objective", "models_text", "bisector", "circumcircle",
            "classical", "equal_weight", "frame", "inplane", "plane", "sphere"]
 
 Estimator = Callable[[np.ndarray], "tuple[np.ndarray, np.ndarray, np.ndarray]"]
@@ -65,3 +65,28 @@ ESTIMATORS: dict[str, Estimator] = {
 
 PAPER_ESTIMATORS = ("paper_classical", "paper_sphere_plane", "paper_equal_weight", "paper_equal_weight_eq6")
 """The keys of :data:`ESTIMATORS` that implement the paper's own constructions."""
+
+MODELS: dict[str, dict[str, dict]] = {
+    "plane": plane.MODELS,
+    "classical_circle": classical.MODELS,
+    "bisectors": bisector.BISECTOR_MODELS,
+    "meeting_point": bisector.MEETING_MODELS,
+    "weighted_radius": bisector.RADIUS_MODELS,
+    "equal_weight": equal_weight.MODELS,
+    "circle_fit": inplane.MODELS,
+}
+"""Stage -> variant -> the fit's model texts (``model``, ``formula``, ``minimises``, ...), as the
+specification (:mod:`rotref.spec`) and the vectors carry them; ``circle_fit_2d`` shares ``circle_fit``'s."""
+
+
+def models_text(indent: str = "    ") -> str:
+    """:data:`MODELS` as a numpydoc-style definition list (``stage, ``variant````, then the model), for
+    docstrings (:mod:`rotref.highprec`)."""
+    import textwrap
+
+    lines = []
+    for stage, variants in MODELS.items():
+        for name, m in variants.items():
+            lines.append(f"{stage}, ``{name}``")
+            lines += textwrap.wrap(m["model"], 100, initial_indent=indent, subsequent_indent=indent)
+    return "\n".join(lines)

@@ -42,8 +42,9 @@ from rotref.fits.frame import (finish, frame_and_reasons, orient, prepare, refus
                                unflatten)
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
 
-__all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "objective", "fit_in_plane", "circle_2d", "kasa",
-           "pratt", "taubin", "hyper", "geometric", "kasa_circle", "geometric_circle"]
+__all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "residuals", "objective", "objective_rounding",
+           "fit_in_plane", "circle_2d", "kasa", "pratt", "taubin", "hyper", "geometric", "kasa_circle",
+           "geometric_circle"]
 
 METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
 """The in-plane fits, in the order of the specification."""
