@@ -42,6 +42,7 @@ import platform
 import sys
 import time
 import tracemalloc
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -72,7 +73,7 @@ def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
 # peers
 
 
-def numpy_batch_kasa(points):
+def numpy_batch_kasa(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Hand-vectorised numpy Kasa fit of a batch ``(N, n, 3)``: the peer the project must beat.
 
     Plane: batched ``eigh`` of the 3x3 scatter of the centred points (normal = eigenvector of the
@@ -104,7 +105,7 @@ def _plane_2d(points):
     return c, basis, d @ basis.T
 
 
-def loop_fit_geometric(points):
+def loop_fit_geometric(points: np.ndarray) -> tuple[np.ndarray, float]:
     """One geometric circle fit the way a user would write it: SVD plane + ``least_squares``."""
     from scipy.optimize import least_squares
 
@@ -118,7 +119,7 @@ def loop_fit_geometric(points):
     return c + sol.x[:2] @ basis, abs(sol.x[2])
 
 
-def loop_fit_bisector(points):
+def loop_fit_bisector(points: np.ndarray) -> tuple[np.ndarray, float]:
     """One equal-weight bisector fit written per fit: SVD plane, bisectors, ``least_squares``."""
     from scipy.optimize import least_squares
 
@@ -137,7 +138,7 @@ def loop_fit_bisector(points):
     return o, float(np.mean(0.5 * (r[1:] + r[:-1])))
 
 
-def loop_fit_skimage(points):
+def loop_fit_skimage(points: np.ndarray) -> tuple[np.ndarray, float]:
     """SVD plane + scikit-image ``CircleModel.from_estimate`` (0.26) on the 2D coordinates."""
     from skimage.measure import CircleModel
 
@@ -161,7 +162,7 @@ def _circle_fit(name):
     return fit
 
 
-def loop_fit_numpy_kasa(points):
+def loop_fit_numpy_kasa(points: np.ndarray) -> tuple[np.ndarray, float]:
     """SVD plane + a plain numpy Kasa (``lstsq`` of ``2 c.x + e = |x|^2``) per fit."""
     c, basis, uv = _plane_2d(points)
     a = np.column_stack([2.0 * uv, np.ones(len(uv))])
@@ -198,8 +199,8 @@ def _rotations(rng, batch):
     return q * np.sign(np.diagonal(r, axis1=-2, axis2=-1))[:, None, :]
 
 
-def arc_sets(span_deg: float, batch: int, n: int = 4, radius: float = 125.0, offset=(250.0, 250.0, 120.0),
-             seed: int = 1):
+def arc_sets(span_deg: float, batch: int, n: int = 4, radius: float = 125.0, offset: Any = (250.0, 250.0, 120.0),
+             seed: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Noise-free points on arcs of ``span_deg`` degrees (random planes and start angles), their
     true centres ``offset`` (mm): ``(points (batch, n, 3), centres (batch, 3))``."""
     rng = np.random.default_rng(seed)
@@ -210,7 +211,7 @@ def arc_sets(span_deg: float, batch: int, n: int = 4, radius: float = 125.0, off
     return pts, np.array(centre)
 
 
-def line_sets(offset: float, batch: int, n: int = 4, seed: int = 2):
+def line_sets(offset: float, batch: int, n: int = 4, seed: int = 2) -> np.ndarray:
     """Points on random lines (spread about 1000 mm, anywhere within 1 m of the origin), each moved
     ``+-offset`` mm (random signs) across the line: exactly collinear for ``offset = 0``."""
     rng = np.random.default_rng(seed)
@@ -264,7 +265,7 @@ def robustness(batch: int = 1000, radius: float = 125.0) -> dict:
 # timing
 
 
-def time_batch(fn, points, repeat: int = 3) -> float:
+def time_batch(fn: Callable[[np.ndarray], Any], points: np.ndarray, repeat: int = 3) -> float:
     """Best wall time (s) of ``fn(points)`` over ``repeat`` calls."""
     best = np.inf
     for _ in range(max(1, repeat)):
@@ -274,7 +275,7 @@ def time_batch(fn, points, repeat: int = 3) -> float:
     return best
 
 
-def time_loop(fit_one, points) -> float:
+def time_loop(fit_one: Callable[[np.ndarray], Any], points: np.ndarray) -> float:
     """Wall time (s) of ``fit_one`` called on each member of ``points`` in a Python loop."""
     t0 = time.perf_counter()
     for member in points:
@@ -331,8 +332,9 @@ def _rows(batch_fns, loop_fns, pts, m, repeat, say, label):
     return rows
 
 
-def run(ns=DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes=DEFAULT_SIZES, estimators=None,
-        loop_subset: int = 100, repeat: int = 3, progress=None, robust_sets: int = 1000) -> dict:
+def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: Sequence[int] = DEFAULT_SIZES,
+        estimators: Sequence[str] | None = None, loop_subset: int = 100, repeat: int = 3,
+        progress: Callable[[str], None] | None = None, robust_sets: int = 1000) -> dict:
     """The benchmark document (see the module docstring); ``progress(msg)`` is called before each step."""
     from rotref.estimators import ESTIMATORS
 

@@ -39,8 +39,10 @@ summarise their errors.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref._validate import as_finite
 
@@ -73,7 +75,7 @@ def _sigma(sigma, phi=None):
     return s[..., None]
 
 
-def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
+def fisher_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> np.ndarray:
     """Reduced Fisher information of ``(a, b, R)`` with the angles eliminated (units 1/mm^2).
 
     Parameters
@@ -97,7 +99,7 @@ def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
     return np.einsum("...ki,...kj->...ij", w, w)
 
 
-def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
+def full_fisher_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> np.ndarray:
     """Fisher information of ``(a, b, R, phi_1, ..., phi_n)`` in the plane, shape (..., 3 + n, 3 + n).
 
     ``J^T J / sigma^2`` with the ``2n x (3 + n)`` Jacobian of the stacked point coordinates; singular
@@ -122,7 +124,7 @@ def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
     return np.einsum("...ki,...kj->...ij", jac, jac)
 
 
-def normal_information(radius, angles, sigma=1.0) -> np.ndarray:
+def normal_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> np.ndarray:
     """Fisher information of (out-of-plane centre component, tilt about e2, tilt about e1), (..., 3, 3).
 
     ``sum_k v_k v_k^T / sigma^2`` with ``v_k = (1, R cos phi_k, R sin phi_k)`` (signs of the tilts do
@@ -198,7 +200,7 @@ class CircleCRB:
         return self.center_var + self.normal_var
 
 
-def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
+def circle_crb(radius: float, angles: ArrayLike, sigma: float, dim: int = 3) -> CircleCRB:
     """Cramér-Rao lower bound for the centre and radius (Chernov & Lesort 2004), see module docstring.
 
     Parameters
@@ -228,7 +230,7 @@ def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
     return CircleCRB(cov, cov[..., 2, 2], cov[..., 0, 0] + cov[..., 1, 1], normal_var)
 
 
-def arc_angles(span, n: int) -> np.ndarray:
+def arc_angles(span: float, n: int) -> np.ndarray:
     """``n`` equally spaced angles (rad) covering ``span`` (rad), centred on 0: shape (n,)."""
     span = float(as_finite(span, "span"))
     if not (0 < span <= 2 * np.pi) or int(n) != n or n < 3:
@@ -238,7 +240,7 @@ def arc_angles(span, n: int) -> np.ndarray:
     return np.linspace(-span / 2, span / 2, int(n))
 
 
-def chord_angles(points, radius) -> np.ndarray:
+def chord_angles(points: ArrayLike, radius: float) -> np.ndarray:
     """Angular positions (rad, first at 0) of ordered points with the given radius, from chord lengths.
 
     Adjacent points ``k, k+1`` at distance ``c_k`` subtend ``2 arcsin(c_k / (2 R))``; returns the
@@ -253,8 +255,9 @@ def chord_angles(points, radius) -> np.ndarray:
     return np.concatenate([np.zeros(steps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)], axis=-1)
 
 
-def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 0.0),
-                      normal=(0.0, 0.0, 1.0), e1=None) -> np.ndarray:
+def sample_arc_points(radius: float, angles: ArrayLike, sigma: float, batch: int, rng: np.random.Generator,
+                      center: ArrayLike = (0.0, 0.0, 0.0),
+                      normal: ArrayLike = (0.0, 0.0, 1.0), e1: ArrayLike | None = None) -> np.ndarray:
     """Noisy 3D points on a circle: ``c + R (cos phi e1 + sin phi e2) + N(0, sigma^2 I_3)``.
 
     Parameters
@@ -295,7 +298,7 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
     return clean + s * rng.standard_normal((int(batch),) + clean.shape)
 
 
-def error_summary(estimates, truth: float, crb_std: float | None = None, trim: float = 0.05) -> dict:
+def error_summary(estimates: ArrayLike, truth: float, crb_std: float | None = None, trim: float = 0.05) -> dict:
     """Bias, RMSE, median absolute error and trimmed RMSE of scalar estimates (NaN = failed fit).
 
     Parameters
@@ -331,7 +334,7 @@ def error_summary(estimates, truth: float, crb_std: float | None = None, trim: f
     return out
 
 
-def paper_geometry(points, radius) -> dict:
+def paper_geometry(points: ArrayLike, radius: float) -> dict:
     """A test geometry taken from a table of ordered points (Tables 9 and 12) and the true radius.
 
     The circle gets the plane and centre of the geometric fit to the points (so it sits where the
@@ -362,8 +365,9 @@ def paper_geometry(points, radius) -> dict:
             "radius": float(radius), "spacing_mm": np.linalg.norm(np.diff(pts, axis=0), axis=1)}
 
 
-def monte_carlo(radius, angles, sigma, trials: int, seed: int, estimators=None, center=(0.0, 0.0, 0.0),
-                normal=(0.0, 0.0, 1.0), e1=None, trim: float = 0.05) -> list:
+def monte_carlo(radius: float, angles: ArrayLike, sigma: float, trials: int, seed: int,
+                estimators: Sequence[str] | None = None, center: ArrayLike = (0.0, 0.0, 0.0),
+                normal: ArrayLike = (0.0, 0.0, 1.0), e1: ArrayLike | None = None, trim: float = 0.05) -> list:
     """Radius errors of batch estimators on ``trials`` noisy draws of one geometry, against the CRB.
 
     Draws :func:`sample_arc_points` with a generator seeded by ``seed``, runs every estimator of

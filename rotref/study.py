@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import os
 import platform
+from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from rotref import crb, paper
 from rotref import estimators as E
@@ -107,7 +110,7 @@ def implied_noise(geometries: dict) -> pd.DataFrame:
     return pd.DataFrame(rows).T
 
 
-def paired_difference(radii_a, radii_b, truth: float) -> dict:
+def paired_difference(radii_a: ArrayLike, radii_b: ArrayLike, truth: float) -> dict:
     """Mean of ``(a - truth)^2 - (b - truth)^2`` over paired draws, its standard error and z score.
 
     Negative ``mean_diff`` means estimator ``a`` has the smaller mean squared radius error on the
@@ -125,8 +128,8 @@ def _weighted_radii(pts, g):
     return E.paper_weighted(pts, img, g["cameras"], g["distortion"])[1]
 
 
-def paper_geometry_study(geometries: dict, sigmas, trials: int, trials_weighted: int, seed: int = 1000,
-                         kept_sigma: float = 1.0):
+def paper_geometry_study(geometries: dict, sigmas: Sequence[float], trials: int, trials_weighted: int, seed: int = 1000,
+                         kept_sigma: float = 1.0) -> tuple[pd.DataFrame, pd.DataFrame, Any]:
     """Every estimator at the paper's geometries over a range of isotropic noise levels.
 
     Cell ``(geometry i, sigma j)`` draws ``trials`` point sets with the generator seeded
@@ -169,7 +172,8 @@ def paper_geometry_study(geometries: dict, sigmas, trials: int, trials_weighted:
 PREMISE_ESTIMATORS = ("paper_classical", "paper_equal_weight", "kasa", "geometric")
 
 
-def premise_study(geometries: dict, sigma0s=(1.0, 2.0), trials: int = 400, seed: int = 2000):
+def premise_study(geometries: dict, sigma0s: Sequence[float] = (1.0, 2.0), trials: int = 400,
+                  seed: int = 2000) -> tuple[pd.DataFrame, pd.DataFrame, Any]:
     """The weighting on its own premise: each point's noise proportional to its distortion offset.
 
     Point ``k`` gets isotropic noise ``sigma_k = sigma0 * m_k / mean(m)``, with ``m_k`` the summed
@@ -208,7 +212,8 @@ def premise_study(geometries: dict, sigma0s=(1.0, 2.0), trials: int = 400, seed:
     return pd.DataFrame(rows), pd.DataFrame(paired), ratios
 
 
-def grid_study(sigmas, spans_deg, ns, trials: int, radius: float = 125.0, seed: int = 0) -> pd.DataFrame:
+def grid_study(sigmas: Sequence[float], spans_deg: Sequence[float], ns: Sequence[int], trials: int,
+               radius: float = 125.0, seed: int = 0) -> pd.DataFrame:
     """Factorial grid of noise, arc span and number of points, every batch estimator on the same draws.
 
     Cells run in the order sigma, span, n; cell ``c`` (counting from 1) uses
@@ -243,7 +248,7 @@ def printed_errors(name: str) -> dict:
             "weighted_radius": float(t.loc["Measured value (mm)", "weighted algorithm"])}
 
 
-def chance_as_printed(radii_classical, radii_weighted, truth: float, error_classical: float,
+def chance_as_printed(radii_classical: ArrayLike, radii_weighted: ArrayLike, truth: float, error_classical: float,
                       error_weighted: float) -> float:
     """Fraction of simulated experiments at least as favourable to the weighting as the printed one.
 
@@ -266,7 +271,8 @@ def machine_info() -> dict:
 # short arcs against the bound, and the benchmark figure
 
 
-def short_arc_study(spans_deg=(0.1, 1.0, 10.0, 30.0), n: int = 8, trials: int = 1000, radius: float = 125.0,
+def short_arc_study(spans_deg: Sequence[float] = (0.1, 1.0, 10.0, 30.0), n: int = 8, trials: int = 1000,
+                    radius: float = 125.0,
                     noise_to_sagitta: float = 1e-2, seed: int = 3000) -> pd.DataFrame:
     """Accuracy of every batch estimator on short arcs, against the Cramér-Rao bound.
 
@@ -293,7 +299,7 @@ def short_arc_study(spans_deg=(0.1, 1.0, 10.0, 30.0), n: int = 8, trials: int = 
     return out
 
 
-def plot_short_arcs(short: pd.DataFrame, column: str = "robust_eff"):
+def plot_short_arcs(short: pd.DataFrame, column: str = "robust_eff") -> Any:
     """Efficiency (``column`` of :func:`short_arc_study`, log scale) against the arc span, one line per
     estimator; 1 is the bound."""
     import matplotlib.pyplot as plt
@@ -317,7 +323,7 @@ def plot_short_arcs(short: pd.DataFrame, column: str = "robust_eff"):
     return fig
 
 
-def load_bench(path=None) -> dict:
+def load_bench(path: str | Path | None = None) -> dict:
     """The committed benchmark document (``data/bench.json``, written by
     ``python -m rotref bench --json --out data/bench.json``)."""
     import json
@@ -336,7 +342,7 @@ def bench_ratios(doc: dict) -> pd.DataFrame:
                                           sort=False)
 
 
-def plot_bench(doc: dict):
+def plot_bench(doc: dict) -> Any:
     """Fits per second against points per circle, every estimator and peer, from a bench document
     (:func:`load_bench`): project estimators solid, the numpy batch Kasa thick dashed, per-fit loops
     dotted (log-log)."""

@@ -44,7 +44,8 @@ from rotref.fits.frame import REASONS
 from rotref.fits.inplane import geometric, hyper, kasa, objective, pratt, taubin
 from rotref.fits.sphere import paper_sphere_plane
 
-__all__ = ["ESTIMATORS", "PAPER_ESTIMATORS", "REASONS", "MODELS", "Estimator", "objective", "models_text", "bisector", "circumcircle",
+__all__ = ["ESTIMATORS", "PAPER_ESTIMATORS", "REASONS", "MODELS", "Estimator", "objective", "models_text",
+           "bisector", "circumcircle",
            "classical", "equal_weight", "frame", "inplane", "plane", "sphere"]
 
 Estimator = Callable[[np.ndarray], "tuple[np.ndarray, np.ndarray, np.ndarray]"]
