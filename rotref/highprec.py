@@ -8,9 +8,10 @@ locally with ``mpmath.workdps`` (never globally); the default is :data:`DIGITS` 
 
 How each fit is computed here
 -----------------------------
-The functional models of the fits are not retyped here: they are the texts of :data:`rotref.fits.MODELS`
-(the same words the vectors and the book carry), listed at the end of this docstring. What follows says
-only how this module evaluates them.
+The functional models of the fits are not retyped here: they are the texts of
+:data:`rotref.fits.models.MODELS` (the same words the vectors and the book carry; a module without
+NumPy, so this one stays independent of the float code), listed at the end of this docstring. What
+follows says only how this module evaluates them.
 
 plane
     ``svd``: the eigenvector of the smallest eigenvalue of the scatter matrix; ``eq1``: the 3x3 normal
@@ -57,11 +58,11 @@ from __future__ import annotations
 import mpmath
 from mpmath import mp, mpf
 
-from rotref.fits import models_text as _models_text
+from rotref.fits.models import models_text as _models_text
 
 __doc__ = (__doc__ or "") + """
-Functional models of the fits (:data:`rotref.fits.MODELS`)
-----------------------------------------------------------
+Functional models of the fits (:data:`rotref.fits.models.MODELS`)
+-----------------------------------------------------------------
 """ + _models_text() + "\n"
 
 DIGITS = 50

@@ -11,10 +11,8 @@ Conventions common to every stage (:data:`COMMON`) are stated once and carried b
 
 from __future__ import annotations
 
-from rotref.fits import bisector as _bisector, classical as _classical, equal_weight as _equal_weight
-from rotref.fits import inplane as _inplane, plane as _plane
-from rotref.fits.frame import POINTS_REFUSED as _POINTS_REFUSED
-from rotref.fits.plane import NORMAL_SIGN as _NORMAL_SIGN
+from rotref.fits import models as _fits
+from rotref.fits.models import NORMAL_SIGN as _NORMAL_SIGN, POINTS_REFUSED as _POINTS_REFUSED
 
 __all__ = ["COMMON", "STAGES", "group_model", "stages", "variants"]
 
@@ -50,21 +48,21 @@ STAGES = {
         "title": "Plane through the points (Section II-B-1, eq. 1)",
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "conventions": [_NORMAL_SIGN],
-        "variants": _plane.MODELS,
+        "variants": _fits.PLANE,
     },
     "classical_circle": {
         "title": "Classical space circle (Section II-B-2, eqs. 1-2) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
         "conventions": [_NORMAL_SIGN],
-        "variants": _classical.MODELS,
+        "variants": _fits.CLASSICAL,
     },
     "bisectors": {
         "title": "Perpendicular bisectors of adjacent chords (Section II-B-2, eq. 3)",
         "inputs": {"points": "(n, 3), mm", "normal": "(3,), the plane normal (used as given)"},
         "outputs": {"points": "(n-1, 3), mm, a point of each line",
                     "directions": "(n-1, 3), unit, (P_{g+1} - P_g) x n normalised (this sign)"},
-        "variants": _bisector.BISECTOR_MODELS,
+        "variants": _fits.BISECTORS,
     },
     "meeting_point": {
         "title": "Meeting point of lines (Section II-B-3, eqs. 4-5 and 8)",
@@ -73,20 +71,20 @@ STAGES = {
         "outputs": {"center": "(3,), mm"},
         "conventions": ["d_g(o) is the distance from o to line g: |(I - u_g u_g^T)(o - p_g)| with u_g the unit "
                         "direction."],
-        "variants": _bisector.MEETING_MODELS,
+        "variants": _fits.MEETING_POINT,
     },
     "weighted_radius": {
         "title": "Weighted radius (Section II-B-4, eq. 7)",
         "inputs": {"points": "(n, 3), mm", "center": "(3,), mm", "weights": "(n-1,), one per chord"},
         "outputs": {"radius": "mm"},
-        "variants": _bisector.RADIUS_MODELS,
+        "variants": _fits.WEIGHTED_RADIUS,
     },
     "equal_weight": {
         "title": "The equal-weight method (Section II-B, eqs. 3-7) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": _equal_weight.CONVENTIONS,
-        "variants": _equal_weight.MODELS,
+        "conventions": _fits.EQUAL_WEIGHT_CONVENTIONS,
+        "variants": _fits.EQUAL_WEIGHT,
     },
     "distortion": {
         "title": "Lens distortion and its first-order correction (Section II-C-2, eqs. 10-13)",
@@ -151,8 +149,8 @@ STAGES = {
         "title": "The field's standard circle fits, for 3D points, in their plane",
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": [_inplane.IN_PLANE],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _inplane.MODELS.items()},
+        "conventions": [_fits.IN_PLANE],
+        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
     },
     "circle_fit_2d": {
         "title": "The field's standard circle fits, for 2D points",
@@ -161,7 +159,7 @@ STAGES = {
         "conventions": ["q_k are the input points themselves. Every fit here is invariant under translation and "
                         "rotation of the points (an implementation whose answer depends on where the origin is "
                         "fails the LargeOffset vectors)."],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _inplane.MODELS.items()},
+        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
     },
     "weighting": {
         "title": "Bisector weights from lens distortion (Section II-C-2, eqs. 12-15)",

@@ -1,12 +1,15 @@
 """One home per fit: each circle fit's functional model, objective, residuals and code, stated once.
 
-Every fit lives in one module, batch-first (``points`` of shape ``(..., n, 3)``, mm), with its model
-text (``MODELS``, imported by :mod:`rotref.spec` for the vectors and the book, and by
-:mod:`rotref.highprec` for its docstring) and, where it has one, its objective:
+Every fit lives in one module, batch-first (``points`` of shape ``(..., n, 3)``, mm), whose docstring
+states its functional model, objective and residuals; the texts the oracle carries are in
+:mod:`rotref.fits.models` (no NumPy; imported by :mod:`rotref.spec` for the vectors and the book,
+and by :mod:`rotref.highprec` for its docstring), the objectives in :func:`rotref.fits.inplane.objective`
+(imported by the checker):
 
 ========================================  ===============================================================
 module                                    fits
 ========================================  ===============================================================
+:mod:`rotref.fits.models`                 the model texts of every fit below (no NumPy)
 :mod:`rotref.fits.frame`                  the shared core (plane frame, degeneracy verdicts) and the
                                           boundary (validation once; :data:`REASONS`; strict/flagging)
 :mod:`rotref.fits.plane`                  the plane of eq. 1 (``svd``, ``eq1``), plane coordinates
@@ -24,70 +27,61 @@ Each fit has two faces over the same kernel: a **strict** one (the reference API
 re-exported by :mod:`rotref.estimators`; returns ``(centres, radii, reasons)`` with a reason of
 :data:`REASONS` per member and never fails the batch). Inputs are validated once, at the face.
 
-Adding an estimator: its kernel and faces in the module of its kind (or a new module here), with its
-``MODELS`` entry; then its key in :data:`ESTIMATORS` below. That is all the batch API, the benchmark
-(:mod:`rotref.bench`) and the Monte Carlo study (:mod:`rotref.crb`, :mod:`rotref.study`) need. Test
-vectors for it (optional) also need an independent implementation in :mod:`rotref.highprec` and the
-oracle's variant lists.
+Adding an estimator touches two files: its kernel and faces in the module of its kind (or a new
+module here), and one line in the registry ``_ESTIMATORS`` below (read as :data:`ESTIMATORS`). That
+is all the batch API, the benchmark (:mod:`rotref.bench`) and the Monte Carlo study
+(:mod:`rotref.crb`, :mod:`rotref.study`) need. Giving it test vectors (optional) adds its text to
+:mod:`rotref.fits.models` (the specification then lists it) and an independent implementation in
+:mod:`rotref.highprec`.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+import importlib
+from typing import TYPE_CHECKING, Any, Callable
 
-import numpy as np
+from rotref.fits.models import MODELS, REASONS, models_text
 
-from rotref.fits import bisector, circumcircle, classical, equal_weight, frame, inplane, plane, sphere
-from rotref.fits.circumcircle import paper_classical
-from rotref.fits.equal_weight import paper_equal_weight, paper_equal_weight_eq6
-from rotref.fits.frame import REASONS
-from rotref.fits.inplane import geometric, hyper, kasa, objective, pratt, taubin
-from rotref.fits.sphere import paper_sphere_plane
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["ESTIMATORS", "PAPER_ESTIMATORS", "REASONS", "MODELS", "Estimator", "objective", "models_text",
-           "bisector", "circumcircle",
-           "classical", "equal_weight", "frame", "inplane", "plane", "sphere"]
+           "bisector", "circumcircle", "classical", "equal_weight", "frame", "inplane", "models", "plane", "sphere"]
 
-Estimator = Callable[[np.ndarray], "tuple[np.ndarray, np.ndarray, np.ndarray]"]
+_SUBMODULES = ("bisector", "circumcircle", "classical", "equal_weight", "frame", "inplane", "models", "plane",
+               "sphere")
+
+Estimator = Callable[["np.ndarray"], "tuple[np.ndarray, np.ndarray, np.ndarray]"]
 """A flagging face: ``f(points (batch, n, 3)) -> (centres (batch, 3), radii (batch,), reasons (batch,))``."""
-
-ESTIMATORS: dict[str, Estimator] = {
-    "paper_classical": paper_classical,
-    "paper_sphere_plane": paper_sphere_plane,
-    "paper_equal_weight": paper_equal_weight,
-    "paper_equal_weight_eq6": paper_equal_weight_eq6,
-    "kasa": kasa,
-    "pratt": pratt,
-    "taubin": taubin,
-    "hyper": hyper,
-    "geometric": geometric,
-}
-"""Name -> flagging face (the batch estimators)."""
 
 PAPER_ESTIMATORS = ("paper_classical", "paper_sphere_plane", "paper_equal_weight", "paper_equal_weight_eq6")
 """The keys of :data:`ESTIMATORS` that implement the paper's own constructions."""
 
-MODELS: dict[str, dict[str, dict]] = {
-    "plane": plane.MODELS,
-    "classical_circle": classical.MODELS,
-    "bisectors": bisector.BISECTOR_MODELS,
-    "meeting_point": bisector.MEETING_MODELS,
-    "weighted_radius": bisector.RADIUS_MODELS,
-    "equal_weight": equal_weight.MODELS,
-    "circle_fit": inplane.MODELS,
+_ESTIMATORS = {
+    "paper_classical": ("circumcircle", "paper_classical"),
+    "paper_sphere_plane": ("sphere", "paper_sphere_plane"),
+    "paper_equal_weight": ("equal_weight", "paper_equal_weight"),
+    "paper_equal_weight_eq6": ("equal_weight", "paper_equal_weight_eq6"),
+    "kasa": ("inplane", "kasa"),
+    "pratt": ("inplane", "pratt"),
+    "taubin": ("inplane", "taubin"),
+    "hyper": ("inplane", "hyper"),
+    "geometric": ("inplane", "geometric"),
 }
-"""Stage -> variant -> the fit's model texts (``model``, ``formula``, ``minimises``, ...), as the
-specification (:mod:`rotref.spec`) and the vectors carry them; ``circle_fit_2d`` shares ``circle_fit``'s."""
+"""The registry of the batch estimators: name -> (module of :mod:`rotref.fits`, flagging face). Adding
+an estimator adds one line here."""
 
 
-def models_text(indent: str = "    ") -> str:
-    """:data:`MODELS` as a numpydoc-style definition list (``stage, ``variant````, then the model), for
-    docstrings (:mod:`rotref.highprec`)."""
-    import textwrap
-
-    lines = []
-    for stage, variants in MODELS.items():
-        for name, m in variants.items():
-            lines.append(f"{stage}, ``{name}``")
-            lines += textwrap.wrap(m["model"], 100, initial_indent=indent, subsequent_indent=indent)
-    return "\n".join(lines)
+def __getattr__(name: str) -> Any:
+    """The float code is imported on first use (the model texts of :mod:`rotref.fits.models` need no
+    NumPy, so that the oracle's :mod:`rotref.spec` and :mod:`rotref.highprec` import them alone)."""
+    if name in _SUBMODULES:
+        return importlib.import_module(f"rotref.fits.{name}")
+    if name == "ESTIMATORS":
+        table = {key: getattr(importlib.import_module(f"rotref.fits.{mod}"), fn)
+                 for key, (mod, fn) in _ESTIMATORS.items()}
+        globals()["ESTIMATORS"] = table
+        return table
+    if name == "objective":
+        return importlib.import_module("rotref.fits.inplane").objective
+    raise AttributeError(f"module 'rotref.fits' has no attribute {name!r}")

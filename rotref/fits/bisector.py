@@ -24,6 +24,8 @@ from numpy.typing import ArrayLike
 
 from rotref._validate import as_finite, as_points
 from rotref.fits.frame import POINTS_REFUSED, check_distinct, components, flatten, plane_frame, unit
+from rotref.fits.models import (BISECTORS as BISECTOR_MODELS, MEETING_POINT as MEETING_MODELS,
+                                WEIGHTED_RADIUS as RADIUS_MODELS)
 
 __all__ = ["THROUGH", "OBJECTIVES", "BISECTOR_MODELS", "MEETING_MODELS", "RADIUS_MODELS", "bisectors",
            "line_distances", "meeting_point", "meeting_core", "bisector_centre", "bisector_centre_2d",
@@ -36,45 +38,9 @@ _SUM_MAX_ITER = 200
 _SUM_RTOL = 1e-10
 _SUM_SMOOTH = 1e-8  # smoothing of |d| in the re-weighting, relative to the lines' spread
 
-_LINES_REFUSED = ["fewer than 2 lines", "parallel lines", "negative or all-zero weights"]
 
-BISECTOR_MODELS = {
-    "midpoint": {"model": "Line g passes through the chord midpoint (P_g + P_{g+1}) / 2 with direction "
-                          "(P_{g+1} - P_g) x n / |(P_{g+1} - P_g) x n|.",
-                 "formula": r"p_g = \tfrac12 (P_g + P_{g+1}), \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
-                            r"{|(P_{g+1} - P_g) \times n|}",
-                 "minimises": None,
-                 "refuses": ["two adjacent points equal", "a chord parallel to the normal"]},
-    "first_point": {"model": "As midpoint, but line g passes through P_g (the point eq. 4 names).",
-                    "formula": r"p_g = P_g, \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
-                               r"{|(P_{g+1} - P_g) \times n|}",
-                    "minimises": None,
-                    "refuses": ["two adjacent points equal", "a chord parallel to the normal"]},
-}
-"""The bisectors of eq. 3 per ``through`` reading (texts of :mod:`rotref.spec` and the vectors)."""
 
-MEETING_MODELS = {
-    "squared": {"model": "The point minimising the weighted sum of squared distances to the lines: solve "
-                         "sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g.",
-                "formula": r"\min_o \sum_g w_g\, d_g(o)^2",
-                "minimises": "sum_g w_g d_g(o)^2 (mm^2)",
-                "refuses": _LINES_REFUSED},
-    "sum": {"model": "The point minimising the weighted sum of plain distances (eqs. 4 and 8 as printed); "
-                     "convex, and its minimum usually lies on one of the lines.",
-            "formula": r"\min_o \sum_g w_g\, d_g(o)",
-            "minimises": "sum_g w_g d_g(o) (mm)",
-            "refuses": _LINES_REFUSED},
-}
-"""The meeting point of eqs. 4 and 8 per objective."""
 
-RADIUS_MODELS = {
-    "eq7": {"model": "The weighted mean, over the chords, of the mean distance of the centre from the two "
-                     "chord ends, with the weights normalised to sum 1.",
-            "formula": r"R = \sum_g \frac{w_g}{\sum_h w_h} \cdot \frac{|o - P_g| + |o - P_{g+1}|}{2}",
-            "minimises": None,
-            "refuses": ["a weight count other than n - 1", "negative or all-zero weights"]},
-}
-"""The weighted radius of eq. 7."""
 
 
 def _centre(centre: ArrayLike) -> np.ndarray:

@@ -22,29 +22,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotref._validate import as_points
-from rotref.fits.frame import (CIRCUMCENTRE_RTOL, POINTS_REFUSED, circumcentre_rounding_bound, components,
+from rotref.fits.frame import (CIRCUMCENTRE_RTOL, circumcentre_rounding_bound, components,
                                core_degeneracy, finish, flatten, frame_and_reasons, orient, refuse, unflatten)
+from rotref.fits.models import CIRCUMCIRCLE as MODELS
 
 __all__ = ["MODELS", "circumcircle", "three_point_circle", "paper_classical"]
 
-_FORMULA = r"o = A + \frac{(|u|^2 v - |v|^2 u) \times w}{2 |w|^2}, \quad r = |o - A|"
 
-MODELS = {
-    "circumcircle_first3": {
-        "model": "The circle through the first three points (the others are ignored): with u = B - A, "
-                 "v = C - A, w = u x v the centre is A + ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2).",
-        "formula": _FORMULA,
-        "minimises": None,
-        "refuses": POINTS_REFUSED,
-    },
-    "circumcircle_last3": {
-        "model": "As circumcircle_first3 with the last three points.",
-        "formula": _FORMULA,
-        "minimises": None,
-        "refuses": POINTS_REFUSED,
-    },
-}
-"""The classical readings that are a circle through three points (texts of :mod:`rotref.spec`)."""
 
 
 def _circumcircle(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

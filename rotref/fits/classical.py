@@ -18,7 +18,8 @@ from numpy.typing import ArrayLike
 
 from rotref._validate import as_points
 from rotref.fits import circumcircle as _circ, inplane as _inplane, sphere as _sphere
-from rotref.fits.frame import POINTS_REFUSED, orient, refuse
+from rotref.fits.frame import orient, refuse
+from rotref.fits.models import CLASSICAL as MODELS
 from rotref.fits.plane import _plane
 
 __all__ = ["ClassicalFit", "CLASSICAL_VARIANTS", "MODELS", "classical_fit"]
@@ -50,27 +51,8 @@ CLASSICAL_VARIANTS = {
 """Named readings of the classical space-circle fit (Section II-B-2, eqs. 1-2)."""
 
 
-def _in_plane_model(fit: str, name: str) -> dict:
-    """A classical reading that projects the points on their plane, then fits circle ``fit`` there."""
-    m = _inplane.MODELS[fit]
-    return {"model": _inplane.IN_PLANE + f" The circle is the {name} fit.",
-            "formula": m["formula"],
-            "minimises": m["minimises"] + ", in the plane",
-            "objective": m["objective"] + ", q_k the in-plane coordinates",
-            "refuses": POINTS_REFUSED}
 
 
-MODELS = {
-    "sphere_center": _sphere.MODELS["sphere_center"],
-    "sphere_plane_svd": _sphere.MODELS["sphere_plane_svd"],
-    "sphere_plane_eq1": _sphere.MODELS["sphere_plane_eq1"],
-    "kasa_plane": _in_plane_model("kasa", "Kasa"),
-    "geometric_plane": _in_plane_model("geometric", "geometric (orthogonal) least-squares"),
-    "circumcircle_first3": _circ.MODELS["circumcircle_first3"],
-    "circumcircle_last3": _circ.MODELS["circumcircle_last3"],
-}
-"""Per reading: the functional model, formula, what is minimised and the refusals (the texts of
-:mod:`rotref.spec` and the vectors)."""
 
 _IN_PLANE_FITS = {"kasa_plane": "kasa", "geometric_plane": "geometric"}
 

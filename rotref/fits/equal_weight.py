@@ -26,9 +26,9 @@ from numpy.typing import ArrayLike
 from rotref._validate import as_points
 from rotref.fits.bisector import (OBJECTIVES, THROUGH, _bisectors, _distance_weights, _foot_radius,
                                   _line_distances, _meeting, _weighted_radius, bisector_centre)
-from rotref.fits.frame import (POINTS_REFUSED, finish, flatten, frame_and_reasons, harmless, orient, refuse,
-                               unflatten)
-from rotref.fits.plane import NORMAL_SIGN, PLANE_METHODS, _plane
+from rotref.fits.frame import finish, flatten, frame_and_reasons, harmless, orient, refuse, unflatten
+from rotref.fits.models import EQUAL_WEIGHT as MODELS, EQUAL_WEIGHT_CONVENTIONS as CONVENTIONS
+from rotref.fits.plane import PLANE_METHODS, _plane
 
 __all__ = ["RADIUS_WEIGHTS", "RADIUS_FROM", "EqualWeightVariant", "EqualWeightFit", "EQUAL_WEIGHT_VARIANTS",
            "MODELS", "CONVENTIONS", "equal_weight_fit", "with_options", "paper_equal_weight",
@@ -92,37 +92,7 @@ textbook centre with eqs. 6-7 as printed; ``midpoint_squared_eq6_feet`` measures
 the chord midpoints instead of the points: the reading that explains Tables 14 and 21 (found by the
 search in :mod:`rotref.reproduce.circle`)."""
 
-CONVENTIONS = [NORMAL_SIGN, "dd_g = d_g(o), the distance of the centre from bisector g (eq. 5)."]
-"""The conventions of the equal-weight readings (the specification's)."""
 
-MODELS = {
-    "geometric": {"model": "Plane: svd. Lines: bisectors through the chord midpoints. Centre: the squared "
-                           "meeting point with equal weights. Radius: eq. 7 with equal weights.",
-                  "formula": r"o = \arg\min_o \sum_g d_g(o)^2, \quad R = \tfrac{1}{n-1} \sum_g "
-                             r"\tfrac12 (|o - P_g| + |o - P_{g+1}|)",
-                  "minimises": "sum_g d_g(o)^2 for the centre",
-                  "refuses": POINTS_REFUSED},
-    "midpoint_squared_eq6": {"model": "As geometric, but eq. 7's weights are eq. 6 as printed, QO_g = dd_g / "
-                                      "sum dd; when every dd_g is exactly 0 (the lines meet) equal weights "
-                                      "are used, the limit.",
-                             "formula": r"QO_g = dd_g / \sum_h dd_h",
-                             "minimises": "sum_g d_g(o)^2 for the centre",
-                             "refuses": POINTS_REFUSED},
-    "midpoint_squared_eq6_feet": {"model": "As midpoint_squared_eq6, but the radius is the weighted mean "
-                                           "distance of the centre from the chord midpoints (the feet of "
-                                           "the bisectors).",
-                                  "formula": r"R = \sum_g QO_g\, |o - \tfrac12 (P_g + P_{g+1})|",
-                                  "minimises": "sum_g d_g(o)^2 for the centre",
-                                  "refuses": POINTS_REFUSED},
-    "as_printed": {"model": "Eqs. 1, 4-7 read literally: the eq. 1 plane, lines through the first point of "
-                            "each chord, the sum of plain distances (meeting_point 'sum') and eq. 6's "
-                            "weights in eq. 7.",
-                   "formula": r"o = \arg\min_o \sum_g d_g(o), \quad QO_g = dd_g / \sum_h dd_h",
-                   "minimises": "sum_g d_g(o) for the centre",
-                   "refuses": POINTS_REFUSED + ["a plane through the origin"]},
-}
-"""Per reading: the functional model, formula, what is minimised and the refusals (the texts of
-:mod:`rotref.spec` and the vectors)."""
 
 
 @dataclass(frozen=True)

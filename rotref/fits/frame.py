@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotref._validate import as_points
+from rotref.fits.models import POINTS_REFUSED, REASONS
 
 __all__ = [
     "RTOL", "CIRCUMCENTRE_RTOL", "REASONS", "POINTS_REFUSED", "components", "plane_frame", "frame_of",
@@ -37,25 +38,7 @@ __all__ = [
     "unit", "orient", "sym3_cofactors", "sym3_apply",
 ]
 
-REASONS = {
-    "": "good fit",
-    "repeated points": "two points coincide",
-    "collinear points": "all points on one line; no circle",
-    "fit is a line": "the algebraic fit degenerated to a straight line (infinite radius)",
-    "no real circle": "the fitted conic has a negative squared radius",
-    "did not converge": "geometric least squares did not converge within the iteration limit",
-    "radius diverged": "geometric least squares ran off to an (almost) straight line",
-    "nearly collinear points": ("the three points of the circumcircle lie so close to a line that the rounding of "
-                                "their coordinates alone may move its centre by more than 1e-4 R"),
-    "sphere undetermined": "points coplanar (or fewer than 4): the sphere of eq. 2 is not defined",
-    "sphere misses plane": "the fitted sphere does not reach the fitted plane",
-}
-"""Every reason a flagging face may report, with its meaning (the strict faces raise with the same words)."""
 
-POINTS_REFUSED = ["fewer than 3 points", "two points equal", "all points on one line",
-                  "a NaN or infinite coordinate"]
-"""The inputs every circle fit refuses (the vectors' ``refuses`` list; :func:`circle_points` and
-:func:`prepare` implement it)."""
 
 
 def unit(v: np.ndarray, name: str = "vector") -> np.ndarray:

@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike
 from rotref._validate import as_points
 from rotref.fits.frame import (finish, frame_and_reasons, orient, prepare, refuse, sym3_apply, sym3_cofactors,
                                unflatten)
+from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
 
 __all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "residuals", "objective", "objective_rounding",
@@ -49,56 +50,8 @@ __all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "residuals", "objective
 METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
 """The in-plane fits, in the order of the specification."""
 
-ALGEBRAIC = ("The circle A (x^2 + y^2) + B x + C y + D = 0 with centre (-B / 2A, -C / 2A) and radius "
-             "sqrt(B^2 + C^2 - 4 A D) / (2 |A|); the coefficient vector a = (A, B, C, D) minimises the "
-             "algebraic distance a^T M a, M = sum_k z_k z_k^T with z_k = (x_k^2 + y_k^2, x_k, y_k, 1), subject "
-             "to a^T N a = 1: the generalised eigenvector of M a = eta N a for the smallest non-negative eta.")
-"""The model shared by the constrained algebraic fits (Pratt, Taubin, Hyper)."""
 
-IN_PLANE = ("The points are projected on the total-least-squares plane and expressed in any orthonormal basis "
-            "(e1, e2) of it with origin c; the circle is fitted to those 2D coordinates and its centre mapped "
-            "back, c + u e1 + v e2. The result does not depend on the basis chosen.")
-"""What every fit of this module does with 3D points."""
 
-MODELS = {
-    "kasa": {
-        "model": "Kasa fit: the algebraic circle of least squares in the squared radii.",
-        "formula": r"\min_{c,R} \sum_k \left(|q_k - c|^2 - R^2\right)^2",
-        "minimises": "sum_k (|q_k - c|^2 - R^2)^2 (mm^4), linear in (c, R^2 - |c|^2)",
-        "objective": "sum_k (|q_k - c|^2 - R^2)^2 at the solution, mm^4",
-    },
-    "pratt": {
-        "model": "Pratt fit: " + ALGEBRAIC + " Pratt's constraint is B^2 + C^2 - 4 A D = 1, N = [[0, 0, 0, -2], "
-                 "[0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]].",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad B^2 + C^2 - 4AD = 1",
-        "minimises": "the algebraic distance sum_k (A z_k + B x_k + C y_k + D)^2 under B^2 + C^2 - 4AD = 1",
-        "objective": None,
-    },
-    "taubin": {
-        "model": "Taubin fit: " + ALGEBRAIC + " Taubin's constraint is the mean squared gradient of the "
-                 "algebraic residual, 4 A^2 mean(x^2 + y^2) + 4 A B mean(x) + 4 A C mean(y) + B^2 + C^2 = 1.",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad \tfrac1n \sum_k |\nabla (a^\top z_k)|^2 = 1",
-        "minimises": "the algebraic distance under Taubin's gradient normalisation",
-        "objective": None,
-    },
-    "hyper": {
-        "model": "Hyper fit (Al-Sharadqah and Chernov, 2009): " + ALGEBRAIC + " Its constraint matrix is "
-                 "N = 2 N_Taubin - N_Pratt, which removes the essential bias to second order in the noise.",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad a^\top (2 N_T - N_P) a = 1",
-        "minimises": "the algebraic distance under the Hyper constraint",
-        "objective": None,
-    },
-    "geometric": {
-        "model": "Geometric (orthogonal) least squares: the circle minimising the sum of squared distances of the "
-                 "points from it; the global minimum is meant (on the vectors given it is the one reached from "
-                 "the Kasa circle by Gauss-Newton).",
-        "formula": r"\min_{c,R} \sum_k \left(|q_k - c| - R\right)^2",
-        "minimises": "sum_k (|q_k - c| - R)^2 (mm^2)",
-        "objective": "sum_k (|q_k - c| - R)^2 at the solution, mm^2",
-    },
-}
-"""Per fit: the functional model, formula, what is minimised and the objective reported (the texts of
-:mod:`rotref.spec` and the vectors)."""
 
 
 def residuals(method: str, q: ArrayLike, centre: ArrayLike, radius: ArrayLike) -> np.ndarray:

@@ -17,46 +17,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotref._validate import as_finite
-from rotref.fits.frame import (POINTS_REFUSED, circle_points, components, flatten, frame_of, orient,
-                               plane_frame, unit)
+from rotref.fits.frame import circle_points, components, flatten, frame_of, orient, plane_frame, unit
+from rotref.fits.models import NORMAL_SIGN, PLANE as MODELS, SVD_PLANE
 
 __all__ = ["PLANE_METHODS", "NORMAL_SIGN", "SVD_PLANE", "MODELS", "fit_plane", "plane_frames", "plane_basis",
            "to_plane", "from_plane"]
 
 PLANE_METHODS = ("svd", "eq1")
 
-NORMAL_SIGN = ("Plane-normal sign rule: with r_k = P_k - c the points relative to their centroid c, the normal n "
-               "is oriented so that sum_k (r_k x r_{k+1}) . n > 0 (the points run counter-clockwise seen from "
-               "the tip of n); the sum is never zero for the vectors given.")
-"""The sign convention of every fitted normal (:func:`rotref.fits.frame.orient`)."""
 
-SVD_PLANE = ("The plane is the total-least-squares plane: through the centroid c, normal n = the eigenvector of "
-             "the smallest eigenvalue of the scatter matrix sum_k (P_k - c)(P_k - c)^T, signed by the "
-             "plane-normal sign rule.")
-"""The model of the ``'svd'`` plane, as the specification states it."""
 
-MODELS = {
-    "svd": {
-        "model": SVD_PLANE + " The plane is n . X + offset = 0: offset = -n . c (mm) is the signed "
-                             "distance of the origin from the plane along n.",
-        "formula": r"\min_{|n|=1} \sum_k \left(n \cdot (P_k - c)\right)^2, \quad "
-                   r"\mathrm{offset} = -n \cdot c",
-        "minimises": "sum_k (n . (P_k - c))^2, the squared orthogonal distances (mm^2)",
-        "outputs": {"normal": "(3,), unit", "offset": "mm"},
-        "refuses": POINTS_REFUSED,
-    },
-    "eq1": {
-        "model": "Eq. 1 with D = 1: the coefficients (a, b, c) of a X + b Y + c Z + 1 = 0 minimise the "
-                 "algebraic residual, i.e. solve (sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k. normal is "
-                 "(a, b, c) / |(a, b, c)| signed by the plane-normal sign rule.",
-        "formula": r"\min_{a,b,c} \sum_k (a X_k + b Y_k + c Z_k + 1)^2",
-        "minimises": "sum_k (a X_k + b Y_k + c Z_k + 1)^2 (dimensionless)",
-        "outputs": {"coefficients": "(3,), 1/mm", "normal": "(3,), unit"},
-        "refuses": POINTS_REFUSED + ["a plane through the origin (D = 1 cannot represent it)"],
-    },
-}
-"""Per method: the functional model, formula, what is minimised, outputs and refusals (the texts of
-:mod:`rotref.spec` and the vectors)."""
 
 
 def _plane(pts: np.ndarray, method: str, svd_normal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -28,41 +28,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotref._validate import as_points
-from rotref.fits.frame import (POINTS_REFUSED, finish, flatten, frame_and_reasons, refuse, sym3_apply,
+from rotref.fits.frame import (finish, flatten, frame_and_reasons, refuse, sym3_apply,
                                sym3_cofactors, unflatten)
+from rotref.fits.models import SPHERE as MODELS
 
 __all__ = ["MODELS", "SPHERE_RCOND", "sphere_kernel", "sphere_fit", "paper_sphere_plane"]
 
 SPHERE_RCOND = {"flag": 1e-10, "raise": 1e-7, "min_norm": 1e-7}
 """``rcond`` of the undetermined-sphere test per policy (see the module docstring)."""
 
-_SPHERE_REFUSED = POINTS_REFUSED + ["fewer than 4 points"]
 
-MODELS = {
-    "sphere_center": {
-        "model": "Eq. 2: the linearised sphere fit |P|^2 = 2 s . P + (R^2 - |s|^2) in least squares; the "
-                 "output is the sphere's centre s and radius R.",
-        "formula": r"\min_{s,k} \sum_k \left(|P_k|^2 - 2 s \cdot P_k - k\right)^2, \quad R^2 = k + |s|^2",
-        "minimises": "sum_k (|P_k|^2 - 2 s . P_k - k)^2 (mm^4)",
-        "refuses": _SPHERE_REFUSED + ["coplanar points (the sphere is not determined)"],
-    },
-    "sphere_plane_svd": {
-        "model": "The sphere of eq. 2 cut with the total-least-squares plane: centre = foot of s on the "
-                 "plane, radius sqrt(R^2 - h^2), h the distance of s from the plane. For exactly coplanar "
-                 "points every sphere fitting equally well gives the same cut, the Kasa circle of the "
-                 "points in their plane, which is the output.",
-        "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = n \cdot s + \mathrm{offset}",
-        "minimises": "as sphere_center, then a construction",
-        "refuses": _SPHERE_REFUSED + ["a sphere that does not reach the plane"],
-    },
-    "sphere_plane_eq1": {
-        "model": "As sphere_plane_svd, with the plane of eq. 1 (D = 1).",
-        "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = (u \cdot s + 1)/|u|",
-        "minimises": "as sphere_center, then a construction",
-        "refuses": _SPHERE_REFUSED + ["a plane through the origin"],
-    },
-}
-"""The classical readings built on the sphere of eq. 2 (texts of :mod:`rotref.spec`)."""
 
 
 def sphere_kernel(pts: np.ndarray, policy: str) -> tuple[np.ndarray, ...]:
