@@ -65,7 +65,7 @@ def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
     from rotref.crb import arc_angles, sample_arc_points
 
     rng = np.random.default_rng(seed)
-    return sample_arc_points(125.0, arc_angles(np.pi / 2, n), 1.0, size, rng, center=(250.0, 250.0, 120.0),
+    return sample_arc_points(125.0, arc_angles(np.pi / 2, n), 1.0, size, rng, centre=(250.0, 250.0, 120.0),
                              normal=(0.1, -0.2, 1.0))
 
 

@@ -178,7 +178,7 @@ class CircleCRB:
     covariance : numpy.ndarray, shape (..., 3, 3)
         Lower bound of the covariance of the in-plane centre ``(a, b)`` and ``R``.
     radius_var : numpy.ndarray, shape (...)
-    center_var : numpy.ndarray, shape (...)
+    centre_var : numpy.ndarray, shape (...)
         In-plane centre, ``var(a) + var(b)``.
     normal_var : numpy.ndarray, shape (...)
         Out-of-plane centre component (3D only; NaN for ``dim=2``).
@@ -186,7 +186,7 @@ class CircleCRB:
 
     covariance: np.ndarray
     radius_var: np.ndarray
-    center_var: np.ndarray
+    centre_var: np.ndarray
     normal_var: np.ndarray
 
     @property
@@ -195,9 +195,9 @@ class CircleCRB:
         return np.sqrt(self.radius_var)
 
     @property
-    def center_var_3d(self) -> np.ndarray:
+    def centre_var_3d(self) -> np.ndarray:
         """Bound on the expected squared 3D distance of the centre estimate from the truth (mm^2)."""
-        return self.center_var + self.normal_var
+        return self.centre_var + self.normal_var
 
 
 def circle_crb(radius: float, angles: ArrayLike, sigma: float, dim: int = 3) -> CircleCRB:
@@ -256,7 +256,7 @@ def chord_angles(points: ArrayLike, radius: float) -> np.ndarray:
 
 
 def sample_arc_points(radius: float, angles: ArrayLike, sigma: float, batch: int, rng: np.random.Generator,
-                      center: ArrayLike = (0.0, 0.0, 0.0),
+                      centre: ArrayLike = (0.0, 0.0, 0.0),
                       normal: ArrayLike = (0.0, 0.0, 1.0), e1: ArrayLike | None = None) -> np.ndarray:
     """Noisy 3D points on a circle: ``c + R (cos phi e1 + sin phi e2) + N(0, sigma^2 I_3)``.
 
@@ -268,7 +268,7 @@ def sample_arc_points(radius: float, angles: ArrayLike, sigma: float, batch: int
         Per-coordinate noise (mm), isotropic in 3D; one value, or one per point.
     batch : int
     rng : numpy.random.Generator
-    center, normal : array_like, shape (3,)
+    centre, normal : array_like, shape (3,)
         Position and orientation of the circle (any non-zero normal).
     e1 : array_like, shape (3,), optional
         Direction of angle 0 (made orthogonal to ``normal``); default an arbitrary in-plane direction.
@@ -290,7 +290,7 @@ def sample_arc_points(radius: float, angles: ArrayLike, sigma: float, batch: int
             raise ValueError("e1 must not be parallel to the normal")
     e1 = e1 / np.linalg.norm(e1)
     e2 = np.cross(nrm, e1)
-    clean = as_finite(center, "center") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    clean = as_finite(centre, "centre") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
     s = _sigma(sigma)
     if s.ndim not in (0, 1) or (s.ndim == 1 and s.shape != phi.shape):
         raise ValueError(f"sigma must be a number or have shape {phi.shape}, got {s.shape}")
@@ -344,29 +344,29 @@ def paper_geometry(points: ArrayLike, radius: float) -> dict:
     Returns
     -------
     dict
-        ``center`` (3,), ``normal`` (3,), ``e1`` (3,), ``angles`` (n,) rad, ``span_deg``, ``radius``,
+        ``centre`` (3,), ``normal`` (3,), ``e1`` (3,), ``angles`` (n,) rad, ``span_deg``, ``radius``,
         ``spacing_mm`` (n - 1,) chord lengths.
     """
     from rotref.estimators import fit_plane, geometric
 
     pts = as_finite(points, "points")
-    center, _, why = geometric(pts[None])
+    centre, _, why = geometric(pts[None])
     if why[0]:
         raise ValueError(f"points: {why[0]}")
     _, normal, _ = fit_plane(pts[None])
-    center, normal = center[0], normal[0]
-    e1 = pts[0] - center
+    centre, normal = centre[0], normal[0]
+    e1 = pts[0] - centre
     e1 = e1 - (e1 @ normal) * normal
     e1 /= np.linalg.norm(e1)
-    if np.cross(e1, pts[1] - center) @ normal < 0:
+    if np.cross(e1, pts[1] - centre) @ normal < 0:
         normal = -normal
     phi = chord_angles(pts, radius)
-    return {"center": center, "normal": normal, "e1": e1, "angles": phi, "span_deg": float(np.degrees(phi[-1])),
+    return {"centre": centre, "normal": normal, "e1": e1, "angles": phi, "span_deg": float(np.degrees(phi[-1])),
             "radius": float(radius), "spacing_mm": np.linalg.norm(np.diff(pts, axis=0), axis=1)}
 
 
 def monte_carlo(radius: float, angles: ArrayLike, sigma: float, trials: int, seed: int,
-                estimators: Sequence[str] | None = None, center: ArrayLike = (0.0, 0.0, 0.0),
+                estimators: Sequence[str] | None = None, centre: ArrayLike = (0.0, 0.0, 0.0),
                 normal: ArrayLike = (0.0, 0.0, 1.0), e1: ArrayLike | None = None, trim: float = 0.05) -> list:
     """Radius errors of batch estimators on ``trials`` noisy draws of one geometry, against the CRB.
 
@@ -385,7 +385,7 @@ def monte_carlo(radius: float, angles: ArrayLike, sigma: float, trials: int, see
     names = list(ESTIMATORS) if estimators is None else list(estimators)
     phi = as_finite(angles, "angles")
     rng = np.random.default_rng(seed)
-    pts = sample_arc_points(radius, phi, sigma, trials, rng, center, normal, e1)
+    pts = sample_arc_points(radius, phi, sigma, trials, rng, centre, normal, e1)
     bound = float(circle_crb(radius, phi, sigma).radius_std)
     rows = []
     for name in names:

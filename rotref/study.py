@@ -54,7 +54,7 @@ def paper_geometries() -> dict[str, dict]:
     dict
         ``{"verification": g, "engineering": g}``; each ``g`` has keys ``table``, ``radius`` (mm),
         ``points`` (4, 3) mm, ``cameras``, ``distortion`` and those of
-        :func:`rotref.crb.paper_geometry` (``angles`` rad, ``center``, ``normal``, ``e1``,
+        :func:`rotref.crb.paper_geometry` (``angles`` rad, ``centre``, ``normal``, ``e1``,
         ``span_deg``, ``spacing_mm``).
     """
     from rotref.weighting import printed_inputs
@@ -153,7 +153,7 @@ def paper_geometry_study(geometries: dict, sigmas: Sequence[float], trials: int,
     for gi, (name, g) in enumerate(geometries.items()):
         for si, sigma in enumerate(sigmas):
             rng = np.random.default_rng(seed + 10 * gi + si)
-            pts = crb.sample_arc_points(g["radius"], g["angles"], sigma, trials, rng, g["center"], g["normal"],
+            pts = crb.sample_arc_points(g["radius"], g["angles"], sigma, trials, rng, g["centre"], g["normal"],
                                         g["e1"])
             bound = float(crb.circle_crb(g["radius"], g["angles"], sigma).radius_std)
             radii = {k: est(pts)[1] for k, est in E.ESTIMATORS.items()}
@@ -193,13 +193,13 @@ def premise_study(geometries: dict, sigma0s: Sequence[float] = (1.0, 2.0), trial
     rows, paired, ratios = [], [], {}
     for gi, (name, g) in enumerate(geometries.items()):
         clean = crb.sample_arc_points(g["radius"], g["angles"], 1e-300, 1, np.random.default_rng(0),
-                                      g["center"], g["normal"], g["e1"])
+                                      g["centre"], g["normal"], g["e1"])
         mag = E.distortion_magnitudes(clean, g["cameras"], g["distortion"])[0]
         ratios[name] = mag / mag.mean()
         for si, sigma0 in enumerate(sigma0s):
             sig = sigma0 * ratios[name]
             rng = np.random.default_rng(seed + 10 * gi + si)
-            pts = crb.sample_arc_points(g["radius"], g["angles"], sig, trials, rng, g["center"], g["normal"],
+            pts = crb.sample_arc_points(g["radius"], g["angles"], sig, trials, rng, g["centre"], g["normal"],
                                         g["e1"])
             bound = float(crb.circle_crb(g["radius"], g["angles"], sig).radius_std)
             radii = {k: E.ESTIMATORS[k](pts)[1] for k in PREMISE_ESTIMATORS}

@@ -57,7 +57,7 @@ def test_full_circle_closed_form():
     # n equally spaced points round the whole circle: var(R) = sigma^2 / n, var(a) = var(b) = 2 sigma^2 / n
     b = crb.circle_crb(10.0, crb.arc_angles(2 * np.pi, 8), 0.5)
     np.testing.assert_allclose(b.radius_var, 0.25 / 8, rtol=1e-12)
-    np.testing.assert_allclose(b.center_var, 2 * 2 * 0.25 / 8, rtol=1e-12)
+    np.testing.assert_allclose(b.centre_var, 2 * 2 * 0.25 / 8, rtol=1e-12)
     np.testing.assert_allclose(b.normal_var, 0.25 / 8, rtol=1e-12)
 
 
@@ -76,12 +76,12 @@ def test_monte_carlo_geometric_fit_attains_bound(span_deg, n):
     phi = crb.arc_angles(np.radians(span_deg), n)
     sigma, radius, trials = 0.02, 125.0, 3000
     centre = np.array([250.0, -40.0, 120.0])
-    pts = crb.sample_arc_points(radius, phi, sigma, trials, rng, center=centre, normal=(0.3, -0.1, 1.0))
+    pts = crb.sample_arc_points(radius, phi, sigma, trials, rng, centre=centre, normal=(0.3, -0.1, 1.0))
     c, r, why = E.geometric(pts)
     assert set(why) == {""}
     bound = crb.circle_crb(radius, phi, sigma)
     eff_r = np.sqrt(np.mean((r - radius) ** 2) / bound.radius_var)
-    eff_c = np.sqrt(np.mean(np.sum((c - centre) ** 2, axis=1)) / bound.center_var_3d)
+    eff_c = np.sqrt(np.mean(np.sum((c - centre) ** 2, axis=1)) / bound.centre_var_3d)
     # Monte Carlo standard error of an RMSE ratio from 3000 draws is about 1.3 %
     assert 0.94 < eff_r < 1.06
     assert 0.94 < eff_c < 1.06
@@ -127,15 +127,15 @@ def test_paper_geometry_and_monte_carlo_rows():
     g = crb.paper_geometry(pts, 125.0)
     assert g["angles"][0] == 0 and np.all(np.diff(g["angles"]) > 0)
     assert 85 < g["span_deg"] < 92  # chords of about 64 mm on a 125 mm circle: three steps of ~29.5 deg
-    clean = crb.sample_arc_points(125.0, g["angles"], 1e-12, 1, np.random.default_rng(0), g["center"],
+    clean = crb.sample_arc_points(125.0, g["angles"], 1e-12, 1, np.random.default_rng(0), g["centre"],
                                   g["normal"], g["e1"])[0]
     # the simulated first point lies in the direction of the printed point A from the centre
-    d_sim, d_pt = clean[0] - g["center"], pts[0] - g["center"]
+    d_sim, d_pt = clean[0] - g["centre"], pts[0] - g["centre"]
     assert np.dot(d_sim, d_pt) / np.linalg.norm(d_sim) / np.linalg.norm(d_pt) > 0.999
-    rows = crb.monte_carlo(125.0, g["angles"], 0.5, 200, 3, ["kasa", "geometric"], g["center"], g["normal"],
+    rows = crb.monte_carlo(125.0, g["angles"], 0.5, 200, 3, ["kasa", "geometric"], g["centre"], g["normal"],
                            g["e1"])
     assert [r["estimator"] for r in rows] == ["kasa", "geometric"]
-    again = crb.monte_carlo(125.0, g["angles"], 0.5, 200, 3, ["kasa", "geometric"], g["center"], g["normal"],
+    again = crb.monte_carlo(125.0, g["angles"], 0.5, 200, 3, ["kasa", "geometric"], g["centre"], g["normal"],
                             g["e1"])
     assert rows == again  # seeded
     for r in rows:

@@ -233,7 +233,7 @@ def test_paper_weighted_wrapper_runs_per_member():
     pts9, _, cameras, distortion = unpack(values)
     g = paper_geometry(pts9, 125.0)
     rng = np.random.default_rng(12)
-    pts = sample_arc_points(125.0, g["angles"], 0.5, 4, rng, g["center"], g["normal"], g["e1"])
+    pts = sample_arc_points(125.0, g["angles"], 0.5, 4, rng, g["centre"], g["normal"], g["e1"])
     pts[2, 1] = pts[2, 0]  # a degenerate member is reported, not fatal
     img = E.measured_images(pts, cameras, distortion)
     assert img.shape == (4, 2, 4, 2)
@@ -245,7 +245,7 @@ def test_paper_weighted_wrapper_runs_per_member():
     # weighted and equal-weight radii differ only by the reweighting of three bisectors
     np.testing.assert_allclose(r[ok], r_eq[ok], atol=3.0)
     # noise-free points: every reading returns the true circle
-    clean = sample_arc_points(125.0, g["angles"], 1e-9, 1, rng, g["center"], g["normal"], g["e1"])
+    clean = sample_arc_points(125.0, g["angles"], 1e-9, 1, rng, g["centre"], g["normal"], g["e1"])
     c0, r0, _ = E.paper_weighted(clean, E.measured_images(clean, cameras, distortion), cameras, distortion)
     np.testing.assert_allclose(r0, 125.0, atol=1e-6)
-    np.testing.assert_allclose(c0[0], g["center"], atol=1e-6)
+    np.testing.assert_allclose(c0[0], g["centre"], atol=1e-6)
