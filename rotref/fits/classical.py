@@ -94,7 +94,7 @@ def classical_fit(points: ArrayLike, variant: str = "sphere_plane_eq1") -> Class
         refuse(reasons)
         return ClassicalFit(c.reshape(lead + (3,)), r.reshape(lead), orient(n, flat).reshape(lead + (3,)), variant)
     policy = "raise" if variant == "sphere_center" else "min_norm"
-    centroid, frame, scale, s, e, reasons = _sphere.sphere_kernel(flat, policy)
+    centroid, frame, scale, s, e, reasons = _sphere.sphere_kernel(flat, policy, solver="svd")
     if np.any(reasons == "sphere undetermined"):
         refuse(np.where(reasons == "sphere undetermined", "", reasons))
         raise ValueError("points: coplanar points (on one circle) do not determine a sphere")

@@ -44,7 +44,7 @@ from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
 
 __all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "residuals", "objective", "objective_rounding",
-           "fit_in_plane", "circle_2d", "kasa", "pratt", "taubin", "hyper", "geometric", "kasa_circle",
+           "SOLVERS", "fit_in_plane", "circle_2d", "kasa", "pratt", "taubin", "hyper", "geometric", "kasa_circle",
            "geometric_circle"]
 
 METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
@@ -327,9 +327,60 @@ def circle_2d(q: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.nda
     center = np.stack([rx + cx * scale, ry + cy * scale], axis=-1)
     return center.reshape(lead + (2,)), (r * scale).reshape(lead), reasons.reshape(lead)
 
-def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+SOLVERS = ("levenberg_marquardt", "gauss_newton")
+"""The two solvers of the geometric fit (one model, one objective; see :func:`fit_in_plane`)."""
+
+
+def _gauss_newton_2d(u: np.ndarray, v: np.ndarray, iterations: int = 50) -> tuple[np.ndarray, ...]:
+    """Geometric least squares by Gauss-Newton from the Kasa circle, to rounding.
+
+    ``u, v`` (n, B) plane coordinates (mm). Each step is the least-squares solution of the linearised
+    problem by the SVD of the Jacobian (not its normal equations, whose condition is the square: on
+    an arc of 0.01 degree that is about 1e15 and the solve fails); at most ``iterations`` steps, a
+    member stops when its step is below 1e-14 of the radius. No damping and no divergence test: the
+    strict face's solver. Returns ``cu, cv, r`` (B,) and reasons (B,) (those of the Kasa start)."""
+    cu, cv, r, reasons = fit_in_plane(u, v, "kasa")
+    uv = np.stack([u.T, v.T], axis=-1)
+    c = np.stack([cu, cv], axis=-1)
+    r = r.copy()
+    done = reasons != ""
+    c = np.where(done[:, None], 0.0, c)
+    r = np.where(done, 1.0, r)
+    for _ in range(iterations):
+        diff = uv - c[..., None, :]
+        dist = np.linalg.norm(diff, axis=-1)
+        res = dist - r[..., None]
+        jac = np.concatenate([-diff / dist[..., None], -np.ones(dist.shape + (1,))], axis=-1)
+        uu, sv, vt = np.linalg.svd(jac, full_matrices=False)
+        inv = np.where(sv > 1e-15 * sv[..., :1], 1.0 / np.where(sv > 0, sv, 1.0), 0.0)
+        step = -np.einsum("...ji,...j,...kj,...k->...i", vt, inv, uu, res)
+        step = np.where(done[..., None], 0.0, step)
+        c = c + step[..., :2]
+        r = r + step[..., 2]
+        done |= np.linalg.norm(step, axis=-1) <= 1e-14 * np.abs(r)
+        if np.all(done):
+            break
+    return c[:, 0], c[:, 1], r, reasons
+
+
+def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "levenberg_marquardt"
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The kernel of every in-plane fit: plane coordinates ``u, v`` (n, B) (mm) -> centre ``(cu, cv)``
-    (B,) each, radius (B,) and the fit's reasons (B,), normalised to unit RMS about the centroid."""
+    (B,) each, radius (B,) and the fit's reasons (B,), computed normalised to unit RMS about the centroid.
+
+    ``solver`` (geometric fit only): ``'levenberg_marquardt'`` (the batch API's: damped, from Taubin,
+    flags members that do not converge or run off to a line; stops at a step of 1e-10 (1 + R) in the
+    normalised coordinates, which on noisy short arcs leaves up to a few 1e-9 R: 4e-7 mm at R = 125 mm
+    on 4 points over 86 degrees with sigma 0.5 mm) or ``'gauss_newton'`` (the strict face's: SVD
+    Gauss-Newton from Kasa to rounding, 4e-11 mm there against the 50-digit fit of
+    :mod:`rotref.highprec`; no damping, no flags). Two solvers of one objective are kept because
+    either alone would change one API's numbers: the batch's (and the Monte Carlo record built on it)
+    or the reference's accuracy.
+    """
+    if method == "geometric" and solver == "gauss_newton":
+        return _gauss_newton_2d(u, v)
+    if solver not in SOLVERS:
+        raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
     qx, qy, (rx, ry), scale = _normalise_2d(u, v)
     cx, cy, r, reasons = _fit_2d(qx, qy, method)
     return rx + cx * scale, ry + cy * scale, r * scale, reasons
@@ -386,7 +437,7 @@ def _strict(points: ArrayLike, method: str, fit: str) -> tuple[np.ndarray, np.nd
         e1, e2 = plane_basis(normal)
         uv = to_plane(flat, origin, np.stack([e1, e2], axis=-2))
         u, v = np.ascontiguousarray(uv[..., 0].T), np.ascontiguousarray(uv[..., 1].T)
-    cu, cv, r, fit_reasons = fit_in_plane(u, v, fit)
+    cu, cv, r, fit_reasons = fit_in_plane(u, v, fit, solver="gauss_newton")
     refuse(fit_reasons)
     centre = origin + cu[:, None] * e1 + cv[:, None] * e2
     return centre.reshape(lead + (3,)), r.reshape(lead), normal.reshape(lead + (3,))
@@ -405,8 +456,8 @@ def kasa_circle(points: ArrayLike, method: str = "svd") -> tuple[np.ndarray, np.
 def geometric_circle(points: ArrayLike, method: str = "svd") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Orthogonal (geometric) least-squares circle in the fitted plane: centre, radius, normal; strict.
 
-    Minimises ``sum_k (|x_k - c| - R)^2`` over the in-plane centre and ``R``: the kernel of
-    :func:`geometric` (Levenberg-Marquardt from the Taubin circle); ValueError when it does not
-    converge or runs off to a straight line.
+    Minimises ``sum_k (|x_k - c| - R)^2`` over the in-plane centre and ``R``: the model of
+    :func:`geometric`, solved by Gauss-Newton from the Kasa circle to rounding (the ``'gauss_newton'``
+    solver of :func:`fit_in_plane`; why two solvers: there).
     """
     return _strict(points, method, "geometric")

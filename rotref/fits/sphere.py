@@ -40,13 +40,35 @@ SPHERE_RCOND = {"flag": 1e-10, "raise": 1e-7, "min_norm": 1e-7}
 
 
 
-def sphere_kernel(pts: np.ndarray, policy: str) -> tuple[np.ndarray, ...]:
+def _sphere_svd(pts: np.ndarray, centroid: np.ndarray, frame: np.ndarray, scale: np.ndarray,
+                policy: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The strict face's solver: the design matrix ``[2 q, 1]`` of the centred points (mm) by its SVD,
+    singular values below 1e-7 of the largest dropped (min-norm) or reported; returns ``s`` (3, B) and
+    ``e`` (B,) in the kernel's scaled frame, and the undetermined mask."""
+    q = pts - centroid.T[:, None, :]
+    a = np.concatenate([2.0 * q, np.ones(q.shape[:-1] + (1,))], axis=-1)
+    rhs = np.einsum("bki,bki->bk", q, q)
+    u, sv, vt = np.linalg.svd(a, full_matrices=False)
+    keep = sv > SPHERE_RCOND[policy] * sv[:, :1]
+    inv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+    sol = np.einsum("bji,bj,bkj,bk->bi", vt, inv, u, rhs)
+    s = np.einsum("bi,kib->kb", sol[:, :3], frame) / scale
+    return s, sol[:, 3] / (scale * scale), ~np.all(keep, axis=-1)
+
+
+def sphere_kernel(pts: np.ndarray, policy: str, solver: str = "frame") -> tuple[np.ndarray, ...]:
     """The sphere of eq. 2 of validated flat points (B, n, 3) in their plane frame, no checks.
 
     ``policy`` in ``('flag', 'raise', 'min_norm')``: undetermined members get reason ``'sphere
-    undetermined'`` (``'flag'``, ``'raise'``) or ``s_3 = 0`` (``'min_norm'``). Returns ``(centroid
-    (3, B), frame (3, 3, B), scale (B,), s (3, B), e (B,), reasons (B,))``: the sphere centre is
-    ``centroid + scale * sum_k s_k frame[k]`` and ``R_s^2 = scale^2 (e + |s|^2)``."""
+    undetermined'`` (``'flag'``, ``'raise'``) or ``s_3 = 0`` (``'min_norm'``). ``solver``: ``'frame'``
+    (the batch API's: the 3x3 system in the frame by cofactors, no LAPACK call per member) or ``'svd'``
+    (the strict face's: the SVD of the design matrix per member). They agree on the cut circle to
+    rounding (1e-11 mm on Tables 9/12), but the sphere's own centre of nearly coplanar points is
+    ill-conditioned and the frame solve leaves up to 2e-7 mm there (Table 12, R_s 3486 mm) against
+    4e-12 mm by the SVD (both against the 50-digit sphere of :mod:`rotref.highprec`): the reference
+    keeps the SVD, the batch its speed. Returns ``(centroid (3, B), frame (3, 3, B), scale (B,),
+    s (3, B), e (B,), reasons (B,))``: the sphere centre is ``centroid + scale * sum_k s_k frame[k]``
+    and ``R_s^2 = scale^2 (e + |s|^2)``."""
     (centroid, frame, coords), reasons = frame_and_reasons(pts)
     b, n, _ = pts.shape
     scale = np.sqrt((coords * coords).sum(axis=(0, 1)) / n)
@@ -65,6 +87,12 @@ def sphere_kernel(pts: np.ndarray, policy: str) -> tuple[np.ndarray, ...]:
     reasons = reasons.copy()
     cof, det = sym3_cofactors(qq[0][0], qq[0][1], qq[0][2], qq[1][1], qq[1][2], qq[2][2])
     s1, s2, s3 = sym3_apply(cof, *rhs, np.where(und | (det == 0), 1.0, det))
+    if solver == "svd":
+        sv_s, sv_e, sv_und = _sphere_svd(pts, centroid, frame, scale, policy)
+        s1, s2, s3, e, und = sv_s[0], sv_s[1], sv_s[2], sv_e, sv_und
+        if policy != "min_norm":
+            reasons[und & (reasons == "")] = "sphere undetermined"
+        return centroid, frame, scale, np.stack([s1, s2, s3]), e, reasons
     if policy == "min_norm" and np.any(und):
         # the smallest sphere of the family: no component along the normal, the in-plane 2x2 system
         d2 = qq[0][0] * qq[1][1] - qq[0][1] * qq[0][1]
@@ -93,7 +121,8 @@ def sphere_fit(points: ArrayLike, singular: str = "min_norm") -> tuple[np.ndarra
         raise ValueError(f"singular must be 'min_norm' or 'raise', got {singular!r}")
     pts = as_points(points, min_points=4)
     lead, n = pts.shape[:-2], pts.shape[-2]
-    centroid, frame, scale, s, e, reasons = sphere_kernel(np.ascontiguousarray(pts.reshape((-1, n, 3))), singular)
+    centroid, frame, scale, s, e, reasons = sphere_kernel(np.ascontiguousarray(pts.reshape((-1, n, 3))), singular,
+                                                          solver="svd")
     if singular == "raise" and np.any(reasons == "sphere undetermined"):
         refuse(np.where(reasons == "sphere undetermined", "", reasons))
         raise ValueError("points: coplanar points (on one circle) do not determine a sphere")
