@@ -39,8 +39,10 @@ summarise their errors.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref._validate import as_finite
 
@@ -73,7 +75,7 @@ def _sigma(sigma, phi=None):
     return s[..., None]
 
 
-def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
+def fisher_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> np.ndarray:
     """Reduced Fisher information of ``(a, b, R)`` with the angles eliminated (units 1/mm^2).
 
     Parameters
@@ -97,7 +99,7 @@ def fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
     return np.einsum("...ki,...kj->...ij", w, w)
 
 
-def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
+def full_fisher_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> np.ndarray:
     """Fisher information of ``(a, b, R, phi_1, ..., phi_n)`` in the plane, shape (..., 3 + n, 3 + n).
 
     ``J^T J / sigma^2`` with the ``2n x (3 + n)`` Jacobian of the stacked point coordinates; singular
@@ -122,7 +124,7 @@ def full_fisher_information(radius, angles, sigma=1.0) -> np.ndarray:
     return np.einsum("...ki,...kj->...ij", jac, jac)
 
 
-def normal_information(radius, angles, sigma=1.0) -> np.ndarray:
+def normal_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> np.ndarray:
     """Fisher information of (out-of-plane centre component, tilt about e2, tilt about e1), (..., 3, 3).
 
     ``sum_k v_k v_k^T / sigma^2`` with ``v_k = (1, R cos phi_k, R sin phi_k)`` (signs of the tilts do
@@ -176,7 +178,7 @@ class CircleCRB:
     covariance : numpy.ndarray, shape (..., 3, 3)
         Lower bound of the covariance of the in-plane centre ``(a, b)`` and ``R``.
     radius_var : numpy.ndarray, shape (...)
-    center_var : numpy.ndarray, shape (...)
+    centre_var : numpy.ndarray, shape (...)
         In-plane centre, ``var(a) + var(b)``.
     normal_var : numpy.ndarray, shape (...)
         Out-of-plane centre component (3D only; NaN for ``dim=2``).
@@ -184,7 +186,7 @@ class CircleCRB:
 
     covariance: np.ndarray
     radius_var: np.ndarray
-    center_var: np.ndarray
+    centre_var: np.ndarray
     normal_var: np.ndarray
 
     @property
@@ -193,12 +195,12 @@ class CircleCRB:
         return np.sqrt(self.radius_var)
 
     @property
-    def center_var_3d(self) -> np.ndarray:
+    def centre_var_3d(self) -> np.ndarray:
         """Bound on the expected squared 3D distance of the centre estimate from the truth (mm^2)."""
-        return self.center_var + self.normal_var
+        return self.centre_var + self.normal_var
 
 
-def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
+def circle_crb(radius: float, angles: ArrayLike, sigma: float, dim: int = 3) -> CircleCRB:
     """Cramér-Rao lower bound for the centre and radius (Chernov & Lesort 2004), see module docstring.
 
     Parameters
@@ -228,7 +230,7 @@ def circle_crb(radius, angles, sigma, dim: int = 3) -> CircleCRB:
     return CircleCRB(cov, cov[..., 2, 2], cov[..., 0, 0] + cov[..., 1, 1], normal_var)
 
 
-def arc_angles(span, n: int) -> np.ndarray:
+def arc_angles(span: float, n: int) -> np.ndarray:
     """``n`` equally spaced angles (rad) covering ``span`` (rad), centred on 0: shape (n,)."""
     span = float(as_finite(span, "span"))
     if not (0 < span <= 2 * np.pi) or int(n) != n or n < 3:
@@ -238,7 +240,7 @@ def arc_angles(span, n: int) -> np.ndarray:
     return np.linspace(-span / 2, span / 2, int(n))
 
 
-def chord_angles(points, radius) -> np.ndarray:
+def chord_angles(points: ArrayLike, radius: float) -> np.ndarray:
     """Angular positions (rad, first at 0) of ordered points with the given radius, from chord lengths.
 
     Adjacent points ``k, k+1`` at distance ``c_k`` subtend ``2 arcsin(c_k / (2 R))``; returns the
@@ -253,8 +255,9 @@ def chord_angles(points, radius) -> np.ndarray:
     return np.concatenate([np.zeros(steps.shape[:-1] + (1,)), np.cumsum(steps, axis=-1)], axis=-1)
 
 
-def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 0.0),
-                      normal=(0.0, 0.0, 1.0), e1=None) -> np.ndarray:
+def sample_arc_points(radius: float, angles: ArrayLike, sigma: float, batch: int, rng: np.random.Generator,
+                      centre: ArrayLike = (0.0, 0.0, 0.0),
+                      normal: ArrayLike = (0.0, 0.0, 1.0), e1: ArrayLike | None = None) -> np.ndarray:
     """Noisy 3D points on a circle: ``c + R (cos phi e1 + sin phi e2) + N(0, sigma^2 I_3)``.
 
     Parameters
@@ -265,7 +268,7 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
         Per-coordinate noise (mm), isotropic in 3D; one value, or one per point.
     batch : int
     rng : numpy.random.Generator
-    center, normal : array_like, shape (3,)
+    centre, normal : array_like, shape (3,)
         Position and orientation of the circle (any non-zero normal).
     e1 : array_like, shape (3,), optional
         Direction of angle 0 (made orthogonal to ``normal``); default an arbitrary in-plane direction.
@@ -287,7 +290,7 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
             raise ValueError("e1 must not be parallel to the normal")
     e1 = e1 / np.linalg.norm(e1)
     e2 = np.cross(nrm, e1)
-    clean = as_finite(center, "center") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    clean = as_finite(centre, "centre") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
     s = _sigma(sigma)
     if s.ndim not in (0, 1) or (s.ndim == 1 and s.shape != phi.shape):
         raise ValueError(f"sigma must be a number or have shape {phi.shape}, got {s.shape}")
@@ -295,7 +298,7 @@ def sample_arc_points(radius, angles, sigma, batch: int, rng, center=(0.0, 0.0, 
     return clean + s * rng.standard_normal((int(batch),) + clean.shape)
 
 
-def error_summary(estimates, truth: float, crb_std: float | None = None, trim: float = 0.05) -> dict:
+def error_summary(estimates: ArrayLike, truth: float, crb_std: float | None = None, trim: float = 0.05) -> dict:
     """Bias, RMSE, median absolute error and trimmed RMSE of scalar estimates (NaN = failed fit).
 
     Parameters
@@ -331,7 +334,7 @@ def error_summary(estimates, truth: float, crb_std: float | None = None, trim: f
     return out
 
 
-def paper_geometry(points, radius) -> dict:
+def paper_geometry(points: ArrayLike, radius: float) -> dict:
     """A test geometry taken from a table of ordered points (Tables 9 and 12) and the true radius.
 
     The circle gets the plane and centre of the geometric fit to the points (so it sits where the
@@ -341,29 +344,30 @@ def paper_geometry(points, radius) -> dict:
     Returns
     -------
     dict
-        ``center`` (3,), ``normal`` (3,), ``e1`` (3,), ``angles`` (n,) rad, ``span_deg``, ``radius``,
+        ``centre`` (3,), ``normal`` (3,), ``e1`` (3,), ``angles`` (n,) rad, ``span_deg``, ``radius``,
         ``spacing_mm`` (n - 1,) chord lengths.
     """
     from rotref.estimators import fit_plane, geometric
 
     pts = as_finite(points, "points")
-    center, _, why = geometric(pts[None])
+    centre, _, why = geometric(pts[None])
     if why[0]:
         raise ValueError(f"points: {why[0]}")
     _, normal, _ = fit_plane(pts[None])
-    center, normal = center[0], normal[0]
-    e1 = pts[0] - center
+    centre, normal = centre[0], normal[0]
+    e1 = pts[0] - centre
     e1 = e1 - (e1 @ normal) * normal
     e1 /= np.linalg.norm(e1)
-    if np.cross(e1, pts[1] - center) @ normal < 0:
+    if np.cross(e1, pts[1] - centre) @ normal < 0:
         normal = -normal
     phi = chord_angles(pts, radius)
-    return {"center": center, "normal": normal, "e1": e1, "angles": phi, "span_deg": float(np.degrees(phi[-1])),
+    return {"centre": centre, "normal": normal, "e1": e1, "angles": phi, "span_deg": float(np.degrees(phi[-1])),
             "radius": float(radius), "spacing_mm": np.linalg.norm(np.diff(pts, axis=0), axis=1)}
 
 
-def monte_carlo(radius, angles, sigma, trials: int, seed: int, estimators=None, center=(0.0, 0.0, 0.0),
-                normal=(0.0, 0.0, 1.0), e1=None, trim: float = 0.05) -> list:
+def monte_carlo(radius: float, angles: ArrayLike, sigma: float, trials: int, seed: int,
+                estimators: Sequence[str] | None = None, centre: ArrayLike = (0.0, 0.0, 0.0),
+                normal: ArrayLike = (0.0, 0.0, 1.0), e1: ArrayLike | None = None, trim: float = 0.05) -> list:
     """Radius errors of batch estimators on ``trials`` noisy draws of one geometry, against the CRB.
 
     Draws :func:`sample_arc_points` with a generator seeded by ``seed``, runs every estimator of
@@ -381,7 +385,7 @@ def monte_carlo(radius, angles, sigma, trials: int, seed: int, estimators=None, 
     names = list(ESTIMATORS) if estimators is None else list(estimators)
     phi = as_finite(angles, "angles")
     rng = np.random.default_rng(seed)
-    pts = sample_arc_points(radius, phi, sigma, trials, rng, center, normal, e1)
+    pts = sample_arc_points(radius, phi, sigma, trials, rng, centre, normal, e1)
     bound = float(circle_crb(radius, phi, sigma).radius_std)
     rows = []
     for name in names:
