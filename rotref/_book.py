@@ -36,7 +36,9 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
 
 from rotref._cli import ArgumentParser, Progress, for_stream, strip_ansi
 
@@ -54,6 +56,9 @@ JB_ARGS = ["build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml
 # jupyter-book's lines that the live view shortens or leaves out (they stay in the log)
 _CONFIG_DUMP = re.compile(r"^(.*?\b(?:MdParserConfig|NbParserConfig))\(.*$")
 _COPYING_IMAGES = "copying images..."
+
+if TYPE_CHECKING:
+    from nbformat import NotebookNode
 
 
 def keep_caches_in_clone() -> None:
@@ -145,7 +150,7 @@ class Outcome:
     error: str | None = None
 
 
-def execute(path: Path):
+def execute(path: Path) -> tuple[NotebookNode, Outcome]:
     """Execute one notebook as jupyter-book would (its folder as working directory, the book's timeout).
 
     Returns ``(notebook, Outcome)``; the notebook carries its outputs.
@@ -177,10 +182,10 @@ class _Lock:
             self.fh.close()
             raise
 
-    def __enter__(self):
+    def __enter__(self) -> _Lock:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         fcntl.flock(self.fh, fcntl.LOCK_UN)
         self.fh.close()
 
@@ -191,7 +196,7 @@ def _open_cache():
     return get_cache(str(cache_dir()))
 
 
-def store(path: Path, nb, outcome: Outcome) -> None:
+def store(path: Path, nb: NotebookNode, outcome: Outcome) -> None:
     """Put an executed notebook into jupyter-book's cache, as jupyter-book itself would."""
     from jupyter_cache.base import CacheBundleIn
 
@@ -237,9 +242,10 @@ def ensure_executed(path: Path, run_id: str, blocking: bool = True) -> Outcome |
         return outcome
 
 
-def ensure_all_executed(paths, run_id: str, poll: float = 0.5) -> list[Outcome]:
+def ensure_all_executed(paths: Sequence[Path], run_id: str, poll: float = 0.5) -> list[Outcome]:
     """:func:`ensure_executed` for every path; notebooks another process is executing are waited for last."""
-    outcomes, pending = {}, list(paths)
+    outcomes: dict[Path, Outcome] = {}
+    pending = list(paths)
     while pending:
         for path in list(pending):
             outcome = ensure_executed(path, run_id, blocking=False)
@@ -251,7 +257,7 @@ def ensure_all_executed(paths, run_id: str, poll: float = 0.5) -> list[Outcome]:
     return [outcomes[p] for p in paths]
 
 
-def _execute_for_pool(path: str):
+def _execute_for_pool(path: str) -> tuple[str, NotebookNode, Outcome]:
     nb, outcome = execute(Path(path))
     return path, nb, outcome
 
@@ -292,7 +298,7 @@ class _Tee:
     them otherwise), leaving out or shortening what :func:`live_line` says; the log file always gets
     every line in full, without colour codes."""
 
-    def __init__(self, out, log):
+    def __init__(self, out: TextIO, log: TextIO) -> None:
         self.out, self.log = out, log
         self.tty = hasattr(out, "isatty") and out.isatty()
         self.partial = ""
@@ -321,7 +327,7 @@ class _Tee:
             self.out.flush()
 
 
-def build_html(force_all: bool = False, out=None, log_path: Path = LOG) -> int:
+def build_html(force_all: bool = False, out: TextIO | None = None, log_path: Path = LOG) -> int:
     """Run jupyter-book (``--all``: re-read every page); its output goes live to ``out`` and to ``log_path``."""
     out = sys.stdout if out is None else out
     keep_caches_in_clone()
@@ -331,6 +337,7 @@ def build_html(force_all: bool = False, out=None, log_path: Path = LOG) -> int:
     with open(log_path, "w", encoding="utf-8") as log:
         tee = _Tee(out, log)
         proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        assert proc.stdout is not None  # stdout=PIPE
         decoder = __import__("codecs").getincrementaldecoder("utf-8")("replace")
         while chunk := os.read(proc.stdout.fileno(), 65536):
             tee.feed(decoder.decode(chunk))
@@ -387,14 +394,16 @@ def main(argv: list[str] | None = None) -> int:
             done = 0
             with progress.task(f"running {len(todo)} notebooks"):
                 for fut in cf.as_completed(futures):
-                    path, nb, outcome = fut.result()
+                    nb_path, nb, outcome = fut.result()
                     done += 1
                     if outcome.error is None:
-                        store(Path(path), nb, outcome)
+                        store(Path(nb_path), nb, outcome)
+
                     else:
                         failed.append(outcome)
-                    status = "ok" if outcome.error is None else "FAILED"
-                    line = f"      [{done:>2}/{len(todo)}] {outcome.name:<28} {status:<6} {outcome.seconds:6.1f} s"
+                    verdict = "ok" if outcome.error is None else "FAILED"
+                    line = f"      [{done:>2}/{len(todo)}] {outcome.name:<28} {verdict:<6} {outcome.seconds:6.1f} s"
+
                     progress.echo(line)
         if failed:
             for outcome in failed:  # IPython's tracebacks are coloured: plain on a file or a pipe

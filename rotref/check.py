@@ -51,10 +51,10 @@ import json
 import math
 import os
 import sys
-from collections.abc import Collection
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeGuard
+from typing import Any, NoReturn, TypeGuard
 
 from rotref import _tree, spec
 from rotref._cli import ArgumentParser
@@ -141,8 +141,8 @@ def _read_text(path: str, what: str) -> str:
         raise ValueError(f"{what} file {path!r} is not UTF-8 text (byte {exc.start})") from None
 
 
-def _no_duplicates(pairs):
-    out = {}
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
             raise ValueError(f"duplicate key {key[:40]!r}")
@@ -150,16 +150,16 @@ def _no_duplicates(pairs):
     return out
 
 
-def _parse_int(text: str):
+def _parse_int(text: str) -> int | float:
     """JSON integers: exact when short, else the double they round to (inf beyond 1.8e308)."""
     return int(text) if len(text) < 19 else float(text)
 
 
-def _no_constant(name):
+def _no_constant(name: str) -> NoReturn:
     raise ValueError(f"{name} is not JSON (write non-finite numbers as the string \"{name}\")")
 
 
-def _parse_json(text: str, path: str, what: str, strict: bool = False):
+def _parse_json(text: str, path: str, what: str, strict: bool = False) -> Any:
     kwargs: dict[str, Any] = {"parse_constant": _no_constant} if strict else {}
     try:
         return json.loads(text, object_pairs_hook=_no_duplicates, parse_int=_parse_int, **kwargs)
@@ -185,7 +185,7 @@ def _is_number(x: object) -> TypeGuard[int | float]:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def _number(x):
+def _number(x: object) -> float | None:
     """The float of a JSON number or of a 'NaN' / 'Infinity' / '-Infinity' string; None otherwise."""
     if isinstance(x, bool):
         return None
@@ -199,9 +199,9 @@ def _number(x):
     return None
 
 
-def _flatten(tree, prefix: str, where: str) -> dict:
+def _flatten(tree: Any, prefix: str, where: str) -> dict[str, float]:
     """``{path: number}`` of a tree of lists of numbers (iterative, depth at most :data:`MAX_DEPTH`)."""
-    out = {}
+    out: dict[str, float] = {}
     try:
         for path, node in _tree.leaves(tree, containers=(list,), max_depth=MAX_DEPTH):
             x = _number(node)
@@ -214,12 +214,12 @@ def _flatten(tree, prefix: str, where: str) -> dict:
     return out
 
 
-def _match(shape, given, prefix: str, where: str) -> dict:
+def _match(shape: Any, given: Any, prefix: str, where: str) -> dict[str, float]:
     """``{path: number}`` of ``given``, which must have the nesting of ``shape`` (the expected tree).
 
     Linear in the size of ``shape``: a list too long, too short or too deep is refused at once.
     """
-    out = {}
+    out: dict[str, float] = {}
     stack = [(shape, given, prefix)]
     while stack:
         want, got, path = stack.pop()
@@ -246,17 +246,17 @@ def _find_schema(path: str, name: str) -> Path | None:
     return None
 
 
-_VALIDATED: set = set()  # digests of (schema, vector file) pairs already validated in this process
+_VALIDATED: set[str] = set()  # digests of (schema, vector file) pairs already validated in this process
 
 
-def _validate_schema(doc, path: str, text: str):
+def _validate_schema(doc: Mapping[str, Any], path: str, text: str) -> None:
     """ValueError naming the first place where ``doc`` breaks ``data/vectors.schema.json``."""
     try:
         import jsonschema
     except ImportError:  # pragma: no cover - jsonschema is a dependency
         raise ValueError("cannot validate the vector file: the jsonschema package is not installed") from None
-    name = doc.get("schema") if isinstance(doc.get("schema"), str) else spec.SCHEMA_FILES["vectors"]
-    name = Path(name).name
+    given = doc.get("schema")
+    name = Path(given if isinstance(given, str) else spec.SCHEMA_FILES["vectors"]).name
     where = _find_schema(path, name)
     if where is None:
         raise ValueError(f"vectors file {path!r}: schema {name!r} not found next to it nor in rotref's data/")
@@ -272,7 +272,7 @@ def _validate_schema(doc, path: str, text: str):
     _VALIDATED.add(digest)
 
 
-def _group_vectors(doc) -> list:
+def _group_vectors(doc: Mapping[str, Any]) -> list[Any]:
     """The vector list: the flat ``vectors`` list, or the tests of ``testGroups`` (Wycheproof layout)."""
     if isinstance(doc.get("vectors"), list):
         return doc["vectors"]
@@ -355,13 +355,17 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
     return out
 
 
-class Results(dict):
+_Shapes = Mapping[str, Mapping[str, Any]]
+"""``{vector id: {field: expected tree or None}}``, what the results readers check an entry against."""
+
+
+class Results(dict[str, dict[str, Any]]):
     """``{vector id: entry}`` read from a results file; ``unknown`` counts entries for unknown ids."""
 
     unknown: int = 0
 
 
-def _results_from_json(doc, path: str, shapes) -> Results:
+def _results_from_json(doc: Any, path: str, shapes: _Shapes | None) -> Results:
     where = f"results file {path!r}"
     if not isinstance(doc, dict) or not isinstance(doc.get("results"), dict):
         raise ValueError(f"{where}: expected an object {{\"results\": {{\"<vector id>\": {{...}}}}}}")
@@ -394,11 +398,11 @@ def _results_from_json(doc, path: str, shapes) -> Results:
     return out
 
 
-def _expected_paths(shape, prefix):
+def _expected_paths(shape: Any, prefix: str) -> set[str]:
     return set(_flatten(shape, prefix, "").keys())
 
 
-def _results_from_csv(text: str, path: str, shapes) -> Results:
+def _results_from_csv(text: str, path: str, shapes: _Shapes | None) -> Results:
     where = f"results file {path!r}"
     if "\x00" in text:
         raise ValueError(f"{where}: contains NUL bytes (not a CSV text file)")
@@ -412,8 +416,8 @@ def _results_from_csv(text: str, path: str, shapes) -> Results:
     if [h.strip() for h in header] != ["id", "field", "value"]:
         raise ValueError(f"{where}: the header must be id,field,value, got {','.join(header)[:60]!r}")
     out = Results()
-    unknown_ids = set()
-    paths: dict[str, set] = {}  # "vid\0field" -> expected leaf paths (cached)
+    unknown_ids: set[str] = set()
+    paths: dict[str, set[str]] = {}  # "vid\0field" -> expected leaf paths (cached)
     try:
         for line, row in enumerate(rows, start=2):
             if not row or all(not c.strip() for c in row):
@@ -471,7 +475,7 @@ def _results_from_csv(text: str, path: str, shapes) -> Results:
     return out
 
 
-def _shapes(vectors):
+def _shapes(vectors: Sequence[Mapping[str, Any]] | None) -> dict[str, dict[str, Any]] | None:
     """``{id: {field: expected tree or None}}`` for the reader (None: any shape, an invalid vector)."""
     if vectors is None:
         return None
@@ -518,7 +522,8 @@ def digits_agreed(got: float, want: float) -> float:
     return max(0.0, min(float(LRE_CAP), -math.log10(rel)))
 
 
-def _legacy_shape_check(vid, field, expected_leaves, given, path):
+def _legacy_shape_check(vid: str, field: str, expected_leaves: Mapping[str, float], given: Mapping[str, Any],
+                        path: str) -> None:
     extra = sorted(k for k in given if (k == field or k.startswith(field + ".")) and k not in expected_leaves)
     if extra:
         raise ValueError(f"results file {path!r}: results[{vid!r}].{field} has the wrong shape "
@@ -564,7 +569,8 @@ def _entry_objective(vec, entry):
     return float(cert), float((res * res).sum()), rounding
 
 
-def _select(vec, stages, variants, ids) -> bool:
+def _select(vec: Mapping[str, Any], stages: Collection[str], variants: Collection[str],
+            ids: Collection[str]) -> bool:
     return ((not stages or vec["stage"] in stages) and (not variants or vec["variant"] in variants)
             and (not ids or vec["id"] in ids or str(vec.get("tcId")) in ids))
 
@@ -647,7 +653,7 @@ def format_table(outcomes: list[Outcome], failures_only: bool = False) -> str:
     return "\n".join(lines)
 
 
-def _counts(outcomes):
+def _counts(outcomes: Sequence[Outcome]) -> dict[str, int]:
     return {s: sum(o.status == s for o in outcomes) for s in spec.VERDICTS}
 
 
@@ -664,12 +670,13 @@ def summary(outcomes: list[Outcome], unknown: int = 0) -> str:
     return text
 
 
-def _num(x):
+def _num(x: float | None) -> float | None:
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
 
 
 def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknown: int = 0,
-           filters: dict[str, list[str]] | None = None) -> dict:
+           filters: Mapping[str, Collection[str]] | None = None) -> dict[str, Any]:
+
     """The machine-readable report (``--json``), valid against ``data/check-report.schema.json``."""
     count = _counts(outcomes)
     code = 1 if any(o.failed for o in outcomes) else 0
@@ -698,7 +705,7 @@ def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknow
     }
 
 
-def _split(values):
+def _split(values: Iterable[str] | None) -> set[str]:
     return {x.strip() for v in values or () for x in v.split(",") if x.strip()}
 
 
@@ -729,7 +736,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _print(text: str):
+def _print(text: str) -> None:
+
     sys.stdout.write(text + "\n")
 
 

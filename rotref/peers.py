@@ -24,8 +24,10 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import Any
+
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -153,7 +155,7 @@ PEERS = [
 """Every peer function checked, with the test groups it is judged on."""
 
 
-def _inputs_2d(vec):
+def _inputs_2d(vec: Mapping[str, Any]) -> tuple[np.ndarray, Callable[[np.ndarray, float], dict[str, Any]]]:
     """2D points for the peer and a function mapping its 2D answer back to the vector's space."""
     pts = vectors.decode_inputs(vec["inputs"])["points"]
     if vec["stage"] == "circle_fit_2d":
@@ -165,7 +167,7 @@ def _inputs_2d(vec):
     return uv, lambda c, r: {"center": (c0 + c[0] * e1 + c[1] * e2).tolist(), "radius": r}
 
 
-def _selected(peer: Peer, vecs):
+def _selected(peer: Peer, vecs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     out = [v for v in vecs if (v["stage"], v["variant"]) in peer.groups]
     if peer.name.startswith("circle_fit.kmh"):
         out = [v for v in out if v["result"] != "valid" or v["id"].split("-")[1] in _NOISEFREE]

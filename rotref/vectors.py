@@ -71,11 +71,13 @@ import json
 import math
 import random
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
+
+
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, SupportsFloat
 
 import mpmath
 
@@ -155,7 +157,7 @@ def _round_up(x: float, digits: int = 2) -> float:
     return float(f"{m}e{e}")
 
 
-def _sig(x, digits: int = 3) -> float:
+def _sig(x: SupportsFloat, digits: int = 3) -> float:
     return float(f"{float(x):.{digits}g}")
 
 
@@ -163,11 +165,12 @@ def _sig(x, digits: int = 3) -> float:
 # certification of one vector
 
 
-def _numeric_paths(inputs):
+def _numeric_paths(inputs: Any) -> list[_tree.TreePath]:
     return [p for p, v in _tree.leaves(inputs) if isinstance(v, (int, float)) and not isinstance(v, bool)]
 
 
-def _certify(stage, variant, inputs):
+def _certify(stage: str, variant: str, inputs: dict[str, Any]
+             ) -> tuple[dict[str, Any], dict[str, float], dict[str, int], dict[str, dict[str, float]], list[str]]:
     """expected, tolerance, accuracy, sensitivity, auto flags of a valid vector."""
     exact = highprec.evaluate(stage, variant, inputs)
     expected = _to_float(exact)
@@ -179,7 +182,7 @@ def _certify(stage, variant, inputs):
     max_partial = {f: mpmath.mpf(0) for f in fields}
     bound = {f: mpmath.mpf(0) for f in fields}
     with mpmath.workdps(SENSITIVITY_DIGITS):
-        per_leaf = {}
+        per_leaf: dict[tuple[str, _tree.TreePath], mpmath.mpf] = {}
         for path in paths:
             x = mpmath.mpf(_tree.get(inputs, path))
             h = mpmath.mpf(10) ** -25 * max(1, abs(x))
@@ -217,7 +220,9 @@ def _certify(stage, variant, inputs):
     return expected, tolerance, accuracy, sensitivity, sorted(set(flags))
 
 
-def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=None, difficulty=None):
+def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: Sequence[str], comment: str,
+            result: str = "valid", exact: dict[str, Any] | None = None, difficulty: str | None = None
+            ) -> dict[str, Any]:
     """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
     ``acceptable`` vector is one it answers)."""
     inputs = _to_float(inputs)
@@ -254,7 +259,7 @@ def _vector(vid, stage, variant, inputs, flags, comment, result="valid", exact=N
     return vec
 
 
-def _assert_exact(vid, expected, exact, tol):
+def _assert_exact(vid: str, expected: dict[str, Any], exact: dict[str, Any], tol: dict[str, float]) -> None:
     for f, val in exact.items():
         for (p, e), (_, x) in zip(_tree.leaves(expected[f]), _tree.leaves(val)):
             if abs(e - x) > 1e-12 * max(1.0, abs(x)):
@@ -394,17 +399,18 @@ def _loop1_weights(exp: str) -> tuple[int, list[float]]:
     return t, paper.table(t).iloc[0].to_list()
 
 
-def _circle(center, u, v, pairs, scale=1):
+def _circle(center: Sequence[float], u: Sequence[float], v: Sequence[float], pairs: Iterable[tuple[int, int]],
+            scale: float = 1) -> list[list[float]]:
     """Points ``center + (a u + b v) * scale`` for integer ``(a, b)`` on a circle, ``|u| = |v|``."""
     return [[c + scale * (a * ui + b * vi) for c, ui, vi in zip(center, u, v)] for a, b in pairs]
 
 
-def _unit3(v):
+def _unit3(v: Sequence[float]) -> list[float]:
     n = math.sqrt(sum(x * x for x in v))
     return [x / n for x in v]
 
 
-def _cross3(a, b):
+def _cross3(a: Sequence[float], b: Sequence[float]) -> list[float]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 

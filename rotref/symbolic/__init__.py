@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Iterable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from . import bisector, camera, distance, distortion, eq14, plane, sphere, weights
 from ._core import VERDICTS, Equation, Finding, GeneratedFunction
@@ -75,7 +77,7 @@ def codegen_specs() -> list[GeneratedFunction]:
     return sorted(specs, key=lambda s: s.name)
 
 
-def _csv_text(columns, rows) -> str:
+def _csv_text(columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> str:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     w.writeheader()
