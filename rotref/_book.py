@@ -36,9 +36,9 @@ import subprocess
 import sys
 import time
 import uuid
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from rotref._cli import ArgumentParser, Progress, for_stream, strip_ansi
 
@@ -58,6 +58,8 @@ _CONFIG_DUMP = re.compile(r"^(.*?\b(?:MdParserConfig|NbParserConfig))\(.*$")
 _COPYING_IMAGES = "copying images..."
 
 if TYPE_CHECKING:
+    from jupyter_cache.base import JupyterCacheBase
+    from jupyter_client.manager import KernelManager
     from nbformat import NotebookNode
 
 
@@ -87,7 +89,7 @@ def toc_notebooks() -> list[Path]:
     toc = yaml.safe_load(TOC.read_text(encoding="utf-8"))
     files = [toc["root"]]
 
-    def walk(entries):
+    def walk(entries: Iterable[Mapping[str, Any]]) -> None:
         for entry in entries:
             if "file" in entry:
                 files.append(entry["file"])
@@ -116,7 +118,7 @@ def inputs_mtime() -> float:
 
 # ---------------------------------------------------------------------------------------- executing
 
-def _kernel_manager_class():
+def _kernel_manager_class() -> type[KernelManager]:
     """A KernelManager over IPC sockets in ``$JUPYTER_RUNTIME_DIR`` (TCP if that path is too long for a socket)."""
     from jupyter_client.manager import KernelManager
     from jupyter_core.paths import jupyter_runtime_dir
@@ -124,15 +126,15 @@ def _kernel_manager_class():
 
     class IPCKernelManager(KernelManager):
         @default("transport")
-        def _default_transport(self):
+        def _default_transport(self) -> str:
             # AF_UNIX socket paths are limited to about 107 bytes; "-<port>" is appended to this prefix
             return "ipc" if len(self._ipc_prefix()) < 96 else "tcp"
 
         @default("ip")
-        def _default_ip(self):
+        def _default_ip(self) -> str:
             return self._ipc_prefix() if self.transport == "ipc" else super()._ip_default()
 
-        def _ipc_prefix(self):
+        def _ipc_prefix(self) -> str:
             if not hasattr(self, "_prefix"):
                 Path(jupyter_runtime_dir()).mkdir(parents=True, exist_ok=True)
                 self._prefix = str(Path(jupyter_runtime_dir()) / f"kernel-{uuid.uuid4().hex[:10]}")
@@ -173,7 +175,7 @@ def execute(path: Path) -> tuple[NotebookNode, Outcome]:
 class _Lock:
     """An exclusive ``flock`` on ``path`` (created); ``blocking=False`` raises BlockingIOError when held."""
 
-    def __init__(self, path: Path, blocking: bool = True):
+    def __init__(self, path: Path, blocking: bool = True) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.fh = open(path, "a+")
         try:
@@ -190,7 +192,8 @@ class _Lock:
         self.fh.close()
 
 
-def _open_cache():
+def _open_cache() -> JupyterCacheBase:
+
     from jupyter_cache import get_cache
 
     return get_cache(str(cache_dir()))

@@ -12,7 +12,9 @@ axes) and return float arrays; the generated module imports numpy only.
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable
 from pathlib import Path
+
 from typing import TYPE_CHECKING
 
 import sympy as sp
@@ -31,11 +33,11 @@ MARK = "# --- generated function: "
 class _Printer(NumPyPrinter):
     """NumPy printer that writes ``numpy.abs`` for Abs (not the builtin)."""
 
-    def _print_Abs(self, expr):
+    def _print_Abs(self, expr: sp.Abs) -> str:
         return f"numpy.abs({self._print(expr.args[0])})"
 
 
-def _printer():
+def _printer() -> _Printer:
     return _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False})
 
 
@@ -75,11 +77,11 @@ def _docstring(spec: GeneratedFunction) -> str:
     return '    """' + body.lstrip() + '\n    """'
 
 
-def _canonical_cse(exprs):
+def _canonical_cse(exprs: Iterable[sp.Expr]) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
     """CSE with deterministic temporaries: canonical order, then renumbered by first use."""
     tmp = sp.numbered_symbols("_cse_tmp")
     repl, reduced = sp.cse(list(exprs), symbols=tmp, order="canonical")
-    names = {}
+    names: dict[sp.Symbol, sp.Symbol] = {}
     out_repl = []
     for j, (s, e) in enumerate(repl):
         new = sp.Symbol(f"_c{j}", real=True)

@@ -75,6 +75,9 @@ intersection
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import mpmath
 from mpmath import mp, mpf
 
@@ -90,6 +93,17 @@ __all__ = [
     "evaluate", "FIT_METHODS", "circle_fit", "circle_fit_2d", "fit_objective", "objective", "bisector_weights",
     "weighted_iteration",
 ]
+
+# Types (mpmath has no annotations, so to mypy an mpf is Any): inputs are plain numbers taken as exact
+# (floats or ints; mpf from this module's own functions), outputs mpf.
+_Vec = Sequence[float]
+"""A point or direction (3 or 2 numbers), or a list of weights."""
+_Points = Sequence[Sequence[float]]
+"""Points or directions, one per row."""
+_Fields = dict[str, Any]
+"""A stage's output: ``{field: mpf or nested lists of mpf}`` (a tree as :mod:`rotref._tree` walks)."""
+_Camera = Mapping[str, Any]
+"""One photo's orientation as in the vectors: ``position``, ``angles``, ``focal_length``, ``principal_point``."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -199,7 +213,7 @@ def _orient(n, pts):
 # ----------------------------------------------------------------------------------------------
 # plane (Section II-B-1, eq. 1)
 
-def plane_svd(points):
+def plane_svd(points: _Points) -> _Fields:
     """Total-least-squares plane: ``(normal, offset)`` with ``normal . X + offset = 0``."""
     key = (tuple(tuple(mpf(x) for x in p) for p in points), mp.dps)
     if key not in _PLANE_CACHE:
@@ -215,7 +229,7 @@ def plane_svd(points):
     return {"normal": list(out["normal"]), "offset": out["offset"]}
 
 
-_PLANE_CACHE: dict = {}
+_PLANE_CACHE: dict[tuple[tuple[mpf, ...], int], _Fields | ValueError] = {}
 
 
 def _plane_svd(points):
@@ -234,7 +248,7 @@ def _plane_svd(points):
     return {"normal": n, "offset": -_dot(n, c)}
 
 
-def plane_eq1(points):
+def plane_eq1(points: _Points) -> _Fields:
     """Eq. 1 (``D = 1``): coefficients ``(a, b, c)`` of ``a X + b Y + c Z + 1 = 0``."""
     pts = _check_points(points)
     M = [[sum((p[j] * p[k] for p in pts), mpf(0)) for k in range(3)] for j in range(3)]
@@ -250,7 +264,7 @@ def plane_eq1(points):
 # ----------------------------------------------------------------------------------------------
 # classical circle (Section II-B-2, eq. 2)
 
-def circle_three_points(points):
+def circle_three_points(points: _Points) -> _Fields:
     """Circumcircle of exactly three points: ``{'center', 'radius'}``."""
     pts = _check_points(points)
     if len(pts) != 3:
@@ -266,7 +280,7 @@ def circle_three_points(points):
     return {"center": centre, "radius": _norm(_sub(a, centre))}
 
 
-def sphere_fit(points):
+def sphere_fit(points: _Points) -> tuple[list[mpf], mpf]:
     """Eq. 2: linearised least-squares sphere, ``(centre, radius)``; needs non-coplanar points."""
     pts = _check_points(points, 4)
     plane_svd(points)  # refuses collinear points
@@ -286,7 +300,7 @@ def sphere_fit(points):
     return _add(ref, centre), mpmath.sqrt(R2)
 
 
-def circle_sphere_plane(points, plane="svd"):
+def circle_sphere_plane(points: _Points, plane: str = "svd") -> _Fields:
     """Eq. 2 sphere cut with the plane (``'svd'`` or ``'eq1'``): ``{'center', 'radius'}``.
 
     Centre = foot of the sphere centre on the plane, radius ``sqrt(R_s^2 - h^2)``.
@@ -337,7 +351,7 @@ def _kasa_2d(uv):
     return sol[:2], mpmath.sqrt(sol[2] + sol[0] ** 2 + sol[1] ** 2)
 
 
-def circle_kasa_plane(points):
+def circle_kasa_plane(points: _Points) -> _Fields:
     """Kasa circle (minimise ``sum (|q - c|^2 - R^2)^2``) of the points projected on the svd plane."""
     _check_points(points)
     c, e1, e2, uv = _plane_frame(points)
@@ -345,7 +359,7 @@ def circle_kasa_plane(points):
     return {"center": _add(c, _add(_scale(c2[0], e1), _scale(c2[1], e2))), "radius": r}
 
 
-def circle_geometric_plane(points, max_iter=500):
+def circle_geometric_plane(points: _Points, max_iter: int = 500) -> _Fields:
     """Orthogonal least-squares circle (minimise ``sum (|q - c| - R)^2``) in the svd plane.
 
     Gauss-Newton from the Kasa circle at working precision until the step is below
@@ -362,7 +376,7 @@ CLASSICAL_VARIANTS = ("sphere_plane_eq1", "sphere_plane_svd", "sphere_center", "
 """Names as in :data:`rotref.circle.CLASSICAL_VARIANTS`."""
 
 
-def classical_circle(points, variant):
+def classical_circle(points: _Points, variant: str) -> _Fields:
     """Classical space circle under a named reading: ``{'center', 'radius'}``."""
     pts = _check_points(points)
     plane_svd(points)  # refuses collinear input
@@ -387,7 +401,7 @@ def classical_circle(points, variant):
 # ----------------------------------------------------------------------------------------------
 # bisectors, meeting point, radius (Section II-B-2 to II-B-4, eqs. 3-8)
 
-def bisectors(points, normal, through="midpoint"):
+def bisectors(points: _Points, normal: _Vec, through: str = "midpoint") -> _Fields:
     """Perpendicular bisectors of adjacent chords: ``{'points', 'directions'}`` (unit directions)."""
     pts = _check_points(points, 2)
     n = _v(normal)
@@ -401,7 +415,7 @@ def bisectors(points, normal, through="midpoint"):
     return {"points": out_p, "directions": out_d}
 
 
-def line_distances(center, line_points, directions):
+def line_distances(center: _Vec, line_points: _Points, directions: _Points) -> list[mpf]:
     """Distances from ``center`` to each line (eq. 5)."""
     o = _v(center)
     out = []
@@ -412,7 +426,7 @@ def line_distances(center, line_points, directions):
     return out
 
 
-def meeting_point_squared(line_points, directions, weights=None):
+def meeting_point_squared(line_points: _Points, directions: _Points, weights: _Vec | None = None) -> list[mpf]:
     """Point minimising the weighted sum of squared distances to the lines (eq. 8 squared)."""
     P, D = _pts(line_points), _pts(directions)
     w = [mpf(1)] * len(P) if weights is None else _v(weights)
@@ -507,7 +521,8 @@ def _line_minimum(P, U, w, g, t0, scale, tol, max_iter=400):
     return None
 
 
-def meeting_point_sum(line_points, directions, weights=None, max_iter=200):
+def meeting_point_sum(line_points: _Points, directions: _Points, weights: _Vec | None = None,
+                      max_iter: int = 200) -> list[mpf]:
     """Point minimising ``sum_g w_g d_g(o)`` (eqs. 4 and 8 as printed: plain distances).
 
     The objective is convex but not smooth on the lines themselves, where its minimum often lies.
@@ -560,7 +575,7 @@ def meeting_point_sum(line_points, directions, weights=None, max_iter=200):
     raise ValueError("sum-of-distances meeting point could not be certified")
 
 
-def weighted_radius(points, center, weights):
+def weighted_radius(points: _Points, center: _Vec, weights: _Vec) -> mpf:
     """Eq. 7: ``sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with ``w`` normalised to sum 1."""
     pts, o, w = _pts(points), _v(center), _v(weights)
     if len(w) != len(pts) - 1:
@@ -582,7 +597,7 @@ EQUAL_WEIGHT_VARIANTS = {
 """Named readings (as in :data:`rotref.circle.EQUAL_WEIGHT_VARIANTS`); objective ``squared`` unless given."""
 
 
-def equal_weight(points, variant="midpoint_squared_eq6"):
+def equal_weight(points: _Points, variant: str = "midpoint_squared_eq6") -> _Fields:
     """Equal-weight method: centre = squared meeting point of the bisectors (eq. 4 squared), radius
     = eq. 7 with the weights of the variant: ``{'center', 'radius'}``.
 
@@ -625,7 +640,7 @@ def equal_weight(points, variant="midpoint_squared_eq6"):
 DISTORTION_KEYS = ("k1", "k2", "q1", "q2", "s1", "s2")
 
 
-def distortion_offset(xy, coefficients, model="printed"):
+def distortion_offset(xy: _Points, coefficients: Mapping[str, float], model: str = "printed") -> list[list[mpf]]:
     """Eqs. 10-11 (``printed``) or the Brown model (``brown``): offsets ``[[dx, dy], ...]``."""
     k1, k2, q1, q2, s1, s2 = (mpf(coefficients.get(k, 0)) for k in DISTORTION_KEYS)
     out = []
@@ -644,12 +659,13 @@ def distortion_offset(xy, coefficients, model="printed"):
     return out
 
 
-def undistort_first_order(xy, coefficients, model="printed"):
+def undistort_first_order(xy: _Points, coefficients: Mapping[str, float],
+                          model: str = "printed") -> list[list[mpf]]:
     """Eqs. 12-13: ``x_A = x_a - delta(x_a)`` (distortion evaluated at the measured point)."""
     return [_sub(_v(p), d) for p, d in zip(xy, distortion_offset(xy, coefficients, model))]
 
 
-def rotation_matrix(phi, omega, kappa):
+def rotation_matrix(phi: float, omega: float, kappa: float) -> list[list[mpf]]:
     """Rows ``(a1 a2 a3), (b1 b2 b3), (c1 c2 c3)`` of eq. 9 (angles in rad)."""
     p, o, k = mpf(phi), mpf(omega), mpf(kappa)
     sp, cp = mpmath.sin(p), mpmath.cos(p)
@@ -662,7 +678,8 @@ def rotation_matrix(phi, omega, kappa):
     ]
 
 
-def project(points, position, angles, focal_length, principal_point=(0, 0), sign="minus"):
+def project(points: _Points, position: _Vec, angles: _Vec, focal_length: float, principal_point: _Vec = (0, 0),
+            sign: str = "minus") -> list[list[mpf]]:
     """Eq. 9: image coordinates (mm) ``[[x, y], ...]`` of object points."""
     R = rotation_matrix(*angles)
     S = _v(position)
@@ -704,7 +721,7 @@ def _model(R, S, f, pp, X):
     return xy, jac
 
 
-def intersect(image_points, cameras, sign="minus", max_iter=100):
+def intersect(image_points: _Points, cameras: Sequence[_Camera], sign: str = "minus", max_iter: int = 100) -> _Fields:
     """Forward intersection: the object point minimising the sum of squared image residuals.
 
     Model: eq. 9 per photo, ``x = -f u / w + s dx`` with ``s`` from ``sign`` (``minus``: -1, as
@@ -740,7 +757,7 @@ def intersect(image_points, cameras, sign="minus", max_iter=100):
     raise ValueError("forward intersection did not converge")
 
 
-def canonical_angles(angles):
+def canonical_angles(angles: _Vec) -> list[mpf]:
     """The same rotation with ``phi, kappa`` in ``(-pi, pi]`` and ``omega`` in ``[-pi/2, pi/2]``
     (``(phi, omega, kappa)`` and ``(phi + pi, pi - omega, kappa + pi)`` give the same matrix)."""
     phi, omega, kappa = (mpf(a) for a in angles)
@@ -793,7 +810,8 @@ def _resection_rows(params, obj, f, pp):
     return xy_all, rows
 
 
-def resect(object_points, image_points, focal_length, principal_point, initial, sign="minus", max_iter=200):
+def resect(object_points: _Points, image_points: _Points, focal_length: float, principal_point: _Vec,
+           initial: _Vec, sign: str = "minus", max_iter: int = 200) -> _Fields:
     """Space resection of one photo: the exterior orientation minimising the sum of squared image
     residuals of the control points (eq. 9), by Gauss-Newton with the analytic Jacobian from
     ``initial`` = (X_S, Y_S, Z_S, phi, omega, kappa) until the step is below ``10^-(dps-5)``
@@ -946,7 +964,7 @@ def _fit_centred(q, method):
     raise ValueError(f"unknown circle fit {method!r}")
 
 
-def fit_objective(q, center, radius, method):
+def fit_objective(q: _Points, center: _Vec, radius: float, method: str) -> mpf | None:
     """The certified objective of a fit at its solution: Kasa ``sum (|q - c|^2 - R^2)^2``, geometric
     ``sum (|q - c| - R)^2``; None for the constrained algebraic fits."""
     if method == "kasa":
@@ -956,14 +974,14 @@ def fit_objective(q, center, radius, method):
     return None
 
 
-def circle_fit_2d(points, method):
+def circle_fit_2d(points: _Points, method: str) -> _Fields:
     """A standard fit of 2D points: ``{'center': [x, y], 'radius'}``."""
     c, q = _check_points_2d(points)
     centre, r = _fit_centred(q, method)
     return {"center": _add(c, centre), "radius": r}
 
 
-def circle_fit(points, method):
+def circle_fit(points: _Points, method: str) -> _Fields:
     """A standard fit of 3D points in their total-least-squares plane: ``{'center', 'radius'}``."""
     _check_points(points)
     c, e1, e2, uv = _plane_frame(points)
@@ -971,7 +989,7 @@ def circle_fit(points, method):
     return {"center": _add(c, _add(_scale(centre[0], e1), _scale(centre[1], e2))), "radius": r}
 
 
-def objective(stage, variant, inputs, dps=DIGITS):
+def objective(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIGITS) -> mpf | None:
     """Certified objective (residual sum of squares) of a fit's solution, or None when it has none."""
     method = {"kasa_plane": "kasa", "geometric_plane": "geometric"}.get(variant, variant) \
         if stage in ("classical_circle", "circle_fit", "circle_fit_2d") else None
@@ -996,7 +1014,8 @@ def _angle(u, v):
     return abs(mpmath.atan2(u[0] * v[1] - u[1] * v[0], _dot(u, v)))
 
 
-def bisector_weights(images, cameras, coefficients, center):
+def bisector_weights(images: Sequence[_Points], cameras: Sequence[_Camera], coefficients: Mapping[str, float],
+                     center: _Vec) -> _Fields:
     """Weights ``QL_g`` (eq. 15) and offsets ``DOO_gt`` (eq. 14 as the base of Fig. 8's triangle)."""
     if len(images) != len(cameras) or not images:
         raise ValueError("need one camera per photo")
@@ -1023,7 +1042,9 @@ def bisector_weights(images, cameras, coefficients, center):
     return {"weights": [x / s for x in raw], "offsets": doo}
 
 
-def weighted_iteration(points, images, cameras, coefficients, center, threshold, max_iterations):
+def weighted_iteration(points: _Points, images: Sequence[_Points], cameras: Sequence[_Camera],
+                       coefficients: Mapping[str, float], center: _Vec, threshold: float,
+                       max_iterations: float) -> _Fields:
     """Fig. 9 under the record's readings: ``{'center', 'radius', 'qdyd', 'loop'}`` of the chosen loop."""
     _check_points(points)
     n = plane_svd(points)["normal"]
@@ -1129,7 +1150,8 @@ STAGES = {
 :data:`rotref.spec.STAGES` (the registry)."""
 
 
-def evaluate(stage, variant, inputs, dps=DIGITS):
+def evaluate(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIGITS) -> _Fields:
+
     """Expected values of one vector at ``dps`` significant digits (dict of nested mpf lists)."""
     try:
         fn = STAGES[stage]

@@ -84,7 +84,7 @@ def project_to_plane(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndar
 # the library calls (each returns centre (2,), radius or raises)
 
 
-def _skimage(xy):
+def _skimage(xy: ArrayLike) -> tuple[np.ndarray, float]:
     from skimage.measure import CircleModel
 
     model = CircleModel.from_estimate(np.asarray(xy, dtype=float))
@@ -93,8 +93,8 @@ def _skimage(xy):
     return np.asarray(model.center, dtype=float), float(model.radius)
 
 
-def _circle_fit(name, **options):
-    def fit(xy):
+def _circle_fit(name: str, **options: Any) -> Callable[[ArrayLike], tuple[np.ndarray, float]]:
+    def fit(xy: ArrayLike) -> tuple[np.ndarray, float]:
         import circle_fit
 
         out = getattr(circle_fit, name)(np.asarray(xy, dtype=float), **options)
@@ -103,8 +103,9 @@ def _circle_fit(name, **options):
     return fit
 
 
-def _circle_fit_lm(**options):
-    def fit(xy):
+def _circle_fit_lm(**options: Any) -> Callable[[ArrayLike], tuple[np.ndarray, float]]:
+    def fit(xy: ArrayLike) -> tuple[np.ndarray, float]:
+
         import circle_fit
 
         xy = np.asarray(xy, dtype=float)

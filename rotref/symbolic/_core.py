@@ -64,7 +64,8 @@ class Equation:
     printed_latex: str | None = None
     derived_latex: str | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
+
         if self.verdict not in VERDICTS:
             raise ValueError(f"eq {self.eq}: verdict {self.verdict!r} not in {VERDICTS}")
 

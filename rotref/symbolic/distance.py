@@ -57,19 +57,19 @@ def formula_equivalence() -> sp.Expr:
     return sp.simplify(sp.together(sp.expand(printed_term() ** 2 - derived_distance() ** 2)))
 
 
-def _O():
+def _O() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     return (Xo, Yo, Zo)
 
 
-def _Pg(j=g):
+def _Pg(j: sp.Expr = g) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     return (Xg[j], Yg[j], Zg[j])
 
 
-def _Dg():
+def _Dg() -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     return (mg[g], ng[g], pg[g])
 
 
-def _mid():
+def _mid() -> tuple[sp.Expr, ...]:
     return tuple((B[g] + B[g + 1]) / 2 for B in (Xg, Yg, Zg))
 
 
@@ -198,7 +198,8 @@ def equation_5() -> Equation:
     )
 
 
-def _weighted(terms, w):
+def _weighted(terms: Sequence[sp.Expr], w: Sequence[sp.Expr]) -> sp.Expr:
+
     return sum(wi * ti for wi, ti in zip(w, terms))
 
 
