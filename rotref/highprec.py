@@ -75,7 +75,8 @@ intersection
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+
 from typing import Any
 
 import mpmath
@@ -109,46 +110,46 @@ _Camera = Mapping[str, Any]
 # ----------------------------------------------------------------------------------------------
 # small exact-arithmetic helpers (lists of mpf)
 
-def _v(x):
+def _v(x: Iterable[float]) -> list[mpf]:
     return [mpf(t) for t in x]
 
 
-def _pts(points):
+def _pts(points: Iterable[Iterable[float]]) -> list[list[mpf]]:
     return [_v(p) for p in points]
 
 
-def _sub(a, b):
+def _sub(a: Sequence[mpf], b: Sequence[mpf]) -> list[mpf]:
     return [x - y for x, y in zip(a, b)]
 
 
-def _add(a, b):
+def _add(a: Sequence[mpf], b: Sequence[mpf]) -> list[mpf]:
     return [x + y for x, y in zip(a, b)]
 
 
-def _scale(s, a):
+def _scale(s: mpf, a: Sequence[mpf]) -> list[mpf]:
     return [s * x for x in a]
 
 
-def _dot(a, b):
+def _dot(a: Sequence[mpf], b: Sequence[mpf]) -> mpf:
     return sum((x * y for x, y in zip(a, b)), mpf(0))
 
 
-def _cross(a, b):
+def _cross(a: Sequence[mpf], b: Sequence[mpf]) -> list[mpf]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _norm(a):
+def _norm(a: Sequence[mpf]) -> mpf:
     return mpmath.sqrt(_dot(a, a))
 
 
-def _unit(a, what="vector"):
+def _unit(a: Sequence[mpf], what: str = "vector") -> list[mpf]:
     n = _norm(a)
     if n == 0:
         raise ValueError(f"{what} has zero length")
     return _scale(1 / n, a)
 
 
-def _solve(matrix, rhs, what):
+def _solve(matrix: Sequence[Sequence[mpf]], rhs: Sequence[mpf], what: str) -> list[mpf]:
     """Solve a small dense system by Gaussian elimination with partial pivoting.
 
     ValueError when a pivot is below ``10^-(dps-5)`` times the largest entry (singular at working
@@ -173,7 +174,7 @@ def _solve(matrix, rhs, what):
     return x
 
 
-def _check_points(points, minimum=3):
+def _check_points(points: _Points, minimum: int = 3) -> list[list[mpf]]:
     pts = _pts(points)
     if len(pts) < minimum:
         raise ValueError(f"need at least {minimum} points, got {len(pts)}")
@@ -189,17 +190,17 @@ def _check_points(points, minimum=3):
     return pts
 
 
-def _centroid(pts):
+def _centroid(pts: Sequence[Sequence[mpf]]) -> list[mpf]:
     n = len(pts)
     return [sum((p[j] for p in pts), mpf(0)) / n for j in range(3)]
 
 
-def _scatter(pts, centre):
+def _scatter(pts: Sequence[Sequence[mpf]], centre: Sequence[mpf]) -> list[list[mpf]]:
     d = [_sub(p, centre) for p in pts]
     return [[sum((q[j] * q[k] for q in d), mpf(0)) for k in range(3)] for j in range(3)]
 
 
-def _orient(n, pts):
+def _orient(n: list[mpf], pts: Sequence[Sequence[mpf]]) -> list[mpf]:
     """Flip ``n`` so that the points run counter-clockwise about it (sum of consecutive cross
     products of the centred points has a positive component along ``n``; ``+`` when it is zero)."""
     c = _centroid(pts)
@@ -232,7 +233,7 @@ def plane_svd(points: _Points) -> _Fields:
 _PLANE_CACHE: dict[tuple[tuple[mpf, ...], int], _Fields | ValueError] = {}
 
 
-def _plane_svd(points):
+def _plane_svd(points: _Points) -> _Fields:
     pts = _check_points(points)
     c = _centroid(pts)
     S = mpmath.matrix(_scatter(pts, c))
@@ -328,7 +329,7 @@ def circle_sphere_plane(points: _Points, plane: str = "svd") -> _Fields:
     return {"center": centre, "radius": mpmath.sqrt(r2)}
 
 
-def _plane_frame(points):
+def _plane_frame(points: _Points) -> tuple[list[mpf], list[mpf], list[mpf], list[list[mpf]]]:
     """Centroid, unit normal (svd) and an orthonormal in-plane basis of the points."""
     pts = _pts(points)
     pl = plane_svd(points)
@@ -342,7 +343,7 @@ def _plane_frame(points):
     return c, e1, e2, uv
 
 
-def _kasa_2d(uv):
+def _kasa_2d(uv: Sequence[Sequence[mpf]]) -> tuple[list[mpf], mpf]:
     rows = [[2 * q[0], 2 * q[1], mpf(1)] for q in uv]
     rhs = [q[0] ** 2 + q[1] ** 2 for q in uv]
     N = [[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(3)] for j in range(3)]
@@ -449,7 +450,8 @@ def meeting_point_squared(line_points: _Points, directions: _Points, weights: _V
         raise ValueError("parallel lines: the meeting point is not determined") from None
 
 
-def _sum_terms(o, P, U, w, skip=None):
+def _sum_terms(o: Sequence[mpf], P: Sequence[Sequence[mpf]], U: Sequence[Sequence[mpf]], w: Sequence[mpf],
+               skip: int | None = None) -> tuple[mpf, list[mpf], list[list[mpf]]] | None:
     """Value, gradient and Hessian of ``sum_g w_g d_g(o)`` over the lines other than ``skip``."""
     val, grad = mpf(0), [mpf(0)] * 3
     hess = [[mpf(0)] * 3 for _ in range(3)]
@@ -470,12 +472,13 @@ def _sum_terms(o, P, U, w, skip=None):
     return val, grad, hess
 
 
-def _line_minimum(P, U, w, g, t0, scale, tol, max_iter=400):
+def _line_minimum(P: Sequence[Sequence[mpf]], U: Sequence[Sequence[mpf]], w: Sequence[mpf], g: int, t0: mpf,
+                  scale: mpf, tol: mpf, max_iter: int = 400) -> mpf | None:
     """Minimiser along line g of the other lines' weighted distances (convex in t): safeguarded
     Newton on the derivative inside a bracket where it changes sign; None if it cannot be found."""
     p, u = P[g], U[g]
 
-    def deriv(t):
+    def deriv(t: mpf) -> tuple[mpf, mpf] | None:
         terms = _sum_terms(_add(p, _scale(t, u)), P, U, w, skip=g)
         if terms is None:
             return None
@@ -569,9 +572,11 @@ def meeting_point_sum(line_points: _Points, directions: _Points, weights: _Vec |
             lam /= 2
         o = trial
         if _norm(step) * lam <= tol * scale:
-            if _norm(_sum_terms(o, P, U, w)[1]) <= mpf(10) ** (-(mp.dps // 2)) * max(w):
+            final = _sum_terms(o, P, U, w)  # None when a failed line search ended on a line
+            if final is not None and _norm(final[1]) <= mpf(10) ** (-(mp.dps // 2)) * max(w):
                 return o
             break
+
     raise ValueError("sum-of-distances meeting point could not be certified")
 
 
@@ -698,7 +703,7 @@ def project(points: _Points, position: _Vec, angles: _Vec, focal_length: float, 
     return out
 
 
-def _camera(cam, sign):
+def _camera(cam: _Camera, sign: str) -> tuple[list[list[mpf]], list[mpf], mpf, list[mpf]]:
     R = rotation_matrix(*cam["angles"])
     f = mpf(cam["focal_length"])
     if not f > 0:
@@ -708,7 +713,8 @@ def _camera(cam, sign):
     return R, _v(cam["position"]), f, [s * pp[0], s * pp[1]]
 
 
-def _model(R, S, f, pp, X):
+def _model(R: Sequence[Sequence[mpf]], S: Sequence[mpf], f: mpf, pp: Sequence[mpf], X: Sequence[mpf]
+           ) -> tuple[list[mpf], list[list[mpf]]]:
     """Image point of ``X`` (eq. 9) and its Jacobian d(x, y)/dX."""
     d = _sub(X, S)
     cols = [[R[r][c] for r in range(3)] for c in range(3)]  # columns of R
@@ -771,11 +777,11 @@ def canonical_angles(angles: _Vec) -> list[mpf]:
     return [phi, omega, kappa]
 
 
-def _matmul(A, B):
+def _matmul(A: Sequence[Sequence[mpf]], B: Sequence[Sequence[mpf]]) -> list[list[mpf]]:
     return [[sum((A[i][k] * B[k][j] for k in range(3)), mpf(0)) for j in range(3)] for i in range(3)]
 
 
-def _rotation_factors(phi, omega, kappa):
+def _rotation_factors(phi: mpf, omega: mpf, kappa: mpf) -> tuple[list[list[mpf]], list[list[list[mpf]]]]:
     """``R = R_y(phi) R_x(omega) R_z(kappa)`` (equal to the entries of eq. 9) and dR/d(phi, omega, kappa)."""
     sp, cp = mpmath.sin(phi), mpmath.cos(phi)
     so, co = mpmath.sin(omega), mpmath.cos(omega)
@@ -789,7 +795,8 @@ def _rotation_factors(phi, omega, kappa):
     return R, dR
 
 
-def _resection_rows(params, obj, f, pp):
+def _resection_rows(params: Sequence[mpf], obj: Sequence[Sequence[mpf]], f: mpf, pp: Sequence[mpf]
+                    ) -> tuple[list[list[mpf]], list[list[mpf]]]:
     """Model image points and the Jacobian rows d(x, y)/d(X_S, Y_S, Z_S, phi, omega, kappa)."""
     S, ang = params[:3], params[3:]
     R, dR = _rotation_factors(*ang)
@@ -839,7 +846,7 @@ def resect(object_points: _Points, image_points: _Points, focal_length: float, p
     raise ValueError("space resection did not converge")
 
 
-def _pts2(xy):
+def _pts2(xy: _Points) -> list[list[mpf]]:
     out = [_v(p) for p in xy]
     if any(len(p) != 2 or not all(mpmath.isfinite(t) for t in p) for p in out):
         raise ValueError("image points must be finite (x, y) pairs")
@@ -853,7 +860,7 @@ FIT_METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
 """Names as in :mod:`rotref.estimators`."""
 
 
-def _check_points_2d(points):
+def _check_points_2d(points: _Points) -> tuple[list[mpf], list[list[mpf]]]:
     pts = [_v(p) for p in points]
     if len(pts) < 3:
         raise ValueError(f"need at least 3 points, got {len(pts)}")
@@ -878,7 +885,7 @@ def _check_points_2d(points):
     return c, q
 
 
-def _circle_of(a):
+def _circle_of(a: Sequence[mpf]) -> tuple[list[mpf], mpf]:
     A, B, C, D = a
     big = max(abs(x) for x in a)
     if abs(A) <= mpf(10) ** (-(mp.dps - 10)) * big:
@@ -889,7 +896,7 @@ def _circle_of(a):
     return [-B / (2 * A), -C / (2 * A)], mpmath.sqrt(disc) / (2 * abs(A))
 
 
-def _constrained(q, kind):
+def _constrained(q: Sequence[Sequence[mpf]], kind: str) -> tuple[list[mpf], mpf]:
     """Pratt / Hyper on centred 2D points: ``min a^T M a`` s.t. ``a^T N a = 1`` (generalised eigenproblem)."""
     rows = [[x * x + y * y, x, y, mpf(1)] for x, y in q]
     M = mpmath.matrix([[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(4)] for j in range(4)])
@@ -918,7 +925,7 @@ def _constrained(q, kind):
     return _circle_of(best[1])
 
 
-def _taubin(q):
+def _taubin(q: Sequence[Sequence[mpf]]) -> tuple[list[mpf], mpf]:
     """Taubin on centred 2D points: ``D = -A mean(z)``, then the smallest eigenvector of the 3x3
     scatter of ``((z - mean z) / (2 sqrt(mean z)), x, y)``."""
     z = [x * x + y * y for x, y in q]
@@ -933,7 +940,7 @@ def _taubin(q):
     return _circle_of([A, b, c, -zbar * A])
 
 
-def _geometric_2d(q, max_iter=500):
+def _geometric_2d(q: Sequence[Sequence[mpf]], max_iter: int = 500) -> tuple[list[mpf], mpf]:
     c, r = _kasa_2d(q)
     for _ in range(max_iter):
         J, res = [], []
@@ -952,7 +959,7 @@ def _geometric_2d(q, max_iter=500):
     raise ValueError("geometric circle: Gauss-Newton did not converge")
 
 
-def _fit_centred(q, method):
+def _fit_centred(q: Sequence[Sequence[mpf]], method: str) -> tuple[list[mpf], mpf]:
     if method == "kasa":
         return _kasa_2d(q)
     if method in ("pratt", "hyper"):
@@ -1007,7 +1014,7 @@ def objective(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DI
 # ----------------------------------------------------------------------------------------------
 # bisector weights (eqs. 12-15, reading 'as_printed') and the weighted iteration (Fig. 9, 'record')
 
-def _angle(u, v):
+def _angle(u: Sequence[mpf], v: Sequence[mpf]) -> mpf:
     nu, nv = _norm(u), _norm(v)
     if nu == 0 or nv == 0:
         raise ValueError("a direction has zero length (coincident image points)")
@@ -1069,63 +1076,63 @@ def weighted_iteration(points: _Points, images: Sequence[_Points], cameras: Sequ
 # ----------------------------------------------------------------------------------------------
 # dispatch used by rotref.vectors: (stage, variant, inputs) -> expected (dict of mpf trees)
 
-def _plane(variant, inp):
+def _plane(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return plane_svd(inp["points"]) if variant == "svd" else plane_eq1(inp["points"])
 
 
-def _classical(variant, inp):
+def _classical(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return classical_circle(inp["points"], variant)
 
 
-def _bisectors(variant, inp):
+def _bisectors(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return bisectors(inp["points"], inp["normal"], through=variant)
 
 
-def _meeting(variant, inp):
+def _meeting(variant: str, inp: Mapping[str, Any]) -> _Fields:
     fn = meeting_point_squared if variant == "squared" else meeting_point_sum
     return {"center": fn(inp["line_points"], inp["directions"], inp.get("weights"))}
 
 
-def _radius(variant, inp):
+def _radius(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return {"radius": weighted_radius(inp["points"], inp["center"], inp["weights"])}
 
 
-def _equal(variant, inp):
+def _equal(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return equal_weight(inp["points"], variant)
 
 
-def _distortion(variant, inp):
+def _distortion(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return {"delta": distortion_offset(inp["xy"], inp["coefficients"], variant),
             "undistorted": undistort_first_order(inp["xy"], inp["coefficients"], variant)}
 
 
-def _projection(variant, inp):
+def _projection(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return {"image": project(inp["points"], inp["position"], inp["angles"], inp["focal_length"],
                              inp["principal_point"], variant)}
 
 
-def _intersection(variant, inp):
+def _intersection(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return intersect(inp["image_points"], inp["cameras"], variant)
 
 
-def _resection(variant, inp):
+def _resection(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return resect(inp["object_points"], inp["image_points"], inp["focal_length"], inp["principal_point"],
                   inp["initial"], variant)
 
 
-def _circle_fit(variant, inp):
+def _circle_fit(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return circle_fit(inp["points"], variant)
 
 
-def _circle_fit_2d(variant, inp):
+def _circle_fit_2d(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return circle_fit_2d(inp["points"], variant)
 
 
-def _weighting(variant, inp):
+def _weighting(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return bisector_weights(inp["images"], inp["cameras"], inp["coefficients"], inp["center"])
 
 
-def _iteration(variant, inp):
+def _iteration(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return weighted_iteration(inp["points"], inp["images"], inp["cameras"], inp["coefficients"], inp["center"],
                               inp["threshold"], inp["max_iterations"])
 
