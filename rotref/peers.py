@@ -24,8 +24,10 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import Any
+
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,7 +84,7 @@ def project_to_plane(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndar
 # the library calls (each returns centre (2,), radius or raises)
 
 
-def _skimage(xy):
+def _skimage(xy: ArrayLike) -> tuple[np.ndarray, float]:
     from skimage.measure import CircleModel
 
     model = CircleModel.from_estimate(np.asarray(xy, dtype=float))
@@ -91,8 +93,8 @@ def _skimage(xy):
     return np.asarray(model.center, dtype=float), float(model.radius)
 
 
-def _circle_fit(name, **options):
-    def fit(xy):
+def _circle_fit(name: str, **options: Any) -> Callable[[ArrayLike], tuple[np.ndarray, float]]:
+    def fit(xy: ArrayLike) -> tuple[np.ndarray, float]:
         import circle_fit
 
         out = getattr(circle_fit, name)(np.asarray(xy, dtype=float), **options)
@@ -101,8 +103,9 @@ def _circle_fit(name, **options):
     return fit
 
 
-def _circle_fit_lm(**options):
-    def fit(xy):
+def _circle_fit_lm(**options: Any) -> Callable[[ArrayLike], tuple[np.ndarray, float]]:
+    def fit(xy: ArrayLike) -> tuple[np.ndarray, float]:
+
         import circle_fit
 
         xy = np.asarray(xy, dtype=float)
@@ -153,7 +156,7 @@ PEERS = [
 """Every peer function checked, with the test groups it is judged on."""
 
 
-def _inputs_2d(vec):
+def _inputs_2d(vec: Mapping[str, Any]) -> tuple[np.ndarray, Callable[[np.ndarray, float], dict[str, Any]]]:
     """2D points for the peer and a function mapping its 2D answer back to the vector's space."""
     pts = vectors.decode_inputs(vec["inputs"])["points"]
     if vec["stage"] == "circle_fit_2d":
@@ -165,7 +168,7 @@ def _inputs_2d(vec):
     return uv, lambda c, r: {"center": (c0 + c[0] * e1 + c[1] * e2).tolist(), "radius": r}
 
 
-def _selected(peer: Peer, vecs):
+def _selected(peer: Peer, vecs: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     out = [v for v in vecs if (v["stage"], v["variant"]) in peer.groups]
     if peer.name.startswith("circle_fit.kmh"):
         out = [v for v in out if v["result"] != "valid" or v["id"].split("-")[1] in _NOISEFREE]
