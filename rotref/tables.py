@@ -49,8 +49,8 @@ HTML. Its ``.html`` attribute is the markup, ``.frame`` the formatted text frame
     ``rotref-status-<value>``). Default: the column ``status`` if there is one. Pass ``False`` to
     switch the detection off.
 ``cell_status`` (DataFrame, optional)
-    A frame of statuses of the same shape as ``df``: every cell is coloured by its own status (as
-    :func:`rotref.report.colour_cells` did), the word is added in small print after the value.
+    A frame of statuses of the same shape as ``df``: every cell is coloured by its own status, the
+    word is added in small print after the value.
 ``summary_rows`` (int, DataFrame or None)
     Only for long tables (more than ``max_rows`` rows, default 25): what shows above the fold. An int
     shows the first that many rows; a DataFrame is shown as the summary (same formatting rules);

@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rotref import paper, report
+from rotref import paper
+from rotref.reproduce.committed import load_record
 from rotref.reproduce import erratum
 from rotref.reproduce.circle import consistent_errors
 
@@ -63,7 +64,7 @@ def test_csv_keeps_printed_precision_plus_three_digits():
 def test_reading_prefers_the_fitted_reading():
     """Column (a) is the record's fitted reading where there is one (Tables 8, 9, 11, 12, 16, 18), the
     common rows elsewhere; with the fitted rows removed it falls back to the stated ones."""
-    today = report.load_record()
+    today = load_record()
     got = erratum.readings(today)
     t8 = got[got["table"] == 8]
     assert len(t8) == 12
@@ -81,7 +82,7 @@ def test_reading_prefers_the_fitted_reading():
 
 
 def test_reading_rejects_a_bad_record():
-    today = report.load_record()
+    today = load_record()
     new = today
     with pytest.raises(ValueError, match="unknown values in the record's reading column"):
         erratum.readings(new.assign(reading=new["reading"].replace("common", "both")))
@@ -99,7 +100,7 @@ def test_reading_rejects_a_bad_record():
 
 
 def test_photogrammetry_corrected_is_the_records_stated_focal_length(frames):
-    record = report.load_record()
+    record = load_record()
     stage = record[record["path"] == "stage"]
     if "reading" in stage.columns:
         stage = stage[stage["reading"] != "fitted"]

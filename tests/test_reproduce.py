@@ -3,7 +3,9 @@
 import pandas as pd
 import pytest
 
-from rotref import report
+from rotref.paper import DATA_DIR
+from rotref.reproduce import report
+from rotref.reproduce.committed import load_record, load_register, load_verdicts
 from rotref.reproduce import outputs, register_rows
 from rotref.reproduce.record import COLUMNS, STATUSES, half_unit, make_row, status_for
 
@@ -19,14 +21,14 @@ def test_committed_files_agree_with_a_fresh_run():
 
 
 def test_record_columns_and_statuses():
-    record = report.load_record()
+    record = load_record()
     assert list(record.columns) == COLUMNS
     assert set(record["status"]) <= set(STATUSES)
     assert set(record["path"]) <= {"stage", "end_to_end"}
 
 
 def test_every_printed_number_of_tables_8_to_21_has_a_stage_row():
-    assert report.coverage(report.load_record()) == []
+    assert report.coverage(load_record()) == []
 
 
 def test_every_register_row_is_backed_by_a_test():
@@ -55,7 +57,7 @@ from rotref.reproduce.record import KINDS, READINGS, joint_verdict  # noqa: E402
 def test_every_row_that_fails_names_a_register_entry_that_exists():
     assert unexplained_rows() == []
     ids = {r["id"] for r in register_rows()}
-    record = report.load_record()
+    record = load_record()
     failing = record[record["status"].isin(["not_reproduced", "contradicted"])]
     assert len(failing) > 100
     for finding in failing["finding"]:
@@ -74,7 +76,7 @@ def test_a_failing_row_without_a_finding_is_caught():
 def test_register_counts_the_rows_each_entry_explains():
     counts = {r["id"]: r["record_rows"] for r in register_with_counts()}
     assert counts["P01"] > 40 and counts["W09"] > 50 and counts["C06"] == 12
-    committed = report.load_register()
+    committed = load_register()
     assert "record_rows" in committed.columns
 
 
@@ -85,7 +87,7 @@ def test_no_row_has_a_zero_input_spread():
 
 
 def test_kinds_readings_and_repeats():
-    record = report.load_record()
+    record = load_record()
     assert set(record["kind"]) == set(KINDS) and set(record["reading"]) <= set(READINGS)
     consistency = record[record["kind"] == "consistency"]
     assert set(consistency["table"]) == {20, 21} and set(consistency["path"]) == {"stage"}
@@ -100,7 +102,7 @@ def test_kinds_readings_and_repeats():
 
 
 def test_table_verdicts_cover_every_table_and_path():
-    v = report.load_verdicts()
+    v = load_verdicts()
     for t in range(8, 22):
         for path in ("stage", "end_to_end"):
             assert ((v["table"] == t) & (v["path"] == path)).any(), (t, path)
@@ -128,5 +130,5 @@ def test_fitted_parameters_are_declared():
     fp = fitted_parameters()
     assert [f["parameter"] for f in fp] == ["f_1", "f_2"]
     assert all(f["numbers"] == 12 and f["dof"] == 11 for f in fp)
-    committed = pd.read_csv(report.DATA_DIR / "fitted_parameters.csv")
+    committed = pd.read_csv(DATA_DIR / "fitted_parameters.csv")
     assert list(committed["fitted_to"]) == ["Table 8", "Table 11"]

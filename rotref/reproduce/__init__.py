@@ -261,7 +261,7 @@ def outputs(seed: int = SEED) -> dict[Path, str]:
         DATA_DIR / "fitted_parameters.csv": _to_csv(fitted_parameters(), FITTED_COLUMNS),
     }
     if importlib.util.find_spec("rotref.reproduce.erratum") is not None:
-        from rotref.report import load_record
+        from rotref.reproduce.committed import load_record
         record = load_record(io.StringIO(record_text))
         out.update(importlib.import_module("rotref.reproduce.erratum").outputs(record=record))
     return out

@@ -102,7 +102,7 @@ def readings(record: pd.DataFrame | None = None) -> pd.DataFrame:
     Parameters
     ----------
     record : pandas.DataFrame, optional
-        The reproduction record (default :func:`rotref.report.load_record`). Either today's columns,
+        The reproduction record (default :func:`rotref.reproduce.committed.load_record`). Either today's columns,
         or with the columns ``reading`` (``stated``, ``fitted``, ``common``) and ``fitted`` (text
         naming the fitted parameter, or empty).
 
@@ -119,7 +119,7 @@ def readings(record: pd.DataFrame | None = None) -> pd.DataFrame:
         On an unknown ``reading`` value, or two rows of one number under the same reading.
     """
     if record is None:
-        from rotref.report import load_record
+        from rotref.reproduce.committed import load_record
         record = load_record()
     for col in ("table", "row", "column", "recomputed", "status", "variant", "path"):
         if col not in record.columns:

@@ -623,13 +623,13 @@ def rows() -> list:
 def comparison(table: int, path: str = "stage", reading: str = "fitted", record=None):
     """Printed beside recomputed for one table, path and focal-length reading: ``(values, statuses)``.
 
-    Read from the record (``record``: a frame like :func:`rotref.report.load_record`, default the
+    Read from the record (``record``: a frame like :func:`rotref.reproduce.committed.load_record`, default the
     committed ``data/reproduction.csv``), so nothing is recomputed. ``values`` has, for every printed
     column, the columns ``'<col> printed'``, ``'<col> ours'`` and ``'<col> diff'``; ``statuses`` has the
     same shape, each cell holding the status of its number.
     """
     import pandas as pd
-    from rotref.report import load_record
+    from rotref.reproduce.committed import load_record
     record = load_record() if record is None else record
     sel = record[(record["table"] == table) & (record["path"] == path) & (record["reading"] == reading)]
     if sel.empty:

@@ -1,7 +1,8 @@
-"""Presentation helpers for the notebooks and the book: the scoreboard and status colours.
+"""What lays out the reproduction record for the book: the scoreboard, the record's blocks, the register.
 
-Nothing here computes a reproduction; it reads ``data/reproduction.csv`` and
-``data/inconsistencies.csv`` (written by ``python -m rotref reproduce``) and lays them out.
+Nothing here computes a reproduction; it reads the committed files (:mod:`rotref.reproduce.committed`:
+``data/reproduction.csv``, ``data/inconsistencies.csv``, ``data/table_verdicts.csv``, written by
+``python -m rotref reproduce``) and lays them out as HTML and tables.
 """
 
 from __future__ import annotations
@@ -11,14 +12,9 @@ import html
 import pandas as pd
 
 from rotref.paper import DATA_DIR, tables
+from rotref.reproduce.committed import load_verdicts
 from rotref.reproduce.record import STATUSES
 
-STATUS_COLOURS = {
-    "reproduced": "#c8e6c9",
-    "within_rounding": "#fff59d",
-    "not_reproduced": "#ffcc80",
-    "contradicted": "#ef9a9a",
-}
 STATUS_LABELS = {
     "reproduced": "reproduced",
     "within_rounding": "within rounding",
@@ -26,20 +22,6 @@ STATUS_LABELS = {
     "contradicted": "contradicted",
 }
 SEVERITY_LABELS = {1: "changes a conclusion", 2: "changes or blocks a number", 3: "cosmetic"}
-
-
-def load_record(source=None) -> pd.DataFrame:
-    """The reproduction record, with ``printed`` kept as text (``source``: a path or file object,
-    default ``data/reproduction.csv``)."""
-    return pd.read_csv(DATA_DIR / "reproduction.csv" if source is None else source, dtype={"printed": str, "row": str, "column": str,
-                                                           "variant": str, "note": str},
-                       keep_default_na=False)
-
-
-def load_register() -> pd.DataFrame:
-    """The inconsistency register."""
-    return pd.read_csv(DATA_DIR / "inconsistencies.csv", dtype=str, keep_default_na=False).assign(
-        severity=lambda d: d["severity"].astype(int))
 
 
 READING_SETS = {"stated": ("stated", "common"), "fitted": ("fitted", "common")}
@@ -82,12 +64,6 @@ def headline(record: pd.DataFrame) -> dict:
         c = counted(record, "stage", reading, "consistency")["status"].value_counts()
         out[("consistency", reading)] = {s: int(c.get(s, 0)) for s in STATUSES} | {"total": int(c.sum())}
     return out
-
-
-def load_verdicts() -> pd.DataFrame:
-    """The joint verdict of every table, path and reading (``data/table_verdicts.csv``)."""
-    return pd.read_csv(DATA_DIR / "table_verdicts.csv", keep_default_na=False,
-                       dtype={"p_value": str, "p_misses": str, "deciding": str})
 
 
 def verdict_for(verdicts: pd.DataFrame, table: int, path: str, reading: str) -> pd.Series | None:
@@ -211,21 +187,6 @@ def record_blocks_html(record: pd.DataFrame) -> str:
                         if str(v):
                             out.append(f"<p class='rotref-meta'><b>{c}</b>: {html.escape(str(v))}</p>")
     return "\n".join(out)
-
-
-def styled(frame: pd.DataFrame, status_column: str = "status"):
-    """A pandas Styler colouring each row by its status (the column must exist)."""
-    def colour(row):
-        c = STATUS_COLOURS.get(row[status_column], "")
-        return [f"background-color: {c}" if c else ""] * len(row)
-    return frame.style.apply(colour, axis=1).hide(axis="index")
-
-
-def colour_cells(frame: pd.DataFrame, statuses: pd.DataFrame):
-    """Styler colouring each cell of ``frame`` by the status in the same cell of ``statuses``."""
-    def colours(_):
-        return statuses.map(lambda s: f"background-color: {STATUS_COLOURS.get(s, '')}" if s in STATUS_COLOURS else "")
-    return frame.style.apply(colours, axis=None)
 
 
 def explained_counts(register: pd.DataFrame) -> pd.DataFrame:
