@@ -78,7 +78,7 @@ test: $(STAMP)
 	$(CHECK_PY)
 	@mkdir -p $(TMPDIR)
 	@echo "make test: Python $(PYVERSION) in $(VENV); $(words $(wildcard tests/test_*.py)) test files and $(words \
-	  $(wildcard notebooks/*.ipynb)) notebooks (each executed once), then the book built from them,"
+	  $(wildcard notebooks/*.md)) notebooks (each executed once), then the book built from them,"
 	@echo "           with pytest-xdist -n $(JOBS) ($$($(PY) -c "import os; print(os.cpu_count())") CPUs here; about 5.5 min of pytest on 2 idle CPUs, 11 min when a second run shares them)"
 	$(PY) -m pytest -n $(JOBS) --dist loadgroup --no-loadscope-reorder -p no:cacheprovider \
 	  --basetemp=$(CACHE)/pytest --durations=10 $(PYTEST_ARGS) tests

@@ -16,6 +16,9 @@ Why the notebooks are executed here and not by jupyter-book:
 * the kernels talk to this process over IPC sockets in ``$JUPYTER_RUNTIME_DIR`` (inside the clone)
   rather than unencrypted local TCP, about which ipykernel warns once per kernel.
 
+The notebooks are MyST Markdown text notebooks (``notebooks/*.md``, read by myst-nb's reader as
+jupyter-book reads them: :func:`read_notebook`), so their diffs are reviewable; nothing stores outputs.
+
 A notebook is executed again when its code changed (the cache is keyed on the code cells) or when its
 cached copy is older than anything in ``rotref/``, ``data/`` or the installed environment
 (``.venv/.rotref-installed``): cached outputs never describe older code or data.
@@ -91,12 +94,45 @@ def toc_notebooks() -> list[Path]:
     for part in toc.get("parts", []):
         walk(part.get("chapters", []))
     walk(toc.get("chapters", []))
-    return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").is_file()]
+    return [ROOT / f"{f}.md" for f in files if is_notebook(ROOT / f"{f}.md")]
 
 
 def all_notebooks() -> list[Path]:
-    """Every notebook under ``notebooks/``, sorted by name."""
-    return sorted((ROOT / "notebooks").glob("*.ipynb"))
+    """Every notebook under ``notebooks/`` (MyST Markdown text notebooks), sorted by name."""
+    return sorted(p for p in (ROOT / "notebooks").glob("*.md") if is_notebook(p))
+
+
+def is_notebook(path: Path) -> bool:
+    """Whether ``path`` is a MyST Markdown text notebook (its front matter names the ``myst`` format)
+    rather than a plain page such as ``book/method.md``."""
+    from myst_nb.core.read import is_myst_markdown_notebook
+
+    return path.suffix == ".md" and path.is_file() and is_myst_markdown_notebook(path.read_text(encoding="utf-8"))
+
+
+def read_notebook(path: Path):
+    """The notebook a MyST Markdown text notebook holds, read as jupyter-book reads it (myst-nb's
+    reader: ```` ```{code-cell} ```` blocks are code cells, the text between them markdown cells).
+
+    Raises ValueError for a file that is not a text notebook.
+    """
+    from myst_nb.core.read import read_myst_markdown_notebook
+
+    if not is_notebook(path):
+        raise ValueError(f"{path}: not a MyST Markdown text notebook (.md with jupytext front matter, "
+                         "format_name: myst)")
+    return read_myst_markdown_notebook(path.read_text(encoding="utf-8"), path=path)
+
+
+def write_ipynb(path: Path, out: Path) -> Path:
+    """Write the text notebook ``path`` as an ``.ipynb`` file ``out`` (for tools that read only those,
+    such as nbmake: see the root ``conftest.py``); returns ``out``."""
+    import nbformat
+
+    nb = read_notebook(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, out)
+    return out
 
 
 def inputs_mtime() -> float:
@@ -150,11 +186,10 @@ def execute(path: Path):
 
     Returns ``(notebook, Outcome)``; the notebook carries its outputs.
     """
-    import nbformat
     from jupyter_cache.executors.utils import single_nb_execution
 
     keep_caches_in_clone()
-    nb = nbformat.read(path, as_version=4)
+    nb = read_notebook(path)
     conf = _config()["execute"]
     result = single_nb_execution(nb, cwd=str(path.parent), timeout=conf.get("timeout", 300),
                                  allow_errors=conf.get("allow_errors", False), meta_override=True,
@@ -203,11 +238,9 @@ def store(path: Path, nb, outcome: Outcome) -> None:
 
 def cached_at(path: Path) -> tuple[float, float] | None:
     """``(when, seconds)`` of the cached execution of this notebook's current code, or None."""
-    import nbformat
-
     with _Lock(cache_dir().parent / ".jupyter_cache.lock"):
         try:
-            record = _open_cache().match_cache_notebook(nbformat.read(path, as_version=4))
+            record = _open_cache().match_cache_notebook(read_notebook(path))
         except KeyError:
             return None
     created = record.created

@@ -8,7 +8,7 @@ driver runs three checks in each *lane* of such a matrix:
 ``reproduce``
     ``python -m rotref reproduce --check``: a fresh recomputation against the committed records.
 ``peers``
-    ``python -m pytest --nbmake notebooks/peers.ipynb``: executes the peers chapter and its assertions.
+    ``python -m pytest --nbmake notebooks/peers.md``: executes the peers chapter and its assertions.
 ``vectors``
     ``tests/test_vectors.py::test_rotref_float_code_against_vectors``: rotref's own float code run on
     every vector of ``data/vectors.json`` and judged by the checker (``rotref.check``); it fails on any
@@ -67,7 +67,7 @@ LOCK = ROOT / "environment.lock"
 CHECKS: dict[str, tuple[str, ...]] = {
     "vectors": ("-m", "pytest", "-p", "no:cacheprovider", "-q", "--capture=sys",
                 "tests/test_vectors.py::test_rotref_float_code_against_vectors"),
-    "peers": ("-m", "pytest", "-p", "no:cacheprovider", "--capture=sys", "--nbmake", "notebooks/peers.ipynb"),
+    "peers": ("-m", "pytest", "-p", "no:cacheprovider", "--capture=sys", "--nbmake", "notebooks/peers.md"),
     "reproduce": ("-m", "rotref", "reproduce", "--check"),
 }
 #: the longest each took on a busy 2-core machine (AMD EPYC, load 3-4, December 2026); for --time-budget only

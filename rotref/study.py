@@ -1,6 +1,6 @@
 """Monte Carlo study of the paper's radius estimators against standard circle fits and the Cramér-Rao bound.
 
-The loops, grids and summaries behind ``notebooks/monte_carlo.ipynb``. Every function is pure: it takes
+The loops, grids and summaries behind ``notebooks/monte_carlo.md``. Every function is pure: it takes
 its seed (or seeds) as an argument, draws with :func:`numpy.random.default_rng`, and returns plain
 dicts or :class:`pandas.DataFrame` objects. Lengths are in mm, angles of the geometries in rad (their
 summaries in degrees, as named).

@@ -225,7 +225,7 @@ def unbacked_register_rows(register: pd.DataFrame) -> list[str]:
 
     ``test`` holds one or more references separated by ``;``: a pytest node id
     ``tests/file.py::test_name`` (the file must define ``test_name``) or a notebook path
-    ``notebooks/name.ipynb`` (the file must exist).
+    ``notebooks/name.md`` (the file must exist).
     """
     root = DATA_DIR.parent
     bad = []
