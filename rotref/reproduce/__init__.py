@@ -13,7 +13,10 @@
   (:func:`rotref.reproduce.record.joint_verdict`);
 * ``data/fitted_parameters.csv``: every parameter a reading fits, with its value, standard error and
   the printed numbers it had to explain;
-* ``data/erratum/tableNN.csv`` (:mod:`rotref.reproduce.erratum`, when present).
+* ``data/erratum/tableNN.csv`` (:mod:`rotref.reproduce.erratum`, when present);
+* ``data/searches/*.csv``: every search over readings that chose a stage's reading, best first
+  (:mod:`rotref.reproduce.searches`), and ``data/monte_carlo/*.csv``: the Monte Carlo study of the
+  estimators (:mod:`rotref.reproduce.monte_carlo`), so that the book reads them instead of computing.
 
 Which register entries explain which rows is declared in ``data/inconsistencies/explains.csv``
 (``id,table,path,reading,row,column``; ``*`` matches anything): every row that is not reproduced or
@@ -251,8 +254,30 @@ def register_with_counts(seed: int = SEED) -> list[dict]:
     return [dict(r, record_rows=counts.get(r["id"], 0)) for r in register_rows()]
 
 
-def outputs(seed: int = SEED) -> dict[Path, str]:
-    """The text of every output file, keyed by path (``seed``: of the null draws of the verdicts)."""
+def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
+    """The text of every output file, keyed by path (``seed``: of the null draws of the verdicts).
+
+    ``studies``: also the searches over readings (``data/searches/*.csv``,
+    :mod:`rotref.reproduce.searches`) and the Monte Carlo study (``data/monte_carlo/*.csv``,
+    :mod:`rotref.reproduce.monte_carlo`), run in two worker processes while the record is computed here.
+    """
+    if not studies:
+        return _record_outputs(seed)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rotref.reproduce import monte_carlo as M, searches as S
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        simulated = M.submit(pool)  # the longest first
+        searched = S.submit(pool)
+        out = _record_outputs(seed)
+        out.update(S.collect(searched))
+        out.update(M.collect(simulated))
+    return out
+
+
+def _record_outputs(seed: int) -> dict[Path, str]:
+    """The record's own files: reproduction, register, verdicts, fitted parameters, erratum."""
     record_text = _to_csv(all_rows(seed), COLUMNS)
     out = {
         DATA_DIR / "reproduction.csv": record_text,
@@ -280,7 +305,7 @@ def main(argv: list[str]) -> int:
     parser = ArgumentParser(
         prog="python -m rotref reproduce",
         description=__doc__.splitlines()[0] + "\n(data/reproduction.csv, data/inconsistencies.csv, "
-                    "data/table_verdicts.csv, data/fitted_parameters.csv, data/erratum/).",
+                    "data/table_verdicts.csv, data/fitted_parameters.csv, data/erratum/, data/searches/, data/monte_carlo/).",
         examples=("python -m rotref reproduce            # re-record: rewrite the committed records",
                   "python -m rotref reproduce --check    # verify: compare with the committed files, write nothing",
                   "python -m rotref reproduce --check --seed 3   # verify under other null draws of the verdicts"),

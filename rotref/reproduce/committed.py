@@ -11,7 +11,7 @@ import pandas as pd
 
 from rotref.paper import DATA_DIR
 
-__all__ = ["load_record", "load_register", "load_verdicts"]
+__all__ = ["load_record", "load_register", "load_verdicts", "load_search", "load_monte_carlo"]
 
 
 def load_record(source=None) -> pd.DataFrame:
@@ -32,3 +32,25 @@ def load_verdicts() -> pd.DataFrame:
     """The joint verdict of every table, path and reading (``data/table_verdicts.csv``)."""
     return pd.read_csv(DATA_DIR / "table_verdicts.csv", keep_default_na=False,
                        dtype={"p_value": str, "p_misses": str, "deciding": str})
+
+
+def load_search(name: str) -> pd.DataFrame:
+    """One committed search over readings, ``data/searches/<name>.csv`` (best reading first; written by
+    :mod:`rotref.reproduce.searches`); ``reading`` kept as text, a failed reading's score ``inf``."""
+    path = DATA_DIR / "searches" / f"{name}.csv"
+    if not path.is_file():
+        known = sorted(p.stem for p in path.parent.glob("*.csv"))
+        raise ValueError(f"no committed search {name!r} ({path}); known: {known}")
+    return pd.read_csv(path, dtype={"reading": str}, keep_default_na=False)
+
+
+def load_monte_carlo(name: str) -> pd.DataFrame:
+    """One table of the committed Monte Carlo study, ``data/monte_carlo/<name>.csv`` (written by
+    :mod:`rotref.reproduce.monte_carlo`), with the units taken off the column names (``rmse (mm)`` ->
+    ``rmse``), i.e. with :mod:`rotref.study`'s own column names."""
+    path = DATA_DIR / "monte_carlo" / f"{name}.csv"
+    if not path.is_file():
+        known = sorted(p.stem for p in path.parent.glob("*.csv"))
+        raise ValueError(f"no committed Monte Carlo table {name!r} ({path}); known: {known}")
+    frame = pd.read_csv(path, keep_default_na=False, na_values=["nan"])
+    return frame.rename(columns=lambda c: c.split(" (")[0])

@@ -29,6 +29,13 @@ The numerical tolerances:
 ``erratum/tableNN.csv``
     ``reading_value``, ``corrected_value``, ``corrected_minus_printed``: a hundredth of half a unit
     of the printed number.
+``searches/*.csv`` (:mod:`rotref.reproduce.searches`)
+    keyed by ``reading``, in the committed order (best first: a change of rank is a difference);
+    every score and worst difference within 1e-6 of itself plus 1e-9 (the rank of a reading is
+    decided far above that); counts of cells explained exactly.
+``monte_carlo/*.csv`` (:mod:`rotref.reproduce.monte_carlo`)
+    the same seeded draws on every machine: every number within 1e-6 of itself plus 1e-9 (a
+    heavy-tailed cell, a 30-degree arc, moves most); the keys (geometry, noise, estimator, ...) exactly.
 """
 
 from __future__ import annotations
@@ -126,6 +133,47 @@ RULES: dict[str, Rule] = {
                  "spread_linear": _rel(2e-3, "spread_linear"), "spread_mc": _rel(2e-3, "spread_mc"),
                  "spread_mc_se": _rel(0.05, "spread_mc_se"), "ratio": lambda row: 3e-3}),
 }
+def _close(row_column: str) -> Allowed:
+    return lambda row: 1e-6 * abs(_num(row[row_column])) + 1e-9
+
+
+def _search_rule(*numbers: str) -> Rule:
+    return Rule(key=("reading",), numeric={c: _close(c) for c in numbers})
+
+
+_SCORES = ("score (sum of log10(1 + |diff| / half unit))", "score (sum of |diff| / tolerance)")
+_WORST = ("worst_verification (mm)", "worst_engineering (mm)")
+SEARCH_RULES: dict[str, Rule] = {
+    "resection.csv": _search_rule(_SCORES[0]), "intersection.csv": _search_rule(_SCORES[0]),
+    "classical.csv": _search_rule(_SCORES[1]), "equal_weight.csv": _search_rule(_SCORES[1]),
+    "weighting.csv": _search_rule("score (worst |weight diff|)", "worst_verification (weight)",
+                                  "worst_engineering (weight)"),
+    "meeting.csv": _search_rule(*_WORST), "radius.csv": _search_rule(*_WORST),
+}
+"""The rules of the committed searches (``data/searches/``), by file name."""
+RULES.update(SEARCH_RULES)
+
+
+def _mc_rule(key: tuple[str, ...], numbers: tuple[str, ...]) -> Rule:
+    return Rule(key=key, numeric={c: _close(c) for c in numbers})
+
+
+_MC_STATS = ("crb_std (mm)", "failures", "bias (mm)", "rmse (mm)", "median_abs (mm)", "trimmed_rmse (mm)",
+             "efficiency", "trimmed_efficiency")
+MONTE_CARLO_RULES: dict[str, Rule] = {
+    "paper_geometries.csv": _mc_rule(("geometry", "sigma (mm)", "estimator"), _MC_STATS),
+    "paired.csv": _mc_rule(("geometry", "sigma (mm)", "versus"), ("mean_diff (mm2)", "se (mm2)", "z")),
+    "chance.csv": _mc_rule(("geometry",), ("chance (%)",)),
+    "premise.csv": _mc_rule(("geometry", "sigma0 (mm)", "estimator"), _MC_STATS),
+    "premise_paired.csv": _mc_rule(("geometry", "sigma0 (mm)"), ("mean_diff (mm2)", "se (mm2)", "z")),
+    "premise_ratios.csv": _mc_rule(("geometry", "point"), ("ratio",)),
+    "grid.csv": _mc_rule(("estimator", "sigma (mm)", "n", "span_deg (deg)"),
+                         _MC_STATS + ("robust_eff", "rmse_over_median")),
+    "short_arcs.csv": _mc_rule(("estimator", "span_deg (deg)"), _MC_STATS + ("sigma (mm)", "robust_eff")),
+}
+"""The rules of the committed Monte Carlo study (``data/monte_carlo/``), by file name."""
+RULES.update(MONTE_CARLO_RULES)
+
 _ERRATUM = Rule(key=("table", "row", "column"),
                 numeric={"reading_value": _erratum_allowed, "corrected_value": _erratum_allowed,
                          "corrected_minus_printed": _erratum_allowed})

@@ -1,0 +1,133 @@
+"""The searches over readings, committed as data: ``data/searches/*.csv``.
+
+Each stage chose its reading by a search that scores every named reading on the printed tables of
+both experiments (:mod:`rotref.reproduce.photogrammetry`, :mod:`rotref.reproduce.circle`,
+:mod:`rotref.reproduce.weighted`). ``python -m rotref reproduce`` runs the searches and writes their
+results here, one tidy CSV per search, best reading first; ``reproduce --check`` compares a fresh run
+with them (:mod:`rotref.reproduce.compare`), and the book reads them (the notebooks run no search).
+Nothing here computes: every number comes from the stage's own search function.
+
+=================  ====================================================  ==============================
+file               search                                                scored on
+=================  ====================================================  ==============================
+resection.csv      :func:`rotref.reproduce.photogrammetry.resection_search`     Tables 8 and 11
+intersection.csv   :func:`rotref.reproduce.photogrammetry.intersection_search`  Tables 9 and 12
+classical.csv      :func:`rotref.reproduce.circle.search_classical`             Tables 10 and 13
+equal_weight.csv   :func:`rotref.reproduce.circle.search_equal_weight`          Table 14, Table 21's radius
+weighting.csv      :func:`rotref.reproduce.weighted.search_weighting`           Tables 16 and 18
+meeting.csv        :func:`rotref.reproduce.weighted.search_meeting`             centres of Tables 17 and 19
+radius.csv         :func:`rotref.reproduce.weighted.search_radius`              radii of Tables 17 and 19
+=================  ====================================================  ==============================
+
+Units are in the column names; a score is dimensionless (its definition is in the name).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from concurrent.futures import Executor, Future
+from pathlib import Path
+from typing import Callable
+
+from rotref.paper import DATA_DIR
+
+SEARCH_DIR = DATA_DIR / "searches"
+
+LOG_SCORE = "score (sum of log10(1 + |diff| / half unit))"
+TOL_SCORE = "score (sum of |diff| / tolerance)"
+
+
+def _g(x: float) -> str:
+    """A float as text with 10 significant digits (``inf`` for a reading that failed)."""
+    return f"{float(x):.10g}"
+
+
+def resection() -> list[dict]:
+    """Every resection reading and its score over Tables 8 and 11, best first."""
+    from rotref.reproduce.photogrammetry import resection_search
+    return [{"reading": r, LOG_SCORE: _g(s)} for r, s in resection_search()]
+
+
+def intersection() -> list[dict]:
+    """Every intersection reading and its score over Tables 9 and 12, best first."""
+    from rotref.reproduce.photogrammetry import intersection_search
+    return [{"reading": r, LOG_SCORE: _g(s)} for r, s in intersection_search()]
+
+
+def _circle_rows(found: list[dict]) -> list[dict]:
+    return [{"reading": d["variant"], "matched (cells)": d["matched"], "cells": d["cells"],
+             TOL_SCORE: _g(d["score"])} for d in found]
+
+
+def classical() -> list[dict]:
+    """Every classical-fit reading scored on Tables 10 and 13, best first."""
+    from rotref.reproduce.circle import search_classical
+    return _circle_rows(search_classical())
+
+
+def equal_weight() -> list[dict]:
+    """Every equal-weight reading scored on Table 14 and the equal-weight radius of Table 21, best first."""
+    from rotref.reproduce.circle import search_equal_weight
+    return _circle_rows(search_equal_weight())
+
+
+def weighting() -> list[dict]:
+    """Every weighting reading with the worst absolute weight difference of each experiment, best first."""
+    from rotref.reproduce.weighted import search_weighting
+    return [{"reading": v.name, "score (worst |weight diff|)": _g(s), "worst_verification (weight)": _g(a),
+             "worst_engineering (weight)": _g(b)} for s, v, a, b in search_weighting()]
+
+
+def meeting() -> list[dict]:
+    """Every meeting-point reading: centre coordinates explained (of 18) and the worst differences."""
+    from rotref.reproduce.weighted import search_meeting
+    return [{"reading": "|".join(r), "explained (of 18)": n, "worst_verification (mm)": _g(a),
+             "worst_engineering (mm)": _g(b)} for n, r, a, b in search_meeting()]
+
+
+def radius() -> list[dict]:
+    """Every radius reading: radii explained (of 6) and the worst differences."""
+    from rotref.reproduce.weighted import search_radius
+    return [{"reading": "|".join(r), "explained (of 6)": n, "worst_verification (mm)": _g(a),
+             "worst_engineering (mm)": _g(b)} for n, r, a, b in search_radius()]
+
+
+SEARCHES: dict[str, Callable[[], list[dict]]] = {
+    "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
+    "weighting.csv": weighting, "intersection.csv": intersection, "classical.csv": classical,
+}
+"""Each committed search file and the function that writes its rows (longest first, so that two
+workers end together)."""
+
+
+def to_csv(rows: list[dict]) -> str:
+    """The rows as CSV text (header from the first row's keys)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def text_of(name: str) -> str:
+    """The CSV text of one search file (``name`` a key of :data:`SEARCHES`)."""
+    if name not in SEARCHES:
+        raise ValueError(f"unknown search file {name!r}; known: {sorted(SEARCHES)}")
+    return to_csv(SEARCHES[name]())
+
+
+def submit(pool: Executor | None) -> dict[Path, Future | Callable[[], str]]:
+    """Start every search (in ``pool`` when given, else lazily); :func:`collect` gathers the texts."""
+    if pool is None:
+        return {SEARCH_DIR / name: (lambda name=name: text_of(name)) for name in SEARCHES}
+    return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES}
+
+
+def collect(started: dict) -> dict[Path, str]:
+    """The texts of :func:`submit`'s searches, keyed by path."""
+    return {path: (job.result() if isinstance(job, Future) else job()) for path, job in started.items()}
+
+
+__all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
+           "equal_weight", "weighting", "meeting", "radius", "to_csv", "text_of", "submit", "collect"]
