@@ -404,3 +404,94 @@ def test_monte_carlo_geometry_kept_at_full_precision_on_short_arcs(mc):
     for k in ("kasa", "pratt", "taubin", "hyper", "geometric", "paper_sphere_plane"):
         assert (e.loc[k] - 1).abs().max() < 0.12, k
     assert (e.loc["paper_equal_weight"] < e.loc["paper_classical"]).all()
+
+
+# ---------------------------------------------------------------------------------------- erratum
+
+@pytest.fixture(scope="module")
+def erratum_frames():
+    from rotref.reproduce import erratum
+
+    return erratum.tables()
+
+
+def _cell(frames, n, row, column, key="corrected_value"):
+    f = frames[n]
+    return float(f[(f["row"] == row) & (f["column"] == column)][key].iloc[0])
+
+
+def test_erratum_stated_focal_length_moves_cameras_and_points(erratum_frames):
+    frames = erratum_frames
+    moved = {n: frames[n][frames[n]["unit"] == "mm"]["corrected_minus_printed"].abs().max() for n in (8, 9)}
+    assert moved[8] > moved[9] > 100 * 0.0005  # the cameras far, the points several mm (half units of 0.001)
+    for n in (8, 9, 11, 12):
+        assert frames[n]["corrected_value"].notna().all()
+        assert frames[n]["corrected_method"].str.contains("as Table 5 states").all()
+
+
+def test_erratum_four_point_classical_radius_is_shorter_and_closer_to_the_truth(erratum_frames):
+    frames = erratum_frames
+    for n, true in ((10, paper.fact("verification_true_radius")), (13, paper.fact("engineering_true_radius"))):
+        assert _cell(frames, n, "fit", "R (mm)", "corrected_minus_printed") < 0
+        printed = float(_cell(frames, n, "fit", "R (mm)", "printed"))
+        assert abs(_cell(frames, n, "fit", "R (mm)") - true) < abs(printed - true)
+        assert frames[n]["reading_status"].isin(OK).all()
+
+
+def test_erratum_equal_weight_keeps_the_centre_lengthens_the_radius(erratum_frames):
+    frames = erratum_frames
+    assert np.abs(frames[14]["corrected_minus_printed"].iloc[:3]).max() < 0.005
+    assert _cell(frames, 14, "fit", "R (mm)", "corrected_minus_printed") > 0  # to the points, not the midpoints
+    assert (frames[15]["reading_status"] == "contradicted").all()
+    assert np.linalg.norm(frames[15]["corrected_minus_printed"].iloc[:3]) > 100 * 0.0005
+
+
+def test_erratum_stated_stopping_rule(erratum_frames):
+    from rotref.reproduce import erratum
+
+    frames = erratum_frames
+    ver, eng = erratum.stated_loop("verification"), erratum.stated_loop("engineering")
+    threshold = paper.fact("termination_threshold")
+    assert ver["stopped"] == "threshold" and ver["ran"] == 1 and ver["objective"][0] < threshold
+    assert eng["stopped"] == "cap" and (eng["objective"] > threshold).all()
+    for n in (16, 17):
+        assert frames[n][frames[n]["row"] != "loop1"]["corrected_value"].isna().all()
+    assert frames[18]["corrected_value"].notna().all() and frames[19]["corrected_value"].notna().all()
+
+
+def test_erratum_the_order_survives_the_gap_shrinks(erratum_frames):
+    from rotref.reproduce import erratum
+
+    frames = erratum_frames
+    s = erratum.summary(frames)
+    t = {n: s[s["table"] == n].reset_index(drop=True) for n in (20, 21)}
+    for n in (20, 21):
+        assert list(np.argsort(t[n]["printed_error"])) == [2, 1, 0]
+        assert list(np.argsort(t[n]["corrected_error"])) == [2, 1, 0]
+        gap = t[n]["corrected_error"][0] - t[n]["corrected_error"][2]
+        assert gap < 0.2 * (t[n]["printed_error"][0] - t[n]["printed_error"][2])
+    assert (frames[20]["corrected_minus_printed"].abs() > 0.0005).all()  # every corrected error differs from its print
+    assert (t[21]["corrected_R"] > paper.fact("engineering_true_radius")).all()
+
+
+# -------------------------------------------------------------------------- equations, specification
+
+def test_equations_verdicts_as_the_chapter_states():
+    # the chapter's verdict table; the derivations behind it are tests/test_symbolic.py
+    expected = {1: "differs", 2: "differs", 3: "unreadable", 4: "differs", 5: "differs", 6: "differs",
+                7: "identical", 8: "differs", 9: "identical", 10: "differs", 11: "differs", 12: "differs",
+                13: "differs", 14: "unreadable", 15: "identical", 16: "differs"}
+    verdicts = pd.read_csv(paper.DATA_DIR / "equations.csv", keep_default_na=False).set_index("eq")["verdict"]
+    assert verdicts.to_dict() == expected
+
+
+def test_specification_covers_every_group_of_the_vectors():
+    import json
+
+    from rotref import spec
+
+    doc = json.loads((paper.DATA_DIR / "vectors.json").read_text(encoding="utf-8"))
+    groups = {(g["stage"], g["variant"]) for g in doc["testGroups"] if g["tcIds"]}
+    assert {s for s, _ in groups} <= set(spec.stages())
+    stated = {(s, v) for s in spec.stages() for v in spec.variants(s)}
+    assert groups <= stated  # every group's text is in the chapter
