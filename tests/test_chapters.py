@@ -147,18 +147,19 @@ def test_photogrammetry_resection_search_winner_and_failures():
 
 
 def test_photogrammetry_stated_and_fitted_focal_length(record):
-    from rotref.reproduce import photogrammetry as P
-
     for table in (8, 9):
         assert (_rows(record, table, "stage", "stated")["status"] == "not_reproduced").any()
         for path in ("stage", "end_to_end"):
             assert set(_rows(record, table, path, "fitted")["status"]) <= OK, (table, path)
     angles = _rows(record, 11, "stage", "stated")
     assert (angles[angles.row.str.contains("rad")]["status"] != "not_reproduced").all()
-    f_left, f_right = (float(v) for v in P.implied_focal_length("verification"))
+    f_left, f_right = load_search("implied_focal")["focal_length (mm)"]
     f1 = pd.read_csv(paper.DATA_DIR / "fitted_parameters.csv").set_index("parameter").loc["f_1"]
     assert abs(f_left - f_right) < 0.01  # both photos imply one focal length ...
     assert abs(f_left - f1["fitted_value (mm)"]) < abs(f_left - f1["stated_value (mm)"])  # ... not the stated one
+    scan = load_search("focal_scan")
+    best = scan.loc[scan["largest_miss (mm)"].idxmin(), "focal_length (mm)"]
+    assert best == round(f1["fitted_value (mm)"], 2)  # the test points fit best at the fitted f (P01)
 
 
 def test_photogrammetry_table_12_within_rounding_each_but_not_jointly(record):

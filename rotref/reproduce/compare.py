@@ -30,7 +30,7 @@ The numerical tolerances:
     ``reading_value``, ``corrected_value``, ``corrected_minus_printed``: a hundredth of half a unit
     of the printed number.
 ``searches/*.csv`` (:mod:`rotref.reproduce.searches`)
-    keyed by ``reading``, in the committed order (best first: a change of rank is a difference);
+    keyed by ``reading`` (the focal-length scan by its trial value), in the committed order (best first: a change of rank is a difference);
     every score and worst difference within 1e-6 of itself plus 1e-9 (the rank of a reading is
     decided far above that); counts of cells explained exactly.
 ``monte_carlo/*.csv`` (:mod:`rotref.reproduce.monte_carlo`)
@@ -149,6 +149,8 @@ SEARCH_RULES: dict[str, Rule] = {
     "weighting.csv": _search_rule("score (worst |weight diff|)", "worst_verification (weight)",
                                   "worst_engineering (weight)"),
     "meeting.csv": _search_rule(*_WORST), "radius.csv": _search_rule(*_WORST),
+    "focal_scan.csv": Rule(key=("focal_length (mm)",), numeric={"largest_miss (mm)": _close("largest_miss (mm)")}),
+    "implied_focal.csv": Rule(key=("experiment", "photo"), numeric={"focal_length (mm)": _close("focal_length (mm)")}),
 }
 """The rules of the committed searches (``data/searches/``), by file name."""
 RULES.update(SEARCH_RULES)

@@ -17,6 +17,8 @@ equal_weight.csv   :func:`rotref.reproduce.circle.search_equal_weight`          
 weighting.csv      :func:`rotref.reproduce.weighted.search_weighting`           Tables 16 and 18
 meeting.csv        :func:`rotref.reproduce.weighted.search_meeting`             centres of Tables 17 and 19
 radius.csv         :func:`rotref.reproduce.weighted.search_radius`              radii of Tables 17 and 19
+focal_scan.csv     :func:`rotref.reproduce.photogrammetry.focal_scan`           Table 9 (a diagnostic, P01)
+implied_focal.csv  :func:`rotref.reproduce.photogrammetry.implied_focal_length` Table 8 (a diagnostic)
 =================  ====================================================  ==============================
 
 Units are in the column names; a score is dimensionless (its definition is in the name).
@@ -93,9 +95,30 @@ def radius() -> list[dict]:
              "worst_engineering (mm)": _g(b)} for n, r, a, b in search_radius()]
 
 
+FOCAL_SCAN = tuple(float(f) for f in range(50, 61))
+"""Trial focal lengths (mm) of the scan, besides the fitted one (to 0.01 mm)."""
+
+
+def focal_scan() -> list[dict]:
+    """The verification test points' largest miss (mm) for each trial focal length: every value of
+    :data:`FOCAL_SCAN` and the fitted focal length rounded to 0.01 mm, in increasing order."""
+    from rotref.reproduce.photogrammetry import fitted_focal_length, focal_scan as scan
+    trial = sorted(set(FOCAL_SCAN) | {round(float(fitted_focal_length("verification")["value"]), 2)})
+    return [{"focal_length (mm)": _g(f), "largest_miss (mm)": _g(m)} for f, m in zip(trial, scan("verification", trial))]
+
+
+def implied_focal() -> list[dict]:
+    """Per photo of the verification test, the focal length (mm) whose resection lands nearest the
+    printed camera centre (Table 8)."""
+    from rotref.reproduce.photogrammetry import implied_focal_length
+    return [{"experiment": "verification", "photo": photo, "focal_length (mm)": _g(f)}
+            for photo, f in zip(("left", "right"), implied_focal_length("verification"))]
+
+
 SEARCHES: dict[str, Callable[[], list[dict]]] = {
     "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
-    "weighting.csv": weighting, "intersection.csv": intersection, "classical.csv": classical,
+    "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
+    "intersection.csv": intersection, "classical.csv": classical,
 }
 """Each committed search file and the function that writes its rows (longest first, so that two
 workers end together)."""
@@ -130,4 +153,4 @@ def collect(started: dict) -> dict[Path, str]:
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
-           "equal_weight", "weighting", "meeting", "radius", "to_csv", "text_of", "submit", "collect"]
+           "equal_weight", "weighting", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
