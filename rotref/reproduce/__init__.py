@@ -308,6 +308,7 @@ def main(argv: list[str]) -> int:
                     "data/table_verdicts.csv, data/fitted_parameters.csv, data/erratum/, data/searches/, data/monte_carlo/).",
         examples=("python -m rotref reproduce            # re-record: rewrite the committed records",
                   "python -m rotref reproduce --check    # verify: compare with the committed files, write nothing",
+                  "python -m rotref reproduce --check --record-only   # the record alone (no searches, no Monte Carlo)",
                   "python -m rotref reproduce --check --seed 3   # verify under other null draws of the verdicts"),
         exit_codes={0: "written, or (--check) every committed file agrees with a fresh run within its tolerances",
                     1: "--check: a number moved beyond its tolerance, or a status, verdict or text differs",
@@ -318,14 +319,18 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=SEED,
                         help=f"seed of the null draws that count the tables' p-values (default {SEED}); "
                              "no status depends on it, only verdicts labelled borderline may")
+    parser.add_argument("--record-only", action="store_true",
+                        help="only the record's own files: leave out the searches over readings and the Monte "
+                             "Carlo study (data/searches/, data/monte_carlo/; about two thirds of the time)")
     parser.add_argument("--cross-check", action="store_true",
                         help="also run the Monte Carlo cross-check of the linearised tolerances "
                              "(rotref.reproduce.crosscheck: data/linearity.csv; about half an hour on 2 cores)")
     add_quiet(parser)
     args = parser.parse_args(argv)
     progress = Progress("rotref reproduce", quiet=args.quiet)
-    with progress.task("recomputing Tables 8-21 and merging the register"):
-        texts = outputs(args.seed)
+    what = "" if args.record_only else ", the searches over readings and the Monte Carlo study"
+    with progress.task(f"recomputing Tables 8-21 and merging the register{what}"):
+        texts = outputs(args.seed, studies=not args.record_only)
     if args.cross_check:
         from rotref.reproduce import crosscheck
         with progress.task(f"Monte Carlo cross-check: {crosscheck.DRAWS} draws of the nonlinear chain per "

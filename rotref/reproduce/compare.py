@@ -166,7 +166,7 @@ MONTE_CARLO_RULES: dict[str, Rule] = {
     "paper_geometries.csv": _mc_rule(("geometry", "sigma (mm)", "estimator"), _MC_STATS),
     "paired.csv": _mc_rule(("geometry", "sigma (mm)", "versus"), ("mean_diff (mm2)", "se (mm2)", "z")),
     "chance.csv": _mc_rule(("geometry",), ("chance (%)",)),
-    "premise.csv": _mc_rule(("geometry", "sigma0 (mm)", "estimator"), _MC_STATS),
+    "premise.csv": _mc_rule(("geometry", "sigma0 (mm)", "estimator"), _MC_STATS[1:]),  # no single CRB
     "premise_paired.csv": _mc_rule(("geometry", "sigma0 (mm)"), ("mean_diff (mm2)", "se (mm2)", "z")),
     "premise_ratios.csv": _mc_rule(("geometry", "point"), ("ratio",)),
     "grid.csv": _mc_rule(("estimator", "sigma (mm)", "n", "span_deg (deg)"),
