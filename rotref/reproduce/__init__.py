@@ -330,7 +330,7 @@ def main(argv: list[str]) -> int:
     progress = Progress("rotref reproduce", quiet=args.quiet)
     what = "" if args.record_only else ", the searches over readings and the Monte Carlo study"
     with progress.task(f"recomputing Tables 8-21 and merging the register{what}"):
-        texts = outputs(args.seed, studies=not args.record_only)
+        texts = outputs(args.seed, studies=False) if args.record_only else outputs(args.seed)
     if args.cross_check:
         from rotref.reproduce import crosscheck
         with progress.task(f"Monte Carlo cross-check: {crosscheck.DRAWS} draws of the nonlinear chain per "
