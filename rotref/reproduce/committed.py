@@ -7,6 +7,9 @@ parsed one way.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import IO
+
 import pandas as pd
 
 from rotref.paper import DATA_DIR
@@ -14,7 +17,7 @@ from rotref.paper import DATA_DIR
 __all__ = ["load_record", "load_register", "load_verdicts", "load_search", "load_monte_carlo"]
 
 
-def load_record(source=None) -> pd.DataFrame:
+def load_record(source: str | Path | IO[str] | None = None) -> pd.DataFrame:
     """The reproduction record, with ``printed`` kept as text (``source``: a path or file object,
     default ``data/reproduction.csv``)."""
     return pd.read_csv(DATA_DIR / "reproduction.csv" if source is None else source, dtype={"printed": str, "row": str, "column": str,

@@ -29,9 +29,14 @@ from __future__ import annotations
 import csv
 import io
 import math
+from concurrent.futures import Executor, Future
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rotref.paper import DATA_DIR
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 MC_DIR = DATA_DIR / "monte_carlo"
 
@@ -59,13 +64,14 @@ UNITS = {"sigma": "mm", "sigma0": "mm", "radius": "mm", "crb_std": "mm", "bias":
 """The unit of each column that has one (the CSV header says ``name (unit)``)."""
 
 
-def _text(x) -> str:
+def _text(x: object) -> str:
+    """A cell as text: floats (numpy's included) with 10 significant digits, ``nan`` for a failed cell."""
     if isinstance(x, float):
         return "nan" if math.isnan(x) else f"{x:.10g}"
     return str(x)
 
 
-def frame_csv(frame) -> str:
+def frame_csv(frame: pd.DataFrame) -> str:
     """A result frame as CSV text: the index (if named) as columns, units added to the column names."""
     if any(n is not None for n in frame.index.names):
         frame = frame.reset_index()
@@ -74,8 +80,7 @@ def frame_csv(frame) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
     for row in frame.itertuples(index=False):
-        writer.writerow([_text(float(v)) if hasattr(v, "dtype") and v.dtype.kind == "f" else _text(v)
-                         for v in row])
+        writer.writerow([_text(v) for v in row])
     return buf.getvalue()
 
 
@@ -130,12 +135,13 @@ def run_part(index: int) -> dict[str, str]:
     return PARTS[index]()
 
 
-def submit(pool) -> list:
-    """Start every study in ``pool`` (an executor); :func:`collect` gathers the texts."""
+def submit(pool: Executor) -> list[Future]:
+    """Start every study in ``pool`` (a :class:`concurrent.futures.Executor`); :func:`collect` gathers
+    the texts."""
     return [pool.submit(run_part, i) for i in range(len(PARTS))]
 
 
-def collect(started: list) -> dict[Path, str]:
+def collect(started: list[Future]) -> dict[Path, str]:
     """The texts of :func:`submit`'s studies, keyed by path."""
     out: dict[str, str] = {}
     for job in started:

@@ -140,16 +140,14 @@ def text_of(name: str) -> str:
     return to_csv(SEARCHES[name]())
 
 
-def submit(pool: Executor | None) -> dict[Path, Future | Callable[[], str]]:
-    """Start every search (in ``pool`` when given, else lazily); :func:`collect` gathers the texts."""
-    if pool is None:
-        return {SEARCH_DIR / name: (lambda name=name: text_of(name)) for name in SEARCHES}
+def submit(pool: Executor) -> dict[Path, Future]:
+    """Start every search in ``pool`` (longest first); :func:`collect` gathers the texts."""
     return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES}
 
 
-def collect(started: dict) -> dict[Path, str]:
+def collect(started: dict[Path, Future]) -> dict[Path, str]:
     """The texts of :func:`submit`'s searches, keyed by path."""
-    return {path: (job.result() if isinstance(job, Future) else job()) for path, job in started.items()}
+    return {path: job.result() for path, job in started.items()}
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
