@@ -13,7 +13,10 @@
   (:func:`rotref.reproduce.record.joint_verdict`);
 * ``data/fitted_parameters.csv``: every parameter a reading fits, with its value, standard error and
   the printed numbers it had to explain;
-* ``data/erratum/tableNN.csv`` (:mod:`rotref.reproduce.erratum`, when present).
+* ``data/erratum/tableNN.csv`` (:mod:`rotref.reproduce.erratum`, when present);
+* ``data/searches/*.csv``: every search over readings that chose a stage's reading, best first
+  (:mod:`rotref.reproduce.searches`), and ``data/monte_carlo/*.csv``: the Monte Carlo study of the
+  estimators (:mod:`rotref.reproduce.monte_carlo`), so that the book reads them instead of computing.
 
 Which register entries explain which rows is declared in ``data/inconsistencies/explains.csv``
 (``id,table,path,reading,row,column``; ``*`` matches anything): every row that is not reproduced or
@@ -251,8 +254,30 @@ def register_with_counts(seed: int = SEED) -> list[dict]:
     return [dict(r, record_rows=counts.get(r["id"], 0)) for r in register_rows()]
 
 
-def outputs(seed: int = SEED) -> dict[Path, str]:
-    """The text of every output file, keyed by path (``seed``: of the null draws of the verdicts)."""
+def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
+    """The text of every output file, keyed by path (``seed``: of the null draws of the verdicts).
+
+    ``studies``: also the searches over readings (``data/searches/*.csv``,
+    :mod:`rotref.reproduce.searches`) and the Monte Carlo study (``data/monte_carlo/*.csv``,
+    :mod:`rotref.reproduce.monte_carlo`), run in two worker processes while the record is computed here.
+    """
+    if not studies:
+        return _record_outputs(seed)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rotref.reproduce import monte_carlo as M, searches as S
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        simulated = M.submit(pool)  # the longest first
+        searched = S.submit(pool)
+        out = _record_outputs(seed)
+        out.update(S.collect(searched))
+        out.update(M.collect(simulated))
+    return out
+
+
+def _record_outputs(seed: int) -> dict[Path, str]:
+    """The record's own files: reproduction, register, verdicts, fitted parameters, erratum."""
     record_text = _to_csv(all_rows(seed), COLUMNS)
     out = {
         DATA_DIR / "reproduction.csv": record_text,
@@ -261,7 +286,7 @@ def outputs(seed: int = SEED) -> dict[Path, str]:
         DATA_DIR / "fitted_parameters.csv": _to_csv(fitted_parameters(), FITTED_COLUMNS),
     }
     if importlib.util.find_spec("rotref.reproduce.erratum") is not None:
-        from rotref.report import load_record
+        from rotref.reproduce.committed import load_record
         record = load_record(io.StringIO(record_text))
         out.update(importlib.import_module("rotref.reproduce.erratum").outputs(record=record))
     return out
@@ -280,9 +305,10 @@ def main(argv: list[str]) -> int:
     parser = ArgumentParser(
         prog="python -m rotref reproduce",
         description=__doc__.splitlines()[0] + "\n(data/reproduction.csv, data/inconsistencies.csv, "
-                    "data/table_verdicts.csv, data/fitted_parameters.csv, data/erratum/).",
+                    "data/table_verdicts.csv, data/fitted_parameters.csv, data/erratum/, data/searches/, data/monte_carlo/).",
         examples=("python -m rotref reproduce            # re-record: rewrite the committed records",
                   "python -m rotref reproduce --check    # verify: compare with the committed files, write nothing",
+                  "python -m rotref reproduce --check --record-only   # the record alone (no searches, no Monte Carlo)",
                   "python -m rotref reproduce --check --seed 3   # verify under other null draws of the verdicts"),
         exit_codes={0: "written, or (--check) every committed file agrees with a fresh run within its tolerances",
                     1: "--check: a number moved beyond its tolerance, or a status, verdict or text differs",
@@ -293,14 +319,18 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=SEED,
                         help=f"seed of the null draws that count the tables' p-values (default {SEED}); "
                              "no status depends on it, only verdicts labelled borderline may")
+    parser.add_argument("--record-only", action="store_true",
+                        help="only the record's own files: leave out the searches over readings and the Monte "
+                             "Carlo study (data/searches/, data/monte_carlo/; about two thirds of the time)")
     parser.add_argument("--cross-check", action="store_true",
                         help="also run the Monte Carlo cross-check of the linearised tolerances "
                              "(rotref.reproduce.crosscheck: data/linearity.csv; about half an hour on 2 cores)")
     add_quiet(parser)
     args = parser.parse_args(argv)
     progress = Progress("rotref reproduce", quiet=args.quiet)
-    with progress.task("recomputing Tables 8-21 and merging the register"):
-        texts = outputs(args.seed)
+    what = "" if args.record_only else ", the searches over readings and the Monte Carlo study"
+    with progress.task(f"recomputing Tables 8-21 and merging the register{what}"):
+        texts = outputs(args.seed, studies=False) if args.record_only else outputs(args.seed)
     if args.cross_check:
         from rotref.reproduce import crosscheck
         with progress.task(f"Monte Carlo cross-check: {crosscheck.DRAWS} draws of the nonlinear chain per "
