@@ -10,9 +10,24 @@ vectors to its variants' texts; :func:`models_text` renders them for a docstring
 
 from __future__ import annotations
 
-__all__ = ["REASONS", "POINTS_REFUSED", "NORMAL_SIGN", "SVD_PLANE", "PLANE", "CIRCUMCIRCLE", "SPHERE", "ALGEBRAIC",
-           "IN_PLANE", "IN_PLANE_FITS", "CLASSICAL", "BISECTORS", "MEETING_POINT", "WEIGHTED_RADIUS",
+from typing import Required, TypedDict
+
+__all__ = ["ModelText", "REASONS", "POINTS_REFUSED", "NORMAL_SIGN", "SVD_PLANE", "PLANE", "CIRCUMCIRCLE", "SPHERE",
+           "ALGEBRAIC", "IN_PLANE", "IN_PLANE_FITS", "CLASSICAL", "BISECTORS", "MEETING_POINT", "WEIGHTED_RADIUS",
            "EQUAL_WEIGHT_CONVENTIONS", "EQUAL_WEIGHT", "MODELS", "models_text"]
+
+
+class ModelText(TypedDict, total=False):
+    """One variant's model texts: the functional ``model``, its ``formula`` (LaTeX), what it ``minimises``
+    (None: a construction), the ``objective`` reported (in-plane fits), its ``outputs`` with units and the
+    inputs it ``refuses``."""
+
+    model: Required[str]
+    formula: Required[str]
+    minimises: Required[str | None]
+    objective: str | None
+    outputs: dict[str, str]
+    refuses: list[str]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -52,7 +67,7 @@ SVD_PLANE = ("The plane is the total-least-squares plane: through the centroid c
              "plane-normal sign rule.")
 """The model of the ``'svd'`` plane, as the specification states it."""
 
-PLANE = {
+PLANE: dict[str, ModelText] = {
     "svd": {
         "model": SVD_PLANE + " The plane is n . X + offset = 0: offset = -n . c (mm) is the signed "
                              "distance of the origin from the plane along n.",
@@ -81,7 +96,7 @@ PLANE = {
 
 _CIRCUMCIRCLE_FORMULA = r"o = A + \frac{(|u|^2 v - |v|^2 u) \times w}{2 |w|^2}, \quad r = |o - A|"
 
-CIRCUMCIRCLE = {
+CIRCUMCIRCLE: dict[str, ModelText] = {
     "circumcircle_first3": {
         "model": "The circle through the first three points (the others are ignored): with u = B - A, "
                  "v = C - A, w = u x v the centre is A + ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2).",
@@ -104,7 +119,7 @@ CIRCUMCIRCLE = {
 
 _SPHERE_REFUSED = POINTS_REFUSED + ["fewer than 4 points"]
 
-SPHERE = {
+SPHERE: dict[str, ModelText] = {
     "sphere_center": {
         "model": "Eq. 2: the linearised sphere fit |P|^2 = 2 s . P + (R^2 - |s|^2) in least squares; the "
                  "output is the sphere's centre s and radius R.",
@@ -145,7 +160,7 @@ IN_PLANE = ("The points are projected on the total-least-squares plane and expre
             "back, c + u e1 + v e2. The result does not depend on the basis chosen.")
 """What every fit of this module does with 3D points."""
 
-IN_PLANE_FITS = {
+IN_PLANE_FITS: dict[str, ModelText] = {
     "kasa": {
         "model": "Kasa fit: the algebraic circle of least squares in the squared radii.",
         "formula": r"\min_{c,R} \sum_k \left(|q_k - c|^2 - R^2\right)^2",
@@ -189,16 +204,20 @@ IN_PLANE_FITS = {
 # ----------------------------------------------------------------------------------------------
 # the classical fit's readings (rotref.fits.classical)
 
-def _in_plane_model(fit: str, name: str) -> dict:
-    """A classical reading that projects the points on their plane, then fits circle ``fit`` there."""
+def _in_plane_model(fit: str, name: str) -> ModelText:
+    """A classical reading that projects the points on their plane, then fits circle ``fit`` there (a fit
+    that minimises and reports an objective: a ValueError otherwise)."""
     m = IN_PLANE_FITS[fit]
+    minimises, objective = m["minimises"], m.get("objective")
+    if minimises is None or objective is None:
+        raise ValueError(f"circle fit {fit!r} states no objective; a classical reading needs one")
     return {"model": IN_PLANE + f" The circle is the {name} fit.",
             "formula": m["formula"],
-            "minimises": m["minimises"] + ", in the plane",
-            "objective": m["objective"] + ", q_k the in-plane coordinates",
+            "minimises": minimises + ", in the plane",
+            "objective": objective + ", q_k the in-plane coordinates",
             "refuses": POINTS_REFUSED}
 
-CLASSICAL = {
+CLASSICAL: dict[str, ModelText] = {
     "sphere_center": SPHERE["sphere_center"],
     "sphere_plane_svd": SPHERE["sphere_plane_svd"],
     "sphere_plane_eq1": SPHERE["sphere_plane_eq1"],
@@ -216,7 +235,7 @@ CLASSICAL = {
 
 _LINES_REFUSED = ["fewer than 2 lines", "parallel lines", "negative or all-zero weights"]
 
-BISECTORS = {
+BISECTORS: dict[str, ModelText] = {
     "midpoint": {"model": "Line g passes through the chord midpoint (P_g + P_{g+1}) / 2 with direction "
                           "(P_{g+1} - P_g) x n / |(P_{g+1} - P_g) x n|.",
                  "formula": r"p_g = \tfrac12 (P_g + P_{g+1}), \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
@@ -231,7 +250,7 @@ BISECTORS = {
 }
 """The bisectors of eq. 3 per ``through`` reading (texts of :mod:`rotref.spec` and the vectors)."""
 
-MEETING_POINT = {
+MEETING_POINT: dict[str, ModelText] = {
     "squared": {"model": "The point minimising the weighted sum of squared distances to the lines: solve "
                          "sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g.",
                 "formula": r"\min_o \sum_g w_g\, d_g(o)^2",
@@ -245,7 +264,7 @@ MEETING_POINT = {
 }
 """The meeting point of eqs. 4 and 8 per objective."""
 
-WEIGHTED_RADIUS = {
+WEIGHTED_RADIUS: dict[str, ModelText] = {
     "eq7": {"model": "The weighted mean, over the chords, of the mean distance of the centre from the two "
                      "chord ends, with the weights normalised to sum 1.",
             "formula": r"R = \sum_g \frac{w_g}{\sum_h w_h} \cdot \frac{|o - P_g| + |o - P_{g+1}|}{2}",
@@ -261,7 +280,7 @@ WEIGHTED_RADIUS = {
 EQUAL_WEIGHT_CONVENTIONS = [NORMAL_SIGN, "dd_g = d_g(o), the distance of the centre from bisector g (eq. 5)."]
 """The conventions of the equal-weight readings (the specification's)."""
 
-EQUAL_WEIGHT = {
+EQUAL_WEIGHT: dict[str, ModelText] = {
     "geometric": {"model": "Plane: svd. Lines: bisectors through the chord midpoints. Centre: the squared "
                            "meeting point with equal weights. Radius: eq. 7 with equal weights.",
                   "formula": r"o = \arg\min_o \sum_g d_g(o)^2, \quad R = \tfrac{1}{n-1} \sum_g "
@@ -291,7 +310,7 @@ EQUAL_WEIGHT = {
 :mod:`rotref.spec` and the vectors)."""
 
 
-MODELS: dict[str, dict[str, dict]] = {
+MODELS: dict[str, dict[str, ModelText]] = {
     "plane": PLANE,
     "classical_circle": CLASSICAL,
     "bisectors": BISECTORS,
