@@ -20,7 +20,7 @@ call. The in-plane closed form :func:`bisector_centre` (from the core's plane fr
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_finite, as_points
 from rotref.fits.frame import POINTS_REFUSED, check_distinct, components, flatten, plane_frame, unit
@@ -199,7 +199,7 @@ def _line_distances(o: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.cross(r, u), axis=-1)
 
 
-def _complement_projector(u):
+def _complement_projector(u: NDArray[np.float64]) -> NDArray[np.float64]:
     """``I - u u^T`` for unit ``u`` (..., 3), assembled as ``e1 e1^T + e2 e2^T`` from two unit vectors
     orthogonal to ``u``: no entry is a difference of nearly equal numbers, so nearly parallel lines
     keep the small eigenvalue of the summed normal matrix accurate."""
@@ -241,7 +241,8 @@ def meeting_core(p: np.ndarray, u: np.ndarray, w: np.ndarray, screen: bool = Tru
     return x, singular
 
 
-def _squared_meeting(p, u, w, check: bool = True):
+def _squared_meeting(p: NDArray[np.float64], u: NDArray[np.float64], w: NDArray[np.float64],
+                     check: bool = True) -> NDArray[np.float64]:
     """:func:`meeting_core`, raising ValueError (``check``) when the lines do not fix a point."""
     x, singular = meeting_core(p, u, w, screen=check)
     if np.any(singular):
@@ -320,7 +321,7 @@ def _meeting(p: np.ndarray, u: np.ndarray, w: np.ndarray, objective: str) -> np.
         if np.all(step <= _SUM_RTOL * scale):
             break
 
-    def objective_of(c):
+    def objective_of(c: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.einsum("...g,...g->...", w, _line_distances(c, p, u))
 
     best, best_val = x, objective_of(x)
@@ -335,7 +336,9 @@ def _meeting(p: np.ndarray, u: np.ndarray, w: np.ndarray, objective: str) -> np.
     return best
 
 
-def _min_along_line(p, u, w, g, x0, scale, iterations: int = 200):
+def _min_along_line(p: NDArray[np.float64], u: NDArray[np.float64], w: NDArray[np.float64], g: int,
+                    x0: NDArray[np.float64], scale: NDArray[np.float64], iterations: int = 200
+                    ) -> NDArray[np.float64]:
     """Minimiser over points ``p_g + t u_g`` of ``sum_h w_h d_h`` (convex in t): bisection on the
     derivative over a bracket that contains the foot of ``x0`` and every line's closest approach."""
     pg, ug = p[..., g, :], u[..., g, :]
@@ -347,7 +350,7 @@ def _min_along_line(p, u, w, g, x0, scale, iterations: int = 200):
     # component of u_g perpendicular to each other line
     ug_perp = ug[..., None, :] - np.einsum("...hi,...i->...h", uh, ug)[..., None] * uh
 
-    def slope(t):
+    def slope(t: NDArray[np.float64]) -> NDArray[np.float64]:
         r = (pg + t[..., None] * ug)[..., None, :] - ph
         r_perp = r - np.einsum("...hi,...hi->...h", r, uh)[..., None] * uh
         dist = np.linalg.norm(r_perp, axis=-1)

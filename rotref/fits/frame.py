@@ -23,10 +23,11 @@ near-collinear sets.
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, TypeAlias
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
 from rotref.fits.models import POINTS_REFUSED, REASONS
@@ -86,7 +87,11 @@ def components(pts: np.ndarray) -> np.ndarray:
     return out
 
 
-def _rotate(a, v, p: int, q: int):
+_Sym3: TypeAlias = list[list[NDArray[np.float64]]]
+"""A batch of 3x3 matrices as a nested 3x3 list of (B,) arrays (the Jacobi sweeps' layout)."""
+
+
+def _rotate(a: _Sym3, v: _Sym3, p: int, q: int) -> None:
     """One Jacobi rotation annihilating ``a[p][q]`` of batched symmetric 3x3 matrices ``a`` (nested
     lists of (B,) arrays, updated in place, symmetric storage kept) and accumulating it into ``v``.
 
@@ -113,7 +118,8 @@ def _rotate(a, v, p: int, q: int):
         v[k][q] = s * vkp + c * vkq
 
 
-def _jacobi(a, sweeps: int):
+def _jacobi(a: Sequence[Sequence[NDArray[np.float64]]], sweeps: int
+            ) -> tuple[list[NDArray[np.float64]], _Sym3]:
     """Eigen-decomposition of batched symmetric 3x3 matrices by cyclic Jacobi sweeps.
 
     ``a``: nested 3x3 list of (B,) arrays. Returns the eigenvalues (list of 3, descending) and the
@@ -122,13 +128,13 @@ def _jacobi(a, sweeps: int):
     nearly diagonal matrix (the refinement step of :func:`plane_frame`) it keeps the small
     eigenvalues and their vectors to full relative accuracy, where a closed form loses them.
     """
-    a = [list(row) for row in a]
-    one, nil = np.ones_like(a[0][0]), np.zeros_like(a[0][0])
+    work = [list(row) for row in a]
+    one, nil = np.ones_like(work[0][0]), np.zeros_like(work[0][0])
     v = [[one if i == k else nil for k in range(3)] for i in range(3)]
     for _ in range(sweeps):
         for p, q in ((0, 1), (0, 2), (1, 2)):
-            _rotate(a, v, p, q)
-    lam = [a[0][0], a[1][1], a[2][2]]
+            _rotate(work, v, p, q)
+    lam = [work[0][0], work[1][1], work[2][2]]
     for i, j in ((0, 1), (1, 2), (0, 1)):  # sort descending, columns follow
         swap = lam[j] > lam[i]
         lam[i], lam[j] = np.where(swap, lam[j], lam[i]), np.where(swap, lam[i], lam[j])
@@ -190,8 +196,8 @@ def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     ill = np.flatnonzero(~(spread2[1] > _REFINE_BELOW * spread2[0]))
     if ill.size:
         q = coords[:, :, ill]
-        _, w = _jacobi(_scatter(q), sweeps=2)
-        w = np.array(w)
+        _, wv = _jacobi(_scatter(q), sweeps=2)
+        w = np.array(wv)
         frame[:, :, ill] = np.einsum("kib,kjb->jib", frame[:, :, ill], w)
         coords[:, :, ill] = np.einsum("knb,kjb->jnb", q, w)
         spread2[:, ill] = np.einsum("knb,knb->kb", coords[:, :, ill], coords[:, :, ill])

@@ -34,8 +34,10 @@ Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API,
 
 from __future__ import annotations
 
+from typing import TypeAlias
+
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
 from rotref.fits.frame import (finish, frame_and_reasons, orient, prepare, refuse, sym3_apply, sym3_cofactors,
@@ -49,6 +51,14 @@ __all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "residuals", "objective
 
 METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
 """The in-plane fits, in the order of the specification."""
+
+_Floats: TypeAlias = NDArray[np.float64]
+"""A float array of the 2D kernels (components (n, B) in, (B,) out)."""
+_Flags: TypeAlias = NDArray[np.bool_]
+"""A boolean array (B,): the members whose algebraic fit is a straight line."""
+_Reasons: TypeAlias = NDArray[np.object_]
+"""An object array of str (B,): the reasons of :data:`rotref.fits.frame.REASONS` ('' for a good fit)."""
+
 
 
 
@@ -80,7 +90,7 @@ def objective_rounding(method: str, q: ArrayLike, centre: ArrayLike, radius: Arr
     size = d * d + r[..., None] ** 2 if method == "kasa" else d + np.abs(r)[..., None]
     return 16 * 2.0 ** -53 * ((2 * np.abs(res) * size).sum(axis=-1) + (size * size).sum(axis=-1) * 2.0 ** -53)
 
-def _normalise_2d(qx, qy):
+def _normalise_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, tuple[_Floats, _Floats], _Floats]:
     rx, ry = qx.mean(0), qy.mean(0)
     qx, qy = qx - rx, qy - ry
     scale = np.sqrt((qx * qx + qy * qy).mean(0))
@@ -88,13 +98,13 @@ def _normalise_2d(qx, qy):
     return qx / scale, qy / scale, (rx, ry), scale
 
 
-def _moments(qx, qy):
+def _moments(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Floats, _Floats, _Floats]:
     z = qx * qx + qy * qy
     return ((qx * qx).mean(0), (qy * qy).mean(0), (qx * qy).mean(0), (qx * z).mean(0), (qy * z).mean(0),
             (z * z).mean(0))
 
 
-def _kasa_2d(qx, qy):
+def _kasa_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats]:
     """Kasa on centred data: ``min sum (z + D x + E y + F)^2`` gives ``F = -mean z`` and
     ``[Mxx Mxy; Mxy Myy] [D E]^T = -[Mxz Myz]^T``; centre ``-(D, E) / 2``, ``R^2 = (D^2 + E^2) / 4 - F``."""
     mxx, myy, mxy, mxz, myz, _ = _moments(qx, qy)
@@ -108,7 +118,7 @@ def _kasa_2d(qx, qy):
     return np.where(ok, -dd / 2.0, np.nan), np.where(ok, -ee / 2.0, np.nan), r
 
 
-def _taubin_newton(qx, qy, iterations: int = 20):
+def _taubin_newton(qx: _Floats, qy: _Floats, iterations: int = 20) -> tuple[_Floats, _Floats, _Floats]:
     """Taubin fit by Newton's method on its characteristic polynomial from 0 (Chernov's
     ``TaubinNewton``), vectorised with a fixed number of steps; a cheap start for geometric LS."""
     mxx, myy, mxy, mxz, myz, mzz = _moments(qx, qy)
@@ -135,7 +145,7 @@ def _taubin_newton(qx, qy, iterations: int = 20):
     return cx, cy, np.sqrt(cx * cx + cy * cy + mz)
 
 
-def _conic_to_circle(a):
+def _conic_to_circle(a: _Floats) -> tuple[_Floats, _Floats, _Floats, _Flags]:
     """Circle of the algebraic parameters ``a = (A, B, C, D)`` (batch, 4) of ``A z + B x + C y + D = 0``."""
     big = np.max(np.abs(a), axis=-1)
     line = np.abs(a[..., 0]) <= 1e-12 * big
@@ -146,7 +156,7 @@ def _conic_to_circle(a):
     return np.where(line, np.nan, cx), np.where(line, np.nan, cy), np.where(line, np.nan, r), line
 
 
-def _constrained_algebraic(qx, qy, kind: str):
+def _constrained_algebraic(qx: _Floats, qy: _Floats, kind: str) -> tuple[_Floats, _Floats, _Floats, _Flags]:
     """Pratt or Hyper: ``min a^T M a`` subject to ``a^T N a = 1``, by the batched SVD method of Chernov's
     ``HyperSVD``: with ``Z = U S V^T`` the design matrix ``[z x y 1]`` and ``W = V S V^T``, the wanted
     eigenvector of ``W N^-1 W`` is the one of the second-smallest eigenvalue (``N`` has exactly one
@@ -179,7 +189,7 @@ def _constrained_algebraic(qx, qy, kind: str):
     return _conic_to_circle(a)
 
 
-def _taubin_2d(qx, qy):
+def _taubin_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Flags]:
     """Taubin's fit by Chernov's ``TaubinSVD``: smallest right singular vector of ``[z0 x y]`` with
     ``z0 = (z - mean z) / (2 sqrt(mean z))`` (centred data), then ``A = a_1 / (2 sqrt(mean z))``,
     ``D = -mean(z) A``."""
@@ -194,7 +204,8 @@ def _taubin_2d(qx, qy):
     return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
 
 
-def _geometric_2d(qx, qy, max_iter: int = 500, tol: float = 1e-10):
+def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10
+                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
     """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
 
     Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
@@ -285,7 +296,7 @@ def _geometric_2d(qx, qy, max_iter: int = 500, tol: float = 1e-10):
     return np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons
 
 
-def _fit_2d(qx, qy, method: str):
+def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
     """Dispatch a 2D fit on normalised components; returns cx, cy, r and reasons ('' where fine)."""
     b = qx.shape[1]
     reasons = np.full(b, "", dtype=object)
@@ -331,7 +342,8 @@ SOLVERS = ("levenberg_marquardt", "gauss_newton")
 """The two solvers of the geometric fit (one model, one objective; see :func:`fit_in_plane`)."""
 
 
-def _gauss_newton_2d(u: np.ndarray, v: np.ndarray, iterations: int = 50) -> tuple[np.ndarray, ...]:
+def _gauss_newton_2d(u: np.ndarray, v: np.ndarray, iterations: int = 50
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Geometric least squares by Gauss-Newton from the Kasa circle, to rounding.
 
     ``u, v`` (n, B) plane coordinates (mm). Each step is the least-squares solution of the linearised

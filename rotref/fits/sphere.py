@@ -76,17 +76,15 @@ def sphere_kernel(pts: np.ndarray, policy: str, solver: str = "frame") -> tuple[
     q = coords / scale
     q2 = (q * q).sum(axis=0)
     e = q2.mean(axis=0)
-    qq = [[None] * 3 for _ in range(3)]
-    for i in range(3):
-        for j in range(i, 3):
-            qq[i][j] = qq[j][i] = (q[i] * q[j]).sum(axis=0)
+    upper = {(i, j): (q[i] * q[j]).sum(axis=0) for i in range(3) for j in range(i, 3)}
+    qq = [[upper[min(i, j), max(i, j)] for j in range(3)] for i in range(3)]
     rhs = [0.5 * (q[i] * q2).sum(axis=0) for i in range(3)]
     sv2 = np.stack([4.0 * qq[0][0], 4.0 * qq[1][1], 4.0 * qq[2][2], np.full(b, float(n))])
     rcond = SPHERE_RCOND[policy]
     und = ~(np.sqrt(sv2.min(axis=0)) > rcond * np.sqrt(sv2.max(axis=0))) if n >= 4 else np.ones(b, dtype=bool)
     reasons = reasons.copy()
     cof, det = sym3_cofactors(qq[0][0], qq[0][1], qq[0][2], qq[1][1], qq[1][2], qq[2][2])
-    s1, s2, s3 = sym3_apply(cof, *rhs, np.where(und | (det == 0), 1.0, det))
+    s1, s2, s3 = sym3_apply(cof, rhs[0], rhs[1], rhs[2], np.where(und | (det == 0), 1.0, det))
     if solver == "svd":
         sv_s, sv_e, sv_und = _sphere_svd(pts, centroid, frame, scale, policy)
         s1, s2, s3, e, und = sv_s[0], sv_s[1], sv_s[2], sv_e, sv_und
