@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_finite
 
@@ -52,7 +52,8 @@ __all__ = [
 ]
 
 
-def _angles_radius(radius, angles, min_points=3):
+def _angles_radius(radius: ArrayLike, angles: ArrayLike, min_points: int = 3
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     phi = as_finite(angles, "angles")
     if phi.ndim < 1 or phi.shape[-1] < min_points:
         raise ValueError(f"angles must have shape (..., n) with n >= {min_points}, got {phi.shape}")
@@ -62,7 +63,7 @@ def _angles_radius(radius, angles, min_points=3):
     return phi, r
 
 
-def _sigma(sigma, phi=None):
+def _sigma(sigma: ArrayLike, phi: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Positive noise level(s) shaped to broadcast over the points: ``(..., 1)`` for one value per
     geometry, ``(..., n)`` when ``sigma`` has one value per point (same number of axes as the angles)."""
     s = as_finite(sigma, "sigma")
@@ -137,7 +138,7 @@ def normal_information(radius: float, angles: ArrayLike, sigma: float = 1.0) -> 
     return np.einsum("...ki,...kj->...ij", v, v)
 
 
-def _inplane_covariance(radius, angles, sigma) -> np.ndarray:
+def _inplane_covariance(radius: ArrayLike, angles: ArrayLike, sigma: ArrayLike) -> np.ndarray:
     """Inverse of :func:`fisher_information`, computed so that short arcs keep their digits.
 
     On an arc of small span the columns ``cos phi`` and ``1`` of the information's factor are nearly
@@ -282,15 +283,15 @@ def sample_arc_points(radius: float, angles: ArrayLike, sigma: float, batch: int
     nrm = nrm / np.linalg.norm(nrm)
     if e1 is None:
         helper = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        e1 = np.cross(nrm, helper)
+        u1 = np.cross(nrm, helper)
     else:
-        e1 = as_finite(e1, "e1")
-        e1 = e1 - (e1 @ nrm) * nrm
-        if np.linalg.norm(e1) == 0:
+        u1 = as_finite(e1, "e1")
+        u1 = u1 - (u1 @ nrm) * nrm
+        if np.linalg.norm(u1) == 0:
             raise ValueError("e1 must not be parallel to the normal")
-    e1 = e1 / np.linalg.norm(e1)
-    e2 = np.cross(nrm, e1)
-    clean = as_finite(centre, "centre") + float(r) * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    u1 = u1 / np.linalg.norm(u1)
+    u2 = np.cross(nrm, u1)
+    clean = as_finite(centre, "centre") + float(r) * (np.cos(phi)[:, None] * u1 + np.sin(phi)[:, None] * u2)
     s = _sigma(sigma)
     if s.ndim not in (0, 1) or (s.ndim == 1 and s.shape != phi.shape):
         raise ValueError(f"sigma must be a number or have shape {phi.shape}, got {s.shape}")
