@@ -42,7 +42,7 @@ import platform
 import sys
 import time
 import tracemalloc
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, NotRequired, Sequence, TypeAlias, TypedDict
 
 import numpy as np
 
@@ -58,6 +58,24 @@ DEFAULT_SIZES = (1000, 10000)
 SWEEP_ESTIMATORS = ("paper_classical", "paper_equal_weight", "paper_equal_weight_eq6", "kasa", "geometric")
 MAX_SIZE = 1_000_000  # Pratt and Hyper need about 1.7 GiB of working arrays at this size
 BATCH_KASA = "numpy_batch_kasa"
+
+_Fit: TypeAlias = Callable[[np.ndarray], Any]
+"""A timed method: a batch fit of ``(N, n, 3)`` points or a per-fit loop's fit of ``(n, 3)`` points."""
+_Figures: TypeAlias = dict[str, dict[str, dict[str, float | str | None]]]
+"""The robustness figures: estimator -> case -> figure -> a count, an error (mm), None or an exception's name."""
+
+
+class _Row(TypedDict):
+    """One timing row of the document (``rows``)."""
+
+    method: str
+    peer: bool
+    kind: str
+    n: int
+    circles: int
+    fits_per_s: float
+    peak_mib: float | None
+    ratio_to_numpy_batch_kasa: NotRequired[float]
 
 
 def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
@@ -222,7 +240,7 @@ def line_sets(offset: float, batch: int, n: int = 4, seed: int = 2) -> np.ndarra
             + side[..., None] * q[:, None, :, 1])
 
 
-def robustness(batch: int = 1000, radius: float = 125.0) -> dict:
+def robustness(batch: int = 1000, radius: float = 125.0) -> _Figures:
     """Per estimator: worst unflagged centre error (mm) and number of unflagged members off by more
     than 1e-4 R on noise-free arcs of 1, 0.1 and 0.01 degree; unflagged members among exactly
     collinear sets and near-collinear sets (offsets 1e-12 and 1e-6 mm) and how many of those the
@@ -232,7 +250,7 @@ def robustness(batch: int = 1000, radius: float = 125.0) -> dict:
     from rotref.circle import degeneracy
     from rotref.estimators import ESTIMATORS
 
-    out = {}
+    out: _Figures = {}
     arcs = {s: arc_sets(s, batch) for s in (1.0, 0.1, 0.01)}
     lines = {o: line_sets(o, batch) for o in (0.0, 1e-12, 1e-6)}
     refused = {o: degeneracy(p) for o, p in lines.items()}
@@ -240,7 +258,7 @@ def robustness(batch: int = 1000, radius: float = 125.0) -> dict:
     one_bad = one_bad + 0.01 * np.random.default_rng(3).normal(size=one_bad.shape)  # not coplanar
     one_bad[batch // 2] = np.linspace([0.0, 0.0, 0.0], [3.0, 1.0, 2.0], one_bad.shape[1])
     for name, fn in ESTIMATORS.items():
-        res = {}
+        res: dict[str, dict[str, float | str | None]] = {}
         for span, (pts, centre) in arcs.items():
             c, _, why = fn(pts)
             err = np.linalg.norm(c - centre, axis=-1)[why == ""]
@@ -283,7 +301,7 @@ def time_loop(fit_one: Callable[[np.ndarray], Any], points: np.ndarray) -> float
     return time.perf_counter() - t0
 
 
-def _peak_mib(fn, points) -> float:
+def _peak_mib(fn: _Fit, points: np.ndarray) -> float:
     tracemalloc.start()
     try:
         tracemalloc.reset_peak()
@@ -303,7 +321,8 @@ def machine_info() -> dict:
             "BLAS threads": {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}}
 
 
-def _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label):
+def _interleaved(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np.ndarray, m: int, repeat: int,
+                 say: Callable[[str], None], label: str) -> dict[str, float]:
     """Best wall times of every batch function on ``pts`` and every loop on ``pts[:m]``, timed in
     ``repeat`` interleaved rounds (each round times every method once), so that a burst of load on a
     shared machine cannot favour one method over another."""
@@ -319,10 +338,11 @@ def _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label):
     return best
 
 
-def _rows(batch_fns, loop_fns, pts, m, repeat, say, label):
+def _rows(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np.ndarray, m: int, repeat: int,
+          say: Callable[[str], None], label: str) -> list[_Row]:
     best = _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label)
     n, size = int(pts.shape[1]), int(len(pts))
-    rows = []
+    rows: list[_Row] = []
     for k, fn in batch_fns.items():
         rows.append({"method": k, "peer": k == BATCH_KASA, "kind": "batch", "n": n, "circles": size,
                      "fits_per_s": float(size / best[k]), "peak_mib": float(_peak_mib(fn, pts))})
@@ -343,7 +363,7 @@ def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: S
     if unknown:
         raise ValueError(f"unknown estimator(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
     say = progress or (lambda msg: None)
-    rows = []
+    rows: list[_Row] = []
     for n in ns:
         pts = bench_points(int(circles), int(n))
         batch_fns = {name: ESTIMATORS[name] for name in names} | {BATCH_KASA: numpy_batch_kasa}
@@ -376,7 +396,7 @@ def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: S
             "peers": dict(PEERS), "rows": rows, "ratios": ratios, "robustness": robustness(int(robust_sets))}
 
 
-def _table(doc) -> str:
+def _table(doc: Mapping[str, Any]) -> str:
     head = (f"{'method':<24} {'kind':<5} {'n':>4} {'circles':>8} {'fits/s':>11} {'/batch Kasa':>11} "
             f"{'peak MiB':>9}")
     lines = [head, "-" * len(head)]
