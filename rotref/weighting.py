@@ -53,7 +53,9 @@ All lengths are image-plane mm unless said otherwise.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +67,7 @@ __all__ = [
     "DIRECTIONS", "DISTORTION_UNITS", "WEIGHT_SENSES", "WeightingVariant", "AS_PRINTED", "variants",
     "ideal_image_points", "chord_midpoints", "angle_between", "centre_offset", "bisector_offsets",
     "normalised_weights", "bisector_weights", "DISTORTION_KEYS", "WEIGHTING", "EXPERIMENTS",
-    "printed_inputs",
+    "printed_inputs", "printed_vector",
 ]
 
 DIRECTIONS = ("distortion_shift", "ideal_perpendicular", "ideal_midpoint_to_centre", "ideal_centre",
@@ -329,68 +331,55 @@ def bisector_weights(points, image_points, cameras, distortion, centre,
 # ----------------------------------------------------------------------------------------------
 # the paper's printed inputs of this stage (Tables 4-9, 11, 12)
 
-EXPERIMENTS = {
-    "verification": dict(image_table=6, labels=["A", "B", "C", "D"], camera_table=8,
-                         camera_columns=["left photo", "right photo"], focal="f_1 (mm)", points_table=9,
-                         weights_table=16, results_table=17, start_table=14),
-    "engineering": dict(image_table=7, labels=["DA", "DB", "DC", "DD"], camera_table=11,
-                        camera_columns=["Left photo", "Right photo"], focal="f_2 (mm)", points_table=12,
-                        weights_table=18, results_table=19, start_table=None),
-}
-"""The two experiments: which printed tables hold the image points, cameras, focal length, fitting
-points, weights, results and start centre of the weighted stage."""
-
-_XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
-_ANG = ["ψ (rad)", "ω (rad)", "κ (rad)"]
-_SIDES = ("left", "right")
+EXPERIMENTS = paper.EXPERIMENTS
+"""The two experiments (their printed tables: :func:`rotref.paper.experiment`)."""
 
 
-def _experiment(experiment: str) -> dict:
-    if experiment not in EXPERIMENTS:
-        raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
-    return EXPERIMENTS[experiment]
+def printed_vector(experiment: str) -> tuple[paper.Vector, Callable[[Any], tuple]]:
+    """The printed inputs of the weighting stage as a named :class:`rotref.paper.Vector` and its unpacker.
+
+    Parts, in order: ``image_points`` (2 photos x 4 points x 2, Table 6/7), ``orientation`` (2 photos x
+    (X, Y, Z, ψ, ω, κ), Table 8/11), ``focal_length`` (Table 5), ``calibration`` (Table 4: Δx, Δy, k1,
+    k2, q1, q2, s1, s2; the exact zeros q1 .. s2 carry no rounding), ``points`` (4 x 3, Table 9/12).
+    ``unpack(values) -> (points (4,3), image_points (2,4,2), cameras, distortion)``, the cameras
+    :class:`rotref.paper.Camera`.
+    """
+    e = paper.experiment(experiment)
+    t4 = np.concatenate([e.principal_point.values[:, 0], e.distortion.values[:, 0]])
+    t4_h = np.concatenate([e.principal_point.half_units[:, 0], e.distortion.half_units[:, 0]])
+    # Table 4 prints q1, q2, s1, s2 as "0": coefficients not estimated (exact zeros), not numbers
+    # rounded to an integer, so they carry no rounding error.
+    t4_h = np.where(t4 == 0, 0.0, t4_h)
+    vec = paper.Vector.of(
+        ("image_points", e.test_images.values.transpose(1, 0, 2), e.test_images.half_units.transpose(1, 0, 2)),
+        ("orientation", e.orientation.values.T, e.orientation.half_units.T),
+        ("focal_length", e.focal_length.values, e.focal_length.half_units),
+        ("calibration", t4, t4_h),
+        ("points", e.test_points.values, e.test_points.half_units))
+    get = vec.layout.get
+
+    def unpack(v: Any) -> tuple:
+        v = np.asarray(v, dtype=float)
+        c = get(v, "orientation")
+        cal = get(v, "calibration")
+        focal = float(get(v, "focal_length"))
+        distortion = dict(zip(DISTORTION_KEYS, cal[2:]))
+        cameras = [paper.Camera(c[t, :3], c[t, 3:], focal, cal[:2], distortion) for t in range(2)]
+        return get(v, "points"), get(v, "image_points"), cameras, distortion
+
+    return vec, unpack
 
 
-def printed_inputs(experiment: str):
+def printed_inputs(experiment: str) -> tuple[np.ndarray, np.ndarray, Callable[[Any], tuple]]:
     """The printed inputs of the weighting stage as one flat vector with its rounding half-units.
 
     Returns
     -------
     values, half_units : numpy.ndarray
-        Flat: image points (2 photos x 4 points x 2), camera positions and angles (2 x 6), focal
-        length, Table 4 (Δx, Δy, k1, k2, q1, q2, s1, s2), object points (4 x 3).
+        Flat, as :func:`printed_vector`: image points (2 photos x 4 points x 2), camera positions and
+        angles (2 x 6), focal length, Table 4 (Δx, Δy, k1, k2, q1, q2, s1, s2), object points (4 x 3).
     unpack : callable
         ``unpack(values) -> (points (4,3), image_points (2,4,2), cameras, distortion)``.
     """
-    e = _experiment(experiment)
-    img_p, img_h = paper.table(e["image_table"]), paper.half_unit(e["image_table"])
-    cols = [f"{c}-{s} (mm)" for s in _SIDES for c in ("x", "y")]
-    img = img_p.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
-    img_h = img_h.loc[e["labels"], cols].to_numpy().reshape(4, 2, 2).transpose(1, 0, 2)
-    cam_p, cam_h = paper.table(e["camera_table"]), paper.half_unit(e["camera_table"])
-    cam = cam_p.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
-    cam_hh = cam_h.loc[_XYZ + _ANG, e["camera_columns"]].to_numpy().T
-    f = paper.table(5).loc[e["focal"], "Numerical value"]
-    f_h = paper.half_unit(5).loc[e["focal"], "Numerical value"]
-    t4 = paper.table(4)["Numerical value"].to_numpy()
-    # Table 4 prints q1, q2, s1, s2 as "0": coefficients not estimated (exact zeros), not numbers
-    # rounded to an integer, so they carry no rounding error.
-    t4_h = np.where(t4 == 0, 0.0, paper.half_unit(4)["Numerical value"].to_numpy())
-    pts = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
-    pts_h = paper.half_unit(e["points_table"]).loc[:, _XYZ].to_numpy()
-    values = np.concatenate([img.ravel(), cam.ravel(), [f], t4, pts.ravel()])
-    halves = np.concatenate([img_h.ravel(), cam_hh.ravel(), [f_h], t4_h, pts_h.ravel()])
-
-    def unpack(v):
-        v = np.asarray(v, dtype=float)
-        image_points = v[:16].reshape(2, 4, 2)
-        c = v[16:28].reshape(2, 6)
-        focal = v[28]
-        pp = v[29:31]
-        distortion = dict(zip(DISTORTION_KEYS, v[31:37]))
-        points = v[37:49].reshape(4, 3)
-        cameras = [dict(position=c[t, :3], angles=c[t, 3:], focal_length=focal, principal_point=pp)
-                   for t in range(2)]
-        return points, image_points, cameras, distortion
-
-    return values, halves, unpack
+    vec, unpack = printed_vector(experiment)
+    return vec.values.copy(), vec.half_units.copy(), unpack

@@ -49,7 +49,7 @@ def test_status_rules():
 
 from rotref.reproduce import (explains, fitted_parameters, record_rows, register_with_counts,  # noqa: E402
                               unexplained_rows)
-from rotref.reproduce.record import KINDS, READINGS, joint_verdict  # noqa: E402
+from rotref.reproduce.record import READINGS, ROW_KINDS, joint_verdict  # noqa: E402
 
 
 def test_every_row_that_fails_names_a_register_entry_that_exists():
@@ -86,7 +86,7 @@ def test_no_row_has_a_zero_input_spread():
 
 def test_kinds_readings_and_repeats():
     record = report.load_record()
-    assert set(record["kind"]) == set(KINDS) and set(record["reading"]) <= set(READINGS)
+    assert set(record["kind"]) == set(ROW_KINDS) and set(record["reading"]) <= set(READINGS)
     consistency = record[record["kind"] == "consistency"]
     assert set(consistency["table"]) == {20, 21} and set(consistency["path"]) == {"stage"}
     # Tables 8 and 11 end to end are the stage computation again: marked, not counted twice

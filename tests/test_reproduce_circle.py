@@ -9,7 +9,7 @@ import pytest
 from rotref import circle as C, paper
 from rotref.paper import DATA_DIR
 from rotref.reproduce import circle as R
-from rotref.reproduce import KINDS, REGISTER_COLUMNS
+from rotref.reproduce import FINDING_KINDS, REGISTER_COLUMNS
 from rotref.reproduce.record import rounding_spread
 
 
@@ -226,7 +226,7 @@ def test_register_rows_have_tests():
         rows = list(csv.DictReader(fh))
     assert [r["id"] for r in rows] == [f"C{i:02d}" for i in range(1, len(rows) + 1)]
     assert list(rows[0]) == REGISTER_COLUMNS
-    assert all(r["kind"] in KINDS and r["severity"] in ("1", "2", "3") for r in rows)
+    assert all(r["kind"] in FINDING_KINDS and r["severity"] in ("1", "2", "3") for r in rows)
     names = set(globals())
     for r in rows:
         test = r["test"]

@@ -116,7 +116,7 @@ def test_api_for_other_stages():
 
 
 def _end_to_end_points(experiment, f):
-    obj = paper.table(P._TABLES[experiment]["obj"]).loc[list("1234")].to_numpy(float)
+    obj = paper.table(paper.experiment(experiment).tables.control).loc[list("1234")].to_numpy(float)
     img = P.image_points(experiment, list("1234"))
     cams = []
     for k in range(2):

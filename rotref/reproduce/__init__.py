@@ -36,6 +36,7 @@ from pathlib import Path
 
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
+from rotref.readings import record_order
 from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, joint_verdict
 
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
@@ -46,7 +47,7 @@ VERDICT_COLUMNS = ["table", "path", "reading", "numbers", "statistic", "dof", "p
                    "verdict", "misses", "chance_misses", "p_misses", "deciding", "p_method"]
 FITTED_COLUMNS = ["parameter", "experiment", "stated_value (mm)", "fitted_value (mm)", "standard_error (mm)",
                   "fitted_to", "numbers", "dof", "statistic", "p_value", "label"]
-KINDS = ("typo", "duplicate", "contradiction", "impossible_value", "unit", "label", "garbled_equation",
+FINDING_KINDS = ("typo", "duplicate", "contradiction", "impossible_value", "unit", "label", "garbled_equation",
          "missing_information", "method_mismatch")
 
 
@@ -60,8 +61,7 @@ def _stage_rows() -> tuple:
         if r.status not in STATUSES:
             raise ValueError(f"row {r.table}/{r.row}/{r.column}: bad status {r.status!r}")
     path_order = {"stage": 0, "end_to_end": 1}
-    reading_order = {"common": 0, "stated": 1, "fitted": 2}
-    rows.sort(key=lambda r: (int(r.table), path_order[r.path], reading_order[r.reading]))
+    rows.sort(key=lambda r: (int(r.table), path_order[r.path], record_order(r.reading)))
     _mark_repeats(rows)
     _attach_findings(rows, explains())
     return tuple(rows)
@@ -71,8 +71,9 @@ def fitted_directions() -> dict:
     """``(table, reading) -> direction`` for every table whose numbers a parameter was fitted to: the
     change of its residual vector per unit of that parameter (the focal lengths, fitted to Tables 8
     and 11 under the ``fitted`` reading), in the order of the table's rows in the record."""
-    from rotref.reproduce.photogrammetry import EXPERIMENTS, _TABLES, fitted_focal_length
-    return {(_TABLES[e]["eo"], "fitted"): fitted_focal_length(e)["direction"] for e in EXPERIMENTS}
+    from rotref.paper import EXPERIMENTS, experiment
+    from rotref.reproduce.photogrammetry import fitted_focal_length
+    return {(experiment(e).tables.orientation, "fitted"): fitted_focal_length(e)["direction"] for e in EXPERIMENTS}
 
 
 @lru_cache(maxsize=None)
@@ -199,7 +200,7 @@ def fitted_parameters() -> list[dict]:
     out = []
     for e in EXPERIMENTS:
         f = fitted_focal_length(e)
-        out.append({"parameter": f["label"].split("=")[0], "experiment": e,
+        out.append({"parameter": f["parameter"], "experiment": e,
                     "stated_value (mm)": f"{f['stated']:.2f}", "fitted_value (mm)": f"{f['value']:.6f}",
                     "standard_error (mm)": f"{f['se']:.6f}", "fitted_to": f"Table {f['table']}",
                     "numbers": f["numbers"], "dof": f["dof"], "statistic": f"{f['statistic']:.4g}",
@@ -218,7 +219,7 @@ def register_rows() -> list[dict]:
             if reader.fieldnames != REGISTER_COLUMNS:
                 raise ValueError(f"{path.name}: columns must be {REGISTER_COLUMNS}, got {reader.fieldnames}")
             for r in reader:
-                if r["kind"] not in KINDS:
+                if r["kind"] not in FINDING_KINDS:
                     raise ValueError(f"{path.name}: {r['id']}: unknown kind {r['kind']!r}")
                 if r["severity"] not in ("1", "2", "3"):
                     raise ValueError(f"{path.name}: {r['id']}: severity must be 1, 2 or 3")

@@ -28,6 +28,7 @@ from itertools import product
 import numpy as np
 
 from rotref import circle, paper
+from rotref.paper import Tables
 from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, status_for
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_values",
@@ -35,12 +36,8 @@ __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_valu
            "search_equal_weight", "consistent_errors", "rows"]
 
 
-EXPERIMENTS = {
-    "verification": dict(points=9, classical=10, equal=14, weighted=17, summary=20,
-                         true="verification_true_radius"),
-    "engineering": dict(points=12, classical=13, equal=15, weighted=19, summary=21,
-                        true="engineering_true_radius"),
-}
+EXPERIMENTS = paper.EXPERIMENTS
+"""The two experiments (their tables: :func:`rotref.paper.experiment`)."""
 
 CLASSICAL = "circumcircle_first3"
 """The classical reading chosen by :func:`search_classical`: circle through A, B, C only."""
@@ -53,15 +50,13 @@ _METHODS = list(paper.printed(20).columns)  # classical, equal weight, weighted
 _SUMMARY_ROWS = list(paper.printed(20).index)  # measured value, absolute error, relative error
 
 
-def _exp(experiment: str) -> dict:
-    if experiment not in EXPERIMENTS:
-        raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
-    return EXPERIMENTS[experiment]
+def _exp(experiment: str) -> Tables:
+    return paper.experiment(experiment).tables  # raises ValueError naming the experiments
 
 
 def points(experiment: str) -> np.ndarray:
     """The printed test points A-D (Table 9 or 12), shape (4, 3), mm."""
-    return paper.table(_exp(experiment)["points"]).to_numpy()
+    return paper.table(_exp(experiment).points).to_numpy()
 
 
 def classical_values(pts, variant: str = CLASSICAL) -> np.ndarray:
@@ -82,7 +77,7 @@ def batched_spread(func, inputs, half_units, quantile: float = 0.95) -> np.ndarr
 
 
 def _half_units(n: int) -> np.ndarray:
-    return paper.half_unit(n).to_numpy()
+    return paper.half_units(n).to_numpy()
 
 
 def _printed_cells(n: int) -> list[str]:
@@ -111,8 +106,8 @@ def search_classical() -> list[dict]:
             e = _exp(exp)
             pts = points(exp)
             vals = classical_values(pts, v)
-            sp = batched_spread(lambda p: classical_values(p, v), pts, _half_units(e["points"]))
-            cells = _printed_cells(e["classical"])
+            sp = batched_spread(lambda p: classical_values(p, v), pts, _half_units(e.points))
+            cells = _printed_cells(e.classical)
             matched += _matches(cells, vals, sp)
             score += sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in zip(cells, vals, sp))
         out.append(dict(variant=v, matched=matched, cells=8, score=float(score)))
@@ -173,15 +168,15 @@ def consistent_errors(experiment: str) -> dict:
     Table 17/19. Also the true radius and the three consistent radii.
     """
     e = _exp(experiment)
-    true = paper.fact(e["true"])
+    true = paper.experiment(experiment).true_radius
     pts = points(experiment)
-    printed = paper.table(e["summary"]).loc["Measured value (mm)", _METHODS].to_numpy()
+    printed = paper.table(e.summary).loc["Measured value (mm)", _METHODS].to_numpy()
     classical = float(circle.classical_fit(pts, "sphere_plane_svd").radius)
     eq_points = circle.with_options(EQUAL_WEIGHT, name="ew_to_points", radius_from="points")
     equal = float(circle.equal_weight_fit(pts, eq_points).radius)
-    wtab = paper.table(e["weighted"])
+    wtab = paper.table(e.results)
     wcentre = wtab.iloc[-1, :3].to_numpy()
-    qtab = paper.table(16 if experiment == "verification" else 18).iloc[-1].to_numpy()
+    qtab = paper.table(e.weights).iloc[-1].to_numpy()
     weighted = float(circle.weighted_radius(pts, wcentre, qtab))
     radii = np.array([classical, equal, weighted])
     return dict(true=true, printed_radii=printed, printed_errors=np.abs(printed - true),
@@ -198,15 +193,15 @@ def _fit_cells(table: int) -> list[tuple[str, str, str]]:
 
 def _stage_rows(experiment: str) -> list:
     e = _exp(experiment)
-    pts, hu = points(experiment), _half_units(e["points"])
+    pts, hu = points(experiment), _half_units(e.points)
     out = []
     cv, cd = propagate(lambda p: classical_values(p), pts, hu, batched=True)
-    out += group_rows(e["classical"], _fit_cells(e["classical"]), cv, cd, CLASSICAL, "stage",
-                      f"circle through the first three points of Table {e['points']}; chosen among "
+    out += group_rows(e.classical, _fit_cells(e.classical), cv, cd, CLASSICAL, "stage",
+                      f"circle through the first three points of Table {e.points}; chosen among "
                       f"{N_CLASSICAL_READINGS} classical readings (the text's 4-point sphere/plane fit "
                       "does not match)")
     ev, ed = propagate(lambda p: equal_weight_values(p), pts, hu, batched=True)
-    note = (f"Table {e['points']}: bisectors through chord midpoints, squared distances, eq. 6 weights, "
+    note = (f"Table {e.points}: bisectors through chord midpoints, squared distances, eq. 6 weights, "
             f"eq. 7 radius measured to the chord midpoints; chosen among {N_EQUAL_WEIGHT_READINGS} readings")
     if experiment == "verification":
         out += group_rows(14, _fit_cells(14), ev, ed, _ew_key(EQUAL_WEIGHT), "stage", note)
@@ -228,9 +223,9 @@ def _summary_group(experiment: str, path: str, compared, compared_d, measured, m
     draws ``measured_d`` (m, 3) of the same propagation.
     """
     e = _exp(experiment)
-    n = e["summary"]
+    n = e.summary
     pr = paper.printed(n)
-    true = paper.fact(e["true"])
+    true = paper.experiment(experiment).true_radius
     m = np.asarray(measured, dtype=float)
     md = np.asarray(measured_d, dtype=float)
     err, errd = np.abs(m - true), np.abs(m + md - true) - np.abs(m - true)
@@ -261,21 +256,21 @@ def _stage_summary(experiment: str) -> list:
     the printed radii compared with, the printed measured values (for the errors) and, for the
     engineering equal-weight value, Table 12."""
     e = _exp(experiment)
-    n = e["summary"]
+    n = e.summary
     pr = paper.printed(n)
     printed_m = pr.loc[_SUMMARY_ROWS[0], _METHODS].astype(float).to_numpy()
     h_m = np.array([half_unit(x) for x in pr.loc[_SUMMARY_ROWS[0], _METHODS]])
-    c = float(paper.table(e["classical"]).iloc[0, 3])
-    w = float(paper.table(e["weighted"]).iloc[-1, 3])
-    hc = float(paper.half_unit(e["classical"]).iloc[0, 3])
-    hw = float(paper.half_unit(e["weighted"]).iloc[-1, 3])
+    c = float(paper.table(e.classical).iloc[0, 3])
+    w = float(paper.table(e.results).iloc[-1, 3])
+    hc = float(paper.half_units(e.classical).iloc[0, 3])
+    hw = float(paper.half_units(e.results).iloc[-1, 3])
     from rotref.reproduce.weighted import radius_bounds
 
     (p_lo, p_hi), (m_lo, m_hi) = radius_bounds(experiment)[-1]
     w_impossible = not (p_lo <= w <= p_hi) and not (m_lo <= w <= m_hi)
-    pts, hp = points(experiment), _half_units(e["points"])
+    pts, hp = points(experiment), _half_units(e.points)
     if experiment == "verification":
-        eq, heq = float(paper.table(14).iloc[0, 3]), float(paper.half_unit(14).iloc[0, 3])
+        eq, heq = float(paper.table(14).iloc[0, 3]), float(paper.half_units(14).iloc[0, 3])
     else:
         eq, heq = float(equal_weight_values(pts)[3]), 0.0
     x0 = np.concatenate([[c, eq, w], printed_m, pts.ravel()])
@@ -289,9 +284,9 @@ def _stage_summary(experiment: str) -> list:
 
     y0, d = propagate(func, x0, hu, batched=True)
     y0, d = y0.ravel(), d.reshape(len(d), -1)
-    variants = {_METHODS[0]: f"printed Table {e['classical']}", _METHODS[2]: f"printed Table {e['weighted']} loop3"}
-    notes = {_METHODS[0]: f"compared with Table {e['classical']}'s R",
-             _METHODS[2]: f"compared with Table {e['weighted']}'s loop-3 R"
+    variants = {_METHODS[0]: f"printed Table {e.classical}", _METHODS[2]: f"printed Table {e.results} loop3"}
+    notes = {_METHODS[0]: f"compared with Table {e.classical}'s R",
+             _METHODS[2]: f"compared with Table {e.results}'s loop-3 R"
              + (f"; impossible: it lies outside the distances from that loop's printed centre to the points "
                 f"({p_lo:.3f}-{p_hi:.3f} mm) and to the chord midpoints ({m_lo:.3f}-{m_hi:.3f} mm), register W01"
                 if w_impossible else "")}
@@ -325,7 +320,7 @@ def _end_to_end_rows(experiment: str, reading: str) -> list:
     cd = classical_values(draws) - cv
     ev = equal_weight_values(pts)
     ed = equal_weight_values(draws) - ev
-    out = group_rows(e["classical"], _fit_cells(e["classical"]), cv, cd, CLASSICAL, "end_to_end", note,
+    out = group_rows(e.classical, _fit_cells(e.classical), cv, cd, CLASSICAL, "end_to_end", note,
                      reading=reading, fitted=fitted)
     if experiment == "verification":
         out += group_rows(14, _fit_cells(14), ev, ed, _ew_key(EQUAL_WEIGHT), "end_to_end", note,
@@ -394,7 +389,7 @@ def in_plane_geometry(experiment: str) -> dict:
     four = circle.classical_fit(pts, "sphere_plane_svd")
     centres = {"classical (ours, A-B-C circle)": cfit.center, "classical (text: 4-point sphere x plane)": four.center,
                "equal weight (ours)": fit.center,
-               f"weighted (printed, Table {e['weighted']} loop 3)": paper.table(e["weighted"]).iloc[-1, :3].to_numpy()}
+               f"weighted (printed, Table {e.results} loop 3)": paper.table(e.results).iloc[-1, :3].to_numpy()}
     if experiment == "verification":
         centres["classical (printed, Table 10)"] = paper.table(10).iloc[0, :3].to_numpy()
         centres["equal weight (printed, Table 14)"] = paper.table(14).iloc[0, :3].to_numpy()
@@ -422,8 +417,8 @@ def weighted_radius_readings(experiment: str) -> dict:
     """
     e = _exp(experiment)
     pts = points(experiment)
-    res = paper.table(e["weighted"]).to_numpy()
-    q = paper.table(16 if experiment == "verification" else 18).to_numpy()
+    res = paper.table(e.results).to_numpy()
+    q = paper.table(e.weights).to_numpy()
     _, normal = circle.fit_plane(pts, EQUAL_WEIGHT.plane)
     lp, ld = circle.bisectors(pts, normal, EQUAL_WEIGHT.through)
     centres = res[:, :3]

@@ -39,6 +39,7 @@ from functools import lru_cache
 import numpy as np
 
 from rotref import paper
+from rotref.readings import FOCAL
 from rotref.reproduce.record import half_unit, status_for
 
 DRAWS = 10_000
@@ -47,7 +48,7 @@ SEED = 20211001
 """Seed of the draws (draw ``k`` of a task is the same whatever the number of workers)."""
 COLUMNS = ["table", "row", "column", "path", "reading", "printed", "recomputed", "spread_linear", "spread_mc",
            "spread_mc_se", "ratio", "status", "status_mc", "agrees", "draws", "failed_draws"]
-TASKS = tuple((e, r) for e in ("verification", "engineering") for r in ("stated", "fitted"))
+TASKS = tuple((e, r.name) for e in paper.EXPERIMENTS for r in FOCAL.readings())
 
 
 def _draws(x0: np.ndarray, hu: np.ndarray, n: int, seed: int, task: int) -> np.ndarray:
@@ -106,11 +107,10 @@ def quantile_with_se(values: np.ndarray, q: float = 0.95) -> tuple[float, float]
 def _cells(experiment: str):
     """``(cells, index)``: each record row the draws reach as ``(table, (row, column, printed), path)``,
     and its column in :func:`chain_outputs` (whose blocks are, in order, the tables below)."""
-    from rotref.reproduce.photogrammetry import _TABLES, _cells as cells_of
-    from rotref.weighting import EXPERIMENTS as W
-    t, w = _TABLES[experiment], W[experiment]
-    blocks = [(t["eo"], ("stage", "end_to_end")), (t["pts"], ("end_to_end",)),
-              (w["weights_table"], ("end_to_end",)), (w["results_table"], ("end_to_end",))]
+    from rotref.reproduce.photogrammetry import printed_cells as cells_of
+    t = paper.experiment(experiment).tables
+    blocks = [(t.orientation, ("stage", "end_to_end")), (t.points, ("end_to_end",)),
+              (t.weights, ("end_to_end",)), (t.results, ("end_to_end",))]
     cells, index, start = [], [], 0
     for table, paths in blocks:
         block = cells_of(table)

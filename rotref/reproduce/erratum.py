@@ -156,19 +156,20 @@ def readings(record: pd.DataFrame | None = None) -> pd.DataFrame:
 def _photogrammetry(n: int):
     from rotref.reproduce import photogrammetry as ph
     experiment, step = _PHOTO[n]
-    t = ph._TABLES[experiment]
-    f_label = t["f"].split(" ")[0]
-    f_value = paper.printed(5).loc[t["f"]].iloc[0]
+    from rotref.readings import INTERSECTION, RESECTION
+    e = paper.experiment(experiment)
+    t = e.tables
+    f_label, f_value = e.focal_parameter, str(e.focal_length.text)
     if step == "resection":
-        v = dict(ph.chosen_resection_variant(), f="table5")
-        values = ph._resection_values(experiment, v)
-        method = (f"space resection of Tables {t['obj']} + {t['img']} with {f_label} = {f_value} mm as Table 5 "
-                  f"states; reading resection;{ph.variant_name(v)}")
+        v = RESECTION.reading(**dict(ph.chosen_resection_variant(), f="table5"))
+        values = ph.resection_values(experiment, v)
+        method = (f"space resection of Tables {t.control} + {t.images} with {f_label} = {f_value} mm as Table 5 "
+                  f"states; reading resection;{v.name}")
     else:
-        v = dict(ph.chosen_intersection_variant(), f="table5")
-        values = ph._intersection_stage_values(experiment, v)
-        method = (f"forward intersection from printed Table {t['eo']} and Table {t['img']} with {f_label} = "
-                  f"{f_value} mm as Table 5 states; reading intersection;{ph.variant_name(v)}")
+        v = INTERSECTION.reading(**dict(ph.chosen_intersection_variant(), f="table5"))
+        values = ph.intersection_values(experiment, v)
+        method = (f"forward intersection from printed Table {t.orientation} and Table {t.images} with {f_label} = "
+                  f"{f_value} mm as Table 5 states; reading intersection;{v.name}")
     return np.asarray(values, dtype=float), method
 
 
@@ -183,7 +184,7 @@ def _equal_weight_variant():
 def _circle(n: int):
     from rotref.reproduce import circle as cs
     experiment, kind = _CIRCLE[n]
-    src = cs.EXPERIMENTS[experiment]["points"]
+    src = paper.experiment(experiment).tables.points
     pts = cs.points(experiment)
     if kind == "classical":
         values = cs.classical_values(pts, "sphere_plane_svd")

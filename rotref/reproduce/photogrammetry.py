@@ -54,58 +54,79 @@ readings are the same under both.
 
 from __future__ import annotations
 
-import itertools
+from collections.abc import Callable, Sequence
 from functools import lru_cache
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from rotref import paper
-from rotref.photogrammetry import intersect, resection, wrap_to_reference
+from rotref.paper import Camera, Experiment, Vector
+from rotref.photogrammetry import IntersectionResult, ResectionResult, intersect, resection, wrap_to_reference
+from rotref.readings import FOCAL, INTERSECTION, RESECTION, Reading
 from rotref.reproduce.record import propagate
 
-EXPERIMENTS = ("verification", "engineering")
-_TABLES = {  # object points, image points, exterior orientation, test points, focal-length row
-    "verification": dict(obj=1, img=6, eo=8, pts=9, f="f_1 (mm)", f_other="f_2 (mm)"),
-    "engineering": dict(obj=2, img=7, eo=11, pts=12, f="f_2 (mm)", f_other="f_1 (mm)"),
-}
-CONTROL_SETS = {"1-4": ("1", "2", "3", "4"), "1-4+ab": ("1", "2", "3", "4", "a", "b")}
-PP_SIGNS = ("minus", "plus", "none")
-DISTORTIONS = ("none", "normalised", "mm")
-AXES = ("as_printed", "rotated")
-FOCALS = ("table5", "swapped")
-BRANCHES = ("front", "any")
+__all__ = ["EXPERIMENTS", "CONTROL_SETS", "PP_SIGNS", "DISTORTIONS", "AXES", "FOCALS", "BRANCHES",
+           "RESECTION_VARIANTS", "INTERSECTION_VARIANTS", "AS_PRINTED", "READINGS", "FOCAL_STEP", "FOCAL_TOL",
+           "ChainInputs", "variant_name", "image_points", "test_labels", "resect_experiment", "printed_orientation",
+           "printed_cameras", "end_to_end", "resection_values", "intersection_values", "resection_search",
+           "intersection_search", "chosen_resection_reading", "chosen_intersection_reading",
+           "chosen_resection_variant", "chosen_intersection_variant", "readings_searched", "printed_reprojection",
+           "degree_reading_residuals", "implied_focal_length", "raw_inputs", "chain_function", "split_chain",
+           "eo_table", "chain", "fitted_focal_length", "reading_texts", "printed_cells", "rows", "comparison",
+           "focal_scan", "main"]
 
-RESECTION_VARIANTS = [dict(control=c, pp=p, dist=d, axes=a, f=f, branch=b)
-                      for c, p, d, a, f, b in itertools.product(CONTROL_SETS, PP_SIGNS, DISTORTIONS, AXES, FOCALS,
-                                                                BRANCHES)]
-"""All readings searched for the resection stage (144)."""
-INTERSECTION_VARIANTS = [dict(pp=p, dist=d, axes=a, f="table5")
-                         for p, d, a in itertools.product(PP_SIGNS, DISTORTIONS, AXES)]
-"""All readings searched for the intersection stage (18): the printed exterior orientation fixes the
-control points, and the focal length is Table 5's (swapping it is already rejected by resection)."""
-AS_PRINTED = dict(control="1-4", pp="minus", dist="none", axes="as_printed", f="table5", branch="front")
+Variant = Reading | dict
+"""A reading of :data:`rotref.readings.RESECTION` or :data:`rotref.readings.INTERSECTION`, or its options
+as a dict (missing ones at the literal reading)."""
+
+EXPERIMENTS = paper.EXPERIMENTS
+CONTROL_SETS = {"1-4": ("1", "2", "3", "4"), "1-4+ab": ("1", "2", "3", "4", "a", "b")}
+"""The control points of each value of the ``control`` option."""
+if tuple(CONTROL_SETS) != RESECTION.values("control"):
+    raise RuntimeError("CONTROL_SETS and rotref.readings.RESECTION disagree")
+PP_SIGNS = RESECTION.values("pp")
+DISTORTIONS = RESECTION.values("dist")
+AXES = RESECTION.values("axes")
+FOCALS = RESECTION.values("f")
+BRANCHES = RESECTION.values("branch")
+
+RESECTION_VARIANTS = [r.as_dict() for r in RESECTION.readings()]
+"""All readings searched for the resection stage (144), as dicts (:data:`rotref.readings.RESECTION`)."""
+INTERSECTION_VARIANTS = [r.as_dict() for r in INTERSECTION.readings()]
+"""All readings searched for the intersection stage (18, :data:`rotref.readings.INTERSECTION`): the printed
+exterior orientation fixes the control points, and the focal length is Table 5's (swapping it is
+already rejected by resection)."""
+AS_PRINTED = RESECTION.reading().as_dict()
 """The literal reading: control points 1-4, eq. 9 with its minus sign, no distortion (Section II-C
 uses distortion only for weights), axes as printed, Table 5's focal length per experiment."""
 
 
-def variant_name(v: dict) -> str:
-    """Stable text name of a reading, e.g. ``control=1-4;pp=minus;dist=none;axes=as_printed;f=table5``."""
-    return ";".join(f"{k}={v[k]}" for k in ("control", "pp", "dist", "axes", "f", "branch") if k in v)
+def _reading(v: Variant | None, space=RESECTION) -> Reading:
+    if isinstance(v, Reading):
+        return v
+    return space.reading(**{k: x for k, x in dict(v or {}).items() if k in space.keys})
 
 
-def _check_experiment(experiment: str) -> dict:
-    if experiment not in _TABLES:
-        raise ValueError(f"experiment must be one of {EXPERIMENTS}, got {experiment!r}")
-    return _TABLES[experiment]
+def variant_name(v: Variant) -> str:
+    """Stable text name of a reading, e.g. ``control=1-4;pp=minus;dist=none;axes=as_printed;f=table5;branch=front``
+    (:attr:`rotref.readings.Reading.name`; a dict without ``control`` is an intersection reading)."""
+    if isinstance(v, Reading):
+        return v.name
+    return _reading(v, RESECTION if "control" in v else INTERSECTION).name
 
 
-def _camera_constants(experiment: str, v: dict) -> tuple[float, np.ndarray, dict]:
-    t = _check_experiment(experiment)
-    t4, t5 = paper.table(4).iloc[:, 0], paper.table(5).iloc[:, 0]
-    f = float(t5[t["f"] if v.get("f", "table5") == "table5" else t["f_other"]])
-    pp = np.array([t4["Δx (mm)"], t4["Δy (mm)"]], dtype=float)
-    dist = {"k1": t4["k_1"], "k2": t4["k_2"], "q1": t4["q_1"], "q2": t4["q_2"], "s1": t4["s_1"], "s2": t4["s_2"]}
-    return f, pp, dist
+def _experiment(experiment: str) -> Experiment:
+    return paper.experiment(experiment)  # raises ValueError naming the experiments
+
+
+def _focal_length(e: Experiment, v: Variant) -> float:
+    f = e.focal_length if v.get("f", "table5") in ("table5", "fitted") else e.other_focal_length
+    return float(np.ravel(f.values)[0])
+
+
+def _distortion(e: Experiment) -> dict[str, float]:
+    return e.distortion_coefficients()
 
 
 def _axes(xy: np.ndarray, axes: str) -> np.ndarray:
@@ -116,20 +137,21 @@ def _axes(xy: np.ndarray, axes: str) -> np.ndarray:
     raise ValueError(f"axes must be one of {AXES}, got {axes!r}")
 
 
-def image_points(experiment: str, labels) -> np.ndarray:
-    """Table 6 (7) image points of ``labels``, shape (n, 2 photos, 2) (mm)."""
-    t = paper.table(_check_experiment(experiment)["img"])
+def image_points(experiment: str, labels: Sequence[str]) -> np.ndarray:
+    """Table 6 (7) image points of ``labels`` (control or test points), shape (n, 2 photos, 2) (mm)."""
+    e = _experiment(experiment)
+    t = paper.table(e.tables.images)
     return t.loc[list(labels)].to_numpy(dtype=float).reshape(len(labels), 2, 2)
 
 
 def test_labels(experiment: str) -> list[str]:
     """Row labels of the test points in the image table (A-D; DA-DD)."""
-    t = paper.table(_check_experiment(experiment)["img"])
-    return list(t.index[6:])
+    return list(_experiment(experiment).test_labels)
 
 
-def _solve_resection(experiment, v, obj, img, f, pp, dist, initial=None):
-    """Resect both photos; ``img`` (n, 2, 2). Returns list of ResectionResult."""
+def _solve_resection(v: Variant, obj: np.ndarray, img: np.ndarray, f: float, pp: np.ndarray,
+                     dist: dict[str, float], initial: Sequence[np.ndarray] | None = None) -> list[ResectionResult]:
+    """Resect both photos; ``img`` (n, 2, 2)."""
     out = []
     for side in range(2):
         init = None if initial is None else initial[side]
@@ -139,43 +161,41 @@ def _solve_resection(experiment, v, obj, img, f, pp, dist, initial=None):
     return out
 
 
-def resect_experiment(experiment: str, variant: dict | None = None) -> list:
+def resect_experiment(experiment: str, variant: Variant | None = None) -> list[ResectionResult]:
     """Our space resection of the left and right photos under ``variant`` (default :data:`AS_PRINTED`)."""
-    v = dict(AS_PRINTED, **(variant or {}))
-    t = _check_experiment(experiment)
+    v = _reading(variant)
+    e = _experiment(experiment)
     labels = CONTROL_SETS[v["control"]]
-    obj = paper.table(t["obj"]).loc[list(labels)].to_numpy(dtype=float)
-    f, pp, dist = _camera_constants(experiment, v)
-    return _solve_resection(experiment, v, obj, image_points(experiment, labels), f, pp, dist)
+    return _solve_resection(v, e.control_points(labels), e.control_image_points(labels), _focal_length(e, v),
+                            e.principal_point.values[:, 0], _distortion(e))
 
 
-def _cameras(positions, angles, f, pp):
-    return [dict(position=np.asarray(p, float), angles=np.asarray(a, float), focal_length=float(f),
-                 principal_point=np.asarray(pp, float)) for p, a in zip(positions, angles)]
+def _cameras(e: Experiment, positions: Any, angles: Any, f: float, pp: Any) -> list[Camera]:
+    return [paper.camera(p, a, f, pp, e.distortion_coefficients()) for p, a in zip(positions, angles)]
 
 
 def printed_orientation(experiment: str) -> tuple[np.ndarray, np.ndarray]:
     """Printed exterior orientation of Table 8 (11): positions (2, 3) mm and angles (2, 3) rad as printed."""
-    eo = paper.table(_check_experiment(experiment)["eo"]).to_numpy(dtype=float).T
+    eo = _experiment(experiment).orientation.values.T
     return eo[:, :3], eo[:, 3:]
 
 
 def printed_cameras(experiment: str) -> dict:
     """Printed cameras of Tables 8/11 with Tables 4-5, and the printed test points of Tables 9/12.
 
-    Returns ``{'points': (4, 3), 'cameras': [left, right], 'variant': str}``; each camera has
-    ``position`` (mm), ``angles`` (phi, omega, kappa; rad, as printed), ``focal_length`` (mm, Table 5)
-    and ``principal_point`` ((Δx, Δy) mm, Table 4; it enters eq. 9 with the ``variant``'s sign).
+    Returns ``{'points': (4, 3), 'cameras': [left, right], 'variant': str}``; each camera
+    (:class:`rotref.paper.Camera`) has ``position`` (mm), ``angles`` (phi, omega, kappa; rad, as
+    printed), ``focal_length`` (mm, Table 5) and ``principal_point`` ((Δx, Δy) mm, Table 4; it enters
+    eq. 9 with the ``variant``'s sign).
     """
-    t = _check_experiment(experiment)
-    f, pp, _ = _camera_constants(experiment, AS_PRINTED)
-    pos, ang = printed_orientation(experiment)
-    return {"points": paper.table(t["pts"]).to_numpy(dtype=float), "cameras": _cameras(pos, ang, f, pp),
-            "variant": "printed;" + variant_name(chosen_intersection_variant())}
+    e = _experiment(experiment)
+    return {"points": np.array(e.test_points.values), "cameras": list(e.cameras),
+            "variant": "printed;" + chosen_intersection_reading().name}
 
 
-def _intersect_points(experiment, v, positions, angles, f, pp, dist, img):
-    cams = _cameras(positions, angles, f, pp)
+def _intersect_points(e: Experiment, v: Variant, positions: Any, angles: Any, f: float, pp: Any,
+                      dist: dict[str, float], img: np.ndarray) -> IntersectionResult:
+    cams = _cameras(e, positions, angles, f, pp)
     return intersect(_axes(img, v["axes"]), cams, f, pp, v["pp"],
                      distortion=dist if v["dist"] != "none" else None, distortion_units=v["dist"])
 
@@ -183,99 +203,118 @@ def _intersect_points(experiment, v, positions, angles, f, pp, dist, img):
 def end_to_end(experiment: str) -> dict:
     """Test points of Table 9 (12) from raw inputs: our resection, then our intersection.
 
-    Uses the resection reading chosen by the search (:func:`chosen_resection_variant`) for both steps.
+    Uses the resection reading chosen by the search (:func:`chosen_resection_reading`) for both steps.
     Returns ``{'points': (4, 3) mm, 'cameras': [left, right] (as :func:`printed_cameras`),
     'variant': str}``; camera angles are canonical (:func:`rotref.photogrammetry.canonical_angles`).
     """
-    _check_experiment(experiment)
-    v = chosen_resection_variant()
-    return _end_to_end(experiment, variant_name(v))
+    _experiment(experiment)
+    return _end_to_end(experiment, chosen_resection_reading())
 
 
 @lru_cache(maxsize=None)
-def _end_to_end(experiment: str, name: str) -> dict:
-    v = dict(kv.split("=") for kv in name.split(";"))
+def _end_to_end(experiment: str, v: Reading) -> dict:
+    e = _experiment(experiment)
     res = resect_experiment(experiment, v)
-    f, pp, dist = _camera_constants(experiment, v)
+    f, pp, dist = _focal_length(e, v), e.principal_point.values[:, 0], _distortion(e)
     pos = [r.position for r in res]
     ang = [r.angles for r in res]
-    pts = _intersect_points(experiment, v, pos, ang, f, pp, dist, image_points(experiment, test_labels(experiment)))
-    return {"points": pts.points, "cameras": _cameras(pos, ang, f, pp), "variant": "end_to_end;" + name}
+    pts = _intersect_points(e, v, pos, ang, f, pp, dist, e.test_images.values)
+    return {"points": pts.points, "cameras": _cameras(e, pos, ang, f, pp), "variant": "end_to_end;" + v.name}
 
 
 # ---------------------------------------------------------------------------------------------------
 # the variant search
 
-def _resection_values(experiment, v) -> np.ndarray:
-    """(6, 2) table-shaped values (X, Y, Z, phi, omega, kappa) x (left, right), angles wrapped to the print."""
+def resection_values(experiment: str, v: Variant) -> np.ndarray:
+    """(6, 2) table-shaped values (X, Y, Z, phi, omega, kappa) x (left, right) of our resection under
+    ``v``, angles wrapped to the print."""
     res = resect_experiment(experiment, v)
     _, ang_p = printed_orientation(experiment)
     vals = np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])]) for k, r in enumerate(res)])
     return vals.T
 
 
-def _score(diff, hu) -> float:
+def _score(diff: np.ndarray, hu: np.ndarray) -> float:
     """Sum over a table of ``log10(1 + |diff| / half_unit)``: 0 when every number is reproduced; each
     printed number counts by the order of magnitude of its miss, so no single cell dominates."""
     return float(np.sum(np.log10(1.0 + np.abs(diff) / hu)))
 
 
-def _search(variants, table_key: str, values) -> list[tuple[str, float]]:
-    """Score every reading over both experiments' tables ``_TABLES[e][table_key]``, best first.
+def _search(readings: list[Reading], block: Callable[[Experiment], paper.Printed],
+            values: Callable[[str, Reading], np.ndarray]) -> list[tuple[Reading, float]]:
+    """Score every reading over both experiments' printed ``block`` (Tables 8 and 11, or 9 and 12), best first.
 
     A reading that fails for an experiment (no convergence, points behind the camera) scores ``inf``.
     """
     out = []
-    for v in variants:
+    for v in readings:
         s = 0.0
-        for e in EXPERIMENTS:
-            n = _TABLES[e][table_key]
+        for name in EXPERIMENTS:
+            printed = block(_experiment(name))
             try:
-                vals = values(e, v)
+                vals = values(name, v)
             except ValueError:
                 s = np.inf
                 break
-            s += _score(vals - paper.table(n).to_numpy(dtype=float), paper.half_unit(n).to_numpy())
-        out.append((variant_name(v), s))
+            s += _score(vals - printed.values, printed.half_units)
+        out.append((v, s))
     return sorted(out, key=lambda t: t[1])
 
 
 @lru_cache(maxsize=None)
-def resection_search() -> list[tuple[str, float]]:
-    """Every resection reading with its score (:func:`_score` summed over Tables 8 and 11), best first."""
-    return _search(RESECTION_VARIANTS, "eo", _resection_values)
-
-
-def _intersection_stage_values(experiment, v) -> np.ndarray:
-    f, pp, dist = _camera_constants(experiment, v)
-    pos, ang = printed_orientation(experiment)
-    return _intersect_points(experiment, v, pos, ang, f, pp, dist,
-                             image_points(experiment, test_labels(experiment))).points
+def _resection_search() -> tuple[tuple[Reading, float], ...]:
+    return tuple(_search(RESECTION.readings(), lambda e: e.orientation, resection_values))
 
 
 @lru_cache(maxsize=None)
+def _intersection_search() -> tuple[tuple[Reading, float], ...]:
+    return tuple(_search(INTERSECTION.readings(), lambda e: e.test_points, intersection_values))
+
+
+def resection_search() -> list[tuple[str, float]]:
+    """Every resection reading's name with its score (:func:`_score` summed over Tables 8 and 11), best first."""
+    return [(r.name, s) for r, s in _resection_search()]
+
+
+def intersection_values(experiment: str, v: Variant) -> np.ndarray:
+    """Table 9 (12), (4, 3) mm: intersection from the printed Table 8 (11) under the reading ``v``."""
+    e = _experiment(experiment)
+    pos, ang = printed_orientation(experiment)
+    return _intersect_points(e, v, pos, ang, _focal_length(e, v), e.principal_point.values[:, 0], _distortion(e),
+                             e.test_images.values).points
+
+
 def intersection_search() -> list[tuple[str, float]]:
     """Every intersection reading with its score over Tables 9 and 12 (as :func:`resection_search`)."""
-    return _search(INTERSECTION_VARIANTS, "pts", _intersection_stage_values)
+    return [(r.name, s) for r, s in _intersection_search()]
 
 
-def _parse(name: str) -> dict:
-    return dict(kv.split("=") for kv in name.split(";"))
+_WHY = "the smallest score sum log10(1 + |diff| / half_unit) over Tables {} of both experiments, of {} readings"
+
+
+def chosen_resection_reading() -> Reading:
+    """The resection reading that best explains Tables 8 and 11 together (see the module docstring)."""
+    return _resection_search()[0][0].choose(_WHY.format("8 and 11", len(RESECTION)))
+
+
+def chosen_intersection_reading() -> Reading:
+    """The intersection reading that best explains Tables 9 and 12 together."""
+    return _intersection_search()[0][0].choose(_WHY.format("9 and 12", len(INTERSECTION)))
 
 
 def chosen_resection_variant() -> dict:
-    """The resection reading that best explains Tables 8 and 11 together (see the module docstring)."""
-    return _parse(resection_search()[0][0])
+    """:func:`chosen_resection_reading` as a dict of its options."""
+    return chosen_resection_reading().as_dict()
 
 
 def chosen_intersection_variant() -> dict:
-    """The intersection reading that best explains Tables 9 and 12 together."""
-    return _parse(intersection_search()[0][0])
+    """:func:`chosen_intersection_reading` as a dict of its options."""
+    return chosen_intersection_reading().as_dict()
 
 
 def readings_searched() -> dict:
     """How many readings each search ran (recorded in the notes of the rows)."""
-    return {"resection": len(RESECTION_VARIANTS), "intersection": len(INTERSECTION_VARIANTS)}
+    return {"resection": len(RESECTION), "intersection": len(INTERSECTION)}
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -285,13 +324,12 @@ def printed_reprojection(experiment: str, principal_point_sign: str = "minus") -
     """Image residuals (Table 6/7 minus reprojection) of the control and pointer points under the printed
     exterior orientation of Table 8/11 and Table 5's focal length; mm and pixels (4.14 μm, Table 3)."""
     from rotref.camera import project
-    t = _check_experiment(experiment)
+    e = _experiment(experiment)
     labels = list(CONTROL_SETS["1-4+ab"])
-    obj = paper.table(t["obj"]).loc[labels].to_numpy(dtype=float)
-    f, pp, _ = _camera_constants(experiment, AS_PRINTED)
-    pos, ang = printed_orientation(experiment)
-    img = image_points(experiment, labels)
-    res = np.stack([img[:, k] - project(obj, pos[k], ang[k], f, pp, principal_point_sign) for k in range(2)], axis=1)
+    obj, img = e.control_points(labels), e.control_image_points(labels)
+    cams = e.cameras
+    res = np.stack([img[:, k] - project(obj, c.position, c.angles, c.focal_length, c.principal_point,
+                                        principal_point_sign) for k, c in enumerate(cams)], axis=1)
     pixel_mm = 4.14e-3
     return {"labels": labels, "residuals_mm": res, "residuals_pixels": res / pixel_mm,
             "rms_mm": float(np.sqrt((res**2).mean()))}
@@ -300,33 +338,30 @@ def printed_reprojection(experiment: str, principal_point_sign: str = "minus") -
 def degree_reading_residuals(experiment: str = "engineering") -> float:
     """RMS image residual (mm) of the control points when the printed angles are read as degrees."""
     from rotref.camera import project
-    t = _check_experiment(experiment)
+    e = _experiment(experiment)
     labels = list(CONTROL_SETS["1-4"])
-    obj = paper.table(t["obj"]).loc[labels].to_numpy(dtype=float)
-    f, pp, _ = _camera_constants(experiment, AS_PRINTED)
-    pos, ang = printed_orientation(experiment)
-    img = image_points(experiment, labels)
-    res = np.stack([img[:, k] - project(obj, pos[k], np.deg2rad(ang[k]), f, pp, "minus") for k in range(2)])
+    obj, img = e.control_points(labels), e.control_image_points(labels)
+    res = np.stack([img[:, k] - project(obj, c.position, np.deg2rad(c.angles), c.focal_length, c.principal_point,
+                                        "minus") for k, c in enumerate(e.cameras)])
     return float(np.sqrt((res**2).mean()))
 
 
-def implied_focal_length(experiment: str, variant: dict | None = None) -> np.ndarray:
+def implied_focal_length(experiment: str, variant: Variant | None = None) -> np.ndarray:
     """Per photo, the focal length (mm) whose resection (control 1-4) lands nearest the printed centre.
 
     A diagnostic of which ``f`` the authors must have used: a 1-D scan of ``f`` then golden-section
     refinement of ``|X_S(f) - X_S printed|``. Not used for any status.
     """
     from scipy.optimize import minimize_scalar
-    v = dict(AS_PRINTED, **(variant or {}))
-    t = _check_experiment(experiment)
+    v = _reading(variant)
+    e = _experiment(experiment)
     labels = CONTROL_SETS[v["control"]]
-    obj = paper.table(t["obj"]).loc[list(labels)].to_numpy(dtype=float)
-    _, pp, dist = _camera_constants(experiment, v)
-    img = image_points(experiment, labels)
+    obj, img = e.control_points(labels), e.control_image_points(labels)
+    pp = e.principal_point.values[:, 0]
     pos_p, _ = printed_orientation(experiment)
     out = []
     for side in range(2):
-        def gap(f):
+        def gap(f: float) -> float:
             r = resection(obj, img[:, side], f, pp, v["pp"], in_front=v["branch"] == "front")
             return float(np.linalg.norm(r.position - pos_p[side]))
         out.append(minimize_scalar(gap, bounds=(40.0, 80.0), method="bounded",
@@ -337,79 +372,97 @@ def implied_focal_length(experiment: str, variant: dict | None = None) -> np.nda
 # ---------------------------------------------------------------------------------------------------
 # rounding draws, the fitted focal length, rows
 
-READINGS = ("stated", "fitted")
+READINGS = tuple(r.name for r in FOCAL.readings())
 """``stated``: Table 5's focal length of the experiment (a rounded printed input);
 ``fitted``: the focal length estimated from the experiment's exterior-orientation table
-(:func:`fitted_focal_length`), held fixed."""
+(:func:`fitted_focal_length`), held fixed (:data:`rotref.readings.FOCAL`)."""
 
 
-def _raw_inputs(experiment: str, v: dict, f: float, f_rounded: bool):
-    """The printed inputs of the whole chain from raw data, flat, with their half units and an unpacker.
+class ChainInputs(NamedTuple):
+    """The parts of the chain's raw inputs (:func:`raw_inputs`), by name."""
 
-    Order: control object points (n x 3, Table 1/2), control image points (n x 2 photos x 2, Table
-    6/7), test image points (4 x 2 x 2), principal point (2, Table 4), k1, k2 (Table 4; q1 .. s2 are
-    printed as exact zeros), focal length (Table 5, or the fitted value with no rounding).
+    control_points: np.ndarray
+    control_images: np.ndarray
+    test_images: np.ndarray
+    principal_point: np.ndarray
+    distortion: dict
+    focal_length: float
+
+
+def raw_inputs(experiment: str, v: Variant, f: float, f_rounded: bool,
+               test_images: bool = True) -> tuple[Vector, Callable[[np.ndarray], ChainInputs]]:
+    """The printed inputs of the whole chain from raw data as a named :class:`rotref.paper.Vector`.
+
+    Parts: ``control_points`` (n x 3, Table 1/2), ``control_images`` (n x 2 photos x 2, Table 6/7),
+    ``test_images`` (4 x 2 x 2; left out with ``test_images=False``, for the resection alone),
+    ``principal_point`` (2, Table 4), ``k12`` (k1, k2, Table 4; q1 .. s2 are printed as exact zeros),
+    ``focal_length`` (Table 5, or ``f`` with no rounding unless ``f_rounded``). Returns the vector and
+    ``unpack(x) -> ChainInputs``.
     """
-    t = _check_experiment(experiment)
-    labels = list(CONTROL_SETS[v["control"]])
-    tl = test_labels(experiment)
-    _, pp, dist = _camera_constants(experiment, v)
-    t4h = paper.half_unit(4).iloc[:, 0]
-    x0 = np.concatenate([paper.table(t["obj"]).loc[labels].to_numpy(float).ravel(),
-                         image_points(experiment, labels).ravel(), image_points(experiment, tl).ravel(),
-                         pp, [dist["k1"], dist["k2"]], [f]])
-    hu = np.concatenate([paper.half_unit(t["obj"]).loc[labels].to_numpy().ravel(),
-                         paper.half_unit(t["img"]).loc[labels].to_numpy().ravel(),
-                         paper.half_unit(t["img"]).loc[tl].to_numpy().ravel(),
-                         paper.half_unit(4).iloc[:2, 0].to_numpy(), [t4h["k_1"], t4h["k_2"]],
-                         [paper.half_unit(5).loc[t["f"]].iloc[0] if f_rounded else 0.0]])
-    n, m = len(labels), len(tl)
+    e = _experiment(experiment)
+    labels = CONTROL_SETS[v["control"]]
+    idx = [e.control.labels.index(x) for x in labels]
+    dist = _distortion(e)
+    parts = [("control_points", e.control.values[idx], e.control.half_units[idx]),
+             ("control_images", e.control_images.values[idx], e.control_images.half_units[idx])]
+    if test_images:
+        parts.append(("test_images", e.test_images.values, e.test_images.half_units))
+    parts += [("principal_point", e.principal_point.values[:, 0], e.principal_point.half_units[:, 0]),
+              ("k12", e.distortion.values[:2, 0], e.distortion.half_units[:2, 0]),
+              ("focal_length", f, e.focal_length.half_units if f_rounded else 0.0)]
+    vec = Vector.of(*parts)
+    layout = vec.layout
 
-    def unpack(x):
-        i = 0
-        def take(k):
-            nonlocal i
-            i += k
-            return x[i - k:i]
-        obj = take(3 * n).reshape(n, 3)
-        cimg = take(4 * n).reshape(n, 2, 2)
-        timg = take(4 * m).reshape(m, 2, 2)
-        pp_s = take(2)
-        k12 = take(2)
-        d = dict(dist, k1=float(k12[0]), k2=float(k12[1]))
-        return obj, cimg, timg, pp_s, d, float(take(1)[0])
-    return x0, hu, unpack
+    def unpack(x: np.ndarray) -> ChainInputs:
+        k12 = layout.get(x, "k12")
+        timg = layout.get(x, "test_images") if test_images else np.zeros((0, 2, 2))
+        return ChainInputs(layout.get(x, "control_points"), layout.get(x, "control_images"), timg,
+                           layout.get(x, "principal_point"), dict(dist, k1=float(k12[0]), k2=float(k12[1])),
+                           float(layout.get(x, "focal_length")))
+    return vec, unpack
 
 
-def chain_function(experiment: str, reading: str):
-    """The chain from raw inputs as one function: ``(func, x0, hu, unpack, f, variant)``.
+def _resect_inputs(v: Variant, p: ChainInputs,
+                   initial: Sequence[np.ndarray] | None = None) -> list[ResectionResult]:
+    return _solve_resection(v, p.control_points, p.control_images, p.focal_length, p.principal_point,
+                            p.distortion, initial=initial)
 
-    ``func(x)`` maps the raw printed inputs ``x`` (Tables 1/2, 6/7, 4 and, under ``stated``, Table 5's
-    f; ``hu`` their half units) to our camera positions (2, 3), angles (2, 3) and test points (4, 3),
-    flattened: resection of both photos under the chosen reading, then intersection.
-    """
+
+def _focal_value(experiment: str, reading: str) -> float:
     if reading not in READINGS:
         raise ValueError(f"reading must be one of {READINGS}, got {reading!r}")
-    v = chosen_resection_variant()
-    f_stated = _camera_constants(experiment, v)[0]
-    f = f_stated if reading == "stated" else fitted_focal_length(experiment)["value"]
-    x0, hu, unpack = _raw_inputs(experiment, v, f, reading == "stated")
-    _, ang_p = printed_orientation(experiment)
-    base = _solve_resection(experiment, v, *_unpack_resection(unpack(x0)))
-    init = [r.parameters for r in base]
+    e = _experiment(experiment)
+    return _focal_length(e, RESECTION.reading()) if reading == "stated" else fitted_focal_length(experiment)["value"]
 
-    def func(x):
-        obj, cimg, timg, pp_s, d, f_s = unpack(x)
-        res = _solve_resection(experiment, v, obj, cimg, f_s, pp_s, d, initial=init)
+
+def chain_function(experiment: str, reading: str) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray,
+                                                            np.ndarray, Callable[[np.ndarray], ChainInputs],
+                                                            float, Reading]:
+    """The chain from raw inputs as one function: ``(func, x0, hu, unpack, f, reading)``.
+
+    ``func(x)`` maps the raw printed inputs ``x`` (:func:`raw_inputs`: Tables 1/2, 6/7, 4 and, under
+    ``stated``, Table 5's f; ``hu`` their half units) to our camera positions (2, 3), angles (2, 3) and
+    test points (4, 3), flattened: resection of both photos under the chosen reading, then intersection.
+    """
+    f = _focal_value(experiment, reading)
+    v = chosen_resection_reading()
+    e = _experiment(experiment)
+    vec, unpack = raw_inputs(experiment, v, f, reading == "stated")
+    _, ang_p = printed_orientation(experiment)
+    init = [r.parameters for r in _resect_inputs(v, unpack(vec.values))]
+
+    def func(x: np.ndarray) -> np.ndarray:
+        p = unpack(x)
+        res = _resect_inputs(v, p, initial=init)
         pos = [r.position for r in res]
         ang = [wrap_to_reference(r.angles, ang_p[k]) for k, r in enumerate(res)]
-        pts = _intersect_points(experiment, v, pos, ang, f_s, pp_s, d, timg).points
+        pts = _intersect_points(e, v, pos, ang, p.focal_length, p.principal_point, p.distortion, p.test_images).points
         return np.concatenate([np.ravel(pos), np.ravel(ang), np.ravel(pts)])
 
-    return func, x0, hu, unpack, f, v
+    return func, vec.values, vec.half_units, unpack, f, v
 
 
-def split_chain(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def split_chain(y: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(positions, angles, points)`` from :func:`chain_function`'s flat output (leading axes kept)."""
     y = np.asarray(y, dtype=float)
     lead = y.shape[:-1]
@@ -417,7 +470,7 @@ def split_chain(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             y[..., 12:].reshape(lead + (4, 3)))
 
 
-def eo_table(positions, angles) -> np.ndarray:
+def eo_table(positions: Any, angles: Any) -> np.ndarray:
     """Our Table 8 (11) layout, (..., 6, 2): X, Y, Z, psi, omega, kappa by photo."""
     return np.swapaxes(np.concatenate([positions, angles], axis=-1), -1, -2)
 
@@ -430,7 +483,8 @@ def chain(experiment: str, reading: str) -> dict:
     (:func:`fitted_focal_length`, held fixed). Returns ``eo`` (6, 2) and ``points`` (4, 3) at the
     printed inputs ``x0``; ``eo_deltas`` (m, 6, 2), ``points_deltas`` (m, 4, 3), ``positions`` / ``angles``
     (m, 2, 3) and ``inputs`` (m, k) for the ``m`` design points
-    (:func:`rotref.reproduce.record.propagate`), ``unpack`` for ``inputs``, and ``focal_length``.
+    (:func:`rotref.reproduce.record.propagate`), ``unpack`` for ``inputs``, ``focal_length`` and
+    ``variant`` (the resection reading).
     The downstream stages of the end-to-end path reuse these design points.
     """
     from rotref.reproduce.record import rounding_design
@@ -445,23 +499,13 @@ def chain(experiment: str, reading: str) -> dict:
                 focal_length=f, variant=v)
 
 
-def _unpack_resection(parts):
-    obj, cimg, _, pp_s, d, f_s = parts
-    return obj, cimg, f_s, pp_s, d
-
-
-def _residuals_at(experiment: str, f: float) -> np.ndarray:
-    """Our Table 8 (11) minus the print, flat (12,), with the chosen reading and focal length ``f``."""
-    v = dict(chosen_resection_variant())
-    t = _check_experiment(experiment)
-    labels = CONTROL_SETS[v["control"]]
-    obj = paper.table(t["obj"]).loc[list(labels)].to_numpy(dtype=float)
-    _, pp, dist = _camera_constants(experiment, v)
-    res = _solve_resection(experiment, v, obj, image_points(experiment, labels), f, pp, dist)
+def _eo_values(experiment: str, v: Reading, p: ChainInputs,
+               initial: Sequence[np.ndarray] | None = None) -> np.ndarray:
+    """Our Table 8 (11), flat (12,) in the table's order (angles wrapped to the print), from the inputs ``p``."""
     _, ang_p = printed_orientation(experiment)
-    vals = np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])])
-                     for k, r in enumerate(res)]).T
-    return (vals - paper.table(t["eo"]).to_numpy(dtype=float)).ravel()
+    res = _resect_inputs(v, p, initial)
+    return np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])])
+                     for k, r in enumerate(res)]).T.ravel()
 
 
 FOCAL_STEP = 1e-4
@@ -478,61 +522,60 @@ def fitted_focal_length(experiment: str) -> dict:
     (engineering) are explained by the chosen resection reading with one free parameter, the focal
     length ``f`` (mm), by generalised least squares: minimise ``r(f)^T C^-1 r(f)``, where ``r`` is our
     resection minus the print and ``C`` the covariance that rounding the other printed inputs (Tables
-    1/2, 6/7, 4) and the printed outputs cause, propagated at the stated f
-    (:func:`rotref.reproduce.record.propagate`, :func:`rotref.reproduce.record.covariance_of`). Solved
-    by Gauss-Newton from the focal length the positions imply, with ``J = dr/df`` by central
-    differences (step :data:`FOCAL_STEP`), until the step is below :data:`FOCAL_TOL` mm, far below
-    the standard error ``(J^T C^-1 J)^(-1/2)``.
+    1/2, 6/7 control points, 4) and the printed outputs cause, propagated at the stated f
+    (:func:`rotref.reproduce.record.propagate`, :func:`rotref.reproduce.record.covariance_of`; the test
+    points' images do not enter a resection, so they are not moved). Solved by Gauss-Newton from the
+    stated focal length, each resection started from the one at the stated f, with ``J = dr/df`` by
+    central differences (step :data:`FOCAL_STEP`), until the step is below :data:`FOCAL_TOL` mm, far
+    below the standard error ``(J^T C^-1 J)^(-1/2)``.
 
-    Returns ``value``, ``se`` (mm), ``stated`` (Table 5), ``table``, ``numbers`` (12), ``dof`` (11),
-    ``statistic`` (the minimum), ``p_value`` (chi-square, ``dof``), ``direction`` (``J`` at the
-    solution, (12,): the change of the residual per mm of f, which the joint verdict of the same 12
-    numbers projects off) and ``label`` (``f_1=<value>(<standard error>) mm from Table 8``,
-    :func:`rotref.reproduce.record.format_estimate`).
+    Returns ``parameter`` (``f_1`` or ``f_2``), ``value``, ``se`` (mm), ``stated`` (Table 5),
+    ``table``, ``numbers`` (12), ``dof`` (11), ``statistic`` (the minimum), ``p_value`` (chi-square,
+    ``dof``), ``direction`` (``J`` at the solution, (12,): the change of the residual per mm of f,
+    which the joint verdict of the same 12 numbers projects off) and ``label``
+    (``f_1=<value>(<standard error>) mm from Table 8``, :func:`rotref.reproduce.record.format_estimate`;
+    the committed values are ``data/fitted_parameters.csv``, :attr:`rotref.paper.Experiment.fitted_focal_length`).
     """
     from scipy.stats import chi2
     from rotref.reproduce.record import covariance_of, format_estimate
 
-    t = _check_experiment(experiment)
-    v = chosen_resection_variant()
-    f_stated = _camera_constants(experiment, v)[0]
-    x0, hu, unpack = _raw_inputs(experiment, v, f_stated, False)
-    base = resect_experiment(experiment, v)
-    init = [r.parameters for r in base]
-    _, ang_p = printed_orientation(experiment)
+    e = _experiment(experiment)
+    v = chosen_resection_reading()
+    f_stated = _focal_length(e, v)
+    vec, unpack = raw_inputs(experiment, v, f_stated, False, test_images=False)
+    p0 = unpack(vec.values)
+    init = [r.parameters for r in _resect_inputs(v, p0)]
 
-    def eo_of(x):
-        obj, cimg, _, pp_s, d, f_s = unpack(x)
-        res = _solve_resection(experiment, v, obj, cimg, f_s, pp_s, d, initial=init)
-        return np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])])
-                         for k, r in enumerate(res)]).T.ravel()
-
-    _, deltas = propagate(eo_of, x0, hu)
-    h_out = paper.half_unit(t["eo"]).to_numpy().ravel()
+    _, deltas = propagate(lambda x: _eo_values(experiment, v, unpack(x), init), vec.values, vec.half_units)
+    h_out = e.orientation.half_units.ravel()
     c = covariance_of(deltas) + np.diag(h_out ** 2 / 3.0)
     ci = np.linalg.inv(c)
     ci = 0.5 * (ci + ci.T)
 
-    def jacobian(f):
-        return (_residuals_at(experiment, f + FOCAL_STEP) - _residuals_at(experiment, f - FOCAL_STEP)) / (2 * FOCAL_STEP)
+    printed = e.orientation.values.ravel()
 
-    f = float(implied_focal_length(experiment, v).mean())
+    def residuals(f: float) -> np.ndarray:
+        return _eo_values(experiment, v, p0._replace(focal_length=f), init) - printed
+
+    def jacobian(f: float) -> np.ndarray:
+        return (residuals(f + FOCAL_STEP) - residuals(f - FOCAL_STEP)) / (2 * FOCAL_STEP)
+
+    f = f_stated
     for _ in range(50):
-        r, jac = _residuals_at(experiment, f), jacobian(f)
+        r, jac = residuals(f), jacobian(f)
         step = -float(jac @ ci @ r) / float(jac @ ci @ jac)
         f += step
         if abs(step) < FOCAL_TOL:
             break
     else:
         raise ValueError(f"{experiment}: the focal-length fit did not converge (last step {step:.2g} mm)")
-    r, jac = _residuals_at(experiment, f), jacobian(f)
+    r, jac = residuals(f), jacobian(f)
     stat = float(r @ ci @ r)
     se = float(1.0 / np.sqrt(jac @ ci @ jac))
     dof = 12 - 1
-    symbol = t["f"].split(" ")[0]
-    return dict(value=f, se=se, stated=float(f_stated), table=t["eo"], numbers=12, dof=dof,
-                statistic=stat, p_value=float(chi2.sf(stat, dof)), direction=jac,
-                label=f"{symbol}={format_estimate(f, se)} mm from Table {t['eo']}")
+    return dict(parameter=e.focal_parameter, value=f, se=se, stated=float(f_stated), table=e.tables.orientation,
+                numbers=12, dof=dof, statistic=stat, p_value=float(chi2.sf(stat, dof)), direction=jac,
+                label=f"{e.focal_parameter}={format_estimate(f, se)} mm from Table {e.tables.orientation}")
 
 
 def reading_texts(experiment: str, reading: str) -> tuple[str, str]:
@@ -544,70 +587,67 @@ def reading_texts(experiment: str, reading: str) -> tuple[str, str]:
     return "", f"Table 5's f = {fit['stated']:g} mm"
 
 
-def _cells(n: int) -> list[tuple[str, str, str]]:
+def printed_cells(n: int) -> list[tuple[str, str, str]]:
+    """``(row, column, printed text)`` of every cell of Table ``n``, row by row."""
     pr = paper.printed(n)
     return [(r, c, pr.loc[r, c]) for r in pr.index for c in pr.columns]
 
 
-def _intersection_stage(experiment: str, reading: str):
+def _intersection_stage(experiment: str, reading: str) -> tuple[np.ndarray, np.ndarray, Reading]:
     """Table 9 (12) from the printed Table 8 (11): values (4, 3) and rounding deltas (m, 4, 3).
 
     Rounded inputs: test image points (Table 6/7), the printed exterior orientation, the principal
     point, k1, k2 and, under the stated reading, f (Table 5).
     """
-    t = _check_experiment(experiment)
-    v = chosen_intersection_variant()
-    f_stated, pp, dist = _camera_constants(experiment, v)
-    f = f_stated if reading == "stated" else fitted_focal_length(experiment)["value"]
-    tl = test_labels(experiment)
-    pos, ang = printed_orientation(experiment)
-    t4h = paper.half_unit(4).iloc[:, 0]
-    x0 = np.concatenate([image_points(experiment, tl).ravel(), pos.ravel(), ang.ravel(), pp,
-                         [dist["k1"], dist["k2"]], [f]])
-    hu = np.concatenate([paper.half_unit(t["img"]).loc[tl].to_numpy().ravel(),
-                         paper.half_unit(t["eo"]).to_numpy().T.ravel(), paper.half_unit(4).iloc[:2, 0].to_numpy(),
-                         [t4h["k_1"], t4h["k_2"]],
-                         [paper.half_unit(5).loc[t["f"]].iloc[0] if reading == "stated" else 0.0]])
-    m = 4 * len(tl)
+    f = _focal_value(experiment, reading)
+    e = _experiment(experiment)
+    v = chosen_intersection_reading()
+    dist = _distortion(e)
+    eo, eo_h = e.orientation.values.T, e.orientation.half_units.T  # (2 photos, 6)
+    vec = Vector.of(("test_images", e.test_images.values, e.test_images.half_units),
+                    ("positions", eo[:, :3], eo_h[:, :3]), ("angles", eo[:, 3:], eo_h[:, 3:]),
+                    ("principal_point", e.principal_point.values[:, 0], e.principal_point.half_units[:, 0]),
+                    ("k12", e.distortion.values[:2, 0], e.distortion.half_units[:2, 0]),
+                    ("focal_length", f, e.focal_length.half_units if reading == "stated" else 0.0))
+    get = vec.layout.get
 
-    def func(x):
-        img = x[:m].reshape(-1, 2, 2)
-        p, a = x[m:m + 6].reshape(2, 3), x[m + 6:m + 12].reshape(2, 3)
-        d = dict(dist, k1=float(x[m + 14]), k2=float(x[m + 15]))
-        return _intersect_points(experiment, v, p, a, x[-1], x[m + 12:m + 14], d, img).points
+    def func(x: np.ndarray) -> np.ndarray:
+        k12 = get(x, "k12")
+        d = dict(dist, k1=float(k12[0]), k2=float(k12[1]))
+        return _intersect_points(e, v, get(x, "positions"), get(x, "angles"), float(get(x, "focal_length")),
+                                 get(x, "principal_point"), d, get(x, "test_images")).points
 
-    y0, deltas = propagate(func, x0, hu)
+    y0, deltas = propagate(func, vec.values, vec.half_units)
     return y0, deltas, v
 
 
 @lru_cache(maxsize=None)
 def _all_rows() -> tuple:
     from rotref.reproduce.record import group_rows
-    counts = readings_searched()
-    v_res = chosen_resection_variant()
-    v_int = chosen_intersection_variant()
+    v_res, v_int = chosen_resection_reading(), chosen_intersection_reading()
     rows = []
-    for e in EXPERIMENTS:
-        t = _TABLES[e]
+    for name in EXPERIMENTS:
+        t = _experiment(name).tables
         for reading in READINGS:
-            fitted, f_text = reading_texts(e, reading)
-            ch = chain(e, reading)
-            name_res = variant_name(dict(v_res, f="fitted") if reading == "fitted" else v_res)
-            name_int = variant_name(dict(v_int, f="fitted") if reading == "fitted" else v_int)
-            note = (f"resection of Tables {t['obj']} + {t['img']} (control {v_res['control']}), {f_text}; angles "
-                    f"compared modulo 2 pi; best of {counts['resection']} readings searched")
+            fitted, f_text = reading_texts(name, reading)
+            ch = chain(name, reading)
+            # rows under the fitted focal length name it in the reading: f=fitted
+            r_res = RESECTION.reading(**dict(v_res.as_dict(), f="fitted")) if reading == "fitted" else v_res
+            r_int = INTERSECTION.reading(**dict(v_int.as_dict(), f="fitted")) if reading == "fitted" else v_int
+            note = (f"resection of Tables {t.control} + {t.images} (control {v_res['control']}), {f_text}; angles "
+                    f"compared modulo 2 pi; best of {len(RESECTION)} readings searched")
             for path in ("stage", "end_to_end"):
-                rows += group_rows(t["eo"], _cells(t["eo"]), ch["eo"], ch["eo_deltas"],
-                                   "resection;" + name_res, path, note, reading=reading, fitted=fitted)
-            vals, deltas, _ = _intersection_stage(e, reading)
-            note = (f"intersection from printed Table {t['eo']} and Table {t['img']}, {f_text}; "
-                    f"best of {counts['intersection']} readings searched")
-            rows += group_rows(t["pts"], _cells(t["pts"]), vals, deltas, "intersection;" + name_int,
+                rows += group_rows(t.orientation, printed_cells(t.orientation), ch["eo"], ch["eo_deltas"],
+                                   "resection;" + r_res.name, path, note, reading=reading, fitted=fitted)
+            vals, deltas, _ = _intersection_stage(name, reading)
+            note = (f"intersection from printed Table {t.orientation} and Table {t.images}, {f_text}; "
+                    f"best of {len(INTERSECTION)} readings searched")
+            rows += group_rows(t.points, printed_cells(t.points), vals, deltas, "intersection;" + r_int.name,
                                "stage", note, reading=reading, fitted=fitted)
-            note = (f"our resection (Tables {t['obj']} + {t['img']}) then intersection, one camera model "
+            note = (f"our resection (Tables {t.control} + {t.images}) then intersection, one camera model "
                     f"(the chosen resection reading), {f_text}")
-            rows += group_rows(t["pts"], _cells(t["pts"]), ch["points"], ch["points_deltas"],
-                               "end_to_end;" + name_res, "end_to_end", note, reading=reading,
+            rows += group_rows(t.points, printed_cells(t.points), ch["points"], ch["points_deltas"],
+                               "end_to_end;" + r_res.name, "end_to_end", note, reading=reading,
                                fitted=fitted)
     return tuple(rows)
 
@@ -620,7 +660,8 @@ def rows() -> list:
 # ---------------------------------------------------------------------------------------------------
 # helpers for the notebooks
 
-def comparison(table: int, path: str = "stage", reading: str = "fitted", record=None):
+def comparison(table: int, path: str = "stage", reading: str = "fitted",
+               record: Any = None) -> tuple[Any, Any]:
     """Printed beside recomputed for one table, path and focal-length reading: ``(values, statuses)``.
 
     Read from the record (``record``: a frame like :func:`rotref.report.load_record`, default the
@@ -647,25 +688,23 @@ def comparison(table: int, path: str = "stage", reading: str = "fitted", record=
     return vals, stats
 
 
-def focal_scan(experiment: str, focal_lengths) -> np.ndarray:
+def focal_scan(experiment: str, focal_lengths: Any) -> np.ndarray:
     """Largest |our end-to-end test point - Table 9 (12)| (mm) for each trial focal length.
 
     Diagnostic only (finding P01): resection from points 1-4 with the chosen reading, then
     intersection, with ``f`` replaced by each trial value.
     """
-    t = _check_experiment(experiment)
-    v = chosen_resection_variant()
-    obj = paper.table(t["obj"]).loc[list(CONTROL_SETS[v["control"]])].to_numpy(dtype=float)
-    img = image_points(experiment, CONTROL_SETS[v["control"]])
-    test = image_points(experiment, test_labels(experiment))
-    printed_pts = paper.table(t["pts"]).to_numpy(dtype=float)
-    _, pp, dist = _camera_constants(experiment, v)
+    e = _experiment(experiment)
+    v = chosen_resection_reading()
+    labels = CONTROL_SETS[v["control"]]
+    obj, img = e.control_points(labels), e.control_image_points(labels)
+    pp, dist = e.principal_point.values[:, 0], _distortion(e)
     out = []
     for f in np.atleast_1d(focal_lengths):
-        res = _solve_resection(experiment, v, obj, img, float(f), pp, dist)
-        pts = _intersect_points(experiment, v, [r.position for r in res], [r.angles for r in res], float(f), pp,
-                                dist, test).points
-        out.append(np.abs(pts - printed_pts).max())
+        res = _solve_resection(v, obj, img, float(f), pp, dist)
+        pts = _intersect_points(e, v, [r.position for r in res], [r.angles for r in res], float(f), pp,
+                                dist, e.test_images.values).points
+        out.append(np.abs(pts - e.test_points.values).max())
     return np.array(out)
 
 

@@ -65,13 +65,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rotref.readings import RECORD
+
 COLUMNS = ["table", "row", "column", "printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units",
            "status", "kind", "reading", "fitted", "variant", "path", "repeats", "finding", "tolerance_method",
            "check_tolerance", "borderline", "note"]
 STATUSES = ("reproduced", "within_rounding", "not_reproduced", "contradicted")
 PATHS = ("stage", "end_to_end")
-KINDS = ("recomputed", "consistency")
-READINGS = ("stated", "fitted", "common")
+ROW_KINDS = ("recomputed", "consistency")
+"""The ``kind`` of a row (column ``kind``): recomputed from printed inputs, or a consistency check."""
+READINGS = tuple(r.name for r in RECORD.readings())
+"""The record's readings (column ``reading``), in the record's order (:data:`rotref.readings.RECORD`)."""
 QUANTILE = 0.95
 """The spread of a row is this quantile of ``|change|`` under the input rounding."""
 TOLERANCE_METHOD = "linear (central differences at +/-h, exact 95% quantile)"
@@ -240,8 +244,8 @@ def make_row(table: int, row: str, column: str, printed: str, recomputed: float,
     """Build a :class:`Row`, computing tolerance and status from the rules above."""
     if path not in PATHS:
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    if kind not in ROW_KINDS:
+        raise ValueError(f"kind must be one of {ROW_KINDS}, got {kind!r}")
     if reading not in READINGS:
         raise ValueError(f"reading must be one of {READINGS}, got {reading!r}")
     spread = float(spread) if np.isfinite(spread) else 0.0

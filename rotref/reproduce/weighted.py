@@ -32,15 +32,17 @@ from functools import lru_cache
 import numpy as np
 
 from rotref import circle, paper
+from rotref.paper import Tables
 from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIUS_FROM, RADIUS_WEIGHTS,
                               radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, status_for
 from rotref.iteration import MEETING
-from rotref.weighting import (AS_PRINTED, DISTORTION_KEYS, EXPERIMENTS, WEIGHTING, WeightingVariant, _ANG,
-                              _SIDES, _XYZ, _experiment, bisector_weights, printed_inputs, variants)
+from rotref.weighting import (AS_PRINTED, EXPERIMENTS, WEIGHTING, WeightingVariant, bisector_weights,
+                              printed_inputs, printed_vector, variants)
 
-__all__ = ["EXPERIMENTS", "printed_inputs", "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
+__all__ = ["EXPERIMENTS", "printed_inputs", "AS_PRINTED", "LOOPS", "loop_function", "chain_loops",
+           "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
            "stage_weights", "stage_results", "radius_bounds", "rows",
            "printed_objective", "weight_sum_deviation", "our_loop", "search_radius", "RADIUS"]
 
@@ -56,10 +58,14 @@ def _equal_weight_centre(points, plane="svd", objective="squared"):
     return weighted_meeting_point(feet, dirs, np.ones(len(feet)), objective)
 
 
+def _experiment(experiment: str) -> Tables:
+    return paper.experiment(experiment).tables  # raises ValueError naming the experiments
+
+
 def _start_centre(experiment: str, points) -> tuple[np.ndarray, str]:
     e = _experiment(experiment)
-    if e["start_table"] is not None:
-        return paper.table(e["start_table"]).iloc[0, :3].to_numpy(), f"Table {e['start_table']} centre"
+    if e.start is not None:
+        return paper.table(e.start).iloc[0, :3].to_numpy(), f"Table {e.start} centre"
     return _equal_weight_centre(points, *MEETING[::-1]), "our equal-weight centre of Table 12 (not printed)"
 
 
@@ -67,10 +73,10 @@ def _centres(experiment: str, points):
     """Centre each printed loop starts from: loop 1 the equal-weight centre, loop k+1 the printed loop k."""
     e = _experiment(experiment)
     start, where = _start_centre(experiment, points)
-    res = paper.table(e["results_table"])
+    res = paper.table(e.results)
     out = [(start, where)]
     for k in range(len(res) - 1):
-        out.append((res.iloc[k, :3].to_numpy(), f"Table {e['results_table']} {res.index[k]} centre"))
+        out.append((res.iloc[k, :3].to_numpy(), f"Table {e.results} {res.index[k]} centre"))
     return out
 
 
@@ -95,12 +101,12 @@ def _printed_start_centres(experiment: str):
     """The printed centres the loops of Table 16 (18) start from, (loops, 3), with their half units; the
     engineering loop 1 starts from our own centre (NaN row, no rounding)."""
     e = _experiment(experiment)
-    res, hres = paper.table(e["results_table"]), paper.half_unit(e["results_table"])
+    res, hres = paper.table(e.results), paper.half_units(e.results)
     c = [res.iloc[k, :3].to_numpy(float) for k in range(len(res) - 1)]
     h = [hres.iloc[k, :3].to_numpy(float) for k in range(len(res) - 1)]
-    if e["start_table"] is not None:
-        c.insert(0, paper.table(e["start_table"]).iloc[0, :3].to_numpy(float))
-        h.insert(0, paper.half_unit(e["start_table"]).iloc[0, :3].to_numpy(float))
+    if e.start is not None:
+        c.insert(0, paper.table(e.start).iloc[0, :3].to_numpy(float))
+        h.insert(0, paper.half_units(e.start).iloc[0, :3].to_numpy(float))
     else:
         c.insert(0, np.full(3, np.nan))
         h.insert(0, np.zeros(3))
@@ -129,15 +135,15 @@ def stage_results(experiment: str, objective: str = None, plane: str = None, inp
 
 def _stage_result_inputs(experiment):
     e = _experiment(experiment)
-    w = paper.table(e["weights_table"]).to_numpy()
-    p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
-    hw = paper.half_unit(e["weights_table"]).to_numpy()
-    hp = paper.half_unit(e["points_table"]).loc[:, _XYZ].to_numpy()
+    w = paper.table(e.weights).to_numpy()
+    p = paper.table(e.points).to_numpy()
+    hw = paper.half_units(e.weights).to_numpy()
+    hp = paper.half_units(e.points).to_numpy()
     return w, p, np.concatenate([w.ravel(), p.ravel()]), np.concatenate([hw.ravel(), hp.ravel()])
 
 
 def _split(experiment, v):
-    loops = len(paper.table(_experiment(experiment)["weights_table"]))
+    loops = len(paper.table(_experiment(experiment).weights))
     v = np.asarray(v, dtype=float)
     return v[:3 * loops].reshape(loops, 3), v[3 * loops:].reshape(4, 3)
 
@@ -150,8 +156,8 @@ def radius_bounds(experiment: str) -> np.ndarray:
     With weights >= 0 summing to 1 the radius must lie in one of the two ranges.
     """
     e = _experiment(experiment)
-    res = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
-    p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    res = paper.table(e.results).iloc[:, :3].to_numpy()
+    p = paper.table(e.points).to_numpy()
     mid = 0.5 * (p[:-1] + p[1:])
     d = np.linalg.norm(p[None] - res[:, None], axis=-1)
     m = np.linalg.norm(mid[None] - res[:, None], axis=-1)
@@ -172,8 +178,7 @@ def search_radius():
         for rw in RADIUS_WEIGHTS:
             explained, worst = 0, []
             for exp in EXPERIMENTS:
-                e = EXPERIMENTS[exp]
-                pr = paper.printed(e["results_table"])
+                pr = paper.printed(_experiment(exp).results)
                 v0, h = _radius_inputs(exp)
                 ours = _radii_from_printed(exp, v0, (rf, rw))
                 spread = rounding_spread(lambda v: _radii_from_printed(exp, v, (rf, rw)), v0, h)
@@ -187,15 +192,15 @@ def search_radius():
 
 def _radius_inputs(experiment):
     e = _experiment(experiment)
-    c = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
-    hc = paper.half_unit(e["results_table"]).iloc[:, :3].to_numpy()
+    c = paper.table(e.results).iloc[:, :3].to_numpy()
+    hc = paper.half_units(e.results).iloc[:, :3].to_numpy()
     _, _, v, h = _stage_result_inputs(experiment)
     return np.concatenate([c.ravel(), v]), np.concatenate([hc.ravel(), h])
 
 
 def _radii_from_printed(experiment, values, radius):
     """Radius of each printed loop from its printed centre, weights and the printed points."""
-    loops = len(paper.table(_experiment(experiment)["results_table"]))
+    loops = len(paper.table(_experiment(experiment).results))
     c = np.asarray(values[:3 * loops], dtype=float).reshape(loops, 3)
     w, p = _split(experiment, values[3 * loops:])
     return np.array([radius_reading(p, c[k], w[k], radius[0], radius[1], MEETING[1]) for k in range(loops)])
@@ -207,9 +212,9 @@ def printed_objective(experiment: str) -> np.ndarray:
     The paper's threshold is 4 mm (Section III-D); a value below it means Fig. 9 stops at that loop.
     """
     e = _experiment(experiment)
-    w = paper.table(e["weights_table"]).to_numpy()
-    c = paper.table(e["results_table"]).iloc[:, :3].to_numpy()
-    p = paper.table(e["points_table"]).loc[:, _XYZ].to_numpy()
+    w = paper.table(e.weights).to_numpy()
+    c = paper.table(e.results).iloc[:, :3].to_numpy()
+    p = paper.table(e.points).to_numpy()
     _, n = circle.fit_plane(p, MEETING[1])
     feet, dirs = circle.bisectors(p, n, through="midpoint")
     return np.array([weighted_objective(c[k], feet, dirs, w[k]) for k in range(len(w))])
@@ -219,7 +224,7 @@ def weight_sum_deviation(experiment: str) -> np.ndarray:
     """``sum_g Q_g - 1`` of each printed row of Table 16 / 18 (eq. 15 makes the sum exactly 1)."""
     e = _experiment(experiment)
     from decimal import Decimal
-    pr = paper.printed(e["weights_table"])
+    pr = paper.printed(e.weights)
     return np.array([float(sum(Decimal(x) for x in pr.loc[i]) - 1) for i in pr.index])
 
 
@@ -252,7 +257,7 @@ def search_weighting():
         diffs = []
         for exp in EXPERIMENTS:
             loops = _PRINTED_START_LOOPS[exp]
-            printed_w = paper.table(EXPERIMENTS[exp]["weights_table"]).to_numpy()[loops]
+            printed_w = paper.table(_experiment(exp).weights).to_numpy()[loops]
             try:
                 w = stage_weights(exp, v)[loops]
                 diffs.append(float(np.abs(w - printed_w).max()))
@@ -276,7 +281,7 @@ def search_meeting():
         for plane in PLANE_METHODS:
             explained, worst = 0, []
             for exp in EXPERIMENTS:
-                pr = paper.printed(EXPERIMENTS[exp]["results_table"])
+                pr = paper.printed(_experiment(exp).results)
                 _, _, v0, h = _stage_result_inputs(exp)
                 ours = stage_results(exp, obj, plane)
                 spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h)
@@ -295,11 +300,11 @@ def _rows_weights(experiment: str, reading: str) -> list:
     inputs: :func:`printed_inputs` and the printed centres each loop starts from."""
     from rotref.reproduce.photogrammetry import fitted_focal_length, reading_texts
     e = _experiment(experiment)
-    v0, h, unpack = printed_inputs(experiment)
-    v0, h = v0.copy(), h.copy()
+    vec, unpack = printed_vector(experiment)
     fit = fitted_focal_length(experiment)
     if reading == "fitted":
-        v0[28], h[28] = fit["value"], 0.0
+        vec = vec.replace("focal_length", fit["value"], half_unit=0.0)
+    v0, h = vec.values, vec.half_units
     c0, hc = _printed_start_centres(experiment)
     n = len(v0)
     x0 = np.concatenate([v0, np.nan_to_num(c0, nan=0.0).ravel()])
@@ -312,7 +317,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
         return stage_weights(experiment, values=x[:n], centres=c)
 
     ours, deltas = propagate(func, x0, hx)
-    pr = paper.printed(e["weights_table"])
+    pr = paper.printed(e.weights)
     starts = _centres(experiment, unpack(v0)[0])
     best = search_weighting()[0]
     fitted, f_text = reading_texts(experiment, reading)
@@ -323,7 +328,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
             notes.append(f"weights from {starts[k][1]}, {f_text}; eqs. 12-15 as printed; none of {len(variants())} "
                          f"readings reproduces Tables 16 and 18 (best {best[1].name}: worst weight difference "
                          f"{best[0]:.3f})")
-    return group_rows(e["weights_table"], cells, ours, deltas, WEIGHTING.name, "stage", notes, reading=reading,
+    return group_rows(e.weights, cells, ours, deltas, WEIGHTING.name, "stage", notes, reading=reading,
                       fitted=fitted)
 
 
@@ -331,13 +336,13 @@ def _rows_results(experiment: str) -> list:
     e = _experiment(experiment)
     _, _, v0, h = _stage_result_inputs(experiment)
     ours, deltas = propagate(lambda v: stage_results(experiment, inputs=v), v0, h)
-    pr = paper.printed(e["results_table"])
+    pr = paper.printed(e.results)
     bounds = radius_bounds(experiment)
     variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|R-to-{RADIUS[0]}-{RADIUS[1]}"
     cells, notes, contradicted = [], [], []
     for k, label in enumerate(pr.index):
         for j, col in enumerate(pr.columns):
-            note = f"from Table {e['weights_table']} {label} weights and Table {e['points_table']} points"
+            note = f"from Table {e.weights} {label} weights and Table {e.points} points"
             bad = False
             if j == 3:
                 (plo, phi), (mlo, mhi) = bounds[k]
@@ -352,7 +357,7 @@ def _rows_results(experiment: str) -> list:
             cells.append((label, col, pr.iloc[k, j]))
             notes.append(note)
             contradicted.append(bad)
-    return group_rows(e["results_table"], cells, ours, deltas, variant, "stage", notes, contradicted)
+    return group_rows(e.results, cells, ours, deltas, variant, "stage", notes, contradicted)
 
 
 LOOPS = 3
@@ -372,9 +377,10 @@ def loop_function(unpack):
     threshold = paper.fact("termination_threshold")
 
     def run(points, positions, angles, x, max_iterations=LOOPS):
-        _, _, timg, pp_s, d, f_s = unpack(x)
-        cameras = [dict(position=positions[k], angles=angles[k], focal_length=f_s, principal_point=pp_s)
+        p = unpack(x)
+        cameras = [paper.camera(positions[k], angles[k], p.focal_length, p.principal_point, p.distortion)
                    for k in range(2)]
+        timg, d = p.test_images, p.distortion
         start = _equal_weight_centre(points, MEETING[1], MEETING[0])
         fit = weighted_fit(points, timg.transpose(1, 0, 2), cameras, d, start, threshold=threshold,
                            max_iterations=max_iterations, variant=variant, run_all=True)
@@ -420,8 +426,8 @@ def _end_to_end_rows(experiment: str, reading: str) -> list:
     note = (f"whole pipeline, {f_text}: photogrammetry end_to_end -> equal-weight centre -> Fig. 9 loop; eq. 16 "
             f"holds from loop {loops['first_below_threshold']}")
     rows = []
-    for tab, values, deltas in ((e["weights_table"], loops["weights"], loops["weights_deltas"]),
-                                (e["results_table"], loops["results"], loops["results_deltas"])):
+    for tab, values, deltas in ((e.weights, loops["weights"], loops["weights_deltas"]),
+                                (e.results, loops["results"], loops["results_deltas"])):
         pr = paper.printed(tab)
         cells = [(label, col, pr.loc[label, col]) for label in pr.index for col in pr.columns]
         rows += group_rows(tab, cells, values, deltas, loops["variant"].name, "end_to_end", note,
