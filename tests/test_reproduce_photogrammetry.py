@@ -109,7 +109,8 @@ def test_api_for_other_stages():
             assert set(d) == {"points", "cameras", "variant"} and d["points"].shape == (4, 3)
             assert len(d["cameras"]) == 2
             for cam in d["cameras"]:
-                assert set(cam) == {"position", "angles", "focal_length", "principal_point"}
+                assert isinstance(cam, paper.Camera)
+                assert set(cam) == {"position", "angles", "focal_length", "principal_point", "distortion"}
     assert np.allclose(P.printed_cameras("engineering")["points"], paper.table(12).to_numpy())
     with pytest.raises(ValueError, match="experiment"):
         P.end_to_end("validation")

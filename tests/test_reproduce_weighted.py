@@ -157,7 +157,7 @@ def test_table11_angle_wrapping_immaterial():
 def test_engineering_start_not_printed():
     """W10: Table 15 repeats Table 13, so the engineering equal-weight centre is not printed."""
     assert paper.printed(15).equals(paper.printed(13))
-    assert W.EXPERIMENTS["engineering"]["start_table"] is None
+    assert paper.experiment("engineering").tables.start is None
 
 
 def test_register_fragment():
