@@ -13,7 +13,10 @@ All functions broadcast over leading batch axes.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import _generated
 from rotref._validate import as_finite
@@ -33,7 +36,7 @@ DISTORTION_MODELS = ("printed", "brown", "none")
 model ``x (k1 r^2 + k2 r^4)`` with decentering and thin-prism terms; ``none``."""
 
 
-def rotation_matrix(phi, omega, kappa) -> np.ndarray:
+def rotation_matrix(phi: ArrayLike, omega: ArrayLike, kappa: ArrayLike) -> np.ndarray:
     """Rotation matrix of eq. 9 from the angles phi, omega, kappa (rad).
 
     Returns
@@ -43,15 +46,15 @@ def rotation_matrix(phi, omega, kappa) -> np.ndarray:
         ``R[..., 2, :] = (c1, c2, c3)``.
     """
     phi, omega, kappa = np.broadcast_arrays(*(as_finite(a, "angles") for a in (phi, omega, kappa)))
-    return _rotation_unchecked(phi, omega, kappa)
+    return rotation_matrix_unchecked(phi, omega, kappa)
 
 
-def _rotation_unchecked(phi, omega, kappa) -> np.ndarray:
+def rotation_matrix_unchecked(phi: Any, omega: Any, kappa: Any) -> np.ndarray:
     """:func:`rotation_matrix` without input checks (generated from :mod:`rotref.symbolic.camera`)."""
     return _generated.rotation_matrix(phi, omega, kappa)
 
 
-def camera_coordinates(points, position, angles) -> np.ndarray:
+def camera_coordinates(points: ArrayLike, position: ArrayLike, angles: ArrayLike) -> np.ndarray:
     """Coordinates ``(u, v, w) = R.T (X - X_S)`` of object points in the camera frame (mm).
 
     Parameters
@@ -70,7 +73,7 @@ def camera_coordinates(points, position, angles) -> np.ndarray:
     return np.einsum("...ji,...j->...i", R, d)
 
 
-def project(points, position, angles, focal_length, principal_point=(0.0, 0.0),
+def project(points: ArrayLike, position: ArrayLike, angles: ArrayLike, focal_length: ArrayLike, principal_point: ArrayLike=(0.0, 0.0),
             principal_point_sign: str = "minus") -> np.ndarray:
     """Ideal image coordinates (mm) of object points by the collinearity equations (eq. 9).
 
@@ -108,7 +111,7 @@ def project(points, position, angles, focal_length, principal_point=(0.0, 0.0),
     return xy + sign * pp
 
 
-def distortion_offset(xy, k1=0.0, k2=0.0, q1=0.0, q2=0.0, s1=0.0, s2=0.0, model: str = "printed") -> np.ndarray:
+def distortion_offset(xy: ArrayLike, k1: float=0.0, k2: float=0.0, q1: float=0.0, q2: float=0.0, s1: float=0.0, s2: float=0.0, model: str = "printed") -> np.ndarray:
     """Image-point offset ``(δx, δy)`` caused by lens distortion (eqs. 10-11).
 
     ``printed`` (eqs. 10-11 as printed, with ``r^2 = x^2 + y^2``)::
@@ -147,7 +150,7 @@ def distortion_offset(xy, k1=0.0, k2=0.0, q1=0.0, q2=0.0, s1=0.0, s2=0.0, model:
     return np.stack([dx, dy], axis=-1)
 
 
-def undistort_first_order(xy, model: str = "printed", **coefficients) -> np.ndarray:
+def undistort_first_order(xy: ArrayLike, model: str = "printed", **coefficients: float) -> np.ndarray:
     """Eqs. 12-13: ideal image point ``xy - δ(xy)``, the distortion evaluated at the *measured* point.
 
     This is one fixed-point step of the exact inverse (see :func:`undistort`); its error is of the
@@ -157,7 +160,7 @@ def undistort_first_order(xy, model: str = "printed", **coefficients) -> np.ndar
     return xy - distortion_offset(xy, model=model, **coefficients)
 
 
-def undistort(xy, model: str = "printed", iterations: int = 50, tol: float = 1e-13, **coefficients) -> np.ndarray:
+def undistort(xy: ArrayLike, model: str = "printed", iterations: int = 50, tol: float = 1e-13, **coefficients: float) -> np.ndarray:
     """Exact inverse of the distortion model: solve ``x0 + δ(x0) = xy`` by fixed-point iteration.
 
     Converges when the distortion's Jacobian has norm below one (small distortion); raises

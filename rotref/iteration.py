@@ -21,9 +21,12 @@ this module adds the reading of eq. 7's weights, the eq. 16 objective and the lo
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import circle
 from rotref._validate import as_finite, as_points
@@ -89,7 +92,7 @@ def _weights(weights, m):
     return w
 
 
-def weighted_meeting_point(line_points, directions, weights, objective: str = "squared") -> np.ndarray:
+def weighted_meeting_point(line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike, objective: str = "squared") -> np.ndarray:
     """Centre (mm) minimising the weighted distances to the bisectors (eq. 8).
 
     ``squared``: ``sum_g w_g d_g(O)^2``, closed form; ``sum``: ``sum_g w_g d_g(O)`` (eq. 8 as printed),
@@ -102,7 +105,7 @@ def weighted_meeting_point(line_points, directions, weights, objective: str = "s
     return circle.meeting_point(line_points, directions, w, objective)
 
 
-def radius_reading(points, centre, weights, radius_from: str = "points", radius_weights: str = "iteration",
+def radius_reading(points: ArrayLike, centre: ArrayLike, weights: ArrayLike, radius_from: str = "points", radius_weights: str = "iteration",
                    plane: str = "svd") -> float:
     """Radius (mm) by one reading of eq. 7.
 
@@ -133,7 +136,7 @@ def radius_reading(points, centre, weights, radius_from: str = "points", radius_
     return float(circle.foot_radius(O, 0.5 * (P[:-1] + P[1:]), w))
 
 
-def weighted_objective(centre, line_points, directions, weights) -> float:
+def weighted_objective(centre: ArrayLike, line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike) -> float:
     """Eq. 8 / eq. 16 left side: ``QDYD = sum_g w_g d_g(O)`` (mm).
 
     ``d_g`` by :func:`rotref.circle.line_distances`; ``weights`` has shape (m,) and is used as given
@@ -169,7 +172,7 @@ class FitResult:
         return self.records[self.chosen]
 
     @property
-    def first_below_threshold(self):
+    def first_below_threshold(self) -> int | None:
         """Loop number (1-based) at which eq. 16 first holds, or None."""
         for r in self.records:
             if r.objective <= self.threshold:
@@ -177,7 +180,7 @@ class FitResult:
         return None
 
 
-def weighted_fit(points, image_points, cameras, distortion, start_center, threshold: float = 4.0,
+def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], distortion: Mapping[str, float] | None, start_center: ArrayLike, threshold: float = 4.0,
                  max_iterations: int = 10, variant: IterationVariant = IterationVariant(),
                  run_all: bool = False) -> FitResult:
     """Weighted iterative radius prediction (Fig. 9).

@@ -53,11 +53,12 @@ All lengths are image-plane mm unless said otherwise.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import circle, paper
 from rotref._validate import as_finite, as_points
@@ -135,7 +136,7 @@ def _scale(units: str, focal_length: float) -> float:
     return float(focal_length) if units == "focal" else 1.0
 
 
-def ideal_image_points(image_points, distortion, model="printed", units="mm", focal_length=1.0):
+def ideal_image_points(image_points: ArrayLike, distortion: Mapping[str, float] | None, model: str="printed", units: str="mm", focal_length: float=1.0) -> np.ndarray:
     """Distortion-free image points ``A = a - δ(a)`` by eqs. 12-13 (image-plane mm).
 
     Parameters
@@ -160,13 +161,13 @@ def _distort(xy, distortion, model, units, focal_length):
     return xy + s * distortion_offset(xy / s, model=model, **_coefficients(distortion))
 
 
-def chord_midpoints(image_points) -> np.ndarray:
+def chord_midpoints(image_points: ArrayLike) -> np.ndarray:
     """Midpoints of consecutive image points, shape (..., n-1, 2) (``h1`` or ``H1`` of Fig. 7)."""
     xy = as_points(image_points, min_points=2, name="image_points", dim=2)
     return 0.5 * (xy[..., :-1, :] + xy[..., 1:, :])
 
 
-def angle_between(u, v) -> np.ndarray:
+def angle_between(u: ArrayLike, v: ArrayLike) -> np.ndarray:
     """Unsigned angle (rad, in [0, pi]) between 2-D vectors ``u`` and ``v`` (last axis)."""
     u = as_finite(u, "u")
     v = as_finite(v, "v")
@@ -179,7 +180,7 @@ def angle_between(u, v) -> np.ndarray:
     return np.abs(np.arctan2(cross, dot))
 
 
-def centre_offset(apex_to_centre_length, theta) -> np.ndarray:
+def centre_offset(apex_to_centre_length: ArrayLike, theta: ArrayLike) -> np.ndarray:
     """Eq. 14 as derived from Fig. 8: base ``|o1 o2| = 2 |h1 o2| sin(theta / 2)`` of the isosceles triangle.
 
     Parameters
@@ -205,8 +206,8 @@ def _towards(d, target):
     return d * sign
 
 
-def bisector_offsets(image_points, centre, camera, distortion, variant: WeightingVariant = AS_PRINTED,
-                     points=None) -> np.ndarray:
+def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping[str, Any], distortion: Mapping[str, float] | None, variant: WeightingVariant = AS_PRINTED,
+                     points: ArrayLike=None) -> np.ndarray:
     """``DOO_gt`` of one photo for every bisector (eq. 14), image-plane mm.
 
     Parameters
@@ -272,7 +273,7 @@ def bisector_offsets(image_points, centre, camera, distortion, variant: Weightin
     return centre_offset(np.linalg.norm(measured, axis=-1), theta)
 
 
-def normalised_weights(offsets, sense: str = "inverse") -> np.ndarray:
+def normalised_weights(offsets: ArrayLike, sense: str = "inverse") -> np.ndarray:
     """Eq. 15: weights of the bisectors from ``DOO_gt``, shape (p, n-1) -> (n-1,), summing to 1.
 
     ``inverse`` (as printed): ``QL_g = (sum_t DOO_gt)^-1 / sum_g (sum_t DOO_gt)^-1``;
@@ -297,8 +298,8 @@ def normalised_weights(offsets, sense: str = "inverse") -> np.ndarray:
     return raw / raw.sum()
 
 
-def bisector_weights(points, image_points, cameras, distortion, centre,
-                     variant: WeightingVariant = AS_PRINTED):
+def bisector_weights(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], distortion: Mapping[str, float] | None, centre: ArrayLike,
+                     variant: WeightingVariant = AS_PRINTED) -> tuple[np.ndarray, np.ndarray]:
     """Weights ``QL_g`` (eq. 15) of the ``n - 1`` bisectors and the offsets ``DOO_gt`` behind them.
 
     Parameters

@@ -23,9 +23,12 @@ feeds the number); end to end, the design points are those of the whole chain fr
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from itertools import product
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import circle, paper
 from rotref.paper import Tables
@@ -59,19 +62,19 @@ def points(experiment: str) -> np.ndarray:
     return paper.table(_exp(experiment).points).to_numpy()
 
 
-def classical_values(pts, variant: str = CLASSICAL) -> np.ndarray:
+def classical_values(pts: ArrayLike, variant: str = CLASSICAL) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the classical fit under ``variant``."""
     fit = circle.classical_fit(pts, variant)
     return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def equal_weight_values(pts, variant=EQUAL_WEIGHT) -> np.ndarray:
+def equal_weight_values(pts: ArrayLike, variant: circle.EqualWeightVariant=EQUAL_WEIGHT) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the equal-weight method under ``variant``."""
     fit = circle.equal_weight_fit(pts, variant)
     return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def batched_spread(func, inputs, half_units, quantile: float = 0.95) -> np.ndarray:
+def batched_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, quantile: float = 0.95) -> np.ndarray:
     """:func:`rotref.reproduce.record.rounding_spread` in one batched call (``func`` takes a batch axis)."""
     return rounding_spread(func, inputs, half_units, quantile, batched=True)
 
@@ -362,7 +365,7 @@ def stage_rows(experiment: str) -> list:
     return _stage_rows(experiment) + _stage_summary(experiment)
 
 
-def frame(rows_) -> "pandas.DataFrame":  # noqa: F821
+def frame(rows_: Sequence[Any]) -> "pandas.DataFrame":  # noqa: F821
     """Rows as a DataFrame with the record's columns (numbers as floats, printed as text)."""
     import pandas as pd
 

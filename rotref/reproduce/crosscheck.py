@@ -33,6 +33,7 @@ small cross-check against the committed file.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 
@@ -121,7 +122,7 @@ def _cells(experiment: str):
     return cells, index
 
 
-def cross_check(draws: int = DRAWS, seed: int = SEED, workers: int = 2, tasks=TASKS) -> list[dict]:
+def cross_check(draws: int = DRAWS, seed: int = SEED, workers: int = 2, tasks: Sequence[tuple[str, str]]=TASKS) -> list[dict]:
     """Run the cross-check (:func:`chain_outputs` on ``draws`` draws per task) and compare with the
     record (:func:`rotref.reproduce.record_rows`); returns the rows of ``data/linearity.csv``."""
     from rotref.reproduce import record_rows

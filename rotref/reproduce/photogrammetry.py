@@ -195,8 +195,8 @@ def printed_cameras(experiment: str) -> dict:
 
 def _intersect_points(e: Experiment, v: Variant, positions: Any, angles: Any, f: float, pp: Any,
                       dist: dict[str, float], img: np.ndarray) -> IntersectionResult:
-    cams = _cameras(e, positions, angles, f, pp)
-    return intersect(_axes(img, v["axes"]), cams, f, pp, v["pp"],
+    cams = _cameras(e, positions, angles, f, pp)  # each camera carries its f and principal point
+    return intersect(_axes(img, v["axes"]), cams, principal_point_sign=v["pp"],
                      distortion=dist if v["dist"] != "none" else None, distortion_units=v["dist"])
 
 

@@ -61,11 +61,20 @@ numerical noise between machines (``check_tolerance``).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref.readings import RECORD
+
+__all__ = ["COLUMNS", "STATUSES", "PATHS", "ROW_KINDS", "READINGS", "QUANTILE", "TOLERANCE_METHOD", "SEED", "NULL_DRAWS",
+           "VERDICT_P", "MARGIN_SE", "CHECK_FRACTION", "CONDITIONING_EPS", "printed_decimals", "half_unit",
+           "status_for", "rounding_spread", "check_tolerance", "borderline_reason", "Row", "make_row",
+           "rounding_design", "propagate", "sensitivities", "covariance_of", "abs_quantile", "spread_of",
+           "group_rows", "joint_verdict", "format_estimate"]
 
 COLUMNS = ["table", "row", "column", "printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units",
            "status", "kind", "reading", "fitted", "variant", "path", "repeats", "finding", "tolerance_method",
@@ -126,7 +135,7 @@ def status_for(printed: str, recomputed: float, spread: float = 0.0, contradicte
     return "not_reproduced"
 
 
-def rounding_spread(func, inputs, half_units, quantile: float = QUANTILE, batched: bool = False) -> np.ndarray:
+def rounding_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, quantile: float = QUANTILE, batched: bool = False) -> np.ndarray:
     """95th percentile of ``|func(inputs + e) - func(inputs)|`` for uniform rounding errors ``e``, linearised.
 
     Parameters
@@ -240,7 +249,7 @@ class Row:
 
 def make_row(table: int, row: str, column: str, printed: str, recomputed: float, spread: float,
              variant: str, path: str, note: str = "", contradicted: bool = False, kind: str = "recomputed",
-             reading: str = "common", fitted: str = "", deltas=None, group: str = "") -> Row:
+             reading: str = "common", fitted: str = "", deltas: ArrayLike=None, group: str = "") -> Row:
     """Build a :class:`Row`, computing tolerance and status from the rules above."""
     if path not in PATHS:
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
@@ -260,7 +269,7 @@ def make_row(table: int, row: str, column: str, printed: str, recomputed: float,
 # one propagation method for every row: linear, deterministic
 
 
-def rounding_design(inputs, half_units) -> tuple[np.ndarray, np.ndarray]:
+def rounding_design(inputs: ArrayLike, half_units: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """``(x0, e)``: the printed inputs as floats and the deterministic design of :func:`propagate`.
 
     ``e`` has shape ``(2 m,) + x0.shape`` for the ``m`` inputs with a non-zero half unit ``h_i``:
@@ -278,7 +287,7 @@ def rounding_design(inputs, half_units) -> tuple[np.ndarray, np.ndarray]:
     return x0, e.reshape((2 * len(moved),) + x0.shape)
 
 
-def propagate(func, inputs, half_units, batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def propagate(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Value of ``func`` at the printed ``inputs`` and its changes on the rounding design.
 
     Returns ``(y0, deltas)``: ``y0 = func(inputs)`` and ``deltas[k] = func(inputs + e_k) - y0`` for the
@@ -316,7 +325,7 @@ def _moved_index(e: np.ndarray, k: int) -> int:
     return int(np.flatnonzero(e[k].ravel())[0])
 
 
-def sensitivities(deltas) -> np.ndarray:
+def sensitivities(deltas: ArrayLike) -> np.ndarray:
     """Change of each output per half unit of each rounded input, ``(m, ...)``: the central difference
     ``(f(x + h_i) - f(x - h_i)) / 2`` from the design deltas of :func:`propagate`."""
     d = np.asarray(deltas, dtype=float)
@@ -325,7 +334,7 @@ def sensitivities(deltas) -> np.ndarray:
     return 0.5 * (d[0::2] - d[1::2])
 
 
-def covariance_of(deltas) -> np.ndarray:
+def covariance_of(deltas: ArrayLike) -> np.ndarray:
     """Covariance of the outputs (flattened) under independent uniform rounding of every input,
     linearised: ``S^T S / 3`` with ``S`` the :func:`sensitivities` (a uniform error on ``±h`` has
     variance ``h^2 / 3``)."""
@@ -334,7 +343,7 @@ def covariance_of(deltas) -> np.ndarray:
     return s.T @ s / 3.0
 
 
-def abs_quantile(coefficients, quantile: float = QUANTILE) -> float:
+def abs_quantile(coefficients: ArrayLike, quantile: float = QUANTILE) -> float:
     """Quantile of ``|sum_i a_i U_i|`` for independent ``U_i`` uniform on ``[-1, 1]``, computed, not sampled.
 
     The sum ``X`` lies in ``[-A, A]`` with ``A = sum |a_i|``; its characteristic function is
@@ -378,7 +387,7 @@ def abs_quantile(coefficients, quantile: float = QUANTILE) -> float:
     return 0.5 * (lo + hi) * total
 
 
-def spread_of(deltas, quantile: float = QUANTILE) -> np.ndarray:
+def spread_of(deltas: ArrayLike, quantile: float = QUANTILE) -> np.ndarray:
     """The spread of each output: the ``quantile`` (95 %) of ``|change|`` when every rounded input
     moves by an independent uniform error within half a unit of its last printed digit, linearised
     (:func:`sensitivities`, :func:`abs_quantile`). Shaped like one output."""
@@ -388,8 +397,8 @@ def spread_of(deltas, quantile: float = QUANTILE) -> np.ndarray:
     return out.reshape(s.shape[1:])
 
 
-def group_rows(table: int, cells, values, deltas, variant, path: str, note, contradicted=None,
-               kind="recomputed", reading: str = "common", fitted: str = "", group: str = "") -> list[Row]:
+def group_rows(table: int, cells: Sequence[tuple[str, str, str]], values: ArrayLike, deltas: ArrayLike, variant: str | Sequence[str], path: str, note: str | Sequence[str], contradicted: bool | Sequence[bool] | None=None,
+               kind: str | Sequence[str]="recomputed", reading: str = "common", fitted: str = "", group: str = "") -> list[Row]:
     """Rows of one group: ``cells`` is a list of ``(row, column, printed)``; ``values`` (d,) and
     ``deltas`` (design points, d) in the same order (:func:`propagate`); ``variant``, ``note``,
     ``contradicted`` and ``kind`` may be one value or one per cell."""
@@ -416,7 +425,7 @@ def _deciding(load: np.ndarray, names: list[str]) -> str:
     return ", ".join(f"{load[i]:+.2f} {names[i]}" for i in keep[:3])
 
 
-def joint_verdict(rows: list[Row], fitted_direction=None, seed: int = SEED, n_draws: int = NULL_DRAWS) -> dict:
+def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None=None, seed: int = SEED, n_draws: int = NULL_DRAWS) -> dict:
     """Test the residual vector of a set of rows (one table, path and reading) against rounding.
 
     Under the hypothesis that the authors ran our computation on unrounded inputs and rounded its

@@ -27,9 +27,12 @@ the number of printed values they explain. Findings: register entries W01-W11
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import circle, paper
 from rotref.paper import Tables
@@ -37,7 +40,7 @@ from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIU
                               radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, status_for
-from rotref.iteration import MEETING
+from rotref.iteration import MEETING, FitResult
 from rotref.weighting import (AS_PRINTED, EXPERIMENTS, WEIGHTING, WeightingVariant, bisector_weights,
                               printed_inputs, printed_vector, variants)
 
@@ -80,7 +83,7 @@ def _centres(experiment: str, points):
     return out
 
 
-def stage_weights(experiment: str, variant: WeightingVariant = None, values=None, centres=None):
+def stage_weights(experiment: str, variant: WeightingVariant = None, values: ArrayLike | None=None, centres: ArrayLike | None=None) -> np.ndarray:
     """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3).
 
     ``centres``: the printed start centres (loops, 3) to use instead of Tables 14/17 (19) as printed
@@ -121,7 +124,7 @@ def _meeting(points, weights, objective, plane, radius):
     return centre, R, weighted_objective(centre, feet, dirs, weights)
 
 
-def stage_results(experiment: str, objective: str = None, plane: str = None, inputs=None, radius=None):
+def stage_results(experiment: str, objective: str = None, plane: str = None, inputs: ArrayLike | None=None, radius: tuple[str, str] | None=None) -> np.ndarray:
     """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
 
     ``inputs``: flat vector ``[weights (loops x 3), points (4 x 3)]``; default the printed values.
@@ -166,7 +169,7 @@ def radius_bounds(experiment: str) -> np.ndarray:
 
 
 @lru_cache(maxsize=None)
-def search_radius():
+def search_radius() -> list[tuple]:
     """Score the radius readings (:data:`RADIUS_FROM` x :data:`RADIUS_WEIGHTS`) on Tables 17 and 19.
 
     Each reading is applied to the printed centre and weights of every loop; the score is the number of
@@ -228,7 +231,7 @@ def weight_sum_deviation(experiment: str) -> np.ndarray:
     return np.array([float(sum(Decimal(x) for x in pr.loc[i]) - 1) for i in pr.index])
 
 
-def our_loop(experiment: str, run_all: bool = True):
+def our_loop(experiment: str, run_all: bool = True) -> FitResult:
     """Fig. 9 on the printed inputs (stage inputs, the record's readings), from the same start as Table 16/18 loop 1."""
     v0, _, unpack = printed_inputs(experiment)
     points, image_points, cameras, distortion = unpack(v0)
@@ -244,7 +247,7 @@ _PRINTED_START_LOOPS = {"verification": [0, 1, 2], "engineering": [1, 2]}
 
 
 @lru_cache(maxsize=None)
-def search_weighting():
+def search_weighting() -> list[tuple]:
     """Score every weighting reading on Tables 16 and 18 together.
 
     Only loops whose starting centre is printed are scored (all of Table 16; loops 2-3 of Table 18).
@@ -269,7 +272,7 @@ def search_weighting():
 
 
 @lru_cache(maxsize=None)
-def search_meeting():
+def search_meeting() -> list[tuple]:
     """Score every meeting-point reading on the centres of Tables 17 and 19 (radii are contradicted).
 
     Returns ``(explained, (objective, plane), max_diff_verification, max_diff_engineering)`` sorted by
@@ -364,7 +367,7 @@ LOOPS = 3
 """Loops of Fig. 9 the paper prints (Tables 16-19)."""
 
 
-def loop_function(unpack):
+def loop_function(unpack: Callable[[np.ndarray], Any]) -> tuple[Callable[..., Any], IterationVariant]:
     """The whole Fig. 9 loop on our cameras and points, as one function of a chain point.
 
     ``unpack`` splits the chain's raw inputs (:func:`rotref.reproduce.photogrammetry.chain_function`)
