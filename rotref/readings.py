@@ -10,8 +10,10 @@ A reading's name is its options as text, ``key=value`` joined by ``;`` in the sp
 (``control=1-4;pp=minus;dist=none;axes=as_printed;f=table5;branch=front``); a space with one option
 names its readings by the value alone (``fitted``). :meth:`Space.parse` inverts the name.
 
-Adding a reading: add its value to the option of its space below (and implement it in the stage that
-computes it).
+Adding a reading: add its value to the option of its space (below, or where a stage declares a space
+over a library module's options: :data:`rotref.reproduce.circle.EQUAL_WEIGHT_SPACE` and
+:data:`rotref.reproduce.circle.CLASSICAL_SPACE` take theirs from :mod:`rotref.circle`), and implement it
+where the stage computes it. The searches, the notes' counts and the record's names follow.
 
 Examples
 --------
@@ -82,6 +84,8 @@ class Space:
     options: tuple[tuple[str, tuple[str, ...]], ...]
     doc: str = ""
     labels: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    descriptions: tuple[tuple[str, str], ...] = ()
+    """Short text of a reading, by name (for tables and plots: ``FOCAL.describe('fitted')``)."""
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -127,6 +131,10 @@ class Space:
             raise ValueError(f"{self.name}: reading {text!r} must give exactly the options {self.keys}")
         return self.reading(**options)
 
+    def describe(self, name: str) -> str:
+        """The short text of the reading ``name`` (the name itself where none is declared)."""
+        return dict(self.descriptions).get(name, name)
+
     def __len__(self) -> int:
         n = 1
         for _, v in self.options:
@@ -134,14 +142,17 @@ class Space:
         return n
 
 
+_FOCAL_TEXT = (("stated", "f as stated (Table 5)"), ("fitted", "f fitted (Tables 8, 11)"))
 RECORD = Space("reading", (("reading", ("common", "stated", "fitted")),), doc=(
     "The column ``reading`` of the record, in its order: ``common`` (the row depends on no fitted "
     "parameter), ``stated`` (the focal length as Table 5 states it, a rounded printed input), "
-    "``fitted`` (the focal length fitted to the experiment's exterior-orientation table)."))
+    "``fitted`` (the focal length fitted to the experiment's exterior-orientation table)."),
+    descriptions=(("common", "no fitted parameter"),) + _FOCAL_TEXT)
 """The record's readings (column ``reading`` of ``data/reproduction.csv``), in the record's order."""
 
 FOCAL = Space("reading", (("reading", ("stated", "fitted")),), doc=(
-    "The focal-length readings: every row that depends on the focal length is recorded under both."))
+    "The focal-length readings: every row that depends on the focal length is recorded under both."),
+    descriptions=_FOCAL_TEXT)
 """The readings of the rows that depend on the focal length (both are recorded; neither is chosen)."""
 
 _RESECTION_OPTIONS = (

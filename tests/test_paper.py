@@ -96,3 +96,64 @@ def test_distortion_coefficients_cannot_be_per_mm():
     k1 = paper.table(4).loc["k_1", "Numerical value"]
     x, y = 10.0, 0.0  # a point 10 mm from the image centre
     assert abs(k1 * x * (x * x + y * y)) > 100  # eq. 10 with mm coordinates: > 100 mm of distortion
+
+
+# ---------------------------------------------------------------------------------------------------
+# the experiment object
+
+@pytest.mark.parametrize("name", paper.EXPERIMENTS)
+def test_experiment_holds_the_printed_facts(name):
+    e = paper.experiment(name)
+    t = e.tables
+    assert (t.orientation, t.points) == ((8, 9) if name == "verification" else (11, 12))
+    eo = paper.table(t.orientation).to_numpy()
+    for k, cam in enumerate(e.cameras):
+        assert np.array_equal(cam.position, eo[:3, k]) and np.array_equal(cam.angles, eo[3:, k])
+        assert cam.focal_length == float(e.focal_length.values) == paper.table(5).iloc[0 if name == "verification" else 1, 0]
+        assert np.array_equal(cam.principal_point, paper.table(4).iloc[:2, 0].to_numpy())
+        assert dict(cam)["distortion"] == e.distortion_coefficients() and cam["focal_length"] == cam.focal_length
+    assert e.focal_parameter == ("f_1" if name == "verification" else "f_2")
+    assert str(e.focal_length.text) == paper.printed(5).loc[f"{e.focal_parameter} (mm)", "Numerical value"]
+    assert np.array_equal(e.test_points.values, paper.table(t.points).to_numpy())
+    assert np.array_equal(e.test_points.half_units, paper.half_units(t.points).to_numpy())
+    assert e.test_points.text.tolist() == paper.printed(t.points).to_numpy().tolist()
+    assert e.control.labels == ("1", "2", "3", "4", "a", "b") and len(e.test_labels) == 4
+    assert np.array_equal(e.control_image_points(["1", "b"]).reshape(2, 4),
+                          paper.table(t.images).loc[["1", "b"]].to_numpy())
+    assert e.true_radius == paper.fact(f"{name}_true_radius")
+
+
+@pytest.mark.parametrize("name", paper.EXPERIMENTS)
+def test_fitted_focal_length_is_read_from_the_committed_data(name):
+    fit = paper.experiment(name).fitted_focal_length
+    committed = pd.read_csv(paper.DATA_DIR / "fitted_parameters.csv").set_index("experiment").loc[name]
+    assert fit.parameter == committed["parameter"] and fit.value == committed["fitted_value (mm)"]
+    assert fit.standard_error == committed["standard_error (mm)"] and fit.label == committed["label"]
+    assert fit.fitted_to == paper.experiment(name).tables.orientation
+
+
+def test_experiment_is_frozen_and_refuses_unknown_names():
+    e = paper.experiment("verification")
+    with pytest.raises(AttributeError):
+        e.name = "other"  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        e.cameras[0].position[0] = 0.0  # read-only array
+    with pytest.raises(ValueError, match="experiment must be one of"):
+        paper.experiment("validation")
+    with pytest.raises(ValueError, match="unknown control points"):
+        e.control_points(["1", "Z"])
+
+
+def test_named_vector():
+    v = paper.Vector.of(("points", np.arange(6.0).reshape(2, 3), 0.5), ("focal_length", 57.3, 0.005))
+    assert v.layout.names == ("points", "focal_length") and v.layout.size == 7
+    assert v.get("focal_length") == 57.3 and v.get("points").shape == (2, 3)
+    assert np.array_equal(v.half_units, [0.5] * 6 + [0.005])
+    w = v.replace("focal_length", 52.6)
+    assert w.get("focal_length") == 52.6 and w.half_units[-1] == 0.0 and v.get("focal_length") == 57.3
+    batch = np.stack([v.values, w.values])
+    assert np.array_equal(v.layout.get(batch, "focal_length"), [57.3, 52.6])
+    with pytest.raises(ValueError, match="no part"):
+        v.get("angles")
+    with pytest.raises(ValueError, match="expected a vector of 7"):
+        v.layout.get(np.zeros(6), "points")

@@ -24,7 +24,6 @@ feeds the number); end to end, the design points are those of the whole chain fr
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from itertools import product
 from typing import Any
 
 import numpy as np
@@ -32,15 +31,27 @@ from numpy.typing import ArrayLike
 
 from rotref import circle, paper
 from rotref.paper import Tables
+from rotref.readings import Reading, Space
 from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, status_for
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
-           "search_equal_weight", "consistent_errors", "rows"]
+           "search_equal_weight", "consistent_errors", "rows", "CLASSICAL_SPACE", "EQUAL_WEIGHT_SPACE",
+           "equal_weight_reading", "N_CLASSICAL_READINGS", "N_EQUAL_WEIGHT_READINGS"]
 
 
 EXPERIMENTS = paper.EXPERIMENTS
 """The two experiments (their tables: :func:`rotref.paper.experiment`)."""
+
+CLASSICAL_SPACE = Space("classical", (("classical", tuple(circle.CLASSICAL_VARIANTS)),), doc=(
+    "The classical fit of Tables 10 and 13: the readings of rotref.circle.CLASSICAL_VARIANTS."))
+"""The classical readings searched (:func:`search_classical`); a reading's name is the variant's."""
+EQUAL_WEIGHT_SPACE = Space("equal_weight", (("plane", circle.PLANE_METHODS), ("through", circle.THROUGH),
+                                            ("objective", circle.OBJECTIVES), ("weights", circle.RADIUS_WEIGHTS),
+                                            ("radius_to", circle.RADIUS_FROM)), doc=(
+    "The equal-weight method of Tables 14, 15 and 21: fitted plane, point the bisectors pass through, "
+    "meeting-point objective, eq. 6 radius weights, what eq. 7's radius is measured to."))
+"""The equal-weight readings searched (:func:`search_equal_weight`), options from :mod:`rotref.circle`."""
 
 CLASSICAL = "circumcircle_first3"
 """The classical reading chosen by :func:`search_classical`: circle through A, B, C only."""
@@ -103,7 +114,7 @@ def search_classical() -> list[dict]:
     rounding), ``score`` (sum over cells of ``|diff| / (half unit + spread)``), best first.
     """
     out = []
-    for v in circle.CLASSICAL_VARIANTS:
+    for v in (r.name for r in CLASSICAL_SPACE.readings()):
         matched, score = 0, 0.0
         for exp in EXPERIMENTS:
             e = _exp(exp)
@@ -118,14 +129,13 @@ def search_classical() -> list[dict]:
 
 
 def equal_weight_readings() -> list[circle.EqualWeightVariant]:
-    """Every combination of the equal-weight options (plane x line point x objective x weights x
-    radius target): 2 x 2 x 2 x 4 x 2 = 64 readings."""
-    out = []
-    for plane, through, objective, weights, target in product(
-            circle.PLANE_METHODS, circle.THROUGH, circle.OBJECTIVES, circle.RADIUS_WEIGHTS, circle.RADIUS_FROM):
-        name = f"plane={plane};through={through};objective={objective};weights={weights};radius_to={target}"
-        out.append(circle.EqualWeightVariant(name, plane, through, objective, weights, target))
-    return out
+    """Every reading of :data:`EQUAL_WEIGHT_SPACE` (plane x line point x objective x weights x radius
+    target: 2 x 2 x 2 x 4 x 2 = 64) as the variant :func:`rotref.circle.equal_weight_fit` takes."""
+    return [_equal_weight_variant(r) for r in EQUAL_WEIGHT_SPACE.readings()]
+
+
+def _equal_weight_variant(r: Reading) -> circle.EqualWeightVariant:
+    return circle.EqualWeightVariant(r.name, r["plane"], r["through"], r["objective"], r["weights"], r["radius_to"])
 
 
 def search_equal_weight() -> list[dict]:
@@ -148,13 +158,18 @@ def search_equal_weight() -> list[dict]:
     return sorted(out, key=lambda d: (-d["matched"], d["score"]))
 
 
-N_CLASSICAL_READINGS = len(circle.CLASSICAL_VARIANTS)
-N_EQUAL_WEIGHT_READINGS = 64
+N_CLASSICAL_READINGS = len(CLASSICAL_SPACE)
+N_EQUAL_WEIGHT_READINGS = len(EQUAL_WEIGHT_SPACE)
+
+
+def equal_weight_reading(v: circle.EqualWeightVariant) -> Reading:
+    """The reading of :data:`EQUAL_WEIGHT_SPACE` that ``v`` is (its name is the record's ``variant``)."""
+    return EQUAL_WEIGHT_SPACE.reading(plane=v.plane, through=v.through, objective=v.objective,
+                                      weights=v.radius_weights, radius_to=v.radius_from)
 
 
 def _ew_key(v: circle.EqualWeightVariant) -> str:
-    return (f"plane={v.plane};through={v.through};objective={v.objective};weights={v.radius_weights};"
-            f"radius_to={v.radius_from}")
+    return equal_weight_reading(v).name
 
 
 # ---------------------------------------------------------------------------------------------------
