@@ -92,9 +92,10 @@ def test_p12_a_chance_miss_is_recorded_as_such():
 
 def test_search_is_recorded_and_chooses_one_reading_per_stage():
     assert P.readings_searched() == {"resection": 144, "intersection": 18}
-    assert P.variant_name(P.chosen_resection_variant()) == \
-        "control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"
-    assert P.variant_name(P.chosen_intersection_variant()) == "pp=none;dist=normalised;axes=as_printed;f=table5"
+    chosen = P.chosen_resection_reading()
+    assert chosen.name == "control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"
+    assert chosen.chosen and "144 readings" in chosen.why and chosen.as_dict() == P.chosen_resection_variant()
+    assert P.chosen_intersection_reading().name == "pp=none;dist=normalised;axes=as_printed;f=table5"
     scores = dict(P.resection_search())
     # the discriminating choices: Table 5's focal length, axes as printed, and the mirrored branch
     assert scores["control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"] + 5 < \

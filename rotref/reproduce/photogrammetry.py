@@ -10,7 +10,9 @@ Paths (see :mod:`rotref.reproduce.record`):
     Table 8 (11) as on the stage path (its inputs are raw inputs), and Table 9 (12) by intersection
     from *our* resection.
 
-Readings (variants). The paper names the method (its ref. [19]) but not these choices:
+Readings (variants). The paper names the method (its ref. [19]) but not these choices (the spaces
+:data:`rotref.readings.RESECTION` and :data:`rotref.readings.INTERSECTION`; the experiment's printed
+facts come from :func:`rotref.paper.experiment`):
 
 ``control``
     ``1-4`` (the control points of Section III-A-1) or ``1-4+ab`` (the pointer points a, b as extra
@@ -68,7 +70,7 @@ from rotref.reproduce.record import propagate
 
 __all__ = ["EXPERIMENTS", "CONTROL_SETS", "PP_SIGNS", "DISTORTIONS", "AXES", "FOCALS", "BRANCHES",
            "RESECTION_VARIANTS", "INTERSECTION_VARIANTS", "AS_PRINTED", "READINGS", "FOCAL_STEP", "FOCAL_TOL",
-           "ChainInputs", "variant_name", "image_points", "test_labels", "resect_experiment", "printed_orientation",
+           "ChainInputs", "image_points", "test_labels", "resect_experiment", "printed_orientation",
            "printed_cameras", "end_to_end", "resection_values", "intersection_values", "resection_search",
            "intersection_search", "chosen_resection_reading", "chosen_intersection_reading",
            "chosen_resection_variant", "chosen_intersection_variant", "readings_searched", "printed_reprojection",
@@ -106,14 +108,6 @@ def _reading(v: Variant | None, space=RESECTION) -> Reading:
     if isinstance(v, Reading):
         return v
     return space.reading(**{k: x for k, x in dict(v or {}).items() if k in space.keys})
-
-
-def variant_name(v: Variant) -> str:
-    """Stable text name of a reading, e.g. ``control=1-4;pp=minus;dist=none;axes=as_printed;f=table5;branch=front``
-    (:attr:`rotref.readings.Reading.name`; a dict without ``control`` is an intersection reading)."""
-    if isinstance(v, Reading):
-        return v.name
-    return _reading(v, RESECTION if "control" in v else INTERSECTION).name
 
 
 def _experiment(experiment: str) -> Experiment:
