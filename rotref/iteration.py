@@ -30,11 +30,12 @@ from numpy.typing import ArrayLike
 
 from rotref import circle
 from rotref._validate import as_finite, as_points
+from rotref.readings import Space
 from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading", "MEETING"]
+           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
@@ -43,6 +44,13 @@ PLANE_METHODS = circle.PLANE_METHODS    # ("svd", "eq1")
 
 # The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y) in
 # rotref.reproduce.weighted.search_meeting.
+MEETING_SPACE = Space("meeting", (("objective", OBJECTIVES), ("plane", PLANE_METHODS)),
+                      doc="The weighted meeting point of eq. 8: its objective and the plane the bisectors lie in.")
+"""The meeting-point readings searched (:func:`rotref.reproduce.weighted.search_meeting`)."""
+RADIUS_SPACE = Space("radius", (("radius_from", RADIUS_FROM), ("radius_weights", RADIUS_WEIGHTS)),
+                     doc="The radius of eq. 7 in the loop: what it is measured to, and with which weights.")
+"""The radius readings searched (:func:`rotref.reproduce.weighted.search_radius`)."""
+
 MEETING = ("squared", "svd")
 """``(objective, plane)`` of the weighted meeting point the reproduction records."""
 
@@ -57,15 +65,11 @@ class IterationVariant:
     radius_from: str = "points"
     radius_weights: str = "iteration"
 
-    def __post_init__(self):
-        if self.radius_from not in RADIUS_FROM:
-            raise ValueError(f"radius_from must be one of {RADIUS_FROM}, got {self.radius_from!r}")
-        if self.radius_weights not in RADIUS_WEIGHTS:
-            raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {self.radius_weights!r}")
-        if self.objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
-        if self.plane not in PLANE_METHODS:
-            raise ValueError(f"plane must be one of {PLANE_METHODS}, got {self.plane!r}")
+    def __post_init__(self) -> None:
+        for key, allowed in RADIUS_SPACE.options + MEETING_SPACE.options:
+            value = getattr(self, key)
+            if value not in allowed:
+                raise ValueError(f"{key} must be one of {allowed}, got {value!r}")
 
     @property
     def name(self) -> str:

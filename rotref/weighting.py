@@ -52,7 +52,6 @@ All lengths are image-plane mm unless said otherwise.
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -62,20 +61,26 @@ from numpy.typing import ArrayLike
 
 from rotref import circle, paper
 from rotref._validate import as_finite, as_points
-from rotref.camera import distortion_offset, project, undistort_first_order
+from rotref.camera import PRINCIPAL_POINT_SIGNS, distortion_offset, project, undistort_first_order
+from rotref.readings import Reading, Space
 
 __all__ = [
     "DIRECTIONS", "DISTORTION_UNITS", "WEIGHT_SENSES", "WeightingVariant", "AS_PRINTED", "variants",
     "ideal_image_points", "chord_midpoints", "angle_between", "centre_offset", "bisector_offsets",
     "normalised_weights", "bisector_weights", "DISTORTION_KEYS", "WEIGHTING", "EXPERIMENTS",
-    "printed_inputs", "printed_vector",
+    "printed_inputs", "printed_vector", "WEIGHTING_SPACE",
 ]
 
 DIRECTIONS = ("distortion_shift", "ideal_perpendicular", "ideal_midpoint_to_centre", "ideal_centre",
               "chord_rotation", "projected_bisector")
 DISTORTION_UNITS = ("mm", "focal")
 WEIGHT_SENSES = ("inverse", "direct")
-DISTORTION_KEYS = ("k1", "k2", "q1", "q2", "s1", "s2")
+DISTORTION_KEYS = paper.DISTORTION_KEYS
+WEIGHTING_SPACE = Space("weighting", (("direction", DIRECTIONS), ("distortion_model", ("printed", "brown")),
+                                      ("distortion_units", DISTORTION_UNITS),
+                                      ("principal_point_sign", PRINCIPAL_POINT_SIGNS), ("weight_sense", WEIGHT_SENSES)),
+                        doc="The readings of Section II-C-2 (the fields of WeightingVariant).")
+"""The weighting readings searched (:func:`variants`); the first value of each option is the literal one."""
 
 
 @dataclass(frozen=True)
@@ -88,14 +93,16 @@ class WeightingVariant:
     principal_point_sign: str = "minus"
     weight_sense: str = "inverse"
 
-    def __post_init__(self):
-        allowed = {"direction": DIRECTIONS, "distortion_model": ("printed", "brown"),
-                   "distortion_units": DISTORTION_UNITS, "principal_point_sign": ("minus", "plus", "none"),
-                   "weight_sense": WEIGHT_SENSES}
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if value not in allowed[f.name]:
-                raise ValueError(f"{f.name} must be one of {allowed[f.name]}, got {value!r}")
+    def __post_init__(self) -> None:
+        for key, allowed in WEIGHTING_SPACE.options:
+            value = getattr(self, key)
+            if value not in allowed:
+                raise ValueError(f"{key} must be one of {allowed}, got {value!r}")
+
+    @property
+    def reading(self) -> Reading:
+        """This variant as a reading of :data:`WEIGHTING_SPACE`."""
+        return WEIGHTING_SPACE.reading(**{f.name: getattr(self, f.name) for f in fields(self)})
 
     @property
     def name(self) -> str:
@@ -116,9 +123,8 @@ WEIGHTING = AS_PRINTED
 
 
 def variants() -> list[WeightingVariant]:
-    """Every combination of the named choices (the search space of the reproduction): 6*2*2*3*2 = 144."""
-    return [WeightingVariant(*combo) for combo in itertools.product(
-        DIRECTIONS, ("printed", "brown"), DISTORTION_UNITS, ("minus", "plus", "none"), WEIGHT_SENSES)]
+    """Every reading of :data:`WEIGHTING_SPACE` (the search space of the reproduction): 6*2*2*3*2 = 144."""
+    return [WeightingVariant(**r.as_dict()) for r in WEIGHTING_SPACE.readings()]
 
 
 def _coefficients(distortion) -> dict:

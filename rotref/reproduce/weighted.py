@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 
 from rotref import circle, paper
 from rotref.paper import Tables
-from rotref.iteration import (IterationVariant, OBJECTIVES, PLANE_METHODS, RADIUS_FROM, RADIUS_WEIGHTS,
+from rotref.iteration import (MEETING_SPACE, RADIUS_SPACE, IterationVariant, RADIUS_FROM, RADIUS_WEIGHTS,
                               radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, status_for
@@ -177,18 +177,18 @@ def search_radius() -> list[tuple]:
     centre, the weights and the points), then the worst difference.
     """
     out = []
-    for rf in RADIUS_FROM:
-        for rw in RADIUS_WEIGHTS:
-            explained, worst = 0, []
-            for exp in EXPERIMENTS:
-                pr = paper.printed(_experiment(exp).results)
-                v0, h = _radius_inputs(exp)
-                ours = _radii_from_printed(exp, v0, (rf, rw))
-                spread = rounding_spread(lambda v: _radii_from_printed(exp, v, (rf, rw)), v0, h)
-                for k in range(len(pr)):
-                    explained += status_for(pr.iloc[k, 3], ours[k], spread[k]) != "not_reproduced"
-                worst.append(float(np.abs(ours - pr.iloc[:, 3].astype(float).to_numpy()).max()))
-            out.append((explained, (rf, rw), worst[0], worst[1]))
+    for reading in RADIUS_SPACE.readings():
+        rf, rw = reading["radius_from"], reading["radius_weights"]
+        explained, worst = 0, []
+        for exp in EXPERIMENTS:
+            pr = paper.printed(_experiment(exp).results)
+            v0, h = _radius_inputs(exp)
+            ours = _radii_from_printed(exp, v0, (rf, rw))
+            spread = rounding_spread(lambda v: _radii_from_printed(exp, v, (rf, rw)), v0, h)
+            for k in range(len(pr)):
+                explained += status_for(pr.iloc[k, 3], ours[k], spread[k]) != "not_reproduced"
+            worst.append(float(np.abs(ours - pr.iloc[:, 3].astype(float).to_numpy()).max()))
+        out.append((explained, (rf, rw), worst[0], worst[1]))
     out.sort(key=lambda t: (-t[0], max(t[2], t[3])))
     return out
 
@@ -280,19 +280,19 @@ def search_meeting() -> list[tuple]:
     or ``within_rounding`` (most first), then by the worst difference.
     """
     out = []
-    for obj in OBJECTIVES:
-        for plane in PLANE_METHODS:
-            explained, worst = 0, []
-            for exp in EXPERIMENTS:
-                pr = paper.printed(_experiment(exp).results)
-                _, _, v0, h = _stage_result_inputs(exp)
-                ours = stage_results(exp, obj, plane)
-                spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h)
-                for k in range(len(pr)):
-                    for j in range(3):
-                        explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
-                worst.append(float(np.abs(ours[:, :3] - pr.iloc[:, :3].astype(float).to_numpy()).max()))
-            out.append((explained, (obj, plane), worst[0], worst[1]))
+    for reading in MEETING_SPACE.readings():
+        obj, plane = reading["objective"], reading["plane"]
+        explained, worst = 0, []
+        for exp in EXPERIMENTS:
+            pr = paper.printed(_experiment(exp).results)
+            _, _, v0, h = _stage_result_inputs(exp)
+            ours = stage_results(exp, obj, plane)
+            spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h)
+            for k in range(len(pr)):
+                for j in range(3):
+                    explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
+            worst.append(float(np.abs(ours[:, :3] - pr.iloc[:, :3].astype(float).to_numpy()).max()))
+        out.append((explained, (obj, plane), worst[0], worst[1]))
     out.sort(key=lambda t: (-t[0], max(t[2], t[3])))
     return out
 
@@ -351,7 +351,7 @@ def _rows_results(experiment: str) -> list:
                 (plo, phi), (mlo, mhi) = bounds[k]
                 R = float(pr.iloc[k, j])
                 note += (f"; radius by eq. 7 to the chord midpoints with eq. 6 weights (best of "
-                         f"{len(RADIUS_FROM) * len(RADIUS_WEIGHTS)} radius readings, as for Table 14)")
+                         f"{len(RADIUS_SPACE)} radius readings, as for Table 14)")
                 if not (plo <= R <= phi or mlo <= R <= mhi):
                     bad = True
                     note = (f"no weighted mean of eq. 7's distances gives R = {R}: from this row's printed "
