@@ -46,10 +46,10 @@ def rotation_matrix(phi: ArrayLike, omega: ArrayLike, kappa: ArrayLike) -> np.nd
         ``R[..., 2, :] = (c1, c2, c3)``.
     """
     phi, omega, kappa = np.broadcast_arrays(*(as_finite(a, "angles") for a in (phi, omega, kappa)))
-    return rotation_matrix_unchecked(phi, omega, kappa)
+    return _rotation_unchecked(phi, omega, kappa)
 
 
-def rotation_matrix_unchecked(phi: Any, omega: Any, kappa: Any) -> np.ndarray:
+def _rotation_unchecked(phi: Any, omega: Any, kappa: Any) -> np.ndarray:
     """:func:`rotation_matrix` without input checks (generated from :mod:`rotref.symbolic.camera`)."""
     return _generated.rotation_matrix(phi, omega, kappa)
 
@@ -73,8 +73,8 @@ def camera_coordinates(points: ArrayLike, position: ArrayLike, angles: ArrayLike
     return np.einsum("...ji,...j->...i", R, d)
 
 
-def project(points: ArrayLike, position: ArrayLike, angles: ArrayLike, focal_length: ArrayLike, principal_point: ArrayLike=(0.0, 0.0),
-            principal_point_sign: str = "minus") -> np.ndarray:
+def project(points: ArrayLike, position: ArrayLike, angles: ArrayLike, focal_length: ArrayLike,
+            principal_point: ArrayLike = (0.0, 0.0), principal_point_sign: str = "minus") -> np.ndarray:
     """Ideal image coordinates (mm) of object points by the collinearity equations (eq. 9).
 
     ``x = -f u / w  (-|+) Δx``, ``y = -f v / w  (-|+) Δy`` with ``(u, v, w)`` from
@@ -111,7 +111,8 @@ def project(points: ArrayLike, position: ArrayLike, angles: ArrayLike, focal_len
     return xy + sign * pp
 
 
-def distortion_offset(xy: ArrayLike, k1: float=0.0, k2: float=0.0, q1: float=0.0, q2: float=0.0, s1: float=0.0, s2: float=0.0, model: str = "printed") -> np.ndarray:
+def distortion_offset(xy: ArrayLike, k1: float = 0.0, k2: float = 0.0, q1: float = 0.0, q2: float = 0.0,
+                      s1: float = 0.0, s2: float = 0.0, model: str = "printed") -> np.ndarray:
     """Image-point offset ``(δx, δy)`` caused by lens distortion (eqs. 10-11).
 
     ``printed`` (eqs. 10-11 as printed, with ``r^2 = x^2 + y^2``)::
@@ -160,7 +161,8 @@ def undistort_first_order(xy: ArrayLike, model: str = "printed", **coefficients:
     return xy - distortion_offset(xy, model=model, **coefficients)
 
 
-def undistort(xy: ArrayLike, model: str = "printed", iterations: int = 50, tol: float = 1e-13, **coefficients: float) -> np.ndarray:
+def undistort(xy: ArrayLike, model: str = "printed", iterations: int = 50, tol: float = 1e-13,
+              **coefficients: float) -> np.ndarray:
     """Exact inverse of the distortion model: solve ``x0 + δ(x0) = xy`` by fixed-point iteration.
 
     Converges when the distortion's Jacobian has norm below one (small distortion); raises

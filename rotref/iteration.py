@@ -96,7 +96,8 @@ def _weights(weights, m):
     return w
 
 
-def weighted_meeting_point(line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike, objective: str = "squared") -> np.ndarray:
+def weighted_meeting_point(line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike,
+                           objective: str = "squared") -> np.ndarray:
     """Centre (mm) minimising the weighted distances to the bisectors (eq. 8).
 
     ``squared``: ``sum_g w_g d_g(O)^2``, closed form; ``sum``: ``sum_g w_g d_g(O)`` (eq. 8 as printed),
@@ -109,8 +110,8 @@ def weighted_meeting_point(line_points: ArrayLike, directions: ArrayLike, weight
     return circle.meeting_point(line_points, directions, w, objective)
 
 
-def radius_reading(points: ArrayLike, centre: ArrayLike, weights: ArrayLike, radius_from: str = "points", radius_weights: str = "iteration",
-                   plane: str = "svd") -> float:
+def radius_reading(points: ArrayLike, centre: ArrayLike, weights: ArrayLike, radius_from: str = "points",
+                   radius_weights: str = "iteration", plane: str = "svd") -> float:
     """Radius (mm) by one reading of eq. 7.
 
     ``radius_from='points'``: eq. 7 as printed, the mean of ``|O P_g|`` and ``|O P_{g+1}|`` per bisector
@@ -184,7 +185,8 @@ class FitResult:
         return None
 
 
-def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], distortion: Mapping[str, float] | None, start_center: ArrayLike, threshold: float = 4.0,
+def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]],
+                 distortion: Mapping[str, float] | None, start_center: ArrayLike, threshold: float = 4.0,
                  max_iterations: int = 10, variant: IterationVariant = IterationVariant(),
                  run_all: bool = False) -> FitResult:
     """Weighted iterative radius prediction (Fig. 9).

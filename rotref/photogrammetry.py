@@ -33,8 +33,7 @@ from numpy.typing import ArrayLike
 from rotref import _generated
 
 from rotref._validate import as_finite, as_points
-from rotref.camera import PRINCIPAL_POINT_SIGNS, rotation_matrix, undistort
-from rotref.camera import rotation_matrix_unchecked as _rotation_unchecked  # used by _project
+from rotref.camera import PRINCIPAL_POINT_SIGNS, _rotation_unchecked, rotation_matrix, undistort
 
 __all__ = [
     "DISTORTION_UNITS", "ResectionResult", "IntersectionResult", "ideal_image_points",
@@ -72,7 +71,8 @@ def _focal(focal_length) -> float:
     return f
 
 
-def ideal_image_points(image_points: ArrayLike, focal_length: float, distortion: Mapping[str, float] | None=None, units: str = "normalised") -> np.ndarray:
+def ideal_image_points(image_points: ArrayLike, focal_length: float, distortion: Mapping[str, float] | None = None,
+                       units: str = "normalised") -> np.ndarray:
     """Measured image points (mm) corrected for lens distortion: solve ``x0 + δ(x0) = x`` exactly.
 
     Parameters
@@ -212,9 +212,9 @@ def _linear_position(R, obj, img_reduced, f):
     return np.linalg.solve(AtA + 1e-12 * np.eye(3), Atb[..., None])[..., 0]
 
 
-def initial_orientation(object_points: ArrayLike, image_points: ArrayLike, focal_length: float, principal_point: ArrayLike=(0.0, 0.0),
-                        principal_point_sign: str = "minus", steps: int = 12, candidates: int = 1,
-                        in_front: bool = True) -> np.ndarray:
+def initial_orientation(object_points: ArrayLike, image_points: ArrayLike, focal_length: float,
+                        principal_point: ArrayLike = (0.0, 0.0), principal_point_sign: str = "minus", steps: int = 12,
+                        candidates: int = 1, in_front: bool = True) -> np.ndarray:
     """Starting values ``(X_S, Y_S, Z_S, phi, omega, kappa)`` for :func:`resection`, with no prior.
 
     Searches a grid of ``steps x (steps/2 + 1) x steps`` rotations; for each, the projection centre
@@ -304,9 +304,10 @@ def _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian=None):
     return x, r, iters, done & np.all(np.isfinite(x), axis=-1)
 
 
-def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: float, principal_point: ArrayLike=(0.0, 0.0),
-              principal_point_sign: str = "minus", distortion: Mapping[str, float] | None=None, distortion_units: str = "normalised",
-              initial: ArrayLike | None=None, starts: int = 8, in_front: bool = True, max_iterations: int = 100,
+def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: float,
+              principal_point: ArrayLike = (0.0, 0.0), principal_point_sign: str = "minus",
+              distortion: Mapping[str, float] | None = None, distortion_units: str = "normalised",
+              initial: ArrayLike | None = None, starts: int = 8, in_front: bool = True, max_iterations: int = 100,
               tol: float = 1e-12) -> ResectionResult:
     """Space resection of one photo by least squares on the collinearity equations (eq. 9).
 
@@ -413,7 +414,8 @@ def _camera_arrays(cameras):
     return np.array(pos), np.array(ang), f, pp
 
 
-def linear_intersection(image_points: ArrayLike, positions: ArrayLike, angles: ArrayLike, focal_lengths: ArrayLike, pp_terms: ArrayLike) -> np.ndarray:
+def linear_intersection(image_points: ArrayLike, positions: ArrayLike, angles: ArrayLike, focal_lengths: ArrayLike,
+                        pp_terms: ArrayLike) -> np.ndarray:
     """Object point minimising the linearised collinearity residuals (starting value for :func:`intersect`).
 
     Each photo gives ``a . X = a . X_S`` with ``a = x' R[:, 2] + f R[:, 0]`` and the y analogue.
@@ -432,8 +434,9 @@ def linear_intersection(image_points: ArrayLike, positions: ArrayLike, angles: A
     return X
 
 
-def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], focal_length: float | None=None, principal_point: ArrayLike=(0.0, 0.0),
-              principal_point_sign: str = "minus", distortion: Mapping[str, float] | None=None, distortion_units: str = "normalised",
+def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], focal_length: float | None = None,
+              principal_point: ArrayLike = (0.0, 0.0), principal_point_sign: str = "minus",
+              distortion: Mapping[str, float] | None = None, distortion_units: str = "normalised",
               max_iterations: int = 100, tol: float = 1e-12) -> IntersectionResult:
     """Forward intersection: object points from their images in ``p >= 2`` oriented photos (eq. 9).
 

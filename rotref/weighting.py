@@ -78,7 +78,8 @@ WEIGHT_SENSES = ("inverse", "direct")
 DISTORTION_KEYS = paper.DISTORTION_KEYS
 WEIGHTING_SPACE = Space("weighting", (("direction", DIRECTIONS), ("distortion_model", ("printed", "brown")),
                                       ("distortion_units", DISTORTION_UNITS),
-                                      ("principal_point_sign", PRINCIPAL_POINT_SIGNS), ("weight_sense", WEIGHT_SENSES)),
+                                      ("principal_point_sign", PRINCIPAL_POINT_SIGNS),
+                                      ("weight_sense", WEIGHT_SENSES)),
                         doc="The readings of Section II-C-2 (the fields of WeightingVariant).")
 """The weighting readings searched (:func:`variants`); the first value of each option is the literal one."""
 
@@ -142,7 +143,8 @@ def _scale(units: str, focal_length: float) -> float:
     return float(focal_length) if units == "focal" else 1.0
 
 
-def ideal_image_points(image_points: ArrayLike, distortion: Mapping[str, float] | None, model: str="printed", units: str="mm", focal_length: float=1.0) -> np.ndarray:
+def ideal_image_points(image_points: ArrayLike, distortion: Mapping[str, float] | None, model: str = "printed",
+                       units: str = "mm", focal_length: float = 1.0) -> np.ndarray:
     """Distortion-free image points ``A = a - δ(a)`` by eqs. 12-13 (image-plane mm).
 
     Parameters
@@ -212,8 +214,9 @@ def _towards(d, target):
     return d * sign
 
 
-def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping[str, Any], distortion: Mapping[str, float] | None, variant: WeightingVariant = AS_PRINTED,
-                     points: ArrayLike=None) -> np.ndarray:
+def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping[str, Any],
+                     distortion: Mapping[str, float] | None, variant: WeightingVariant = AS_PRINTED,
+                     points: ArrayLike = None) -> np.ndarray:
     """``DOO_gt`` of one photo for every bisector (eq. 14), image-plane mm.
 
     Parameters
@@ -304,7 +307,8 @@ def normalised_weights(offsets: ArrayLike, sense: str = "inverse") -> np.ndarray
     return raw / raw.sum()
 
 
-def bisector_weights(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], distortion: Mapping[str, float] | None, centre: ArrayLike,
+def bisector_weights(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]],
+                     distortion: Mapping[str, float] | None, centre: ArrayLike,
                      variant: WeightingVariant = AS_PRINTED) -> tuple[np.ndarray, np.ndarray]:
     """Weights ``QL_g`` (eq. 15) of the ``n - 1`` bisectors and the offsets ``DOO_gt`` behind them.
 

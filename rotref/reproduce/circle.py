@@ -79,13 +79,14 @@ def classical_values(pts: ArrayLike, variant: str = CLASSICAL) -> np.ndarray:
     return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def equal_weight_values(pts: ArrayLike, variant: circle.EqualWeightVariant=EQUAL_WEIGHT) -> np.ndarray:
+def equal_weight_values(pts: ArrayLike, variant: circle.EqualWeightVariant = EQUAL_WEIGHT) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the equal-weight method under ``variant``."""
     fit = circle.equal_weight_fit(pts, variant)
     return np.concatenate([fit.center, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def batched_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, quantile: float = 0.95) -> np.ndarray:
+def batched_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike,
+                   quantile: float = 0.95) -> np.ndarray:
     """:func:`rotref.reproduce.record.rounding_spread` in one batched call (``func`` takes a batch axis)."""
     return rounding_spread(func, inputs, half_units, quantile, batched=True)
 

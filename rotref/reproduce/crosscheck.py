@@ -122,7 +122,8 @@ def _cells(experiment: str):
     return cells, index
 
 
-def cross_check(draws: int = DRAWS, seed: int = SEED, workers: int = 2, tasks: Sequence[tuple[str, str]]=TASKS) -> list[dict]:
+def cross_check(draws: int = DRAWS, seed: int = SEED, workers: int = 2, tasks: Sequence[tuple[str,
+                str]] = TASKS) -> list[dict]:
     """Run the cross-check (:func:`chain_outputs` on ``draws`` draws per task) and compare with the
     record (:func:`rotref.reproduce.record_rows`); returns the rows of ``data/linearity.csv``."""
     from rotref.reproduce import record_rows

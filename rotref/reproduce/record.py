@@ -70,9 +70,9 @@ from numpy.typing import ArrayLike
 
 from rotref.readings import RECORD
 
-__all__ = ["COLUMNS", "STATUSES", "PATHS", "ROW_KINDS", "READINGS", "QUANTILE", "TOLERANCE_METHOD", "SEED", "NULL_DRAWS",
-           "VERDICT_P", "MARGIN_SE", "CHECK_FRACTION", "CONDITIONING_EPS", "printed_decimals", "half_unit",
-           "status_for", "rounding_spread", "check_tolerance", "borderline_reason", "Row", "make_row",
+__all__ = ["COLUMNS", "STATUSES", "PATHS", "ROW_KINDS", "READINGS", "QUANTILE", "TOLERANCE_METHOD", "SEED",
+           "NULL_DRAWS", "VERDICT_P", "MARGIN_SE", "CHECK_FRACTION", "CONDITIONING_EPS", "printed_decimals",
+           "half_unit", "status_for", "rounding_spread", "check_tolerance", "borderline_reason", "Row", "make_row",
            "rounding_design", "propagate", "sensitivities", "covariance_of", "abs_quantile", "spread_of",
            "group_rows", "joint_verdict", "format_estimate"]
 
@@ -135,7 +135,8 @@ def status_for(printed: str, recomputed: float, spread: float = 0.0, contradicte
     return "not_reproduced"
 
 
-def rounding_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, quantile: float = QUANTILE, batched: bool = False) -> np.ndarray:
+def rounding_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, quantile: float = QUANTILE,
+                    batched: bool = False) -> np.ndarray:
     """95th percentile of ``|func(inputs + e) - func(inputs)|`` for uniform rounding errors ``e``, linearised.
 
     Parameters
@@ -249,7 +250,7 @@ class Row:
 
 def make_row(table: int, row: str, column: str, printed: str, recomputed: float, spread: float,
              variant: str, path: str, note: str = "", contradicted: bool = False, kind: str = "recomputed",
-             reading: str = "common", fitted: str = "", deltas: ArrayLike=None, group: str = "") -> Row:
+             reading: str = "common", fitted: str = "", deltas: ArrayLike = None, group: str = "") -> Row:
     """Build a :class:`Row`, computing tolerance and status from the rules above."""
     if path not in PATHS:
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
@@ -287,7 +288,8 @@ def rounding_design(inputs: ArrayLike, half_units: ArrayLike) -> tuple[np.ndarra
     return x0, e.reshape((2 * len(moved),) + x0.shape)
 
 
-def propagate(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike, batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def propagate(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike,
+              batched: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Value of ``func`` at the printed ``inputs`` and its changes on the rounding design.
 
     Returns ``(y0, deltas)``: ``y0 = func(inputs)`` and ``deltas[k] = func(inputs + e_k) - y0`` for the
@@ -397,8 +399,10 @@ def spread_of(deltas: ArrayLike, quantile: float = QUANTILE) -> np.ndarray:
     return out.reshape(s.shape[1:])
 
 
-def group_rows(table: int, cells: Sequence[tuple[str, str, str]], values: ArrayLike, deltas: ArrayLike, variant: str | Sequence[str], path: str, note: str | Sequence[str], contradicted: bool | Sequence[bool] | None=None,
-               kind: str | Sequence[str]="recomputed", reading: str = "common", fitted: str = "", group: str = "") -> list[Row]:
+def group_rows(table: int, cells: Sequence[tuple[str, str, str]], values: ArrayLike, deltas: ArrayLike,
+               variant: str | Sequence[str], path: str, note: str | Sequence[str],
+               contradicted: bool | Sequence[bool] | None = None, kind: str | Sequence[str] = "recomputed",
+               reading: str = "common", fitted: str = "", group: str = "") -> list[Row]:
     """Rows of one group: ``cells`` is a list of ``(row, column, printed)``; ``values`` (d,) and
     ``deltas`` (design points, d) in the same order (:func:`propagate`); ``variant``, ``note``,
     ``contradicted`` and ``kind`` may be one value or one per cell."""
@@ -425,7 +429,8 @@ def _deciding(load: np.ndarray, names: list[str]) -> str:
     return ", ".join(f"{load[i]:+.2f} {names[i]}" for i in keep[:3])
 
 
-def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None=None, seed: int = SEED, n_draws: int = NULL_DRAWS) -> dict:
+def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, seed: int = SEED,
+                  n_draws: int = NULL_DRAWS) -> dict:
     """Test the residual vector of a set of rows (one table, path and reading) against rounding.
 
     Under the hypothesis that the authors ran our computation on unrounded inputs and rounded its

@@ -83,7 +83,8 @@ def _centres(experiment: str, points):
     return out
 
 
-def stage_weights(experiment: str, variant: WeightingVariant = None, values: ArrayLike | None=None, centres: ArrayLike | None=None) -> np.ndarray:
+def stage_weights(experiment: str, variant: WeightingVariant = None, values: ArrayLike | None = None,
+                  centres: ArrayLike | None = None) -> np.ndarray:
     """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3).
 
     ``centres``: the printed start centres (loops, 3) to use instead of Tables 14/17 (19) as printed
@@ -124,7 +125,8 @@ def _meeting(points, weights, objective, plane, radius):
     return centre, R, weighted_objective(centre, feet, dirs, weights)
 
 
-def stage_results(experiment: str, objective: str = None, plane: str = None, inputs: ArrayLike | None=None, radius: tuple[str, str] | None=None) -> np.ndarray:
+def stage_results(experiment: str, objective: str = None, plane: str = None, inputs: ArrayLike | None = None,
+                  radius: tuple[str, str] | None = None) -> np.ndarray:
     """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
 
     ``inputs``: flat vector ``[weights (loops x 3), points (4 x 3)]``; default the printed values.
