@@ -104,7 +104,7 @@ def weighted_meeting_point(line_points: ArrayLike, directions: ArrayLike, weight
     re-weighted least squares polished by an exact search along each line (both
     :func:`rotref.circle.meeting_point`). ``weights`` has shape (m,).
     """
-    w = _weights(weights, len(line_points))
+    w = _weights(weights, len(np.asarray(line_points)))
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     return circle.meeting_point(line_points, directions, w, objective)
@@ -147,7 +147,7 @@ def weighted_objective(centre: ArrayLike, line_points: ArrayLike, directions: Ar
     ``d_g`` by :func:`rotref.circle.line_distances`; ``weights`` has shape (m,) and is used as given
     (the printed ``QL_g`` sum to 1).
     """
-    w = _weights(weights, len(line_points))
+    w = _weights(weights, len(np.asarray(line_points)))
     return float((w * circle.line_distances(centre, line_points, directions)).sum())
 
 

@@ -414,8 +414,9 @@ def _camera_arrays(cameras):
     return np.array(pos), np.array(ang), f, pp
 
 
-def linear_intersection(image_points: ArrayLike, positions: ArrayLike, angles: ArrayLike, focal_lengths: ArrayLike,
-                        pp_terms: ArrayLike) -> np.ndarray:
+def linear_intersection(image_points: np.ndarray, positions: np.ndarray, angles: np.ndarray,
+                        focal_lengths: Sequence[float] | np.ndarray,
+                        pp_terms: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
     """Object point minimising the linearised collinearity residuals (starting value for :func:`intersect`).
 
     Each photo gives ``a . X = a . X_S`` with ``a = x' R[:, 2] + f R[:, 0]`` and the y analogue.

@@ -216,7 +216,7 @@ def _towards(d, target):
 
 def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping[str, Any],
                      distortion: Mapping[str, float] | None, variant: WeightingVariant = AS_PRINTED,
-                     points: ArrayLike = None) -> np.ndarray:
+                     points: ArrayLike | None = None) -> np.ndarray:
     """``DOO_gt`` of one photo for every bisector (eq. 14), image-plane mm.
 
     Parameters

@@ -250,7 +250,7 @@ class Row:
 
 def make_row(table: int, row: str, column: str, printed: str, recomputed: float, spread: float,
              variant: str, path: str, note: str = "", contradicted: bool = False, kind: str = "recomputed",
-             reading: str = "common", fitted: str = "", deltas: ArrayLike = None, group: str = "") -> Row:
+             reading: str = "common", fitted: str = "", deltas: ArrayLike | None = None, group: str = "") -> Row:
     """Build a :class:`Row`, computing tolerance and status from the rules above."""
     if path not in PATHS:
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
@@ -407,7 +407,8 @@ def group_rows(table: int, cells: Sequence[tuple[str, str, str]], values: ArrayL
     ``deltas`` (design points, d) in the same order (:func:`propagate`); ``variant``, ``note``,
     ``contradicted`` and ``kind`` may be one value or one per cell."""
     values = np.asarray(values, dtype=float).ravel()
-    deltas = np.asarray(deltas, dtype=float).reshape(len(deltas), -1)
+    deltas = np.asarray(deltas, dtype=float)
+    deltas = deltas.reshape(len(deltas), -1)
     if len(cells) != values.size or deltas.shape[1] != values.size:
         raise ValueError(f"table {table}: {len(cells)} cells, {values.size} values, {deltas.shape[1]} deltas")
     if not np.all(np.isfinite(deltas)):

@@ -83,8 +83,8 @@ def _centres(experiment: str, points):
     return out
 
 
-def stage_weights(experiment: str, variant: WeightingVariant = None, values: ArrayLike | None = None,
-                  centres: ArrayLike | None = None) -> np.ndarray:
+def stage_weights(experiment: str, variant: WeightingVariant | None = None, values: ArrayLike | None = None,
+                  centres: np.ndarray | None = None) -> np.ndarray:
     """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3).
 
     ``centres``: the printed start centres (loops, 3) to use instead of Tables 14/17 (19) as printed
@@ -125,8 +125,8 @@ def _meeting(points, weights, objective, plane, radius):
     return centre, R, weighted_objective(centre, feet, dirs, weights)
 
 
-def stage_results(experiment: str, objective: str = None, plane: str = None, inputs: ArrayLike | None = None,
-                  radius: tuple[str, str] | None = None) -> np.ndarray:
+def stage_results(experiment: str, objective: str | None = None, plane: str | None = None,
+                  inputs: ArrayLike | None = None, radius: tuple[str, str] | None = None) -> np.ndarray:
     """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
 
     ``inputs``: flat vector ``[weights (loops x 3), points (4 x 3)]``; default the printed values.
@@ -239,7 +239,7 @@ def our_loop(experiment: str, run_all: bool = True) -> FitResult:
     points, image_points, cameras, distortion = unpack(v0)
     start, _ = _start_centre(experiment, points)
     return weighted_fit(points, image_points, cameras, distortion, start,
-                        threshold=paper.fact("termination_threshold"),
+                        threshold=float(paper.fact("termination_threshold")),
                         max_iterations=int(paper.fact("max_iterations")),
                         variant=IterationVariant(WEIGHTING, *MEETING, *RADIUS), run_all=run_all)
 
@@ -379,7 +379,7 @@ def loop_function(unpack: Callable[[np.ndarray], Any]) -> tuple[Callable[..., An
     loops under the record's reading (``run_all``).
     """
     variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
-    threshold = paper.fact("termination_threshold")
+    threshold = float(paper.fact("termination_threshold"))
 
     def run(points, positions, angles, x, max_iterations=LOOPS):
         p = unpack(x)
