@@ -16,6 +16,9 @@ Why the notebooks are executed here and not by jupyter-book:
 * the kernels talk to this process over IPC sockets in ``$JUPYTER_RUNTIME_DIR`` (inside the clone)
   rather than unencrypted local TCP, about which ipykernel warns once per kernel.
 
+The notebooks are MyST Markdown text notebooks (``notebooks/*.md``, read by myst-nb's reader as
+jupyter-book reads them: :func:`read_notebook`), so their diffs are reviewable; nothing stores outputs.
+
 A notebook is executed again when its code changed (the cache is keyed on the code cells) or when its
 cached copy is older than anything in ``rotref/``, ``data/`` or the installed environment
 (``.venv/.rotref-installed``): cached outputs never describe older code or data.
@@ -36,7 +39,9 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
 
 from rotref._cli import ArgumentParser, Progress, for_stream, strip_ansi
 
@@ -54,6 +59,11 @@ JB_ARGS = ["build", ".", "--config", "book/_config.yml", "--toc", "book/_toc.yml
 # jupyter-book's lines that the live view shortens or leaves out (they stay in the log)
 _CONFIG_DUMP = re.compile(r"^(.*?\b(?:MdParserConfig|NbParserConfig))\(.*$")
 _COPYING_IMAGES = "copying images..."
+
+if TYPE_CHECKING:
+    from jupyter_cache.base import JupyterCacheBase
+    from jupyter_client.manager import KernelManager
+    from nbformat import NotebookNode
 
 
 def keep_caches_in_clone() -> None:
@@ -82,7 +92,7 @@ def toc_notebooks() -> list[Path]:
     toc = yaml.safe_load(TOC.read_text(encoding="utf-8"))
     files = [toc["root"]]
 
-    def walk(entries):
+    def walk(entries: Iterable[Mapping[str, Any]]) -> None:
         for entry in entries:
             if "file" in entry:
                 files.append(entry["file"])
@@ -91,12 +101,45 @@ def toc_notebooks() -> list[Path]:
     for part in toc.get("parts", []):
         walk(part.get("chapters", []))
     walk(toc.get("chapters", []))
-    return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").is_file()]
+    return [ROOT / f"{f}.md" for f in files if is_notebook(ROOT / f"{f}.md")]
 
 
 def all_notebooks() -> list[Path]:
-    """Every notebook under ``notebooks/``, sorted by name."""
-    return sorted((ROOT / "notebooks").glob("*.ipynb"))
+    """Every notebook under ``notebooks/`` (MyST Markdown text notebooks), sorted by name."""
+    return sorted(p for p in (ROOT / "notebooks").glob("*.md") if is_notebook(p))
+
+
+def is_notebook(path: Path) -> bool:
+    """Whether ``path`` is a MyST Markdown text notebook (its front matter names the ``myst`` format)
+    rather than a plain page such as ``book/method.md``."""
+    from myst_nb.core.read import is_myst_markdown_notebook
+
+    return path.suffix == ".md" and path.is_file() and is_myst_markdown_notebook(path.read_text(encoding="utf-8"))
+
+
+def read_notebook(path: Path):
+    """The notebook a MyST Markdown text notebook holds, read as jupyter-book reads it (myst-nb's
+    reader: ```` ```{code-cell} ```` blocks are code cells, the text between them markdown cells).
+
+    Raises ValueError for a file that is not a text notebook.
+    """
+    from myst_nb.core.read import read_myst_markdown_notebook
+
+    if not is_notebook(path):
+        raise ValueError(f"{path}: not a MyST Markdown text notebook (.md with jupytext front matter, "
+                         "format_name: myst)")
+    return read_myst_markdown_notebook(path.read_text(encoding="utf-8"), path=path)
+
+
+def write_ipynb(path: Path, out: Path) -> Path:
+    """Write the text notebook ``path`` as an ``.ipynb`` file ``out`` (for tools that read only those,
+    such as nbmake: see the root ``conftest.py``); returns ``out``."""
+    import nbformat
+
+    nb = read_notebook(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, out)
+    return out
 
 
 def inputs_mtime() -> float:
@@ -111,7 +154,7 @@ def inputs_mtime() -> float:
 
 # ---------------------------------------------------------------------------------------- executing
 
-def _kernel_manager_class():
+def _kernel_manager_class() -> type[KernelManager]:
     """A KernelManager over IPC sockets in ``$JUPYTER_RUNTIME_DIR`` (TCP if that path is too long for a socket)."""
     from jupyter_client.manager import KernelManager
     from jupyter_core.paths import jupyter_runtime_dir
@@ -119,15 +162,15 @@ def _kernel_manager_class():
 
     class IPCKernelManager(KernelManager):
         @default("transport")
-        def _default_transport(self):
+        def _default_transport(self) -> str:
             # AF_UNIX socket paths are limited to about 107 bytes; "-<port>" is appended to this prefix
             return "ipc" if len(self._ipc_prefix()) < 96 else "tcp"
 
         @default("ip")
-        def _default_ip(self):
+        def _default_ip(self) -> str:
             return self._ipc_prefix() if self.transport == "ipc" else super()._ip_default()
 
-        def _ipc_prefix(self):
+        def _ipc_prefix(self) -> str:
             if not hasattr(self, "_prefix"):
                 Path(jupyter_runtime_dir()).mkdir(parents=True, exist_ok=True)
                 self._prefix = str(Path(jupyter_runtime_dir()) / f"kernel-{uuid.uuid4().hex[:10]}")
@@ -145,16 +188,15 @@ class Outcome:
     error: str | None = None
 
 
-def execute(path: Path):
+def execute(path: Path) -> tuple[NotebookNode, Outcome]:
     """Execute one notebook as jupyter-book would (its folder as working directory, the book's timeout).
 
     Returns ``(notebook, Outcome)``; the notebook carries its outputs.
     """
-    import nbformat
     from jupyter_cache.executors.utils import single_nb_execution
 
     keep_caches_in_clone()
-    nb = nbformat.read(path, as_version=4)
+    nb = read_notebook(path)
     conf = _config()["execute"]
     result = single_nb_execution(nb, cwd=str(path.parent), timeout=conf.get("timeout", 300),
                                  allow_errors=conf.get("allow_errors", False), meta_override=True,
@@ -168,7 +210,7 @@ def execute(path: Path):
 class _Lock:
     """An exclusive ``flock`` on ``path`` (created); ``blocking=False`` raises BlockingIOError when held."""
 
-    def __init__(self, path: Path, blocking: bool = True):
+    def __init__(self, path: Path, blocking: bool = True) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.fh = open(path, "a+")
         try:
@@ -177,21 +219,22 @@ class _Lock:
             self.fh.close()
             raise
 
-    def __enter__(self):
+    def __enter__(self) -> _Lock:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         fcntl.flock(self.fh, fcntl.LOCK_UN)
         self.fh.close()
 
 
-def _open_cache():
+def _open_cache() -> JupyterCacheBase:
+
     from jupyter_cache import get_cache
 
     return get_cache(str(cache_dir()))
 
 
-def store(path: Path, nb, outcome: Outcome) -> None:
+def store(path: Path, nb: NotebookNode, outcome: Outcome) -> None:
     """Put an executed notebook into jupyter-book's cache, as jupyter-book itself would."""
     from jupyter_cache.base import CacheBundleIn
 
@@ -203,11 +246,9 @@ def store(path: Path, nb, outcome: Outcome) -> None:
 
 def cached_at(path: Path) -> tuple[float, float] | None:
     """``(when, seconds)`` of the cached execution of this notebook's current code, or None."""
-    import nbformat
-
     with _Lock(cache_dir().parent / ".jupyter_cache.lock"):
         try:
-            record = _open_cache().match_cache_notebook(nbformat.read(path, as_version=4))
+            record = _open_cache().match_cache_notebook(read_notebook(path))
         except KeyError:
             return None
     created = record.created
@@ -237,9 +278,10 @@ def ensure_executed(path: Path, run_id: str, blocking: bool = True) -> Outcome |
         return outcome
 
 
-def ensure_all_executed(paths, run_id: str, poll: float = 0.5) -> list[Outcome]:
+def ensure_all_executed(paths: Sequence[Path], run_id: str, poll: float = 0.5) -> list[Outcome]:
     """:func:`ensure_executed` for every path; notebooks another process is executing are waited for last."""
-    outcomes, pending = {}, list(paths)
+    outcomes: dict[Path, Outcome] = {}
+    pending = list(paths)
     while pending:
         for path in list(pending):
             outcome = ensure_executed(path, run_id, blocking=False)
@@ -251,7 +293,7 @@ def ensure_all_executed(paths, run_id: str, poll: float = 0.5) -> list[Outcome]:
     return [outcomes[p] for p in paths]
 
 
-def _execute_for_pool(path: str):
+def _execute_for_pool(path: str) -> tuple[str, NotebookNode, Outcome]:
     nb, outcome = execute(Path(path))
     return path, nb, outcome
 
@@ -292,7 +334,7 @@ class _Tee:
     them otherwise), leaving out or shortening what :func:`live_line` says; the log file always gets
     every line in full, without colour codes."""
 
-    def __init__(self, out, log):
+    def __init__(self, out: TextIO, log: TextIO) -> None:
         self.out, self.log = out, log
         self.tty = hasattr(out, "isatty") and out.isatty()
         self.partial = ""
@@ -321,7 +363,7 @@ class _Tee:
             self.out.flush()
 
 
-def build_html(force_all: bool = False, out=None, log_path: Path = LOG) -> int:
+def build_html(force_all: bool = False, out: TextIO | None = None, log_path: Path = LOG) -> int:
     """Run jupyter-book (``--all``: re-read every page); its output goes live to ``out`` and to ``log_path``."""
     out = sys.stdout if out is None else out
     keep_caches_in_clone()
@@ -331,6 +373,7 @@ def build_html(force_all: bool = False, out=None, log_path: Path = LOG) -> int:
     with open(log_path, "w", encoding="utf-8") as log:
         tee = _Tee(out, log)
         proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        assert proc.stdout is not None  # stdout=PIPE
         decoder = __import__("codecs").getincrementaldecoder("utf-8")("replace")
         while chunk := os.read(proc.stdout.fileno(), 65536):
             tee.feed(decoder.decode(chunk))
@@ -387,14 +430,16 @@ def main(argv: list[str] | None = None) -> int:
             done = 0
             with progress.task(f"running {len(todo)} notebooks"):
                 for fut in cf.as_completed(futures):
-                    path, nb, outcome = fut.result()
+                    nb_path, nb, outcome = fut.result()
                     done += 1
                     if outcome.error is None:
-                        store(Path(path), nb, outcome)
+                        store(Path(nb_path), nb, outcome)
+
                     else:
                         failed.append(outcome)
-                    status = "ok" if outcome.error is None else "FAILED"
-                    line = f"      [{done:>2}/{len(todo)}] {outcome.name:<28} {status:<6} {outcome.seconds:6.1f} s"
+                    verdict = "ok" if outcome.error is None else "FAILED"
+                    line = f"      [{done:>2}/{len(todo)}] {outcome.name:<28} {verdict:<6} {outcome.seconds:6.1f} s"
+
                     progress.echo(line)
         if failed:
             for outcome in failed:  # IPython's tracebacks are coloured: plain on a file or a pipe

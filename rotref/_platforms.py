@@ -8,7 +8,7 @@ driver runs three checks in each *lane* of such a matrix:
 ``reproduce``
     ``python -m rotref reproduce --check``: a fresh recomputation against the committed records.
 ``peers``
-    ``python -m pytest --nbmake notebooks/peers.ipynb``: executes the peers chapter and its assertions.
+    ``python -m pytest --nbmake notebooks/peers.md``: executes the peers chapter and its assertions.
 ``vectors``
     ``tests/test_vectors.py::test_rotref_float_code_against_vectors``: rotref's own float code run on
     every vector of ``data/vectors.json`` and judged by the checker (``rotref.check``); it fails on any
@@ -54,6 +54,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from collections.abc import Callable
 
 from rotref._cli import ArgumentParser
 
@@ -67,7 +68,7 @@ LOCK = ROOT / "environment.lock"
 CHECKS: dict[str, tuple[str, ...]] = {
     "vectors": ("-m", "pytest", "-p", "no:cacheprovider", "-q", "--capture=sys",
                 "tests/test_vectors.py::test_rotref_float_code_against_vectors"),
-    "peers": ("-m", "pytest", "-p", "no:cacheprovider", "--capture=sys", "--nbmake", "notebooks/peers.ipynb"),
+    "peers": ("-m", "pytest", "-p", "no:cacheprovider", "--capture=sys", "--nbmake", "notebooks/peers.md"),
     "reproduce": ("-m", "rotref", "reproduce", "--check"),
 }
 #: the longest each took on a busy 2-core machine (AMD EPYC, load 3-4, December 2026); for --time-budget only
@@ -460,7 +461,7 @@ def _run(cmd: list[str], env: dict[str, str], log: Path, timeout: float | None =
     return (128 - code if code < 0 else code), text, seconds
 
 
-def ensure_venv(version: str, base: str, say) -> tuple[str | None, str, float]:
+def ensure_venv(version: str, base: str, say: Callable[[str], object]) -> tuple[str | None, str, float]:
     """``.cache/platforms/venv-X.Y`` from ``base``, installed as ``make`` installs ``.venv``.
 
     ``pip install --require-hashes -r environment.lock``, then ``pip install --no-deps

@@ -43,6 +43,7 @@ head -1``) does not change the status.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import hashlib
 import io
@@ -50,9 +51,12 @@ import json
 import math
 import os
 import sys
-from dataclasses import dataclass, field as dc_field
+from collections.abc import Collection, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NoReturn, TypeGuard
 
+from rotref import _tree, spec
 from rotref._cli import ArgumentParser
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "EXIT_CODES", "Outcome", "load_vectors", "load_results", "compare",
@@ -67,7 +71,7 @@ MAX_DEPTH = 8
 LRE_CAP = 15
 """Digits agreed are capped at 15, as in NIST StRD."""
 
-REPORT_SCHEMA = "check-report.schema.json"
+REPORT_SCHEMA = spec.SCHEMA_FILES["report"]
 REPORT_VERSION = "1.0"
 
 EXIT_CODES = {
@@ -78,8 +82,8 @@ EXIT_CODES = {
 }
 
 _DATA_DIR = Path(__file__).resolve().parent.parent / "data"
-_SPECIAL = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
-RESULTS = ("valid", "invalid", "acceptable")
+RESULTS = spec.RESULTS
+"""What a vector may require (the registry's :data:`rotref.spec.RESULTS`)."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +92,7 @@ class Outcome:
 
     id: str
     stage: str
-    status: str  # 'pass', 'fail', 'missing', 'skipped'
+    status: str  # one of rotref.spec.VERDICTS: 'pass', 'fail', 'missing', 'skipped'
     worst_error: float  # absolute error of the number with the largest error / tolerance (nan: none compared)
     worst_tolerance: float  # the tolerance of that number's field
     detail: str = ""
@@ -137,8 +141,8 @@ def _read_text(path: str, what: str) -> str:
         raise ValueError(f"{what} file {path!r} is not UTF-8 text (byte {exc.start})") from None
 
 
-def _no_duplicates(pairs):
-    out = {}
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
             raise ValueError(f"duplicate key {key[:40]!r}")
@@ -146,17 +150,17 @@ def _no_duplicates(pairs):
     return out
 
 
-def _parse_int(text: str):
+def _parse_int(text: str) -> int | float:
     """JSON integers: exact when short, else the double they round to (inf beyond 1.8e308)."""
     return int(text) if len(text) < 19 else float(text)
 
 
-def _no_constant(name):
+def _no_constant(name: str) -> NoReturn:
     raise ValueError(f"{name} is not JSON (write non-finite numbers as the string \"{name}\")")
 
 
-def _parse_json(text: str, path: str, what: str, strict: bool = False):
-    kwargs = {"parse_constant": _no_constant} if strict else {}
+def _parse_json(text: str, path: str, what: str, strict: bool = False) -> Any:
+    kwargs: dict[str, Any] = {"parse_constant": _no_constant} if strict else {}
     try:
         return json.loads(text, object_pairs_hook=_no_duplicates, parse_int=_parse_int, **kwargs)
     except json.JSONDecodeError as exc:
@@ -177,11 +181,11 @@ def _text(s: str, where: str, what: str) -> str:
     return s
 
 
-def _is_number(x) -> bool:
+def _is_number(x: object) -> TypeGuard[int | float]:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def _number(x):
+def _number(x: object) -> float | None:
     """The float of a JSON number or of a 'NaN' / 'Infinity' / '-Infinity' string; None otherwise."""
     if isinstance(x, bool):
         return None
@@ -190,35 +194,32 @@ def _number(x):
             return float(x)
         except OverflowError:
             return math.inf if x > 0 else -math.inf
-    if isinstance(x, str) and x in _SPECIAL:
-        return _SPECIAL[x]
+    if isinstance(x, str) and x in spec.NON_FINITE:
+        return spec.NON_FINITE[x]
     return None
 
 
-def _flatten(tree, prefix: str, where: str) -> dict:
+def _flatten(tree: Any, prefix: str, where: str) -> dict[str, float]:
     """``{path: number}`` of a tree of lists of numbers (iterative, depth at most :data:`MAX_DEPTH`)."""
-    out = {}
-    stack = [(tree, prefix, 0)]
-    while stack:
-        node, path, depth = stack.pop()
-        x = _number(node)
-        if x is not None:
-            out[path] = x
-        elif isinstance(node, list):
-            if depth >= MAX_DEPTH:
-                raise ValueError(f"{where}: {prefix} is nested deeper than {MAX_DEPTH} lists")
-            stack.extend((v, f"{path}.{j}", depth + 1) for j, v in reversed(list(enumerate(node))))
-        else:
-            raise ValueError(f"{where}: {prefix} must be a number or a list of numbers, got {type(node).__name__}")
+    out: dict[str, float] = {}
+    try:
+        for path, node in _tree.leaves(tree, containers=(list,), max_depth=MAX_DEPTH):
+            x = _number(node)
+            if x is None:
+                raise ValueError(f"{where}: {prefix} must be a number or a list of numbers, got "
+                                 f"{type(node).__name__}")
+            out["".join([prefix] + [f".{j}" for j in path])] = x
+    except _tree.TooDeep:
+        raise ValueError(f"{where}: {prefix} is nested deeper than {MAX_DEPTH} lists") from None
     return out
 
 
-def _match(shape, given, prefix: str, where: str) -> dict:
+def _match(shape: Any, given: Any, prefix: str, where: str) -> dict[str, float]:
     """``{path: number}`` of ``given``, which must have the nesting of ``shape`` (the expected tree).
 
     Linear in the size of ``shape``: a list too long, too short or too deep is refused at once.
     """
-    out = {}
+    out: dict[str, float] = {}
     stack = [(shape, given, prefix)]
     while stack:
         want, got, path = stack.pop()
@@ -245,17 +246,17 @@ def _find_schema(path: str, name: str) -> Path | None:
     return None
 
 
-_VALIDATED: set = set()  # digests of (schema, vector file) pairs already validated in this process
+_VALIDATED: set[str] = set()  # digests of (schema, vector file) pairs already validated in this process
 
 
-def _validate_schema(doc, path: str, text: str):
+def _validate_schema(doc: Mapping[str, Any], path: str, text: str) -> None:
     """ValueError naming the first place where ``doc`` breaks ``data/vectors.schema.json``."""
     try:
         import jsonschema
     except ImportError:  # pragma: no cover - jsonschema is a dependency
         raise ValueError("cannot validate the vector file: the jsonschema package is not installed") from None
-    name = doc.get("schema") if isinstance(doc.get("schema"), str) else "vectors.schema.json"
-    name = Path(name).name
+    given = doc.get("schema")
+    name = Path(given if isinstance(given, str) else spec.SCHEMA_FILES["vectors"]).name
     where = _find_schema(path, name)
     if where is None:
         raise ValueError(f"vectors file {path!r}: schema {name!r} not found next to it nor in rotref's data/")
@@ -271,7 +272,7 @@ def _validate_schema(doc, path: str, text: str):
     _VALIDATED.add(digest)
 
 
-def _group_vectors(doc) -> list:
+def _group_vectors(doc: Mapping[str, Any]) -> list[Any]:
     """The vector list: the flat ``vectors`` list, or the tests of ``testGroups`` (Wycheproof layout)."""
     if isinstance(doc.get("vectors"), list):
         return doc["vectors"]
@@ -354,13 +355,17 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
     return out
 
 
-class Results(dict):
+_Shapes = Mapping[str, Mapping[str, Any]]
+"""``{vector id: {field: expected tree or None}}``, what the results readers check an entry against."""
+
+
+class Results(dict[str, dict[str, Any]]):
     """``{vector id: entry}`` read from a results file; ``unknown`` counts entries for unknown ids."""
 
     unknown: int = 0
 
 
-def _results_from_json(doc, path: str, shapes) -> Results:
+def _results_from_json(doc: Any, path: str, shapes: _Shapes | None) -> Results:
     where = f"results file {path!r}"
     if not isinstance(doc, dict) or not isinstance(doc.get("results"), dict):
         raise ValueError(f"{where}: expected an object {{\"results\": {{\"<vector id>\": {{...}}}}}}")
@@ -393,11 +398,11 @@ def _results_from_json(doc, path: str, shapes) -> Results:
     return out
 
 
-def _expected_paths(shape, prefix):
+def _expected_paths(shape: Any, prefix: str) -> set[str]:
     return set(_flatten(shape, prefix, "").keys())
 
 
-def _results_from_csv(text: str, path: str, shapes) -> Results:
+def _results_from_csv(text: str, path: str, shapes: _Shapes | None) -> Results:
     where = f"results file {path!r}"
     if "\x00" in text:
         raise ValueError(f"{where}: contains NUL bytes (not a CSV text file)")
@@ -411,8 +416,8 @@ def _results_from_csv(text: str, path: str, shapes) -> Results:
     if [h.strip() for h in header] != ["id", "field", "value"]:
         raise ValueError(f"{where}: the header must be id,field,value, got {','.join(header)[:60]!r}")
     out = Results()
-    unknown_ids = set()
-    paths: dict[str, set] = {}  # "vid\0field" -> expected leaf paths (cached)
+    unknown_ids: set[str] = set()
+    paths: dict[str, set[str]] = {}  # "vid\0field" -> expected leaf paths (cached)
     try:
         for line, row in enumerate(rows, start=2):
             if not row or all(not c.strip() for c in row):
@@ -470,7 +475,7 @@ def _results_from_csv(text: str, path: str, shapes) -> Results:
     return out
 
 
-def _shapes(vectors):
+def _shapes(vectors: Sequence[Mapping[str, Any]] | None) -> dict[str, dict[str, Any]] | None:
     """``{id: {field: expected tree or None}}`` for the reader (None: any shape, an invalid vector)."""
     if vectors is None:
         return None
@@ -517,7 +522,8 @@ def digits_agreed(got: float, want: float) -> float:
     return max(0.0, min(float(LRE_CAP), -math.log10(rel)))
 
 
-def _legacy_shape_check(vid, field, expected_leaves, given, path):
+def _legacy_shape_check(vid: str, field: str, expected_leaves: Mapping[str, float], given: Mapping[str, Any],
+                        path: str) -> None:
     extra = sorted(k for k in given if (k == field or k.startswith(field + ".")) and k not in expected_leaves)
     if extra:
         raise ValueError(f"results file {path!r}: results[{vid!r}].{field} has the wrong shape "
@@ -535,8 +541,9 @@ def _entry_objective(vec, entry):
     """(certified objective, the same objective at the entry's centre and radius, a bound of the
     rounding error of the latter) or None.
 
-    Kasa: ``sum (|q - c|^2 - R^2)^2``; geometric: ``sum (|q - c| - R)^2``; for 3D points ``q`` and ``c``
-    are taken in the total-least-squares plane of the points (as the vectors' model says).
+    The objective is the fit's own (:func:`rotref.fits.inplane.objective`: Kasa or geometric); for 3D
+    points ``q`` and ``c`` are taken in the total-least-squares plane of the points (as the vectors'
+    model says).
     """
     pts, cert = vec.get("points"), vec.get("objective")
     if pts is None or not _is_number(cert):
@@ -556,20 +563,20 @@ def _entry_objective(vec, entry):
         mean = p.mean(axis=0)
         basis = np.linalg.svd(p - mean)[2][:2]
         p, c = (p - mean) @ basis.T, (c - mean) @ basis.T
-    d = np.linalg.norm(p - c, axis=1)
-    kasa = vec["variant"] in ("kasa", "kasa_plane")
-    res, size = (d * d - r * r, d * d + r * r) if kasa else (d - r, d + abs(r))
-    rounding = 16 * 2.0 ** -53 * float((2 * np.abs(res) * size).sum() + (size * size).sum() * 2.0 ** -53)
-    return float(cert), float((res * res).sum()), rounding
+    from rotref.fits.inplane import objective, objective_rounding
+
+    method = "kasa" if vec["variant"] in ("kasa", "kasa_plane") else "geometric"
+    return float(cert), float(objective(method, p, c, r)), float(objective_rounding(method, p, c, r))
 
 
-def _select(vec, stages, variants, ids) -> bool:
+def _select(vec: Mapping[str, Any], stages: Collection[str], variants: Collection[str],
+            ids: Collection[str]) -> bool:
     return ((not stages or vec["stage"] in stages) and (not variants or vec["variant"] in variants)
             and (not ids or vec["id"] in ids or str(vec.get("tcId")) in ids))
 
 
-def compare(vectors: list[dict], results: dict, results_path: str = "results", stages=(), variants=(),
-            ids=()) -> list[Outcome]:
+def compare(vectors: list[dict], results: dict, results_path: str = "results", stages: Collection[str] = (),
+            variants: Collection[str] = (), ids: Collection[str] = ()) -> list[Outcome]:
     """One :class:`Outcome` per vector, in file order; vectors not selected by the filters are skipped."""
     out = []
     for vec in vectors:
@@ -646,8 +653,8 @@ def format_table(outcomes: list[Outcome], failures_only: bool = False) -> str:
     return "\n".join(lines)
 
 
-def _counts(outcomes):
-    return {s: sum(o.status == s for o in outcomes) for s in ("pass", "fail", "missing", "skipped")}
+def _counts(outcomes: Sequence[Outcome]) -> dict[str, int]:
+    return {s: sum(o.status == s for o in outcomes) for s in spec.VERDICTS}
 
 
 def summary(outcomes: list[Outcome], unknown: int = 0) -> str:
@@ -663,11 +670,13 @@ def summary(outcomes: list[Outcome], unknown: int = 0) -> str:
     return text
 
 
-def _num(x):
+def _num(x: float | None) -> float | None:
     return None if x is None or (isinstance(x, float) and not math.isfinite(x)) else float(x)
 
 
-def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknown: int = 0, filters=None) -> dict:
+def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknown: int = 0,
+           filters: Mapping[str, Collection[str]] | None = None) -> dict[str, Any]:
+
     """The machine-readable report (``--json``), valid against ``data/check-report.schema.json``."""
     count = _counts(outcomes)
     code = 1 if any(o.failed for o in outcomes) else 0
@@ -696,11 +705,11 @@ def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknow
     }
 
 
-def _split(values):
+def _split(values: Iterable[str] | None) -> set[str]:
     return {x.strip() for v in values or () for x in v.split(",") if x.strip()}
 
 
-def parse_args(argv: list[str]):
+def parse_args(argv: list[str]) -> argparse.Namespace:
     """The command line of ``python -m rotref check`` (every option is defined here)."""
     epilog = ("exit status:\n" + "\n".join(f"  {k}  {v}" for k, v in EXIT_CODES.items())
               + "\n\nnumbers in RESULTS: JSON numbers of any length, the strings \"NaN\", \"Infinity\", "
@@ -727,7 +736,8 @@ def parse_args(argv: list[str]):
     return parser.parse_args(argv)
 
 
-def _print(text: str):
+def _print(text: str) -> None:
+
     sys.stdout.write(text + "\n")
 
 

@@ -6,49 +6,30 @@ here certifies that code rather than repeating it. Inputs are plain Python numbe
 (taken as exact binary values); outputs are nested lists of :class:`mpmath.mpf`. Work precision is set
 locally with ``mpmath.workdps`` (never globally); the default is :data:`DIGITS` significant digits.
 
-Stages and their functional models
-----------------------------------
-plane, ``svd``
-    Total least squares: the unit normal ``n`` minimises ``sum_k (n . (P_k - c))^2`` with ``c`` the
-    centroid; ``n`` is the eigenvector of the smallest eigenvalue of the scatter matrix. The plane is
-    ``n . X + offset = 0``, ``offset = -n . c``. Sign convention (as rotref.circle): the points run
-    counter-clockwise about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0`` with ``r_k`` the centred
-    points.
-plane, ``eq1``
-    Eq. 1 with ``D = 1``: ``(a, b, c)`` minimise ``sum_k (a X_k + b Y_k + c Z_k + 1)^2`` (algebraic
-    residual), i.e. solve ``(sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k``. A plane through the origin
-    makes that matrix singular (no such ``(a, b, c)``).
+How each fit is computed here
+-----------------------------
+The functional models of the fits are not retyped here: they are the texts of
+:data:`rotref.fits.models.MODELS` (the same words the vectors and the book carry; a module without
+NumPy, so this one stays independent of the float code), listed at the end of this docstring. What
+follows says only how this module evaluates them.
+
+plane
+    ``svd``: the eigenvector of the smallest eigenvalue of the scatter matrix; ``eq1``: the 3x3 normal
+    equations, which a plane through the origin makes singular. Sign convention (as rotref.fits): the
+    points run counter-clockwise about ``n``, i.e. ``sum_k (r_k x r_{k+1}) . n > 0``.
 classical_circle (variant names of ``rotref.circle.CLASSICAL_VARIANTS``)
-    ``circumcircle_first3`` / ``circumcircle_last3``: circle through the first / last three points.
-    ``sphere_center``: eq. 2, the linearised sphere fit ``|P|^2 = 2 s . P + (R^2 - |s|^2)`` in least
-    squares (needs 4 non-coplanar points). ``sphere_plane_svd`` / ``sphere_plane_eq1``: that sphere
-    cut with the svd / eq. 1 plane: centre = foot of the sphere centre on the plane, radius
-    ``sqrt(R^2 - h^2)``, ``h`` the distance of the sphere centre from the plane. For exactly coplanar
-    points the sphere is not determined (``sphere_center`` refuses), but every sphere that fits
-    equally well cuts the plane in the same circle, the Kasa circle in the plane, which is returned.
-    ``kasa_plane``: the algebraic (Kasa) circle of the points projected on the svd plane. ``geometric_plane``: the
-    orthogonal least-squares circle in the svd plane (Gauss-Newton to working precision).
-bisectors
-    For adjacent points ``P_g, P_{g+1}`` (g = 1..i-1): unit direction ``(P_{g+1} - P_g) x n`` /
-    norm, through the chord's midpoint (``through='midpoint'``) or through ``P_g``
-    (``through='first_point'``, the point eq. 4 uses).
+    The sphere by its normal equations; for exactly coplanar points the Kasa circle in the plane (every
+    sphere that fits equally well cuts the plane in it). ``geometric_plane``: Gauss-Newton to working
+    precision.
+bisectors, weighted_radius
+    Direct evaluation.
 meeting_point, ``squared``
-    The point ``o`` minimising ``sum_g w_g d_g(o)^2`` (eq. 8 with squared distances; eq. 4 when all
-    ``w_g`` are equal), ``d_g`` the distance from ``o`` to line g: solve
-    ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
+    Solve ``sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g``.
 meeting_point, ``sum``
-    The point minimising ``sum_g w_g d_g(o)`` (eqs. 4 and 8 as printed, plain distances): convex but
-    not smooth on the lines, where the minimum usually lies; certified by the subgradient condition
-    on each line, or by damped Newton when the minimum is a smooth point.
-weighted_radius
-    Eq. 7: ``R = sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with the weights normalised to sum 1.
+    Convex but not smooth on the lines, where the minimum usually lies; certified by the subgradient
+    condition on each line, or by damped Newton when the minimum is a smooth point.
 equal_weight (variant names of ``rotref.circle.EQUAL_WEIGHT_VARIANTS``)
-    plane (svd) -> bisectors (midpoint) -> meeting point (squared, equal weights) -> eq. 7 radius with
-    equal weights (``geometric``) or with the weights of eq. 6 as printed, ``QO_g = dd_g / sum dd``
-    (``midpoint_squared_eq6``); ``midpoint_squared_eq6_feet`` takes eq. 7's distances to the chord
-    midpoints (the bisectors' feet) instead of the points; ``as_printed`` reads eqs. 1, 4-7 literally:
-    the eq. 1 plane, lines through the first point of each chord, the sum of plain distances (see
-    ``meeting_point, sum``) and eq. 6's weights.
+    The stages above in turn (plane, bisectors, meeting point, eq. 6 weights, eq. 7 radius).
 distortion
     Eqs. 10-11 (``printed``) or the standard Brown model (``brown``), and the first-order inverse of
     eqs. 12-13, ``x_A = x_a - delta(x_a)``.
@@ -61,10 +42,9 @@ resection
     the projection centre and the three angles (Gauss-Newton from a given start, to working
     precision); angles reduced to phi, kappa in (-pi, pi], omega in [-pi/2, pi/2].
 circle_fit, circle_fit_2d
-    The field's standard fits (Kasa, Pratt, Taubin, Hyper, geometric) of 2D points, or of 3D points in
-    their svd plane; computed on centred coordinates (every one of them is translation invariant).
-    Pratt and Hyper by the generalised eigenproblem ``M a = eta N a`` (smallest ``eta >= 0`` with
-    ``a^T N a > 0``), Taubin by its 3x3 reduction, geometric by Gauss-Newton from Kasa.
+    On centred coordinates (every one of the fits is translation invariant). Pratt and Hyper by the
+    generalised eigenproblem ``M a = eta N a`` (smallest ``eta >= 0`` with ``a^T N a > 0``), Taubin by
+    its 3x3 reduction, geometric by Gauss-Newton from Kasa.
 weighting, iteration
     Eqs. 12-15 under the reading ``as_printed`` of :mod:`rotref.weighting` and the loop of Fig. 9
     under the record's readings (:mod:`rotref.reproduce.weighted`); see :mod:`rotref.spec`.
@@ -75,8 +55,20 @@ intersection
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
+
+from typing import Any
+
 import mpmath
 from mpmath import mp, mpf
+
+from rotref import spec
+from rotref.fits.models import models_text as _models_text
+
+__doc__ = (__doc__ or "") + """
+Functional models of the fits (:data:`rotref.fits.models.MODELS`)
+-----------------------------------------------------------------
+""" + _models_text() + "\n"
 
 DIGITS = 50
 """Significant decimal digits of the reference computations."""
@@ -89,50 +81,61 @@ __all__ = [
     "weighted_iteration",
 ]
 
+# Types (mpmath has no annotations, so to mypy an mpf is Any): inputs are plain numbers taken as exact
+# (floats or ints; mpf from this module's own functions), outputs mpf.
+_Vec = Sequence[float]
+"""A point or direction (3 or 2 numbers), or a list of weights."""
+_Points = Sequence[Sequence[float]]
+"""Points or directions, one per row."""
+_Fields = dict[str, Any]
+"""A stage's output: ``{field: mpf or nested lists of mpf}`` (a tree as :mod:`rotref._tree` walks)."""
+_Camera = Mapping[str, Any]
+"""One photo's orientation as in the vectors: ``position``, ``angles``, ``focal_length``, ``principal_point``."""
+
 
 # ----------------------------------------------------------------------------------------------
 # small exact-arithmetic helpers (lists of mpf)
 
-def _v(x):
+def _v(x: Iterable[float]) -> list[mpf]:
     return [mpf(t) for t in x]
 
 
-def _pts(points):
+def _pts(points: Iterable[Iterable[float]]) -> list[list[mpf]]:
     return [_v(p) for p in points]
 
 
-def _sub(a, b):
+def _sub(a: Sequence[mpf], b: Sequence[mpf]) -> list[mpf]:
     return [x - y for x, y in zip(a, b)]
 
 
-def _add(a, b):
+def _add(a: Sequence[mpf], b: Sequence[mpf]) -> list[mpf]:
     return [x + y for x, y in zip(a, b)]
 
 
-def _scale(s, a):
+def _scale(s: mpf, a: Sequence[mpf]) -> list[mpf]:
     return [s * x for x in a]
 
 
-def _dot(a, b):
+def _dot(a: Sequence[mpf], b: Sequence[mpf]) -> mpf:
     return sum((x * y for x, y in zip(a, b)), mpf(0))
 
 
-def _cross(a, b):
+def _cross(a: Sequence[mpf], b: Sequence[mpf]) -> list[mpf]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _norm(a):
+def _norm(a: Sequence[mpf]) -> mpf:
     return mpmath.sqrt(_dot(a, a))
 
 
-def _unit(a, what="vector"):
+def _unit(a: Sequence[mpf], what: str = "vector") -> list[mpf]:
     n = _norm(a)
     if n == 0:
         raise ValueError(f"{what} has zero length")
     return _scale(1 / n, a)
 
 
-def _solve(matrix, rhs, what):
+def _solve(matrix: Sequence[Sequence[mpf]], rhs: Sequence[mpf], what: str) -> list[mpf]:
     """Solve a small dense system by Gaussian elimination with partial pivoting.
 
     ValueError when a pivot is below ``10^-(dps-5)`` times the largest entry (singular at working
@@ -157,7 +160,7 @@ def _solve(matrix, rhs, what):
     return x
 
 
-def _check_points(points, minimum=3):
+def _check_points(points: _Points, minimum: int = 3) -> list[list[mpf]]:
     pts = _pts(points)
     if len(pts) < minimum:
         raise ValueError(f"need at least {minimum} points, got {len(pts)}")
@@ -173,17 +176,17 @@ def _check_points(points, minimum=3):
     return pts
 
 
-def _centroid(pts):
+def _centroid(pts: Sequence[Sequence[mpf]]) -> list[mpf]:
     n = len(pts)
     return [sum((p[j] for p in pts), mpf(0)) / n for j in range(3)]
 
 
-def _scatter(pts, centre):
+def _scatter(pts: Sequence[Sequence[mpf]], centre: Sequence[mpf]) -> list[list[mpf]]:
     d = [_sub(p, centre) for p in pts]
     return [[sum((q[j] * q[k] for q in d), mpf(0)) for k in range(3)] for j in range(3)]
 
 
-def _orient(n, pts):
+def _orient(n: list[mpf], pts: Sequence[Sequence[mpf]]) -> list[mpf]:
     """Flip ``n`` so that the points run counter-clockwise about it (sum of consecutive cross
     products of the centred points has a positive component along ``n``; ``+`` when it is zero)."""
     c = _centroid(pts)
@@ -197,7 +200,7 @@ def _orient(n, pts):
 # ----------------------------------------------------------------------------------------------
 # plane (Section II-B-1, eq. 1)
 
-def plane_svd(points):
+def plane_svd(points: _Points) -> _Fields:
     """Total-least-squares plane: ``(normal, offset)`` with ``normal . X + offset = 0``."""
     key = (tuple(tuple(mpf(x) for x in p) for p in points), mp.dps)
     if key not in _PLANE_CACHE:
@@ -213,10 +216,10 @@ def plane_svd(points):
     return {"normal": list(out["normal"]), "offset": out["offset"]}
 
 
-_PLANE_CACHE: dict = {}
+_PLANE_CACHE: dict[tuple[tuple[mpf, ...], int], _Fields | ValueError] = {}
 
 
-def _plane_svd(points):
+def _plane_svd(points: _Points) -> _Fields:
     pts = _check_points(points)
     c = _centroid(pts)
     S = mpmath.matrix(_scatter(pts, c))
@@ -232,7 +235,7 @@ def _plane_svd(points):
     return {"normal": n, "offset": -_dot(n, c)}
 
 
-def plane_eq1(points):
+def plane_eq1(points: _Points) -> _Fields:
     """Eq. 1 (``D = 1``): coefficients ``(a, b, c)`` of ``a X + b Y + c Z + 1 = 0``."""
     pts = _check_points(points)
     M = [[sum((p[j] * p[k] for p in pts), mpf(0)) for k in range(3)] for j in range(3)]
@@ -248,7 +251,7 @@ def plane_eq1(points):
 # ----------------------------------------------------------------------------------------------
 # classical circle (Section II-B-2, eq. 2)
 
-def circle_three_points(points):
+def circle_three_points(points: _Points) -> _Fields:
     """Circumcircle of exactly three points: ``{'center', 'radius'}``."""
     pts = _check_points(points)
     if len(pts) != 3:
@@ -264,7 +267,7 @@ def circle_three_points(points):
     return {"center": centre, "radius": _norm(_sub(a, centre))}
 
 
-def sphere_fit(points):
+def sphere_fit(points: _Points) -> tuple[list[mpf], mpf]:
     """Eq. 2: linearised least-squares sphere, ``(centre, radius)``; needs non-coplanar points."""
     pts = _check_points(points, 4)
     plane_svd(points)  # refuses collinear points
@@ -284,7 +287,7 @@ def sphere_fit(points):
     return _add(ref, centre), mpmath.sqrt(R2)
 
 
-def circle_sphere_plane(points, plane="svd"):
+def circle_sphere_plane(points: _Points, plane: str = "svd") -> _Fields:
     """Eq. 2 sphere cut with the plane (``'svd'`` or ``'eq1'``): ``{'center', 'radius'}``.
 
     Centre = foot of the sphere centre on the plane, radius ``sqrt(R_s^2 - h^2)``.
@@ -312,7 +315,7 @@ def circle_sphere_plane(points, plane="svd"):
     return {"center": centre, "radius": mpmath.sqrt(r2)}
 
 
-def _plane_frame(points):
+def _plane_frame(points: _Points) -> tuple[list[mpf], list[mpf], list[mpf], list[list[mpf]]]:
     """Centroid, unit normal (svd) and an orthonormal in-plane basis of the points."""
     pts = _pts(points)
     pl = plane_svd(points)
@@ -326,7 +329,7 @@ def _plane_frame(points):
     return c, e1, e2, uv
 
 
-def _kasa_2d(uv):
+def _kasa_2d(uv: Sequence[Sequence[mpf]]) -> tuple[list[mpf], mpf]:
     rows = [[2 * q[0], 2 * q[1], mpf(1)] for q in uv]
     rhs = [q[0] ** 2 + q[1] ** 2 for q in uv]
     N = [[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(3)] for j in range(3)]
@@ -335,7 +338,7 @@ def _kasa_2d(uv):
     return sol[:2], mpmath.sqrt(sol[2] + sol[0] ** 2 + sol[1] ** 2)
 
 
-def circle_kasa_plane(points):
+def circle_kasa_plane(points: _Points) -> _Fields:
     """Kasa circle (minimise ``sum (|q - c|^2 - R^2)^2``) of the points projected on the svd plane."""
     _check_points(points)
     c, e1, e2, uv = _plane_frame(points)
@@ -343,7 +346,7 @@ def circle_kasa_plane(points):
     return {"center": _add(c, _add(_scale(c2[0], e1), _scale(c2[1], e2))), "radius": r}
 
 
-def circle_geometric_plane(points, max_iter=500):
+def circle_geometric_plane(points: _Points, max_iter: int = 500) -> _Fields:
     """Orthogonal least-squares circle (minimise ``sum (|q - c| - R)^2``) in the svd plane.
 
     Gauss-Newton from the Kasa circle at working precision until the step is below
@@ -360,7 +363,7 @@ CLASSICAL_VARIANTS = ("sphere_plane_eq1", "sphere_plane_svd", "sphere_center", "
 """Names as in :data:`rotref.circle.CLASSICAL_VARIANTS`."""
 
 
-def classical_circle(points, variant):
+def classical_circle(points: _Points, variant: str) -> _Fields:
     """Classical space circle under a named reading: ``{'center', 'radius'}``."""
     pts = _check_points(points)
     plane_svd(points)  # refuses collinear input
@@ -385,7 +388,7 @@ def classical_circle(points, variant):
 # ----------------------------------------------------------------------------------------------
 # bisectors, meeting point, radius (Section II-B-2 to II-B-4, eqs. 3-8)
 
-def bisectors(points, normal, through="midpoint"):
+def bisectors(points: _Points, normal: _Vec, through: str = "midpoint") -> _Fields:
     """Perpendicular bisectors of adjacent chords: ``{'points', 'directions'}`` (unit directions)."""
     pts = _check_points(points, 2)
     n = _v(normal)
@@ -399,7 +402,7 @@ def bisectors(points, normal, through="midpoint"):
     return {"points": out_p, "directions": out_d}
 
 
-def line_distances(center, line_points, directions):
+def line_distances(center: _Vec, line_points: _Points, directions: _Points) -> list[mpf]:
     """Distances from ``center`` to each line (eq. 5)."""
     o = _v(center)
     out = []
@@ -410,7 +413,7 @@ def line_distances(center, line_points, directions):
     return out
 
 
-def meeting_point_squared(line_points, directions, weights=None):
+def meeting_point_squared(line_points: _Points, directions: _Points, weights: _Vec | None = None) -> list[mpf]:
     """Point minimising the weighted sum of squared distances to the lines (eq. 8 squared)."""
     P, D = _pts(line_points), _pts(directions)
     w = [mpf(1)] * len(P) if weights is None else _v(weights)
@@ -433,7 +436,8 @@ def meeting_point_squared(line_points, directions, weights=None):
         raise ValueError("parallel lines: the meeting point is not determined") from None
 
 
-def _sum_terms(o, P, U, w, skip=None):
+def _sum_terms(o: Sequence[mpf], P: Sequence[Sequence[mpf]], U: Sequence[Sequence[mpf]], w: Sequence[mpf],
+               skip: int | None = None) -> tuple[mpf, list[mpf], list[list[mpf]]] | None:
     """Value, gradient and Hessian of ``sum_g w_g d_g(o)`` over the lines other than ``skip``."""
     val, grad = mpf(0), [mpf(0)] * 3
     hess = [[mpf(0)] * 3 for _ in range(3)]
@@ -454,12 +458,13 @@ def _sum_terms(o, P, U, w, skip=None):
     return val, grad, hess
 
 
-def _line_minimum(P, U, w, g, t0, scale, tol, max_iter=400):
+def _line_minimum(P: Sequence[Sequence[mpf]], U: Sequence[Sequence[mpf]], w: Sequence[mpf], g: int, t0: mpf,
+                  scale: mpf, tol: mpf, max_iter: int = 400) -> mpf | None:
     """Minimiser along line g of the other lines' weighted distances (convex in t): safeguarded
     Newton on the derivative inside a bracket where it changes sign; None if it cannot be found."""
     p, u = P[g], U[g]
 
-    def deriv(t):
+    def deriv(t: mpf) -> tuple[mpf, mpf] | None:
         terms = _sum_terms(_add(p, _scale(t, u)), P, U, w, skip=g)
         if terms is None:
             return None
@@ -505,7 +510,8 @@ def _line_minimum(P, U, w, g, t0, scale, tol, max_iter=400):
     return None
 
 
-def meeting_point_sum(line_points, directions, weights=None, max_iter=200):
+def meeting_point_sum(line_points: _Points, directions: _Points, weights: _Vec | None = None,
+                      max_iter: int = 200) -> list[mpf]:
     """Point minimising ``sum_g w_g d_g(o)`` (eqs. 4 and 8 as printed: plain distances).
 
     The objective is convex but not smooth on the lines themselves, where its minimum often lies.
@@ -552,13 +558,15 @@ def meeting_point_sum(line_points, directions, weights=None, max_iter=200):
             lam /= 2
         o = trial
         if _norm(step) * lam <= tol * scale:
-            if _norm(_sum_terms(o, P, U, w)[1]) <= mpf(10) ** (-(mp.dps // 2)) * max(w):
+            final = _sum_terms(o, P, U, w)  # None when a failed line search ended on a line
+            if final is not None and _norm(final[1]) <= mpf(10) ** (-(mp.dps // 2)) * max(w):
                 return o
             break
+
     raise ValueError("sum-of-distances meeting point could not be certified")
 
 
-def weighted_radius(points, center, weights):
+def weighted_radius(points: _Points, center: _Vec, weights: _Vec) -> mpf:
     """Eq. 7: ``sum_g w_g (|o - P_g| + |o - P_{g+1}|) / 2`` with ``w`` normalised to sum 1."""
     pts, o, w = _pts(points), _v(center), _v(weights)
     if len(w) != len(pts) - 1:
@@ -580,7 +588,7 @@ EQUAL_WEIGHT_VARIANTS = {
 """Named readings (as in :data:`rotref.circle.EQUAL_WEIGHT_VARIANTS`); objective ``squared`` unless given."""
 
 
-def equal_weight(points, variant="midpoint_squared_eq6"):
+def equal_weight(points: _Points, variant: str = "midpoint_squared_eq6") -> _Fields:
     """Equal-weight method: centre = squared meeting point of the bisectors (eq. 4 squared), radius
     = eq. 7 with the weights of the variant: ``{'center', 'radius'}``.
 
@@ -623,7 +631,7 @@ def equal_weight(points, variant="midpoint_squared_eq6"):
 DISTORTION_KEYS = ("k1", "k2", "q1", "q2", "s1", "s2")
 
 
-def distortion_offset(xy, coefficients, model="printed"):
+def distortion_offset(xy: _Points, coefficients: Mapping[str, float], model: str = "printed") -> list[list[mpf]]:
     """Eqs. 10-11 (``printed``) or the Brown model (``brown``): offsets ``[[dx, dy], ...]``."""
     k1, k2, q1, q2, s1, s2 = (mpf(coefficients.get(k, 0)) for k in DISTORTION_KEYS)
     out = []
@@ -642,12 +650,13 @@ def distortion_offset(xy, coefficients, model="printed"):
     return out
 
 
-def undistort_first_order(xy, coefficients, model="printed"):
+def undistort_first_order(xy: _Points, coefficients: Mapping[str, float],
+                          model: str = "printed") -> list[list[mpf]]:
     """Eqs. 12-13: ``x_A = x_a - delta(x_a)`` (distortion evaluated at the measured point)."""
     return [_sub(_v(p), d) for p, d in zip(xy, distortion_offset(xy, coefficients, model))]
 
 
-def rotation_matrix(phi, omega, kappa):
+def rotation_matrix(phi: float, omega: float, kappa: float) -> list[list[mpf]]:
     """Rows ``(a1 a2 a3), (b1 b2 b3), (c1 c2 c3)`` of eq. 9 (angles in rad)."""
     p, o, k = mpf(phi), mpf(omega), mpf(kappa)
     sp, cp = mpmath.sin(p), mpmath.cos(p)
@@ -660,7 +669,8 @@ def rotation_matrix(phi, omega, kappa):
     ]
 
 
-def project(points, position, angles, focal_length, principal_point=(0, 0), sign="minus"):
+def project(points: _Points, position: _Vec, angles: _Vec, focal_length: float, principal_point: _Vec = (0, 0),
+            sign: str = "minus") -> list[list[mpf]]:
     """Eq. 9: image coordinates (mm) ``[[x, y], ...]`` of object points."""
     R = rotation_matrix(*angles)
     S = _v(position)
@@ -679,7 +689,7 @@ def project(points, position, angles, focal_length, principal_point=(0, 0), sign
     return out
 
 
-def _camera(cam, sign):
+def _camera(cam: _Camera, sign: str) -> tuple[list[list[mpf]], list[mpf], mpf, list[mpf]]:
     R = rotation_matrix(*cam["angles"])
     f = mpf(cam["focal_length"])
     if not f > 0:
@@ -689,7 +699,8 @@ def _camera(cam, sign):
     return R, _v(cam["position"]), f, [s * pp[0], s * pp[1]]
 
 
-def _model(R, S, f, pp, X):
+def _model(R: Sequence[Sequence[mpf]], S: Sequence[mpf], f: mpf, pp: Sequence[mpf], X: Sequence[mpf]
+           ) -> tuple[list[mpf], list[list[mpf]]]:
     """Image point of ``X`` (eq. 9) and its Jacobian d(x, y)/dX."""
     d = _sub(X, S)
     cols = [[R[r][c] for r in range(3)] for c in range(3)]  # columns of R
@@ -702,7 +713,7 @@ def _model(R, S, f, pp, X):
     return xy, jac
 
 
-def intersect(image_points, cameras, sign="minus", max_iter=100):
+def intersect(image_points: _Points, cameras: Sequence[_Camera], sign: str = "minus", max_iter: int = 100) -> _Fields:
     """Forward intersection: the object point minimising the sum of squared image residuals.
 
     Model: eq. 9 per photo, ``x = -f u / w + s dx`` with ``s`` from ``sign`` (``minus``: -1, as
@@ -738,7 +749,7 @@ def intersect(image_points, cameras, sign="minus", max_iter=100):
     raise ValueError("forward intersection did not converge")
 
 
-def canonical_angles(angles):
+def canonical_angles(angles: _Vec) -> list[mpf]:
     """The same rotation with ``phi, kappa`` in ``(-pi, pi]`` and ``omega`` in ``[-pi/2, pi/2]``
     (``(phi, omega, kappa)`` and ``(phi + pi, pi - omega, kappa + pi)`` give the same matrix)."""
     phi, omega, kappa = (mpf(a) for a in angles)
@@ -752,11 +763,11 @@ def canonical_angles(angles):
     return [phi, omega, kappa]
 
 
-def _matmul(A, B):
+def _matmul(A: Sequence[Sequence[mpf]], B: Sequence[Sequence[mpf]]) -> list[list[mpf]]:
     return [[sum((A[i][k] * B[k][j] for k in range(3)), mpf(0)) for j in range(3)] for i in range(3)]
 
 
-def _rotation_factors(phi, omega, kappa):
+def _rotation_factors(phi: mpf, omega: mpf, kappa: mpf) -> tuple[list[list[mpf]], list[list[list[mpf]]]]:
     """``R = R_y(phi) R_x(omega) R_z(kappa)`` (equal to the entries of eq. 9) and dR/d(phi, omega, kappa)."""
     sp, cp = mpmath.sin(phi), mpmath.cos(phi)
     so, co = mpmath.sin(omega), mpmath.cos(omega)
@@ -770,7 +781,8 @@ def _rotation_factors(phi, omega, kappa):
     return R, dR
 
 
-def _resection_rows(params, obj, f, pp):
+def _resection_rows(params: Sequence[mpf], obj: Sequence[Sequence[mpf]], f: mpf, pp: Sequence[mpf]
+                    ) -> tuple[list[list[mpf]], list[list[mpf]]]:
     """Model image points and the Jacobian rows d(x, y)/d(X_S, Y_S, Z_S, phi, omega, kappa)."""
     S, ang = params[:3], params[3:]
     R, dR = _rotation_factors(*ang)
@@ -791,7 +803,8 @@ def _resection_rows(params, obj, f, pp):
     return xy_all, rows
 
 
-def resect(object_points, image_points, focal_length, principal_point, initial, sign="minus", max_iter=200):
+def resect(object_points: _Points, image_points: _Points, focal_length: float, principal_point: _Vec,
+           initial: _Vec, sign: str = "minus", max_iter: int = 200) -> _Fields:
     """Space resection of one photo: the exterior orientation minimising the sum of squared image
     residuals of the control points (eq. 9), by Gauss-Newton with the analytic Jacobian from
     ``initial`` = (X_S, Y_S, Z_S, phi, omega, kappa) until the step is below ``10^-(dps-5)``
@@ -819,7 +832,7 @@ def resect(object_points, image_points, focal_length, principal_point, initial, 
     raise ValueError("space resection did not converge")
 
 
-def _pts2(xy):
+def _pts2(xy: _Points) -> list[list[mpf]]:
     out = [_v(p) for p in xy]
     if any(len(p) != 2 or not all(mpmath.isfinite(t) for t in p) for p in out):
         raise ValueError("image points must be finite (x, y) pairs")
@@ -833,7 +846,7 @@ FIT_METHODS = ("kasa", "pratt", "taubin", "hyper", "geometric")
 """Names as in :mod:`rotref.estimators`."""
 
 
-def _check_points_2d(points):
+def _check_points_2d(points: _Points) -> tuple[list[mpf], list[list[mpf]]]:
     pts = [_v(p) for p in points]
     if len(pts) < 3:
         raise ValueError(f"need at least 3 points, got {len(pts)}")
@@ -858,7 +871,7 @@ def _check_points_2d(points):
     return c, q
 
 
-def _circle_of(a):
+def _circle_of(a: Sequence[mpf]) -> tuple[list[mpf], mpf]:
     A, B, C, D = a
     big = max(abs(x) for x in a)
     if abs(A) <= mpf(10) ** (-(mp.dps - 10)) * big:
@@ -869,7 +882,7 @@ def _circle_of(a):
     return [-B / (2 * A), -C / (2 * A)], mpmath.sqrt(disc) / (2 * abs(A))
 
 
-def _constrained(q, kind):
+def _constrained(q: Sequence[Sequence[mpf]], kind: str) -> tuple[list[mpf], mpf]:
     """Pratt / Hyper on centred 2D points: ``min a^T M a`` s.t. ``a^T N a = 1`` (generalised eigenproblem)."""
     rows = [[x * x + y * y, x, y, mpf(1)] for x, y in q]
     M = mpmath.matrix([[sum((r[j] * r[k] for r in rows), mpf(0)) for k in range(4)] for j in range(4)])
@@ -898,7 +911,7 @@ def _constrained(q, kind):
     return _circle_of(best[1])
 
 
-def _taubin(q):
+def _taubin(q: Sequence[Sequence[mpf]]) -> tuple[list[mpf], mpf]:
     """Taubin on centred 2D points: ``D = -A mean(z)``, then the smallest eigenvector of the 3x3
     scatter of ``((z - mean z) / (2 sqrt(mean z)), x, y)``."""
     z = [x * x + y * y for x, y in q]
@@ -913,7 +926,7 @@ def _taubin(q):
     return _circle_of([A, b, c, -zbar * A])
 
 
-def _geometric_2d(q, max_iter=500):
+def _geometric_2d(q: Sequence[Sequence[mpf]], max_iter: int = 500) -> tuple[list[mpf], mpf]:
     c, r = _kasa_2d(q)
     for _ in range(max_iter):
         J, res = [], []
@@ -932,7 +945,7 @@ def _geometric_2d(q, max_iter=500):
     raise ValueError("geometric circle: Gauss-Newton did not converge")
 
 
-def _fit_centred(q, method):
+def _fit_centred(q: Sequence[Sequence[mpf]], method: str) -> tuple[list[mpf], mpf]:
     if method == "kasa":
         return _kasa_2d(q)
     if method in ("pratt", "hyper"):
@@ -944,7 +957,7 @@ def _fit_centred(q, method):
     raise ValueError(f"unknown circle fit {method!r}")
 
 
-def fit_objective(q, center, radius, method):
+def fit_objective(q: _Points, center: _Vec, radius: float, method: str) -> mpf | None:
     """The certified objective of a fit at its solution: Kasa ``sum (|q - c|^2 - R^2)^2``, geometric
     ``sum (|q - c| - R)^2``; None for the constrained algebraic fits."""
     if method == "kasa":
@@ -954,14 +967,14 @@ def fit_objective(q, center, radius, method):
     return None
 
 
-def circle_fit_2d(points, method):
+def circle_fit_2d(points: _Points, method: str) -> _Fields:
     """A standard fit of 2D points: ``{'center': [x, y], 'radius'}``."""
     c, q = _check_points_2d(points)
     centre, r = _fit_centred(q, method)
     return {"center": _add(c, centre), "radius": r}
 
 
-def circle_fit(points, method):
+def circle_fit(points: _Points, method: str) -> _Fields:
     """A standard fit of 3D points in their total-least-squares plane: ``{'center', 'radius'}``."""
     _check_points(points)
     c, e1, e2, uv = _plane_frame(points)
@@ -969,7 +982,7 @@ def circle_fit(points, method):
     return {"center": _add(c, _add(_scale(centre[0], e1), _scale(centre[1], e2))), "radius": r}
 
 
-def objective(stage, variant, inputs, dps=DIGITS):
+def objective(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIGITS) -> mpf | None:
     """Certified objective (residual sum of squares) of a fit's solution, or None when it has none."""
     method = {"kasa_plane": "kasa", "geometric_plane": "geometric"}.get(variant, variant) \
         if stage in ("classical_circle", "circle_fit", "circle_fit_2d") else None
@@ -987,14 +1000,15 @@ def objective(stage, variant, inputs, dps=DIGITS):
 # ----------------------------------------------------------------------------------------------
 # bisector weights (eqs. 12-15, reading 'as_printed') and the weighted iteration (Fig. 9, 'record')
 
-def _angle(u, v):
+def _angle(u: Sequence[mpf], v: Sequence[mpf]) -> mpf:
     nu, nv = _norm(u), _norm(v)
     if nu == 0 or nv == 0:
         raise ValueError("a direction has zero length (coincident image points)")
     return abs(mpmath.atan2(u[0] * v[1] - u[1] * v[0], _dot(u, v)))
 
 
-def bisector_weights(images, cameras, coefficients, center):
+def bisector_weights(images: Sequence[_Points], cameras: Sequence[_Camera], coefficients: Mapping[str, float],
+                     center: _Vec) -> _Fields:
     """Weights ``QL_g`` (eq. 15) and offsets ``DOO_gt`` (eq. 14 as the base of Fig. 8's triangle)."""
     if len(images) != len(cameras) or not images:
         raise ValueError("need one camera per photo")
@@ -1021,7 +1035,9 @@ def bisector_weights(images, cameras, coefficients, center):
     return {"weights": [x / s for x in raw], "offsets": doo}
 
 
-def weighted_iteration(points, images, cameras, coefficients, center, threshold, max_iterations):
+def weighted_iteration(points: _Points, images: Sequence[_Points], cameras: Sequence[_Camera],
+                       coefficients: Mapping[str, float], center: _Vec, threshold: float,
+                       max_iterations: float) -> _Fields:
     """Fig. 9 under the record's readings: ``{'center', 'radius', 'qdyd', 'loop'}`` of the chosen loop."""
     _check_points(points)
     n = plane_svd(points)["normal"]
@@ -1046,93 +1062,95 @@ def weighted_iteration(points, images, cameras, coefficients, center, threshold,
 # ----------------------------------------------------------------------------------------------
 # dispatch used by rotref.vectors: (stage, variant, inputs) -> expected (dict of mpf trees)
 
-def _plane(variant, inp):
+def _plane(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return plane_svd(inp["points"]) if variant == "svd" else plane_eq1(inp["points"])
 
 
-def _classical(variant, inp):
+def _classical(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return classical_circle(inp["points"], variant)
 
 
-def _bisectors(variant, inp):
+def _bisectors(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return bisectors(inp["points"], inp["normal"], through=variant)
 
 
-def _meeting(variant, inp):
+def _meeting(variant: str, inp: Mapping[str, Any]) -> _Fields:
     fn = meeting_point_squared if variant == "squared" else meeting_point_sum
     return {"center": fn(inp["line_points"], inp["directions"], inp.get("weights"))}
 
 
-def _radius(variant, inp):
+def _radius(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return {"radius": weighted_radius(inp["points"], inp["center"], inp["weights"])}
 
 
-def _equal(variant, inp):
+def _equal(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return equal_weight(inp["points"], variant)
 
 
-def _distortion(variant, inp):
+def _distortion(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return {"delta": distortion_offset(inp["xy"], inp["coefficients"], variant),
             "undistorted": undistort_first_order(inp["xy"], inp["coefficients"], variant)}
 
 
-def _projection(variant, inp):
+def _projection(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return {"image": project(inp["points"], inp["position"], inp["angles"], inp["focal_length"],
                              inp["principal_point"], variant)}
 
 
-def _intersection(variant, inp):
+def _intersection(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return intersect(inp["image_points"], inp["cameras"], variant)
 
 
-def _resection(variant, inp):
+def _resection(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return resect(inp["object_points"], inp["image_points"], inp["focal_length"], inp["principal_point"],
                   inp["initial"], variant)
 
 
-def _circle_fit(variant, inp):
+def _circle_fit(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return circle_fit(inp["points"], variant)
 
 
-def _circle_fit_2d(variant, inp):
+def _circle_fit_2d(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return circle_fit_2d(inp["points"], variant)
 
 
-def _weighting(variant, inp):
+def _weighting(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return bisector_weights(inp["images"], inp["cameras"], inp["coefficients"], inp["center"])
 
 
-def _iteration(variant, inp):
+def _iteration(variant: str, inp: Mapping[str, Any]) -> _Fields:
     return weighted_iteration(inp["points"], inp["images"], inp["cameras"], inp["coefficients"], inp["center"],
                               inp["threshold"], inp["max_iterations"])
 
 
 STAGES = {
-    "plane": (_plane, ("svd", "eq1")),
-    "classical_circle": (_classical, CLASSICAL_VARIANTS),
-    "bisectors": (_bisectors, ("midpoint", "first_point")),
-    "meeting_point": (_meeting, ("squared", "sum")),
-    "weighted_radius": (_radius, ("eq7",)),
-    "equal_weight": (_equal, tuple(EQUAL_WEIGHT_VARIANTS)),
-    "distortion": (_distortion, ("printed", "brown")),
-    "projection": (_projection, ("minus", "plus", "none")),
-    "intersection": (_intersection, ("minus", "plus", "none")),
-    "resection": (_resection, ("minus", "plus", "none")),
-    "circle_fit": (_circle_fit, FIT_METHODS),
-    "circle_fit_2d": (_circle_fit_2d, FIT_METHODS),
-    "weighting": (_weighting, ("as_printed",)),
-    "iteration": (_iteration, ("record",)),
+    "plane": _plane,
+    "classical_circle": _classical,
+    "bisectors": _bisectors,
+    "meeting_point": _meeting,
+    "weighted_radius": _radius,
+    "equal_weight": _equal,
+    "distortion": _distortion,
+    "projection": _projection,
+    "intersection": _intersection,
+    "resection": _resection,
+    "circle_fit": _circle_fit,
+    "circle_fit_2d": _circle_fit_2d,
+    "weighting": _weighting,
+    "iteration": _iteration,
 }
-"""stage -> (function(variant, inputs) -> expected, variants)."""
+"""stage -> function(variant, inputs) -> expected; the stages and their variants are those of
+:data:`rotref.spec.STAGES` (the registry)."""
 
 
-def evaluate(stage, variant, inputs, dps=DIGITS):
+def evaluate(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIGITS) -> _Fields:
+
     """Expected values of one vector at ``dps`` significant digits (dict of nested mpf lists)."""
     try:
-        fn, variants = STAGES[stage]
+        fn = STAGES[stage]
     except KeyError:
         raise ValueError(f"unknown stage {stage!r}") from None
-    if variant not in variants:
+    if variant not in spec.variants(stage):
         raise ValueError(f"unknown variant {variant!r} of stage {stage!r}")
     with mpmath.workdps(dps):
         return fn(variant, inputs)

@@ -7,11 +7,33 @@ and outputs with units, the conventions (sign rules, angle reduction, rotation c
 formula, what is minimised, and when an input must be refused.
 
 Conventions common to every stage (:data:`COMMON`) are stated once and carried by every group.
+
+This module is also the oracle's registry: the stage and variant names, their inputs (required or
+optional, :data:`OPTIONAL_INPUTS`) and output fields, the results a vector may require
+(:data:`RESULTS`, the refusal flag :data:`REFUSAL_ALLOWED`), the checker's verdicts, the grades and
+every flag (:data:`FLAGS`) are stated here once. :mod:`rotref.highprec` evaluates the stages named
+here, :mod:`rotref.vectors` registers their vectors, :mod:`rotref.check` judges by these results, and
+the JSON Schemas' enumerations are written from here (:func:`vectors_schema`, :func:`report_schema`;
+``python -m rotref vectors --schemas``), a test holding the committed files to them.
 """
 
 from __future__ import annotations
 
-__all__ = ["COMMON", "STAGES", "group_model", "stages", "variants"]
+import copy
+import json
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from rotref.fits import models as _fits
+from rotref.fits.models import NORMAL_SIGN as _NORMAL_SIGN, POINTS_REFUSED as _POINTS_REFUSED
+
+__all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSWERED", "CERTIFIED_FIELDS",
+           "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
+           "required_inputs", "outputs", "output_fields", "refusals", "group_model", "stage_markdown",
+           "variant_markdown", "CAMERA_KEYS", "DISTORTION_KEYS", "POINTS_2D_STAGES", "SCHEMA_FILES",
+           "vectors_schema", "report_schema", "schema_text", "write_schemas"]
 
 COMMON = [
     "Numbers in `inputs` are IEEE doubles and are taken as exact; non-finite ones are written as the strings "
@@ -24,17 +46,6 @@ COMMON = [
 ]
 """Conventions shared by every stage."""
 
-_NORMAL_SIGN = ("Plane-normal sign rule: with r_k = P_k - c the points relative to their centroid c, the normal n "
-                "is oriented so that sum_k (r_k x r_{k+1}) . n > 0 (the points run counter-clockwise seen from "
-                "the tip of n); the sum is never zero for the vectors given.")
-_SVD_PLANE = ("The plane is the total-least-squares plane: through the centroid c, normal n = the eigenvector of "
-              "the smallest eigenvalue of the scatter matrix sum_k (P_k - c)(P_k - c)^T, signed by the "
-              "plane-normal sign rule.")
-_IN_PLANE = ("The points are projected on the total-least-squares plane and expressed in any orthonormal basis "
-             "(e1, e2) of it with origin c; the circle is fitted to those 2D coordinates and its centre mapped "
-             "back, c + u e1 + v e2. The result does not depend on the basis chosen.")
-_POINTS_REFUSED = ["fewer than 3 points", "two points equal", "all points on one line",
-                   "a NaN or infinite coordinate"]
 _ROTATION = ("Rotation convention: R = R_y(phi) R_x(omega) R_z(kappa) with R_y(phi) = [[cos phi, 0, -sin phi], "
              "[0, 1, 0], [sin phi, 0, cos phi]], R_x(omega) = [[1, 0, 0], [0, cos omega, -sin omega], "
              "[0, sin omega, cos omega]], R_z(kappa) = [[cos kappa, -sin kappa, 0], [sin kappa, cos kappa, 0], "
@@ -51,148 +62,26 @@ _CAMERA_IN = {"position": "projection centre X_S (3,), mm",
               "principal_point": "(dx, dy) (2,), mm"}
 _DISTORTION_IN = {"coefficients": "object with k1, k2, q1, q2, s1, s2 (applied to image coordinates in mm)"}
 
-_ALGEBRAIC = ("The circle A (x^2 + y^2) + B x + C y + D = 0 with centre (-B / 2A, -C / 2A) and radius "
-              "sqrt(B^2 + C^2 - 4 A D) / (2 |A|); the coefficient vector a = (A, B, C, D) minimises the "
-              "algebraic distance a^T M a, M = sum_k z_k z_k^T with z_k = (x_k^2 + y_k^2, x_k, y_k, 1), subject "
-              "to a^T N a = 1: the generalised eigenvector of M a = eta N a for the smallest non-negative eta.")
-
-_FITS = {
-    "kasa": {
-        "model": "Kasa fit: the algebraic circle of least squares in the squared radii.",
-        "formula": r"\min_{c,R} \sum_k \left(|q_k - c|^2 - R^2\right)^2",
-        "minimises": "sum_k (|q_k - c|^2 - R^2)^2 (mm^4), linear in (c, R^2 - |c|^2)",
-        "objective": "sum_k (|q_k - c|^2 - R^2)^2 at the solution, mm^4",
-    },
-    "pratt": {
-        "model": "Pratt fit: " + _ALGEBRAIC + " Pratt's constraint is B^2 + C^2 - 4 A D = 1, N = [[0, 0, 0, -2], "
-                 "[0, 1, 0, 0], [0, 0, 1, 0], [-2, 0, 0, 0]].",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad B^2 + C^2 - 4AD = 1",
-        "minimises": "the algebraic distance sum_k (A z_k + B x_k + C y_k + D)^2 under B^2 + C^2 - 4AD = 1",
-        "objective": None,
-    },
-    "taubin": {
-        "model": "Taubin fit: " + _ALGEBRAIC + " Taubin's constraint is the mean squared gradient of the "
-                 "algebraic residual, 4 A^2 mean(x^2 + y^2) + 4 A B mean(x) + 4 A C mean(y) + B^2 + C^2 = 1.",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad \tfrac1n \sum_k |\nabla (a^\top z_k)|^2 = 1",
-        "minimises": "the algebraic distance under Taubin's gradient normalisation",
-        "objective": None,
-    },
-    "hyper": {
-        "model": "Hyper fit (Al-Sharadqah and Chernov, 2009): " + _ALGEBRAIC + " Its constraint matrix is "
-                 "N = 2 N_Taubin - N_Pratt, which removes the essential bias to second order in the noise.",
-        "formula": r"\min_a a^\top M a \quad \text{s.t.} \quad a^\top (2 N_T - N_P) a = 1",
-        "minimises": "the algebraic distance under the Hyper constraint",
-        "objective": None,
-    },
-    "geometric": {
-        "model": "Geometric (orthogonal) least squares: the circle minimising the sum of squared distances of the "
-                 "points from it; the global minimum is meant (on the vectors given it is the one reached from "
-                 "the Kasa circle by Gauss-Newton).",
-        "formula": r"\min_{c,R} \sum_k \left(|q_k - c| - R\right)^2",
-        "minimises": "sum_k (|q_k - c| - R)^2 (mm^2)",
-        "objective": "sum_k (|q_k - c| - R)^2 at the solution, mm^2",
-    },
-}
-
-
-def _in_plane_fit(fit: str, name: str) -> dict:
-    """A classical-fit variant that projects the points on their plane, then fits circle ``fit`` there."""
-    return {"model": _IN_PLANE + f" The circle is the {name} fit.",
-            "formula": _FITS[fit]["formula"],
-            "minimises": _FITS[fit]["minimises"] + ", in the plane",
-            "objective": _FITS[fit]["objective"] + ", q_k the in-plane coordinates",
-            "refuses": _POINTS_REFUSED}
-
-STAGES = {
+STAGES: dict[str, dict[str, Any]] = {
     "plane": {
         "title": "Plane through the points (Section II-B-1, eq. 1)",
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "conventions": [_NORMAL_SIGN],
-        "variants": {
-            "svd": {
-                "model": _SVD_PLANE + " The plane is n . X + offset = 0: offset = -n . c (mm) is the signed "
-                                      "distance of the origin from the plane along n.",
-                "formula": r"\min_{|n|=1} \sum_k \left(n \cdot (P_k - c)\right)^2, \quad "
-                           r"\mathrm{offset} = -n \cdot c",
-                "minimises": "sum_k (n . (P_k - c))^2, the squared orthogonal distances (mm^2)",
-                "outputs": {"normal": "(3,), unit", "offset": "mm"},
-                "refuses": _POINTS_REFUSED,
-            },
-            "eq1": {
-                "model": "Eq. 1 with D = 1: the coefficients (a, b, c) of a X + b Y + c Z + 1 = 0 minimise the "
-                         "algebraic residual, i.e. solve (sum_k P_k P_k^T) (a, b, c)^T = -sum_k P_k. normal is "
-                         "(a, b, c) / |(a, b, c)| signed by the plane-normal sign rule.",
-                "formula": r"\min_{a,b,c} \sum_k (a X_k + b Y_k + c Z_k + 1)^2",
-                "minimises": "sum_k (a X_k + b Y_k + c Z_k + 1)^2 (dimensionless)",
-                "outputs": {"coefficients": "(3,), 1/mm", "normal": "(3,), unit"},
-                "refuses": _POINTS_REFUSED + ["a plane through the origin (D = 1 cannot represent it)"],
-            },
-        },
+        "variants": _fits.PLANE,
     },
     "classical_circle": {
         "title": "Classical space circle (Section II-B-2, eqs. 1-2) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
         "conventions": [_NORMAL_SIGN],
-        "variants": {
-            "sphere_center": {
-                "model": "Eq. 2: the linearised sphere fit |P|^2 = 2 s . P + (R^2 - |s|^2) in least squares; the "
-                         "output is the sphere's centre s and radius R.",
-                "formula": r"\min_{s,k} \sum_k \left(|P_k|^2 - 2 s \cdot P_k - k\right)^2, \quad R^2 = k + |s|^2",
-                "minimises": "sum_k (|P_k|^2 - 2 s . P_k - k)^2 (mm^4)",
-                "refuses": _POINTS_REFUSED + ["fewer than 4 points", "coplanar points (the sphere is not "
-                                                                      "determined)"],
-            },
-            "sphere_plane_svd": {
-                "model": "The sphere of eq. 2 cut with the total-least-squares plane: centre = foot of s on the "
-                         "plane, radius sqrt(R^2 - h^2), h the distance of s from the plane. For exactly coplanar "
-                         "points every sphere fitting equally well gives the same cut, the Kasa circle of the "
-                         "points in their plane, which is the output.",
-                "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = n \cdot s + \mathrm{offset}",
-                "minimises": "as sphere_center, then a construction",
-                "refuses": _POINTS_REFUSED + ["fewer than 4 points", "a sphere that does not reach the plane"],
-            },
-            "sphere_plane_eq1": {
-                "model": "As sphere_plane_svd, with the plane of eq. 1 (D = 1).",
-                "formula": r"o = s - h n, \quad r = \sqrt{R^2 - h^2}, \quad h = (u \cdot s + 1)/|u|",
-                "minimises": "as sphere_center, then a construction",
-                "refuses": _POINTS_REFUSED + ["fewer than 4 points", "a plane through the origin"],
-            },
-            "kasa_plane": _in_plane_fit("kasa", "Kasa"),
-            "geometric_plane": _in_plane_fit("geometric", "geometric (orthogonal) least-squares"),
-            "circumcircle_first3": {
-                "model": "The circle through the first three points (the others are ignored): with u = B - A, "
-                         "v = C - A, w = u x v the centre is A + ((|u|^2 v - |v|^2 u) x w) / (2 |w|^2).",
-                "formula": r"o = A + \frac{(|u|^2 v - |v|^2 u) \times w}{2 |w|^2}, \quad r = |o - A|",
-                "minimises": None,
-                "refuses": _POINTS_REFUSED,
-            },
-            "circumcircle_last3": {
-                "model": "As circumcircle_first3 with the last three points.",
-                "formula": r"o = A + \frac{(|u|^2 v - |v|^2 u) \times w}{2 |w|^2}, \quad r = |o - A|",
-                "minimises": None,
-                "refuses": _POINTS_REFUSED,
-            },
-        },
+        "variants": _fits.CLASSICAL,
     },
     "bisectors": {
         "title": "Perpendicular bisectors of adjacent chords (Section II-B-2, eq. 3)",
         "inputs": {"points": "(n, 3), mm", "normal": "(3,), the plane normal (used as given)"},
         "outputs": {"points": "(n-1, 3), mm, a point of each line",
                     "directions": "(n-1, 3), unit, (P_{g+1} - P_g) x n normalised (this sign)"},
-        "variants": {
-            "midpoint": {"model": "Line g passes through the chord midpoint (P_g + P_{g+1}) / 2 with direction "
-                                  "(P_{g+1} - P_g) x n / |(P_{g+1} - P_g) x n|.",
-                         "formula": r"p_g = \tfrac12 (P_g + P_{g+1}), \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
-                                    r"{|(P_{g+1} - P_g) \times n|}",
-                         "minimises": None,
-                         "refuses": ["two adjacent points equal", "a chord parallel to the normal"]},
-            "first_point": {"model": "As midpoint, but line g passes through P_g (the point eq. 4 names).",
-                            "formula": r"p_g = P_g, \quad u_g = \frac{(P_{g+1} - P_g) \times n}"
-                                       r"{|(P_{g+1} - P_g) \times n|}",
-                            "minimises": None,
-                            "refuses": ["two adjacent points equal", "a chord parallel to the normal"]},
-        },
+        "variants": _fits.BISECTORS,
     },
     "meeting_point": {
         "title": "Meeting point of lines (Section II-B-3, eqs. 4-5 and 8)",
@@ -201,62 +90,20 @@ STAGES = {
         "outputs": {"center": "(3,), mm"},
         "conventions": ["d_g(o) is the distance from o to line g: |(I - u_g u_g^T)(o - p_g)| with u_g the unit "
                         "direction."],
-        "variants": {
-            "squared": {"model": "The point minimising the weighted sum of squared distances to the lines: solve "
-                                 "sum_g w_g (I - u_g u_g^T) o = sum_g w_g (I - u_g u_g^T) p_g.",
-                        "formula": r"\min_o \sum_g w_g\, d_g(o)^2",
-                        "minimises": "sum_g w_g d_g(o)^2 (mm^2)",
-                        "refuses": ["fewer than 2 lines", "parallel lines", "negative or all-zero weights"]},
-            "sum": {"model": "The point minimising the weighted sum of plain distances (eqs. 4 and 8 as printed); "
-                             "convex, and its minimum usually lies on one of the lines.",
-                    "formula": r"\min_o \sum_g w_g\, d_g(o)",
-                    "minimises": "sum_g w_g d_g(o) (mm)",
-                    "refuses": ["fewer than 2 lines", "parallel lines", "negative or all-zero weights"]},
-        },
+        "variants": _fits.MEETING_POINT,
     },
     "weighted_radius": {
         "title": "Weighted radius (Section II-B-4, eq. 7)",
         "inputs": {"points": "(n, 3), mm", "center": "(3,), mm", "weights": "(n-1,), one per chord"},
         "outputs": {"radius": "mm"},
-        "variants": {
-            "eq7": {"model": "The weighted mean, over the chords, of the mean distance of the centre from the two "
-                             "chord ends, with the weights normalised to sum 1.",
-                    "formula": r"R = \sum_g \frac{w_g}{\sum_h w_h} \cdot \frac{|o - P_g| + |o - P_{g+1}|}{2}",
-                    "minimises": None,
-                    "refuses": ["a weight count other than n - 1", "negative or all-zero weights"]},
-        },
+        "variants": _fits.WEIGHTED_RADIUS,
     },
     "equal_weight": {
         "title": "The equal-weight method (Section II-B, eqs. 3-7) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": [_NORMAL_SIGN, "dd_g = d_g(o), the distance of the centre from bisector g (eq. 5)."],
-        "variants": {
-            "geometric": {"model": "Plane: svd. Lines: bisectors through the chord midpoints. Centre: the squared "
-                                   "meeting point with equal weights. Radius: eq. 7 with equal weights.",
-                          "formula": r"o = \arg\min_o \sum_g d_g(o)^2, \quad R = \tfrac{1}{n-1} \sum_g "
-                                     r"\tfrac12 (|o - P_g| + |o - P_{g+1}|)",
-                          "minimises": "sum_g d_g(o)^2 for the centre",
-                          "refuses": _POINTS_REFUSED},
-            "midpoint_squared_eq6": {"model": "As geometric, but eq. 7's weights are eq. 6 as printed, QO_g = dd_g / "
-                                              "sum dd; when every dd_g is exactly 0 (the lines meet) equal weights "
-                                              "are used, the limit.",
-                                     "formula": r"QO_g = dd_g / \sum_h dd_h",
-                                     "minimises": "sum_g d_g(o)^2 for the centre",
-                                     "refuses": _POINTS_REFUSED},
-            "midpoint_squared_eq6_feet": {"model": "As midpoint_squared_eq6, but the radius is the weighted mean "
-                                                   "distance of the centre from the chord midpoints (the feet of "
-                                                   "the bisectors).",
-                                          "formula": r"R = \sum_g QO_g\, |o - \tfrac12 (P_g + P_{g+1})|",
-                                          "minimises": "sum_g d_g(o)^2 for the centre",
-                                          "refuses": _POINTS_REFUSED},
-            "as_printed": {"model": "Eqs. 1, 4-7 read literally: the eq. 1 plane, lines through the first point of "
-                                    "each chord, the sum of plain distances (meeting_point 'sum') and eq. 6's "
-                                    "weights in eq. 7.",
-                           "formula": r"o = \arg\min_o \sum_g d_g(o), \quad QO_g = dd_g / \sum_h dd_h",
-                           "minimises": "sum_g d_g(o) for the centre",
-                           "refuses": _POINTS_REFUSED + ["a plane through the origin"]},
-        },
+        "conventions": _fits.EQUAL_WEIGHT_CONVENTIONS,
+        "variants": _fits.EQUAL_WEIGHT,
     },
     "distortion": {
         "title": "Lens distortion and its first-order correction (Section II-C-2, eqs. 10-13)",
@@ -321,8 +168,8 @@ STAGES = {
         "title": "The field's standard circle fits, for 3D points, in their plane",
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": [_IN_PLANE],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _FITS.items()},
+        "conventions": [_fits.IN_PLANE],
+        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
     },
     "circle_fit_2d": {
         "title": "The field's standard circle fits, for 2D points",
@@ -331,7 +178,7 @@ STAGES = {
         "conventions": ["q_k are the input points themselves. Every fit here is invariant under translation and "
                         "rotation of the points (an implementation whose answer depends on where the origin is "
                         "fails the LargeOffset vectors)."],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _FITS.items()},
+        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
     },
     "weighting": {
         "title": "Bisector weights from lens distortion (Section II-C-2, eqs. 12-15)",
@@ -386,12 +233,143 @@ STAGES = {
 objective (definition of the certified objective, when the fit has one), refuses."""
 
 
+# ----------------------------------------------------------------------------------------------
+# the registry's structure: names, fields, results and flags (the schemas' enumerations come from here)
+
+OPTIONAL_INPUTS: dict[str, tuple[str, ...]] = {"meeting_point": ("weights",)}
+"""stage -> the inputs a vector may leave out (every other input of :data:`STAGES` is required)."""
+
+NON_FINITE: dict[str, float] = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
+"""How a non-finite number is written in a vector or results file (JSON has no such numbers)."""
+
+RESULTS: tuple[str, ...] = ("valid", "invalid", "acceptable")
+"""What a vector requires: an answer within tolerance, a refusal, or either."""
+
+ANSWERED: tuple[str, ...] = ("valid", "acceptable")
+"""The results whose vectors carry ``expected``, ``tolerance``, ``accuracy`` and ``sensitivity``."""
+
+CERTIFIED_FIELDS: tuple[str, ...] = ("expected", "tolerance", "accuracy", "sensitivity")
+"""The per-field objects of an answered vector (one entry per output field)."""
+
+REFUSAL_ALLOWED = "RefusalAllowed"
+"""The flag every ``acceptable`` vector carries, and only those (a refusal passes, so does an answer)."""
+
+VERDICTS: tuple[str, ...] = ("pass", "fail", "missing", "skipped")
+"""The checker's verdict on one vector (``fail`` and ``missing`` fail the run)."""
+
+DIFFICULTIES: tuple[str, ...] = ("lower", "average", "higher")
+"""The NIST StRD grades of the graded data sets."""
+
+FLAGS = {
+    "PaperVerification": "Inputs are the printed numbers of the paper's verification test: the test points A-D of "
+                         "Table 9 (forward intersection), with Table 8, 14 and 16 where a stage needs a camera, "
+                         "a centre or weights.",
+    "PaperEngineering": "Inputs are the printed numbers of the paper's simulated engineering test: the test points "
+                        "of Table 12 (about 1e4 mm from the origin, spanning about 700 mm), with Tables 11 and 18.",
+    "NoiseFree": "The points lie exactly (in binary) on a known circle built from integer vectors, so the exact "
+                 "centre and radius are known; the generator checks that the 50-digit result equals them.",
+    "LinesMeet": "The bisectors of a noise-free circle meet exactly, so every line distance dd_g is 0 and eq. 6's "
+                 "weights are 0/0; the radius is then taken with equal weights (its limit, since every pair "
+                 "radius is the same). rotref.circle does the same.",
+    "NoisyShortArc": "3 to 10 points on a short arc with seeded Gaussian noise (Python's random.Random), rounded "
+                     "to 1e-4 mm: the situation the paper targets (few points, short arc).",
+    "LargeOffset": "Coordinates about 1e4 mm from the origin with a span of about 1e2 mm: sums of squares and "
+                   "uncentred normal equations lose digits to cancellation.",
+    "NearlyCollinear": "The points are almost on a line (a very short arc of a very large circle): the centre "
+                       "and radius are ill-conditioned.",
+    "NearlyCoplanar": "The sphere fit of eq. 2 on points that are almost coplanar: the sphere is barely "
+                      "determined and its centre extremely sensitive (the classical method's breakdown).",
+    "NearOrigin": "The fitted plane passes close to the origin: eq. 1's coefficients (a, b, c) with D = 1 are "
+                  "large and ill-conditioned.",
+    "IllConditioned": "Added automatically when some field's relative condition number, rounding_bound / "
+                      "(2^-53 * largest |expected| of the field), exceeds 1e6: the expected value is still "
+                      "correct to the stated accuracy, but a float implementation loses six or more digits and "
+                      "the tolerance is correspondingly wide.",
+    "PlaneThroughOrigin": "The points lie on a plane through the origin. Valid for the svd plane; invalid for "
+                          "eq. 1, whose normalisation D = 1 cannot represent such a plane.",
+    "TooFewPoints": "Fewer points than the stage needs (3 for a plane or circle, 4 for the sphere of eq. 2).",
+    "RepeatedPoints": "Two input points coincide exactly.",
+    "CollinearPoints": "All points lie exactly on one line: no plane or circle is determined.",
+    "CoplanarPoints": "Exactly coplanar points given to the sphere fit of eq. 2. The sphere is not determined "
+                      "(a one-parameter family of spheres fits equally well), so sphere_center must refuse them; "
+                      "every sphere of the family cuts the plane in the same circle (the Kasa circle of the "
+                      "points in their plane), so the sphere_plane readings are valid and give that circle.",
+    "NonFinite": "An input coordinate is NaN or infinite (written as the string 'NaN', 'Infinity' or "
+                 "'-Infinity').",
+    "TooFewPhotos": "A forward intersection from a single photo: one ray does not fix a point.",
+    "PointInCameraPlane": "An object point lies in the plane through the projection centre parallel to the "
+                          "image (w = 0 in eq. 9): it has no image.",
+    "PaperCalibration": "Distortion coefficients of Table 4 applied to image coordinates in mm as eqs. 10-13 "
+                        "print them (Table 4's values are probably for normalised coordinates; the offsets are "
+                        "then large, which the vector records rather than judges).",
+    "Synthetic": "Constructed inputs (no paper numbers).",
+    "RefusalAllowed": "The input is so close to degenerate that refusing it is as defensible as answering "
+                      "(result 'acceptable'): a refusal passes, and an answer passes when it is within tolerance "
+                      "of the certified one.",
+    "StandardFit": "One of the field's standard circle fits (Kasa, Pratt, Taubin, Hyper, geometric) that "
+                   "rotref.estimators implements and third-party libraries offer.",
+    "Graded": "A data set of the NIST StRD kind graded by difficulty ('difficulty' field): lower = long arc, small "
+              "noise, near the origin; average = quarter arc, more noise, about 1e3 mm away; higher = short arc, "
+              "more noise, about 1e4 mm from the origin.",
+    "ExactlyThreePoints": "Exactly three points: every circle fit must return the circle through them (a "
+                          "least-squares solver must not refuse a square system).",
+    "PointsBehindCamera": "The certified least-squares minimum has the control points behind the camera (w > 0 "
+                          "in eq. 9); it is the one next to the printed orientation, which a solver that insists "
+                          "on points in front (w < 0) will not return.",
+    "PaperWeighting": "Inputs of the weighted stages from the paper's printed tables (image points of Table 6/7, "
+                      "photos of Table 8/11, f of Table 5, distortion of Table 4) under the readings of the "
+                      "reproduction record.",
+}
+"""Every flag a vector can carry, and what it means (the file's ``notes`` carry those used)."""
+
+
 def stages() -> list[str]:
+    """The stage names, in the order of :data:`STAGES`."""
     return list(STAGES)
 
 
 def variants(stage: str) -> list[str]:
-    return list(STAGES[stage]["variants"])
+    """The variant names of ``stage``, in the order of :data:`STAGES`."""
+    return list(_stage(stage)["variants"])
+
+
+def _stage(stage: str) -> dict:
+    try:
+        return STAGES[stage]
+    except KeyError:
+        raise ValueError(f"no specification for stage {stage!r}") from None
+
+
+def inputs(stage: str) -> list[str]:
+    """The input names of ``stage``."""
+    return list(_stage(stage)["inputs"])
+
+
+def required_inputs(stage: str) -> list[str]:
+    """The inputs every vector of ``stage`` carries (those of :func:`inputs` not in :data:`OPTIONAL_INPUTS`)."""
+    return [k for k in inputs(stage) if k not in OPTIONAL_INPUTS.get(stage, ())]
+
+
+def outputs(stage: str, variant: str) -> list[str]:
+    """The output fields of one variant (its own ``outputs``, else the stage's)."""
+    s = _stage(stage)
+    if variant not in s["variants"]:
+        raise ValueError(f"no specification for stage {stage!r} variant {variant!r}")
+    return list(s["variants"][variant].get("outputs", s.get("outputs", {})))
+
+
+def output_fields() -> list[str]:
+    """Every output field of every stage and variant, in order of first appearance."""
+    out: dict[str, None] = {}
+    for stage in STAGES:
+        for variant in variants(stage):
+            out.update(dict.fromkeys(outputs(stage, variant)))
+    return list(out)
+
+
+def refusals(stage: str, variant: str) -> list[str]:
+    """What an implementation of one variant must refuse (the words of the vector file)."""
+    return group_model(stage, variant)["refuses"]
 
 
 def group_model(stage: str, variant: str) -> dict:
@@ -418,7 +396,7 @@ def group_model(stage: str, variant: str) -> dict:
 # rendering for the book's Specification chapter (CommonMark; formulas separately as LaTeX)
 
 
-def _bullets(items) -> str:
+def _bullets(items: Iterable[str]) -> str:
     return "\n".join(f"- {x}" for x in items)
 
 
@@ -434,7 +412,7 @@ def stage_markdown(stage: str) -> str:
     return "\n".join(lines)
 
 
-def variant_markdown(stage: str, variant: str, vector_ids=()) -> str:
+def variant_markdown(stage: str, variant: str, vector_ids: Iterable[str] = ()) -> str:
     """One variant's model, what it minimises, its refusals and its vectors, as CommonMark."""
     m = group_model(stage, variant)
     lines = [f"*Variant `{variant}`.* {m['model']}"]
@@ -447,3 +425,115 @@ def variant_markdown(stage: str, variant: str, vector_ids=()) -> str:
     ids = list(vector_ids)
     lines += ["", f"Vectors ({len(ids)}): " + (", ".join(f"`{i}`" for i in ids) if ids else "none yet") + "."]
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------
+# the JSON Schemas' enumerations, generated from the registry (data/*.schema.json are written from here)
+
+CAMERA_KEYS: tuple[str, ...] = tuple(_CAMERA_IN)
+"""The fields of a camera object (``cameras`` inputs)."""
+
+DISTORTION_KEYS: tuple[str, ...] = ("k1", "k2", "q1", "q2", "s1", "s2")
+"""The fields of a ``coefficients`` input (eqs. 10-11)."""
+
+POINTS_2D_STAGES: tuple[str, ...] = ("circle_fit_2d",)
+"""The stages whose ``points`` are 2D (every other stage's are 3D)."""
+
+SCHEMA_FILES: dict[str, str] = {"vectors": "vectors.schema.json", "report": "check-report.schema.json"}
+"""The schema files in ``data/``: the vector file's and the check report's."""
+
+
+def _stage_rules(stage: str) -> list[dict]:
+    """The schema's conditions for one stage: its variants, required inputs and output fields."""
+    names = variants(stage)
+    rules: list[dict] = [{"if": {"properties": {"stage": {"const": stage}}},
+                          "then": {"properties": {"variant": {"enum": names},
+                                                  "inputs": {"required": required_inputs(stage)}}}}]
+    answered = {"result": {"enum": list(ANSWERED)}}
+    own = [v for v in names if "outputs" in STAGES[stage]["variants"][v]]
+    groups = [(v, outputs(stage, v)) for v in names] if own else [(None, outputs(stage, names[0]))]
+    for variant, fields in groups:
+        when = {"stage": {"const": stage}, **({"variant": {"const": variant}} if variant else {}), **answered}
+        rules.append({"if": {"properties": when},
+                      "then": {"properties": {"expected": {"required": fields, "propertyNames": {"enum": fields}}}}})
+    return rules
+
+
+def _result_rules() -> list[dict]:
+    """The schema's conditions on the result: the points' dimension, the refusal flag, the certified fields."""
+    return [
+        {"if": {"properties": {"stage": ({"const": POINTS_2D_STAGES[0]} if len(POINTS_2D_STAGES) == 1
+                                         else {"enum": list(POINTS_2D_STAGES)})}},
+         "then": {"properties": {"inputs": {"properties": {"points": {"$ref": "#/definitions/points2"}}}}},
+         "else": {"properties": {"inputs": {"properties": {"points": {"$ref": "#/definitions/points3"}}}}}},
+        {"if": {"properties": {"result": {"const": "acceptable"}}},
+         "then": {"properties": {"flags": {"contains": {"const": REFUSAL_ALLOWED}}}},
+         "else": {"properties": {"flags": {"not": {"contains": {"const": REFUSAL_ALLOWED}}}}}},
+        {"if": {"properties": {"result": {"enum": list(ANSWERED)}}},
+         "then": {"required": list(CERTIFIED_FIELDS)},
+         "else": {"not": {"anyOf": [{"required": [f]} for f in CERTIFIED_FIELDS]}}},
+    ]
+
+
+def _same_keys(where: str, given: Iterable[str], registry: Iterable[str]) -> None:
+    given, registry = list(given), list(registry)
+    if given != registry:
+        raise ValueError(f"schema {where}: the template has {given}, the registry {registry}")
+
+
+def vectors_schema(template: dict) -> dict:
+    """``data/vectors.schema.json`` with every enumeration and per-stage rule taken from the registry.
+
+    ``template`` is the schema as committed: its structure (types, descriptions) is kept; the stage
+    and variant names, required inputs, output fields, results, difficulties, the non-finite strings,
+    the camera and distortion fields and the test groups' model fields are written from
+    :data:`STAGES` and the constants above. The input types cannot be generated: a ValueError names an
+    input the registry has and the template does not type (or the reverse).
+    """
+    out = copy.deepcopy(template)
+    d = out["definitions"]
+    d["coordinate"]["oneOf"][1]["enum"] = list(NON_FINITE)
+    d["stageName"]["enum"] = stages()
+    all_inputs = list(dict.fromkeys(k for s in STAGES for k in inputs(s)))
+    _same_keys("definitions/inputs", d["inputs"]["properties"], all_inputs)
+    _same_keys("definitions/camera", d["camera"]["properties"], CAMERA_KEYS)
+    d["camera"]["required"] = list(CAMERA_KEYS)
+    coef = d["inputs"]["properties"]["coefficients"]
+    _same_keys("definitions/inputs/coefficients", coef["properties"], DISTORTION_KEYS)
+    coef["required"] = list(DISTORTION_KEYS)
+    vec = d["vector"]
+    for name in CERTIFIED_FIELDS:
+        vec["properties"][name]["propertyNames"]["enum"] = output_fields()
+    vec["properties"]["difficulty"]["enum"] = list(DIFFICULTIES)
+    vec["properties"]["result"]["enum"] = list(RESULTS)
+    vec["allOf"] = [rule for stage in STAGES for rule in _stage_rules(stage)] + _result_rules()
+    model = d["testGroup"]["properties"]["model"]
+    fields = list(group_model(stages()[0], variants(stages()[0])[0]))
+    _same_keys("definitions/testGroup/model", model["properties"], fields)
+    model["required"] = fields
+    return out
+
+
+def report_schema(template: dict) -> dict:
+    """``data/check-report.schema.json`` with the results and verdicts taken from the registry."""
+    out = copy.deepcopy(template)
+    outcome = out["properties"]["outcomes"]["items"]["properties"]
+    outcome["result"]["enum"] = list(RESULTS)
+    outcome["verdict"]["enum"] = list(VERDICTS)
+    return out
+
+
+def schema_text(schema: dict) -> str:
+    """The text of a schema file as committed (one-space indent, a final newline)."""
+    return json.dumps(schema, indent=1, ensure_ascii=False) + "\n"
+
+
+def write_schemas(folder: Path) -> list[Path]:
+    """Rewrite the schema files in ``folder`` from the registry; returns the paths written."""
+    written = []
+    for kind, build in (("vectors", vectors_schema), ("report", report_schema)):
+        path = Path(folder) / SCHEMA_FILES[kind]
+        text = schema_text(build(json.loads(path.read_text(encoding="utf-8"))))
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written
