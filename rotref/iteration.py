@@ -21,17 +21,21 @@ this module adds the reading of eq. 7's weights, the eq. 16 objective and the lo
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import circle
 from rotref._validate import as_finite, as_points
+from rotref.readings import Space
 from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading", "MEETING"]
+           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
@@ -40,6 +44,13 @@ PLANE_METHODS = circle.PLANE_METHODS    # ("svd", "eq1")
 
 # The meeting-point reading that wins the search of Table 19 (and Table 17 loops 1-2 in X, Y) in
 # rotref.reproduce.weighted.search_meeting.
+MEETING_SPACE = Space("meeting", (("objective", OBJECTIVES), ("plane", PLANE_METHODS)),
+                      doc="The weighted meeting point of eq. 8: its objective and the plane the bisectors lie in.")
+"""The meeting-point readings searched (:func:`rotref.reproduce.weighted.search_meeting`)."""
+RADIUS_SPACE = Space("radius", (("radius_from", RADIUS_FROM), ("radius_weights", RADIUS_WEIGHTS)),
+                     doc="The radius of eq. 7 in the loop: what it is measured to, and with which weights.")
+"""The radius readings searched (:func:`rotref.reproduce.weighted.search_radius`)."""
+
 MEETING = ("squared", "svd")
 """``(objective, plane)`` of the weighted meeting point the reproduction records."""
 
@@ -54,15 +65,11 @@ class IterationVariant:
     radius_from: str = "points"
     radius_weights: str = "iteration"
 
-    def __post_init__(self):
-        if self.radius_from not in RADIUS_FROM:
-            raise ValueError(f"radius_from must be one of {RADIUS_FROM}, got {self.radius_from!r}")
-        if self.radius_weights not in RADIUS_WEIGHTS:
-            raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {self.radius_weights!r}")
-        if self.objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
-        if self.plane not in PLANE_METHODS:
-            raise ValueError(f"plane must be one of {PLANE_METHODS}, got {self.plane!r}")
+    def __post_init__(self) -> None:
+        for key, allowed in RADIUS_SPACE.options + MEETING_SPACE.options:
+            value = getattr(self, key)
+            if value not in allowed:
+                raise ValueError(f"{key} must be one of {allowed}, got {value!r}")
 
     @property
     def name(self) -> str:
@@ -89,21 +96,22 @@ def _weights(weights, m):
     return w
 
 
-def weighted_meeting_point(line_points, directions, weights, objective: str = "squared") -> np.ndarray:
+def weighted_meeting_point(line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike,
+                           objective: str = "squared") -> np.ndarray:
     """Centre (mm) minimising the weighted distances to the bisectors (eq. 8).
 
     ``squared``: ``sum_g w_g d_g(O)^2``, closed form; ``sum``: ``sum_g w_g d_g(O)`` (eq. 8 as printed),
     re-weighted least squares polished by an exact search along each line (both
     :func:`rotref.circle.meeting_point`). ``weights`` has shape (m,).
     """
-    w = _weights(weights, len(line_points))
+    w = _weights(weights, len(np.asarray(line_points)))
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     return circle.meeting_point(line_points, directions, w, objective)
 
 
-def radius_reading(points, centre, weights, radius_from: str = "points", radius_weights: str = "iteration",
-                   plane: str = "svd") -> float:
+def radius_reading(points: ArrayLike, centre: ArrayLike, weights: ArrayLike, radius_from: str = "points",
+                   radius_weights: str = "iteration", plane: str = "svd") -> float:
     """Radius (mm) by one reading of eq. 7.
 
     ``radius_from='points'``: eq. 7 as printed, the mean of ``|O P_g|`` and ``|O P_{g+1}|`` per bisector
@@ -133,13 +141,13 @@ def radius_reading(points, centre, weights, radius_from: str = "points", radius_
     return float(circle.foot_radius(O, 0.5 * (P[:-1] + P[1:]), w))
 
 
-def weighted_objective(centre, line_points, directions, weights) -> float:
+def weighted_objective(centre: ArrayLike, line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike) -> float:
     """Eq. 8 / eq. 16 left side: ``QDYD = sum_g w_g d_g(O)`` (mm).
 
     ``d_g`` by :func:`rotref.circle.line_distances`; ``weights`` has shape (m,) and is used as given
     (the printed ``QL_g`` sum to 1).
     """
-    w = _weights(weights, len(line_points))
+    w = _weights(weights, len(np.asarray(line_points)))
     return float((w * circle.line_distances(centre, line_points, directions)).sum())
 
 
@@ -169,7 +177,7 @@ class FitResult:
         return self.records[self.chosen]
 
     @property
-    def first_below_threshold(self):
+    def first_below_threshold(self) -> int | None:
         """Loop number (1-based) at which eq. 16 first holds, or None."""
         for r in self.records:
             if r.objective <= self.threshold:
@@ -177,7 +185,8 @@ class FitResult:
         return None
 
 
-def weighted_fit(points, image_points, cameras, distortion, start_center, threshold: float = 4.0,
+def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]],
+                 distortion: Mapping[str, float] | None, start_center: ArrayLike, threshold: float = 4.0,
                  max_iterations: int = 10, variant: IterationVariant = IterationVariant(),
                  run_all: bool = False) -> FitResult:
     """Weighted iterative radius prediction (Fig. 9).

@@ -92,9 +92,10 @@ def test_p12_a_chance_miss_is_recorded_as_such():
 
 def test_search_is_recorded_and_chooses_one_reading_per_stage():
     assert P.readings_searched() == {"resection": 144, "intersection": 18}
-    assert P.variant_name(P.chosen_resection_variant()) == \
-        "control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"
-    assert P.variant_name(P.chosen_intersection_variant()) == "pp=none;dist=normalised;axes=as_printed;f=table5"
+    chosen = P.chosen_resection_reading()
+    assert chosen.name == "control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"
+    assert chosen.chosen and "144 readings" in chosen.why and chosen.as_dict() == P.chosen_resection_variant()
+    assert P.chosen_intersection_reading().name == "pp=none;dist=normalised;axes=as_printed;f=table5"
     scores = dict(P.resection_search())
     # the discriminating choices: Table 5's focal length, axes as printed, and the mirrored branch
     assert scores["control=1-4;pp=none;dist=none;axes=as_printed;f=table5;branch=any"] + 5 < \
@@ -109,14 +110,15 @@ def test_api_for_other_stages():
             assert set(d) == {"points", "cameras", "variant"} and d["points"].shape == (4, 3)
             assert len(d["cameras"]) == 2
             for cam in d["cameras"]:
-                assert set(cam) == {"position", "angles", "focal_length", "principal_point"}
+                assert isinstance(cam, paper.Camera)
+                assert set(cam) == {"position", "angles", "focal_length", "principal_point", "distortion"}
     assert np.allclose(P.printed_cameras("engineering")["points"], paper.table(12).to_numpy())
     with pytest.raises(ValueError, match="experiment"):
         P.end_to_end("validation")
 
 
 def _end_to_end_points(experiment, f):
-    obj = paper.table(P._TABLES[experiment]["obj"]).loc[list("1234")].to_numpy(float)
+    obj = paper.table(paper.experiment(experiment).tables.control).loc[list("1234")].to_numpy(float)
     img = P.image_points(experiment, list("1234"))
     cams = []
     for k in range(2):

@@ -23,24 +23,35 @@ feeds the number); end to end, the design points are those of the whole chain fr
 
 from __future__ import annotations
 
-from itertools import product
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import circle, paper
+from rotref.paper import Tables
+from rotref.readings import Reading, Space
 from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, status_for
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
-           "search_equal_weight", "consistent_errors", "rows"]
+           "search_equal_weight", "consistent_errors", "rows", "CLASSICAL_SPACE", "EQUAL_WEIGHT_SPACE",
+           "equal_weight_reading", "N_CLASSICAL_READINGS", "N_EQUAL_WEIGHT_READINGS"]
 
 
-EXPERIMENTS = {
-    "verification": dict(points=9, classical=10, equal=14, weighted=17, summary=20,
-                         true="verification_true_radius"),
-    "engineering": dict(points=12, classical=13, equal=15, weighted=19, summary=21,
-                        true="engineering_true_radius"),
-}
+EXPERIMENTS = paper.EXPERIMENTS
+"""The two experiments (their tables: :func:`rotref.paper.experiment`)."""
+
+CLASSICAL_SPACE = Space("classical", (("classical", tuple(circle.CLASSICAL_VARIANTS)),), doc=(
+    "The classical fit of Tables 10 and 13: the readings of rotref.circle.CLASSICAL_VARIANTS."))
+"""The classical readings searched (:func:`search_classical`); a reading's name is the variant's."""
+EQUAL_WEIGHT_SPACE = Space("equal_weight", (("plane", circle.PLANE_METHODS), ("through", circle.THROUGH),
+                                            ("objective", circle.OBJECTIVES), ("weights", circle.RADIUS_WEIGHTS),
+                                            ("radius_to", circle.RADIUS_FROM)), doc=(
+    "The equal-weight method of Tables 14, 15 and 21: fitted plane, point the bisectors pass through, "
+    "meeting-point objective, eq. 6 radius weights, what eq. 7's radius is measured to."))
+"""The equal-weight readings searched (:func:`search_equal_weight`), options from :mod:`rotref.circle`."""
 
 CLASSICAL = "circumcircle_first3"
 """The classical reading chosen by :func:`search_classical`: circle through A, B, C only."""
@@ -53,36 +64,35 @@ _METHODS = list(paper.printed(20).columns)  # classical, equal weight, weighted
 _SUMMARY_ROWS = list(paper.printed(20).index)  # measured value, absolute error, relative error
 
 
-def _exp(experiment: str) -> dict:
-    if experiment not in EXPERIMENTS:
-        raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {experiment!r}")
-    return EXPERIMENTS[experiment]
+def _exp(experiment: str) -> Tables:
+    return paper.experiment(experiment).tables  # raises ValueError naming the experiments
 
 
 def points(experiment: str) -> np.ndarray:
     """The printed test points A-D (Table 9 or 12), shape (4, 3), mm."""
-    return paper.table(_exp(experiment)["points"]).to_numpy()
+    return paper.table(_exp(experiment).points).to_numpy()
 
 
-def classical_values(pts, variant: str = CLASSICAL) -> np.ndarray:
+def classical_values(pts: ArrayLike, variant: str = CLASSICAL) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the classical fit under ``variant``."""
     fit = circle.classical_fit(pts, variant)
     return np.concatenate([fit.centre, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def equal_weight_values(pts, variant=EQUAL_WEIGHT) -> np.ndarray:
+def equal_weight_values(pts: ArrayLike, variant: circle.EqualWeightVariant = EQUAL_WEIGHT) -> np.ndarray:
     """``(..., 4)``: centre X, Y, Z and radius (mm) of the equal-weight method under ``variant``."""
     fit = circle.equal_weight_fit(pts, variant)
     return np.concatenate([fit.centre, np.asarray(fit.radius)[..., None]], axis=-1)
 
 
-def batched_spread(func, inputs, half_units, quantile: float = 0.95) -> np.ndarray:
+def batched_spread(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike,
+                   quantile: float = 0.95) -> np.ndarray:
     """:func:`rotref.reproduce.record.rounding_spread` in one batched call (``func`` takes a batch axis)."""
     return rounding_spread(func, inputs, half_units, quantile, batched=True)
 
 
 def _half_units(n: int) -> np.ndarray:
-    return paper.half_unit(n).to_numpy()
+    return paper.half_units(n).to_numpy()
 
 
 def _printed_cells(n: int) -> list[str]:
@@ -105,14 +115,14 @@ def search_classical() -> list[dict]:
     rounding), ``score`` (sum over cells of ``|diff| / (half unit + spread)``), best first.
     """
     out = []
-    for v in circle.CLASSICAL_VARIANTS:
+    for v in (r.name for r in CLASSICAL_SPACE.readings()):
         matched, score = 0, 0.0
         for exp in EXPERIMENTS:
             e = _exp(exp)
             pts = points(exp)
             vals = classical_values(pts, v)
-            sp = batched_spread(lambda p: classical_values(p, v), pts, _half_units(e["points"]))
-            cells = _printed_cells(e["classical"])
+            sp = batched_spread(lambda p: classical_values(p, v), pts, _half_units(e.points))
+            cells = _printed_cells(e.classical)
             matched += _matches(cells, vals, sp)
             score += sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in zip(cells, vals, sp))
         out.append(dict(variant=v, matched=matched, cells=8, score=float(score)))
@@ -120,14 +130,13 @@ def search_classical() -> list[dict]:
 
 
 def equal_weight_readings() -> list[circle.EqualWeightVariant]:
-    """Every combination of the equal-weight options (plane x line point x objective x weights x
-    radius target): 2 x 2 x 2 x 4 x 2 = 64 readings."""
-    out = []
-    for plane, through, objective, weights, target in product(
-            circle.PLANE_METHODS, circle.THROUGH, circle.OBJECTIVES, circle.RADIUS_WEIGHTS, circle.RADIUS_FROM):
-        name = f"plane={plane};through={through};objective={objective};weights={weights};radius_to={target}"
-        out.append(circle.EqualWeightVariant(name, plane, through, objective, weights, target))
-    return out
+    """Every reading of :data:`EQUAL_WEIGHT_SPACE` (plane x line point x objective x weights x radius
+    target: 2 x 2 x 2 x 4 x 2 = 64) as the variant :func:`rotref.circle.equal_weight_fit` takes."""
+    return [_equal_weight_variant(r) for r in EQUAL_WEIGHT_SPACE.readings()]
+
+
+def _equal_weight_variant(r: Reading) -> circle.EqualWeightVariant:
+    return circle.EqualWeightVariant(r.name, r["plane"], r["through"], r["objective"], r["weights"], r["radius_to"])
 
 
 def search_equal_weight() -> list[dict]:
@@ -150,13 +159,18 @@ def search_equal_weight() -> list[dict]:
     return sorted(out, key=lambda d: (-d["matched"], d["score"]))
 
 
-N_CLASSICAL_READINGS = len(circle.CLASSICAL_VARIANTS)
-N_EQUAL_WEIGHT_READINGS = 64
+N_CLASSICAL_READINGS = len(CLASSICAL_SPACE)
+N_EQUAL_WEIGHT_READINGS = len(EQUAL_WEIGHT_SPACE)
+
+
+def equal_weight_reading(v: circle.EqualWeightVariant) -> Reading:
+    """The reading of :data:`EQUAL_WEIGHT_SPACE` that ``v`` is (its name is the record's ``variant``)."""
+    return EQUAL_WEIGHT_SPACE.reading(plane=v.plane, through=v.through, objective=v.objective,
+                                      weights=v.radius_weights, radius_to=v.radius_from)
 
 
 def _ew_key(v: circle.EqualWeightVariant) -> str:
-    return (f"plane={v.plane};through={v.through};objective={v.objective};weights={v.radius_weights};"
-            f"radius_to={v.radius_from}")
+    return equal_weight_reading(v).name
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -173,15 +187,15 @@ def consistent_errors(experiment: str) -> dict:
     Table 17/19. Also the true radius and the three consistent radii.
     """
     e = _exp(experiment)
-    true = paper.fact(e["true"])
+    true = paper.experiment(experiment).true_radius
     pts = points(experiment)
-    printed = paper.table(e["summary"]).loc["Measured value (mm)", _METHODS].to_numpy()
+    printed = paper.table(e.summary).loc["Measured value (mm)", _METHODS].to_numpy()
     classical = float(circle.classical_fit(pts, "sphere_plane_svd").radius)
     eq_points = circle.with_options(EQUAL_WEIGHT, name="ew_to_points", radius_from="points")
     equal = float(circle.equal_weight_fit(pts, eq_points).radius)
-    wtab = paper.table(e["weighted"])
+    wtab = paper.table(e.results)
     wcentre = wtab.iloc[-1, :3].to_numpy()
-    qtab = paper.table(16 if experiment == "verification" else 18).iloc[-1].to_numpy()
+    qtab = paper.table(e.weights).iloc[-1].to_numpy()
     weighted = float(circle.weighted_radius(pts, wcentre, qtab))
     radii = np.array([classical, equal, weighted])
     return dict(true=true, printed_radii=printed, printed_errors=np.abs(printed - true),
@@ -198,15 +212,15 @@ def _fit_cells(table: int) -> list[tuple[str, str, str]]:
 
 def _stage_rows(experiment: str) -> list:
     e = _exp(experiment)
-    pts, hu = points(experiment), _half_units(e["points"])
+    pts, hu = points(experiment), _half_units(e.points)
     out = []
     cv, cd = propagate(lambda p: classical_values(p), pts, hu, batched=True)
-    out += group_rows(e["classical"], _fit_cells(e["classical"]), cv, cd, CLASSICAL, "stage",
-                      f"circle through the first three points of Table {e['points']}; chosen among "
+    out += group_rows(e.classical, _fit_cells(e.classical), cv, cd, CLASSICAL, "stage",
+                      f"circle through the first three points of Table {e.points}; chosen among "
                       f"{N_CLASSICAL_READINGS} classical readings (the text's 4-point sphere/plane fit "
                       "does not match)")
     ev, ed = propagate(lambda p: equal_weight_values(p), pts, hu, batched=True)
-    note = (f"Table {e['points']}: bisectors through chord midpoints, squared distances, eq. 6 weights, "
+    note = (f"Table {e.points}: bisectors through chord midpoints, squared distances, eq. 6 weights, "
             f"eq. 7 radius measured to the chord midpoints; chosen among {N_EQUAL_WEIGHT_READINGS} readings")
     if experiment == "verification":
         out += group_rows(14, _fit_cells(14), ev, ed, _ew_key(EQUAL_WEIGHT), "stage", note)
@@ -228,9 +242,9 @@ def _summary_group(experiment: str, path: str, compared, compared_d, measured, m
     draws ``measured_d`` (m, 3) of the same propagation.
     """
     e = _exp(experiment)
-    n = e["summary"]
+    n = e.summary
     pr = paper.printed(n)
-    true = paper.fact(e["true"])
+    true = paper.experiment(experiment).true_radius
     m = np.asarray(measured, dtype=float)
     md = np.asarray(measured_d, dtype=float)
     err, errd = np.abs(m - true), np.abs(m + md - true) - np.abs(m - true)
@@ -261,21 +275,21 @@ def _stage_summary(experiment: str) -> list:
     the printed radii compared with, the printed measured values (for the errors) and, for the
     engineering equal-weight value, Table 12."""
     e = _exp(experiment)
-    n = e["summary"]
+    n = e.summary
     pr = paper.printed(n)
     printed_m = pr.loc[_SUMMARY_ROWS[0], _METHODS].astype(float).to_numpy()
     h_m = np.array([half_unit(x) for x in pr.loc[_SUMMARY_ROWS[0], _METHODS]])
-    c = float(paper.table(e["classical"]).iloc[0, 3])
-    w = float(paper.table(e["weighted"]).iloc[-1, 3])
-    hc = float(paper.half_unit(e["classical"]).iloc[0, 3])
-    hw = float(paper.half_unit(e["weighted"]).iloc[-1, 3])
+    c = float(paper.table(e.classical).iloc[0, 3])
+    w = float(paper.table(e.results).iloc[-1, 3])
+    hc = float(paper.half_units(e.classical).iloc[0, 3])
+    hw = float(paper.half_units(e.results).iloc[-1, 3])
     from rotref.reproduce.weighted import radius_bounds
 
     (p_lo, p_hi), (m_lo, m_hi) = radius_bounds(experiment)[-1]
     w_impossible = not (p_lo <= w <= p_hi) and not (m_lo <= w <= m_hi)
-    pts, hp = points(experiment), _half_units(e["points"])
+    pts, hp = points(experiment), _half_units(e.points)
     if experiment == "verification":
-        eq, heq = float(paper.table(14).iloc[0, 3]), float(paper.half_unit(14).iloc[0, 3])
+        eq, heq = float(paper.table(14).iloc[0, 3]), float(paper.half_units(14).iloc[0, 3])
     else:
         eq, heq = float(equal_weight_values(pts)[3]), 0.0
     x0 = np.concatenate([[c, eq, w], printed_m, pts.ravel()])
@@ -289,9 +303,9 @@ def _stage_summary(experiment: str) -> list:
 
     y0, d = propagate(func, x0, hu, batched=True)
     y0, d = y0.ravel(), d.reshape(len(d), -1)
-    variants = {_METHODS[0]: f"printed Table {e['classical']}", _METHODS[2]: f"printed Table {e['weighted']} loop3"}
-    notes = {_METHODS[0]: f"compared with Table {e['classical']}'s R",
-             _METHODS[2]: f"compared with Table {e['weighted']}'s loop-3 R"
+    variants = {_METHODS[0]: f"printed Table {e.classical}", _METHODS[2]: f"printed Table {e.results} loop3"}
+    notes = {_METHODS[0]: f"compared with Table {e.classical}'s R",
+             _METHODS[2]: f"compared with Table {e.results}'s loop-3 R"
              + (f"; impossible: it lies outside the distances from that loop's printed centre to the points "
                 f"({p_lo:.3f}-{p_hi:.3f} mm) and to the chord midpoints ({m_lo:.3f}-{m_hi:.3f} mm), register W01"
                 if w_impossible else "")}
@@ -325,7 +339,7 @@ def _end_to_end_rows(experiment: str, reading: str) -> list:
     cd = classical_values(draws) - cv
     ev = equal_weight_values(pts)
     ed = equal_weight_values(draws) - ev
-    out = group_rows(e["classical"], _fit_cells(e["classical"]), cv, cd, CLASSICAL, "end_to_end", note,
+    out = group_rows(e.classical, _fit_cells(e.classical), cv, cd, CLASSICAL, "end_to_end", note,
                      reading=reading, fitted=fitted)
     if experiment == "verification":
         out += group_rows(14, _fit_cells(14), ev, ed, _ew_key(EQUAL_WEIGHT), "end_to_end", note,
@@ -367,7 +381,7 @@ def stage_rows(experiment: str) -> list:
     return _stage_rows(experiment) + _stage_summary(experiment)
 
 
-def frame(rows_) -> "pandas.DataFrame":  # noqa: F821
+def frame(rows_: Sequence[Any]) -> "pandas.DataFrame":  # noqa: F821
     """Rows as a DataFrame with the record's columns (numbers as floats, printed as text)."""
     import pandas as pd
 
@@ -394,7 +408,7 @@ def in_plane_geometry(experiment: str) -> dict:
     four = circle.classical_fit(pts, "sphere_plane_svd")
     centres = {"classical (ours, A-B-C circle)": cfit.centre, "classical (text: 4-point sphere x plane)": four.centre,
                "equal weight (ours)": fit.centre,
-               f"weighted (printed, Table {e['weighted']} loop 3)": paper.table(e["weighted"]).iloc[-1, :3].to_numpy()}
+               f"weighted (printed, Table {e.results} loop 3)": paper.table(e.results).iloc[-1, :3].to_numpy()}
     if experiment == "verification":
         centres["classical (printed, Table 10)"] = paper.table(10).iloc[0, :3].to_numpy()
         centres["equal weight (printed, Table 14)"] = paper.table(14).iloc[0, :3].to_numpy()
@@ -422,8 +436,8 @@ def weighted_radius_readings(experiment: str) -> dict:
     """
     e = _exp(experiment)
     pts = points(experiment)
-    res = paper.table(e["weighted"]).to_numpy()
-    q = paper.table(16 if experiment == "verification" else 18).to_numpy()
+    res = paper.table(e.results).to_numpy()
+    q = paper.table(e.weights).to_numpy()
     _, normal = circle.fit_plane(pts, EQUAL_WEIGHT.plane)
     lp, ld = circle.bisectors(pts, normal, EQUAL_WEIGHT.through)
     centres = res[:, :3]
