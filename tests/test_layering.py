@@ -10,7 +10,8 @@ import each other without a cycle too.
 
 Fixed by design: the reproduction record (``rotref.reproduce``) is the top, imported by nothing but the
 command line's dispatcher; the data, the generated code, the specification texts, the high-precision
-reference, the SymPy derivations and the command-line helpers are the bottom (floor 0).
+reference, the SymPy derivations and the command-line helpers are the bottom: they import nothing of
+rotref but each other and the fits' model texts (``rotref.fits.models``, which imports nothing).
 """
 
 import ast
@@ -110,9 +111,20 @@ def test_nothing_imports_the_record():
     assert not importers, f"modules below the record import {TOP}: {importers}"
 
 
+# the fits' model texts (no NumPy, no rotref import): the one home of each fit's model, which the
+# specification and the high-precision reference at the bottom read
+MODEL_TEXTS = "rotref.fits.models"
+
+
 def test_the_bottom_imports_nothing_of_rotref():
     graph = unit_graph()
-    assert {u: sorted(graph[u]) for u in BOTTOM if graph[u]} == {}
+    bottom = {u: sorted(graph[u]) for u in BOTTOM if graph[u] - {"rotref.fits"} - set(BOTTOM)}
+    assert bottom == {}
+    for unit in BOTTOM:  # of the fits, only the model texts
+        for name in (n for n in MODULES if _unit(n) == unit):
+            fits = {t for t in _imported(MODULES[name], name) if _unit(t) == "rotref.fits"}
+            assert fits <= {MODEL_TEXTS, "rotref.fits"} and (fits != {"rotref.fits"}), (name, fits)
+    assert not (_imported(MODULES[MODEL_TEXTS], MODEL_TEXTS) - {PACKAGE})
 
 
 def test_no_cycle_inside_a_subpackage():

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 from rotref import circle, paper
 from rotref.paper import Tables
 from rotref.readings import Reading, Space
-from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, status_for
+from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, rank_key, status_for
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
@@ -126,7 +126,7 @@ def search_classical() -> list[dict]:
             matched += _matches(cells, vals, sp)
             score += sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in zip(cells, vals, sp))
         out.append(dict(variant=v, matched=matched, cells=8, score=float(score)))
-    return sorted(out, key=lambda d: (-d["matched"], d["score"]))
+    return sorted(out, key=lambda d: (-d["matched"], rank_key(d["score"]), d["variant"]))
 
 
 def equal_weight_readings() -> list[circle.EqualWeightVariant]:
@@ -156,7 +156,7 @@ def search_equal_weight() -> list[dict]:
         matched = sum(status_for(p, val, s) in ("reproduced", "within_rounding") for p, val, s in cells)
         score = sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in cells)
         out.append(dict(variant=v.name, matched=matched, cells=5, score=float(score)))
-    return sorted(out, key=lambda d: (-d["matched"], d["score"]))
+    return sorted(out, key=lambda d: (-d["matched"], rank_key(d["score"]), d["variant"]))
 
 
 N_CLASSICAL_READINGS = len(CLASSICAL_SPACE)

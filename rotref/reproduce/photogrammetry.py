@@ -66,7 +66,7 @@ from rotref import paper
 from rotref.paper import Camera, Experiment, Vector
 from rotref.photogrammetry import IntersectionResult, ResectionResult, intersect, resection, wrap_to_reference
 from rotref.readings import FOCAL, INTERSECTION, RESECTION, Reading
-from rotref.reproduce.record import propagate
+from rotref.reproduce.record import propagate, rank_key
 
 __all__ = ["EXPERIMENTS", "CONTROL_SETS", "PP_SIGNS", "DISTORTIONS", "AXES", "FOCALS", "BRANCHES",
            "RESECTION_VARIANTS", "INTERSECTION_VARIANTS", "AS_PRINTED", "READINGS", "FOCAL_STEP", "FOCAL_TOL",
@@ -252,7 +252,7 @@ def _search(readings: list[Reading], block: Callable[[Experiment], paper.Printed
                 break
             s += _score(vals - printed.values, printed.half_units)
         out.append((v, s))
-    return sorted(out, key=lambda t: t[1])
+    return sorted(out, key=lambda t: (rank_key(t[1]), t[0].name))
 
 
 @lru_cache(maxsize=None)

@@ -74,7 +74,7 @@ __all__ = ["COLUMNS", "STATUSES", "PATHS", "ROW_KINDS", "READINGS", "QUANTILE", 
            "NULL_DRAWS", "VERDICT_P", "MARGIN_SE", "CHECK_FRACTION", "CONDITIONING_EPS", "printed_decimals",
            "half_unit", "status_for", "rounding_spread", "check_tolerance", "borderline_reason", "Row", "make_row",
            "rounding_design", "propagate", "sensitivities", "covariance_of", "abs_quantile", "spread_of",
-           "group_rows", "joint_verdict", "format_estimate"]
+           "group_rows", "joint_verdict", "format_estimate", "RANK_DIGITS", "rank_key"]
 
 COLUMNS = ["table", "row", "column", "printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units",
            "status", "kind", "reading", "fitted", "variant", "path", "repeats", "finding", "tolerance_method",
@@ -104,6 +104,21 @@ CHECK_FRACTION = 1e-3
 CONDITIONING_EPS = 1e-10
 """Relative accuracy assumed of one evaluation of a chain (its iterative solves converge to 1e-12
 relative; BLAS kernels differ in the last bits): the conditioning bound of :func:`check_tolerance`."""
+
+
+RANK_DIGITS = 9
+"""Significant digits of a search score that decide a ranking; closer scores are a tie."""
+
+
+def rank_key(score: float) -> float:
+    """A search score as it decides a ranking: rounded to :data:`RANK_DIGITS` significant digits, so that
+    readings whose scores are equal in exact arithmetic (and differ only in the last bits of a float,
+    which move between CPUs and BLAS kernels) tie, and the tie is broken by the reading's name.
+
+    >>> rank_key(0.1 + 0.2) == rank_key(0.3)
+    True
+    """
+    return float(f"{score:.{RANK_DIGITS}g}")
 
 
 def printed_decimals(printed: str) -> int:

@@ -39,7 +39,7 @@ from rotref.paper import Tables
 from rotref.iteration import (MEETING_SPACE, RADIUS_SPACE, IterationVariant, RADIUS_FROM, RADIUS_WEIGHTS,
                               radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
-from rotref.reproduce.record import group_rows, propagate, rounding_spread, status_for
+from rotref.reproduce.record import group_rows, propagate, rounding_spread, rank_key, status_for
 from rotref.iteration import MEETING, FitResult
 from rotref.weighting import (AS_PRINTED, EXPERIMENTS, WEIGHTING, WeightingVariant, bisector_weights,
                               printed_inputs, printed_vector, variants)
@@ -191,7 +191,7 @@ def search_radius() -> list[tuple]:
                 explained += status_for(pr.iloc[k, 3], ours[k], spread[k]) != "not_reproduced"
             worst.append(float(np.abs(ours - pr.iloc[:, 3].astype(float).to_numpy()).max()))
         out.append((explained, (rf, rw), worst[0], worst[1]))
-    out.sort(key=lambda t: (-t[0], max(t[2], t[3])))
+    out.sort(key=lambda t: (-t[0], rank_key(max(t[2], t[3])), t[1]))
     return out
 
 
@@ -269,7 +269,7 @@ def search_weighting() -> list[tuple]:
             except ValueError:
                 diffs.append(np.inf)
         out.append((max(diffs), v, diffs[0], diffs[1]))
-    out.sort(key=lambda t: (t[0], t[1].name))
+    out.sort(key=lambda t: (rank_key(t[0]), t[1].name))
     return out
 
 
@@ -295,7 +295,7 @@ def search_meeting() -> list[tuple]:
                     explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
             worst.append(float(np.abs(ours[:, :3] - pr.iloc[:, :3].astype(float).to_numpy()).max()))
         out.append((explained, (obj, plane), worst[0], worst[1]))
-    out.sort(key=lambda t: (-t[0], max(t[2], t[3])))
+    out.sort(key=lambda t: (-t[0], rank_key(max(t[2], t[3])), t[1]))
     return out
 
 
