@@ -117,7 +117,7 @@ def is_notebook(path: Path) -> bool:
     return path.suffix == ".md" and path.is_file() and is_myst_markdown_notebook(path.read_text(encoding="utf-8"))
 
 
-def read_notebook(path: Path):
+def read_notebook(path: Path) -> NotebookNode:
     """The notebook a MyST Markdown text notebook holds, read as jupyter-book reads it (myst-nb's
     reader: ```` ```{code-cell} ```` blocks are code cells, the text between them markdown cells).
 

@@ -13,25 +13,33 @@ from __future__ import annotations
 
 import functools
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ParamSpec, TypedDict
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from IPython.display import DisplayObject
+    from matplotlib.typing import RcKeyType
+    from pandas import DataFrame
 
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
            "heavy_tails", "verdict_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
 
-ESTIMATOR_STYLE = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
+ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
                    "paper_weighted": ("tab:purple", "--"), "kasa": ("tab:olive", "-."), "pratt": ("tab:cyan", ":"),
                    "taubin": ("tab:gray", ":"), "hyper": ("tab:green", "--"), "geometric": ("tab:blue", "-")}
 """Colour and line style of each estimator of :data:`rotref.estimators.ESTIMATORS` (plus the weighted one)."""
 
 
-READABLE = {"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "xtick.labelsize": 10,
+READABLE: dict[RcKeyType, Any] = {"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "xtick.labelsize": 10,
             "ytick.labelsize": 10, "legend.fontsize": 10, "legend.frameon": False, "figure.dpi": 100,
             "savefig.dpi": 100}
 """Figure style for the book. Figures are at most 7.2 in wide, about the book's column at 100 dpi, so
@@ -39,26 +47,31 @@ they are shown near their own size; every text is then at least 10 pt (14 px), t
 prose's small print, and legends sit under the panels instead of over the data."""
 
 
-def _readable(func):
+_P = ParamSpec("_P")
+
+
+def _readable(func: Callable[_P, Figure]) -> Callable[_P, Figure]:
     """Run a figure function under :data:`READABLE` (sizes are fixed when the texts are created)."""
     @functools.wraps(func)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> Figure:
         with plt.rc_context(READABLE):
             return func(*args, **kwargs)
     return wrapper
 
 
-def _figure(**kwargs) -> Figure:
+def _figure(**kwargs: Any) -> Figure:
     """A new pyplot figure, already closed in pyplot (it still draws and renders)."""
     fig = plt.figure(**kwargs)
     plt.close(fig)
     return fig
 
 
-def _legend_below(fig, axes, ncol: int = 3) -> None:
+def _legend_below(fig: Figure, axes: Sequence[Axes] | NDArray[np.object_], ncol: int = 3) -> None:
     """One legend for the whole figure, under the panels (needs the constrained layout)."""
-    handles, labels, seen = [], [], set()
-    for ax in np.atleast_1d(axes).ravel():
+    handles: list[Any] = []
+    labels: list[str] = []
+    seen: set[str] = set()
+    for ax in np.atleast_1d(np.asarray(axes, dtype=object)).ravel():
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in seen and not lab.startswith("_"):
                 seen.add(lab)
@@ -67,7 +80,7 @@ def _legend_below(fig, axes, ncol: int = 3) -> None:
     fig.legend(handles, labels, loc="outside lower center", ncol=ncol)
 
 
-def _log_ticks(ax, values) -> None:
+def _log_ticks(ax: Axes, values: Sequence[float]) -> None:
     ax.set_xticks(values, [f"{v:g}" for v in values])
     ax.xaxis.set_minor_formatter(NullFormatter())
 
@@ -75,7 +88,7 @@ def _log_ticks(ax, values) -> None:
 # --- photogrammetry (Tables 8, 9, 11, 12) ---------------------------------------------------------------
 
 @_readable
-def test_fields(fields: Mapping[str, Mapping]) -> Figure:
+def test_fields(fields: Mapping[str, Mapping[str, Any]]) -> Figure:
     """Control points, pointer points, test points, cameras and rays of each test field in 3D.
 
     Parameters
@@ -119,7 +132,7 @@ def test_fields(fields: Mapping[str, Mapping]) -> Figure:
 
 
 @_readable
-def focal_scan(focal_lengths, misses, printed_focal: float) -> Figure:
+def focal_scan(focal_lengths: ArrayLike, misses: ArrayLike, printed_focal: float) -> Figure:
     """Largest test-point miss against the focal length used; the last entry is starred.
 
     Parameters
@@ -142,7 +155,7 @@ def focal_scan(focal_lengths, misses, printed_focal: float) -> Figure:
 
 
 @_readable
-def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
+def reprojection_residuals(reprojections: Mapping[str, Mapping[str, Any]]) -> Figure:
     """Bar chart of image residuals (pixels) per point, photo and axis, one panel per experiment.
 
     Parameters
@@ -170,7 +183,17 @@ def reprojection_residuals(reprojections: Mapping[str, Mapping]) -> Figure:
 
 # --- circle fits in the plane of the points (Tables 10, 13-15) -----------------------------------------
 
-def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
+class PlanePanel(TypedDict):
+    """One panel of :func:`in_plane_fits` (see there)."""
+
+    geometry: Mapping[str, Any]
+    title: str
+    circles: Sequence[tuple[str, str, str]]
+    centres: Sequence[str]
+
+
+def _plane_panel(ax: Axes, g: Mapping[str, Any], title: str, circles: Sequence[tuple[str, str, str]],
+                 centre_keys: Sequence[str], show_bisectors: bool) -> None:
     p = np.asarray(g["points"], float)
     ax.plot(p[:, 0], p[:, 1], "ko", zorder=5)
     for label, (x, y) in zip("ABCDEFGHIJ", p):
@@ -199,7 +222,7 @@ def _plane_panel(ax, g, title, circles, centre_keys, show_bisectors):
 
 
 @_readable
-def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Figure:
+def in_plane_fits(panels: Sequence[PlanePanel], show_bisectors: bool = True) -> Figure:
     """Points, chord bisectors, centres and circles of each experiment in the plane of its points.
 
     Parameters
@@ -224,7 +247,7 @@ def in_plane_fits(panels: Sequence[Mapping], show_bisectors: bool = True) -> Fig
 # --- the weighted iteration (Tables 16-19) --------------------------------------------------------------
 
 @_readable
-def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figure:
+def weighting_construction(measured: ArrayLike, ideal: ArrayLike, centre_image: ArrayLike, bisector: int) -> Figure:
     """The image-plane construction of eq. 14 for one bisector, under two readings of its direction.
 
     Parameters
@@ -278,7 +301,8 @@ def weighting_construction(measured, ideal, centre_image, bisector: int) -> Figu
 
 
 @_readable
-def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_label: str = "start") -> Figure:
+def centre_path(start: ArrayLike, paths: Mapping[str, ArrayLike], points: ArrayLike, normal: ArrayLike,
+                start_label: str = "start") -> Figure:
     """Centres over the loops, in the plane of the points (left) and along its normal (right).
 
     Parameters
@@ -321,8 +345,8 @@ def centre_path(start, paths: Mapping[str, np.ndarray], points, normal, start_la
 # --- error comparison (Tables 20, 21; Figs. 18-19) -----------------------------------------------------
 
 @_readable
-def radius_errors(results: Mapping[str, Mapping], methods: Sequence[str], figure_numbers=(18, 19),
-                  tables=(20, 21)) -> Figure:
+def radius_errors(results: Mapping[str, Mapping[str, Any]], methods: Sequence[str],
+                  figure_numbers: Sequence[int] = (18, 19), tables: Sequence[int] = (20, 21)) -> Figure:
     """Printed and recomputed absolute radius errors of each method, one panel per experiment.
 
     Parameters
@@ -351,7 +375,7 @@ def radius_errors(results: Mapping[str, Mapping], methods: Sequence[str], figure
 # --- Monte Carlo study (rotref.study) --------------------------------------------------------------------
 
 @_readable
-def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Figure:
+def rmse_against_noise(summary: DataFrame, geometries: Mapping[str, Mapping[str, Any]], sigmas: Sequence[float]) -> Figure:
     """Radius RMSE against noise at each geometry, every estimator, with the CRB (thick grey).
 
     Parameters
@@ -383,7 +407,8 @@ def rmse_against_noise(summary, geometries: Mapping[str, Mapping], sigmas) -> Fi
 
 
 @_readable
-def grid_efficiency(grid, spans, sigma: float = 1.0, estimators: Sequence[str] | None = None) -> Figure:
+def grid_efficiency(grid: DataFrame, spans: Sequence[float], sigma: float = 1.0,
+                    estimators: Sequence[str] | None = None) -> Figure:
     """Efficiency (RMSE over sqrt(CRB) of R, log scale) against the number of points, one panel per span.
 
     Panels are laid out two per row.
@@ -427,7 +452,7 @@ HEAVY_TAIL_ESTIMATORS = ("geometric", "hyper", "kasa", "paper_equal_weight", "pa
 
 
 @_readable
-def heavy_tails(cells, sigmas, title: str = "30 deg arc, 4 points",
+def heavy_tails(cells: DataFrame, sigmas: Sequence[float], title: str = "30 deg arc, 4 points",
                 estimators: Sequence[str] = HEAVY_TAIL_ESTIMATORS) -> Figure:
     """RMSE-based and median-based efficiency against noise for one arc and number of points.
 
@@ -475,7 +500,8 @@ VERDICT_ESTIMATORS = ("paper_classical", "paper_sphere_plane", "paper_equal_weig
 
 
 @_readable
-def verdict_bars(efficiency, trials, sigma: float = 1.0, estimators: Sequence[str] = VERDICT_ESTIMATORS) -> Figure:
+def verdict_bars(efficiency: DataFrame, trials: DataFrame, sigma: float = 1.0,
+                 estimators: Sequence[str] = VERDICT_ESTIMATORS) -> Figure:
     """Bars of efficiency per estimator and geometry, with one Monte Carlo standard error.
 
     Parameters
@@ -579,8 +605,10 @@ def prose_math(text: str) -> str:
 def equation_record_markdown(n: int) -> str:
     """Markdown of equation ``n``'s record (verdict, readings, counterexample, notes, findings).
 
-    The same content as :func:`rotref.symbolic.markdown_record`, with the ASCII math of its text
-    typeset (:func:`prose_math`) and each part under a label of its own.
+    The record is the :class:`rotref.symbolic.Equation` of :func:`rotref.symbolic.equation` (its
+    ``verdict``, ``printed_reading``, ``derived_summary``, ``counterexample``, ``notes``, ``garbled``
+    and ``findings``, the latter with the ids of :func:`rotref.symbolic.findings`), each part under a
+    label of its own and with the ASCII math of its text typeset (:func:`prose_math`).
     """
     from rotref import symbolic
 
@@ -621,7 +649,7 @@ def equation_title(n: int, name: str) -> str:
     return EQUATION_TITLES.get(int(n), name)
 
 
-def equation_display(n: int) -> list:
+def equation_display(n: int) -> list[DisplayObject]:
     """IPython display objects for equation ``n``: printed form, derived form and its verdict record.
 
     The two forms are LaTeX from :func:`sympy.latex` (:meth:`rotref.symbolic.Equation.latex`), shown

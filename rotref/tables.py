@@ -77,8 +77,9 @@ import html
 import math
 import re
 import zlib
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, Literal, TypeAlias
 
 import numpy as np
 import pandas as pd
@@ -107,8 +108,13 @@ STATUS_WORDS = {"reproduced": "reproduced", "within_rounding": "within rounding"
 
 _DASH = "\u2013"
 
+ColumnText: TypeAlias = Mapping[Any, str]
+"""Column label (a str, or a tuple of a MultiIndex) -> text: the ``labels`` and ``units`` arguments."""
+Precision: TypeAlias = int | Mapping[Any, int] | str | None
+"""The ``precision`` argument of :func:`show_table`: decimals for all, per column, or a printed column."""
 
-def label_for(column, labels: Mapping | None = None, units: Mapping | None = None) -> str:
+
+def label_for(column: Hashable, labels: ColumnText | None = None, units: ColumnText | None = None) -> str:
     """The human label of one column: ``labels``, :data:`DEFAULT_LABELS` or the words of the name."""
     labels, units = labels or {}, units or {}
     if column in labels:
@@ -132,7 +138,7 @@ def label_for(column, labels: Mapping | None = None, units: Mapping | None = Non
 _NUMBER = re.compile(r"^\s*[-+\u2212]?(\d*)(?:\.(\d*))?(?:[eE][-+]?\d+)?\s*$")
 
 
-def decimals_of(text) -> int | None:
+def decimals_of(text: object) -> int | None:
     """Number of decimals of a printed number given as text (``"123.642"`` -> 3); None if not a number."""
     m = _NUMBER.match(str(text))
     if not m or not (m.group(1) or m.group(2)):
@@ -150,13 +156,13 @@ def _auto_decimals(values: pd.Series) -> int:
     return int(min(6, max(0, 3 - math.floor(math.log10(big)))))
 
 
-def _fmt_float(x, decimals: int) -> str:
+def _fmt_float(x: float | None, decimals: int) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)) or pd.isna(x):
         return _DASH
     return f"{float(x):.{decimals}f}"
 
 
-def _fmt_other(x) -> str:
+def _fmt_other(x: object) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return _DASH
     if isinstance(x, (bool, np.bool_)):
@@ -166,10 +172,10 @@ def _fmt_other(x) -> str:
     return str(x)
 
 
-def _format_frame(df: pd.DataFrame, precision) -> tuple[pd.DataFrame, set]:
+def _format_frame(df: pd.DataFrame, precision: Precision) -> tuple[pd.DataFrame, set[Hashable]]:
     """Every cell as display text; also the set of numeric columns (right-aligned)."""
     out = pd.DataFrame(index=range(len(df)), columns=df.columns, dtype=object)
-    numeric = set()
+    numeric: set[Hashable] = set()
     row_rule = None
     if isinstance(precision, str):
         if precision not in df.columns:
@@ -204,7 +210,7 @@ def _format_frame(df: pd.DataFrame, precision) -> tuple[pd.DataFrame, set]:
     return out, numeric
 
 
-def _slug(number) -> str:
+def _slug(number: object) -> str:
     return "table-" + re.sub(r"[^0-9A-Za-z]+", "-", str(number)).strip("-")
 
 
@@ -226,8 +232,9 @@ class Table:
         return f"{head}{self.caption} ({len(self.frame)} rows)"
 
 
-def _styled_html(df: pd.DataFrame, caption_id: str, labels, units, precision, status_column,
-                 cell_status: pd.DataFrame | None, uid: str) -> tuple[str, pd.DataFrame]:
+def _styled_html(df: pd.DataFrame, caption_id: str, labels: ColumnText | None, units: ColumnText | None,
+                 precision: Precision, status_column: str | None, cell_status: pd.DataFrame | None,
+                 uid: str) -> tuple[str, pd.DataFrame]:
     text, numeric = _format_frame(df, precision)
     classes = pd.DataFrame("", index=text.index, columns=text.columns)
     for col in text.columns:
@@ -279,9 +286,10 @@ def _status_counts(df: pd.DataFrame, status_column: str) -> pd.DataFrame:
     return pd.DataFrame({status_column: order, "rows": [int(counts[s]) for s in order]})
 
 
-def show_table(df: pd.DataFrame, caption: str, *, number=None, labels: Mapping | None = None,
-               units: Mapping | None = None, precision=None, status_column=None,
-               cell_status: pd.DataFrame | None = None, summary_rows=None, download: str | None = None,
+def show_table(df: pd.DataFrame, caption: str, *, number: int | str | None = None,
+               labels: ColumnText | None = None, units: ColumnText | None = None, precision: Precision = None,
+               status_column: str | Literal[False] | None = None, cell_status: pd.DataFrame | None = None,
+               summary_rows: int | pd.DataFrame | None = None, download: str | None = None,
                root: str = "../", max_rows: int = MAX_ROWS) -> Table:
     """A captioned, numbered table for the book (see the module docstring for every argument).
 
@@ -379,7 +387,7 @@ def show_table(df: pd.DataFrame, caption: str, *, number=None, labels: Mapping |
 
 
 def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";",
-                    names=None) -> pd.DataFrame:
+                    names: Sequence[str] | None = None) -> pd.DataFrame:
     """``df`` with a column of readings such as ``"plane=svd;through=midpoint"`` split into one column
     per option (``plane``, ``through``), in place of the original column. Parts without ``=`` take the
     next of ``names`` (positional options, e.g. ``"squared|svd"`` with ``sep="|"``,
@@ -396,7 +404,7 @@ def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";",
     rows = []
     names = list(names or [])
     for text in df[column].astype(str):
-        row = {}
+        row: dict[str, str] = {}
         positional = 0
         for part in filter(None, text.split(sep)):
             key, eq, value = part.partition("=")
@@ -414,7 +422,7 @@ def variant_columns(df: pd.DataFrame, column: str = "variant", sep: str = ";",
     return pd.concat([left, options, right], axis=1)
 
 
-def show_indexed(data, caption: str, **kwargs) -> "Table":
+def show_indexed(data: pd.Series | pd.DataFrame, caption: str, **kwargs: Any) -> Table:
     """:func:`show_table` for a Series or a DataFrame whose index carries information (a pivot table,
     a result indexed by estimator): the index levels become the first columns, every column label
     becomes text (a tuple of a MultiIndex joined by spaces); the other arguments are those of

@@ -44,12 +44,16 @@ import csv
 import io
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TypeAlias
 
 from rotref.reproduce.record import half_unit
 
-Allowed = Callable[[dict], float]
+Row: TypeAlias = dict[str, str]
+"""One CSV row (:class:`csv.DictReader`): column -> text."""
+Allowed: TypeAlias = Callable[[Row], float]
+"""The allowed absolute difference of one number, from the committed row."""
 
 
 def _rel(fraction: float, column: str) -> Allowed:
@@ -57,9 +61,12 @@ def _rel(fraction: float, column: str) -> Allowed:
 
 
 def _p_allowed(column: str) -> Allowed:
-    def allowed(row: dict) -> float:
+    def allowed(row: Row) -> float:
         p = _num(row[column].lstrip("<"))
-        draws = int(re.search(r"(\d+)", row.get("p_method", "100000") or "100000").group(1))
+        # the draws are the first number of p_method; a text without one counts as not stated (mypy:
+        # re.search gave None there and .group raised AttributeError)
+        stated = re.search(r"(\d+)", row.get("p_method", "100000") or "100000")
+        draws = int(stated.group(1)) if stated else 100000
         return P_SE * math.sqrt(max(p * (1 - p), 1.0 / draws) / draws) + 1e-12
     return allowed
 
@@ -79,15 +86,15 @@ def _same_method(old: str, new: str) -> bool:
     return re.sub(r"seed \d+", "seed N", old) == re.sub(r"seed \d+", "seed N", new)
 
 
-def _record_allowed(row: dict) -> float:
+def _record_allowed(row: Row) -> float:
     return _num(row["check_tolerance"]) * 1.05  # the text has two significant digits
 
 
-def _half_units_allowed(row: dict) -> float:
+def _half_units_allowed(row: Row) -> float:
     return _record_allowed(row) / half_unit(row["printed"]) + 0.05 + 1e-9
 
 
-def _erratum_allowed(row: dict) -> float:
+def _erratum_allowed(row: Row) -> float:
     return 1e-2 * half_unit(row["printed"]) + 1e-10 * abs(_num(row["printed"]))
 
 
@@ -101,7 +108,7 @@ class Rule:
 
 
 def _same_deciding(old: str, new: str) -> bool:
-    def parse(text):
+    def parse(text: str) -> list[tuple[float, str]]:
         out = []
         for part in filter(None, (p.strip() for p in text.split(","))):
             value, _, name = part.partition(" ")
@@ -218,8 +225,9 @@ def compare_text(name: str, old: str | None, new: str) -> Comparison:
     rule = rule_for(name)
     if rule is None:
         if old != new:
-            a, b = old.splitlines(), new.splitlines()
-            first = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+            lines_old, lines_new = old.splitlines(), new.splitlines()
+            first = next((i for i, (x, y) in enumerate(zip(lines_old, lines_new)) if x != y),
+                         min(len(lines_old), len(lines_new)))
             out.differences.append(f"line {first + 1} differs (compared exactly)")
         return out
     ra, rb = list(csv.DictReader(io.StringIO(old))), list(csv.DictReader(io.StringIO(new)))

@@ -29,9 +29,10 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 from concurrent.futures import Executor, Future
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypedDict
 
 from rotref.paper import DATA_DIR
 
@@ -50,7 +51,15 @@ SEED_PAPER = 1000
 TRIALS_PREMISE = 400
 SIGMA0S_PREMISE = (1.0, 2.0)
 SEED_PREMISE = 2000
-GRID = dict(sigmas=(0.1, 0.5, 1.0, 2.0, 5.0), spans_deg=(30, 60, 90, 180), ns=(3, 4, 6, 10))
+class GridParameters(TypedDict):
+    """The axes of :func:`rotref.study.grid_study`: noise (mm), arc span (degrees), number of points."""
+
+    sigmas: tuple[float, ...]
+    spans_deg: tuple[int, ...]
+    ns: tuple[int, ...]
+
+
+GRID: GridParameters = {"sigmas": (0.1, 0.5, 1.0, 2.0, 5.0), "spans_deg": (30, 60, 90, 180), "ns": (3, 4, 6, 10)}
 """The factorial grid at R = 125 mm (seed 0, :data:`TRIALS` draws per cell)."""
 SHORT_SPANS = (0.1, 1.0, 10.0, 30.0)
 """Arc spans (degrees) of the short-arc study (8 points, 1000 draws)."""
@@ -135,13 +144,13 @@ def run_part(index: int) -> dict[str, str]:
     return PARTS[index]()
 
 
-def submit(pool: Executor) -> list[Future]:
+def submit(pool: Executor) -> list[Future[dict[str, str]]]:
     """Start every study in ``pool`` (a :class:`concurrent.futures.Executor`); :func:`collect` gathers
     the texts."""
     return [pool.submit(run_part, i) for i in range(len(PARTS))]
 
 
-def collect(started: list[Future]) -> dict[Path, str]:
+def collect(started: Sequence[Future[dict[str, str]]]) -> dict[Path, str]:
     """The texts of :func:`submit`'s studies, keyed by path."""
     out: dict[str, str] = {}
     for job in started:

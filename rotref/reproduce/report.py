@@ -8,6 +8,7 @@ Nothing here computes a reproduction; it reads the committed files (:mod:`rotref
 from __future__ import annotations
 
 import html
+from collections.abc import Iterable
 
 import pandas as pd
 
@@ -52,10 +53,10 @@ def scoreboard(record: pd.DataFrame, path: str = "stage", reading: str = "fitted
     return counts.astype(int)
 
 
-def headline(record: pd.DataFrame) -> dict:
+def headline(record: pd.DataFrame) -> dict[tuple[str, str], dict[str, int]]:
     """Counts for the front page: ``{(path, reading): {status: n, 'total': n}}`` of recomputed numbers,
     and ``('consistency', reading)`` of the consistency checks (stage path), repeats not counted."""
-    out = {}
+    out: dict[tuple[str, str], dict[str, int]] = {}
     for path in PATH_LABELS:
         for reading in READING_SETS:
             c = counted(record, path, reading)["status"].value_counts()
@@ -84,7 +85,8 @@ JOINT_WORDS = {"consistent": "ok", "inconsistent": "no", "borderline": "borderli
 """The scoreboard's word for each joint verdict."""
 
 
-def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html", verdicts=None) -> str:
+def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html",
+                    verdicts: pd.DataFrame | None = None) -> str:
     """The scoreboard as a compact HTML table.
 
     One row per table; four cells, one per path and focal-length reading, each holding the counts of
@@ -204,7 +206,8 @@ def register_summary(register: pd.DataFrame) -> pd.DataFrame:
     return table.sort_values("total", ascending=False)
 
 
-def coverage(record: pd.DataFrame, tables_=range(8, 22), path: str = "stage") -> list[tuple[int, str, str]]:
+def coverage(record: pd.DataFrame, tables_: Iterable[int] = range(8, 22),
+             path: str = "stage") -> list[tuple[int, str, str]]:
     """Printed cells of the given tables that have no row on ``path`` in the record."""
     from rotref.paper import printed
 

@@ -28,9 +28,10 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor, Future
 from pathlib import Path
-from typing import Callable
+from typing import Any, TypeAlias
 
 from rotref.paper import DATA_DIR
 
@@ -39,56 +40,59 @@ SEARCH_DIR = DATA_DIR / "searches"
 LOG_SCORE = "score (sum of log10(1 + |diff| / half unit))"
 TOL_SCORE = "score (sum of |diff| / tolerance)"
 
+SearchRow: TypeAlias = dict[str, str | int]
+"""One row of a search file: column -> a number as text (:func:`_g`) or a count, or the reading."""
+
 
 def _g(x: float) -> str:
     """A float as text with 10 significant digits (``inf`` for a reading that failed)."""
     return f"{float(x):.10g}"
 
 
-def resection() -> list[dict]:
+def resection() -> list[SearchRow]:
     """Every resection reading and its score over Tables 8 and 11, best first."""
     from rotref.reproduce.photogrammetry import resection_search
     return [{"reading": r, LOG_SCORE: _g(s)} for r, s in resection_search()]
 
 
-def intersection() -> list[dict]:
+def intersection() -> list[SearchRow]:
     """Every intersection reading and its score over Tables 9 and 12, best first."""
     from rotref.reproduce.photogrammetry import intersection_search
     return [{"reading": r, LOG_SCORE: _g(s)} for r, s in intersection_search()]
 
 
-def _circle_rows(found: list[dict]) -> list[dict]:
+def _circle_rows(found: Sequence[Mapping[str, Any]]) -> list[SearchRow]:
     return [{"reading": d["variant"], "matched (cells)": d["matched"], "cells": d["cells"],
              TOL_SCORE: _g(d["score"])} for d in found]
 
 
-def classical() -> list[dict]:
+def classical() -> list[SearchRow]:
     """Every classical-fit reading scored on Tables 10 and 13, best first."""
     from rotref.reproduce.circle import search_classical
     return _circle_rows(search_classical())
 
 
-def equal_weight() -> list[dict]:
+def equal_weight() -> list[SearchRow]:
     """Every equal-weight reading scored on Table 14 and the equal-weight radius of Table 21, best first."""
     from rotref.reproduce.circle import search_equal_weight
     return _circle_rows(search_equal_weight())
 
 
-def weighting() -> list[dict]:
+def weighting() -> list[SearchRow]:
     """Every weighting reading with the worst absolute weight difference of each experiment, best first."""
     from rotref.reproduce.weighted import search_weighting
     return [{"reading": v.name, "score (worst |weight diff|)": _g(s), "worst_verification (weight)": _g(a),
              "worst_engineering (weight)": _g(b)} for s, v, a, b in search_weighting()]
 
 
-def meeting() -> list[dict]:
+def meeting() -> list[SearchRow]:
     """Every meeting-point reading: centre coordinates explained (of 18) and the worst differences."""
     from rotref.reproduce.weighted import search_meeting
     return [{"reading": "|".join(r), "explained (of 18)": n, "worst_verification (mm)": _g(a),
              "worst_engineering (mm)": _g(b)} for n, r, a, b in search_meeting()]
 
 
-def radius() -> list[dict]:
+def radius() -> list[SearchRow]:
     """Every radius reading: radii explained (of 6) and the worst differences."""
     from rotref.reproduce.weighted import search_radius
     return [{"reading": "|".join(r), "explained (of 6)": n, "worst_verification (mm)": _g(a),
@@ -99,7 +103,7 @@ FOCAL_SCAN = tuple(float(f) for f in range(50, 61))
 """Trial focal lengths (mm) of the scan, besides the fitted one (to 0.01 mm)."""
 
 
-def focal_scan() -> list[dict]:
+def focal_scan() -> list[SearchRow]:
     """The verification test points' largest miss (mm) for each trial focal length: every value of
     :data:`FOCAL_SCAN` and the fitted focal length rounded to 0.01 mm, in increasing order."""
     from rotref.reproduce.photogrammetry import fitted_focal_length, focal_scan as scan
@@ -107,7 +111,7 @@ def focal_scan() -> list[dict]:
     return [{"focal_length (mm)": _g(f), "largest_miss (mm)": _g(m)} for f, m in zip(trial, scan("verification", trial))]
 
 
-def implied_focal() -> list[dict]:
+def implied_focal() -> list[SearchRow]:
     """Per photo of the verification test, the focal length (mm) whose resection lands nearest the
     printed camera centre (Table 8)."""
     from rotref.reproduce.photogrammetry import implied_focal_length
@@ -115,7 +119,7 @@ def implied_focal() -> list[dict]:
             for photo, f in zip(("left", "right"), implied_focal_length("verification"))]
 
 
-SEARCHES: dict[str, Callable[[], list[dict]]] = {
+SEARCHES: dict[str, Callable[[], list[SearchRow]]] = {
     "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
     "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
     "intersection.csv": intersection, "classical.csv": classical,
@@ -124,7 +128,7 @@ SEARCHES: dict[str, Callable[[], list[dict]]] = {
 workers end together)."""
 
 
-def to_csv(rows: list[dict]) -> str:
+def to_csv(rows: Sequence[Mapping[str, str | int]]) -> str:
     """The rows as CSV text (header from the first row's keys)."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
@@ -140,12 +144,12 @@ def text_of(name: str) -> str:
     return to_csv(SEARCHES[name]())
 
 
-def submit(pool: Executor) -> dict[Path, Future]:
+def submit(pool: Executor) -> dict[Path, Future[str]]:
     """Start every search in ``pool`` (longest first); :func:`collect` gathers the texts."""
     return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES}
 
 
-def collect(started: dict[Path, Future]) -> dict[Path, str]:
+def collect(started: Mapping[Path, Future[str]]) -> dict[Path, str]:
     """The texts of :func:`submit`'s searches, keyed by path."""
     return {path: job.result() for path, job in started.items()}
 
