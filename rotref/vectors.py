@@ -323,67 +323,57 @@ def _refused(vid: str, variant: str, inputs: dict, flags: list[str], comment: st
 # ----------------------------------------------------------------------------------------------
 # inputs: the paper's printed numbers (through rotref.paper) and constructed ones
 
-@dataclass(frozen=True)
-class _Experiment:
-    """Where the printed numbers of one of the paper's experiments are (table numbers of rotref.paper)."""
-
-    flag: str  # the flag of its vectors
-    points: int  # the test points (forward intersection)
-    images: int  # their image points in both photos
-    labels: tuple[str, ...]  # the test points' row labels there
-    cameras: int  # the photos' exterior orientation
-    focal: str  # the row of Table 5
-    control: int  # the control points of the resection
-    weights: int  # the loop-1 weights
-    start: int | None  # the printed equal-weight centre, if any
-
-
-_EXPERIMENTS = {
-    "verification": _Experiment(flag="PaperVerification", points=9, images=6, labels=("A", "B", "C", "D"),
-                                cameras=8, focal="f_1 (mm)", control=1, weights=16, start=14),
-    "engineering": _Experiment(flag="PaperEngineering", points=12, images=7, labels=("DA", "DB", "DC", "DD"),
-                               cameras=11, focal="f_2 (mm)", control=2, weights=18, start=None),
-}
-"""Which printed tables hold each experiment's test points, image points, photos, focal length, control
-points, loop-1 weights and equal-weight centre."""
+_FLAGS = {"verification": "PaperVerification", "engineering": "PaperEngineering"}
+"""The flag that marks the vectors built from each of the paper's experiments (:func:`rotref.paper.experiment`)."""
 
 _SIDES = ("left", "right")
 
 
+@lru_cache(maxsize=None)
+def _exp(name: str) -> paper.Experiment:
+    """The paper's experiment ``name``: its tables, cameras and points (the one home of these facts)."""
+    return paper.experiment(name)
+
+
 def _points(exp: str) -> list[list[float]]:
     """The test points of an experiment (Table 9 or 12)."""
-    return paper.table(_EXPERIMENTS[exp].points).to_numpy().tolist()
+    return _exp(exp).test_points.values.tolist()
 
 
 def _where(exp: str) -> str:
-    return f"Table {_EXPERIMENTS[exp].points}"
+    return f"Table {_exp(exp).tables.points}"
 
 
 def _focal(exp: str) -> float:
-    return paper.table(5).loc[_EXPERIMENTS[exp].focal, "Numerical value"]
+    """The experiment's focal length as Table 5 states it (mm)."""
+    return float(_exp(exp).focal_length.values)
 
 
 def _principal_point() -> list[float]:
-    t4 = paper.table(4).iloc[:, 0]
-    return [t4["Δx (mm)"], t4["Δy (mm)"]]
+    """Table 4's principal point offset (the same for both experiments), mm."""
+    return _exp("verification").principal_point.values[:, 0].tolist()
 
 
 def _coefficients() -> dict[str, float]:
     """The distortion coefficients of Table 4, keyed as the ``coefficients`` input."""
-    t4 = paper.table(4).iloc[:, 0]
-    return {k: t4[f"{k[0]}_{k[1]}"] for k in spec.DISTORTION_KEYS}
+    return _exp("verification").distortion_coefficients()
+
+
+def _photo_names(exp: str) -> list[str]:
+    """The printed names of the experiment's two photos (the columns of Table 8 or 11)."""
+    return list(paper.printed(_exp(exp).tables.orientation).columns)
 
 
 def _cameras(exp: str) -> list[dict]:
     """The photos of an experiment (Table 8 or 11) as ``cameras`` inputs, f of Table 5, offset of Table 4."""
-    eo = paper.table(_EXPERIMENTS[exp].cameras)
-    return [{"position": eo[c].to_list()[:3], "angles": eo[c].to_list()[3:], "focal_length": _focal(exp),
-             "principal_point": _principal_point()} for c in eo.columns]
+    return [{"position": c.position.tolist(), "angles": c.angles.tolist(), "focal_length": _focal(exp),
+             "principal_point": _principal_point()} for c in _exp(exp).cameras]
 
 
 def _image(exp: str, label: str, side: str) -> list[float]:
-    img = paper.table(_EXPERIMENTS[exp].images)
-    return [img.loc[label, f"x-{side} (mm)"], img.loc[label, f"y-{side} (mm)"]]
+    """The image point (mm) of test point ``label`` in photo ``side`` (Table 6 or 7)."""
+    e = _exp(exp)
+    return e.test_images.values[e.test_labels.index(label), _SIDES.index(side)].tolist()
 
 
 @lru_cache(maxsize=None)
@@ -395,7 +385,7 @@ def _paper_lines(exp: str) -> tuple[list, dict]:
 
 
 def _loop1_weights(exp: str) -> tuple[int, list[float]]:
-    t = _EXPERIMENTS[exp].weights
+    t = _exp(exp).tables.weights
     return t, paper.table(t).iloc[0].to_list()
 
 
@@ -499,10 +489,10 @@ GRADES = {
 
 @cases_of("plane")
 def _plane_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         for variant in ("svd", "eq1"):
             yield (PAPER, e, 0), _case(f"plane-paper-{exp}-{variant}", variant, {"points": _points(exp)},
-                                       [_EXPERIMENTS[exp].flag],
+                                       [_FLAGS[exp]],
                                        f"plane of the test points A-D of {_where(exp)}")
     for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
         yield (NOISEFREE, s, 3), _case(f"plane-{case}-svd", "svd", {"points": pts},
@@ -533,10 +523,10 @@ def _plane_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("classical_circle")
 def _classical_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         for variant in highprec.CLASSICAL_VARIANTS:
             yield (PAPER, e, 1), _case(f"classical_circle-paper-{exp}-{variant}", variant, {"points": _points(exp)},
-                                       [_EXPERIMENTS[exp].flag],
+                                       [_FLAGS[exp]],
                                        f"classical space circle of {_where(exp)}, reading {variant}")
     for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
         ex = {"center": c, "radius": r}
@@ -585,11 +575,11 @@ def _classical_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("bisectors")
 def _bisector_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         normal, _ = _paper_lines(exp)
         for variant in ("midpoint", "first_point"):
             yield (PAPER, e, 2), _case(f"bisectors-paper-{exp}-{variant}", variant,
-                                       {"points": _points(exp), "normal": normal}, [_EXPERIMENTS[exp].flag],
+                                       {"points": _points(exp), "normal": normal}, [_FLAGS[exp]],
                                        f"bisectors of the chords AB, BC, CD of {_where(exp)} in the svd plane")
     yield (NOISEFREE, 4), _case("bisectors-noisefree-tilted6-midpoint", "midpoint",
                                 {"points": TILTED, "normal": [-2 / 3, 2 / 3, -1 / 3]}, ["NoiseFree", "Synthetic"],
@@ -598,10 +588,10 @@ def _bisector_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("meeting_point")
 def _meeting_point_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         _, lines = _paper_lines(exp)
         wtable, weights = _loop1_weights(exp)
-        flags = [_EXPERIMENTS[exp].flag]
+        flags = [_FLAGS[exp]]
         given = {"line_points": lines["points"], "directions": lines["directions"]}
         yield (PAPER, e, 4), _case(f"meeting_point-paper-{exp}-equal", "squared", given, flags,
                                    f"squared meeting point of the midpoint bisectors of {_where(exp)}, equal "
@@ -617,14 +607,14 @@ def _meeting_point_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("weighted_radius")
 def _weighted_radius_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         _, lines = _paper_lines(exp)
         wtable, weights = _loop1_weights(exp)
         centre = highprec.evaluate("meeting_point", "squared",
                                    {"line_points": lines["points"], "directions": lines["directions"]})
         yield (PAPER, e, 5), _case(f"weighted_radius-paper-{exp}-table{wtable}", "eq7",
                                    {"points": _points(exp), "center": _to_float(centre["center"]),
-                                    "weights": weights}, [_EXPERIMENTS[exp].flag],
+                                    "weights": weights}, [_FLAGS[exp]],
                                    f"eq. 7 radius about the equal-weight centre with the loop-1 weights of Table "
                                    f"{wtable}")
 
@@ -632,10 +622,10 @@ def _weighted_radius_cases() -> Iterator[tuple[Place, Case]]:
 @cases_of("equal_weight")
 def _equal_weight_cases() -> Iterator[tuple[Place, Case]]:
     equal = tuple(highprec.EQUAL_WEIGHT_VARIANTS)
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         for variant in equal:
             yield (PAPER, e, 3), _case(f"equal_weight-paper-{exp}-{variant}", variant, {"points": _points(exp)},
-                                       [_EXPERIMENTS[exp].flag],
+                                       [_FLAGS[exp]],
                                        f"equal-weight method on {_where(exp)}, reading {variant}")
     for s, (case, pts, c, r, extra, text) in enumerate(EXACT_SETS):
         for variant in equal:
@@ -681,7 +671,7 @@ def _equal_weight_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("distortion")
 def _distortion_cases() -> Iterator[tuple[Place, Case]]:
-    left = [_image("verification", label, "left") for label in _EXPERIMENTS["verification"].labels]
+    left = [_image("verification", label, "left") for label in _exp("verification").test_labels]
     for variant in ("printed", "brown"):
         yield (CAMERA, 0), _case(f"distortion-paper-verification-left-{variant}", variant,
                                  {"xy": left, "coefficients": _coefficients()},
@@ -706,7 +696,7 @@ def _projection_cases() -> Iterator[tuple[Place, Case]]:
         left = dict(_cameras(exp)[0])
         for variant in variants:
             yield (CAMERA, 1), _case(f"projection-paper-{exp}-left-{variant}", variant,
-                                     {"points": _points(exp), **left}, [_EXPERIMENTS[exp].flag],
+                                     {"points": _points(exp), **left}, [_FLAGS[exp]],
                                      text.format(variant=variant))
     yield (INVALID, 14), _refused("projection-camera-plane-minus", "minus",
                                   {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0],
@@ -717,17 +707,18 @@ def _projection_cases() -> Iterator[tuple[Place, Case]]:
 
 @cases_of("intersection")
 def _intersection_cases() -> Iterator[tuple[Place, Case]]:
-    for exp in _EXPERIMENTS:
-        e = _EXPERIMENTS[exp]
+    for exp in paper.EXPERIMENTS:
+        e = _exp(exp)
         cams = _cameras(exp)
         variants = ("minus", "plus", "none") if exp == "verification" else ("minus",)
-        for label in e.labels:
+        for label in e.test_labels:
             obs = [_image(exp, label, side) for side in _SIDES]
-            for variant in (variants if label == e.labels[0] else ("minus",)):
+            for variant in (variants if label == e.test_labels[0] else ("minus",)):
                 yield (INTERSECTION,), _case(
                     f"intersection-paper-{exp}-{label.lower()}-{variant}", variant,
-                    {"image_points": obs, "cameras": cams}, [e.flag],
-                    f"point {label}: image coordinates of Table {e.images}, photos of Table {e.cameras}, f of "
+                    {"image_points": obs, "cameras": cams}, [_FLAGS[exp]],
+                    f"point {label}: image coordinates of Table {e.tables.images}, photos of Table "
+                    f"{e.tables.orientation}, f of "
                     f"Table 5, principal point of Table 4 (sign {variant}), no distortion correction")
     yield (INVALID, 13), _refused("intersection-one-photo-minus", "minus",
                                   {"image_points": [[0.704, -0.711]],
@@ -743,18 +734,17 @@ def _resection_cases() -> Iterator[tuple[Place, Case]]:
              "engineering": "control points of Table 2 with their Table 7 image points, f_2"}
     for exp, place, extra in (("verification", (RESECTION,), []),
                               ("engineering", (WEIGHTED, 2), ["PointsBehindCamera"])):
-        e = _EXPERIMENTS[exp]
-        control, eo = paper.table(e.control), paper.table(e.cameras)
-        images = paper.table(e.images).loc[list(control.index)]
-        for side, col in enumerate(eo.columns):
+        e = _exp(exp)
+        for side, (col, cam) in enumerate(zip(_photo_names(exp), e.cameras)):
             yield place, _case(
                 f"resection-paper-{exp}-{col.split()[0].lower()}-minus", "minus",
-                {"object_points": control.to_numpy().tolist(),
-                 "image_points": images.iloc[:, 2 * side:2 * side + 2].to_numpy().tolist(),
-                 "focal_length": _focal(exp), "principal_point": _principal_point(), "initial": eo[col].to_list()},
-                [e.flag] + extra,
+                {"object_points": e.control_points().tolist(),
+                 "image_points": e.control_image_points()[:, side].tolist(),
+                 "focal_length": _focal(exp), "principal_point": _principal_point(),
+                 "initial": cam.position.tolist() + cam.angles.tolist()},
+                [_FLAGS[exp]] + extra,
                 f"{col}: {texts[exp]}, principal point of Table 4 (sign minus), no distortion correction; "
-                f"Gauss-Newton from the printed orientation of Table {e.cameras} (input 'initial', not "
+                f"Gauss-Newton from the printed orientation of Table {e.tables.orientation} (input 'initial', not "
                 f"differentiated)")
 
 
@@ -818,11 +808,11 @@ def _circle_fit_2d_cases() -> Iterator[tuple[Place, Case]]:
 def _weighted_inputs(exp: str) -> tuple[dict, str]:
     """The printed inputs of the weighted stages (image points, photos, distortion, start) and where the
     start comes from."""
-    e = _EXPERIMENTS[exp]
-    images = [[_image(exp, label, side) for label in e.labels] for side in _SIDES]
-    if e.start is not None:
-        start = paper.table(e.start).iloc[0, :3].to_numpy().tolist()
-        where = f"the equal-weight centre of Table {e.start}"
+    e = _exp(exp)
+    images = [[_image(exp, label, side) for label in e.test_labels] for side in _SIDES]
+    if e.tables.start is not None:
+        start = paper.table(e.tables.start).iloc[0, :3].to_numpy().tolist()
+        where = f"the equal-weight centre of Table {e.tables.start}"
     else:
         start = _to_float(highprec.evaluate("equal_weight", "geometric", {"points": _points(exp)})["center"])
         where = "the 50-digit equal-weight centre (squared meeting point of the midpoint bisectors), rounded"
@@ -831,22 +821,22 @@ def _weighted_inputs(exp: str) -> tuple[dict, str]:
 
 @cases_of("weighting")
 def _weighting_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         given, where = _weighted_inputs(exp)
         yield (WEIGHTED, e, 0), _case(f"weighting-paper-{exp}-as_printed", "as_printed", given,
-                                      [_EXPERIMENTS[exp].flag, "PaperWeighting", "PaperCalibration"],
+                                      [_FLAGS[exp], "PaperWeighting", "PaperCalibration"],
                                       f"loop-1 weights of the {exp} test from {where}")
 
 
 @cases_of("iteration")
 def _iteration_cases() -> Iterator[tuple[Place, Case]]:
-    for e, exp in enumerate(_EXPERIMENTS):
+    for e, exp in enumerate(paper.EXPERIMENTS):
         given, where = _weighted_inputs(exp)
         yield (WEIGHTED, e, 1), _case(
             f"iteration-paper-{exp}-record", "record",
             {"points": _points(exp), **given, "threshold": float(paper.fact("termination_threshold")),
              "max_iterations": float(paper.fact("max_iterations"))},
-            [_EXPERIMENTS[exp].flag, "PaperWeighting", "PaperCalibration"],
+            [_FLAGS[exp], "PaperWeighting", "PaperCalibration"],
             f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
 
 
