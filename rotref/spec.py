@@ -33,7 +33,7 @@ __all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSW
            "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
            "required_inputs", "outputs", "output_fields", "refusals", "group_model", "stage_markdown",
            "variant_markdown", "CAMERA_KEYS", "DISTORTION_KEYS", "POINTS_2D_STAGES", "SCHEMA_FILES",
-           "vectors_schema", "report_schema", "schema_text", "write_schemas"]
+           "vectors_schema", "report_schema", "schema_text", "write_schemas", "bullets_markdown"]
 
 COMMON = [
     "Numbers in `inputs` are IEEE doubles and are taken as exact; non-finite ones are written as the strings "
@@ -396,7 +396,8 @@ def group_model(stage: str, variant: str) -> dict:
 # rendering for the book's Specification chapter (CommonMark; formulas separately as LaTeX)
 
 
-def _bullets(items: Iterable[str]) -> str:
+def bullets_markdown(items: Iterable[str]) -> str:
+    """``items`` as a Markdown bullet list, one ``- item`` a line."""
     return "\n".join(f"- {x}" for x in items)
 
 
@@ -404,11 +405,11 @@ def stage_markdown(stage: str) -> str:
     """The stage's title, inputs, outputs and conventions as CommonMark (from :data:`STAGES`)."""
     s = STAGES[stage]
     lines = [f"**{s['title']}** (stage `{stage}`)", "", "Inputs:", "",
-             _bullets(f"`{k}`: {v}" for k, v in s["inputs"].items())]
+             bullets_markdown(f"`{k}`: {v}" for k, v in s["inputs"].items())]
     if s.get("outputs"):
-        lines += ["", "Outputs:", "", _bullets(f"`{k}`: {v}" for k, v in s["outputs"].items())]
+        lines += ["", "Outputs:", "", bullets_markdown(f"`{k}`: {v}" for k, v in s["outputs"].items())]
     if s.get("conventions"):
-        lines += ["", "Conventions:", "", _bullets(s["conventions"])]
+        lines += ["", "Conventions:", "", bullets_markdown(s["conventions"])]
     return "\n".join(lines)
 
 
