@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterable, Iterator, Mapping
-from typing import TextIO
+from typing import NoReturn, TextIO
 
 from rotref import __version__
 
@@ -51,7 +51,7 @@ class ArgumentParser(argparse.ArgumentParser):
         self.add_argument("-V", "--version", action="version", version=f"rotref {__version__}",
                           help="print the version and exit")
 
-    def error(self, message):  # noqa: D102 - argparse API
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse API
         raise ValueError(f"{message} (see --help)")
 
 

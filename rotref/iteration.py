@@ -77,7 +77,7 @@ class IterationVariant:
                 f"R-to-{self.radius_from}-{self.radius_weights}")
 
 
-def _checked_points(points) -> np.ndarray:
+def _checked_points(points: ArrayLike) -> np.ndarray:
     P = as_points(points, min_points=3)
     if P.ndim != 2:
         raise ValueError(f"points must have shape (n, 3), got {P.shape}")

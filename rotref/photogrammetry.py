@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypedDict, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -64,11 +64,22 @@ def _check_sign(principal_point_sign: str) -> float:
     return _SIGN[principal_point_sign]
 
 
-def _focal(focal_length) -> float:
+def _focal(focal_length: ArrayLike) -> float:
     f = float(as_finite(focal_length, "focal_length"))
     if f <= 0:
         raise ValueError(f"focal_length must be positive, got {f}")
     return f
+
+
+class _Distortion(TypedDict, total=False):
+    """Lens-distortion coefficients of :func:`rotref.camera.distortion_offset` (Table 4)."""
+
+    k1: float
+    k2: float
+    q1: float
+    q2: float
+    s1: float
+    s2: float
 
 
 def ideal_image_points(image_points: ArrayLike, focal_length: float, distortion: Mapping[str, float] | None = None,
@@ -91,10 +102,11 @@ def ideal_image_points(image_points: ArrayLike, focal_length: float, distortion:
         raise ValueError(f"units must be one of {DISTORTION_UNITS}, got {units!r}")
     if distortion is None or units == "none":
         return xy
-    coeff = {k: float(v) for k, v in dict(distortion).items()}
-    unknown = set(coeff) - {"k1", "k2", "q1", "q2", "s1", "s2"}
+    given = {k: float(v) for k, v in dict(distortion).items()}
+    unknown = set(given) - set(_Distortion.__annotations__)
     if unknown:
         raise ValueError(f"unknown distortion coefficients: {sorted(unknown)}")
+    coeff = cast(_Distortion, given)
     f = _focal(focal_length)
     with np.errstate(over="ignore", invalid="ignore"):
         if units == "normalised":
@@ -113,7 +125,7 @@ def _project(points: np.ndarray, position: np.ndarray, angles: np.ndarray, f: fl
     X = np.moveaxis(np.asarray(points), -1, 0)
     S = np.moveaxis(np.asarray(position)[..., None, :], -1, 0)
     a = np.moveaxis(np.asarray(angles)[..., None, :], -1, 0)
-    x, y = _generated.collinearity_xy(*X, *S, *a, f)
+    x, y = _generated.collinearity_xy(X[0], X[1], X[2], S[0], S[1], S[2], a[0], a[1], a[2], f)
     return np.stack([x, y], axis=-1) + pp_term, _generated.collinearity_depth(*X, *S, *a)
 
 
@@ -166,7 +178,7 @@ class ResectionResult:
     redundancy: int
     iterations: int
     converged: bool = True
-    parameters: np.ndarray = field(default=None, repr=False)
+    parameters: np.ndarray | None = field(default=None, repr=False)
 
     def as_dict(self) -> dict:
         return {"position": self.position, "angles": self.angles, "residuals": self.residuals,
@@ -365,10 +377,10 @@ def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: f
     pp_term = _check_sign(principal_point_sign) * as_finite(principal_point, "principal_point")
     img = ideal_image_points(img, f, distortion, distortion_units)
     if initial is None:
-        starts = initial_orientation(obj, img, f, principal_point, principal_point_sign, candidates=starts,
-                                     in_front=in_front)
+        x0 = initial_orientation(obj, img, f, principal_point, principal_point_sign, candidates=starts,
+                                 in_front=in_front)
     else:
-        starts = as_finite(initial, "initial").reshape(1, 6)
+        x0 = as_finite(initial, "initial").reshape(1, 6)
 
     def residual(p, index=None):
         # p: (B, J, 6) -> (B, J, 2n); every start shares the same data
@@ -384,14 +396,14 @@ def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: f
 
     spread = float(np.max(np.ptp(obj, axis=0)))
     scale = np.array([spread] * 3 + [1.0] * 3)
-    xs, rs, its, oks = _gauss_newton(residual, starts, scale, max_iterations, tol, jacobian)
+    xs, rs, its, oks = _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian)
     _, w = _project(obj, xs[:, :3], xs[:, 3:], f, pp_term)
     front = np.all(w < 0, axis=-1) if in_front else np.ones(len(xs), dtype=bool)
     valid = oks & front
     if not valid.any():
         failure = ("converged only to solutions with control points behind the camera" if oks.any()
                    else "did not converge")
-        raise ValueError(f"resection {failure} (from {len(starts)} starting values, "
+        raise ValueError(f"resection {failure} (from {len(x0)} starting values, "
                          f"{max_iterations} iterations each)")
     cost = np.where(valid, (rs**2).sum(-1), np.inf)
     k = int(np.argmin(cost))
@@ -471,15 +483,16 @@ def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], foc
     if img.shape[-2] != p:
         raise ValueError(f"image_points must have one row per photo ({p}), got shape {img.shape}")
     sign = _check_sign(principal_point_sign)
-    fs, ppts = [], []
+    f_each: list[float] = []
+    pp_each: list[np.ndarray] = []
     for k in range(p):
         fk = f_list[k] if f_list[k] is not None else focal_length
         if fk is None:
             raise ValueError(f"no focal length for photo {k}")
-        fs.append(_focal(fk))
+        f_each.append(_focal(fk))
         ppk = pp_list[k] if pp_list[k] is not None else principal_point
-        ppts.append(sign * as_finite(ppk, "principal_point").reshape(2))
-    fs, ppts = np.array(fs), np.array(ppts)
+        pp_each.append(sign * as_finite(ppk, "principal_point").reshape(2))
+    fs, ppts = np.array(f_each), np.array(pp_each)
     batch = img.shape[:-2]
     flat = img.reshape(-1, p, 2)
     flat = np.stack([ideal_image_points(flat[:, k], fs[k], distortion, distortion_units) for k in range(p)], axis=1)
@@ -496,7 +509,8 @@ def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], foc
 
     def jacobian(X, index=None):
         # d(residual)/d(X, Y, Z) = -d(x, y)/d(X, Y, Z) per photo, rows x_1, y_1, x_2, y_2, ...
-        blocks = [_generated.collinearity_jacobian(X[:, 0], X[:, 1], X[:, 2], *pos[k], *ang[k], fs[k])[..., 6:]
+        blocks = [_generated.collinearity_jacobian(X[:, 0], X[:, 1], X[:, 2], pos[k, 0], pos[k, 1], pos[k, 2],
+                                                 ang[k, 0], ang[k, 1], ang[k, 2], fs[k])[..., 6:]
                   for k in range(p)]
         return -np.concatenate(blocks, axis=-2)
 

@@ -61,7 +61,7 @@ def paper_geometries() -> dict[str, dict]:
 
     out = {}
     for name, table in GEOMETRY_TABLES.items():
-        radius = paper.fact(_TRUE_RADIUS_FACT[name])
+        radius = float(paper.fact(_TRUE_RADIUS_FACT[name]))
         pts = paper.table(table).loc[:, _XYZ].to_numpy(float)
         g = dict(table=table, radius=radius)
         g.update(crb.paper_geometry(pts, radius))

@@ -128,7 +128,7 @@ def variants() -> list[WeightingVariant]:
     return [WeightingVariant(**r.as_dict()) for r in WEIGHTING_SPACE.readings()]
 
 
-def _coefficients(distortion) -> dict:
+def _coefficients(distortion: Mapping[str, float] | None) -> dict[str, float]:
     if distortion is None:
         return {k: 0.0 for k in DISTORTION_KEYS}
     unknown = set(distortion) - set(DISTORTION_KEYS)

@@ -34,13 +34,14 @@ import importlib
 import importlib.util
 import io
 import sys
+from collections.abc import Iterable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
 from rotref.readings import record_order
-from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, joint_verdict
+from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, Row, joint_verdict
 
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
 REGISTER_COLUMNS = ["id", "where", "kind", "severity", "finding", "evidence", "test"]
@@ -82,7 +83,7 @@ def fitted_directions() -> dict:
 @lru_cache(maxsize=None)
 def _verdicts(seed: int = SEED) -> tuple:
     """``((table, path, reading), verdict dict)`` for every group of the record, in record order."""
-    groups = {}
+    groups: dict[tuple[int, str, str], list[Row]] = {}
     for r in _stage_rows():
         groups.setdefault((r.table, r.path, r.reading), []).append(r)
     directions = fitted_directions()
@@ -131,11 +132,11 @@ def all_rows(seed: int = SEED) -> list[dict]:
     return [r.as_dict() for r in record_rows(seed)]
 
 
-def _mark_repeats(rows) -> None:
+def _mark_repeats(rows: Iterable[Row]) -> None:
     """A row that compares the same recomputed number with the same printed text, under the same
     reading, as an earlier row repeats it (Tables 8/11 end to end repeat the stage; Table 20's end-to-end
     measured values repeat Tables 10, 14 and 17): it is kept, marked, and not counted again."""
-    seen = {}
+    seen: dict[tuple[str, str, str, str], Row] = {}
     for r in rows:
         key = (r.reading, r.printed, f"{r.recomputed:.9e}", r.status)
         if key in seen:
@@ -155,21 +156,21 @@ def explains() -> list[dict]:
         return list(reader)
 
 
-def _matches(link: dict, r) -> bool:
-    def ok(pattern, value):
+def _matches(link: Mapping[str, str], r: Row) -> bool:
+    def ok(pattern: str, value: object) -> bool:
         return pattern == "*" or any(p.strip() == str(value) for p in pattern.split("|"))
     return (ok(link["table"], r.table) and ok(link["path"], r.path) and ok(link["reading"], r.reading)
             and ok(link["row"], r.row) and ok(link["column"], r.column))
 
 
-def _attach_findings(rows, links) -> None:
+def _attach_findings(rows: Iterable[Row], links: Sequence[Mapping[str, str]]) -> None:
     for r in rows:
         if r.status in ("not_reproduced", "contradicted"):
             ids = sorted({link["id"] for link in links if _matches(link, r)})
             r.finding = ";".join(ids)
 
 
-def unexplained_rows(rows=None) -> list[str]:
+def unexplained_rows(rows: Iterable[Row] | None = None) -> list[str]:
     """Rows that are not reproduced or are contradicted and that no register entry explains."""
     rows = record_rows() if rows is None else rows
     return [f"{r.table}|{r.row}|{r.column}|{r.path}|{r.reading}" for r in rows
@@ -246,7 +247,7 @@ def _to_csv(rows: list[dict], columns: list[str]) -> str:
 def register_with_counts(seed: int = SEED) -> list[dict]:
     """The register with ``record_rows``: how many (uncounted repeats excluded) record rows each
     entry explains."""
-    counts = {}
+    counts: dict[str, int] = {}
     for r in record_rows(seed):
         if r.repeats:
             continue

@@ -24,7 +24,7 @@ feeds the number); end to end, the design points are those of the whole chain fr
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -33,6 +33,9 @@ from rotref import circle, paper
 from rotref.paper import Tables
 from rotref.readings import Reading, Space
 from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, rank_key, status_for
+
+if TYPE_CHECKING:
+    import pandas
 
 __all__ = ["EXPERIMENTS", "CLASSICAL", "EQUAL_WEIGHT", "points", "classical_values",
            "equal_weight_values", "batched_spread", "equal_weight_readings", "search_classical",
@@ -99,7 +102,7 @@ def _printed_cells(n: int) -> list[str]:
     return list(paper.printed(n).iloc[0])
 
 
-def _matches(printed_cells, values, spread) -> int:
+def _matches(printed_cells: Sequence[str], values: np.ndarray, spread: np.ndarray) -> int:
     return sum(status_for(p, v, s) in ("reproduced", "within_rounding")
                for p, v, s in zip(printed_cells, values, spread))
 
@@ -232,8 +235,9 @@ def _stage_rows(experiment: str) -> list:
     return out
 
 
-def _summary_group(experiment: str, path: str, compared, compared_d, measured, measured_d, variants: dict,
-                   notes: dict, kinds: dict, contradicted: dict, reading: str = "common", fitted: str = "") -> list:
+def _summary_group(experiment: str, path: str, compared: ArrayLike, compared_d: ArrayLike, measured: ArrayLike,
+                   measured_d: ArrayLike, variants: dict, notes: dict, kinds: dict, contradicted: dict,
+                   reading: str = "common", fitted: str = "") -> list:
     """Rows of Table 20/21.
 
     Row "measured value": ``compared`` (3,), the value each printed measured value is compared with,
@@ -381,7 +385,7 @@ def stage_rows(experiment: str) -> list:
     return _stage_rows(experiment) + _stage_summary(experiment)
 
 
-def frame(rows_: Sequence[Any]) -> "pandas.DataFrame":  # noqa: F821
+def frame(rows_: Sequence[Any]) -> pandas.DataFrame:
     """Rows as a DataFrame with the record's columns (numbers as floats, printed as text)."""
     import pandas as pd
 

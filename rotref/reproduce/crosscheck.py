@@ -33,15 +33,19 @@ small cross-check against the committed file.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rotref import paper
 from rotref.readings import FOCAL
 from rotref.reproduce.record import half_unit, status_for
+
+if TYPE_CHECKING:
+    from rotref.reproduce.photogrammetry import Chain
 
 DRAWS = 10_000
 """Monte Carlo draws per experiment and reading."""
@@ -58,7 +62,7 @@ def _draws(x0: np.ndarray, hu: np.ndarray, n: int, seed: int, task: int) -> np.n
 
 
 @lru_cache(maxsize=None)
-def _evaluators(experiment: str, reading: str):
+def _evaluators(experiment: str, reading: str) -> tuple[Chain, Callable[..., Any]]:
     from rotref.reproduce.photogrammetry import chain_function
     from rotref.reproduce.weighted import loop_function
     chain = chain_function(experiment, reading)
@@ -75,7 +79,7 @@ def chain_outputs(experiment: str, reading: str, x: np.ndarray) -> np.ndarray:
     return np.concatenate([eo_table(pos, ang).ravel(), pts.ravel(), w.ravel(), r.ravel()])
 
 
-def _run_task(args) -> tuple[np.ndarray, np.ndarray, int]:
+def _run_task(args: tuple[str, str, int, int, int]) -> tuple[np.ndarray, np.ndarray, int]:
     experiment, reading, n, seed, task = args
     _, x0, hu = _evaluators(experiment, reading)[0][:3]
     y0 = chain_outputs(experiment, reading, x0)
@@ -105,14 +109,16 @@ def quantile_with_se(values: np.ndarray, q: float = 0.95) -> tuple[float, float]
     return float(np.quantile(x, q)), float((x[hi] - x[lo]) / (2 * 1.96))
 
 
-def _cells(experiment: str):
+def _cells(experiment: str) -> tuple[list[tuple[int, tuple[str, str, str], str]], list[int]]:
     """``(cells, index)``: each record row the draws reach as ``(table, (row, column, printed), path)``,
     and its column in :func:`chain_outputs` (whose blocks are, in order, the tables below)."""
     from rotref.reproduce.photogrammetry import printed_cells as cells_of
     t = paper.experiment(experiment).tables
     blocks = [(t.orientation, ("stage", "end_to_end")), (t.points, ("end_to_end",)),
               (t.weights, ("end_to_end",)), (t.results, ("end_to_end",))]
-    cells, index, start = [], [], 0
+    cells: list[tuple[int, tuple[str, str, str], str]] = []
+    index: list[int] = []
+    start = 0
     for table, paths in blocks:
         block = cells_of(table)
         for path in paths:

@@ -44,6 +44,7 @@ import re
 import sys
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -68,12 +69,13 @@ _PHOTO = {8: ("verification", "resection"), 9: ("verification", "intersection"),
           11: ("engineering", "resection"), 12: ("engineering", "intersection")}
 _CIRCLE = {10: ("verification", "classical"), 13: ("engineering", "classical"),
            14: ("verification", "equal"), 15: ("engineering", "equal")}
-_LOOP = {16: ("verification", "weights"), 17: ("verification", "results"),
-         18: ("engineering", "weights"), 19: ("engineering", "results")}
+_LOOP: dict[int, tuple[str, Literal["weights", "results"]]] = {
+    16: ("verification", "weights"), 17: ("verification", "results"),
+    18: ("engineering", "weights"), 19: ("engineering", "results")}
 _SUMMARY = {20: "verification", 21: "engineering"}
 
 
-def _check_table(n) -> int:
+def _check_table(n: int) -> int:
     if n not in TABLES:
         raise ValueError(f"the erratum covers Tables {TABLES[0]}-{TABLES[-1]}, got {n!r}")
     return int(n)
@@ -91,7 +93,7 @@ def unit_of(row: str, column: str) -> str:
 # (a) the reading that reproduces the table, from the record
 
 
-def _number(text) -> float:
+def _number(text: object) -> float:
     s = str(text).strip()
     return float(s) if s else np.nan
 
@@ -153,7 +155,7 @@ def readings(record: pd.DataFrame | None = None) -> pd.DataFrame:
 # (b) the method done right on the same printed inputs
 
 
-def _photogrammetry(n: int):
+def _photogrammetry(n: int) -> tuple[np.ndarray, str]:
     from rotref.reproduce import photogrammetry as ph
     experiment, step = _PHOTO[n]
     from rotref.readings import INTERSECTION, RESECTION
@@ -181,7 +183,7 @@ def _equal_weight_variant():
     return circle.with_options(EQUAL_WEIGHT, name=EQUAL_WEIGHT_TO_POINTS, radius_from="points")
 
 
-def _circle(n: int):
+def _circle(n: int) -> tuple[np.ndarray, str]:
     from rotref.reproduce import circle as cs
     experiment, kind = _CIRCLE[n]
     src = paper.experiment(experiment).tables.points
@@ -198,8 +200,28 @@ def _circle(n: int):
     return np.asarray(values, dtype=float)[None, :], method
 
 
+class StatedLoop(TypedDict):
+    """What :func:`stated_loop` returns (shapes and units in its docstring)."""
+
+    weights: np.ndarray
+    results: np.ndarray
+    chosen: int
+    ran: int
+    stopped: str
+    objective: np.ndarray
+
+
+class CorrectedSummary(TypedDict):
+    """What :func:`corrected_summary` returns (mm, and % for ``relative``)."""
+
+    true: float
+    radii: np.ndarray
+    errors: np.ndarray
+    relative: np.ndarray
+
+
 @lru_cache(maxsize=None)
-def stated_loop(experiment: str) -> dict:
+def stated_loop(experiment: str) -> StatedLoop:
     """The loop of Fig. 9 on the printed stage inputs, stopped by eq. 16 as stated.
 
     Returns ``{'weights': (k, 3), 'results': (k, 4) centre X, Y, Z and radius (mm), 'chosen': index of the
@@ -215,19 +237,19 @@ def stated_loop(experiment: str) -> dict:
     v0, _, unpack = wt.printed_inputs(experiment)
     pts = unpack(v0)[0]
     radii = [radius_reading(pts, r.centre, r.weights, "points", "iteration", wt.MEETING[1]) for r in fit.records]
-    return dict(weights=np.array([r.weights for r in fit.records]),
-                results=np.array([np.append(r.centre, R) for r, R in zip(fit.records, radii)]),
-                chosen=int(fit.chosen), ran=len(fit.records), stopped=fit.stopped,
-                objective=np.array([r.objective for r in fit.records]))
+    return StatedLoop(weights=np.array([r.weights for r in fit.records]),
+                      results=np.array([np.append(r.centre, R) for r, R in zip(fit.records, radii)]),
+                      chosen=int(fit.chosen), ran=len(fit.records), stopped=fit.stopped,
+                      objective=np.array([r.objective for r in fit.records]))
 
 
-def _loop(n: int):
+def _loop(n: int) -> tuple[np.ndarray, np.ndarray]:
     experiment, kind = _LOOP[n]
     shape = paper.printed(n).shape
     loop = stated_loop(experiment)
     values = np.full(shape, np.nan)
     methods = np.empty(shape, dtype=object)
-    threshold = paper.fact("termination_threshold")
+    threshold = float(paper.fact("termination_threshold"))
     cap = int(paper.fact("max_iterations"))
     ran = loop["ran"]
     why = ("eq. 16 holds there" if loop["stopped"] == "threshold"
@@ -245,7 +267,7 @@ def _loop(n: int):
     return values, methods
 
 
-def corrected_summary(experiment: str) -> dict:
+def corrected_summary(experiment: str) -> CorrectedSummary:
     """Radii (mm) of the three corrected methods and their errors against the true radius.
 
     Returns ``{'true': mm, 'radii': (3,), 'errors': (3,) mm, 'relative': (3,) %}`` in the order of
@@ -259,13 +281,13 @@ def corrected_summary(experiment: str) -> dict:
     equal = _circle(14 if n == 20 else 15)[0][0, 3]
     loop = stated_loop(experiment)
     weighted = loop["results"][loop["chosen"], 3]
-    true = paper.fact(f"{experiment}_true_radius")
+    true = float(paper.fact(f"{experiment}_true_radius"))
     radii = np.array([classical, equal, weighted], dtype=float)
     errors = np.abs(radii - true)
-    return dict(true=float(true), radii=radii, errors=errors, relative=100.0 * errors / true)
+    return CorrectedSummary(true=true, radii=radii, errors=errors, relative=100.0 * errors / true)
 
 
-def _summary(n: int):
+def _summary(n: int) -> tuple[np.ndarray, np.ndarray]:
     experiment = _SUMMARY[n]
     s = corrected_summary(experiment)
     loop = stated_loop(experiment)
@@ -293,6 +315,7 @@ def corrected(n: int) -> tuple[np.ndarray, np.ndarray]:
     """
     n = _check_table(n)
     shape = paper.printed(n).shape
+    method: str | np.ndarray  # one text for the table, or one per cell
     if n in _PHOTO:
         values, method = _photogrammetry(n)
     elif n in _CIRCLE:

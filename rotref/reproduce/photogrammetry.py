@@ -61,11 +61,12 @@ from functools import lru_cache
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rotref import paper
 from rotref.paper import Camera, Experiment, Vector
 from rotref.photogrammetry import IntersectionResult, ResectionResult, intersect, resection, wrap_to_reference
-from rotref.readings import FOCAL, INTERSECTION, RESECTION, Reading
+from rotref.readings import FOCAL, INTERSECTION, RESECTION, Reading, Space
 from rotref.reproduce.record import propagate, rank_key
 
 __all__ = ["EXPERIMENTS", "CONTROL_SETS", "PP_SIGNS", "DISTORTIONS", "AXES", "FOCALS", "BRANCHES",
@@ -104,7 +105,7 @@ AS_PRINTED = RESECTION.reading().as_dict()
 uses distortion only for weights), axes as printed, Table 5's focal length per experiment."""
 
 
-def _reading(v: Variant | None, space=RESECTION) -> Reading:
+def _reading(v: Variant | None, space: Space = RESECTION) -> Reading:
     if isinstance(v, Reading):
         return v
     return space.reading(**{k: x for k, x in dict(v or {}).items() if k in space.keys})
@@ -144,7 +145,7 @@ def test_labels(experiment: str) -> list[str]:
 
 
 def _solve_resection(v: Variant, obj: np.ndarray, img: np.ndarray, f: float, pp: np.ndarray,
-                     dist: dict[str, float], initial: Sequence[np.ndarray] | None = None) -> list[ResectionResult]:
+                     dist: dict[str, float], initial: Sequence[np.ndarray | None] | None = None) -> list[ResectionResult]:
     """Resect both photos; ``img`` (n, 2, 2)."""
     out = []
     for side in range(2):
@@ -397,8 +398,9 @@ def raw_inputs(experiment: str, v: Variant, f: float, f_rounded: bool,
     labels = CONTROL_SETS[v["control"]]
     idx = [e.control.labels.index(x) for x in labels]
     dist = _distortion(e)
-    parts = [("control_points", e.control.values[idx], e.control.half_units[idx]),
-             ("control_images", e.control_images.values[idx], e.control_images.half_units[idx])]
+    parts: list[tuple[str, ArrayLike, ArrayLike]] = [
+        ("control_points", e.control.values[idx], e.control.half_units[idx]),
+        ("control_images", e.control_images.values[idx], e.control_images.half_units[idx])]
     if test_images:
         parts.append(("test_images", e.test_images.values, e.test_images.half_units))
     parts += [("principal_point", e.principal_point.values[:, 0], e.principal_point.half_units[:, 0]),
@@ -417,7 +419,7 @@ def raw_inputs(experiment: str, v: Variant, f: float, f_rounded: bool,
 
 
 def _resect_inputs(v: Variant, p: ChainInputs,
-                   initial: Sequence[np.ndarray] | None = None) -> list[ResectionResult]:
+                   initial: Sequence[np.ndarray | None] | None = None) -> list[ResectionResult]:
     return _solve_resection(v, p.control_points, p.control_images, p.focal_length, p.principal_point,
                             p.distortion, initial=initial)
 
@@ -429,9 +431,12 @@ def _focal_value(experiment: str, reading: str) -> float:
     return _focal_length(e, RESECTION.reading()) if reading == "stated" else fitted_focal_length(experiment)["value"]
 
 
-def chain_function(experiment: str, reading: str) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray,
-                                                            np.ndarray, Callable[[np.ndarray], ChainInputs],
-                                                            float, Reading]:
+Chain = tuple[Callable[[np.ndarray], np.ndarray], np.ndarray, np.ndarray, Callable[[np.ndarray], ChainInputs],
+              float, Reading]
+"""What :func:`chain_function` returns: ``(func, x0, hu, unpack, f, reading)``."""
+
+
+def chain_function(experiment: str, reading: str) -> Chain:
     """The chain from raw inputs as one function: ``(func, x0, hu, unpack, f, reading)``.
 
     ``func(x)`` maps the raw printed inputs ``x`` (:func:`raw_inputs`: Tables 1/2, 6/7, 4 and, under
@@ -494,7 +499,7 @@ def chain(experiment: str, reading: str) -> dict:
 
 
 def _eo_values(experiment: str, v: Reading, p: ChainInputs,
-               initial: Sequence[np.ndarray] | None = None) -> np.ndarray:
+               initial: Sequence[np.ndarray | None] | None = None) -> np.ndarray:
     """Our Table 8 (11), flat (12,) in the table's order (angles wrapped to the print), from the inputs ``p``."""
     _, ang_p = printed_orientation(experiment)
     res = _resect_inputs(v, p, initial)

@@ -475,12 +475,13 @@ def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, se
     from scipy.stats import chi2
 
     groups = {x.group for x in rows}
-    if len(groups) != 1 or any(x.deltas is None for x in rows):
+    deltas = [x.deltas for x in rows if x.deltas is not None]
+    if len(groups) != 1 or len(deltas) != len(rows):
         raise ValueError(f"rows of one verdict must share one propagation, got groups {sorted(groups)}")
     r = np.array([x.recomputed - float(x.printed) for x in rows])
     h = np.array([half_unit(x.printed) for x in rows])
     tol = np.array([x.tolerance for x in rows])
-    s = sensitivities(np.stack([x.deltas for x in rows], axis=1))  # (m, d)
+    s = sensitivities(np.stack(deltas, axis=1))  # (m, d)
     c = s.T @ s / 3.0 + np.diag(h ** 2 / 3.0)
     w_mat = np.linalg.inv(c)
     w_mat = 0.5 * (w_mat + w_mat.T)

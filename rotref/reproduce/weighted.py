@@ -65,14 +65,14 @@ def _experiment(experiment: str) -> Tables:
     return paper.experiment(experiment).tables  # raises ValueError naming the experiments
 
 
-def _start_centre(experiment: str, points) -> tuple[np.ndarray, str]:
+def _start_centre(experiment: str, points: np.ndarray) -> tuple[np.ndarray, str]:
     e = _experiment(experiment)
     if e.start is not None:
         return paper.table(e.start).iloc[0, :3].to_numpy(), f"Table {e.start} centre"
     return _equal_weight_centre(points, *MEETING[::-1]), "our equal-weight centre of Table 12 (not printed)"
 
 
-def _centres(experiment: str, points):
+def _centres(experiment: str, points: np.ndarray) -> list[tuple[np.ndarray, str]]:
     """Centre each printed loop starts from: loop 1 the equal-weight centre, loop k+1 the printed loop k."""
     e = _experiment(experiment)
     start, where = _start_centre(experiment, points)
@@ -101,7 +101,7 @@ def stage_weights(experiment: str, variant: WeightingVariant | None = None, valu
     return np.array(out)
 
 
-def _printed_start_centres(experiment: str):
+def _printed_start_centres(experiment: str) -> tuple[np.ndarray, np.ndarray]:
     """The printed centres the loops of Table 16 (18) start from, (loops, 3), with their half units; the
     engineering loop 1 starts from our own centre (NaN row, no rounding)."""
     e = _experiment(experiment)
