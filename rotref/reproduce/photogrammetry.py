@@ -145,7 +145,8 @@ def test_labels(experiment: str) -> list[str]:
 
 
 def _solve_resection(v: Variant, obj: np.ndarray, img: np.ndarray, f: float, pp: np.ndarray,
-                     dist: dict[str, float], initial: Sequence[np.ndarray | None] | None = None) -> list[ResectionResult]:
+                     dist: dict[str, float],
+                     initial: Sequence[np.ndarray | None] | None = None) -> list[ResectionResult]:
     """Resect both photos; ``img`` (n, 2, 2)."""
     out = []
     for side in range(2):
