@@ -96,7 +96,7 @@ def test_record_every_miss_names_a_finding_and_every_table_has_a_verdict(record)
 
 
 def test_register_ids_unique_kinds_known_and_entries_explain_rows():
-    from rotref.reproduce import KINDS
+    from rotref.reproduce import FINDING_KINDS as KINDS
 
     register = load_register()
     assert register["id"].is_unique

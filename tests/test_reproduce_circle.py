@@ -9,6 +9,7 @@ import pytest
 from rotref import circle as C, paper
 from rotref.paper import DATA_DIR
 from rotref.reproduce import circle as R
+from rotref.reproduce import committed
 from rotref.reproduce import FINDING_KINDS, REGISTER_COLUMNS
 from rotref.reproduce.record import rounding_spread
 
@@ -87,11 +88,14 @@ def test_classical_search_winner_is_the_circumcircle_of_a_b_c():
 
 
 def test_equal_weight_search_winner():
-    res = R.search_equal_weight()
-    assert len(res) == R.N_EQUAL_WEIGHT_READINGS == len({d["variant"] for d in res})
-    assert res[0]["variant"] == R._ew_key(R.EQUAL_WEIGHT)
-    assert res[0]["matched"] == 4  # all but Table 14's Z
-    assert sum(d["matched"] >= 4 for d in res) == 2  # the winner and its eq.-1-plane twin
+    # the committed search (data/searches/equal_weight.csv; held to a fresh run by
+    # tests/test_reproduce.py::test_committed_files_agree_with_a_fresh_run)
+    res = committed.load_search("equal_weight")
+    matched = res["matched (cells)"]
+    assert len(res) == R.N_EQUAL_WEIGHT_READINGS == res["reading"].nunique()
+    assert res["reading"].iloc[0] == R._ew_key(R.EQUAL_WEIGHT)
+    assert matched.iloc[0] == 4  # all but Table 14's Z
+    assert (matched >= 4).sum() == 2  # the winner and its eq.-1-plane twin
 
 
 # --- register findings (data/inconsistencies/circle.csv) ----------------------------------------

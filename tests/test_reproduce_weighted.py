@@ -8,6 +8,7 @@ import numpy as np
 from rotref import paper
 from rotref.camera import distortion_offset, rotation_matrix
 from rotref.reproduce import weighted as W
+from rotref.reproduce import committed
 from rotref.reproduce.record import COLUMNS, STATUSES
 
 
@@ -43,12 +44,15 @@ def test_weights_not_reproduced_by_any_reading():
 
 def test_meeting_reading_is_the_search_winner():
     """W10: the weighted *squared* distance explains Table 19's centres and Table 17 loops 1-2 (X, Y)."""
-    best = W.search_meeting()[0]
-    assert best[1] == W.MEETING == ("squared", "svd")
-    assert best[0] >= 12 and len(W.search_meeting()) == 4  # 12-13 of 18 centre coordinates explained
-    assert all(s[0] <= 10 for s in W.search_meeting()[1:])
-    sums = [s for s in W.search_meeting() if s[1][0] == "sum"]
-    assert min(s[3] for s in sums) > 18.0  # eq. 8 as printed misses Table 19 by > 18 mm
+    # the committed search (data/searches/meeting.csv; a fresh run is compared with it by
+    # tests/test_reproduce.py::test_committed_files_agree_with_a_fresh_run)
+    search = committed.load_search("meeting")
+    explained, worst_eng = search["explained (of 18)"], search["worst_engineering (mm)"]
+    assert search["reading"].iloc[0] == "|".join(W.MEETING) == "squared|svd"
+    assert explained.iloc[0] >= 12 and len(search) == 4  # 12-13 of 18 centre coordinates explained
+    assert (explained.iloc[1:] <= 10).all()
+    sums = search["reading"].str.startswith("sum|")
+    assert worst_eng[sums].min() > 18.0  # eq. 8 as printed misses Table 19 by > 18 mm
     for k in ("loop1", "loop2", "loop3"):
         for c in ("O X (mm)", "O Y (mm)", "O Z (mm)"):
             assert status(19, k, c) in ("reproduced", "within_rounding")
