@@ -9,4 +9,6 @@ Importing :mod:`rotref` loads numpy (and pandas for :mod:`rotref.paper`) only; S
 :mod:`rotref.symbolic` and :mod:`rotref.codegen` alone.
 """
 
+__all__ = ["__version__"]
+
 __version__ = "0.1.0"

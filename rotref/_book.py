@@ -45,6 +45,11 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from rotref._cli import ArgumentParser, Progress, for_stream, strip_ansi
 
+__all__ = ["ROOT", "BOOK", "CONFIG", "TOC", "HTML", "LOG", "CLONE_CACHE", "RUNS", "STAMP", "JB_ARGS",
+           "keep_caches_in_clone", "cache_dir", "toc_notebooks", "all_notebooks", "is_notebook",
+           "read_notebook", "write_ipynb", "inputs_mtime", "Outcome", "execute", "store", "cached_at",
+           "ensure_executed", "ensure_all_executed", "live_line", "build_html", "main"]
+
 ROOT = Path(__file__).resolve().parent.parent
 BOOK = ROOT / "book"
 CONFIG = BOOK / "_config.yml"

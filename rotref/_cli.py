@@ -22,6 +22,8 @@ from typing import NoReturn, TextIO
 
 from rotref import __version__
 
+__all__ = ["EXIT_CODES", "epilog", "ArgumentParser", "strip_ansi", "for_stream", "add_quiet", "Progress"]
+
 #: exit codes shared by every command; a command adds its own (``check``: 1 = some result is wrong)
 EXIT_CODES = {0: "success", 2: "bad input: a missing or malformed file or a bad option (one line on stderr)"}
 

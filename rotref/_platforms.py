@@ -58,6 +58,13 @@ from collections.abc import Callable
 
 from rotref._cli import ArgumentParser
 
+__all__ = ["ROOT", "CACHE", "OUT", "SUMMARY", "LOCK", "CHECKS", "ESTIMATE", "NATIVE", "CURRENT",
+           "DEFAULT_KERNELS", "DEFAULT_OTHER_KERNELS", "DEFAULT_THREADS", "DEFAULT_PYTHONS",
+           "DEFAULT_PYTHON_THREADS", "SUPPORTED", "EXCERPT_LINES", "PROBE_CODE", "ILLEGAL_INSTRUCTION",
+           "Lane", "Probe", "Result", "split_list", "parse_probe", "cores_in", "select_kernels",
+           "build_lanes", "check_version", "parse_lane", "excerpt", "format_summary", "child_env",
+           "find_python", "python_version", "ensure_venv", "probe", "run_check", "parse_args", "main"]
+
 ROOT = Path(__file__).resolve().parent.parent
 CACHE = ROOT / ".cache"
 OUT = CACHE / "platforms"

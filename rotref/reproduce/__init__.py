@@ -43,6 +43,12 @@ from rotref.paper import DATA_DIR
 from rotref.readings import record_order
 from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, Row, joint_verdict
 
+__all__ = ["STAGE_MODULES", "REGISTER_COLUMNS", "REGISTER_OUTPUT_COLUMNS", "EXPLAINS_COLUMNS",
+           "VERDICT_COLUMNS", "FITTED_COLUMNS", "FINDING_KINDS", "fitted_directions", "record_rows",
+           "linearity_disagreements", "CHANCE_MISS", "all_rows", "explains", "unexplained_rows",
+           "table_verdicts", "fitted_parameters", "register_rows", "register_with_counts", "outputs",
+           "check_outputs", "main"]
+
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
 REGISTER_COLUMNS = ["id", "where", "kind", "severity", "finding", "evidence", "test"]
 REGISTER_OUTPUT_COLUMNS = REGISTER_COLUMNS + ["record_rows"]

@@ -16,6 +16,11 @@ from rotref.paper import DATA_DIR, tables
 from rotref.reproduce.committed import load_verdicts
 from rotref.reproduce.record import STATUSES
 
+__all__ = ["STATUS_LABELS", "SEVERITY_LABELS", "READING_SETS", "READING_LABELS", "PATH_LABELS", "anchor",
+           "counted", "scoreboard", "headline", "verdict_for", "SHORT_STATUS", "STATUS_MARKS", "JOINT_WORDS",
+           "scoreboard_html", "record_blocks_html", "explained_counts", "register_summary", "coverage",
+           "unbacked_register_rows", "SEVERITY_COLOURS", "register_html"]
+
 STATUS_LABELS = {
     "reproduced": "reproduced",
     "within_rounding": "within rounding",
