@@ -157,7 +157,6 @@ DISTORTION_KEYS = ("k1", "k2", "q1", "q2", "s1", "s2")
 _TABLE4_ROWS = {"k1": "k_1", "k2": "k_2", "q1": "q_1", "q2": "q_2", "s1": "s_1", "s2": "s_2"}
 _XYZ = ("X (mm)", "Y (mm)", "Z (mm)")
 _ANGLES = ("ψ (rad)", "ω (rad)", "κ (rad)")
-_IMAGE_COLUMNS = ("x-left (mm)", "y-left (mm)", "x-right (mm)", "y-right (mm)")
 
 
 def _frozen(a: Any) -> np.ndarray:
@@ -365,8 +364,13 @@ def experiment(name: str) -> Experiment:
         raise ValueError(f"Table {t.images} does not list Table {t.control}'s points first")
     test_rows = image_rows[len(control_rows):]
 
+    image_columns = list(printed(t.images).columns)
+    if len(image_columns) != 4:
+        raise ValueError(f"Table {t.images} must have x and y in two photos (4 columns), got {image_columns}")
+
     def images(rows: list[str]) -> Printed:
-        b = _block(t.images, rows, _IMAGE_COLUMNS)
+        # the image table's own columns: x, y in the left photo, then in the right (Tables 6-7)
+        b = _block(t.images, rows, image_columns)
         n = len(rows)
         return Printed(b.labels, _frozen(b.values.reshape(n, 2, 2)), b.text.reshape(n, 2, 2),
                        _frozen(b.half_units.reshape(n, 2, 2)))

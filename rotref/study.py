@@ -32,11 +32,6 @@ __all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_differ
            "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info",
            "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios"]
 
-GEOMETRY_TABLES = {"verification": 9, "engineering": 12}
-"""Printed table of the four test points of each experiment (Tables 9 and 12)."""
-_TRUE_RADIUS_FACT = {"verification": "verification_true_radius", "engineering": "engineering_true_radius"}
-_ERROR_TABLES = {"verification": 20, "engineering": 21}
-_XYZ = ["X (mm)", "Y (mm)", "Z (mm)"]
 MEDIAN_TO_SIGMA = 0.6745
 """Median of |N(0, 1)|: median absolute error / 0.6745 estimates a Gaussian standard deviation."""
 
@@ -60,10 +55,10 @@ def paper_geometries() -> dict[str, dict]:
     from rotref.weighting import printed_inputs
 
     out = {}
-    for name, table in GEOMETRY_TABLES.items():
-        radius = float(paper.fact(_TRUE_RADIUS_FACT[name]))
-        pts = paper.table(table).loc[:, _XYZ].to_numpy(float)
-        g = dict(table=table, radius=radius)
+    for name in paper.EXPERIMENTS:
+        e = paper.experiment(name)  # the test points of Table 9 or 12 and the true radius
+        radius, pts = e.true_radius, np.array(e.test_points.values)
+        g: dict[str, Any] = dict(table=e.tables.points, radius=radius)
         g.update(crb.paper_geometry(pts, radius))
         g["points"] = pts
         values, _, unpack = printed_inputs(name)
@@ -242,7 +237,7 @@ def grid_study(sigmas: Sequence[float], spans_deg: Sequence[float], ns: Sequence
 
 def printed_errors(name: str) -> dict:
     """Printed absolute radius errors (mm) and measured radii of Table 20 or 21 for one experiment."""
-    t = paper.table(_ERROR_TABLES[name])
+    t = paper.table(paper.experiment(name).tables.summary)
     err = t.loc["Measurement error (mm) (Absolute value)"]
     return {"classical": float(err["Classical algorithm"]), "weighted": float(err["weighted algorithm"]),
             "weighted_radius": float(t.loc["Measured value (mm)", "weighted algorithm"])}

@@ -201,3 +201,16 @@ def test_main_writes_and_checks(tmp_path, monkeypatch, capsys):
         erratum.corrected(7)
     with pytest.raises(ValueError, match="experiment must be one of"):
         erratum.corrected_summary("moon")
+
+
+def test_committed_erratum_reads_back_in_the_computed_form():
+    from rotref.reproduce.committed import ERRATUM_NUMBERS, load_erratum
+
+    frame = load_erratum(14)
+    assert list(frame.columns) == erratum.COLUMNS and (frame["table"] == 14).all()
+    assert all(frame[c].dtype == float for c in ERRATUM_NUMBERS) and pd.api.types.is_string_dtype(frame["printed"])
+    assert erratum.value(frame, "fit", "R (mm)", "printed") == float(paper.printed(14).loc["fit", "R (mm)"])
+    with pytest.raises(ValueError, match="0 cells"):
+        erratum.value(frame, "fit", "no such column")
+    with pytest.raises(ValueError, match="no committed erratum for Table 7"):
+        load_erratum(7)

@@ -14,7 +14,11 @@ import pandas as pd
 
 from rotref.paper import DATA_DIR
 
-__all__ = ["load_record", "load_register", "load_verdicts", "load_search", "load_monte_carlo"]
+__all__ = ["load_record", "load_register", "load_verdicts", "load_search", "load_monte_carlo", "load_erratum",
+           "ERRATUM_NUMBERS"]
+
+ERRATUM_NUMBERS = ("reading_value", "corrected_value", "corrected_minus_printed")
+"""The numeric columns of an erratum table (NaN where a number has no value)."""
 
 
 def load_record(source: str | Path | IO[str] | None = None) -> pd.DataFrame:
@@ -57,3 +61,18 @@ def load_monte_carlo(name: str) -> pd.DataFrame:
         raise ValueError(f"no committed Monte Carlo table {name!r} ({path}); known: {known}")
     frame = pd.read_csv(path, keep_default_na=False, na_values=["nan"])
     return frame.rename(columns=lambda c: c.split(" (")[0])
+
+
+def load_erratum(n: int) -> pd.DataFrame:
+    """The committed erratum of Table ``n`` (``data/erratum/tableNN.csv``, written by
+    :mod:`rotref.reproduce.erratum`): one row per printed number, ``printed`` and the labels as text,
+    :data:`ERRATUM_NUMBERS` as floats (NaN where empty)."""
+    path = DATA_DIR / "erratum" / f"table{int(n):02d}.csv"
+    if not path.is_file():
+        known = sorted(int(p.stem[5:]) for p in path.parent.glob("table*.csv"))
+        raise ValueError(f"no committed erratum for Table {n} ({path}); known: {known}")
+    frame = pd.read_csv(path, dtype=str, keep_default_na=False)
+    frame["table"] = frame["table"].astype(int)
+    for column in ERRATUM_NUMBERS:
+        frame[column] = frame[column].replace("", "NaN").astype(float)
+    return frame

@@ -52,10 +52,11 @@ import pandas as pd
 from rotref import circle, paper
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
+from rotref.reproduce.committed import load_erratum
 from rotref.reproduce.record import printed_decimals
 
 __all__ = ["COLUMNS", "TABLES", "OUT_DIR", "READING_ORDER", "readings", "corrected", "tables", "to_csv",
-           "outputs", "write", "summary", "view", "notes", "main"]
+           "outputs", "write", "summary", "view", "notes", "main", "committed_tables", "value"]
 
 COLUMNS = ["table", "row", "column", "unit", "printed", "reading_value", "reading", "reading_status",
            "corrected_value", "corrected_method", "corrected_minus_printed"]
@@ -418,6 +419,21 @@ def summary(frames: dict[int, pd.DataFrame] | None = None) -> pd.DataFrame:
                             printed_relative=float(sub.loc[2, "printed"]),
                             corrected_relative=sub.loc[2, "corrected_value"]))
     return pd.DataFrame(out)
+
+
+def committed_tables() -> dict[int, pd.DataFrame]:
+    """The erratum as committed (``data/erratum/``; held to :func:`tables` by ``reproduce --check``),
+    in the form :func:`tables` returns."""
+    return {n: load_erratum(n) for n in TABLES}
+
+
+def value(frame: pd.DataFrame, row: str, column: str, key: str = "corrected_value") -> float:
+    """The number ``key`` (a column of :data:`COLUMNS`) of the printed cell (``row``, ``column``) of one
+    erratum table; ValueError if the table has no such cell."""
+    hit = frame[(frame["row"] == row) & (frame["column"] == column)]
+    if len(hit) != 1:
+        raise ValueError(f"erratum table has {len(hit)} cells at row {row!r}, column {column!r}")
+    return float(hit[key].iloc[0])
 
 
 def view(frame: pd.DataFrame) -> pd.DataFrame:
