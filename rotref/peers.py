@@ -44,11 +44,11 @@ from rotref import check, spec, vectors
 from rotref.fits.frame import orient
 
 __all__ = ["PEERS", "EXPECTED", "REASONS", "CLEAR_PASS_BELOW", "CLEAR_FAIL_ABOVE", "MARGINS", "Peer",
-           "RANSAC_SEED", "RANSAC_ITERATIONS", "RANSAC_THRESHOLD", "SUBSET_ITERATIONS", "NON_FINITE",
-           "DEGENERATE_FLAGS", "captured_stderr", "project_to_plane", "seeded_random", "ransac_run",
-           "library_input", "to_entry", "answer", "sample_margins", "run_peer", "run_all", "verdicts",
+           "RANSAC_SEED", "RANSAC_ITERATIONS", "RANSAC_THRESHOLD", "NON_FINITE",
+           "DEGENERATE_FLAGS", "KINDS", "mapping_rows", "captured_stderr", "project_to_plane", "seeded_random", "ransac_run",
+           "library_input", "to_entry", "answer", "sample_margins", "sample_orders", "run_peer", "run_all", "verdicts",
            "margin_verdict", "outcome_margin", "margin_counts", "record_mismatches", "reason",
-           "failure_rows", "reaction", "degenerate_rows", "sign_agreement", "objective_relation",
+           "failure_rows", "seed_dependent", "borderline_rows", "reaction", "degenerate_rows", "sign_agreement", "objective_relation",
            "fit_function", "origin_shift", "centred", "versions"]
 
 CLEAR_PASS_BELOW = 0.1
@@ -155,9 +155,6 @@ RANSAC_SEED = 0
 """The seed of Python's :mod:`random` for every pyransac3d call (its only source of randomness)."""
 RANSAC_ITERATIONS = 1000
 """pyransac3d's own default number of samples."""
-SUBSET_ITERATIONS = 50
-"""Samples drawn from one k-point subset by :func:`sample_margins` (orderings of the same points; they
-differ only where a degenerate ordering gives no model)."""
 RANSAC_THRESHOLD = math.inf
 """The inlier threshold given to pyransac3d: every point with a finite distance is an inlier."""
 
@@ -307,6 +304,29 @@ PEERS = [
 ]
 """Every peer function checked, with the test groups it is judged on."""
 
+KINDS = {
+    "circle": ("(n, 2) points -> centre (2,), radius",
+               "2D vectors as given; 3D vectors projected on their total-least-squares plane (origin at the "
+               "centroid), the centre mapped back into 3D"),
+    "circle3d": ("(n, 3) points -> centre (3,), radius (and an axis, not judged)",
+                 "3D vectors as given; 2D vectors embedded in the plane z = 0, the centre's z dropped"),
+    "sphere": ("(n, 3) points -> centre (3,), radius", "the sphere's centre and radius as the vector's fields"),
+    "plane": ("(n, 3) points -> unit normal, a point of the plane",
+              "normal signed by the vectors' plane-normal sign rule; offset = -normal . point"),
+}
+"""Peer kind -> (what the function takes and returns, how the harness maps it to the vector fields)."""
+
+
+def mapping_rows() -> list[dict[str, str]]:
+    """One row per peer: function, library, what it takes and returns, how it is mapped to the vector
+    fields (:data:`KINDS`), the groups it is judged on and which."""
+    return [{"function": p.name, "library": p.library, "takes -> returns": KINDS[p.kind][0],
+             "mapped to the vectors": KINDS[p.kind][1],
+             "judged on": ", ".join(f"{s}/{x}" for s, x in p.groups)
+             + (" (noise-free valid vectors and every invalid one)" if p.noise_free_only else "")}
+            for p in PEERS]
+
+
 NON_FINITE = "non-finite answer (returned, not raised)"
 """The refusal the harness writes for a function that returns NaN or infinity instead of raising."""
 
@@ -379,15 +399,17 @@ def _judge(vec: dict, entry: dict[str, Any], where: str) -> check.Outcome:
 
 
 def sample_margins(peer: Peer, doc: dict, vecs: list[dict]) -> dict[str, dict[str, int]]:
-    """For a RANSAC peer: ``{vector id: margin counts}`` over every minimal sample it could keep.
+    """For a RANSAC peer: ``{vector id: margin counts}`` over every sample it can draw and keep.
 
-    Each subset of k of the vector's points (k = 3 for a circle or a plane, 4 for a sphere) is given to
-    the library alone, which fits the model through it (one sample, :func:`ransac_run`); a subset whose
-    model is finite is one that a run on all the points may keep (:func:`ransac_run`: with every point an
-    inlier, the first finite sample is kept), and another seed keeps another of them. So a verdict holds
-    for every seed only when these counts have one kind, clear pass or clear fail. Empty counts: no
-    subset gives a model, and the function refuses the vector whatever the seed. Empty for a peer that
-    is not RANSAC."""
+    pyransac3d draws an ordered sample of k distinct points (k = 3 for a circle or a plane, 4 for a
+    sphere; the order matters to its formulas). Each ordered k-tuple of the vector's points is given to
+    the library alone for one iteration: its own sampling permutes the k points by a fixed permutation
+    (the seed is fixed), so over all k! orders of a subset it computes the model of every ordered
+    sample of it. A sample whose model is finite is one a run on all the points may keep
+    (:func:`ransac_run`: with every point an inlier, the first finite sample is kept), and another seed
+    keeps another of them. So a verdict holds for every seed only when these counts have one kind,
+    clear pass or clear fail. Empty counts: no sample gives a model, and the function refuses the
+    vector whatever the seed. Empty for a peer that is not RANSAC."""
     if not peer.ransac:
         return {}
     k = 4 if peer.ransac == "Sphere" else 3
@@ -400,14 +422,31 @@ def sample_margins(peer: Peer, doc: dict, vecs: list[dict]) -> dict[str, dict[st
                 continue
             pts = library_input(peer, vec)
             kinds = []
-            for subset in itertools.combinations(range(len(pts)), k):
+            for order in itertools.permutations(range(len(pts)), k):
                 try:
-                    fitted = ransac_run(peer.ransac, pts[list(subset)], SUBSET_ITERATIONS)
+                    fitted = ransac_run(peer.ransac, pts[list(order)], iterations=1)
                     entry = to_entry(peer, vec, _ransac_answer(peer.ransac, fitted))
                 except ValueError:
-                    continue  # no finite model from this subset: never kept
+                    continue  # no finite model from this sample: never kept
                 kinds.append(outcome_margin(_judge(by_id[vec["id"]], entry, f"{peer.name} samples")))
             out[vec["id"]] = {m: kinds.count(m) for m in MARGINS if kinds.count(m)}
+    return out
+
+
+def sample_orders(shape: str, points: ArrayLike) -> list[tuple[np.ndarray, Any] | None]:
+    """pyransac3d's model of ``shape`` through exactly the given k points, for each of their k! orders
+    (one iteration each, see :func:`sample_margins`): (centre, radius) or (normal, point), ``None``
+    where that order gives no finite model."""
+    pts = np.asarray(points, dtype=float)
+    out: list[tuple[np.ndarray, Any] | None] = []
+    with np.errstate(all="ignore"):
+        for order in itertools.permutations(range(len(pts))):
+            try:
+                model = _ransac_answer(shape, ransac_run(shape, pts[list(order)], iterations=1))
+                finite = np.all(np.isfinite(model[0])) and np.all(np.isfinite(model[1]))
+                out.append(model if finite else None)
+            except ValueError:
+                out.append(None)
     return out
 
 
@@ -622,6 +661,33 @@ def failure_rows(runs: dict, doc: dict) -> list[dict[str, Any]]:
              "worst error / tolerance": "-" if o.ratio != o.ratio else f"{o.ratio:.3g}",
              "objective vs certified": objective_relation(o)}
             for p in PEERS for o in runs[p.name][0] if o.status == "fail"]
+
+
+def seed_dependent(runs: dict) -> list[tuple[str, str]]:
+    """``(peer name, vector id)`` of every RANSAC verdict that another seed could change: the samples
+    the peer could keep (:func:`sample_margins`) give more than one kind of verdict."""
+    return [(p.name, o.id) for p in PEERS if p.ransac for o in runs[p.name][0]
+            if len(runs[p.name][3].get(o.id) or {}) > 1]
+
+
+def borderline_rows(runs: dict) -> list[dict[str, Any]]:
+    """One row per borderline verdict (:func:`outcome_margin`): function, vector, the verdict on this
+    run, worst error / tolerance and why it is borderline (an error near the tolerance, or a RANSAC
+    verdict that depends on the seed, with the spread over the samples)."""
+    rows = []
+    for p in PEERS:
+        outcomes, _, _, samples = runs[p.name]
+        for o in outcomes:
+            spread = samples.get(o.id)
+            if outcome_margin(o, spread) != "borderline":
+                continue
+            why = "error near the tolerance"
+            if spread and len(spread) > 1:
+                why = ("depends on the seed: " + ", ".join(f"{n} {kind}" for kind, n in spread.items())
+                       + f" of {sum(spread.values())} samples")
+            rows.append({"function": p.name, "vector": o.id, "verdict on this run": o.status,
+                         "worst error / tolerance": float(o.ratio), "why borderline": why})
+    return rows
 
 
 def reaction(entry: Mapping[str, Any]) -> str:

@@ -1,15 +1,18 @@
-"""rotref.peers: the harness that runs third-party circle fits through the checker, the margin of a
-verdict, and the verdicts themselves (only those decided with margin: a borderline one may come out
-either way on another CPU, BLAS kernel or Python)."""
+"""rotref.peers: the harness that runs third-party circle, sphere and plane fits through the checker,
+the margin of a verdict, and the verdicts themselves (only those decided with margin: a borderline one
+may come out either way on another CPU, BLAS kernel, Python or RANSAC seed)."""
 
+import itertools
 import json
 import math
 import os
+import random
 
 import numpy as np
 import pytest
 
 from rotref import check, peers
+from rotref.fits.frame import orient
 from rotref.paper import DATA_DIR
 
 
@@ -115,10 +118,10 @@ def test_margin_decided_verdicts_agree_with_the_record(runs):
     assert peers.record_mismatches(runs) == []
 
 
-def test_every_clear_failure_has_a_known_reason(runs):
-    kinds = {peers.reason(p, o) for p in peers.PEERS for o in runs[p.name][0]
-             if peers.outcome_margin(o) == "clear fail"}
-    assert kinds <= set(peers.REASONS.values()) and len(kinds) >= 5
+def test_every_clear_failure_has_a_known_reason(runs, vector_file):
+    rows = peers.failure_rows(runs, vector_file[0])
+    kinds = {r["reason"] for r in rows if r["margin"] == "clear fail"}
+    assert kinds <= set(peers.REASONS.values()) and len(kinds) >= 8
 
 
 def test_lm_defaults_stop_early_and_tight_lm_reaches_the_objective(runs):
@@ -152,7 +155,158 @@ def test_standard_lsq_depends_on_the_origin(vector_file):
 
 
 def test_lapack_message_on_nan_input_is_captured_and_the_fit_refused(runs):
-    outcomes, noise, _ = runs["skimage CircleModel.from_estimate"]
+    outcomes, noise, *_ = runs["skimage CircleModel.from_estimate"]
     assert "DLASCL" in noise
     nan_outcomes = [o for o in outcomes if "-nan-" in o.id]
     assert nan_outcomes and all(o.status == "pass" for o in nan_outcomes)
+
+
+# ---- mapping each library's answer to the vector fields
+
+
+def vector(doc, vid):
+    return next(v for v in doc["vectors"] if v["id"] == vid)
+
+
+def peer(name):
+    return next(p for p in peers.PEERS if p.name == name)
+
+
+def test_a_3d_circle_fit_gets_2d_vectors_in_the_plane_z_0(vector_file):
+    doc, _ = vector_file
+    vec, ransac = vector(doc, "circle_fit_2d-three-geometric"), peer("pyransac3d Circle")
+    pts = peers.library_input(ransac, vec)
+    assert pts.shape == (3, 3) and np.all(pts[:, 2] == 0)
+    assert np.array_equal(pts[:, :2], np.asarray(vec["inputs"]["points"], dtype=float))
+    entry = peers.to_entry(ransac, vec, (np.array([1.0, 2.0, 0.0]), 3.0))
+    assert entry == {"center": [1.0, 2.0], "radius": 3.0}
+
+
+def test_a_non_finite_answer_is_a_refusal_that_says_so(vector_file):
+    doc, _ = vector_file
+    vec = vector(doc, "circle_fit_2d-three-kasa")
+    with pytest.raises(ValueError, match="non-finite answer"):
+        peers.to_entry(peers.PEERS[0], vec, (np.array([np.nan, 0.0]), 1.0))
+    assert peers.reaction({"error": f"ValueError: {peers.NON_FINITE}"}) == "returned NaN or inf"
+    assert peers.reaction({"error": "IndexError: index 3"}) == "raised IndexError"
+    assert peers.reaction({"center": [0, 0], "radius": 1}) == "answered"
+
+
+def test_plane_normals_are_signed_by_the_vectors_rule_and_the_offset_follows(runs, vector_file):
+    doc, _ = vector_file
+    for name in ("skspatial Plane.best_fit", "pyransac3d Plane"):
+        for vid, entry in runs[name][2].items():
+            if "error" in entry:
+                continue
+            pts = np.asarray(vector(doc, vid)["inputs"]["points"], dtype=float)
+            n = np.asarray(entry["normal"])
+            assert np.allclose(orient(n, pts), n) and math.isclose(np.linalg.norm(n), 1.0)
+        agree, total = peers.sign_agreement(peer(name), doc, vector_file[1])
+        assert 0 <= agree <= total == 7  # how many agree before signing depends on LAPACK or the seed
+
+
+# ---- RANSAC: seeded, every point an inlier, judged over every sample
+
+
+def test_ransac_runs_are_deterministic_and_leave_the_random_state_alone(vector_file):
+    doc, _ = vector_file
+    pts = np.asarray(vector(doc, "circle_fit-lower-geometric")["inputs"]["points"], dtype=float)
+    random.seed(12345)
+    before = random.getstate()
+    first = peers.ransac_run("Circle", pts)
+    assert random.getstate() == before
+    second = peers.ransac_run("Circle", pts)
+    assert np.array_equal(first.center, second.center) and first.radius == second.radius
+
+
+@pytest.mark.parametrize("shape, vid", [("Circle", "circle_fit-lower-geometric"),
+                                        ("Plane", "plane-offset-arc6-svd"),
+                                        ("Sphere", "classical_circle-paper-verification-sphere_center")])
+def test_every_finite_sample_has_every_point_as_inlier_and_the_first_is_kept(vector_file, shape, vid):
+    doc, _ = vector_file
+    pts = np.asarray(vector(doc, vid)["inputs"]["points"], dtype=float)
+    log = []
+    with np.errstate(all="ignore"):
+        full = peers.ransac_run(shape, pts, log=log, stop_early=False)
+    assert len(log) == peers.RANSAC_ITERATIONS
+    finite = [s for s in log if all(np.all(np.isfinite(np.asarray(x, dtype=float))) for x in s["model"].values())]
+    assert finite and all(s["inliers"] == len(pts) for s in finite)
+    kept = finite[0]["model"]
+    stopped = peers.ransac_run(shape, pts)  # stopping at the first such sample changes nothing
+    for key, value in kept.items():
+        assert np.array_equal(np.asarray(value, dtype=float), np.asarray(getattr(full, key), dtype=float))
+        assert np.array_equal(np.asarray(value, dtype=float), np.asarray(getattr(stopped, key), dtype=float))
+
+
+def test_one_iteration_per_order_reaches_every_ordered_sample():
+    pts = np.arange(12.0).reshape(4, 3)
+    drawn = set()
+    for order in itertools.permutations(range(4)):
+        log = []
+        with np.errstate(all="ignore"):
+            peers.ransac_run("Sphere", pts[list(order)], iterations=1, log=log)
+        drawn.add(tuple(order[i] for i in log[0]["sample"]))
+    assert drawn == set(itertools.permutations(range(4)))
+
+
+def test_a_ransac_verdict_that_another_seed_could_change_is_borderline(runs, vector_file):
+    spread = {"clear pass": 6, "clear fail": 18}
+    assert peers.outcome_margin(outcome("fail", 1e8, 1.0), spread) == "borderline"
+    assert peers.outcome_margin(outcome("fail", 1e8, 1.0), {"clear fail": 24}) == "clear fail"
+    assert peers.outcome_margin(outcome("pass"), {}) == "clear pass"  # refused whatever the seed
+    dependent = peers.seed_dependent(runs)
+    assert dependent and all(name.startswith("pyransac3d") for name, _ in dependent)
+    # the paper's 4-point vectors: the circle through the first three points is one sample in four
+    first3 = runs["pyransac3d Circle"][3]["classical_circle-paper-verification-circumcircle_first3"]
+    assert first3 == {"clear pass": 6, "clear fail": 18}
+    # noisy vectors of more than three points: no sample is a least-squares fit of all of them
+    for vid, counts in runs["pyransac3d Circle"][3].items():
+        if ("-lower-" in vid or "-arc" in vid) and len(vector(vector_file[0], vid)["inputs"]["points"]) > 3:
+            assert set(counts) == {"clear fail"}, vid
+
+
+def test_pyransac_circle_divides_by_a_rounding_level_slope(vector_file):
+    doc, _ = vector_file
+    vec = vector(doc, "circle_fit-noisefree6-geometric")
+    xyz = np.asarray(vec["inputs"]["points"], dtype=float)[[0, 1, 3]]
+    radius = vec["expected"]["radius"]
+    models = peers.sample_orders("Circle", xyz)
+    found = [m[1] for m in models if m is not None]
+    assert len(models) == 6 and None in models  # a vertical chord: no model
+    assert min(abs(r - radius) for r in found) < 1e-9 and max(abs(r - radius) for r in found) > 1.0
+    u, v = xyz[1] - xyz[0], xyz[2] - xyz[0]  # the cross-product formula of the specification: exact
+    w = np.cross(u, v)
+    centre = xyz[0] + np.cross(u @ u * v - v @ v * u, w) / (2 * w @ w)
+    assert abs(np.linalg.norm(centre - xyz[0]) - radius) < 1e-9
+
+
+def test_pyransac_sphere_loses_digits_on_uncentred_coordinates(vector_file):
+    doc, _ = vector_file
+    sphere = peer("pyransac3d Sphere")
+    near = vector(doc, "classical_circle-nearly-coplanar-sphere_center")
+    tol = near["tolerance"]["radius"]
+    with np.errstate(all="ignore"):
+        raw = sphere.fit(near["inputs"]["points"])[1]
+        centred = peers.centred(sphere.fit, near["inputs"]["points"])[1]
+        flat = vector(doc, "classical_circle-coplanar-sphere_center")["inputs"]["points"]
+        assert math.isfinite(sphere.fit(flat)[1])  # exactly coplanar points: a sphere all the same
+        with pytest.raises(ValueError, match="empty model"):
+            peers.centred(sphere.fit, flat)
+    assert abs(raw - near["expected"]["radius"]) > 100 * tol > 100 * abs(centred - near["expected"]["radius"])
+
+
+def test_degenerate_input_reactions(runs, vector_file):
+    rows = {r["function"]: r for r in peers.degenerate_rows(runs, vector_file[0])}
+    assert set(rows["skspatial Plane.best_fit"]) == {"function", *peers.DEGENERATE_FLAGS}
+    assert rows["skspatial Plane.best_fit"]["TooFewPoints"] == "answered"  # a plane through two points
+    assert rows["pyransac3d Sphere"]["CoplanarPoints"] == "answered"
+    assert rows["circle_fit.riemannSWFLa"]["CollinearPoints"] == "answered"
+    assert rows["circle_fit.hyperLSQ"]["NonFinite"] == "returned NaN or inf"
+    assert rows["skspatial Circle.best_fit"]["NonFinite"] == "raised ValueError"
+
+
+def test_every_peer_is_mapped_and_judged(runs):
+    rows = peers.mapping_rows()
+    assert [r["function"] for r in rows] == [p.name for p in peers.PEERS]
+    assert {p.library for p in peers.PEERS} == set(peers.versions())
+    assert all(runs[p.name][0] for p in peers.PEERS)
