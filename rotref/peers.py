@@ -48,7 +48,7 @@ __all__ = ["PEERS", "EXPECTED", "REASONS", "CLEAR_PASS_BELOW", "CLEAR_FAIL_ABOVE
            "DEGENERATE_FLAGS", "KINDS", "mapping_rows", "captured_stderr", "project_to_plane", "seeded_random", "ransac_run",
            "library_input", "to_entry", "answer", "sample_margins", "sample_orders", "run_peer", "run_all", "verdicts",
            "margin_verdict", "outcome_margin", "margin_counts", "record_mismatches", "reason",
-           "failure_rows", "seed_dependent", "borderline_rows", "reaction", "degenerate_rows", "sign_agreement", "objective_relation",
+           "failure_rows", "failing_ids", "worst_pass", "seed_dependent", "borderline_rows", "reaction", "degenerate_rows", "sign_agreement", "objective_relation",
            "fit_function", "origin_shift", "centred", "versions"]
 
 CLEAR_PASS_BELOW = 0.1
@@ -661,6 +661,22 @@ def failure_rows(runs: dict, doc: dict) -> list[dict[str, Any]]:
              "worst error / tolerance": "-" if o.ratio != o.ratio else f"{o.ratio:.3g}",
              "objective vs certified": objective_relation(o)}
             for p in PEERS for o in runs[p.name][0] if o.status == "fail"]
+
+
+def failing_ids(runs: dict) -> dict[str, list[str]]:
+    """``{peer name: sorted ids of the vectors it failed}``: what :data:`EXPECTED` records, for
+    re-recording it after a change of the vector file or of a pinned version."""
+    return {name: sorted(o.id for o in run[0] if o.status == "fail") for name, run in runs.items()}
+
+
+def worst_pass(outcomes: Iterable[check.Outcome]) -> tuple[str, float]:
+    """``(vector id, worst error / tolerance)`` of the passing outcome closest to its tolerance
+    (``("", nan)`` when none compared a number)."""
+    scored = [(o.ratio, o.id) for o in outcomes if o.status == "pass" and not math.isnan(o.ratio)]
+    if not scored:
+        return "", math.nan
+    ratio, vid = max(scored)
+    return vid, float(ratio)
 
 
 def seed_dependent(runs: dict) -> list[tuple[str, str]]:

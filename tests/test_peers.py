@@ -116,6 +116,7 @@ def test_record_mismatches_compares_only_verdicts_decided_with_margin():
 
 def test_margin_decided_verdicts_agree_with_the_record(runs):
     assert peers.record_mismatches(runs) == []
+    assert set(peers.failing_ids(runs)) == set(peers.EXPECTED)
 
 
 def test_every_clear_failure_has_a_known_reason(runs, vector_file):
@@ -212,9 +213,10 @@ def test_ransac_runs_are_deterministic_and_leave_the_random_state_alone(vector_f
     doc, _ = vector_file
     pts = np.asarray(vector(doc, "circle_fit-lower-geometric")["inputs"]["points"], dtype=float)
     random.seed(12345)
-    before = random.getstate()
+    before, numpy_before = random.getstate(), np.random.get_state()[1].copy()
     first = peers.ransac_run("Circle", pts)
-    assert random.getstate() == before
+    assert random.getstate() == before  # seeded for the run, restored after it
+    assert np.array_equal(np.random.get_state()[1], numpy_before)  # numpy's global generator unused
     second = peers.ransac_run("Circle", pts)
     assert np.array_equal(first.center, second.center) and first.radius == second.radius
 
@@ -301,8 +303,20 @@ def test_degenerate_input_reactions(runs, vector_file):
     assert rows["skspatial Plane.best_fit"]["TooFewPoints"] == "answered"  # a plane through two points
     assert rows["pyransac3d Sphere"]["CoplanarPoints"] == "answered"
     assert rows["circle_fit.riemannSWFLa"]["CollinearPoints"] == "answered"
-    assert rows["circle_fit.hyperLSQ"]["NonFinite"] == "returned NaN or inf"
+    assert all(rows["circle_fit.hyperLSQ"][f] == "returned NaN or inf"
+               for f in ("TooFewPoints", "CollinearPoints", "NonFinite"))
+    assert rows["circle_fit.kmh"]["CollinearPoints"] == rows["circle_fit.kmh"]["TooFewPoints"] == "answered"
+    assert rows["circle_fit.standardLSQ"]["TooFewPoints"] == "answered"
+    assert rows["pyransac3d Circle"]["NonFinite"] == "returned an empty model"
+    assert rows["pyransac3d Circle"]["CollinearPoints"] == rows["pyransac3d Plane"]["CollinearPoints"] == (
+        "returned an empty model")
     assert rows["skspatial Circle.best_fit"]["NonFinite"] == "raised ValueError"
+
+
+def test_skspatial_uncentred_lstsq_costs_no_verdict_here(runs):
+    outcomes = runs["skspatial Circle.best_fit"][0]
+    assert all(peers.outcome_margin(o) == "clear pass" for o in outcomes if o.result == "valid")
+    assert peers.worst_pass(outcomes)[1] < peers.CLEAR_PASS_BELOW
 
 
 def test_every_peer_is_mapped_and_judged(runs):
