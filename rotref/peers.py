@@ -924,7 +924,7 @@ EXPECTED = {  # seen with scikit-image 0.26.0, circle-fit 0.2.1, scikit-spatial 
         "classical_circle-paper-verification-geometric_plane",
     ],
     "pyransac3d Sphere": [
-        "classical_circle-coplanar-sphere_center",
+        "classical_circle-coplanar-sphere_center",  # rounding leaves its 4 x 4 determinant non-zero
         "classical_circle-nearly-coplanar-sphere_center",
     ],
     "pyransac3d Plane": [

@@ -260,23 +260,29 @@ def test_a_ransac_verdict_that_another_seed_could_change_is_borderline(runs, vec
     assert dependent and all(name.startswith("pyransac3d") for name, _ in dependent)
     # the paper's 4-point vectors: the circle through the first three points is one sample in four
     first3 = runs["pyransac3d Circle"][3]["classical_circle-paper-verification-circumcircle_first3"]
-    assert first3 == {"clear pass": 6, "clear fail": 18}
+    assert set(first3) == {"clear pass", "clear fail"} and first3["clear fail"] >= 12
     # noisy vectors of more than three points: no sample is a least-squares fit of all of them
     for vid, counts in runs["pyransac3d Circle"][3].items():
         if ("-lower-" in vid or "-arc" in vid) and len(vector(vector_file[0], vid)["inputs"]["points"]) > 3:
             assert set(counts) == {"clear fail"}, vid
 
 
-def test_pyransac_circle_divides_by_a_rounding_level_slope(vector_file):
+def test_pyransac_circle_gives_wrong_circles_on_noise_free_points(runs, vector_file):
+    # Its centre comes from chord slopes, guarded only against a slope of exactly zero; which samples
+    # meet a rounding-level slope depends on the last bits of the rotation, so the defect is asserted
+    # over all the noise-free samples, not for one triple.
     doc, _ = vector_file
+    spreads = runs["pyransac3d Circle"][3]
+    noise_free = [vid for vid in spreads if "noisefree" in vid and vector(doc, vid)["result"] == "valid"]
+    assert sum(spreads[vid].get("clear fail", 0) for vid in noise_free) > 0
+    # each order of three points on a circle gives no model, the circle, or another circle; the
+    # specification's cross-product formula gives the circle
     vec = vector(doc, "circle_fit-noisefree6-geometric")
     xyz = np.asarray(vec["inputs"]["points"], dtype=float)[[0, 1, 3]]
     radius = vec["expected"]["radius"]
     models = peers.sample_orders("Circle", xyz)
-    found = [m[1] for m in models if m is not None]
-    assert len(models) == 6 and None in models  # a vertical chord: no model
-    assert min(abs(r - radius) for r in found) < 1e-9 and max(abs(r - radius) for r in found) > 1.0
-    u, v = xyz[1] - xyz[0], xyz[2] - xyz[0]  # the cross-product formula of the specification: exact
+    assert len(models) == 6 and any(m is not None and abs(m[1] - radius) < 1e-9 for m in models)
+    u, v = xyz[1] - xyz[0], xyz[2] - xyz[0]
     w = np.cross(u, v)
     centre = xyz[0] + np.cross(u @ u * v - v @ v * u, w) / (2 * w @ w)
     assert abs(np.linalg.norm(centre - xyz[0]) - radius) < 1e-9
