@@ -93,7 +93,7 @@ def project_to_plane(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 # ----------------------------------------------------------------------------------------------
-# the library calls (each returns centre (2,), radius or raises)
+# the library calls (each returns (centre, radius), for a plane (unit normal, a point of it), or raises)
 
 
 def _skimage(xy: ArrayLike) -> tuple[np.ndarray, float]:
