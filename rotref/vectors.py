@@ -86,7 +86,8 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["FORMAT_VERSION", "SCHEMA_NAME", "NOTES", "DIFFICULTIES", "HEADER", "CASES", "cases_of", "cases",
            "noisy_arc", "noisy_arc_2d", "GRADES", "test_groups", "build", "template", "parse_args", "dumps", "main",
-           "encode_number", "decode_inputs"]
+           "encode_number", "decode_inputs", "CERTIFIED_DIR", "CACHE_FORMAT", "group_hash", "load_certified",
+           "certify_groups", "write_certified"]
 
 FORMAT_VERSION = "2.0"
 SCHEMA_NAME = spec.SCHEMA_FILES["vectors"]
@@ -220,17 +221,31 @@ def _certify(stage: str, variant: str, inputs: dict[str, Any]
     return expected, tolerance, accuracy, sensitivity, sorted(set(flags))
 
 
-def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: Sequence[str], comment: str,
-            result: str = "valid", exact: dict[str, Any] | None = None, difficulty: str | None = None
-            ) -> dict[str, Any]:
-    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
-    ``acceptable`` vector is one it answers)."""
+def _certified(stage: str, variant: str, inputs: dict[str, Any]) -> dict[str, Any]:
+    """Everything the 50-digit code certifies about one vector's inputs (the expensive part, cached by
+    :func:`certify_groups`): whether it refuses them (``found``, ``reason``) and, for an answered input,
+    what :func:`_certify` returns and the objective. JSON-ready (floats round-trip exactly)."""
     inputs = _to_float(inputs)
     try:
         highprec.evaluate(stage, variant, inputs)
-        found = "valid"
     except ValueError as exc:
-        found, reason = "invalid", str(exc)
+        return {"found": "invalid", "reason": str(exc)}
+    out: dict[str, Any] = {"found": "valid", "certify": list(_certify(stage, variant, inputs))}
+    rss = highprec.objective(stage, variant, inputs)
+    out["objective"] = None if rss is None else float(rss)
+    return out
+
+
+def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: Sequence[str], comment: str,
+            result: str = "valid", exact: dict[str, Any] | None = None, difficulty: str | None = None,
+            certified: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
+    ``acceptable`` vector is one it answers); ``certified`` is :func:`_certified` of its inputs (computed
+    here when not given)."""
+    inputs = _to_float(inputs)
+    if certified is None:
+        certified = _certified(stage, variant, inputs)
+    found, reason = certified["found"], certified.get("reason", "")
     if found != ("valid" if result == "acceptable" else result):
         raise RuntimeError(f"vector {vid}: expected {result}, the 50-digit code says {found}")
     if (result == "acceptable") != (spec.REFUSAL_ALLOWED in flags):
@@ -238,13 +253,12 @@ def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: S
                            f"{spec.REFUSAL_ALLOWED}")
     vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _encode(inputs)}
     if result != "invalid":
-        expected, tol, acc, sens, auto = _certify(stage, variant, inputs)
+        expected, tol, acc, sens, auto = certified["certify"]
         if exact is not None:
             _assert_exact(vid, expected, exact, tol)
         vec.update(expected=expected, tolerance=tol, accuracy=acc, sensitivity=sens)
-        rss = highprec.objective(stage, variant, inputs)
-        if rss is not None:
-            vec["objective"] = float(rss)
+        if certified.get("objective") is not None:
+            vec["objective"] = certified["objective"]
         flags = list(flags) + [f for f in auto if f not in flags]
     else:
         comment = f"{comment} (refused by rotref.highprec: {reason})"
@@ -264,6 +278,155 @@ def _assert_exact(vid: str, expected: dict[str, Any], exact: dict[str, Any], tol
         for (p, e), (_, x) in zip(_tree.leaves(expected[f]), _tree.leaves(val)):
             if abs(e - x) > 1e-12 * max(1.0, abs(x)):
                 raise RuntimeError(f"vector {vid}: {f}{list(p)} = {e!r}, exact answer {x!r}")
+
+
+# ----------------------------------------------------------------------------------------------
+# certify once: the certified values are data (data/certified/<stage>.json), recomputed per group
+#
+# A test group (stage, variant) is recertified only when its content hash changes. The hash covers
+# the group's vectors (ids, asserted results, inputs), its functional model (rotref.spec.group_model),
+# the source of the rotref.highprec functions its stage evaluation reaches (an AST closure from the
+# stage's entry in highprec.STAGES and highprec.objective), the source of the functions of this module
+# that turn 50-digit values into a vector's certified fields (a closure from _certified: tolerance,
+# accuracy, sensitivity) with the constants they read, and the mpmath version.
+
+CERTIFIED_DIR = paper.DATA_DIR / "certified"
+"""Where the certified values live, one JSON file per stage."""
+
+CACHE_FORMAT = 1
+"""Version of the cache files' layout (part of every group hash)."""
+
+_HASH_ROOTS = {"highprec": ("objective", "evaluate"), "vectors": ("_certified",)}
+"""The functions whose closures a group's hash covers (besides the stage's own highprec entry)."""
+
+
+@lru_cache(maxsize=None)
+def _top_level(module_name: str) -> tuple[dict[str, str], dict[str, frozenset[str]]]:
+    """The top-level definitions of a rotref module: name -> source text, name -> names it uses."""
+    import ast
+    import importlib
+
+    module = importlib.import_module(f"rotref.{module_name}")
+    text = Path(str(module.__file__)).read_text(encoding="utf-8")
+    tree = ast.parse(text)
+    source: dict[str, str] = {}
+    uses: dict[str, frozenset[str]] = {}
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names = [node.name]
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names = [t.id for t in targets if isinstance(t, ast.Name)]
+        else:
+            continue
+        seg = ast.get_source_segment(text, node) or ""
+        used = frozenset(n.id for n in ast.walk(node) if isinstance(n, ast.Name))
+        for name in names:
+            source[name] = source.get(name, "") + seg
+            uses[name] = uses.get(name, frozenset()) | used
+    return source, uses
+
+
+def _closure_source(module_name: str, roots: Iterable[str], exclude: Iterable[str] = ()) -> str:
+    """The source of ``roots`` and of every top-level definition of the module they reach by name."""
+    source, uses = _top_level(module_name)
+    skip = set(exclude)
+    seen: set[str] = set()
+    todo = [r for r in roots if r in source]
+    while todo:
+        name = todo.pop()
+        if name in seen or name in skip:
+            continue
+        seen.add(name)
+        todo.extend(n for n in uses[name] if n in source and n not in seen)
+    return "\n".join(f"# {name}\n{source[name]}" for name in sorted(seen))
+
+
+def _group_key(stage: str, variant: str) -> str:
+    return f"{stage}/{variant}"
+
+
+def group_hash(stage: str, variant: str, group_cases: Sequence[Case]) -> str:
+    """The content hash of one test group (see the comment above :data:`CERTIFIED_DIR`)."""
+    import hashlib
+
+    entry = highprec.STAGES[stage].__name__
+    parts = {
+        "format": CACHE_FORMAT,
+        "mpmath": mpmath.__version__,
+        "model": spec.group_model(stage, variant),
+        "highprec": _closure_source("highprec", (entry,) + _HASH_ROOTS["highprec"], exclude=("STAGES",)),
+        "vectors": _closure_source("vectors", _HASH_ROOTS["vectors"]),
+        "cases": [[c["vid"], c.get("result", "valid"), _encode(_to_float(c["inputs"]))] for c in group_cases],
+    }
+    text = json.dumps(parts, sort_keys=True, ensure_ascii=False, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _cache_path(folder: Path, stage: str) -> Path:
+    return Path(folder) / f"{stage}.json"
+
+
+def load_certified(folder: str | Path = CERTIFIED_DIR) -> dict[str, dict]:
+    """The committed certified values: ``{"stage/variant": {"hash": str, "vectors": {id: entry}}}``
+    (empty when the folder or a file is missing)."""
+    out: dict[str, dict] = {}
+    for stage in spec.stages():
+        path = _cache_path(Path(folder), stage)
+        if path.is_file():
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            if doc.get("format") == CACHE_FORMAT:
+                for variant, group in doc["groups"].items():
+                    out[_group_key(stage, variant)] = group
+    return out
+
+
+def certify_groups(all_cases: Sequence[Case], recertify: bool = False, folder: str | Path = CERTIFIED_DIR,
+                   log: Callable[[str], None] | None = None) -> tuple[dict[str, dict], dict[str, dict], list[str]]:
+    """The certified values of every case, from the cache where a group's hash matches.
+
+    Returns ``(entries by vector id, the cache as it now is, the groups recomputed)``; ``recertify``
+    recomputes every group."""
+    cache = {} if recertify else load_certified(folder)
+    grouped: dict[str, list[Case]] = {}
+    for c in all_cases:
+        grouped.setdefault(_group_key(c["stage"], c["variant"]), []).append(c)
+    entries: dict[str, dict] = {}
+    fresh: dict[str, dict] = {}
+    changed: list[str] = []
+    for key, group in grouped.items():
+        stage, variant = key.split("/", 1)
+        h = group_hash(stage, variant, group)
+        cached = cache.get(key)
+        if cached is not None and cached.get("hash") == h and all(c["vid"] in cached["vectors"] for c in group):
+            fresh[key] = {"hash": h, "vectors": {c["vid"]: cached["vectors"][c["vid"]] for c in group}}
+        else:
+            if log is not None:
+                log(f"certifying {key} ({len(group)} vectors)")
+            fresh[key] = {"hash": h, "vectors": {c["vid"]: _certified(stage, variant, c["inputs"]) for c in group}}
+            changed.append(key)
+        entries.update(fresh[key]["vectors"])
+    return entries, fresh, changed
+
+
+def write_certified(cache: dict[str, dict], folder: str | Path = CERTIFIED_DIR) -> list[Path]:
+    """Write the cache, one file per stage (groups in file order); returns the paths whose text changed."""
+    by_stage: dict[str, dict[str, dict]] = {}
+    for key, group in cache.items():
+        stage, variant = key.split("/", 1)
+        by_stage.setdefault(stage, {})[variant] = group
+    written = []
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    for stage, groups in by_stage.items():
+        path = _cache_path(Path(folder), stage)
+        text = dumps({"format": CACHE_FORMAT, "stage": stage,
+                      "comment": "certified values of rotref.highprec, reused while each group's hash matches "
+                                 "(python -m rotref vectors --recertify recomputes all)",
+                      "groups": groups})
+        if not path.is_file() or path.read_text(encoding="utf-8") != text:
+            path.write_text(text, encoding="utf-8")
+            written.append(path)
+    return written
 
 
 # ----------------------------------------------------------------------------------------------
@@ -856,9 +1019,18 @@ def test_groups(vectors: list[dict]) -> list[dict]:
     return list(groups.values())
 
 
-def build() -> dict:
-    """The whole vector file as a JSON-ready dict."""
-    vectors = [_vector(**case) for case in cases()]
+def build(recertify: bool = False, folder: str | Path = CERTIFIED_DIR, write_cache: bool = False,
+          log: Callable[[str], None] | None = None) -> dict:
+    """The whole vector file as a JSON-ready dict.
+
+    The certified values come from the cache in ``folder`` for every group whose hash matches
+    (:func:`certify_groups`); the others, or all with ``recertify``, are computed at 50 digits.
+    ``write_cache`` writes the updated cache back."""
+    all_cases = cases()
+    entries, cache, changed = certify_groups(all_cases, recertify=recertify, folder=folder, log=log)
+    if write_cache and (changed or recertify):
+        write_certified(cache, folder)
+    vectors = [_vector(**case, certified=entries[case["vid"]]) for case in all_cases]
     ids = [v["id"] for v in vectors]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
@@ -933,6 +1105,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--schemas", action="store_true",
                         help="rewrite data/vectors.schema.json and data/check-report.schema.json from the registry "
                              "(rotref.spec) instead")
+    parser.add_argument("--recertify", action="store_true",
+                        help="recompute every group's certified values at high precision (default: reuse those in "
+                             "data/certified/ for every group whose inputs and definitions are unchanged)")
     parser.add_argument("--vectors", default=None,
                         help="vector file the template is for (default: rotref's data/vectors.json)")
     add_quiet(parser)
@@ -964,8 +1139,12 @@ def main(argv: list[str]) -> int:
         return 0
     elif args.vectors is not None:
         raise ValueError("--vectors goes with --template")
-    with Progress("rotref vectors", quiet=args.quiet).task("computing the vectors at high precision"):
-        text = dumps(build())
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    with Progress("rotref vectors", quiet=args.quiet).task("computing the vectors (certified values cached)"):
+        text = dumps(build(recertify=args.recertify, write_cache=True, log=log))
     if args.out == "-":
         _write_stdout(text)
     else:

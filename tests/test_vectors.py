@@ -32,6 +32,45 @@ def test_committed_file_is_current():
         "data/vectors.json is out of date: run python -m rotref vectors --out data/vectors.json"
 
 
+def test_certified_cache_is_current():
+    """data/certified/ holds every group's certified values under its current hash (nothing to recompute);
+    regenerate: python -m rotref vectors --out data/vectors.json (writes the groups that changed)."""
+    all_cases = vectors.cases()
+    committed = vectors.load_certified()
+    grouped: dict = {}
+    for c in all_cases:
+        grouped.setdefault(f"{c['stage']}/{c['variant']}", []).append(c)
+    assert set(committed) == set(grouped), "one cache entry per test group, and only those"
+    for key, group in grouped.items():
+        stage, variant = key.split("/", 1)
+        assert committed[key]["hash"] == vectors.group_hash(stage, variant, group), f"{key}: stale certified values"
+        assert list(committed[key]["vectors"]) == [c["vid"] for c in group], key
+
+
+def test_cached_values_are_what_highprec_computes(tmp_path):
+    """Recertifying cheap groups from scratch gives the cached entries exactly (the cache is not a copy
+    of something else)."""
+    committed = vectors.load_certified()
+    picked = [c for c in vectors.cases() if (c["stage"], c["variant"]) in
+              {("plane", "svd"), ("distortion", "printed"), ("circle_fit_2d", "kasa")}]
+    entries, _, changed = vectors.certify_groups(picked, folder=tmp_path)  # an empty folder: computes all
+    assert len(changed) == 3
+    for c in picked:
+        assert entries[c["vid"]] == committed[f"{c['stage']}/{c['variant']}"]["vectors"][c["vid"]], c["vid"]
+
+
+def test_group_hash_follows_inputs_and_definitions():
+    group = [c for c in vectors.cases() if (c["stage"], c["variant"]) == ("plane", "svd")]
+    h = vectors.group_hash("plane", "svd", group)
+    moved = [dict(group[0], inputs={"points": [[x + 1e-9, y, z] for x, y, z in group[0]["inputs"]["points"]]})]
+    assert vectors.group_hash("plane", "svd", moved + group[1:]) != h
+    assert vectors.group_hash("plane", "svd", group[1:]) != h
+    assert vectors.group_hash("plane", "eq1", group) != h
+    src = vectors._closure_source("highprec", ("_plane",))
+    assert "def plane_svd" in src and "def _orient" in src and "def resect" not in src
+    assert "def _certify" in vectors._closure_source("vectors", ("_certified",))
+
+
 def test_coverage(doc):
     vecs = doc["vectors"]
     valid = [v for v in vecs if v["result"] == "valid"]
