@@ -78,7 +78,7 @@ __all__ = [
     "bisectors", "meeting_point_squared", "weighted_radius", "line_distances", "equal_weight",
     "distortion_offset", "undistort_first_order", "rotation_matrix", "project", "intersect", "resect", "STAGES",
     "evaluate", "FIT_METHODS", "circle_fit", "circle_fit_2d", "fit_objective", "objective", "bisector_weights",
-    "weighted_iteration",
+    "weighted_iteration", "certified_objective", "start_values", "ITERATIVE_GROUPS", "START_RULE",
 ]
 
 # Types (mpmath has no annotations, so to mypy an mpf is Any): inputs are plain numbers taken as exact
@@ -713,13 +713,15 @@ def _model(R: Sequence[Sequence[mpf]], S: Sequence[mpf], f: mpf, pp: Sequence[mp
     return xy, jac
 
 
-def intersect(image_points: _Points, cameras: Sequence[_Camera], sign: str = "minus", max_iter: int = 100) -> _Fields:
+def intersect(image_points: _Points, cameras: Sequence[_Camera], sign: str = "minus", max_iter: int = 100,
+              start: _Vec | None = None) -> _Fields:
     """Forward intersection: the object point minimising the sum of squared image residuals.
 
     Model: eq. 9 per photo, ``x = -f u / w + s dx`` with ``s`` from ``sign`` (``minus``: -1, as
     printed). Start: the least-squares meeting point of the photos' rays through the measured image
     points (each ray ``S + t R (x - s dx, y - s dy, -f)``); then Gauss-Newton with the analytic
     Jacobian until the step is below ``10^-(dps-5)`` of the base length. Returns ``{'point'}``.
+    ``start`` replaces the rays' meeting point as the first iterate.
     """
     if len(cameras) < 2 or len(image_points) != len(cameras):
         raise ValueError("need at least two photos and one image point per photo")
@@ -730,7 +732,7 @@ def intersect(image_points: _Points, cameras: Sequence[_Camera], sign: str = "mi
         c = [x - pp[0], y - pp[1], -f]
         origins.append(S)
         dirs.append([_dot(R[r], c) for r in range(3)])
-    X = meeting_point_squared(origins, dirs)
+    X = meeting_point_squared(origins, dirs) if start is None else _v(start)
     base = max(_norm(_sub(a, b)) for a in origins for b in origins) or mpf(1)
     for _ in range(max_iter):
         JTJ = [[mpf(0)] * 3 for _ in range(3)]
@@ -926,8 +928,10 @@ def _taubin(q: Sequence[Sequence[mpf]]) -> tuple[list[mpf], mpf]:
     return _circle_of([A, b, c, -zbar * A])
 
 
-def _geometric_2d(q: Sequence[Sequence[mpf]], max_iter: int = 500) -> tuple[list[mpf], mpf]:
-    c, r = _kasa_2d(q)
+def _geometric_2d(q: Sequence[Sequence[mpf]], max_iter: int = 500,
+                  start: tuple[Sequence[mpf], mpf] | None = None) -> tuple[list[mpf], mpf]:
+    """Gauss-Newton for ``min sum (|q - c| - R)^2`` from ``start`` (default: the Kasa circle)."""
+    c, r = _kasa_2d(q) if start is None else (list(start[0]), mpf(start[1]))
     for _ in range(max_iter):
         J, res = [], []
         for p in q:
@@ -1038,7 +1042,19 @@ def bisector_weights(images: Sequence[_Points], cameras: Sequence[_Camera], coef
 def weighted_iteration(points: _Points, images: Sequence[_Points], cameras: Sequence[_Camera],
                        coefficients: Mapping[str, float], center: _Vec, threshold: float,
                        max_iterations: float) -> _Fields:
-    """Fig. 9 under the record's readings: ``{'center', 'radius', 'qdyd', 'loop'}`` of the chosen loop."""
+    """Fig. 9 under the record's readings: ``{'center', 'radius', 'qdyd', 'loop'}`` of the chosen loop.
+
+    Loop k takes the weights QL_g from the previous centre o_{k-1} (the start for k = 1), moves the
+    centre to the squared meeting point o_k with those weights, and measures QDYD_k = sum_g QL_g(o_{k-1})
+    d_g(o_k) with the same (old) weights and the new centre's distances."""
+    out = _iteration_record(points, images, cameras, coefficients, center, threshold, max_iterations)
+    return {k: out[k] for k in ("center", "radius", "qdyd", "loop")}
+
+
+def _iteration_record(points: _Points, images: Sequence[_Points], cameras: Sequence[_Camera],
+                      coefficients: Mapping[str, float], center: _Vec, threshold: float,
+                      max_iterations: float) -> _Fields:
+    """The chosen loop of :func:`weighted_iteration` with its ``objective``, sum_g QL_g(o_{k-1}) d_g(o_k)^2."""
     _check_points(points)
     n = plane_svd(points)["normal"]
     lines = bisectors(points, n, "midpoint")
@@ -1053,10 +1069,13 @@ def weighted_iteration(points: _Points, images: Sequence[_Points], cameras: Sequ
         w6 = dd if any(d != 0 for d in dd) else [mpf(1)] * len(dd)
         total = sum(w6)
         radius = sum((wg / total * _norm(_sub(o, p)) for wg, p in zip(w6, feet)), mpf(0))
-        records.append({"center": o, "radius": radius, "qdyd": qdyd, "loop": mpf(k)})
+        objective = sum((wg * d * d for wg, d in zip(w, dd)), mpf(0))
+        records.append({"center": o, "radius": radius, "qdyd": qdyd, "loop": mpf(k), "objective": objective})
         if qdyd <= threshold:
-            return records[-1]
-    return min(records, key=lambda r: r["qdyd"])
+            break
+    else:
+        return min(records, key=lambda r: r["qdyd"])
+    return records[-1]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -1154,3 +1173,219 @@ def evaluate(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIG
         raise ValueError(f"unknown variant {variant!r} of stage {stage!r}")
     with mpmath.workdps(dps):
         return fn(variant, inputs)
+
+
+# ----------------------------------------------------------------------------------------------
+# certified objectives, residual standard deviations and degrees of freedom (NIST StRD style), and
+# near / far start values of the iterative groups, all at the certified solution
+
+
+def _residual_stage(stage: str, variant: str, inputs: Mapping[str, Any], out: _Fields
+                    ) -> tuple[list[mpf], int | None] | None:
+    """What a fit minimises at its solution ``out``: (the terms, the degrees of freedom). The objective is
+    the sum of the squared terms when the degrees of freedom are given (least squares), else the sum of
+    the terms (a sum of distances). None for a stage or variant that minimises nothing."""
+    if stage == "plane":
+        pts = _pts(inputs["points"])
+        if variant == "svd":
+            n, off = out["normal"], out["offset"]
+            return [_dot(n, q) + off for q in pts], len(pts) - 3
+        a = out["coefficients"]
+        return [_dot(a, q) + 1 for q in pts], len(pts) - 3
+    if stage == "classical_circle":
+        pts = _pts(inputs["points"])
+        if variant.startswith("sphere"):
+            try:
+                sc, R = sphere_fit(inputs["points"])
+            except ValueError:  # exactly coplanar: the whole family of spheres has the in-plane Kasa value
+                c, e1, e2, uv = _plane_frame(inputs["points"])
+                c2, r2 = _kasa_2d(uv)
+                return [_norm(_sub(q, c2)) ** 2 - r2 ** 2 for q in uv], len(pts) - 3
+            return [_norm(_sub(q, sc)) ** 2 - R ** 2 for q in pts], len(pts) - 4
+        if variant in ("kasa_plane", "geometric_plane"):
+            method = "kasa" if variant == "kasa_plane" else "geometric"
+            return _in_plane_terms(inputs["points"], out, method), len(pts) - 3
+        return None
+    if stage == "meeting_point":
+        d = line_distances(out["center"], inputs["line_points"], inputs["directions"])
+        w = [mpf(1)] * len(d) if inputs.get("weights") is None else _v(inputs["weights"])
+        if variant == "squared":
+            return [mpmath.sqrt(wg) * x for wg, x in zip(w, d)], 2 * len(d) - 3
+        return [wg * x for wg, x in zip(w, d)], None
+    if stage == "equal_weight":
+        opts = EQUAL_WEIGHT_VARIANTS[variant]
+        n = plane_svd(inputs["points"])["normal"] if opts["plane"] == "svd" else plane_eq1(inputs["points"])["normal"]
+        lines = bisectors(inputs["points"], n, opts["through"])
+        d = line_distances(out["center"], lines["points"], lines["directions"])
+        return d, (None if opts.get("objective") == "sum" else len(d) - 2)
+    if stage == "intersection":
+        res = []
+        for xy, cam in zip(_pts2(inputs["image_points"]), inputs["cameras"]):
+            m = project([out["point"]], cam["position"], cam["angles"], cam["focal_length"], cam["principal_point"],
+                        variant)[0]
+            res += [xy[0] - m[0], xy[1] - m[1]]
+        return res, len(res) - 3
+    if stage == "resection":
+        model = project(inputs["object_points"], out["position"], out["angles"], inputs["focal_length"],
+                        inputs["principal_point"], variant)
+        res = [o[c] - m[c] for o, m in zip(_pts2(inputs["image_points"]), model) for c in range(2)]
+        return res, len(res) - 6
+    if stage in ("circle_fit", "circle_fit_2d"):
+        return _in_plane_terms(inputs["points"], out, variant), len(inputs["points"]) - 3
+    if stage == "iteration":
+        rec = _iteration_record(inputs["points"], inputs["images"], inputs["cameras"], inputs["coefficients"],
+                                inputs["center"], inputs["threshold"], inputs["max_iterations"])
+        return [mpmath.sqrt(rec["objective"])], len(inputs["points"]) - 3
+    return None
+
+
+def _in_plane_terms(points: _Points, out: _Fields, method: str) -> list[mpf]:
+    """The terms a standard circle fit minimises at its solution, in the points' plane (2D points as given).
+
+    kasa ``|q - c|^2 - R^2``; geometric ``|q - c| - R``; the constrained algebraic fits the algebraic
+    distance ``A |q|^2 + B x + C y + D = A (|q - c|^2 - R^2)`` under their normalisation: Pratt
+    ``4 A^2 R^2 = 1``, Taubin ``4 A^2 mean |q - c|^2 = 1``, Hyper ``4 A^2 (2 mean |q - c|^2 - R^2) = 1``."""
+    if len(points[0]) == 2:
+        q, c = _pts2(points), list(out["center"])
+    else:
+        c0, e1, e2, q = _plane_frame(points)
+        d = _sub(out["center"], c0)
+        c = [_dot(d, e1), _dot(d, e2)]
+    R = mpf(out["radius"])
+    dist = [_norm(_sub(p, c)) for p in q]
+    alg = [x * x - R * R for x in dist]
+    if method == "kasa":
+        return alg
+    if method == "geometric":
+        return [x - R for x in dist]
+    mean = sum((x * x for x in dist), mpf(0)) / len(dist)
+    norm = {"pratt": 4 * R * R, "taubin": 4 * mean, "hyper": 4 * (2 * mean - R * R)}[method]
+    return [t / mpmath.sqrt(norm) for t in alg]
+
+
+def certified_objective(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIGITS
+                        ) -> dict[str, Any] | None:
+    """``{'objective', 'dof'}`` (and ``'residual_sd'`` = sqrt(objective / dof) for a least-squares fit with
+    dof > 0) at the certified solution, or None for a group that minimises nothing."""
+    with mpmath.workdps(dps):
+        out = evaluate(stage, variant, inputs, dps)
+        found = _residual_stage(stage, variant, inputs, out)
+        if found is None:
+            return None
+        terms, dof = found
+        if dof is None:
+            return {"objective": sum(terms, mpf(0))}
+        # as many residuals as parameters: the solution interpolates, and the objective is exactly 0
+        rss = sum((t * t for t in terms), mpf(0)) if dof > 0 else mpf(0)
+        cert: dict[str, Any] = {"objective": rss, "dof": dof}
+        if dof > 0:
+            cert["residual_sd"] = mpmath.sqrt(rss / dof)
+        return cert
+
+
+ITERATIVE_GROUPS = {
+    "classical_circle": ("geometric_plane",), "circle_fit": ("geometric",), "circle_fit_2d": ("geometric",),
+    "meeting_point": ("sum",), "equal_weight": ("as_printed",), "intersection": ("minus", "plus", "none"),
+    "resection": ("minus", "plus", "none"),
+}
+"""The groups solved by iteration, which carry near and far start values (:func:`start_values`)."""
+
+_FAR = (mpf("0.5"), mpf("0.25"), mpf("0.1"))
+"""The far start's relative distances, tried in turn until the reference solver reaches the certified
+minimum from it."""
+
+
+START_RULE = (
+    "Circles: the centre moved in the plane along the first in-plane axis (2D: along (1, -1)/sqrt 2) by 0.01 R "
+    "(near) or f R (far), the radius times 1.01 or 1 + f. Intersection: the point moved along (1, -1, 1)/sqrt 3 "
+    "by 1e-3 (near) or f (far) times its distance from the nearest projection centre. Resection: near = the "
+    "input 'initial'; far = 'initial' with the position moved along (1, -1, 1)/sqrt 3 by f/10 of the control "
+    "points' largest distance apart and every angle by f/10 rad. Sum-of-distances meeting points (convex: "
+    "every start reaches the minimum): the centre moved along (1, -1, 1)/sqrt 3 by 0.01 (near) or 1 (far) "
+    "times the root-mean-square distance of the line points from it. f is the first of 0.5, 0.25, 0.1 from "
+    "which rotref.highprec's Gauss-Newton reaches the certified minimum."
+)
+"""How :func:`start_values` chooses the starts (the vector file's header carries it)."""
+
+
+def _close(a: Sequence[mpf], b: Sequence[mpf], scale: mpf) -> bool:
+    return all(abs(x - y) <= mpf(10) ** (-(mp.dps - 10)) * scale for x, y in zip(a, b))
+
+
+def start_values(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DIGITS) -> dict[str, Any] | None:
+    """Near and far starts of an iterative group (:data:`ITERATIVE_GROUPS`), shaped like the output
+    fields, by :data:`START_RULE`; None for any other group."""
+    if variant not in ITERATIVE_GROUPS.get(stage, ()):
+        return None
+    with mpmath.workdps(dps):
+        out = evaluate(stage, variant, inputs, dps)
+        diag = [1 / mpmath.sqrt(3), -1 / mpmath.sqrt(3), 1 / mpmath.sqrt(3)]
+        if stage in ("classical_circle", "circle_fit", "circle_fit_2d"):
+            R = out["radius"]
+            flat = len(inputs["points"][0]) == 2
+            if flat:
+                axis = [1 / mpmath.sqrt(2), -1 / mpmath.sqrt(2)]
+                q, c_in = _pts2(inputs["points"]), list(out["center"])
+            else:
+                c0, e1, e2, q = _plane_frame(inputs["points"])
+                axis = e1
+                d = _sub(out["center"], c0)
+                c_in = [_dot(d, e1), _dot(d, e2)]
+
+            def moved(f: mpf) -> _Fields:
+                return {"center": _add(out["center"], _scale(f * R, axis)), "radius": R * (1 + f)}
+
+            def reaches(f: mpf) -> bool:
+                start = ([c_in[0] + f * R / mpmath.sqrt(2), c_in[1] - f * R / mpmath.sqrt(2)] if flat
+                         else [c_in[0] + f * R, c_in[1]], R * (1 + f))
+                try:
+                    c, r = _geometric_2d(q, start=start)
+                except ValueError:
+                    return False
+                return _close(c + [r], c_in + [R], R)
+
+            near = moved(mpf("0.01"))
+            far = next((moved(f) for f in _FAR if reaches(f)), None)
+        elif stage == "intersection":
+            X = out["point"]
+            D = min(_norm(_sub(X, _v(c["position"]))) for c in inputs["cameras"])
+            near = {"point": _add(X, _scale(D / 1000, diag))}
+            far = None
+            for f in _FAR:
+                start = _add(X, _scale(f * D, diag))
+                try:
+                    got = intersect(inputs["image_points"], inputs["cameras"], variant, start=start)["point"]
+                except ValueError:
+                    continue
+                if _close(got, X, D):
+                    far = {"point": start}
+                    break
+        elif stage == "resection":
+            ini = _v(inputs["initial"])
+            near = {"position": ini[:3], "angles": ini[3:]}
+            obj = _pts(inputs["object_points"])
+            spread = max(_norm(_sub(a, b)) for a in obj for b in obj)
+            far = None
+            for f in _FAR:
+                start = _add(ini[:3], _scale(f / 10 * spread, diag)) + [a + f / 10 for a in ini[3:]]
+                try:
+                    got = resect(inputs["object_points"], inputs["image_points"], inputs["focal_length"],
+                                 inputs["principal_point"], start, variant)
+                except ValueError:
+                    continue
+                if _close(got["position"], out["position"], spread) and _close(got["angles"], out["angles"], mpf(1)):
+                    far = {"position": start[:3], "angles": start[3:]}
+                    break
+        else:  # convex sums of distances
+            if stage == "meeting_point":
+                P = _pts(inputs["line_points"])
+            else:
+                opts = EQUAL_WEIGHT_VARIANTS[variant]
+                n = (plane_svd(inputs["points"]) if opts["plane"] == "svd" else plane_eq1(inputs["points"]))["normal"]
+                P = _pts(bisectors(inputs["points"], n, opts["through"])["points"])
+            o = out["center"]
+            rms = mpmath.sqrt(sum((_norm(_sub(p, o)) ** 2 for p in P), mpf(0)) / len(P))
+            near, far = {"center": _add(o, _scale(rms / 100, diag))}, {"center": _add(o, _scale(rms, diag))}
+        if far is None:
+            raise ValueError(f"{stage}/{variant}: no far start reaches the certified minimum")
+        return {"near": near, "far": far}

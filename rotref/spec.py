@@ -32,7 +32,7 @@ from rotref.fits.models import NORMAL_SIGN as _NORMAL_SIGN, POINTS_REFUSED as _P
 __all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSWERED", "CERTIFIED_FIELDS",
            "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
            "required_inputs", "outputs", "output_fields", "refusals", "group_model", "stage_markdown",
-           "variant_markdown", "CAMERA_KEYS", "DISTORTION_KEYS", "POINTS_2D_STAGES", "SCHEMA_FILES",
+           "variant_markdown", "BUG_TYPES", "FLAG_TYPES", "GROUP_TYPES", "INTEGER_FIELDS", "note", "CAMERA_KEYS", "DISTORTION_KEYS", "POINTS_2D_STAGES", "SCHEMA_FILES",
            "vectors_schema", "report_schema", "schema_text", "write_schemas", "bullets_markdown"]
 
 COMMON = [
@@ -323,6 +323,77 @@ FLAGS = {
 """Every flag a vector can carry, and what it means (the file's ``notes`` carry those used)."""
 
 
+BUG_TYPES: tuple[str, ...] = ("BASIC", "EDGE_CASE", "MODIFIED_PARAMETER", "MISSING_STEP", "KNOWN_BUG",
+                              "FUNCTIONALITY", "WRONG_PRIMITIVE", "DEFINED", "PAPER")
+"""The ``bugType`` of a note (Project Wycheproof's vocabulary, plus PAPER for the paper's numbers)."""
+
+FLAG_TYPES: dict[str, tuple[str, str]] = {
+    "PaperVerification": ("PAPER", "an implementation that reads the paper's method or its verification tables "
+                                   "differently gets other numbers"),
+    "PaperEngineering": ("PAPER", "an implementation that reads the paper's method or its engineering tables "
+                                  "differently gets other numbers"),
+    "PaperCalibration": ("PAPER", "an implementation that rescales Table 4's coefficients (normalised "
+                                  "coordinates) gets much smaller offsets"),
+    "PaperWeighting": ("PAPER", "an implementation of another reading of eqs. 12-16 gets other weights and "
+                                "another centre"),
+    "NoiseFree": ("BASIC", "a wrong formula or sign misses the exact circle"),
+    "Synthetic": ("BASIC", "none by itself: it marks constructed inputs"),
+    "StandardFit": ("FUNCTIONALITY", "a library fit that is not the named estimator, or an estimator with a "
+                                     "defect, misses its certified circle"),
+    "Graded": ("FUNCTIONALITY", "an implementation that works on uncentred sums loses digits on the average and "
+                                "higher grades and misses the tolerance"),
+    "NoisyShortArc": ("EDGE_CASE", "a fit that is unstable on short arcs, or a different reading, moves the "
+                                   "centre by far more than the tolerance"),
+    "LargeOffset": ("EDGE_CASE", "uncentred normal equations lose digits to cancellation and miss the tolerance"),
+    "NearlyCollinear": ("EDGE_CASE", "a formula that cancels (such as the uncentred normal equations of the "
+                                     "meeting point) loses most digits; a loose collinearity test refuses a valid "
+                                     "input"),
+    "NearlyCoplanar": ("EDGE_CASE", "a sphere fit without centring or with a loose coplanarity test returns "
+                                    "another sphere or refuses"),
+    "NearOrigin": ("EDGE_CASE", "eq. 1's coefficients are large: a loose plane-through-origin test refuses a "
+                                "valid input"),
+    "IllConditioned": ("DEFINED", "none by itself: the tolerance is wide because the problem amplifies rounding"),
+    "PlaneThroughOrigin": ("EDGE_CASE", "eq. 1 with D = 1 divides by (almost) zero: without the refusal it returns "
+                                        "huge or infinite coefficients"),
+    "TooFewPoints": ("MISSING_STEP", "without the count check it crashes, or returns a circle of too few points"),
+    "RepeatedPoints": ("EDGE_CASE", "a zero-length chord has no bisector: without the check it returns NaN, or "
+                                    "refuses a least-squares fit that is well defined"),
+    "CollinearPoints": ("MISSING_STEP", "without the degeneracy test it returns an infinite or NaN circle"),
+    "CoplanarPoints": ("EDGE_CASE", "the sphere of eq. 2 is not determined: without the test sphere_center "
+                                    "returns an arbitrary sphere, and the sphere_plane readings refuse a valid "
+                                    "input if they insist on the sphere"),
+    "NonFinite": ("MISSING_STEP", "without the finiteness check NaN propagates into the answer"),
+    "TooFewPhotos": ("MISSING_STEP", "one ray does not fix a point: without the check the normal equations are "
+                                     "singular"),
+    "PointInCameraPlane": ("MISSING_STEP", "eq. 9 divides by w = 0: without the check it returns infinities"),
+    "RefusalAllowed": ("DEFINED", "none: both a refusal and an answer within tolerance pass"),
+    "ExactlyThreePoints": ("EDGE_CASE", "a least-squares solver that requires more equations than unknowns "
+                                        "refuses a square system"),
+    "PointsBehindCamera": ("EDGE_CASE", "a solver that insists on points in front of the camera returns another "
+                                        "minimum"),
+    "LinesMeet": ("EDGE_CASE", "eq. 6's weights are 0/0: without the limit rule the radius is NaN"),
+}
+"""flag -> (bugType, effect: what an implementation that fails the vector gets wrong)."""
+
+GROUP_TYPES: dict[str, str] = {
+    "plane": "PlaneFitTest", "classical_circle": "SphereFitTest", "bisectors": "BisectorTest",
+    "meeting_point": "MeetingPointTest", "weighted_radius": "RadiusTest", "equal_weight": "CircleFitTest",
+    "distortion": "DistortionTest", "projection": "ProjectionTest", "intersection": "IntersectionTest",
+    "resection": "ResectionTest", "circle_fit": "StandardCircleFitTest", "circle_fit_2d": "StandardCircleFit2DTest",
+    "weighting": "WeightingTest", "iteration": "IterationTest",
+}
+"""stage -> the test group's ``type`` (one per stage, Wycheproof style)."""
+
+INTEGER_FIELDS: tuple[str, ...] = ("max_iterations", "loop")
+"""Inputs and output fields that are integers (written as JSON integers)."""
+
+
+def note(flag: str) -> dict[str, str]:
+    """The file's note on ``flag``: ``{"bugType", "description", "effect"}``."""
+    bug, effect = FLAG_TYPES[flag]
+    return {"bugType": bug, "description": FLAGS[flag], "effect": effect}
+
+
 def stages() -> list[str]:
     """The stage names, in the order of :data:`STAGES`."""
     return list(STAGES)
@@ -506,6 +577,10 @@ def vectors_schema(template: dict) -> dict:
     for name in CERTIFIED_FIELDS:
         vec["properties"][name]["propertyNames"]["enum"] = output_fields()
     vec["properties"]["difficulty"]["enum"] = list(DIFFICULTIES)
+    for where in ("near", "far"):
+        vec["properties"]["start"]["properties"][where]["propertyNames"]["enum"] = output_fields()
+    out["properties"]["notes"]["additionalProperties"]["properties"]["bugType"]["enum"] = list(BUG_TYPES)
+    d["testGroup"]["properties"]["type"]["enum"] = list(dict.fromkeys(GROUP_TYPES[s] for s in STAGES))
     vec["properties"]["result"]["enum"] = list(RESULTS)
     vec["allOf"] = [rule for stage in STAGES for rule in _stage_rules(stage)] + _result_rules()
     model = d["testGroup"]["properties"]["model"]

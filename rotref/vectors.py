@@ -86,10 +86,11 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["FORMAT_VERSION", "SCHEMA_NAME", "NOTES", "DIFFICULTIES", "HEADER", "CASES", "cases_of", "cases",
            "noisy_arc", "noisy_arc_2d", "GRADES", "test_groups", "build", "template", "parse_args", "dumps", "main",
-           "encode_number", "decode_inputs", "CERTIFIED_DIR", "CACHE_FORMAT", "group_hash", "load_certified",
+           "encode_number", "decode_inputs", "ALGORITHM", "DIFFICULTY_RULE", "START_RULE", "CERTIFIED_RULE", "CERTIFIED_DIR", "CACHE_FORMAT", "group_hash", "load_certified",
            "certify_groups", "write_certified"]
 
-FORMAT_VERSION = "2.0"
+FORMAT_VERSION = "2.1"
+ALGORITHM = "rotref circle-section estimation (Lu et al. 2021)"
 SCHEMA_NAME = spec.SCHEMA_FILES["vectors"]
 ACCURACY_CAP = 15
 MIN_ACCURACY = 14
@@ -121,6 +122,22 @@ HEADER = [
     "NIST StRD does.",
 ]
 
+
+START_RULE = (
+    "start (vectors of the iteratively solved groups, beside inputs): {\"near\": {...}, \"far\": {...}}, each shaped "
+    "like the output fields: two starting values as NIST StRD gives them (Start 1 far, Start 2 near); a solver "
+    "must reach expected from both. " + highprec.START_RULE
+)
+CERTIFIED_RULE = (
+    "certified (vectors of every group that minimises something): objective = the certified value of what the "
+    "group minimises at expected (sum of squares for least squares, sum of distances otherwise), and for least "
+    "squares dof = residual count - parameter count (plane n-3; sphere of eq. 2 n-4; circle in its plane n-3; "
+    "meeting point of m lines in space 2m-3; equal weight and the weighted iteration, on m = n-1 lines in "
+    "the plane, m-2; intersection 2p-3; resection 2n-6) and residual_sd = sqrt(objective / dof) when "
+    "dof > 0. The constrained algebraic circle fits' objective is the algebraic distance under their "
+    "normalisation: Pratt sum (|q-c|^2-R^2)^2 / (4R^2), Taubin ... / (4 mean |q-c|^2), Hyper ... / "
+    "(4 (2 mean |q-c|^2 - R^2))."
+)
 
 # ----------------------------------------------------------------------------------------------
 # encoding
@@ -233,7 +250,16 @@ def _certified(stage: str, variant: str, inputs: dict[str, Any]) -> dict[str, An
     out: dict[str, Any] = {"found": "valid", "certify": list(_certify(stage, variant, inputs))}
     rss = highprec.objective(stage, variant, inputs)
     out["objective"] = None if rss is None else float(rss)
+    cert = highprec.certified_objective(stage, variant, inputs)
+    if cert is not None:
+        out["certified"] = {k: (cert[k] if k == "dof" else float(cert[k])) for k in _CERTIFIED_ORDER if k in cert}
+    start = highprec.start_values(stage, variant, inputs)
+    if start is not None:
+        out["start"] = {k: _to_float(start[k]) for k in ("near", "far")}
     return out
+
+
+_CERTIFIED_ORDER = ("objective", "residual_sd", "dof")
 
 
 def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: Sequence[str], comment: str,
@@ -251,26 +277,62 @@ def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: S
     if (result == "acceptable") != (spec.REFUSAL_ALLOWED in flags):
         raise RuntimeError(f"vector {vid}: an acceptable vector, and only one, carries the flag "
                            f"{spec.REFUSAL_ALLOWED}")
-    vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _encode(inputs)}
+    vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _integers(_encode(inputs))}
     if result != "invalid":
         expected, tol, acc, sens, auto = certified["certify"]
         if exact is not None:
             _assert_exact(vid, expected, exact, tol)
-        vec.update(expected=expected, tolerance=tol, accuracy=acc, sensitivity=sens)
+        vec.update(expected=_integers(expected), tolerance=tol, accuracy=acc, sensitivity=sens)
         if certified.get("objective") is not None:
             vec["objective"] = certified["objective"]
+        for key in ("certified", "start"):
+            if key in certified:
+                vec[key] = certified[key]
         flags = list(flags) + [f for f in auto if f not in flags]
     else:
         comment = f"{comment} (refused by rotref.highprec: {reason})"
-    if difficulty is not None:
-        if difficulty not in DIFFICULTIES:
-            raise RuntimeError(f"vector {vid}: difficulty must be one of {DIFFICULTIES}")
-        vec["difficulty"] = difficulty
     unknown = [f for f in flags if f not in NOTES]
     if unknown:
         raise RuntimeError(f"vector {vid}: undocumented flags {unknown}")
-    vec.update(result=result, flags=list(flags), comment=comment)
+    if difficulty is None:
+        difficulty = _difficulty(vec, result, flags)
+    if difficulty not in DIFFICULTIES:
+        raise RuntimeError(f"vector {vid}: difficulty must be one of {DIFFICULTIES}")
+    vec.update(difficulty=difficulty, result=result, flags=list(flags), comment=comment)
     return vec
+
+
+def _integers(tree: dict[str, Any]) -> dict[str, Any]:
+    """The fields that are integers (:data:`rotref.spec.INTEGER_FIELDS`) written as JSON integers."""
+    out = dict(tree)
+    for k in spec.INTEGER_FIELDS:
+        if k in out and isinstance(out[k], float) and out[k].is_integer():
+            out[k] = int(out[k])
+    return out
+
+
+DIFFICULTY_RULE = (
+    "difficulty (every vector; NIST StRD's grades lower / average / higher): a Graded data set keeps the grade it "
+    "was built for (arc, noise, offset); an invalid vector is 'lower' when the refusal follows from counting or "
+    "finiteness alone (TooFewPoints, TooFewPhotos, NonFinite) and 'average' when it needs a numerical degeneracy "
+    "test; an acceptable vector is 'higher'; any other valid vector is graded by its relative condition number "
+    "kappa = max over fields of rounding_bound / (2^-53 * max(1, largest |expected| of the field)): 'lower' for "
+    f"kappa < {1e2:g}, 'average' for kappa < {1e5:g}, 'higher' above."
+)
+_COUNTED_REFUSALS = ("TooFewPoints", "TooFewPhotos", "NonFinite")
+
+
+def _difficulty(vec: dict[str, Any], result: str, flags: Sequence[str]) -> str:
+    """The difficulty of a vector by :data:`DIFFICULTY_RULE` (Graded data sets give theirs explicitly)."""
+    if result == "invalid":
+        return "lower" if any(f in _COUNTED_REFUSALS for f in flags) else "average"
+    if result == "acceptable":
+        return "higher"
+    kappa = 0.0
+    for f, sens in vec["sensitivity"].items():
+        mag = max([abs(x) for _, x in _tree.leaves(vec["expected"][f]) if isinstance(x, (int, float))] + [1.0])
+        kappa = max(kappa, sens["rounding_bound"] / (UNIT_ROUNDOFF * mag))
+    return "lower" if kappa < 1e2 else "average" if kappa < 1e5 else "higher"
 
 
 def _assert_exact(vid: str, expected: dict[str, Any], exact: dict[str, Any], tol: dict[str, float]) -> None:
@@ -296,7 +358,8 @@ CERTIFIED_DIR = paper.DATA_DIR / "certified"
 CACHE_FORMAT = 1
 """Version of the cache files' layout (part of every group hash)."""
 
-_HASH_ROOTS = {"highprec": ("objective", "evaluate"), "vectors": ("_certified",)}
+_HASH_ROOTS = {"highprec": ("objective", "evaluate", "certified_objective", "start_values"),
+               "vectors": ("_certified",)}
 """The functions whose closures a group's hash covers (besides the stage's own highprec entry)."""
 
 
@@ -1003,19 +1066,24 @@ def _iteration_cases() -> Iterator[tuple[Place, Case]]:
             f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
 
 
-_ORDER = ("id", "tcId", "stage", "variant", "inputs", "expected", "tolerance", "accuracy", "sensitivity",
-          "objective", "difficulty", "result", "flags", "comment")
+_ORDER = ("id", "tcId", "stage", "variant", "inputs", "start", "expected", "tolerance", "accuracy", "sensitivity",
+          "objective", "certified", "difficulty", "result", "flags", "comment")
 
 
 def test_groups(vectors: list[dict]) -> list[dict]:
-    """One group per (stage, variant), in order of first appearance: the model and the group's tcIds."""
+    """One group per (stage, variant), in order of first appearance: its ``type`` (one per stage), the
+    ``source`` of its certified values, the model, the group's tcIds and its vectors nested (``tests``, the
+    same objects as in the flat list)."""
     groups: dict = {}
+    source = {"name": "rotref.highprec", "version": __version__, "digits": highprec.DIGITS}
     for v in vectors:
         key = (v["stage"], v["variant"])
         if key not in groups:
-            groups[key] = {"stage": v["stage"], "variant": v["variant"],
-                           "model": spec.group_model(v["stage"], v["variant"]), "tcIds": []}
+            groups[key] = {"type": spec.GROUP_TYPES[v["stage"]], "stage": v["stage"], "variant": v["variant"],
+                           "source": dict(source), "model": spec.group_model(v["stage"], v["variant"]),
+                           "tcIds": [], "tests": []}
         groups[key]["tcIds"].append(v["tcId"])
+        groups[key]["tests"].append(v)
     return list(groups.values())
 
 
@@ -1044,9 +1112,10 @@ def build(recertify: bool = False, folder: str | Path = CERTIFIED_DIR, write_cac
         "version": FORMAT_VERSION,
         "generator": f"rotref {__version__} (rotref.highprec, mpmath {mpmath.__version__}, "
                      f"{highprec.DIGITS} significant digits)",
-        "header": HEADER,
+        "algorithm": ALGORITHM,
+        "header": HEADER + [DIFFICULTY_RULE, START_RULE, CERTIFIED_RULE],
         "numberOfVectors": len(vectors),
-        "notes": {f: NOTES[f] for f in used},
+        "notes": {f: spec.note(f) for f in used},
         "testGroups": test_groups(vectors),
         "vectors": vectors,
     }

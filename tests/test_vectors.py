@@ -261,12 +261,17 @@ def test_tolerance_rule(doc):
 def test_test_groups_carry_the_spec(doc):
     from rotref import spec
 
-    assert doc["version"] == vectors.FORMAT_VERSION == "2.0"
+    assert doc["version"] == vectors.FORMAT_VERSION == "2.1"
+    assert doc["algorithm"] == vectors.ALGORITHM
     assert [v["tcId"] for v in doc["vectors"]] == list(range(1, len(doc["vectors"]) + 1))
     by_tc = {v["tcId"]: v for v in doc["vectors"]}
     seen = []
     for g in doc["testGroups"]:
         assert g["model"] == spec.group_model(g["stage"], g["variant"]), (g["stage"], g["variant"])
+        assert g["type"] == spec.GROUP_TYPES[g["stage"]]
+        assert g["source"] == {"name": "rotref.highprec", "version": __import__("rotref").__version__,
+                               "digits": highprec.DIGITS}
+        assert g["tests"] == [by_tc[t] for t in g["tcIds"]], "the nested tests are the flat list's vectors"
         for t in g["tcIds"]:
             assert (by_tc[t]["stage"], by_tc[t]["variant"]) == (g["stage"], g["variant"])
         seen += g["tcIds"]
@@ -327,7 +332,9 @@ def test_standard_fits_graded(doc):
             grades = {v.get("difficulty") for v in fits if v["stage"] == stage and v["variant"] == m}
             assert {"lower", "average", "higher"} <= grades, (stage, m)
     for v in doc["vectors"]:
-        assert ("difficulty" in v) == ("Graded" in v["flags"]), v["id"]
+        assert v["difficulty"] in ("lower", "average", "higher"), v["id"]
+        if "Graded" in v["flags"]:
+            assert v["id"].split("-")[1] == v["difficulty"], v["id"]
     # the grades follow conditioning: the relative tolerance grows from lower to higher
     rel = {g: max(v["tolerance"]["radius"] / v["expected"]["radius"] for v in fits if v.get("difficulty") == g)
            for g in ("lower", "average", "higher")}
@@ -383,3 +390,104 @@ def test_one_tree_walker():
     with pytest.raises(_tree.TooDeep):
         list(_tree.leaves(deep, max_depth=10))
     assert len(list(_tree.leaves(deep))) == 1  # no recursion
+
+
+# ----------------------------------------------------------------------------------------------
+# format 2.1: notes as objects, difficulty everywhere, integers, certified objectives, start values
+
+
+def test_notes_are_objects_with_a_bug_type(doc):
+    from rotref import spec
+
+    for flag, note in doc["notes"].items():
+        assert set(note) <= {"bugType", "description", "effect", "links"}, flag
+        assert note["bugType"] in spec.BUG_TYPES and note["description"] and note["effect"], flag
+        assert note["description"] == spec.FLAGS[flag]
+    assert set(spec.FLAG_TYPES) == set(spec.FLAGS)
+
+
+def test_difficulty_rule_in_the_header(doc):
+    assert vectors.DIFFICULTY_RULE in doc["header"]
+    assert {v["difficulty"] for v in doc["vectors"]} == {"lower", "average", "higher"}
+    for v in doc["vectors"]:
+        if v["result"] == "acceptable":
+            assert v["difficulty"] == "higher"
+        if "IllConditioned" in v["flags"] and "Graded" not in v["flags"]:
+            assert v["difficulty"] == "higher", v["id"]
+
+
+def test_integers_are_integers(doc):
+    seen = 0
+    for v in doc["vectors"]:
+        for tree in (v["inputs"], v.get("expected", {})):
+            for k in ("max_iterations", "loop"):
+                if k in tree:
+                    assert type(tree[k]) is int, (v["id"], k)
+                    seen += 1
+    assert seen >= 4
+
+
+def test_certified_objectives_for_every_fit_group(doc):
+    """Every answered vector of a group that minimises something carries 'certified'; least-squares
+    groups give dof and residual_sd = sqrt(objective / dof); the 2.0 'objective' agrees where both exist."""
+    from rotref import spec
+
+    n = 0
+    for v in doc["vectors"]:
+        fits = spec.group_model(v["stage"], v["variant"])["minimises"] is not None
+        if v["result"] == "invalid" or not fits:
+            assert "certified" not in v, v["id"]
+            continue
+        c = v["certified"]
+        assert c["objective"] >= 0, v["id"]
+        if "dof" in c:
+            assert type(c["dof"]) is int and c["dof"] >= 0
+            if c["dof"] > 0:
+                assert math.isclose(c["residual_sd"], math.sqrt(c["objective"] / c["dof"]), rel_tol=1e-14), v["id"]
+            else:
+                assert c["objective"] == 0 and "residual_sd" not in c
+        if "objective" in v:
+            assert c["objective"] == v["objective"], v["id"]
+        n += 1
+    assert n >= 150
+
+
+def test_certified_objective_recomputed_in_floats(doc):
+    """The least-squares objectives agree with a float recomputation from the expected solution."""
+    for v in doc["vectors"]:
+        if "certified" not in v or "dof" not in v["certified"] or v["certified"]["dof"] == 0:
+            continue
+        inp, e = vectors.decode_inputs(v["inputs"]), v["expected"]
+        if v["stage"] == "plane" and v["variant"] == "svd":
+            r = np.asarray(inp["points"]) @ np.asarray(e["normal"]) + e["offset"]
+        elif v["stage"] == "meeting_point":
+            d = np.asarray(inp["directions"], dtype=float)
+            u = d / np.linalg.norm(d, axis=1)[:, None]
+            x = np.asarray(e["center"]) - np.asarray(inp["line_points"])
+            perp = x - (x * u).sum(axis=1)[:, None] * u
+            w = np.asarray(inp.get("weights", np.ones(len(u))), dtype=float)
+            r = np.sqrt(w) * np.linalg.norm(perp, axis=1)
+        elif v["stage"] == "circle_fit_2d" and v["variant"] == "geometric":
+            r = np.linalg.norm(np.asarray(inp["points"]) - e["center"], axis=1) - e["radius"]
+        else:
+            continue
+        value = float(r @ r)
+        scale = float(np.abs(np.asarray(inp.get("points", inp.get("line_points")))).max()) ** 2 * len(r)
+        assert abs(value - v["certified"]["objective"]) <= 1e-6 * v["certified"]["objective"] + 1e-12 * scale, \
+            (v["id"], value, v["certified"]["objective"])
+
+
+def test_start_values_for_the_iterative_groups(doc):
+    assert vectors.START_RULE in doc["header"]
+    n = 0
+    for v in doc["vectors"]:
+        iterative = v["variant"] in highprec.ITERATIVE_GROUPS.get(v["stage"], ())
+        if v["result"] == "invalid" or not iterative:
+            assert "start" not in v, v["id"]
+            continue
+        for where in ("near", "far"):
+            assert set(v["start"][where]) == set(v["expected"]), (v["id"], where)
+        if v["stage"] == "resection":
+            assert v["start"]["near"]["position"] + v["start"]["near"]["angles"] == v["inputs"]["initial"]
+        n += 1
+    assert n >= 30
