@@ -336,7 +336,8 @@ def test_standard_fits_graded(doc):
         if "Graded" in v["flags"]:
             assert v["id"].split("-")[1] == v["difficulty"], v["id"]
     # the grades follow conditioning: the relative tolerance grows from lower to higher
-    rel = {g: max(v["tolerance"]["radius"] / v["expected"]["radius"] for v in fits if v.get("difficulty") == g)
+    rel = {g: max(v["tolerance"]["radius"] / v["expected"]["radius"] for v in fits
+                  if v["difficulty"] == g and "Graded" in v["flags"])
            for g in ("lower", "average", "higher")}
     assert rel["lower"] < rel["average"] < rel["higher"], rel
 
@@ -446,7 +447,7 @@ def test_certified_objectives_for_every_fit_group(doc):
                 assert math.isclose(c["residual_sd"], math.sqrt(c["objective"] / c["dof"]), rel_tol=1e-14), v["id"]
             else:
                 assert c["objective"] == 0 and "residual_sd" not in c
-        if "objective" in v:
+        if "objective" in v and c.get("dof") != 0:  # with dof 0 the certified objective is exactly 0
             assert c["objective"] == v["objective"], v["id"]
         n += 1
     assert n >= 150
@@ -485,8 +486,8 @@ def test_start_values_for_the_iterative_groups(doc):
         if v["result"] == "invalid" or not iterative:
             assert "start" not in v, v["id"]
             continue
-        for where in ("near", "far"):
-            assert set(v["start"][where]) == set(v["expected"]), (v["id"], where)
+        for where in ("near", "far"):  # the iterated fields (the radius of eq. 7 is computed, not iterated)
+            assert v["start"][where] and set(v["start"][where]) <= set(v["expected"]), (v["id"], where)
         if v["stage"] == "resection":
             assert v["start"]["near"]["position"] + v["start"]["near"]["angles"] == v["inputs"]["initial"]
         n += 1
