@@ -160,7 +160,9 @@ def _solve(matrix: Sequence[Sequence[mpf]], rhs: Sequence[mpf], what: str) -> li
     return x
 
 
-def _check_points(points: _Points, minimum: int = 3) -> list[list[mpf]]:
+def _check_points(points: _Points, minimum: int = 3, repeated: bool = False) -> list[list[mpf]]:
+    """The points as mpf, refused when fewer than ``minimum``, not 3D, non-finite or (unless ``repeated``,
+    then: fewer than ``minimum`` distinct) two of them equal."""
     pts = _pts(points)
     if len(pts) < minimum:
         raise ValueError(f"need at least {minimum} points, got {len(pts)}")
@@ -169,10 +171,11 @@ def _check_points(points: _Points, minimum: int = 3) -> list[list[mpf]]:
             raise ValueError("points must have 3 coordinates")
         if not all(mpmath.isfinite(x) for x in p):
             raise ValueError("points contain NaN or infinite values")
-    for j in range(len(pts)):
-        for k in range(j + 1, len(pts)):
-            if _sub(pts[j], pts[k]) == [0, 0, 0]:
-                raise ValueError("repeated points")
+    distinct = {tuple(p) for p in pts}
+    if len(distinct) < len(pts) and not repeated:
+        raise ValueError("repeated points")
+    if len(distinct) < minimum:
+        raise ValueError(f"need at least {minimum} distinct points, got {len(distinct)}")
     return pts
 
 
@@ -200,14 +203,15 @@ def _orient(n: list[mpf], pts: Sequence[Sequence[mpf]]) -> list[mpf]:
 # ----------------------------------------------------------------------------------------------
 # plane (Section II-B-1, eq. 1)
 
-def plane_svd(points: _Points) -> _Fields:
-    """Total-least-squares plane: ``(normal, offset)`` with ``normal . X + offset = 0``."""
-    key = (tuple(tuple(mpf(x) for x in p) for p in points), mp.dps)
+def plane_svd(points: _Points, repeated: bool = False) -> _Fields:
+    """Total-least-squares plane: ``(normal, offset)`` with ``normal . X + offset = 0`` (``repeated``:
+    a point given twice counts twice instead of being refused)."""
+    key = (tuple(tuple(mpf(x) for x in p) for p in points), mp.dps, repeated)
     if key not in _PLANE_CACHE:
         if len(_PLANE_CACHE) > 4096:
             _PLANE_CACHE.clear()
         try:
-            _PLANE_CACHE[key] = _plane_svd(points)
+            _PLANE_CACHE[key] = _plane_svd(points, repeated)
         except ValueError as exc:
             _PLANE_CACHE[key] = exc
     out = _PLANE_CACHE[key]
@@ -216,11 +220,11 @@ def plane_svd(points: _Points) -> _Fields:
     return {"normal": list(out["normal"]), "offset": out["offset"]}
 
 
-_PLANE_CACHE: dict[tuple[tuple[mpf, ...], int], _Fields | ValueError] = {}
+_PLANE_CACHE: dict[tuple[tuple[tuple[mpf, ...], ...], int, bool], _Fields | ValueError] = {}
 
 
-def _plane_svd(points: _Points) -> _Fields:
-    pts = _check_points(points)
+def _plane_svd(points: _Points, repeated: bool = False) -> _Fields:
+    pts = _check_points(points, repeated=repeated)
     c = _centroid(pts)
     S = mpmath.matrix(_scatter(pts, c))
     evals, evecs = mpmath.eigsy(S)
@@ -315,10 +319,10 @@ def circle_sphere_plane(points: _Points, plane: str = "svd") -> _Fields:
     return {"center": centre, "radius": mpmath.sqrt(r2)}
 
 
-def _plane_frame(points: _Points) -> tuple[list[mpf], list[mpf], list[mpf], list[list[mpf]]]:
+def _plane_frame(points: _Points, repeated: bool = False) -> tuple[list[mpf], list[mpf], list[mpf], list[list[mpf]]]:
     """Centroid, unit normal (svd) and an orthonormal in-plane basis of the points."""
     pts = _pts(points)
-    pl = plane_svd(points)
+    pl = plane_svd(points, repeated)
     n = pl["normal"]
     k = min(range(3), key=lambda j: (abs(n[j]), j))
     axis = [mpf(1) if j == k else mpf(0) for j in range(3)]
@@ -857,10 +861,8 @@ def _check_points_2d(points: _Points) -> tuple[list[mpf], list[list[mpf]]]:
             raise ValueError("points must have 2 coordinates")
         if not all(mpmath.isfinite(x) for x in p):
             raise ValueError("points contain NaN or infinite values")
-    for j in range(len(pts)):
-        for k in range(j + 1, len(pts)):
-            if pts[j] == pts[k]:
-                raise ValueError("repeated points")
+    if len({tuple(p) for p in pts}) < 3:  # a point given twice counts twice (least squares is defined)
+        raise ValueError("need at least 3 distinct points")
     n = len(pts)
     c = [sum((p[j] for p in pts), mpf(0)) / n for j in range(2)]
     q = [_sub(p, c) for p in pts]
@@ -979,9 +981,10 @@ def circle_fit_2d(points: _Points, method: str) -> _Fields:
 
 
 def circle_fit(points: _Points, method: str) -> _Fields:
-    """A standard fit of 3D points in their total-least-squares plane: ``{'center', 'radius'}``."""
-    _check_points(points)
-    c, e1, e2, uv = _plane_frame(points)
+    """A standard fit of 3D points in their total-least-squares plane: ``{'center', 'radius'}`` (a point
+    given twice counts twice)."""
+    _check_points(points, repeated=True)
+    c, e1, e2, uv = _plane_frame(points, repeated=True)
     centre, r = _fit_centred(uv, method)
     return {"center": _add(c, _add(_scale(centre[0], e1), _scale(centre[1], e2))), "radius": r}
 
@@ -996,7 +999,7 @@ def objective(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DI
         out = evaluate(stage, variant, inputs, dps)
         if stage == "circle_fit_2d":
             return fit_objective(_pts2(inputs["points"]), out["center"], out["radius"], method)
-        c, e1, e2, uv = _plane_frame(inputs["points"])
+        c, e1, e2, uv = _plane_frame(inputs["points"], repeated=stage == "circle_fit")
         d = _sub(out["center"], c)
         return fit_objective(uv, [_dot(d, e1), _dot(d, e2)], out["radius"], method)
 
@@ -1248,7 +1251,7 @@ def _in_plane_terms(points: _Points, out: _Fields, method: str) -> list[mpf]:
     if len(points[0]) == 2:
         q, c = _pts2(points), list(out["center"])
     else:
-        c0, e1, e2, q = _plane_frame(points)
+        c0, e1, e2, q = _plane_frame(points, repeated=True)  # the repeated-point test ran in evaluate
         d = _sub(out["center"], c0)
         c = [_dot(d, e1), _dot(d, e2)]
     R = mpf(out["radius"])
@@ -1327,7 +1330,7 @@ def start_values(stage: str, variant: str, inputs: Mapping[str, Any], dps: int =
                 axis = [1 / mpmath.sqrt(2), -1 / mpmath.sqrt(2)]
                 q, c_in = _pts2(inputs["points"]), list(out["center"])
             else:
-                c0, e1, e2, q = _plane_frame(inputs["points"])
+                c0, e1, e2, q = _plane_frame(inputs["points"], repeated=True)
                 axis = e1
                 d = _sub(out["center"], c0)
                 c_in = [_dot(d, e1), _dot(d, e2)]

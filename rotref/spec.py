@@ -27,7 +27,28 @@ from pathlib import Path
 from typing import Any
 
 from rotref.fits import models as _fits
-from rotref.fits.models import NORMAL_SIGN as _NORMAL_SIGN, POINTS_REFUSED as _POINTS_REFUSED
+from rotref.fits.models import POINTS_REFUSED as _POINTS_REFUSED
+
+_NORMAL_SIGN = _fits.NORMAL_SIGN + (" The sum runs over k = 1 .. n-1 and does not wrap round (there is no "
+                                    "r_n x r_1 term).")
+"""The plane-normal sign rule of :mod:`rotref.fits.models`, with the range of its sum stated."""
+
+THRESHOLD = 1e-10
+"""The relative threshold of every refusal that is not an exact equality (:data:`REFUSAL_THRESHOLDS`)."""
+
+REFUSAL_THRESHOLDS = (
+    f"Refusal thresholds (double precision; every refused vector is degenerate exactly or to rounding, every valid "
+    f"one clears its threshold by orders of magnitude): all points on one line: sigma_2 <= {THRESHOLD:g} sigma_1, "
+    f"with sigma_1 >= sigma_2 >= sigma_3 the singular values of the points less their centroid (for 2D points the "
+    f"two of them); coplanar points (the sphere of eq. 2): sigma_3 <= {THRESHOLD:g} sigma_1; a plane through the "
+    f"origin (eq. 1): |n . c| <= {THRESHOLD:g} max_k |P_k|, with n and c the normal and centroid of the svd "
+    f"plane; parallel lines: all lines with w_g > 0 parallel, i.e. the smallest eigenvalue of sum_g w_g (I - u_g "
+    f"u_g^T) <= {THRESHOLD:g} sum_g w_g (some parallel lines among others are not refused); a chord parallel to "
+    f"the normal: |(P_{{g+1}} - P_g) x n| <= {THRESHOLD:g} |P_{{g+1}} - P_g| |n|. Equal points, zero-length "
+    f"chords or image directions, w = 0 in eq. 9, zero offsets and non-finite numbers are exact tests (no "
+    f"threshold)."
+)
+"""The numeric test behind every refusal (one of the conventions every group carries)."""
 
 __all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSWERED", "CERTIFIED_FIELDS",
            "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
@@ -43,6 +64,7 @@ COMMON = [
     "Output fields are numbers or nested lists of numbers with the shape stated; an implementation is "
     "compared number by number with the field's absolute tolerance.",
     "A refusal is written {\"error\": \"<message>\"}; any message is accepted.",
+    REFUSAL_THRESHOLDS,
 ]
 """Conventions shared by every stage."""
 
@@ -61,6 +83,10 @@ _CAMERA_IN = {"position": "projection centre X_S (3,), mm",
               "focal_length": "f > 0, mm",
               "principal_point": "(dx, dy) (2,), mm"}
 _DISTORTION_IN = {"coefficients": "object with k1, k2, q1, q2, s1, s2 (applied to image coordinates in mm)"}
+
+_LSQ_POINTS_REFUSED = ["fewer than 3 distinct points", "all points on one line", "a NaN or infinite coordinate"]
+"""The standard fits' refusals: least squares is defined with a point given twice (it counts twice), so a
+repeated point is no refusal rule; its vectors are 'acceptable' (an implementation may refuse them)."""
 
 STAGES: dict[str, dict[str, Any]] = {
     "plane": {
@@ -102,7 +128,7 @@ STAGES: dict[str, dict[str, Any]] = {
         "title": "The equal-weight method (Section II-B, eqs. 3-7) under its readings",
         "inputs": {"points": "(n, 3), mm"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
-        "conventions": _fits.EQUAL_WEIGHT_CONVENTIONS,
+        "conventions": [_NORMAL_SIGN if c == _fits.NORMAL_SIGN else c for c in _fits.EQUAL_WEIGHT_CONVENTIONS],
         "variants": _fits.EQUAL_WEIGHT,
     },
     "distortion": {
@@ -169,7 +195,7 @@ STAGES: dict[str, dict[str, Any]] = {
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
         "conventions": [_fits.IN_PLANE],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
+        "variants": {name: dict(fit, refuses=_LSQ_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
     },
     "circle_fit_2d": {
         "title": "The field's standard circle fits, for 2D points",
@@ -178,7 +204,7 @@ STAGES: dict[str, dict[str, Any]] = {
         "conventions": ["q_k are the input points themselves. Every fit here is invariant under translation and "
                         "rotation of the points (an implementation whose answer depends on where the origin is "
                         "fails the LargeOffset vectors)."],
-        "variants": {name: dict(fit, refuses=_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
+        "variants": {name: dict(fit, refuses=_LSQ_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
     },
     "weighting": {
         "title": "Bisector weights from lens distortion (Section II-C-2, eqs. 12-15)",
@@ -231,6 +257,50 @@ STAGES: dict[str, dict[str, Any]] = {
 }
 """stage -> title, inputs, outputs, conventions, and per variant: model, formula (LaTeX), minimises,
 objective (definition of the certified objective, when the fit has one), refuses."""
+
+_CANCELLATION_FREE_LINES = (
+    " In double precision form each projector without cancellation: I - u u^T = a a^T + b b^T with a = unit(u x "
+    "e_j) for the coordinate axis e_j least aligned with u and b = u x a, and solve relative to the mean line "
+    "point p0, sum_g w_g (a_g a_g^T + b_g b_g^T)(o - p0) = sum_g w_g (a_g a_g^T + b_g b_g^T)(p_g - p0); forming "
+    "1 - u_j^2 directly loses digits when the lines are nearly parallel.")
+_CANCELLATION_FREE_BISECTORS = (
+    " In double precision solve the centre's normal equations without cancellation: with t_g = n x u_g (the unit "
+    "in-plane part of chord g, perpendicular to line g) the squared distance is d_g(o)^2 = (t_g . (o - p_g))^2 + "
+    "(n . (o - p_g))^2, so [sum_g t_g t_g^T + (n - 1) n n^T] (o - c) = sum_g t_g t_g^T (p_g - c) + n n^T sum_g "
+    "(p_g - c), where p_g are the line points, c the centroid of the points and n - 1 the number of lines. The "
+    "general form sum_g (I - u_g u_g^T) o = ... loses about half the digits when two bisectors cross at a small "
+    "angle (nearly collinear points; equal_weight-nearly-collinear-geometric fails by a factor 7 with it).")
+_AMENDMENTS: dict[tuple[str, str], str] = {
+    ("classical_circle", "sphere_plane_eq1"): (
+        " Here n = u / |u| with u = (a, b, c) the eq. 1 coefficients as solved: n is not re-signed by the "
+        "plane-normal sign rule, so that h = (u . s + 1) / |u| is the signed distance of s from the plane along "
+        "this n and o = s - h n is the foot of s."),
+    ("equal_weight", "as_printed"): (
+        " Eq. 6's distances dd_g are measured from the centre to these lines, the line through P_g (the chord's "
+        "first point) along u_g, not to the bisector through the chord's midpoint; eq. 7 then takes the mean "
+        "distance from the two chord ends as in every variant."),
+    ("iteration", "record"): (
+        " Within loop k the weights QL_g are the ones computed from the previous centre o_{k-1} (the start for "
+        "k = 1); both the new centre o_k and QDYD_k use these old weights: QDYD_k = sum_g QL_g(o_{k-1}) d_g(o_k). "
+        "The next loop recomputes the weights from o_k."),
+    ("meeting_point", "squared"): _CANCELLATION_FREE_LINES,
+    ("equal_weight", "geometric"): _CANCELLATION_FREE_BISECTORS,
+    ("equal_weight", "midpoint_squared_eq6"): _CANCELLATION_FREE_BISECTORS,
+    ("equal_weight", "midpoint_squared_eq6_feet"): _CANCELLATION_FREE_BISECTORS,
+}
+"""What the specification adds to the model texts of :mod:`rotref.fits.models` (each closes a gap an outside
+implementer met: issue 18's points 1-3 and the cancellation-free formulas)."""
+
+for _s in {_s for _s, _ in _AMENDMENTS}:  # copies: the texts of rotref.fits.models stay as they are
+    STAGES[_s]["variants"] = dict(STAGES[_s]["variants"])
+for (_s, _v), _extra in _AMENDMENTS.items():
+    STAGES[_s]["variants"][_v] = dict(STAGES[_s]["variants"][_v], model=STAGES[_s]["variants"][_v]["model"] + _extra)
+for _name in _fits.IN_PLANE_FITS:
+    for _s in ("circle_fit", "circle_fit_2d"):
+        _m = STAGES[_s]["variants"][_name]
+        STAGES[_s]["variants"][_name] = dict(_m, model=_m["model"] + " A point given twice counts twice; an "
+                                             "implementation may refuse repeated points (their vectors are "
+                                             "'acceptable').")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -319,6 +389,19 @@ FLAGS = {
     "PaperWeighting": "Inputs of the weighted stages from the paper's printed tables (image points of Table 6/7, "
                       "photos of Table 8/11, f of Table 5, distortion of Table 4) under the readings of the "
                       "reproduction record.",
+    "ChordAlongNormal": "A chord is parallel to the given plane normal: its bisector direction (P_{g+1} - P_g) x n "
+                        "is the zero vector.",
+    "TooFewLines": "A single line given to the meeting point: a line does not fix a point.",
+    "ParallelLines": "Every line is parallel to the others: the meeting point is not determined (the normal "
+                     "equations are singular along the common direction).",
+    "NonUnitDirections": "Line directions that are not unit vectors: the stage must normalise them (the "
+                         "specification says directions need not be unit).",
+    "BadWeights": "A weight is negative, or every weight is zero.",
+    "CountMismatch": "Two inputs that must have matching lengths do not (weights per chord, image points per "
+                     "control point).",
+    "NonPositiveFocalLength": "The focal length is zero or negative: eq. 9 has no meaning.",
+    "CoincidentImagePoints": "A chord's measured and ideal image midpoints coincide (here: every distortion "
+                             "coefficient 0), so the angle of eq. 14 is undefined.",
 }
 """Every flag a vector can carry, and what it means (the file's ``notes`` carry those used)."""
 
@@ -372,6 +455,16 @@ FLAG_TYPES: dict[str, tuple[str, str]] = {
     "PointsBehindCamera": ("EDGE_CASE", "a solver that insists on points in front of the camera returns another "
                                         "minimum"),
     "LinesMeet": ("EDGE_CASE", "eq. 6's weights are 0/0: without the limit rule the radius is NaN"),
+    "ChordAlongNormal": ("MISSING_STEP", "without the check the bisector direction is 0/0 (NaN)"),
+    "TooFewLines": ("MISSING_STEP", "without the count check the normal equations are singular"),
+    "ParallelLines": ("EDGE_CASE", "without the test the solve returns an arbitrary or infinite point"),
+    "NonUnitDirections": ("MODIFIED_PARAMETER", "an implementation that assumes unit directions gets wrong "
+                                                "projectors and another point"),
+    "BadWeights": ("MISSING_STEP", "without the check negative weights make the objective unbounded or the "
+                                   "normalisation divides by zero"),
+    "CountMismatch": ("MISSING_STEP", "without the check the inputs are silently truncated or mispaired"),
+    "NonPositiveFocalLength": ("MISSING_STEP", "without the check eq. 9 returns a mirrored or zero image"),
+    "CoincidentImagePoints": ("MISSING_STEP", "without the check the angle of eq. 14 is atan2(0, 0)"),
 }
 """flag -> (bugType, effect: what an implementation that fails the vector gets wrong)."""
 

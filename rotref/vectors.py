@@ -125,7 +125,7 @@ HEADER = [
 
 START_RULE = (
     "start (vectors of the iteratively solved groups, beside inputs): {\"near\": {...}, \"far\": {...}}, each shaped "
-    "like the output fields: two starting values as NIST StRD gives them (Start 1 far, Start 2 near); a solver "
+    "like the iterated output fields: two starting values as NIST StRD gives them (Start 1 far, Start 2 near); a solver "
     "must reach expected from both. " + highprec.START_RULE
 )
 CERTIFIED_RULE = (
@@ -502,6 +502,9 @@ def write_certified(cache: dict[str, dict], folder: str | Path = CERTIFIED_DIR) 
 
 PAPER, NOISEFREE, NOISY, DEGENERATE, CAMERA, INTERSECTION, RESECTION, INVALID, STANDARD, WEIGHTED = range(10)
 """Sections of the file. A new stage's vectors go in a new section after the last, so nothing moves."""
+REFUSALS = 10
+"""The section of the refusal vectors :func:`cases` adds for every refusal rule a group has no vector of
+(:data:`REFUSAL_CASES`), and of the non-unit directions."""
 
 Place = tuple[int, ...]
 Case = dict[str, Any]
@@ -534,6 +537,10 @@ def cases() -> list[Case]:
             if owner.setdefault(place, stage) != stage:
                 raise RuntimeError(f"stages {owner[place]!r} and {stage!r} both place vectors at {place}")
             placed.append((place, dict(case, stage=stage)))
+    for k, stage in enumerate(CASES):
+        mine = [c for _, c in placed if c["stage"] == stage]
+        for place, case in _refusal_cases(stage, k, mine):
+            placed.append((place, dict(case, stage=stage)))
     placed.sort(key=lambda pc: pc[0])
     return [case for _, case in placed]
 
@@ -544,6 +551,191 @@ def _case(vid: str, variant: str, inputs: dict, flags: list[str], comment: str, 
 
 def _refused(vid: str, variant: str, inputs: dict, flags: list[str], comment: str) -> Case:
     return _case(vid, variant, inputs, flags, comment, result="invalid")
+
+
+# ----------------------------------------------------------------------------------------------
+# one invalid vector for every refusal rule of every group
+
+
+def _pv() -> list[list[float]]:
+    return _points("verification")
+
+
+def _iteration_inputs(points: list) -> dict:
+    given, _ = _weighted_inputs("verification")
+    return {"points": points, **given, "threshold": float(paper.fact("termination_threshold")),
+            "max_iterations": int(paper.fact("max_iterations"))}
+
+
+def _point_inputs(stage: str, kind: str) -> dict | None:
+    """The inputs of a point-set stage for one kind of bad point set (None: the stage takes no such set)."""
+    pv = _pv()
+    two_d = stage in spec.POINTS_2D_STAGES
+    sets: dict[str, list] = {
+        "too-few": [[0.0, 0.0], [30.0, 40.0]] if two_d else pv[:2],
+        "too-few-distinct": [[0.0, 0.0], [30.0, 40.0], [30.0, 40.0]] if two_d else [pv[0], pv[1], pv[1]],
+        "three": pv[:3],
+        "repeated": [[0.0, 0.0], [30.0, 40.0], [30.0, 40.0], [50.0, 0.0]] if two_d else [pv[0], pv[1], pv[1], pv[3]],
+        "collinear": [[0.0, 0.0], [1.0, 2.0], [2.0, 4.0], [5.0, 10.0]] if two_d else [[0.0, 0.0, 0.0], [1.0, 2.0, 3.0],
+                                                                                     [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]],
+        "nan": [[0.0, 0.0], [30.0, math.nan], [50.0, 0.0]] if two_d else [pv[0], [pv[1][0], math.nan, pv[1][2]],
+                                                                          pv[2], pv[3]],
+        "coplanar": FLAT,
+        "origin": ORIGIN_PLANE,
+    }
+    pts = sets[kind]
+    if stage == "iteration":
+        return _iteration_inputs(pts)
+    if stage in ("plane", "classical_circle", "equal_weight", "circle_fit", "circle_fit_2d"):
+        return {"points": pts}
+    return None
+
+
+def _lines(exp: str = "verification") -> dict:
+    _, lines = _paper_lines(exp)
+    return {"line_points": lines["points"], "directions": lines["directions"]}
+
+
+def _camera_plane_inputs() -> dict:
+    return {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": 50,
+            "principal_point": [0, 0]}
+
+
+def _other_inputs(stage: str, rule: str) -> dict | None:
+    """The inputs of the refusal rules of the stages that do not take a bare point set."""
+    pv = _pv()
+    if stage == "bisectors":
+        normal, _ = _paper_lines("verification")
+        if rule == "two adjacent points equal":
+            return {"points": [pv[0], pv[0], pv[2]], "normal": normal}
+        if rule == "a chord parallel to the normal":
+            return {"points": [[0, 0, 0], [0, 0, 5], [3, 4, 5]], "normal": [0, 0, 1]}
+    if stage == "meeting_point":
+        if rule == "fewer than 2 lines":
+            return {"line_points": [[0, 0, 0]], "directions": [[1, 0, 0]]}
+        if rule == "parallel lines":
+            return {"line_points": [[0, 0, 0], [0, 1, 0], [0, 0, 1]], "directions": [[1, 0, 0], [2, 0, 0], [-3, 0, 0]]}
+        if rule == "negative or all-zero weights":
+            return dict(_lines(), weights=[0.5, -0.2, 0.7])
+    if stage == "weighted_radius":
+        centre = _to_float(highprec.evaluate("meeting_point", "squared", _lines())["center"])
+        if rule == "a weight count other than n - 1":
+            return {"points": pv, "center": centre, "weights": [0.5, 0.5]}
+        if rule == "negative or all-zero weights":
+            return {"points": pv, "center": centre, "weights": [0.0, 0.0, 0.0]}
+    if stage == "projection":
+        if rule.startswith("a point with w = 0"):
+            return _camera_plane_inputs()
+        if rule == "f <= 0":
+            return dict(_camera_plane_inputs(), points=[[1, 2, 10], [3, 4, 20]], focal_length=0)
+    if stage == "intersection":
+        cams = _cameras("verification")
+        obs = [_image("verification", "A", side) for side in _SIDES]
+        if rule == "fewer than 2 photos":
+            return {"image_points": obs[:1], "cameras": cams[:1]}
+        if rule == "non-finite image points":
+            return {"image_points": [obs[0], [obs[1][0], math.nan]], "cameras": cams}
+    if stage == "resection":
+        e = _exp("verification")
+        base = {"object_points": e.control_points().tolist(), "image_points": e.control_image_points()[:, 0].tolist(),
+                "focal_length": _focal("verification"), "principal_point": _principal_point(),
+                "initial": e.cameras[0].position.tolist() + e.cameras[0].angles.tolist()}
+        if rule == "fewer than 3 control points":
+            return dict(base, object_points=base["object_points"][:2], image_points=base["image_points"][:2])
+        if rule == "image and object point counts differ":
+            return dict(base, image_points=base["image_points"][:-1])
+    if stage == "weighting":
+        given, _ = _weighted_inputs("verification")
+        if rule == "fewer than 3 points":
+            return dict(given, images=[img[:2] for img in given["images"]])
+        if rule == "coincident image points":
+            return dict(given, coefficients={k: 0.0 for k in given["coefficients"]})
+    return None
+
+
+REFUSAL_CASES: dict[str, tuple[str, str, list[str], str]] = {
+    # rule text (rotref.spec refusals) -> (case name, point-set kind or "", flags, comment)
+    "fewer than 3 points": ("too-few", "too-few", ["TooFewPoints"], "two points"),
+    "fewer than 3 distinct points": ("too-few-distinct", "too-few-distinct", ["TooFewPoints", "RepeatedPoints"],
+                                     "three points, two of them equal"),
+    "two points equal": ("repeated", "repeated", ["RepeatedPoints"], "the second point twice"),
+    "all points on one line": ("collinear", "collinear", ["CollinearPoints"], "4 points on one line"),
+    "a NaN or infinite coordinate": ("nan", "nan", ["NonFinite"], "a NaN coordinate"),
+    "fewer than 4 points": ("three", "three", ["TooFewPoints"], "three points of Table 9 for the sphere of eq. 2"),
+    "coplanar points (the sphere is not determined)": ("coplanar", "coplanar", ["CoplanarPoints"],
+                                                       "the 4 coplanar points of noisefree-flat4"),
+    "a plane through the origin (D = 1 cannot represent it)": ("origin", "origin", ["PlaneThroughOrigin"],
+                                                               "4 points of the plane X + Y + Z = 0"),
+    "a plane through the origin": ("origin", "origin", ["PlaneThroughOrigin"], "4 points of the plane X + Y + Z = 0"),
+    "two adjacent points equal": ("repeated", "", ["RepeatedPoints"], "A, A, C of Table 9"),
+    "a chord parallel to the normal": ("chord-along-normal", "", ["ChordAlongNormal"],
+                                       "the first chord along the given normal (0, 0, 1)"),
+    "fewer than 2 lines": ("one-line", "", ["TooFewLines"], "a single line"),
+    "parallel lines": ("parallel", "", ["ParallelLines", "NonUnitDirections"],
+                       "three parallel lines (directions of lengths 1, 2, 3)"),
+    "negative or all-zero weights": ("bad-weights", "", ["BadWeights"], "a negative (or every) weight zero"),
+    "a weight count other than n - 1": ("weight-count", "", ["CountMismatch"], "two weights for four points"),
+    "a point with w = 0 (in the plane through X_S parallel to the image)": (
+        "camera-plane", "", ["PointInCameraPlane"], "camera at the origin looking along -Z; the second point has Z = 0"),
+    "f <= 0": ("zero-focal", "", ["NonPositiveFocalLength"], "focal length 0"),
+    "fewer than 2 photos": ("one-photo", "", ["TooFewPhotos", "PaperVerification"], "point A in the left photo only"),
+    "non-finite image points": ("nan", "", ["NonFinite", "PaperVerification"], "point A with a NaN image y"),
+    "fewer than 3 control points": ("too-few", "", ["TooFewPoints", "PaperVerification"],
+                                    "two control points of Table 1"),
+    "image and object point counts differ": ("count-mismatch", "", ["CountMismatch", "PaperVerification"],
+                                             "six control points, five image points"),
+    "coincident image points": ("no-distortion", "", ["CoincidentImagePoints", "PaperVerification"],
+                                "all distortion coefficients 0: ideal and measured midpoints coincide"),
+}
+"""How :func:`cases` builds the invalid vector of each refusal rule (keyed by the rule's words in
+:mod:`rotref.spec`); the rules in :data:`UNEXERCISED_RULES` have none."""
+
+ANSWERED_RULES: dict[tuple[str, str, str], str] = {
+    ("classical_circle", "sphere_plane_eq1", "a plane through the origin"): (
+        "the points are exactly coplanar, so every sphere of eq. 2 that fits them cuts their plane in the same "
+        "circle (the Kasa circle in the plane), which the reference returns without needing eq. 1; refusing, "
+        "because eq. 1 cannot represent the plane, is as defensible"),
+}
+"""Refusal rules whose input the reference answers: (stage, variant, rule) -> why (an 'acceptable' vector)."""
+
+UNEXERCISED_RULES: dict[str, str] = {
+    "a sphere that does not reach the plane": "the least-squares sphere of points near a plane cuts that plane; no "
+                                              "input of a few points was found that makes it miss",
+    "a chord with zero offset in every photo": "needs the centre's image on the line through each chord's ideal "
+                                               "and measured midpoints in every photo at once",
+}
+"""Refusal rules without a vector, and why."""
+
+
+def _refusal_cases(stage: str, k: int, mine: Sequence[Case]) -> Iterator[tuple[Place, Case]]:
+    """An invalid vector for every refusal rule of every variant of ``stage`` that no vector of that
+    variant exercises (by the rule's first flag), placed in section :data:`REFUSALS`."""
+    have = {(c["variant"], f) for c in mine if c.get("result") == "invalid" for f in c["flags"]}
+    ids = {c["vid"] for c in mine}
+    for j, variant in enumerate(spec.variants(stage)):
+        for r, rule in enumerate(spec.refusals(stage, variant)):
+            if rule in UNEXERCISED_RULES:
+                continue
+            if rule not in REFUSAL_CASES:
+                raise RuntimeError(f"{stage}/{variant}: refusal rule {rule!r} has no case in REFUSAL_CASES")
+            name, kind, flags, text = REFUSAL_CASES[rule]
+            if (variant, flags[0]) in have:
+                continue
+            inputs = (_point_inputs(stage, kind) if kind else None) or _other_inputs(stage, rule)
+            if inputs is None:
+                raise RuntimeError(f"{stage}/{variant}: no inputs for refusal rule {rule!r}")
+            vid = f"{stage}-{name}-{variant}"
+            if vid in ids:
+                vid = f"{stage}-refuse-{name}-{variant}"
+            extra = ["Synthetic"] if not any(f.startswith("Paper") for f in flags) else []
+            have.add((variant, flags[0]))
+            why = ANSWERED_RULES.get((stage, variant, rule))
+            if why is not None:
+                yield (REFUSALS, k, j, r), _case(vid, variant, inputs, flags + extra + [spec.REFUSAL_ALLOWED],
+                                                 f"{text}: the rule '{rule}'; {why}", result="acceptable")
+                continue
+            yield (REFUSALS, k, j, r), _refused(vid, variant, inputs, flags + extra,
+                                                f"{text}: the rule '{rule}'")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -831,6 +1023,21 @@ def _meeting_point_cases() -> Iterator[tuple[Place, Case]]:
                                    f"Table {wtable}")
 
 
+    scale = (2.5, 0.4, 8.0)
+    for e, exp in enumerate(paper.EXPERIMENTS[:1]):
+        _, lines = _paper_lines(exp)
+        wtable, weights = _loop1_weights(exp)
+        dirs = [[s_ * x for x in d] for s_, d in zip(scale, lines["directions"])]
+        given = {"line_points": lines["points"], "directions": dirs}
+        yield (REFUSALS, 99, 0), _case(f"meeting_point-paper-{exp}-equal-nonunit", "squared", given,
+                                       [_FLAGS[exp], "NonUnitDirections"],
+                                       f"as meeting_point-paper-{exp}-equal with the directions scaled by {scale}")
+        yield (REFUSALS, 99, 0), _case(f"meeting_point-paper-{exp}-table{wtable}-sum-nonunit", "sum",
+                                       dict(given, weights=weights), [_FLAGS[exp], "NonUnitDirections"],
+                                       f"as meeting_point-paper-{exp}-table{wtable}-sum with the directions scaled by "
+                                       f"{scale}")
+
+
 @cases_of("weighted_radius")
 def _weighted_radius_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(paper.EXPERIMENTS):
@@ -1012,6 +1219,13 @@ def _standard_cases(stage: str, refused: dict) -> Iterator[tuple[Place, Case]]:
                 exact=exact, difficulty=grade)
     for case, (pts, flags, text) in refused.items():
         for m in methods:
+            if case == "repeated":  # least squares is defined with a point counted twice: answer or refuse
+                yield (STANDARD, 5 + int(stage == "circle_fit")), _case(
+                    f"{stage}-{case}-{m}", m, {"points": pts},
+                    ["StandardFit"] + flags + ["Synthetic", spec.REFUSAL_ALLOWED],
+                    text + "; least squares counts it twice and is well defined, and refusing repeated points is "
+                           "as defensible", result="acceptable")
+                continue
             yield (STANDARD, 5 + int(stage == "circle_fit")), _refused(
                 f"{stage}-{case}-{m}", m, {"points": pts}, ["StandardFit"] + flags + ["Synthetic"], text)
 
@@ -1026,7 +1240,10 @@ def _circle_fit_cases() -> Iterator[tuple[Place, Case]]:
 def _circle_fit_2d_cases() -> Iterator[tuple[Place, Case]]:
     yield from _standard_cases("circle_fit_2d", {
         "repeated": ([[0, 0], [30, 40], [30, 40], [50, 0]], ["RepeatedPoints"], "the second point twice"),
-        "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"], "4 points on the line y = 2x"),
+        "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"],
+                      "4 points on the line y = 2x; the reference refuses them: no circle is determined (Kasa's "
+                      "normal equations are singular, the constrained fits degenerate to the line, the geometric "
+                      "fit has no minimum), so an answer of NaN numbers fails as any other answer does"),
         "nan": ([[0, 0], [30, math.nan], [50, 0]], ["NonFinite"], "a NaN coordinate"),
         "too-few": ([[0, 0], [30, 40]], ["TooFewPoints"], "two points")})
 
@@ -1061,7 +1278,7 @@ def _iteration_cases() -> Iterator[tuple[Place, Case]]:
         yield (WEIGHTED, e, 1), _case(
             f"iteration-paper-{exp}-record", "record",
             {"points": _points(exp), **given, "threshold": float(paper.fact("termination_threshold")),
-             "max_iterations": float(paper.fact("max_iterations"))},
+             "max_iterations": int(paper.fact("max_iterations"))},
             [_FLAGS[exp], "PaperWeighting", "PaperCalibration"],
             f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
 

@@ -190,12 +190,11 @@ def rotref_results(doc):
 
 
 #: vectors rotref's float code fails today, and why (findings of the cross-check, reported to the
-#: owners of rotref.circle). The test fails when this set changes, in either direction.
+#: owners of rotref.fits). The test fails when this set changes, in either direction.
 KNOWN_ROTREF_FAILURES = {
-    # rotref's float code must pass its own vectors; a vector listed here names a known limitation.
-    # rotref.estimators.circle_2d (the 2D entry point) has no degeneracy check: it answers repeated
-    # points with every method, and collinear points with Kasa (the 3D estimators refuse both).
-    **{f"circle_fit_2d-repeated-{m}": "circle_2d accepts repeated points" for m in highprec.FIT_METHODS},
+    # rotref.fits.inplane.circle_2d (the 2D entry point of rotref.estimators) has no collinearity screen
+    # (the 3D path refuses collinear points): its Kasa fit returns NaN without a reason. The repeated-point
+    # vectors that failed before are 'acceptable' now (least squares is defined with a point counted twice).
     "circle_fit_2d-collinear-kasa": "circle_2d's Kasa returns NaN without a reason on collinear points",
 }
 
@@ -492,3 +491,146 @@ def test_start_values_for_the_iterative_groups(doc):
             assert v["start"]["near"]["position"] + v["start"]["near"]["angles"] == v["inputs"]["initial"]
         n += 1
     assert n >= 30
+
+
+# ----------------------------------------------------------------------------------------------
+# a specification that suffices (issue 18 item 2): thresholds, a vector per refusal rule, anchors
+
+
+def _degeneracy(v):
+    """The measures of rotref.spec.REFUSAL_THRESHOLDS that apply to a vector's inputs: {name: value}."""
+    inp = vectors.decode_inputs(v["inputs"])
+    out = {}
+    if "points" in inp and v["stage"] not in ("bisectors",):
+        p = np.asarray(inp["points"], dtype=float)
+        if len(p) >= 3 and np.all(np.isfinite(p)):
+            s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
+            out["collinear"] = s[1] / s[0]
+            if p.shape[1] == 3:
+                if v["stage"] == "classical_circle" and v["variant"] == "sphere_center":
+                    out["coplanar"] = s[2] / s[0]
+                if v["variant"] in ("eq1", "sphere_plane_eq1", "as_printed"):
+                    n = np.linalg.svd(p - p.mean(axis=0))[2][2]
+                    out["origin"] = abs(n @ p.mean(axis=0)) / np.linalg.norm(p, axis=1).max()
+    if v["stage"] == "meeting_point" and len(inp["directions"]) >= 2:
+        d = np.asarray(inp["directions"], dtype=float)
+        u = d / np.linalg.norm(d, axis=1)[:, None]
+        w = np.asarray(inp.get("weights", np.ones(len(u))), dtype=float)
+        if np.all(w >= 0):
+            a = sum(wg * (np.eye(3) - np.outer(x, x)) for wg, x in zip(w, u))
+            out["parallel"] = np.linalg.eigvalsh(a)[0] / w.sum()
+    if v["stage"] == "bisectors":
+        p, n = np.asarray(inp["points"], dtype=float), np.asarray(inp["normal"], dtype=float)
+        ch = p[1:] - p[:-1]
+        lengths = np.linalg.norm(ch, axis=1)
+        if np.all(lengths > 0):
+            out["chord"] = (np.linalg.norm(np.cross(ch, n), axis=1) / (lengths * np.linalg.norm(n))).min()
+    return out
+
+
+def test_refusal_thresholds_separate_the_vectors(doc):
+    """Every valid or acceptable vector clears the specification's thresholds (1e-10) by a factor 100 at
+    least, and every invalid vector refused for that degeneracy is below them: the thresholds decide."""
+    from rotref import spec
+
+    flag_of = {"collinear": "CollinearPoints", "coplanar": "CoplanarPoints", "origin": "PlaneThroughOrigin",
+               "parallel": "ParallelLines", "chord": "ChordAlongNormal"}
+    checked = {k: 0 for k in flag_of}
+    for v in doc["vectors"]:
+        for name, value in _degeneracy(v).items():
+            refused_for_it = v["result"] == "invalid" and flag_of[name] in v["flags"]
+            if refused_for_it:
+                assert value <= spec.THRESHOLD, (v["id"], name, value)
+                checked[name] += 1
+            elif v["result"] != "invalid" and not (name == "coplanar" and "CoplanarPoints" in v["flags"]) \
+                    and not (name == "origin" and "PlaneThroughOrigin" in v["flags"]):
+                assert value >= 100 * spec.THRESHOLD, (v["id"], name, value)
+    assert all(checked.values()), checked
+
+
+def test_every_refusal_rule_has_a_vector(doc):
+    """Each group's refusal rules are each exercised by a vector of that group (or named as unexercised)."""
+    from rotref import spec
+
+    by_group: dict = {}
+    for v in doc["vectors"]:
+        if v["result"] != "valid":
+            by_group.setdefault((v["stage"], v["variant"]), set()).update(v["flags"])
+    missing = []
+    for stage in spec.stages():
+        for variant in spec.variants(stage):
+            for rule in spec.refusals(stage, variant):
+                if rule in vectors.UNEXERCISED_RULES:
+                    continue
+                flag = vectors.REFUSAL_CASES[rule][2][0]
+                if flag not in by_group.get((stage, variant), set()):
+                    missing.append((stage, variant, rule))
+    assert not missing, missing
+    groups_with_rules = [(s, v) for s in spec.stages() for v in spec.variants(s) if spec.refusals(s, v)]
+    with_invalid = {(v["stage"], v["variant"]) for v in doc["vectors"] if v["result"] != "valid"}
+    assert set(groups_with_rules) <= with_invalid | {(s, v) for s, v in groups_with_rules
+                                                    if set(spec.refusals(s, v)) <= set(vectors.UNEXERCISED_RULES)}
+
+
+def test_non_unit_directions_and_acceptable_repeats(doc):
+    nonunit = [v for v in doc["vectors"] if "NonUnitDirections" in v["flags"] and v["result"] == "valid"]
+    assert len(nonunit) >= 2
+    for v in nonunit:
+        lengths = np.linalg.norm(np.asarray(v["inputs"]["directions"], dtype=float), axis=1)
+        assert np.any(np.abs(lengths - 1) > 0.1), v["id"]
+    by_id = {v["id"]: v for v in doc["vectors"]}
+    for v in nonunit:  # scaling the directions does not move the answer
+        twin = by_id[v["id"].replace("-nonunit", "")]
+        assert np.allclose(v["expected"]["center"], twin["expected"]["center"], rtol=0, atol=1e-9)
+    for stage in ("circle_fit", "circle_fit_2d"):
+        for m in highprec.FIT_METHODS:
+            assert by_id[f"{stage}-repeated-{m}"]["result"] == "acceptable"
+
+
+def test_specification_chapter_has_a_heading_per_stage():
+    from rotref import spec
+
+    text = (ROOT / "notebooks" / "specification.md").read_text(encoding="utf-8")
+    for stage in spec.stages():
+        assert f"(spec-{stage})=\n### " in text, stage
+        assert f'show_stage("{stage}")' in text, stage
+    assert "display(Math(" in text  # formulas typeset beside the words
+
+
+def test_specification_closes_the_reported_gaps():
+    """The texts say what an outside implementer had to guess (issue 18, points 1-6)."""
+    from rotref import spec
+
+    assert "not re-signed" in spec.group_model("classical_circle", "sphere_plane_eq1")["model"]
+    assert "first point" in spec.group_model("equal_weight", "as_printed")["model"]
+    assert "old weights" in spec.group_model("iteration", "record")["model"]
+    assert "does not wrap round" in " ".join(spec.group_model("plane", "svd")["conventions"])
+    thresholds = spec.REFUSAL_THRESHOLDS
+    for words in ("one line", "coplanar", "through the origin", "all lines", "parallel to the normal"):
+        assert words in thresholds, words
+    assert spec.REFUSAL_THRESHOLDS in spec.group_model("meeting_point", "squared")["conventions"]
+    for variant in ("geometric", "midpoint_squared_eq6", "midpoint_squared_eq6_feet"):
+        assert "without cancellation" in spec.group_model("equal_weight", variant)["model"]
+
+
+def test_cancellation_free_formula_passes_the_nearly_collinear_vector(doc):
+    """The specification's rearrangement, in doubles, meets the tolerance of the nearly collinear
+    geometric vector (the naive form sum (I - u u^T) o = ... does not: issue 18)."""
+    v = next(v for v in doc["vectors"] if v["id"] == "equal_weight-nearly-collinear-geometric")
+    p = np.asarray(v["inputs"]["points"], dtype=float)
+    c = p.mean(axis=0)
+    r = p - c
+    n = np.linalg.eigh(r.T @ r)[1][:, 0]
+    if np.cross(r[:-1], r[1:]).sum(axis=0) @ n < 0:
+        n = -n
+    m = (p[:-1] + p[1:]) / 2
+    u = np.cross(p[1:] - p[:-1], n)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    t = np.cross(n, u)
+    a = sum(np.outer(x, x) for x in t) + len(t) * np.outer(n, n)
+    b = sum(np.outer(x, x) @ (q - c) for x, q in zip(t, m)) + np.outer(n, n) @ (m - c).sum(axis=0)
+    o = c + np.linalg.solve(a, b)
+    assert np.abs(o - v["expected"]["center"]).max() <= v["tolerance"]["center"]
+    naive = np.linalg.solve(sum(np.eye(3) - np.outer(x, x) for x in u),
+                            sum((np.eye(3) - np.outer(x, x)) @ q for x, q in zip(u, m)))
+    assert np.abs(naive - v["expected"]["center"]).max() > v["tolerance"]["center"]
