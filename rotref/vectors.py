@@ -38,20 +38,39 @@ implementation must return, computed independently at 50 significant digits by
 ``objective``
     (fits that have one) the certified value of what the fit minimises at the expected solution, as
     NIST StRD gives the residual sum of squares: a solver that stops early shows a larger value;
+``certified``
+    (every group that minimises something) ``objective``, the certified value of what the group
+    minimises at ``expected``, and for least squares ``dof`` and ``residual_sd`` = sqrt(objective / dof)
+    (:data:`CERTIFIED_RULE`);
+``start``
+    (the iteratively solved groups, :data:`rotref.highprec.ITERATIVE_GROUPS`) ``near`` and ``far``
+    starting values of the iterated output fields, from both of which the reference reaches
+    ``expected`` (:data:`START_RULE`);
 ``difficulty``
-    (graded data sets) ``lower``, ``average`` or ``higher``, the NIST StRD grades, by conditioning:
-    arc length, noise and distance from the origin;
+    (every vector) ``lower``, ``average`` or ``higher``, the NIST StRD grades: the graded data sets by
+    construction (arc length, noise, distance from the origin), the others by :data:`DIFFICULTY_RULE`;
 ``flags``, ``comment``
-    why the vector exists; every flag is explained in the file's ``notes``.
+    why the vector exists; every flag is explained in the file's ``notes``, an object per flag with
+    its ``bugType`` (Wycheproof's vocabulary), ``description`` and ``effect``.
 
 Test groups
 -----------
-``testGroups`` lists one group per stage and variant, in order of first appearance, with the
+``testGroups`` lists one group per stage and variant, in order of first appearance, with its
+``type`` (one per stage, :data:`rotref.spec.GROUP_TYPES`), the ``source`` of its certified values, the
 functional model of :func:`rotref.spec.group_model` (words, formula, what is minimised, units,
-conventions, refusals) and the ``tcIds`` of its vectors; the flat ``vectors`` list stays as it was
-in version 1 (with the new fields added), so a client of version 1 keeps working.
+conventions, refusals with their numeric thresholds), the ``tcIds`` of its vectors and the vectors
+themselves (``tests``, Wycheproof's layout); the flat ``vectors`` list stays as it was in version 1
+(with the new fields added), so a client of version 1 keeps working. Every refusal rule of every
+group has an invalid vector (:data:`REFUSAL_CASES`), except the rules of :data:`UNEXERCISED_RULES`.
 
 Output is deterministic: the same rotref and mpmath give the same file, byte for byte.
+
+Certify once
+------------
+The certified values are data: ``data/certified/<stage>.json`` holds them per test group under a
+content hash of the group's inputs, its model text and the code that computes them
+(:func:`group_hash`). ``python -m rotref vectors`` recomputes only the groups whose hash changed (and
+rewrites their cache entries); ``--recertify`` recomputes all.
 
 Adding vectors
 --------------
