@@ -295,6 +295,16 @@ for _s in {_s for _s, _ in _AMENDMENTS}:  # copies: the texts of rotref.fits.mod
     STAGES[_s]["variants"] = dict(STAGES[_s]["variants"])
 for (_s, _v), _extra in _AMENDMENTS.items():
     STAGES[_s]["variants"][_v] = dict(STAGES[_s]["variants"][_v], model=STAGES[_s]["variants"][_v]["model"] + _extra)
+# the sphere of eq. 2 always reaches the svd plane (the linearised fit gives mean_k |P_k - s|^2 = R^2, so the
+# centroid, which the plane contains, is within R of s); it can miss the plane of eq. 1
+_sphere = STAGES["classical_circle"]["variants"]
+_sphere["sphere_plane_svd"] = dict(
+    _sphere["sphere_plane_svd"],
+    model=_sphere["sphere_plane_svd"]["model"] + " The sphere always reaches this plane: the linearised fit gives "
+    "mean_k |P_k - s|^2 = R^2, so the centroid, which the plane contains, is within R of s.",
+    refuses=[r for r in _sphere["sphere_plane_svd"]["refuses"] if r != "a sphere that does not reach the plane"])
+_sphere["sphere_plane_eq1"] = dict(_sphere["sphere_plane_eq1"], refuses=_sphere["sphere_plane_eq1"]["refuses"]
+                                   + ["a sphere that does not reach the plane"])
 for _name in _fits.IN_PLANE_FITS:
     for _s in ("circle_fit", "circle_fit_2d"):
         _m = STAGES[_s]["variants"][_name]
@@ -400,6 +410,8 @@ FLAGS = {
     "CountMismatch": "Two inputs that must have matching lengths do not (weights per chord, image points per "
                      "control point).",
     "NonPositiveFocalLength": "The focal length is zero or negative: eq. 9 has no meaning.",
+    "SphereMissesPlane": "The sphere of eq. 2 does not reach the fitted plane (h > R): the cut circle has no "
+                         "real radius.",
     "CoincidentImagePoints": "A chord's measured and ideal image midpoints coincide (here: every distortion "
                              "coefficient 0), so the angle of eq. 14 is undefined.",
 }
@@ -464,6 +476,8 @@ FLAG_TYPES: dict[str, tuple[str, str]] = {
                                    "normalisation divides by zero"),
     "CountMismatch": ("MISSING_STEP", "without the check the inputs are silently truncated or mispaired"),
     "NonPositiveFocalLength": ("MISSING_STEP", "without the check eq. 9 returns a mirrored or zero image"),
+    "SphereMissesPlane": ("MISSING_STEP", "without the check the radius is the square root of a negative "
+                                          "number (NaN)"),
     "CoincidentImagePoints": ("MISSING_STEP", "without the check the angle of eq. 14 is atan2(0, 0)"),
 }
 """flag -> (bugType, effect: what an implementation that fails the vector gets wrong)."""

@@ -623,6 +623,9 @@ def _camera_plane_inputs() -> dict:
 def _other_inputs(stage: str, rule: str) -> dict | None:
     """The inputs of the refusal rules of the stages that do not take a bare point set."""
     pv = _pv()
+    if stage == "classical_circle" and rule == "a sphere that does not reach the plane":
+        return {"points": [[4, -0.5, 0.5], [-4, 3.5, 0.5], [-1, -3.5, 4.5], [-1, -0.5, -4.5], [3, -0.5, 3.5],
+                           [-1, 2.5, -3.5]]}
     if stage == "bisectors":
         normal, _ = _paper_lines("verification")
         if rule == "two adjacent points equal":
@@ -703,6 +706,9 @@ REFUSAL_CASES: dict[str, tuple[str, str, list[str], str]] = {
                                     "two control points of Table 1"),
     "image and object point counts differ": ("count-mismatch", "", ["CountMismatch", "PaperVerification"],
                                              "six control points, five image points"),
+    "a sphere that does not reach the plane": (
+        "misses-plane", "", ["SphereMissesPlane"], "6 points of the sphere of radius 5 about (-1, -0.5, 0.5); their "
+                                                   "sum is nearly 0, so the eq. 1 plane lies far outside the sphere"),
     "coincident image points": ("no-distortion", "", ["CoincidentImagePoints", "PaperVerification"],
                                 "all distortion coefficients 0: ideal and measured midpoints coincide"),
 }
@@ -718,8 +724,6 @@ ANSWERED_RULES: dict[tuple[str, str, str], str] = {
 """Refusal rules whose input the reference answers: (stage, variant, rule) -> why (an 'acceptable' vector)."""
 
 UNEXERCISED_RULES: dict[str, str] = {
-    "a sphere that does not reach the plane": "the least-squares sphere of points near a plane cuts that plane; no "
-                                              "input of a few points was found that makes it miss",
     "a chord with zero offset in every photo": "needs the centre's image on the line through each chord's ideal "
                                                "and measured midpoints in every photo at once",
 }
