@@ -32,6 +32,45 @@ def test_committed_file_is_current():
         "data/vectors.json is out of date: run python -m rotref vectors --out data/vectors.json"
 
 
+def test_certified_cache_is_current():
+    """data/certified/ holds every group's certified values under its current hash (nothing to recompute);
+    regenerate: python -m rotref vectors --out data/vectors.json (writes the groups that changed)."""
+    all_cases = vectors.cases()
+    committed = vectors.load_certified()
+    grouped: dict = {}
+    for c in all_cases:
+        grouped.setdefault(f"{c['stage']}/{c['variant']}", []).append(c)
+    assert set(committed) == set(grouped), "one cache entry per test group, and only those"
+    for key, group in grouped.items():
+        stage, variant = key.split("/", 1)
+        assert committed[key]["hash"] == vectors.group_hash(stage, variant, group), f"{key}: stale certified values"
+        assert list(committed[key]["vectors"]) == [c["vid"] for c in group], key
+
+
+def test_cached_values_are_what_highprec_computes(tmp_path):
+    """Recertifying cheap groups from scratch gives the cached entries exactly (the cache is not a copy
+    of something else)."""
+    committed = vectors.load_certified()
+    picked = [c for c in vectors.cases() if (c["stage"], c["variant"]) in
+              {("plane", "svd"), ("distortion", "printed"), ("circle_fit_2d", "kasa")}]
+    entries, _, changed = vectors.certify_groups(picked, folder=tmp_path)  # an empty folder: computes all
+    assert len(changed) == 3
+    for c in picked:
+        assert entries[c["vid"]] == committed[f"{c['stage']}/{c['variant']}"]["vectors"][c["vid"]], c["vid"]
+
+
+def test_group_hash_follows_inputs_and_definitions():
+    group = [c for c in vectors.cases() if (c["stage"], c["variant"]) == ("plane", "svd")]
+    h = vectors.group_hash("plane", "svd", group)
+    moved = [dict(group[0], inputs={"points": [[x + 1e-9, y, z] for x, y, z in group[0]["inputs"]["points"]]})]
+    assert vectors.group_hash("plane", "svd", moved + group[1:]) != h
+    assert vectors.group_hash("plane", "svd", group[1:]) != h
+    assert vectors.group_hash("plane", "eq1", group) != h
+    src = vectors._closure_source("highprec", ("_plane",))
+    assert "def plane_svd" in src and "def _orient" in src and "def resect" not in src
+    assert "def _certify" in vectors._closure_source("vectors", ("_certified",))
+
+
 def test_coverage(doc):
     vecs = doc["vectors"]
     valid = [v for v in vecs if v["result"] == "valid"]
@@ -151,12 +190,11 @@ def rotref_results(doc):
 
 
 #: vectors rotref's float code fails today, and why (findings of the cross-check, reported to the
-#: owners of rotref.circle). The test fails when this set changes, in either direction.
+#: owners of rotref.fits). The test fails when this set changes, in either direction.
 KNOWN_ROTREF_FAILURES = {
-    # rotref's float code must pass its own vectors; a vector listed here names a known limitation.
-    # rotref.estimators.circle_2d (the 2D entry point) has no degeneracy check: it answers repeated
-    # points with every method, and collinear points with Kasa (the 3D estimators refuse both).
-    **{f"circle_fit_2d-repeated-{m}": "circle_2d accepts repeated points" for m in highprec.FIT_METHODS},
+    # rotref.fits.inplane.circle_2d (the 2D entry point of rotref.estimators) has no collinearity screen
+    # (the 3D path refuses collinear points): its Kasa fit returns NaN without a reason. The repeated-point
+    # vectors that failed before are 'acceptable' now (least squares is defined with a point counted twice).
     "circle_fit_2d-collinear-kasa": "circle_2d's Kasa returns NaN without a reason on collinear points",
 }
 
@@ -222,12 +260,17 @@ def test_tolerance_rule(doc):
 def test_test_groups_carry_the_spec(doc):
     from rotref import spec
 
-    assert doc["version"] == vectors.FORMAT_VERSION == "2.0"
+    assert doc["version"] == vectors.FORMAT_VERSION == "2.1"
+    assert doc["algorithm"] == vectors.ALGORITHM
     assert [v["tcId"] for v in doc["vectors"]] == list(range(1, len(doc["vectors"]) + 1))
     by_tc = {v["tcId"]: v for v in doc["vectors"]}
     seen = []
     for g in doc["testGroups"]:
         assert g["model"] == spec.group_model(g["stage"], g["variant"]), (g["stage"], g["variant"])
+        assert g["type"] == spec.GROUP_TYPES[g["stage"]]
+        assert g["source"] == {"name": "rotref.highprec", "version": __import__("rotref").__version__,
+                               "digits": highprec.DIGITS}
+        assert g["tests"] == [by_tc[t] for t in g["tcIds"]], "the nested tests are the flat list's vectors"
         for t in g["tcIds"]:
             assert (by_tc[t]["stage"], by_tc[t]["variant"]) == (g["stage"], g["variant"])
         seen += g["tcIds"]
@@ -288,9 +331,12 @@ def test_standard_fits_graded(doc):
             grades = {v.get("difficulty") for v in fits if v["stage"] == stage and v["variant"] == m}
             assert {"lower", "average", "higher"} <= grades, (stage, m)
     for v in doc["vectors"]:
-        assert ("difficulty" in v) == ("Graded" in v["flags"]), v["id"]
+        assert v["difficulty"] in ("lower", "average", "higher"), v["id"]
+        if "Graded" in v["flags"]:
+            assert v["id"].split("-")[1] == v["difficulty"], v["id"]
     # the grades follow conditioning: the relative tolerance grows from lower to higher
-    rel = {g: max(v["tolerance"]["radius"] / v["expected"]["radius"] for v in fits if v.get("difficulty") == g)
+    rel = {g: max(v["tolerance"]["radius"] / v["expected"]["radius"] for v in fits
+                  if v["difficulty"] == g and "Graded" in v["flags"])
            for g in ("lower", "average", "higher")}
     assert rel["lower"] < rel["average"] < rel["higher"], rel
 
@@ -344,3 +390,247 @@ def test_one_tree_walker():
     with pytest.raises(_tree.TooDeep):
         list(_tree.leaves(deep, max_depth=10))
     assert len(list(_tree.leaves(deep))) == 1  # no recursion
+
+
+# ----------------------------------------------------------------------------------------------
+# format 2.1: notes as objects, difficulty everywhere, integers, certified objectives, start values
+
+
+def test_notes_are_objects_with_a_bug_type(doc):
+    from rotref import spec
+
+    for flag, note in doc["notes"].items():
+        assert set(note) <= {"bugType", "description", "effect", "links"}, flag
+        assert note["bugType"] in spec.BUG_TYPES and note["description"] and note["effect"], flag
+        assert note["description"] == spec.FLAGS[flag]
+    assert set(spec.FLAG_TYPES) == set(spec.FLAGS)
+
+
+def test_difficulty_rule_in_the_header(doc):
+    assert vectors.DIFFICULTY_RULE in doc["header"]
+    assert {v["difficulty"] for v in doc["vectors"]} == {"lower", "average", "higher"}
+    for v in doc["vectors"]:
+        if v["result"] == "acceptable":
+            assert v["difficulty"] == "higher"
+        if "IllConditioned" in v["flags"] and "Graded" not in v["flags"]:
+            assert v["difficulty"] == "higher", v["id"]
+
+
+def test_integers_are_integers(doc):
+    seen = 0
+    for v in doc["vectors"]:
+        for tree in (v["inputs"], v.get("expected", {})):
+            for k in ("max_iterations", "loop"):
+                if k in tree:
+                    assert type(tree[k]) is int, (v["id"], k)
+                    seen += 1
+    assert seen >= 4
+
+
+def test_certified_objectives_for_every_fit_group(doc):
+    """Every answered vector of a group that minimises something carries 'certified'; least-squares
+    groups give dof and residual_sd = sqrt(objective / dof); the 2.0 'objective' agrees where both exist."""
+    from rotref import spec
+
+    n = 0
+    for v in doc["vectors"]:
+        fits = spec.group_model(v["stage"], v["variant"])["minimises"] is not None
+        if v["result"] == "invalid" or not fits:
+            assert "certified" not in v, v["id"]
+            continue
+        c = v["certified"]
+        assert c["objective"] >= 0, v["id"]
+        if "dof" in c:
+            assert type(c["dof"]) is int and c["dof"] >= 0
+            if c["dof"] > 0:
+                assert math.isclose(c["residual_sd"], math.sqrt(c["objective"] / c["dof"]), rel_tol=1e-14), v["id"]
+            else:
+                assert c["objective"] == 0 and "residual_sd" not in c
+        if "objective" in v and c.get("dof") != 0:  # with dof 0 the certified objective is exactly 0
+            assert c["objective"] == v["objective"], v["id"]
+        n += 1
+    assert n >= 150
+
+
+def test_certified_objective_recomputed_in_floats(doc):
+    """The least-squares objectives agree with a float recomputation from the expected solution."""
+    for v in doc["vectors"]:
+        if "certified" not in v or "dof" not in v["certified"] or v["certified"]["dof"] == 0:
+            continue
+        inp, e = vectors.decode_inputs(v["inputs"]), v["expected"]
+        if v["stage"] == "plane" and v["variant"] == "svd":
+            r = np.asarray(inp["points"]) @ np.asarray(e["normal"]) + e["offset"]
+        elif v["stage"] == "meeting_point":
+            d = np.asarray(inp["directions"], dtype=float)
+            u = d / np.linalg.norm(d, axis=1)[:, None]
+            x = np.asarray(e["center"]) - np.asarray(inp["line_points"])
+            perp = x - (x * u).sum(axis=1)[:, None] * u
+            w = np.asarray(inp.get("weights", np.ones(len(u))), dtype=float)
+            r = np.sqrt(w) * np.linalg.norm(perp, axis=1)
+        elif v["stage"] == "circle_fit_2d" and v["variant"] == "geometric":
+            r = np.linalg.norm(np.asarray(inp["points"]) - e["center"], axis=1) - e["radius"]
+        else:
+            continue
+        value = float(r @ r)
+        scale = float(np.abs(np.asarray(inp.get("points", inp.get("line_points")))).max()) ** 2 * len(r)
+        assert abs(value - v["certified"]["objective"]) <= 1e-6 * v["certified"]["objective"] + 1e-12 * scale, \
+            (v["id"], value, v["certified"]["objective"])
+
+
+def test_start_values_for_the_iterative_groups(doc):
+    assert vectors.START_RULE in doc["header"]
+    n = 0
+    for v in doc["vectors"]:
+        iterative = v["variant"] in highprec.ITERATIVE_GROUPS.get(v["stage"], ())
+        if v["result"] == "invalid" or not iterative:
+            assert "start" not in v, v["id"]
+            continue
+        for where in ("near", "far"):  # the iterated fields (the radius of eq. 7 is computed, not iterated)
+            assert v["start"][where] and set(v["start"][where]) <= set(v["expected"]), (v["id"], where)
+        if v["stage"] == "resection":
+            assert v["start"]["near"]["position"] + v["start"]["near"]["angles"] == v["inputs"]["initial"]
+        n += 1
+    assert n >= 30
+
+
+# ----------------------------------------------------------------------------------------------
+# a specification that suffices (issue 18 item 2): thresholds, a vector per refusal rule, anchors
+
+
+def _degeneracy(v):
+    """The measures of rotref.spec.REFUSAL_THRESHOLDS that apply to a vector's inputs: {name: value}."""
+    inp = vectors.decode_inputs(v["inputs"])
+    out = {}
+    if "points" in inp and v["stage"] not in ("bisectors",):
+        p = np.asarray(inp["points"], dtype=float)
+        if len(p) >= 3 and np.all(np.isfinite(p)):
+            s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
+            out["collinear"] = s[1] / s[0]
+            if p.shape[1] == 3:
+                if v["stage"] == "classical_circle" and v["variant"] == "sphere_center":
+                    out["coplanar"] = s[2] / s[0]
+                if v["variant"] in ("eq1", "sphere_plane_eq1", "as_printed"):
+                    n = np.linalg.svd(p - p.mean(axis=0))[2][2]
+                    out["origin"] = abs(n @ p.mean(axis=0)) / np.linalg.norm(p, axis=1).max()
+    if v["stage"] == "meeting_point" and len(inp["directions"]) >= 2:
+        d = np.asarray(inp["directions"], dtype=float)
+        u = d / np.linalg.norm(d, axis=1)[:, None]
+        w = np.asarray(inp.get("weights", np.ones(len(u))), dtype=float)
+        if np.all(w >= 0):
+            a = sum(wg * (np.eye(3) - np.outer(x, x)) for wg, x in zip(w, u))
+            out["parallel"] = np.linalg.eigvalsh(a)[0] / w.sum()
+    if v["stage"] == "bisectors":
+        p, n = np.asarray(inp["points"], dtype=float), np.asarray(inp["normal"], dtype=float)
+        ch = p[1:] - p[:-1]
+        lengths = np.linalg.norm(ch, axis=1)
+        if np.all(lengths > 0):
+            out["chord"] = (np.linalg.norm(np.cross(ch, n), axis=1) / (lengths * np.linalg.norm(n))).min()
+    return out
+
+
+def test_refusal_thresholds_separate_the_vectors(doc):
+    """Every valid or acceptable vector clears the specification's thresholds (1e-10) by a factor 100 at
+    least, and every invalid vector refused for that degeneracy is below them: the thresholds decide."""
+    from rotref import spec
+
+    flag_of = {"collinear": "CollinearPoints", "coplanar": "CoplanarPoints", "origin": "PlaneThroughOrigin",
+               "parallel": "ParallelLines", "chord": "ChordAlongNormal"}
+    checked = {k: 0 for k in flag_of}
+    for v in doc["vectors"]:
+        for name, value in _degeneracy(v).items():
+            refused_for_it = v["result"] == "invalid" and flag_of[name] in v["flags"]
+            if refused_for_it:
+                assert value <= spec.THRESHOLD, (v["id"], name, value)
+                checked[name] += 1
+            elif v["result"] != "invalid" and not (name == "coplanar" and "CoplanarPoints" in v["flags"]) \
+                    and not (name == "origin" and "PlaneThroughOrigin" in v["flags"]):
+                assert value >= 100 * spec.THRESHOLD, (v["id"], name, value)
+    assert all(checked.values()), checked
+
+
+def test_every_refusal_rule_has_a_vector(doc):
+    """Each group's refusal rules are each exercised by a vector of that group (or named as unexercised)."""
+    from rotref import spec
+
+    by_group: dict = {}
+    for v in doc["vectors"]:
+        if v["result"] != "valid":
+            by_group.setdefault((v["stage"], v["variant"]), set()).update(v["flags"])
+    missing = []
+    for stage in spec.stages():
+        for variant in spec.variants(stage):
+            for rule in spec.refusals(stage, variant):
+                if rule in vectors.UNEXERCISED_RULES:
+                    continue
+                flag = vectors.REFUSAL_CASES[rule][2][0]
+                if flag not in by_group.get((stage, variant), set()):
+                    missing.append((stage, variant, rule))
+    assert not missing, missing
+    groups_with_rules = [(s, v) for s in spec.stages() for v in spec.variants(s) if spec.refusals(s, v)]
+    with_invalid = {(v["stage"], v["variant"]) for v in doc["vectors"] if v["result"] != "valid"}
+    assert set(groups_with_rules) <= with_invalid | {(s, v) for s, v in groups_with_rules
+                                                    if set(spec.refusals(s, v)) <= set(vectors.UNEXERCISED_RULES)}
+
+
+def test_non_unit_directions_and_acceptable_repeats(doc):
+    nonunit = [v for v in doc["vectors"] if "NonUnitDirections" in v["flags"] and v["result"] == "valid"]
+    assert len(nonunit) >= 2
+    for v in nonunit:
+        lengths = np.linalg.norm(np.asarray(v["inputs"]["directions"], dtype=float), axis=1)
+        assert np.any(np.abs(lengths - 1) > 0.1), v["id"]
+    by_id = {v["id"]: v for v in doc["vectors"]}
+    for v in nonunit:  # scaling the directions does not move the answer
+        twin = by_id[v["id"].replace("-nonunit", "")]
+        assert np.allclose(v["expected"]["center"], twin["expected"]["center"], rtol=0, atol=1e-9)
+    for stage in ("circle_fit", "circle_fit_2d"):
+        for m in highprec.FIT_METHODS:
+            assert by_id[f"{stage}-repeated-{m}"]["result"] == "acceptable"
+
+
+def test_specification_chapter_has_a_heading_per_stage():
+    from rotref import spec
+
+    text = (ROOT / "notebooks" / "specification.md").read_text(encoding="utf-8")
+    for stage in spec.stages():
+        assert f"(spec-{stage})=\n### " in text, stage
+        assert f'show_stage("{stage}")' in text, stage
+    assert "display(Math(" in text  # formulas typeset beside the words
+
+
+def test_specification_closes_the_reported_gaps():
+    """The texts say what an outside implementer had to guess (issue 18, points 1-6)."""
+    from rotref import spec
+
+    assert "not re-signed" in spec.group_model("classical_circle", "sphere_plane_eq1")["model"]
+    assert "first point" in spec.group_model("equal_weight", "as_printed")["model"]
+    assert "old weights" in spec.group_model("iteration", "record")["model"]
+    assert "does not wrap round" in " ".join(spec.group_model("plane", "svd")["conventions"])
+    thresholds = spec.REFUSAL_THRESHOLDS
+    for words in ("one line", "coplanar", "through the origin", "all lines", "parallel to the normal"):
+        assert words in thresholds, words
+    assert spec.REFUSAL_THRESHOLDS in spec.group_model("meeting_point", "squared")["conventions"]
+    for variant in ("geometric", "midpoint_squared_eq6", "midpoint_squared_eq6_feet"):
+        assert "without cancellation" in spec.group_model("equal_weight", variant)["model"]
+
+
+def test_cancellation_free_formula_passes_the_nearly_collinear_vector(doc):
+    """The specification's rearrangement, in doubles, meets the tolerance of the nearly collinear
+    geometric vector (the naive form sum (I - u u^T) o = ... does not: issue 18)."""
+    v = next(v for v in doc["vectors"] if v["id"] == "equal_weight-nearly-collinear-geometric")
+    p = np.asarray(v["inputs"]["points"], dtype=float)
+    c = p.mean(axis=0)
+    r = p - c
+    n = np.linalg.eigh(r.T @ r)[1][:, 0]
+    if np.cross(r[:-1], r[1:]).sum(axis=0) @ n < 0:
+        n = -n
+    m = (p[:-1] + p[1:]) / 2
+    u = np.cross(p[1:] - p[:-1], n)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    t = np.cross(n, u)
+    a = sum(np.outer(x, x) for x in t) + len(t) * np.outer(n, n)
+    b = sum(np.outer(x, x) @ (q - c) for x, q in zip(t, m)) + np.outer(n, n) @ (m - c).sum(axis=0)
+    o = c + np.linalg.solve(a, b)
+    assert np.abs(o - v["expected"]["center"]).max() <= v["tolerance"]["center"]
+    naive = np.linalg.solve(sum(np.eye(3) - np.outer(x, x) for x in u),
+                            sum((np.eye(3) - np.outer(x, x)) @ q for x, q in zip(u, m)))
+    assert np.abs(naive - v["expected"]["center"]).max() > v["tolerance"]["center"]
