@@ -86,7 +86,7 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["FORMAT_VERSION", "SCHEMA_NAME", "NOTES", "DIFFICULTIES", "HEADER", "CASES", "cases_of", "cases",
            "noisy_arc", "noisy_arc_2d", "GRADES", "test_groups", "build", "template", "parse_args", "dumps", "main",
-           "encode_number", "decode_inputs"]
+           "encode_number", "decode_inputs", "stopping_bound", "field_tolerance", "minimum_lre", "STOPPING_NOTES"]
 
 FORMAT_VERSION = "2.0"
 SCHEMA_NAME = spec.SCHEMA_FILES["vectors"]
@@ -169,6 +169,167 @@ def _numeric_paths(inputs: Any) -> list[_tree.TreePath]:
     return [p for p, v in _tree.leaves(inputs) if isinstance(v, (int, float)) and not isinstance(v, bool)]
 
 
+# ----------------------------------------------------------------------------------------------
+# tolerances: two bounds (issue 18)
+#
+# A field's tolerance is the largest of three terms, each an error a correct double-precision
+# implementation can make:
+#   floor     RELATIVE_FLOOR * max(1, |expected|);
+#   rounding  ROUNDING_FACTOR * B, B the first-order change of the certified value when every input is
+#             rounded to double (sensitivity.rounding_bound), the factor for algorithms some four
+#             digits less accurate than a backward-stable one;
+#   stopping  STOPPING_FACTOR * S for the stages solved by iterative nonlinear least squares
+#             (intersection, resection, the geometric circle fits). S bounds how far the minimum of a
+#             standard solver moves because its Jacobian is a forward difference: the solver stops where
+#             (J + dJ)^T r = 0, so it lands at dx = -(J^T J)^-1 dJ^T r, which is not zero when the
+#             residual r is not. For the difference quotient with step h_j the column error is
+#             dJ_j = (h_j / 2) r''_j (truncation) plus the rounding errors of the two residual
+#             values over h_j, so dx = -(J^T J)^-1 (t + e) with t_j = (h_j / 2) r . r''_j and e_j = sum_i
+#             r_i d_ij, d_ij rounding errors of size (u / h_j) m_i (u = 2^-53, m_i the size of the
+#             rounding error of residual i in units of u), taken as independent: e_j ~ (u / h_j) |m r|
+#             root-sum-square, and through (J^T J)^-1 likewise (the worst case, every sign aligned,
+#             overstates the observed shifts some 100-fold). S = |(J^T J)^-1 t| + that rounding part,
+#             at the certified solution, with scipy's step h_j = sqrt(eps) max(1, |x_j|) (MINPACK's
+#             sqrt(eps) |x_j| is the same for |x_j| >= 1). The parameters are the output's own (the
+#             point; position and angles; centre and radius, in the plane for 3D points, origin the
+#             centroid as the model says). With zero residual S is 0: only rounding remains.
+# minimumLre (per test group): the digits agreed (NIST StRD's log relative error) that an answer within
+# tolerance is sure to reach on every vector of the group (see minimum_lre).
+# The certified values are computed at 50 digits; these terms bound what a double implementation
+# reaches, never the distance to the certified value itself. The upper bound (a different reading of
+# the same stage must fail) is tested in tests/test_spec.py; a vector where the two cannot both hold
+# says so in STOPPING_NOTES.
+
+ROUNDING_FACTOR = TOLERANCE_FACTOR
+STOPPING_FACTOR = 4.0
+"""Factor on S: its rounding part is the root-sum-square (the standard deviation) of independent
+rounding errors, so 4 covers a realisation four standard deviations out, and with it the second-order
+terms and the solver's own stopping rule (ftol = xtol = gtol of 1e-15)."""
+FD_STEP = 2.0 ** -26
+"""sqrt(eps): the relative step of a forward-difference Jacobian (scipy's '2-point', MINPACK's lmdif)."""
+LRE_CAP = ACCURACY_CAP
+
+STOPPING_NOTES: dict[str, str] = {}
+"""Per vector id, the note when a correct double implementation and a different reading cannot both be
+told apart by the tolerance (empty: none on the current file)."""
+
+
+def _fd_shift(residuals: Callable[[Any], Any], magnitudes: Callable[[Any], Any], x0: Sequence[float]) -> Any:
+    """S of the section comment, per parameter, for residuals(x) at the certified solution x."""
+    import numpy as np
+
+    x = np.asarray(x0, dtype=float)
+    r = np.asarray(residuals(x), dtype=float)
+    mag = np.asarray(magnitudes(x), dtype=float)
+    n = len(x)
+    jac, curv = np.empty((len(r), n)), np.empty(n)
+    for j in range(n):
+        scale = max(1.0, abs(x[j]))
+        e = np.zeros(n)
+        e[j] = 1e-6 * scale
+        jac[:, j] = (np.asarray(residuals(x + e)) - np.asarray(residuals(x - e))) / (2 * e[j])
+        e[j] = 1e-4 * scale
+        curv[j] = r @ (np.asarray(residuals(x + e)) - 2 * r + np.asarray(residuals(x - e))) / e[j] ** 2
+    inv = np.linalg.inv(jac.T @ jac)
+    steps = FD_STEP * np.maximum(1.0, np.abs(x))
+    truncation = np.abs(inv @ (steps / 2 * curv))  # signed: the shift itself
+    # rounding: independent errors of size u m_i in each residual, combined root-sum-square
+    rounding = np.sqrt((inv ** 2) @ ((UNIT_ROUNDOFF / steps) ** 2 * float(((mag * r) ** 2).sum())))
+    return truncation + rounding
+
+
+def _project_float(points: Any, position: Any, angles: Any, f: float, pp: Any, variant: str) -> Any:
+    from rotref import camera
+
+    return camera.project(points, position, angles, f, pp, variant)
+
+
+def _projection_magnitudes(points: Any, position: Any, angles: Any, f: float) -> Any:
+    """Per image coordinate, the size m of the rounding error of x = -f u / w (in units of the unit
+    roundoff): u, v, w are sums of three products, each in error by about |X - X_S| (root-sum-square
+    of the products), so x is in error by about f |X - X_S| sqrt(1 / w^2 + u^2 / w^4)."""
+    import numpy as np
+
+    from rotref import camera
+
+    uvw = camera.camera_coordinates(points, position, angles)
+    size = np.linalg.norm(np.asarray(points, dtype=float) - np.asarray(position, dtype=float), axis=-1)
+    w = uvw[..., 2]
+    per = [f * size * np.sqrt(1 / w ** 2 + uvw[..., k] ** 2 / w ** 4) for k in (0, 1)]
+    return np.stack(per, axis=-1).ravel()
+
+
+def stopping_bound(stage: str, variant: str, inputs: dict[str, Any], expected: dict[str, Any]) -> dict[str, float]:
+    """Per field, S of the section comment (0 for the stages solved in closed form)."""
+    import numpy as np
+
+    if stage == "intersection":
+        images = np.asarray(inputs["image_points"], dtype=float)
+        cams = inputs["cameras"]
+
+        def model(x: Any) -> Any:
+            return np.concatenate([_project_float(x, c["position"], c["angles"], c["focal_length"],
+                                                  c["principal_point"], variant) for c in cams])
+
+        def mags(x: Any) -> Any:
+            return np.concatenate([_projection_magnitudes(x, c["position"], c["angles"], c["focal_length"])
+                                   for c in cams])
+
+        s = _fd_shift(lambda x: model(x) - images.ravel(), mags, expected["point"])
+        return {"point": float(s.max())}
+    if stage == "resection":
+        obj = np.asarray(inputs["object_points"], dtype=float)
+        img = np.asarray(inputs["image_points"], dtype=float).ravel()
+        f, pp = inputs["focal_length"], inputs["principal_point"]
+
+        def model6(t: Any) -> Any:
+            return _project_float(obj, t[:3], t[3:], f, pp, variant).ravel()
+
+        s = _fd_shift(lambda t: model6(t) - img, lambda t: _projection_magnitudes(obj, t[:3], t[3:], f),
+                      list(expected["position"]) + list(expected["angles"]))
+        return {"position": float(s[:3].max()), "angles": float(s[3:].max())}
+    geometric = variant in ("geometric", "geometric_plane") and stage in ("circle_fit", "circle_fit_2d",
+                                                                            "classical_circle")
+    if not geometric:
+        return {}
+    p = np.asarray(inputs["points"], dtype=float)
+    center = np.asarray(expected["center"], dtype=float)
+    if p.shape[1] == 3:  # in the TLS plane, origin the centroid (the model's own frame)
+        origin = p.mean(axis=0)
+        basis = np.linalg.svd(p - origin)[2][:2]
+        q, c2 = (p - origin) @ basis.T, (center - origin) @ basis.T
+    else:
+        q, c2 = p, center
+
+    def res(t: Any) -> Any:
+        return np.hypot(q[:, 0] - t[0], q[:, 1] - t[1]) - t[2]
+
+    s = _fd_shift(res, lambda t: 2 * np.hypot(q[:, 0] - t[0], q[:, 1] - t[1]),  # q - c, then the root
+                  [c2[0], c2[1], float(expected["radius"])])
+    return {"center": float(s[0] + s[1]), "radius": float(s[2])}
+
+
+def field_tolerance(magnitude: float, rounding: float, stopping: float = 0.0) -> float:
+    """The tolerance of one field: the largest of the floor, the rounding term and the stopping term
+    (see the section comment), rounded up to two significant digits."""
+    return _round_up(max(RELATIVE_FLOOR * max(1.0, magnitude), ROUNDING_FACTOR * rounding,
+                         STOPPING_FACTOR * stopping))
+
+
+def minimum_lre(vectors: Sequence[dict[str, Any]]) -> int:
+    """A group's minimumLre: the digits agreed (NIST StRD's log relative error, as the checker reports
+    them) that every answer within tolerance is sure to reach, min over the group's numbers of
+    floor(-log10(tolerance / |expected|)), capped at 15. Numbers no larger than their tolerance (zeros,
+    near-zero components) are left out: they are judged by the absolute tolerance alone."""
+    lre = LRE_CAP
+    for v in vectors:
+        for f, tol in v.get("tolerance", {}).items():
+            for _, x in _tree.leaves(v["expected"][f]):
+                if abs(float(x)) > tol > 0:
+                    lre = min(lre, math.floor(-math.log10(tol / abs(float(x)))))
+    return lre
+
+
 def _certify(stage: str, variant: str, inputs: dict[str, Any]
              ) -> tuple[dict[str, Any], dict[str, float], dict[str, int], dict[str, dict[str, float]], list[str]]:
     """expected, tolerance, accuracy, sensitivity, auto flags of a valid vector."""
@@ -197,12 +358,12 @@ def _certify(stage: str, variant: str, inputs: dict[str, Any]
         for (f, _), s in per_leaf.items():
             bound[f] = max(bound[f], s * UNIT_ROUNDOFF)
     tolerance, accuracy, sensitivity, flags = {}, {}, {}, []
+    stopping = stopping_bound(stage, variant, inputs, expected)
     scale = max([abs(float(_tree.get(inputs, p))) for p in paths] + [1.0])
     for f in fields:
         vals = [abs(v) for _, v in _tree.leaves(expected[f])]
         mag = max(vals) if vals else 0.0
-        tol = max(RELATIVE_FLOOR * max(1.0, mag), TOLERANCE_FACTOR * float(bound[f]))
-        tolerance[f] = _round_up(tol)
+        tolerance[f] = field_tolerance(mag, float(bound[f]), stopping.get(f, 0.0))
         digits = ACCURACY_CAP
         for (_, e), (_, c) in zip(_tree.leaves(expected[f]), _tree.leaves(check[f])):
             with mpmath.workdps(CHECK_DIGITS):
@@ -853,6 +1014,9 @@ def test_groups(vectors: list[dict]) -> list[dict]:
             groups[key] = {"stage": v["stage"], "variant": v["variant"],
                            "model": spec.group_model(v["stage"], v["variant"]), "tcIds": []}
         groups[key]["tcIds"].append(v["tcId"])
+    by_tc = {v["tcId"]: v for v in vectors}
+    for g in groups.values():  # issue 18: the digits every answer within tolerance agrees to
+        g["minimumLre"] = minimum_lre([by_tc[t] for t in g["tcIds"]])
     return list(groups.values())
 
 

@@ -168,3 +168,136 @@ def test_the_evaluators_and_the_vectors_cover_the_registry():
         for variant in spec.variants(stage):
             assert spec.outputs(stage, variant) and set(spec.outputs(stage, variant)) <= set(spec.output_fields())
             assert spec.refusals(stage, variant) == spec.group_model(stage, variant)["refuses"]
+
+
+# ----------------------------------------------------------------------------------------------
+# issue 18: tolerances with two bounds. (a) a second implementation written from the specification
+# text with standard solvers (tests/independent.py) passes every vector; (b) every other reading of
+# the same stage, on the same inputs, fails it, unless the readings coincide on that input.
+
+
+def _independent():
+    import independent  # tests/independent.py, a test-support module
+
+    return independent
+
+
+def _compare(doc, results):
+    vecs = check.load_vectors(str(VECTORS), validate=False)
+    return check.compare(vecs, check.results_from_dict(results, vecs))
+
+
+def test_independent_implementation_passes_every_vector(doc, tmp_path, capsys):
+    """scipy least_squares with its forward-difference Jacobian (method 'lm', ftol = xtol = gtol =
+    1e-15) for intersection, resection and the geometric fits; closed forms elsewhere; the sum of
+    distances by bisection on the slope along each line: every vector of the file, the real checker."""
+    res = tmp_path / "independent.json"
+    res.write_text(json.dumps(_independent().results(doc)), encoding="utf-8")
+    code = check.main([str(VECTORS), str(res), "--failures-only"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    outcomes = _compare(doc, json.loads(res.read_text(encoding="utf-8")))
+    assert len(outcomes) == len(doc["vectors"]) and not any(o.status in ("skipped", "missing") for o in outcomes)
+
+
+@pytest.mark.parametrize("lsq", ["lm", "trf"])
+def test_independent_passes_with_either_standard_method(doc, lsq):
+    ind = _independent()
+    opts = dict(ind.DEFAULT["lsq"], method=lsq)
+    outcomes = _compare(doc, ind.results(doc, lsq=opts))
+    assert not [o.id for o in outcomes if o.failed]
+
+
+#: weaker readings issue 18 reports, and vectors each must fail: the tolerance is not so wide that
+#: they pass (a check that cannot fail is no evidence)
+WEAKER = {
+    "naive meeting point": (dict(meeting="naive"), {"equal_weight-nearly-collinear-geometric"}),
+    "bounded 1-D minimiser for the sum of distances": (dict(sum_method="bounded"),
+                                                       {"meeting_point-paper-engineering-table18-sum",
+                                                        "equal_weight-paper-verification-as_printed"}),
+    "scipy's default stopping (trf, ftol 1e-8)": (dict(lsq=dict(method="trf")),
+                                                 {"intersection-paper-engineering-da-minus"}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(WEAKER))
+def test_weaker_readings_fail(doc, name):
+    changes, must_fail = WEAKER[name]
+    outcomes = _compare(doc, _independent().results(doc, **changes))
+    failed = {o.id for o in outcomes if o.failed}
+    assert must_fail <= failed, sorted(must_fail - failed)
+
+
+def _other_answer(stage, variant, inputs, certified):
+    """The other reading's answer on these inputs: its certified values where the file has a vector of
+    that variant with the same inputs, else rotref's own float code for that variant."""
+    from test_vectors import _rotref
+
+    from rotref import vectors
+
+    key = (stage, variant, json.dumps(inputs, sort_keys=True))
+    if key in certified:
+        return certified[key]
+    try:
+        out = _rotref(stage, variant, vectors.decode_inputs(inputs))
+    except ValueError:
+        return None
+    return {f: np.asarray(t, dtype=float).tolist() for f, t in out.items()}
+
+
+def cross_variant_pairs(doc):
+    """(vector, other variant, largest |difference| / tolerance, largest |difference| / rounding term)
+    for every valid vector and every other variant of its stage that answers its inputs."""
+    from rotref import _tree, vectors
+
+    certified = {(v["stage"], v["variant"], json.dumps(v["inputs"], sort_keys=True)): v["expected"]
+                 for v in doc["vectors"] if "expected" in v}
+    rows = []
+    for v in doc["vectors"]:
+        if v["result"] == "invalid":
+            continue
+        for other in spec.variants(v["stage"]):
+            if other == v["variant"]:
+                continue
+            ans = _other_answer(v["stage"], other, v["inputs"], certified)
+            common = [f for f in v["expected"] if ans is not None and f in ans]
+            if not common:
+                continue  # a refusal or other fields: the checker fails it
+            by_tol = by_rounding = 0.0
+            for f in common:
+                leaves = zip(_tree.leaves(ans[f]), _tree.leaves(v["expected"][f]))
+                diff = max(abs(float(a) - float(b)) for (_, a), (_, b) in leaves)
+                rounding = vectors.ROUNDING_FACTOR * v["sensitivity"][f]["rounding_bound"]
+                by_tol = max(by_tol, diff / v["tolerance"][f])
+                by_rounding = max(by_rounding, diff / rounding if rounding > 0 else math.inf * (diff > 0))
+            rows.append((v["id"], other, by_tol, by_rounding))
+    return rows
+
+
+def test_every_other_reading_fails_the_vector(doc):
+    """Every other variant of the same stage, on the same inputs, is outside the tolerance, unless the
+    two readings coincide on that input (their answers differ by no more than the rounding term, as
+    on noise-free circles or three points) or the vector declares why not (vectors.STOPPING_NOTES)."""
+    from rotref import vectors
+
+    rows = cross_variant_pairs(doc)
+    told_apart = [r for r in rows if r[2] > 1]
+    coincide = [r for r in rows if r[2] <= 1 and r[3] <= 1]
+    blurred = [r for r in rows if r[2] <= 1 and r[3] > 1 and r[0] not in vectors.STOPPING_NOTES]
+    assert not blurred, "readings the stopping term no longer tells apart:\n" + "\n".join(map(str, blurred))
+    assert len(told_apart) > 0.7 * len(rows) and len(told_apart) + len(coincide) >= len(rows) - len(
+        [r for r in rows if r[0] in vectors.STOPPING_NOTES])
+
+
+def test_group_minimum_lre_is_the_digits_every_pass_reaches(doc):
+    """minimumLre (NIST StRD's digits agreed) of each group is what its tolerances guarantee: the
+    smallest floor(-log10(tolerance / |expected|)) over its numbers larger than their tolerance."""
+    from rotref import _tree, vectors
+
+    by_tc = {v["tcId"]: v for v in doc["vectors"]}
+    for g in doc["testGroups"]:
+        vecs = [by_tc[t] for t in g["tcIds"]]
+        assert g["minimumLre"] == vectors.minimum_lre(vecs), (g["stage"], g["variant"])
+        lres = [math.floor(-math.log10(v["tolerance"][f] / abs(x))) for v in vecs for f in v.get("tolerance", {})
+                for _, x in _tree.leaves(v["expected"][f]) if abs(x) > v["tolerance"][f]]
+        assert not lres or min(min(lres), vectors.LRE_CAP) == g["minimumLre"]
