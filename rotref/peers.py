@@ -455,7 +455,6 @@ EXPECTED = {  # seen with scikit-image 0.26.0 and circle-fit 0.2.1
         "circle_fit_2d-repeated-geometric",
     ],
     "circle_fit.lm (epsilon 1e-15)": [
-        "circle_fit-average-geometric",  # borderline: error / tolerance 0.16 to 9.4 with the BLAS kernel
         "circle_fit-repeated-geometric",
         "circle_fit_2d-repeated-geometric",
     ],

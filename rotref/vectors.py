@@ -238,10 +238,32 @@ def _fd_shift(residuals: Callable[[Any], Any], magnitudes: Callable[[Any], Any],
     return truncation + rounding
 
 
-def _project_float(points: Any, position: Any, angles: Any, f: float, pp: Any, variant: str) -> Any:
-    from rotref import camera
+def _rotation(angles: Any) -> Any:
+    """R = R_y(phi) R_x(omega) R_z(kappa) (the specification's rotation convention), in floats."""
+    import numpy as np
 
-    return camera.project(points, position, angles, f, pp, variant)
+    phi, omega, kappa = (float(t) for t in angles)
+    cp, sp, co, so, ck, sk = (math.cos(phi), math.sin(phi), math.cos(omega), math.sin(omega), math.cos(kappa),
+                              math.sin(kappa))
+    ry = np.array([[cp, 0, -sp], [0, 1, 0], [sp, 0, cp]])
+    rx = np.array([[1, 0, 0], [0, co, -so], [0, so, co]])
+    rz = np.array([[ck, -sk, 0], [sk, ck, 0], [0, 0, 1]])
+    return ry @ rx @ rz
+
+
+def _uvw(points: Any, position: Any, angles: Any) -> Any:
+    import numpy as np
+
+    return (np.asarray(points, dtype=float) - np.asarray(position, dtype=float)) @ _rotation(angles)
+
+
+def _project_float(points: Any, position: Any, angles: Any, f: float, pp: Any, variant: str) -> Any:
+    """Eq. 9 in floats, for the stopping term only (the expected values never come from floats)."""
+    import numpy as np
+
+    uvw = _uvw(points, position, angles)
+    sign = {"minus": -1.0, "plus": 1.0, "none": 0.0}[variant]
+    return -f * uvw[..., :2] / uvw[..., 2:3] + sign * np.asarray(pp, dtype=float)
 
 
 def _projection_magnitudes(points: Any, position: Any, angles: Any, f: float) -> Any:
@@ -250,9 +272,7 @@ def _projection_magnitudes(points: Any, position: Any, angles: Any, f: float) ->
     of the products), so x is in error by about f |X - X_S| sqrt(1 / w^2 + u^2 / w^4)."""
     import numpy as np
 
-    from rotref import camera
-
-    uvw = camera.camera_coordinates(points, position, angles)
+    uvw = _uvw(points, position, angles)
     size = np.linalg.norm(np.asarray(points, dtype=float) - np.asarray(position, dtype=float), axis=-1)
     w = uvw[..., 2]
     per = [f * size * np.sqrt(1 / w ** 2 + uvw[..., k] ** 2 / w ** 4) for k in (0, 1)]

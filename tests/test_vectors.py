@@ -207,11 +207,14 @@ def test_noise_free_vectors_are_exact(doc):
 
 
 def test_tolerance_rule(doc):
-    """tolerance = max(1e-12 max(1, |expected|), 2e4 * rounding_bound), rounded up to 2 digits."""
+    """tolerance = max(1e-12 max(1, |expected|), 2e4 * rounding_bound, 4 * stopping), rounded up to 2
+    digits; stopping is vectors.stopping_bound (iterative least-squares stages only, issue 18)."""
     for v in doc["vectors"]:
+        stopping = vectors.stopping_bound(v["stage"], v["variant"], vectors.decode_inputs(v["inputs"]),
+                                          v["expected"]) if "expected" in v else {}
         for f, tol in v.get("tolerance", {}).items():
             mag = max([abs(x) for x in np.ravel(v["expected"][f])] + [1.0])
-            raw = max(1e-12 * mag, 2e4 * v["sensitivity"][f]["rounding_bound"])
+            raw = max(1e-12 * mag, 2e4 * v["sensitivity"][f]["rounding_bound"], 4 * stopping.get(f, 0.0))
             assert raw * (1 - 1e-2) <= tol <= raw * 1.11, (v["id"], f)
 
 
