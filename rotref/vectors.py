@@ -18,10 +18,14 @@ implementation must return, computed independently at 50 significant digits by
     (valid vectors) the output fields, numbers or nested lists of numbers;
 ``tolerance``
     per output field, the largest accepted absolute error of any of its numbers:
-    ``max(1e-12 * max(1, |expected|), 2e4 * B)`` rounded up to two significant digits, where
+    ``max(1e-12 * max(1, |expected|), 2e4 * B, 4 * S)`` rounded up to two significant digits, where
     ``B = 2^-53 * sum_i |d expected / d input_i| * |input_i|`` is the first-order change caused by
     rounding every input to double precision (``sensitivity.rounding_bound``); the factor 2e4 leaves
-    room for float algorithms about four digits less accurate than a backward-stable one;
+    room for float algorithms about four digits less accurate than a backward-stable one; ``S``
+    (intersection, resection and the geometric circle fits only) is the shift of the least-squares
+    minimum that a standard solver with a forward-difference Jacobian reaches (:func:`stopping_bound`,
+    derived in the comment of the tolerance section); each test group's ``minimumLre`` is the digits
+    agreed that every answer within tolerance reaches (:func:`minimum_lre`);
 ``accuracy``
     per field, the number of correct significant digits of the double in ``expected`` (compared with a
     70-digit recomputation), capped at 15 as in NIST StRD;
@@ -118,6 +122,12 @@ HEADER = [
     "be written from it alone. A vector with result 'acceptable' passes when refused or when answered within "
     "tolerance. 'objective' is the certified value of what a fit minimises; 'difficulty' grades data sets as "
     "NIST StRD does.",
+    "A field's tolerance is the largest of 1e-12 max(1, |expected|), 2e4 times sensitivity.rounding_bound (the "
+    "change of the value when the inputs are rounded to double) and, for the stages solved by nonlinear least "
+    "squares (intersection, resection, geometric circle fits), 4 times the shift of the minimum that a solver "
+    "with a forward-difference Jacobian (step sqrt(eps) max(1, |x|)) reaches when the residual is not zero: "
+    "a correct double implementation with a standard solver passes. Each test group's minimumLre is the digits "
+    "agreed (log relative error, NIST StRD) that every answer within tolerance reaches.",
 ]
 
 
