@@ -875,7 +875,6 @@ EXPECTED = {  # seen with scikit-image 0.26.0, circle-fit 0.2.1, scikit-spatial 
         "circle_fit_2d-repeated-geometric",
     ],
     "circle_fit.lm (epsilon 1e-15)": [
-        "circle_fit-average-geometric",  # borderline: error / tolerance 0.16 to 9.4 with the BLAS kernel
         "circle_fit-repeated-geometric",
         "circle_fit_2d-repeated-geometric",
     ],
