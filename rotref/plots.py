@@ -30,7 +30,8 @@ if TYPE_CHECKING:
 
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
-           "heavy_tails", "verdict_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
+           "heavy_tails", "verdict_bars", "ErrorPanel", "error_overview", "weighted_error_readings",
+           "STATUS_COLOURS", "scoreboard_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
 
 ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
@@ -542,6 +543,90 @@ def verdict_bars(efficiency: DataFrame, trials: DataFrame, sigma: float = 1.0,
 _TERM = r"-?(?:[A-Za-z_][\w.]*|\d[\w.]*|\((?:[^()]|\([^()]*\))*\))"
 _SYMPY_EXPR = re.compile(rf"(?<![\w*^])({_TERM}(?:\s*(?:\*\*|\*|/|\s[-+]\s)\s*{_TERM})+)")
 _CARET_TOKEN = re.compile(r"\S*\^\S*")
+
+
+_METHODS = ("classical", "equal weight", "weighted")
+
+
+class ErrorPanel(TypedDict):
+    """One experiment of :func:`error_overview`: errors (mm) per method, in the order of :data:`_METHODS`."""
+
+    title: str
+    printed: Sequence[float]
+    reading: Sequence[float]
+    corrected: Sequence[float]
+    low: Sequence[float]
+    high: Sequence[float]
+
+
+@_readable
+def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
+    """Radius errors (mm) per method and experiment: as printed (Tables 20-21), under the reading that
+    reproduces the printed tables, and with the method done right (the erratum), the latter with its range
+    over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open)."""
+    fig = _figure(figsize=(7.2, 3.3), layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    x = np.arange(len(_METHODS))
+    for ax, p in zip(axes, panels):
+        corrected = np.asarray(p["corrected"], float)
+        low, high = np.asarray(p["low"], float), np.asarray(p["high"], float)
+        ax.bar(x - 0.27, np.asarray(p["printed"], float), 0.25, color="0.35", label="printed (Tables 20-21)")
+        ax.bar(x, np.asarray(p["reading"], float), 0.25, color="tab:orange", label="reading that reproduces the print")
+        ax.bar(x + 0.27, corrected, 0.25, color="tab:blue", label="method done right")
+        spread = high > low
+        ax.errorbar((x + 0.27)[spread], corrected[spread],
+                    yerr=np.vstack([corrected - low, high - corrected])[:, spread], fmt="none", ecolor="k",
+                    elinewidth=1.5, capsize=4, label="range over weighting readings")
+        ax.set_xticks(x, ["classical", "equal\nweight", "weighted"])
+        ax.set_ylabel("radius error (mm)")
+        ax.set_title(p["title"])
+        ax.set_ylim(0, None)
+    _legend_below(fig, axes, ncol=2)
+    return fig
+
+
+@_readable
+def weighted_error_readings(by_reading: DataFrame) -> Figure:
+    """The weighted method's error (mm) under every weighting reading of ``by_reading`` (the committed
+    search ``weighted_errors``: columns ``<experiment>_<method> (mm)``), sorted, against the classical and
+    equal-weight errors, one panel per experiment."""
+    fig = _figure(figsize=(7.2, 3.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for ax, e in zip(axes, ("verification", "engineering")):
+        w = np.sort(by_reading[f"{e}_weighted (mm)"].to_numpy(float))
+        ax.plot(np.arange(1, len(w) + 1), w, ".", color="tab:purple", label="weighted, one reading each")
+        ax.axhline(float(by_reading[f"{e}_classical (mm)"].iloc[0]), color="tab:red", label="classical (4 points)")
+        ax.axhline(float(by_reading[f"{e}_equal (mm)"].iloc[0]), color="tab:orange", ls="--", label="equal weight")
+        ax.set_xlabel("weighting reading (sorted by error)")
+        ax.set_ylabel("radius error (mm)")
+        ax.set_title(f"{e} test")
+    _legend_below(fig, axes, ncol=3)
+    return fig
+
+
+STATUS_COLOURS: dict[str, str] = {"reproduced": "#1a9850", "within_rounding": "#a6d96a",
+                                  "not_reproduced": "#f46d43", "contradicted": "#a50026"}
+"""Colour of each status of the record in the book's pictures (green to red)."""
+
+
+@_readable
+def scoreboard_bars(counts: Mapping[str, DataFrame]) -> Figure:
+    """Stacked bars of recomputed numbers per table and status, one panel per path: ``counts`` maps a
+    panel title to a frame indexed by table number with one column per status (:data:`STATUS_COLOURS`)."""
+    fig = _figure(figsize=(7.2, 2.4 + 1.6 * len(counts)), layout="constrained")
+    axes = fig.subplots(len(counts), 1, squeeze=False)[:, 0]
+    for ax, (title, frame) in zip(axes, counts.items()):
+        tables = [str(t) for t in frame.index]
+        bottom = np.zeros(len(frame))
+        for status, colour in STATUS_COLOURS.items():
+            n = frame[status].to_numpy(float) if status in frame else np.zeros(len(frame))
+            ax.bar(tables, n, bottom=bottom, color=colour, label=status.replace("_", " "))
+            bottom += n
+        ax.set_ylabel("numbers")
+        ax.set_xlabel("table of the paper")
+        ax.set_title(title)
+    _legend_below(fig, axes, ncol=4)
+    return fig
 
 
 def _to_latex(expr: str) -> str | None:

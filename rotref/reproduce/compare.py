@@ -155,6 +155,8 @@ SEARCH_RULES: dict[str, Rule] = {
     "classical.csv": _search_rule(_SCORES[1]), "equal_weight.csv": _search_rule(_SCORES[1]),
     "weighting.csv": _search_rule("score (worst |weight diff|)", "worst_verification (weight)",
                                   "worst_engineering (weight)"),
+    "weighted_errors.csv": _search_rule(*(f"{e}_{m} (mm)" for e in ("verification", "engineering")
+                                          for m in ("classical", "equal", "weighted", "centre_off_plane"))),
     "meeting.csv": _search_rule(*_WORST), "radius.csv": _search_rule(*_WORST),
     "focal_scan.csv": Rule(key=("focal_length (mm)",), numeric={"largest_miss (mm)": _close("largest_miss (mm)")}),
     "implied_focal.csv": Rule(key=("experiment", "photo"), numeric={"focal_length (mm)": _close("focal_length (mm)")}),

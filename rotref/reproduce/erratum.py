@@ -55,7 +55,7 @@ from rotref.paper import DATA_DIR
 from rotref.reproduce.committed import load_erratum
 from rotref.reproduce.record import printed_decimals
 
-__all__ = ["COLUMNS", "TABLES", "OUT_DIR", "READING_ORDER", "readings", "corrected", "tables", "to_csv",
+__all__ = ["COLUMNS", "TABLES", "weighted_errors", "loop_off_plane", "OUT_DIR", "READING_ORDER", "readings", "corrected", "tables", "to_csv",
            "outputs", "write", "summary", "view", "notes", "main", "committed_tables", "value"]
 
 COLUMNS = ["table", "row", "column", "unit", "printed", "reading_value", "reading", "reading_status",
@@ -222,7 +222,7 @@ class CorrectedSummary(TypedDict):
 
 
 @lru_cache(maxsize=None)
-def stated_loop(experiment: str) -> StatedLoop:
+def stated_loop(experiment: str, weighting: str | None = None) -> StatedLoop:
     """The loop of Fig. 9 on the printed stage inputs, stopped by eq. 16 as stated.
 
     Returns ``{'weights': (k, 3), 'results': (k, 4) centre X, Y, Z and radius (mm), 'chosen': index of the
@@ -230,11 +230,13 @@ def stated_loop(experiment: str) -> StatedLoop:
     values (mm)}``. The loop is :func:`rotref.reproduce.weighted.our_loop` (the record's weighting and
     meeting-point readings); its centres and weights do not depend on the radius, which is measured here
     by eq. 7 to the points with the loop's bisector weights
-    (:func:`rotref.iteration.radius_reading`, ``'points'``, ``'iteration'``).
+    (:func:`rotref.iteration.radius_reading`, ``'points'``, ``'iteration'``). ``weighting``: the name of
+    another reading of :data:`rotref.weighting.WEIGHTING_SPACE` (eqs. 12-15) to run the loop with
+    (default: the record's).
     """
     from rotref.iteration import radius_reading
     from rotref.reproduce import weighted as wt
-    fit = wt.our_loop(experiment, run_all=False)
+    fit = wt.our_loop(experiment, run_all=False, weighting=_weighting_variant(weighting))
     v0, _, unpack = wt.printed_inputs(experiment)
     pts = unpack(v0)[0]
     radii = [radius_reading(pts, r.centre, r.weights, "points", "iteration", wt.MEETING[1]) for r in fit.records]
@@ -242,6 +244,47 @@ def stated_loop(experiment: str) -> StatedLoop:
                       results=np.array([np.append(r.centre, R) for r, R in zip(fit.records, radii)]),
                       chosen=int(fit.chosen), ran=len(fit.records), stopped=fit.stopped,
                       objective=np.array([r.objective for r in fit.records]))
+
+
+def _weighting_variant(name: str | None):
+    from rotref.weighting import WEIGHTING, variants
+    if name is None:
+        return WEIGHTING
+    known = {v.name: v for v in variants()}
+    if name not in known:
+        raise ValueError(f"unknown weighting reading {name!r}; known: the {len(known)} names of "
+                         "rotref.weighting.variants()")
+    return known[name]
+
+
+def weighted_errors(weighting: str | None = None) -> dict[str, tuple[float, float, float]]:
+    """Per experiment, the corrected errors (mm) of the classical, equal-weight and weighted methods.
+
+    The weighted radius is that of :func:`stated_loop` with the weighting reading ``weighting`` (the
+    loop of Fig. 9 stopped by eq. 16, eq. 7's radius to the points); the classical and equal-weight
+    ones are those of the corrected Tables 10/13 and 14/15, which no weighting reading changes. Returns
+    ``{experiment: (classical, equal, weighted)}``, errors ``|R - true|`` in mm, so that the erratum's
+    weighted column can be shown over every reading of eqs. 12-15 searched
+    (``data/searches/weighted_errors.csv``).
+    """
+    out = {}
+    for experiment, (tc, te) in (("verification", (10, 14)), ("engineering", (13, 15))):
+        true = float(paper.fact(f"{experiment}_true_radius"))
+        loop = stated_loop(experiment, weighting)
+        radii = (float(_circle(tc)[0][0, 3]), float(_circle(te)[0][0, 3]), float(loop["results"][loop["chosen"], 3]))
+        c, e, w = (abs(r - true) for r in radii)
+        out[experiment] = (c, e, w)
+    return out
+
+
+def loop_off_plane(experiment: str, weighting: str | None = None) -> float:
+    """The largest distance (mm) of a centre of :func:`stated_loop` (reading ``weighting``) from the
+    least-squares (SVD) plane of the experiment's printed test points (Table 9 or 12)."""
+    from rotref.reproduce import circle as cs
+    pts = cs.points(experiment)
+    origin, normal = circle.fit_plane(pts, "svd")
+    centres = stated_loop(experiment, weighting)["results"][:, :3]
+    return float(np.abs((centres - origin) @ normal).max())
 
 
 def _loop(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -7,19 +7,20 @@ results here, one tidy CSV per search, best reading first; ``reproduce --check``
 with them (:mod:`rotref.reproduce.compare`), and the book reads them (the notebooks run no search).
 Nothing here computes: every number comes from the stage's own search function.
 
-=================  ====================================================  ==============================
-file               search                                                scored on
-=================  ====================================================  ==============================
-resection.csv      :func:`rotref.reproduce.photogrammetry.resection_search`     Tables 8 and 11
-intersection.csv   :func:`rotref.reproduce.photogrammetry.intersection_search`  Tables 9 and 12
-classical.csv      :func:`rotref.reproduce.circle.search_classical`             Tables 10 and 13
-equal_weight.csv   :func:`rotref.reproduce.circle.search_equal_weight`          Table 14, Table 21's radius
-weighting.csv      :func:`rotref.reproduce.weighted.search_weighting`           Tables 16 and 18
-meeting.csv        :func:`rotref.reproduce.weighted.search_meeting`             centres of Tables 17 and 19
-radius.csv         :func:`rotref.reproduce.weighted.search_radius`              radii of Tables 17 and 19
-focal_scan.csv     :func:`rotref.reproduce.photogrammetry.focal_scan`           Table 9 (a diagnostic, P01)
-implied_focal.csv  :func:`rotref.reproduce.photogrammetry.implied_focal_length` Table 8 (a diagnostic)
-=================  ====================================================  ==============================
+=====================  ====================================================  ==============================
+file                   search                                                scored on
+=====================  ====================================================  ==============================
+resection.csv          :func:`rotref.reproduce.photogrammetry.resection_search`     Tables 8 and 11
+intersection.csv       :func:`rotref.reproduce.photogrammetry.intersection_search`  Tables 9 and 12
+classical.csv          :func:`rotref.reproduce.circle.search_classical`             Tables 10 and 13
+equal_weight.csv       :func:`rotref.reproduce.circle.search_equal_weight`          Table 14, Table 21's radius
+weighting.csv          :func:`rotref.reproduce.weighted.search_weighting`           Tables 16 and 18
+meeting.csv            :func:`rotref.reproduce.weighted.search_meeting`             centres of Tables 17 and 19
+radius.csv             :func:`rotref.reproduce.weighted.search_radius`              radii of Tables 17 and 19
+focal_scan.csv         :func:`rotref.reproduce.photogrammetry.focal_scan`           Table 9 (a diagnostic, P01)
+implied_focal.csv      :func:`rotref.reproduce.photogrammetry.implied_focal_length` Table 8 (a diagnostic)
+weighted_errors.csv    :func:`rotref.reproduce.erratum.weighted_errors`            Tables 20-21 over every weighting reading
+=====================  ====================================================  ==============================
 
 Units are in the column names; a score is dimensionless (its definition is in the name).
 """
@@ -99,6 +100,23 @@ def radius() -> list[SearchRow]:
              "worst_engineering (mm)": _g(b)} for n, r, a, b in search_radius()]
 
 
+def weighted_errors() -> list[SearchRow]:
+    """For every weighting reading (in the order of ``weighting.csv``, best first), the corrected errors
+    (mm) of the three methods in each experiment, the weighted one run with that reading, and how far
+    (mm) that loop's centres stray from the plane of the test points at most."""
+    from rotref.reproduce.erratum import loop_off_plane, weighted_errors as errors
+    from rotref.reproduce.weighted import search_weighting
+    rows: list[SearchRow] = []
+    for _, v, _, _ in search_weighting():
+        row: SearchRow = {"reading": v.name}
+        for experiment, values in errors(v.name).items():
+            for method, e in zip(("classical", "equal", "weighted"), values):
+                row[f"{experiment}_{method} (mm)"] = _g(e)
+            row[f"{experiment}_centre_off_plane (mm)"] = _g(loop_off_plane(experiment, v.name))
+        rows.append(row)
+    return rows
+
+
 FOCAL_SCAN = tuple(float(f) for f in range(50, 61))
 """Trial focal lengths (mm) of the scan, besides the fitted one (to 0.01 mm)."""
 
@@ -112,15 +130,17 @@ def focal_scan() -> list[SearchRow]:
 
 
 def implied_focal() -> list[SearchRow]:
-    """Per photo of the verification test, the focal length (mm) whose resection lands nearest the
-    printed camera centre (Table 8)."""
+    """Per photo of the verification test, the focal length (mm) whose resection (under the reading the
+    resection search chose) lands nearest the printed camera centre (Table 8)."""
     from rotref.reproduce.photogrammetry import implied_focal_length
+    from rotref.reproduce.photogrammetry import chosen_resection_variant
+    found = implied_focal_length("verification", chosen_resection_variant())
     return [{"experiment": "verification", "photo": photo, "focal_length (mm)": _g(f)}
-            for photo, f in zip(("left", "right"), implied_focal_length("verification"))]
+            for photo, f in zip(("left", "right"), found)]
 
 
 SEARCHES: dict[str, Callable[[], list[SearchRow]]] = {
-    "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
+    "weighted_errors.csv": weighted_errors, "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
     "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
     "intersection.csv": intersection, "classical.csv": classical,
 }
@@ -155,4 +175,4 @@ def collect(started: Mapping[Path, Future[str]]) -> dict[Path, str]:
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
-           "equal_weight", "weighting", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
+           "equal_weight", "weighting", "weighted_errors", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]

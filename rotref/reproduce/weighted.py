@@ -233,15 +233,16 @@ def weight_sum_deviation(experiment: str) -> np.ndarray:
     return np.array([float(sum(Decimal(x) for x in pr.loc[i]) - 1) for i in pr.index])
 
 
-def our_loop(experiment: str, run_all: bool = True) -> FitResult:
-    """Fig. 9 on the printed inputs (stage inputs, the record's readings), from the same start as Table 16/18 loop 1."""
+def our_loop(experiment: str, run_all: bool = True, weighting: WeightingVariant = WEIGHTING) -> FitResult:
+    """Fig. 9 on the printed inputs (stage inputs, the record's readings, or another ``weighting`` reading of
+    eqs. 12-15), from the same start as Table 16/18 loop 1."""
     v0, _, unpack = printed_inputs(experiment)
     points, image_points, cameras, distortion = unpack(v0)
     start, _ = _start_centre(experiment, points)
     return weighted_fit(points, image_points, cameras, distortion, start,
                         threshold=float(paper.fact("termination_threshold")),
                         max_iterations=int(paper.fact("max_iterations")),
-                        variant=IterationVariant(WEIGHTING, *MEETING, *RADIUS), run_all=run_all)
+                        variant=IterationVariant(weighting, *MEETING, *RADIUS), run_all=run_all)
 
 
 # loops whose starting centre is printed (engineering loop 1 starts from our own centre, W08)
