@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
            "heavy_tails", "verdict_bars", "ErrorPanel", "error_overview", "weighted_error_readings",
-           "STATUS_COLOURS", "scoreboard_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
+           "STATUS_COLOURS", "scoreboard_bars", "joint_verdicts", "tolerance_ratios", "sensor_frames", "efficiency_heatmap", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
 
 ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
@@ -193,6 +193,38 @@ class PlanePanel(TypedDict):
     centres: Sequence[str]
 
 
+class _InsetPanel(PlanePanel, total=False):
+    inset: bool
+
+
+def _gap_inset(ax: Axes, g: Mapping[str, Any], circles: Sequence[tuple[str, str, str]]) -> None:
+    """A zoom onto the first circles' rims next to point B, with the radial gap between them (mm)."""
+    (c1, r1, s1), (c2, r2, s2) = circles[:2]
+    centre = np.asarray(g["centres"][c1], float)
+    R1, R2 = float(g["radii"][r1]), float(g["radii"][r2])
+    p = np.asarray(g["points"], float)[1]
+    u = (p - centre) / np.linalg.norm(p - centre)
+    gap = abs(R1 - R2)
+    h = 0.9 * gap + 0.5
+    mid = centre + u * (R1 + R2) / 2
+    # in the quadrant opposite to B as seen from the centre, away from the points
+    axins = ax.inset_axes((0.04 if u[0] > 0 else 0.54, 0.04 if u[1] > 0 else 0.54, 0.42, 0.42))
+    t = np.linspace(0, 2 * np.pi, 20000)
+    for ckey, rkey, style in circles[:2]:
+        c, r = np.asarray(g["centres"][ckey], float), float(g["radii"][rkey])
+        axins.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1.5)
+    axins.plot(*p, "ko")
+    a, b = centre + u * R2, centre + u * R1
+    axins.annotate("", xy=tuple(a), xytext=tuple(b), arrowprops=dict(arrowstyle="<->", lw=1.2))
+    axins.text(*(mid + np.array([-u[1], u[0]]) * 0.25 * h), f"{gap:.1f} mm", ha="center", va="center", fontsize=10,
+               bbox=dict(fc="white", ec="none", alpha=0.8))
+    axins.set_xlim(mid[0] - h, mid[0] + h)
+    axins.set_ylim(mid[1] - h, mid[1] + h)
+    axins.set_aspect("equal")
+    axins.tick_params(labelsize=8, labelleft=False, labelbottom=False)
+    ax.indicate_inset_zoom(axins, edgecolor="0.3")
+
+
 def _plane_panel(ax: Axes, g: Mapping[str, Any], title: str, circles: Sequence[tuple[str, str, str]],
                  centre_keys: Sequence[str], show_bisectors: bool) -> None:
     p = np.asarray(g["points"], float)
@@ -233,7 +265,9 @@ def in_plane_fits(panels: Sequence[PlanePanel], show_bisectors: bool = True) -> 
         title, by line style): ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
         in-plane ``points``, ``midpoints`` and bisector ``directions``, named ``centres`` (2,) and
         ``radii``, all mm), ``title``, ``circles`` (sequence of ``(centre key, radius key, line
-        style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors).
+        style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors);
+        optional ``inset``: zoom onto the rims of the first two circles next to point B and mark the
+        radial gap between them (mm).
     show_bisectors : bool
         Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
     """
@@ -241,6 +275,8 @@ def in_plane_fits(panels: Sequence[PlanePanel], show_bisectors: bool = True) -> 
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
     for ax, p in zip(axes, panels):
         _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
+        if p.get("inset") and len(p["circles"]) >= 2:
+            _gap_inset(ax, p["geometry"], p["circles"])
     _legend_below(fig, axes, ncol=1)
     return fig
 
@@ -626,6 +662,140 @@ def scoreboard_bars(counts: Mapping[str, DataFrame]) -> Figure:
         ax.set_xlabel("table of the paper")
         ax.set_title(title)
     _legend_below(fig, axes, ncol=4)
+    return fig
+
+
+@_readable
+def joint_verdicts(verdicts: DataFrame, threshold: float = 0.01) -> Figure:
+    """The joint verdict of every table, path and focal-length reading as its p-value on a log axis.
+
+    ``verdicts``: the committed ``data/table_verdicts.csv`` (columns ``table``, ``path``, ``reading``,
+    ``p_value`` as text, a bound ``<x`` where no draw of the count was as extreme). Bounds are drawn at
+    the bound as open markers; ``threshold`` is the line below which a table is inconsistent.
+    """
+    fig = _figure(figsize=(7.2, 3.8), layout="constrained")
+    ax = fig.subplots()
+    tables = sorted({int(t) for t in verdicts["table"]})
+    where = {t: k for k, t in enumerate(tables)}
+    series = [("stage", ("fitted", "common"), "o", "tab:blue", "stage, fitted f (or no f)"),
+              ("stage", ("stated",), "o", "tab:orange", "stage, stated f"),
+              ("end_to_end", ("fitted",), "^", "tab:blue", "end to end, fitted f"),
+              ("end_to_end", ("stated",), "^", "tab:orange", "end to end, stated f")]
+    lowest = 1.0
+    for k, (path, readings, marker, colour, label) in enumerate(series):
+        sub = verdicts[(verdicts["path"] == path) & verdicts["reading"].isin(readings)]
+        x = np.array([where[int(t)] + (k - 1.5) * 0.17 for t in sub["table"]])
+        text = sub["p_value"].astype(str)
+        bound = text.str.startswith("<").to_numpy()
+        p = text.str.lstrip("<").astype(float).clip(lower=1e-300).to_numpy()
+        lowest = min(lowest, float(p.min())) if len(p) else lowest
+        ax.plot(x[~bound], p[~bound], marker, color=colour, ls="none", ms=7, label=label)
+        ax.plot(x[bound], p[bound], marker, mfc="none", color=colour, ls="none", ms=7, mew=1.5)
+    ax.axhline(threshold, color="k", ls="--", lw=1, label=f"inconsistent below p = {threshold:g}")
+    ax.set_yscale("log")
+    ax.set_ylim(lowest / 3, 2)
+    ax.set_xticks(range(len(tables)), [str(t) for t in tables])
+    ax.set_xlabel("table of the paper")
+    ax.set_ylabel("joint p-value (open: upper bound)")
+    _legend_below(fig, [ax], ncol=2)
+    return fig
+
+
+@_readable
+def tolerance_ratios(rows: DataFrame, tables: Sequence[int] = (8, 9, 11, 12)) -> Figure:
+    """Each printed number's miss in units of its tolerance (``abs_diff / tolerance``, log axis), one
+    panel per table, both focal-length readings; 1 is the tolerance (below: within rounding).
+
+    ``rows``: rows of the committed record (one path) with ``table``, ``row``, ``column``, ``reading``,
+    ``abs_diff`` and ``tolerance`` (mm or rad, the same unit in both).
+    """
+    fig = _figure(figsize=(7.2, 6.4), layout="constrained")
+    axes = fig.subplots(2, 2).ravel()
+    def short(text: object) -> str:
+        bare = re.sub(r"\s*\(.*?\)", "", str(text))
+        return re.sub(r"(?i)^(left|right) photo$", lambda m: m.group(1)[0].upper(), bare)
+    for ax, t in zip(axes, tables):
+        sub = rows[rows["table"].astype(int) == t]
+        labels: list[str] = []
+        for reading, colour, marker in (("fitted", "tab:blue", "o"), ("stated", "tab:orange", "s")):
+            r = sub[sub["reading"] == reading]
+            if not len(r):
+                continue
+            ratio = r["abs_diff"].astype(float).to_numpy() / r["tolerance"].astype(float).to_numpy()
+            labels = [f"{short(a)} {short(b)}" for a, b in zip(r["row"], r["column"])]
+            ax.plot(np.arange(len(ratio)), np.clip(ratio, 1e-4, None), marker, color=colour, ms=6,
+                    label=f"f {reading}")
+        ax.axhline(1.0, color="k", ls="--", lw=1, label="tolerance")
+        ax.set_yscale("log")
+        ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=10)
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(min(lo, 0.1), max(hi, 2.0))  # at least one decade each side of the tolerance
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylabel("|miss| / tolerance")
+        ax.set_title(f"Table {t}")
+    _legend_below(fig, axes, ncol=3)
+    return fig
+
+
+@_readable
+def sensor_frames(images: Mapping[str, Mapping[str, ArrayLike]], width: float, height: float) -> Figure:
+    """The image points of each photo inside the sensor frame, centred on the principal point (mm).
+
+    ``images``: per photo title, ``{label: (x, y)}`` image coordinates (mm) as printed; ``width`` and
+    ``height``: the sensor's long and short side (mm). The frame is drawn both ways, landscape (solid) and
+    portrait (dashed), so that a point outside one of them shows (register entry P07).
+    """
+    n = len(images)
+    cols = 2 if n > 1 else 1
+    rows = -(-n // cols)
+    fig = _figure(figsize=(7.2, 3.3 * rows + 0.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    for ax, (title, points) in zip(axes, images.items()):
+        ax.add_patch(plt.Rectangle((-width / 2, -height / 2), width, height, fill=False, lw=1.5, color="tab:blue",
+                                   label="landscape frame"))
+        ax.add_patch(plt.Rectangle((-height / 2, -width / 2), height, width, fill=False, lw=1.2, ls="--",
+                                   color="tab:green", label="portrait frame"))
+        xy = np.array([np.asarray(v, float) for v in points.values()])
+        outside = (np.abs(xy[:, 0]) > width / 2) | (np.abs(xy[:, 1]) > height / 2)
+        ax.plot(xy[~outside, 0], xy[~outside, 1], "ko", ms=5, label="inside the landscape frame")
+        ax.plot(xy[outside, 0], xy[outside, 1], "o", color="tab:red", ms=7, label="outside the landscape frame")
+        for label, (x, y) in zip(points, xy):
+            ax.annotate(str(label), (x, y), textcoords="offset points", xytext=(4, 3), fontsize=10)
+        ax.set_xlim(-width / 2 - 1, width / 2 + 1)
+        ax.set_ylim(-width / 2 - 1, width / 2 + 1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title(title)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    _legend_below(fig, axes[:n], ncol=2)
+    return fig
+
+
+@_readable
+def efficiency_heatmap(table: DataFrame, title: str = "", ylabel: str = "") -> Figure:
+    """A table of efficiencies (rows: a grid cell such as (sigma, span); columns: estimators) as a heat
+    map on a log colour scale, 1 (the bound) the lightest; ``table`` as a pivot of the Monte Carlo grid."""
+    from matplotlib.colors import LogNorm
+
+    values = table.to_numpy(float)
+    fig = _figure(figsize=(7.2, 1.8 + 0.28 * len(table)), layout="constrained")
+    ax = fig.subplots()
+    finite = values[np.isfinite(values) & (values > 0)]
+    top = max(float(finite.max()), 2.0) if finite.size else 2.0
+    im = ax.imshow(np.where(np.isfinite(values), values, np.nan), aspect="auto", cmap="magma_r",
+                   norm=LogNorm(vmin=1.0, vmax=top))
+    ax.set_xticks(range(table.shape[1]), [str(c).replace("paper_", "paper ").replace("_", " ") for c in table.columns],
+                  rotation=45, ha="right")
+    rows = [", ".join(f"{v:g}" for v in (k if isinstance(k, tuple) else (k,))) for k in table.index]
+    ax.set_yticks(range(len(rows)), rows)
+    names = [n for n in (table.index.names or []) if n]
+    ax.set_ylabel(ylabel or (", ".join(names) if names else "grid cell"))
+    ax.set_xlabel("estimator")
+    if title:
+        ax.set_title(title)
+    fig.colorbar(im, ax=ax, label="efficiency (RMSE / CRB, 1 = bound)")
     return fig
 
 

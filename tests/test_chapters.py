@@ -460,7 +460,7 @@ def test_erratum_stated_stopping_rule(erratum_frames):
     assert frames[18]["corrected_value"].notna().all() and frames[19]["corrected_value"].notna().all()
 
 
-def test_erratum_the_order_survives_the_gap_shrinks(erratum_frames):
+def test_erratum_under_the_records_reading_the_order_survives_the_gap_shrinks(erratum_frames):
     from rotref.reproduce import erratum
 
     frames = erratum_frames
@@ -473,6 +473,49 @@ def test_erratum_the_order_survives_the_gap_shrinks(erratum_frames):
         assert gap < 0.2 * (t[n]["printed_error"][0] - t[n]["printed_error"][2])
     assert (frames[20]["corrected_minus_printed"].abs() > 0.0005).all()  # every corrected error differs from its print
     assert (t[21]["corrected_R"] > paper.fact("engineering_true_radius")).all()
+
+
+def test_erratum_weighted_column_depends_on_the_reading():
+    # the erratum and the front page: over the weighting readings searched the weighted error spans a
+    # range wider than the gap between the methods, and beats the classical error in some readings only
+    by = load_search("weighted_errors")
+    assert len(by) == len(load_search("weighting"))  # every reading of eqs. 12-15 searched
+    for e in ("verification", "engineering"):
+        c, q, w = (by[f"{e}_{m} (mm)"] for m in ("classical", "equal", "weighted"))
+        assert c.nunique() == 1 and q.nunique() == 1  # no weighting reading moves the other two methods
+        assert w.min() < q.iloc[0] < c.iloc[0] < w.max()  # the order of the paper holds in some readings only
+        assert 0.2 * len(w) < (w < c).sum() < 0.8 * len(w)
+        assert (w.max() - w.min()) > 5 * (c.iloc[0] - q.iloc[0])  # the reading matters more than the method
+    # the record's reading is one of them, and gives the erratum's weighted error
+    err = pd.read_csv(paper.DATA_DIR / "erratum" / "table20.csv", keep_default_na=False)
+    ours = err[(err.row == "Measurement error (mm) (Absolute value)") & (err.column == "weighted algorithm")]
+    assert float(ours["corrected_value"].iloc[0]) in set(np.round(by["verification_weighted (mm)"], 6))
+
+
+def test_register_w05_printed_centres_leave_the_plane_no_weighted_solution_does():
+    from rotref import circle
+    from rotref.reproduce import circle as rc
+
+    pts = rc.points("verification")
+    origin, normal = circle.fit_plane(pts, "svd")
+    off = np.abs((paper.table(17).to_numpy(float)[:, :3] - origin) @ normal)
+    by = load_search("weighted_errors")["verification_centre_off_plane (mm)"]
+    assert off[0] < 0.01 and (off[1:] > 0.4).all()  # loops 2-3 off the plane, as W05 states (0.502, 0.694)
+    assert by.max() < 0.01  # any weighting reading keeps the centre in it
+    text = load_register().set_index("id").loc["W05", "finding"]
+    assert f"{off[1]:.3f}" in text and f"{off[2]:.3f}" in text
+
+
+def test_register_e08_sphere_through_the_papers_points():
+    from rotref import circle
+    from rotref.reproduce import circle as rc
+
+    text = load_register().set_index("id").loc["E08"]
+    for e in ("verification", "engineering"):
+        _, R = circle.sphere_fit(rc.points(e))
+        r = circle.classical_fit(rc.points(e), "sphere_plane_svd").radius
+        assert R > 5 * r  # the sphere is not the circle
+        assert f"{float(R):.2f}" in text["finding"] + text["evidence"]
 
 
 # -------------------------------------------------------------------------- equations, specification

@@ -120,3 +120,36 @@ def test_figures_use_readable_fonts():
     fig = plots.focal_scan(np.array([55.0, 57.3, 52.59]), np.array([1.0, 0.5, 0.2]), printed_focal=57.30)
     ax = fig.axes[0]
     assert ax.xaxis.label.get_fontsize() >= 11 and min(t.get_fontsize() for t in ax.get_xticklabels()) >= 10
+
+
+def _labelled(fig):
+    """Every panel names its axes (or is a category axis with tick labels) and has no text under 10 pt."""
+    for ax in fig.axes:
+        assert ax.get_ylabel(), ax.get_title()
+    sizes = [t.get_fontsize() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
+    assert min(sizes) >= 10
+
+
+def test_error_overview_and_weighted_error_readings():
+    import pandas as pd
+
+    panels = [plots.ErrorPanel(title="verification test", printed=[8.268, 2.358, 1.114], reading=[8.3, 1.4, 2.6],
+                               corrected=[2.72, 2.66, 2.40], low=[2.72, 2.66, 0.8], high=[2.72, 2.66, 5.0])]
+    fig = plots.error_overview(panels)
+    check(fig)
+    _labelled(fig)
+    frame = pd.DataFrame({f"{e}_{m} (mm)": np.linspace(1, 3, 5) for e in ("verification", "engineering")
+                          for m in ("classical", "equal", "weighted")})
+    fig = plots.weighted_error_readings(frame)
+    check(fig)
+    _labelled(fig)
+
+
+def test_scoreboard_bars():
+    import pandas as pd
+
+    counts = {"stage": pd.DataFrame({"reproduced": [5, 0], "within_rounding": [7, 12], "not_reproduced": [0, 0],
+                                     "contradicted": [0, 0]}, index=[8, 9])}
+    fig = plots.scoreboard_bars(counts)
+    check(fig)
+    _labelled(fig)
