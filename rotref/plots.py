@@ -31,7 +31,8 @@ if TYPE_CHECKING:
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
            "heavy_tails", "verdict_bars", "ErrorPanel", "error_overview", "weighted_error_readings",
-           "STATUS_COLOURS", "scoreboard_bars", "joint_verdicts", "tolerance_ratios", "sensor_frames", "efficiency_heatmap", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
+           "STATUS_COLOURS", "scoreboard_bars", "joint_verdicts", "tolerance_ratios", "sensor_frames", "efficiency_heatmap",
+           "METHOD_SKETCH", "method_sketch", "write_method_sketch", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
 
 ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
@@ -797,6 +798,66 @@ def efficiency_heatmap(table: DataFrame, title: str = "", ylabel: str = "") -> F
         ax.set_title(title)
     fig.colorbar(im, ax=ax, label="efficiency (RMSE / CRB, 1 = bound)")
     return fig
+
+
+METHOD_SKETCH = "book/_static/method_geometry.svg"
+"""Where :func:`write_method_sketch` puts the geometry sketch of the method chapter (``book/method.md``)."""
+
+
+@_readable
+def method_sketch(angles_deg: Sequence[float] = (20.0, 55.0, 95.0, 130.0),
+                  offsets: Sequence[float] = (0.6, -0.5, 0.7, -0.4), radius: float = 10.0) -> Figure:
+    """The equal-weight construction (eqs. 3-7) on four illustrative points: chords, their midpoints,
+    the perpendicular bisectors and the point nearest to all of them (squared distances), with the true
+    circle. ``angles_deg``: where the points lie on a circle of ``radius`` (arbitrary units);
+    ``offsets``: their radial errors, large so that the bisectors visibly miss one another."""
+    from rotref.circle import bisectors, meeting_point
+
+    t = np.radians(np.asarray(angles_deg, float))
+    r = radius + np.asarray(offsets, float)
+    pts = np.stack([r * np.cos(t), r * np.sin(t), np.zeros_like(t)], axis=-1)
+    feet, dirs = bisectors(pts, np.array([0.0, 0.0, 1.0]), through="midpoint")
+    o = meeting_point(feet, dirs)
+    fig = _figure(figsize=(6.0, 5.6), layout="constrained")
+    ax = fig.subplots()
+    u = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(radius * np.cos(u), radius * np.sin(u), color="0.75", lw=1, label="true circle")
+    ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:blue", lw=1.2, label="chords")
+    ax.plot(pts[:, 0], pts[:, 1], "ko", ms=7, zorder=5)
+    for label, (x, y, _) in zip("ABCD", pts):
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=12)
+    for g, (m, d) in enumerate(zip(feet, dirs)):
+        d = d * np.sign((o - m) @ d)
+        length = 1.25 * float(np.linalg.norm(o - m))
+        ax.plot([m[0], m[0] + length * d[0]], [m[1], m[1] + length * d[1]], "--", color="tab:orange", lw=1.2,
+                label="perpendicular bisectors (eq. 3)" if g == 0 else None)
+        ax.plot(m[0], m[1], "s", color="tab:orange", ms=6, label="chord midpoints" if g == 0 else None)
+        inward = (o - m)[:2] / np.linalg.norm((o - m)[:2])
+        ax.annotate(f"M{g + 1}", (m[0], m[1]), textcoords="offset points", xytext=tuple(18 * inward - [6, 4]),
+                    fontsize=11)
+    ax.plot([o[0], pts[0, 0]], [o[1], pts[0, 1]], ":", color="tab:green", lw=1.5,
+            label="centre to a point (eq. 7)")
+    ax.plot([o[0], feet[0, 0]], [o[1], feet[0, 1]], ":", color="tab:purple", lw=1.5,
+            label="centre to a midpoint (shorter)")
+    ax.plot(o[0], o[1], "*", color="tab:red", ms=15, label="meeting point: centre (eqs. 4-5)", zorder=6)
+    ax.plot(0, 0, "+", color="0.4", ms=10, label="true centre")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (arbitrary units)")
+    ax.set_ylabel("y (arbitrary units)")
+    _legend_below(fig, [ax], ncol=2)
+    return fig
+
+
+def write_method_sketch(path: str | None = None) -> str:
+    """Write :func:`method_sketch` as SVG (default :data:`METHOD_SKETCH`, under the repository root);
+    returns the path written. Refresh the committed file with
+    ``python -c "from rotref.plots import write_method_sketch; write_method_sketch()"``."""
+    from pathlib import Path
+
+    out = Path(path) if path else Path(__file__).resolve().parents[1] / METHOD_SKETCH
+    with plt.rc_context({"svg.hashsalt": "rotref", "svg.fonttype": "none"}):
+        method_sketch().savefig(out, format="svg", metadata={"Date": None})
+    return str(out)
 
 
 def _to_latex(expr: str) -> str | None:

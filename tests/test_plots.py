@@ -153,3 +153,41 @@ def test_scoreboard_bars():
     fig = plots.scoreboard_bars(counts)
     check(fig)
     _labelled(fig)
+
+
+def test_record_and_photogrammetry_pictures():
+    from rotref.reproduce import committed
+
+    record = committed.load_record()
+    fig = plots.joint_verdicts(committed.load_verdicts())
+    check(fig)
+    _labelled(fig)
+    rows = record[(record.path == "stage") & record.table.isin([8, 9, 11, 12])]
+    fig = plots.tolerance_ratios(rows)
+    check(fig)
+    _labelled(fig)
+    images = {"engineering left": {k: (r["x-left (mm)"], r["y-left (mm)"]) for k, r in paper.table(7).iterrows()}}
+    fig = plots.sensor_frames(images, 35.97, 23.98)
+    check(fig)
+    _labelled(fig)
+    grid = committed.load_monte_carlo("grid")
+    pivot = grid.pivot_table(index=["sigma", "span_deg"], columns="estimator", values="efficiency", aggfunc="median")
+    fig = plots.efficiency_heatmap(pivot, ylabel="sigma (mm), span (deg)")
+    check(fig)
+
+
+def test_method_sketch_is_the_committed_svg(tmp_path):
+    # the committed image of the method chapter is what the script draws: the same texts (the
+    # coordinates are not compared as bytes; they may differ in the last digit between platforms)
+    from pathlib import Path
+
+    fig = plots.method_sketch()
+    check(fig)
+    _labelled(fig)
+    out = plots.write_method_sketch(str(tmp_path / "sketch.svg"))
+    committed_svg = Path(__file__).resolve().parents[1] / plots.METHOD_SKETCH
+
+    def texts(path):
+        return sorted(re.findall(r"<text[^>]*>([^<]+)</text>", Path(path).read_text(encoding="utf-8")))
+    assert texts(out) == texts(committed_svg)
+    assert {"A", "B", "C", "D", "M1", "M2", "M3"} <= set(texts(out))
