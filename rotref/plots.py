@@ -217,7 +217,8 @@ def _gap_inset(ax: Axes, g: Mapping[str, Any], circles: Sequence[tuple[str, str,
     axins.plot(*p, "ko")
     a, b = centre + u * R2, centre + u * R1
     axins.annotate("", xy=tuple(a), xytext=tuple(b), arrowprops=dict(arrowstyle="<->", lw=1.2))
-    axins.text(*(mid + np.array([-u[1], u[0]]) * 0.25 * h), f"{gap:.1f} mm", ha="center", va="center", fontsize=10,
+    tx, ty = mid + np.array([-u[1], u[0]]) * 0.25 * h
+    axins.text(float(tx), float(ty), f"{gap:.1f} mm", ha="center", va="center", fontsize=10,
                bbox=dict(fc="white", ec="none", alpha=0.8))
     axins.set_xlim(mid[0] - h, mid[0] + h)
     axins.set_ylim(mid[1] - h, mid[1] + h)

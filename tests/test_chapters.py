@@ -34,6 +34,34 @@ def _status(record, table, row, column, path="stage"):
 
 # ------------------------------------------------------------------------------------------ intro
 
+def test_intro_headline_is_five_sentences_and_its_figure_before_anything_else():
+    import re
+
+    text = (paper.DATA_DIR.parent / "notebooks" / "intro.md").read_text(encoding="utf-8")
+    body = text.split("\n# ", 1)[1].split("\n", 1)[1]  # after the title
+    head = body.split("```{glue:figure}", 1)[0]
+    assert "```" not in head and "##" not in head  # nothing before the headline and its figure
+    prose = re.sub(r"\{[\w:-]+\}`[^`]*`", "N", head)  # a glued number counts as one word
+    sentences = [t for t in re.split(r"(?<=[.!?])\s+(?=[A-Z])", prose.strip()) if t]
+    assert 1 <= len(sentences) <= 5, sentences
+    assert body.split("```{glue:figure}", 1)[1].lstrip().startswith("fig_headline")
+    assert text.index("## What the paper claims") < text.index("## The verdict in short")
+
+
+def test_intro_headline_figure_numbers(record):
+    # the errors the headline figure shows: the erratum's (classical, equal weight) do not improve, the
+    # weighted range straddles the classical error in both tests
+    from rotref.reproduce import erratum
+
+    s = erratum.summary(erratum.committed_tables())
+    by = load_search("weighted_errors")
+    for n, e in ((20, "verification"), (21, "engineering")):
+        c, q = s[s["table"] == n]["corrected_error"].iloc[:2]
+        assert abs(q - c) < 0.05 * c  # equal weight no better than the four-point classical fit
+        w = by[f"{e}_weighted (mm)"]
+        assert w.min() < c < w.max()
+
+
 def test_intro_fitted_focal_length_leaves_no_miss_in_tables_8_to_13(record):
     by = report.counted(record, "stage", "fitted").groupby(["table", "status"]).size().unstack(fill_value=0)
     misses = by.reindex(columns=["not_reproduced"], fill_value=0)["not_reproduced"]

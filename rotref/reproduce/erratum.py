@@ -54,6 +54,7 @@ from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
 from rotref.reproduce.committed import load_erratum
 from rotref.reproduce.record import printed_decimals
+from rotref.weighting import WeightingVariant
 
 __all__ = ["COLUMNS", "TABLES", "weighted_errors", "loop_off_plane", "OUT_DIR", "READING_ORDER", "readings", "corrected", "tables", "to_csv",
            "outputs", "write", "summary", "view", "notes", "main", "committed_tables", "value"]
@@ -246,7 +247,7 @@ def stated_loop(experiment: str, weighting: str | None = None) -> StatedLoop:
                       objective=np.array([r.objective for r in fit.records]))
 
 
-def _weighting_variant(name: str | None):
+def _weighting_variant(name: str | None) -> WeightingVariant:
     from rotref.weighting import WEIGHTING, variants
     if name is None:
         return WEIGHTING
