@@ -602,7 +602,7 @@ def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
     """Radius errors (mm) per method and experiment: as printed (Tables 20-21), under the reading that
     reproduces the printed tables, and with the method done right (the erratum), the latter with its range
     over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open)."""
-    fig = _figure(figsize=(7.2, 3.3), layout="constrained")
+    fig = _figure(figsize=(7.2, 2.9), layout="constrained")
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     x = np.arange(len(_METHODS))
     for ax, p in zip(axes, panels):
@@ -615,7 +615,7 @@ def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
         ax.errorbar((x + 0.27)[spread], corrected[spread],
                     yerr=np.vstack([corrected - low, high - corrected])[:, spread], fmt="none", ecolor="k",
                     elinewidth=1.5, capsize=4, label="range over weighting readings")
-        ax.set_xticks(x, ["classical", "equal\nweight", "weighted"])
+        ax.set_xticks(x, ["classical", "equal weight", "weighted"])
         ax.set_ylabel("radius error (mm)")
         ax.set_title(p["title"])
         ax.set_ylim(0, None)
@@ -651,7 +651,7 @@ STATUS_COLOURS: dict[str, str] = {"reproduced": "#1a9850", "within_rounding": "#
 def scoreboard_bars(counts: Mapping[str, DataFrame]) -> Figure:
     """Stacked bars of recomputed numbers per table and status, one panel per path: ``counts`` maps a
     panel title to a frame indexed by table number with one column per status (:data:`STATUS_COLOURS`)."""
-    fig = _figure(figsize=(7.2, 2.4 + 1.6 * len(counts)), layout="constrained")
+    fig = _figure(figsize=(5.4, 1.4 + 2.0 * len(counts)), layout="constrained")  # narrow: legible at 390 px
     axes = fig.subplots(len(counts), 1, squeeze=False)[:, 0]
     for ax, (title, frame) in zip(axes, counts.items()):
         tables = [str(t) for t in frame.index]
@@ -660,10 +660,11 @@ def scoreboard_bars(counts: Mapping[str, DataFrame]) -> Figure:
             n = frame[status].to_numpy(float) if status in frame else np.zeros(len(frame))
             ax.bar(tables, n, bottom=bottom, color=colour, label=status.replace("_", " "))
             bottom += n
+        ax.set_ylim(0, 1.08 * max(float(bottom.max()), 1.0))
         ax.set_ylabel("numbers")
         ax.set_xlabel("table of the paper")
         ax.set_title(title)
-    _legend_below(fig, axes, ncol=4)
+    _legend_below(fig, axes, ncol=2)
     return fig
 
 

@@ -520,6 +520,28 @@ def test_erratum_weighted_column_depends_on_the_reading():
     assert float(ours["corrected_value"].iloc[0]) in set(np.round(by["verification_weighted (mm)"], 6))
 
 
+def test_register_p01_table9_consistent_only_in_a_narrow_band_of_f1():
+    band = load_search("focal_band").set_index("offset (standard errors)")
+    assert band.loc[0.0, "verdict"] == "consistent" and band.loc[-0.25, "verdict"] == "inconsistent"
+    assert (band.loc[[0.25, 0.5, 1.0], "verdict"] == "consistent").all()
+    assert band.loc[-1.0, "statistic"] > 2 * band.loc[0.0, "statistic"]  # the statistic climbs fast below
+    text = load_register().set_index("id").loc["P01", "finding"]
+    assert f"{band.loc[0.0, 'statistic']:.1f} on 12" in text and f"{band.loc[-0.25, 'statistic']:.1f}" in text
+    assert f"({band.loc[-0.25, 'focal_length (mm)']:.3f} mm)" in text
+    assert band.loc[[0.25, 0.5, 1.0], "statistic"].max() < 18
+
+
+def test_register_c04_states_the_weighted_range_over_readings():
+    by = load_search("weighted_errors")
+    text = load_register().set_index("id").loc["C04", "finding"]
+    v, e = by["verification_weighted (mm)"], by["engineering_weighted (mm)"]
+    assert f"{len(by)} weighting readings" in text
+    assert f"{v.min():.2f}-{v.max():.2f} mm (verification)" in text
+    assert f"{e.min():.1f}-{e.max():.1f} mm (engineering)" in text
+    beats = [int((by[f"{x}_weighted (mm)"] < by[f"{x}_classical (mm)"]).sum()) for x in ("verification", "engineering")]
+    assert f"in {beats[0]} and {beats[1]} of them" in text
+
+
 def test_register_w05_printed_centres_leave_the_plane_no_weighted_solution_does():
     from rotref import circle
     from rotref.reproduce import circle as rc

@@ -159,6 +159,9 @@ SEARCH_RULES: dict[str, Rule] = {
                                           for m in ("classical", "equal", "weighted", "centre_off_plane"))),
     "meeting.csv": _search_rule(*_WORST), "radius.csv": _search_rule(*_WORST),
     "focal_scan.csv": Rule(key=("focal_length (mm)",), numeric={"largest_miss (mm)": _close("largest_miss (mm)")}),
+    "focal_band.csv": Rule(key=("offset (standard errors)", "verdict"),
+                           numeric={c: _close(c) for c in ("focal_length (mm)", "statistic")}
+                           | {"p_value": lambda row: 0.002}),
     "implied_focal.csv": Rule(key=("experiment", "photo"), numeric={"focal_length (mm)": _close("focal_length (mm)")}),
 }
 """The rules of the committed searches (``data/searches/``), by file name."""

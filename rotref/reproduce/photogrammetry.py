@@ -76,7 +76,8 @@ __all__ = ["EXPERIMENTS", "CONTROL_SETS", "PP_SIGNS", "DISTORTIONS", "AXES", "FO
            "intersection_search", "chosen_resection_reading", "chosen_intersection_reading",
            "chosen_resection_variant", "chosen_intersection_variant", "readings_searched", "printed_reprojection",
            "degree_reading_residuals", "implied_focal_length", "raw_inputs", "chain_function", "split_chain",
-           "eo_table", "chain", "fitted_focal_length", "reading_texts", "printed_cells", "rows", "comparison",
+           "eo_table", "chain", "fitted_focal_length", "reading_texts", "FOCAL_BAND_STEPS",
+           "points_verdict_against_focal", "printed_cells", "rows", "comparison",
            "focal_scan", "main"]
 
 Variant = Reading | dict
@@ -593,13 +594,15 @@ def printed_cells(n: int) -> list[tuple[str, str, str]]:
     return [(r, c, pr.loc[r, c]) for r in pr.index for c in pr.columns]
 
 
-def _intersection_stage(experiment: str, reading: str) -> tuple[np.ndarray, np.ndarray, Reading]:
+def _intersection_stage(experiment: str, reading: str,
+                        focal_length: float | None = None) -> tuple[np.ndarray, np.ndarray, Reading]:
     """Table 9 (12) from the printed Table 8 (11): values (4, 3) and rounding deltas (m, 4, 3).
 
     Rounded inputs: test image points (Table 6/7), the printed exterior orientation, the principal
-    point, k1, k2 and, under the stated reading, f (Table 5).
+    point, k1, k2 and, under the stated reading, f (Table 5). ``focal_length`` (mm, held fixed like
+    the fitted one): another value of f to intersect with, for :func:`points_verdict_against_focal`.
     """
-    f = _focal_value(experiment, reading)
+    f = _focal_value(experiment, reading) if focal_length is None else float(focal_length)
     e = _experiment(experiment)
     v = chosen_intersection_reading()
     dist = _distortion(e)
@@ -650,6 +653,35 @@ def _all_rows() -> tuple:
                                "end_to_end;" + r_res.name, "end_to_end", note, reading=reading,
                                fitted=fitted)
     return tuple(rows)
+
+
+FOCAL_BAND_STEPS = (-1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0)
+"""Trial focal lengths of :func:`points_verdict_against_focal`: the fitted value plus these multiples of
+its standard error."""
+
+
+def points_verdict_against_focal(experiment: str = "verification") -> list[dict]:
+    """The joint verdict of the stage path's test points (Table 9 or 12 from the printed cameras) when
+    intersected with focal lengths near the fitted one (:data:`FOCAL_BAND_STEPS` standard errors off).
+
+    Returns per trial ``{'steps': multiple of the standard error, 'focal_length': mm, 'statistic':
+    squared Mahalanobis distance, 'p_value', 'verdict'}`` (:func:`rotref.reproduce.record.joint_verdict`,
+    seeded as the record). Shows how narrow the band of f is in which the printed points are consistent
+    with the printed cameras.
+    """
+    from rotref.reproduce.record import group_rows, joint_verdict
+    fit = fitted_focal_length(experiment)
+    t = _experiment(experiment).tables
+    out = []
+    for k in FOCAL_BAND_STEPS:
+        f = float(fit["value"]) + k * float(fit["se"])
+        vals, deltas, v = _intersection_stage(experiment, "fitted", focal_length=f)
+        rows_ = group_rows(t.points, printed_cells(t.points), vals, deltas, "intersection;" + v.name, "stage", "",
+                           reading="fitted", fitted="")
+        jv = joint_verdict(rows_)
+        out.append(dict(steps=k, focal_length=f, statistic=float(jv["statistic"]), p_value=float(jv["p_value"]),
+                        verdict=str(jv["verdict"])))
+    return out
 
 
 def rows() -> list:

@@ -20,6 +20,7 @@ radius.csv             :func:`rotref.reproduce.weighted.search_radius`          
 focal_scan.csv         :func:`rotref.reproduce.photogrammetry.focal_scan`           Table 9 (a diagnostic, P01)
 implied_focal.csv      :func:`rotref.reproduce.photogrammetry.implied_focal_length` Table 8 (a diagnostic)
 weighted_errors.csv    :func:`rotref.reproduce.erratum.weighted_errors`            Tables 20-21 over every weighting reading
+focal_band.csv         :func:`rotref.reproduce.photogrammetry.points_verdict_against_focal`  Table 9 near the fitted f_1
 =====================  ====================================================  ==============================
 
 Units are in the column names; a score is dimensionless (its definition is in the name).
@@ -139,10 +140,20 @@ def implied_focal() -> list[SearchRow]:
             for photo, f in zip(("left", "right"), found)]
 
 
+def focal_band() -> list[SearchRow]:
+    """The joint verdict of Table 9 on the stage path (from the printed Table 8) for focal lengths a
+    few standard errors either side of the fitted ``f_1`` (a diagnostic of how narrow the consistent
+    band is)."""
+    from rotref.reproduce.photogrammetry import points_verdict_against_focal
+    return [{"offset (standard errors)": _g(d["steps"]), "focal_length (mm)": _g(d["focal_length"]),
+             "statistic": _g(d["statistic"]), "p_value": _g(d["p_value"]), "verdict": str(d["verdict"])}
+            for d in points_verdict_against_focal("verification")]
+
+
 SEARCHES: dict[str, Callable[[], list[SearchRow]]] = {
     "weighted_errors.csv": weighted_errors, "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
     "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
-    "intersection.csv": intersection, "classical.csv": classical,
+    "intersection.csv": intersection, "classical.csv": classical, "focal_band.csv": focal_band,
 }
 """Each committed search file and the function that writes its rows (longest first, so that two
 workers end together)."""
@@ -175,4 +186,4 @@ def collect(started: Mapping[Path, Future[str]]) -> dict[Path, str]:
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
-           "equal_weight", "weighting", "weighted_errors", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
+           "equal_weight", "weighting", "weighted_errors", "focal_band", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
