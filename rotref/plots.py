@@ -628,8 +628,8 @@ def weighted_error_readings(by_reading: DataFrame) -> Figure:
     """The weighted method's error (mm) under every weighting reading of ``by_reading`` (the committed
     search ``weighted_errors``: columns ``<experiment>_<method> (mm)``), sorted, against the classical and
     equal-weight errors, one panel per experiment."""
-    fig = _figure(figsize=(7.2, 3.2), layout="constrained")
-    axes = fig.subplots(1, 2)
+    fig = _figure(figsize=(4.8, 6.0), layout="constrained")  # panels stacked: legible at 390 px
+    axes = fig.subplots(2, 1)
     for ax, e in zip(axes, ("verification", "engineering")):
         w = np.sort(by_reading[f"{e}_weighted (mm)"].to_numpy(float))
         ax.plot(np.arange(1, len(w) + 1), w, ".", color="tab:purple", label="weighted, one reading each")
@@ -638,7 +638,7 @@ def weighted_error_readings(by_reading: DataFrame) -> Figure:
         ax.set_xlabel("weighting reading (sorted by error)")
         ax.set_ylabel("radius error (mm)")
         ax.set_title(f"{e} test")
-    _legend_below(fig, axes, ncol=3)
+    _legend_below(fig, axes, ncol=1)
     return fig
 
 
@@ -676,7 +676,7 @@ def joint_verdicts(verdicts: DataFrame, threshold: float = 0.01) -> Figure:
     ``p_value`` as text, a bound ``<x`` where no draw of the count was as extreme). Bounds are drawn at
     the bound as open markers; ``threshold`` is the line below which a table is inconsistent.
     """
-    fig = _figure(figsize=(7.2, 3.8), layout="constrained")
+    fig = _figure(figsize=(5.4, 4.4), layout="constrained")
     ax = fig.subplots()
     tables = sorted({int(t) for t in verdicts["table"]})
     where = {t: k for k, t in enumerate(tables)}
@@ -712,8 +712,8 @@ def tolerance_ratios(rows: DataFrame, tables: Sequence[int] = (8, 9, 11, 12)) ->
     ``rows``: rows of the committed record (one path) with ``table``, ``row``, ``column``, ``reading``,
     ``abs_diff`` and ``tolerance`` (mm or rad, the same unit in both).
     """
-    fig = _figure(figsize=(7.2, 6.4), layout="constrained")
-    axes = fig.subplots(2, 2).ravel()
+    fig = _figure(figsize=(5.0, 2.4 * len(tables) + 0.6), layout="constrained")  # stacked: legible at 390 px
+    axes = np.atleast_1d(fig.subplots(len(tables), 1)).ravel()
     def short(text: object) -> str:
         bare = re.sub(r"\s*\(.*?\)", "", str(text))
         return re.sub(r"(?i)^(left|right) photo$", lambda m: m.group(1)[0].upper(), bare)
@@ -751,7 +751,7 @@ def sensor_frames(images: Mapping[str, Mapping[str, ArrayLike]], width: float, h
     n = len(images)
     cols = 2 if n > 1 else 1
     rows = -(-n // cols)
-    fig = _figure(figsize=(7.2, 3.3 * rows + 0.8), layout="constrained")
+    fig = _figure(figsize=(5.4, 2.7 * rows + 0.8), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
     for ax, (title, points) in zip(axes, images.items()):
         ax.add_patch(plt.Rectangle((-width / 2, -height / 2), width, height, fill=False, lw=1.5, color="tab:blue",
