@@ -602,24 +602,24 @@ def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
     """Radius errors (mm) per method and experiment: as printed (Tables 20-21), under the reading that
     reproduces the printed tables, and with the method done right (the erratum), the latter with its range
     over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open)."""
-    fig = _figure(figsize=(7.2, 2.9), layout="constrained")
+    fig = _figure(figsize=(7.2, 2.7), layout="constrained")
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     x = np.arange(len(_METHODS))
     for ax, p in zip(axes, panels):
         corrected = np.asarray(p["corrected"], float)
         low, high = np.asarray(p["low"], float), np.asarray(p["high"], float)
-        ax.bar(x - 0.27, np.asarray(p["printed"], float), 0.25, color="0.35", label="printed (Tables 20-21)")
-        ax.bar(x, np.asarray(p["reading"], float), 0.25, color="tab:orange", label="reading that reproduces the print")
-        ax.bar(x + 0.27, corrected, 0.25, color="tab:blue", label="method done right")
+        ax.bar(x - 0.27, np.asarray(p["printed"], float), 0.25, color="0.35", label="printed")
+        ax.bar(x, np.asarray(p["reading"], float), 0.25, color="tab:orange", label="reproducing reading")
+        ax.bar(x + 0.27, corrected, 0.25, color="tab:blue", label="done right")
         spread = high > low
         ax.errorbar((x + 0.27)[spread], corrected[spread],
                     yerr=np.vstack([corrected - low, high - corrected])[:, spread], fmt="none", ecolor="k",
-                    elinewidth=1.5, capsize=4, label="range over weighting readings")
+                    elinewidth=1.5, capsize=4, label="range over readings")
         ax.set_xticks(x, ["classical", "equal weight", "weighted"])
         ax.set_ylabel("radius error (mm)")
         ax.set_title(p["title"])
         ax.set_ylim(0, None)
-    _legend_below(fig, axes, ncol=2)
+    _legend_below(fig, axes, ncol=4)
     return fig
 
 
