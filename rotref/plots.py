@@ -30,7 +30,9 @@ if TYPE_CHECKING:
 
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
-           "heavy_tails", "verdict_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
+           "heavy_tails", "verdict_bars", "ErrorPanel", "error_overview", "weighted_error_readings",
+           "STATUS_COLOURS", "scoreboard_bars", "joint_verdicts", "tolerance_ratios", "sensor_frames", "efficiency_heatmap",
+           "METHOD_SKETCH", "method_sketch", "write_method_sketch", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
 
 ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
@@ -192,6 +194,39 @@ class PlanePanel(TypedDict):
     centres: Sequence[str]
 
 
+class _InsetPanel(PlanePanel, total=False):
+    inset: bool
+
+
+def _gap_inset(ax: Axes, g: Mapping[str, Any], circles: Sequence[tuple[str, str, str]]) -> None:
+    """A zoom onto the first circles' rims next to point B, with the radial gap between them (mm)."""
+    (c1, r1, s1), (c2, r2, s2) = circles[:2]
+    centre = np.asarray(g["centres"][c1], float)
+    R1, R2 = float(g["radii"][r1]), float(g["radii"][r2])
+    p = np.asarray(g["points"], float)[1]
+    u = (p - centre) / np.linalg.norm(p - centre)
+    gap = abs(R1 - R2)
+    h = 0.9 * gap + 0.5
+    mid = centre + u * (R1 + R2) / 2
+    # in the quadrant opposite to B as seen from the centre, away from the points
+    axins = ax.inset_axes((0.04 if u[0] > 0 else 0.54, 0.04 if u[1] > 0 else 0.54, 0.42, 0.42))
+    t = np.linspace(0, 2 * np.pi, 20000)
+    for ckey, rkey, style in circles[:2]:
+        c, r = np.asarray(g["centres"][ckey], float), float(g["radii"][rkey])
+        axins.plot(c[0] + r * np.cos(t), c[1] + r * np.sin(t), style, lw=1.5)
+    axins.plot(*p, "ko")
+    a, b = centre + u * R2, centre + u * R1
+    axins.annotate("", xy=tuple(a), xytext=tuple(b), arrowprops=dict(arrowstyle="<->", lw=1.2))
+    tx, ty = mid + np.array([-u[1], u[0]]) * 0.25 * h
+    axins.text(float(tx), float(ty), f"{gap:.1f} mm", ha="center", va="center", fontsize=10,
+               bbox=dict(fc="white", ec="none", alpha=0.8))
+    axins.set_xlim(mid[0] - h, mid[0] + h)
+    axins.set_ylim(mid[1] - h, mid[1] + h)
+    axins.set_aspect("equal")
+    axins.tick_params(labelsize=8, labelleft=False, labelbottom=False)
+    ax.indicate_inset_zoom(axins, edgecolor="0.3")
+
+
 def _plane_panel(ax: Axes, g: Mapping[str, Any], title: str, circles: Sequence[tuple[str, str, str]],
                  centre_keys: Sequence[str], show_bisectors: bool) -> None:
     p = np.asarray(g["points"], float)
@@ -232,7 +267,9 @@ def in_plane_fits(panels: Sequence[PlanePanel], show_bisectors: bool = True) -> 
         title, by line style): ``geometry`` (the dict of :func:`rotref.reproduce.circle.in_plane_geometry`:
         in-plane ``points``, ``midpoints`` and bisector ``directions``, named ``centres`` (2,) and
         ``radii``, all mm), ``title``, ``circles`` (sequence of ``(centre key, radius key, line
-        style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors).
+        style)``) and ``centres`` (keys of the centres to mark; the first also orients the bisectors);
+        optional ``inset``: zoom onto the rims of the first two circles next to point B and mark the
+        radial gap between them (mm).
     show_bisectors : bool
         Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
     """
@@ -240,6 +277,8 @@ def in_plane_fits(panels: Sequence[PlanePanel], show_bisectors: bool = True) -> 
     axes = np.atleast_1d(fig.subplots(1, len(panels)))
     for ax, p in zip(axes, panels):
         _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
+        if p.get("inset") and len(p["circles"]) >= 2:
+            _gap_inset(ax, p["geometry"], p["circles"])
     _legend_below(fig, axes, ncol=1)
     return fig
 
@@ -542,6 +581,285 @@ def verdict_bars(efficiency: DataFrame, trials: DataFrame, sigma: float = 1.0,
 _TERM = r"-?(?:[A-Za-z_][\w.]*|\d[\w.]*|\((?:[^()]|\([^()]*\))*\))"
 _SYMPY_EXPR = re.compile(rf"(?<![\w*^])({_TERM}(?:\s*(?:\*\*|\*|/|\s[-+]\s)\s*{_TERM})+)")
 _CARET_TOKEN = re.compile(r"\S*\^\S*")
+
+
+_METHODS = ("classical", "equal weight", "weighted")
+
+
+class ErrorPanel(TypedDict):
+    """One experiment of :func:`error_overview`: errors (mm) per method, in the order of :data:`_METHODS`."""
+
+    title: str
+    printed: Sequence[float]
+    reading: Sequence[float]
+    corrected: Sequence[float]
+    low: Sequence[float]
+    high: Sequence[float]
+
+
+@_readable
+def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
+    """Radius errors (mm) per method and experiment: as printed (Tables 20-21), under the reading that
+    reproduces the printed tables, and with the method done right (the erratum), the latter with its range
+    over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open)."""
+    fig = _figure(figsize=(7.2, 2.7), layout="constrained")
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    x = np.arange(len(_METHODS))
+    for ax, p in zip(axes, panels):
+        corrected = np.asarray(p["corrected"], float)
+        low, high = np.asarray(p["low"], float), np.asarray(p["high"], float)
+        ax.bar(x - 0.27, np.asarray(p["printed"], float), 0.25, color="0.35", label="printed")
+        ax.bar(x, np.asarray(p["reading"], float), 0.25, color="tab:orange", label="reproducing reading")
+        ax.bar(x + 0.27, corrected, 0.25, color="tab:blue", label="done right")
+        spread = high > low
+        ax.errorbar((x + 0.27)[spread], corrected[spread],
+                    yerr=np.vstack([corrected - low, high - corrected])[:, spread], fmt="none", ecolor="k",
+                    elinewidth=1.5, capsize=4, label="range over readings")
+        ax.set_xticks(x, ["classical", "equal weight", "weighted"])
+        ax.set_ylabel("radius error (mm)")
+        ax.set_title(p["title"])
+        ax.set_ylim(0, None)
+    _legend_below(fig, axes, ncol=4)
+    return fig
+
+
+@_readable
+def weighted_error_readings(by_reading: DataFrame) -> Figure:
+    """The weighted method's error (mm) under every weighting reading of ``by_reading`` (the committed
+    search ``weighted_errors``: columns ``<experiment>_<method> (mm)``), sorted, against the classical and
+    equal-weight errors, one panel per experiment."""
+    fig = _figure(figsize=(4.8, 6.0), layout="constrained")  # panels stacked: legible at 390 px
+    axes = fig.subplots(2, 1)
+    for ax, e in zip(axes, ("verification", "engineering")):
+        w = np.sort(by_reading[f"{e}_weighted (mm)"].to_numpy(float))
+        ax.plot(np.arange(1, len(w) + 1), w, ".", color="tab:purple", label="weighted, one reading each")
+        ax.axhline(float(by_reading[f"{e}_classical (mm)"].iloc[0]), color="tab:red", label="classical (4 points)")
+        ax.axhline(float(by_reading[f"{e}_equal (mm)"].iloc[0]), color="tab:orange", ls="--", label="equal weight")
+        ax.set_xlabel("weighting reading (sorted by error)")
+        ax.set_ylabel("radius error (mm)")
+        ax.set_title(f"{e} test")
+    _legend_below(fig, axes, ncol=1)
+    return fig
+
+
+STATUS_COLOURS: dict[str, str] = {"reproduced": "#1a9850", "within_rounding": "#a6d96a",
+                                  "not_reproduced": "#f46d43", "contradicted": "#a50026"}
+"""Colour of each status of the record in the book's pictures (green to red)."""
+
+
+@_readable
+def scoreboard_bars(counts: Mapping[str, DataFrame]) -> Figure:
+    """Stacked bars of recomputed numbers per table and status, one panel per path: ``counts`` maps a
+    panel title to a frame indexed by table number with one column per status (:data:`STATUS_COLOURS`)."""
+    fig = _figure(figsize=(5.4, 1.4 + 2.0 * len(counts)), layout="constrained")  # narrow: legible at 390 px
+    axes = fig.subplots(len(counts), 1, squeeze=False)[:, 0]
+    for ax, (title, frame) in zip(axes, counts.items()):
+        tables = [str(t) for t in frame.index]
+        bottom = np.zeros(len(frame))
+        for status, colour in STATUS_COLOURS.items():
+            n = frame[status].to_numpy(float) if status in frame else np.zeros(len(frame))
+            ax.bar(tables, n, bottom=bottom, color=colour, label=status.replace("_", " "))
+            bottom += n
+        ax.set_ylim(0, 1.08 * max(float(bottom.max()), 1.0))
+        ax.set_ylabel("numbers")
+        ax.set_xlabel("table of the paper")
+        ax.set_title(title)
+    _legend_below(fig, axes, ncol=2)
+    return fig
+
+
+@_readable
+def joint_verdicts(verdicts: DataFrame, threshold: float = 0.01) -> Figure:
+    """The joint verdict of every table, path and focal-length reading as its p-value on a log axis.
+
+    ``verdicts``: the committed ``data/table_verdicts.csv`` (columns ``table``, ``path``, ``reading``,
+    ``p_value`` as text, a bound ``<x`` where no draw of the count was as extreme). Bounds are drawn at
+    the bound as open markers; ``threshold`` is the line below which a table is inconsistent.
+    """
+    fig = _figure(figsize=(5.4, 4.4), layout="constrained")
+    ax = fig.subplots()
+    tables = sorted({int(t) for t in verdicts["table"]})
+    where = {t: k for k, t in enumerate(tables)}
+    series = [("stage", ("fitted", "common"), "o", "tab:blue", "stage, fitted f (or no f)"),
+              ("stage", ("stated",), "o", "tab:orange", "stage, stated f"),
+              ("end_to_end", ("fitted",), "^", "tab:blue", "end to end, fitted f"),
+              ("end_to_end", ("stated",), "^", "tab:orange", "end to end, stated f")]
+    lowest = 1.0
+    for k, (path, readings, marker, colour, label) in enumerate(series):
+        sub = verdicts[(verdicts["path"] == path) & verdicts["reading"].isin(readings)]
+        x = np.array([where[int(t)] + (k - 1.5) * 0.17 for t in sub["table"]])
+        text = sub["p_value"].astype(str)
+        bound = text.str.startswith("<").to_numpy()
+        p = text.str.lstrip("<").astype(float).clip(lower=1e-300).to_numpy()
+        lowest = min(lowest, float(p.min())) if len(p) else lowest
+        ax.plot(x[~bound], p[~bound], marker, color=colour, ls="none", ms=7, label=label)
+        ax.plot(x[bound], p[bound], marker, mfc="none", color=colour, ls="none", ms=7, mew=1.5)
+    ax.axhline(threshold, color="k", ls="--", lw=1, label=f"inconsistent below p = {threshold:g}")
+    ax.set_yscale("log")
+    ax.set_ylim(lowest / 3, 2)
+    ax.set_xticks(range(len(tables)), [str(t) for t in tables])
+    ax.set_xlabel("table of the paper")
+    ax.set_ylabel("joint p-value (open: upper bound)")
+    _legend_below(fig, [ax], ncol=2)
+    return fig
+
+
+@_readable
+def tolerance_ratios(rows: DataFrame, tables: Sequence[int] = (8, 9, 11, 12)) -> Figure:
+    """Each printed number's miss in units of its tolerance (``abs_diff / tolerance``, log axis), one
+    panel per table, both focal-length readings; 1 is the tolerance (below: within rounding).
+
+    ``rows``: rows of the committed record (one path) with ``table``, ``row``, ``column``, ``reading``,
+    ``abs_diff`` and ``tolerance`` (mm or rad, the same unit in both).
+    """
+    fig = _figure(figsize=(5.0, 2.4 * len(tables) + 0.6), layout="constrained")  # stacked: legible at 390 px
+    axes = np.atleast_1d(fig.subplots(len(tables), 1)).ravel()
+    def short(text: object) -> str:
+        bare = re.sub(r"\s*\(.*?\)", "", str(text))
+        return re.sub(r"(?i)^(left|right) photo$", lambda m: m.group(1)[0].upper(), bare)
+    for ax, t in zip(axes, tables):
+        sub = rows[rows["table"].astype(int) == t]
+        labels: list[str] = []
+        for reading, colour, marker in (("fitted", "tab:blue", "o"), ("stated", "tab:orange", "s")):
+            r = sub[sub["reading"] == reading]
+            if not len(r):
+                continue
+            ratio = r["abs_diff"].astype(float).to_numpy() / r["tolerance"].astype(float).to_numpy()
+            labels = [f"{short(a)} {short(b)}" for a, b in zip(r["row"], r["column"])]
+            ax.plot(np.arange(len(ratio)), np.clip(ratio, 1e-4, None), marker, color=colour, ms=6,
+                    label=f"f {reading}")
+        ax.axhline(1.0, color="k", ls="--", lw=1, label="tolerance")
+        ax.set_yscale("log")
+        ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=10)
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(min(lo, 0.1), max(hi, 2.0))  # at least one decade each side of the tolerance
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ax.set_ylabel("|miss| / tolerance")
+        ax.set_title(f"Table {t}")
+    _legend_below(fig, axes, ncol=3)
+    return fig
+
+
+@_readable
+def sensor_frames(images: Mapping[str, Mapping[str, ArrayLike]], width: float, height: float) -> Figure:
+    """The image points of each photo inside the sensor frame, centred on the principal point (mm).
+
+    ``images``: per photo title, ``{label: (x, y)}`` image coordinates (mm) as printed; ``width`` and
+    ``height``: the sensor's long and short side (mm). The frame is drawn both ways, landscape (solid) and
+    portrait (dashed), so that a point outside one of them shows (register entry P07).
+    """
+    n = len(images)
+    cols = 2 if n > 1 else 1
+    rows = -(-n // cols)
+    fig = _figure(figsize=(5.4, 2.7 * rows + 0.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    for ax, (title, points) in zip(axes, images.items()):
+        ax.add_patch(plt.Rectangle((-width / 2, -height / 2), width, height, fill=False, lw=1.5, color="tab:blue",
+                                   label="landscape frame"))
+        ax.add_patch(plt.Rectangle((-height / 2, -width / 2), height, width, fill=False, lw=1.2, ls="--",
+                                   color="tab:green", label="portrait frame"))
+        xy = np.array([np.asarray(v, float) for v in points.values()])
+        outside = (np.abs(xy[:, 0]) > width / 2) | (np.abs(xy[:, 1]) > height / 2)
+        ax.plot(xy[~outside, 0], xy[~outside, 1], "ko", ms=5, label="inside the landscape frame")
+        ax.plot(xy[outside, 0], xy[outside, 1], "o", color="tab:red", ms=7, label="outside the landscape frame")
+        for label, (x, y) in zip(points, xy):
+            ax.annotate(str(label), (x, y), textcoords="offset points", xytext=(4, 3), fontsize=10)
+        ax.set_xlim(-width / 2 - 1, width / 2 + 1)
+        ax.set_ylim(-width / 2 - 1, width / 2 + 1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title(title)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    _legend_below(fig, axes[:n], ncol=2)
+    return fig
+
+
+@_readable
+def efficiency_heatmap(table: DataFrame, title: str = "", ylabel: str = "") -> Figure:
+    """A table of efficiencies (rows: a grid cell such as (sigma, span); columns: estimators) as a heat
+    map on a log colour scale, 1 (the bound) the lightest; ``table`` as a pivot of the Monte Carlo grid."""
+    from matplotlib.colors import LogNorm
+
+    values = table.to_numpy(float)
+    fig = _figure(figsize=(7.2, 1.8 + 0.28 * len(table)), layout="constrained")
+    ax = fig.subplots()
+    finite = values[np.isfinite(values) & (values > 0)]
+    top = max(float(finite.max()), 2.0) if finite.size else 2.0
+    im = ax.imshow(np.where(np.isfinite(values), values, np.nan), aspect="auto", cmap="magma_r",
+                   norm=LogNorm(vmin=1.0, vmax=top))
+    ax.set_xticks(range(table.shape[1]), [str(c).replace("paper_", "paper ").replace("_", " ") for c in table.columns],
+                  rotation=45, ha="right")
+    rows = [", ".join(f"{v:g}" for v in (k if isinstance(k, tuple) else (k,))) for k in table.index]
+    ax.set_yticks(range(len(rows)), rows)
+    names = [n for n in (table.index.names or []) if n]
+    ax.set_ylabel(ylabel or (", ".join(names) if names else "grid cell"))
+    ax.set_xlabel("estimator")
+    if title:
+        ax.set_title(title)
+    fig.colorbar(im, ax=ax, label="efficiency (RMSE / CRB, 1 = bound)")
+    return fig
+
+
+METHOD_SKETCH = "book/_static/method_geometry.svg"
+"""Where :func:`write_method_sketch` puts the geometry sketch of the method chapter (``book/method.md``)."""
+
+
+@_readable
+def method_sketch(angles_deg: Sequence[float] = (20.0, 55.0, 95.0, 130.0),
+                  offsets: Sequence[float] = (0.6, -0.5, 0.7, -0.4), radius: float = 10.0) -> Figure:
+    """The equal-weight construction (eqs. 3-7) on four illustrative points: chords, their midpoints,
+    the perpendicular bisectors and the point nearest to all of them (squared distances), with the true
+    circle. ``angles_deg``: where the points lie on a circle of ``radius`` (arbitrary units);
+    ``offsets``: their radial errors, large so that the bisectors visibly miss one another."""
+    from rotref.circle import bisectors, meeting_point
+
+    t = np.radians(np.asarray(angles_deg, float))
+    r = radius + np.asarray(offsets, float)
+    pts = np.stack([r * np.cos(t), r * np.sin(t), np.zeros_like(t)], axis=-1)
+    feet, dirs = bisectors(pts, np.array([0.0, 0.0, 1.0]), through="midpoint")
+    o = meeting_point(feet, dirs)
+    fig = _figure(figsize=(6.0, 5.6), layout="constrained")
+    ax = fig.subplots()
+    u = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(radius * np.cos(u), radius * np.sin(u), color="0.75", lw=1, label="true circle")
+    ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:blue", lw=1.2, label="chords")
+    ax.plot(pts[:, 0], pts[:, 1], "ko", ms=7, zorder=5)
+    for label, (x, y, _) in zip("ABCD", pts):
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=12)
+    for g, (m, d) in enumerate(zip(feet, dirs)):
+        d = d * np.sign((o - m) @ d)
+        length = 1.25 * float(np.linalg.norm(o - m))
+        ax.plot([m[0], m[0] + length * d[0]], [m[1], m[1] + length * d[1]], "--", color="tab:orange", lw=1.2,
+                label="perpendicular bisectors (eq. 3)" if g == 0 else None)
+        ax.plot(m[0], m[1], "s", color="tab:orange", ms=6, label="chord midpoints" if g == 0 else None)
+        inward = (o - m)[:2] / np.linalg.norm((o - m)[:2])
+        ax.annotate(f"M{g + 1}", (m[0], m[1]), textcoords="offset points", xytext=tuple(18 * inward - [6, 4]),
+                    fontsize=11)
+    ax.plot([o[0], pts[0, 0]], [o[1], pts[0, 1]], ":", color="tab:green", lw=1.5,
+            label="centre to a point (eq. 7)")
+    ax.plot([o[0], feet[0, 0]], [o[1], feet[0, 1]], ":", color="tab:purple", lw=1.5,
+            label="centre to a midpoint (shorter)")
+    ax.plot(o[0], o[1], "*", color="tab:red", ms=15, label="meeting point: centre (eqs. 4-5)", zorder=6)
+    ax.plot(0, 0, "+", color="0.4", ms=10, label="true centre")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (arbitrary units)")
+    ax.set_ylabel("y (arbitrary units)")
+    _legend_below(fig, [ax], ncol=2)
+    return fig
+
+
+def write_method_sketch(path: str | None = None) -> str:
+    """Write :func:`method_sketch` as SVG (default :data:`METHOD_SKETCH`, under the repository root);
+    returns the path written. Refresh the committed file with
+    ``python -c "from rotref.plots import write_method_sketch; write_method_sketch()"``."""
+    from pathlib import Path
+
+    out = Path(path) if path else Path(__file__).resolve().parents[1] / METHOD_SKETCH
+    with plt.rc_context({"svg.hashsalt": "rotref", "svg.fonttype": "none"}):
+        method_sketch().savefig(out, format="svg", metadata={"Date": None})
+    return str(out)
 
 
 def _to_latex(expr: str) -> str | None:

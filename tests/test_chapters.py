@@ -34,6 +34,34 @@ def _status(record, table, row, column, path="stage"):
 
 # ------------------------------------------------------------------------------------------ intro
 
+def test_intro_headline_is_five_sentences_and_its_figure_before_anything_else():
+    import re
+
+    text = (paper.DATA_DIR.parent / "notebooks" / "intro.md").read_text(encoding="utf-8")
+    body = text.split("\n# ", 1)[1].split("\n", 1)[1]  # after the title
+    head = body.split("```{glue:figure}", 1)[0]
+    assert "```" not in head and "##" not in head  # nothing before the headline and its figure
+    prose = re.sub(r"\{[\w:-]+\}`[^`]*`", "N", head)  # a glued number counts as one word
+    sentences = [t for t in re.split(r"(?<=[.!?])\s+(?=[A-Z])", prose.strip()) if t]
+    assert 1 <= len(sentences) <= 5, sentences
+    assert body.split("```{glue:figure}", 1)[1].lstrip().startswith("fig_headline")
+    assert text.index("## What the paper claims") < text.index("## The verdict in short")
+
+
+def test_intro_headline_figure_numbers(record):
+    # the errors the headline figure shows: the erratum's (classical, equal weight) do not improve, the
+    # weighted range straddles the classical error in both tests
+    from rotref.reproduce import erratum
+
+    s = erratum.summary(erratum.committed_tables())
+    by = load_search("weighted_errors")
+    for n, e in ((20, "verification"), (21, "engineering")):
+        c, q = s[s["table"] == n]["corrected_error"].iloc[:2]
+        assert abs(q - c) < 0.05 * c  # equal weight no better than the four-point classical fit
+        w = by[f"{e}_weighted (mm)"]
+        assert w.min() < c < w.max()
+
+
 def test_intro_fitted_focal_length_leaves_no_miss_in_tables_8_to_13(record):
     by = report.counted(record, "stage", "fitted").groupby(["table", "status"]).size().unstack(fill_value=0)
     misses = by.reindex(columns=["not_reproduced"], fill_value=0)["not_reproduced"]
@@ -460,7 +488,7 @@ def test_erratum_stated_stopping_rule(erratum_frames):
     assert frames[18]["corrected_value"].notna().all() and frames[19]["corrected_value"].notna().all()
 
 
-def test_erratum_the_order_survives_the_gap_shrinks(erratum_frames):
+def test_erratum_under_the_records_reading_the_order_survives_the_gap_shrinks(erratum_frames):
     from rotref.reproduce import erratum
 
     frames = erratum_frames
@@ -473,6 +501,71 @@ def test_erratum_the_order_survives_the_gap_shrinks(erratum_frames):
         assert gap < 0.2 * (t[n]["printed_error"][0] - t[n]["printed_error"][2])
     assert (frames[20]["corrected_minus_printed"].abs() > 0.0005).all()  # every corrected error differs from its print
     assert (t[21]["corrected_R"] > paper.fact("engineering_true_radius")).all()
+
+
+def test_erratum_weighted_column_depends_on_the_reading():
+    # the erratum and the front page: over the weighting readings searched the weighted error spans a
+    # range wider than the gap between the methods, and beats the classical error in some readings only
+    by = load_search("weighted_errors")
+    assert len(by) == len(load_search("weighting"))  # every reading of eqs. 12-15 searched
+    for e in ("verification", "engineering"):
+        c, q, w = (by[f"{e}_{m} (mm)"] for m in ("classical", "equal", "weighted"))
+        assert c.nunique() == 1 and q.nunique() == 1  # no weighting reading moves the other two methods
+        assert w.min() < q.iloc[0] < c.iloc[0] < w.max()  # the order of the paper holds in some readings only
+        assert 0.2 * len(w) < (w < c).sum() < 0.8 * len(w)
+        assert (w.max() - w.min()) > 5 * (c.iloc[0] - q.iloc[0])  # the reading matters more than the method
+    # the record's reading is one of them, and gives the erratum's weighted error
+    err = pd.read_csv(paper.DATA_DIR / "erratum" / "table20.csv", keep_default_na=False)
+    ours = err[(err.row == "Measurement error (mm) (Absolute value)") & (err.column == "weighted algorithm")]
+    assert float(ours["corrected_value"].iloc[0]) in set(np.round(by["verification_weighted (mm)"], 6))
+
+
+def test_register_p01_table9_consistent_only_in_a_narrow_band_of_f1():
+    band = load_search("focal_band").set_index("offset (standard errors)")
+    assert band.loc[0.0, "verdict"] == "consistent" and band.loc[-0.25, "verdict"] == "inconsistent"
+    assert (band.loc[[0.25, 0.5, 1.0], "verdict"] == "consistent").all()
+    assert band.loc[-1.0, "statistic"] > 2 * band.loc[0.0, "statistic"]  # the statistic climbs fast below
+    text = load_register().set_index("id").loc["P01", "finding"]
+    assert f"{band.loc[0.0, 'statistic']:.1f} on 12" in text and f"{band.loc[-0.25, 'statistic']:.1f}" in text
+    assert f"({band.loc[-0.25, 'focal_length (mm)']:.3f} mm)" in text
+    assert band.loc[[0.25, 0.5, 1.0], "statistic"].max() < 18
+
+
+def test_register_c04_states_the_weighted_range_over_readings():
+    by = load_search("weighted_errors")
+    text = load_register().set_index("id").loc["C04", "finding"]
+    v, e = by["verification_weighted (mm)"], by["engineering_weighted (mm)"]
+    assert f"{len(by)} weighting readings" in text
+    assert f"{v.min():.2f}-{v.max():.2f} mm (verification)" in text
+    assert f"{e.min():.1f}-{e.max():.1f} mm (engineering)" in text
+    beats = [int((by[f"{x}_weighted (mm)"] < by[f"{x}_classical (mm)"]).sum()) for x in ("verification", "engineering")]
+    assert f"in {beats[0]} and {beats[1]} of them" in text
+
+
+def test_register_w05_printed_centres_leave_the_plane_no_weighted_solution_does():
+    from rotref import circle
+    from rotref.reproduce import circle as rc
+
+    pts = rc.points("verification")
+    origin, normal = circle.fit_plane(pts, "svd")
+    off = np.abs((paper.table(17).to_numpy(float)[:, :3] - origin) @ normal)
+    by = load_search("weighted_errors")["verification_centre_off_plane (mm)"]
+    assert off[0] < 0.01 and (off[1:] > 0.4).all()  # loops 2-3 off the plane, as W05 states (0.502, 0.694)
+    assert by.max() < 0.01  # any weighting reading keeps the centre in it
+    text = load_register().set_index("id").loc["W05", "finding"]
+    assert f"{off[1]:.3f}" in text and f"{off[2]:.3f}" in text
+
+
+def test_register_e08_sphere_through_the_papers_points():
+    from rotref import circle
+    from rotref.reproduce import circle as rc
+
+    text = load_register().set_index("id").loc["E08"]
+    for e in ("verification", "engineering"):
+        _, R = circle.sphere_fit(rc.points(e))
+        r = circle.classical_fit(rc.points(e), "sphere_plane_svd").radius
+        assert R > 5 * r  # the sphere is not the circle
+        assert f"{float(R):.2f}" in text["finding"] + text["evidence"]
 
 
 # -------------------------------------------------------------------------- equations, specification

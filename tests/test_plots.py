@@ -120,3 +120,74 @@ def test_figures_use_readable_fonts():
     fig = plots.focal_scan(np.array([55.0, 57.3, 52.59]), np.array([1.0, 0.5, 0.2]), printed_focal=57.30)
     ax = fig.axes[0]
     assert ax.xaxis.label.get_fontsize() >= 11 and min(t.get_fontsize() for t in ax.get_xticklabels()) >= 10
+
+
+def _labelled(fig):
+    """Every panel names its axes (or is a category axis with tick labels) and has no text under 10 pt."""
+    for ax in fig.axes:
+        assert ax.get_ylabel(), ax.get_title()
+    sizes = [t.get_fontsize() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
+    assert min(sizes) >= 10
+
+
+def test_error_overview_and_weighted_error_readings():
+    import pandas as pd
+
+    panels = [plots.ErrorPanel(title="verification test", printed=[8.268, 2.358, 1.114], reading=[8.3, 1.4, 2.6],
+                               corrected=[2.72, 2.66, 2.40], low=[2.72, 2.66, 0.8], high=[2.72, 2.66, 5.0])]
+    fig = plots.error_overview(panels)
+    check(fig)
+    _labelled(fig)
+    frame = pd.DataFrame({f"{e}_{m} (mm)": np.linspace(1, 3, 5) for e in ("verification", "engineering")
+                          for m in ("classical", "equal", "weighted")})
+    fig = plots.weighted_error_readings(frame)
+    check(fig)
+    _labelled(fig)
+
+
+def test_scoreboard_bars():
+    import pandas as pd
+
+    counts = {"stage": pd.DataFrame({"reproduced": [5, 0], "within_rounding": [7, 12], "not_reproduced": [0, 0],
+                                     "contradicted": [0, 0]}, index=[8, 9])}
+    fig = plots.scoreboard_bars(counts)
+    check(fig)
+    _labelled(fig)
+
+
+def test_record_and_photogrammetry_pictures():
+    from rotref.reproduce import committed
+
+    record = committed.load_record()
+    fig = plots.joint_verdicts(committed.load_verdicts())
+    check(fig)
+    _labelled(fig)
+    rows = record[(record.path == "stage") & record.table.isin([8, 9, 11, 12])]
+    fig = plots.tolerance_ratios(rows)
+    check(fig)
+    _labelled(fig)
+    images = {"engineering left": {k: (r["x-left (mm)"], r["y-left (mm)"]) for k, r in paper.table(7).iterrows()}}
+    fig = plots.sensor_frames(images, 35.97, 23.98)
+    check(fig)
+    _labelled(fig)
+    grid = committed.load_monte_carlo("grid")
+    pivot = grid.pivot_table(index=["sigma", "span_deg"], columns="estimator", values="efficiency", aggfunc="median")
+    fig = plots.efficiency_heatmap(pivot, ylabel="sigma (mm), span (deg)")
+    check(fig)
+
+
+def test_method_sketch_is_the_committed_svg(tmp_path):
+    # the committed image of the method chapter is what the script draws: the same texts (the
+    # coordinates are not compared as bytes; they may differ in the last digit between platforms)
+    from pathlib import Path
+
+    fig = plots.method_sketch()
+    check(fig)
+    _labelled(fig)
+    out = plots.write_method_sketch(str(tmp_path / "sketch.svg"))
+    committed_svg = Path(__file__).resolve().parents[1] / plots.METHOD_SKETCH
+
+    def texts(path):
+        return sorted(re.findall(r"<text[^>]*>([^<]+)</text>", Path(path).read_text(encoding="utf-8")))
+    assert texts(out) == texts(committed_svg)
+    assert {"A", "B", "C", "D", "M1", "M2", "M3"} <= set(texts(out))
