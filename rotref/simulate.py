@@ -1,0 +1,828 @@
+"""The whole measurement simulated: from image noise in two photographs to the circle's centre and radius.
+
+The Monte Carlo study (:mod:`rotref.study`) perturbs 3D points with isotropic noise. In the paper's
+measurement (Section III) every 3D point comes from intersecting two photographs whose exterior
+orientations were themselves resected from four control points; its error is anisotropic, correlated
+between points through the shared orientations, and shaped by where the point falls on the sensor.
+This module simulates that chain, batched over trials (leading axis ``B``; no Python loop over trials):
+
+1. **configuration** (:func:`configuration`), built at run time from :func:`rotref.paper.experiment`
+   and the stage functions: each photo resected (:func:`rotref.photogrammetry.resection`) from the
+   control points 1-4 of Table 1/2 and their image points of Table 6/7 with the fitted focal length
+   (``experiment.fitted_focal_length``; the reading the record chooses: no principal-point term, no
+   distortion correction, either side of the camera), the test points intersected
+   (:func:`rotref.photogrammetry.intersect`), and the true circle of radius
+   ``experiment.true_radius`` (125 mm, 550 mm) in the test points' plane around the centre of their
+   geometric fit (:func:`rotref.crb.paper_geometry`). The pixel pitch is Table 3's.
+2. **the chain** (:func:`simulate`): project the control and arc points by eq. 9, optionally add the
+   residual lens distortion of Table 4 (``k1, k2`` of the standard radial model on normalised
+   coordinates ``x / f``; not corrected afterwards, as in the record's reading), add Gaussian image
+   noise (pixels) and optional control-point noise (mm); resect both photos (batched Gauss-Newton on
+   eq. 9, from the true orientation), intersect every arc point, and propagate to first order the joint
+   covariance of all arc points (image noise on the test and control images and control-point noise,
+   through the shared orientations).
+3. **the estimators** (:func:`estimate`): the batch faces of :data:`rotref.estimators.ESTIMATORS`
+   (``paper_classical``, ``paper_equal_weight``, ``kasa``, ``pratt``, ``taubin``, ``hyper``,
+   ``geometric``), the paper's weighted iteration as the record reads eqs. 8-16 (:func:`paper_weighted`,
+   batched), and two optimal by construction: the covariance-weighted (Mahalanobis) geometric circle fit
+   in 3D (:func:`mahalanobis_fit`) and the circle-constrained adjustment in image space
+   (:func:`image_adjustment`, maximum likelihood under the image noise model).
+4. **the bound** (:func:`bound`): the Cramer-Rao bound of centre and radius from the Jacobian of the
+   maximum-likelihood model of step 3 at the truth.
+5. **the sweep** (:func:`sweep_tasks`, :func:`run_task`, :func:`run_sweep`): a grid of independent,
+   seeded tasks, run in a local process pool or on a ``dask.distributed`` cluster with identical
+   results.
+
+Units: object space mm, image plane mm (noise knobs in pixels), angles rad (spans in degrees, as named).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rotref import _generated, crb, paper
+from rotref import estimators as E
+from rotref.fits.bisector import bisectors, line_distances, meeting_point, weighted_radius
+from rotref.photogrammetry import intersect, resection
+
+__all__ = ["CONTROL", "BATCH_ESTIMATORS", "ESTIMATOR_NAMES", "Setup", "Knobs", "Chain", "configuration",
+           "pixel_size", "arc_angles", "true_points", "simulate", "paper_weighted", "mahalanobis_fit",
+           "image_adjustment", "bound", "estimate", "summarise", "Task", "sweep_tasks", "quick_tasks",
+           "run_task", "run_sweep", "trial_loop"]
+
+CONTROL = ("1", "2", "3", "4")
+"""The control points each photo is resected from: the record's chosen resection reading (``control=1-4``)."""
+
+BATCH_ESTIMATORS = ("paper_classical", "paper_equal_weight", "kasa", "pratt", "taubin", "hyper", "geometric")
+"""The batch faces of :data:`rotref.estimators.ESTIMATORS` run on the intersected points."""
+
+ESTIMATOR_NAMES = BATCH_ESTIMATORS + ("paper_weighted", "mahalanobis", "image_ml")
+"""Every estimator of the chain, in the order of the committed tables."""
+
+
+# ----------------------------------------------------------------------------------------------
+# configuration
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    """One experiment's simulated configuration (arrays read-only in spirit; see :func:`configuration`).
+
+    Attributes
+    ----------
+    experiment : name of the experiment
+    radius : true radius (mm)
+    focal_length : principal distance (mm), fitted
+    orientation : (2, 6) exterior orientation ``(X_S, Y_S, Z_S, phi, omega, kappa)`` of each photo (mm, rad)
+    control : (m, 3) control points (mm)
+    centre, normal, e1 : (3,) true circle: centre (mm), unit plane normal, unit direction of angle 0
+    angles : (4,) rad, the angles of the paper's test points on the true circle
+    pixel : pixel pitch (mm), Table 3
+    principal_point : (2,) Table 4's offset (mm), used by the paper's weighting only
+    distortion : Table 4's coefficients ``k1 .. s2``
+    """
+
+    experiment: str
+    radius: float
+    focal_length: float
+    orientation: np.ndarray
+    control: np.ndarray
+    centre: np.ndarray
+    normal: np.ndarray
+    e1: np.ndarray
+    angles: np.ndarray
+    pixel: float
+    principal_point: np.ndarray
+    distortion: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def e2(self) -> np.ndarray:
+        """Unit direction of angle pi/2 in the circle's plane, ``normal x e1``."""
+        return np.cross(self.normal, self.e1)
+
+    @property
+    def span_deg(self) -> float:
+        """The arc the paper's test points span (degrees)."""
+        return float(np.degrees(self.angles[-1] - self.angles[0]))
+
+
+def pixel_size() -> float:
+    """Pixel pitch of the sensor (mm): Table 3's single pixel size (micrometres) / 1000."""
+    t = paper.table(3)
+    return float(t.loc["Single pixel size (μm)"].iloc[0]) / 1000.0
+
+
+_SETUPS: dict[str, Setup] = {}
+
+
+def configuration(name: str) -> Setup:
+    """The simulated configuration of experiment ``name``, from the printed inputs and the stages.
+
+    Each photo is resected from the control points :data:`CONTROL` (Table 1/2 with Table 6/7) at the
+    fitted focal length, without principal-point term or distortion correction and on either side of
+    the camera (the reading the record chooses); the paper's test images (Table 6/7) are intersected
+    with these orientations; the true circle has the experiment's true radius, lies in the plane of the
+    intersected points and is centred where their geometric fit is (:func:`rotref.crb.paper_geometry`).
+
+    Raises
+    ------
+    ValueError
+        ``name`` is not an experiment, or the focal length has not been fitted yet.
+    """
+    if name in _SETUPS:
+        return _SETUPS[name]
+    e = paper.experiment(name)
+    if e.fitted_focal_length is None:
+        raise ValueError(f"{name}: no fitted focal length in data/fitted_parameters.csv (run rotref reproduce)")
+    f = float(e.fitted_focal_length.value)
+    obj = e.control_points(CONTROL)
+    img = e.control_image_points(CONTROL)
+    eo = []
+    for side in range(2):
+        r = resection(obj, img[:, side], f, principal_point_sign="none", in_front=False)
+        eo.append(np.concatenate([r.position, r.angles]))
+    orientation = np.array(eo)
+    cams = [{"position": o[:3], "angles": o[3:], "focal_length": f} for o in orientation]
+    pts = intersect(e.test_images.values, cams, principal_point_sign="none").points
+    g = crb.paper_geometry(pts, e.true_radius)
+    setup = Setup(experiment=name, radius=float(e.true_radius), focal_length=f, orientation=orientation,
+                  control=np.array(obj, dtype=float), centre=g["centre"], normal=g["normal"], e1=g["e1"],
+                  angles=np.asarray(g["angles"], dtype=float), pixel=pixel_size(),
+                  principal_point=np.array(e.principal_point.values[:, 0], dtype=float),
+                  distortion=e.distortion_coefficients())
+    _SETUPS[name] = setup
+    return setup
+
+
+@dataclass(frozen=True)
+class Knobs:
+    """What a simulated measurement varies.
+
+    Attributes
+    ----------
+    sigma_px : image noise, standard deviation of each image coordinate (pixels)
+    control_sigma : noise of each control-point coordinate (mm)
+    distortion : residual lens distortion on (Table 4's ``k1, k2``, normalised units) or off
+    n : number of marked points on the arc (3-32)
+    span_deg : arc span (degrees); ``None``: the paper's test points' span (and, at ``n = 4``, their
+        own angles)
+    """
+
+    sigma_px: float = 0.5
+    control_sigma: float = 0.0
+    distortion: bool = False
+    n: int = 4
+    span_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.sigma_px) and self.sigma_px >= 0):
+            raise ValueError(f"sigma_px must be a non-negative number of pixels, got {self.sigma_px!r}")
+        if not (math.isfinite(self.control_sigma) and self.control_sigma >= 0):
+            raise ValueError(f"control_sigma must be a non-negative length (mm), got {self.control_sigma!r}")
+        if int(self.n) != self.n or not 3 <= self.n <= 32:
+            raise ValueError(f"n must be an integer number of arc points in 3-32, got {self.n!r}")
+        if self.span_deg is not None and not (math.isfinite(self.span_deg) and 0 < self.span_deg <= 360):
+            raise ValueError(f"span_deg must be in (0, 360] degrees, got {self.span_deg!r}")
+
+
+def arc_angles(setup: Setup, n: int = 4, span_deg: float | None = None) -> np.ndarray:
+    """Angles (rad) of ``n`` points on the true circle: the paper's test points' own angles when ``n``
+    is their number and no span is given, else equally spaced over ``span_deg`` (default the paper's
+    span) around the middle of the paper's arc."""
+    a = setup.angles
+    if span_deg is None and n == a.size:
+        return a.copy()
+    span = np.radians(setup.span_deg if span_deg is None else span_deg)
+    mid = 0.5 * (a[0] + a[-1])
+    if span >= 2 * np.pi - 1e-12:  # a full circle: n distinct points
+        return mid - np.pi + 2 * np.pi * np.arange(n) / n
+    return mid + np.linspace(-span / 2, span / 2, int(n))
+
+
+def true_points(setup: Setup, angles: np.ndarray) -> np.ndarray:
+    """Points (mm) at ``angles`` (rad) on the true circle, shape ``angles.shape + (3,)``."""
+    t = np.asarray(angles, dtype=float)[..., None]
+    return setup.centre + setup.radius * (np.cos(t) * setup.e1 + np.sin(t) * setup.e2)
+
+
+# ----------------------------------------------------------------------------------------------
+# collinearity kernels (eq. 9, generated from rotref.symbolic.camera), batched
+
+
+def _project(X: np.ndarray, eo: np.ndarray, f: float) -> np.ndarray:
+    """Image points (mm) of ``X`` (..., 3) in cameras ``eo`` (..., 6), broadcast: shape (..., 2)."""
+    x, y = _generated.collinearity_xy(X[..., 0], X[..., 1], X[..., 2], eo[..., 0], eo[..., 1], eo[..., 2],
+                                      eo[..., 3], eo[..., 4], eo[..., 5], f)
+    return np.stack(np.broadcast_arrays(x, y), axis=-1)
+
+
+def _jacobian(X: np.ndarray, eo: np.ndarray, f: float) -> np.ndarray:
+    """d(x, y)/d(X_S, Y_S, Z_S, phi, omega, kappa, X, Y, Z), shape (..., 2, 9)."""
+    J = _generated.collinearity_jacobian(X[..., 0], X[..., 1], X[..., 2], eo[..., 0], eo[..., 1], eo[..., 2],
+                                         eo[..., 3], eo[..., 4], eo[..., 5], f)
+    shape = np.broadcast_shapes(X.shape[:-1], eo.shape[:-1]) + (2, 9)
+    return np.broadcast_to(J, shape)
+
+
+def _solve_scaled(N: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """``N^-1 g`` for a batch of symmetric positive definite ``N``, solved with Jacobi scaling."""
+    d = np.sqrt(np.maximum(np.einsum("...ii->...i", N), 1e-300))
+    Ns = N / (d[..., :, None] * d[..., None, :])
+    return np.linalg.solve(Ns, (g / d)[..., None])[..., 0] / d
+
+
+def _distort(xy: np.ndarray, f: float, distortion: Mapping[str, float]) -> np.ndarray:
+    """Measured image points ``x + f delta(x / f)``: Table 4's ``k1, k2`` in the standard radial model on
+    normalised coordinates (MATLAB's convention, :data:`rotref.photogrammetry.DISTORTION_UNITS`)."""
+    u = xy / f
+    dx, dy = _generated.distortion_offset_brown(u[..., 0], u[..., 1], distortion["k1"], distortion["k2"],
+                                                0.0, 0.0, 0.0, 0.0)
+    return xy + f * np.stack([dx, dy], axis=-1)
+
+
+_ITERATIONS = 30
+_TOL = 1e-12
+
+
+def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float) -> np.ndarray:
+    """Batched space resection (eq. 9): ``obs`` (B, 2, m, 2) mm, ``control`` (B, m, 3) mm, start ``eo0``
+    (B, 2, 6). Minimises the squared image residuals of each photo by Gauss-Newton; returns (B, 2, 6)."""
+    eo = np.array(eo0, dtype=float)
+    scale = np.array([1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3]) * np.max(np.ptp(control, axis=-2), axis=-1)[:, None, None]
+    for _ in range(_ITERATIONS):
+        r = obs - _project(control[:, None], eo[:, :, None], f)           # (B, 2, m, 2)
+        J = _jacobian(control[:, None], eo[:, :, None], f)[..., :6].reshape(r.shape[0], 2, -1, 6)
+        Jt = J.swapaxes(-1, -2)
+        N = Jt @ J
+        g = (Jt @ r.reshape(r.shape[0], 2, -1, 1))[..., 0]
+        step = _solve_scaled(N, g)
+        eo += step
+        if np.all(np.abs(step) <= _TOL * np.maximum(scale, np.abs(eo))):
+            break
+    return eo
+
+
+def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> np.ndarray:
+    """Batched forward intersection (eq. 9): ``obs`` (B, 2, n, 2) mm, cameras ``eo`` (B, 2, 6), start
+    ``X0`` (B, n, 3). Minimises each point's squared image residuals in both photos; returns (B, n, 3)."""
+    X = np.array(X0, dtype=float)
+    for _ in range(_ITERATIONS):
+        r = obs - _project(X[:, None], eo[:, :, None], f)                 # (B, 2, n, 2)
+        J = _jacobian(X[:, None], eo[:, :, None], f)[..., 6:]             # (B, 2, n, 2, 3)
+        B, n = X.shape[:2]
+        A = J.transpose(0, 2, 1, 3, 4).reshape(B, n, 4, 3)
+        At = A.swapaxes(-1, -2)
+        g = At @ r.transpose(0, 2, 1, 3).reshape(B, n, 4, 1)
+        step = np.linalg.solve(At @ A, g)[..., 0]
+        X += step
+        if np.all(np.abs(step) <= _TOL * np.maximum(1.0, np.abs(X))):
+            break
+    return X
+
+
+# ----------------------------------------------------------------------------------------------
+# the chain
+
+
+@dataclass(frozen=True, eq=False)
+class Chain:
+    """One batch of simulated measurements (``B`` trials).
+
+    Attributes
+    ----------
+    setup, knobs : what was simulated
+    angles : (n,) rad, the arc points' angles; ``truth`` (n, 3) mm, their true positions
+    control_images : (B, 2, m, 2) measured image points of the control points (mm)
+    test_images : (B, 2, n, 2) measured image points of the arc points (mm)
+    control : (B, m, 3) the control-point coordinates the resection used (mm)
+    orientation : (B, 2, 6) resected exterior orientations (mm, rad)
+    points : (B, n, 3) intersected arc points (mm)
+    covariance : (B, 3n, 3n) their joint first-order covariance (mm^2), rows ``(point, xyz)``
+    sigma : image noise (mm); ``weight_sigma``: the image sigma the covariance was computed with
+    """
+
+    setup: Setup
+    knobs: Knobs
+    angles: np.ndarray
+    truth: np.ndarray
+    control_images: np.ndarray
+    test_images: np.ndarray
+    control: np.ndarray
+    orientation: np.ndarray
+    points: np.ndarray
+    covariance: np.ndarray
+    sigma: float
+    weight_sigma: float
+
+
+def _weight_sigma(sigma: float, pixel: float) -> float:
+    """The image sigma (mm) the weights use: the noise itself, or a thousandth of a pixel at zero noise
+    (the weights' scale does not move a weighted fit; only their ratios do)."""
+    return sigma if sigma > 0 else 1e-3 * pixel
+
+
+def _covariance(ctrl: np.ndarray, X: np.ndarray, eo: np.ndarray, f: float, sigma: float,
+                control_sigma: float) -> np.ndarray:
+    """Joint first-order covariance (B, 3n, 3n) of the intersected points ``X`` (B, n, 3).
+
+    Resection: ``d eo_c = N_c^-1 J_c^T (d x_c - J_C,c d C)``; intersection of point ``i``:
+    ``d X_i = M_i^-1 A_i^T (d x_i - E_i d eo)``; image noise ``sigma`` (mm) on every image coordinate,
+    ``control_sigma`` (mm) on every control coordinate, both photos sharing the control points.
+    """
+    B, m = ctrl.shape[:2]
+    n = X.shape[1]
+    Jc = _jacobian(ctrl[:, None], eo[:, :, None], f)                       # (B, 2, m, 2, 9)
+    Je = Jc[..., :6].reshape(B, 2, 2 * m, 6)
+    Nc_inv = np.linalg.inv(Je.swapaxes(-1, -2) @ Je)                       # (B, 2, 6, 6)
+    cov_eo = np.zeros((B, 12, 12))
+    for c in range(2):
+        cov_eo[:, 6 * c:6 * c + 6, 6 * c:6 * c + 6] = sigma**2 * Nc_inv[:, c]
+    if control_sigma > 0:
+        JtJC = (Jc[..., :6].swapaxes(-1, -2) @ Jc[..., 6:]).transpose(0, 1, 3, 2, 4).reshape(B, 2, 6, 3 * m)
+        G = -(Nc_inv @ JtJC).reshape(B, 12, 3 * m)
+        cov_eo += control_sigma**2 * (G @ G.swapaxes(-1, -2))
+    Jt = _jacobian(X[:, None], eo[:, :, None], f)                           # (B, 2, n, 2, 9)
+    A = Jt[..., 6:].transpose(0, 2, 1, 3, 4)                                 # (B, n, 2, 2, 3)
+    M_inv = np.linalg.inv(A.reshape(B, n, 4, 3).swapaxes(-1, -2) @ A.reshape(B, n, 4, 3))   # (B, n, 3, 3)
+    AtE = (A.swapaxes(-1, -2) @ Jt[..., :6].transpose(0, 2, 1, 3, 4))                   # (B, n, 2, 3, 6)
+    AtE = AtE.transpose(0, 1, 3, 2, 4).reshape(B, n, 3, 12)
+    H = -(M_inv @ AtE).reshape(B, 3 * n, 12)
+    cov = H @ cov_eo @ H.swapaxes(-1, -2)
+    idx = np.arange(n)
+    blocks = cov.reshape(B, n, 3, n, 3)
+    blocks[:, idx, :, idx, :] += sigma**2 * M_inv.transpose(1, 0, 2, 3)
+    return blocks.reshape(B, 3 * n, 3 * n)
+
+
+def simulate(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) -> Chain:
+    """Simulate ``trials`` measurements of the true circle, batched over trials (no Python loop).
+
+    Per trial: the control and arc points are projected into both photos (eq. 9), optionally distorted
+    (:func:`_distort`), perturbed by ``knobs.sigma_px`` pixels of Gaussian noise per coordinate; the
+    control points' coordinates by ``knobs.control_sigma`` mm; each photo is resected from its control
+    images (Gauss-Newton from the true orientation, converged to 1e-12), every arc point intersected, and
+    their joint covariance propagated (:func:`_covariance`). Draws: control-point noise, then image
+    noise of the control images, then of the arc images, all from ``rng``.
+
+    Returns
+    -------
+    Chain
+    """
+    if int(trials) != trials or trials < 1:
+        raise ValueError(f"trials must be a positive integer, got {trials!r}")
+    B = int(trials)
+    f, eo_true = setup.focal_length, setup.orientation
+    angles = arc_angles(setup, knobs.n, knobs.span_deg)
+    truth = true_points(setup, angles)
+    sigma = knobs.sigma_px * setup.pixel
+    ctrl_true = setup.control
+    m, n = ctrl_true.shape[0], truth.shape[0]
+    ideal_c = _project(ctrl_true[None], eo_true[:, None], f)               # (2, m, 2)
+    ideal_t = _project(truth[None], eo_true[:, None], f)                    # (2, n, 2)
+    if knobs.distortion:
+        ideal_c, ideal_t = _distort(ideal_c, f, setup.distortion), _distort(ideal_t, f, setup.distortion)
+    ctrl = ctrl_true + knobs.control_sigma * rng.standard_normal((B, m, 3))
+    obs_c = ideal_c + sigma * rng.standard_normal((B, 2, m, 2))
+    obs_t = ideal_t + sigma * rng.standard_normal((B, 2, n, 2))
+    eo = _resect(obs_c, ctrl, np.broadcast_to(eo_true, (B, 2, 6)), f)
+    X = _intersect(obs_t, eo, np.broadcast_to(truth, (B, n, 3)), f)
+    ws = _weight_sigma(sigma, setup.pixel)
+    cov = _covariance(ctrl, X, eo, f, ws, knobs.control_sigma)
+    return Chain(setup=setup, knobs=knobs, angles=angles, truth=truth, control_images=obs_c, test_images=obs_t,
+                 control=ctrl, orientation=eo, points=X, covariance=cov, sigma=sigma, weight_sigma=ws)
+
+
+# ----------------------------------------------------------------------------------------------
+# the paper's weighted iteration, batched
+
+
+def paper_weighted(points: np.ndarray, images: np.ndarray, orientation: np.ndarray, focal_length: float,
+                   principal_point: np.ndarray, distortion: Mapping[str, float], start: np.ndarray,
+                   threshold: float | None = None, max_iterations: int | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The weighted iteration of Sections II-C/II-D (Fig. 9) as the record reads it, for a batch at once.
+
+    The reading is :data:`rotref.weighting.WEIGHTING` with :data:`rotref.iteration.MEETING` and the
+    radius of eq. 7 as printed (the defaults of :func:`rotref.estimators.paper_weighted`, which runs the
+    same loop one member at a time): per photo ``t`` and bisector ``g``, ``DOO_gt = 2 |h1 o2| sin(theta
+    / 2)`` (eq. 14 read from Fig. 8, ``theta`` between ``h1 - H1`` and ``o2 - h1``; ``H1`` from eqs. 12-13
+    with Table 4's coefficients in mm, ``o2`` the image of the current centre by eq. 9 with the
+    principal point's minus sign); eq. 15's normalised reciprocal weights; the centre minimising
+    ``sum_g QL_g d_g^2`` over the bisectors in the plane of the points; eq. 7's weighted radius; the
+    loop of Fig. 9 from ``start`` (the equal-weight centre), stopping when eq. 16's ``sum_g QL_g d_g``
+    is below the threshold (4 mm) or returning the loop with the smallest value after the cap (10).
+
+    Parameters
+    ----------
+    points : (B, n, 3) mm
+    images : (B, 2, n, 2) measured image points (mm)
+    orientation : (B, 2, 6) exterior orientation of the photos (mm, rad)
+    focal_length : mm; principal_point : (2,) mm; distortion : Table 4's ``k1 .. s2``
+    start : (B, 3) mm
+
+    Returns
+    -------
+    centres (B, 3) mm, radii (B,) mm
+    """
+    from rotref.iteration import MEETING
+    from rotref.weighting import WEIGHTING, angle_between, centre_offset, chord_midpoints, ideal_image_points
+
+    if (WEIGHTING.direction, WEIGHTING.weight_sense, MEETING) != ("distortion_shift", "inverse", ("squared", "svd")):
+        raise ValueError("the batched weighted iteration implements only the record's reading "
+                         "(distortion_shift, inverse weights, squared meeting in the svd plane)")
+    threshold = float(paper.fact("termination_threshold")) if threshold is None else float(threshold)
+    cap = int(paper.fact("max_iterations")) if max_iterations is None else int(max_iterations)
+    sign = {"minus": -1.0, "plus": 1.0, "none": 0.0}[WEIGHTING.principal_point_sign]
+    B = points.shape[0]
+    _, normal, _ = E.fit_plane(points)
+    feet, dirs = bisectors(points, normal)
+    ideal = ideal_image_points(images, distortion, WEIGHTING.distortion_model, WEIGHTING.distortion_units,
+                               focal_length)
+    h1, H1 = chord_midpoints(images), chord_midpoints(ideal)                  # (B, 2, n-1, 2)
+    centre = np.array(start, dtype=float)
+    best_c, best_r = np.full((B, 3), np.nan), np.full(B, np.nan)
+    best_q = np.full(B, np.inf)
+    done = np.zeros(B, dtype=bool)
+    for _ in range(cap):
+        o2 = _project(centre[:, None], orientation, focal_length) + sign * principal_point   # (B, 2, 2)
+        measured = o2[:, :, None, :] - h1
+        doo = centre_offset(np.linalg.norm(measured, axis=-1), angle_between(h1 - H1, measured))
+        raw = 1.0 / doo.sum(axis=1)
+        w = raw / raw.sum(axis=-1, keepdims=True)                              # (B, n-1), eq. 15
+        centre = meeting_point(feet, dirs, w, "squared")
+        radius = weighted_radius(points, centre, w)
+        q = (w * line_distances(centre, feet, dirs)).sum(axis=-1)              # eq. 16
+        take = ~done & ((q <= threshold) | (q < best_q))
+        best_c[take], best_r[take], best_q[take] = centre[take], radius[take], q[take]
+        done |= q <= threshold
+        if done.all():
+            break
+    return best_c, best_r
+
+
+# ----------------------------------------------------------------------------------------------
+# the two optimal estimators
+
+
+def _frame(points: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orthonormal ``(u, v, n)`` with ``u`` towards the first point, and the points' angles (B, n)."""
+    n = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
+    d = points[:, 0] - centre
+    u = d - np.einsum("bi,bi->b", d, n)[:, None] * n
+    u /= np.linalg.norm(u, axis=-1, keepdims=True)
+    v = np.cross(n, u)
+    rel = points - centre[:, None]
+    t = np.arctan2(np.einsum("bki,bi->bk", rel, v), np.einsum("bki,bi->bk", rel, u))
+    return u, v, t
+
+
+def _on_circle(c: np.ndarray, u: np.ndarray, v: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return c[:, None] + R[:, None, None] * (np.cos(t)[..., None] * u[:, None] + np.sin(t)[..., None] * v[:, None])
+
+
+def _circle_jacobian(u: np.ndarray, v: np.ndarray, R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """d(point on circle)/d(c (3), a, b, R) (B, n, 3, 6) and d/d(t_i) (B, n, 3).
+
+    The plane's tilt is ``(a, b)``: ``u -> u + a n``, ``v -> v + b n`` (re-orthonormalised after each step).
+    """
+    n = np.cross(u, v)
+    ct, st = np.cos(t)[..., None], np.sin(t)[..., None]
+    B, k = t.shape
+    J = np.zeros((B, k, 3, 6))
+    J[..., :3] = np.eye(3)
+    J[..., 3] = R[:, None, None] * ct * n[:, None]
+    J[..., 4] = R[:, None, None] * st * n[:, None]
+    J[..., 5] = ct * u[:, None] + st * v[:, None]
+    Jt = R[:, None, None] * (-st * u[:, None] + ct * v[:, None])
+    return J, Jt
+
+
+def _tilt(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = np.cross(u, v)
+    u2 = u + a[:, None] * n
+    v2 = v + b[:, None] * n
+    u2 /= np.linalg.norm(u2, axis=-1, keepdims=True)
+    v2 = v2 - np.einsum("bi,bi->b", v2, u2)[:, None] * u2
+    v2 /= np.linalg.norm(v2, axis=-1, keepdims=True)
+    return u2, v2
+
+
+def _start(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    c, R, _ = E.geometric(points)
+    _, normal, _ = E.fit_plane(points)
+    u, v, t = _frame(points, c, normal)
+    return c, u, v, R, t
+
+
+def _small(step: np.ndarray, c: np.ndarray) -> bool:
+    """Every member's centre and radius step below 1e-12 of its centre's size (mm)."""
+    return bool(np.all(np.abs(step) <= _TOL * np.maximum(1.0, np.abs(c).max(-1, keepdims=True))))
+
+
+def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Covariance-weighted geometric circle fit in 3D (generalised least squares).
+
+    Functional model: ``X_i = c + R (cos t_i u + sin t_i v) + e``, ``e ~ N(0, Sigma)`` with ``Sigma`` the
+    joint covariance of all points (B, 3n, 3n); minimised over the centre ``c``, the plane (unit ``u, v``),
+    the radius ``R`` and every point's angle ``t_i``: ``(X - P)^T Sigma^-1 (X - P)`` (mm^2 / mm^2). Gauss-
+    Newton from the geometric fit (:func:`rotref.estimators.geometric`), converged to 1e-12.
+
+    Returns
+    -------
+    centres (B, 3) mm, radii (B,) mm
+    """
+    X = np.asarray(points, dtype=float)
+    B, k = X.shape[:2]
+    W = np.linalg.inv(covariance)
+    c, u, v, R, t = _start(X)
+    for _ in range(iterations):
+        r = (X - _on_circle(c, u, v, R, t)).reshape(B, 3 * k)
+        Jc, Jt = _circle_jacobian(u, v, R, t)
+        J = np.zeros((B, k, 3, 6 + k))
+        J[..., :6] = Jc
+        J[:, np.arange(k), :, 6 + np.arange(k)] = Jt.transpose(1, 0, 2)
+        J = J.reshape(B, 3 * k, 6 + k)
+        WJ = W @ J
+        step = _solve_scaled(J.swapaxes(-1, -2) @ WJ, (WJ.swapaxes(-1, -2) @ r[..., None])[..., 0])
+        c, R, t = c + step[:, :3], R + step[:, 5], t + step[:, 6:]
+        u, v = _tilt(u, v, step[:, 3], step[:, 4])
+        if _small(step[:, [0, 1, 2, 5]], c):
+            break
+    return c, R
+
+
+def _ml_jacobian(eo: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.ndarray, R: np.ndarray, t: np.ndarray,
+                 ctrl: np.ndarray, f: float, sigma: float, control_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Model image points and the whitened Jacobian of the circle-constrained adjustment.
+
+    Parameters ``(eo_1 (6), eo_2 (6), c (3), a, b, R, t (n)[, C (3m)])``; observations ``(control images
+    (2, m, 2), arc images (2, n, 2)[, control coordinates (m, 3)])``, divided by their sigmas. Returns the
+    model of the image observations (B, 2(m + n) * 2) and the Jacobian (B, rows, parameters).
+    """
+    B, k = t.shape
+    m = ctrl.shape[1]
+    free_c = control_sigma > 0
+    npar = 18 + k + (3 * m if free_c else 0)
+    rows = 4 * m + 4 * k + (3 * m if free_c else 0)
+    P = _on_circle(c, u, v, R, t)
+    Jc_full = _jacobian(ctrl[:, None], eo[:, :, None], f)                    # (B, 2, m, 2, 9)
+    Jt_full = _jacobian(P[:, None], eo[:, :, None], f)                        # (B, 2, k, 2, 9)
+    model = np.concatenate([_project(ctrl[:, None], eo[:, :, None], f).reshape(B, -1),
+                            _project(P[:, None], eo[:, :, None], f).reshape(B, -1)], axis=-1)
+    J = np.zeros((B, rows, npar))
+    for cam in range(2):
+        J[:, 2 * m * cam:2 * m * (cam + 1), 6 * cam:6 * cam + 6] = Jc_full[:, cam, ..., :6].reshape(B, 2 * m, 6)
+        r0 = 4 * m + 2 * k * cam
+        J[:, r0:r0 + 2 * k, 6 * cam:6 * cam + 6] = Jt_full[:, cam, ..., :6].reshape(B, 2 * k, 6)
+    dP, dPt = _circle_jacobian(u, v, R, t)
+    J[:, 4 * m:4 * m + 4 * k, 12:18] = (Jt_full[..., 6:] @ dP[:, None]).reshape(B, 4 * k, 6)
+    jt = (Jt_full[..., 6:] @ dPt[:, None, :, :, None])[..., 0]                # (B, 2, k, 2)
+    J[:, 4 * m:4 * m + 4 * k, 18:18 + k] = (jt[..., None] * np.eye(k)[:, None, :]).reshape(B, 4 * k, k)
+    if free_c:
+        blk = Jc_full[..., 6:][:, :, :, :, None, :] * np.eye(m)[None, None, :, None, :, None]
+        J[:, :4 * m, 18 + k:] = blk.reshape(B, 4 * m, 3 * m)
+        J[:, 4 * m + 4 * k:, 18 + k:] = np.eye(3 * m)
+    J[:, :4 * m + 4 * k] /= sigma
+    if free_c:
+        J[:, 4 * m + 4 * k:] /= control_sigma
+    return model, J
+
+
+def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None = None,
+                     iterations: int = _ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+    """Circle-constrained adjustment in image space: maximum likelihood under the image noise model.
+
+    Functional model: every image coordinate (control points and arc points, both photos) is eq. 9 of
+    its object point plus independent Gaussian noise of sigma ``chain.sigma`` (mm); the arc points lie on
+    the circle, ``X_i = c + R (cos t_i u + sin t_i v)``; with control-point noise the control
+    coordinates are parameters too, observed with sigma ``knobs.control_sigma`` (mm). Minimised, over
+    both exterior orientations, the circle (``c``, plane, ``R``), the angles ``t_i`` (and the control
+    points), the sum of squared whitened residuals. Gauss-Newton from the resected orientations and
+    :func:`mahalanobis_fit` (or ``start``), converged to 1e-12. Residual lens distortion is not in the
+    model (it is what the model does not know).
+
+    Returns
+    -------
+    centres (B, 3) mm, radii (B,) mm
+    """
+    X = chain.points
+    B, k = X.shape[:2]
+    cs = chain.knobs.control_sigma
+    ws = chain.weight_sigma
+    c0, R0 = mahalanobis_fit(X, chain.covariance) if start is None else start
+    _, normal, _ = E.fit_plane(X)
+    u, v, t = _frame(X, c0, normal)
+    c, R = c0.copy(), R0.copy()
+    eo = chain.orientation.copy()
+    ctrl = chain.control.copy()
+    obs = np.concatenate([chain.control_images.reshape(B, -1), chain.test_images.reshape(B, -1)], axis=-1)
+    for _ in range(iterations):
+        model, J = _ml_jacobian(eo, c, u, v, R, t, ctrl, chain.setup.focal_length, ws, cs)
+        r = (obs - model) / ws
+        if cs > 0:
+            r = np.concatenate([r, (chain.control - ctrl).reshape(B, -1) / cs], axis=-1)
+        Jt = J.swapaxes(-1, -2)
+        step = _solve_scaled(Jt @ J, (Jt @ r[..., None])[..., 0])
+        eo = eo + step[:, :12].reshape(B, 2, 6)
+        c, R, t = c + step[:, 12:15], R + step[:, 17], t + step[:, 18:18 + k]
+        u, v = _tilt(u, v, step[:, 15], step[:, 16])
+        if cs > 0:
+            ctrl = ctrl + step[:, 18 + k:].reshape(ctrl.shape)
+        if _small(step[:, [12, 13, 14, 17]], c):
+            break
+    return c, R
+
+
+def bound(setup: Setup, knobs: Knobs) -> dict[str, float]:
+    """Cramer-Rao bound of the centre and radius from image noise (and control-point noise).
+
+    The Fisher information of the circle-constrained image-space model (:func:`image_adjustment`) at the
+    truth, ``J^T J`` of its whitened Jacobian; its inverse's radius entry and the trace of its centre
+    block. Distortion is not noise and has no bound.
+
+    Returns
+    -------
+    dict
+        ``radius_std`` (mm), ``centre_std`` (mm, the root of the summed variances of the three
+        coordinates), both 0 without noise.
+    """
+    sigma = knobs.sigma_px * setup.pixel
+    if sigma == 0:
+        return {"radius_std": 0.0, "centre_std": 0.0}
+    angles = arc_angles(setup, knobs.n, knobs.span_deg)
+    u, v = setup.e1[None], setup.e2[None]
+    _, J = _ml_jacobian(setup.orientation[None], setup.centre[None], u, v, np.array([setup.radius]), angles[None],
+                        setup.control[None], setup.focal_length, sigma, knobs.control_sigma)
+    F = J[0].T @ J[0]
+    d = np.sqrt(np.diag(F))
+    cov = np.linalg.inv(F / np.outer(d, d)) / np.outer(d, d)
+    return {"radius_std": float(np.sqrt(cov[17, 17])), "centre_std": float(np.sqrt(np.trace(cov[12:15, 12:15])))}
+
+
+# ----------------------------------------------------------------------------------------------
+# every estimator, and the summary
+
+
+def estimate(chain: Chain) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every estimator of :data:`ESTIMATOR_NAMES` on one batch: ``{name: (centres (B, 3), radii (B,))}``."""
+    X = chain.points
+    out = {}
+    for name in BATCH_ESTIMATORS:
+        c, r, _ = E.ESTIMATORS[name](X)
+        out[name] = (c, r)
+    s = chain.setup
+    out["paper_weighted"] = paper_weighted(X, chain.test_images, chain.orientation, s.focal_length,
+                                           s.principal_point, s.distortion, out["paper_equal_weight"][0])
+    out["mahalanobis"] = mahalanobis_fit(X, chain.covariance)
+    out["image_ml"] = image_adjustment(chain, start=out["mahalanobis"])
+    return out
+
+
+def summarise(results: Mapping[str, tuple[np.ndarray, np.ndarray]], setup: Setup,
+              crb_bound: Mapping[str, float]) -> list[dict[str, Any]]:
+    """Bias and RMSE of radius and centre of every estimator, with Monte Carlo standard errors, as
+    ratios to the bound.
+
+    Per estimator: ``trials`` (finite ones), ``failures`` (fraction), ``radius_bias``, its standard error
+    ``radius_bias_se``, ``radius_rmse``, ``radius_rmse_se`` (delta method: ``sd(e^2) / (2 rmse sqrt N)``),
+    ``centre_rmse`` (of ``|c - c_true|``) and ``centre_rmse_se`` (mm); ``radius_ratio = rmse / bound``
+    with ``radius_ratio_se``, ``centre_ratio`` likewise (NaN at zero noise).
+    """
+    rows = []
+    for name, (c, r) in results.items():
+        ok = np.isfinite(r) & np.all(np.isfinite(c), axis=-1)
+        N = int(ok.sum())
+        e = r[ok] - setup.radius
+        d2 = np.sum((c[ok] - setup.centre) ** 2, axis=-1)
+        row: dict[str, Any] = {"estimator": name, "trials": N, "failures": float(1 - ok.mean())}
+        if N >= 2:
+            rmse, crmse = float(np.sqrt(np.mean(e**2))), float(np.sqrt(np.mean(d2)))
+            row.update(radius_bias=float(e.mean()), radius_bias_se=float(e.std(ddof=1) / math.sqrt(N)),
+                       radius_rmse=rmse,
+                       radius_rmse_se=float(np.std(e**2, ddof=1) / (2 * rmse * math.sqrt(N))) if rmse > 0 else 0.0,
+                       centre_rmse=crmse,
+                       centre_rmse_se=float(np.std(d2, ddof=1) / (2 * crmse * math.sqrt(N))) if crmse > 0 else 0.0)
+        else:
+            row.update({k: math.nan for k in ("radius_bias", "radius_bias_se", "radius_rmse", "radius_rmse_se",
+                                              "centre_rmse", "centre_rmse_se")})
+        rb, cb = crb_bound["radius_std"], crb_bound["centre_std"]
+        row["radius_ratio"] = row["radius_rmse"] / rb if rb > 0 else math.nan
+        row["radius_ratio_se"] = row["radius_rmse_se"] / rb if rb > 0 else math.nan
+        row["centre_ratio"] = row["centre_rmse"] / cb if cb > 0 else math.nan
+        row["centre_ratio_se"] = row["centre_rmse_se"] / cb if cb > 0 else math.nan
+        rows.append(row)
+    return rows
+
+
+# ----------------------------------------------------------------------------------------------
+# the sweep: independent seeded tasks
+
+
+@dataclass(frozen=True)
+class Task:
+    """One cell of a sweep: an experiment, its knobs, the number of trials and the cell's seed."""
+
+    experiment: str
+    knobs: Knobs
+    trials: int
+    seed: int
+
+
+SWEEP_SIGMAS = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
+SWEEP_NS = (3, 4, 6, 8, 16, 32)
+SWEEP_SPANS = (None, 30.0, 60.0, 90.0, 180.0)
+SWEEP_TRIALS = 2000
+QUICK_SIGMAS = (0.1, 1.0)
+QUICK_NS = (4, 8)
+QUICK_SPANS: tuple[float | None, ...] = (None,)
+QUICK_TRIALS = 400
+
+
+def sweep_tasks(sigmas: Sequence[float] = SWEEP_SIGMAS, ns: Sequence[int] = SWEEP_NS,
+                spans: Sequence[float | None] = SWEEP_SPANS, trials: int = SWEEP_TRIALS, seed: int = 21,
+                experiments: Sequence[str] = paper.EXPERIMENTS, distortion: bool = False,
+                control_sigma: float = 0.0) -> list[Task]:
+    """The grid image noise x number of points x arc span (``None``: the paper's span), per experiment.
+
+    Cell ``i`` (counting from 0 in the order experiment, sigma, n, span) is seeded ``seed * 100000 + i``
+    (:class:`numpy.random.SeedSequence` of that entropy), so every task is independent and reproducible
+    wherever it runs.
+    """
+    tasks, i = [], 0
+    for name in experiments:
+        for s in sigmas:
+            for n in ns:
+                for span in spans:
+                    knobs = Knobs(sigma_px=float(s), control_sigma=control_sigma, distortion=distortion, n=int(n),
+                                  span_deg=None if span is None else float(span))
+                    tasks.append(Task(name, knobs, int(trials), seed * 100000 + i))
+                    i += 1
+    return tasks
+
+
+def quick_tasks(seed: int = 21) -> list[Task]:
+    """A small grid (both experiments, 2 noise levels x 2 point counts at the paper's span, 400 trials)."""
+    return sweep_tasks(QUICK_SIGMAS, QUICK_NS, QUICK_SPANS, QUICK_TRIALS, seed)
+
+
+_CHUNK = 2000
+
+
+def run_task(task: Task) -> list[dict[str, Any]]:
+    """Simulate one task (in chunks of at most 2000 trials, all from the task's own generator) and
+    summarise every estimator (:func:`summarise`). A top-level function: a process pool or a Dask
+    worker runs it."""
+    setup = configuration(task.experiment)
+    rng = np.random.default_rng(np.random.SeedSequence(task.seed))
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    left = task.trials
+    while left > 0:
+        chain = simulate(setup, task.knobs, min(left, _CHUNK), rng)
+        for name, res in estimate(chain).items():
+            parts.setdefault(name, []).append(res)
+        left -= min(left, _CHUNK)
+    results = {k: (np.concatenate([p[0] for p in v]), np.concatenate([p[1] for p in v])) for k, v in parts.items()}
+    b = bound(setup, task.knobs)
+    k = task.knobs
+    head = {"experiment": task.experiment, "sigma_px": k.sigma_px, "control_sigma": k.control_sigma,
+            "distortion": "on" if k.distortion else "off", "n": k.n,
+            "span_deg": setup.span_deg if k.span_deg is None else k.span_deg,
+            "span": "paper" if k.span_deg is None else "set", "seed": task.seed,
+            "crb_radius": b["radius_std"], "crb_centre": b["centre_std"]}
+    return [{**head, **row} for row in summarise(results, setup, b)]
+
+
+def run_sweep(tasks: Sequence[Task], scheduler: str | None = None, workers: int = 2) -> list[dict[str, Any]]:
+    """Every task's rows, in task order: in a local process pool of ``workers`` processes (``workers=1``:
+    in this process), or on the ``dask.distributed`` scheduler at ``scheduler`` (``tcp://host:port``) or
+    a :class:`distributed.Client`-compatible address. The rows do not depend on where a task ran."""
+    if scheduler is not None:
+        from distributed import Client
+
+        with Client(scheduler, timeout="10s") as client:
+            futures = client.map(run_task, list(tasks), pure=False)
+            out = client.gather(futures)
+    elif workers <= 1:
+        out = [run_task(t) for t in tasks]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            out = list(pool.map(run_task, tasks))
+    return [row for rows in out for row in rows]
+
+
+def trial_loop(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) -> list[dict[str, tuple]]:
+    """The same chain one trial at a time (a Python loop over batches of one), for the benchmark."""
+    return [estimate(simulate(setup, knobs, 1, rng)) for _ in range(int(trials))]
+
+
+def _knobs_dict(k: Knobs) -> dict[str, Any]:
+    return asdict(k)
