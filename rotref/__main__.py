@@ -29,6 +29,7 @@ COMMANDS = {
     "vectors": ("rotref.vectors", "write the oracle's JSON test vectors (data/vectors.json)"),
     "check": ("rotref.check", "check another implementation's results against the vectors"),
     "bench": ("rotref.bench", "benchmark the estimators: fits per second, batch against a per-fit loop"),
+    "study": ("rotref.study", "run a study: 'study pipeline' simulates the whole measurement (rotref.simulate)"),
 }
 
 EXAMPLES = (

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -53,7 +53,8 @@ from rotref.photogrammetry import intersect, resection
 __all__ = ["CONTROL", "BATCH_ESTIMATORS", "ESTIMATOR_NAMES", "Setup", "Knobs", "Chain", "configuration",
            "pixel_size", "arc_angles", "true_points", "simulate", "paper_weighted", "mahalanobis_fit",
            "image_adjustment", "bound", "estimate", "summarise", "Task", "sweep_tasks", "quick_tasks",
-           "run_task", "run_sweep", "trial_loop"]
+           "run_task", "run_sweep", "trial_loop", "UNITS", "COLUMNS", "rows_csv", "read_csv",
+           "SWEEPS"]
 
 CONTROL = ("1", "2", "3", "4")
 """The control points each photo is resected from: the record's chosen resection reading (``control=1-4``)."""
@@ -533,6 +534,11 @@ def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int 
     the radius ``R`` and every point's angle ``t_i``: ``(X - P)^T Sigma^-1 (X - P)`` (mm^2 / mm^2). Gauss-
     Newton from the geometric fit (:func:`rotref.estimators.geometric`), converged to 1e-12.
 
+    Optimal given the points alone. The points are not a sufficient statistic of the measurement: under
+    the circle constraint the arc images also inform the orientations, which only
+    :func:`image_adjustment` uses; where the orientations' error dominates (noisy control points) this
+    fit stays above the bound.
+
     Returns
     -------
     centres (B, 3) mm, radii (B,) mm
@@ -736,8 +742,8 @@ class Task:
 
 SWEEP_SIGMAS = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 SWEEP_NS = (3, 4, 6, 8, 16, 32)
-SWEEP_SPANS = (None, 30.0, 60.0, 90.0, 180.0)
-SWEEP_TRIALS = 2000
+SWEEP_SPANS = (None, 30.0, 90.0, 180.0)
+SWEEP_TRIALS = 1000
 QUICK_SIGMAS = (0.1, 1.0)
 QUICK_NS = (4, 8)
 QUICK_SPANS: tuple[float | None, ...] = (None,)
@@ -772,6 +778,21 @@ def quick_tasks(seed: int = 21) -> list[Task]:
 
 
 _CHUNK = 2000
+
+
+def _sweeps() -> dict[str, list[Task]]:
+    return {"sweep.csv": sweep_tasks(),
+            "distortion.csv": sweep_tasks(SWEEP_SIGMAS, SWEEP_NS, (None,), SWEEP_TRIALS, seed=22, distortion=True),
+            "control.csv": [Task(t.experiment, Knobs(t.knobs.sigma_px, cs, False, t.knobs.n, None), t.trials,
+                                 t.seed + 1000 * j)
+                            for j, cs in enumerate((0.5, 2.0))
+                            for t in sweep_tasks(SWEEP_SIGMAS, (4,), (None,), SWEEP_TRIALS, seed=23)]}
+
+
+SWEEPS = _sweeps
+"""``SWEEPS() -> {file name: tasks}``: the committed sweeps of ``data/pipeline/`` (``study pipeline``):
+``sweep.csv`` the grid noise x points x span without distortion, ``distortion.csv`` with the residual
+lens distortion at the paper's span, ``control.csv`` with control-point noise of 0.5 and 2 mm at 4 points."""
 
 
 def run_task(task: Task) -> list[dict[str, Any]]:
@@ -824,5 +845,35 @@ def trial_loop(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator
     return [estimate(simulate(setup, knobs, 1, rng)) for _ in range(int(trials))]
 
 
-def _knobs_dict(k: Knobs) -> dict[str, Any]:
-    return asdict(k)
+UNITS = {"sigma_px": "px", "control_sigma": "mm", "span_deg": "deg", "crb_radius": "mm", "crb_centre": "mm",
+         "radius_bias": "mm", "radius_bias_se": "mm", "radius_rmse": "mm", "radius_rmse_se": "mm",
+         "centre_rmse": "mm", "centre_rmse_se": "mm"}
+"""The unit of each column of :func:`run_task`'s rows that has one (the CSV header says ``name (unit)``)."""
+
+COLUMNS = ("experiment", "sigma_px", "control_sigma", "distortion", "n", "span_deg", "span", "seed", "crb_radius",
+           "crb_centre", "estimator", "trials", "failures", "radius_bias", "radius_bias_se", "radius_rmse",
+           "radius_rmse_se", "centre_rmse", "centre_rmse_se", "radius_ratio", "radius_ratio_se", "centre_ratio",
+           "centre_ratio_se")
+
+
+def _cell(x: Any) -> str:
+    if isinstance(x, float):
+        return "nan" if math.isnan(x) else f"{x:.10g}"
+    return str(x)
+
+
+def rows_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Rows of :func:`run_task` as tidy CSV text (columns :data:`COLUMNS`, units in their names, floats
+    with 10 significant digits)."""
+    head = ",".join(f"{c} ({UNITS[c]})" if c in UNITS else c for c in COLUMNS)
+    return "\n".join([head] + [",".join(_cell(r[c]) for c in COLUMNS) for r in rows]) + "\n"
+
+
+def read_csv(path: Any) -> Any:
+    """A committed table of :func:`rows_csv` as a :class:`pandas.DataFrame` with the unit suffixes removed."""
+    import re
+
+    import pandas as pd
+
+    frame = pd.read_csv(path)
+    return frame.rename(columns=lambda c: re.sub(r" \([^)]*\)$", "", c))

@@ -30,7 +30,8 @@ from rotref import estimators as E
 
 __all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_difference", "paper_geometry_study",
            "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info",
-           "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios"]
+           "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios", "pipeline_study",
+           "main"]
 
 MEDIAN_TO_SIGMA = 0.6745
 """Median of |N(0, 1)|: median absolute error / 0.6745 estimates a Gaussian standard deviation."""
@@ -364,3 +365,58 @@ def plot_bench(doc: dict) -> Any:
     ax.legend(fontsize=7, ncol=2, loc="lower left")
     ax.grid(True, which="both", alpha=0.3)
     return fig
+
+
+# ----------------------------------------------------------------------------------------------
+# the whole measurement simulated (rotref.simulate): ``python -m rotref study pipeline``
+
+
+def pipeline_study(quick: bool = False, scheduler: str | None = None, workers: int = 2) -> dict[str, str]:
+    """The sweeps of the simulated measurement as CSV texts, ``{file name: text}``.
+
+    ``quick``: the small grid :func:`rotref.simulate.quick_tasks` (``quick.csv``); otherwise every sweep
+    of :data:`rotref.simulate.SWEEPS`. Tasks run in a local pool of ``workers`` processes, or on the
+    ``dask.distributed`` scheduler at ``scheduler``; the texts are the same either way.
+    """
+    from rotref import simulate
+
+    sweeps = {"quick.csv": simulate.quick_tasks()} if quick else simulate.SWEEPS()
+    return {name: simulate.rows_csv(simulate.run_sweep(tasks, scheduler=scheduler, workers=workers))
+            for name, tasks in sweeps.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point of ``python -m rotref study``."""
+    import sys
+
+    from rotref._cli import ArgumentParser, Progress, add_quiet
+
+    parser = ArgumentParser(prog="python -m rotref study",
+                            description="Run a study and write its results as tidy CSV files.",
+                            examples=("python -m rotref study pipeline --quick --out /tmp/pipeline",
+                                      "python -m rotref study pipeline                 # the committed sweeps",
+                                      "python -m rotref study pipeline --scheduler tcp://127.0.0.1:8786"),
+                            exit_codes={0: "written", 2: "bad option, or the scheduler cannot be reached "
+                                                         "(one line on stderr)"})
+    sub = parser.add_subparsers(dest="study", required=True, metavar="STUDY")
+    p = sub.add_parser("pipeline", help="the whole measurement simulated (rotref.simulate): image noise, "
+                                        "points and arc span against every estimator and the bound")
+    p.add_argument("--quick", action="store_true", help="a small grid (both experiments, 8 cells, 400 trials)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the tasks on this dask.distributed scheduler instead of a local process pool")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2; 1: in this process)")
+    p.add_argument("--out", default=None, metavar="DIR", help="directory to write to (default data/pipeline)")
+    add_quiet(p)
+    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    if args.workers < 1:
+        raise ValueError("--workers must be at least 1")
+    out = Path(args.out) if args.out else paper.DATA_DIR / "pipeline"
+    progress = Progress("rotref study", quiet=args.quiet)
+    with progress.task("simulating the measurement" + (" (quick grid)" if args.quick else "")):
+        texts = pipeline_study(args.quick, args.scheduler, args.workers)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, text in texts.items():
+        (out / name).write_text(text, encoding="utf-8")
+        if not args.quiet:
+            progress.echo(f"wrote {out / name} ({text.count(chr(10)) - 1} rows)")
+    return 0

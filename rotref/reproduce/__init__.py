@@ -274,13 +274,15 @@ def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    from rotref.reproduce import monte_carlo as M, searches as S
+    from rotref.reproduce import monte_carlo as M, pipeline as PL, searches as S
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
         simulated = M.submit(pool)  # the longest first
         searched = S.submit(pool)
+        piped = PL.submit(pool)
         out = _record_outputs(seed)
         out.update(S.collect(searched))
         out.update(M.collect(simulated))
+        out.update(PL.collect(piped))
     return out
 
 

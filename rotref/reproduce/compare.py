@@ -33,6 +33,10 @@ The numerical tolerances:
     keyed by ``reading`` (the focal-length scan by its trial value), in the committed order (best first: a change of rank is a difference);
     every score and worst difference within 1e-6 of itself plus 1e-9 (the rank of a reading is
     decided far above that); counts of cells explained exactly.
+``pipeline/quick.csv`` (:mod:`rotref.reproduce.pipeline`)
+    the same seeded draws on every machine: each bias, RMSE and ratio to the bound within a tenth of
+    its own Monte Carlo standard error (the column beside it), the standard errors within 1 %, the
+    bounds and the span within 1e-6 of themselves; keys, seeds and trial counts exactly.
 ``monte_carlo/*.csv`` (:mod:`rotref.reproduce.monte_carlo`)
     the same seeded draws on every machine: every number within 1e-6 of itself plus 1e-9 (a
     heavy-tailed cell, a 30-degree arc, moves most); the keys (geometry, noise, estimator, ...) exactly.
@@ -182,6 +186,24 @@ MONTE_CARLO_RULES: dict[str, Rule] = {
 }
 """The rules of the committed Monte Carlo study (``data/monte_carlo/``), by file name."""
 RULES.update(MONTE_CARLO_RULES)
+
+def _mc_se(se_column: str, fraction: float = 0.1) -> Allowed:
+    return lambda row: fraction * abs(_num(row[se_column])) + 1e-9 * abs(_num(row[se_column.replace("_se", "")]))
+
+
+_PIPE_SE = {"radius_bias (mm)": "radius_bias_se (mm)", "radius_rmse (mm)": "radius_rmse_se (mm)",
+            "centre_rmse (mm)": "centre_rmse_se (mm)", "radius_ratio": "radius_ratio_se",
+            "centre_ratio": "centre_ratio_se"}
+PIPELINE_RULES: dict[str, Rule] = {
+    "quick.csv": Rule(
+        key=("experiment", "sigma_px (px)", "control_sigma (mm)", "distortion", "n", "span", "estimator"),
+        numeric={**{c: _mc_se(se) for c, se in _PIPE_SE.items()},
+                 **{se: _rel(0.01, se) for se in _PIPE_SE.values()},
+                 "span_deg (deg)": _close("span_deg (deg)"), "crb_radius (mm)": _close("crb_radius (mm)"),
+                 "crb_centre (mm)": _close("crb_centre (mm)"), "failures": lambda row: 1e-9}),
+}
+"""The rule of the simulated measurement's quick grid (``data/pipeline/quick.csv``)."""
+RULES.update(PIPELINE_RULES)
 
 _ERRATUM = Rule(key=("table", "row", "column"),
                 numeric={"reading_value": _erratum_allowed, "corrected_value": _erratum_allowed,

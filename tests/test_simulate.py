@@ -1,0 +1,145 @@
+"""The simulated measurement (rotref.simulate, issue 21): exactness, the bound, the sweep, the record."""
+
+import io
+
+import numpy as np
+import pytest
+
+from rotref import estimators as E, paper, simulate as S
+from rotref.reproduce.compare import compare_text
+
+PIPE = paper.DATA_DIR / "pipeline"
+
+
+@pytest.mark.parametrize("name", paper.EXPERIMENTS)
+def test_configuration_from_the_experiment(name):
+    s = S.configuration(name)
+    e = paper.experiment(name)
+    assert s.radius == e.true_radius
+    assert s.focal_length == e.fitted_focal_length.value
+    assert s.pixel == pytest.approx(4.14e-3)
+    # the printed test points lie near the true circle (their radius errs by up to the paper's 12 %)
+    pts = np.array(e.test_points.values)
+    rel = pts - s.centre
+    assert np.all(np.abs(rel @ s.normal) < 0.05 * s.radius)
+    assert np.all(np.abs(np.linalg.norm(rel - np.outer(rel @ s.normal, s.normal), axis=1) - s.radius) < 0.12 * s.radius)
+    assert np.isclose(s.span_deg, np.degrees(S.arc_angles(s, 4)[-1] - S.arc_angles(s, 4)[0]))
+
+
+@pytest.mark.parametrize("name", paper.EXPERIMENTS)
+@pytest.mark.parametrize("n, span", [(4, None), (3, 60.0), (8, 180.0), (12, 360.0)])
+def test_zero_noise_returns_the_true_circle(name, n, span):
+    s = S.configuration(name)
+    chain = S.simulate(s, S.Knobs(sigma_px=0.0, n=n, span_deg=span), 3, np.random.default_rng(0))
+    np.testing.assert_allclose(chain.points, np.broadcast_to(chain.truth, chain.points.shape), atol=1e-9 * s.radius)
+    for est, (c, r) in S.estimate(chain).items():
+        assert np.all(np.abs(r - s.radius) <= 1e-9 * s.radius), est
+        assert np.all(np.linalg.norm(c - s.centre, axis=-1) <= 1e-9 * s.radius), est
+
+
+def test_bad_knobs_are_refused():
+    for bad in (dict(sigma_px=-1.0), dict(n=2), dict(n=33), dict(n=4.5), dict(span_deg=0.0), dict(control_sigma=np.nan)):
+        with pytest.raises(ValueError):
+            S.Knobs(**bad)
+    with pytest.raises(ValueError, match="experiment"):
+        S.configuration("nonsense")
+
+
+def test_propagated_covariance_matches_the_scatter():
+    # first-order propagation (image and control-point noise through both resections and the
+    # intersection) against the empirical covariance of the intersected points at small noise
+    s = S.configuration("verification")
+    chain = S.simulate(s, S.Knobs(sigma_px=0.2, control_sigma=0.2), 4000, np.random.default_rng(5))
+    X = chain.points.reshape(len(chain.points), -1)
+    emp = np.cov(X.T)
+    prop = chain.covariance.mean(axis=0)
+    d = np.sqrt(np.diag(prop))
+    # variances within 10 % (the standard error of a variance from 4000 draws is about 2 %);
+    # correlations within 0.06 (standard error about 0.016)
+    np.testing.assert_allclose(np.diag(emp), np.diag(prop), rtol=0.1)
+    np.testing.assert_allclose(emp / np.outer(d, d), prop / np.outer(d, d), atol=0.06)
+
+
+@pytest.mark.parametrize("name", paper.EXPERIMENTS)
+def test_batched_weighting_equals_the_loop(name):
+    s = S.configuration(name)
+    chain = S.simulate(s, S.Knobs(sigma_px=1.0, distortion=True), 5, np.random.default_rng(3))
+    X = chain.points
+    c, r = S.paper_weighted(X, chain.test_images, chain.orientation, s.focal_length, s.principal_point,
+                            s.distortion, E.paper_equal_weight(X)[0])
+    for b in range(len(X)):
+        cams = [paper.camera(chain.orientation[b, t, :3], chain.orientation[b, t, 3:], s.focal_length,
+                             s.principal_point, s.distortion) for t in range(2)]
+        cb, rb, why = E.paper_weighted(X[b:b + 1], chain.test_images[b:b + 1], cams, s.distortion)
+        assert why[0] == ""
+        assert abs(rb[0] - r[b]) <= 1e-9 * s.radius
+        np.testing.assert_allclose(cb[0], c[b], atol=1e-9 * s.radius)
+
+
+@pytest.mark.parametrize("name, n, control", [("verification", 4, 0.0), ("engineering", 4, 0.0),
+                                              ("engineering", 8, 0.0), ("verification", 4, 0.5)])
+def test_optimal_estimators_reach_the_bound_at_small_noise(name, n, control):
+    task = S.Task(name, S.Knobs(sigma_px=0.1, control_sigma=control, n=n), 1000, 77)
+    rows = {r["estimator"]: r for r in S.run_task(task)}
+    # the covariance-weighted 3D fit is optimal given the points; with noisy control points the test
+    # images also inform the orientations, which only the image-space adjustment uses
+    for est in ("mahalanobis", "image_ml") if control == 0 else ("image_ml",):
+        r = rows[est]
+        assert r["failures"] == 0
+        # RMSE / sqrt(CRB) is 1 within four Monte Carlo standard errors (about 2.3 % each)
+        assert abs(r["radius_ratio"] - 1) <= 4 * r["radius_ratio_se"], (est, r["radius_ratio"], r["radius_ratio_se"])
+        assert abs(r["centre_ratio"] - 1) <= 4 * r["centre_ratio_se"], (est, r["centre_ratio"], r["centre_ratio_se"])
+    # no estimator beats the bound by more than the Monte Carlo error
+    for est, r in rows.items():
+        assert r["radius_ratio"] >= 1 - 4 * r["radius_ratio_se"], est
+
+
+def _small_tasks():
+    return S.sweep_tasks((0.5,), (3, 4), (None,), trials=40, seed=5, experiments=paper.EXPERIMENTS)
+
+
+def test_local_pool_and_dask_cluster_agree_exactly():
+    from distributed import LocalCluster
+
+    tasks = _small_tasks()
+    local = S.rows_csv(S.run_sweep(tasks, workers=1))
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        remote = S.rows_csv(S.run_sweep(tasks, scheduler=cluster.scheduler_address))
+    assert remote == local
+
+
+def test_study_pipeline_quick(tmp_path):
+    from rotref.study import main
+
+    assert main(["pipeline", "--quick", "--workers", "1", "--quiet", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "quick.csv").read_text(encoding="utf-8")
+    frame = S.read_csv(io.StringIO(text))
+    assert set(frame.estimator) == set(S.ESTIMATOR_NAMES)
+    assert len(frame) == len(S.quick_tasks()) * len(S.ESTIMATOR_NAMES)
+    result = compare_text("quick.csv", (PIPE / "quick.csv").read_text(encoding="utf-8"), text)
+    assert result.ok, result.differences[:3]
+
+
+def test_cli_bad_input_is_one_line_exit_2(capsys):
+    from rotref.__main__ import main
+
+    assert main(["study", "pipeline", "--quick", "--workers", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "workers" in err[0]
+    assert main(["study", "nonsense"]) == 2
+
+
+@pytest.mark.parametrize("file", ["sweep.csv", "distortion.csv", "control.csv"])
+def test_committed_sweeps_are_what_the_code_computes(file):
+    tasks = S.SWEEPS()[file]
+    text = (PIPE / file).read_text(encoding="utf-8")
+    frame = S.read_csv(io.StringIO(text))
+    assert list(frame.seed.unique()) == [t.seed for t in tasks]
+    assert len(frame) == len(tasks) * len(S.ESTIMATOR_NAMES)
+    # re-run the cheapest task of the sweep and compare its rows within the Monte Carlo tolerance
+    task = min(tasks, key=lambda t: (t.knobs.n, t.seed))
+    fresh = S.rows_csv(S.run_task(task))
+    lines = text.splitlines()
+    committed = "\n".join([lines[0]] + [ln for ln in lines[1:] if f",{task.seed}," in ln]) + "\n"
+    result = compare_text("quick.csv", committed, fresh)
+    assert result.ok, result.differences[:3]
