@@ -50,7 +50,7 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["main", "bench_points", "time_batch", "time_loop", "loop_fit_geometric", "loop_fit_bisector",
            "numpy_batch_kasa", "LOOP_PEERS", "PEERS", "run", "machine_info", "robustness", "arc_sets",
-           "line_sets"]
+           "line_sets", "chain_bench"]
 
 DEFAULT_NS = (4, 16, 64, 256)
 DEFAULT_CIRCLES = 2000
@@ -393,7 +393,8 @@ def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: S
             "config": {"ns": [int(n) for n in ns], "circles": int(circles), "sizes": [int(s) for s in sizes],
                        "loop_subset": int(loop_subset), "repeat": int(repeat),
                        "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
-            "peers": dict(PEERS), "rows": rows, "ratios": ratios, "robustness": robustness(int(robust_sets))}
+            "peers": dict(PEERS), "rows": rows, "ratios": ratios, "robustness": robustness(int(robust_sets)),
+            "chains": chain_bench(repeat=repeat)}
 
 
 def _table(doc: Mapping[str, Any]) -> str:
@@ -468,3 +469,52 @@ def main(argv: list[str] | None = None) -> int:
             fh.write(text + "\n")
     print(text if args.json else _table(doc) + "\n(loop rates measured on a subset and extrapolated)")
     return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# the whole simulated measurement (rotref.simulate, issue 21)
+
+
+def _timed_chains(experiment: str, trials: int, n: int, repeat: int) -> float:
+    """Best-of-``repeat`` complete chains per second of one batched call (simulate + every estimator)."""
+    from rotref import simulate
+
+    setup = simulate.configuration(experiment)
+    knobs = simulate.Knobs(sigma_px=0.5, n=n)
+    best = float("inf")
+    for k in range(repeat):
+        rng = np.random.default_rng(k)
+        t0 = time.perf_counter()
+        simulate.estimate(simulate.simulate(setup, knobs, trials, rng))
+        best = min(best, time.perf_counter() - t0)
+    return trials / best
+
+
+def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: int = 3, processes: int = 2,
+                experiment: str = "verification") -> dict[str, Any]:
+    """Complete simulated measurements per second (:mod:`rotref.simulate`): project, noise, resect both
+    photos, intersect, propagate the covariance, then every estimator of
+    :data:`rotref.simulate.ESTIMATOR_NAMES` (the two optimal fits included), at 0.5 px and ``n`` points.
+
+    ``batched``: one call on ``trials`` trials in this process (best of ``repeat``); ``pool``: the same
+    in ``processes`` worker processes at once, their rates added (start-up not counted); ``loop``: the
+    same code one trial at a time (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rotref import simulate
+
+    batched = _timed_chains(experiment, trials, n, repeat)
+    with ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(_timed_chains, [experiment] * processes, [100] * processes, [n] * processes, [1] * processes))
+        rates = list(pool.map(_timed_chains, [experiment] * processes, [trials] * processes, [n] * processes,
+                              [repeat] * processes))
+    setup = simulate.configuration(experiment)
+    t0 = time.perf_counter()
+    simulate.trial_loop(setup, simulate.Knobs(sigma_px=0.5, n=n), loop_trials, np.random.default_rng(0))
+    loop = loop_trials / (time.perf_counter() - t0)
+    return {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(trials),
+            "batched_chains_per_s": float(batched), "pool_processes": int(processes),
+            "pool_chains_per_s": float(sum(rates)), "loop_trials": int(loop_trials),
+            "loop_chains_per_s": float(loop), "batched_over_loop": float(batched / loop)}
