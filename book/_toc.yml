@@ -28,6 +28,7 @@ parts:
       - file: notebooks/specification
       - file: notebooks/peers
       - file: notebooks/monte_carlo
+      - file: notebooks/pipeline
   - numbered: true
     caption: Using rotref
     chapters:

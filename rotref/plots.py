@@ -30,7 +30,8 @@ if TYPE_CHECKING:
 
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
-           "heavy_tails", "verdict_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title"]
+           "heavy_tails", "verdict_bars", "equation_display", "equation_record_markdown", "prose_math", "READABLE", "EQUATION_TITLES", "equation_title",
+           "PIPELINE_STYLE", "pipeline_against", "pipeline_heatmap"]
 
 ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
                    "paper_equal_weight": ("tab:orange", "-"), "paper_equal_weight_eq6": ("tab:brown", ":"),
@@ -666,3 +667,88 @@ def equation_display(n: int) -> list[DisplayObject]:
     return [Markdown("**As printed** (as the extraction reads it):"), Math(e.latex("printed")),
             Markdown("**Derived** from the geometry (SymPy):"), Math(e.latex("derived")),
             Markdown(equation_record_markdown(n))]
+
+
+# ----------------------------------------------------------------------------------------------
+# the whole measurement simulated (rotref.simulate, issue 21; notebooks/pipeline.md)
+
+PIPELINE_STYLE: dict[str, tuple[str, str]] = {**ESTIMATOR_STYLE, "mahalanobis": ("black", "--"),
+                                              "image_ml": ("black", "-")}
+"""Colour and line style of every estimator of :data:`rotref.simulate.ESTIMATOR_NAMES`."""
+
+
+def _pipeline_cells(frame: DataFrame, **where: Any) -> DataFrame:
+    out = frame
+    for key, value in where.items():
+        out = out[out[key] == value]
+    return out
+
+
+@_readable
+def pipeline_against(frame: DataFrame, x: str, where: Mapping[str, Any], estimators: Sequence[str],
+                     xlabel: str, ratio: bool = False, log_x: bool = True) -> Figure:
+    """Radius RMSE (mm, log) and bias (mm) of the simulated measurement against ``x``, one panel pair per
+    experiment, the Cramer-Rao bound drawn (grey band).
+
+    ``frame``: rows of :func:`rotref.simulate.run_task` (``read_csv`` of ``data/pipeline/*.csv``, units
+    removed from the column names); ``where``: the other knobs held fixed (column -> value);
+    ``ratio``: plot RMSE over the bound instead of the RMSE (the bound is then 1).
+    """
+    names = list(dict.fromkeys(frame.experiment))
+    fig = _figure(figsize=(7.2, 6.4), layout="constrained")
+    axes = fig.subplots(2, len(names), squeeze=False)
+    for j, name in enumerate(names):
+        sub = _pipeline_cells(frame, experiment=name, **where)
+        ax, bx = axes[0, j], axes[1, j]
+        for k in estimators:
+            color, ls = PIPELINE_STYLE.get(k, ("tab:gray", "-"))
+            s = sub[sub.estimator == k].sort_values(x)
+            y = s.radius_ratio if ratio else s.radius_rmse
+            ax.plot(s[x], y, color=color, ls=ls, marker="o", ms=3, label=k)
+            bx.errorbar(s[x], s.radius_bias, yerr=2 * s.radius_bias_se, color=color, ls=ls, marker="o", ms=3,
+                        capsize=2, label=k)
+        s = sub[sub.estimator == estimators[0]].sort_values(x)
+        bound = np.ones(len(s)) if ratio else s.crb_radius
+        ax.plot(s[x], bound, color="0.5", lw=6, alpha=0.35, label="Cramér-Rao bound", zorder=0)
+        bx.axhline(0.0, color="0.5", lw=1)
+        ax.set(yscale="log", ylabel="RMSE of R / bound" if ratio else "RMSE of R (mm)", title=name)
+        bx.set(xlabel=xlabel, ylabel="bias of R (mm), ±2 SE")
+        for a in (ax, bx):
+            if log_x:
+                a.set_xscale("log")
+            a.grid(alpha=0.3, which="both")
+    _legend_below(fig, axes, ncol=4)
+    return fig
+
+
+@_readable
+def pipeline_heatmap(frame: DataFrame, estimator: str, sigma_px: float, distortion: str = "off",
+                     reference: str | None = None) -> Figure:
+    """Heat map of the radius RMSE over the bound (log colour scale) against the number of points and the
+    arc span, one panel per experiment, at image noise ``sigma_px`` (px). With ``reference``: the ratio
+    of ``estimator``'s RMSE to ``reference``'s instead (below 1: ``estimator`` wins)."""
+    from matplotlib.colors import LogNorm
+
+    names = list(dict.fromkeys(frame.experiment))
+    fig = _figure(figsize=(7.2, 3.6), layout="constrained")
+    axes = fig.subplots(1, len(names), squeeze=False)[0]
+    sub = _pipeline_cells(frame, sigma_px=sigma_px, distortion=distortion)
+    im = None
+    for ax, name in zip(axes, names):
+        s = sub[sub.experiment == name]
+        val = s[s.estimator == estimator].set_index(["n", "span_deg"])
+        z = val.radius_ratio if reference is None else (
+            val.radius_rmse / s[s.estimator == reference].set_index(["n", "span_deg"]).radius_rmse)
+        table = z.unstack("span_deg")
+        im = ax.imshow(table.to_numpy(), origin="lower", aspect="auto", cmap="viridis",
+                       norm=LogNorm(vmin=0.8 if reference is None else 0.5, vmax=10.0 if reference is None else 2.0))
+        ax.set_xticks(range(table.shape[1]), [f"{c:.0f}" for c in table.columns])
+        ax.set_yticks(range(table.shape[0]), [str(i) for i in table.index])
+        for (i, j), v in np.ndenumerate(table.to_numpy()):
+            ax.text(j, i, f"{v:.2g}", ha="center", va="center", color="white" if v < 2 else "black", fontsize=9)
+        ax.set(xlabel="arc span (deg)", ylabel="points on the arc n", title=name)
+    label = (f"RMSE of R / bound, {estimator}" if reference is None else f"RMSE of R: {estimator} / {reference}")
+    if im is not None:
+        fig.colorbar(im, ax=list(axes), label=label, shrink=0.9)
+    fig.suptitle(f"image noise {sigma_px:g} px, distortion {distortion}")
+    return fig

@@ -85,6 +85,7 @@ class Setup:
     angles : (4,) rad, the angles of the paper's test points on the true circle
     pixel : pixel pitch (mm), Table 3
     principal_point : (2,) Table 4's offset (mm), used by the paper's weighting only
+    resection_sigma0 : (2,) image residual sigma of each photo's resection from the printed images (mm)
     distortion : Table 4's coefficients ``k1 .. s2``
     """
 
@@ -99,7 +100,14 @@ class Setup:
     angles: np.ndarray
     pixel: float
     principal_point: np.ndarray
+    resection_sigma0: np.ndarray
     distortion: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def implied_sigma_px(self) -> float:
+        """The image noise (pixels) the printed images imply: the root mean square of both photos'
+        resection residual sigmas (:attr:`resection_sigma0`, redundancy 2 each) over the pixel pitch."""
+        return float(np.sqrt(np.mean(self.resection_sigma0**2)) / self.pixel)
 
     @property
     def e2(self) -> np.ndarray:
@@ -143,10 +151,11 @@ def configuration(name: str) -> Setup:
     f = float(e.fitted_focal_length.value)
     obj = e.control_points(CONTROL)
     img = e.control_image_points(CONTROL)
-    eo = []
+    eo, s0 = [], []
     for side in range(2):
         r = resection(obj, img[:, side], f, principal_point_sign="none", in_front=False)
         eo.append(np.concatenate([r.position, r.angles]))
+        s0.append(r.sigma0)
     orientation = np.array(eo)
     cams = [{"position": o[:3], "angles": o[3:], "focal_length": f} for o in orientation]
     pts = intersect(e.test_images.values, cams, principal_point_sign="none").points
@@ -155,7 +164,7 @@ def configuration(name: str) -> Setup:
                   control=np.array(obj, dtype=float), centre=g["centre"], normal=g["normal"], e1=g["e1"],
                   angles=np.asarray(g["angles"], dtype=float), pixel=pixel_size(),
                   principal_point=np.array(e.principal_point.values[:, 0], dtype=float),
-                  distortion=e.distortion_coefficients())
+                  resection_sigma0=np.array(s0), distortion=e.distortion_coefficients())
     _SETUPS[name] = setup
     return setup
 
@@ -234,7 +243,10 @@ def _solve_scaled(N: np.ndarray, g: np.ndarray) -> np.ndarray:
     """``N^-1 g`` for a batch of symmetric positive definite ``N``, solved with Jacobi scaling."""
     d = np.sqrt(np.maximum(np.einsum("...ii->...i", N), 1e-300))
     Ns = N / (d[..., :, None] * d[..., None, :])
-    return np.linalg.solve(Ns, (g / d)[..., None])[..., 0] / d
+    try:
+        return np.linalg.solve(Ns, (g / d)[..., None])[..., 0] / d
+    except np.linalg.LinAlgError:  # a (rare) singular member must not fail the batch: least norm step
+        return (np.linalg.pinv(Ns) @ (g / d)[..., None])[..., 0] / d
 
 
 def _distort(xy: np.ndarray, f: float, distortion: Mapping[str, float]) -> np.ndarray:
@@ -740,10 +752,10 @@ class Task:
     seed: int
 
 
-SWEEP_SIGMAS = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
+SWEEP_SIGMAS = (0.05, 0.2, 0.5, 1.0, 2.0)
 SWEEP_NS = (3, 4, 6, 8, 16, 32)
 SWEEP_SPANS = (None, 30.0, 90.0, 180.0)
-SWEEP_TRIALS = 1000
+SWEEP_TRIALS = 500
 QUICK_SIGMAS = (0.1, 1.0)
 QUICK_NS = (4, 8)
 QUICK_SPANS: tuple[float | None, ...] = (None,)

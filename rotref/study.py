@@ -30,7 +30,8 @@ from rotref import estimators as E
 
 __all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_difference", "paper_geometry_study",
            "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info",
-           "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios", "pipeline_study",
+           "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios", "pipeline_study", "table20_study",
+           "load_pipeline", "pipeline_winners", "weighting_effect", "CELL",
            "main"]
 
 MEDIAN_TO_SIGMA = 0.6745
@@ -371,6 +372,66 @@ def plot_bench(doc: dict) -> Any:
 # the whole measurement simulated (rotref.simulate): ``python -m rotref study pipeline``
 
 
+TABLE20_TRIALS = 4000
+"""Draws per cell of :func:`table20_study`."""
+TABLE20_SEED = 2020
+
+
+def table20_study(trials: int = TABLE20_TRIALS, seed: int = TABLE20_SEED) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The printed improvement of Tables 20-21 against the simulated measurement at the implied noise.
+
+    For each experiment, with the residual lens distortion off and on: ``trials`` simulated measurements
+    (:mod:`rotref.simulate`, 4 points at the paper's angles) at the image noise the reproduced
+    resections' residuals imply (:attr:`rotref.simulate.Setup.implied_sigma_px`), every estimator
+    summarised (:func:`rotref.simulate.summarise`); cell ``i`` (experiment, then distortion) is seeded
+    ``seed + i``.
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        ``experiment``, ``distortion``, ``sigma_px``, ``crb_radius`` and the summary columns, with the
+        printed absolute error (``printed_error``, mm; NaN for estimators the paper does not have).
+    chance : pandas.DataFrame
+        Per experiment and distortion, ``chance`` (%): the share of draws at least as favourable to the
+        paper's methods as the print, i.e. a classical error at least the printed one while the
+        equal-weight and weighted errors are at most theirs (:func:`chance_as_printed` twice).
+    """
+    from rotref import simulate
+
+    rows, chance = [], []
+    cell = 0
+    for name in paper.EXPERIMENTS:
+        setup = simulate.configuration(name)
+        t = paper.table(paper.experiment(name).tables.summary).loc["Measurement error (mm) (Absolute value)"]
+        printed = {"paper_classical": float(t["Classical algorithm"]),
+                   "paper_equal_weight": float(t["equal weight algorithm"]),
+                   "paper_weighted": float(t["weighted algorithm"])}
+        for distortion in (False, True):
+            knobs = simulate.Knobs(sigma_px=round(setup.implied_sigma_px, 3), distortion=distortion)
+            rng = np.random.default_rng(seed + cell)
+            cell += 1
+            parts: dict[str, list] = {}
+            for size in [2000] * (trials // 2000) + ([trials % 2000] if trials % 2000 else []):
+                for k, res in simulate.estimate(simulate.simulate(setup, knobs, size, rng)).items():
+                    parts.setdefault(k, []).append(res)
+            results = {k: (np.concatenate([p[0] for p in v]), np.concatenate([p[1] for p in v]))
+                       for k, v in parts.items()}
+            b = simulate.bound(setup, knobs)
+            head = {"experiment": name, "distortion": "on" if distortion else "off", "sigma_px": knobs.sigma_px,
+                    "crb_radius": b["radius_std"]}
+            for row in simulate.summarise(results, setup, b):
+                rows.append({**head, **row, "printed_error": printed.get(row["estimator"], float("nan"))})
+            r = {k: results[k][1] for k in printed}
+            both = chance_as_printed(r["paper_classical"], r["paper_weighted"], setup.radius,
+                                     printed["paper_classical"], printed["paper_weighted"])
+            eq = np.abs(r["paper_equal_weight"] - setup.radius) <= printed["paper_equal_weight"]
+            cl = np.abs(r["paper_classical"] - setup.radius) >= printed["paper_classical"]
+            wt = np.abs(r["paper_weighted"] - setup.radius) <= printed["paper_weighted"]
+            chance.append({**head, "trials": trials, "chance": 100 * float(np.mean(cl & eq & wt)),
+                           "chance_classical_weighted": 100 * both})
+    return pd.DataFrame(rows), pd.DataFrame(chance)
+
+
 def pipeline_study(quick: bool = False, scheduler: str | None = None, workers: int = 2) -> dict[str, str]:
     """The sweeps of the simulated measurement as CSV texts, ``{file name: text}``.
 
@@ -381,8 +442,30 @@ def pipeline_study(quick: bool = False, scheduler: str | None = None, workers: i
     from rotref import simulate
 
     sweeps = {"quick.csv": simulate.quick_tasks()} if quick else simulate.SWEEPS()
-    return {name: simulate.rows_csv(simulate.run_sweep(tasks, scheduler=scheduler, workers=workers))
-            for name, tasks in sweeps.items()}
+    out = {name: simulate.rows_csv(simulate.run_sweep(tasks, scheduler=scheduler, workers=workers))
+           for name, tasks in sweeps.items()}
+    if not quick:
+        rows, chance = table20_study()
+        out["table20.csv"] = _units_csv(rows)
+        out["table20_chance.csv"] = _units_csv(chance)
+    return out
+
+
+def _units_csv(frame: pd.DataFrame) -> str:
+    """A frame as CSV text with the units of :data:`rotref.simulate.UNITS` in the column names."""
+    import csv
+    import io
+
+    from rotref import simulate
+
+    units = {**simulate.UNITS, "printed_error": "mm", "chance": "%", "chance_classical_weighted": "%"}
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([f"{c} ({units[c]})" if c in units else c for c in frame.columns])
+    for row in frame.itertuples(index=False):
+        w.writerow(["nan" if isinstance(v, float) and np.isnan(v) else f"{v:.10g}" if isinstance(v, float) else v
+                    for v in row])
+    return buf.getvalue()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -420,3 +503,54 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             progress.echo(f"wrote {out / name} ({text.count(chr(10)) - 1} rows)")
     return 0
+
+
+CELL = ("experiment", "sigma_px", "control_sigma", "distortion", "n", "span_deg")
+"""The columns that name one task (cell) of a committed sweep."""
+
+
+def load_pipeline(name: str) -> pd.DataFrame:
+    """A committed table of ``data/pipeline/`` (``sweep``, ``distortion``, ``control``, ``quick``,
+    ``table20``, ``table20_chance``) with the unit suffixes removed from its column names."""
+    from rotref import simulate
+
+    return simulate.read_csv(paper.DATA_DIR / "pipeline" / f"{name}.csv")
+
+
+def pipeline_winners(frame: pd.DataFrame, candidates: Sequence[str] | None = None) -> pd.DataFrame:
+    """Per cell (:data:`CELL`), the estimator among ``candidates`` (default: all but the two optimal
+    ones) with the smallest radius RMSE: ``winner``, its ``ratio`` to the bound and its margin over
+    the runner-up (``margin_se``: the RMSE difference in combined Monte Carlo standard errors; the
+    draws are shared, so the true standard error of the difference is smaller)."""
+    from rotref import simulate
+
+    names = [k for k in simulate.ESTIMATOR_NAMES if k not in ("mahalanobis", "image_ml")] \
+        if candidates is None else list(candidates)
+    rows = []
+    for key, cell in frame[frame.estimator.isin(names)].groupby(list(CELL), sort=False):
+        ranked = cell.sort_values(["radius_rmse", "estimator"])
+        a, b = ranked.iloc[0], ranked.iloc[1]
+        rows.append({**dict(zip(CELL, key)), "winner": a.estimator, "ratio": float(a.radius_ratio),
+                     "runner_up": b.estimator,
+                     "margin_se": float((b.radius_rmse - a.radius_rmse) / np.hypot(a.radius_rmse_se, b.radius_rmse_se))})
+    return pd.DataFrame(rows)
+
+
+def weighting_effect(frame: pd.DataFrame, against: str = "paper_equal_weight", z: float = 3.0) -> pd.DataFrame:
+    """Per cell (:data:`CELL`), the paper's weighted iteration against ``against`` (default its own
+    starting point, the equal-weight method) and against the image-space optimum.
+
+    Columns ``ratio`` (weighted RMSE over ``against``'s), ``z`` (their difference over the combined Monte
+    Carlo standard errors, conservative: the draws are shared), ``verdict`` (``helps`` below ``-z``,
+    ``hurts`` above ``z``, else ``no difference``) and ``ratio_to_optimum`` (weighted RMSE over
+    ``image_ml``'s).
+    """
+    rows = []
+    for key, cell in frame.groupby(list(CELL), sort=False):
+        by = cell.set_index("estimator")
+        w, a, o = by.loc["paper_weighted"], by.loc[against], by.loc["image_ml"]
+        zz = float((w.radius_rmse - a.radius_rmse) / np.hypot(w.radius_rmse_se, a.radius_rmse_se))
+        rows.append({**dict(zip(CELL, key)), "ratio": float(w.radius_rmse / a.radius_rmse), "z": zz,
+                     "verdict": "helps" if zz < -z else "hurts" if zz > z else "no difference",
+                     "ratio_to_optimum": float(w.radius_rmse / o.radius_rmse)})
+    return pd.DataFrame(rows)
