@@ -389,8 +389,9 @@ def table20_study(trials: int = TABLE20_TRIALS, seed: int = TABLE20_SEED) -> tup
     Returns
     -------
     rows : pandas.DataFrame
-        ``experiment``, ``distortion``, ``sigma_px``, ``crb_radius`` and the summary columns, with the
-        printed absolute error (``printed_error``, mm; NaN for estimators the paper does not have).
+        ``experiment``, ``distortion``, ``sigma_px``, ``crb_radius`` and the summary columns, the
+        median absolute radius error ``radius_median_abs`` (mm; the typical error of one experiment,
+        robust where a few fits diverge at such noise), with the printed absolute error (``printed_error``, mm; NaN for estimators the paper does not have).
     chance : pandas.DataFrame
         Per experiment and distortion, ``chance`` (%): the share of draws at least as favourable to the
         paper's methods as the print, i.e. a classical error at least the printed one while the
@@ -420,7 +421,9 @@ def table20_study(trials: int = TABLE20_TRIALS, seed: int = TABLE20_SEED) -> tup
             head = {"experiment": name, "distortion": "on" if distortion else "off", "sigma_px": knobs.sigma_px,
                     "crb_radius": b["radius_std"]}
             for row in simulate.summarise(results, setup, b):
-                rows.append({**head, **row, "printed_error": printed.get(row["estimator"], float("nan"))})
+                err = np.abs(results[row["estimator"]][1] - setup.radius)
+                rows.append({**head, **row, "radius_median_abs": float(np.nanmedian(err)),
+                             "printed_error": printed.get(row["estimator"], float("nan"))})
             r = {k: results[k][1] for k in printed}
             both = chance_as_printed(r["paper_classical"], r["paper_weighted"], setup.radius,
                                      printed["paper_classical"], printed["paper_weighted"])
@@ -458,7 +461,7 @@ def _units_csv(frame: pd.DataFrame) -> str:
 
     from rotref import simulate
 
-    units = {**simulate.UNITS, "printed_error": "mm", "chance": "%", "chance_classical_weighted": "%"}
+    units = {**simulate.UNITS, "printed_error": "mm", "radius_median_abs": "mm", "chance": "%", "chance_classical_weighted": "%"}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([f"{c} ({units[c]})" if c in units else c for c in frame.columns])

@@ -143,3 +143,45 @@ def test_committed_sweeps_are_what_the_code_computes(file):
     committed = "\n".join([lines[0]] + [ln for ln in lines[1:] if f",{task.seed}," in ln]) + "\n"
     result = compare_text("quick.csv", committed, fresh)
     assert result.ok, result.differences[:3]
+
+
+# ----------------------------------------------------------------------------------------------
+# the chapter's claims (notebooks/pipeline.md), on the committed sweeps
+
+
+@pytest.fixture(scope="module")
+def committed():
+    return {n: S.read_csv(PIPE / f"{n}.csv") for n in ("sweep", "distortion", "control", "table20", "table20_chance")}
+
+
+def test_chapter_the_image_space_optimum_sits_on_the_bound(committed):
+    # without distortion the circle-constrained image adjustment is at the bound in every cell, within
+    # four Monte Carlo standard errors plus 5 % for the nonlinearity at 2 px on short arcs
+    for name in ("sweep", "control"):
+        ml = committed[name][committed[name].estimator == "image_ml"]
+        assert (ml.failures == 0).all()
+        assert np.all(np.abs(ml.radius_ratio - 1) <= 4 * ml.radius_ratio_se + 0.05), name
+
+
+def test_chapter_three_points_of_four_lose(committed):
+    f = committed["sweep"]
+    cl = f[(f.estimator == "paper_classical") & (f.n == 4) & (f.span == "paper")]
+    assert (cl.radius_ratio > 2).all()
+
+
+def test_chapter_the_weighting_hurts_in_the_engineering_geometry(committed):
+    from rotref import study
+
+    eff = study.weighting_effect(committed["sweep"])
+    eng = eff[eff.experiment == "engineering"]
+    assert (eng.verdict == "hurts").mean() > 0.5
+    assert (eff.verdict == "helps").sum() < (eff.verdict == "hurts").sum()
+    # the weighted iteration is never better than the image-space optimum by more than the noise
+    assert eff.ratio_to_optimum.min() > 0.75
+
+
+def test_chapter_distortion_biases_every_estimator(committed):
+    f = committed["distortion"]
+    low = f[(f.sigma_px == 0.05) & (f.estimator == "image_ml")]
+    # at small noise the uncorrected distortion leaves a bias many standard errors away from zero
+    assert np.all(np.abs(low.radius_bias) > 10 * low.radius_bias_se)
