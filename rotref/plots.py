@@ -713,9 +713,14 @@ def pipeline_against(frame: DataFrame, x: str, where: Mapping[str, Any], estimat
         bx.axhline(0.0, color="0.5", lw=1)
         ax.set(yscale="log", ylabel="RMSE of R / bound" if ratio else "RMSE of R (mm)", title=name)
         bx.set(xlabel=xlabel, ylabel="bias of R (mm), ±2 SE")
+        from matplotlib.ticker import ScalarFormatter
+
         for a in (ax, bx):
             if log_x:
                 a.set_xscale("log")
+                a.set_xticks(sorted(set(sub[x])))
+                a.xaxis.set_major_formatter(ScalarFormatter())
+                a.xaxis.set_minor_formatter(NullFormatter())
             a.grid(alpha=0.3, which="both")
     _legend_below(fig, axes, ncol=4)
     return fig
@@ -747,8 +752,8 @@ def pipeline_heatmap(frame: DataFrame, estimator: str, sigma_px: float, distorti
         for (i, j), v in np.ndenumerate(table.to_numpy()):
             ax.text(j, i, f"{v:.2g}", ha="center", va="center", color="white" if v < 2 else "black", fontsize=9)
         ax.set(xlabel="arc span (deg)", ylabel="points on the arc n", title=name)
-    label = (f"RMSE of R / bound, {estimator}" if reference is None else f"RMSE of R: {estimator} / {reference}")
+    label = (f"RMSE of R / bound ({estimator})" if reference is None else f"RMSE of R, {estimator} / {reference}")
     if im is not None:
-        fig.colorbar(im, ax=list(axes), label=label, shrink=0.9)
-    fig.suptitle(f"image noise {sigma_px:g} px, distortion {distortion}")
+        fig.colorbar(im, ax=list(axes), label="ratio (log scale)", shrink=0.9)
+    fig.suptitle(f"{label}: image noise {sigma_px:g} px, distortion {distortion}")
     return fig
