@@ -394,7 +394,7 @@ def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: S
                        "loop_subset": int(loop_subset), "repeat": int(repeat),
                        "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
             "peers": dict(PEERS), "rows": rows, "ratios": ratios, "robustness": robustness(int(robust_sets)),
-            "chains": chain_bench(repeat=repeat)}
+            "chains": chain_bench(trials=max(int(circles), 100), loop_trials=min(int(loop_subset), 30), repeat=repeat)}
 
 
 def _table(doc: Mapping[str, Any]) -> str:
@@ -405,6 +405,11 @@ def _table(doc: Mapping[str, Any]) -> str:
         peak = "" if r["peak_mib"] is None else f"{r['peak_mib']:.1f}"
         lines.append(f"{r['method']:<24} {r['kind']:<5} {r['n']:>4d} {r['circles']:>8d} {r['fits_per_s']:>11.4g} "
                      f"{r['ratio_to_numpy_batch_kasa']:>11.3g} {peak:>9}")
+    if "chains" in doc:  # the simulated measurement (chain_bench)
+        c = doc["chains"]
+        lines.append(f"complete simulated chains (rotref.simulate, n={c['n']}): {c['batched_chains_per_s']:.4g}/s "
+                     f"batched, {c['pool_chains_per_s']:.4g}/s in {c['pool_processes']} processes, "
+                     f"{c['loop_chains_per_s']:.3g}/s one trial at a time")
     return "\n".join(lines)
 
 

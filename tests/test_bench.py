@@ -19,7 +19,8 @@ def test_json_document(capsys, tmp_path):
     assert bench.main(["--json", "--out", str(out), *TINY]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc == json.loads(out.read_text(encoding="utf-8"))
-    assert set(doc) == {"machine", "config", "peers", "rows", "ratios", "robustness"}
+    assert set(doc) == {"machine", "config", "peers", "rows", "ratios", "robustness", "chains"}
+    assert doc["chains"]["batched_chains_per_s"] > 0 and doc["chains"]["loop_chains_per_s"] > 0
     assert set(doc["peers"]) == {bench.BATCH_KASA, *bench.LOOP_PEERS}
     for r in doc["rows"]:
         assert set(r) == ROW_KEYS and r["fits_per_s"] > 0
