@@ -13,6 +13,7 @@ import pytest
 
 from rotref import __main__ as cli
 from rotref import check
+from tests import check_files
 
 ROOT = Path(__file__).resolve().parent.parent
 VECTORS = ROOT / "data" / "vectors.json"
@@ -229,3 +230,215 @@ def test_bare_nan_in_vector_file_exit_2(tmp_path, capsys):
     text = VECTORS.read_text(encoding="utf-8").replace('"NaN"', "NaN", 1)
     code, _, err = run(capsys, write(tmp_path, "v.json", text), write(tmp_path, "r.json", {"results": {}}))
     assert code == 2 and one_line(err) and "NaN is not JSON" in err
+
+
+# ----------------------------------------------------------------------------------------------
+# issue 18, item 3: a checker that cannot be gamed. Each defect on a hand-made file of format 2.0 and
+# of format 2.1 (tests/check_files.py builds both from the committed file, whatever its version).
+
+VERSIONS = ["2.0", "2.1"]
+
+
+@pytest.fixture
+def schema21(monkeypatch, tmp_path):
+    """Until the packaged schema describes 2.1, the checker reads 2.1 files against a widened copy of it."""
+    if not check_files.packaged_knows_21() and hasattr(check, "VECTOR_SCHEMAS"):
+        path = tmp_path / "widened-2.1.schema.json"
+        path.write_text(json.dumps(check_files.schema_21(json.loads(check_files.SCHEMA.read_text()))))
+        monkeypatch.setitem(check.VECTOR_SCHEMAS, "2.1", str(path))
+
+
+def made(version):
+    base = check_files.committed()
+    return check_files.as_20(base) if version == "2.0" else check_files.as_21(base)
+
+
+def own_of(vdoc):
+    return {v["id"]: (v["expected"] if v["result"] != "invalid" else {"error": "refused"}) for v in vdoc["vectors"]}
+
+
+def check_file(capsys, tmp_path, vdoc, results=None, *extra):
+    vfile = write(tmp_path, "v.json", vdoc)
+    rfile = write(tmp_path, "r.json", {"results": own_of(vdoc) if results is None else results})
+    return run(capsys, vfile, rfile, *extra)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_made_files_pass(version, schema21, tmp_path, capsys):
+    """The hand-made files themselves are consistent: own results pass (the other tests break one thing)."""
+    code, out, err = check_file(capsys, tmp_path, made(version))
+    assert code == 0 and err == "", err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_duplicate_tcid_exit_2(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    a, b = vdoc["vectors"][0], vdoc["vectors"][1]
+    for g in vdoc["testGroups"]:  # b leaves its group for a's, so that only the tcId is wrong
+        if b["tcId"] in g["tcIds"]:
+            g["tcIds"].remove(b["tcId"])
+            g.get("tests", [b]).remove(b) if "tests" in g else None
+    b["tcId"] = a["tcId"]
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "duplicate tcId" in err and a["id"] in err and b["id"] in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_duplicate_id_exit_2(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    vdoc["vectors"][1]["id"] = vdoc["vectors"][0]["id"]
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "duplicate" in err and vdoc["vectors"][0]["id"] in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_group_lists_unknown_tcid(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    vdoc["testGroups"][0]["tcIds"].append(99999)
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "99999" in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_vector_in_two_groups(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    tc = vdoc["testGroups"][0]["tcIds"][0]
+    vdoc["testGroups"][1]["tcIds"].append(tc)
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and f"tcId {tc}" in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_vector_in_no_group(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    g = vdoc["testGroups"][0]
+    tc = g["tcIds"].pop()
+    if "tests" in g:
+        g["tests"].pop()
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "no group" in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_removed_group_caught(version, schema21, tmp_path, capsys):
+    """A group taken out with all its vectors (a consistent smaller file) no longer checks its variant."""
+    vdoc = made(version)
+    g = vdoc["testGroups"].pop(3)
+    drop = set(g["tcIds"])
+    vdoc["vectors"] = [v for v in vdoc["vectors"] if v["tcId"] not in drop]
+    vdoc["numberOfVectors"] = len(vdoc["vectors"])
+    used = {f for v in vdoc["vectors"] for f in v["flags"]}
+    vdoc["notes"] = {k: x for k, x in vdoc["notes"].items() if k in used}
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and f"{g['stage']}/{g['variant']}" in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_relabelled_group_caught(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    g = next(g for g in vdoc["testGroups"] if g["stage"] == "plane")
+    g["variant"] = next(v for v in ("svd", "eq1") if v != g["variant"])
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "plane/" in err, err
+    vdoc = made(version)
+    for v in vdoc["vectors"]:  # the group and its vectors relabelled together: a variant goes unchecked
+        if v["stage"] == "plane" and v["variant"] == "eq1":
+            v["variant"] = "svd"
+    for g in vdoc["testGroups"]:
+        if g["stage"] == "plane" and g["variant"] == "eq1":
+            g["variant"] = "svd"
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "plane/eq1" in err, err
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_flag_without_note(version, schema21, tmp_path, capsys):
+    vdoc = made(version)
+    flag = vdoc["vectors"][0]["flags"][0]
+    del vdoc["notes"][flag]
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and flag in err and "note" in err, err
+
+
+def test_nested_tests_must_equal_the_flat_list(schema21, tmp_path, capsys):
+    """2.1: a group's nested tests are the flat list's vectors; a file where they differ is malformed."""
+    vdoc = made("2.1")
+    g = vdoc["testGroups"][0]
+    g["tests"] = json.loads(json.dumps(g["tests"]))
+    g["tests"][0]["comment"] = "a different vector for 2.1 readers"
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "tests" in err, err
+
+
+PERMISSIVE = {"$schema": "http://json-schema.org/draft-07/schema#", "type": "object"}
+
+
+def test_own_schema_only(doc, tmp_path, capsys):
+    """A vector file that names its own schema, or has a vectors.schema.json beside it, is still validated
+    against the checker's packaged schema."""
+    vdoc = made("2.0")
+    vdoc["vectors"][0]["comment"] = 5  # the schema wants a string
+    vdoc["vectors"][1]["surprise"] = True  # and no unknown fields
+    (tmp_path / "vectors.schema.json").write_text(json.dumps(PERMISSIVE))
+    (tmp_path / "evil.schema.json").write_text(json.dumps(PERMISSIVE))
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err) and "vectors/0" in err, err
+    vdoc["schema"] = "evil.schema.json"
+    code, _, err = check_file(capsys, tmp_path, vdoc)
+    assert code == 2 and one_line(err), err
+
+
+def _child(args, stdin=None, timeout=60):
+    return subprocess.run([sys.executable, "-m", "rotref", "check", *map(str, args)], input=stdin,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("which", ["vectors", "results"])
+def test_named_pipe_refused_without_blocking(doc, tmp_path, which):
+    """A FIFO with no writer: exit 2 at once ('not a regular file'), never a hang (timeout fails the test)."""
+    import os
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    good = write(tmp_path, "r.json", {"results": own(doc)})
+    args = [fifo, good] if which == "vectors" else [VECTORS, fifo]
+    p = _child(args, timeout=60)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "not a regular file" in p.stderr, p.stderr
+
+
+def test_directory_and_device_refused(doc, tmp_path, capsys):
+    good = write(tmp_path, "r.json", {"results": own(doc)})
+    for path, kind in ((tmp_path, "directory"), ("/dev/null", "device")):
+        code, _, err = run(capsys, VECTORS, path) if kind == "device" else run(capsys, path, good)
+        assert code == 2 and one_line(err) and "not a regular file" in err and kind in err, err
+
+
+def test_dash_reads_standard_input(doc, tmp_path):
+    good = write(tmp_path, "r.json", {"results": own(doc)})
+    p = _child([VECTORS, "-"], stdin=Path(good).read_text())
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    rows = ["id,field,value"] + [f"{PLANE},normal.{j},{x!r}" for j, x in enumerate(own(doc)[PLANE]["normal"])]
+    rows.append(f"{PLANE},offset,{own(doc)[PLANE]['offset']!r}")
+    p = _child([VECTORS, "-", "--id", PLANE], stdin="\n".join(rows) + "\n")
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    p = _child(["-", good], stdin=VECTORS.read_text())
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    p = _child(["-", "-"], stdin="")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "standard input" in p.stderr, p.stderr
+
+
+def test_refusal_untested_reported_and_strict_fails(doc, tmp_path, capsys):
+    """Leaving out every invalid vector's entry (a harness that crashes on bad input) is reported; --strict
+    fails it, naming the vectors."""
+    res = {k: x for k, x in own(doc).items() if "error" not in x}
+    invalid = [v["id"] for v in doc["vectors"] if v["result"] == "invalid"]
+    rfile = write(tmp_path, "r.json", {"results": res})
+    code, out, err = run(capsys, VECTORS, rfile)
+    assert code == 0 and err == "" and f"{len(invalid)} refusal untested" in out, out[-400:]
+    code, out, err = run(capsys, VECTORS, rfile, "--strict")
+    assert code == 1 and err == "" and all(i in out.splitlines()[-1] for i in invalid), out[-400:]
+    code, out, err = run(capsys, VECTORS, write(tmp_path, "all.json", {"results": own(doc)}), "--strict")
+    assert code == 0 and err == ""
+    res[invalid[0]] = doc["vectors"][0]["expected"]  # an answer where a refusal is due: a failure as before
+    code, out, err = run(capsys, VECTORS, write(tmp_path, "r2.json", {"results": res}))
+    assert code == 1 and out.splitlines()[-1] == f"FAILED: {invalid[0]}"
