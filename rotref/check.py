@@ -1,6 +1,11 @@
 """Check another implementation's results against the test vectors: ``python -m rotref check VECTORS RESULTS``.
 
-RESULTS is either JSON::
+The rules, stages and formats are set out for implementers in the book's Specification chapter
+(``book/_build/html/notebooks/specification.html``); the JSON Schemas of the vector file, the results
+file and the report are in rotref's ``data/`` (``python -m rotref vectors --schemas`` rewrites them from
+the registry :mod:`rotref.spec`). Either argument may be ``-``, standard input.
+
+RESULTS (``data/results.schema.json``) is either JSON::
 
     {"results": {"<vector id>": {"center": [x, y, z], "radius": r}, "<invalid id>": {"error": "why"}}}
 
@@ -9,15 +14,27 @@ one row per number, ``field`` being a path into ``expected`` (``radius``, ``cent
 ``directions.1.2``); a refusal is the row ``<id>,error,<message>``. ``python -m rotref vectors
 --template`` writes a skeleton to fill in.
 
+The vector file
+---------------
+Formats 2.0 and 2.1 are read, each validated against the checker's own schema only
+(:data:`VECTOR_SCHEMAS`, found from the rotref package; a schema named by the file or lying beside it is
+never read). Then: ids and tcIds are unique; every tcId a group lists exists, every vector is in exactly
+one group, of its own stage and variant; every group is a stage and variant of the registry and every
+stage and variant of the registry has a group (a removed or relabelled group is caught; format 2.0:
+:data:`GROUPS_2_0`); 2.1's nested ``tests`` are the flat list's vectors; every flag used has a note.
+Only regular files are read (a named pipe, device or directory is refused without blocking).
+
 Rules
 -----
 * a ``valid`` vector passes when every number of every expected field is within that field's absolute
   tolerance; it fails when a number is outside, non-finite, when a whole field is missing, or when the
   entry is a refusal; a valid vector without an entry fails (``missing``);
 * an ``invalid`` vector passes when its entry is a refusal (``{"error": "..."}``) and fails when the
-  entry gives numbers; without an entry it is ``skipped`` and does not fail;
+  entry gives numbers; without an entry it is a *refusal untested*: reported (skipped), and with
+  ``--strict`` a failure (``missing``), so that a harness that crashes on bad input cannot pass;
 * an ``acceptable`` vector (either answer is defensible; its flags say why) passes when refused and
-  when answered within tolerance, fails when answered outside it, and is ``skipped`` without an entry;
+  when answered within tolerance, fails when answered outside it, and without an entry is untested
+  as an invalid one;
 * vectors left out by ``--stage``, ``--variant`` or ``--id`` are ``skipped`` (not failures);
 * entries for unknown ids are ignored (counted); fields of an entry that ``expected`` does not have
   (``"converged": true``, ``"iterations": 7``, ...) are ignored whatever their type;
@@ -29,38 +46,44 @@ Rules
   infinity), the strings ``"NaN"``, ``"Infinity"``, ``"-Infinity"`` as in the vector file, and also
   the bare tokens ``NaN``, ``Infinity``, ``-Infinity`` that Python's ``json`` writes: all are numbers,
   and a non-finite number fails its vector (exit 1), never a malformed file. The vector file itself
-  must be strict JSON (no bare tokens) and valid against its JSON Schema.
+  must be strict JSON (no bare tokens).
 
-Digits agreed are the log relative error of NIST StRD, ``min(15, -log10(|got - want| / |want|))``
-(``-log10 |got|`` when ``want`` is 0), the smallest over a vector's numbers, 0 when negative.
+Digits agreed, beside each verdict, are NIST StRD's log relative error ``-log10(|got - want| /
+|want|)`` (the absolute error's digits ``-log10 |got - want|`` when ``want`` is 0), capped at the
+field's certified accuracy (its ``accuracy``, at most 15) and at least 0, the smallest over a vector's
+numbers. A group's ``minimumLre`` (format 2.1), when given, is reported against; the verdict is the
+tolerance's.
 
 Exit status (see :data:`EXIT_CODES`): 0 every selected valid vector passes and no invalid vector is
-accepted; 1 otherwise (each failing vector is named); 2 with one line on stderr when a file is
-missing, too large (more than :data:`MAX_BYTES`), not UTF-8, truncated or malformed JSON/CSV, of the
-wrong shape or type, or a vector file that breaks its schema. A closed standard output (``check ... |
-head -1``) does not change the status.
+accepted (with ``--strict``: and every one refused); 1 otherwise (each failing vector is named); 2 with
+one line on stderr when a file is missing, not a regular file, too large (more than :data:`MAX_BYTES`),
+not UTF-8, truncated or malformed JSON/CSV, of the wrong shape or type, or a vector file that breaks
+its schema or whose groups do not match its vectors or the registry. A closed standard output
+(``check ... | head -1``) does not change the status.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import hashlib
+import dataclasses
 import io
 import json
 import math
 import os
+import stat
 import sys
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn, TypeGuard
 
-from rotref import _tree, spec
+from rotref import _jsonschema, _tree, spec
 from rotref._cli import ArgumentParser
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "EXIT_CODES", "Outcome", "load_vectors", "load_results", "compare",
-           "format_table", "summary", "report", "digits_agreed", "parse_args", "main", "results_from_dict"]
+           "format_table", "summary", "report", "digits_agreed", "parse_args", "main", "results_from_dict",
+           "VECTOR_SCHEMAS", "RESULTS_SCHEMA", "GROUPS_2_0", "SPEC_PAGE", "SEE_SPEC", "LRE_CAP"]
 
 MAX_BYTES = 50 * 1024 * 1024
 """Largest vector or results file accepted (bytes)."""
@@ -72,7 +95,7 @@ LRE_CAP = 15
 """Digits agreed are capped at 15, as in NIST StRD."""
 
 REPORT_SCHEMA = spec.SCHEMA_FILES["report"]
-REPORT_VERSION = "1.0"
+REPORT_VERSION = "1.1"
 
 EXIT_CODES = {
     0: "every selected valid vector passed and no invalid vector was accepted",
@@ -82,6 +105,34 @@ EXIT_CODES = {
 }
 
 _DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+"""rotref's data folder, found from the package itself: the checker's schemas live there and only there."""
+
+VECTOR_SCHEMAS: dict[str, str] = {"2.0": "vectors-2.0.schema.json", "2.1": spec.SCHEMA_FILES["vectors"]}
+"""Vector file format version -> the checker's own schema for it (in rotref's ``data/``; 2.0 frozen)."""
+
+RESULTS_SCHEMA = "results.schema.json"
+"""The results file's schema (in rotref's ``data/``): the JSON form, and the CSV header in ``x-csv``."""
+
+SPEC_PAGE = "book/_build/html/notebooks/specification.html"
+"""The book's Specification chapter (its path in the built book): the stages, the rules, the formats."""
+
+SEE_SPEC = (f"see the Specification chapter ({SPEC_PAGE}) and the schemas "
+            "('python -m rotref vectors --schemas')")
+
+_GROUPS_2_0 = {
+    "plane": "svd eq1",
+    "classical_circle": "sphere_plane_eq1 sphere_plane_svd sphere_center kasa_plane geometric_plane "
+                        "circumcircle_first3 circumcircle_last3",
+    "bisectors": "midpoint first_point",
+    "equal_weight": "geometric midpoint_squared_eq6 as_printed midpoint_squared_eq6_feet",
+    "meeting_point": "squared sum", "weighted_radius": "eq7", "distortion": "printed brown",
+    "projection": "minus plus none", "intersection": "minus plus none", "resection": "minus",
+    "circle_fit_2d": "kasa pratt taubin hyper geometric", "circle_fit": "kasa pratt taubin hyper geometric",
+    "weighting": "as_printed", "iteration": "record"}
+GROUPS_2_0: frozenset[tuple[str, str]] = frozenset((st, va) for st, names in _GROUPS_2_0.items()
+                                                   for va in names.split())
+"""The test groups (stage, variant) every format-2.0 file has: its 39 groups (none for resection
+plus/none). From format 2.1 on, every stage and variant of the registry has a group."""
 RESULTS = spec.RESULTS
 """What a vector may require (the registry's :data:`rotref.spec.RESULTS`)."""
 
@@ -100,9 +151,17 @@ class Outcome:
     result: str = "valid"
     tc_id: int | None = None
     worst_field: str | None = None
-    digits: float = math.nan  # digits agreed (LRE), smallest over the numbers
+    digits: float = math.nan  # digits agreed (LRE), smallest over the numbers, capped at their accuracy
     objective: tuple | None = None  # (certified, computed from the entry, its rounding bound) for fits
     selected: bool = True
+    untested: bool = False  # an invalid or acceptable vector without an entry (a refusal untested)
+    digits_cap: float = math.nan  # the certified accuracy (digits) that capped ``digits``
+    minimum_digits: float | None = None  # the group's minimumLre, when the vector file gives one
+
+    @property
+    def below_minimum(self) -> bool:
+        """Digits agreed below the group's documented minimum (reported; the verdict is the tolerance's)."""
+        return self.minimum_digits is not None and not math.isnan(self.digits) and self.digits < self.minimum_digits
 
     @property
     def failed(self) -> bool:
@@ -121,20 +180,55 @@ class Outcome:
 # reading
 
 
-def _read_text(path: str, what: str) -> str:
-    try:
-        size = os.stat(path).st_size
-    except OSError as exc:
-        raise ValueError(f"{what} file {path!r}: cannot read ({exc.strerror or exc})") from None
-    if size > MAX_BYTES:
-        raise ValueError(f"{what} file {path!r} is too large ({size} bytes; the limit is {MAX_BYTES})")
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_BYTES + 1)
-    except OSError as exc:
-        raise ValueError(f"{what} file {path!r}: cannot read ({exc.strerror or exc})") from None
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a device"),
+                       (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a file"
+
+
+def _read_bytes(path: str, what: str) -> bytes:
+    """The bytes of ``path`` (``-``: standard input), refusing anything but a regular file without blocking.
+
+    The file is stat'ed before it is opened and opened with ``O_NONBLOCK``, so that a named pipe with
+    no writer, a device or a directory is refused at once instead of hanging the checker.
+    """
+    if path == "-":
+        stream = getattr(sys.stdin, "buffer", None)
+        if stream is None:
+            raise ValueError(f"{what} from standard input: no standard input")
+        data = stream.read(MAX_BYTES + 1)
+    else:
+        try:
+            mode = os.stat(path).st_mode
+            if not stat.S_ISREG(mode):
+                raise ValueError(f"{what} file {path!r} is not a regular file ({_kind(mode)})")
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+        except OSError as exc:
+            raise ValueError(f"{what} file {path!r}: cannot read ({exc.strerror or exc})") from None
+        try:
+            info = os.fstat(fd)  # the file opened may not be the one stat'ed (replaced in between)
+            if not stat.S_ISREG(info.st_mode):
+                raise ValueError(f"{what} file {path!r} is not a regular file ({_kind(info.st_mode)})")
+            if info.st_size > MAX_BYTES:
+                raise ValueError(f"{what} file {path!r} is too large ({info.st_size} bytes; the limit is "
+                                 f"{MAX_BYTES})")
+            with os.fdopen(fd, "rb") as fh:
+                fd = -1
+                data = fh.read(MAX_BYTES + 1)
+        except OSError as exc:
+            raise ValueError(f"{what} file {path!r}: cannot read ({exc.strerror or exc})") from None
+        finally:
+            if fd >= 0:
+                os.close(fd)
     if len(data) > MAX_BYTES:
         raise ValueError(f"{what} file {path!r} is too large (more than {MAX_BYTES} bytes)")
+    return data
+
+
+def _read_text(path: str, what: str) -> str:
+    data = _read_bytes(path, what)
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -238,38 +332,31 @@ def _match(shape: Any, given: Any, prefix: str, where: str) -> dict[str, float]:
     return out
 
 
-def _find_schema(path: str, name: str) -> Path | None:
-    for folder in (Path(path).resolve().parent, _DATA_DIR):
-        candidate = folder / name
-        if candidate.is_file():
-            return candidate
-    return None
-
-
-_VALIDATED: set[str] = set()  # digests of (schema, vector file) pairs already validated in this process
-
-
-def _validate_schema(doc: Mapping[str, Any], path: str, text: str) -> None:
-    """ValueError naming the first place where ``doc`` breaks ``data/vectors.schema.json``."""
+def _schema(name: str) -> Any:
+    """A schema of the checker's own package (``data/NAME`` beside the rotref package), compiled."""
+    path = _DATA_DIR / name
     try:
-        import jsonschema
-    except ImportError:  # pragma: no cover - jsonschema is a dependency
-        raise ValueError("cannot validate the vector file: the jsonschema package is not installed") from None
-    given = doc.get("schema")
-    name = Path(given if isinstance(given, str) else spec.SCHEMA_FILES["vectors"]).name
-    where = _find_schema(path, name)
-    if where is None:
-        raise ValueError(f"vectors file {path!r}: schema {name!r} not found next to it nor in rotref's data/")
-    schema_text = where.read_text(encoding="utf-8")
-    digest = hashlib.sha256((schema_text + "\0" + text).encode("utf-8", "surrogatepass")).hexdigest()
-    if digest in _VALIDATED:
-        return
-    schema = json.loads(schema_text)
-    error = jsonschema.exceptions.best_match(jsonschema.Draft7Validator(schema).iter_errors(doc))
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"the checker's own schema {str(path)!r} cannot be read ({exc}); reinstall rotref") from None
+    return _jsonschema.compile_schema(doc)
+
+
+def _place(path: tuple) -> str:
+    return "/".join(str(p) for p in path) or "top level"
+
+
+def _validate_vectors(doc: Mapping[str, Any], path: str, version: str) -> None:
+    """ValueError naming the first place where ``doc`` breaks the checker's schema for ``version``.
+
+    The schema is the checker's own (:data:`VECTOR_SCHEMAS`, in rotref's ``data/``): a ``schema`` named
+    by the vector file, or a schema file beside it, is never read.
+    """
+    name = VECTOR_SCHEMAS[version]
+    error = _schema(name).error(doc)
     if error is not None:
-        place = "/".join(str(p) for p in error.absolute_path) or "top level"
-        raise ValueError(f"vectors file {path!r} breaks {name} at {place}: {error.message[:160]}")
-    _VALIDATED.add(digest)
+        raise ValueError(f"vectors file {path!r} breaks {Path(name).name} (format {version}) at "
+                         f"{_place(error.path)}: {error.message[:160]}; {SEE_SPEC}")
 
 
 def _group_vectors(doc: Mapping[str, Any]) -> list[Any]:
@@ -284,34 +371,120 @@ def _group_vectors(doc: Mapping[str, Any]) -> list[Any]:
     return out
 
 
+def _duplicates(items: Iterable[tuple[Any, str]]) -> dict[Any, list[str]]:
+    """``{key: [ids]}`` of the keys that occur more than once."""
+    seen: dict[Any, list[str]] = {}
+    for key, vid in items:
+        seen.setdefault(key, []).append(vid)
+    return {k: v for k, v in seen.items() if len(v) > 1}
+
+
+def _unique_ids(items: Sequence[Mapping[str, Any]], where: str) -> None:
+    """ValueError naming every duplicate id and tcId (``--id`` would select two vectors)."""
+    problems = []
+    for name in ("id", "tcId"):
+        dups = _duplicates((v.get(name), str(v.get("id"))) for v in items if name in v)
+        problems += [f"duplicate {name} {key!r} ({', '.join(ids[:3])})" for key, ids in list(dups.items())[:3]]
+    if problems:
+        raise ValueError(f"{where}: {'; '.join(problems)}")
+
+
+def _check_groups(doc: Mapping[str, Any], items: Sequence[Mapping[str, Any]], version: str, where: str) -> None:
+    """The test groups against the vectors and the checker's registry (:mod:`rotref.spec`).
+
+    Every tcId a group lists exists and every vector is in exactly one group, of its own stage and
+    variant; every group's stage and variant is one the registry knows and every stage and variant the
+    registry knows has a group (:data:`GROUPS_2_0` for format 2.0 files, which had none for two); a
+    group's nested ``tests`` (format 2.1) are the flat list's vectors; every flag used has a note.
+    """
+    by_tc = {v["tcId"]: v for v in items if "tcId" in v}
+    group_of: dict[Any, int] = {}
+    known = {(st, va) for st in spec.stages() for va in spec.variants(st)}
+    present = set()
+    flat = isinstance(doc.get("vectors"), list)
+    for k, group in enumerate(doc.get("testGroups") or []):
+        pair = (group.get("stage"), group.get("variant"))
+        label = f"{pair[0]}/{pair[1]}"
+        if pair not in known:
+            raise ValueError(f"{where}: testGroups[{k}] is {label}, a stage/variant the checker's registry "
+                             f"(rotref.spec) does not have; {SEE_SPEC}")
+        present.add(pair)
+        tcs = group.get("tcIds")
+        if tcs is None and not flat:
+            tcs = [t.get("tcId") for t in group.get("tests", []) if isinstance(t, dict)]
+        for tc in tcs or []:
+            if tc not in by_tc:
+                raise ValueError(f"{where}: testGroups[{k}] ({label}) lists tcId {tc!r}, which no vector has")
+            if tc in group_of:
+                other = group_of[tc]
+                raise ValueError(f"{where}: tcId {tc} ({by_tc[tc]['id']}) is in "
+                                 + (f"testGroups[{k}] twice" if other == k else
+                                    f"testGroups[{other}] and testGroups[{k}]") + " (each vector is in one group)")
+            group_of[tc] = k
+            vec = by_tc[tc]
+            if (vec.get("stage"), vec.get("variant")) != pair:
+                raise ValueError(f"{where}: vector {vec['id']!r} is {vec.get('stage')}/{vec.get('variant')} but "
+                                 f"its group testGroups[{k}] is {label}")
+        tests = group.get("tests")
+        if flat and tests is not None:
+            if [t.get("tcId") if isinstance(t, dict) else None for t in tests] != list(tcs or []):
+                raise ValueError(f"{where}: testGroups[{k}] ({label}): its tests are not the vectors its tcIds "
+                                 f"list, in that order")
+            for t in tests:
+                if t != by_tc[t["tcId"]]:
+                    raise ValueError(f"{where}: testGroups[{k}] ({label}): its tests differ from the flat "
+                                     f"'vectors' list at tcId {t['tcId']} (a 2.0 and a 2.1 reader would check "
+                                     f"different vectors)")
+    loose = [v for v in items if v.get("tcId") not in group_of]
+    if loose:
+        raise ValueError(f"{where}: vector {loose[0].get('id')!r} (tcId {loose[0].get('tcId')}) is in no group"
+                         + (f" ({len(loose)} vectors in all)" if len(loose) > 1 else ""))
+    required = GROUPS_2_0 if version == "2.0" else known
+    missing = sorted(required - present)
+    if missing:
+        raise ValueError(f"{where}: no test group for {', '.join(f'{a}/{b}' for a, b in missing[:4])}, which the "
+                         f"checker's registry (rotref.spec) has: a group removed or relabelled?; {SEE_SPEC}")
+    notes = doc.get("notes") or {}
+    for vec in items:
+        for flag in vec.get("flags") or []:
+            if flag not in notes:
+                raise ValueError(f"{where}: flag {flag!r} of vector {vec['id']!r} has no note in 'notes'")
+
+
 def load_vectors(path: str, validate: bool = True) -> list[dict]:
-    """The vectors of a vector file, checked against its schema and for what the checker relies on.
+    """The vectors of a vector file (format 2.0 or 2.1), checked against the checker's own schema, for
+    unique ids and tcIds, and for groups that match the vectors and the registry.
 
     Returns a list of dicts with ``id``, ``tcId``, ``stage``, ``variant``, ``result``, ``flags``, and
     for valid and acceptable vectors ``expected`` (the trees), ``leaves`` (``{field: {path:
-    number}}``) and ``tolerance`` (``{field: number}``).
+    number}}``), ``tolerance`` and ``accuracy`` (``{field: number}``) and ``minimum_lre`` (the group's
+    ``minimumLre`` or None). ``validate=False`` skips the schema (the other checks stay).
     """
     text = _read_text(path, "vectors")
     doc = _parse_json(text, path, "vectors", strict=True)
     where = f"vectors file {path!r}"
     if not isinstance(doc, dict) or not (isinstance(doc.get("vectors"), list)
                                          or isinstance(doc.get("testGroups"), list)):
-        raise ValueError(f"{where}: expected an object with a list 'vectors' (or 'testGroups')")
+        raise ValueError(f"{where}: expected an object with a list 'vectors' (or 'testGroups'); {SEE_SPEC}")
+    version = doc.get("version")
+    if version not in VECTOR_SCHEMAS:
+        raise ValueError(f"{where}: format version {str(version)[:20]!r} is not one this checker reads "
+                         f"({', '.join(VECTOR_SCHEMAS)}); {SEE_SPEC}")
     items = _group_vectors(doc)
     if not items:
         raise ValueError(f"{where}: holds no vectors (an empty file checks nothing)")
     if validate:
         if not isinstance(doc.get("vectors"), list):  # Wycheproof layout: validate its flat equivalent
-            groups = [{k: v for k, v in g.items() if k != "tests"} for g in doc["testGroups"] if isinstance(g, dict)]
+            groups = [g if version != "2.0" else {k: v for k, v in g.items() if k != "tests"}
+                      for g in doc["testGroups"] if isinstance(g, dict)]
             for g, full in zip(groups, doc["testGroups"]):
                 g.setdefault("tcIds", [t.get("tcId") for t in full.get("tests", []) if isinstance(t, dict)])
-            doc = dict(doc, testGroups=groups, vectors=items)
-            text = json.dumps(doc, sort_keys=True)
-        _validate_schema(doc, path, text)
+            _validate_vectors(dict(doc, testGroups=groups, vectors=items), path, version)
+        else:
+            _validate_vectors(doc, path, version)
     count = doc.get("numberOfVectors")
     if count is not None and count != len(items):
         raise ValueError(f"{where}: numberOfVectors is {count} but the file holds {len(items)} vectors")
-    out, seen = [], set()
     for k, vec in enumerate(items):
         if not isinstance(vec, dict):
             raise ValueError(f"{where}: vectors[{k}] is not an object")
@@ -319,9 +492,15 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
         if not isinstance(vid, str) or not vid:
             raise ValueError(f"{where}: vectors[{k}] has no string 'id'")
         _text(vid, where, f"vectors[{k}].id")
-        if vid in seen:
-            raise ValueError(f"{where}: duplicate vector id {vid!r}")
-        seen.add(vid)
+    _unique_ids(items, where)
+    _check_groups(doc, items, version, where)
+    minimum = {}
+    for group in doc["testGroups"]:
+        for tc in group.get("tcIds") or [t.get("tcId") for t in group.get("tests", [])]:
+            minimum[tc] = group.get("minimumLre")
+    out = []
+    for vec in items:
+        vid = vec["id"]
         stage, result = vec.get("stage"), vec.get("result")
         if not isinstance(stage, str):
             raise ValueError(f"{where}: vector {vid!r} has no string 'stage'")
@@ -330,7 +509,8 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
         tc = vec.get("tcId")
         item = {"id": vid, "stage": stage, "variant": str(vec.get("variant", "")), "result": result,
                 "tcId": tc if isinstance(tc, int) and not isinstance(tc, bool) else None,
-                "flags": list(vec.get("flags") or []), "objective": vec.get("objective")}
+                "flags": list(vec.get("flags") or []), "objective": vec.get("objective"),
+                "minimum_lre": minimum.get(tc)}
         if _is_number(vec.get("objective")) and stage in _OBJECTIVE_STAGES:
             item["points"] = vec.get("inputs", {}).get("points")
         if result != "invalid":
@@ -339,7 +519,8 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
                 raise ValueError(f"{where}: {result} vector {vid!r} has no 'expected' object")
             if not isinstance(tolerance, dict):
                 raise ValueError(f"{where}: {result} vector {vid!r} has no 'tolerance' object")
-            item["expected"], item["leaves"], item["tolerance"] = {}, {}, {}
+            accuracy = vec.get("accuracy") if isinstance(vec.get("accuracy"), dict) else {}
+            item["expected"], item["leaves"], item["tolerance"], item["accuracy"] = {}, {}, {}, {}
             for name, value in expected.items():
                 leaves = _flatten(value, name, f"{where}: vector {vid!r} expected")
                 if not all(math.isfinite(x) for x in leaves.values()):
@@ -351,6 +532,8 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
                 item["expected"][name] = value
                 item["leaves"][name] = leaves
                 item["tolerance"][name] = float(tol)
+                acc = accuracy.get(name)
+                item["accuracy"][name] = float(min(acc, LRE_CAP)) if _is_number(acc) and acc >= 0 else float(LRE_CAP)
         out.append(item)
     return out
 
@@ -365,10 +548,29 @@ class Results(dict[str, dict[str, Any]]):
     unknown: int = 0
 
 
+def _results_schema() -> dict[str, Any]:
+    """The checker's results schema (``data/results.schema.json``), as JSON and compiled."""
+    path = _DATA_DIR / RESULTS_SCHEMA
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"the checker's own schema {str(path)!r} cannot be read ({exc}); reinstall rotref") from None
+    return {"json": doc, "validator": _jsonschema.compile_schema(doc)}
+
+
 def _results_from_json(doc: Any, path: str, shapes: _Shapes | None) -> Results:
     where = f"results file {path!r}"
     if not isinstance(doc, dict) or not isinstance(doc.get("results"), dict):
-        raise ValueError(f"{where}: expected an object {{\"results\": {{\"<vector id>\": {{...}}}}}}")
+        raise ValueError(f"{where}: expected an object {{\"results\": {{\"<vector id>\": {{...}}}}}} "
+                         f"(data/{RESULTS_SCHEMA})")
+    out = _results_entries(doc, where, shapes)
+    error = _results_schema()["validator"].error(doc)
+    if error is not None:
+        raise ValueError(f"{where} breaks {RESULTS_SCHEMA} at {_place(error.path)}: {error.message[:160]}")
+    return out
+
+
+def _results_entries(doc: dict, where: str, shapes: _Shapes | None) -> Results:
     out = Results()
     for vid, entry in doc["results"].items():
         _text(vid, where, "an id")
@@ -413,8 +615,10 @@ def _results_from_csv(text: str, path: str, shapes: _Shapes | None) -> Results:
         raise ValueError(f"{where}: empty (expected the header id,field,value)") from None
     except csv.Error as exc:
         raise ValueError(f"{where}: malformed CSV ({exc})") from None
-    if [h.strip() for h in header] != ["id", "field", "value"]:
-        raise ValueError(f"{where}: the header must be id,field,value, got {','.join(header)[:60]!r}")
+    want = _results_schema()["json"]["x-csv"]["header"]
+    if [h.strip() for h in header] != want:
+        raise ValueError(f"{where}: the header must be {','.join(want)} (data/{RESULTS_SCHEMA}), got "
+                         f"{','.join(header)[:60]!r}")
     out = Results()
     unknown_ids: set[str] = set()
     paths: dict[str, set[str]] = {}  # "vid\0field" -> expected leaf paths (cached)
@@ -511,15 +715,23 @@ def load_results(path: str, vectors: list[dict] | None = None) -> Results:
 # comparing
 
 
-def digits_agreed(got: float, want: float) -> float:
-    """Log relative error as NIST StRD: ``min(15, -log10(|got - want| / |want|))``, at least 0."""
+def digits_agreed(got: float, want: float, cap: float = LRE_CAP) -> float:
+    """Digits agreed, the log relative error of NIST StRD: ``-log10(|got - want| / |want|)``.
+
+    When ``want`` is 0 the absolute error's digits, ``-log10 |got|``. Capped at ``cap``, the certified
+    accuracy of the value (digits; at most :data:`LRE_CAP`), and at least 0; a non-finite ``got`` agrees
+    in no digit.
+    """
+    cap = min(float(cap), float(LRE_CAP))
     if not math.isfinite(got):
         return 0.0
     err = abs(got - want)
     if err == 0:
-        return float(LRE_CAP)
+        return cap
     rel = err / abs(want) if want != 0 else err
-    return max(0.0, min(float(LRE_CAP), -math.log10(rel)))
+    if rel == 0:  # the relative error underflowed: agreement beyond any cap
+        return cap
+    return max(0.0, min(cap, -math.log10(rel)))
 
 
 def _legacy_shape_check(vid: str, field: str, expected_leaves: Mapping[str, float], given: Mapping[str, Any],
@@ -576,12 +788,18 @@ def _select(vec: Mapping[str, Any], stages: Collection[str], variants: Collectio
 
 
 def compare(vectors: list[dict], results: dict, results_path: str = "results", stages: Collection[str] = (),
-            variants: Collection[str] = (), ids: Collection[str] = ()) -> list[Outcome]:
-    """One :class:`Outcome` per vector, in file order; vectors not selected by the filters are skipped."""
+            variants: Collection[str] = (), ids: Collection[str] = (), strict: bool = False) -> list[Outcome]:
+    """One :class:`Outcome` per vector, in file order; vectors not selected by the filters are skipped.
+
+    An invalid or acceptable vector without an entry is a refusal untested (``untested``): skipped, or
+    with ``strict`` missing (a failure), so that a harness that crashes on bad input cannot pass.
+    """
     out = []
     for vec in vectors:
         vid, stage = vec["id"], vec["stage"]
-        base = dict(variant=vec.get("variant", ""), result=vec["result"], tc_id=vec.get("tcId"))
+        minimum = vec.get("minimum_lre")
+        base = dict(variant=vec.get("variant", ""), result=vec["result"], tc_id=vec.get("tcId"),
+                    minimum_digits=float(minimum) if _is_number(minimum) else None)
         if not _select(vec, stages, variants, ids):
             out.append(Outcome(vid, stage, "skipped", math.nan, math.nan, "filtered out", selected=False, **base))
             continue
@@ -590,8 +808,9 @@ def compare(vectors: list[dict], results: dict, results_path: str = "results", s
         if vec["result"] == "invalid" or (vec["result"] == "acceptable" and (entry is None or refused)):
             why = "either answer is acceptable" if vec["result"] == "acceptable" else "refused as required"
             if entry is None:
-                out.append(Outcome(vid, stage, "skipped", math.nan, math.nan, f"{vec['result']} vector, no entry",
-                                   **base))
+                what = "refusal untested" if vec["result"] == "invalid" else "untested (a refusal or an answer passes)"
+                out.append(Outcome(vid, stage, "missing" if strict else "skipped", math.nan, math.nan,
+                                   f"{what}: no entry" + (" (--strict)" if strict else ""), untested=True, **base))
             elif refused:
                 out.append(Outcome(vid, stage, "pass", math.nan, math.nan, why, **base))
             else:
@@ -606,22 +825,26 @@ def compare(vectors: list[dict], results: dict, results_path: str = "results", s
                                f"refused a valid input: {entry['error'][:80]}", **base))
             continue
         worst = (-1.0, math.nan, math.nan, None)  # ratio, error, tolerance, field
-        digits = math.inf
+        digits, cap = math.inf, math.nan
         problems = []
         leaves_of = vec.get("leaves") or {f: _flatten(t, f, "") for f, t in vec["expected"].items()}
+        accuracy = vec.get("accuracy") or {}
         for name, leaves in leaves_of.items():
             tol = vec["tolerance"][name]
+            field_cap = float(accuracy.get(name, LRE_CAP))
             _legacy_shape_check(vid, name, leaves, entry, results_path)
             if not any(k in entry for k in leaves):
                 problems.append(f"{name} missing")
                 worst = (math.inf, math.inf, tol, name)
-                digits = 0.0
+                digits, cap = 0.0, field_cap
                 continue
             for key, want in leaves.items():
                 got = entry[key]
                 err = abs(got - want) if math.isfinite(got) else math.inf
                 ratio = err / tol if tol > 0 else (0.0 if err == 0 else math.inf)
-                digits = min(digits, digits_agreed(got, want))
+                d = digits_agreed(got, want, field_cap)
+                if d < digits:
+                    digits, cap = d, field_cap
                 if ratio > 1:
                     problems.append(f"{key} = {got!r}, expected {want!r} +- {tol:g}")
                 if ratio > worst[0]:
@@ -634,22 +857,37 @@ def compare(vectors: list[dict], results: dict, results_path: str = "results", s
             relation = ("higher: the solver stopped early or found another minimum" if mine - cert > rounding
                         else "not higher, to rounding: the objective is flat there")
             detail += f" (objective {mine:.10g}, certified {cert:.10g}; {relation})"
-        out.append(Outcome(vid, stage, status, worst[1], worst[2], detail, worst_field=worst[3],
-                           digits=digits if math.isfinite(digits) else math.nan, objective=objective, **base))
+        outcome = Outcome(vid, stage, status, worst[1], worst[2], detail, worst_field=worst[3],
+                          digits=digits if math.isfinite(digits) else math.nan, objective=objective,
+                          digits_cap=cap, **base)
+        if outcome.below_minimum:
+            note = f"{outcome.digits:.1f} digits agreed, below the group's minimum {outcome.minimum_digits:g}"
+            outcome = dataclasses.replace(outcome, detail=f"{detail}; {note}" if detail else note)
+        out.append(outcome)
     return out
 
 
+def _digits_text(o: Outcome) -> str:
+    if math.isnan(o.digits):
+        return "-"
+    text = f"{o.digits:.1f}/{o.digits_cap:.0f}" if math.isfinite(o.digits_cap) else f"{o.digits:.1f}"
+    if o.minimum_digits is not None:
+        text += f" {'<' if o.below_minimum else '>='} {o.minimum_digits:g}"
+    return text
+
+
 def format_table(outcomes: list[Outcome], failures_only: bool = False) -> str:
-    """The per-vector table of the selected vectors: id, stage, status, worst error / tolerance, digits."""
+    """The per-vector table of the selected vectors: id, stage, verdict, worst error / tolerance, and the
+    digits agreed beside the verdict (LRE / the certified accuracy, and the group's minimum if given)."""
     rows = [o for o in outcomes if o.selected and (o.failed or not failures_only)]
     width = max([len(o.id) for o in rows] + [2])
     swidth = max([len(o.stage) for o in rows] + [5])
-    lines = [f"{'id':<{width}}  {'stage':<{swidth}}  {'status':<7}  worst error / tolerance  digits"]
+    lines = [f"{'id':<{width}}  {'stage':<{swidth}}  {'status':<7}  {'digits':<11}  worst error / tolerance"]
     for o in rows:
         err = "-" if math.isnan(o.worst_error) else f"{o.worst_error:.2e} / {o.worst_tolerance:.2e}"
-        dig = "-" if math.isnan(o.digits) else f"{o.digits:.1f}"
-        detail = f"  {o.detail}" if o.detail and o.status != "pass" else ""
-        lines.append(f"{o.id:<{width}}  {o.stage:<{swidth}}  {o.status.upper():<7}  {err:<23}  {dig}{detail}")
+        status = "UNTESTED" if o.untested and o.status == "skipped" else o.status.upper()
+        detail = f"  {o.detail}" if o.detail and (o.status != "pass" or o.below_minimum) else ""
+        lines.append(f"{o.id:<{width}}  {o.stage:<{swidth}}  {status:<7}  {_digits_text(o):<11}  {err:<23}{detail}")
     return "\n".join(lines)
 
 
@@ -657,14 +895,23 @@ def _counts(outcomes: Sequence[Outcome]) -> dict[str, int]:
     return {s: sum(o.status == s for o in outcomes) for s in spec.VERDICTS}
 
 
+def _untested(outcomes: Sequence[Outcome]) -> list[Outcome]:
+    return [o for o in outcomes if o.untested and o.result == "invalid"]
+
+
 def summary(outcomes: list[Outcome], unknown: int = 0) -> str:
     """One summary line."""
     count = _counts(outcomes)
     filtered = sum(not o.selected for o in outcomes)
+    untested = len(_untested(outcomes))
+    others = sum(o.untested for o in outcomes) - untested
     text = (f"{len(outcomes)} vectors: {count['pass']} passed, {count['fail']} failed, {count['missing']} missing, "
-            f"{count['skipped']} skipped (")
-    text += (f"{filtered} filtered out, {count['skipped'] - filtered} invalid or acceptable without an entry)"
-             if filtered else "invalid vectors without an entry)")
+            f"{count['skipped']} skipped")
+    parts = [f"{filtered} filtered out"] if filtered else []
+    parts.append(f"{untested} refusal untested" + (" (no entry for an invalid vector)" if untested else ""))
+    if others:
+        parts.append(f"{others} acceptable without an entry")
+    text += f" ({', '.join(parts)})"
     if unknown:
         text += f"; {unknown} result(s) for unknown ids ignored"
     return text
@@ -675,8 +922,7 @@ def _num(x: float | None) -> float | None:
 
 
 def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknown: int = 0,
-           filters: Mapping[str, Collection[str]] | None = None) -> dict[str, Any]:
-
+           filters: Mapping[str, Collection[str]] | None = None, strict: bool = False) -> dict[str, Any]:
     """The machine-readable report (``--json``), valid against ``data/check-report.schema.json``."""
     count = _counts(outcomes)
     code = 1 if any(o.failed for o in outcomes) else 0
@@ -686,18 +932,21 @@ def report(outcomes: list[Outcome], vectors_path: str, results_path: str, unknow
         "vectors": str(vectors_path),
         "results": str(results_path),
         "filters": {k: sorted(v) for k, v in (filters or {}).items()},
+        "strict": strict,
         "summary": {"vectors": len(outcomes), "passed": count["pass"], "failed": count["fail"],
                     "missing": count["missing"], "skipped": count["skipped"],
                     "filteredOut": sum(not o.selected for o in outcomes), "unknownResults": unknown,
-                    "exitCode": code},
+                    "refusalUntested": len(_untested(outcomes)), "untested": sum(o.untested for o in outcomes),
+                    "belowMinimumDigits": sum(o.below_minimum for o in outcomes), "exitCode": code},
         "outcomes": [{"id": o.id, "tcId": o.tc_id, "stage": o.stage, "variant": o.variant, "result": o.result,
-                      "verdict": o.status, "worstField": o.worst_field,
+                      "verdict": o.status, "untested": o.untested, "worstField": o.worst_field,
                       "worstError": None if math.isnan(o.worst_error) else
                       (o.worst_error if math.isfinite(o.worst_error) else "Infinity"),
                       "tolerance": _num(o.worst_tolerance),
                       "errorOverTolerance": None if math.isnan(o.ratio) else
                       (o.ratio if math.isfinite(o.ratio) else "Infinity"),
-                      "digitsAgreed": _num(o.digits),
+                      "digitsAgreed": _num(o.digits), "digitsCap": _num(o.digits_cap),
+                      "minimumDigits": o.minimum_digits, "belowMinimum": o.below_minimum,
                       "objective": None if o.objective is None else
                       {"certified": o.objective[0], "computed": o.objective[1]},
                       "detail": o.detail}
@@ -715,23 +964,34 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
               + "\n\nnumbers in RESULTS: JSON numbers of any length, the strings \"NaN\", \"Infinity\", "
                 "\"-Infinity\" or the bare\ntokens NaN, Infinity, -Infinity; a non-finite number fails its vector "
                 "(status 1).\nfields a vector does not expect are ignored; an entry with \"error\" and numbers is "
-                "malformed (2).")
+                "malformed (2).\nan invalid vector without an entry is reported as 'refusal untested' (a failure "
+                "under --strict).\ndigits: the digits agreed (NIST StRD's LRE) / the certified accuracy, and the "
+                "group's minimum.\n\n"
+                f"the rules, the stages and the formats: the book's Specification chapter,\n  {SPEC_PAGE}\n"
+                "the JSON Schemas (vector file, results file, this report): data/vectors.schema.json,\n"
+                f"  data/{RESULTS_SCHEMA}, data/{REPORT_SCHEMA} (rewrite: python -m rotref vectors --schemas)")
     parser = ArgumentParser(prog="python -m rotref check",
                             description="Compare an implementation's results with the test vectors; one line per "
-                                        "vector\n(see the module docstring of rotref.check for the rules).",
+                                        "vector with its verdict\nand the digits agreed (rules: the Specification "
+                                        f"chapter, {SPEC_PAGE}).",
                             epilog="examples:\n  python -m rotref check data/vectors.json results.json\n"
                                    "  python -m rotref check --stage plane --json report.json data/vectors.json "
-                                   "results.json\n  python -m rotref check data/vectors.json results.csv "
+                                   "results.json\n  my_harness | python -m rotref check data/vectors.json - "
+                                   "--strict\n  python -m rotref check data/vectors.json results.csv "
                                    "--failures-only\n\n" + epilog)
-    parser.add_argument("vectors", help="vector file written by 'python -m rotref vectors'")
-    parser.add_argument("results", help="results file: JSON {\"results\": {...}} or CSV id,field,value")
+    parser.add_argument("vectors", help="vector file written by 'python -m rotref vectors' (format 2.0 or 2.1; "
+                                        "'-': standard input)")
+    parser.add_argument("results", help="results file: JSON {\"results\": {...}} or CSV id,field,value "
+                                        f"(data/{RESULTS_SCHEMA}; '-': standard input)")
     parser.add_argument("--failures-only", action="store_true", help="list only failing or missing vectors")
+    parser.add_argument("--strict", action="store_true",
+                        help="fail invalid (and acceptable) vectors that have no entry: every refusal tested")
     parser.add_argument("--stage", action="append", metavar="STAGE",
                         help="check only this stage (repeat or comma-separate for several); others are skipped")
     parser.add_argument("--variant", action="append", metavar="VARIANT", help="check only this variant")
     parser.add_argument("--id", action="append", metavar="ID", help="check only this vector id or tcId")
     parser.add_argument("--json", nargs="?", const="-", metavar="FILE",
-                        help="write the report as JSON (data/check-report.schema.json) to FILE, or to standard "
+                        help=f"write the report as JSON (data/{REPORT_SCHEMA}) to FILE, or to standard "
                              "output instead of the table when FILE is omitted")
     return parser.parse_args(argv)
 
@@ -744,6 +1004,8 @@ def _print(text: str) -> None:
 def main(argv: list[str]) -> int:
     """``python -m rotref check VECTORS RESULTS [options]``; exit 0 pass, 1 fail, 2 bad input."""
     args = parse_args(argv)
+    if args.vectors == args.results == "-":
+        raise ValueError("only one of VECTORS and RESULTS can be '-' (standard input)")
     vectors = load_vectors(args.vectors)
     filters = {"stage": _split(args.stage), "variant": _split(args.variant), "id": _split(args.id)}
     known = {v["stage"] for v in vectors}, {v["variant"] for v in vectors}
@@ -753,20 +1015,26 @@ def main(argv: list[str]) -> int:
             raise ValueError(f"--{name} {unknown_names[0]!r} matches no vector (the file has "
                              f"{', '.join(sorted(have))})")
     results = load_results(args.results, vectors)
-    outcomes = compare(vectors, results, args.results, filters["stage"], filters["variant"], filters["id"])
+    outcomes = compare(vectors, results, args.results, filters["stage"], filters["variant"], filters["id"],
+                       strict=args.strict)
     if filters["id"] and not any(o.selected for o in outcomes):
         raise ValueError(f"--id {sorted(filters['id'])[0]!r} matches no vector")
     code = 1 if any(o.failed for o in outcomes) else 0
     try:
         if args.json is not None:
             text = json.dumps(report(outcomes, args.vectors, args.results, results.unknown,
-                                     {k: v for k, v in filters.items() if v}), indent=1, ensure_ascii=False)
+                                     {k: v for k, v in filters.items() if v}, args.strict), indent=1,
+                              ensure_ascii=False)
             if args.json == "-":
                 _print(text)
                 return code
             Path(args.json).write_text(text + "\n", encoding="utf-8")
         _print(format_table(outcomes, args.failures_only))
         _print(summary(outcomes, results.unknown))
+        untested = _untested(outcomes)
+        if untested and not args.strict:
+            _print(f"REFUSAL UNTESTED: {len(untested)} invalid vector(s) have no entry (a harness that fails on bad "
+                   f"input would pass unseen; --strict fails them)")
         bad = [o.id for o in outcomes if o.failed]
         if bad:
             _print(f"FAILED: {', '.join(bad)}")

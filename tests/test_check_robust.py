@@ -127,7 +127,7 @@ def test_vector_file_validated_against_schema(doc, tmp_path, capsys):
     bad = json.loads(json.dumps(doc))
     bad["vectors"][3]["weight"] = 1
     code, _, err = run(capsys, write(tmp_path, "v.json", bad), write(tmp_path, "r.json", {"results": {}}))
-    assert code == 2 and one_line(err) and "vectors.schema.json" in err and "vectors/3" in err
+    assert code == 2 and one_line(err) and ".schema.json" in err and "vectors/3" in err
 
 
 def test_number_of_vectors_checked(doc, tmp_path, capsys):
@@ -342,13 +342,13 @@ def test_relabelled_group_caught(version, schema21, tmp_path, capsys):
     assert code == 2 and one_line(err) and "plane/" in err, err
     vdoc = made(version)
     for v in vdoc["vectors"]:  # the group and its vectors relabelled together: a variant goes unchecked
-        if v["stage"] == "plane" and v["variant"] == "eq1":
-            v["variant"] = "svd"
+        if v["stage"] == "circle_fit" and v["variant"] == "pratt":
+            v["variant"] = "kasa"
     for g in vdoc["testGroups"]:
-        if g["stage"] == "plane" and g["variant"] == "eq1":
-            g["variant"] = "svd"
+        if g["stage"] == "circle_fit" and g["variant"] == "pratt":
+            g["variant"] = "kasa"
     code, _, err = check_file(capsys, tmp_path, vdoc)
-    assert code == 2 and one_line(err) and "plane/eq1" in err, err
+    assert code == 2 and one_line(err) and "circle_fit/pratt" in err, err
 
 
 @pytest.mark.parametrize("version", VERSIONS)
