@@ -354,8 +354,82 @@ def test_help_states_exit_codes():
     assert p.returncode == 0
     for code, meaning in check.EXIT_CODES.items():
         assert f"  {code}  " in p.stdout and meaning.split()[0] in p.stdout
-    for option in ("--stage", "--variant", "--id", "--json"):
+    for option in ("--stage", "--variant", "--id", "--json", "--strict"):
         assert option in p.stdout
+
+
+def test_help_and_errors_point_to_the_specification_chapter(doc, tmp_path, capsys):
+    """Issue 18 (point 10): the reader is sent to the book's chapter and the schemas, not to a docstring."""
+    p = subprocess.run([sys.executable, "-m", "rotref", "check", "--help"], capture_output=True, text=True)
+    text = " ".join(p.stdout.split())
+    assert check.SPEC_PAGE in text and "python -m rotref vectors --schemas" in text
+    assert "docstring" not in text and "rotref.check" not in text
+    assert (ROOT / "notebooks" / (Path(check.SPEC_PAGE).stem + ".md")).is_file()
+    bad = json.loads(json.dumps(doc))
+    bad["vectors"][0]["surprise"] = 1
+    code, _, err = run(capsys, write(tmp_path, "v.json", bad), write(tmp_path, "r.json", {"results": {}}))
+    assert code == 2 and check.SPEC_PAGE in err and "vectors --schemas" in err
+
+
+def test_digits_capped_at_the_certified_accuracy():
+    """LRE as NIST StRD, capped at the value's certified accuracy; absolute digits when the value is 0."""
+    assert check.digits_agreed(1.0, 1.0, cap=11) == 11
+    assert check.digits_agreed(1.0 + 1e-13, 1.0, cap=11) == 11
+    assert check.digits_agreed(1.0 + 1e-6, 1.0, cap=11) == pytest.approx(6.0, abs=1e-6)
+    assert check.digits_agreed(0.0, 0.0, cap=9) == 9
+    assert check.digits_agreed(1e-5, 0.0) == pytest.approx(5.0)
+    assert check.digits_agreed(1.0, 1.0, cap=40) == check.LRE_CAP
+
+
+def test_digits_beside_each_verdict(doc, tmp_path, capsys):
+    """The table and the JSON report carry the digits agreed and their cap (the field's accuracy)."""
+    vdoc = json.loads(json.dumps(doc))
+    v = first_valid(vdoc, "plane")
+    v["accuracy"] = {k: 11 for k in v["accuracy"]}  # a value certified to 11 digits only
+    vfile = write(tmp_path, "v.json", vdoc)
+    res = own_expected(doc)
+    code, out, _ = run(capsys, vfile, write(tmp_path, "r.json", {"results": res}), "--json")
+    o = next(o for o in json.loads(out)["outcomes"] if o["id"] == v["id"])
+    cap = 11
+    assert o["verdict"] == "pass" and o["digitsAgreed"] == o["digitsCap"] == cap
+    code, out, _ = run(capsys, vfile, write(tmp_path, "r.json", {"results": res}), "--id", v["id"])
+    row = next(line for line in out.splitlines() if line.startswith(v["id"] + " "))
+    assert f"PASS     {cap:.1f}/{cap}" in row
+
+
+def test_results_schema_published_and_used(doc, tmp_path, capsys):
+    """data/results.schema.json is a draft-07 schema that the committed template and own results meet,
+    and the checker refuses a results file that breaks it, naming it."""
+    import jsonschema
+
+    schema = json.loads((ROOT / "data" / check.RESULTS_SCHEMA).read_text(encoding="utf-8"))
+    jsonschema.Draft7Validator.check_schema(schema)
+    assert schema["definitions"]["number"]["oneOf"][1]["enum"] == list(check.spec.NON_FINITE)
+    jsonschema.validate({"results": own_expected(doc)}, schema, cls=jsonschema.Draft7Validator)
+    for bad in ({"results": {"not-a-vector-id": 5}}, {"results": {"x": {"error": 3}}}, {"results": {"": {}}}):
+        assert not jsonschema.Draft7Validator(schema).is_valid(bad)
+        code, _, err = run(capsys, VECTORS, write(tmp_path, "r.json", bad))
+        assert code == 2 and err.count("\n") == 1 and (check.RESULTS_SCHEMA in err or "must be" in err), err
+    rows = "id;field;value\n"
+    code, _, err = run(capsys, VECTORS, write(tmp_path, "r.csv", rows))
+    assert code == 2 and check.RESULTS_SCHEMA in err
+
+
+def test_report_counts_refusals_untested(doc, tmp_path, capsys):
+    import jsonschema
+
+    schema = json.loads((ROOT / "data" / "check-report.schema.json").read_text(encoding="utf-8"))
+    res = {k: x for k, x in own_expected(doc).items() if "error" not in x}
+    path = write(tmp_path, "r.json", {"results": res})
+    invalid = sum(v["result"] == "invalid" for v in doc["vectors"])
+    for strict in (False, True):
+        code, out, _ = run(capsys, VECTORS, path, "--json", *(["--strict"] if strict else []))
+        report = json.loads(out)
+        jsonschema.validate(report, schema, cls=jsonschema.Draft7Validator)
+        assert report["strict"] is strict and report["summary"]["refusalUntested"] == invalid
+        assert code == report["summary"]["exitCode"] == int(strict)
+        untested = [o for o in report["outcomes"] if o["untested"]]
+        assert {o["verdict"] for o in untested} == {"missing" if strict else "skipped"}
 
 
 def test_objective_tells_an_early_stop(doc, tmp_path, capsys):

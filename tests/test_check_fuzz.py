@@ -17,7 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rotref import __main__ as cli
-from rotref import check
+from rotref import _jsonschema, check
+from tests import check_files
 
 ROOT = Path(__file__).resolve().parent.parent
 VECTORS = ROOT / "data" / "vectors.json"
@@ -194,8 +195,7 @@ def test_50_mb_input_bounded(tmp_path, fmt):
     assert peak - base < 10 * size, (peak, base, size)
 
 
-SMALL = json.loads(VECTORS.read_text(encoding="utf-8"))
-SMALL = dict(SMALL, vectors=SMALL["vectors"][:6], numberOfVectors=6)
+SMALL = check_files.subset(check_files.as_20(check_files.committed()))  # one vector a group: consistent
 junk = st.sampled_from([None, True, -1, 1e400, "NaN", "", "x" * 3, [], {}, [[[]]], {"a": [1]}, 2 ** 80])
 
 
@@ -221,3 +221,115 @@ def test_vector_file_mutations_clean(tmp_path_factory, k, key, value, delete):
     clean(code, err.getvalue())
     if key in ("id", "stage", "result", "inputs", "tcId") or (key == "expected" and doc["vectors"][k]["result"] != "invalid"):
         assert code == 2, (key, value, delete)
+
+
+def test_small_file_passes():
+    """SMALL is a consistent vector file (its own expected values pass), so a mutation is all that is wrong."""
+    code, out, err = _check_doc(SMALL, {v["id"]: (v["expected"] if v["result"] != "invalid" else {"error": "x"})
+                                        for v in SMALL["vectors"]})
+    assert code == 0 and err == "", err
+
+
+def _check_doc(vdoc, results):
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        p, r = Path(folder) / "v.json", Path(folder) / "r.json"
+        p.write_text(json.dumps(vdoc), encoding="utf-8")
+        r.write_text(json.dumps({"results": results}), encoding="utf-8")
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = cli.main(["check", str(p), str(r)])
+    return code, out.getvalue(), err.getvalue()
+
+
+# ----------------------------------------------------------------------------------------------
+# the compiled validator (rotref._jsonschema) gives jsonschema's verdicts
+
+
+def _node_paths(tree, prefix=()):
+    out = [prefix]
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            out += _node_paths(v, prefix + (k,))
+    elif isinstance(tree, list):
+        for j, v in enumerate(tree):
+            out += _node_paths(v, prefix + (j,))
+    return out
+
+
+def _schemas():
+    import copy
+
+    data = ROOT / "data"
+    vectors20 = json.loads((data / "vectors-2.0.schema.json").read_text(encoding="utf-8"))
+    current = json.loads((data / "vectors.schema.json").read_text(encoding="utf-8"))
+    widened = current if check_files.packaged_knows_21() else check_files.schema_21(current)
+    tiny20 = dict(copy.deepcopy(SMALL), vectors=SMALL["vectors"][:4])
+    tiny21 = check_files.as_21(check_files.committed())
+    tiny21 = dict(tiny21, vectors=tiny21["vectors"][:4], testGroups=tiny21["testGroups"][:2])
+    results = {"results": {v["id"]: (v["expected"] if v["result"] != "invalid" else {"error": "x"})
+                           for v in SMALL["vectors"][:6]}}
+    report_schema = json.loads((data / "check-report.schema.json").read_text(encoding="utf-8"))
+    report = check.report(check.compare(check.load_vectors(str(VECTORS)), {}), "v", "r")
+    report = dict(report, outcomes=report["outcomes"][:5])
+    results_schema = json.loads((data / check.RESULTS_SCHEMA).read_text(encoding="utf-8"))
+    return {"vectors-2.0": (vectors20, tiny20), "vectors-2.1": (widened, tiny21),
+            "results": (results_schema, results), "report": (report_schema, report)}
+
+
+SCHEMAS = _schemas()
+anything = st.recursive(st.none() | st.booleans() | st.integers(-3, 3) | st.floats(allow_nan=False, width=32)
+                        | st.sampled_from(["", "NaN", "Infinity", "plane", "svd", "valid", "x", "Abc", "1.0",
+                                           "a-b", "EDGE_CASE"]),
+                        lambda inner: st.lists(inner, max_size=3) | st.dictionaries(
+                            st.sampled_from(["id", "error", "radius", "stage", "x", "tcId"]), inner, max_size=3),
+                        max_leaves=6)
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+@given(which=st.sampled_from(sorted(SCHEMAS)), pick=st.integers(0, 10 ** 6), value=anything,
+       how=st.sampled_from(["replace", "delete", "add"]))
+def test_compiled_validator_agrees_with_jsonschema(which, pick, value, how):
+    """One node of a valid document replaced, deleted or given a new key: the compiled validator and
+    jsonschema's Draft7Validator give the same verdict (and the compiled one names a place when invalid)."""
+    import copy
+
+    import jsonschema
+
+    schema, doc = SCHEMAS[which]
+    doc = copy.deepcopy(doc)
+    paths = _node_paths(doc)[1:]
+    path = paths[pick % len(paths)]
+    parent = doc
+    for key in path[:-1]:
+        parent = parent[key]
+    if how == "replace":
+        parent[path[-1]] = value
+    elif how == "delete":
+        del parent[path[-1]]
+    else:
+        node = parent[path[-1]]
+        if isinstance(node, dict):
+            node["zz_new"] = value
+        elif isinstance(node, list):
+            node.append(value)
+    mine = _jsonschema.compile_schema(schema).error(doc)
+    theirs = jsonschema.Draft7Validator(schema).is_valid(doc)
+    assert (mine is None) == theirs, (which, path, how, value, mine and mine.message)
+
+
+def test_compiled_validator_accepts_the_committed_files():
+    import jsonschema
+
+    for which, (schema, doc) in SCHEMAS.items():
+        jsonschema.Draft7Validator.check_schema(schema)
+        assert _jsonschema.compile_schema(schema).is_valid(doc), which
+        assert jsonschema.Draft7Validator(schema).is_valid(doc), which
+
+
+def test_unsupported_keyword_refused_when_compiled():
+    with pytest.raises(ValueError, match="dependencies"):
+        _jsonschema.compile_schema({"type": "object", "dependencies": {"a": ["b"]}})
+    with pytest.raises(ValueError, match="local"):
+        _jsonschema.compile_schema({"$ref": "https://example.invalid/x.json"})

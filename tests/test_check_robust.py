@@ -442,3 +442,53 @@ def test_refusal_untested_reported_and_strict_fails(doc, tmp_path, capsys):
     res[invalid[0]] = doc["vectors"][0]["expected"]  # an answer where a refusal is due: a failure as before
     code, out, err = run(capsys, VECTORS, write(tmp_path, "r2.json", {"results": res}))
     assert code == 1 and out.splitlines()[-1] == f"FAILED: {invalid[0]}"
+
+
+def test_group_minimum_digits_reported(schema21, tmp_path, capsys):
+    """A 2.1 group's minimumLre is reported beside each verdict; the verdict stays the tolerance's."""
+    vdoc = made("2.1")
+    g = next(g for g in vdoc["testGroups"] if g["stage"] == "plane" and g["variant"] == "svd")
+    g["minimumLre"] = 12
+    vid = next(v["id"] for v in vdoc["vectors"] if v["tcId"] == g["tcIds"][0])
+    vec = next(v for v in vdoc["vectors"] if v["id"] == vid)
+    res = own_of(vdoc)
+    res[vid] = json.loads(json.dumps(res[vid]))
+    res[vid]["offset"] = vec["expected"]["offset"] * (1 + 1e-13)  # 13 digits: above the minimum
+    code, out, _ = check_file(capsys, tmp_path, vdoc, res, "--json")
+    o = next(o for o in json.loads(out)["outcomes"] if o["id"] == vid)
+    assert o["minimumDigits"] == 12 and o["belowMinimum"] is False and 12.5 < o["digitsAgreed"] < 13.5
+    tol = vec["tolerance"]["offset"]
+    res[vid]["offset"] = vec["expected"]["offset"] + 0.5 * tol  # within tolerance, few digits
+    code, out, _ = check_file(capsys, tmp_path, vdoc, res, "--id", vid)
+    row = next(line for line in out.splitlines() if line.startswith(vid + " "))
+    digits = check.digits_agreed(vec["expected"]["offset"] + 0.5 * tol, vec["expected"]["offset"])
+    assert digits < 12 and code == 0 and "PASS" in row and "below the group's minimum 12" in row and "< 12" in row
+
+
+def _calls(fn):
+    """Python-level function calls made by ``fn()`` (a count, not a time)."""
+    count = [0]
+
+    def profile(frame, event, arg):
+        if event == "call":
+            count[0] += 1
+    sys.setprofile(profile)
+    try:
+        fn()
+    finally:
+        sys.setprofile(None)
+    return count[0]
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_reading_is_linear_in_the_file(version, schema21, tmp_path):
+    """Reading and validating a vector file four times as large takes about four times the calls (the
+    schema validator is compiled once; nothing is quadratic). tests/check_files.py writes the 45 MB file
+    the issue measures."""
+    base = check_files.subset(made(version), 3)
+    counts = []
+    for copies in (1, 4):
+        path = write(tmp_path, f"v{copies}.json", check_files.repeated(base, copies))
+        check.load_vectors(path)  # warm: imports, the schema read once
+        counts.append(_calls(lambda: check.load_vectors(path)))
+    assert 3.0 < counts[1] / counts[0] < 4.5, counts
