@@ -40,8 +40,10 @@ def packaged_knows_21() -> bool:
     return "algorithm" in json.loads(SCHEMA.read_text(encoding="utf-8"))["properties"]
 
 
-def _renumber(doc: dict) -> dict:
-    """numberOfVectors and every group's tcIds (and nested tests) from the flat list."""
+def consistent(doc: dict) -> dict:
+    """``doc`` made consistent with its flat list: numberOfVectors, every group's tcIds (those of
+    vectors still there) and nested tests (the flat list's objects themselves, so that a test changing
+    a vector changes it for 2.0 and 2.1 readers alike)."""
     by_tc = {v["tcId"]: v for v in doc["vectors"]}
     for g in doc["testGroups"]:
         g["tcIds"] = [t for t in g["tcIds"] if t in by_tc]
@@ -78,7 +80,7 @@ def as_20(doc: dict) -> dict:
                          if g["stage"] in stage_names]
     used = {f for v in vectors for f in v["flags"]}
     out["notes"] = {k: v for k, v in out["notes"].items() if k in used}
-    return _renumber(out)
+    return consistent(out)
 
 
 def _clone_missing_groups(doc: dict) -> None:
@@ -111,7 +113,7 @@ def as_21(doc: dict) -> dict:
     """A consistent format-2.1 file from ``doc`` (2.0 or 2.1)."""
     doc = copy.deepcopy(doc)
     if doc.get("version") == "2.1":
-        return doc
+        return consistent(doc)
     _clone_missing_groups(doc)
     out = {"schema": doc["schema"], "version": "2.1",
            "algorithm": "rotref circle-section estimation (Lu et al. 2021)"}
@@ -124,7 +126,7 @@ def as_21(doc: dict) -> dict:
     for g in out["testGroups"]:
         g["type"] = "".join(p.capitalize() for p in g["stage"].split("_")) + "Test"
         g["source"] = {"name": "rotref.highprec", "version": "0.1.0", "digits": 50}
-    return _renumber(_with_tests(out))
+    return consistent(_with_tests(out))
 
 
 def _with_tests(doc: dict) -> dict:
@@ -165,7 +167,7 @@ def subset(doc: dict, per_group: int = 1) -> dict:
     doc["vectors"] = [v for v in doc["vectors"] if v["tcId"] in keep]
     used = {f for v in doc["vectors"] for f in v["flags"]}
     doc["notes"] = {k: v for k, v in doc["notes"].items() if k in used}
-    return _renumber(doc)
+    return consistent(doc)
 
 
 def repeated(doc: dict, copies: int) -> dict:
@@ -185,7 +187,7 @@ def repeated(doc: dict, copies: int) -> dict:
                 v = dict(by_tc[t], tcId=t + k * step, id=f"{by_tc[t]['id']}-copy{k}")
                 vectors.append(v)
     doc["testGroups"], doc["vectors"] = groups, vectors
-    return _renumber(doc)
+    return consistent(doc)
 
 
 def megabytes(doc: dict, size: float) -> dict:

@@ -11,6 +11,7 @@ import pytest
 
 from rotref import __main__ as cli
 from rotref import check
+from tests import check_files
 
 ROOT = Path(__file__).resolve().parent.parent
 VECTORS = ROOT / "data" / "vectors.json"
@@ -320,8 +321,11 @@ def test_wycheproof_layout_read_the_same(doc, tmp_path, capsys):
     by_tc = {v["tcId"]: v for v in doc["vectors"]}
     groups = []
     for g in doc["testGroups"]:
-        tests = [{k: x for k, x in by_tc[t].items() if k not in ("stage", "variant")} for t in g["tcIds"]]
-        groups.append({"stage": g["stage"], "variant": g["variant"], "model": g["model"], "tests": tests})
+        if doc["version"] == "2.0":  # tests without their stage and variant, which the group gives
+            tests = [{k: x for k, x in by_tc[t].items() if k not in ("stage", "variant")} for t in g["tcIds"]]
+            groups.append({"stage": g["stage"], "variant": g["variant"], "model": g["model"], "tests": tests})
+        else:  # 2.1 nests the vectors themselves; the groups' tcIds are left out too
+            groups.append({k: x for k, x in g.items() if k != "tcIds"})
     wyche = {k: x for k, x in doc.items() if k not in ("vectors", "testGroups")}
     wyche["testGroups"] = groups
     vfile = write(tmp_path, "wyche.json", wyche)
@@ -383,7 +387,7 @@ def test_digits_capped_at_the_certified_accuracy():
 
 def test_digits_beside_each_verdict(doc, tmp_path, capsys):
     """The table and the JSON report carry the digits agreed and their cap (the field's accuracy)."""
-    vdoc = json.loads(json.dumps(doc))
+    vdoc = check_files.consistent(json.loads(json.dumps(doc)))
     v = first_valid(vdoc, "plane")
     v["accuracy"] = {k: 11 for k in v["accuracy"]}  # a value certified to 11 digits only
     vfile = write(tmp_path, "v.json", vdoc)

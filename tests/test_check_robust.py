@@ -241,10 +241,15 @@ VERSIONS = ["2.0", "2.1"]
 
 @pytest.fixture
 def schema21(monkeypatch, tmp_path):
-    """Until the packaged schema describes 2.1, the checker reads 2.1 files against a widened copy of it."""
-    if not check_files.packaged_knows_21() and hasattr(check, "VECTOR_SCHEMAS"):
+    """Until the packaged schema describes 2.1, the checker reads 2.1 files against a widened copy of it
+    (and a copy that allows a group's optional minimumLre while the packaged one does not yet)."""
+    packaged = json.loads(check_files.SCHEMA.read_text(encoding="utf-8"))
+    schema = packaged if check_files.packaged_knows_21() else check_files.schema_21(packaged)
+    group = schema["definitions"]["testGroup"]["properties"]
+    if schema is not packaged or "minimumLre" not in group:
+        group.setdefault("minimumLre", {"type": "number", "minimum": 0})
         path = tmp_path / "widened-2.1.schema.json"
-        path.write_text(json.dumps(check_files.schema_21(json.loads(check_files.SCHEMA.read_text()))))
+        path.write_text(json.dumps(schema), encoding="utf-8")
         monkeypatch.setitem(check.VECTOR_SCHEMAS, "2.1", str(path))
 
 
