@@ -38,20 +38,39 @@ implementation must return, computed independently at 50 significant digits by
 ``objective``
     (fits that have one) the certified value of what the fit minimises at the expected solution, as
     NIST StRD gives the residual sum of squares: a solver that stops early shows a larger value;
+``certified``
+    (every group that minimises something) ``objective``, the certified value of what the group
+    minimises at ``expected``, and for least squares ``dof`` and ``residual_sd`` = sqrt(objective / dof)
+    (:data:`CERTIFIED_RULE`);
+``start``
+    (the iteratively solved groups, :data:`rotref.highprec.ITERATIVE_GROUPS`) ``near`` and ``far``
+    starting values of the iterated output fields, from both of which the reference reaches
+    ``expected`` (:data:`START_RULE`);
 ``difficulty``
-    (graded data sets) ``lower``, ``average`` or ``higher``, the NIST StRD grades, by conditioning:
-    arc length, noise and distance from the origin;
+    (every vector) ``lower``, ``average`` or ``higher``, the NIST StRD grades: the graded data sets by
+    construction (arc length, noise, distance from the origin), the others by :data:`DIFFICULTY_RULE`;
 ``flags``, ``comment``
-    why the vector exists; every flag is explained in the file's ``notes``.
+    why the vector exists; every flag is explained in the file's ``notes``, an object per flag with
+    its ``bugType`` (Wycheproof's vocabulary), ``description`` and ``effect``.
 
 Test groups
 -----------
-``testGroups`` lists one group per stage and variant, in order of first appearance, with the
+``testGroups`` lists one group per stage and variant, in order of first appearance, with its
+``type`` (one per stage, :data:`rotref.spec.GROUP_TYPES`), the ``source`` of its certified values, the
 functional model of :func:`rotref.spec.group_model` (words, formula, what is minimised, units,
-conventions, refusals) and the ``tcIds`` of its vectors; the flat ``vectors`` list stays as it was
-in version 1 (with the new fields added), so a client of version 1 keeps working.
+conventions, refusals with their numeric thresholds), the ``tcIds`` of its vectors and the vectors
+themselves (``tests``, Wycheproof's layout); the flat ``vectors`` list stays as it was in version 1
+(with the new fields added), so a client of version 1 keeps working. Every refusal rule of every
+group has an invalid vector (:data:`REFUSAL_CASES`), except the rules of :data:`UNEXERCISED_RULES`.
 
 Output is deterministic: the same rotref and mpmath give the same file, byte for byte.
+
+Certify once
+------------
+The certified values are data: ``data/certified/<stage>.json`` holds them per test group under a
+content hash of the group's inputs, its model text and the code that computes them
+(:func:`group_hash`). ``python -m rotref vectors`` recomputes only the groups whose hash changed (and
+rewrites their cache entries); ``--recertify`` recomputes all.
 
 Adding vectors
 --------------
@@ -86,9 +105,11 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["FORMAT_VERSION", "SCHEMA_NAME", "NOTES", "DIFFICULTIES", "HEADER", "CASES", "cases_of", "cases",
            "noisy_arc", "noisy_arc_2d", "GRADES", "test_groups", "build", "template", "parse_args", "dumps", "main",
-           "encode_number", "decode_inputs"]
+           "encode_number", "decode_inputs", "ALGORITHM", "DIFFICULTY_RULE", "START_RULE", "CERTIFIED_RULE", "CERTIFIED_DIR", "CACHE_FORMAT", "group_hash", "load_certified",
+           "certify_groups", "write_certified"]
 
-FORMAT_VERSION = "2.0"
+FORMAT_VERSION = "2.1"
+ALGORITHM = "rotref circle-section estimation (Lu et al. 2021)"
 SCHEMA_NAME = spec.SCHEMA_FILES["vectors"]
 ACCURACY_CAP = 15
 MIN_ACCURACY = 14
@@ -120,6 +141,22 @@ HEADER = [
     "NIST StRD does.",
 ]
 
+
+START_RULE = (
+    "start (vectors of the iteratively solved groups, beside inputs): {\"near\": {...}, \"far\": {...}}, each shaped "
+    "like the iterated output fields: two starting values as NIST StRD gives them (Start 1 far, Start 2 near); a solver "
+    "must reach expected from both. " + highprec.START_RULE
+)
+CERTIFIED_RULE = (
+    "certified (vectors of every group that minimises something): objective = the certified value of what the "
+    "group minimises at expected (sum of squares for least squares, sum of distances otherwise), and for least "
+    "squares dof = residual count - parameter count (plane n-3; sphere of eq. 2 n-4; circle in its plane n-3; "
+    "meeting point of m lines in space 2m-3; equal weight and the weighted iteration, on m = n-1 lines in "
+    "the plane, m-2; intersection 2p-3; resection 2n-6) and residual_sd = sqrt(objective / dof) when "
+    "dof > 0. The constrained algebraic circle fits' objective is the algebraic distance under their "
+    "normalisation: Pratt sum (|q-c|^2-R^2)^2 / (4R^2), Taubin ... / (4 mean |q-c|^2), Hyper ... / "
+    "(4 (2 mean |q-c|^2 - R^2))."
+)
 
 # ----------------------------------------------------------------------------------------------
 # encoding
@@ -220,43 +257,101 @@ def _certify(stage: str, variant: str, inputs: dict[str, Any]
     return expected, tolerance, accuracy, sensitivity, sorted(set(flags))
 
 
-def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: Sequence[str], comment: str,
-            result: str = "valid", exact: dict[str, Any] | None = None, difficulty: str | None = None
-            ) -> dict[str, Any]:
-    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
-    ``acceptable`` vector is one it answers)."""
+def _certified(stage: str, variant: str, inputs: dict[str, Any]) -> dict[str, Any]:
+    """Everything the 50-digit code certifies about one vector's inputs (the expensive part, cached by
+    :func:`certify_groups`): whether it refuses them (``found``, ``reason``) and, for an answered input,
+    what :func:`_certify` returns and the objective. JSON-ready (floats round-trip exactly)."""
     inputs = _to_float(inputs)
     try:
         highprec.evaluate(stage, variant, inputs)
-        found = "valid"
     except ValueError as exc:
-        found, reason = "invalid", str(exc)
+        return {"found": "invalid", "reason": str(exc)}
+    out: dict[str, Any] = {"found": "valid", "certify": list(_certify(stage, variant, inputs))}
+    rss = highprec.objective(stage, variant, inputs)
+    out["objective"] = None if rss is None else float(rss)
+    cert = highprec.certified_objective(stage, variant, inputs)
+    if cert is not None:
+        out["certified"] = {k: (cert[k] if k == "dof" else float(cert[k])) for k in _CERTIFIED_ORDER if k in cert}
+    start = highprec.start_values(stage, variant, inputs)
+    if start is not None:
+        out["start"] = {k: _to_float(start[k]) for k in ("near", "far")}
+    return out
+
+
+_CERTIFIED_ORDER = ("objective", "residual_sd", "dof")
+
+
+def _vector(vid: str, stage: str, variant: str, inputs: dict[str, Any], flags: Sequence[str], comment: str,
+            result: str = "valid", exact: dict[str, Any] | None = None, difficulty: str | None = None,
+            certified: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Build one vector; ``result`` is what the generator asserts the 50-digit code finds (an
+    ``acceptable`` vector is one it answers); ``certified`` is :func:`_certified` of its inputs (computed
+    here when not given)."""
+    inputs = _to_float(inputs)
+    if certified is None:
+        certified = _certified(stage, variant, inputs)
+    found, reason = certified["found"], certified.get("reason", "")
     if found != ("valid" if result == "acceptable" else result):
         raise RuntimeError(f"vector {vid}: expected {result}, the 50-digit code says {found}")
     if (result == "acceptable") != (spec.REFUSAL_ALLOWED in flags):
         raise RuntimeError(f"vector {vid}: an acceptable vector, and only one, carries the flag "
                            f"{spec.REFUSAL_ALLOWED}")
-    vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _encode(inputs)}
+    vec = {"id": vid, "stage": stage, "variant": variant, "inputs": _integers(_encode(inputs))}
     if result != "invalid":
-        expected, tol, acc, sens, auto = _certify(stage, variant, inputs)
+        expected, tol, acc, sens, auto = certified["certify"]
         if exact is not None:
             _assert_exact(vid, expected, exact, tol)
-        vec.update(expected=expected, tolerance=tol, accuracy=acc, sensitivity=sens)
-        rss = highprec.objective(stage, variant, inputs)
-        if rss is not None:
-            vec["objective"] = float(rss)
+        vec.update(expected=_integers(expected), tolerance=tol, accuracy=acc, sensitivity=sens)
+        if certified.get("objective") is not None:
+            vec["objective"] = certified["objective"]
+        for key in ("certified", "start"):
+            if key in certified:
+                vec[key] = certified[key]
         flags = list(flags) + [f for f in auto if f not in flags]
     else:
         comment = f"{comment} (refused by rotref.highprec: {reason})"
-    if difficulty is not None:
-        if difficulty not in DIFFICULTIES:
-            raise RuntimeError(f"vector {vid}: difficulty must be one of {DIFFICULTIES}")
-        vec["difficulty"] = difficulty
     unknown = [f for f in flags if f not in NOTES]
     if unknown:
         raise RuntimeError(f"vector {vid}: undocumented flags {unknown}")
-    vec.update(result=result, flags=list(flags), comment=comment)
+    if difficulty is None:
+        difficulty = _difficulty(vec, result, flags)
+    if difficulty not in DIFFICULTIES:
+        raise RuntimeError(f"vector {vid}: difficulty must be one of {DIFFICULTIES}")
+    vec.update(difficulty=difficulty, result=result, flags=list(flags), comment=comment)
     return vec
+
+
+def _integers(tree: dict[str, Any]) -> dict[str, Any]:
+    """The fields that are integers (:data:`rotref.spec.INTEGER_FIELDS`) written as JSON integers."""
+    out = dict(tree)
+    for k in spec.INTEGER_FIELDS:
+        if k in out and isinstance(out[k], float) and out[k].is_integer():
+            out[k] = int(out[k])
+    return out
+
+
+DIFFICULTY_RULE = (
+    "difficulty (every vector; NIST StRD's grades lower / average / higher): a Graded data set keeps the grade it "
+    "was built for (arc, noise, offset); an invalid vector is 'lower' when the refusal follows from counting or "
+    "finiteness alone (TooFewPoints, TooFewPhotos, NonFinite) and 'average' when it needs a numerical degeneracy "
+    "test; an acceptable vector is 'higher'; any other valid vector is graded by its relative condition number "
+    "kappa = max over fields of rounding_bound / (2^-53 * max(1, largest |expected| of the field)): 'lower' for "
+    f"kappa < {1e2:g}, 'average' for kappa < {1e5:g}, 'higher' above."
+)
+_COUNTED_REFUSALS = ("TooFewPoints", "TooFewPhotos", "NonFinite")
+
+
+def _difficulty(vec: dict[str, Any], result: str, flags: Sequence[str]) -> str:
+    """The difficulty of a vector by :data:`DIFFICULTY_RULE` (Graded data sets give theirs explicitly)."""
+    if result == "invalid":
+        return "lower" if any(f in _COUNTED_REFUSALS for f in flags) else "average"
+    if result == "acceptable":
+        return "higher"
+    kappa = 0.0
+    for f, sens in vec["sensitivity"].items():
+        mag = max([abs(x) for _, x in _tree.leaves(vec["expected"][f]) if isinstance(x, (int, float))] + [1.0])
+        kappa = max(kappa, sens["rounding_bound"] / (UNIT_ROUNDOFF * mag))
+    return "lower" if kappa < 1e2 else "average" if kappa < 1e5 else "higher"
 
 
 def _assert_exact(vid: str, expected: dict[str, Any], exact: dict[str, Any], tol: dict[str, float]) -> None:
@@ -264,6 +359,156 @@ def _assert_exact(vid: str, expected: dict[str, Any], exact: dict[str, Any], tol
         for (p, e), (_, x) in zip(_tree.leaves(expected[f]), _tree.leaves(val)):
             if abs(e - x) > 1e-12 * max(1.0, abs(x)):
                 raise RuntimeError(f"vector {vid}: {f}{list(p)} = {e!r}, exact answer {x!r}")
+
+
+# ----------------------------------------------------------------------------------------------
+# certify once: the certified values are data (data/certified/<stage>.json), recomputed per group
+#
+# A test group (stage, variant) is recertified only when its content hash changes. The hash covers
+# the group's vectors (ids, asserted results, inputs), its functional model (rotref.spec.group_model),
+# the source of the rotref.highprec functions its stage evaluation reaches (an AST closure from the
+# stage's entry in highprec.STAGES and highprec.objective), the source of the functions of this module
+# that turn 50-digit values into a vector's certified fields (a closure from _certified: tolerance,
+# accuracy, sensitivity) with the constants they read, and the mpmath version.
+
+CERTIFIED_DIR = paper.DATA_DIR / "certified"
+"""Where the certified values live, one JSON file per stage."""
+
+CACHE_FORMAT = 1
+"""Version of the cache files' layout (part of every group hash)."""
+
+_HASH_ROOTS = {"highprec": ("objective", "evaluate", "certified_objective", "start_values"),
+               "vectors": ("_certified",)}
+"""The functions whose closures a group's hash covers (besides the stage's own highprec entry)."""
+
+
+@lru_cache(maxsize=None)
+def _top_level(module_name: str) -> tuple[dict[str, str], dict[str, frozenset[str]]]:
+    """The top-level definitions of a rotref module: name -> source text, name -> names it uses."""
+    import ast
+    import importlib
+
+    module = importlib.import_module(f"rotref.{module_name}")
+    text = Path(str(module.__file__)).read_text(encoding="utf-8")
+    tree = ast.parse(text)
+    source: dict[str, str] = {}
+    uses: dict[str, frozenset[str]] = {}
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names = [node.name]
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names = [t.id for t in targets if isinstance(t, ast.Name)]
+        else:
+            continue
+        seg = ast.get_source_segment(text, node) or ""
+        used = frozenset(n.id for n in ast.walk(node) if isinstance(n, ast.Name))
+        for name in names:
+            source[name] = source.get(name, "") + seg
+            uses[name] = uses.get(name, frozenset()) | used
+    return source, uses
+
+
+def _closure_source(module_name: str, roots: Iterable[str], exclude: Iterable[str] = ()) -> str:
+    """The source of ``roots`` and of every top-level definition of the module they reach by name."""
+    source, uses = _top_level(module_name)
+    skip = set(exclude)
+    seen: set[str] = set()
+    todo = [r for r in roots if r in source]
+    while todo:
+        name = todo.pop()
+        if name in seen or name in skip:
+            continue
+        seen.add(name)
+        todo.extend(n for n in uses[name] if n in source and n not in seen)
+    return "\n".join(f"# {name}\n{source[name]}" for name in sorted(seen))
+
+
+def _group_key(stage: str, variant: str) -> str:
+    return f"{stage}/{variant}"
+
+
+def group_hash(stage: str, variant: str, group_cases: Sequence[Case]) -> str:
+    """The content hash of one test group (see the comment above :data:`CERTIFIED_DIR`)."""
+    import hashlib
+
+    entry = highprec.STAGES[stage].__name__
+    parts = {
+        "format": CACHE_FORMAT,
+        "mpmath": mpmath.__version__,
+        "model": spec.group_model(stage, variant),
+        "highprec": _closure_source("highprec", (entry,) + _HASH_ROOTS["highprec"], exclude=("STAGES",)),
+        "vectors": _closure_source("vectors", _HASH_ROOTS["vectors"]),
+        "cases": [[c["vid"], c.get("result", "valid"), _encode(_to_float(c["inputs"]))] for c in group_cases],
+    }
+    text = json.dumps(parts, sort_keys=True, ensure_ascii=False, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _cache_path(folder: Path, stage: str) -> Path:
+    return Path(folder) / f"{stage}.json"
+
+
+def load_certified(folder: str | Path = CERTIFIED_DIR) -> dict[str, dict]:
+    """The committed certified values: ``{"stage/variant": {"hash": str, "vectors": {id: entry}}}``
+    (empty when the folder or a file is missing)."""
+    out: dict[str, dict] = {}
+    for stage in spec.stages():
+        path = _cache_path(Path(folder), stage)
+        if path.is_file():
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            if doc.get("format") == CACHE_FORMAT:
+                for variant, group in doc["groups"].items():
+                    out[_group_key(stage, variant)] = group
+    return out
+
+
+def certify_groups(all_cases: Sequence[Case], recertify: bool = False, folder: str | Path = CERTIFIED_DIR,
+                   log: Callable[[str], None] | None = None) -> tuple[dict[str, dict], dict[str, dict], list[str]]:
+    """The certified values of every case, from the cache where a group's hash matches.
+
+    Returns ``(entries by vector id, the cache as it now is, the groups recomputed)``; ``recertify``
+    recomputes every group."""
+    cache = {} if recertify else load_certified(folder)
+    grouped: dict[str, list[Case]] = {}
+    for c in all_cases:
+        grouped.setdefault(_group_key(c["stage"], c["variant"]), []).append(c)
+    entries: dict[str, dict] = {}
+    fresh: dict[str, dict] = {}
+    changed: list[str] = []
+    for key, group in grouped.items():
+        stage, variant = key.split("/", 1)
+        h = group_hash(stage, variant, group)
+        cached = cache.get(key)
+        if cached is not None and cached.get("hash") == h and all(c["vid"] in cached["vectors"] for c in group):
+            fresh[key] = {"hash": h, "vectors": {c["vid"]: cached["vectors"][c["vid"]] for c in group}}
+        else:
+            if log is not None:
+                log(f"certifying {key} ({len(group)} vectors)")
+            fresh[key] = {"hash": h, "vectors": {c["vid"]: _certified(stage, variant, c["inputs"]) for c in group}}
+            changed.append(key)
+        entries.update(fresh[key]["vectors"])
+    return entries, fresh, changed
+
+
+def write_certified(cache: dict[str, dict], folder: str | Path = CERTIFIED_DIR) -> list[Path]:
+    """Write the cache, one file per stage (groups in file order); returns the paths whose text changed."""
+    by_stage: dict[str, dict[str, dict]] = {}
+    for key, group in cache.items():
+        stage, variant = key.split("/", 1)
+        by_stage.setdefault(stage, {})[variant] = group
+    written = []
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    for stage, groups in by_stage.items():
+        path = _cache_path(Path(folder), stage)
+        text = dumps({"format": CACHE_FORMAT, "stage": stage,
+                      "comment": "certified values of rotref.highprec, reused while each group's hash matches "
+                                 "(python -m rotref vectors --recertify recomputes all)",
+                      "groups": groups})
+        if not path.is_file() or path.read_text(encoding="utf-8") != text:
+            path.write_text(text, encoding="utf-8")
+            written.append(path)
+    return written
 
 
 # ----------------------------------------------------------------------------------------------
@@ -276,6 +521,9 @@ def _assert_exact(vid: str, expected: dict[str, Any], exact: dict[str, Any], tol
 
 PAPER, NOISEFREE, NOISY, DEGENERATE, CAMERA, INTERSECTION, RESECTION, INVALID, STANDARD, WEIGHTED = range(10)
 """Sections of the file. A new stage's vectors go in a new section after the last, so nothing moves."""
+REFUSALS = 10
+"""The section of the refusal vectors :func:`cases` adds for every refusal rule a group has no vector of
+(:data:`REFUSAL_CASES`), and of the non-unit directions."""
 
 Place = tuple[int, ...]
 Case = dict[str, Any]
@@ -308,6 +556,10 @@ def cases() -> list[Case]:
             if owner.setdefault(place, stage) != stage:
                 raise RuntimeError(f"stages {owner[place]!r} and {stage!r} both place vectors at {place}")
             placed.append((place, dict(case, stage=stage)))
+    for k, stage in enumerate(CASES):
+        mine = [c for _, c in placed if c["stage"] == stage]
+        for place, case in _refusal_cases(stage, k, mine):
+            placed.append((place, dict(case, stage=stage)))
     placed.sort(key=lambda pc: pc[0])
     return [case for _, case in placed]
 
@@ -318,6 +570,195 @@ def _case(vid: str, variant: str, inputs: dict, flags: list[str], comment: str, 
 
 def _refused(vid: str, variant: str, inputs: dict, flags: list[str], comment: str) -> Case:
     return _case(vid, variant, inputs, flags, comment, result="invalid")
+
+
+# ----------------------------------------------------------------------------------------------
+# one invalid vector for every refusal rule of every group
+
+
+def _pv() -> list[list[float]]:
+    return _points("verification")
+
+
+def _iteration_inputs(points: list) -> dict:
+    given, _ = _weighted_inputs("verification")
+    return {"points": points, **given, "threshold": float(paper.fact("termination_threshold")),
+            "max_iterations": int(paper.fact("max_iterations"))}
+
+
+def _point_inputs(stage: str, kind: str) -> dict | None:
+    """The inputs of a point-set stage for one kind of bad point set (None: the stage takes no such set)."""
+    pv = _pv()
+    two_d = stage in spec.POINTS_2D_STAGES
+    sets: dict[str, list] = {
+        "too-few": [[0.0, 0.0], [30.0, 40.0]] if two_d else pv[:2],
+        "too-few-distinct": [[0.0, 0.0], [30.0, 40.0], [30.0, 40.0]] if two_d else [pv[0], pv[1], pv[1]],
+        "three": pv[:3],
+        "repeated": [[0.0, 0.0], [30.0, 40.0], [30.0, 40.0], [50.0, 0.0]] if two_d else [pv[0], pv[1], pv[1], pv[3]],
+        "collinear": [[0.0, 0.0], [1.0, 2.0], [2.0, 4.0], [5.0, 10.0]] if two_d else [[0.0, 0.0, 0.0], [1.0, 2.0, 3.0],
+                                                                                     [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]],
+        "nan": [[0.0, 0.0], [30.0, math.nan], [50.0, 0.0]] if two_d else [pv[0], [pv[1][0], math.nan, pv[1][2]],
+                                                                          pv[2], pv[3]],
+        "coplanar": FLAT,
+        "origin": ORIGIN_PLANE,
+    }
+    pts = sets[kind]
+    if stage == "iteration":
+        return _iteration_inputs(pts)
+    if stage in ("plane", "classical_circle", "equal_weight", "circle_fit", "circle_fit_2d"):
+        return {"points": pts}
+    return None
+
+
+def _lines(exp: str = "verification") -> dict:
+    _, lines = _paper_lines(exp)
+    return {"line_points": lines["points"], "directions": lines["directions"]}
+
+
+def _camera_plane_inputs() -> dict:
+    return {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": 50,
+            "principal_point": [0, 0]}
+
+
+def _other_inputs(stage: str, rule: str) -> dict | None:
+    """The inputs of the refusal rules of the stages that do not take a bare point set."""
+    pv = _pv()
+    if stage == "classical_circle" and rule == "a sphere that does not reach the plane":
+        return {"points": [[4, -0.5, 0.5], [-4, 3.5, 0.5], [-1, -3.5, 4.5], [-1, -0.5, -4.5], [3, -0.5, 3.5],
+                           [-1, 2.5, -3.5]]}
+    if stage == "bisectors":
+        normal, _ = _paper_lines("verification")
+        if rule == "two adjacent points equal":
+            return {"points": [pv[0], pv[0], pv[2]], "normal": normal}
+        if rule == "a chord parallel to the normal":
+            return {"points": [[0, 0, 0], [0, 0, 5], [3, 4, 5]], "normal": [0, 0, 1]}
+    if stage == "meeting_point":
+        if rule == "fewer than 2 lines":
+            return {"line_points": [[0, 0, 0]], "directions": [[1, 0, 0]]}
+        if rule == "parallel lines":
+            return {"line_points": [[0, 0, 0], [0, 1, 0], [0, 0, 1]], "directions": [[1, 0, 0], [2, 0, 0], [-3, 0, 0]]}
+        if rule == "negative or all-zero weights":
+            return dict(_lines(), weights=[0.5, -0.2, 0.7])
+    if stage == "weighted_radius":
+        centre = _to_float(highprec.evaluate("meeting_point", "squared", _lines())["center"])
+        if rule == "a weight count other than n - 1":
+            return {"points": pv, "center": centre, "weights": [0.5, 0.5]}
+        if rule == "negative or all-zero weights":
+            return {"points": pv, "center": centre, "weights": [0.0, 0.0, 0.0]}
+    if stage == "projection":
+        if rule.startswith("a point with w = 0"):
+            return _camera_plane_inputs()
+        if rule == "f <= 0":
+            return dict(_camera_plane_inputs(), points=[[1, 2, 10], [3, 4, 20]], focal_length=0)
+    if stage == "intersection":
+        cams = _cameras("verification")
+        obs = [_image("verification", "A", side) for side in _SIDES]
+        if rule == "fewer than 2 photos":
+            return {"image_points": obs[:1], "cameras": cams[:1]}
+        if rule == "non-finite image points":
+            return {"image_points": [obs[0], [obs[1][0], math.nan]], "cameras": cams}
+    if stage == "resection":
+        e = _exp("verification")
+        base = {"object_points": e.control_points().tolist(), "image_points": e.control_image_points()[:, 0].tolist(),
+                "focal_length": _focal("verification"), "principal_point": _principal_point(),
+                "initial": e.cameras[0].position.tolist() + e.cameras[0].angles.tolist()}
+        if rule == "fewer than 3 control points":
+            return dict(base, object_points=base["object_points"][:2], image_points=base["image_points"][:2])
+        if rule == "image and object point counts differ":
+            return dict(base, image_points=base["image_points"][:-1])
+    if stage == "weighting":
+        given, _ = _weighted_inputs("verification")
+        if rule == "fewer than 3 points":
+            return dict(given, images=[img[:2] for img in given["images"]])
+        if rule == "coincident image points":
+            return dict(given, coefficients={k: 0.0 for k in given["coefficients"]})
+    return None
+
+
+REFUSAL_CASES: dict[str, tuple[str, str, list[str], str]] = {
+    # rule text (rotref.spec refusals) -> (case name, point-set kind or "", flags, comment)
+    "fewer than 3 points": ("too-few", "too-few", ["TooFewPoints"], "two points"),
+    "fewer than 3 distinct points": ("too-few-distinct", "too-few-distinct", ["TooFewPoints", "RepeatedPoints"],
+                                     "three points, two of them equal"),
+    "two points equal": ("repeated", "repeated", ["RepeatedPoints"], "the second point twice"),
+    "all points on one line": ("collinear", "collinear", ["CollinearPoints"], "4 points on one line"),
+    "a NaN or infinite coordinate": ("nan", "nan", ["NonFinite"], "a NaN coordinate"),
+    "fewer than 4 points": ("three", "three", ["TooFewPoints"], "three points of Table 9 for the sphere of eq. 2"),
+    "coplanar points (the sphere is not determined)": ("coplanar", "coplanar", ["CoplanarPoints"],
+                                                       "the 4 coplanar points of noisefree-flat4"),
+    "a plane through the origin (D = 1 cannot represent it)": ("origin", "origin", ["PlaneThroughOrigin"],
+                                                               "4 points of the plane X + Y + Z = 0"),
+    "a plane through the origin": ("origin", "origin", ["PlaneThroughOrigin"], "4 points of the plane X + Y + Z = 0"),
+    "two adjacent points equal": ("repeated", "", ["RepeatedPoints"], "A, A, C of Table 9"),
+    "a chord parallel to the normal": ("chord-along-normal", "", ["ChordAlongNormal"],
+                                       "the first chord along the given normal (0, 0, 1)"),
+    "fewer than 2 lines": ("one-line", "", ["TooFewLines"], "a single line"),
+    "parallel lines": ("parallel", "", ["ParallelLines", "NonUnitDirections"],
+                       "three parallel lines (directions of lengths 1, 2, 3)"),
+    "negative or all-zero weights": ("bad-weights", "", ["BadWeights"], "a negative (or every) weight zero"),
+    "a weight count other than n - 1": ("weight-count", "", ["CountMismatch"], "two weights for four points"),
+    "a point with w = 0 (in the plane through X_S parallel to the image)": (
+        "camera-plane", "", ["PointInCameraPlane"], "camera at the origin looking along -Z; the second point has Z = 0"),
+    "f <= 0": ("zero-focal", "", ["NonPositiveFocalLength"], "focal length 0"),
+    "fewer than 2 photos": ("one-photo", "", ["TooFewPhotos", "PaperVerification"], "point A in the left photo only"),
+    "non-finite image points": ("nan", "", ["NonFinite", "PaperVerification"], "point A with a NaN image y"),
+    "fewer than 3 control points": ("too-few", "", ["TooFewPoints", "PaperVerification"],
+                                    "two control points of Table 1"),
+    "image and object point counts differ": ("count-mismatch", "", ["CountMismatch", "PaperVerification"],
+                                             "six control points, five image points"),
+    "a sphere that does not reach the plane": (
+        "misses-plane", "", ["SphereMissesPlane"], "6 points of the sphere of radius 5 about (-1, -0.5, 0.5); their "
+                                                   "sum is nearly 0, so the eq. 1 plane lies far outside the sphere"),
+    "coincident image points": ("no-distortion", "", ["CoincidentImagePoints", "PaperVerification"],
+                                "all distortion coefficients 0: ideal and measured midpoints coincide"),
+}
+"""How :func:`cases` builds the invalid vector of each refusal rule (keyed by the rule's words in
+:mod:`rotref.spec`); the rules in :data:`UNEXERCISED_RULES` have none."""
+
+ANSWERED_RULES: dict[tuple[str, str, str], str] = {
+    ("classical_circle", "sphere_plane_eq1", "a plane through the origin"): (
+        "the points are exactly coplanar, so every sphere of eq. 2 that fits them cuts their plane in the same "
+        "circle (the Kasa circle in the plane), which the reference returns without needing eq. 1; refusing, "
+        "because eq. 1 cannot represent the plane, is as defensible"),
+}
+"""Refusal rules whose input the reference answers: (stage, variant, rule) -> why (an 'acceptable' vector)."""
+
+UNEXERCISED_RULES: dict[str, str] = {
+    "a chord with zero offset in every photo": "needs the centre's image on the line through each chord's ideal "
+                                               "and measured midpoints in every photo at once",
+}
+"""Refusal rules without a vector, and why."""
+
+
+def _refusal_cases(stage: str, k: int, mine: Sequence[Case]) -> Iterator[tuple[Place, Case]]:
+    """An invalid vector for every refusal rule of every variant of ``stage`` that no vector of that
+    variant exercises (by the rule's first flag), placed in section :data:`REFUSALS`."""
+    have = {(c["variant"], f) for c in mine if c.get("result") == "invalid" for f in c["flags"]}
+    ids = {c["vid"] for c in mine}
+    for j, variant in enumerate(spec.variants(stage)):
+        for r, rule in enumerate(spec.refusals(stage, variant)):
+            if rule in UNEXERCISED_RULES:
+                continue
+            if rule not in REFUSAL_CASES:
+                raise RuntimeError(f"{stage}/{variant}: refusal rule {rule!r} has no case in REFUSAL_CASES")
+            name, kind, flags, text = REFUSAL_CASES[rule]
+            if (variant, flags[0]) in have:
+                continue
+            inputs = (_point_inputs(stage, kind) if kind else None) or _other_inputs(stage, rule)
+            if inputs is None:
+                raise RuntimeError(f"{stage}/{variant}: no inputs for refusal rule {rule!r}")
+            vid = f"{stage}-{name}-{variant}"
+            if vid in ids:
+                vid = f"{stage}-refuse-{name}-{variant}"
+            extra = ["Synthetic"] if not any(f.startswith("Paper") for f in flags) else []
+            have.add((variant, flags[0]))
+            why = ANSWERED_RULES.get((stage, variant, rule))
+            if why is not None:
+                yield (REFUSALS, k, j, r), _case(vid, variant, inputs, flags + extra + [spec.REFUSAL_ALLOWED],
+                                                 f"{text}: the rule '{rule}'; {why}", result="acceptable")
+                continue
+            yield (REFUSALS, k, j, r), _refused(vid, variant, inputs, flags + extra,
+                                                f"{text}: the rule '{rule}'")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -605,6 +1046,21 @@ def _meeting_point_cases() -> Iterator[tuple[Place, Case]]:
                                    f"Table {wtable}")
 
 
+    scale = (2.5, 0.4, 8.0)
+    for e, exp in enumerate(paper.EXPERIMENTS[:1]):
+        _, lines = _paper_lines(exp)
+        wtable, weights = _loop1_weights(exp)
+        dirs = [[s_ * x for x in d] for s_, d in zip(scale, lines["directions"])]
+        given = {"line_points": lines["points"], "directions": dirs}
+        yield (REFUSALS, 99, 0), _case(f"meeting_point-paper-{exp}-equal-nonunit", "squared", given,
+                                       [_FLAGS[exp], "NonUnitDirections"],
+                                       f"as meeting_point-paper-{exp}-equal with the directions scaled by {scale}")
+        yield (REFUSALS, 99, 0), _case(f"meeting_point-paper-{exp}-table{wtable}-sum-nonunit", "sum",
+                                       dict(given, weights=weights), [_FLAGS[exp], "NonUnitDirections"],
+                                       f"as meeting_point-paper-{exp}-table{wtable}-sum with the directions scaled by "
+                                       f"{scale}")
+
+
 @cases_of("weighted_radius")
 def _weighted_radius_cases() -> Iterator[tuple[Place, Case]]:
     for e, exp in enumerate(paper.EXPERIMENTS):
@@ -786,6 +1242,13 @@ def _standard_cases(stage: str, refused: dict) -> Iterator[tuple[Place, Case]]:
                 exact=exact, difficulty=grade)
     for case, (pts, flags, text) in refused.items():
         for m in methods:
+            if case == "repeated":  # least squares is defined with a point counted twice: answer or refuse
+                yield (STANDARD, 5 + int(stage == "circle_fit")), _case(
+                    f"{stage}-{case}-{m}", m, {"points": pts},
+                    ["StandardFit"] + flags + ["Synthetic", spec.REFUSAL_ALLOWED],
+                    text + "; least squares counts it twice and is well defined, and refusing repeated points is "
+                           "as defensible", result="acceptable")
+                continue
             yield (STANDARD, 5 + int(stage == "circle_fit")), _refused(
                 f"{stage}-{case}-{m}", m, {"points": pts}, ["StandardFit"] + flags + ["Synthetic"], text)
 
@@ -800,7 +1263,10 @@ def _circle_fit_cases() -> Iterator[tuple[Place, Case]]:
 def _circle_fit_2d_cases() -> Iterator[tuple[Place, Case]]:
     yield from _standard_cases("circle_fit_2d", {
         "repeated": ([[0, 0], [30, 40], [30, 40], [50, 0]], ["RepeatedPoints"], "the second point twice"),
-        "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"], "4 points on the line y = 2x"),
+        "collinear": ([[0, 0], [1, 2], [2, 4], [5, 10]], ["CollinearPoints"],
+                      "4 points on the line y = 2x; the reference refuses them: no circle is determined (Kasa's "
+                      "normal equations are singular, the constrained fits degenerate to the line, the geometric "
+                      "fit has no minimum), so an answer of NaN numbers fails as any other answer does"),
         "nan": ([[0, 0], [30, math.nan], [50, 0]], ["NonFinite"], "a NaN coordinate"),
         "too-few": ([[0, 0], [30, 40]], ["TooFewPoints"], "two points")})
 
@@ -835,30 +1301,44 @@ def _iteration_cases() -> Iterator[tuple[Place, Case]]:
         yield (WEIGHTED, e, 1), _case(
             f"iteration-paper-{exp}-record", "record",
             {"points": _points(exp), **given, "threshold": float(paper.fact("termination_threshold")),
-             "max_iterations": float(paper.fact("max_iterations"))},
+             "max_iterations": int(paper.fact("max_iterations"))},
             [_FLAGS[exp], "PaperWeighting", "PaperCalibration"],
             f"Fig. 9 on the {exp} test from {where}, threshold and cap of Section II-D")
 
 
-_ORDER = ("id", "tcId", "stage", "variant", "inputs", "expected", "tolerance", "accuracy", "sensitivity",
-          "objective", "difficulty", "result", "flags", "comment")
+_ORDER = ("id", "tcId", "stage", "variant", "inputs", "start", "expected", "tolerance", "accuracy", "sensitivity",
+          "objective", "certified", "difficulty", "result", "flags", "comment")
 
 
 def test_groups(vectors: list[dict]) -> list[dict]:
-    """One group per (stage, variant), in order of first appearance: the model and the group's tcIds."""
+    """One group per (stage, variant), in order of first appearance: its ``type`` (one per stage), the
+    ``source`` of its certified values, the model, the group's tcIds and its vectors nested (``tests``, the
+    same objects as in the flat list)."""
     groups: dict = {}
+    source = {"name": "rotref.highprec", "version": __version__, "digits": highprec.DIGITS}
     for v in vectors:
         key = (v["stage"], v["variant"])
         if key not in groups:
-            groups[key] = {"stage": v["stage"], "variant": v["variant"],
-                           "model": spec.group_model(v["stage"], v["variant"]), "tcIds": []}
+            groups[key] = {"type": spec.GROUP_TYPES[v["stage"]], "stage": v["stage"], "variant": v["variant"],
+                           "source": dict(source), "model": spec.group_model(v["stage"], v["variant"]),
+                           "tcIds": [], "tests": []}
         groups[key]["tcIds"].append(v["tcId"])
+        groups[key]["tests"].append(v)
     return list(groups.values())
 
 
-def build() -> dict:
-    """The whole vector file as a JSON-ready dict."""
-    vectors = [_vector(**case) for case in cases()]
+def build(recertify: bool = False, folder: str | Path = CERTIFIED_DIR, write_cache: bool = False,
+          log: Callable[[str], None] | None = None) -> dict:
+    """The whole vector file as a JSON-ready dict.
+
+    The certified values come from the cache in ``folder`` for every group whose hash matches
+    (:func:`certify_groups`); the others, or all with ``recertify``, are computed at 50 digits.
+    ``write_cache`` writes the updated cache back."""
+    all_cases = cases()
+    entries, cache, changed = certify_groups(all_cases, recertify=recertify, folder=folder, log=log)
+    if write_cache and (changed or recertify):
+        write_certified(cache, folder)
+    vectors = [_vector(**case, certified=entries[case["vid"]]) for case in all_cases]
     ids = [v["id"] for v in vectors]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
@@ -872,9 +1352,10 @@ def build() -> dict:
         "version": FORMAT_VERSION,
         "generator": f"rotref {__version__} (rotref.highprec, mpmath {mpmath.__version__}, "
                      f"{highprec.DIGITS} significant digits)",
-        "header": HEADER,
+        "algorithm": ALGORITHM,
+        "header": HEADER + [DIFFICULTY_RULE, START_RULE, CERTIFIED_RULE],
         "numberOfVectors": len(vectors),
-        "notes": {f: NOTES[f] for f in used},
+        "notes": {f: spec.note(f) for f in used},
         "testGroups": test_groups(vectors),
         "vectors": vectors,
     }
@@ -933,6 +1414,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--schemas", action="store_true",
                         help="rewrite data/vectors.schema.json and data/check-report.schema.json from the registry "
                              "(rotref.spec) instead")
+    parser.add_argument("--recertify", action="store_true",
+                        help="recompute every group's certified values at high precision (default: reuse those in "
+                             "data/certified/ for every group whose inputs and definitions are unchanged)")
     parser.add_argument("--vectors", default=None,
                         help="vector file the template is for (default: rotref's data/vectors.json)")
     add_quiet(parser)
@@ -964,8 +1448,12 @@ def main(argv: list[str]) -> int:
         return 0
     elif args.vectors is not None:
         raise ValueError("--vectors goes with --template")
-    with Progress("rotref vectors", quiet=args.quiet).task("computing the vectors at high precision"):
-        text = dumps(build())
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    with Progress("rotref vectors", quiet=args.quiet).task("computing the vectors (certified values cached)"):
+        text = dumps(build(recertify=args.recertify, write_cache=True, log=log))
     if args.out == "-":
         _write_stdout(text)
     else:
