@@ -191,7 +191,7 @@ def test_reproduce_check_says_what_it_checked(monkeypatch, capsys):
 def test_vectors_quiet_writes_only_the_file(monkeypatch, tmp_path, capsys):
     import rotref.vectors as vec
 
-    monkeypatch.setattr(vec, "build", lambda: {"vectors": [{"result": "valid"}]})
+    monkeypatch.setattr(vec, "build", lambda **_: {"vectors": [{"result": "valid"}]})
     out = tmp_path / "v.json"
     assert vec.main(["--out", str(out), "--quiet"]) == 0
     assert json.loads(out.read_text()) == {"vectors": [{"result": "valid"}]}
