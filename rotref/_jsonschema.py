@@ -23,8 +23,10 @@ from typing import Any
 
 __all__ = ["Invalid", "Validator", "compile_schema", "ANNOTATIONS"]
 
-Check = Callable[[Any], "tuple[tuple, str] | None"]
-"""A compiled schema node: None when the instance is valid, else (path inside the instance, message)."""
+Message = Callable[[], str]
+Check = Callable[[Any], "tuple[tuple, Message] | None"]
+"""A compiled schema node: None when the instance is valid, else (path inside the instance, message);
+the message is made only when asked for (a failing ``if`` or ``oneOf`` branch costs no text)."""
 
 ANNOTATIONS = frozenset({"$schema", "$id", "$comment", "title", "description", "default", "examples",
                          "format", "readOnly", "writeOnly", "definitions"})
@@ -92,13 +94,13 @@ class Validator:
     def error(self, instance: Any) -> Invalid | None:
         """The first place where ``instance`` breaks the schema, or None when it is valid."""
         found = self._check(instance)
-        return None if found is None else Invalid(*found)
+        return None if found is None else Invalid(found[0], found[1]())
 
     def validate(self, instance: Any) -> None:
         """Raise :class:`Invalid` (a ValueError) naming the first place ``instance`` breaks the schema."""
         found = self._check(instance)
         if found is not None:
-            raise Invalid(*found)
+            raise Invalid(found[0], found[1]())
 
     def is_valid(self, instance: Any) -> bool:
         """Whether ``instance`` is valid."""
@@ -130,7 +132,7 @@ class Validator:
         if node is True or node == {}:
             return lambda x: None
         if node is False:
-            return lambda x: ((), "nothing is allowed here")
+            return lambda x: ((), lambda: "nothing is allowed here")
         if not isinstance(node, dict):
             raise ValueError(f"schema: a schema must be an object or a boolean, got {_show(node)}")
         unknown = [k for k in node if k not in _KEYWORDS and k not in ANNOTATIONS and not k.startswith("x-")]
@@ -150,7 +152,7 @@ class Validator:
             return checks[0]
         chain = tuple(checks)
 
-        def all_of(x: Any) -> tuple[tuple, str] | None:
+        def all_of(x: Any) -> tuple[tuple, Message] | None:
             for c in chain:
                 e = c(x)
                 if e is not None:
@@ -164,8 +166,8 @@ def _type(v: Validator, value: Any, node: dict) -> Check:
     tests = tuple(_TYPES[n] for n in names)
     if len(tests) == 1:
         test = tests[0]
-        return lambda x: None if test(x) else ((), f"{_show(x)} is not of type {names[0]!r}")
-    return lambda x: None if any(t(x) for t in tests) else ((), f"{_show(x)} is not of type {' or '.join(names)}")
+        return lambda x: None if test(x) else ((), lambda: f"{_show(x)} is not of type {names[0]!r}")
+    return lambda x: None if any(t(x) for t in tests) else ((), lambda: f"{_show(x)} is not of type {' or '.join(names)}")
 
 
 def _enum(v: Validator, value: Any, node: dict) -> Check:
@@ -174,27 +176,27 @@ def _enum(v: Validator, value: Any, node: dict) -> Check:
     others = [o for o in options if not isinstance(o, str)]
     text = f"is not one of {', '.join(map(repr, options[:8]))}{', ...' if len(options) > 8 else ''}"
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if isinstance(x, str):
-            return None if x in strings else ((), f"{_show(x)} {text}")
-        return None if any(_equal(x, o) for o in others) else ((), f"{_show(x)} {text}")
+            return None if x in strings else ((), lambda: f"{_show(x)} {text}")
+        return None if any(_equal(x, o) for o in others) else ((), lambda: f"{_show(x)} {text}")
     return check
 
 
 def _const(v: Validator, value: Any, node: dict) -> Check:
     if isinstance(value, str):
-        return lambda x: None if isinstance(x, str) and x == value else ((), f"{_show(x)} is not {value!r}")
-    return lambda x: None if _equal(x, value) else ((), f"{_show(x)} is not {value!r}")
+        return lambda x: None if isinstance(x, str) and x == value else ((), lambda: f"{_show(x)} is not {value!r}")
+    return lambda x: None if _equal(x, value) else ((), lambda: f"{_show(x)} is not {value!r}")
 
 
 def _pattern(v: Validator, value: Any, node: dict) -> Check:
     rx = re.compile(value)
-    return lambda x: None if not isinstance(x, str) or rx.search(x) else ((), f"{_show(x)} does not match {value!r}")
+    return lambda x: None if not isinstance(x, str) or rx.search(x) else ((), lambda: f"{_show(x)} does not match {value!r}")
 
 
 def _bound(test: Callable[[Any, Any], bool], words: str, kind: Callable[[Any], bool]) -> Callable[..., Check]:
     def make(v: Validator, value: Any, node: dict) -> Check:
-        return lambda x: None if not kind(x) or test(x, value) else ((), f"{_show(x)} {words} {value!r}")
+        return lambda x: None if not kind(x) or test(x, value) else ((), lambda: f"{_show(x)} {words} {value!r}")
     return make
 
 
@@ -211,37 +213,37 @@ def _obj(x: Any) -> bool:
 
 
 def _min_length(v: Validator, value: Any, node: dict) -> Check:
-    return lambda x: None if not _str(x) or len(x) >= value else ((), f"{_show(x)} is shorter than {value}")
+    return lambda x: None if not _str(x) or len(x) >= value else ((), lambda: f"{_show(x)} is shorter than {value}")
 
 
 def _max_length(v: Validator, value: Any, node: dict) -> Check:
-    return lambda x: None if not _str(x) or len(x) <= value else ((), f"{_show(x)} is longer than {value}")
+    return lambda x: None if not _str(x) or len(x) <= value else ((), lambda: f"{_show(x)} is longer than {value}")
 
 
 def _min_items(v: Validator, value: Any, node: dict) -> Check:
-    return lambda x: None if not _list(x) or len(x) >= value else ((), f"{_show(x)} has fewer than {value} items")
+    return lambda x: None if not _list(x) or len(x) >= value else ((), lambda: f"{_show(x)} has fewer than {value} items")
 
 
 def _max_items(v: Validator, value: Any, node: dict) -> Check:
-    return lambda x: None if not _list(x) or len(x) <= value else ((), f"{_show(x)} has more than {value} items")
+    return lambda x: None if not _list(x) or len(x) <= value else ((), lambda: f"{_show(x)} has more than {value} items")
 
 
 def _min_properties(v: Validator, value: Any, node: dict) -> Check:
-    return lambda x: None if not _obj(x) or len(x) >= value else ((), f"{_show(x)} has fewer than {value} properties")
+    return lambda x: None if not _obj(x) or len(x) >= value else ((), lambda: f"{_show(x)} has fewer than {value} properties")
 
 
 def _max_properties(v: Validator, value: Any, node: dict) -> Check:
-    return lambda x: None if not _obj(x) or len(x) <= value else ((), f"{_show(x)} has more than {value} properties")
+    return lambda x: None if not _obj(x) or len(x) <= value else ((), lambda: f"{_show(x)} has more than {value} properties")
 
 
 def _required(v: Validator, value: Any, node: dict) -> Check:
     names = tuple(value)
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if isinstance(x, dict):
             for name in names:
                 if name not in x:
-                    return (), f"{name!r} is a required property"
+                    return (), lambda: f"{name!r} is a required property"
         return None
     return check
 
@@ -254,7 +256,21 @@ def _properties(v: Validator, value: Any, node: dict) -> Check:
     extra = None if extra_schema is True else v._compile(extra_schema)
     closed = extra_schema is False
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    if extra is None and not patterns:  # only the named properties constrain: look them up
+        named = tuple(props.items())
+
+        def check_named(x: Any) -> tuple[tuple, Message] | None:
+            if not isinstance(x, dict):
+                return None
+            for key, c in named:
+                if key in x:
+                    e = c(x[key])
+                    if e is not None:
+                        return (key,) + e[0], e[1]
+            return None
+        return check_named
+
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if not isinstance(x, dict):
             return None
         for key, item in x.items():
@@ -272,7 +288,7 @@ def _properties(v: Validator, value: Any, node: dict) -> Check:
                         return (key,) + e[0], e[1]
             if not matched and extra is not None:
                 if closed:
-                    return (), f"additional property {key!r} is not allowed"
+                    return (), lambda: f"additional property {key!r} is not allowed"
                 e = extra(item)
                 if e is not None:
                     return (key,) + e[0], e[1]
@@ -291,12 +307,12 @@ def _additional_properties(v: Validator, value: Any, node: dict) -> Check | None
 def _property_names(v: Validator, value: Any, node: dict) -> Check:
     c = v._compile(value)
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if isinstance(x, dict):
             for key in x:
                 e = c(key)
                 if e is not None:
-                    return (key,), f"property name {e[1]}"
+                    return (key,), lambda: f"property name {e[1]()}"
         return None
     return check
 
@@ -307,7 +323,7 @@ def _items(v: Validator, value: Any, node: dict) -> Check:
         extra_schema = node.get("additionalItems", True)
         extra = None if extra_schema is True else v._compile(extra_schema)
 
-        def tuple_check(x: Any) -> tuple[tuple, str] | None:
+        def tuple_check(x: Any) -> tuple[tuple, Message] | None:
             if not isinstance(x, list):
                 return None
             for j, item in enumerate(x):
@@ -320,7 +336,7 @@ def _items(v: Validator, value: Any, node: dict) -> Check:
         return tuple_check
     c = v._compile(value)
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if isinstance(x, list):
             for j, item in enumerate(x):
                 e = c(item)
@@ -337,14 +353,14 @@ def _additional_items(v: Validator, value: Any, node: dict) -> None:
 def _contains(v: Validator, value: Any, node: dict) -> Check:
     c = v._compile(value)
     return lambda x: None if not _list(x) or any(c(i) is None for i in x) else \
-        ((), f"{_show(x)} contains no valid item")
+        ((), lambda: f"{_show(x)} contains no valid item")
 
 
 def _unique_items(v: Validator, value: Any, node: dict) -> Check | None:
     if not value:
         return None
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if not isinstance(x, list):
             return None
         if all(isinstance(i, str) for i in x):
@@ -354,16 +370,16 @@ def _unique_items(v: Validator, value: Any, node: dict) -> Check | None:
             for j in range(len(x)):
                 for k in range(j):
                     if _equal(x[j], x[k]):
-                        return (), f"{_show(x)} has non-unique elements"
+                        return (), lambda: f"{_show(x)} has non-unique elements"
             return None
-        return (), f"{_show(x)} has non-unique elements"
+        return (), lambda: f"{_show(x)} has non-unique elements"
     return check
 
 
 def _all_of(v: Validator, value: Any, node: dict) -> Check:
     checks = tuple(v._compile(s) for s in value)
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         for c in checks:
             e = c(x)
             if e is not None:
@@ -372,17 +388,17 @@ def _all_of(v: Validator, value: Any, node: dict) -> Check:
     return check
 
 
-def _deepest(errors: list[tuple[tuple, str]], x: Any, word: str) -> tuple[tuple, str]:
+def _deepest(errors: list[tuple[tuple, Message]], x: Any, word: str) -> tuple[tuple, Message]:
     """The error that went deepest into the instance (the branch that matched longest), as best_match."""
     if not errors:
-        return (), f"{_show(x)} is valid under none of the {word} schemas"
+        return (), lambda: f"{_show(x)} is valid under none of the {word} schemas"
     return max(errors, key=lambda e: len(e[0]))
 
 
 def _any_of(v: Validator, value: Any, node: dict) -> Check:
     checks = tuple(v._compile(s) for s in value)
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         errors = []
         for c in checks:
             e = c(x)
@@ -396,7 +412,7 @@ def _any_of(v: Validator, value: Any, node: dict) -> Check:
 def _one_of(v: Validator, value: Any, node: dict) -> Check:
     checks = tuple(v._compile(s) for s in value)
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         valid, errors = 0, []
         for c in checks:
             e = c(x)
@@ -408,13 +424,13 @@ def _one_of(v: Validator, value: Any, node: dict) -> Check:
             return None
         if valid == 0:
             return _deepest(errors, x, "oneOf")
-        return (), f"{_show(x)} is valid under more than one of the oneOf schemas"
+        return (), lambda: f"{_show(x)} is valid under more than one of the oneOf schemas"
     return check
 
 
 def _not(v: Validator, value: Any, node: dict) -> Check:
     c = v._compile(value)
-    return lambda x: ((), f"{_show(x)} must not be valid under {_show(value)}") if c(x) is None else None
+    return lambda x: ((), lambda: f"{_show(x)} must not be valid under {_show(value)}") if c(x) is None else None
 
 
 def _if(v: Validator, value: Any, node: dict) -> Check | None:
@@ -424,7 +440,7 @@ def _if(v: Validator, value: Any, node: dict) -> Check | None:
     if then is None and other is None:
         return None
 
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         branch = then if cond(x) is None else other
         return None if branch is None else branch(x)
     return check
@@ -435,7 +451,7 @@ def _ignored(v: Validator, value: Any, node: dict) -> None:
 
 
 def _multiple_of(v: Validator, value: Any, node: dict) -> Check:
-    def check(x: Any) -> tuple[tuple, str] | None:
+    def check(x: Any) -> tuple[tuple, Message] | None:
         if not _is_number(x):
             return None
         if isinstance(value, float) or isinstance(x, float):
@@ -443,7 +459,7 @@ def _multiple_of(v: Validator, value: Any, node: dict) -> Check:
             ok = math.isfinite(q) and q == int(q)
         else:
             ok = x % value == 0
-        return None if ok else ((), f"{_show(x)} is not a multiple of {value!r}")
+        return None if ok else ((), lambda: f"{_show(x)} is not a multiple of {value!r}")
     return check
 
 

@@ -451,14 +451,14 @@ def _check_groups(doc: Mapping[str, Any], items: Sequence[Mapping[str, Any]], ve
                 raise ValueError(f"{where}: flag {flag!r} of vector {vec['id']!r} has no note in 'notes'")
 
 
-def load_vectors(path: str, validate: bool = True) -> list[dict]:
+def load_vectors(path: str) -> list[dict]:
     """The vectors of a vector file (format 2.0 or 2.1), checked against the checker's own schema, for
     unique ids and tcIds, and for groups that match the vectors and the registry.
 
     Returns a list of dicts with ``id``, ``tcId``, ``stage``, ``variant``, ``result``, ``flags``, and
     for valid and acceptable vectors ``expected`` (the trees), ``leaves`` (``{field: {path:
     number}}``), ``tolerance`` and ``accuracy`` (``{field: number}``) and ``minimum_lre`` (the group's
-    ``minimumLre`` or None). ``validate=False`` skips the schema (the other checks stay).
+    ``minimumLre`` or None).
     """
     text = _read_text(path, "vectors")
     doc = _parse_json(text, path, "vectors", strict=True)
@@ -473,15 +473,14 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
     items = _group_vectors(doc)
     if not items:
         raise ValueError(f"{where}: holds no vectors (an empty file checks nothing)")
-    if validate:
-        if not isinstance(doc.get("vectors"), list):  # Wycheproof layout: validate its flat equivalent
-            groups = [g if version != "2.0" else {k: v for k, v in g.items() if k != "tests"}
-                      for g in doc["testGroups"] if isinstance(g, dict)]
-            for g, full in zip(groups, doc["testGroups"]):
-                g.setdefault("tcIds", [t.get("tcId") for t in full.get("tests", []) if isinstance(t, dict)])
-            _validate_vectors(dict(doc, testGroups=groups, vectors=items), path, version)
-        else:
-            _validate_vectors(doc, path, version)
+    if not isinstance(doc.get("vectors"), list):  # Wycheproof layout: validate its flat equivalent
+        groups = [g if version != "2.0" else {k: v for k, v in g.items() if k != "tests"}
+                  for g in doc["testGroups"] if isinstance(g, dict)]
+        for g, full in zip(groups, doc["testGroups"]):
+            g.setdefault("tcIds", [t.get("tcId") for t in full.get("tests", []) if isinstance(t, dict)])
+        _validate_vectors(dict(doc, testGroups=groups, vectors=items), path, version)
+    else:
+        _validate_vectors(doc, path, version)
     count = doc.get("numberOfVectors")
     if count is not None and count != len(items):
         raise ValueError(f"{where}: numberOfVectors is {count} but the file holds {len(items)} vectors")
@@ -495,7 +494,7 @@ def load_vectors(path: str, validate: bool = True) -> list[dict]:
     _unique_ids(items, where)
     _check_groups(doc, items, version, where)
     minimum = {}
-    for group in doc["testGroups"]:
+    for group in doc.get("testGroups") or []:
         for tc in group.get("tcIds") or [t.get("tcId") for t in group.get("tests", [])]:
             minimum[tc] = group.get("minimumLre")
     out = []
