@@ -83,7 +83,7 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["MAX_BYTES", "MAX_DEPTH", "EXIT_CODES", "Outcome", "load_vectors", "load_results", "compare",
            "format_table", "summary", "report", "digits_agreed", "parse_args", "main", "results_from_dict",
-           "VECTOR_SCHEMAS", "RESULTS_SCHEMA", "GROUPS_2_0", "SPEC_PAGE", "SEE_SPEC", "LRE_CAP"]
+           "VECTOR_SCHEMAS", "RESULTS_SCHEMA", "GROUPS_2_0", "SPEC_PAGE", "SEE_SPEC", "LRE_CAP", "spec_section"]
 
 MAX_BYTES = 50 * 1024 * 1024
 """Largest vector or results file accepted (bytes)."""
@@ -118,6 +118,11 @@ SPEC_PAGE = "book/_build/html/notebooks/specification.html"
 
 SEE_SPEC = (f"see the Specification chapter ({SPEC_PAGE}) and the schemas "
             "('python -m rotref vectors --schemas')")
+
+
+def spec_section(stage: str) -> str:
+    """The Specification chapter's section of one stage (its anchor ``spec-STAGE`` in the built book)."""
+    return f"{SPEC_PAGE}#spec-{stage}"
 
 _GROUPS_2_0 = {
     "plane": "svd eq1",
@@ -443,7 +448,8 @@ def _check_groups(doc: Mapping[str, Any], items: Sequence[Mapping[str, Any]], ve
     missing = sorted(required - present)
     if missing:
         raise ValueError(f"{where}: no test group for {', '.join(f'{a}/{b}' for a, b in missing[:4])}, which the "
-                         f"checker's registry (rotref.spec) has: a group removed or relabelled?; {SEE_SPEC}")
+                         f"checker's registry (rotref.spec) has: a group removed or relabelled? (see "
+                         f"{spec_section(missing[0][0])})")
     notes = doc.get("notes") or {}
     for vec in items:
         for flag in vec.get("flags") or []:
@@ -967,6 +973,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                 "under --strict).\ndigits: the digits agreed (NIST StRD's LRE) / the certified accuracy, and the "
                 "group's minimum.\n\n"
                 f"the rules, the stages and the formats: the book's Specification chapter,\n  {SPEC_PAGE}\n"
+                f"  one section a stage, #spec-STAGE: {spec_section('plane')}, ...\n"
                 "the JSON Schemas (vector file, results file, this report): data/vectors.schema.json,\n"
                 f"  data/{RESULTS_SCHEMA}, data/{REPORT_SCHEMA} (rewrite: python -m rotref vectors --schemas)")
     parser = ArgumentParser(prog="python -m rotref check",

@@ -368,7 +368,10 @@ def test_help_and_errors_point_to_the_specification_chapter(doc, tmp_path, capsy
     text = " ".join(p.stdout.split())
     assert check.SPEC_PAGE in text and "python -m rotref vectors --schemas" in text
     assert "docstring" not in text and "rotref.check" not in text
-    assert (ROOT / "notebooks" / (Path(check.SPEC_PAGE).stem + ".md")).is_file()
+    chapter = (ROOT / "notebooks" / (Path(check.SPEC_PAGE).stem + ".md")).read_text(encoding="utf-8")
+    assert check.spec_section("plane") in text
+    for stage in check.spec.stages():  # every stage's section anchor exists in the chapter
+        assert f"({check.spec_section(stage).split('#')[1]})=" in chapter, stage
     bad = json.loads(json.dumps(doc))
     bad["vectors"][0]["surprise"] = 1
     code, _, err = run(capsys, write(tmp_path, "v.json", bad), write(tmp_path, "r.json", {"results": {}}))
