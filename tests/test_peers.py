@@ -91,7 +91,7 @@ def test_outcome_margin_decides_verdicts_without_a_number_by_what_happened():
 
 
 def test_record_mismatches_compares_only_verdicts_decided_with_margin():
-    name = "circle_fit.taubinSVD"
+    name = next(n for n, ids in peers.EXPECTED.items() if len(ids) >= 2)
     first, *rest = peers.EXPECTED[name]
     recorded = [outcome("fail", vid=vid) for vid in rest]  # the other recorded failures, as recorded
     others = {n: ([outcome("fail", vid=vid) for vid in ids], "", {}) for n, ids in peers.EXPECTED.items()}
@@ -200,6 +200,8 @@ def test_plane_normals_are_signed_by_the_vectors_rule_and_the_offset_follows(run
             if "error" in entry:
                 continue
             pts = np.asarray(vector(doc, vid)["inputs"]["points"], dtype=float)
+            if not np.all(np.isfinite(pts)):
+                continue  # an invalid vector answered: a failure the record holds, no sign to check
             n = np.asarray(entry["normal"])
             assert np.allclose(orient(n, pts), n) and math.isclose(np.linalg.norm(n), 1.0)
         agree, total = peers.sign_agreement(peer(name), doc, vector_file[1])
@@ -309,11 +311,12 @@ def test_degenerate_input_reactions(runs, vector_file):
     assert rows["skspatial Plane.best_fit"]["TooFewPoints"] == "answered"  # a plane through two points
     assert rows["pyransac3d Sphere"]["CoplanarPoints"] == "answered"
     assert rows["circle_fit.riemannSWFLa"]["CollinearPoints"] == "answered"
-    assert all(rows["circle_fit.hyperLSQ"][f] == "returned NaN or inf"
+    assert all("returned NaN or inf" in rows["circle_fit.hyperLSQ"][f]
                for f in ("TooFewPoints", "CollinearPoints", "NonFinite"))
-    assert rows["circle_fit.kmh"]["CollinearPoints"] == rows["circle_fit.kmh"]["TooFewPoints"] == "answered"
-    assert rows["circle_fit.standardLSQ"]["TooFewPoints"] == "answered"
-    assert rows["pyransac3d Circle"]["NonFinite"] == "returned an empty model"
+    # a reaction per vector kind, several joined by " / " when the kind's vectors met different ones
+    assert all("answered" in rows["circle_fit.kmh"][f].split(" / ") for f in ("CollinearPoints", "TooFewPoints"))
+    assert "answered" in rows["circle_fit.standardLSQ"]["TooFewPoints"].split(" / ")
+    assert "returned an empty model" in rows["pyransac3d Circle"]["NonFinite"].split(" / ")  # answered when a sample misses the NaN point
     assert rows["pyransac3d Circle"]["CollinearPoints"] == rows["pyransac3d Plane"]["CollinearPoints"] == (
         "returned an empty model")
     assert rows["skspatial Circle.best_fit"]["NonFinite"] == "raised ValueError"
