@@ -72,3 +72,5 @@ sphinx:
       use_download_button: true
       show_navbar_depth: 1
       navigation_with_keys: false
+    # pydata-sphinx-theme writes "" as the mode on a first visit and logs "Got invalid theme mode"
+    html_context: {default_mode: auto}

@@ -289,7 +289,31 @@ def _build_finished(app, exception) -> None:
             shutil.copyfile(src, dest)
 
 
+def unique_scripts(scripts: list) -> list:
+    """``scripts`` without repeats: the same file or the same inline body, with the same attributes.
+
+    sphinx-thebe registers its inline configuration (``const THEBE_JS_URL = ...``) each time Sphinx
+    fires ``env-before-read-docs``; jupyter-book's build fires it twice, so every page declared the
+    constant twice and the browser logged "Identifier 'THEBE_JS_URL' has already been declared".
+    """
+    seen, out = set(), []
+    for js in scripts:
+        attrs = getattr(js, "attributes", {}) or {}
+        key = (str(getattr(js, "filename", js) or ""), tuple(sorted((k, str(v)) for k, v in attrs.items())))
+        if key in seen:
+            continue
+        seen.add(key)
+        out.append(js)
+    return out
+
+
+def _page_context(app, pagename, templatename, context, doctree) -> None:
+    if "script_files" in context:
+        context["script_files"] = unique_scripts(list(context["script_files"]))
+
+
 def setup(app):
+    app.connect("html-page-context", _page_context, priority=900)
     app.connect("builder-inited", _builder_inited)
     app.connect("source-read", _source_read)
     app.connect("env-merge-info", _env_merge)
