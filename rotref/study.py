@@ -361,6 +361,6 @@ def plot_bench(doc: dict) -> Any:
     ax.set_yscale("log")
     ax.set_xlabel("points per circle n")
     ax.set_ylabel(f"fits per second ({circles} circles)")
-    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # beside the data, not over it
     ax.grid(True, which="both", alpha=0.3)
     return fig

@@ -162,6 +162,61 @@ def _fmt_float(x: float | None, decimals: int) -> str:
     return f"{float(x):.{decimals}f}"
 
 
+SIGNIFICANT = 3
+"""Significant digits of p-values and of statistics shown in scientific notation."""
+
+P_FLOOR = 1e-300
+"""p-values below this (or exactly 0, an underflow) show as "< 1e-300"."""
+
+_P_NAME = re.compile(r"^(p|p[-_ ]?values?|p_\w+|\w+_p|p \w+)$", re.I)
+
+
+def is_p_column(column: Hashable) -> bool:
+    """Whether a column holds p-values, judged by its name (``p``, ``p_value``, ``p-value``, ``p_misses``)."""
+    return isinstance(column, str) and bool(_P_NAME.match(column.strip()))
+
+
+def fmt_p(x: object) -> str:
+    """A p-value at a meaningful precision: 3 significant digits ("0.0123", "4.56e-07"), "< 1e-300" below
+    :data:`P_FLOOR`; text such as ``"<3e-05"`` (a bound counted from draws) is kept, spaced ("< 3e-05")."""
+    if isinstance(x, str):
+        t = x.strip()
+        m = re.match(r"^([<>]=?)\s*(.+)$", t)
+        return f"{m.group(1)} {m.group(2)}" if m else t
+    if x is None or pd.isna(x):
+        return _DASH
+    v = float(x)  # type: ignore[arg-type]
+    if v < P_FLOOR:
+        return f"< {P_FLOOR:.0e}".replace("e-0", "e-")
+    if v >= 0.001:
+        return f"{v:.{SIGNIFICANT}g}"
+    return f"{v:.{SIGNIFICANT - 1}e}"
+
+
+def fmt_sci(x: float | None) -> str:
+    """A number in scientific notation with 3 significant digits ("1.08e+10"); plain below 1e4 and
+    above 1e-3 ("6.10", "0.108"): for statistics whose values span many orders of magnitude."""
+    if x is None or pd.isna(x) or not math.isfinite(float(x)):
+        return _DASH
+    v = float(x)
+    if v == 0:
+        return "0"
+    if 1e-3 <= abs(v) < 1e4:
+        d = max(0, SIGNIFICANT - 1 - math.floor(math.log10(abs(v))))
+        return f"{v:.{d}f}"
+    return f"{v:.{SIGNIFICANT - 1}e}"
+
+
+def _wide_range(values: pd.Series) -> bool:
+    """Whether a float column spans so many orders of magnitude that fixed decimals would mislead
+    (11500000000 beside 0.108): its largest magnitude is at least 1e6, or at least 1e4 times its smallest."""
+    a = np.abs(values.to_numpy(float))
+    a = a[np.isfinite(a) & (a > 0)]
+    if a.size == 0:
+        return False
+    return bool(a.max() >= 1e6 or a.max() / a.min() >= 1e4 and a.max() >= 100)
+
+
 def _fmt_other(x: object) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return _DASH
@@ -169,6 +224,13 @@ def _fmt_other(x: object) -> str:
         return "yes" if x else "no"
     if isinstance(x, (int, np.integer)):
         return str(int(x))
+    if isinstance(x, (float, np.floating)):  # a float in a column of mixed types: 4 significant digits
+        v = float(x)
+        if not math.isfinite(v):
+            return _DASH
+        if v == 0 or 1e-3 <= abs(v) < 1e6:
+            return f"{v:.{max(0, 3 - math.floor(math.log10(abs(v)))) if v else 1}f}"
+        return f"{v:.3e}"
     return str(x)
 
 
@@ -188,9 +250,17 @@ def _format_frame(df: pd.DataFrame, precision: Precision) -> tuple[pd.DataFrame,
         row_decimals = [decimals_of(t) for t in df[row_rule]]
     for col in df.columns:
         s = df[col]
-        if pd.api.types.is_float_dtype(s):
+        explicit = (isinstance(precision, Mapping) and col in precision) or (
+            isinstance(precision, (int, np.integer)) and not isinstance(precision, bool))
+        if is_p_column(col) and not explicit and (pd.api.types.is_float_dtype(s) or s.dtype == object
+                                                 or pd.api.types.is_string_dtype(s)):
+            out[col] = [fmt_p(x) for x in s]
             numeric.add(col)
-            if isinstance(precision, Mapping) and col in precision:
+        elif pd.api.types.is_float_dtype(s):
+            numeric.add(col)
+            if not explicit and row_decimals is None and _wide_range(s):
+                out[col] = [fmt_sci(x) for x in s]
+            elif isinstance(precision, Mapping) and col in precision:
                 d = int(precision[col])
                 out[col] = [_fmt_float(x, d) for x in s]
             elif isinstance(precision, (int, np.integer)) and not isinstance(precision, bool):
@@ -203,11 +273,29 @@ def _format_frame(df: pd.DataFrame, precision: Precision) -> tuple[pd.DataFrame,
                 out[col] = [_fmt_float(x, d) for x in s]
         else:
             out[col] = [_fmt_other(x) for x in s]
+            if row_decimals is not None and col != row_rule:
+                # numbers written as text (e.g. the erratum's "3597.111374"), other than the printed
+                # column itself: at most one decimal more than the row's printed number
+                out[col] = [_round_text(t, d) for t, d in zip(out[col], row_decimals)]
             if (pd.api.types.is_integer_dtype(s) and not pd.api.types.is_bool_dtype(s)) or (
                     len(s) and all(decimals_of(t) is not None for t in out[col] if t not in ("", _DASH))
                     and any(t not in ("", _DASH) for t in out[col])):
                 numeric.add(col)  # integers, and text that is a printed number, align right
     return out, numeric
+
+
+def _round_text(text: str, printed_decimals: int | None) -> str:
+    """A number given as text, rounded to one decimal more than ``printed_decimals`` if it has more
+    (a sign written in the text is kept); any other text unchanged."""
+    d = decimals_of(text)
+    if d is None or printed_decimals is None or d <= printed_decimals + 1 or "e" in text.lower():
+        return text
+    try:
+        v = float(text.replace("\u2212", "-"))
+    except ValueError:
+        return text
+    keep = printed_decimals + 1
+    return f"{v:+.{keep}f}" if text.strip().startswith("+") else f"{v:.{keep}f}"
 
 
 def _slug(number: object) -> str:
@@ -245,25 +333,121 @@ def _styled_html(df: pd.DataFrame, caption_id: str, labels: ColumnText | None, u
         text[status_column] = [STATUS_WORDS.get(v, v) for v in raw]
         classes[status_column] = [f"rotref-status rotref-status-{v}" if v in STATUS_WORDS else "txt"
                                   for v in raw]
+    columns = list(df.columns)
     if cell_status is not None:
-        for j, col in enumerate(text.columns):
-            for i in range(len(text)):
+        # each cell keeps its colour; the words are said once per row, in a last column
+        words = []
+        for i in range(len(text)):
+            by_status: dict[str, list[str]] = {}
+            for j, col in enumerate(columns):
                 v = str(cell_status.iat[i, j])
                 if v in STATUS_WORDS:
                     classes.iat[i, j] += f" rotref-status rotref-status-{v}"
-                    text.iat[i, j] = f"{text.iat[i, j]}\u00a0({STATUS_WORDS[v]})"
+                    by_status.setdefault(v, [])
+                    group = _group_of(label_for(col, labels, units))[0]
+                    if group not in by_status[v]:
+                        by_status[v].append(group)
+            words.append(_row_status_words(by_status))
+        text[ROW_STATUS] = words
+        classes[ROW_STATUS] = [
+            "txt rotref-status rotref-status-" + _worst(list(st)) if st else "txt"
+            for st in (_statuses_of_row(cell_status, i) for i in range(len(text)))]
+        columns.append(ROW_STATUS)
     shown = text.copy()
-    shown.columns = [label_for(c, labels, units) for c in df.columns]
+    shown.columns = [label_for(c, labels, units) for c in columns]
     classes.columns = shown.columns
     if not shown.columns.is_unique:
         raise ValueError(f"two columns get the same label: {list(shown.columns)}")
     shown = shown.map(_cell_html)
+    for j, col in enumerate(columns):  # a reading written as a program string: words, the string in a tooltip
+        shown.iloc[:, j] = [_program_words_html(t, h) for t, h in zip(text[col], shown.iloc[:, j])]
+    groups = [_group_of(c) for c in shown.columns]
+    if sum(1 for g, sub in groups if sub) >= 4 and len({g for g, sub in groups if sub}) >= 2:
+        # "X (mm) printed", "X (mm) ours", "X (mm) diff": two header rows, the group spanning its columns
+        mi = pd.MultiIndex.from_tuples([(g, sub) if sub else (c, "") for c, (g, sub) in zip(shown.columns, groups)])
+        shown.columns = mi
+        classes.columns = mi
     sty = (Styler(shown, cell_ids=False).hide(axis="index").set_uuid(uid).set_td_classes(classes)
            .format_index(escape="html", axis=1)
            .set_table_attributes(f'class="rotref-t" aria-labelledby="{caption_id}"'))
     markup = sty.to_html(max_rows=len(shown) + 1, max_columns=len(shown.columns) + 1, doctype_html=False)
     markup = re.sub(r'<style type="text/css">\s*</style>\s*', "", markup)
     return markup, text
+
+
+ROW_STATUS = "row status"
+"""Column added by ``cell_status``: the statuses of the row's numbers in words, once per row."""
+
+_GROUP_SUFFIXES = ("printed", "ours", "diff", "difference", "recomputed")
+_STATUS_ORDER = ("contradicted", "not_reproduced", "within_rounding", "reproduced")
+
+
+def _group_of(label: str) -> tuple[str, str]:
+    """``("X (mm)", "ours")`` for a label "X (mm) ours"; ``(label, "")`` if it ends in no known suffix."""
+    head, _, tail = str(label).rpartition(" ")
+    if head and tail in _GROUP_SUFFIXES:
+        return head, tail
+    return str(label), ""
+
+
+def _statuses_of_row(cell_status: pd.DataFrame, i: int) -> set[str]:
+    return {str(v) for v in cell_status.iloc[i] if str(v) in STATUS_WORDS}
+
+
+def _worst(statuses: list[str]) -> str:
+    return next(s for s in _STATUS_ORDER if s in statuses)
+
+
+def _row_status_words(by_status: Mapping[str, list[str]]) -> str:
+    """"within rounding" when every number of the row has that status, else "X, Z: within rounding;
+    Y: not reproduced" (the worst first)."""
+    if not by_status:
+        return ""
+    if len(by_status) == 1:
+        return STATUS_WORDS[next(iter(by_status))]
+    parts = [f"{', '.join(by_status[s])}: {STATUS_WORDS[s]}" for s in _STATUS_ORDER if s in by_status]
+    return "; ".join(parts)
+
+
+OPTION_WORDS = {
+    "control": "control points", "pp": "principal point", "dist": "distortion", "axes": "image axes",
+    "f": "focal length", "branch": "branch", "plane": "plane fit", "through": "bisectors through",
+    "objective": "objective", "weights": "weights", "radius_to": "radius measured to",
+}
+"""Option names of the readings (``k=v`` parts of a program string), as words."""
+
+VALUE_WORDS = {"table5": "of Table 5", "as_printed": "as printed", "none": "none", "any": "any"}
+"""Option values of the readings, as words (others: underscores become spaces)."""
+
+_PROGRAM = re.compile(r"(?<![\w.=])([a-z][\w-]*(?:=[\w.+-]+)?(?:[;|][A-Za-z_][\w.-]*(?:=[\w.+-]+)?){2,})(?![\w=])")
+"""A program string: at least three ``;``- or ``|``-separated parts, lower-case, ``k=v`` or a word."""
+
+
+def program_words(text: str) -> str:
+    """A reading written as a program string, in words: ``resection;control=1-4;pp=none`` ->
+    "resection: control points 1-4, principal point none"; ``meeting-squared|plane-svd`` ->
+    "meeting squared, plane svd". Text without a program string comes back unchanged."""
+    def words(m: re.Match[str]) -> str:
+        parts = re.split(r"[;|]", m.group(1))
+        out = []
+        for part in parts:
+            key, eq, value = part.partition("=")
+            if eq:
+                out.append(f"{OPTION_WORDS.get(key, key.replace('_', ' '))} "
+                           f"{VALUE_WORDS.get(value, value.replace('_', ' '))}")
+            else:
+                out.append(part.replace("_", " ").replace("-", " ") if not re.fullmatch(r"[\d-]+", part) else part)
+        head = out.pop(0) + ": " if ";" in m.group(1) and "=" not in parts[0] else ""
+        return head + ", ".join(out)
+    return _PROGRAM.sub(words, text)
+
+
+def _program_words_html(text: str, cell: str) -> str:
+    """``cell`` (a cell's HTML) with a program string in words, the string itself in a tooltip."""
+    if not isinstance(text, str) or not _PROGRAM.search(text) or "$" in text:
+        return cell
+    return (f'<span class="rotref-program" title="{html.escape(text)}">'
+            f"{html.escape(program_words(text), quote=False)}</span>")
 
 
 _INLINE_MATH = re.compile(r"\$([^$\n]+?)\$")

@@ -86,7 +86,44 @@ def test_cell_status_colours_each_cell():
     values = pd.DataFrame({"left": [1.0, 2.0], "right": [3.0, 4.0]})
     statuses = pd.DataFrame({"left": ["reproduced", "contradicted"], "right": ["not_reproduced", ""]})
     t = show_table(values, "c", cell_status=statuses)
-    assert t.html.count("rotref-status ") == 3 and "(contradicted)" in t.html
+    body = t.html.split("<tbody>", 1)[1]
+    # three coloured number cells and, once per row, the statuses in words (the worst status's colour)
+    assert body.count("rotref-status ") == 3 + 2
+    assert "(contradicted)" not in t.html and "(within rounding)" not in t.html   # no word repeated per cell
+    assert t.frame["row status"].tolist() == ["Right: not reproduced; Left: reproduced", "contradicted"]
+    assert "rotref-status-not_reproduced\" >Right: not reproduced; Left: reproduced</td>" in t.html
+
+
+def test_grouped_headers_and_row_status():
+    values = pd.DataFrame({"X printed": ["1.0", "2.0"], "X ours": [1.01, 2.02], "X diff": [0.01, 0.02],
+                           "Y printed": ["3.0", "4.0"], "Y ours": [3.0, 4.1], "Y diff": [0.0, 0.1]})
+    statuses = pd.DataFrame([["reproduced"] * 3 + ["reproduced"] * 3, ["within_rounding"] * 3 + ["not_reproduced"] * 3],
+                            columns=values.columns)
+    t = show_table(values, "c", cell_status=statuses)
+    assert 'colspan="3"' in t.html                 # "X" spans printed, ours, diff
+    assert t.frame["row status"].tolist() == ["reproduced", "Y: not reproduced; X: within rounding"]
+
+
+def test_numbers_at_a_meaningful_precision():
+    from rotref.tables import fmt_p, fmt_sci, program_words
+
+    t = show_table(pd.DataFrame({"statistic": [1.15e10, 6.099, 0.1078], "p_value": [0.0, 4.2e-7, 0.9261],
+                                 "p_misses": ["<3e-05", "1", "0.5"]}), "c")
+    assert t.frame["statistic"].tolist() == ["1.15e+10", "6.10", "0.108"]
+    assert t.frame["p_value"].tolist() == ["< 1e-300", "4.20e-07", "0.926"]
+    assert t.frame["p_misses"].tolist() == ["< 3e-05", "1", "0.5"]
+    assert fmt_p(1e-301) == "< 1e-300" and fmt_p(0.0123456) == "0.0123" and fmt_sci(12345.0) == "1.23e+04"
+    mixed = show_table(pd.DataFrame({"v": [88.36487269204981, "text"]}), "c").frame["v"].tolist()
+    assert mixed == ["88.36", "text"]
+    # numbers written as text get one decimal more than the row's printed number; the printed text stays
+    e = show_table(pd.DataFrame({"printed": ["3597.183", "0.5"], "(a) value": ["3597.111374", "0.51234"],
+                                 "diff": ["+287.818504", "0.1"]}), "c").frame
+    assert e["printed"].tolist() == ["3597.183", "0.5"] and e["(a) value"].tolist() == ["3597.1114", "0.51"]
+    assert e["diff"].tolist() == ["+287.8185", "0.1"]
+    assert program_words("resection;control=1-4;pp=none;f=table5") == \
+        "resection: control points 1-4, principal point none, focal length of Table 5"
+    r = show_table(pd.DataFrame({"reading": ["resection;control=1-4;pp=none"]}), "c")
+    assert 'title="resection;control=1-4;pp=none"' in r.html and ">resection: control points 1-4, principal point none<" in r.html
 
 
 def test_no_truncation_of_long_text_or_many_columns():

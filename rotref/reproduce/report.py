@@ -15,11 +15,12 @@ import pandas as pd
 from rotref.paper import DATA_DIR, tables
 from rotref.reproduce.committed import load_verdicts
 from rotref.reproduce.record import STATUSES
+from rotref.tables import decimals_of, fmt_p, fmt_sci, program_words
 
 __all__ = ["STATUS_LABELS", "SEVERITY_LABELS", "READING_SETS", "READING_LABELS", "PATH_LABELS", "anchor",
            "counted", "scoreboard", "headline", "verdict_for", "SHORT_STATUS", "STATUS_MARKS", "JOINT_WORDS",
            "scoreboard_html", "record_blocks_html", "explained_counts", "register_summary", "coverage",
-           "unbacked_register_rows", "SEVERITY_COLOURS", "register_html"]
+           "unbacked_register_rows", "SEVERITY_COLOURS", "register_html", "KIND_WORDS", "kind_html", "verdicts_view"]
 
 STATUS_LABELS = {
     "reproduced": "reproduced",
@@ -137,12 +138,51 @@ def scoreboard_html(record: pd.DataFrame, record_page: str = "record.html",
             v = verdict_for(verdicts, t, p, r)
             if v is not None:
                 word = JOINT_WORDS.get(v["verdict"], v["verdict"])
-                badges.append(f"<span class='rotref-joint' title='Mahalanobis {v['statistic']} on {v['dof']} dof, "
-                              f"p = {v['p_value']} (counted from the rounding draws)'>joint: {word}</span>")
+                badges.append(f"<span class='rotref-joint' title='Mahalanobis {fmt_sci(float(v['statistic']))} on "
+                              f"{v['dof']} dof, p {_p_words(v['p_value'])} (counted from the rounding draws)'>"
+                              f"joint: {word}</span>")
             cells.append(f"<td>{' '.join(badges) or '&middot;'}</td>")
         lines.append("<tr>" + "".join(cells) + "</tr>")
     lines.append("</tbody></table></div>")
     return "\n".join(lines)
+
+
+def _p_words(p: object) -> str:
+    t = fmt_p(p)
+    return t if t[:1] in "<>" else f"= {t}"
+
+
+KIND_WORDS = {
+    "recomputed": "recomputed", "consistency": "consistency check",
+    "method_mismatch": "method mismatch", "missing_information": "missing information",
+    "contradiction": "contradiction", "typo": "typo", "arithmetic": "arithmetic",
+}
+"""Kinds of record rows and register entries, in words (others: underscores become spaces)."""
+
+
+def kind_html(kind: str) -> str:
+    """A kind in words, its program name (``method_mismatch``) in a tooltip."""
+    words = KIND_WORDS.get(kind, str(kind).replace("_", " "))
+    return f"<span title='{html.escape(str(kind))}'>{html.escape(words)}</span>"
+
+
+def _at(text: object, printed: object) -> str:
+    """A recomputed number (text) rounded to one decimal more than the printed number it stands beside."""
+    t = str(text)
+    d, p = decimals_of(t), decimals_of(printed)
+    if d is None or p is None or d <= p + 1 or "e" in t.lower():
+        return t
+    return f"{float(t):.{p + 1}f}"
+
+
+def verdicts_view(verdicts: pd.DataFrame) -> pd.DataFrame:
+    """The joint verdicts (``data/table_verdicts.csv``) for reading: path and reading in words, the columns
+    a reader needs (the p-value's method, its standard error and the chi-square value stay in the file)."""
+    view = verdicts.drop(columns=[c for c in ("p_method", "p_se", "p_chi2", "numbers") if c in verdicts.columns])
+    view = view.copy()
+    view["path"] = view["path"].map(lambda p: PATH_LABELS.get(p, p))
+    view["reading"] = view["reading"].map(lambda r: READING_LABELS.get(r, "no fitted parameter" if r == "common" else r))
+    return view
 
 
 def record_blocks_html(record: pd.DataFrame) -> str:
@@ -179,11 +219,13 @@ def record_blocks_html(record: pd.DataFrame) -> str:
                     for _, r in block.iterrows():
                         finding = " ".join(html.escape(i) for i in str(r["finding"]).split(";") if i)
                         rep = f" (repeats {html.escape(str(r['repeats']).replace('|', ' '))})" if r["repeats"] else ""
+                        shown = {c: str(r[c]) if c in ("printed", "tolerance_half_units") else _at(r[c], r["printed"])
+                                 for c in num}
                         cells = (f"<td class='l'>{html.escape(str(r['row']))}, {html.escape(str(r['column']))}</td>"
-                                 + "".join(f"<td>{html.escape(str(r[c]))}</td>" for c in num)
-                                 + f"<td class='l'>{finding}</td><td class='l'>{r['kind']}{rep}</td>")
+                                 + "".join(f"<td>{html.escape(shown[c])}</td>" for c in num)
+                                 + f"<td class='l'>{finding}</td><td class='l'>{kind_html(r['kind'])}{rep}</td>")
                         rows.append(f"<tr class='rotref-status-{s}'>{cells}</tr>")
-                        own = [f"{c}: {html.escape(str(r[c]))}" for c in ("variant", "fitted", "note")
+                        own = [f"{c}: {_words(r[c])}" for c in ("variant", "fitted", "note")
                                if c not in shared and str(r[c])]
                         if own:
                             rows.append(f"<tr><td class='l' colspan='8'><span class='rotref-meta'>"
@@ -192,8 +234,17 @@ def record_blocks_html(record: pd.DataFrame) -> str:
                     out.extend(rows)
                     for c, v in shared.items():
                         if str(v):
-                            out.append(f"<p class='rotref-meta'><b>{c}</b>: {html.escape(str(v))}</p>")
+                            out.append(f"<p class='rotref-meta'><b>{'reading' if c == 'variant' else c}</b>: {_words(v)}</p>")
     return "\n".join(out)
+
+
+def _words(text: object) -> str:
+    """Text with any program string in words, the original text in a tooltip (HTML)."""
+    t = str(text)
+    w = program_words(t)
+    if w == t:
+        return html.escape(t)
+    return f"<span class='rotref-program' title='{html.escape(t)}'>{html.escape(w)}</span>"
 
 
 def explained_counts(register: pd.DataFrame) -> pd.DataFrame:
@@ -271,10 +322,10 @@ def register_html(register: pd.DataFrame) -> str:
             out.append(
                 f"<div class='rotref-entry' id='{html.escape(r['id'])}' "
                 f"style='border-left-color:{SEVERITY_COLOURS[severity]}'>"
-                f"<p><b>{html.escape(r['id'])}</b> &middot; <i>{html.escape(r['kind'])}</i> &middot; "
+                f"<p><b>{html.escape(r['id'])}</b> &middot; <i>{kind_html(r['kind'])}</i> &middot; "
                 f"{html.escape(r['where'])}</p>"
-                f"<p>{html.escape(r['finding'])}</p>"
-                f"<p class='ev'><b>Evidence:</b> {html.escape(r['evidence'])}</p>"
+                f"<p>{_words(r['finding'])}</p>"
+                f"<p class='ev'><b>Evidence:</b> {_words(r['evidence'])}</p>"
                 + (f"<p class='ev'><b>Explains</b> {int(r['record_rows'])} row(s) of the reproduction record "
                    f"(column <code>finding</code>).</p>" if str(r.get("record_rows", "0")) not in ("", "0") else "")
                 + f"<p class='tst'>held by: {html.escape(r['test'])}</p></div>")
