@@ -350,7 +350,7 @@ def _styled_html(df: pd.DataFrame, caption_id: str, labels: ColumnText | None, u
             words.append(_row_status_words(by_status))
         text[ROW_STATUS] = words
         classes[ROW_STATUS] = [
-            "txt rotref-status rotref-status-" + _worst(list(st)) if st else "txt"
+            "txt rowstatus rotref-status rotref-status-" + _worst(list(st)) if st else "txt rowstatus"
             for st in (_statuses_of_row(cell_status, i) for i in range(len(text)))]
         columns.append(ROW_STATUS)
     shown = text.copy()
@@ -453,14 +453,23 @@ def _program_words_html(text: str, cell: str) -> str:
 _INLINE_MATH = re.compile(r"\$([^$\n]+?)\$")
 
 
+_LONG_WORD = re.compile(r"[^\s<>&]{17,}")
+
+
+def _breakable(escaped: str) -> str:
+    """Escaped text with a break opportunity (``<wbr>``) after each ``_``, ``/`` and ``.`` of a long word
+    (``circle_fit.least_squares_circle``), so that a narrow column wraps it there instead of widening."""
+    return _LONG_WORD.sub(lambda m: re.sub(r"([_/.,])(?=\w)", r"\1<wbr>", m.group(0)), escaped)
+
+
 def _cell_html(text: str) -> str:
     """A cell's text as HTML: escaped, with ``$...$`` spans typeset by MathJax (as Sphinx marks math)."""
     parts, pos = [], 0
     for m in _INLINE_MATH.finditer(text):
-        parts.append(html.escape(text[pos:m.start()], quote=False))
+        parts.append(_breakable(html.escape(text[pos:m.start()], quote=False)))
         parts.append(f'<span class="math notranslate nohighlight">\\({html.escape(m.group(1), quote=False)}\\)</span>')
         pos = m.end()
-    parts.append(html.escape(text[pos:], quote=False))
+    parts.append(_breakable(html.escape(text[pos:], quote=False)))
     return "".join(parts)
 
 
