@@ -85,15 +85,16 @@ def pages(built_book, browser):
         page.set_viewport_size({"width": 390, "height": 800})
         data["sideways"] = page.evaluate(SIDEWAYS_JS)
         page.set_viewport_size({"width": 1280, "height": 800})
+        data["errors"] = list(errors)     # what the page itself logged (axe's own requests come after)
         page.evaluate(axe)
         page.evaluate(STANDIN_JS)
+        page.add_style_tag(content="*, *::before, *::after { transition: none !important; }")  # no mid-fade colours
         data["axe"] = {}
         for theme in ("light", "dark"):
             page.evaluate("(t) => { document.documentElement.dataset.theme = t; }", theme)
             page.evaluate(SAMPLE_JS)
             found = page.evaluate(AXE_JS, theme == "light")
             data["axe"][theme] = found
-        data["errors"] = list(errors)
         out[f] = data
     context.close()
     return out
@@ -233,9 +234,9 @@ AXE_JS = r"""async (all) => {
     .map(v => `${v.id} (${v.impact}, ${v.nodes.length}x): ${v.nodes.slice(0, 2).map(n => n.target.join(' ') + ' - ' +
       ((n.any[0] || n.all[0] || n.none[0] || {}).message || '')).join('; ')}`.slice(0, 400));
   const found = pick(await axe.run({include: [['[data-rotref-axe]']]},
-                                   {runOnly: ['color-contrast'], resultTypes: ['violations']}));
+                                   {runOnly: ['color-contrast'], resultTypes: ['violations'], preload: false}));
   if (all)   // the other rules do not depend on the theme: once, on the light one
-    found.push(...pick(await axe.run(document, {rules: {'color-contrast': {enabled: false}}, resultTypes: ['violations']})));
+    found.push(...pick(await axe.run(document, {rules: {'color-contrast': {enabled: false}}, resultTypes: ['violations'], preload: false})));
   return found;
 }"""
 

@@ -11,3 +11,9 @@
     opened = [];
   });
 })();
+
+// sphinxcontrib-bibtex marks the reference list role="list" although its items are doc-biblioentry
+// entries with backlinks (an ARIA error for screen readers: list children must be listitems)
+document.addEventListener("DOMContentLoaded", function () {
+  document.querySelectorAll('.citation-list[role="list"]').forEach(function (e) { e.removeAttribute("role"); });
+});
