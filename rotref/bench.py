@@ -4,33 +4,53 @@ What is timed (same run, same seeded inputs: radius 125 mm, 90 degree arc, tilte
 ----------------------------------------------------------------------------------------------------
 * **project** (``kind='batch'``): one call of ``rotref.estimators.ESTIMATORS[name]`` on ``(N, n, 3)``
   points, the full 3D pipeline (input checks, degeneracy screening, plane, circle, mapping back).
-* **numpy batch Kasa** (peer, ``kind='batch'``): :func:`numpy_batch_kasa`, a hand-vectorised numpy
-  Kasa fit of the same batch (batched ``eigh`` of the 3x3 scatter for the plane, then the 2x2 normal
-  equations in it), no screening: what a numpy user would write for speed.
+* **numpy batch Kasa** (the peer to beat, ``kind='batch'``): :func:`numpy_batch_kasa`, a numpy Kasa
+  fit of the batch written as a competent user would for speed: the points copied once into
+  contiguous components ``(3, n, N)``, every sum a row addition over the batch, batched ``eigh`` of the
+  3x3 scatter for the plane, the 2x2 normal equations in it; no ``einsum``, no strided views, no
+  screening. The bench's earlier peer (``einsum`` and strided views ``uv[..., 0]``) is kept as the
+  labelled row ``numpy_batch_kasa_strided`` (:func:`numpy_batch_kasa_strided`).
+* **compiled limit** (``kind='compiled'``, where numba is installed): :mod:`rotref._compiled`, the
+  same screening and arithmetic as ``paper_equal_weight`` and ``kasa`` in numba loops over the
+  members, on 1 and 2 threads (``numba_<estimator>_<k>t``). Every batch row carries its rate over the
+  one-thread compiled figure of the same estimator (``paper_equal_weight``, ``kasa``) or, for the
+  others, of the compiled Kasa (``ratio_to_limit``, ``limit``). Its agreement with rotref (largest
+  centre and radius differences, mm) is in ``compiled_agreement``.
 * **per-fit loops** (peers, ``kind='loop'``): a Python loop over the circles, each fit an SVD plane
   and a 2D fit by scikit-image ``CircleModel.from_estimate`` (0.26; an algebraic, Kasa-type fit),
   circle-fit ``taubinSVD`` / ``hyperLSQ`` (0.2.1), a plain numpy Kasa, or
   :func:`scipy.optimize.least_squares` on the geometric residuals. A loop is timed on
   ``--loop-subset`` circles and its rate extrapolated (a per-fit loop costs the same per fit at any
-  batch size).
-* every method is timed in ``--repeat`` interleaved rounds (each round times each method once) and
-  its best time kept, so that a burst of load on a shared machine does not favour one of them.
-* **peak memory**: :mod:`tracemalloc` peak (MiB) of one extra batch call (numpy reports its buffers
-  to tracemalloc); timing runs are made without tracing.
+  batch size); loops run at the first batch size only.
 
-The cost is measured against ``n`` (``--ns``, points per circle, at ``--circles`` circles) and against
-the batch size (``--sizes``, at 4 points, for the project's paper methods and Kasa and the numpy
-batch Kasa). Every row carries ``ratio_to_numpy_batch_kasa`` (its rate over the numpy batch Kasa's
-at the same ``n`` and batch size; loops: at the ``n`` sweep's batch size).
+How (spread, warm-up, load)
+---------------------------
+* every method is called once on a few hundred members before timing (imports, compilation and
+  first-call costs are not timed);
+* then ``--repeat`` interleaved rounds: each round times every method once, in the same order, so
+  that a burst of load on a shared machine hits every method of that round alike;
+* every rate is reported as the median over the rounds with its min and max (``fits_per_s``,
+  ``fits_per_s_min``, ``fits_per_s_max``), and every ratio as the median (min, max) of the ratios
+  *within* a round (``ratio_to_numpy_batch_kasa``, ``ratio_to_limit``): ratios of one round share its
+  load, so they move much less between runs than the rates do;
+* **memory** (``peak_per_input``): :mod:`tracemalloc` peak of one extra call over the bytes of its
+  input points (numpy reports its buffers to tracemalloc); timing runs are made without tracing.
+
+The n sweep (``--ns``, default 3 4 16 17 64 256 1024) runs at every batch size of ``--sizes`` (default
+1e4 and 1e5 circles); a batch is capped at ``--max-points`` points (default 1.1e7, about 260 MB of
+input) by taking fewer circles, and each row states the circles it ran. ``machine`` records the
+Python, numpy and numba versions, the load, the BLAS thread variables and what threadpoolctl
+reports (library, kernel architecture, thread count).
 
 ``--json`` prints one document: ``machine``, ``config``, ``peers`` (name -> what it is), ``rows``,
-``ratios`` (per ``n``: every method's rate over the numpy batch Kasa's, and the project's rates
-over the fastest per-fit loop's) and ``robustness`` (:func:`robustness`: accuracy and verdicts on
-noise-free short arcs and (near-)collinear sets); otherwise a table. ``--out FILE`` also writes the JSON there
-(``data/bench.json`` is the committed measurement the Monte Carlo chapter shows).
-Timings are never asserted by tests: they depend on the machine and its load. On a shared machine
-run it with ``OPENBLAS_NUM_THREADS=1`` (recorded under ``machine``): per-fit LAPACK calls with
-more threads than free cores slow the loops down by an order of magnitude.
+``ratios`` (per ``n`` at the first batch size: every method's ratio to the numpy batch Kasa and to the
+compiled limit, and the project's rates over the fastest per-fit loop's), ``memory`` (estimator ->
+``n`` -> peak bytes per input byte), ``compiled_agreement`` and ``robustness``
+(:func:`robustness`: accuracy and verdicts on noise-free short arcs and (near-)collinear sets);
+otherwise a table. ``--out FILE`` also writes the JSON there (``data/bench.json`` is the committed
+measurement the Monte Carlo chapter shows). Timings are never asserted by tests: they depend on the
+machine and its load. On a shared machine run it with ``OPENBLAS_NUM_THREADS=1``: per-fit LAPACK
+calls with more threads than free cores slow the loops down by an order of magnitude.
 """
 
 from __future__ import annotations
@@ -49,15 +69,19 @@ import numpy as np
 from rotref._cli import ArgumentParser
 
 __all__ = ["main", "bench_points", "time_batch", "time_loop", "loop_fit_geometric", "loop_fit_bisector",
-           "numpy_batch_kasa", "LOOP_PEERS", "PEERS", "run", "machine_info", "robustness", "arc_sets",
-           "line_sets"]
+           "numpy_batch_kasa", "numpy_batch_kasa_strided", "LOOP_PEERS", "PEERS", "COMPILED", "compiled_fits",
+           "compiled_agreement", "run", "machine_info", "robustness", "arc_sets", "line_sets"]
 
-DEFAULT_NS = (4, 16, 64, 256)
-DEFAULT_CIRCLES = 2000
-DEFAULT_SIZES = (1000, 10000)
-SWEEP_ESTIMATORS = ("paper_classical", "paper_equal_weight", "paper_equal_weight_eq6", "kasa", "geometric")
-MAX_SIZE = 1_000_000  # Pratt and Hyper need about 1.7 GiB of working arrays at this size
+DEFAULT_NS = (3, 4, 16, 17, 64, 256, 1024)
+DEFAULT_SIZES = (10_000, 100_000)
+DEFAULT_MAX_POINTS = 11_000_000
+MAX_SIZE = 1_000_000
 BATCH_KASA = "numpy_batch_kasa"
+STRIDED_KASA = "numpy_batch_kasa_strided"
+COMPILED = ("paper_equal_weight", "kasa")
+"""The estimators with a compiled twin (:mod:`rotref._compiled`), the bench's measured limit."""
+COMPILED_THREADS = (1, 2)
+_WARM = 256  # members of the warm-up call
 
 _Fit: TypeAlias = Callable[[np.ndarray], Any]
 """A timed method: a batch fit of ``(N, n, 3)`` points or a per-fit loop's fit of ``(n, 3)`` points."""
@@ -73,9 +97,19 @@ class _Row(TypedDict):
     kind: str
     n: int
     circles: int
+    rounds: int
     fits_per_s: float
+    fits_per_s_min: float
+    fits_per_s_max: float
     peak_mib: float | None
+    peak_per_input: float | None
     ratio_to_numpy_batch_kasa: NotRequired[float]
+    ratio_to_numpy_batch_kasa_min: NotRequired[float]
+    ratio_to_numpy_batch_kasa_max: NotRequired[float]
+    limit: NotRequired[str | None]
+    ratio_to_limit: NotRequired[float | None]
+    ratio_to_limit_min: NotRequired[float | None]
+    ratio_to_limit_max: NotRequired[float | None]
 
 
 def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
@@ -92,13 +126,47 @@ def bench_points(size: int, n: int = 4, seed: int = 20211004) -> np.ndarray:
 
 
 def numpy_batch_kasa(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Hand-vectorised numpy Kasa fit of a batch ``(N, n, 3)``: the peer the project must beat.
+    """Numpy Kasa fit of a batch ``(N, n, 3)`` written for speed: the peer the project must beat.
 
-    Plane: batched ``eigh`` of the 3x3 scatter of the centred points (normal = eigenvector of the
-    smallest eigenvalue). Circle: Kasa in the plane, ``min sum (|x_k - c|^2 - R^2)^2``, as the 2x2
-    normal equations of the centred coordinates. No input checks, no degeneracy screening.
-    Returns centres (N, 3) and radii (N,) in mm.
+    The points are copied once into contiguous components ``(3, n, N)`` (so that each sum over the
+    points is ``n`` row additions over the whole batch); plane: batched ``eigh`` of the 3x3 scatter of
+    the centred points (normal = eigenvector of the smallest eigenvalue); circle: Kasa in the plane,
+    ``min sum (|x_k - c|^2 - R^2)^2``, as the 2x2 normal equations of the centred coordinates. No
+    ``einsum``, no strided views, no input checks, no degeneracy screening. Returns centres (N, 3)
+    and radii (N,) in mm.
     """
+    p = np.asarray(points, dtype=float).transpose(2, 1, 0).copy()    # (3, n, N), contiguous
+    n = p.shape[1]
+    cx, cy, cz = p[0].sum(0) / n, p[1].sum(0) / n, p[2].sum(0) / n
+    x, y, z = p[0] - cx, p[1] - cy, p[2] - cz
+    s = np.empty((p.shape[2], 3, 3))
+    s[:, 0, 0] = (x * x).sum(0)
+    s[:, 1, 1] = (y * y).sum(0)
+    s[:, 2, 2] = (z * z).sum(0)
+    s[:, 0, 1] = s[:, 1, 0] = (x * y).sum(0)
+    s[:, 0, 2] = s[:, 2, 0] = (x * z).sum(0)
+    s[:, 1, 2] = s[:, 2, 1] = (y * z).sum(0)
+    vec = np.linalg.eigh(s)[1]
+    e1 = vec[:, :, 2].T.copy()                        # (3, N): largest, then second spread
+    e2 = vec[:, :, 1].T.copy()
+    u = x * e1[0] + y * e1[1] + z * e1[2]
+    v = x * e2[0] + y * e2[1] + z * e2[2]
+    w = u * u + v * v
+    suu, svv, suv = (u * u).sum(0) / n, (v * v).sum(0) / n, (u * v).sum(0) / n
+    suw, svw = (u * w).sum(0) / n, (v * w).sum(0) / n
+    det = suu * svv - suv * suv
+    cu = 0.5 * (svv * suw - suv * svw) / det
+    cv = 0.5 * (suu * svw - suv * suw) / det
+    radius = np.sqrt(cu * cu + cv * cv + suu + svv)
+    centre = np.stack([cx + cu * e1[0] + cv * e2[0], cy + cu * e1[1] + cv * e2[1], cz + cu * e1[2] + cv * e2[2]],
+                      axis=-1)
+    return centre, radius
+
+
+def numpy_batch_kasa_strided(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bench's earlier numpy batch Kasa (kept as a labelled row): ``einsum`` for the scatter and the
+    projection, then strided views ``uv[..., 0]`` of the plane coordinates. Same fit as
+    :func:`numpy_batch_kasa`."""
     pts = np.asarray(points, dtype=float)
     centroid = pts.mean(axis=1)
     d = pts - centroid[:, None, :]
@@ -197,15 +265,21 @@ LOOP_PEERS = {
 }
 """Per-fit peers: name -> ``fit(points (n, 3)) -> (centre (3,), radius)``."""
 
+
 PEERS = {
-    BATCH_KASA: "hand-vectorised numpy batch Kasa (batched eigh of the 3x3 scatter, 2x2 normal equations)",
+    BATCH_KASA: "numpy batch Kasa written for speed: contiguous components (3, n, N), row sums, batched eigh of "
+                "the 3x3 scatter, 2x2 normal equations; no einsum, no strided views, no screening",
+    STRIDED_KASA: "the bench's earlier numpy batch Kasa: einsum scatter and projection, strided views uv[..., 0]",
     "skimage_CircleModel": "per-fit loop: SVD plane + scikit-image 0.26 CircleModel.from_estimate",
     "circle_fit_taubinSVD": "per-fit loop: SVD plane + circle-fit 0.2.1 taubinSVD",
     "circle_fit_hyperLSQ": "per-fit loop: SVD plane + circle-fit 0.2.1 hyperLSQ",
     "numpy_kasa_loop": "per-fit loop: SVD plane + numpy lstsq Kasa",
     "scipy_least_squares": "per-fit loop: SVD plane + scipy.optimize.least_squares (LM) on geometric residuals",
 }
-"""Every peer of the bench with what it is."""
+"""Every peer of the bench with what it is (the compiled rows, where numba is installed, are added by
+:func:`compiled_fits`)."""
+
+
 
 
 # ----------------------------------------------------------------------------------------------
@@ -279,6 +353,50 @@ def robustness(batch: int = 1000, radius: float = 125.0) -> _Figures:
     return out
 
 
+def compiled_fits() -> dict[str, tuple[str, _Fit]]:
+    """The compiled limit where numba is installed: name (``numba_<estimator>_<k>t``) -> (the
+    estimator it twins, batch fit on ``k`` threads); empty without numba."""
+    try:
+        from rotref import _compiled
+    except ImportError:
+        return {}
+
+    def on(threads: int, fit: Callable[[np.ndarray], Any]) -> _Fit:
+        def call(points: np.ndarray) -> Any:
+            _compiled.set_threads(threads)
+            return fit(points)
+        return call
+
+    return {f"numba_{name}_{k}t": (name, on(k, getattr(_compiled, name))) for name in COMPILED
+            for k in COMPILED_THREADS}
+
+
+def compiled_agreement(sets: int = 2000, ns: Sequence[int] = (3, 4, 17, 64)) -> dict[str, Any]:
+    """Largest differences (mm) between each compiled twin and its rotref estimator on the bench's
+    points (and the count of differing reasons); ``{}`` without numba."""
+    from rotref.estimators import ESTIMATORS
+
+    try:
+        from rotref import _compiled
+    except ImportError:
+        return {}
+    out: dict[str, Any] = {}
+    for name in COMPILED:
+        worst_c = worst_r = 0.0
+        differ = 0
+        for n in ns:
+            pts = bench_points(sets, n)
+            c0, r0, why0 = ESTIMATORS[name](pts)
+            c1, r1, codes = getattr(_compiled, name)(pts)
+            ok = why0 == ""
+            worst_c = max(worst_c, float(np.abs(c1 - c0)[ok].max(initial=0.0)))
+            worst_r = max(worst_r, float(np.abs(r1 - r0)[ok].max(initial=0.0)))
+            differ += int((_compiled.reasons_of(codes) != why0).sum())
+        out[name] = {"max_centre_diff_mm": worst_c, "max_radius_diff_mm": worst_r, "reasons_differ": differ,
+                     "ns": [int(n) for n in ns], "sets": int(sets)}
+    return out
+
+
 # ----------------------------------------------------------------------------------------------
 # timing
 
@@ -301,7 +419,7 @@ def time_loop(fit_one: Callable[[np.ndarray], Any], points: np.ndarray) -> float
     return time.perf_counter() - t0
 
 
-def _peak_mib(fn: _Fit, points: np.ndarray) -> float:
+def _peak_bytes(fn: _Fit, points: np.ndarray) -> int:
     tracemalloc.start()
     try:
         tracemalloc.reset_peak()
@@ -309,52 +427,100 @@ def _peak_mib(fn: _Fit, points: np.ndarray) -> float:
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    return peak / 2**20
+    return int(peak)
+
+
+def _blas() -> list[dict[str, Any]]:
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return []
+    keep = ("user_api", "internal_api", "version", "architecture", "threading_layer", "num_threads")
+    return [{k: lib.get(k) for k in keep} | {"library": os.path.basename(str(lib.get("filepath", "")))}
+            for lib in threadpool_info()]
 
 
 def machine_info() -> dict:
-    """Python, numpy and machine description, for the benchmark's context."""
-    return {"python": platform.python_version(), "numpy": np.__version__, "machine": platform.machine(),
+    """Python, numpy, numba and machine description, the load, the BLAS thread variables and what
+    threadpoolctl reports (library, kernel architecture, thread count), for the benchmark's context."""
+    try:
+        import numba
+        numba_version: str | None = numba.__version__
+        numba_threads: int | None = int(numba.config.NUMBA_NUM_THREADS)
+    except ImportError:
+        numba_version, numba_threads = None, None
+    return {"python": platform.python_version(), "numpy": np.__version__, "numba": numba_version,
+            "numba threads available": numba_threads, "machine": platform.machine(),
             "processor": platform.processor() or "n/a", "system": platform.system(),
             "cpus visible": os.cpu_count(), "load average (1 min)": float(os.getloadavg()[0])
             if hasattr(os, "getloadavg") else None,
-            "BLAS threads": {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}}
+            "BLAS threads": {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+                                                                      "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")},
+            "threadpoolctl": _blas()}
 
 
-def _interleaved(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np.ndarray, m: int, repeat: int,
-                 say: Callable[[str], None], label: str) -> dict[str, float]:
-    """Best wall times of every batch function on ``pts`` and every loop on ``pts[:m]``, timed in
-    ``repeat`` interleaved rounds (each round times every method once), so that a burst of load on a
-    shared machine cannot favour one method over another."""
-    best = {k: np.inf for k in list(batch_fns) + list(loop_fns)}
+def _rounds(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np.ndarray, m: int, repeat: int,
+            say: Callable[[str], None], label: str) -> dict[str, list[float]]:
+    """Wall times per round of every batch function on ``pts`` and every loop on ``pts[:m]``: one
+    warm-up call each on a few members, then ``repeat`` interleaved rounds (each round times every
+    method once, in the same order)."""
+    times: dict[str, list[float]] = {k: [] for k in list(batch_fns) + list(loop_fns)}
+    for fn in batch_fns.values():
+        fn(pts[:_WARM])
     for fit in loop_fns.values():
-        time_loop(fit, pts[:2])  # warm-up: imports and first-call costs are not timed
+        time_loop(fit, pts[:2])
     for rnd in range(max(1, repeat)):
         say(f"{label}: round {rnd + 1} of {repeat}")
         for k, fn in batch_fns.items():
-            best[k] = min(best[k], time_batch(fn, pts, 1))
+            times[k].append(time_batch(fn, pts, 1))
         for k, fit in loop_fns.items():
-            best[k] = min(best[k], time_loop(fit, pts[:m]))
-    return best
+            times[k].append(time_loop(fit, pts[:m]))
+    return times
 
 
-def _rows(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np.ndarray, m: int, repeat: int,
-          say: Callable[[str], None], label: str) -> list[_Row]:
-    best = _interleaved(batch_fns, loop_fns, pts, m, repeat, say, label)
+def _spread(values: Sequence[float]) -> tuple[float, float, float]:
+    a = np.asarray(values, dtype=float)
+    return float(np.median(a)), float(a.min()), float(a.max())
+
+
+def _rows(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], limits: Mapping[str, str],
+          pts: np.ndarray, m: int, repeat: int, say: Callable[[str], None], label: str,
+          memory: bool) -> list[_Row]:
+    """Rows of one (n, batch size): rates and within-round ratios with their spreads (see the module
+    docstring); ``limits``: method -> the compiled row it is compared with."""
+    times = _rounds(batch_fns, loop_fns, pts, m, repeat, say, label)
     n, size = int(pts.shape[1]), int(len(pts))
+    rates = {k: np.array([(size if k in batch_fns else m) / t for t in ts]) for k, ts in times.items()}
     rows: list[_Row] = []
-    for k, fn in batch_fns.items():
-        rows.append({"method": k, "peer": k == BATCH_KASA, "kind": "batch", "n": n, "circles": size,
-                     "fits_per_s": float(size / best[k]), "peak_mib": float(_peak_mib(fn, pts))})
-    for k in loop_fns:
-        rows.append({"method": k, "peer": True, "kind": "loop", "n": n, "circles": size,
-                     "fits_per_s": float(m / best[k]), "peak_mib": None})
+    for k, r in rates.items():
+        batch = k in batch_fns
+        kind = "loop" if not batch else ("compiled" if k.startswith("numba_") else "batch")
+        med, lo, hi = _spread(r)
+        row: _Row = {"method": k, "peer": kind != "batch" or k in (BATCH_KASA, STRIDED_KASA), "kind": kind, "n": n,
+                     "circles": size, "rounds": len(r), "fits_per_s": med, "fits_per_s_min": lo, "fits_per_s_max": hi,
+                     "peak_mib": None, "peak_per_input": None}
+        if batch and memory and kind == "batch":
+            peak = _peak_bytes(batch_fns[k], pts)
+            row["peak_mib"], row["peak_per_input"] = peak / 2**20, peak / pts.nbytes
+        med, lo, hi = _spread(r / rates[BATCH_KASA])
+        row["ratio_to_numpy_batch_kasa"], row["ratio_to_numpy_batch_kasa_min"] = med, lo
+        row["ratio_to_numpy_batch_kasa_max"] = hi
+        lim = limits.get(k)
+        row["limit"] = lim
+        if lim is not None and lim in rates and kind != "loop":
+            med, lo, hi = _spread(r / rates[lim])
+            row["ratio_to_limit"], row["ratio_to_limit_min"], row["ratio_to_limit_max"] = med, lo, hi
+        else:
+            row["limit"] = None
+            row["ratio_to_limit"] = row["ratio_to_limit_min"] = row["ratio_to_limit_max"] = None
+        rows.append(row)
     return rows
 
 
-def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: Sequence[int] = DEFAULT_SIZES,
-        estimators: Sequence[str] | None = None, loop_subset: int = 100, repeat: int = 3,
-        progress: Callable[[str], None] | None = None, robust_sets: int = 1000) -> dict:
+def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
+        estimators: Sequence[str] | None = None, loop_subset: int = 100, repeat: int = 5,
+        progress: Callable[[str], None] | None = None, robust_sets: int = 1000,
+        max_points: int = DEFAULT_MAX_POINTS, compiled: bool = True) -> dict:
     """The benchmark document (see the module docstring); ``progress(msg)`` is called before each step."""
     from rotref.estimators import ESTIMATORS
 
@@ -363,47 +529,78 @@ def run(ns: Sequence[int] = DEFAULT_NS, circles: int = DEFAULT_CIRCLES, sizes: S
     if unknown:
         raise ValueError(f"unknown estimator(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
     say = progress or (lambda msg: None)
+    started = time.perf_counter()
+    twins = compiled_fits() if compiled else {}
+    one_thread = {est: k for k, (est, _) in twins.items() if k.endswith(f"_{COMPILED_THREADS[0]}t")}
+    fallback = one_thread.get("kasa")
+    limits: dict[str, str] = {}
+    for name in names:
+        lim = one_thread.get(name, fallback)
+        if lim is not None:
+            limits[name] = lim
+    for peer in (BATCH_KASA, STRIDED_KASA):
+        if fallback is not None:
+            limits[peer] = fallback
+    for k, (est, _) in twins.items():
+        limits[k] = one_thread[est]
+    batch_fns: dict[str, _Fit] = ({name: ESTIMATORS[name] for name in names}
+                                  | {BATCH_KASA: numpy_batch_kasa, STRIDED_KASA: numpy_batch_kasa_strided}
+                                  | {k: fn for k, (_, fn) in twins.items()})
     rows: list[_Row] = []
-    for n in ns:
-        pts = bench_points(int(circles), int(n))
-        batch_fns = {name: ESTIMATORS[name] for name in names} | {BATCH_KASA: numpy_batch_kasa}
-        rows += _rows(batch_fns, LOOP_PEERS, pts, min(int(loop_subset), len(pts)), repeat, say,
-                      f"n={n}, {circles} circles")
-    sweep = [x for x in names if x in SWEEP_ESTIMATORS]
+    first = int(sizes[0])
     for size in sizes:
-        if int(size) == int(circles) and 4 in ns:
-            continue  # already measured by the n sweep
-        pts = bench_points(int(size), 4)
-        batch_fns = {name: ESTIMATORS[name] for name in sweep} | {BATCH_KASA: numpy_batch_kasa}
-        rows += _rows(batch_fns, {}, pts, 0, repeat, say, f"n=4, {size} circles")
-    ref = {(r["n"], r["circles"]): r["fits_per_s"] for r in rows if r["method"] == BATCH_KASA}
-    for r in rows:
-        r["ratio_to_numpy_batch_kasa"] = float(r["fits_per_s"] / ref[(r["n"], r["circles"])])
+        for n in ns:
+            circles = max(1, min(int(size), int(max_points) // int(n)))
+            pts = bench_points(circles, int(n))
+            loops = LOOP_PEERS if int(size) == first else {}
+            rows += _rows(batch_fns, loops, limits, pts, min(int(loop_subset), circles), repeat, say,
+                          f"n={n}, {circles} circles", memory=int(size) == first)
     ratios = {}
     for n in ns:
-        at = [r for r in rows if r["n"] == n and r["circles"] == circles]
-        best_loop = max((r for r in at if r["kind"] == "loop"), key=lambda r: r["fits_per_s"])
-        ratios[str(n)] = {
+        at = [r for r in rows if r["n"] == n and r["circles"] == min(first, int(max_points) // int(n))]
+        entry: dict[str, Any] = {
             "to_numpy_batch_kasa": {r["method"]: r["ratio_to_numpy_batch_kasa"] for r in at},
-            "fastest_loop": best_loop["method"],
-            "to_fastest_loop": {r["method"]: float(r["fits_per_s"] / best_loop["fits_per_s"])
-                                for r in at if not r["peer"]},
+            "to_limit": {r["method"]: r["ratio_to_limit"] for r in at if r["ratio_to_limit"] is not None},
         }
-    return {"machine": machine_info(),
-            "config": {"ns": [int(n) for n in ns], "circles": int(circles), "sizes": [int(s) for s in sizes],
-                       "loop_subset": int(loop_subset), "repeat": int(repeat),
-                       "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
-            "peers": dict(PEERS), "rows": rows, "ratios": ratios, "robustness": robustness(int(robust_sets))}
+        loops_at = [r for r in at if r["kind"] == "loop"]
+        if loops_at:
+            best_loop = max(loops_at, key=lambda r: r["fits_per_s"])
+            entry["fastest_loop"] = best_loop["method"]
+            entry["to_fastest_loop"] = {r["method"]: float(r["fits_per_s"] / best_loop["fits_per_s"])
+                                        for r in at if not r["peer"]}
+        ratios[str(n)] = entry
+    memory = {name: {str(r["n"]): r["peak_per_input"] for r in rows if r["method"] == name
+                     and r["peak_per_input"] is not None} for name in list(names) + [BATCH_KASA, STRIDED_KASA]}
+    peers = dict(PEERS) | {k: f"compiled limit: numba twin of rotref's {est} (same screening and arithmetic), "
+                              f"{k.rsplit('_', 1)[1][:-1]} thread(s)" for k, (est, _) in twins.items()}
+    doc = {"machine": machine_info(),
+           "config": {"ns": [int(n) for n in ns], "sizes": [int(s) for s in sizes], "circles": first,
+                      "max_points": int(max_points), "loop_subset": int(loop_subset), "repeat": int(repeat),
+                      "warm_up_members": _WARM,
+                      "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
+           "peers": peers, "rows": rows, "ratios": ratios, "memory": memory,
+           "compiled_agreement": compiled_agreement() if twins else {},
+           "robustness": robustness(int(robust_sets))}
+    doc["machine"]["load average (1 min) at the end"] = float(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None
+    doc["machine"]["bench wall time (s)"] = float(time.perf_counter() - started)
+    return doc
 
 
 def _table(doc: Mapping[str, Any]) -> str:
-    head = (f"{'method':<24} {'kind':<5} {'n':>4} {'circles':>8} {'fits/s':>11} {'/batch Kasa':>11} "
-            f"{'peak MiB':>9}")
+    head = (f"{'method':<28} {'kind':<8} {'n':>4} {'circles':>7} {'fits/s (min-max)':>27} "
+            f"{'/numpy Kasa (min-max)':>22} {'/limit (min-max)':>20} {'mem/in':>6}")
     lines = [head, "-" * len(head)]
     for r in doc["rows"]:
-        peak = "" if r["peak_mib"] is None else f"{r['peak_mib']:.1f}"
-        lines.append(f"{r['method']:<24} {r['kind']:<5} {r['n']:>4d} {r['circles']:>8d} {r['fits_per_s']:>11.4g} "
-                     f"{r['ratio_to_numpy_batch_kasa']:>11.3g} {peak:>9}")
+        mem = "" if r["peak_per_input"] is None else f"{r['peak_per_input']:.1f}"
+        lim = "" if r["ratio_to_limit"] is None else (f"{r['ratio_to_limit']:.2f} ({r['ratio_to_limit_min']:.2f}-"
+                                                     f"{r['ratio_to_limit_max']:.2f})")
+        lines.append(f"{r['method']:<28} {r['kind']:<8} {r['n']:>4d} {r['circles']:>7d} "
+                     f"{r['fits_per_s']:>9.3g} ({r['fits_per_s_min']:.3g}-{r['fits_per_s_max']:.3g}) "
+                     f"{r['ratio_to_numpy_batch_kasa']:>8.2f} ({r['ratio_to_numpy_batch_kasa_min']:.2f}-"
+                     f"{r['ratio_to_numpy_batch_kasa_max']:.2f}) {lim:>20} {mem:>6}")
+    lines.append(f"limit: the one-thread compiled twin of the estimator (numba_kasa_1t for those without one); "
+                 f"wall time {doc['machine']['bench wall time (s)']:.0f} s, load {doc['machine']['load average (1 min)']:.1f}"
+                 f" -> {doc['machine']['load average (1 min) at the end']:.1f}")
     return "\n".join(lines)
 
 
@@ -425,8 +622,8 @@ def _positive_int(text: str) -> int:
 
 def _points_per_circle(text: str) -> int:
     n = _positive_int(text)
-    if n < 4:
-        raise argparse.ArgumentTypeError(f"points per circle must be at least 4, got {text!r}")
+    if n < 3:
+        raise argparse.ArgumentTypeError(f"points per circle must be at least 3, got {text!r}")
     return n
 
 
@@ -437,31 +634,40 @@ def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(prog="python -m rotref bench",
                             description="Fits per second of each batch estimator against a numpy batch Kasa "
                                         "and per-fit loops of scikit-image, circle-fit,\nnumpy and scipy, in the "
-                                        "same run on the same inputs; cost against n and batch size, peak memory.",
+                                        "same run on the same inputs, with the compiled limit (numba) where\n"
+                                        "installed; median (min-max) over interleaved rounds; cost against n at two "
+                                        "batch sizes, peak memory.",
                             examples=("python -m rotref bench                              # table",
                                       "python -m rotref bench --json --out data/bench.json  # the committed run",
-                                      "python -m rotref bench --ns 4 16 --sizes 1000 --estimators kasa"),
+                                      "python -m rotref bench --ns 4 16 --sizes 1000 --estimators kasa --repeat 3"),
                             exit_codes={0: "benchmarked", 2: "bad option, e.g. an unknown estimator "
                                                              "(one line on stderr)"})
     parser.add_argument("--json", action="store_true", help="print the document as JSON")
     parser.add_argument("--out", default=None, help="also write the JSON document to this file")
     parser.add_argument("--ns", nargs="+", type=_points_per_circle, default=list(DEFAULT_NS),
-                        help="points per circle, default 4 16 64 256")
-    parser.add_argument("--circles", type=_positive_int, default=DEFAULT_CIRCLES,
-                        help=f"batch size of the n sweep, default {DEFAULT_CIRCLES}")
+                        help="points per circle, default " + " ".join(map(str, DEFAULT_NS)))
     parser.add_argument("--sizes", nargs="+", type=_positive_int, default=list(DEFAULT_SIZES),
-                        help="batch sizes of the size sweep (4 points), default 1000 10000")
+                        help="batch sizes of the n sweep (the loops and memory at the first), default 10000 100000")
+    parser.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS,
+                        help=f"points per batch at most (fewer circles at large n), default {DEFAULT_MAX_POINTS:.2g}")
+    parser.add_argument("--no-compiled", action="store_true", help="leave out the compiled (numba) limit")
     parser.add_argument("--estimators", nargs="+", default=None, help="subset of the estimators")
     parser.add_argument("--loop-subset", type=_positive_int, default=100,
                         help="circles each per-fit loop is timed on (rate extrapolated), default 100")
-    parser.add_argument("--repeat", type=_positive_int, default=3, help="batch timings, best kept")
+    parser.add_argument("--repeat", type=_positive_int, default=5,
+                        help="interleaved timing rounds (median, min and max reported), default 5")
     parser.add_argument("--robust-sets", type=_positive_int, default=1000,
                         help="point sets per case of the robustness figures, default 1000")
     add_quiet(parser)
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     progress = Progress("rotref bench", quiet=args.quiet)
-    doc = run(args.ns, args.circles, args.sizes, args.estimators, args.loop_subset, args.repeat, progress.say,
-              args.robust_sets)
+    if args.estimators is not None:
+        from rotref.estimators import ESTIMATORS
+        unknown = [x for x in args.estimators if x not in ESTIMATORS]
+        if unknown:
+            parser.error(f"unknown estimator(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
+    doc = run(args.ns, args.sizes, args.estimators, args.loop_subset, args.repeat, progress.say,
+              args.robust_sets, max(1, args.max_points), not args.no_compiled)
     text = json.dumps(doc, indent=1)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
