@@ -396,7 +396,7 @@ def kasa(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def set_threads(count: int) -> int:
     """Set numba's thread count (at most its maximum); returns the count in force."""
-    numba.set_num_threads(max(1, min(int(count), numba.config.NUMBA_NUM_THREADS)))
+    numba.set_num_threads(max(1, min(int(count), getattr(numba.config, "NUMBA_NUM_THREADS"))))
     return int(numba.get_num_threads())
 
 

@@ -70,7 +70,8 @@ from rotref._cli import ArgumentParser
 
 __all__ = ["main", "bench_points", "time_batch", "time_loop", "loop_fit_geometric", "loop_fit_bisector",
            "numpy_batch_kasa", "numpy_batch_kasa_strided", "LOOP_PEERS", "PEERS", "COMPILED", "compiled_fits",
-           "compiled_agreement", "run", "machine_info", "robustness", "arc_sets", "line_sets"]
+           "compiled_agreement", "run", "machine_info", "robustness", "arc_sets", "line_sets", "ratio_table",
+           "blas_summary"]
 
 DEFAULT_NS = (3, 4, 16, 17, 64, 256, 1024)
 DEFAULT_SIZES = (10_000, 100_000)
@@ -446,7 +447,7 @@ def machine_info() -> dict:
     try:
         import numba
         numba_version: str | None = numba.__version__
-        numba_threads: int | None = int(numba.config.NUMBA_NUM_THREADS)
+        numba_threads: int | None = int(getattr(numba.config, "NUMBA_NUM_THREADS"))
     except ImportError:
         numba_version, numba_threads = None, None
     return {"python": platform.python_version(), "numpy": np.__version__, "numba": numba_version,
@@ -478,7 +479,7 @@ def _rounds(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np
     return times
 
 
-def _spread(values: Sequence[float]) -> tuple[float, float, float]:
+def _spread(values: Any) -> tuple[float, float, float]:
     a = np.asarray(values, dtype=float)
     return float(np.median(a)), float(a.min()), float(a.max())
 
@@ -573,7 +574,7 @@ def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
                      and r["peak_per_input"] is not None} for name in list(names) + [BATCH_KASA, STRIDED_KASA]}
     peers = dict(PEERS) | {k: f"compiled limit: numba twin of rotref's {est} (same screening and arithmetic), "
                               f"{k.rsplit('_', 1)[1][:-1]} thread(s)" for k, (est, _) in twins.items()}
-    doc = {"machine": machine_info(),
+    doc: dict[str, Any] = {"machine": machine_info(),
            "config": {"ns": [int(n) for n in ns], "sizes": [int(s) for s in sizes], "circles": first,
                       "max_points": int(max_points), "loop_subset": int(loop_subset), "repeat": int(repeat),
                       "warm_up_members": _WARM,
@@ -584,6 +585,29 @@ def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
     doc["machine"]["load average (1 min) at the end"] = float(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None
     doc["machine"]["bench wall time (s)"] = float(time.perf_counter() - started)
     return doc
+
+
+def ratio_table(doc: Mapping[str, Any], key: str = "ratio_to_numpy_batch_kasa", circles: int | None = None) -> Any:
+    """A bench document's ratios ``key`` (``'ratio_to_numpy_batch_kasa'`` or ``'ratio_to_limit'``) as
+    a pandas DataFrame, methods (rows) by ``n`` (columns), each cell ``'median (min-max)'`` over the
+    rounds, at batch size ``circles`` (default the first; capped rows: their own count)."""
+    import pandas as pd
+
+    first = int(doc["config"]["circles"] if circles is None else circles)
+    cap = int(doc["config"].get("max_points", 1 << 62))
+    cells: dict[str, dict[int, str]] = {}
+    for r in doc["rows"]:
+        if r["circles"] != min(first, cap // r["n"]) or r.get(key) is None:
+            continue
+        cells.setdefault(r["method"], {})[r["n"]] = f"{r[key]:.2f} ({r[key + '_min']:.2f}-{r[key + '_max']:.2f})"
+    return pd.DataFrame(cells).T.rename_axis("method").rename_axis("n", axis=1)
+
+
+def blas_summary(machine: Mapping[str, Any]) -> str:
+    """One line of what threadpoolctl reported in a bench document's ``machine``."""
+    libs = machine.get("threadpoolctl") or []
+    return "; ".join(f"{lib.get('internal_api')} {lib.get('version')} ({lib.get('architecture')} kernel, "
+                     f"{lib.get('num_threads')} threads, {lib.get('library')})" for lib in libs) or "not reported"
 
 
 def _table(doc: Mapping[str, Any]) -> str:

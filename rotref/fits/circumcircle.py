@@ -22,8 +22,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotref._validate import as_points
-from rotref.fits.frame import (CIRCUMCENTRE_RTOL, circumcentre_rounding_bound, components,
-                               core_degeneracy, finish, flatten, frame_and_reasons, orient, refuse, unflatten)
+from rotref.fits.frame import (CHUNK_POINTS, CIRCUMCENTRE_RTOL, circumcentre_rounding_bound, components,
+                               core_degeneracy, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
+                               unflatten)
 from rotref.fits.models import CIRCUMCIRCLE as MODELS
 
 __all__ = ["MODELS", "circumcircle", "three_point_circle", "paper_classical"]
@@ -91,5 +92,5 @@ def paper_classical(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarr
     centres (batch, 3), radii (batch,), reasons (batch,)
     """
     pts, lead = flatten(points)
-    centre, radius, _, reasons, ill = three_point_circle(pts)
+    centre, radius, _, reasons, ill = in_chunks(three_point_circle, pts, CHUNK_POINTS // 2)
     return unflatten(lead, *finish(centre, radius, reasons, ill, "nearly collinear points"))

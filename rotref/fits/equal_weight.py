@@ -26,7 +26,8 @@ from numpy.typing import ArrayLike
 from rotref._validate import as_points
 from rotref.fits.bisector import (OBJECTIVES, THROUGH, _bisectors, _distance_weights, _foot_radius,
                                   _line_distances, _meeting, _weighted_radius, bisector_centre)
-from rotref.fits.frame import finish, flatten, frame_and_reasons, harmless, orient, refuse, unflatten
+from rotref.fits.frame import (finish, flatten, frame_and_reasons, harmless, in_chunks, orient, refuse,
+                               unflatten)
 from rotref.fits.models import EQUAL_WEIGHT as MODELS, EQUAL_WEIGHT_CONVENTIONS as CONVENTIONS
 from rotref.fits.plane import PLANE_METHODS, _plane
 
@@ -225,9 +226,46 @@ def with_options(variant: str | EqualWeightVariant, **changes: str) -> EqualWeig
     return replace(v, name=name, **changes)
 
 
+def _in_frame(pts: np.ndarray, weights: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The flagging faces' kernel of the readings with the orthogonal plane, midpoint bisectors, the
+    squared meeting point and eq. 7's radius to the points (``weights`` ``'equal'`` or ``'distance'``,
+    eq. 6), all in the core's plane frame: the centre of :func:`rotref.fits.bisector.bisector_centre`;
+    the distances to the points and to the bisectors from the frame coordinates (a bisector lies at
+    its midpoint's normal coordinate, perpendicular to its chord in the plane). The same numbers as
+    :func:`_pipeline` (to rounding) without building the 3D lines. Returns centre (B, 3), radius (B,),
+    reasons (B,) (degenerate members junk, flagged)."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
+    centre, (cu, cv, cw), singular = bisector_centre(centroid, frame, coords)
+    reasons = reasons.copy()
+    reasons[singular & (reasons == "")] = "collinear points"
+    u, v, w = coords
+    du, dv, dw = cu - u, cv - v, cw - w
+    r = np.sqrt(du * du + dv * dv + dw * dw)
+    pair = 0.5 * (r[1:] + r[:-1])
+    if weights == "equal":
+        return centre.T, pair.mean(axis=0), reasons
+    hu, hv = u[1:] - u[:-1], v[1:] - v[:-1]
+    l2 = hu * hu + hv * hv
+    along = (hu * (cu - 0.5 * (u[1:] + u[:-1])) + hv * (cv - 0.5 * (v[1:] + v[:-1]))) ** 2
+    off = cw - 0.5 * (w[1:] + w[:-1])
+    dist = np.sqrt(along / np.where(l2 > 0, l2, 1.0) + off * off)
+    scale = np.sqrt((u * u + v * v + w * w).max(axis=0))
+    total = dist.sum(axis=0)
+    # lines meet (to rounding): eq. 6 is 0/0 there; every pair radius is then the same, so equal
+    # weights give the same radius without amplifying rounding noise (as _pipeline)
+    exact = dist.max(axis=0) <= 1e-10 * scale
+    radius = np.where(exact, pair.mean(axis=0),
+                      (dist * pair).sum(axis=0) / np.where(exact | (total == 0), 1.0, total))
+    return centre.T, radius, reasons
+
+
+_IN_FRAME = {"geometric": "equal", "midpoint_squared_eq6": "distance"}
+
+
 def _flagging(points: ArrayLike, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pts, lead = flatten(points)
-    centre, radius, _, _, _, _, _, reasons = _pipeline(pts, EQUAL_WEIGHT_VARIANTS[name], strict=False)
+    weights = _IN_FRAME[name]
+    centre, radius, reasons = in_chunks(lambda chunk: _in_frame(chunk, weights), pts)
     return unflatten(lead, *finish(centre, radius, reasons))
 
 

@@ -23,7 +23,7 @@ near-collinear sets.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TypeAlias
 
 import numpy as np
@@ -36,7 +36,7 @@ __all__ = [
     "RTOL", "CIRCUMCENTRE_RTOL", "REASONS", "POINTS_REFUSED", "components", "plane_frame", "frame_of",
     "core_degeneracy", "circumcentre_rounding_bound", "degeneracy", "check_distinct", "check_not_collinear",
     "circle_points", "flatten", "unflatten", "harmless", "frame_and_reasons", "prepare", "finish", "refuse",
-    "unit", "orient", "sym3_cofactors", "sym3_apply",
+    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "in_chunks",
 ]
 
 
@@ -70,7 +70,7 @@ CIRCUMCENTRE_RTOL = 1e-4
 circle through three points before the batch flags it (:func:`circumcentre_rounding_bound`); the
 accuracy promised for unflagged noise-free fits (issue 12)."""
 
-_PAIRWISE_MAX_N = 16  # up to this many points the repeated-point test compares every pair directly
+_PAIRWISE_MAX_N = 4  # up to this many points the repeated-point test compares every pair directly
 _REFINE_BELOW = 1e-4  # plane_frame refines members whose second squared spread is below this of the first
 
 
@@ -148,8 +148,91 @@ def _scatter(q):
     s = [[None] * 3 for _ in range(3)]
     for i in range(3):
         for j in range(i, 3):
-            s[i][j] = s[j][i] = np.einsum("kb,kb->b", q[i], q[j])
+            s[i][j] = s[j][i] = (q[i] * q[j]).sum(axis=0)
     return s
+
+
+_GAP_BELOW = 1e-3  # closed form only where the two smallest eigenvalues are this far apart (of the largest)
+
+
+def _null_vector(s: _Sym3, lam: NDArray[np.float64]) -> tuple[list[NDArray[np.float64]], NDArray[np.float64]]:
+    """Unit null vectors of ``s - lam I`` (batched symmetric 3x3, nested lists of (B,) arrays): the
+    largest of the three cross products of two rows, normalised; and its squared length (0: none)."""
+    a0, a1, a2 = s[0][0] - lam, s[0][1], s[0][2]
+    b1, b2 = s[1][1] - lam, s[1][2]
+    c2 = s[2][2] - lam
+    # rows r0 = (a0, a1, a2), r1 = (a1, b1, b2), r2 = (a2, b2, c2)
+    x = [a1 * b2 - a2 * b1, a2 * a1 - a0 * b2, a0 * b1 - a1 * a1]
+    y = [a1 * c2 - a2 * b2, a2 * a2 - a0 * c2, a0 * b2 - a1 * a2]
+    z = [b1 * c2 - b2 * b2, b2 * a2 - a1 * c2, a1 * b2 - b1 * a2]
+    nx, ny, nz = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] for v in (x, y, z))
+    use_x = (nx >= ny) & (nx >= nz)
+    use_y = ~use_x & (ny >= nz)
+    nn = np.where(use_x, nx, np.where(use_y, ny, nz))
+    inv = 1.0 / np.sqrt(np.where(nn > 0, nn, 1.0))
+    return [np.where(use_x, x[i], np.where(use_y, y[i], z[i])) * inv for i in range(3)], nn
+
+
+def _closed_form_frame(s: _Sym3) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The plane frame of batched 3x3 scatters without iterations: frame (3, 3, B) (rows e1, e2, normal)
+    and the members where it holds (elsewhere :func:`plane_frame` takes the Jacobi path).
+
+    The smallest eigenvalue by the trigonometric solution of the characteristic cubic; the normal as
+    the null vector of ``S - lam I`` (largest cross product of two rows), corrected once by the
+    Rayleigh quotient ``lam = n^T S n`` and the null vector again (which brings it to the accuracy of
+    a backward-stable eigensolver on ``S``: the acos of the cubic loses digits of ``lam``, the
+    correction restores them); then any orthonormal pair ``a, b`` of the plane (Duff et al. 2017) and
+    the principal axes of the projected 2x2 scatter, ``theta = atan2(2 S_ab, S_aa - S_bb) / 2``. Not
+    used (``ok`` False) where the two smallest eigenvalues are within 1e-3 of the largest (there the
+    normal of the cubic's root is not to full accuracy) or the scatter is zero."""
+    a, b, c = s[0][0], s[1][1], s[2][2]
+    d, e, f = s[0][1], s[0][2], s[1][2]
+    tr = (a + b + c) / 3.0
+    aa, bb, cc = a - tr, b - tr, c - tr
+    p2 = (aa * aa + bb * bb + cc * cc + 2.0 * (d * d + e * e + f * f)) / 6.0
+    pos = p2 > 0
+    p2s = np.where(pos, p2, 1.0)
+    p = np.sqrt(p2s)
+    det = (aa * (bb * cc - f * f) - d * (d * cc - f * e) + e * (d * f - bb * e)) / (p2s * p)
+    phi = np.arccos(np.clip(0.5 * det, -1.0, 1.0)) / 3.0
+    l1 = tr + 2.0 * p * np.cos(phi)
+    l3 = tr + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    l2 = 3.0 * tr - l1 - l3
+    n3, _ = _null_vector(s, l3)
+    sn = [s[i][0] * n3[0] + s[i][1] * n3[1] + s[i][2] * n3[2] for i in range(3)]
+    n3, nn = _null_vector(s, n3[0] * sn[0] + n3[1] * sn[1] + n3[2] * sn[2])
+    ok = pos & (nn > 0) & ((l2 - l3) > _GAP_BELOW * l1)
+    # an orthonormal pair of the plane, branch-free (Duff et al., "Building an orthonormal basis, revisited")
+    x, y, z = n3
+    sign = np.where(z >= 0, 1.0, -1.0)
+    h = -1.0 / (sign + z)
+    k = x * y * h
+    u = [1.0 + sign * x * x * h, sign * k, -sign * x]
+    w = [k, sign + y * y * h, -y]
+    su = [s[i][0] * u[0] + s[i][1] * u[1] + s[i][2] * u[2] for i in range(3)]
+    saa = u[0] * su[0] + u[1] * su[1] + u[2] * su[2]
+    sab = w[0] * su[0] + w[1] * su[1] + w[2] * su[2]
+    sw = [s[i][0] * w[0] + s[i][1] * w[1] + s[i][2] * w[2] for i in range(3)]
+    sbb = w[0] * sw[0] + w[1] * sw[1] + w[2] * sw[2]
+    theta = 0.5 * np.arctan2(2.0 * sab, saa - sbb)
+    ct, st = np.cos(theta), np.sin(theta)
+    frame = np.empty((3, 3) + a.shape)
+    for i in range(3):
+        frame[0, i] = ct * u[i] + st * w[i]
+        frame[1, i] = ct * w[i] - st * u[i]
+        frame[2, i] = n3[i]
+    return frame, ok
+
+
+def _project(d: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coordinates (3, n, B) of the centred components ``d`` (3, n, B) in ``frame`` (3, 3, B) and their
+    squared spreads (3, B), by row operations (no einsum over a strided axis)."""
+    coords = np.empty_like(d)
+    for k in range(3):
+        np.multiply(d[0], frame[k, 0], out=coords[k])
+        coords[k] += d[1] * frame[k, 1]
+        coords[k] += d[2] * frame[k, 2]
+    return coords, (coords * coords).sum(axis=1)
 
 
 def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -157,12 +240,16 @@ def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
     Model: the plane through the centroid minimising the sum of squared perpendicular distances
     (eq. 1 in TLS form); its normal is the right singular vector of the centred points with the
-    smallest singular value. Computed without a per-member SVD: a Jacobi eigen-decomposition of the
-    3x3 scatter gives a first frame; the centred points are projected onto it and the scatter of the
-    *projected* coordinates (nearly diagonal, and free of the cancellation that forming the scatter
-    of the raw coordinates causes when two eigenvalues are far below the largest: short arcs,
-    near-collinear sets) is diagonalised again by Jacobi, which fixes the small eigenvalues and their
-    vectors to the accuracy of an SVD of the centred points.
+    smallest singular value. Computed without a per-member SVD and, for almost every member, without
+    iterations: the closed form of :func:`_closed_form_frame` (trigonometric root of the 3x3 scatter's
+    cubic, null vector, one Rayleigh correction, principal axes of the in-plane 2x2); members whose two
+    smallest eigenvalues are within 1e-3 of the largest take cyclic Jacobi sweeps instead (the closed
+    form loses digits there). Then the centred points are projected onto the frame, and where the
+    second spread is far below the first (short arcs, near-collinear sets) the scatter of the
+    *projected* coordinates (nearly diagonal, and free of the cancellation that forming the scatter of
+    the raw coordinates causes when two eigenvalues are far below the largest) is diagonalised again
+    by Jacobi, which fixes the small eigenvalues and their vectors to the accuracy of an SVD of the
+    centred points.
 
     Parameters
     ----------
@@ -184,16 +271,19 @@ def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     """
     centroid = comp.mean(axis=1)
     d = comp - centroid[:, None, :]
-    _, v = _jacobi(_scatter(d), sweeps=4)
-    frame = np.array(v).transpose(1, 0, 2)             # frame[k] = vector k (components, B)
-    coords = np.einsum("inb,kib->knb", d, frame)
-    spread2 = np.einsum("knb,knb->kb", coords, coords)
+    scatter = _scatter(d)
+    frame, ok = _closed_form_frame(scatter)
+    hard = np.flatnonzero(~ok)
+    if hard.size:
+        _, v = _jacobi([[x[hard] for x in row] for row in scatter], sweeps=4)
+        frame[:, :, hard] = np.array(v).transpose(1, 0, 2)
+    coords, spread2 = _project(d, frame)
     # Refinement where the second spread is far below the first (short arcs, near-collinear sets):
     # there the scatter's rounding (1e-16 of the largest eigenvalue) is not small against the
     # others, so the frame is rotated by a second Jacobi on the scatter of the projected points.
     # Elsewhere the first frame is already exact to rounding for the fits (an error angle a between
     # e2 and the normal changes the in-plane coordinates by a factor cos a = 1 - O(1e-20)).
-    ill = np.flatnonzero(~(spread2[1] > _REFINE_BELOW * spread2[0]))
+    ill = np.flatnonzero(~(spread2[1] > _REFINE_BELOW * spread2[0]) | ~(spread2[1] >= spread2[2]))
     if ill.size:
         q = coords[:, :, ill]
         _, wv = _jacobi(_scatter(q), sweeps=2)
@@ -207,23 +297,24 @@ def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         spread2[:, ill] = np.take_along_axis(spread2[:, ill], order, axis=0)
     # right-handed: e3 = e1 x e2 (flip e3 and its coordinate where needed)
     e1, e2, e3 = frame
-    cross = np.stack([e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
-                      e1[0] * e2[1] - e1[1] * e2[0]])
-    flip = np.where(np.einsum("ib,ib->b", cross, e3) < 0, -1.0, 1.0)
-    frame[2] *= flip
-    coords[2] *= flip
+    dot = ((e1[1] * e2[2] - e1[2] * e2[1]) * e3[0] + (e1[2] * e2[0] - e1[0] * e2[2]) * e3[1]
+           + (e1[0] * e2[1] - e1[1] * e2[0]) * e3[2])
+    if np.any(dot < 0):
+        flip = np.where(dot < 0, -1.0, 1.0)
+        frame[2] *= flip
+        coords[2] *= flip
     return centroid, frame, coords, spread2
 
 
 def core_degeneracy(comp: np.ndarray, spread2: np.ndarray | None = None, rtol: float = RTOL,
                     coords: np.ndarray | None = None) -> np.ndarray:
-    """Why each member cannot define a circle (``''`` when it can), in O(n) (O(n log n) beyond 16 points).
+    """Why each member cannot define a circle (``''`` when it can), in O(n log n) (all pairs up to 4 points).
 
     ``'repeated points'``: two points closer than ``rtol`` times the spread (the largest distance
     from the centroid); ``'collinear points'``: second singular value of the centred points at most
     ``rtol`` times the first. The singular values and centred coordinates come from
     :func:`plane_frame` (pass its ``coords`` and ``spread2`` to reuse them). Repeated points: up to
-    16 points every pair is compared (vectorised over the pairs); beyond, the points are sorted along
+    4 points every pair is compared (vectorised over the pairs); beyond, the points are sorted along
     ``e1`` and ``e2`` of the frame: when all gaps between neighbours along either axis exceed the
     tolerance, no two points can be that close (a pair's distance is at least its gap along any
     axis), and only the members without that certificate are compared pair by pair.
@@ -419,6 +510,26 @@ def harmless(n: int) -> np.ndarray:
     """``n`` points on the unit circle in the plane z = 0 (stand-ins for degenerate members)."""
     t = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
     return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
+
+
+CHUNK_POINTS = 1 << 14
+"""Points per chunk of the flagging faces (:func:`in_chunks`): a chunk's working arrays (each about
+128 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
+
+
+def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarray,
+              points_per_chunk: int = CHUNK_POINTS) -> tuple[np.ndarray, ...]:
+    """``fit`` of flat points (B, n, 3) applied to consecutive chunks of members (about
+    ``points_per_chunk`` points each), its outputs (arrays with the members on axis 0) concatenated.
+
+    Every fit of rotref computes each member from its own points only, so the result does not depend
+    on the chunking; it bounds the working memory and keeps the arrays of one chunk in the cache."""
+    b, n = pts.shape[0], max(1, pts.shape[1])
+    step = max(1, points_per_chunk // n)
+    if b <= step:
+        return fit(pts)
+    parts = [fit(pts[lo:lo + step]) for lo in range(0, b, step)]
+    return tuple(np.concatenate([part[i] for part in parts], axis=0) for i in range(len(parts[0])))
 
 
 def frame_and_reasons(pts: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:

@@ -40,8 +40,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
-from rotref.fits.frame import (finish, frame_and_reasons, orient, prepare, refuse, sym3_apply, sym3_cofactors,
-                               unflatten)
+from rotref.fits.frame import (CHUNK_POINTS, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
+                               sym3_apply, sym3_cofactors, unflatten)
 from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
 
@@ -189,6 +189,68 @@ def _constrained_algebraic(qx: _Floats, qy: _Floats, kind: str) -> tuple[_Floats
     return _conic_to_circle(a)
 
 
+_NEWTON_MIN_SPREAD = 1e-2  # the moment (Newton) path of Pratt/Hyper only where the smaller normalised
+# in-plane spread is at least this (of the unit mean square): shorter arcs take the SVD path
+_NEWTON_TOL = 1e-15        # Newton's last step at most this of Mz (about 1): the root to rounding
+
+
+def _algebraic_newton(qx: _Floats, qy: _Floats, kind: str) -> tuple[_Floats, _Floats, _Floats, _Flags]:
+    """Pratt or Hyper from the moments of centred data, by Newton's method on the characteristic
+    polynomial (Chernov's ``PrattNewton``), and the members where that is to full accuracy.
+
+    For centred coordinates (``mean x = mean y = 0``) both constraint matrices give the same
+    polynomial ``P(eta) = det(M - eta N)``:
+    ``(Mzz - Mz^2 - 4 Mz eta - 4 eta^2) (eta^2 - Mz eta + Cov) - q0 + q1 eta`` with
+    ``Cov = Mxx Myy - Mxy^2``, ``q0 = Mxz^2 Myy + Myz^2 Mxx - 2 Mxz Myz Mxy``, ``q1 = Mxz^2 + Myz^2``;
+    its smallest non-negative root (Newton from 0) is the wanted eigenvalue. The centre solves the
+    rows of ``x`` and ``y``: ``c = (Mxz (Myy - eta) - Myz Mxy, Myz (Mxx - eta) - Mxz Mxy) / (2 DET)``,
+    ``DET = eta^2 - Mz eta + Cov``; from the row of ``1``, ``R^2 = |c|^2 + Mz + 2 eta`` (Pratt) or
+    ``|c|^2 + Mz - 2 eta`` (Hyper). ``ok``: converged (last step at most 1e-15 of ``Mz``, the
+    rounding level of the polynomial; the centre and radius then move by a few 1e-17 relative) to a
+    non-negative root, on a set whose smaller normalised in-plane spread is at least 1e-2 of ``Mz``
+    (so that the 2x2 system is well conditioned); elsewhere :func:`_constrained_algebraic` is used
+    (the SVD of the design matrix keeps the digits that the moments lose on short arcs)."""
+    mxx, myy, mxy, mxz, myz, mzz = _moments(qx, qy)
+    mz = mxx + myy
+    cov = mxx * myy - mxy * mxy
+    f0 = mzz - mz * mz
+    q0 = mxz * mxz * myy + myz * myz * mxx - 2.0 * mxz * myz * mxy
+    q1 = mxz * mxz + myz * myz
+    eta = np.zeros_like(mz)
+    step = np.ones_like(mz)
+    for _ in range(30):
+        f = f0 - eta * (4.0 * mz + 4.0 * eta)
+        g = eta * eta - mz * eta + cov
+        p = f * g - q0 + q1 * eta
+        dp = -(4.0 * mz + 8.0 * eta) * g + f * (2.0 * eta - mz) + q1
+        step = p / np.where(dp != 0, dp, 1.0)
+        eta = eta - step
+        if np.all(np.abs(step) <= _NEWTON_TOL * mz):
+            break
+    det = eta * eta - eta * mz + cov
+    safe = np.where(det != 0, det, 1.0)
+    cx = (mxz * (myy - eta) - myz * mxy) / safe / 2.0
+    cy = (myz * (mxx - eta) - mxz * mxy) / safe / 2.0
+    r2 = cx * cx + cy * cy + mz + (2.0 * eta if kind == "pratt" else -2.0 * eta)
+    small = 0.5 * (mz - np.sqrt((mxx - myy) ** 2 + 4.0 * mxy * mxy))
+    ok = ((np.abs(step) <= _NEWTON_TOL * mz) & (eta >= -_NEWTON_TOL * mz) & (small >= _NEWTON_MIN_SPREAD * mz)
+          & (det != 0) & (r2 > 0) & np.isfinite(cx) & np.isfinite(cy) & (cx * cx + cy * cy < 1e12))
+    return cx, cy, np.sqrt(np.where(ok, r2, 1.0)), ok
+
+
+def _pratt_hyper_2d(qx: _Floats, qy: _Floats, kind: str) -> tuple[_Floats, _Floats, _Floats, _Flags]:
+    """Pratt or Hyper on normalised data: the moment path (:func:`_algebraic_newton`) where it is to
+    full accuracy, the SVD path (:func:`_constrained_algebraic`) for the others."""
+    cx, cy, r, ok = _algebraic_newton(qx, qy, kind)
+    line = np.zeros(cx.shape, dtype=bool)
+    hard = np.flatnonzero(~ok)
+    if hard.size:
+        hx, hy, hr, hl = _constrained_algebraic(np.ascontiguousarray(qx[:, hard]), np.ascontiguousarray(qy[:, hard]),
+                                                kind)
+        cx[hard], cy[hard], r[hard], line[hard] = hx, hy, hr, hl
+    return cx, cy, r, line
+
+
 def _taubin_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Flags]:
     """Taubin's fit by Chernov's ``TaubinSVD``: smallest right singular vector of ``[z0 x y]`` with
     ``z0 = (z - mean z) / (2 sqrt(mean z))`` (centred data), then ``A = a_1 / (2 sqrt(mean z))``,
@@ -303,7 +365,7 @@ def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _F
     if method == "kasa":
         cx, cy, r = _kasa_2d(qx, qy)
     elif method in ("pratt", "hyper"):
-        cx, cy, r, line = _constrained_algebraic(qx, qy, method)
+        cx, cy, r, line = _pratt_hyper_2d(qx, qy, method)
         reasons[line] = "fit is a line"
     elif method == "taubin":
         cx, cy, r, line = _taubin_2d(qx, qy)
@@ -398,11 +460,19 @@ def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "leven
     return rx + cx * scale, ry + cy * scale, r * scale, reasons
 
 
-def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    _, (centroid, frame, coords), reasons, lead = prepare(points)
+def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flat validated points (B, n, 3) -> centre (B, 3), radius (B,), reasons (B,) before :func:`finish`."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
     cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], method)
     centre = (centroid + cu * frame[0] + cv * frame[1]).T
-    reasons = np.where(reasons == "", fit_reasons, reasons).astype(object)
+    return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
+
+
+def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    pts, lead = flatten(points)
+    # the geometric fit's iterations hold about twice the arrays of the closed forms: half the chunk
+    per_chunk = CHUNK_POINTS // 2 if method == "geometric" else CHUNK_POINTS
+    centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts, per_chunk)
     return unflatten(lead, *finish(centre, r, reasons))
 
 

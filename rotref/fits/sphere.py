@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from rotref._validate import as_points
-from rotref.fits.frame import (finish, flatten, frame_and_reasons, refuse, sym3_apply,
+from rotref.fits.frame import (finish, flatten, frame_and_reasons, in_chunks, refuse, sym3_apply,
                                sym3_cofactors, unflatten)
 from rotref.fits.models import SPHERE as MODELS
 
@@ -141,10 +141,15 @@ def paper_sphere_plane(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.nd
     centres (batch, 3), radii (batch,), reasons (batch,)
     """
     pts, lead = flatten(points)
+    centre, radius, reasons = in_chunks(_sphere_plane_kernel, pts)
+    return unflatten(lead, *finish(centre, radius, reasons))
+
+
+def _sphere_plane_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     centroid, frame, scale, s, e, reasons = sphere_kernel(pts, "flag")
     r2 = e + s[0] * s[0] + s[1] * s[1]
     miss = r2 < 0
     reasons[miss & (reasons == "")] = "sphere misses plane"
     centre = (centroid + (s[0] * scale) * frame[0] + (s[1] * scale) * frame[1]).T
     radius = np.sqrt(np.where(miss, np.nan, r2)) * scale
-    return unflatten(lead, *finish(centre, radius, reasons))
+    return centre, radius, reasons
