@@ -235,3 +235,42 @@ def test_degeneracy_is_linear_beyond_16_points():
     expect = np.where(pair <= 1e-9 * scale, "repeated points", "")
     assert list(got) == list(expect)
     assert got[3] == got[4] == "repeated points" and got[5] == ""
+
+
+@pytest.mark.parametrize("spectrum", [(1.0, 0.5, 1e-3), (1.0, 1.0 - 1e-9, 1e-4), (1.0, 1.0, 0.0), (1.0, 0.04, 1e-5),
+                                      (1.0, 0.01, 0.00999), (1.0, 0.5, 0.49995), (1.0, 0.5, 0.5 * (1 - 1e-8)),
+                                      (1.0, 1e-3, 5e-4), (1.0, 1e-6, 1e-9)])
+def test_plane_frame_normal_to_rounding_near_degenerate_scatter(spectrum):
+    """The plane frame's normal (closed form, or Jacobi where the two smallest eigenvalues are close,
+    refined on short arcs) is as accurate as the data allow: within a small multiple of
+    ``eps * lambda_1 / (lambda_2 - lambda_3)`` of the 40-digit eigenvector of the points' scatter, also
+    for near-equal eigenvalues (a disk, a near-double smallest pair)."""
+    import mpmath
+
+    from rotref.fits.frame import components, plane_frame
+
+    mpmath.mp.dps = 40
+    rng = np.random.default_rng(11)
+    sets = []
+    for _ in range(12):
+        z = np.linalg.qr(np.column_stack([np.ones(8), rng.normal(size=(8, 3))]))[0][:, 1:]  # zero-mean columns
+        q = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        sets.append(300.0 * (z * np.sqrt(spectrum)) @ q.T + rng.uniform(-500, 500, 3))
+    pts = np.array(sets)
+    _, frame, _, _ = plane_frame(components(pts))
+    lam1, lam2, lam3 = spectrum
+    bound = 1e-16 * lam1 / max(lam2 - lam3, 1e-300) + 1e-16
+    for k, p in enumerate(pts):
+        m = mpmath.matrix(p.tolist())
+        c = [sum(m[i, j] for i in range(8)) / 8 for j in range(3)]
+        d = [[m[i, j] - c[j] for j in range(3)] for i in range(8)]
+        s = mpmath.matrix(3, 3)
+        for a in range(3):
+            for b in range(3):
+                s[a, b] = sum(d[i][a] * d[i][b] for i in range(8))
+        e, v = mpmath.eigsy(s)
+        j = min(range(3), key=lambda i: e[i])
+        ref = np.array([float(v[i, j]) for i in range(3)])
+        got = frame[2, :, k]
+        err = min(np.linalg.norm(got - ref), np.linalg.norm(got + ref))
+        assert err <= 20 * bound, (spectrum, err, bound)
