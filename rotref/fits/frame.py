@@ -148,7 +148,7 @@ def _scatter(q):
     s = [[None] * 3 for _ in range(3)]
     for i in range(3):
         for j in range(i, 3):
-            s[i][j] = s[j][i] = (q[i] * q[j]).sum(axis=0)
+            s[i][j] = s[j][i] = np.einsum("kb,kb->b", q[i], q[j])
     return s
 
 
@@ -235,7 +235,7 @@ def _project(d: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return coords, (coords * coords).sum(axis=1)
 
 
-def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def plane_frame(comp: np.ndarray, closed_form: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Orthogonal (total least squares) plane of each member, with its frame and spreads.
 
     Model: the plane through the centroid minimising the sum of squared perpendicular distances
@@ -255,6 +255,11 @@ def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     ----------
     comp : numpy.ndarray, shape (3, n, B)
         Components (mm), see :func:`components`.
+    closed_form : bool
+        ``False``: Jacobi sweeps for every member (the frame of rotref before the closed form, kept
+        bit for bit: the geometric fit's flagging face uses it, because its iterations on ill-posed
+        members, e.g. 30 degree arcs at 5 mm noise, turn rounding-level changes of the coordinates
+        into changes of the Monte Carlo record's heavy-tailed statistics beyond their tolerance).
 
     Returns
     -------
@@ -272,18 +277,26 @@ def plane_frame(comp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     centroid = comp.mean(axis=1)
     d = comp - centroid[:, None, :]
     scatter = _scatter(d)
-    frame, ok = _closed_form_frame(scatter)
-    hard = np.flatnonzero(~ok)
-    if hard.size:
-        _, v = _jacobi([[x[hard] for x in row] for row in scatter], sweeps=4)
-        frame[:, :, hard] = np.array(v).transpose(1, 0, 2)
-    coords, spread2 = _project(d, frame)
+    if closed_form:
+        frame, ok = _closed_form_frame(scatter)
+        hard = np.flatnonzero(~ok)
+        if hard.size:
+            _, v = _jacobi([[x[hard] for x in row] for row in scatter], sweeps=4)
+            frame[:, :, hard] = np.array(v).transpose(1, 0, 2)
+        coords, spread2 = _project(d, frame)
+        unsorted = ~(spread2[1] >= spread2[2])
+    else:
+        _, v = _jacobi(scatter, sweeps=4)
+        frame = np.array(v).transpose(1, 0, 2)
+        coords = np.einsum("inb,kib->knb", d, frame)
+        spread2 = np.einsum("knb,knb->kb", coords, coords)
+        unsorted = np.zeros(spread2.shape[1], dtype=bool)
     # Refinement where the second spread is far below the first (short arcs, near-collinear sets):
     # there the scatter's rounding (1e-16 of the largest eigenvalue) is not small against the
     # others, so the frame is rotated by a second Jacobi on the scatter of the projected points.
     # Elsewhere the first frame is already exact to rounding for the fits (an error angle a between
     # e2 and the normal changes the in-plane coordinates by a factor cos a = 1 - O(1e-20)).
-    ill = np.flatnonzero(~(spread2[1] > _REFINE_BELOW * spread2[0]) | ~(spread2[1] >= spread2[2]))
+    ill = np.flatnonzero(~(spread2[1] > _REFINE_BELOW * spread2[0]) | unsorted)
     if ill.size:
         q = coords[:, :, ill]
         _, wv = _jacobi(_scatter(q), sweeps=2)
@@ -532,12 +545,14 @@ def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarr
     return tuple(np.concatenate([part[i] for part in parts], axis=0) for i in range(len(parts[0])))
 
 
-def frame_and_reasons(pts: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+def frame_and_reasons(pts: np.ndarray, closed_form: bool = True
+                      ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
     """Flat points (B, n, 3) -> the core's plane frame ``(centroid, frame, coords)`` (component layout;
     degenerate members' coordinates replaced by a harmless polygon) and the reasons of
-    :func:`core_degeneracy`. No validation (the boundary's work is done)."""
+    :func:`core_degeneracy`. No validation (the boundary's work is done). ``closed_form``: see
+    :func:`plane_frame`."""
     comp = components(pts)
-    centroid, frame, coords, spread2 = plane_frame(comp)
+    centroid, frame, coords, spread2 = plane_frame(comp, closed_form)
     reasons = core_degeneracy(comp, spread2, coords=coords)
     bad = reasons != ""
     if np.any(bad):

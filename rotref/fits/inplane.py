@@ -461,8 +461,9 @@ def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "leven
 
 
 def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Flat validated points (B, n, 3) -> centre (B, 3), radius (B,), reasons (B,) before :func:`finish`."""
-    (centroid, frame, coords), reasons = frame_and_reasons(pts)
+    """Flat validated points (B, n, 3) -> centre (B, 3), radius (B,), reasons (B,) before :func:`finish`.
+    The geometric fit takes the Jacobi frame (see :func:`rotref.fits.frame.plane_frame`)."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts, closed_form=method != "geometric")
     cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], method)
     centre = (centroid + cu * frame[0] + cv * frame[1]).T
     return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
