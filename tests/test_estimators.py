@@ -249,3 +249,24 @@ def test_paper_weighted_wrapper_runs_per_member():
     c0, r0, _ = E.paper_weighted(clean, E.measured_images(clean, cameras, distortion), cameras, distortion)
     np.testing.assert_allclose(r0, 125.0, atol=1e-6)
     np.testing.assert_allclose(c0[0], g["centre"], atol=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["pratt", "hyper"])
+def test_pratt_hyper_moment_path_matches_svd_path(kind):
+    """Pratt and Hyper take the moments (Newton on the characteristic polynomial) on well-spread sets
+    and the SVD of the design matrix elsewhere; where the moment path is taken both give the same
+    circle to 1e-12 (normalised units), and short arcs are left to the SVD path."""
+    from rotref.fits import inplane as IP
+
+    rng = np.random.default_rng(12)
+    for span, sigma, want_moments in ((1.5, 0.3, True), (3.0, 0.05, True), (0.05, 0.01, False)):
+        t = np.linspace(0.0, span, 7)
+        q = np.stack([3 + 10 * np.cos(t), -2 + 10 * np.sin(t)], axis=-1) + sigma * rng.normal(size=(50, 7, 2))
+        qx, qy, _, _ = IP._normalise_2d(np.ascontiguousarray(q[..., 0].T), np.ascontiguousarray(q[..., 1].T))
+        *_, ok = IP._algebraic_newton(qx, qy, kind)
+        assert ok.all() == want_moments and (ok.any() or not want_moments)
+        a = IP._constrained_algebraic(qx, qy, kind)
+        b = IP._pratt_hyper_2d(qx, qy, kind)
+        for x, y in zip(a[:3], b[:3]):
+            np.testing.assert_allclose(y, x, rtol=1e-12, atol=1e-12)
+        assert (a[3] == b[3]).all()

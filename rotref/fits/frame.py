@@ -16,9 +16,10 @@ the verdicts of :func:`core_degeneracy`. Each fit then has two faces over the sa
   (:func:`finish`).
 
 Plane frame (:func:`plane_frame`): the orthogonal (total least squares) plane, its in-plane basis and
-the coordinates, by a Jacobi eigen-decomposition of the scatter refined on the projected points where
-the spreads are far apart: as accurate as an SVD of the centred points on short arcs and
-near-collinear sets.
+the coordinates, by a closed-form eigenvector of the 3x3 scatter (Jacobi sweeps for the members whose
+two smallest eigenvalues are close), refined on the projected points where the spreads are far apart:
+as accurate as an SVD of the centred points on short arcs and near-collinear sets. The flagging faces
+work through the batch in chunks of about :data:`CHUNK_POINTS` points (:func:`in_chunks`).
 """
 
 from __future__ import annotations
