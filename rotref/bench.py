@@ -37,8 +37,8 @@ How (spread, warm-up, load)
   input points (numpy reports its buffers to tracemalloc); timing runs are made without tracing.
 
 The n sweep (``--ns``, default 3 4 16 17 64 256 1024) runs at every batch size of ``--sizes`` (default
-1e4 and 1e5 circles); a batch is capped at ``--max-points`` points (default 1.1e7, about 260 MB of
-input) by taking fewer circles, and each row states the circles it ran. ``machine`` records the
+1e4 and 1e5 circles); a batch of a later size is capped at ``--max-points`` points (default 1.1e7,
+about 260 MB of input) by taking fewer circles, and each row states the circles it ran. ``machine`` records the
 Python, numpy and numba versions, the load, the BLAS thread variables and what threadpoolctl
 reports (library, kernel architecture, thread count).
 
@@ -551,14 +551,14 @@ def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
     first = int(sizes[0])
     for size in sizes:
         for n in ns:
-            circles = max(1, min(int(size), int(max_points) // int(n)))
+            circles = int(size) if int(size) == first else max(1, min(int(size), int(max_points) // int(n)))
             pts = bench_points(circles, int(n))
             loops = LOOP_PEERS if int(size) == first else {}
             rows += _rows(batch_fns, loops, limits, pts, min(int(loop_subset), circles), repeat, say,
                           f"n={n}, {circles} circles", memory=int(size) == first)
     ratios = {}
     for n in ns:
-        at = [r for r in rows if r["n"] == n and r["circles"] == min(first, int(max_points) // int(n))]
+        at = [r for r in rows if r["n"] == n and r["circles"] == first]
         entry: dict[str, Any] = {
             "to_numpy_batch_kasa": {r["method"]: r["ratio_to_numpy_batch_kasa"] for r in at},
             "to_limit": {r["method"]: r["ratio_to_limit"] for r in at if r["ratio_to_limit"] is not None},
@@ -590,14 +590,15 @@ def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
 def ratio_table(doc: Mapping[str, Any], key: str = "ratio_to_numpy_batch_kasa", circles: int | None = None) -> Any:
     """A bench document's ratios ``key`` (``'ratio_to_numpy_batch_kasa'`` or ``'ratio_to_limit'``) as
     a pandas DataFrame, methods (rows) by ``n`` (columns), each cell ``'median (min-max)'`` over the
-    rounds, at batch size ``circles`` (default the first; capped rows: their own count)."""
+    rounds, at batch size ``circles`` (default the first; a later size's capped rows: their own count)."""
     import pandas as pd
 
-    first = int(doc["config"]["circles"] if circles is None else circles)
+    first = int(doc["config"]["circles"])
     cap = int(doc["config"].get("max_points", 1 << 62))
+    want = first if circles is None else int(circles)
     cells: dict[str, dict[int, str]] = {}
     for r in doc["rows"]:
-        if r["circles"] != min(first, cap // r["n"]) or r.get(key) is None:
+        if r["circles"] != (want if want == first else min(want, cap // r["n"])) or r.get(key) is None:
             continue
         cells.setdefault(r["method"], {})[r["n"]] = f"{r[key]:.2f} ({r[key + '_min']:.2f}-{r[key + '_max']:.2f})"
     return pd.DataFrame(cells).T.rename_axis("method").rename_axis("n", axis=1)
@@ -673,7 +674,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", nargs="+", type=_positive_int, default=list(DEFAULT_SIZES),
                         help="batch sizes of the n sweep (the loops and memory at the first), default 10000 100000")
     parser.add_argument("--max-points", type=int, default=DEFAULT_MAX_POINTS,
-                        help=f"points per batch at most (fewer circles at large n), default {DEFAULT_MAX_POINTS:.2g}")
+                        help=f"points per batch of the later sizes at most (fewer circles at large n), "
+                             f"default {DEFAULT_MAX_POINTS:.2g}")
     parser.add_argument("--no-compiled", action="store_true", help="leave out the compiled (numba) limit")
     parser.add_argument("--estimators", nargs="+", default=None, help="subset of the estimators")
     parser.add_argument("--loop-subset", type=_positive_int, default=100,
