@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -35,7 +36,7 @@ from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE"]
+           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE", "plane_bisectors"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
@@ -81,10 +82,46 @@ def _checked_points(points: ArrayLike) -> np.ndarray:
     P = as_points(points, min_points=3)
     if P.ndim != 2:
         raise ValueError(f"points must have shape (n, 3), got {P.shape}")
-    why = str(circle.degeneracy(P))
+    why = _degeneracy(P.tobytes(), P.shape)
     if why:
         raise ValueError(f"points cannot define a circle: {why}")
     return P
+
+
+# The loop, its radius readings and the record's propagations ask for the plane, the bisectors and
+# the degeneracy screen of the same point set many times (every loop, every radius, every design point
+# that moves only the weights or the cameras). They are pure functions of the points' values, so they
+# are computed once per value (keyed by the points' bytes and shape) and handed out read-only.
+_CACHE_SIZE = 4096
+
+
+@lru_cache(maxsize=_CACHE_SIZE)
+def _degeneracy(key: bytes, shape: tuple[int, ...]) -> str:
+    return str(circle.degeneracy(np.frombuffer(key, dtype=float).reshape(shape)))
+
+
+@lru_cache(maxsize=_CACHE_SIZE)
+def _plane_bisectors(key: bytes, shape: tuple[int, ...], plane: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    P = np.frombuffer(key, dtype=float).reshape(shape)
+    _, normal = circle.fit_plane(P, plane)
+    feet, dirs = circle.bisectors(P, normal, through="midpoint")
+    out = (np.array(normal), np.array(feet), np.array(dirs))
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def plane_bisectors(points: ArrayLike, plane: str = "svd") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(normal, feet, directions)``: the fitted plane's unit normal (3,) and the bisectors of the
+    chords (Section II-B, eq. 3; through the chord midpoints, in that plane), feet and unit directions
+    (n-1, 3), mm (:func:`rotref.circle.fit_plane`, :func:`rotref.circle.bisectors`).
+
+    Computed once per value of ``points`` (n, 3) and ``plane``; the arrays returned are read-only.
+    """
+    P = _checked_points(points)
+    if plane not in PLANE_METHODS:
+        raise ValueError(f"plane must be one of {PLANE_METHODS}, got {plane!r}")
+    return _plane_bisectors(P.tobytes(), P.shape, plane)
 
 
 def _weights(weights, m):
@@ -132,8 +169,10 @@ def radius_reading(points: ArrayLike, centre: ArrayLike, weights: ArrayLike, rad
     if radius_weights not in RADIUS_WEIGHTS:
         raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {radius_weights!r}")
     if radius_weights != "iteration":
-        _, n = circle.fit_plane(P, plane)
-        dd = circle.line_distances(O, *circle.bisectors(P, n, through="midpoint"))
+        if plane not in PLANE_METHODS:
+            raise ValueError(f"plane must be one of {PLANE_METHODS}, got {plane!r}")
+        _, feet, dirs = _plane_bisectors(P.tobytes(), P.shape, plane)
+        dd = circle.line_distances(O, feet, dirs)
         rule = "equal" if radius_weights == "distance" and not dd.any() else radius_weights
         w = circle.distance_weights(dd, rule)
     if radius_from == "points":
@@ -224,8 +263,7 @@ def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[M
         raise ValueError("threshold must be a non-negative number (mm)")
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError("max_iterations must be a positive integer")
-    _, normal = circle.fit_plane(P, variant.plane)
-    feet, dirs = circle.bisectors(P, normal, through="midpoint")
+    _, feet, dirs = _plane_bisectors(P.tobytes(), P.shape, variant.plane)
     out = FitResult(threshold=float(threshold))
     stop_at = None
     for k in range(1, int(max_iterations) + 1):

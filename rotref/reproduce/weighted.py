@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from rotref import circle, paper
 from rotref.paper import Tables
 from rotref.iteration import (MEETING_SPACE, RADIUS_SPACE, IterationVariant, RADIUS_FROM, RADIUS_WEIGHTS,
-                              radius_reading, weighted_fit, weighted_meeting_point,
+                              plane_bisectors, radius_reading, weighted_fit, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, rank_key, status_for
 from rotref.iteration import MEETING, FitResult
@@ -56,8 +56,7 @@ RADIUS = ("midpoints", "distance")
 
 
 def _equal_weight_centre(points, plane="svd", objective="squared"):
-    _, n = circle.fit_plane(points, plane)
-    feet, dirs = circle.bisectors(points, n, through="midpoint")
+    _, feet, dirs = plane_bisectors(points, plane)
     return weighted_meeting_point(feet, dirs, np.ones(len(feet)), objective)
 
 
@@ -118,8 +117,7 @@ def _printed_start_centres(experiment: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _meeting(points, weights, objective, plane, radius):
-    _, n = circle.fit_plane(points, plane)
-    feet, dirs = circle.bisectors(points, n, through="midpoint")
+    _, feet, dirs = plane_bisectors(points, plane)
     centre = weighted_meeting_point(feet, dirs, weights, objective)
     R = radius_reading(points, centre, weights, radius[0], radius[1], plane)
     return centre, R, weighted_objective(centre, feet, dirs, weights)
