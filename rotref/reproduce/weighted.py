@@ -64,22 +64,40 @@ def _experiment(experiment: str) -> Tables:
     return paper.experiment(experiment).tables  # raises ValueError naming the experiments
 
 
-def _start_centre(experiment: str, points: np.ndarray) -> tuple[np.ndarray, str]:
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+@lru_cache(maxsize=None)
+def _printed_centres(experiment: str) -> tuple[tuple[np.ndarray, str] | None, tuple[tuple[np.ndarray, str], ...]]:
+    """The printed centres the loops start from (read once per experiment, read-only): loop 1's
+    (``None`` where it is not printed) and loop k+1's (the printed loop k)."""
     e = _experiment(experiment)
-    if e.start is not None:
-        return paper.table(e.start).iloc[0, :3].to_numpy(), f"Table {e.start} centre"
+    start = None if e.start is None else (_read_only(paper.table(e.start).iloc[0, :3].to_numpy()),
+                                          f"Table {e.start} centre")
+    res = paper.table(e.results)
+    return start, tuple((_read_only(res.iloc[k, :3].to_numpy()), f"Table {e.results} {res.index[k]} centre")
+                        for k in range(len(res) - 1))
+
+
+@lru_cache(maxsize=None)
+def _printed_stage_inputs(experiment: str) -> tuple[np.ndarray, Callable[[Any], tuple]]:
+    """:func:`rotref.weighting.printed_inputs`' values (read-only) and unpacker, built once per experiment."""
+    v0, _, unpack = printed_inputs(experiment)
+    return _read_only(v0), unpack
+
+
+def _start_centre(experiment: str, points: np.ndarray) -> tuple[np.ndarray, str]:
+    start = _printed_centres(experiment)[0]
+    if start is not None:
+        return start
     return _equal_weight_centre(points, *MEETING[::-1]), "our equal-weight centre of Table 12 (not printed)"
 
 
 def _centres(experiment: str, points: np.ndarray) -> list[tuple[np.ndarray, str]]:
     """Centre each printed loop starts from: loop 1 the equal-weight centre, loop k+1 the printed loop k."""
-    e = _experiment(experiment)
-    start, where = _start_centre(experiment, points)
-    res = paper.table(e.results)
-    out = [(start, where)]
-    for k in range(len(res) - 1):
-        out.append((res.iloc[k, :3].to_numpy(), f"Table {e.results} {res.index[k]} centre"))
-    return out
+    return [_start_centre(experiment, points), *_printed_centres(experiment)[1]]
 
 
 def stage_weights(experiment: str, variant: WeightingVariant | None = None, values: ArrayLike | None = None,
@@ -90,7 +108,7 @@ def stage_weights(experiment: str, variant: WeightingVariant | None = None, valu
     (a NaN row: the centre is computed from the points, as engineering loop 1 is).
     """
     variant = WEIGHTING if variant is None else variant
-    v0, _, unpack = printed_inputs(experiment)
+    v0, unpack = _printed_stage_inputs(experiment)
     points, image_points, cameras, distortion = unpack(v0 if values is None else values)
     out = []
     for k, (centre, _) in enumerate(_centres(experiment, points)):
