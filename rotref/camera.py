@@ -102,12 +102,25 @@ def project(points: ArrayLike, position: ArrayLike, angles: ArrayLike, focal_len
     f = as_finite(focal_length, "focal_length")
     if np.any(f <= 0):
         raise ValueError("focal_length must be positive")
-    uvw = camera_coordinates(points, position, angles)
+    points = as_finite(points, "points")
+    position = as_finite(position, "position")
+    angles = as_finite(angles, "angles")
+    pp = as_finite(principal_point, "principal_point")
+    return _project_unchecked(points, position, angles, f, pp, _PP_SIGN[principal_point_sign])
+
+
+_PP_SIGN = {"minus": -1.0, "plus": 1.0, "none": 0.0}
+
+
+def _project_unchecked(points: np.ndarray, position: np.ndarray, angles: np.ndarray, f: Any, pp: np.ndarray,
+                       sign: float) -> np.ndarray:
+    """:func:`project` of float arrays already checked (the ``w = 0`` refusal kept)."""
+    R = _rotation_unchecked(*np.broadcast_arrays(angles[..., 0], angles[..., 1], angles[..., 2]))
+    uvw = np.einsum("...ji,...j->...i", R, points - position)
     if np.any(uvw[..., 2] == 0):
         raise ValueError("a point lies in the plane of the projection centre (w = 0): it has no image")
+    f = np.asarray(f, dtype=float)
     xy = -f[..., None] * uvw[..., :2] / uvw[..., 2:3] if f.ndim else -f * uvw[..., :2] / uvw[..., 2:3]
-    pp = as_finite(principal_point, "principal_point")
-    sign = {"minus": -1.0, "plus": 1.0, "none": 0.0}[principal_point_sign]
     return xy + sign * pp
 
 

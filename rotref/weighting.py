@@ -59,9 +59,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rotref import circle, paper
+from rotref import _generated, circle, paper
 from rotref._validate import as_finite, as_points
-from rotref.camera import PRINCIPAL_POINT_SIGNS, distortion_offset, project, undistort_first_order
+from rotref.camera import (PRINCIPAL_POINT_SIGNS, _PP_SIGN, _project_unchecked, distortion_offset, project,
+                           undistort_first_order)
 from rotref.readings import Reading, Space
 
 __all__ = [
@@ -244,29 +245,64 @@ def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping
     centre = as_finite(centre, "centre")
     if centre.shape != (3,):
         raise ValueError(f"centre must have shape (3,), got {centre.shape}")
+    return _offsets(a, centre, camera, _coefficients(distortion), variant, points)
+
+
+def _first_order_ideal(a: np.ndarray, coeff: Mapping[str, float], model: str, s: float) -> np.ndarray:
+    """:func:`ideal_image_points` of checked points with checked coefficients (eqs. 12-13)."""
+    xy = a / s
+    if model not in ("printed", "brown"):
+        raise ValueError(f"distortion_model must be 'printed' or 'brown', got {model!r}")
+    kernel = _generated.distortion_offset_printed if model == "printed" else _generated.distortion_offset_brown
+    dx, dy = kernel(xy[..., 0], xy[..., 1], coeff["k1"], coeff["k2"], coeff["q1"], coeff["q2"], coeff["s1"],
+                    coeff["s2"])
+    return s * (xy - np.stack([dx, dy], axis=-1))
+
+
+def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """:func:`angle_between` of float arrays already checked."""
+    nu = np.linalg.norm(u, axis=-1)
+    nv = np.linalg.norm(v, axis=-1)
+    if np.any(nu == 0) or np.any(nv == 0):
+        raise ValueError("angle_between: a direction vector has zero length (coincident image points)")
+    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    dot = (u * v).sum(axis=-1)
+    return np.abs(np.arctan2(cross, dot))
+
+
+def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff: Mapping[str, float],
+             variant: WeightingVariant, points: ArrayLike | None) -> np.ndarray:
+    """:func:`bisector_offsets` of checked image points (n, 2), centre (3,) and coefficients."""
     f = float(camera["focal_length"])
     model, units = variant.distortion_model, variant.distortion_units
-    ideal = ideal_image_points(a, distortion, model, units, f)
-    h1 = chord_midpoints(a)
-    H1 = chord_midpoints(ideal)
-    o = project(centre, camera["position"], camera["angles"], f, camera.get("principal_point", (0.0, 0.0)),
-                variant.principal_point_sign)
+    distortion = dict(coeff)
+    ideal = _first_order_ideal(a, coeff, model, _scale(units, f))
+    h1 = 0.5 * (a[..., :-1, :] + a[..., 1:, :])
+    H1 = 0.5 * (ideal[..., :-1, :] + ideal[..., 1:, :])
+    if variant.principal_point_sign not in _PP_SIGN:
+        raise ValueError(f"principal_point_sign must be one of {PRINCIPAL_POINT_SIGNS}, "
+                         f"got {variant.principal_point_sign!r}")
+    if not f > 0:
+        raise ValueError("focal_length must be positive")
+    o = _project_unchecked(centre, as_finite(camera["position"], "position"), as_finite(camera["angles"], "angles"),
+                           f, as_finite(camera.get("principal_point", (0.0, 0.0)), "principal_point"),
+                           _PP_SIGN[variant.principal_point_sign])
     o2 = np.broadcast_to(o, h1.shape)
     measured = o2 - h1
     d = variant.direction
     if d == "ideal_centre":
         o2 = np.broadcast_to(_distort(o, distortion, model, units, f), h1.shape)
         measured = o2 - h1
-        theta = angle_between(o - H1, measured)
+        theta = _angle(o - H1, measured)
     elif d == "distortion_shift":
-        theta = angle_between(h1 - H1, measured)
+        theta = _angle(h1 - H1, measured)
     elif d == "ideal_perpendicular":
-        theta = angle_between(_towards(_perpendicular(ideal[1:] - ideal[:-1]), measured), measured)
+        theta = _angle(_towards(_perpendicular(ideal[1:] - ideal[:-1]), measured), measured)
     elif d == "ideal_midpoint_to_centre":
-        theta = angle_between(o2 - H1, measured)
+        theta = _angle(o2 - H1, measured)
     elif d == "chord_rotation":
         u, v = ideal[1:] - ideal[:-1], a[1:] - a[:-1]
-        theta = angle_between(u, v)
+        theta = _angle(u, v)
     else:  # projected_bisector
         if points is None:
             raise ValueError("the projected_bisector reading needs the object points of the fitting points")
@@ -278,8 +314,8 @@ def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping
         span = np.linalg.norm(P[1:] - P[:-1], axis=-1, keepdims=True)
         ends = project(np.stack([foot, foot + along * span], axis=0), camera["position"], camera["angles"], f,
                        camera.get("principal_point", (0.0, 0.0)), variant.principal_point_sign)
-        theta = angle_between(_towards(ends[1] - ends[0], measured), measured)
-    return centre_offset(np.linalg.norm(measured, axis=-1), theta)
+        theta = _angle(_towards(ends[1] - ends[0], measured), measured)
+    return 2.0 * np.linalg.norm(measured, axis=-1) * np.sin(0.5 * theta)  # centre_offset (eq. 14)
 
 
 def normalised_weights(offsets: ArrayLike, sense: str = "inverse") -> np.ndarray:
@@ -334,8 +370,11 @@ def bisector_weights(points: ArrayLike, image_points: ArrayLike, cameras: Sequen
         raise ValueError(f"image_points must have shape (photos, n, 2), got {xy.shape}")
     if len(cameras) != xy.shape[0]:
         raise ValueError(f"got {len(cameras)} cameras for {xy.shape[0]} photos")
-    doo = np.stack([bisector_offsets(xy[t], centre, cameras[t], distortion, variant, points)
-                    for t in range(xy.shape[0])])
+    centre = as_finite(centre, "centre")
+    if centre.shape != (3,):
+        raise ValueError(f"centre must have shape (3,), got {centre.shape}")
+    coeff = _coefficients(distortion)
+    doo = np.stack([_offsets(xy[t], centre, cameras[t], coeff, variant, points) for t in range(xy.shape[0])])
     return normalised_weights(doo, variant.weight_sense), doo
 
 
