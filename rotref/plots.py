@@ -604,7 +604,7 @@ def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
     """Radius errors (mm) per method and experiment: as printed (Tables 20-21), under the reading that
     reproduces the printed tables, and with the method done right (the erratum), the latter with its range
     over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open)."""
-    fig = _figure(figsize=(7.2, 2.35), layout="constrained")
+    fig = _figure(figsize=(7.2, 2.2), layout="constrained")
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     x = np.arange(len(_METHODS))
     for ax, p in zip(axes, panels):

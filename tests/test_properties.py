@@ -218,7 +218,8 @@ def test_squeezed_towards_a_line(data, lam):
         c, r = circle.equal_weight_fit(squeezed, "geometric")
     except ValueError as exc:
         assert lam < 1e-3, exc
-        assert any(w in str(exc) for w in ("collinear", "parallel")), exc
+        # squeezed onto a line, points of a symmetric arc can also land on each other (repeated)
+        assert any(w in str(exc) for w in ("collinear", "parallel", "repeated")), exc
         return
     assert lam > 0 and np.all(np.isfinite(c)) and np.isfinite(r)
 

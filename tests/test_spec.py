@@ -183,7 +183,7 @@ def _independent():
 
 
 def _compare(doc, results):
-    vecs = check.load_vectors(str(VECTORS), validate=False)
+    vecs = check.load_vectors(str(VECTORS))
     return check.compare(vecs, check.results_from_dict(results, vecs))
 
 

@@ -13,9 +13,10 @@ from typing import TypeAlias
 
 import sympy as sp
 
+from .. import paper
 from ._core import Equation, Finding, fmt, fmt_vec
 
-__all__ = ["U_MEANING", "SAMPLE_POINTS", "SAMPLE_TRUE", "TABLE2_SCALE_OFFSET", "PRINTED_LHS",
+__all__ = ["sphere_through_printed", "U_MEANING", "SAMPLE_POINTS", "SAMPLE_TRUE", "TABLE2_SCALE_OFFSET", "PRINTED_LHS",
            "derived_normal_equations", "printed_matrix", "printed_vector", "centre_radius_from_printed_lhs",
            "centre_radius_from_u", "coplanar_determinant", "near_coplanar_condition", "equation"]
 
@@ -122,6 +123,7 @@ def equation() -> Equation:
     det_cop = coplanar_determinant()
     cond = near_coplanar_condition()
     cond_offset = near_coplanar_condition(offset=TABLE2_SCALE_OFFSET)
+    on_paper = {n: sphere_through_printed(n) for n in (9, 12)}
     read_inv = centre_radius_from_printed_lhs(with_inverse)
     read_fix23 = centre_radius_from_printed_lhs(inv_fix23)
     read_all = centre_radius_from_printed_lhs(inv_fix_all)
@@ -157,7 +159,12 @@ def equation() -> Equation:
                 "matrix is singular for exactly concyclic points and badly conditioned for the paper's few, "
                 "nearly coplanar points; the sphere centre is then fixed by the noise along the circle's axis. "
                 "At the coordinate scale of Table 2 the unscaled normal equations are beyond float64 (condition "
-                "number above 1/eps = 4.5e15) unless the coordinates are centred first.",
+                "number above 1/eps = 4.5e15) unless the coordinates are centred first. On the paper's own four "
+                f"points the sphere of eq. 2 is far from the circle: radius {on_paper[9][1]:.2f} mm through "
+                f"Table 9's, {on_paper[12][1]:.2f} mm through Table 12's, many times the circles' radii (Tables 10 "
+                "and 13); only its cut with the plane gives the circle.",
+                f"sphere of eq. 2 through Table 9's points: centre {_vec2(on_paper[9][0])}, R {on_paper[9][1]:.2f} "
+                f"mm; through Table 12's: centre {_vec2(on_paper[12][0])}, R {on_paper[12][1]:.2f} mm; "
                 f"det N = {fmt(det_cop)} for 4 points on x^2+y^2 = 25, z = 0; condition number "
                 f"{fmt(cond, 3)} for 4 points on a 550 mm circle with heights perturbed by at most 0.05 mm, "
                 f"{fmt(cond_offset, 3)} for the same circle centred at {fmt_vec(TABLE2_SCALE_OFFSET)} mm "
@@ -185,3 +192,23 @@ def equation() -> Equation:
         printed_latex=sp.latex(PRINTED_LHS) + " = " + sp.latex(P) + r" \cdot " + sp.latex(pv),
         derived_latex=sp.latex(u) + " = " + sp.latex(N) + "^{-1}" + sp.latex(v),
     )
+
+
+def sphere_through_printed(table: int) -> tuple[tuple[float, float, float], float]:
+    """The sphere of eq. 2 through the four printed points of Table ``table`` (9 or 12), exactly: with
+    four points the linearised fit interpolates, x^2 + y^2 + z^2 + D x + E y + F z + G = 0 solved in
+    rationals from the printed digits. Returns the centre (mm) and the radius (mm) as floats."""
+    rows = paper.printed(table).to_numpy()
+    if rows.shape != (4, 3):
+        raise ValueError(f"Table {table} does not hold four points of three coordinates")
+    pts = [[sp.Rational(str(v)) for v in row] for row in rows]
+    A = sp.Matrix([[x, y, z, 1] for x, y, z in pts])
+    b = sp.Matrix([-(x * x + y * y + z * z) for x, y, z in pts])
+    D, E, F, G = A.LUsolve(b)
+    centre = (-D / 2, -E / 2, -F / 2)
+    r2 = sum(c * c for c in centre) - G
+    return (float(centre[0]), float(centre[1]), float(centre[2])), float(sp.sqrt(r2))
+
+
+def _vec2(v: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{x:.2f}" for x in v) + ")"
