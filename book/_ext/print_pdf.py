@@ -41,6 +41,8 @@ CHAPTER_NUMBERS_JS = r"""
     if (/^H[12]$/.test(e.tagName)) {
       const m = (e.textContent || '').trim().match(/^(\d+)\.\s/);
       if (m) chapter = m[1];
+    } else if (e.classList && e.classList.contains('rotref-tabnum') && chapter && e.dataset.local) {
+      e.textContent = `Table ${chapter}.${e.dataset.local}.`; changed++;   // rotref.tables' own captions
     } else if (e.classList && e.classList.contains('caption-number') && chapter) {
       const m = e.textContent.match(/^(Table|Fig\.|Figure|Listing)\s+(\d+)(.*)$/s);
       if (m) { e.textContent = `${m[1]} ${chapter}.${m[2]}${m[3]}`; changed++; }
@@ -54,7 +56,7 @@ PRINT_CSS = """
 @media print {
   .bd-sidebar-secondary, .bd-sidebar-primary, .bd-header, .bd-footer, .bd-footer-article,
   .prev-next-area, .header-article, .onlyprint, nav.bd-toc, #pst-back-to-top,
-  .bd-header-article, details.hide.above-input > summary, .toggle-details__summary,
+  .bd-header-article, .rotref-pagetoc, details.hide.above-input > summary, .toggle-details__summary,
   div.cell.tag_hide-input > .cell_input, div.cell.tag_remove-input > .cell_input,
   .cell details.above-input, button.toggle-button, .toggle-hidden { display: none !important; }
   .rotref-titlepage { page-break-after: always; break-after: page; padding-top: 30mm; }
