@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike
 from rotref import check, spec, vectors
 from rotref.fits.frame import orient
 
-__all__ = ["PEERS", "EXPECTED", "REASONS", "CLEAR_PASS_BELOW", "CLEAR_FAIL_ABOVE", "MARGINS", "Peer",
+__all__ = ["PEERS", "EXPECTED", "PLATFORM_DEPENDENT", "REASONS", "CLEAR_PASS_BELOW", "CLEAR_FAIL_ABOVE", "MARGINS", "Peer",
            "RANSAC_SEED", "RANSAC_ITERATIONS", "RANSAC_THRESHOLD", "NON_FINITE",
            "DEGENERATE_FLAGS", "KINDS", "mapping_rows", "captured_stderr", "project_to_plane", "seeded_random", "ransac_run",
            "library_input", "to_entry", "answer", "sample_margins", "sample_orders", "run_peer", "run_all", "verdicts",
@@ -569,6 +569,15 @@ def margin_counts(outcomes: Iterable[check.Outcome], samples: Mapping[str, Mappi
     return {m: kinds.count(m) for m in MARGINS}
 
 
+PLATFORM_DEPENDENT = {
+    ("circle_fit.riemannSWFLa", "circle_fit-collinear-kasa"):
+        "answers collinear points with finite numbers under OpenBLAS's Haswell kernel and with NaN (which "
+        "the harness turns into a refusal) under Prescott: its verdict follows the BLAS kernel, not the library",
+}
+"""Verdicts seen to change with the BLAS kernel (``OPENBLAS_CORETYPE``), ``{(peer, vector id): why}``:
+shown in the chapter, never compared with :data:`EXPECTED` (as borderline ones are not)."""
+
+
 def record_mismatches(runs: dict) -> list[str]:
     """The verdicts decided with margin that differ from :data:`EXPECTED`.
 
@@ -593,6 +602,8 @@ def record_mismatches(runs: dict) -> list[str]:
         judged = {o.id for o in outcomes}
         out += [f"{name}: {vid} is recorded failing but was not judged" for vid in sorted(failing - judged)]
         for o in outcomes:
+            if (name, o.id) in PLATFORM_DEPENDENT:
+                continue
             kind = outcome_margin(o, samples.get(o.id))
             if kind == "clear pass" and o.id in failing:
                 out.append(f"{name}: {o.id} is a clear pass (error / tolerance {o.ratio:.3g}), recorded failing")

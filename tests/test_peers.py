@@ -310,7 +310,8 @@ def test_degenerate_input_reactions(runs, vector_file):
     assert set(rows["skspatial Plane.best_fit"]) == {"function", *peers.DEGENERATE_FLAGS}
     assert rows["skspatial Plane.best_fit"]["TooFewPoints"] == "answered"  # a plane through two points
     assert rows["pyransac3d Sphere"]["CoplanarPoints"] == "answered"
-    assert rows["circle_fit.riemannSWFLa"]["CollinearPoints"] == "answered"
+    # answered under every kernel; under Prescott one collinear vector gets NaN (PLATFORM_DEPENDENT)
+    assert "answered" in rows["circle_fit.riemannSWFLa"]["CollinearPoints"].split(" / ")
     assert all("returned NaN or inf" in rows["circle_fit.hyperLSQ"][f]
                for f in ("TooFewPoints", "CollinearPoints", "NonFinite"))
     # a reaction per vector kind, several joined by " / " when the kind's vectors met different ones
@@ -333,3 +334,8 @@ def test_every_peer_is_mapped_and_judged(runs):
     assert [r["function"] for r in rows] == [p.name for p in peers.PEERS]
     assert {p.library for p in peers.PEERS} == set(peers.versions())
     assert all(runs[p.name][0] for p in peers.PEERS)
+
+
+def test_platform_dependent_verdicts_are_named_and_recorded():
+    for (name, vid), why in peers.PLATFORM_DEPENDENT.items():
+        assert name in peers.EXPECTED and why and "kernel" in why
