@@ -250,6 +250,23 @@ def _screen(q: Any, n: int, sp: Any, y: Any) -> int:
     return 0
 
 
+@njit(cache=False, inline="always")
+def _prepare(pts: Any, m: int, n: int, c: Any, d: Any, f: Any, q: Any, sp: Any, s: Any, t: Any, w: Any, g: Any,
+             e3: Any, y: Any) -> int:
+    """Member ``m``'s centroid ``c``, its plane frame ``f`` and in-frame points ``q``, then the screen's
+    reason code (0: fit it): the part both twins share."""
+    for i in range(3):
+        acc = 0.0
+        for k in range(n):
+            acc += pts[m, k, i]
+        c[i] = acc / n
+    for k in range(n):
+        for i in range(3):
+            d[k, i] = pts[m, k, i] - c[i]
+    _frame(d, n, f, q, sp, s, t, w, g, e3)
+    return _screen(q, n, sp, y)
+
+
 @njit(parallel=True, cache=False)
 def _equal_weight(pts: Any, centres: Any, radii: Any, codes: Any) -> None:
     b, n = pts.shape[0], pts.shape[1]
@@ -259,16 +276,7 @@ def _equal_weight(pts: Any, centres: Any, radii: Any, codes: Any) -> None:
         f, sp, e3 = np.empty((3, 3)), np.empty(3), np.empty(3)
         s, t, w, g = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
         for m in range(ch * _CHUNK, min(b, (ch + 1) * _CHUNK)):
-            for i in range(3):
-                acc = 0.0
-                for k in range(n):
-                    acc += pts[m, k, i]
-                c[i] = acc / n
-            for k in range(n):
-                for i in range(3):
-                    d[k, i] = pts[m, k, i] - c[i]
-            _frame(d, n, f, q, sp, s, t, w, g, e3)
-            code = _screen(q, n, sp, y)
+            code = _prepare(pts, m, n, c, d, f, q, sp, s, t, w, g, e3, y)
             cu = cv = cw = np.nan
             r = np.nan
             if code == 0:
@@ -321,16 +329,7 @@ def _kasa(pts: Any, centres: Any, radii: Any, codes: Any) -> None:
         f, sp, e3 = np.empty((3, 3)), np.empty(3), np.empty(3)
         s, t, w, g = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
         for m in range(ch * _CHUNK, min(b, (ch + 1) * _CHUNK)):
-            for i in range(3):
-                acc = 0.0
-                for k in range(n):
-                    acc += pts[m, k, i]
-                c[i] = acc / n
-            for k in range(n):
-                for i in range(3):
-                    d[k, i] = pts[m, k, i] - c[i]
-            _frame(d, n, f, q, sp, s, t, w, g, e3)
-            code = _screen(q, n, sp, y)
+            code = _prepare(pts, m, n, c, d, f, q, sp, s, t, w, g, e3, y)
             cu = cv = r = np.nan
             if code == 0:
                 rx = ry = 0.0

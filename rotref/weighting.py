@@ -178,15 +178,7 @@ def chord_midpoints(image_points: ArrayLike) -> np.ndarray:
 
 def angle_between(u: ArrayLike, v: ArrayLike) -> np.ndarray:
     """Unsigned angle (rad, in [0, pi]) between 2-D vectors ``u`` and ``v`` (last axis)."""
-    u = as_finite(u, "u")
-    v = as_finite(v, "v")
-    nu = np.linalg.norm(u, axis=-1)
-    nv = np.linalg.norm(v, axis=-1)
-    if np.any(nu == 0) or np.any(nv == 0):
-        raise ValueError("angle_between: a direction vector has zero length (coincident image points)")
-    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    dot = (u * v).sum(axis=-1)
-    return np.abs(np.arctan2(cross, dot))
+    return _angle(as_finite(u, "u"), as_finite(v, "v"))
 
 
 def centre_offset(apex_to_centre_length: ArrayLike, theta: ArrayLike) -> np.ndarray:
