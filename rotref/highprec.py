@@ -342,22 +342,24 @@ def _kasa_2d(uv: Sequence[Sequence[mpf]]) -> tuple[list[mpf], mpf]:
     return sol[:2], mpmath.sqrt(sol[2] + sol[0] ** 2 + sol[1] ** 2)
 
 
-def circle_kasa_plane(points: _Points) -> _Fields:
-    """Kasa circle (minimise ``sum (|q - c|^2 - R^2)^2``) of the points projected on the svd plane."""
-    _check_points(points)
-    c, e1, e2, uv = _plane_frame(points)
+def circle_kasa_plane(points: _Points, repeated: bool = False) -> _Fields:
+    """Kasa circle (minimise ``sum (|q - c|^2 - R^2)^2``) of the points projected on the svd plane
+    (``repeated``: a point given twice counts twice instead of being refused)."""
+    _check_points(points, repeated=repeated)
+    c, e1, e2, uv = _plane_frame(points, repeated)
     c2, r = _kasa_2d(uv)
     return {"center": _add(c, _add(_scale(c2[0], e1), _scale(c2[1], e2))), "radius": r}
 
 
-def circle_geometric_plane(points: _Points, max_iter: int = 500) -> _Fields:
+def circle_geometric_plane(points: _Points, max_iter: int = 500, repeated: bool = False) -> _Fields:
     """Orthogonal least-squares circle (minimise ``sum (|q - c| - R)^2``) in the svd plane.
 
     Gauss-Newton from the Kasa circle at working precision until the step is below
-    ``10^-(dps-5)`` of the radius; ValueError if that does not happen.
+    ``10^-(dps-5)`` of the radius; ValueError if that does not happen. ``repeated``: a point given
+    twice counts twice instead of being refused.
     """
-    _check_points(points)
-    c0, e1, e2, uv = _plane_frame(points)
+    _check_points(points, repeated=repeated)
+    c0, e1, e2, uv = _plane_frame(points, repeated)
     c, r = _geometric_2d(uv, max_iter)
     return {"center": _add(c0, _add(_scale(c[0], e1), _scale(c[1], e2))), "radius": r}
 
@@ -368,9 +370,11 @@ CLASSICAL_VARIANTS = ("sphere_plane_eq1", "sphere_plane_svd", "sphere_center", "
 
 
 def classical_circle(points: _Points, variant: str) -> _Fields:
-    """Classical space circle under a named reading: ``{'center', 'radius'}``."""
-    pts = _check_points(points)
-    plane_svd(points)  # refuses collinear input
+    """Classical space circle under a named reading: ``{'center', 'radius'}`` (the readings fitted in the
+    svd plane by least squares, :data:`rotref.spec.LSQ_REPEATS`, count a point given twice twice)."""
+    repeated = variant in spec.LSQ_REPEATS["classical_circle"]
+    pts = _check_points(points, repeated=repeated)
+    plane_svd(points, repeated)  # refuses collinear input
     if variant == "sphere_plane_eq1":
         return circle_sphere_plane(points, "eq1")
     if variant == "sphere_plane_svd":
@@ -379,9 +383,9 @@ def classical_circle(points: _Points, variant: str) -> _Fields:
         s, R = sphere_fit(points)
         return {"center": s, "radius": R}
     if variant == "kasa_plane":
-        return circle_kasa_plane(points)
+        return circle_kasa_plane(points, repeated)
     if variant == "geometric_plane":
-        return circle_geometric_plane(points)
+        return circle_geometric_plane(points, repeated=repeated)
     if variant == "circumcircle_first3":
         return circle_three_points(points[:3])
     if variant == "circumcircle_last3":
@@ -999,7 +1003,7 @@ def objective(stage: str, variant: str, inputs: Mapping[str, Any], dps: int = DI
         out = evaluate(stage, variant, inputs, dps)
         if stage == "circle_fit_2d":
             return fit_objective(_pts2(inputs["points"]), out["center"], out["radius"], method)
-        c, e1, e2, uv = _plane_frame(inputs["points"], repeated=stage == "circle_fit")
+        c, e1, e2, uv = _plane_frame(inputs["points"], repeated=True)  # the repeated-point test ran in evaluate
         d = _sub(out["center"], c)
         return fit_objective(uv, [_dot(d, e1), _dot(d, e2)], out["radius"], method)
 
@@ -1085,7 +1089,7 @@ def _iteration_record(points: _Points, images: Sequence[_Points], cameras: Seque
 # dispatch used by rotref.vectors: (stage, variant, inputs) -> expected (dict of mpf trees)
 
 def _plane(variant: str, inp: Mapping[str, Any]) -> _Fields:
-    return plane_svd(inp["points"]) if variant == "svd" else plane_eq1(inp["points"])
+    return plane_svd(inp["points"], repeated=True) if variant == "svd" else plane_eq1(inp["points"])
 
 
 def _classical(variant: str, inp: Mapping[str, Any]) -> _Fields:

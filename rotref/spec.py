@@ -33,8 +33,9 @@ _NORMAL_SIGN = _fits.NORMAL_SIGN + (" The sum runs over k = 1 .. n-1 and does no
                                     "r_n x r_1 term).")
 """The plane-normal sign rule of :mod:`rotref.fits.models`, with the range of its sum stated."""
 
-THRESHOLD = 1e-10
-"""The relative threshold of every refusal that is not an exact equality (:data:`REFUSAL_THRESHOLDS`)."""
+THRESHOLD = _fits.REFUSAL_THRESHOLD
+"""The relative threshold of every refusal that is not an exact equality (:data:`REFUSAL_THRESHOLDS`; its one
+home is :data:`rotref.fits.models.REFUSAL_THRESHOLD`, which rotref's float screens read too)."""
 
 REFUSAL_THRESHOLDS = (
     f"Refusal thresholds (double precision; every refused vector is degenerate exactly or to rounding, every valid "
@@ -54,7 +55,7 @@ __all__ = ["COMMON", "STAGES", "OPTIONAL_INPUTS", "NON_FINITE", "RESULTS", "ANSW
            "REFUSAL_ALLOWED", "VERDICTS", "DIFFICULTIES", "FLAGS", "stages", "variants", "inputs",
            "required_inputs", "outputs", "output_fields", "refusals", "group_model", "stage_markdown",
            "variant_markdown", "BUG_TYPES", "FLAG_TYPES", "GROUP_TYPES", "INTEGER_FIELDS", "note", "CAMERA_KEYS", "DISTORTION_KEYS", "POINTS_2D_STAGES", "SCHEMA_FILES",
-           "vectors_schema", "report_schema", "schema_text", "write_schemas", "bullets_markdown"]
+           "vectors_schema", "report_schema", "schema_text", "write_schemas", "bullets_markdown", "LSQ_REPEATS"]
 
 COMMON = [
     "Numbers in `inputs` are IEEE doubles and are taken as exact; non-finite ones are written as the strings "
@@ -85,8 +86,25 @@ _CAMERA_IN = {"position": "projection centre X_S (3,), mm",
 _DISTORTION_IN = {"coefficients": "object with k1, k2, q1, q2, s1, s2 (applied to image coordinates in mm)"}
 
 _LSQ_POINTS_REFUSED = ["fewer than 3 distinct points", "all points on one line", "a NaN or infinite coordinate"]
-"""The standard fits' refusals: least squares is defined with a point given twice (it counts twice), so a
-repeated point is no refusal rule; its vectors are 'acceptable' (an implementation may refuse them)."""
+"""The refusals of the least-squares point fits (the standard fits, the svd plane, the classical circles fitted
+in the svd plane, :data:`LSQ_REPEATS`): least squares is defined with a point given twice (it counts twice), so
+a repeated point is no refusal rule; its vectors are 'acceptable' (an implementation may refuse them). Fewer
+than 3 distinct points is an exact test (points equal in every coordinate); 3 or more distinct points on one
+line fall under the collinearity threshold of :data:`REFUSAL_THRESHOLDS`."""
+
+_COUNTS_TWICE = (" A point given twice counts twice; an implementation may refuse repeated points (their vectors "
+                 "are 'acceptable').")
+"""What the model text of a least-squares point fit adds about repeated points."""
+
+LSQ_REPEATS: dict[str, tuple[str, ...]] = {
+    "plane": ("svd",), "classical_circle": ("kasa_plane", "geometric_plane"),
+    "circle_fit": tuple(_fits.IN_PLANE_FITS), "circle_fit_2d": tuple(_fits.IN_PLANE_FITS),
+}
+"""stage -> the variants whose least squares is defined with a repeated point (refusals
+:data:`_LSQ_POINTS_REFUSED`): they count it twice and refuse only fewer than 3 distinct points. The other
+point fits refuse any two equal points: a zero-length chord has no bisector (the equal-weight readings, the
+bisectors, the iteration), a circle through three points needs three distinct ones, and eq. 1 and the sphere
+of eq. 2 keep the paper's classical refusals."""
 
 STAGES: dict[str, dict[str, Any]] = {
     "plane": {
@@ -195,7 +213,7 @@ STAGES: dict[str, dict[str, Any]] = {
         "inputs": {"points": "(n, 3), mm, n >= 3"},
         "outputs": {"center": "(3,), mm", "radius": "mm"},
         "conventions": [_fits.IN_PLANE],
-        "variants": {name: dict(fit, refuses=_LSQ_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
+        "variants": dict(_fits.IN_PLANE_FITS),
     },
     "circle_fit_2d": {
         "title": "The field's standard circle fits, for 2D points",
@@ -204,7 +222,7 @@ STAGES: dict[str, dict[str, Any]] = {
         "conventions": ["q_k are the input points themselves. Every fit here is invariant under translation and "
                         "rotation of the points (an implementation whose answer depends on where the origin is "
                         "fails the LargeOffset vectors)."],
-        "variants": {name: dict(fit, refuses=_LSQ_POINTS_REFUSED) for name, fit in _fits.IN_PLANE_FITS.items()},
+        "variants": dict(_fits.IN_PLANE_FITS),
     },
     "weighting": {
         "title": "Bisector weights from lens distortion (Section II-C-2, eqs. 12-15)",
@@ -305,12 +323,14 @@ _sphere["sphere_plane_svd"] = dict(
     refuses=[r for r in _sphere["sphere_plane_svd"]["refuses"] if r != "a sphere that does not reach the plane"])
 _sphere["sphere_plane_eq1"] = dict(_sphere["sphere_plane_eq1"], refuses=_sphere["sphere_plane_eq1"]["refuses"]
                                    + ["a sphere that does not reach the plane"])
-for _name in _fits.IN_PLANE_FITS:
-    for _s in ("circle_fit", "circle_fit_2d"):
+for _s, _names in LSQ_REPEATS.items():  # copies: the texts of rotref.fits.models stay as they are
+    STAGES[_s]["variants"] = dict(STAGES[_s]["variants"])
+    for _name in _names:
         _m = STAGES[_s]["variants"][_name]
-        STAGES[_s]["variants"][_name] = dict(_m, model=_m["model"] + " A point given twice counts twice; an "
-                                             "implementation may refuse repeated points (their vectors are "
-                                             "'acceptable').")
+        STAGES[_s]["variants"][_name] = dict(_m, model=_m["model"] + _COUNTS_TWICE,
+                                             refuses=_LSQ_POINTS_REFUSED + [r for r in _m.get("refuses", [])
+                                                                            if r not in _POINTS_REFUSED
+                                                                            and r not in _LSQ_POINTS_REFUSED])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -414,6 +434,9 @@ FLAGS = {
                          "real radius.",
     "CoincidentImagePoints": "A chord's measured and ideal image midpoints coincide (here: every distortion "
                              "coefficient 0), so the angle of eq. 14 is undefined.",
+    "ZeroOffset": "A chord's offset DOO_gt of eq. 14 is exactly 0 in every photo (the centre's image lies on the "
+                  "ray from the chord's ideal image midpoint through its measured one, so theta = 0): the "
+                  "reciprocal weight of eq. 15 is infinite.",
 }
 """Every flag a vector can carry, and what it means (the file's ``notes`` carry those used)."""
 
@@ -479,6 +502,8 @@ FLAG_TYPES: dict[str, tuple[str, str]] = {
     "SphereMissesPlane": ("MISSING_STEP", "without the check the radius is the square root of a negative "
                                           "number (NaN)"),
     "CoincidentImagePoints": ("MISSING_STEP", "without the check the angle of eq. 14 is atan2(0, 0)"),
+    "ZeroOffset": ("MISSING_STEP", "without the check eq. 15 divides by zero: an infinite weight, or NaN weights "
+                                   "after the normalisation"),
 }
 """flag -> (bugType, effect: what an implementation that fails the vector gets wrong)."""
 

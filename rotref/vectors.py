@@ -65,7 +65,9 @@ functional model of :func:`rotref.spec.group_model` (words, formula, what is min
 conventions, refusals with their numeric thresholds), the ``tcIds`` of its vectors and the vectors
 themselves (``tests``, Wycheproof's layout); the flat ``vectors`` list stays as it was in version 1
 (with the new fields added), so a client of version 1 keeps working. Every refusal rule of every
-group has an invalid vector (:data:`REFUSAL_CASES`), except the rules of :data:`UNEXERCISED_RULES`.
+group has an invalid vector (:data:`REFUSAL_CASES`; :data:`UNEXERCISED_RULES`, now empty, would name any
+rule without one), and every least-squares point fit an acceptable vector with a repeated point
+(:data:`REPEATS_COUNTED`).
 
 Output is deterministic: the same rotref and mpmath give the same file, byte for byte.
 
@@ -110,7 +112,8 @@ from rotref._cli import ArgumentParser
 __all__ = ["FORMAT_VERSION", "SCHEMA_NAME", "NOTES", "DIFFICULTIES", "HEADER", "CASES", "cases_of", "cases",
            "noisy_arc", "noisy_arc_2d", "GRADES", "test_groups", "build", "template", "parse_args", "dumps", "main",
            "encode_number", "decode_inputs", "ALGORITHM", "DIFFICULTY_RULE", "START_RULE", "CERTIFIED_RULE", "CERTIFIED_DIR", "CACHE_FORMAT", "group_hash", "load_certified",
-           "certify_groups", "write_certified", "stopping_bound", "field_tolerance", "minimum_lre", "STOPPING_NOTES"]
+           "certify_groups", "write_certified", "stopping_bound", "field_tolerance", "minimum_lre", "STOPPING_NOTES",
+           "REFUSAL_CASES", "UNEXERCISED_RULES", "REPEATS_COUNTED"]
 
 FORMAT_VERSION = "2.1"
 ALGORITHM = "rotref circle-section estimation (Lu et al. 2021)"
@@ -786,6 +789,7 @@ def _point_inputs(stage: str, kind: str) -> dict | None:
         "too-few-distinct": [[0.0, 0.0], [30.0, 40.0], [30.0, 40.0]] if two_d else [pv[0], pv[1], pv[1]],
         "three": pv[:3],
         "repeated": [[0.0, 0.0], [30.0, 40.0], [30.0, 40.0], [50.0, 0.0]] if two_d else [pv[0], pv[1], pv[1], pv[3]],
+        "repeated-counted": [pv[0], pv[1], pv[1], pv[2], pv[3]],
         "collinear": [[0.0, 0.0], [1.0, 2.0], [2.0, 4.0], [5.0, 10.0]] if two_d else [[0.0, 0.0, 0.0], [1.0, 2.0, 3.0],
                                                                                      [2.0, 4.0, 6.0], [3.0, 6.0, 9.0]],
         "nan": [[0.0, 0.0], [30.0, math.nan], [50.0, 0.0]] if two_d else [pv[0], [pv[1][0], math.nan, pv[1][2]],
@@ -809,6 +813,22 @@ def _lines(exp: str = "verification") -> dict:
 def _camera_plane_inputs() -> dict:
     return {"points": [[1, 2, 10], [3, 4, 0]], "position": [0, 0, 0], "angles": [0, 0, 0], "focal_length": 50,
             "principal_point": [0, 0]}
+
+
+def _zero_offset_inputs() -> dict:
+    """Image inputs whose every chord has zero offset DOO_gt (eq. 14) in both photos, exactly: both photos at
+    the origin looking along -Z (angles 0, f = 50 mm, no principal-point offset), so the centre (0, 0, -100)
+    is imaged at the origin; the only distortion term is s1, so every offset delta (eq. 10) points along +x;
+    every image point lies on the negative x axis, so the centre's image lies beyond each measured chord
+    midpoint h1 on the ray from the ideal midpoint H1 through h1, and theta = 0 (all in exact arithmetic:
+    every cross product is 0)."""
+    camera = {"position": [0.0, 0.0, 0.0], "angles": [0.0, 0.0, 0.0], "focal_length": 50.0,
+              "principal_point": [0.0, 0.0]}
+    images = [[[-1.0, 0.0], [-2.0, 0.0], [-3.0, 0.0], [-4.0, 0.0]],
+              [[-1.5, 0.0], [-2.5, 0.0], [-3.5, 0.0], [-5.0, 0.0]]]
+    return {"images": images, "cameras": [camera, dict(camera)],
+            "coefficients": {"k1": 0.0, "k2": 0.0, "q1": 0.0, "q2": 0.0, "s1": 1e-3, "s2": 0.0},
+            "center": [0.0, 0.0, -100.0]}
 
 
 def _other_inputs(stage: str, rule: str) -> dict | None:
@@ -857,6 +877,9 @@ def _other_inputs(stage: str, rule: str) -> dict | None:
             return dict(base, object_points=base["object_points"][:2], image_points=base["image_points"][:2])
         if rule == "image and object point counts differ":
             return dict(base, image_points=base["image_points"][:-1])
+    if rule == "a chord with zero offset in every photo":
+        zero = _zero_offset_inputs()
+        return zero if stage == "weighting" else {"points": pv, **zero, "threshold": 1.0, "max_iterations": 10}
     if stage == "weighting":
         given, _ = _weighted_inputs("verification")
         if rule == "fewer than 3 points":
@@ -902,9 +925,13 @@ REFUSAL_CASES: dict[str, tuple[str, str, list[str], str]] = {
                                                    "sum is nearly 0, so the eq. 1 plane lies far outside the sphere"),
     "coincident image points": ("no-distortion", "", ["CoincidentImagePoints", "PaperVerification"],
                                 "all distortion coefficients 0: ideal and measured midpoints coincide"),
+    "a chord with zero offset in every photo": (
+        "zero-offset", "", ["ZeroOffset"], "two photos at the origin looking along -Z, every image point on the "
+                                           "negative x axis, distortion s1 = 1e-3 only, centre imaged at the "
+                                           "origin: every chord's offset is exactly 0 in both photos"),
 }
 """How :func:`cases` builds the invalid vector of each refusal rule (keyed by the rule's words in
-:mod:`rotref.spec`); the rules in :data:`UNEXERCISED_RULES` have none."""
+:mod:`rotref.spec`); the rules in :data:`UNEXERCISED_RULES` (none) have none."""
 
 ANSWERED_RULES: dict[tuple[str, str, str], str] = {
     ("classical_circle", "sphere_plane_eq1", "a plane through the origin"): (
@@ -914,11 +941,16 @@ ANSWERED_RULES: dict[tuple[str, str, str], str] = {
 }
 """Refusal rules whose input the reference answers: (stage, variant, rule) -> why (an 'acceptable' vector)."""
 
-UNEXERCISED_RULES: dict[str, str] = {
-    "a chord with zero offset in every photo": "needs the centre's image on the line through each chord's ideal "
-                                               "and measured midpoints in every photo at once",
-}
-"""Refusal rules without a vector, and why."""
+UNEXERCISED_RULES: dict[str, str] = {}
+"""Refusal rules without a vector, and why: none (the last, a chord with zero offset in every photo, has the
+constructed inputs of :func:`_zero_offset_inputs`)."""
+
+REPEATS_COUNTED = ("repeated", "repeated-counted", ["RepeatedPoints"],
+                   "points A, B, B, C, D of Table 9 (B twice): least squares counts B twice and is well defined, "
+                   "and refusing repeated points is as defensible")
+"""The acceptable vector of every least-squares point fit outside the standard fits' own cases
+(:data:`rotref.spec.LSQ_REPEATS`): (case name, point-set kind, flags, comment). Four distinct points, so that
+counting the duplicate twice and dropping it give different answers."""
 
 
 def _refusal_cases(stage: str, k: int, mine: Sequence[Case]) -> Iterator[tuple[Place, Case]]:
@@ -950,6 +982,14 @@ def _refusal_cases(stage: str, k: int, mine: Sequence[Case]) -> Iterator[tuple[P
                 continue
             yield (REFUSALS, k, j, r), _refused(vid, variant, inputs, flags + extra,
                                                 f"{text}: the rule '{rule}'")
+        if variant in spec.LSQ_REPEATS.get(stage, ()) and stage not in ("circle_fit", "circle_fit_2d"):
+            name, kind, flags, text = REPEATS_COUNTED
+            inputs = _point_inputs(stage, kind)
+            vid = f"{stage}-{name}-{variant}"
+            if inputs is None or vid in ids:
+                raise RuntimeError(f"{stage}/{variant}: no repeated-point vector")
+            yield (REFUSALS, k, j, len(spec.refusals(stage, variant))), _case(
+                vid, variant, inputs, flags + ["Synthetic", spec.REFUSAL_ALLOWED], text, result="acceptable")
 
 
 # ----------------------------------------------------------------------------------------------

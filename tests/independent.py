@@ -55,14 +55,20 @@ def arr(x: Any) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 # refusals shared by the point-set stages (thresholds are this implementer's choice)
 
-def refuse_points(p: np.ndarray, minimum: int = 3) -> None:
+def refuse_points(p: np.ndarray, minimum: int = 3, repeats: bool = False) -> None:
+    """The point-set refusals; ``repeats``: the least-squares fits, whose refusals read "fewer than 3
+    distinct points" instead of "two points equal" (a point given twice counts twice)."""
     if len(p) < minimum:
         raise ValueError(f"fewer than {minimum} points")
     if not np.all(np.isfinite(p)):
         raise ValueError("a NaN or infinite coordinate")
-    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
-    if np.any(d[np.triu_indices(len(p), 1)] == 0):
-        raise ValueError("two points equal")
+    if repeats:
+        if len(np.unique(p, axis=0)) < 3:
+            raise ValueError("fewer than 3 distinct points")
+    else:
+        d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
+        if np.any(d[np.triu_indices(len(p), 1)] == 0):
+            raise ValueError("two points equal")
     s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
     if s[1] <= 1e-12 * s[0]:
         raise ValueError("all points on one line")
@@ -99,7 +105,7 @@ def plane_eq1(p: np.ndarray) -> np.ndarray:
 
 def plane_stage(variant: str, inp: dict) -> dict:
     p = arr(inp["points"])
-    refuse_points(p)
+    refuse_points(p, repeats=variant == "svd")
     if variant == "svd":
         n, off = plane_svd(p)
         return {"normal": n, "offset": off}
@@ -171,7 +177,7 @@ def circle_2d(q: np.ndarray, method: str, opts: Options) -> tuple[np.ndarray, fl
 
 def circle_fit_2d_stage(variant: str, inp: dict, opts: Options) -> dict:
     p = arr(inp["points"])
-    refuse_points(p)
+    refuse_points(p, repeats=True)
     c, r = circle_2d(p, variant, opts)
     return {"center": c, "radius": r}
 
@@ -185,7 +191,7 @@ def in_plane(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def circle_fit_stage(variant: str, inp: dict, opts: Options) -> dict:
     p = arr(inp["points"])
-    refuse_points(p)
+    refuse_points(p, repeats=True)
     c, basis, q = in_plane(p)
     cc, r = circle_2d(q, variant, opts)
     return {"center": c + cc @ basis, "radius": r}
@@ -218,7 +224,7 @@ def circumcircle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarra
 
 def classical_stage(variant: str, inp: dict, opts: Options) -> dict:
     p = arr(inp["points"])
-    refuse_points(p)
+    refuse_points(p, repeats=variant in ("kasa_plane", "geometric_plane"))
     if variant in ("circumcircle_first3", "circumcircle_last3"):
         a, b, c = p[:3] if variant == "circumcircle_first3" else p[-3:]
         s = np.linalg.svd(np.array([b - a, c - a]), compute_uv=False)

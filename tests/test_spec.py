@@ -29,14 +29,12 @@ def decode(tree):
 
 
 def refuse_points(p):
-    """The refusals the models list for point sets: too few, non-finite, repeated, collinear."""
-    if len(p) < 3:
-        raise ValueError("too few points")
+    """The refusals the models of these least-squares groups list for point sets: fewer than 3 distinct
+    points, non-finite, collinear (a point given twice counts twice)."""
     if not np.all(np.isfinite(p)):
         raise ValueError("non-finite coordinate")
-    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
-    if np.any(d[np.triu_indices(len(p), 1)] == 0):
-        raise ValueError("repeated points")
+    if len(np.unique(p, axis=0)) < 3:
+        raise ValueError("fewer than 3 distinct points")
     s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
     if s[1] <= 1e-12 * s[0]:
         raise ValueError("collinear points")
@@ -110,6 +108,10 @@ def test_written_from_the_group_models_passes(doc, tmp_path, capsys):
     assert code == 0, out
     n = sum((v["stage"], v["variant"]) in groups for v in doc["vectors"])
     assert out.count(" PASS ") + out.count(" SKIPPED ") == n and n >= 20
+    for key in groups:  # the acceptable repeated-point vectors are answered, and the answers pass
+        rep = next(v for v in doc["vectors"] if (v["stage"], v["variant"]) == key and "RepeatedPoints" in v["flags"]
+                   and v["result"] == "acceptable")
+        assert "error" not in json.loads(res.read_text(encoding="utf-8"))["results"][rep["id"]], rep["id"]
 
 
 def test_one_source_for_the_texts(doc):

@@ -189,31 +189,18 @@ def rotref_results(doc):
     return out
 
 
-#: vectors rotref's float code fails today, and why (findings of the cross-check, reported to the
-#: owners of rotref.fits). The test fails when this set changes, in either direction.
-KNOWN_ROTREF_FAILURES = {
-    # rotref.fits.inplane.circle_2d (the 2D entry point of rotref.estimators) has no collinearity screen
-    # (the 3D path refuses collinear points): its Kasa fit returns NaN without a reason. The repeated-point
-    # vectors that failed before are 'acceptable' now (least squares is defined with a point counted twice).
-    "circle_fit_2d-collinear-kasa": "circle_2d's Kasa returns NaN without a reason on collinear points",
-}
-
-
 def test_rotref_float_code_against_vectors(doc, tmp_path, capsys):
+    """rotref's float code passes every vector of its own file (no known failures: the last one,
+    circle_fit_2d-collinear-kasa, went with the collinearity screen of rotref.fits.inplane.circle_2d)."""
     res = tmp_path / "rotref.json"
     res.write_text(json.dumps({"results": rotref_results(doc)}), encoding="utf-8")
     code = check.main([str(VECTORS), str(res), "--failures-only"])
     out = capsys.readouterr().out
     outcomes = check.compare(check.load_vectors(str(VECTORS)), check.load_results(str(res)))
     failed = {o.id for o in outcomes if o.failed}
-    assert not failed - set(KNOWN_ROTREF_FAILURES), f"new failures:\n{out}"
-    assert not set(KNOWN_ROTREF_FAILURES) - failed, \
-        f"now passing, remove from KNOWN_ROTREF_FAILURES: {sorted(set(KNOWN_ROTREF_FAILURES) - failed)}"
-    assert code == (1 if failed else 0)
-
-
-#: refusals whose message does not name the problem (rotref.estimators.circle_2d); noticed when fixed
-VAGUE_REFUSALS = {"circle_fit_2d-collinear-geometric": "no real circle"}
+    assert not failed, f"rotref fails vectors of its own file:\n{out}"
+    assert code == 0
+    assert len(outcomes) == len(doc["vectors"])
 
 
 def test_invalid_vectors_refused_with_named_problem(doc):
@@ -221,14 +208,11 @@ def test_invalid_vectors_refused_with_named_problem(doc):
              "NonFinite": ("nan", "inf"), "CoplanarPoints": "coplanar", "PlaneThroughOrigin": "origin",
              "PointInCameraPlane": "plane"}
     for v in doc["vectors"]:
-        if v["result"] != "invalid" or v["id"] in KNOWN_ROTREF_FAILURES:
+        if v["result"] != "invalid":
             continue
         with pytest.raises(ValueError) as info:
             _rotref(v["stage"], v["variant"], vectors.decode_inputs(v["inputs"]))
         msg = str(info.value).lower()
-        if v["id"] in VAGUE_REFUSALS:
-            assert msg == VAGUE_REFUSALS[v["id"]], (v["id"], msg)
-            continue
         for flag in v["flags"]:
             if flag in words:
                 w = words[flag]
@@ -559,20 +543,18 @@ def test_every_refusal_rule_has_a_vector(doc):
     for v in doc["vectors"]:
         if v["result"] != "valid":
             by_group.setdefault((v["stage"], v["variant"]), set()).update(v["flags"])
+    assert not vectors.UNEXERCISED_RULES  # every rule has a vector
     missing = []
     for stage in spec.stages():
         for variant in spec.variants(stage):
             for rule in spec.refusals(stage, variant):
-                if rule in vectors.UNEXERCISED_RULES:
-                    continue
                 flag = vectors.REFUSAL_CASES[rule][2][0]
                 if flag not in by_group.get((stage, variant), set()):
                     missing.append((stage, variant, rule))
     assert not missing, missing
     groups_with_rules = [(s, v) for s in spec.stages() for v in spec.variants(s) if spec.refusals(s, v)]
     with_invalid = {(v["stage"], v["variant"]) for v in doc["vectors"] if v["result"] != "valid"}
-    assert set(groups_with_rules) <= with_invalid | {(s, v) for s, v in groups_with_rules
-                                                    if set(spec.refusals(s, v)) <= set(vectors.UNEXERCISED_RULES)}
+    assert set(groups_with_rules) <= with_invalid
 
 
 def test_non_unit_directions_and_acceptable_repeats(doc):
@@ -585,9 +567,31 @@ def test_non_unit_directions_and_acceptable_repeats(doc):
     for v in nonunit:  # scaling the directions does not move the answer
         twin = by_id[v["id"].replace("-nonunit", "")]
         assert np.allclose(v["expected"]["center"], twin["expected"]["center"], rtol=0, atol=1e-9)
-    for stage in ("circle_fit", "circle_fit_2d"):
-        for m in highprec.FIT_METHODS:
-            assert by_id[f"{stage}-repeated-{m}"]["result"] == "acceptable"
+    from rotref import spec
+
+    for stage, variants in spec.LSQ_REPEATS.items():  # least squares with a point counted twice
+        for m in variants:
+            v = by_id[f"{stage}-repeated-{m}"]
+            assert v["result"] == "acceptable" and "RepeatedPoints" in v["flags"], v["id"]
+            assert "two points equal" not in spec.refusals(stage, m)
+            assert "fewer than 3 distinct points" in spec.refusals(stage, m)
+    assert set(spec.LSQ_REPEATS["circle_fit"]) == set(highprec.FIT_METHODS)
+    # every other repeated-point vector is refused, and its group lists the rule
+    for v in doc["vectors"]:
+        if "RepeatedPoints" in v["flags"] and v["variant"] not in spec.LSQ_REPEATS.get(v["stage"], ()):
+            assert v["result"] == "invalid", v["id"]
+    # counting the duplicate twice is not dropping it: the 3D acceptable vectors have four distinct points
+    # and their answer differs from the same fit without the duplicate by more than the tolerance
+    for stage, m, twin in (("plane", "svd", "plane-paper-verification-svd"),
+                           ("classical_circle", "kasa_plane", "classical_circle-paper-verification-kasa_plane"),
+                           ("classical_circle", "geometric_plane",
+                            "classical_circle-paper-verification-geometric_plane")):
+        v, w = by_id[f"{stage}-repeated-{m}"], by_id[twin]
+        pts = [tuple(p) for p in v["inputs"]["points"]]
+        assert len(set(pts)) == len(w["inputs"]["points"]) == len(pts) - 1
+        assert set(pts) == {tuple(p) for p in w["inputs"]["points"]}
+        assert any(abs(a - b) > v["tolerance"][f]
+                   for f in v["expected"] for a, b in zip(np.ravel(v["expected"][f]), np.ravel(w["expected"][f])))
 
 
 def test_specification_chapter_has_a_heading_per_stage():

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from rotref._validate import as_points
 from rotref.fits.frame import (CHUNK_POINTS, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
                                sym3_apply, sym3_cofactors, unflatten)
-from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS
+from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS, REFUSAL_THRESHOLD
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
 
 __all__ = ["METHODS", "ALGEBRAIC", "IN_PLANE", "MODELS", "residuals", "objective", "objective_rounding",
@@ -378,6 +378,20 @@ def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _F
     return cx, cy, r, reasons
 
 
+def _collinear_2d(qx: _Floats, qy: _Floats) -> _Flags:
+    """Members (components (n, B), centred) whose points lie on one line by the specification's test,
+    ``sigma_2 <= REFUSAL_THRESHOLD sigma_1`` with ``sigma_1 >= sigma_2`` the singular values of the centred
+    points (fewer than 2 distinct points included). The spreads are measured along the principal axes
+    (angle ``atan2(2 Mxy, Mxx - Myy) / 2``) from the rotated points themselves, not from the moments'
+    determinant, which cancels: an error of the axis of order eps leaves the minor spread in error by about
+    eps times the major one, far below the threshold."""
+    mxx, myy, mxy = (qx * qx).mean(0), (qy * qy).mean(0), (qx * qy).mean(0)
+    phi = 0.5 * np.arctan2(2.0 * mxy, mxx - myy)
+    c, s = np.cos(phi), np.sin(phi)
+    major, minor = c * qx + s * qy, c * qy - s * qx
+    return np.sqrt((minor * minor).mean(0)) <= REFUSAL_THRESHOLD * np.sqrt((major * major).mean(0))
+
+
 def circle_2d(q: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Circle fit to 2D points: centre (batch, 2) and radius (batch,) in the units of ``q``.
 
@@ -389,14 +403,20 @@ def circle_2d(q: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.nda
     Returns
     -------
     center, radius, reasons
-        NaN and a reason (see :data:`REASONS`) for members without a fit.
+        NaN and a reason (see :data:`REASONS`) for members without a fit; ``'collinear points'`` for
+        points on one line (:func:`_collinear_2d`, the specification's threshold). A point given twice
+        counts twice.
     """
     pts = as_points(q, min_points=3, name="q", dim=2)
     lead = pts.shape[:-2]
     pts = pts.reshape((-1,) + pts.shape[-2:])
     qx, qy, (rx, ry), scale = _normalise_2d(np.ascontiguousarray(pts[..., 0].T),
                                             np.ascontiguousarray(pts[..., 1].T))
-    cx, cy, r, reasons = _fit_2d(qx, qy, method)
+    collinear = _collinear_2d(qx, qy)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the collinear members are overwritten below
+        cx, cy, r, reasons = _fit_2d(qx, qy, method)
+    reasons = np.where(collinear, "collinear points", reasons).astype(object)
+    cx, cy, r = (np.where(collinear, np.nan, x) for x in (cx, cy, r))
     center = np.stack([rx + cx * scale, ry + cy * scale], axis=-1)
     return center.reshape(lead + (2,)), (r * scale).reshape(lead), reasons.reshape(lead)
 

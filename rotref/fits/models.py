@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from typing import Required, TypedDict
 
-__all__ = ["ModelText", "REASONS", "POINTS_REFUSED", "NORMAL_SIGN", "SVD_PLANE", "PLANE", "CIRCUMCIRCLE", "SPHERE",
-           "ALGEBRAIC", "IN_PLANE", "IN_PLANE_FITS", "CLASSICAL", "BISECTORS", "MEETING_POINT", "WEIGHTED_RADIUS",
-           "EQUAL_WEIGHT_CONVENTIONS", "EQUAL_WEIGHT", "MODELS", "models_text"]
+__all__ = ["ModelText", "REASONS", "REFUSAL_THRESHOLD", "POINTS_REFUSED", "NORMAL_SIGN", "SVD_PLANE", "PLANE",
+           "CIRCUMCIRCLE", "SPHERE", "ALGEBRAIC", "IN_PLANE", "IN_PLANE_FITS", "CLASSICAL", "BISECTORS", "MEETING_POINT",
+           "WEIGHTED_RADIUS", "EQUAL_WEIGHT_CONVENTIONS", "EQUAL_WEIGHT", "MODELS", "models_text"]
 
 
 class ModelText(TypedDict, total=False):
@@ -47,6 +47,12 @@ REASONS = {
     "sphere misses plane": "the fitted sphere does not reach the fitted plane",
 }
 """Every reason a flagging face may report, with its meaning (the strict faces raise with the same words)."""
+
+REFUSAL_THRESHOLD = 1e-10
+"""The relative threshold of every refusal of the specification that is not an exact equality (stated once:
+:data:`rotref.spec.THRESHOLD` is this number, and the float screens that implement a rule of the
+specification use it, e.g. the collinearity screen of :func:`rotref.fits.inplane.circle_2d`: points on one
+line when sigma_2 <= REFUSAL_THRESHOLD sigma_1)."""
 
 POINTS_REFUSED = ["fewer than 3 points", "two points equal", "all points on one line",
                   "a NaN or infinite coordinate"]
