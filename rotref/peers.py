@@ -814,7 +814,6 @@ def versions() -> dict:
 
 EXPECTED = {  # seen with scikit-image 0.26.0, circle-fit 0.2.1, scikit-spatial 10.0.0, pyransac3d 0.7.0
     "skimage CircleModel.from_estimate": [
-        "classical_circle-repeated-kasa_plane",
     ],
     "skimage CircleModel vs geometric": [
         "circle_fit-average-geometric",
@@ -896,12 +895,10 @@ EXPECTED = {  # seen with scikit-image 0.26.0, circle-fit 0.2.1, scikit-spatial 
         "circle_fit_2d-collinear-kasa",
     ],
     "skspatial Circle.best_fit": [
-        "classical_circle-repeated-kasa_plane",
     ],
     "skspatial Sphere.best_fit": [
     ],
     "skspatial Plane.best_fit": [
-        "plane-repeated-svd",
         "plane-too-few-svd",
     ],
     "pyransac3d Circle": [
