@@ -641,3 +641,24 @@ def test_cancellation_free_formula_passes_the_nearly_collinear_vector(doc):
     naive = np.linalg.solve(sum(np.eye(3) - np.outer(x, x) for x in u),
                             sum((np.eye(3) - np.outer(x, x)) @ q for x, q in zip(u, m)))
     assert np.abs(naive - v["expected"]["center"]).max() > v["tolerance"]["center"]
+
+
+def test_circle_2d_collinearity_screen_is_the_spec_threshold():
+    """rotref.estimators.circle_2d refuses points on one line by the specification's test (sigma_2 <=
+    spec.THRESHOLD sigma_1, one home: rotref.fits.models.REFUSAL_THRESHOLD), a factor 100 either side."""
+    from rotref import estimators, spec
+    from rotref.fits import models
+
+    assert spec.THRESHOLD == models.REFUSAL_THRESHOLD
+    x = np.linspace(-1.0, 1.0, 7)
+    bend = x * x - (x * x).mean()  # orthogonal to x: the second singular direction
+    turn = np.array([[np.cos(0.5), np.sin(0.5)], [-np.sin(0.5), np.cos(0.5)]])
+    for factor, refused in ((1e-2, True), (1e2, False)):
+        target = factor * spec.THRESHOLD
+        eps = target * np.linalg.norm(x) / np.linalg.norm(bend)
+        pts = np.stack([x, eps * bend], axis=-1) @ turn + np.array([1000.0, -2000.0])
+        s = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+        assert 0.5 < s[1] / s[0] / target < 2
+        for method in highprec.FIT_METHODS:
+            why = str(estimators.circle_2d(pts, method)[2])
+            assert (why == "collinear points") is refused, (factor, method, why)
