@@ -712,46 +712,76 @@ def main(argv: list[str] | None = None) -> int:
 # the whole simulated measurement (rotref.simulate, issue 21)
 
 
-def _timed_chains(experiment: str, trials: int, n: int, repeat: int) -> float:
-    """Best-of-``repeat`` complete chains per second of one batched call (simulate + every estimator)."""
+def _chain_task(task: Any) -> int:
+    """The chain of a :class:`rotref.simulate.Task` without the estimators (in chunks like
+    :func:`rotref.simulate.run_task`, from the task's own generator): the number of trials run."""
     from rotref import simulate
 
-    setup = simulate.configuration(experiment)
-    knobs = simulate.Knobs(sigma_px=0.5, n=n)
+    setup = simulate.configuration(task.experiment)
+    rng = np.random.default_rng(np.random.SeedSequence(task.seed))
+    left = task.trials
+    while left > 0:
+        simulate.simulate(setup, task.knobs, min(left, simulate.CHUNK), rng)
+        left -= min(left, simulate.CHUNK)
+    return int(task.trials)
+
+
+def _best_rate(run: Callable[[], Any], trials: int, repeat: int) -> float:
+    """Best-of-``repeat`` trials per second of ``run()``."""
     best = float("inf")
-    for k in range(repeat):
-        rng = np.random.default_rng(k)
+    for _ in range(max(1, repeat)):
         t0 = time.perf_counter()
-        simulate.estimate(simulate.simulate(setup, knobs, trials, rng))
+        run()
         best = min(best, time.perf_counter() - t0)
     return trials / best
 
 
 def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: int = 3, processes: int = 2,
                 experiment: str = "verification") -> dict[str, Any]:
-    """Complete simulated measurements per second (:mod:`rotref.simulate`): project, noise, resect both
-    photos, intersect, propagate the covariance, then every estimator of
-    :data:`rotref.simulate.ESTIMATOR_NAMES` (the two optimal fits included), at 0.5 px and ``n`` points.
+    """Simulated measurements per second (:mod:`rotref.simulate`) at 0.5 px and ``n`` points, the chain
+    alone (project, noise, resect both photos, intersect, propagate the covariance) and complete (the
+    chain and every estimator of :data:`rotref.simulate.ESTIMATOR_NAMES`, the two optimal fits
+    included, summarised as a sweep cell is).
 
-    ``batched``: one call on ``trials`` trials in this process (best of ``repeat``); ``pool``: the same
-    in ``processes`` worker processes at once, their rates added (start-up not counted); ``loop``: the
-    same code one trial at a time (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials.
+    The work is the sweep's: independent seeded tasks (:class:`rotref.simulate.Task`, at most
+    ``simulate.CHUNK`` trials each, about ``trials`` in all, a multiple of ``processes`` tasks) run by
+    :func:`rotref.simulate.run_sweep`. ``batched``: every task in this process, one after another;
+    ``pool``: the same tasks in a local pool of ``processes`` spawned processes (the sweep's, warmed first:
+    start-up not counted), the figure for "chains per second on ``processes`` cores"; ``loop``: the same
+    code one trial at a time (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials. Best of
+    ``repeat`` each; the load average is recorded beside them (other work on the machine slows the pool).
     """
+    import math
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     from rotref import simulate
 
-    batched = _timed_chains(experiment, trials, n, repeat)
+    knobs = simulate.Knobs(sigma_px=0.5, n=n)
+    per_task = max(1, min(simulate.CHUNK, math.ceil(trials / processes)))
+    count = processes * max(1, math.ceil(trials / (processes * per_task)))
+    tasks = [simulate.Task(experiment, knobs, per_task, 2100000 + i) for i in range(count)]
+    total = per_task * count
+    load = [float(os.getloadavg()[0])] if hasattr(os, "getloadavg") else []
+    chain_batched = _best_rate(lambda: [_chain_task(t) for t in tasks], total, repeat)
+    batched = _best_rate(lambda: simulate.run_sweep(tasks, workers=1), total, repeat)
     with ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn")) as pool:
-        list(pool.map(_timed_chains, [experiment] * processes, [100] * processes, [n] * processes, [1] * processes))
-        rates = list(pool.map(_timed_chains, [experiment] * processes, [trials] * processes, [n] * processes,
-                              [repeat] * processes))
+        warm = [simulate.Task(experiment, knobs, 50, i) for i in range(2 * processes)]
+        simulate.run_sweep(warm, pool=pool)
+        chain_pool = _best_rate(lambda: list(pool.map(_chain_task, tasks)), total, repeat)
+        pool_rate = _best_rate(lambda: simulate.run_sweep(tasks, pool=pool), total, repeat)
     setup = simulate.configuration(experiment)
-    t0 = time.perf_counter()
-    simulate.trial_loop(setup, simulate.Knobs(sigma_px=0.5, n=n), loop_trials, np.random.default_rng(0))
-    loop = loop_trials / (time.perf_counter() - t0)
-    return {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(trials),
+    chain_loop = _best_rate(lambda: simulate.trial_loop(setup, knobs, loop_trials, np.random.default_rng(0),
+                                                        estimators=False), loop_trials, 1)
+    loop = _best_rate(lambda: simulate.trial_loop(setup, knobs, loop_trials, np.random.default_rng(0)),
+                      loop_trials, 1)
+    if hasattr(os, "getloadavg"):
+        load.append(float(os.getloadavg()[0]))
+    return {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(total), "tasks": int(count),
+            "trials_per_task": int(per_task), "repeat": int(repeat),
             "batched_chains_per_s": float(batched), "pool_processes": int(processes),
-            "pool_chains_per_s": float(sum(rates)), "loop_trials": int(loop_trials),
-            "loop_chains_per_s": float(loop), "batched_over_loop": float(batched / loop)}
+            "pool_chains_per_s": float(pool_rate), "loop_trials": int(loop_trials),
+            "loop_chains_per_s": float(loop), "batched_over_loop": float(batched / loop),
+            "chain_alone": {"batched_per_s": float(chain_batched), "pool_per_s": float(chain_pool),
+                            "loop_per_s": float(chain_loop)},
+            "load_average_1min": load}

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,7 +54,7 @@ from rotref.photogrammetry import intersect, resection
 __all__ = ["CONTROL", "BATCH_ESTIMATORS", "ESTIMATOR_NAMES", "Setup", "Knobs", "Chain", "configuration",
            "pixel_size", "arc_angles", "true_points", "simulate", "paper_weighted", "mahalanobis_fit",
            "image_adjustment", "bound", "estimate", "summarise", "Task", "sweep_tasks", "quick_tasks",
-           "run_task", "run_sweep", "trial_loop", "UNITS", "COLUMNS", "rows_csv", "read_csv",
+           "run_task", "run_sweep", "trial_loop", "CHUNK", "UNITS", "COLUMNS", "rows_csv", "read_csv",
            "SWEEPS"]
 
 CONTROL = ("1", "2", "3", "4")
@@ -262,38 +263,61 @@ _ITERATIONS = 30
 _TOL = 1e-12
 
 
+def _still_active(act: np.ndarray, size: np.ndarray, prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The members of ``act`` whose Gauss-Newton iteration goes on, and their step sizes.
+
+    ``size`` (relative to the parameters' scale) is each active member's last step, ``prev`` the one
+    before (``inf`` at first). A member stops when its step is below 1e-12, or when the next step of its
+    linearly converging sequence is predicted to be, ``size^2 / (prev - size)`` (Aitken's estimate of the
+    remaining error, taken only where the steps shrink at least twofold). Stopped members are left alone,
+    so a member's result does not depend on the others in its batch.
+    """
+    shrinks = np.isfinite(prev) & (size < 0.5 * prev)
+    done = (size <= _TOL) | (shrinks & (size * size <= _TOL * (prev - size)))
+    return act[~done], size[~done]
+
+
 def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float) -> np.ndarray:
     """Batched space resection (eq. 9): ``obs`` (B, 2, m, 2) mm, ``control`` (B, m, 3) mm, start ``eo0``
-    (B, 2, 6). Minimises the squared image residuals of each photo by Gauss-Newton; returns (B, 2, 6)."""
+    (B, 2, 6). Minimises the squared image residuals of each photo by Gauss-Newton (each member until its
+    steps are below 1e-12 of the parameters' scale, :func:`_still_active`); returns (B, 2, 6)."""
     eo = np.array(eo0, dtype=float)
+    B = eo.shape[0]
     scale = np.array([1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3]) * np.max(np.ptp(control, axis=-2), axis=-1)[:, None, None]
+    act, prev = np.arange(B), np.full(B, np.inf)
     for _ in range(_ITERATIONS):
-        r = obs - _project(control[:, None], eo[:, :, None], f)           # (B, 2, m, 2)
-        J = _jacobian(control[:, None], eo[:, :, None], f)[..., :6].reshape(r.shape[0], 2, -1, 6)
+        ctrl, e = control[act][:, None], eo[act][:, :, None]
+        r = obs[act] - _project(ctrl, e, f)                                # (b, 2, m, 2)
+        J = np.ascontiguousarray(_jacobian(ctrl, e, f)[..., :6]).reshape(act.size, 2, -1, 6)
         Jt = J.swapaxes(-1, -2)
-        N = Jt @ J
-        g = (Jt @ r.reshape(r.shape[0], 2, -1, 1))[..., 0]
-        step = _solve_scaled(N, g)
-        eo += step
-        if np.all(np.abs(step) <= _TOL * np.maximum(scale, np.abs(eo))):
+        step = _solve_scaled(Jt @ J, (Jt @ r.reshape(act.size, 2, -1, 1))[..., 0])
+        eo[act] += step
+        size = (np.abs(step) / np.maximum(scale[act], np.abs(eo[act]))).max(axis=(-1, -2))
+        act, prev = _still_active(act, size, prev)
+        if act.size == 0:
             break
     return eo
 
 
 def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> np.ndarray:
     """Batched forward intersection (eq. 9): ``obs`` (B, 2, n, 2) mm, cameras ``eo`` (B, 2, 6), start
-    ``X0`` (B, n, 3). Minimises each point's squared image residuals in both photos; returns (B, n, 3)."""
+    ``X0`` (B, n, 3). Minimises each point's squared image residuals in both photos by Gauss-Newton (each
+    member until its steps are below 1e-12 of its coordinates, :func:`_still_active`); returns (B, n, 3)."""
     X = np.array(X0, dtype=float)
+    B, n = X.shape[:2]
+    act, prev = np.arange(B), np.full(B, np.inf)
     for _ in range(_ITERATIONS):
-        r = obs - _project(X[:, None], eo[:, :, None], f)                 # (B, 2, n, 2)
-        J = _jacobian(X[:, None], eo[:, :, None], f)[..., 6:]             # (B, 2, n, 2, 3)
-        B, n = X.shape[:2]
-        A = J.transpose(0, 2, 1, 3, 4).reshape(B, n, 4, 3)
+        Xa, e = X[act][:, None], eo[act][:, :, None]
+        r = obs[act] - _project(Xa, e, f)                                  # (b, 2, n, 2)
+        J = _jacobian(Xa, e, f)[..., 6:]                                   # (b, 2, n, 2, 3)
+        A = np.ascontiguousarray(J.transpose(0, 2, 1, 3, 4)).reshape(act.size, n, 4, 3)
         At = A.swapaxes(-1, -2)
-        g = At @ r.transpose(0, 2, 1, 3).reshape(B, n, 4, 1)
+        g = At @ r.transpose(0, 2, 1, 3).reshape(act.size, n, 4, 1)
         step = np.linalg.solve(At @ A, g)[..., 0]
-        X += step
-        if np.all(np.abs(step) <= _TOL * np.maximum(1.0, np.abs(X))):
+        X[act] += step
+        size = (np.abs(step) / np.maximum(1.0, np.abs(X[act]))).max(axis=(-1, -2))
+        act, prev = _still_active(act, size, prev)
+        if act.size == 0:
             break
     return X
 
@@ -532,9 +556,40 @@ def _start(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return c, u, v, R, t
 
 
-def _small(step: np.ndarray, c: np.ndarray) -> bool:
-    """Every member's centre and radius step below 1e-12 of its centre's size (mm)."""
-    return bool(np.all(np.abs(step) <= _TOL * np.maximum(1.0, np.abs(c).max(-1, keepdims=True))))
+def _circle_step(step: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Per member (B,): its centre and radius step relative to its centre's size (mm)."""
+    return (np.abs(step) / np.maximum(1.0, np.abs(c).max(-1, keepdims=True))).max(-1)
+
+
+_Circle = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""A batch of circles with their points' angles: ``(c (B, 3), u (B, 3), v (B, 3), R (B,), t (B, n))``."""
+
+
+def _mahalanobis(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS) -> _Circle:
+    """:func:`mahalanobis_fit` with its plane and angles: Gauss-Newton from the geometric fit, each
+    member iterated until its own centre and radius steps are below 1e-12 (then left alone)."""
+    X = np.asarray(points, dtype=float)
+    B, k = X.shape[:2]
+    W = np.linalg.inv(covariance)
+    c, u, v, R, t = _start(X)
+    act, prev = np.arange(B), np.full(B, np.inf)
+    diag = (np.arange(k), slice(None), 6 + np.arange(k))
+    for _ in range(iterations):
+        ca, ua, va, Ra, ta = c[act], u[act], v[act], R[act], t[act]
+        r = (X[act] - _on_circle(ca, ua, va, Ra, ta)).reshape(act.size, 3 * k)
+        Jc, Jt = _circle_jacobian(ua, va, Ra, ta)
+        J = np.zeros((act.size, k, 3, 6 + k))
+        J[..., :6] = Jc
+        J.transpose(1, 2, 3, 0)[diag] = Jt.transpose(1, 2, 0)
+        J = J.reshape(act.size, 3 * k, 6 + k)
+        WJ = W[act] @ J
+        step = _solve_scaled(J.swapaxes(-1, -2) @ WJ, (WJ.swapaxes(-1, -2) @ r[..., None])[..., 0])
+        c[act], R[act], t[act] = ca + step[:, :3], Ra + step[:, 5], ta + step[:, 6:]
+        u[act], v[act] = _tilt(ua, va, step[:, 3], step[:, 4])
+        act, prev = _still_active(act, _circle_step(step[:, [0, 1, 2, 5]], c[act]), prev)
+        if act.size == 0:
+            break
+    return c, u, v, R, t
 
 
 def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS
@@ -544,7 +599,8 @@ def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int 
     Functional model: ``X_i = c + R (cos t_i u + sin t_i v) + e``, ``e ~ N(0, Sigma)`` with ``Sigma`` the
     joint covariance of all points (B, 3n, 3n); minimised over the centre ``c``, the plane (unit ``u, v``),
     the radius ``R`` and every point's angle ``t_i``: ``(X - P)^T Sigma^-1 (X - P)`` (mm^2 / mm^2). Gauss-
-    Newton from the geometric fit (:func:`rotref.estimators.geometric`), converged to 1e-12.
+    Newton from the geometric fit (:func:`rotref.estimators.geometric`), each member until its centre and
+    radius steps are below 1e-12 of its centre's size.
 
     Optimal given the points alone. The points are not a sufficient statistic of the measurement: under
     the circle constraint the arc images also inform the orientations, which only
@@ -555,61 +611,90 @@ def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int 
     -------
     centres (B, 3) mm, radii (B,) mm
     """
-    X = np.asarray(points, dtype=float)
-    B, k = X.shape[:2]
-    W = np.linalg.inv(covariance)
-    c, u, v, R, t = _start(X)
-    for _ in range(iterations):
-        r = (X - _on_circle(c, u, v, R, t)).reshape(B, 3 * k)
-        Jc, Jt = _circle_jacobian(u, v, R, t)
-        J = np.zeros((B, k, 3, 6 + k))
-        J[..., :6] = Jc
-        J[:, np.arange(k), :, 6 + np.arange(k)] = Jt.transpose(1, 0, 2)
-        J = J.reshape(B, 3 * k, 6 + k)
-        WJ = W @ J
-        step = _solve_scaled(J.swapaxes(-1, -2) @ WJ, (WJ.swapaxes(-1, -2) @ r[..., None])[..., 0])
-        c, R, t = c + step[:, :3], R + step[:, 5], t + step[:, 6:]
-        u, v = _tilt(u, v, step[:, 3], step[:, 4])
-        if _small(step[:, [0, 1, 2, 5]], c):
-            break
+    c, _, _, R, _ = _mahalanobis(points, covariance, iterations)
     return c, R
 
 
-def _ml_jacobian(eo: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.ndarray, R: np.ndarray, t: np.ndarray,
-                 ctrl: np.ndarray, f: float, sigma: float, control_sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Model image points and the whitened Jacobian of the circle-constrained adjustment.
+def _ml_normal(eo: np.ndarray, circle: _Circle, ctrl: np.ndarray, obs_c: np.ndarray, obs_t: np.ndarray,
+               ctrl_obs: np.ndarray, f: float, weight: float | None
+               ) -> tuple[np.ndarray, np.ndarray, Any]:
+    """The circle-constrained adjustment's normal equations, reduced to its 18 global parameters.
 
-    Parameters ``(eo_1 (6), eo_2 (6), c (3), a, b, R, t (n)[, C (3m)])``; observations ``(control images
-    (2, m, 2), arc images (2, n, 2)[, control coordinates (m, 3)])``, divided by their sigmas. Returns the
-    model of the image observations (B, 2(m + n) * 2) and the Jacobian (B, rows, parameters).
+    Parameters ``(eo_1 (6), eo_2 (6), c (3), a, b, R)`` (global) and, per arc point, its angle ``t_i``
+    (and, with ``weight``, per control point its coordinates ``C_j``). Observations: the control and arc
+    images ``obs_c`` (B, 2, m, 2), ``obs_t`` (B, 2, n, 2) mm with unit weight, and with ``weight =
+    (sigma / control_sigma)^2`` the control coordinates ``ctrl_obs`` (B, m, 3) too. Every row of the
+    Jacobian is analytic (eq. 9 by :func:`_jacobian` and the circle by :func:`_circle_jacobian`), and
+    block-sparse: an angle enters the four image coordinates of its point, a control point those of
+    its images and itself. Those blocks are eliminated (Schur complement, ``S = U - W V^-1 W^T``), so
+    that the system solved per member is 18 x 18 whatever ``n``.
+
+    Returns
+    -------
+    S (B, 18, 18), its right-hand side (B, 18), and ``back(step) -> (dt (B, n), dC (B, m, 3) or None)``
+    the eliminated parameters' steps given the global step.
     """
+    c, u, v, R, t = circle
     B, k = t.shape
     m = ctrl.shape[1]
-    free_c = control_sigma > 0
-    npar = 18 + k + (3 * m if free_c else 0)
-    rows = 4 * m + 4 * k + (3 * m if free_c else 0)
-    P = _on_circle(c, u, v, R, t)
-    Jc_full = _jacobian(ctrl[:, None], eo[:, :, None], f)                    # (B, 2, m, 2, 9)
-    Jt_full = _jacobian(P[:, None], eo[:, :, None], f)                        # (B, 2, k, 2, 9)
-    model = np.concatenate([_project(ctrl[:, None], eo[:, :, None], f).reshape(B, -1),
-                            _project(P[:, None], eo[:, :, None], f).reshape(B, -1)], axis=-1)
-    J = np.zeros((B, rows, npar))
+    P = _on_circle(c, u, v, R, t)                                              # (B, k, 3)
+    pts = np.concatenate([ctrl, P], axis=1)[:, None]                          # (B, 1, m + k, 3)
+    r = np.concatenate([obs_c, obs_t], axis=2) - _project(pts, eo[:, :, None], f)   # (B, 2, m + k, 2)
+    Jf = _jacobian(pts, eo[:, :, None], f)                                    # (B, 2, m + k, 2, 9)
+    Je = np.ascontiguousarray(Jf[..., :6])                                     # d/d eo of the photo
+    Jet = Je[:, :, m:]                                                         # (B, 2, k, 2, 6)
+    JX = np.ascontiguousarray(Jf[:, :, m:, :, 6:])                             # (B, 2, k, 2, 3)
+    rt = np.ascontiguousarray(r[:, :, m:])                                     # (B, 2, k, 2)
+    dP, dPt = _circle_jacobian(u, v, R, t)                                     # (B, k, 3, 6), (B, k, 3)
+    G = JX @ dP[:, None]                                                       # (B, 2, k, 2, 6): d/d(c, a, b, R)
+    dPt = dPt[:, None, :, None]
+    h = JX[..., 0] * dPt[..., 0] + JX[..., 1] * dPt[..., 1] + JX[..., 2] * dPt[..., 2]   # (B, 2, k, 2): d/d t_i
+    Jeflat = Je.reshape(B, 2, -1, 6)
+    S = np.empty((B, 18, 18))
+    b = np.empty((B, 18))
+    Ueg = Jet.reshape(B, 2, 2 * k, 6).swapaxes(-1, -2) @ G.reshape(B, 2, 2 * k, 6)   # (B, 2, 6, 6)
+    Uee = Jeflat.swapaxes(-1, -2) @ Jeflat
+    S[:, :6, 6:12] = 0.0
+    S[:, 6:12, :6] = 0.0
     for cam in range(2):
-        J[:, 2 * m * cam:2 * m * (cam + 1), 6 * cam:6 * cam + 6] = Jc_full[:, cam, ..., :6].reshape(B, 2 * m, 6)
-        r0 = 4 * m + 2 * k * cam
-        J[:, r0:r0 + 2 * k, 6 * cam:6 * cam + 6] = Jt_full[:, cam, ..., :6].reshape(B, 2 * k, 6)
-    dP, dPt = _circle_jacobian(u, v, R, t)
-    J[:, 4 * m:4 * m + 4 * k, 12:18] = (Jt_full[..., 6:] @ dP[:, None]).reshape(B, 4 * k, 6)
-    jt = (Jt_full[..., 6:] @ dPt[:, None, :, :, None])[..., 0]                # (B, 2, k, 2)
-    J[:, 4 * m:4 * m + 4 * k, 18:18 + k] = (jt[..., None] * np.eye(k)[:, None, :]).reshape(B, 4 * k, k)
-    if free_c:
-        blk = Jc_full[..., 6:][:, :, :, :, None, :] * np.eye(m)[None, None, :, None, :, None]
-        J[:, :4 * m, 18 + k:] = blk.reshape(B, 4 * m, 3 * m)
-        J[:, 4 * m + 4 * k:, 18 + k:] = np.eye(3 * m)
-    J[:, :4 * m + 4 * k] /= sigma
-    if free_c:
-        J[:, 4 * m + 4 * k:] /= control_sigma
-    return model, J
+        sl = slice(6 * cam, 6 * cam + 6)
+        S[:, sl, sl] = Uee[:, cam]
+        S[:, sl, 12:] = Ueg[:, cam]
+        S[:, 12:, sl] = Ueg[:, cam].swapaxes(-1, -2)
+    G2 = G.reshape(B, 4 * k, 6)
+    S[:, 12:, 12:] = G2.swapaxes(-1, -2) @ G2
+    b[:, :12] = np.einsum("bcpx,bcp->bcx", Jeflat, r.reshape(B, 2, -1)).reshape(B, 12)
+    b[:, 12:] = np.einsum("bpx,bp->bx", G2, rt.reshape(B, -1))
+    # the angles: V_i = sum h^2, W_i = (d/d eo_1, d/d eo_2, d/d g) . h
+    V = np.einsum("bckr,bckr->bk", h, h)
+    Wt = np.empty((B, k, 18))
+    Wt[..., :12] = np.einsum("bckrx,bckr->bkcx", Jet, h).reshape(B, k, 12)
+    Wt[..., 12:] = np.einsum("bckrx,bckr->bkx", G, h)
+    bt = np.einsum("bckr,bckr->bk", h, rt)
+    WV = Wt / V[..., None]
+    S -= np.ascontiguousarray(WV.swapaxes(-1, -2)) @ Wt
+    b -= np.einsum("bkx,bk->bx", WV, bt)
+    if weight is None:
+        def back(step: np.ndarray) -> tuple[np.ndarray, None]:
+            return (bt - np.einsum("bkx,bx->bk", Wt, step)) / V, None
+        return S, b, back
+    # the control points: V_j = sum JX^T JX + w I (3 x 3), W_j = sum Je^T JX (12 x 3)
+    JXc = Jf[:, :, :m, :, 6:]                                                  # (B, 2, m, 2, 3)
+    Jec = Je[:, :, :m]
+    rc = r[:, :, :m]
+    VC = np.einsum("bcjrx,bcjry->bjxy", JXc, JXc) + weight * np.eye(3)
+    WC = np.einsum("bcjrx,bcjry->bjcxy", Jec, JXc).reshape(B, m, 12, 3)
+    bC = np.einsum("bcjrx,bcjr->bjx", JXc, rc) + weight * (ctrl_obs - ctrl)
+    VCi = np.linalg.inv(VC)
+    WVC = WC @ VCi                                                             # (B, m, 12, 3)
+    S[:, :12, :12] -= np.einsum("bjxy,bjzy->bxz", WVC, WC)
+    b[:, :12] -= np.einsum("bjxy,bjy->bx", WVC, bC)
+
+    def back_c(step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dt = (bt - np.einsum("bkx,bx->bk", Wt, step)) / V
+        dC = (VCi @ (bC - np.einsum("bjxy,bx->bjy", WC, step[:, :12]))[..., None])[..., 0]
+        return dt, dC
+    return S, b, back_c
 
 
 def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None = None,
@@ -621,8 +706,10 @@ def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None =
     the circle, ``X_i = c + R (cos t_i u + sin t_i v)``; with control-point noise the control
     coordinates are parameters too, observed with sigma ``knobs.control_sigma`` (mm). Minimised, over
     both exterior orientations, the circle (``c``, plane, ``R``), the angles ``t_i`` (and the control
-    points), the sum of squared whitened residuals. Gauss-Newton from the resected orientations and
-    :func:`mahalanobis_fit` (or ``start``), converged to 1e-12. Residual lens distortion is not in the
+    points), the sum of squared whitened residuals. Gauss-Newton on the reduced normal equations
+    (:func:`_ml_normal`) from the resected orientations and :func:`mahalanobis_fit` (its centre, plane,
+    radius and angles; or ``start``'s centre and radius in the points' plane), each member until its
+    centre and radius steps are below 1e-12 of its centre's size. Residual lens distortion is not in the
     model (it is what the model does not know).
 
     Returns
@@ -630,39 +717,50 @@ def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None =
     centres (B, 3) mm, radii (B,) mm
     """
     X = chain.points
-    B, k = X.shape[:2]
+    if start is None:
+        circle = _mahalanobis(X, chain.covariance)
+    else:
+        _, normal, _ = E.fit_plane(X)
+        c0 = np.array(start[0], dtype=float)
+        u, v, t = _frame(X, c0, normal)
+        circle = (c0, u, v, np.array(start[1], dtype=float), t)
+    c, _, _, R, _ = _image_ml(chain, circle, iterations)
+    return c, R
+
+
+def _image_ml(chain: Chain, circle: _Circle, iterations: int = _ITERATIONS) -> _Circle:
+    B = chain.points.shape[0]
     cs = chain.knobs.control_sigma
-    ws = chain.weight_sigma
-    c0, R0 = mahalanobis_fit(X, chain.covariance) if start is None else start
-    _, normal, _ = E.fit_plane(X)
-    u, v, t = _frame(X, c0, normal)
-    c, R = c0.copy(), R0.copy()
+    weight = (chain.weight_sigma / cs) ** 2 if cs > 0 else None
+    c, u, v, R, t = (np.array(a, dtype=float) for a in circle)
     eo = chain.orientation.copy()
     ctrl = chain.control.copy()
-    obs = np.concatenate([chain.control_images.reshape(B, -1), chain.test_images.reshape(B, -1)], axis=-1)
+    f = chain.setup.focal_length
+    act, prev = np.arange(B), np.full(B, np.inf)
     for _ in range(iterations):
-        model, J = _ml_jacobian(eo, c, u, v, R, t, ctrl, chain.setup.focal_length, ws, cs)
-        r = (obs - model) / ws
-        if cs > 0:
-            r = np.concatenate([r, (chain.control - ctrl).reshape(B, -1) / cs], axis=-1)
-        Jt = J.swapaxes(-1, -2)
-        step = _solve_scaled(Jt @ J, (Jt @ r[..., None])[..., 0])
-        eo = eo + step[:, :12].reshape(B, 2, 6)
-        c, R, t = c + step[:, 12:15], R + step[:, 17], t + step[:, 18:18 + k]
-        u, v = _tilt(u, v, step[:, 15], step[:, 16])
-        if cs > 0:
-            ctrl = ctrl + step[:, 18 + k:].reshape(ctrl.shape)
-        if _small(step[:, [12, 13, 14, 17]], c):
+        ca, ua, va, Ra, ta = c[act], u[act], v[act], R[act], t[act]
+        S, g, back = _ml_normal(eo[act], (ca, ua, va, Ra, ta), ctrl[act], chain.control_images[act],
+                                chain.test_images[act], chain.control[act], f, weight)
+        step = _solve_scaled(S, g)
+        dt, dC = back(step)
+        eo[act] += step[:, :12].reshape(-1, 2, 6)
+        c[act], R[act], t[act] = ca + step[:, 12:15], Ra + step[:, 17], ta + dt
+        u[act], v[act] = _tilt(ua, va, step[:, 15], step[:, 16])
+        if dC is not None:
+            ctrl[act] += dC
+        act, prev = _still_active(act, _circle_step(step[:, [12, 13, 14, 17]], c[act]), prev)
+        if act.size == 0:
             break
-    return c, R
+    return c, u, v, R, t
 
 
 def bound(setup: Setup, knobs: Knobs) -> dict[str, float]:
     """Cramer-Rao bound of the centre and radius from image noise (and control-point noise).
 
     The Fisher information of the circle-constrained image-space model (:func:`image_adjustment`) at the
-    truth, ``J^T J`` of its whitened Jacobian; its inverse's radius entry and the trace of its centre
-    block. Distortion is not noise and has no bound.
+    truth, ``J^T J / sigma^2`` of its Jacobian, reduced to the global parameters (:func:`_ml_normal`, the
+    Schur complement: its inverse is the global block of the full inverse); its radius entry and the
+    trace of its centre block. Distortion is not noise and has no bound.
 
     Returns
     -------
@@ -674,16 +772,21 @@ def bound(setup: Setup, knobs: Knobs) -> dict[str, float]:
     if sigma == 0:
         return {"radius_std": 0.0, "centre_std": 0.0}
     angles = arc_angles(setup, knobs.n, knobs.span_deg)
-    u, v = setup.e1[None], setup.e2[None]
-    _, J = _ml_jacobian(setup.orientation[None], setup.centre[None], u, v, np.array([setup.radius]), angles[None],
-                        setup.control[None], setup.focal_length, sigma, knobs.control_sigma)
-    F = J[0].T @ J[0]
+    cs = knobs.control_sigma
+    eo = setup.orientation[None]
+    ctrl = setup.control[None]
+    circle = (setup.centre[None], setup.e1[None], setup.e2[None], np.array([setup.radius]), angles[None])
+    f = setup.focal_length
+    obs_c = _project(ctrl[:, None], eo[:, :, None], f)
+    obs_t = _project(true_points(setup, angles)[None, None], eo[:, :, None], f)
+    S, _, _ = _ml_normal(eo, circle, ctrl, obs_c, obs_t, ctrl, f, (sigma / cs) ** 2 if cs > 0 else None)
+    F = S[0] / sigma**2
     d = np.sqrt(np.diag(F))
     cov = np.linalg.inv(F / np.outer(d, d)) / np.outer(d, d)
     return {"radius_std": float(np.sqrt(cov[17, 17])), "centre_std": float(np.sqrt(np.trace(cov[12:15, 12:15])))}
 
 
-# ----------------------------------------------------------------------------------------------
+
 # every estimator, and the summary
 
 
@@ -697,8 +800,10 @@ def estimate(chain: Chain) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     s = chain.setup
     out["paper_weighted"] = paper_weighted(X, chain.test_images, chain.orientation, s.focal_length,
                                            s.principal_point, s.distortion, out["paper_equal_weight"][0])
-    out["mahalanobis"] = mahalanobis_fit(X, chain.covariance)
-    out["image_ml"] = image_adjustment(chain, start=out["mahalanobis"])
+    circle = _mahalanobis(X, chain.covariance)
+    out["mahalanobis"] = (circle[0], circle[3])
+    c, _, _, R, _ = _image_ml(chain, circle)
+    out["image_ml"] = (c, R)
     return out
 
 
@@ -789,7 +894,8 @@ def quick_tasks(seed: int = 21) -> list[Task]:
     return sweep_tasks(QUICK_SIGMAS, QUICK_NS, QUICK_SPANS, QUICK_TRIALS, seed)
 
 
-_CHUNK = 2000
+CHUNK = 2000
+"""Trials simulated in one batch by :func:`run_task` (a task of more runs in chunks of this size)."""
 
 
 def _sweeps() -> dict[str, list[Task]]:
@@ -816,10 +922,10 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     left = task.trials
     while left > 0:
-        chain = simulate(setup, task.knobs, min(left, _CHUNK), rng)
+        chain = simulate(setup, task.knobs, min(left, CHUNK), rng)
         for name, res in estimate(chain).items():
             parts.setdefault(name, []).append(res)
-        left -= min(left, _CHUNK)
+        left -= min(left, CHUNK)
     results = {k: (np.concatenate([p[0] for p in v]), np.concatenate([p[1] for p in v])) for k, v in parts.items()}
     b = bound(setup, task.knobs)
     k = task.knobs
@@ -831,29 +937,37 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     return [{**head, **row} for row in summarise(results, setup, b)]
 
 
-def run_sweep(tasks: Sequence[Task], scheduler: str | None = None, workers: int = 2) -> list[dict[str, Any]]:
+def run_sweep(tasks: Sequence[Task], scheduler: str | None = None, workers: int = 2,
+              pool: Executor | None = None) -> list[dict[str, Any]]:
     """Every task's rows, in task order: in a local process pool of ``workers`` processes (``workers=1``:
-    in this process), or on the ``dask.distributed`` scheduler at ``scheduler`` (``tcp://host:port``) or
-    a :class:`distributed.Client`-compatible address. The rows do not depend on where a task ran."""
+    in this process), in a running ``pool`` (a :class:`concurrent.futures.Executor`, e.g. the benchmark's
+    warmed one), or on the ``dask.distributed`` scheduler at ``scheduler`` (``tcp://host:port``) or a
+    :class:`distributed.Client`-compatible address. The rows do not depend on where a task ran."""
     if scheduler is not None:
         from distributed import Client
 
         with Client(scheduler, timeout="10s") as client:
             futures = client.map(run_task, list(tasks), pure=False)
             out = client.gather(futures)
+    elif pool is not None:
+        out = list(pool.map(run_task, tasks))
     elif workers <= 1:
         out = [run_task(t) for t in tasks]
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            out = list(pool.map(run_task, tasks))
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as own:
+            out = list(own.map(run_task, tasks))
     return [row for rows in out for row in rows]
 
 
-def trial_loop(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) -> list[dict[str, tuple]]:
-    """The same chain one trial at a time (a Python loop over batches of one), for the benchmark."""
+def trial_loop(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator,
+               estimators: bool = True) -> list[Any]:
+    """The same chain one trial at a time (a Python loop over batches of one), for the benchmark: each
+    trial's estimates (:func:`estimate`), or with ``estimators=False`` its :class:`Chain` alone."""
+    if not estimators:
+        return [simulate(setup, knobs, 1, rng) for _ in range(int(trials))]
     return [estimate(simulate(setup, knobs, 1, rng)) for _ in range(int(trials))]
 
 
