@@ -277,49 +277,84 @@ def _still_active(act: np.ndarray, size: np.ndarray, prev: np.ndarray) -> tuple[
     return act[~done], size[~done]
 
 
-def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float) -> np.ndarray:
+def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float, shared: bool = False
+            ) -> tuple[np.ndarray, np.ndarray]:
     """Batched space resection (eq. 9): ``obs`` (B, 2, m, 2) mm, ``control`` (B, m, 3) mm, start ``eo0``
     (B, 2, 6). Minimises the squared image residuals of each photo by Gauss-Newton (each member until its
-    steps are below 1e-12 of the parameters' scale, :func:`_still_active`); returns (B, 2, 6)."""
+    steps are below 1e-12 of the parameters' scale, :func:`_still_active`). ``shared``: every member has
+    the same control points and start, so that the first iteration's Jacobian is computed once.
+
+    Returns
+    -------
+    eo (B, 2, 6), and the Jacobian of the last iteration (B, 2, m, 2, 9) (:func:`_jacobian`)
+    """
     eo = np.array(eo0, dtype=float)
-    B = eo.shape[0]
+    B, m = eo.shape[0], control.shape[1]
     scale = np.array([1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3]) * np.max(np.ptp(control, axis=-2), axis=-1)[:, None, None]
     act, prev = np.arange(B), np.full(B, np.inf)
-    for _ in range(_ITERATIONS):
-        ctrl, e = control[act][:, None], eo[act][:, :, None]
-        r = obs[act] - _project(ctrl, e, f)                                # (b, 2, m, 2)
-        J = np.ascontiguousarray(_jacobian(ctrl, e, f)[..., :6]).reshape(act.size, 2, -1, 6)
+    last = np.empty((B, 2, m, 2, 9))
+    for it in range(_ITERATIONS):
+        one = shared and it == 0
+        ctrl, e = (control[:1], eo[:1]) if one else (control[act], eo[act])
+        r = obs[act] - _project(ctrl[:, None], e[:, :, None], f)           # (b, 2, m, 2)
+        Jf = _jacobian(ctrl[:, None], e[:, :, None], f)
+        last[act] = Jf
+        J = np.ascontiguousarray(Jf[..., :6]).reshape(Jf.shape[0], 2, -1, 6)
         Jt = J.swapaxes(-1, -2)
-        step = _solve_scaled(Jt @ J, (Jt @ r.reshape(act.size, 2, -1, 1))[..., 0])
+        if one:  # one normal matrix for the batch: its (Jacobi-scaled) inverse for every right-hand side
+            N = Jt @ J
+            d = np.sqrt(np.einsum("...ii->...i", N))
+            Ninv = np.linalg.inv(N / (d[..., :, None] * d[..., None, :])) / (d[..., :, None] * d[..., None, :])
+            step = (Ninv @ (Jt @ r.reshape(act.size, 2, -1, 1)))[..., 0]
+        else:
+            step = _solve_scaled(Jt @ J, (Jt @ r.reshape(act.size, 2, -1, 1))[..., 0])
         eo[act] += step
         size = (np.abs(step) / np.maximum(scale[act], np.abs(eo[act]))).max(axis=(-1, -2))
         act, prev = _still_active(act, size, prev)
         if act.size == 0:
             break
-    return eo
+    return eo, last
 
 
-def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> np.ndarray:
+def _inverse3(M: np.ndarray) -> np.ndarray:
+    """Inverse of a batch of 3 x 3 matrices (..., 3, 3) by the adjugate (no per-matrix call)."""
+    a, b, c = M[..., 0, 0], M[..., 0, 1], M[..., 0, 2]
+    d, e, g = M[..., 1, 0], M[..., 1, 1], M[..., 1, 2]
+    h, i, k = M[..., 2, 0], M[..., 2, 1], M[..., 2, 2]
+    A, B, C = e * k - g * i, g * h - d * k, d * i - e * h
+    adj = np.stack([A, c * i - b * k, b * g - c * e, B, a * k - c * h, c * d - a * g, C, b * h - a * i, a * e - b * d],
+                   axis=-1)
+    return (adj / (a * A + b * B + c * C)[..., None]).reshape(M.shape)
+
+
+def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> tuple[np.ndarray, np.ndarray]:
     """Batched forward intersection (eq. 9): ``obs`` (B, 2, n, 2) mm, cameras ``eo`` (B, 2, 6), start
     ``X0`` (B, n, 3). Minimises each point's squared image residuals in both photos by Gauss-Newton (each
-    member until its steps are below 1e-12 of its coordinates, :func:`_still_active`); returns (B, n, 3)."""
+    member until its steps are below 1e-12 of its coordinates, :func:`_still_active`).
+
+    Returns
+    -------
+    X (B, n, 3), and the Jacobian of the last iteration (B, 2, n, 2, 9) (:func:`_jacobian`)
+    """
     X = np.array(X0, dtype=float)
     B, n = X.shape[:2]
     act, prev = np.arange(B), np.full(B, np.inf)
+    last = np.empty((B, 2, n, 2, 9))
     for _ in range(_ITERATIONS):
         Xa, e = X[act][:, None], eo[act][:, :, None]
         r = obs[act] - _project(Xa, e, f)                                  # (b, 2, n, 2)
-        J = _jacobian(Xa, e, f)[..., 6:]                                   # (b, 2, n, 2, 3)
-        A = np.ascontiguousarray(J.transpose(0, 2, 1, 3, 4)).reshape(act.size, n, 4, 3)
+        Jf = _jacobian(Xa, e, f)
+        last[act] = Jf
+        A = np.ascontiguousarray(Jf[..., 6:].transpose(0, 2, 1, 3, 4)).reshape(act.size, n, 4, 3)
         At = A.swapaxes(-1, -2)
         g = At @ r.transpose(0, 2, 1, 3).reshape(act.size, n, 4, 1)
-        step = np.linalg.solve(At @ A, g)[..., 0]
+        step = (_inverse3(At @ A) @ g)[..., 0]
         X[act] += step
         size = (np.abs(step) / np.maximum(1.0, np.abs(X[act]))).max(axis=(-1, -2))
         act, prev = _still_active(act, size, prev)
         if act.size == 0:
             break
-    return X
+    return X, last
 
 
 # ----------------------------------------------------------------------------------------------
@@ -363,17 +398,18 @@ def _weight_sigma(sigma: float, pixel: float) -> float:
     return sigma if sigma > 0 else 1e-3 * pixel
 
 
-def _covariance(ctrl: np.ndarray, X: np.ndarray, eo: np.ndarray, f: float, sigma: float,
-                control_sigma: float) -> np.ndarray:
-    """Joint first-order covariance (B, 3n, 3n) of the intersected points ``X`` (B, n, 3).
+def _covariance(Jc: np.ndarray, Jt: np.ndarray, sigma: float, control_sigma: float) -> np.ndarray:
+    """Joint first-order covariance (B, 3n, 3n) of the intersected points.
 
     Resection: ``d eo_c = N_c^-1 J_c^T (d x_c - J_C,c d C)``; intersection of point ``i``:
     ``d X_i = M_i^-1 A_i^T (d x_i - E_i d eo)``; image noise ``sigma`` (mm) on every image coordinate,
-    ``control_sigma`` (mm) on every control coordinate, both photos sharing the control points.
+    ``control_sigma`` (mm) on every control coordinate, both photos sharing the control points. ``Jc``
+    (B, 2, m, 2, 9) and ``Jt`` (B, 2, n, 2, 9) are eq. 9's Jacobians (:func:`_jacobian`) of the control
+    and the intersected points at the solution (the last Gauss-Newton iterations', within their
+    convergence tolerance).
     """
-    B, m = ctrl.shape[:2]
-    n = X.shape[1]
-    Jc = _jacobian(ctrl[:, None], eo[:, :, None], f)                       # (B, 2, m, 2, 9)
+    B, m = Jc.shape[0], Jc.shape[2]
+    n = Jt.shape[2]
     Je = Jc[..., :6].reshape(B, 2, 2 * m, 6)
     Nc_inv = np.linalg.inv(Je.swapaxes(-1, -2) @ Je)                       # (B, 2, 6, 6)
     cov_eo = np.zeros((B, 12, 12))
@@ -383,9 +419,8 @@ def _covariance(ctrl: np.ndarray, X: np.ndarray, eo: np.ndarray, f: float, sigma
         JtJC = (Jc[..., :6].swapaxes(-1, -2) @ Jc[..., 6:]).transpose(0, 1, 3, 2, 4).reshape(B, 2, 6, 3 * m)
         G = -(Nc_inv @ JtJC).reshape(B, 12, 3 * m)
         cov_eo += control_sigma**2 * (G @ G.swapaxes(-1, -2))
-    Jt = _jacobian(X[:, None], eo[:, :, None], f)                           # (B, 2, n, 2, 9)
     A = Jt[..., 6:].transpose(0, 2, 1, 3, 4)                                 # (B, n, 2, 2, 3)
-    M_inv = np.linalg.inv(A.reshape(B, n, 4, 3).swapaxes(-1, -2) @ A.reshape(B, n, 4, 3))   # (B, n, 3, 3)
+    M_inv = _inverse3(A.reshape(B, n, 4, 3).swapaxes(-1, -2) @ A.reshape(B, n, 4, 3))      # (B, n, 3, 3)
     AtE = (A.swapaxes(-1, -2) @ Jt[..., :6].transpose(0, 2, 1, 3, 4))                   # (B, n, 2, 3, 6)
     AtE = AtE.transpose(0, 1, 3, 2, 4).reshape(B, n, 3, 12)
     H = -(M_inv @ AtE).reshape(B, 3 * n, 12)
@@ -426,10 +461,10 @@ def simulate(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) 
     ctrl = ctrl_true + knobs.control_sigma * rng.standard_normal((B, m, 3))
     obs_c = ideal_c + sigma * rng.standard_normal((B, 2, m, 2))
     obs_t = ideal_t + sigma * rng.standard_normal((B, 2, n, 2))
-    eo = _resect(obs_c, ctrl, np.broadcast_to(eo_true, (B, 2, 6)), f)
-    X = _intersect(obs_t, eo, np.broadcast_to(truth, (B, n, 3)), f)
+    eo, Jc = _resect(obs_c, ctrl, np.broadcast_to(eo_true, (B, 2, 6)), f, shared=knobs.control_sigma == 0)
+    X, Jt = _intersect(obs_t, eo, np.broadcast_to(truth, (B, n, 3)), f)
     ws = _weight_sigma(sigma, setup.pixel)
-    cov = _covariance(ctrl, X, eo, f, ws, knobs.control_sigma)
+    cov = _covariance(Jc, Jt, ws, knobs.control_sigma)
     return Chain(setup=setup, knobs=knobs, angles=angles, truth=truth, control_images=obs_c, test_images=obs_t,
                  control=ctrl, orientation=eo, points=X, covariance=cov, sigma=sigma, weight_sigma=ws)
 
@@ -549,8 +584,11 @@ def _tilt(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[n
     return u2, v2
 
 
-def _start(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    c, R, _ = E.geometric(points)
+def _start(points: np.ndarray, geometric: tuple[np.ndarray, np.ndarray] | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit (:func:`rotref.estimators.geometric`, or its result ``geometric``) in the points'
+    plane, with the points' angles."""
+    c, R = E.geometric(points)[:2] if geometric is None else (np.array(geometric[0]), np.array(geometric[1]))
     _, normal, _ = E.fit_plane(points)
     u, v, t = _frame(points, c, normal)
     return c, u, v, R, t
@@ -565,13 +603,14 @@ _Circle = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 """A batch of circles with their points' angles: ``(c (B, 3), u (B, 3), v (B, 3), R (B,), t (B, n))``."""
 
 
-def _mahalanobis(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS) -> _Circle:
-    """:func:`mahalanobis_fit` with its plane and angles: Gauss-Newton from the geometric fit, each
-    member iterated until its own centre and radius steps are below 1e-12 (then left alone)."""
+def _mahalanobis(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS,
+                 geometric: tuple[np.ndarray, np.ndarray] | None = None) -> _Circle:
+    """:func:`mahalanobis_fit` with its plane and angles: Gauss-Newton from the geometric fit (or its
+    result ``geometric``), each member until its own steps are small (:func:`_still_active`)."""
     X = np.asarray(points, dtype=float)
     B, k = X.shape[:2]
     W = np.linalg.inv(covariance)
-    c, u, v, R, t = _start(X)
+    c, u, v, R, t = _start(X, geometric)
     act, prev = np.arange(B), np.full(B, np.inf)
     diag = (np.arange(k), slice(None), 6 + np.arange(k))
     for _ in range(iterations):
@@ -800,7 +839,7 @@ def estimate(chain: Chain) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     s = chain.setup
     out["paper_weighted"] = paper_weighted(X, chain.test_images, chain.orientation, s.focal_length,
                                            s.principal_point, s.distortion, out["paper_equal_weight"][0])
-    circle = _mahalanobis(X, chain.covariance)
+    circle = _mahalanobis(X, chain.covariance, geometric=out["geometric"])
     out["mahalanobis"] = (circle[0], circle[3])
     c, _, _, R, _ = _image_ml(chain, circle)
     out["image_ml"] = (c, R)

@@ -94,6 +94,96 @@ def test_optimal_estimators_reach_the_bound_at_small_noise(name, n, control):
         assert r["radius_ratio"] >= 1 - 4 * r["radius_ratio_se"], est
 
 
+def _whitened_residuals(chain, b, p, k, free_c):
+    """The circle-constrained adjustment's whitened residuals of member ``b`` at the parameters ``p``
+    ``(eo_1, eo_2, c, a, b, R, t, [C])`` (the plane tilted from the member's start frame by ``a, b``)."""
+    s, cs = chain.setup, chain.knobs.control_sigma
+    eo = p[:12].reshape(1, 2, 6)
+    u, v = S._tilt(_FRAME[0][b:b + 1], _FRAME[1][b:b + 1], p[15:16], p[16:17])
+    t = p[18:18 + k]
+    P = p[12:15] + p[17] * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * v)
+    C = p[18 + k:].reshape(-1, 3) if free_c else chain.control[b]
+    r = [(chain.control_images[b] - S._project(C[None], eo[0][:, None], s.focal_length)).ravel() / chain.weight_sigma,
+         (chain.test_images[b] - S._project(P[None], eo[0][:, None], s.focal_length)).ravel() / chain.weight_sigma]
+    if free_c:
+        r.append((chain.control[b] - C).ravel() / cs)
+    return np.concatenate(r)
+
+
+_FRAME = [None, None]
+
+
+def _dense_jacobian(eo, c, u, v, R, t, ctrl, f, sigma, control_sigma):
+    """The adjustment's whole whitened Jacobian, dense (B, rows, parameters), assembled row by row from
+    the analytic pieces: parameters ``(eo_1, eo_2, c, a, b, R, t, [C])``, rows ``(control images, arc
+    images, [control coordinates])`` (the form the reduced normal equations must equal)."""
+    B, k = t.shape
+    m = ctrl.shape[1]
+    free_c = control_sigma > 0
+    npar = 18 + k + (3 * m if free_c else 0)
+    rows = 4 * m + 4 * k + (3 * m if free_c else 0)
+    P = S._on_circle(c, u, v, R, t)
+    Jc_full = S._jacobian(ctrl[:, None], eo[:, :, None], f)                    # (B, 2, m, 2, 9)
+    Jt_full = S._jacobian(P[:, None], eo[:, :, None], f)                        # (B, 2, k, 2, 9)
+    model = np.concatenate([S._project(ctrl[:, None], eo[:, :, None], f).reshape(B, -1),
+                            S._project(P[:, None], eo[:, :, None], f).reshape(B, -1)], axis=-1)
+    J = np.zeros((B, rows, npar))
+    for cam in range(2):
+        J[:, 2 * m * cam:2 * m * (cam + 1), 6 * cam:6 * cam + 6] = Jc_full[:, cam, ..., :6].reshape(B, 2 * m, 6)
+        r0 = 4 * m + 2 * k * cam
+        J[:, r0:r0 + 2 * k, 6 * cam:6 * cam + 6] = Jt_full[:, cam, ..., :6].reshape(B, 2 * k, 6)
+    dP, dPt = S._circle_jacobian(u, v, R, t)
+    J[:, 4 * m:4 * m + 4 * k, 12:18] = (Jt_full[..., 6:] @ dP[:, None]).reshape(B, 4 * k, 6)
+    jt = (Jt_full[..., 6:] @ dPt[:, None, :, :, None])[..., 0]                # (B, 2, k, 2)
+    J[:, 4 * m:4 * m + 4 * k, 18:18 + k] = (jt[..., None] * np.eye(k)[:, None, :]).reshape(B, 4 * k, k)
+    if free_c:
+        blk = Jc_full[..., 6:][:, :, :, :, None, :] * np.eye(m)[None, None, :, None, :, None]
+        J[:, :4 * m, 18 + k:] = blk.reshape(B, 4 * m, 3 * m)
+        J[:, 4 * m + 4 * k:, 18 + k:] = np.eye(3 * m)
+    J[:, :4 * m + 4 * k] /= sigma
+    if free_c:
+        J[:, 4 * m + 4 * k:] /= control_sigma
+    return model, J
+
+
+@pytest.mark.parametrize("control", [0.0, 0.5])
+def test_reduced_normal_equations_are_the_dense_ones(control):
+    # the adjustment's reduced (Schur) normal equations give the Gauss-Newton step of the full dense
+    # problem and its information matrix; the dense Jacobian's columns are the central differences of
+    # the whitened residuals
+    s = S.configuration("verification")
+    chain = S.simulate(s, S.Knobs(sigma_px=0.5, control_sigma=control), 3, np.random.default_rng(8))
+    c, u, v, R, t = S._mahalanobis(chain.points, chain.covariance)
+    _FRAME[:] = [u, v]
+    k = t.shape[1]
+    free_c = control > 0
+    weight = (chain.weight_sigma / control) ** 2 if free_c else None
+    Sr, g, back = S._ml_normal(chain.orientation, (c, u, v, R, t), chain.control, chain.control_images,
+                               chain.test_images, chain.control, s.focal_length, weight)
+    glob = np.linalg.solve(Sr, g[..., None])[..., 0]
+    dt, dC = back(glob)
+    _, Jd = _dense_jacobian(chain.orientation, c, u, v, R, t, chain.control, s.focal_length, chain.weight_sigma,
+                            control)
+    for b in range(len(c)):
+        p0 = np.concatenate([chain.orientation[b].ravel(), c[b], [0.0, 0.0], [R[b]], t[b]]
+                            + ([chain.control[b].ravel()] if free_c else []))
+        scale = np.maximum(1e-3, np.abs(p0)) * 1e-5
+        for j in range(p0.size):
+            e = np.zeros_like(p0)
+            e[j] = scale[j]
+            fd = -(_whitened_residuals(chain, b, p0 + e, k, free_c)
+                   - _whitened_residuals(chain, b, p0 - e, k, free_c)) / (2 * scale[j])
+            assert np.abs(fd - Jd[b, :, j]).max() <= 1e-6 * np.abs(Jd[b, :, j]).max(), j
+        r = _whitened_residuals(chain, b, p0, k, free_c)
+        dense = np.linalg.lstsq(Jd[b], r, rcond=None)[0]
+        step = np.concatenate([glob[b], dt[b]] + ([dC[b].ravel()] if free_c else []))
+        np.testing.assert_allclose(step, dense, rtol=1e-8, atol=1e-10 * np.abs(dense).max())
+        # the reduced matrix is the information of the global parameters (the bound's)
+        cov = np.linalg.inv(Jd[b].T @ Jd[b])[:18, :18]
+        np.testing.assert_allclose(np.linalg.inv(Sr[b] / chain.weight_sigma**2), cov, rtol=1e-7,
+                                   atol=1e-9 * np.abs(cov).max())
+
+
 def _small_tasks():
     return S.sweep_tasks((0.5,), (3, 4), (None,), trials=40, seed=5, experiments=paper.EXPERIMENTS)
 
