@@ -437,8 +437,8 @@ def simulate(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) 
     Per trial: the control and arc points are projected into both photos (eq. 9), optionally distorted
     (:func:`_distort`), perturbed by ``knobs.sigma_px`` pixels of Gaussian noise per coordinate; the
     control points' coordinates by ``knobs.control_sigma`` mm; each photo is resected from its control
-    images (Gauss-Newton from the true orientation, converged to 1e-12), every arc point intersected, and
-    their joint covariance propagated (:func:`_covariance`). Draws: control-point noise, then image
+    images (Gauss-Newton from the true orientation, converged to 1e-12, :func:`_still_active`), every arc
+    point intersected, and their joint covariance propagated (:func:`_covariance`). Draws: control-point noise, then image
     noise of the control images, then of the arc images, all from ``rng``.
 
     Returns
@@ -639,7 +639,8 @@ def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int 
     joint covariance of all points (B, 3n, 3n); minimised over the centre ``c``, the plane (unit ``u, v``),
     the radius ``R`` and every point's angle ``t_i``: ``(X - P)^T Sigma^-1 (X - P)`` (mm^2 / mm^2). Gauss-
     Newton from the geometric fit (:func:`rotref.estimators.geometric`), each member until its centre and
-    radius steps are below 1e-12 of its centre's size.
+    radius steps are below 1e-12 of its centre's size or the next is predicted to be
+    (:func:`_still_active`).
 
     Optimal given the points alone. The points are not a sufficient statistic of the measurement: under
     the circle constraint the arc images also inform the orientations, which only
@@ -680,46 +681,41 @@ def _ml_normal(eo: np.ndarray, circle: _Circle, ctrl: np.ndarray, obs_c: np.ndar
     pts = np.concatenate([ctrl, P], axis=1)[:, None]                          # (B, 1, m + k, 3)
     r = np.concatenate([obs_c, obs_t], axis=2) - _project(pts, eo[:, :, None], f)   # (B, 2, m + k, 2)
     Jf = _jacobian(pts, eo[:, :, None], f)                                    # (B, 2, m + k, 2, 9)
-    Je = np.ascontiguousarray(Jf[..., :6])                                     # d/d eo of the photo
-    Jet = Je[:, :, m:]                                                         # (B, 2, k, 2, 6)
-    JX = np.ascontiguousarray(Jf[:, :, m:, :, 6:])                             # (B, 2, k, 2, 3)
-    rt = np.ascontiguousarray(r[:, :, m:])                                     # (B, 2, k, 2)
+    # each arc point's four image coordinates (photo 1 x, y, photo 2 x, y) against the global
+    # parameters, K (B, k, 4, 18), and its angle, h (B, k, 4)
+    JX = Jf[:, :, m:, :, 6:].transpose(0, 2, 1, 3, 4).reshape(B, k, 4, 3)
     dP, dPt = _circle_jacobian(u, v, R, t)                                     # (B, k, 3, 6), (B, k, 3)
-    G = JX @ dP[:, None]                                                       # (B, 2, k, 2, 6): d/d(c, a, b, R)
-    dPt = dPt[:, None, :, None]
-    h = JX[..., 0] * dPt[..., 0] + JX[..., 1] * dPt[..., 1] + JX[..., 2] * dPt[..., 2]   # (B, 2, k, 2): d/d t_i
-    Jeflat = Je.reshape(B, 2, -1, 6)
-    S = np.empty((B, 18, 18))
-    b = np.empty((B, 18))
-    Ueg = Jet.reshape(B, 2, 2 * k, 6).swapaxes(-1, -2) @ G.reshape(B, 2, 2 * k, 6)   # (B, 2, 6, 6)
-    Uee = Jeflat.swapaxes(-1, -2) @ Jeflat
-    S[:, :6, 6:12] = 0.0
-    S[:, 6:12, :6] = 0.0
-    for cam in range(2):
-        sl = slice(6 * cam, 6 * cam + 6)
-        S[:, sl, sl] = Uee[:, cam]
-        S[:, sl, 12:] = Ueg[:, cam]
-        S[:, 12:, sl] = Ueg[:, cam].swapaxes(-1, -2)
-    G2 = G.reshape(B, 4 * k, 6)
-    S[:, 12:, 12:] = G2.swapaxes(-1, -2) @ G2
-    b[:, :12] = np.einsum("bcpx,bcp->bcx", Jeflat, r.reshape(B, 2, -1)).reshape(B, 12)
-    b[:, 12:] = np.einsum("bpx,bp->bx", G2, rt.reshape(B, -1))
-    # the angles: V_i = sum h^2, W_i = (d/d eo_1, d/d eo_2, d/d g) . h
-    V = np.einsum("bckr,bckr->bk", h, h)
-    Wt = np.empty((B, k, 18))
-    Wt[..., :12] = np.einsum("bckrx,bckr->bkcx", Jet, h).reshape(B, k, 12)
-    Wt[..., 12:] = np.einsum("bckrx,bckr->bkx", G, h)
-    bt = np.einsum("bckr,bckr->bk", h, rt)
-    WV = Wt / V[..., None]
-    S -= np.ascontiguousarray(WV.swapaxes(-1, -2)) @ Wt
-    b -= np.einsum("bkx,bk->bx", WV, bt)
+    K = np.zeros((B, k, 4, 18))
+    Jet = Jf[:, :, m:, :, :6]                                                  # (B, 2, k, 2, 6)
+    K[:, :, :2, :6] = Jet[:, 0]
+    K[:, :, 2:, 6:12] = Jet[:, 1]
+    K[..., 12:] = JX @ dP
+    h = (JX @ dPt[..., None])[..., 0]
+    rt = r[:, :, m:].transpose(0, 2, 1, 3).reshape(B, k, 4)
+    # the angles eliminated: V_i = h_i . h_i, W_i = K_i^T h_i; the rows projected off h_i
+    V = np.einsum("bkr,bkr->bk", h, h)
+    Wt = (h[:, :, None, :] @ K)[:, :, 0]                                       # (B, k, 18)
+    bt = np.einsum("bkr,bkr->bk", h, rt)
+    K -= h[..., None] * (Wt / V[..., None])[:, :, None, :]
+    Kp = K.reshape(B, 4 * k, 18)
+    rp = (rt - h * (bt / V)[..., None]).reshape(B, 4 * k, 1)
+    S = Kp.swapaxes(-1, -2) @ Kp
+    b = (Kp.swapaxes(-1, -2) @ rp)[..., 0]
+    Jc = np.ascontiguousarray(Jf[:, :, :m, :, :6]).reshape(B, 2, 2 * m, 6)    # the control images
+    rc = r[:, :, :m].reshape(B, 2, 2 * m, 1)
+    Jct = Jc.swapaxes(-1, -2)
+    Ucc = Jct @ Jc
+    bc = (Jct @ rc)[..., 0]
+    S[:, :6, :6] += Ucc[:, 0]
+    S[:, 6:12, 6:12] += Ucc[:, 1]
+    b[:, :12] += bc.reshape(B, 12)
     if weight is None:
         def back(step: np.ndarray) -> tuple[np.ndarray, None]:
             return (bt - np.einsum("bkx,bx->bk", Wt, step)) / V, None
         return S, b, back
     # the control points: V_j = sum JX^T JX + w I (3 x 3), W_j = sum Je^T JX (12 x 3)
     JXc = Jf[:, :, :m, :, 6:]                                                  # (B, 2, m, 2, 3)
-    Jec = Je[:, :, :m]
+    Jec = Jf[:, :, :m, :, :6]
     rc = r[:, :, :m]
     VC = np.einsum("bcjrx,bcjry->bjxy", JXc, JXc) + weight * np.eye(3)
     WC = np.einsum("bcjrx,bcjry->bjcxy", Jec, JXc).reshape(B, m, 12, 3)
@@ -748,7 +744,8 @@ def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None =
     points), the sum of squared whitened residuals. Gauss-Newton on the reduced normal equations
     (:func:`_ml_normal`) from the resected orientations and :func:`mahalanobis_fit` (its centre, plane,
     radius and angles; or ``start``'s centre and radius in the points' plane), each member until its
-    centre and radius steps are below 1e-12 of its centre's size. Residual lens distortion is not in the
+    centre and radius steps are below 1e-12 of its centre's size or the next is predicted to be
+    (:func:`_still_active`). Residual lens distortion is not in the
     model (it is what the model does not know).
 
     Returns
