@@ -294,11 +294,12 @@ def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float, sha
     act, prev = np.arange(B), np.full(B, np.inf)
     last = np.empty((B, 2, m, 2, 9))
     for it in range(_ITERATIONS):
+        sel = slice(None) if act.size == B else act  # views while every member is active
         one = shared and it == 0
-        ctrl, e = (control[:1], eo[:1]) if one else (control[act], eo[act])
-        r = obs[act] - _project(ctrl[:, None], e[:, :, None], f)           # (b, 2, m, 2)
+        ctrl, e = (control[:1], eo[:1]) if one else (control[sel], eo[sel])
+        r = obs[sel] - _project(ctrl[:, None], e[:, :, None], f)           # (b, 2, m, 2)
         Jf = _jacobian(ctrl[:, None], e[:, :, None], f)
-        last[act] = Jf
+        last[sel] = Jf
         J = np.ascontiguousarray(Jf[..., :6]).reshape(Jf.shape[0], 2, -1, 6)
         Jt = J.swapaxes(-1, -2)
         if one:  # one normal matrix for the batch: its (Jacobi-scaled) inverse for every right-hand side
@@ -308,8 +309,8 @@ def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float, sha
             step = (Ninv @ (Jt @ r.reshape(act.size, 2, -1, 1)))[..., 0]
         else:
             step = _solve_scaled(Jt @ J, (Jt @ r.reshape(act.size, 2, -1, 1))[..., 0])
-        eo[act] += step
-        size = (np.abs(step) / np.maximum(scale[act], np.abs(eo[act]))).max(axis=(-1, -2))
+        eo[sel] += step
+        size = (np.abs(step) / np.maximum(scale[sel], np.abs(eo[sel]))).max(axis=(-1, -2))
         act, prev = _still_active(act, size, prev)
         if act.size == 0:
             break
@@ -341,16 +342,17 @@ def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> tup
     act, prev = np.arange(B), np.full(B, np.inf)
     last = np.empty((B, 2, n, 2, 9))
     for _ in range(_ITERATIONS):
-        Xa, e = X[act][:, None], eo[act][:, :, None]
-        r = obs[act] - _project(Xa, e, f)                                  # (b, 2, n, 2)
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        Xa, e = X[sel][:, None], eo[sel][:, :, None]
+        r = obs[sel] - _project(Xa, e, f)                                  # (b, 2, n, 2)
         Jf = _jacobian(Xa, e, f)
-        last[act] = Jf
+        last[sel] = Jf
         A = np.ascontiguousarray(Jf[..., 6:].transpose(0, 2, 1, 3, 4)).reshape(act.size, n, 4, 3)
         At = A.swapaxes(-1, -2)
         g = At @ r.transpose(0, 2, 1, 3).reshape(act.size, n, 4, 1)
         step = (_inverse3(At @ A) @ g)[..., 0]
-        X[act] += step
-        size = (np.abs(step) / np.maximum(1.0, np.abs(X[act]))).max(axis=(-1, -2))
+        X[sel] += step
+        size = (np.abs(step) / np.maximum(1.0, np.abs(X[sel]))).max(axis=(-1, -2))
         act, prev = _still_active(act, size, prev)
         if act.size == 0:
             break
@@ -614,18 +616,19 @@ def _mahalanobis(points: np.ndarray, covariance: np.ndarray, iterations: int = _
     act, prev = np.arange(B), np.full(B, np.inf)
     diag = (np.arange(k), slice(None), 6 + np.arange(k))
     for _ in range(iterations):
-        ca, ua, va, Ra, ta = c[act], u[act], v[act], R[act], t[act]
-        r = (X[act] - _on_circle(ca, ua, va, Ra, ta)).reshape(act.size, 3 * k)
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        ca, ua, va, Ra, ta = c[sel], u[sel], v[sel], R[sel], t[sel]
+        r = (X[sel] - _on_circle(ca, ua, va, Ra, ta)).reshape(act.size, 3 * k)
         Jc, Jt = _circle_jacobian(ua, va, Ra, ta)
         J = np.zeros((act.size, k, 3, 6 + k))
         J[..., :6] = Jc
         J.transpose(1, 2, 3, 0)[diag] = Jt.transpose(1, 2, 0)
         J = J.reshape(act.size, 3 * k, 6 + k)
-        WJ = W[act] @ J
+        WJ = W[sel] @ J
         step = _solve_scaled(J.swapaxes(-1, -2) @ WJ, (WJ.swapaxes(-1, -2) @ r[..., None])[..., 0])
-        c[act], R[act], t[act] = ca + step[:, :3], Ra + step[:, 5], ta + step[:, 6:]
-        u[act], v[act] = _tilt(ua, va, step[:, 3], step[:, 4])
-        act, prev = _still_active(act, _circle_step(step[:, [0, 1, 2, 5]], c[act]), prev)
+        c[sel], R[sel], t[sel] = ca + step[:, :3], Ra + step[:, 5], ta + step[:, 6:]
+        u[sel], v[sel] = _tilt(ua, va, step[:, 3], step[:, 4])
+        act, prev = _still_active(act, _circle_step(step[:, [0, 1, 2, 5]], c[sel]), prev)
         if act.size == 0:
             break
     return c, u, v, R, t
@@ -774,17 +777,18 @@ def _image_ml(chain: Chain, circle: _Circle, iterations: int = _ITERATIONS) -> _
     f = chain.setup.focal_length
     act, prev = np.arange(B), np.full(B, np.inf)
     for _ in range(iterations):
-        ca, ua, va, Ra, ta = c[act], u[act], v[act], R[act], t[act]
-        S, g, back = _ml_normal(eo[act], (ca, ua, va, Ra, ta), ctrl[act], chain.control_images[act],
-                                chain.test_images[act], chain.control[act], f, weight)
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        ca, ua, va, Ra, ta = c[sel], u[sel], v[sel], R[sel], t[sel]
+        S, g, back = _ml_normal(eo[sel], (ca, ua, va, Ra, ta), ctrl[sel], chain.control_images[sel],
+                                chain.test_images[sel], chain.control[sel], f, weight)
         step = _solve_scaled(S, g)
         dt, dC = back(step)
-        eo[act] += step[:, :12].reshape(-1, 2, 6)
-        c[act], R[act], t[act] = ca + step[:, 12:15], Ra + step[:, 17], ta + dt
-        u[act], v[act] = _tilt(ua, va, step[:, 15], step[:, 16])
+        eo[sel] += step[:, :12].reshape(-1, 2, 6)
+        c[sel], R[sel], t[sel] = ca + step[:, 12:15], Ra + step[:, 17], ta + dt
+        u[sel], v[sel] = _tilt(ua, va, step[:, 15], step[:, 16])
         if dC is not None:
-            ctrl[act] += dC
-        act, prev = _still_active(act, _circle_step(step[:, [12, 13, 14, 17]], c[act]), prev)
+            ctrl[sel] += dC
+        act, prev = _still_active(act, _circle_step(step[:, [12, 13, 14, 17]], c[sel]), prev)
         if act.size == 0:
             break
     return c, u, v, R, t
