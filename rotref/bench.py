@@ -726,14 +726,30 @@ def _chain_task(task: Any) -> int:
     return int(task.trials)
 
 
-def _best_rate(run: Callable[[], Any], trials: int, repeat: int) -> float:
-    """Best-of-``repeat`` trials per second of ``run()``."""
-    best = float("inf")
+def _task_cpu(task: Any, complete: bool) -> float:
+    """Run one task, complete (:func:`rotref.simulate.run_task`, as the sweep's pool does) or its chain
+    alone (:func:`_chain_task`): the CPU seconds of this process it took (:func:`time.process_time`)."""
+    from rotref import simulate
+
+    t0 = time.process_time()
+    if complete:
+        simulate.run_task(task)
+    else:
+        _chain_task(task)
+    return time.process_time() - t0
+
+
+def _rates(run: Callable[[], float], trials: int, repeat: int) -> tuple[float, float]:
+    """Best-of-``repeat`` trials per wall-clock second of ``run()`` (which returns the CPU seconds it
+    used), and the trials per CPU second of that best run."""
+    best, cpu = float("inf"), float("inf")
     for _ in range(max(1, repeat)):
         t0 = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - t0)
-    return trials / best
+        used = run()
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, cpu = wall, used
+    return trials / best, trials / cpu
 
 
 def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: int = 3, processes: int = 2,
@@ -744,12 +760,14 @@ def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: 
     included, summarised as a sweep cell is).
 
     The work is the sweep's: independent seeded tasks (:class:`rotref.simulate.Task`, at most
-    ``simulate.CHUNK`` trials each, about ``trials`` in all, a multiple of ``processes`` tasks) run by
-    :func:`rotref.simulate.run_sweep`. ``batched``: every task in this process, one after another;
-    ``pool``: the same tasks in a local pool of ``processes`` spawned processes (the sweep's, warmed first:
-    start-up not counted), the figure for "chains per second on ``processes`` cores"; ``loop``: the same
-    code one trial at a time (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials. Best of
-    ``repeat`` each; the load average is recorded beside them (other work on the machine slows the pool).
+    :data:`rotref.simulate.CHUNK` trials each, about ``trials`` in all, a multiple of ``processes``
+    tasks), each run by :func:`rotref.simulate.run_task`. ``batched``: every task in this process, one
+    after another; ``pool``: the same tasks in a local pool of ``processes`` spawned processes (as the
+    sweep runs them; warmed first, start-up not counted); ``loop``: the same code one trial at a time
+    (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials. Best of ``repeat`` each, in trials
+    per wall-clock second (what the machine gave: other work slows them; the 1-minute load average is
+    recorded before and after) and, ``*_cpu``, per CPU second of the processes that ran them times the
+    number of processes (the rate on cores of their own).
     """
     import math
     import multiprocessing
@@ -763,25 +781,29 @@ def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: 
     tasks = [simulate.Task(experiment, knobs, per_task, 2100000 + i) for i in range(count)]
     total = per_task * count
     load = [float(os.getloadavg()[0])] if hasattr(os, "getloadavg") else []
-    chain_batched = _best_rate(lambda: [_chain_task(t) for t in tasks], total, repeat)
-    batched = _best_rate(lambda: simulate.run_sweep(tasks, workers=1), total, repeat)
+    out: dict[str, Any] = {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(total),
+                           "tasks": int(count), "trials_per_task": int(per_task), "repeat": int(repeat),
+                           "pool_processes": int(processes), "loop_trials": int(loop_trials)}
     with ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn")) as pool:
         warm = [simulate.Task(experiment, knobs, 50, i) for i in range(2 * processes)]
-        simulate.run_sweep(warm, pool=pool)
-        chain_pool = _best_rate(lambda: list(pool.map(_chain_task, tasks)), total, repeat)
-        pool_rate = _best_rate(lambda: simulate.run_sweep(tasks, pool=pool), total, repeat)
+        list(pool.map(_task_cpu, warm, [True] * len(warm)))
+        _task_cpu(warm[0], True)  # this process too: the configuration and first calls not counted
+        for key, complete in (("chain_alone", False), ("complete", True)):
+            batched, batched_cpu = _rates(lambda: sum(_task_cpu(t, complete) for t in tasks), total, repeat)
+            rate, cpu = _rates(lambda: sum(pool.map(_task_cpu, tasks, [complete] * count)), total, repeat)
+            out[key] = {"batched_per_s": float(batched), "batched_per_s_cpu": float(batched_cpu),
+                        "pool_per_s": float(rate), "pool_per_s_cpu": float(cpu * processes)}
     setup = simulate.configuration(experiment)
-    chain_loop = _best_rate(lambda: simulate.trial_loop(setup, knobs, loop_trials, np.random.default_rng(0),
-                                                        estimators=False), loop_trials, 1)
-    loop = _best_rate(lambda: simulate.trial_loop(setup, knobs, loop_trials, np.random.default_rng(0)),
-                      loop_trials, 1)
+    for key, complete in (("chain_alone", False), ("complete", True)):
+        def loop() -> float:
+            t0 = time.process_time()
+            simulate.trial_loop(setup, knobs, loop_trials, np.random.default_rng(0), estimators=complete)
+            return time.process_time() - t0
+        out[key]["loop_per_s"], out[key]["loop_per_s_cpu"] = (float(x) for x in _rates(loop, loop_trials, 1))
     if hasattr(os, "getloadavg"):
         load.append(float(os.getloadavg()[0]))
-    return {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(total), "tasks": int(count),
-            "trials_per_task": int(per_task), "repeat": int(repeat),
-            "batched_chains_per_s": float(batched), "pool_processes": int(processes),
-            "pool_chains_per_s": float(pool_rate), "loop_trials": int(loop_trials),
-            "loop_chains_per_s": float(loop), "batched_over_loop": float(batched / loop),
-            "chain_alone": {"batched_per_s": float(chain_batched), "pool_per_s": float(chain_pool),
-                            "loop_per_s": float(chain_loop)},
-            "load_average_1min": load}
+    c = out["complete"]
+    out.update(batched_chains_per_s=c["batched_per_s"], pool_chains_per_s=c["pool_per_s"],
+               loop_chains_per_s=c["loop_per_s"], batched_over_loop=c["batched_per_s"] / c["loop_per_s"],
+               load_average_1min=load)
+    return out

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -977,28 +976,24 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     return [{**head, **row} for row in summarise(results, setup, b)]
 
 
-def run_sweep(tasks: Sequence[Task], scheduler: str | None = None, workers: int = 2,
-              pool: Executor | None = None) -> list[dict[str, Any]]:
+def run_sweep(tasks: Sequence[Task], scheduler: str | None = None, workers: int = 2) -> list[dict[str, Any]]:
     """Every task's rows, in task order: in a local process pool of ``workers`` processes (``workers=1``:
-    in this process), in a running ``pool`` (a :class:`concurrent.futures.Executor`, e.g. the benchmark's
-    warmed one), or on the ``dask.distributed`` scheduler at ``scheduler`` (``tcp://host:port``) or a
-    :class:`distributed.Client`-compatible address. The rows do not depend on where a task ran."""
+    in this process), or on the ``dask.distributed`` scheduler at ``scheduler`` (``tcp://host:port``) or
+    a :class:`distributed.Client`-compatible address. The rows do not depend on where a task ran."""
     if scheduler is not None:
         from distributed import Client
 
         with Client(scheduler, timeout="10s") as client:
             futures = client.map(run_task, list(tasks), pure=False)
             out = client.gather(futures)
-    elif pool is not None:
-        out = list(pool.map(run_task, tasks))
     elif workers <= 1:
         out = [run_task(t) for t in tasks]
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as own:
-            out = list(own.map(run_task, tasks))
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            out = list(pool.map(run_task, tasks))
     return [row for rows in out for row in rows]
 
 
