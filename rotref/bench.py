@@ -712,46 +712,98 @@ def main(argv: list[str] | None = None) -> int:
 # the whole simulated measurement (rotref.simulate, issue 21)
 
 
-def _timed_chains(experiment: str, trials: int, n: int, repeat: int) -> float:
-    """Best-of-``repeat`` complete chains per second of one batched call (simulate + every estimator)."""
+def _chain_task(task: Any) -> int:
+    """The chain of a :class:`rotref.simulate.Task` without the estimators (in chunks like
+    :func:`rotref.simulate.run_task`, from the task's own generator): the number of trials run."""
     from rotref import simulate
 
-    setup = simulate.configuration(experiment)
-    knobs = simulate.Knobs(sigma_px=0.5, n=n)
-    best = float("inf")
-    for k in range(repeat):
-        rng = np.random.default_rng(k)
+    setup = simulate.configuration(task.experiment)
+    rng = np.random.default_rng(np.random.SeedSequence(task.seed))
+    left = task.trials
+    while left > 0:
+        simulate.simulate(setup, task.knobs, min(left, simulate.CHUNK), rng)
+        left -= min(left, simulate.CHUNK)
+    return int(task.trials)
+
+
+def _task_cpu(task: Any, complete: bool) -> float:
+    """Run one task, complete (:func:`rotref.simulate.run_task`, as the sweep's pool does) or its chain
+    alone (:func:`_chain_task`): the CPU seconds of this process it took (:func:`time.process_time`)."""
+    from rotref import simulate
+
+    t0 = time.process_time()
+    if complete:
+        simulate.run_task(task)
+    else:
+        _chain_task(task)
+    return time.process_time() - t0
+
+
+def _rates(run: Callable[[], float], trials: int, repeat: int) -> tuple[float, float]:
+    """Best-of-``repeat`` trials per wall-clock second of ``run()`` (which returns the CPU seconds it
+    used), and the trials per CPU second of that best run."""
+    best, cpu = float("inf"), float("inf")
+    for _ in range(max(1, repeat)):
         t0 = time.perf_counter()
-        simulate.estimate(simulate.simulate(setup, knobs, trials, rng))
-        best = min(best, time.perf_counter() - t0)
-    return trials / best
+        used = run()
+        wall = time.perf_counter() - t0
+        if wall < best:
+            best, cpu = wall, used
+    return trials / best, trials / cpu
 
 
 def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: int = 3, processes: int = 2,
                 experiment: str = "verification") -> dict[str, Any]:
-    """Complete simulated measurements per second (:mod:`rotref.simulate`): project, noise, resect both
-    photos, intersect, propagate the covariance, then every estimator of
-    :data:`rotref.simulate.ESTIMATOR_NAMES` (the two optimal fits included), at 0.5 px and ``n`` points.
+    """Simulated measurements per second (:mod:`rotref.simulate`) at 0.5 px and ``n`` points, the chain
+    alone (project, noise, resect both photos, intersect, propagate the covariance) and complete (the
+    chain and every estimator of :data:`rotref.simulate.ESTIMATOR_NAMES`, the two optimal fits
+    included, summarised as a sweep cell is).
 
-    ``batched``: one call on ``trials`` trials in this process (best of ``repeat``); ``pool``: the same
-    in ``processes`` worker processes at once, their rates added (start-up not counted); ``loop``: the
-    same code one trial at a time (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials.
+    The work is the sweep's: independent seeded tasks (:class:`rotref.simulate.Task`, at most
+    :data:`rotref.simulate.CHUNK` trials each, about ``trials`` in all, a multiple of ``processes``
+    tasks), each run by :func:`rotref.simulate.run_task`. ``batched``: every task in this process, one
+    after another; ``pool``: the same tasks in a local pool of ``processes`` spawned processes (as the
+    sweep runs them; warmed first, start-up not counted); ``loop``: the same code one trial at a time
+    (:func:`rotref.simulate.trial_loop`) on ``loop_trials`` trials. Best of ``repeat`` each, in trials
+    per wall-clock second (what the machine gave: other work slows them; the 1-minute load average is
+    recorded before and after) and, ``*_cpu``, per CPU second of the processes that ran them times the
+    number of processes (the rate on cores of their own).
     """
+    import math
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     from rotref import simulate
 
-    batched = _timed_chains(experiment, trials, n, repeat)
+    knobs = simulate.Knobs(sigma_px=0.5, n=n)
+    per_task = max(1, min(simulate.CHUNK, math.ceil(trials / processes)))
+    count = processes * max(1, math.ceil(trials / (processes * per_task)))
+    tasks = [simulate.Task(experiment, knobs, per_task, 2100000 + i) for i in range(count)]
+    total = per_task * count
+    load = [float(os.getloadavg()[0])] if hasattr(os, "getloadavg") else []
+    out: dict[str, Any] = {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(total),
+                           "tasks": int(count), "trials_per_task": int(per_task), "repeat": int(repeat),
+                           "pool_processes": int(processes), "loop_trials": int(loop_trials)}
     with ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn")) as pool:
-        list(pool.map(_timed_chains, [experiment] * processes, [100] * processes, [n] * processes, [1] * processes))
-        rates = list(pool.map(_timed_chains, [experiment] * processes, [trials] * processes, [n] * processes,
-                              [repeat] * processes))
+        warm = [simulate.Task(experiment, knobs, 50, i) for i in range(2 * processes)]
+        list(pool.map(_task_cpu, warm, [True] * len(warm)))
+        _task_cpu(warm[0], True)  # this process too: the configuration and first calls not counted
+        for key, complete in (("chain_alone", False), ("complete", True)):
+            batched, batched_cpu = _rates(lambda: sum(_task_cpu(t, complete) for t in tasks), total, repeat)
+            rate, cpu = _rates(lambda: sum(pool.map(_task_cpu, tasks, [complete] * count)), total, repeat)
+            out[key] = {"batched_per_s": float(batched), "batched_per_s_cpu": float(batched_cpu),
+                        "pool_per_s": float(rate), "pool_per_s_cpu": float(cpu * processes)}
     setup = simulate.configuration(experiment)
-    t0 = time.perf_counter()
-    simulate.trial_loop(setup, simulate.Knobs(sigma_px=0.5, n=n), loop_trials, np.random.default_rng(0))
-    loop = loop_trials / (time.perf_counter() - t0)
-    return {"experiment": experiment, "n": int(n), "sigma_px": 0.5, "trials": int(trials),
-            "batched_chains_per_s": float(batched), "pool_processes": int(processes),
-            "pool_chains_per_s": float(sum(rates)), "loop_trials": int(loop_trials),
-            "loop_chains_per_s": float(loop), "batched_over_loop": float(batched / loop)}
+    for key, complete in (("chain_alone", False), ("complete", True)):
+        def loop() -> float:
+            t0 = time.process_time()
+            simulate.trial_loop(setup, knobs, loop_trials, np.random.default_rng(0), estimators=complete)
+            return time.process_time() - t0
+        out[key]["loop_per_s"], out[key]["loop_per_s_cpu"] = (float(x) for x in _rates(loop, loop_trials, 1))
+    if hasattr(os, "getloadavg"):
+        load.append(float(os.getloadavg()[0]))
+    c = out["complete"]
+    out.update(batched_chains_per_s=c["batched_per_s"], pool_chains_per_s=c["pool_per_s"],
+               loop_chains_per_s=c["loop_per_s"], batched_over_loop=c["batched_per_s"] / c["loop_per_s"],
+               load_average_1min=load)
+    return out

@@ -53,7 +53,7 @@ from rotref.photogrammetry import intersect, resection
 __all__ = ["CONTROL", "BATCH_ESTIMATORS", "ESTIMATOR_NAMES", "Setup", "Knobs", "Chain", "configuration",
            "pixel_size", "arc_angles", "true_points", "simulate", "paper_weighted", "mahalanobis_fit",
            "image_adjustment", "bound", "estimate", "summarise", "Task", "sweep_tasks", "quick_tasks",
-           "run_task", "run_sweep", "trial_loop", "UNITS", "COLUMNS", "rows_csv", "read_csv",
+           "run_task", "run_sweep", "trial_loop", "CHUNK", "UNITS", "COLUMNS", "rows_csv", "read_csv",
            "SWEEPS"]
 
 CONTROL = ("1", "2", "3", "4")
@@ -262,40 +262,100 @@ _ITERATIONS = 30
 _TOL = 1e-12
 
 
-def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float) -> np.ndarray:
+def _still_active(act: np.ndarray, size: np.ndarray, prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The members of ``act`` whose Gauss-Newton iteration goes on, and their step sizes.
+
+    ``size`` (relative to the parameters' scale) is each active member's last step, ``prev`` the one
+    before (``inf`` at first). A member stops when its step is below 1e-12, or when the next step of its
+    linearly converging sequence is predicted to be, ``size^2 / (prev - size)`` (Aitken's estimate of the
+    remaining error, taken only where the steps shrink at least twofold). Stopped members are left alone,
+    so a member's result does not depend on the others in its batch.
+    """
+    shrinks = np.isfinite(prev) & (size < 0.5 * prev)
+    done = (size <= _TOL) | (shrinks & (size * size <= _TOL * (prev - size)))
+    return act[~done], size[~done]
+
+
+def _resect(obs: np.ndarray, control: np.ndarray, eo0: np.ndarray, f: float, shared: bool = False
+            ) -> tuple[np.ndarray, np.ndarray]:
     """Batched space resection (eq. 9): ``obs`` (B, 2, m, 2) mm, ``control`` (B, m, 3) mm, start ``eo0``
-    (B, 2, 6). Minimises the squared image residuals of each photo by Gauss-Newton; returns (B, 2, 6)."""
+    (B, 2, 6). Minimises the squared image residuals of each photo by Gauss-Newton (each member until its
+    steps are below 1e-12 of the parameters' scale, :func:`_still_active`). ``shared``: every member has
+    the same control points and start, so that the first iteration's Jacobian is computed once.
+
+    Returns
+    -------
+    eo (B, 2, 6), and the Jacobian of the last iteration (B, 2, m, 2, 9) (:func:`_jacobian`)
+    """
     eo = np.array(eo0, dtype=float)
+    B, m = eo.shape[0], control.shape[1]
     scale = np.array([1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3]) * np.max(np.ptp(control, axis=-2), axis=-1)[:, None, None]
-    for _ in range(_ITERATIONS):
-        r = obs - _project(control[:, None], eo[:, :, None], f)           # (B, 2, m, 2)
-        J = _jacobian(control[:, None], eo[:, :, None], f)[..., :6].reshape(r.shape[0], 2, -1, 6)
+    act, prev = np.arange(B), np.full(B, np.inf)
+    last = np.empty((B, 2, m, 2, 9))
+    for it in range(_ITERATIONS):
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        one = shared and it == 0
+        ctrl, e = (control[:1], eo[:1]) if one else (control[sel], eo[sel])
+        r = obs[sel] - _project(ctrl[:, None], e[:, :, None], f)           # (b, 2, m, 2)
+        Jf = _jacobian(ctrl[:, None], e[:, :, None], f)
+        last[sel] = Jf
+        J = np.ascontiguousarray(Jf[..., :6]).reshape(Jf.shape[0], 2, -1, 6)
         Jt = J.swapaxes(-1, -2)
-        N = Jt @ J
-        g = (Jt @ r.reshape(r.shape[0], 2, -1, 1))[..., 0]
-        step = _solve_scaled(N, g)
-        eo += step
-        if np.all(np.abs(step) <= _TOL * np.maximum(scale, np.abs(eo))):
+        if one:  # one normal matrix for the batch: its (Jacobi-scaled) inverse for every right-hand side
+            N = Jt @ J
+            d = np.sqrt(np.einsum("...ii->...i", N))
+            Ninv = np.linalg.inv(N / (d[..., :, None] * d[..., None, :])) / (d[..., :, None] * d[..., None, :])
+            step = (Ninv @ (Jt @ r.reshape(act.size, 2, -1, 1)))[..., 0]
+        else:
+            step = _solve_scaled(Jt @ J, (Jt @ r.reshape(act.size, 2, -1, 1))[..., 0])
+        eo[sel] += step
+        size = (np.abs(step) / np.maximum(scale[sel], np.abs(eo[sel]))).max(axis=(-1, -2))
+        act, prev = _still_active(act, size, prev)
+        if act.size == 0:
             break
-    return eo
+    return eo, last
 
 
-def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> np.ndarray:
+def _inverse3(M: np.ndarray) -> np.ndarray:
+    """Inverse of a batch of 3 x 3 matrices (..., 3, 3) by the adjugate (no per-matrix call)."""
+    a, b, c = M[..., 0, 0], M[..., 0, 1], M[..., 0, 2]
+    d, e, g = M[..., 1, 0], M[..., 1, 1], M[..., 1, 2]
+    h, i, k = M[..., 2, 0], M[..., 2, 1], M[..., 2, 2]
+    A, B, C = e * k - g * i, g * h - d * k, d * i - e * h
+    adj = np.stack([A, c * i - b * k, b * g - c * e, B, a * k - c * h, c * d - a * g, C, b * h - a * i, a * e - b * d],
+                   axis=-1)
+    return (adj / (a * A + b * B + c * C)[..., None]).reshape(M.shape)
+
+
+def _intersect(obs: np.ndarray, eo: np.ndarray, X0: np.ndarray, f: float) -> tuple[np.ndarray, np.ndarray]:
     """Batched forward intersection (eq. 9): ``obs`` (B, 2, n, 2) mm, cameras ``eo`` (B, 2, 6), start
-    ``X0`` (B, n, 3). Minimises each point's squared image residuals in both photos; returns (B, n, 3)."""
+    ``X0`` (B, n, 3). Minimises each point's squared image residuals in both photos by Gauss-Newton (each
+    member until its steps are below 1e-12 of its coordinates, :func:`_still_active`).
+
+    Returns
+    -------
+    X (B, n, 3), and the Jacobian of the last iteration (B, 2, n, 2, 9) (:func:`_jacobian`)
+    """
     X = np.array(X0, dtype=float)
+    B, n = X.shape[:2]
+    act, prev = np.arange(B), np.full(B, np.inf)
+    last = np.empty((B, 2, n, 2, 9))
     for _ in range(_ITERATIONS):
-        r = obs - _project(X[:, None], eo[:, :, None], f)                 # (B, 2, n, 2)
-        J = _jacobian(X[:, None], eo[:, :, None], f)[..., 6:]             # (B, 2, n, 2, 3)
-        B, n = X.shape[:2]
-        A = J.transpose(0, 2, 1, 3, 4).reshape(B, n, 4, 3)
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        Xa, e = X[sel][:, None], eo[sel][:, :, None]
+        r = obs[sel] - _project(Xa, e, f)                                  # (b, 2, n, 2)
+        Jf = _jacobian(Xa, e, f)
+        last[sel] = Jf
+        A = np.ascontiguousarray(Jf[..., 6:].transpose(0, 2, 1, 3, 4)).reshape(act.size, n, 4, 3)
         At = A.swapaxes(-1, -2)
-        g = At @ r.transpose(0, 2, 1, 3).reshape(B, n, 4, 1)
-        step = np.linalg.solve(At @ A, g)[..., 0]
-        X += step
-        if np.all(np.abs(step) <= _TOL * np.maximum(1.0, np.abs(X))):
+        g = At @ r.transpose(0, 2, 1, 3).reshape(act.size, n, 4, 1)
+        step = (_inverse3(At @ A) @ g)[..., 0]
+        X[sel] += step
+        size = (np.abs(step) / np.maximum(1.0, np.abs(X[sel]))).max(axis=(-1, -2))
+        act, prev = _still_active(act, size, prev)
+        if act.size == 0:
             break
-    return X
+    return X, last
 
 
 # ----------------------------------------------------------------------------------------------
@@ -339,17 +399,18 @@ def _weight_sigma(sigma: float, pixel: float) -> float:
     return sigma if sigma > 0 else 1e-3 * pixel
 
 
-def _covariance(ctrl: np.ndarray, X: np.ndarray, eo: np.ndarray, f: float, sigma: float,
-                control_sigma: float) -> np.ndarray:
-    """Joint first-order covariance (B, 3n, 3n) of the intersected points ``X`` (B, n, 3).
+def _covariance(Jc: np.ndarray, Jt: np.ndarray, sigma: float, control_sigma: float) -> np.ndarray:
+    """Joint first-order covariance (B, 3n, 3n) of the intersected points.
 
     Resection: ``d eo_c = N_c^-1 J_c^T (d x_c - J_C,c d C)``; intersection of point ``i``:
     ``d X_i = M_i^-1 A_i^T (d x_i - E_i d eo)``; image noise ``sigma`` (mm) on every image coordinate,
-    ``control_sigma`` (mm) on every control coordinate, both photos sharing the control points.
+    ``control_sigma`` (mm) on every control coordinate, both photos sharing the control points. ``Jc``
+    (B, 2, m, 2, 9) and ``Jt`` (B, 2, n, 2, 9) are eq. 9's Jacobians (:func:`_jacobian`) of the control
+    and the intersected points at the solution (the last Gauss-Newton iterations', within their
+    convergence tolerance).
     """
-    B, m = ctrl.shape[:2]
-    n = X.shape[1]
-    Jc = _jacobian(ctrl[:, None], eo[:, :, None], f)                       # (B, 2, m, 2, 9)
+    B, m = Jc.shape[0], Jc.shape[2]
+    n = Jt.shape[2]
     Je = Jc[..., :6].reshape(B, 2, 2 * m, 6)
     Nc_inv = np.linalg.inv(Je.swapaxes(-1, -2) @ Je)                       # (B, 2, 6, 6)
     cov_eo = np.zeros((B, 12, 12))
@@ -359,9 +420,8 @@ def _covariance(ctrl: np.ndarray, X: np.ndarray, eo: np.ndarray, f: float, sigma
         JtJC = (Jc[..., :6].swapaxes(-1, -2) @ Jc[..., 6:]).transpose(0, 1, 3, 2, 4).reshape(B, 2, 6, 3 * m)
         G = -(Nc_inv @ JtJC).reshape(B, 12, 3 * m)
         cov_eo += control_sigma**2 * (G @ G.swapaxes(-1, -2))
-    Jt = _jacobian(X[:, None], eo[:, :, None], f)                           # (B, 2, n, 2, 9)
     A = Jt[..., 6:].transpose(0, 2, 1, 3, 4)                                 # (B, n, 2, 2, 3)
-    M_inv = np.linalg.inv(A.reshape(B, n, 4, 3).swapaxes(-1, -2) @ A.reshape(B, n, 4, 3))   # (B, n, 3, 3)
+    M_inv = _inverse3(A.reshape(B, n, 4, 3).swapaxes(-1, -2) @ A.reshape(B, n, 4, 3))      # (B, n, 3, 3)
     AtE = (A.swapaxes(-1, -2) @ Jt[..., :6].transpose(0, 2, 1, 3, 4))                   # (B, n, 2, 3, 6)
     AtE = AtE.transpose(0, 1, 3, 2, 4).reshape(B, n, 3, 12)
     H = -(M_inv @ AtE).reshape(B, 3 * n, 12)
@@ -378,8 +438,8 @@ def simulate(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) 
     Per trial: the control and arc points are projected into both photos (eq. 9), optionally distorted
     (:func:`_distort`), perturbed by ``knobs.sigma_px`` pixels of Gaussian noise per coordinate; the
     control points' coordinates by ``knobs.control_sigma`` mm; each photo is resected from its control
-    images (Gauss-Newton from the true orientation, converged to 1e-12), every arc point intersected, and
-    their joint covariance propagated (:func:`_covariance`). Draws: control-point noise, then image
+    images (Gauss-Newton from the true orientation, converged to 1e-12, :func:`_still_active`), every arc
+    point intersected, and their joint covariance propagated (:func:`_covariance`). Draws: control-point noise, then image
     noise of the control images, then of the arc images, all from ``rng``.
 
     Returns
@@ -402,10 +462,10 @@ def simulate(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) 
     ctrl = ctrl_true + knobs.control_sigma * rng.standard_normal((B, m, 3))
     obs_c = ideal_c + sigma * rng.standard_normal((B, 2, m, 2))
     obs_t = ideal_t + sigma * rng.standard_normal((B, 2, n, 2))
-    eo = _resect(obs_c, ctrl, np.broadcast_to(eo_true, (B, 2, 6)), f)
-    X = _intersect(obs_t, eo, np.broadcast_to(truth, (B, n, 3)), f)
+    eo, Jc = _resect(obs_c, ctrl, np.broadcast_to(eo_true, (B, 2, 6)), f, shared=knobs.control_sigma == 0)
+    X, Jt = _intersect(obs_t, eo, np.broadcast_to(truth, (B, n, 3)), f)
     ws = _weight_sigma(sigma, setup.pixel)
-    cov = _covariance(ctrl, X, eo, f, ws, knobs.control_sigma)
+    cov = _covariance(Jc, Jt, ws, knobs.control_sigma)
     return Chain(setup=setup, knobs=knobs, angles=angles, truth=truth, control_images=obs_c, test_images=obs_t,
                  control=ctrl, orientation=eo, points=X, covariance=cov, sigma=sigma, weight_sigma=ws)
 
@@ -525,16 +585,52 @@ def _tilt(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[n
     return u2, v2
 
 
-def _start(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    c, R, _ = E.geometric(points)
+def _start(points: np.ndarray, geometric: tuple[np.ndarray, np.ndarray] | None = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit (:func:`rotref.estimators.geometric`, or its result ``geometric``) in the points'
+    plane, with the points' angles."""
+    c, R = E.geometric(points)[:2] if geometric is None else (np.array(geometric[0]), np.array(geometric[1]))
     _, normal, _ = E.fit_plane(points)
     u, v, t = _frame(points, c, normal)
     return c, u, v, R, t
 
 
-def _small(step: np.ndarray, c: np.ndarray) -> bool:
-    """Every member's centre and radius step below 1e-12 of its centre's size (mm)."""
-    return bool(np.all(np.abs(step) <= _TOL * np.maximum(1.0, np.abs(c).max(-1, keepdims=True))))
+def _circle_step(step: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Per member (B,): its centre and radius step relative to its centre's size (mm)."""
+    return (np.abs(step) / np.maximum(1.0, np.abs(c).max(-1, keepdims=True))).max(-1)
+
+
+_Circle = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""A batch of circles with their points' angles: ``(c (B, 3), u (B, 3), v (B, 3), R (B,), t (B, n))``."""
+
+
+def _mahalanobis(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS,
+                 geometric: tuple[np.ndarray, np.ndarray] | None = None) -> _Circle:
+    """:func:`mahalanobis_fit` with its plane and angles: Gauss-Newton from the geometric fit (or its
+    result ``geometric``), each member until its own steps are small (:func:`_still_active`)."""
+    X = np.asarray(points, dtype=float)
+    B, k = X.shape[:2]
+    W = np.linalg.inv(covariance)
+    c, u, v, R, t = _start(X, geometric)
+    act, prev = np.arange(B), np.full(B, np.inf)
+    diag = (np.arange(k), slice(None), 6 + np.arange(k))
+    for _ in range(iterations):
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        ca, ua, va, Ra, ta = c[sel], u[sel], v[sel], R[sel], t[sel]
+        r = (X[sel] - _on_circle(ca, ua, va, Ra, ta)).reshape(act.size, 3 * k)
+        Jc, Jt = _circle_jacobian(ua, va, Ra, ta)
+        J = np.zeros((act.size, k, 3, 6 + k))
+        J[..., :6] = Jc
+        J.transpose(1, 2, 3, 0)[diag] = Jt.transpose(1, 2, 0)
+        J = J.reshape(act.size, 3 * k, 6 + k)
+        WJ = W[sel] @ J
+        step = _solve_scaled(J.swapaxes(-1, -2) @ WJ, (WJ.swapaxes(-1, -2) @ r[..., None])[..., 0])
+        c[sel], R[sel], t[sel] = ca + step[:, :3], Ra + step[:, 5], ta + step[:, 6:]
+        u[sel], v[sel] = _tilt(ua, va, step[:, 3], step[:, 4])
+        act, prev = _still_active(act, _circle_step(step[:, [0, 1, 2, 5]], c[sel]), prev)
+        if act.size == 0:
+            break
+    return c, u, v, R, t
 
 
 def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int = _ITERATIONS
@@ -544,7 +640,9 @@ def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int 
     Functional model: ``X_i = c + R (cos t_i u + sin t_i v) + e``, ``e ~ N(0, Sigma)`` with ``Sigma`` the
     joint covariance of all points (B, 3n, 3n); minimised over the centre ``c``, the plane (unit ``u, v``),
     the radius ``R`` and every point's angle ``t_i``: ``(X - P)^T Sigma^-1 (X - P)`` (mm^2 / mm^2). Gauss-
-    Newton from the geometric fit (:func:`rotref.estimators.geometric`), converged to 1e-12.
+    Newton from the geometric fit (:func:`rotref.estimators.geometric`), each member until its centre and
+    radius steps are below 1e-12 of its centre's size or the next is predicted to be
+    (:func:`_still_active`).
 
     Optimal given the points alone. The points are not a sufficient statistic of the measurement: under
     the circle constraint the arc images also inform the orientations, which only
@@ -555,61 +653,85 @@ def mahalanobis_fit(points: np.ndarray, covariance: np.ndarray, iterations: int 
     -------
     centres (B, 3) mm, radii (B,) mm
     """
-    X = np.asarray(points, dtype=float)
-    B, k = X.shape[:2]
-    W = np.linalg.inv(covariance)
-    c, u, v, R, t = _start(X)
-    for _ in range(iterations):
-        r = (X - _on_circle(c, u, v, R, t)).reshape(B, 3 * k)
-        Jc, Jt = _circle_jacobian(u, v, R, t)
-        J = np.zeros((B, k, 3, 6 + k))
-        J[..., :6] = Jc
-        J[:, np.arange(k), :, 6 + np.arange(k)] = Jt.transpose(1, 0, 2)
-        J = J.reshape(B, 3 * k, 6 + k)
-        WJ = W @ J
-        step = _solve_scaled(J.swapaxes(-1, -2) @ WJ, (WJ.swapaxes(-1, -2) @ r[..., None])[..., 0])
-        c, R, t = c + step[:, :3], R + step[:, 5], t + step[:, 6:]
-        u, v = _tilt(u, v, step[:, 3], step[:, 4])
-        if _small(step[:, [0, 1, 2, 5]], c):
-            break
+    c, _, _, R, _ = _mahalanobis(points, covariance, iterations)
     return c, R
 
 
-def _ml_jacobian(eo: np.ndarray, c: np.ndarray, u: np.ndarray, v: np.ndarray, R: np.ndarray, t: np.ndarray,
-                 ctrl: np.ndarray, f: float, sigma: float, control_sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Model image points and the whitened Jacobian of the circle-constrained adjustment.
+def _ml_normal(eo: np.ndarray, circle: _Circle, ctrl: np.ndarray, obs_c: np.ndarray, obs_t: np.ndarray,
+               ctrl_obs: np.ndarray, f: float, weight: float | None
+               ) -> tuple[np.ndarray, np.ndarray, Any]:
+    """The circle-constrained adjustment's normal equations, reduced to its 18 global parameters.
 
-    Parameters ``(eo_1 (6), eo_2 (6), c (3), a, b, R, t (n)[, C (3m)])``; observations ``(control images
-    (2, m, 2), arc images (2, n, 2)[, control coordinates (m, 3)])``, divided by their sigmas. Returns the
-    model of the image observations (B, 2(m + n) * 2) and the Jacobian (B, rows, parameters).
+    Parameters ``(eo_1 (6), eo_2 (6), c (3), a, b, R)`` (global) and, per arc point, its angle ``t_i``
+    (and, with ``weight``, per control point its coordinates ``C_j``). Observations: the control and arc
+    images ``obs_c`` (B, 2, m, 2), ``obs_t`` (B, 2, n, 2) mm with unit weight, and with ``weight =
+    (sigma / control_sigma)^2`` the control coordinates ``ctrl_obs`` (B, m, 3) too. Every row of the
+    Jacobian is analytic (eq. 9 by :func:`_jacobian` and the circle by :func:`_circle_jacobian`), and
+    block-sparse: an angle enters the four image coordinates of its point, a control point those of
+    its images and itself. Those blocks are eliminated (Schur complement, ``S = U - W V^-1 W^T``), so
+    that the system solved per member is 18 x 18 whatever ``n``.
+
+    Returns
+    -------
+    S (B, 18, 18), its right-hand side (B, 18), and ``back(step) -> (dt (B, n), dC (B, m, 3) or None)``
+    the eliminated parameters' steps given the global step.
     """
+    c, u, v, R, t = circle
     B, k = t.shape
     m = ctrl.shape[1]
-    free_c = control_sigma > 0
-    npar = 18 + k + (3 * m if free_c else 0)
-    rows = 4 * m + 4 * k + (3 * m if free_c else 0)
-    P = _on_circle(c, u, v, R, t)
-    Jc_full = _jacobian(ctrl[:, None], eo[:, :, None], f)                    # (B, 2, m, 2, 9)
-    Jt_full = _jacobian(P[:, None], eo[:, :, None], f)                        # (B, 2, k, 2, 9)
-    model = np.concatenate([_project(ctrl[:, None], eo[:, :, None], f).reshape(B, -1),
-                            _project(P[:, None], eo[:, :, None], f).reshape(B, -1)], axis=-1)
-    J = np.zeros((B, rows, npar))
-    for cam in range(2):
-        J[:, 2 * m * cam:2 * m * (cam + 1), 6 * cam:6 * cam + 6] = Jc_full[:, cam, ..., :6].reshape(B, 2 * m, 6)
-        r0 = 4 * m + 2 * k * cam
-        J[:, r0:r0 + 2 * k, 6 * cam:6 * cam + 6] = Jt_full[:, cam, ..., :6].reshape(B, 2 * k, 6)
-    dP, dPt = _circle_jacobian(u, v, R, t)
-    J[:, 4 * m:4 * m + 4 * k, 12:18] = (Jt_full[..., 6:] @ dP[:, None]).reshape(B, 4 * k, 6)
-    jt = (Jt_full[..., 6:] @ dPt[:, None, :, :, None])[..., 0]                # (B, 2, k, 2)
-    J[:, 4 * m:4 * m + 4 * k, 18:18 + k] = (jt[..., None] * np.eye(k)[:, None, :]).reshape(B, 4 * k, k)
-    if free_c:
-        blk = Jc_full[..., 6:][:, :, :, :, None, :] * np.eye(m)[None, None, :, None, :, None]
-        J[:, :4 * m, 18 + k:] = blk.reshape(B, 4 * m, 3 * m)
-        J[:, 4 * m + 4 * k:, 18 + k:] = np.eye(3 * m)
-    J[:, :4 * m + 4 * k] /= sigma
-    if free_c:
-        J[:, 4 * m + 4 * k:] /= control_sigma
-    return model, J
+    P = _on_circle(c, u, v, R, t)                                              # (B, k, 3)
+    pts = np.concatenate([ctrl, P], axis=1)[:, None]                          # (B, 1, m + k, 3)
+    r = np.concatenate([obs_c, obs_t], axis=2) - _project(pts, eo[:, :, None], f)   # (B, 2, m + k, 2)
+    Jf = _jacobian(pts, eo[:, :, None], f)                                    # (B, 2, m + k, 2, 9)
+    # each arc point's four image coordinates (photo 1 x, y, photo 2 x, y) against the global
+    # parameters, K (B, k, 4, 18), and its angle, h (B, k, 4)
+    JX = Jf[:, :, m:, :, 6:].transpose(0, 2, 1, 3, 4).reshape(B, k, 4, 3)
+    dP, dPt = _circle_jacobian(u, v, R, t)                                     # (B, k, 3, 6), (B, k, 3)
+    K = np.zeros((B, k, 4, 18))
+    Jet = Jf[:, :, m:, :, :6]                                                  # (B, 2, k, 2, 6)
+    K[:, :, :2, :6] = Jet[:, 0]
+    K[:, :, 2:, 6:12] = Jet[:, 1]
+    K[..., 12:] = JX @ dP
+    h = (JX @ dPt[..., None])[..., 0]
+    rt = r[:, :, m:].transpose(0, 2, 1, 3).reshape(B, k, 4)
+    # the angles eliminated: V_i = h_i . h_i, W_i = K_i^T h_i; the rows projected off h_i
+    V = np.einsum("bkr,bkr->bk", h, h)
+    Wt = (h[:, :, None, :] @ K)[:, :, 0]                                       # (B, k, 18)
+    bt = np.einsum("bkr,bkr->bk", h, rt)
+    K -= h[..., None] * (Wt / V[..., None])[:, :, None, :]
+    Kp = K.reshape(B, 4 * k, 18)
+    rp = (rt - h * (bt / V)[..., None]).reshape(B, 4 * k, 1)
+    S = Kp.swapaxes(-1, -2) @ Kp
+    b = (Kp.swapaxes(-1, -2) @ rp)[..., 0]
+    Jc = np.ascontiguousarray(Jf[:, :, :m, :, :6]).reshape(B, 2, 2 * m, 6)    # the control images
+    rc = r[:, :, :m].reshape(B, 2, 2 * m, 1)
+    Jct = Jc.swapaxes(-1, -2)
+    Ucc = Jct @ Jc
+    bc = (Jct @ rc)[..., 0]
+    S[:, :6, :6] += Ucc[:, 0]
+    S[:, 6:12, 6:12] += Ucc[:, 1]
+    b[:, :12] += bc.reshape(B, 12)
+    if weight is None:
+        def back(step: np.ndarray) -> tuple[np.ndarray, None]:
+            return (bt - np.einsum("bkx,bx->bk", Wt, step)) / V, None
+        return S, b, back
+    # the control points: V_j = sum JX^T JX + w I (3 x 3), W_j = sum Je^T JX (12 x 3)
+    JXc = Jf[:, :, :m, :, 6:]                                                  # (B, 2, m, 2, 3)
+    Jec = Jf[:, :, :m, :, :6]
+    rc = r[:, :, :m]
+    VC = np.einsum("bcjrx,bcjry->bjxy", JXc, JXc) + weight * np.eye(3)
+    WC = np.einsum("bcjrx,bcjry->bjcxy", Jec, JXc).reshape(B, m, 12, 3)
+    bC = np.einsum("bcjrx,bcjr->bjx", JXc, rc) + weight * (ctrl_obs - ctrl)
+    VCi = np.linalg.inv(VC)
+    WVC = WC @ VCi                                                             # (B, m, 12, 3)
+    S[:, :12, :12] -= np.einsum("bjxy,bjzy->bxz", WVC, WC)
+    b[:, :12] -= np.einsum("bjxy,bjy->bx", WVC, bC)
+
+    def back_c(step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dt = (bt - np.einsum("bkx,bx->bk", Wt, step)) / V
+        dC = (VCi @ (bC - np.einsum("bjxy,bx->bjy", WC, step[:, :12]))[..., None])[..., 0]
+        return dt, dC
+    return S, b, back_c
 
 
 def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None = None,
@@ -621,8 +743,11 @@ def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None =
     the circle, ``X_i = c + R (cos t_i u + sin t_i v)``; with control-point noise the control
     coordinates are parameters too, observed with sigma ``knobs.control_sigma`` (mm). Minimised, over
     both exterior orientations, the circle (``c``, plane, ``R``), the angles ``t_i`` (and the control
-    points), the sum of squared whitened residuals. Gauss-Newton from the resected orientations and
-    :func:`mahalanobis_fit` (or ``start``), converged to 1e-12. Residual lens distortion is not in the
+    points), the sum of squared whitened residuals. Gauss-Newton on the reduced normal equations
+    (:func:`_ml_normal`) from the resected orientations and :func:`mahalanobis_fit` (its centre, plane,
+    radius and angles; or ``start``'s centre and radius in the points' plane), each member until its
+    centre and radius steps are below 1e-12 of its centre's size or the next is predicted to be
+    (:func:`_still_active`). Residual lens distortion is not in the
     model (it is what the model does not know).
 
     Returns
@@ -630,39 +755,51 @@ def image_adjustment(chain: Chain, start: tuple[np.ndarray, np.ndarray] | None =
     centres (B, 3) mm, radii (B,) mm
     """
     X = chain.points
-    B, k = X.shape[:2]
+    if start is None:
+        circle = _mahalanobis(X, chain.covariance)
+    else:
+        _, normal, _ = E.fit_plane(X)
+        c0 = np.array(start[0], dtype=float)
+        u, v, t = _frame(X, c0, normal)
+        circle = (c0, u, v, np.array(start[1], dtype=float), t)
+    c, _, _, R, _ = _image_ml(chain, circle, iterations)
+    return c, R
+
+
+def _image_ml(chain: Chain, circle: _Circle, iterations: int = _ITERATIONS) -> _Circle:
+    B = chain.points.shape[0]
     cs = chain.knobs.control_sigma
-    ws = chain.weight_sigma
-    c0, R0 = mahalanobis_fit(X, chain.covariance) if start is None else start
-    _, normal, _ = E.fit_plane(X)
-    u, v, t = _frame(X, c0, normal)
-    c, R = c0.copy(), R0.copy()
+    weight = (chain.weight_sigma / cs) ** 2 if cs > 0 else None
+    c, u, v, R, t = (np.array(a, dtype=float) for a in circle)
     eo = chain.orientation.copy()
     ctrl = chain.control.copy()
-    obs = np.concatenate([chain.control_images.reshape(B, -1), chain.test_images.reshape(B, -1)], axis=-1)
+    f = chain.setup.focal_length
+    act, prev = np.arange(B), np.full(B, np.inf)
     for _ in range(iterations):
-        model, J = _ml_jacobian(eo, c, u, v, R, t, ctrl, chain.setup.focal_length, ws, cs)
-        r = (obs - model) / ws
-        if cs > 0:
-            r = np.concatenate([r, (chain.control - ctrl).reshape(B, -1) / cs], axis=-1)
-        Jt = J.swapaxes(-1, -2)
-        step = _solve_scaled(Jt @ J, (Jt @ r[..., None])[..., 0])
-        eo = eo + step[:, :12].reshape(B, 2, 6)
-        c, R, t = c + step[:, 12:15], R + step[:, 17], t + step[:, 18:18 + k]
-        u, v = _tilt(u, v, step[:, 15], step[:, 16])
-        if cs > 0:
-            ctrl = ctrl + step[:, 18 + k:].reshape(ctrl.shape)
-        if _small(step[:, [12, 13, 14, 17]], c):
+        sel = slice(None) if act.size == B else act  # views while every member is active
+        ca, ua, va, Ra, ta = c[sel], u[sel], v[sel], R[sel], t[sel]
+        S, g, back = _ml_normal(eo[sel], (ca, ua, va, Ra, ta), ctrl[sel], chain.control_images[sel],
+                                chain.test_images[sel], chain.control[sel], f, weight)
+        step = _solve_scaled(S, g)
+        dt, dC = back(step)
+        eo[sel] += step[:, :12].reshape(-1, 2, 6)
+        c[sel], R[sel], t[sel] = ca + step[:, 12:15], Ra + step[:, 17], ta + dt
+        u[sel], v[sel] = _tilt(ua, va, step[:, 15], step[:, 16])
+        if dC is not None:
+            ctrl[sel] += dC
+        act, prev = _still_active(act, _circle_step(step[:, [12, 13, 14, 17]], c[sel]), prev)
+        if act.size == 0:
             break
-    return c, R
+    return c, u, v, R, t
 
 
 def bound(setup: Setup, knobs: Knobs) -> dict[str, float]:
     """Cramer-Rao bound of the centre and radius from image noise (and control-point noise).
 
     The Fisher information of the circle-constrained image-space model (:func:`image_adjustment`) at the
-    truth, ``J^T J`` of its whitened Jacobian; its inverse's radius entry and the trace of its centre
-    block. Distortion is not noise and has no bound.
+    truth, ``J^T J / sigma^2`` of its Jacobian, reduced to the global parameters (:func:`_ml_normal`, the
+    Schur complement: its inverse is the global block of the full inverse); its radius entry and the
+    trace of its centre block. Distortion is not noise and has no bound.
 
     Returns
     -------
@@ -674,16 +811,21 @@ def bound(setup: Setup, knobs: Knobs) -> dict[str, float]:
     if sigma == 0:
         return {"radius_std": 0.0, "centre_std": 0.0}
     angles = arc_angles(setup, knobs.n, knobs.span_deg)
-    u, v = setup.e1[None], setup.e2[None]
-    _, J = _ml_jacobian(setup.orientation[None], setup.centre[None], u, v, np.array([setup.radius]), angles[None],
-                        setup.control[None], setup.focal_length, sigma, knobs.control_sigma)
-    F = J[0].T @ J[0]
+    cs = knobs.control_sigma
+    eo = setup.orientation[None]
+    ctrl = setup.control[None]
+    circle = (setup.centre[None], setup.e1[None], setup.e2[None], np.array([setup.radius]), angles[None])
+    f = setup.focal_length
+    obs_c = _project(ctrl[:, None], eo[:, :, None], f)
+    obs_t = _project(true_points(setup, angles)[None, None], eo[:, :, None], f)
+    S, _, _ = _ml_normal(eo, circle, ctrl, obs_c, obs_t, ctrl, f, (sigma / cs) ** 2 if cs > 0 else None)
+    F = S[0] / sigma**2
     d = np.sqrt(np.diag(F))
     cov = np.linalg.inv(F / np.outer(d, d)) / np.outer(d, d)
     return {"radius_std": float(np.sqrt(cov[17, 17])), "centre_std": float(np.sqrt(np.trace(cov[12:15, 12:15])))}
 
 
-# ----------------------------------------------------------------------------------------------
+
 # every estimator, and the summary
 
 
@@ -697,8 +839,10 @@ def estimate(chain: Chain) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     s = chain.setup
     out["paper_weighted"] = paper_weighted(X, chain.test_images, chain.orientation, s.focal_length,
                                            s.principal_point, s.distortion, out["paper_equal_weight"][0])
-    out["mahalanobis"] = mahalanobis_fit(X, chain.covariance)
-    out["image_ml"] = image_adjustment(chain, start=out["mahalanobis"])
+    circle = _mahalanobis(X, chain.covariance, geometric=out["geometric"])
+    out["mahalanobis"] = (circle[0], circle[3])
+    c, _, _, R, _ = _image_ml(chain, circle)
+    out["image_ml"] = (c, R)
     return out
 
 
@@ -789,7 +933,8 @@ def quick_tasks(seed: int = 21) -> list[Task]:
     return sweep_tasks(QUICK_SIGMAS, QUICK_NS, QUICK_SPANS, QUICK_TRIALS, seed)
 
 
-_CHUNK = 2000
+CHUNK = 2000
+"""Trials simulated in one batch by :func:`run_task` (a task of more runs in chunks of this size)."""
 
 
 def _sweeps() -> dict[str, list[Task]]:
@@ -816,10 +961,10 @@ def run_task(task: Task) -> list[dict[str, Any]]:
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     left = task.trials
     while left > 0:
-        chain = simulate(setup, task.knobs, min(left, _CHUNK), rng)
+        chain = simulate(setup, task.knobs, min(left, CHUNK), rng)
         for name, res in estimate(chain).items():
             parts.setdefault(name, []).append(res)
-        left -= min(left, _CHUNK)
+        left -= min(left, CHUNK)
     results = {k: (np.concatenate([p[0] for p in v]), np.concatenate([p[1] for p in v])) for k, v in parts.items()}
     b = bound(setup, task.knobs)
     k = task.knobs
@@ -852,8 +997,12 @@ def run_sweep(tasks: Sequence[Task], scheduler: str | None = None, workers: int 
     return [row for rows in out for row in rows]
 
 
-def trial_loop(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator) -> list[dict[str, tuple]]:
-    """The same chain one trial at a time (a Python loop over batches of one), for the benchmark."""
+def trial_loop(setup: Setup, knobs: Knobs, trials: int, rng: np.random.Generator,
+               estimators: bool = True) -> list[Any]:
+    """The same chain one trial at a time (a Python loop over batches of one), for the benchmark: each
+    trial's estimates (:func:`estimate`), or with ``estimators=False`` its :class:`Chain` alone."""
+    if not estimators:
+        return [simulate(setup, knobs, 1, rng) for _ in range(int(trials))]
     return [estimate(simulate(setup, knobs, 1, rng)) for _ in range(int(trials))]
 
 
