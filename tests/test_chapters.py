@@ -558,6 +558,56 @@ def test_register_w05_printed_centres_leave_the_plane_no_weighted_solution_does(
     assert by.max() < 0.01  # any weighting reading keeps the centre in it
     text = load_register().set_index("id").loc["W05", "finding"]
     assert f"{off[1]:.3f}" in text and f"{off[2]:.3f}" in text
+    assert f"within {by.max():.3f} mm" in text
+
+
+def test_register_p11_the_engineering_images_alone_prefer_another_focal_length():
+    alone = load_search("images_alone").set_index("experiment")
+    eng, ver = alone.loc["engineering"], alone.loc["verification"]
+    stated = paper.experiment("engineering").focal_length.values.ravel()[0]
+    fitted = paper.experiment("engineering").fitted_focal_length.value
+    # the images alone fix f to a fraction of a mm, tens of standard errors from both Table 5's and Table 11's f_2
+    assert abs(eng["focal_length (mm)"] - stated) > 20 * eng["standard_error (mm)"]
+    assert abs(eng["focal_length (mm)"] - fitted) > 20 * eng["standard_error (mm)"]
+    # there the images fit an order of magnitude better than at f_2 or under the printed orientation
+    assert 10 * eng["image_rms_fit (mm)"] < min(eng["image_rms_stated (mm)"], eng["image_rms_printed (mm)"])
+    assert ver["standard_error (mm)"] > 10 * eng["standard_error (mm)"]  # the verification images do not fix f
+    text = " ".join(load_register().set_index("id").loc["P11", ["finding", "evidence"]])
+    assert f"f = {eng['focal_length (mm)']:.2f} ± {eng['standard_error (mm)']:.2f} mm" in text
+    assert f"fitted to {eng['image_rms_fit (mm)']:.4f} mm RMS, against {eng['image_rms_stated (mm)']:.3f} mm" in text
+    assert f"{eng['image_rms_printed (mm)']:.3f} mm under the printed" in text
+    assert f"({ver['focal_length (mm)']:.1f} ± {ver['standard_error (mm)']:.1f} mm)" in text
+    assert f"f = {eng['focal_length (mm)']:.4f} mm, standard error {eng['standard_error (mm)']:.4f} mm" in text
+    assert f"s0 {eng['s0_fit (mm)']:.4f} mm" in text and f"{int(eng['dof'])} degrees of freedom" in text
+
+
+def test_register_p06_pointer_points_do_not_fit_as_control_points():
+    alone = load_search("images_alone").set_index("experiment")
+    ver, eng = alone.loc["verification"], alone.loc["engineering"]
+    # at the f the engineering images prefer, a and b miss by several times the control points' scatter
+    assert eng["pointer_largest_image_f (mm)"] > 3 * eng["s0_fit (mm)"]
+    assert ver["pointer_largest_residual (mm)"] > ver["control_s0_fitted (mm)"]
+    # as control points they lose the resection search: the best reading with a, b is not the chosen one
+    searched = load_search("resection")
+    with_ab = searched["reading"].str.startswith("control=1-4+ab")
+    rank = int(with_ab.to_numpy().argmax()) + 1
+    assert rank > 1 and not with_ab.iloc[0]
+    text = load_register().set_index("id").loc["P06"]
+    f = text["finding"]
+    assert f"up to {ver['pointer_largest_residual (mm)']:.3f} mm in the verification test" in f
+    assert f"({ver['pointer_largest_residual (mm)'] / ver['control_s0_fitted (mm)']:.1f} times" in f
+    assert f"s0 of {ver['control_s0_fitted (mm)']:.3f} mm" in f
+    assert f"{eng['pointer_largest_residual (mm)']:.3f} mm in the engineering test" in f
+    assert f"({eng['pointer_largest_residual (mm)'] / eng['control_s0_fitted (mm)']:.2f} times s0 " \
+           f"{eng['control_s0_fitted (mm)']:.3f} mm there)" in f
+    assert f"by {eng['pointer_largest_image_f (mm)']:.3f} mm, " \
+           f"{eng['pointer_largest_image_f (mm)'] / eng['s0_fit (mm)']:.1f} times" in f
+    assert f"s0 of {eng['s0_fit (mm)']:.4f} mm" in f
+    assert f"ranks {rank}th of {len(searched)}" in f
+    e = text["evidence"]
+    assert f"{ver['pointer_largest_residual (mm)']:.4f} mm at f_1 = {paper.experiment('verification').fitted_focal_length.value:.3f}" in e
+    assert f"{eng['pointer_largest_residual (mm)']:.4f} mm at f_2 = {paper.experiment('engineering').fitted_focal_length.value:.3f}" in e
+    assert f"{eng['pointer_largest_image_f (mm)']:.4f} mm at the images' own f = {eng['focal_length (mm)']:.2f} mm" in e
 
 
 def test_register_e08_sphere_through_the_papers_points():

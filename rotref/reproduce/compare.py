@@ -33,6 +33,8 @@ The numerical tolerances:
     keyed by ``reading`` (the focal-length scan by its trial value), in the committed order (best first: a change of rank is a difference);
     every score and worst difference within 1e-6 of itself plus 1e-9 (the rank of a reading is
     decided far above that); counts of cells explained exactly.
+    ``images_alone.csv`` by experiment: the focal length within a thousandth of its standard error,
+    the other numbers within 1e-4 of themselves (a least-squares optimum, not a ranking).
 ``pipeline/quick.csv`` (:mod:`rotref.reproduce.pipeline`)
     the same seeded draws on every machine: each bias, RMSE and ratio to the bound within a tenth of
     its own Monte Carlo standard error (the column beside it), the standard errors within 1 %, the
@@ -167,6 +169,12 @@ SEARCH_RULES: dict[str, Rule] = {
                            numeric={c: _close(c) for c in ("focal_length (mm)", "statistic")}
                            | {"p_value": lambda row: 0.002}),
     "implied_focal.csv": Rule(key=("experiment", "photo"), numeric={"focal_length (mm)": _close("focal_length (mm)")}),
+    "images_alone.csv": Rule(key=("experiment", "dof"),
+                             numeric={"focal_length (mm)": lambda row: 1e-3 * _num(row["standard_error (mm)"])}
+                             | {c: _rel(1e-4, c) for c in ("standard_error (mm)", "image_rms_fit (mm)", "s0_fit (mm)",
+                                                           "image_rms_stated (mm)", "image_rms_printed (mm)",
+                                                           "pointer_largest_residual (mm)", "control_s0_fitted (mm)",
+                                                           "pointer_largest_image_f (mm)")}),
 }
 """The rules of the committed searches (``data/searches/``), by file name."""
 RULES.update(SEARCH_RULES)

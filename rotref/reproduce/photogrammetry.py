@@ -75,7 +75,7 @@ __all__ = ["EXPERIMENTS", "CONTROL_SETS", "PP_SIGNS", "DISTORTIONS", "AXES", "FO
            "printed_cameras", "end_to_end", "resection_values", "intersection_values", "resection_search",
            "intersection_search", "chosen_resection_reading", "chosen_intersection_reading",
            "chosen_resection_variant", "chosen_intersection_variant", "readings_searched", "printed_reprojection",
-           "degree_reading_residuals", "implied_focal_length", "raw_inputs", "chain_function", "split_chain",
+           "degree_reading_residuals", "implied_focal_length", "images_alone", "raw_inputs", "chain_function", "split_chain",
            "eo_table", "chain", "fitted_focal_length", "reading_texts", "FOCAL_BAND_STEPS",
            "points_verdict_against_focal", "printed_cells", "rows", "comparison",
            "focal_scan", "main"]
@@ -365,6 +365,69 @@ def implied_focal_length(experiment: str, variant: Variant | None = None) -> np.
                                    options={"xatol": 1e-6}).x)
     return np.array(out)
 
+
+
+def images_alone(experiment: str) -> dict:
+    """What the image points alone say about the focal length, and how the pointer points a, b fit.
+
+    Diagnostic only (findings P06 and P11). Functional model: eq. 9 under the chosen resection reading
+    (:func:`chosen_resection_variant`) for the control points 1-4 of both photos (Tables 1/2 with 6/7),
+    ``x_ij = project(X_i; position_j, angles_j, f)``; unknowns the two exterior orientations and one
+    shared focal length ``f`` (13 unknowns, 16 image coordinates, 3 degrees of freedom). Minimised:
+    the sum of squared image residuals (mm^2), by Levenberg-Marquardt from our resections at Table 5's
+    focal length (so on their branch). The standard error of ``f`` is ``s0 sqrt((J^T J)^-1_ff)`` with
+    ``s0^2`` the residual sum of squares over the degrees of freedom.
+
+    Returns ``focal_length`` and ``standard_error`` (mm), ``dof``, and image RMS residuals (mm, over
+    every coordinate of points 1-4 in both photos): ``rms_fit`` at the fitted ``f``, ``rms_stated``
+    from our resections at Table 5's ``f``, ``rms_printed`` under the printed exterior orientation of
+    Table 8/11 with Table 5's ``f``; ``s0_fit`` (mm), the residual standard deviation at the fitted
+    ``f``. The pointer points a, b (Tables 1/2 with 6/7), never used as control points: ``pointer_largest``
+    (mm), their largest image residual (coordinate) under our resections from 1-4 at the record's fitted
+    focal length (:func:`fitted_focal_length`), beside ``control_s0_fitted`` (mm), the control points'
+    own residual standard deviation there (``sqrt(sum r^2 / (16 - 12))``); ``pointer_largest_image_f``
+    (mm), the same under the orientations fitted here with the images' own ``f``.
+    """
+    from scipy.optimize import least_squares
+    from rotref.camera import project
+
+    v = chosen_resection_variant()
+    e = _experiment(experiment)
+    labels = list(CONTROL_SETS["1-4"])
+    obj, img = e.control_points(labels), e.control_image_points(labels)
+    pp, dist, f_stated = e.principal_point.values[:, 0], _distortion(e), _focal_length(e, v)
+    start = _solve_resection(v, obj, img, f_stated, pp, dist)
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([(img[:, k] - project(obj, x[6 * k:6 * k + 3], x[6 * k + 3:6 * k + 6], x[12], pp,
+                                                    v["pp"])).ravel() for k in range(2)])
+
+    x0 = np.concatenate([np.concatenate([r.position, r.angles]) for r in start] + [np.array([f_stated])])
+    sol = least_squares(residuals, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, x_scale="jac")
+    r = sol.fun
+    dof = r.size - x0.size
+    s0_sq = float(r @ r) / dof
+    se = float(np.sqrt(s0_sq * np.linalg.inv(sol.jac.T @ sol.jac)[12, 12]))
+    rms_stated = float(np.sqrt(np.mean(np.concatenate([s.residuals.ravel() for s in start]) ** 2)))
+    printed = np.concatenate([(img[:, k] - project(obj, c.position, c.angles, c.focal_length, pp, v["pp"])).ravel()
+                              for k, c in enumerate(e.cameras)])
+    f_fit = float(fitted_focal_length(experiment)["value"])
+    fitted = _solve_resection(v, obj, img, f_fit, pp, dist)
+    ab = list(CONTROL_SETS["1-4+ab"][4:])
+    ab_obj, ab_img = e.control_points(ab), e.control_image_points(ab)
+
+    def pointer_largest(eo: Sequence[tuple[np.ndarray, np.ndarray]], f: float) -> float:
+        return float(max(np.abs(ab_img[:, k] - project(ab_obj, p, a, f, pp, v["pp"])).max() for k, (p, a) in enumerate(eo)))
+
+    control = np.concatenate([s.residuals.ravel() for s in fitted])
+    x = sol.x
+    return dict(focal_length=float(x[12]), standard_error=se, dof=int(dof),
+                rms_fit=float(np.sqrt(np.mean(r ** 2))), s0_fit=float(np.sqrt(s0_sq)), rms_stated=rms_stated,
+                rms_printed=float(np.sqrt(np.mean(printed ** 2))),
+                pointer_largest=pointer_largest([(s.position, s.angles) for s in fitted], f_fit),
+                control_s0_fitted=float(np.sqrt(control @ control / (control.size - 12))),
+                pointer_largest_image_f=pointer_largest([(x[6 * k:6 * k + 3], x[6 * k + 3:6 * k + 6]) for k in range(2)],
+                                                        float(x[12])))
 
 # ---------------------------------------------------------------------------------------------------
 # rounding draws, the fitted focal length, rows

@@ -21,6 +21,7 @@ focal_scan.csv         :func:`rotref.reproduce.photogrammetry.focal_scan`       
 implied_focal.csv      :func:`rotref.reproduce.photogrammetry.implied_focal_length` Table 8 (a diagnostic)
 weighted_errors.csv    :func:`rotref.reproduce.erratum.weighted_errors`            Tables 20-21 over every weighting reading
 focal_band.csv         :func:`rotref.reproduce.photogrammetry.points_verdict_against_focal`  Table 9 near the fitted f_1
+images_alone.csv       :func:`rotref.reproduce.photogrammetry.images_alone`         Tables 6-7 alone (P06, P11)
 =====================  ====================================================  ==============================
 
 Units are in the column names; a score is dimensionless (its definition is in the name).
@@ -150,10 +151,31 @@ def focal_band() -> list[SearchRow]:
             for d in points_verdict_against_focal("verification")]
 
 
+def images_alone() -> list[SearchRow]:
+    """Per experiment, the focal length the control points' image coordinates alone prefer (mm, with
+    its standard error), the image RMS residuals (mm) there, at Table 5's f and under the printed
+    orientation, and the largest image residual (mm) of the pointer points a, b under our resections
+    at the fitted f (beside the control points' own residual standard deviation there) and at the
+    images' own f."""
+    from rotref.reproduce.photogrammetry import images_alone as alone
+    rows: list[SearchRow] = []
+    for e in ("verification", "engineering"):
+        d = alone(e)
+        rows.append({"experiment": e, "focal_length (mm)": _g(d["focal_length"]),
+                     "standard_error (mm)": _g(d["standard_error"]), "dof": d["dof"],
+                     "image_rms_fit (mm)": _g(d["rms_fit"]), "s0_fit (mm)": _g(d["s0_fit"]),
+                     "image_rms_stated (mm)": _g(d["rms_stated"]), "image_rms_printed (mm)": _g(d["rms_printed"]),
+                     "pointer_largest_residual (mm)": _g(d["pointer_largest"]),
+                     "control_s0_fitted (mm)": _g(d["control_s0_fitted"]),
+                     "pointer_largest_image_f (mm)": _g(d["pointer_largest_image_f"])})
+    return rows
+
+
 SEARCHES: dict[str, Callable[[], list[SearchRow]]] = {
     "weighted_errors.csv": weighted_errors, "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
     "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
     "intersection.csv": intersection, "classical.csv": classical, "focal_band.csv": focal_band,
+    "images_alone.csv": images_alone,
 }
 """Each committed search file and the function that writes its rows (longest first, so that two
 workers end together)."""
@@ -186,4 +208,4 @@ def collect(started: Mapping[Path, Future[str]]) -> dict[Path, str]:
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
-           "equal_weight", "weighting", "weighted_errors", "focal_band", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
+           "equal_weight", "weighting", "weighted_errors", "focal_band", "images_alone", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
