@@ -33,7 +33,7 @@ __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residua
            "heavy_tails", "verdict_bars", "ErrorPanel", "error_overview", "weighted_error_readings",
            "STATUS_COLOURS", "scoreboard_bars", "joint_verdicts", "tolerance_ratios", "sensor_frames", "efficiency_heatmap",
            "METHOD_SKETCH", "method_sketch", "write_method_sketch", "equation_display", "equation_record_markdown",
-           "prose_math", "READABLE", "EQUATION_TITLES", "equation_title", "PIPELINE_STYLE", "pipeline_against",
+           "prose_math", "READABLE", "WIDTH", "PHONE_COLUMN_PX", "EQUATION_TITLES", "equation_title", "PIPELINE_STYLE", "pipeline_against",
            "pipeline_heatmap"]
 
 ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-"), "paper_sphere_plane": ("tab:pink", ":"),
@@ -43,12 +43,25 @@ ESTIMATOR_STYLE: dict[str, tuple[str, str]] = {"paper_classical": ("tab:red", "-
 """Colour and line style of each estimator of :data:`rotref.estimators.ESTIMATORS` (plus the weighted one)."""
 
 
-READABLE: dict[RcKeyType, Any] = {"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "xtick.labelsize": 10,
-            "ytick.labelsize": 10, "legend.fontsize": 10, "legend.frameon": False, "figure.dpi": 100,
+WIDTH = 5.4
+"""Width (in) of the book's figures. At 100 dpi a figure is 540 px wide: at 1280 px it is shown at its
+own size in the column (about 740 px), and on a phone (390 px, a column of about 340 px) it shrinks by
+no more than 0.63, so that :data:`READABLE`'s smallest text (12 pt, 16.7 px) still reads at 10.5 px.
+Figures of two or more panels stack them (one column) rather than set them side by side."""
+
+PHONE_COLUMN_PX = 340
+"""The book's text column on a 390 px phone screen (px), where a figure is shown scaled to fit."""
+
+READABLE: dict[RcKeyType, Any] = {"font.size": 13, "axes.titlesize": 13, "axes.labelsize": 13, "xtick.labelsize": 12,
+            "ytick.labelsize": 12, "legend.fontsize": 12, "legend.frameon": False, "figure.dpi": 100,
             "savefig.dpi": 100}
-"""Figure style for the book. Figures are at most 7.2 in wide, about the book's column at 100 dpi, so
-they are shown near their own size; every text is then at least 10 pt (14 px), the size of the
-prose's small print, and legends sit under the panels instead of over the data."""
+"""Figure style for the book: figures :data:`WIDTH` wide at 100 dpi, every text at least 12 pt (16.7 px at
+their own size, about 10.5 px on a phone), legends under the panels instead of over the data."""
+
+_WIDE: dict[RcKeyType, Any] = {"font.size": 11, "axes.titlesize": 11, "axes.labelsize": 11, "xtick.labelsize": 10,
+         "ytick.labelsize": 10, "legend.fontsize": 10}
+"""Text sizes of the one wide figure (the front page's, 7.2 in, which must fit the first screen at 1280 px
+beside the headline; its stacked twin is the one a phone shows)."""
 
 
 _P = ParamSpec("_P")
@@ -110,9 +123,9 @@ def test_fields(fields: Mapping[str, Mapping[str, Any]]) -> Figure:
         One 3D panel per experiment; rays are drawn from our cameras (blue circles) to the test points;
         printed cameras are orange squares.
     """
-    fig = _figure(figsize=(7.2, 4.8), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 4.4 * len(fields) + 1.2), layout="constrained")
     for k, (experiment, f) in enumerate(fields.items()):
-        ax = fig.add_subplot(1, len(fields), k + 1, projection="3d")
+        ax = fig.add_subplot(len(fields), 1, k + 1, projection="3d")
         obj = np.asarray(f["objects"], float)
         pts = np.asarray(f["points"], float)
         ax.scatter(*obj[:4].T, c="k", marker="^", label="control 1-4")
@@ -128,10 +141,10 @@ def test_fields(fields: Mapping[str, Mapping[str, Any]]) -> Figure:
         ax.set_ylabel("Y (mm)")
         ax.set_zlabel("Z (mm)")
         ax.set_title(experiment)
-        ax.tick_params(labelsize=9)
+        ax.tick_params(labelsize=12)
     fig.axes[0].scatter([], [], c="tab:blue", marker="o", label="cameras (ours)")
     fig.axes[0].scatter([], [], c="tab:orange", marker="s", label="cameras (printed)")
-    _legend_below(fig, fig.axes, ncol=3)
+    _legend_below(fig, fig.axes, ncol=2)
     return fig
 
 
@@ -148,7 +161,7 @@ def focal_scan(focal_lengths: ArrayLike, misses: ArrayLike, printed_focal: float
         The printed focal length (mm), drawn as a dashed vertical line.
     """
     f, m = np.asarray(focal_lengths, float), np.asarray(misses, float)
-    fig = _figure(figsize=(6, 3.6), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 3.6), layout="constrained")
     ax = fig.subplots()
     ax.plot(f[:-1], m[:-1], "o-")
     ax.plot(f[-1:], m[-1:], "r*", ms=12)
@@ -169,8 +182,8 @@ def reprojection_residuals(reprojections: Mapping[str, Mapping[str, Any]]) -> Fi
         (n, 2, 2) residuals [point, photo (left, right), axis (x, y)] in pixels, as returned by
         :func:`rotref.reproduce.photogrammetry.printed_reprojection`.
     """
-    fig = _figure(figsize=(7.2, 3.8), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(reprojections)))
+    fig = _figure(figsize=(WIDTH, 3.0 * len(reprojections) + 0.9), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(reprojections), 1))
     width = 0.2
     for ax, (experiment, rep) in zip(axes, reprojections.items()):
         px, labels = np.asarray(rep["residuals_pixels"], float), list(rep["labels"])
@@ -220,7 +233,7 @@ def _gap_inset(ax: Axes, g: Mapping[str, Any], circles: Sequence[tuple[str, str,
     a, b = centre + u * R2, centre + u * R1
     axins.annotate("", xy=tuple(a), xytext=tuple(b), arrowprops=dict(arrowstyle="<->", lw=1.2))
     tx, ty = mid + np.array([-u[1], u[0]]) * 0.25 * h
-    axins.text(float(tx), float(ty), f"{gap:.1f} mm", ha="center", va="center", fontsize=10,
+    axins.text(float(tx), float(ty), f"{gap:.1f} mm", ha="center", va="center", fontsize=12,
                bbox=dict(fc="white", ec="none", alpha=0.8))
     axins.set_xlim(mid[0] - h, mid[0] + h)
     axins.set_ylim(mid[1] - h, mid[1] + h)
@@ -255,7 +268,7 @@ def _plane_panel(ax: Axes, g: Mapping[str, Any], title: str, circles: Sequence[t
     ax.set_aspect("equal")
     ax.set_xlabel("in-plane u (mm)")
     ax.set_ylabel("in-plane v (mm)")
-    ax.set_title("\n".join([title] + [f"R = {r}" for r in radii]), fontsize=10.5)
+    ax.set_title("\n".join([title] + [f"R = {r}" for r in radii]), fontsize=12)
 
 
 @_readable
@@ -275,8 +288,8 @@ def in_plane_fits(panels: Sequence[PlanePanel], show_bisectors: bool = True) -> 
     show_bisectors : bool
         Draw the perpendicular bisectors of adjacent chords (eq. 3) through the chord midpoints.
     """
-    fig = _figure(figsize=(7.2, 5.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    fig = _figure(figsize=(WIDTH, 5.6 * len(panels) + 1.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(panels), 1))
     for ax, p in zip(axes, panels):
         _plane_panel(ax, p["geometry"], p["title"], p["circles"], p["centres"], show_bisectors)
         if p.get("inset") and len(p["circles"]) >= 2:
@@ -318,7 +331,7 @@ def weighting_construction(measured: ArrayLike, ideal: ArrayLike, centre_image: 
     perpendicular = np.array([-chord[1], chord[0]])
     perpendicular *= np.sign(perpendicular @ (o2 - h1))
 
-    fig = _figure(figsize=(6.2, 7.4), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 7.0), layout="constrained")
     ax = fig.subplots()
     ax.plot(*a[g:g + 2].T, "o-", color="tab:blue", label="measured $a, b$")
     ax.plot(*A[g:g + 2].T, "s--", color="tab:green", label="ideal $A, B$ (eqs. 12-13)")
@@ -364,8 +377,8 @@ def centre_path(start: ArrayLike, paths: Mapping[str, ArrayLike], points: ArrayL
     n = np.asarray(normal, float)
     u = np.linalg.svd(pts - pts.mean(axis=0))[2][0]
     v = np.cross(n, u)
-    fig = _figure(figsize=(7.2, 4.4), layout="constrained")
-    ax1, ax2 = fig.subplots(1, 2)
+    fig = _figure(figsize=(WIDTH, 8.2), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, height_ratios=(3, 2))
     k_max = 0
     for (label, centres), style in zip(paths.items(), ("o-", "s--", "^:", "v-.", "D-")):
         d = np.vstack([start, np.atleast_2d(centres)]) - start
@@ -400,8 +413,8 @@ def radius_errors(results: Mapping[str, Mapping[str, Any]], methods: Sequence[st
     figure_numbers, tables : sequences of int
         The paper's figure and table of each experiment, for titles and legends.
     """
-    fig = _figure(figsize=(7.2, 4.2), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(results)))
+    fig = _figure(figsize=(WIDTH, 3.4 * len(results) + 0.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(results), 1))
     x = np.arange(len(methods))
     for ax, (experiment, r), fig_no, table in zip(axes, results.items(), figure_numbers, tables):
         ax.bar(x - 0.2, r["printed_errors"], 0.4, label="printed (Tables 20, 21)")
@@ -409,7 +422,7 @@ def radius_errors(results: Mapping[str, Mapping[str, Any]], methods: Sequence[st
         ax.set_xticks(x, methods)
         ax.set_ylabel("absolute radius error (mm)")
         ax.set_title(f"{experiment} test, true R = {r['true']:g} mm\n(Table {table}, paper Fig. {fig_no})")
-    _legend_below(fig, axes, ncol=2)
+    _legend_below(fig, axes, ncol=1)
     return fig
 
 
@@ -429,8 +442,8 @@ def rmse_against_noise(summary: DataFrame, geometries: Mapping[str, Mapping[str,
     sigmas : sequence of float
         Noise levels (mm) for the x ticks.
     """
-    fig = _figure(figsize=(7.2, 5.6), layout="constrained")
-    axes = fig.subplots(1, len(geometries))
+    fig = _figure(figsize=(WIDTH, 4.0 * len(geometries) + 2.2), layout="constrained")
+    axes = fig.subplots(len(geometries), 1)
     for ax, (name, g) in zip(np.atleast_1d(axes), geometries.items()):
         sub = summary[summary.geometry == name]
         for k, (color, ls) in ESTIMATOR_STYLE.items():
@@ -443,7 +456,7 @@ def rmse_against_noise(summary: DataFrame, geometries: Mapping[str, Mapping[str,
                title=f"{name}\nR = {g['radius']:.0f} mm, {g['span_deg']:.0f} deg, {n} points")
         _log_ticks(ax, sigmas)
         ax.grid(alpha=0.3, which="both")
-    _legend_below(fig, axes, ncol=3)
+    _legend_below(fig, axes, ncol=2)
     return fig
 
 
@@ -469,7 +482,7 @@ def grid_efficiency(grid: DataFrame, spans: Sequence[float], sigma: float = 1.0,
     names = [k for k in ESTIMATOR_STYLE if k in set(grid.estimator)] if estimators is None else list(estimators)
     ncols = min(2, len(spans))
     nrows = -(-len(spans) // ncols)
-    fig = _figure(figsize=(7.2, 3.0 * nrows + 1.4), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 2.8 * nrows + 2.0), layout="constrained")
     axes = np.atleast_1d(fig.subplots(nrows, ncols, sharey=True, squeeze=False)).ravel()
     for ax in axes[len(spans):]:
         ax.set_visible(False)
@@ -481,11 +494,11 @@ def grid_efficiency(grid: DataFrame, spans: Sequence[float], sigma: float = 1.0,
             t = s[s.estimator == k]
             ax.plot(t.n, t.efficiency, color=color, ls=ls, marker="o", ms=3, label=k)
         ax.axhline(1.0, color="black", lw=0.8)
-        ax.set(yscale="log", xlabel="number of points n", title=f"span {span} deg", ylim=(0.5, 300))
+        ax.set(yscale="log", xlabel="points n", title=f"span {span} deg", ylim=(0.5, 300))
         ax.grid(alpha=0.3, which="both")
     for ax in axes[::ncols]:
         ax.set_ylabel("RMSE / √CRB of R")
-    _legend_below(fig, axes[:len(spans)], ncol=3)
+    _legend_below(fig, axes[:len(spans)], ncol=2)
     return fig
 
 
@@ -515,24 +528,24 @@ def heavy_tails(cells: DataFrame, sigmas: Sequence[float], title: str = "30 deg 
         Left: RMSE (circles) and trimmed RMSE (crosses) over the CRB; right: median absolute error /
         0.6745 over the CRB.
     """
-    fig = _figure(figsize=(7.2, 4.8), layout="constrained")
-    axes = fig.subplots(1, 2)
+    fig = _figure(figsize=(WIDTH, 9.0), layout="constrained")
+    axes = fig.subplots(2, 1)
     for k in estimators:
         color, ls = ESTIMATOR_STYLE[k]
         t = cells[cells.estimator == k]
         axes[0].plot(t.sigma, t.efficiency, color=color, ls=ls, marker="o", label=k)
         axes[0].plot(t.sigma, t.trimmed_efficiency, color=color, ls=ls, marker="x", alpha=0.5)
         axes[1].plot(t.sigma, t.robust_eff, color=color, ls=ls, marker="o", label=k)
-    axes[0].set(xscale="log", yscale="log", xlabel="σ (mm)", ylabel="RMSE / √CRB (o), 5 %-trimmed (x)",
-                title=f"{title}:\nRMSE")
-    axes[1].set(xscale="log", yscale="log", xlabel="σ (mm)", ylabel="(median |error| / 0.6745) / √CRB",
-                title=f"{title}:\nmedian-based")
+    axes[0].set(xscale="log", yscale="log", xlabel="σ (mm)", ylabel="RMSE / √CRB\n(o; x: 5 %-trimmed)",
+                title=f"{title}: RMSE")
+    axes[1].set(xscale="log", yscale="log", xlabel="σ (mm)", ylabel="median |error| / 0.6745\nover √CRB",
+                title=f"{title}: median-based")
     for ax in axes:
         ax.axhline(1.0, color="black", lw=0.8)
         ax.grid(alpha=0.3, which="both")
         _log_ticks(ax, sigmas)
         ax.yaxis.set_minor_formatter(NullFormatter())
-    _legend_below(fig, axes, ncol=3)
+    _legend_below(fig, axes, ncol=2)
     return fig
 
 
@@ -561,7 +574,7 @@ def verdict_bars(efficiency: DataFrame, trials: DataFrame, sigma: float = 1.0,
     labels = list(estimators)
     x = np.arange(len(labels))
     colours = [ESTIMATOR_STYLE[k][0] for k in labels]
-    fig = _figure(figsize=(7.2, 4.4), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 4.8), layout="constrained")
     ax = fig.subplots()
     cols = list(efficiency.columns)
     width = 0.76 / len(cols)
@@ -571,9 +584,9 @@ def verdict_bars(efficiency: DataFrame, trials: DataFrame, sigma: float = 1.0,
         ax.bar(x + (j - (len(cols) - 1) / 2) * width, e, width, yerr=err, capsize=2, label=f"{name} geometry",
                color=colours, alpha=0.55 + 0.4 * j / max(len(cols) - 1, 1), edgecolor="black")
     ax.axhline(1.0, color="black", lw=1)
-    ax.set_xticks(x, labels, rotation=25, ha="right")
+    ax.set_xticks(x, [k.replace("paper_", "paper ").replace("_", " ") for k in labels], rotation=35, ha="right")
     ax.set(ylabel="RMSE / √CRB of R",
-           title=f"σ = {sigma:g} mm, the paper's geometries (light: {cols[0]})")
+           title=f"σ = {sigma:g} mm, the paper's geometries\n(light: {cols[0]})")
     ax.grid(alpha=0.3, axis="y")
     return fig
 
@@ -600,12 +613,24 @@ class ErrorPanel(TypedDict):
 
 
 @_readable
-def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
+def error_overview(panels: Sequence[ErrorPanel], stacked: bool = False) -> Figure:
     """Radius errors (mm) per method and experiment: as printed (Tables 20-21), under the reading that
     reproduces the printed tables, and with the method done right (the erratum), the latter with its range
-    over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open)."""
-    fig = _figure(figsize=(7.2, 2.2), layout="constrained")
-    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    over the readings searched (``low`` to ``high``; equal to ``corrected`` where no reading is open).
+
+    ``stacked``: the panels one above the other, :data:`WIDTH` wide (the phone's figure); else side by
+    side, 7.2 in wide and 2.2 in high with smaller text (:data:`_WIDE`), the front page's figure at 1280 px."""
+    with plt.rc_context({} if stacked else _WIDE):
+        return _error_overview(panels, stacked)
+
+
+def _error_overview(panels: Sequence[ErrorPanel], stacked: bool) -> Figure:
+    if stacked:
+        fig = _figure(figsize=(WIDTH, 2.6 * len(panels) + 1.0), layout="constrained")
+        axes = fig.subplots(len(panels), 1, squeeze=False)[:, 0]
+    else:
+        fig = _figure(figsize=(7.2, 2.2), layout="constrained")
+        axes = fig.subplots(1, len(panels), squeeze=False)[0]
     x = np.arange(len(_METHODS))
     for ax, p in zip(axes, panels):
         corrected = np.asarray(p["corrected"], float)
@@ -621,7 +646,7 @@ def error_overview(panels: Sequence[ErrorPanel]) -> Figure:
         ax.set_ylabel("radius error (mm)")
         ax.set_title(p["title"])
         ax.set_ylim(0, None)
-    _legend_below(fig, axes, ncol=4)
+    _legend_below(fig, axes, ncol=2 if stacked else 4)
     return fig
 
 
@@ -630,7 +655,7 @@ def weighted_error_readings(by_reading: DataFrame) -> Figure:
     """The weighted method's error (mm) under every weighting reading of ``by_reading`` (the committed
     search ``weighted_errors``: columns ``<experiment>_<method> (mm)``), sorted, against the classical and
     equal-weight errors, one panel per experiment."""
-    fig = _figure(figsize=(4.8, 6.0), layout="constrained")  # panels stacked: legible at 390 px
+    fig = _figure(figsize=(WIDTH, 6.4), layout="constrained")  # panels stacked: legible at 390 px
     axes = fig.subplots(2, 1)
     for ax, e in zip(axes, ("verification", "engineering")):
         w = np.sort(by_reading[f"{e}_weighted (mm)"].to_numpy(float))
@@ -653,7 +678,7 @@ STATUS_COLOURS: dict[str, str] = {"reproduced": "#1a9850", "within_rounding": "#
 def scoreboard_bars(counts: Mapping[str, DataFrame]) -> Figure:
     """Stacked bars of recomputed numbers per table and status, one panel per path: ``counts`` maps a
     panel title to a frame indexed by table number with one column per status (:data:`STATUS_COLOURS`)."""
-    fig = _figure(figsize=(5.4, 1.4 + 2.0 * len(counts)), layout="constrained")  # narrow: legible at 390 px
+    fig = _figure(figsize=(WIDTH, 1.6 + 2.2 * len(counts)), layout="constrained")  # narrow: legible at 390 px
     axes = fig.subplots(len(counts), 1, squeeze=False)[:, 0]
     for ax, (title, frame) in zip(axes, counts.items()):
         tables = [str(t) for t in frame.index]
@@ -678,7 +703,7 @@ def joint_verdicts(verdicts: DataFrame, threshold: float = 0.01) -> Figure:
     ``p_value`` as text, a bound ``<x`` where no draw of the count was as extreme). Bounds are drawn at
     the bound as open markers; ``threshold`` is the line below which a table is inconsistent.
     """
-    fig = _figure(figsize=(5.4, 4.4), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 5.0), layout="constrained")
     ax = fig.subplots()
     tables = sorted({int(t) for t in verdicts["table"]})
     where = {t: k for k, t in enumerate(tables)}
@@ -702,7 +727,7 @@ def joint_verdicts(verdicts: DataFrame, threshold: float = 0.01) -> Figure:
     ax.set_xticks(range(len(tables)), [str(t) for t in tables])
     ax.set_xlabel("table of the paper")
     ax.set_ylabel("joint p-value (open: upper bound)")
-    _legend_below(fig, [ax], ncol=2)
+    _legend_below(fig, [ax], ncol=1)
     return fig
 
 
@@ -714,7 +739,7 @@ def tolerance_ratios(rows: DataFrame, tables: Sequence[int] = (8, 9, 11, 12)) ->
     ``rows``: rows of the committed record (one path) with ``table``, ``row``, ``column``, ``reading``,
     ``abs_diff`` and ``tolerance`` (mm or rad, the same unit in both).
     """
-    fig = _figure(figsize=(5.0, 2.4 * len(tables) + 0.6), layout="constrained")  # stacked: legible at 390 px
+    fig = _figure(figsize=(WIDTH, 2.6 * len(tables) + 0.8), layout="constrained")  # stacked: legible at 390 px
     axes = np.atleast_1d(fig.subplots(len(tables), 1)).ravel()
     def short(text: object) -> str:
         bare = re.sub(r"\s*\(.*?\)", "", str(text))
@@ -732,7 +757,7 @@ def tolerance_ratios(rows: DataFrame, tables: Sequence[int] = (8, 9, 11, 12)) ->
                     label=f"f {reading}")
         ax.axhline(1.0, color="k", ls="--", lw=1, label="tolerance")
         ax.set_yscale("log")
-        ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=10)
+        ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=12)
         lo, hi = ax.get_ylim()
         ax.set_ylim(min(lo, 0.1), max(hi, 2.0))  # at least one decade each side of the tolerance
         ax.yaxis.set_minor_formatter(NullFormatter())
@@ -753,7 +778,7 @@ def sensor_frames(images: Mapping[str, Mapping[str, ArrayLike]], width: float, h
     n = len(images)
     cols = 2 if n > 1 else 1
     rows = -(-n // cols)
-    fig = _figure(figsize=(5.4, 2.7 * rows + 0.8), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 2.9 * rows + 1.0), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
     for ax, (title, points) in zip(axes, images.items()):
         ax.add_patch(plt.Rectangle((-width / 2, -height / 2), width, height, fill=False, lw=1.5, color="tab:blue",
@@ -765,7 +790,7 @@ def sensor_frames(images: Mapping[str, Mapping[str, ArrayLike]], width: float, h
         ax.plot(xy[~outside, 0], xy[~outside, 1], "ko", ms=5, label="inside the landscape frame")
         ax.plot(xy[outside, 0], xy[outside, 1], "o", color="tab:red", ms=7, label="outside the landscape frame")
         for label, (x, y) in zip(points, xy):
-            ax.annotate(str(label), (x, y), textcoords="offset points", xytext=(4, 3), fontsize=10)
+            ax.annotate(str(label), (x, y), textcoords="offset points", xytext=(4, 3), fontsize=12)
         ax.set_xlim(-width / 2 - 1, width / 2 + 1)
         ax.set_ylim(-width / 2 - 1, width / 2 + 1)
         ax.set_aspect("equal")
@@ -774,7 +799,7 @@ def sensor_frames(images: Mapping[str, Mapping[str, ArrayLike]], width: float, h
         ax.set_title(title)
     for ax in axes[n:]:
         ax.set_visible(False)
-    _legend_below(fig, axes[:n], ncol=2)
+    _legend_below(fig, axes[:n], ncol=1)
     return fig
 
 
@@ -785,7 +810,7 @@ def efficiency_heatmap(table: DataFrame, title: str = "", ylabel: str = "") -> F
     from matplotlib.colors import LogNorm
 
     values = table.to_numpy(float)
-    fig = _figure(figsize=(7.2, 1.8 + 0.28 * len(table)), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 2.6 + 0.26 * len(table)), layout="constrained")
     ax = fig.subplots()
     finite = values[np.isfinite(values) & (values > 0)]
     top = max(float(finite.max()), 2.0) if finite.size else 2.0
@@ -800,7 +825,7 @@ def efficiency_heatmap(table: DataFrame, title: str = "", ylabel: str = "") -> F
     ax.set_xlabel("estimator")
     if title:
         ax.set_title(title)
-    fig.colorbar(im, ax=ax, label="efficiency (RMSE / CRB, 1 = bound)")
+    fig.colorbar(im, ax=ax, label="RMSE / CRB (1 = bound)", location="top", shrink=0.8)
     return fig
 
 
@@ -822,14 +847,14 @@ def method_sketch(angles_deg: Sequence[float] = (20.0, 55.0, 95.0, 130.0),
     pts = np.stack([r * np.cos(t), r * np.sin(t), np.zeros_like(t)], axis=-1)
     feet, dirs = bisectors(pts, np.array([0.0, 0.0, 1.0]), through="midpoint")
     o = meeting_point(feet, dirs)
-    fig = _figure(figsize=(6.0, 5.6), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 6.0), layout="constrained")
     ax = fig.subplots()
     u = np.linspace(0, 2 * np.pi, 400)
     ax.plot(radius * np.cos(u), radius * np.sin(u), color="0.75", lw=1, label="true circle")
     ax.plot(pts[:, 0], pts[:, 1], "-", color="tab:blue", lw=1.2, label="chords")
     ax.plot(pts[:, 0], pts[:, 1], "ko", ms=7, zorder=5)
     for label, (x, y, _) in zip("ABCD", pts):
-        ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=12)
+        ax.annotate(label, (x, y), textcoords="offset points", xytext=(6, 4), fontsize=14)
     for g, (m, d) in enumerate(zip(feet, dirs)):
         d = d * np.sign((o - m) @ d)
         length = 1.25 * float(np.linalg.norm(o - m))
@@ -838,7 +863,7 @@ def method_sketch(angles_deg: Sequence[float] = (20.0, 55.0, 95.0, 130.0),
         ax.plot(m[0], m[1], "s", color="tab:orange", ms=6, label="chord midpoints" if g == 0 else None)
         inward = (o - m)[:2] / np.linalg.norm((o - m)[:2])
         ax.annotate(f"M{g + 1}", (m[0], m[1]), textcoords="offset points", xytext=tuple(18 * inward - [6, 4]),
-                    fontsize=11)
+                    fontsize=13)
     ax.plot([o[0], pts[0, 0]], [o[1], pts[0, 1]], ":", color="tab:green", lw=1.5,
             label="centre to a point (eq. 7)")
     ax.plot([o[0], feet[0, 0]], [o[1], feet[0, 1]], ":", color="tab:purple", lw=1.5,
@@ -848,7 +873,7 @@ def method_sketch(angles_deg: Sequence[float] = (20.0, 55.0, 95.0, 130.0),
     ax.set_aspect("equal")
     ax.set_xlabel("x (arbitrary units)")
     ax.set_ylabel("y (arbitrary units)")
-    _legend_below(fig, [ax], ncol=2)
+    _legend_below(fig, [ax], ncol=1)
     return fig
 
 
@@ -1014,8 +1039,8 @@ def pipeline_against(frame: DataFrame, x: str, where: Mapping[str, Any], estimat
     ``ratio``: plot RMSE over the bound instead of the RMSE (the bound is then 1).
     """
     names = list(dict.fromkeys(frame.experiment))
-    fig = _figure(figsize=(7.2, 6.4), layout="constrained")
-    axes = fig.subplots(2, len(names), squeeze=False)
+    fig = _figure(figsize=(WIDTH, 5.6 * len(names) + 2.0), layout="constrained")
+    axes = fig.subplots(2 * len(names), 1, squeeze=False)[:, 0].reshape(len(names), 2).T
     for j, name in enumerate(names):
         sub = _pipeline_cells(frame, experiment=name, **where)
         ax, bx = axes[0, j], axes[1, j]
@@ -1031,7 +1056,7 @@ def pipeline_against(frame: DataFrame, x: str, where: Mapping[str, Any], estimat
         ax.plot(s[x], bound, color="0.5", lw=6, alpha=0.35, label="Cramér-Rao bound", zorder=0)
         bx.axhline(0.0, color="0.5", lw=1)
         ax.set(yscale="log", ylabel="RMSE of R / bound" if ratio else "RMSE of R (mm)", title=name)
-        bx.set(xlabel=xlabel, ylabel="bias of R (mm), ±2 SE")
+        bx.set(xlabel=xlabel, ylabel="bias of R (mm)\n±2 SE", title=f"{name}: bias")
         from matplotlib.ticker import ScalarFormatter
 
         for a in (ax, bx):
@@ -1041,7 +1066,7 @@ def pipeline_against(frame: DataFrame, x: str, where: Mapping[str, Any], estimat
                 a.xaxis.set_major_formatter(ScalarFormatter())
                 a.xaxis.set_minor_formatter(NullFormatter())
             a.grid(alpha=0.3, which="both")
-    _legend_below(fig, axes, ncol=4)
+    _legend_below(fig, axes, ncol=2)
     return fig
 
 
@@ -1054,8 +1079,8 @@ def pipeline_heatmap(frame: DataFrame, estimator: str, sigma_px: float, distorti
     from matplotlib.colors import LogNorm
 
     names = list(dict.fromkeys(frame.experiment))
-    fig = _figure(figsize=(7.2, 3.6), layout="constrained")
-    axes = fig.subplots(1, len(names), squeeze=False)[0]
+    fig = _figure(figsize=(WIDTH, 3.4 * len(names) + 1.6), layout="constrained")
+    axes = fig.subplots(len(names), 1, squeeze=False)[:, 0]
     sub = _pipeline_cells(frame, sigma_px=sigma_px, distortion=distortion)
     im = None
     for ax, name in zip(axes, names):
@@ -1069,10 +1094,10 @@ def pipeline_heatmap(frame: DataFrame, estimator: str, sigma_px: float, distorti
         ax.set_xticks(range(table.shape[1]), [f"{c:.0f}" for c in table.columns])
         ax.set_yticks(range(table.shape[0]), [str(i) for i in table.index])
         for (i, j), v in np.ndenumerate(table.to_numpy()):
-            ax.text(j, i, f"{v:.2g}", ha="center", va="center", color="white" if v < 2 else "black", fontsize=9)
+            ax.text(j, i, f"{v:.2g}", ha="center", va="center", color="white" if v < 2 else "black", fontsize=12)
         ax.set(xlabel="arc span (deg)", ylabel="points on the arc n", title=name)
     label = (f"RMSE of R / bound ({estimator})" if reference is None else f"RMSE of R, {estimator} / {reference}")
     if im is not None:
-        fig.colorbar(im, ax=list(axes), label="ratio (log scale)", shrink=0.9)
-    fig.suptitle(f"{label}: image noise {sigma_px:g} px, distortion {distortion}")
+        fig.colorbar(im, ax=list(axes), label="ratio (log scale)", shrink=0.9, location="top")
+    fig.suptitle(f"{label}:\nimage noise {sigma_px:g} px, distortion {distortion}")
     return fig
