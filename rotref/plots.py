@@ -30,7 +30,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ESTIMATOR_STYLE", "test_fields", "focal_scan", "reprojection_residuals", "in_plane_fits",
            "weighting_construction", "centre_path", "radius_errors", "rmse_against_noise", "grid_efficiency",
-           "heavy_tails", "verdict_bars", "ErrorPanel", "error_overview", "weighted_error_readings",
+           "heavy_tails", "verdict_bars", "short_arcs", "bench_speeds", "ErrorPanel", "error_overview", "weighted_error_readings",
            "STATUS_COLOURS", "scoreboard_bars", "joint_verdicts", "tolerance_ratios", "sensor_frames", "efficiency_heatmap",
            "METHOD_SKETCH", "method_sketch", "write_method_sketch", "equation_display", "equation_record_markdown",
            "prose_math", "READABLE", "WIDTH", "PHONE_COLUMN_PX", "EQUATION_TITLES", "equation_title", "PIPELINE_STYLE", "pipeline_against",
@@ -80,6 +80,8 @@ def _figure(**kwargs: Any) -> Figure:
     """A new pyplot figure, already closed in pyplot (it still draws and renders)."""
     fig = plt.figure(**kwargs)
     plt.close(fig)
+    if kwargs.get("layout") == "constrained":  # stacked panels: room between one's x label and the next title
+        fig.get_layout_engine().set(h_pad=0.1)  # type: ignore[union-attr, call-arg]
     return fig
 
 
@@ -389,7 +391,7 @@ def centre_path(start: ArrayLike, paths: Mapping[str, ArrayLike], points: ArrayL
     ax1.plot(0, 0, "k*", ms=12, label=start_label)
     ax1.set_xlabel("in-plane u (mm)")
     ax1.set_ylabel("in-plane v (mm)")
-    ax1.set_aspect("equal")
+    ax1.set_aspect("equal", adjustable="datalim")  # the panel fills the width, the limits follow
     ax2.set_xticks(range(k_max), ["start"] + [f"loop {k}" for k in range(1, k_max)])
     ax2.set_ylabel("offset along the normal (mm)")
     _legend_below(fig, [ax1, ax2], ncol=2)
@@ -588,6 +590,48 @@ def verdict_bars(efficiency: DataFrame, trials: DataFrame, sigma: float = 1.0,
     ax.set(ylabel="RMSE / √CRB of R",
            title=f"σ = {sigma:g} mm, the paper's geometries\n(light: {cols[0]})")
     ax.grid(alpha=0.3, axis="y")
+    return fig
+
+
+@_readable
+def short_arcs(short: DataFrame, column: str = "robust_eff") -> Figure:
+    """Efficiency (``column`` of :func:`rotref.study.short_arc_study`, log scale) against the arc span
+    (degrees, log), one line per estimator; 1 (thick grey) is the bound."""
+    fig = _figure(figsize=(WIDTH, 6.4), layout="constrained")
+    ax = fig.subplots()
+    for k in dict.fromkeys(short.estimator):
+        color, ls = ESTIMATOR_STYLE.get(k, ("black", "-"))
+        t = short[short.estimator == k].sort_values("span_deg")
+        ax.plot(t.span_deg, t[column], color=color, ls=ls, marker="o", ms=3, label=k)
+    ax.axhline(1.0, color="0.5", lw=3, alpha=0.5)
+    ax.set(xscale="log", yscale="log", xlabel="arc span (degrees)", ylabel="radius error scale / √CRB")
+    ax.grid(True, which="both", alpha=0.3)
+    _legend_below(fig, [ax], ncol=2)
+    return fig
+
+
+@_readable
+def bench_speeds(doc: Mapping[str, Any]) -> Figure:
+    """Fits per second against points per circle (log-log), every estimator and peer of a bench document
+    (:func:`rotref.study.load_bench`): the project's estimators solid, the numpy batch Kasa thick dashed,
+    per-fit loops dotted; the legend under the panel."""
+    fig = _figure(figsize=(WIDTH, 8.4), layout="constrained")
+    ax = fig.subplots()
+    circles = doc["config"]["circles"]
+    rows = [r for r in doc["rows"] if r["circles"] == circles]
+    for m in dict.fromkeys(r["method"] for r in rows):
+        at = sorted((r for r in rows if r["method"] == m), key=lambda r: r["n"])
+        peer, kind = at[0]["peer"], at[0]["kind"]
+        color, _ = ESTIMATOR_STYLE.get(m, ("black" if kind == "batch" else None, "-"))
+        style = "-" if not peer else ("--" if kind == "batch" else ":")
+        ax.plot([r["n"] for r in at], [r["fits_per_s"] for r in at], style, color=color, marker="o", ms=3,
+                lw=2.5 if peer and kind == "batch" else 1.4, label=m)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("points per circle n")
+    ax.set_ylabel(f"fits per second ({circles} circles)")
+    ax.grid(True, which="both", alpha=0.3)
+    _legend_below(fig, [ax], ncol=2)
     return fig
 
 
@@ -1094,7 +1138,9 @@ def pipeline_heatmap(frame: DataFrame, estimator: str, sigma_px: float, distorti
         ax.set_xticks(range(table.shape[1]), [f"{c:.0f}" for c in table.columns])
         ax.set_yticks(range(table.shape[0]), [str(i) for i in table.index])
         for (i, j), v in np.ndenumerate(table.to_numpy()):
-            ax.text(j, i, f"{v:.2g}", ha="center", va="center", color="white" if v < 2 else "black", fontsize=12)
+            r, g, b_, _ = im.cmap(im.norm(v))  # dark text on a light cell, light on a dark one
+            ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=12,
+                    color="black" if 0.299 * r + 0.587 * g + 0.114 * b_ > 0.5 else "white")
         ax.set(xlabel="arc span (deg)", ylabel="points on the arc n", title=name)
     label = (f"RMSE of R / bound ({estimator})" if reference is None else f"RMSE of R, {estimator} / {reference}")
     if im is not None:
