@@ -615,7 +615,7 @@ def bench_speeds(doc: Mapping[str, Any]) -> Figure:
     """Fits per second against points per circle (log-log), every estimator and peer of a bench document
     (:func:`rotref.study.load_bench`): the project's estimators solid, the numpy batch Kasa thick dashed,
     per-fit loops dotted; the legend under the panel."""
-    fig = _figure(figsize=(WIDTH, 8.4), layout="constrained")
+    fig = _figure(figsize=(WIDTH, 11.0), layout="constrained")
     ax = fig.subplots()
     circles = doc["config"]["circles"]
     rows = [r for r in doc["rows"] if r["circles"] == circles]
@@ -631,7 +631,7 @@ def bench_speeds(doc: Mapping[str, Any]) -> Figure:
     ax.set_xlabel("points per circle n")
     ax.set_ylabel(f"fits per second ({circles} circles)")
     ax.grid(True, which="both", alpha=0.3)
-    _legend_below(fig, [ax], ncol=2)
+    _legend_below(fig, [ax], ncol=1)
     return fig
 
 

@@ -44,7 +44,8 @@ CHAPTER_NUMBERS_JS = r"""
     } else if (e.classList && e.classList.contains('rotref-tabnum') && chapter && e.dataset.local) {
       e.textContent = `Table ${chapter}.${e.dataset.local}.`; changed++;   // rotref.tables' own captions
     } else if (e.classList && e.classList.contains('caption-number') && chapter) {
-      const m = e.textContent.match(/^(Table|Fig\.|Figure|Listing)\s+(\d+)(.*)$/s);
+      // a number Sphinx already gave per chapter ("Figure 4.1", numfig by section) is kept as it is
+      const m = e.textContent.match(/^(Table|Fig\.|Figure|Listing)\s+(\d+)(?![.\d])(.*)$/s);
       if (m) { e.textContent = `${m[1]} ${chapter}.${m[2]}${m[3]}`; changed++; }
     }
   }
@@ -59,6 +60,11 @@ PRINT_CSS = """
   .bd-header-article, .rotref-pagetoc, details.hide.above-input > summary, .toggle-details__summary,
   div.cell.tag_hide-input > .cell_input, div.cell.tag_remove-input > .cell_input,
   .cell details.above-input, button.toggle-button, .toggle-hidden { display: none !important; }
+  /* the theme hides the article's first heading in print, for the print header (.onlyprint) that the
+     title page replaces: without this the front page would lose its title */
+  .bd-main .bd-content .bd-article h1:first-of-type { display: block !important; }
+  /* every chapter starts on a new page (singlehtml marks each document with an empty span) */
+  span[id^="document-"] + section { break-before: page; page-break-before: always; }
   .rotref-titlepage { page-break-after: always; break-after: page; padding-top: 30mm; }
   .rotref-titlepage h1 { font-size: 24pt; margin-bottom: 6mm; }
   .rotref-titlepage p { font-size: 11pt; margin: 2mm 0; }
