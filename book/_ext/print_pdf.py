@@ -65,6 +65,10 @@ PRINT_CSS = """
   .bd-main .bd-content .bd-article h1:first-of-type { display: block !important; }
   /* every chapter starts on a new page (singlehtml marks each document with an empty span) */
   span[id^="document-"] + section { break-before: page; page-break-before: always; }
+  /* a long table may break between rows (the theme keeps every table whole, which leaves a blank page
+     before any table longer than what is left of the page); a row never breaks */
+  .bd-main .bd-content table { break-inside: auto !important; page-break-inside: auto !important; }
+  .bd-main .bd-content table tr { break-inside: avoid; page-break-inside: avoid; }
   .rotref-titlepage { page-break-after: always; break-after: page; padding-top: 30mm; }
   .rotref-titlepage h1 { font-size: 24pt; margin-bottom: 6mm; }
   .rotref-titlepage p { font-size: 11pt; margin: 2mm 0; }
