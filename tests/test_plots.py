@@ -19,11 +19,24 @@ from rotref.reproduce import weighted as W  # noqa: E402
 from rotref.weighting import ideal_image_points  # noqa: E402
 
 
-def check(fig):
+def check(fig, phone=True):
     assert isinstance(fig, Figure)
     assert fig.axes
     fig.canvas.draw()  # renders without error
     assert not plt.get_fignums(), "plot functions leave no open pyplot figures"
+    if phone:
+        phone_legible(fig)
+
+
+def phone_legible(fig, least_px=10.0):
+    """Shown on a 390 px phone (scaled to the column of plots.PHONE_COLUMN_PX px, never enlarged), the
+    figure's smallest text is at least ``least_px`` px: its width as saved (tight box, at 100 dpi) and
+    its smallest font size decide."""
+    width_px = fig.get_tightbbox().width * fig.dpi
+    scale = min(1.0, plots.PHONE_COLUMN_PX / width_px)
+    sizes = [t.get_fontsize() for t in fig.findobj(matplotlib.text.Text) if t.get_text() and t.get_visible()]
+    smallest = min(sizes) * fig.dpi / 72.0 * scale
+    assert smallest >= least_px, f"smallest text {smallest:.1f} px on a phone (figure {width_px:.0f} px wide)"
 
 
 def test_test_fields_and_reprojection():
@@ -136,6 +149,9 @@ def test_error_overview_and_weighted_error_readings():
     panels = [plots.ErrorPanel(title="verification test", printed=[8.268, 2.358, 1.114], reading=[8.3, 1.4, 2.6],
                                corrected=[2.72, 2.66, 2.40], low=[2.72, 2.66, 0.8], high=[2.72, 2.66, 5.0])]
     fig = plots.error_overview(panels)
+    check(fig, phone=False)  # the front page's wide form (1280 px); a phone shows the stacked one
+    _labelled(fig)
+    fig = plots.error_overview(panels, stacked=True)
     check(fig)
     _labelled(fig)
     frame = pd.DataFrame({f"{e}_{m} (mm)": np.linspace(1, 3, 5) for e in ("verification", "engineering")
@@ -191,3 +207,18 @@ def test_method_sketch_is_the_committed_svg(tmp_path):
         return sorted(re.findall(r"<text[^>]*>([^<]+)</text>", Path(path).read_text(encoding="utf-8")))
     assert texts(out) == texts(committed_svg)
     assert {"A", "B", "C", "D", "M1", "M2", "M3"} <= set(texts(out))
+
+
+def test_short_arc_bench_and_pipeline_figures_read_on_a_phone():
+    from rotref.reproduce import committed
+
+    short = committed.load_monte_carlo("short_arcs")
+    check(plots.short_arcs(short))
+    _labelled(plots.short_arcs(short))
+    check(plots.bench_speeds(study.load_bench()))
+    import pandas as pd
+
+    sweep = pd.read_csv(paper.DATA_DIR / "pipeline" / "quick.csv")
+    sweep.columns = [re.sub(r"\s*\(.*\)$", "", c) for c in sweep.columns]
+    for fig in (plots.pipeline_heatmap(sweep, "geometric", float(sweep.sigma_px.iloc[0])),):
+        check(fig)
