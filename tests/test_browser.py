@@ -84,6 +84,7 @@ def pages(built_book, browser):
                     wide=page.evaluate(WIDE_JS), headline=page.evaluate(HEADLINE_JS))
         page.set_viewport_size({"width": 390, "height": 800})
         data["sideways"] = page.evaluate(SIDEWAYS_JS)
+        data["phone_figures"] = page.evaluate(PHONE_FIGURES_JS)
         page.set_viewport_size({"width": 1280, "height": 800})
         data["errors"] = list(errors)     # what the page itself logged (axe's own requests come after)
         page.evaluate(axe)
@@ -165,6 +166,16 @@ WIDE_JS = r"""() => {
     }
   }
   return bad;
+}"""
+
+PHONE_FIGURES_JS = r"""() => {
+  // every picture shown at 390 px: its file's width and the width it is shown at (a figure drawn for a
+  // wider screen shrinks until its text cannot be read)
+  const article = document.querySelector('article') || document.body;
+  return [...article.querySelectorAll('img')].filter(i => i.offsetParent && i.naturalWidth > 0)
+    .map(i => ({src: i.getAttribute('src').split('/').pop().slice(0, 16), natural: i.naturalWidth,
+                shown: i.getBoundingClientRect().width,
+                headline: !!i.closest('#headline-figure'), twin: !!i.closest('.rotref-narrow-only')}));
 }"""
 
 SIDEWAYS_JS = r"""() => {
@@ -346,6 +357,18 @@ def test_nothing_wider_than_its_column_at_1280px(pages):
 def test_no_sideways_scroll_at_390px(pages):
     bad = [f"{f}: {p['sideways']}" for f, p in pages.items() if p["sideways"]]
     assert bad == []
+
+
+def test_figures_readable_at_390px(pages):
+    """At 390 px every picture is shown at half its own width or more: the book's figures are drawn
+    5.4 in wide with 12 pt text (tests/test_plots.py holds the text at 10 px or more on a phone), so a
+    picture drawn for a wider screen shows here; the front page shows the headline figure's stacked
+    twin instead of the side-by-side form."""
+    bad = [f"{f}: {i['src']} {i['natural']} px shown at {i['shown']:.0f} px" for f, p in pages.items()
+           for i in p["phone_figures"] if i["shown"] < 0.5 * i["natural"]]
+    assert bad == []
+    front = pages[toc_pages()[0]]["phone_figures"]
+    assert any(i["twin"] for i in front) and not any(i["headline"] for i in front)
 
 
 def test_no_console_errors(pages):

@@ -40,6 +40,10 @@ def test_intro_headline_is_five_sentences_and_its_figure_before_anything_else():
     text = (paper.DATA_DIR.parent / "notebooks" / "intro.md").read_text(encoding="utf-8")
     body = text.split("\n# ", 1)[1].split("\n", 1)[1]  # after the title
     head = body.split("```{glue:figure}", 1)[0]
+    # between the headline and its figure only the figure's stacked twin, which a phone shows instead
+    twin = "````{container} rotref-narrow-only\n```{glue} fig_headline_narrow\n```\n````"
+    assert twin in head, "the headline figure has no stacked twin for a phone"
+    head = head.replace(twin, "")
     # the headline sits in a container named `headline` (the browser test finds it by that id)
     wrapped = re.fullmatch(r"\s*```\{container\}\n:name: headline\n\n(.*)\n```\s*", head, re.S)
     assert wrapped, "the headline is not the container `headline` right after the title"
