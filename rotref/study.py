@@ -30,7 +30,7 @@ from rotref import estimators as E
 
 __all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_difference", "paper_geometry_study",
            "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info",
-           "short_arc_study", "plot_short_arcs", "plot_bench", "load_bench", "bench_ratios", "pipeline_study", "table20_study",
+           "short_arc_study", "load_bench", "bench_ratios", "pipeline_study", "table20_study",
            "load_pipeline", "pipeline_winners", "weighting_effect", "CELL",
            "main"]
 
@@ -296,30 +296,6 @@ def short_arc_study(spans_deg: Sequence[float] = (0.1, 1.0, 10.0, 30.0), n: int 
     return out
 
 
-def plot_short_arcs(short: pd.DataFrame, column: str = "robust_eff") -> Any:
-    """Efficiency (``column`` of :func:`short_arc_study`, log scale) against the arc span, one line per
-    estimator; 1 is the bound."""
-    import matplotlib.pyplot as plt
-
-    from rotref.plots import ESTIMATOR_STYLE
-
-    fig = plt.figure(figsize=(7.5, 4.2))
-    plt.close(fig)
-    ax = fig.subplots()
-    for k in dict.fromkeys(short.estimator):
-        color, ls = ESTIMATOR_STYLE.get(k, ("black", "-"))
-        t = short[short.estimator == k].sort_values("span_deg")
-        ax.plot(t.span_deg, t[column], color=color, ls=ls, marker="o", ms=3, label=k)
-    ax.axhline(1.0, color="0.5", lw=3, alpha=0.5)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("arc span (degrees)")
-    ax.set_ylabel("radius error scale / sqrt(CRB)")
-    ax.legend(fontsize=7, ncol=2)
-    ax.grid(True, which="both", alpha=0.3)
-    return fig
-
-
 def load_bench(path: str | Path | None = None) -> dict:
     """The committed benchmark document (``data/bench.json``, written by
     ``python -m rotref bench --json --out data/bench.json``)."""
@@ -337,35 +313,6 @@ def bench_ratios(doc: dict) -> pd.DataFrame:
     rows = [r for r in doc["rows"] if r["circles"] == circles]
     return pd.DataFrame(rows).pivot_table(index="method", columns="n", values="ratio_to_numpy_batch_kasa",
                                           sort=False)
-
-
-def plot_bench(doc: dict) -> Any:
-    """Fits per second against points per circle, every estimator and peer, from a bench document
-    (:func:`load_bench`): project estimators solid, the numpy batch Kasa thick dashed, per-fit loops
-    dotted (log-log)."""
-    import matplotlib.pyplot as plt
-
-    from rotref.plots import ESTIMATOR_STYLE
-
-    fig = plt.figure(figsize=(8.0, 4.8))
-    plt.close(fig)
-    ax = fig.subplots()
-    circles = doc["config"]["circles"]
-    rows = [r for r in doc["rows"] if r["circles"] == circles]
-    for m in dict.fromkeys(r["method"] for r in rows):
-        at = sorted((r for r in rows if r["method"] == m), key=lambda r: r["n"])
-        peer, kind = at[0]["peer"], at[0]["kind"]
-        color, _ = ESTIMATOR_STYLE.get(m, ("black" if kind == "batch" else None, "-"))
-        style = "-" if not peer else ("--" if kind == "batch" else ":")
-        ax.plot([r["n"] for r in at], [r["fits_per_s"] for r in at], style, color=color, marker="o", ms=3,
-                lw=2.5 if peer and kind == "batch" else 1.4, label=m)
-    ax.set_xscale("log", base=2)
-    ax.set_yscale("log")
-    ax.set_xlabel("points per circle n")
-    ax.set_ylabel(f"fits per second ({circles} circles)")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)  # beside the data, not over it
-    ax.grid(True, which="both", alpha=0.3)
-    return fig
 
 
 # ----------------------------------------------------------------------------------------------
