@@ -23,7 +23,7 @@ from rotref._validate import as_finite
 
 __all__ = [
     "rotation_matrix", "camera_coordinates", "project", "distortion_offset", "undistort_first_order",
-    "undistort", "PRINCIPAL_POINT_SIGNS", "DISTORTION_MODELS",
+    "undistort", "undistort_members", "PRINCIPAL_POINT_SIGNS", "DISTORTION_MODELS",
 ]
 
 PRINCIPAL_POINT_SIGNS = ("minus", "plus", "none")
@@ -179,16 +179,45 @@ def undistort(xy: ArrayLike, model: str = "printed", iterations: int = 50, tol: 
     """Exact inverse of the distortion model: solve ``x0 + δ(x0) = xy`` by fixed-point iteration.
 
     Converges when the distortion's Jacobian has norm below one (small distortion); raises
-    ValueError when it does not converge.
+    ValueError when it does not converge. (The whole array is one problem: the iteration stops when
+    every point has converged; :func:`undistort_members` solves independent problems side by side.)
     """
     xy = as_finite(xy, "xy")
+    out, ok = undistort_members(xy, 0, model, iterations, tol, **coefficients)
+    if not ok:
+        raise ValueError("inverse distortion did not converge (distortion too strong for these coordinates)")
+    return out
+
+
+def undistort_members(xy: ArrayLike, members: int, model: str = "printed", iterations: int = 50, tol: float = 1e-13,
+                      **coefficients: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`undistort` for independent problems along the leading ``members`` axes of ``xy``.
+
+    ``xy`` has shape ``lead + (..., 2)`` with ``lead = xy.shape[:members]``; each member is one problem
+    of :func:`undistort` (its fixed-point iteration stops when all its points have converged, exactly as
+    :func:`undistort` of that member alone). The coefficients broadcast against ``x`` (shape
+    ``xy.shape[:-1]``), e.g. one value per member of shape ``lead + (1,) * (xy.ndim - 1 - members)``.
+
+    Returns ``(points, ok)``: the ideal points, NaN for a member that did not converge, and ``ok``
+    (shape ``lead``) whether each member converged.
+    """
+    xy = np.asarray(xy, dtype=float)
+    lead = xy.shape[:members]
+    axes = tuple(range(members, xy.ndim))
     x0 = xy.copy()
+    out = np.full(xy.shape, np.nan)
+    active = np.ones(lead, dtype=bool)
+    ok = np.zeros(lead, dtype=bool)
+    bound = tol * np.maximum(1.0, np.abs(xy))
     with np.errstate(over="ignore", invalid="ignore"):
         for _ in range(iterations):
-            new = xy - distortion_offset(x0, model=model, **coefficients) if np.all(np.isfinite(x0)) else x0
-            if not np.all(np.isfinite(new)):
+            new = xy - distortion_offset(x0, model=model, **coefficients)
+            finite = np.all(np.isfinite(new), axis=axes)
+            conv = finite & np.all(np.abs(new - x0) <= bound, axis=axes) & active
+            out[conv] = new[conv]
+            ok |= conv
+            active &= finite & ~conv
+            if not active.any():
                 break
-            if np.all(np.abs(new - x0) <= tol * np.maximum(1.0, np.abs(xy))):
-                return new
-            x0 = new
-    raise ValueError("inverse distortion did not converge (distortion too strong for these coordinates)")
+            x0 = np.where(active.reshape(lead + (1,) * len(axes)), new, x0)
+    return out, ok

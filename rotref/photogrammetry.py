@@ -33,11 +33,12 @@ from numpy.typing import ArrayLike
 from rotref import _generated
 
 from rotref._validate import as_finite, as_points
-from rotref.camera import PRINCIPAL_POINT_SIGNS, rotation_matrix, undistort
+from rotref.camera import PRINCIPAL_POINT_SIGNS, rotation_matrix, undistort_members
 
 __all__ = [
     "DISTORTION_UNITS", "ResectionResult", "IntersectionResult", "ideal_image_points",
-    "initial_orientation", "resection", "linear_intersection", "intersect", "canonical_angles",
+    "initial_orientation", "resection", "resection_batch", "ResectionBatch", "linear_intersection", "intersect",
+    "intersect_batch", "IntersectionBatch", "canonical_angles",
     "wrap_to_reference",
 ]
 
@@ -82,6 +83,38 @@ class _Distortion(TypedDict, total=False):
     s2: float
 
 
+def _coefficients(distortion: Mapping[str, Any]) -> dict[str, Any]:
+    """The distortion coefficients as floats or float arrays, unknown names refused."""
+    given = {k: np.asarray(v, dtype=float) for k, v in dict(distortion).items()}
+    unknown = set(given) - set(_Distortion.__annotations__)
+    if unknown:
+        raise ValueError(f"unknown distortion coefficients: {sorted(unknown)}")
+    for k, v in given.items():
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"distortion coefficient {k} must be finite")
+    return given
+
+
+def _ideal_members(xy: np.ndarray, f: np.ndarray, coeff: Mapping[str, np.ndarray] | None,
+                   units: str) -> tuple[np.ndarray, np.ndarray]:
+    """Distortion correction of independent problems along the first axis of ``xy`` (B, ..., 2).
+
+    ``f`` (B,) mm; each coefficient a float or (B,). Returns the ideal points (NaN for a problem whose
+    inverse distortion did not converge) and ``ok`` (B,): :func:`rotref.camera.undistort_members`.
+    """
+    B = xy.shape[0]
+    if coeff is None or units == "none":
+        return xy, np.ones(B, dtype=bool)
+    shape = (B,) + (1,) * (xy.ndim - 2)
+    c = {k: np.broadcast_to(v, (B,)).reshape(shape) for k, v in coeff.items()}
+    with np.errstate(over="ignore", invalid="ignore"):
+        if units == "normalised":
+            fs = np.asarray(f, dtype=float).reshape(shape + (1,))
+            out, ok = undistort_members(xy / fs, 1, model="brown", **c)
+            return fs * out, ok
+        return undistort_members(xy, 1, model="printed", **c)
+
+
 def ideal_image_points(image_points: ArrayLike, focal_length: float, distortion: Mapping[str, float] | None = None,
                        units: str = "normalised") -> np.ndarray:
     """Measured image points (mm) corrected for lens distortion: solve ``x0 + δ(x0) = x`` exactly.
@@ -102,16 +135,12 @@ def ideal_image_points(image_points: ArrayLike, focal_length: float, distortion:
         raise ValueError(f"units must be one of {DISTORTION_UNITS}, got {units!r}")
     if distortion is None or units == "none":
         return xy
-    given = {k: float(v) for k, v in dict(distortion).items()}
-    unknown = set(given) - set(_Distortion.__annotations__)
-    if unknown:
-        raise ValueError(f"unknown distortion coefficients: {sorted(unknown)}")
-    coeff = cast(_Distortion, given)
+    coeff = _coefficients(distortion)
     f = _focal(focal_length)
-    with np.errstate(over="ignore", invalid="ignore"):
-        if units == "normalised":
-            return f * undistort(xy / f, model="brown", **coeff)
-        return undistort(xy, model="printed", **coeff)
+    out, ok = _ideal_members(xy[None], np.array([f]), coeff, units)
+    if not ok[0]:
+        raise ValueError("inverse distortion did not converge (distortion too strong for these coordinates)")
+    return out[0]
 
 
 def _project(points: np.ndarray, position: np.ndarray, angles: np.ndarray, f: float | np.ndarray,
@@ -119,8 +148,9 @@ def _project(points: np.ndarray, position: np.ndarray, angles: np.ndarray, f: fl
     """Collinearity (eq. 9) without input checks: the generated kernels of :mod:`rotref.symbolic.camera`.
 
     ``points`` (..., n, 3) object mm; ``position`` and ``angles`` (..., 3), one camera per leading index
-    (mm, rad); ``f`` (mm); ``pp_term`` (2,) the signed principal-point term. Returns the image points
-    ``xy`` (..., n, 2), image mm, and the depths ``w`` (..., n), negative in front of the camera.
+    (mm, rad); ``f`` (mm), a float or an array broadcast against (..., n); ``pp_term`` the signed
+    principal-point term, broadcast against (..., n, 2). Returns the image points ``xy`` (..., n, 2),
+    image mm, and the depths ``w`` (..., n), negative in front of the camera.
     """
     X = np.moveaxis(np.asarray(points), -1, 0)
     S = np.moveaxis(np.asarray(position)[..., None, :], -1, 0)
@@ -213,20 +243,54 @@ def _orientation_grid(steps: int = 12) -> np.ndarray:
     return np.stack(np.meshgrid(phi, omega, kappa, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def _linear_position(R, obj, img_reduced, f):
+def _linear_position(R: np.ndarray, obj: np.ndarray, img_reduced: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Projection centres minimising the linearised collinearity residuals for given rotations.
 
     For a fixed rotation, ``x' w + f u = 0`` and ``y' w + f v = 0`` (``x' = x - pp term``) are linear in
     ``X_S``: ``a . X_S = a . X`` with ``a = x' R[:, 2] + f R[:, 0]`` (and likewise for y).
+    ``R`` (m, 3, 3); ``obj`` (B, n, 3); ``img_reduced`` (B, n, 2); ``f`` (B,). Returns (B, m, 3).
     """
-    # R: (m, 3, 3); obj: (n, 3); img_reduced: (n, 2)
-    ax = img_reduced[None, :, 0, None] * R[:, None, :, 2] + f * R[:, None, :, 0]
-    ay = img_reduced[None, :, 1, None] * R[:, None, :, 2] + f * R[:, None, :, 1]
-    A = np.concatenate([ax, ay], axis=1)  # (m, 2n, 3)
-    b = np.concatenate([(ax * obj).sum(-1), (ay * obj).sum(-1)], axis=1)
-    AtA = np.einsum("mki,mkj->mij", A, A)
-    Atb = np.einsum("mki,mk->mi", A, b)
+    fb = f[:, None, None, None]
+    ax = img_reduced[:, None, :, 0, None] * R[None, :, None, :, 2] + fb * R[None, :, None, :, 0]
+    ay = img_reduced[:, None, :, 1, None] * R[None, :, None, :, 2] + fb * R[None, :, None, :, 1]
+    A = np.concatenate([ax, ay], axis=2)  # (B, m, 2n, 3)
+    o = obj[:, None]
+    b = np.concatenate([(ax * o).sum(-1), (ay * o).sum(-1)], axis=2)
+    AtA = np.einsum("bmki,bmkj->bmij", A, A)
+    Atb = np.einsum("bmki,bmk->bmi", A, b)
     return np.linalg.solve(AtA + 1e-12 * np.eye(3), Atb[..., None])[..., 0]
+
+
+def _initial_members(obj: np.ndarray, img: np.ndarray, f: np.ndarray, pp_term: np.ndarray, steps: int,
+                     candidates: int, in_front: np.ndarray) -> np.ndarray:
+    """:func:`initial_orientation` of independent problems: ``obj`` (B, n, 3), ``img`` (B, n, 2), ``f`` (B,),
+    ``pp_term`` (B, 2), ``in_front`` (B,). Returns (B, candidates, 6), best first, NaN rows where a problem
+    has fewer candidates (all NaN: no rotation places its points on the required side)."""
+    angles = _orientation_grid(steps)
+    R = rotation_matrix(angles[:, 0], angles[:, 1], angles[:, 2])
+    B = obj.shape[0]
+    out = np.full((B, candidates, 6), np.nan)
+    chunk = max(1, 2 ** 16 // (len(angles) * obj.shape[1]))
+    for lo in range(0, B, chunk):
+        sl = slice(lo, min(B, lo + chunk))
+        pos = _linear_position(R, obj[sl], img[sl] - pp_term[sl, None, :], f[sl])
+        xy, w = _project(obj[sl, None], pos, angles, f[sl, None, None], pp_term[sl, None, None, :])
+        cost = ((xy - img[sl, None]) ** 2).sum(axis=(-1, -2))
+        one_side = np.all(w < 0, axis=-1) | ~in_front[sl, None] & np.all(w > 0, axis=-1)
+        cost = np.where(one_side, cost, np.inf)
+        order = np.argsort(cost, axis=-1)[:, :candidates]
+        found = np.isfinite(np.take_along_axis(cost, order, axis=-1))
+        best = np.concatenate([np.take_along_axis(pos, order[..., None], axis=1), angles[order]], axis=-1)
+        out[sl] = np.where(found[..., None], best, np.nan)
+    return out
+
+
+def _pp_terms(signs: str | Sequence[str], principal_point: np.ndarray, B: int) -> np.ndarray:
+    """The signed principal-point terms (B, 2) of one sign or one sign per problem."""
+    each = [signs] * B if isinstance(signs, str) else list(signs)
+    if len(each) != B:
+        raise ValueError(f"principal_point_sign: one value or one per problem ({B}), got {len(each)}")
+    return np.array([_check_sign(s) for s in each])[:, None] * np.broadcast_to(principal_point, (B, 2))
 
 
 def initial_orientation(object_points: ArrayLike, image_points: ArrayLike, focal_length: float,
@@ -247,18 +311,11 @@ def initial_orientation(object_points: ArrayLike, image_points: ArrayLike, focal
     img = as_points(image_points, 3, "image_points", dim=2)
     f = _focal(focal_length)
     pp_term = _check_sign(principal_point_sign) * as_finite(principal_point, "principal_point")
-    angles = _orientation_grid(steps)
-    R = rotation_matrix(angles[:, 0], angles[:, 1], angles[:, 2])
-    pos = _linear_position(R, obj, img - pp_term, f)
-    xy, w = _project(obj[None], pos, angles, f, pp_term)
-    cost = ((xy - img) ** 2).sum(axis=(-1, -2))
-    one_side = np.all(w < 0, axis=-1) | (not in_front) & np.all(w > 0, axis=-1)
-    cost = np.where(one_side, cost, np.inf)
-    if not np.isfinite(cost).any():
+    out = _initial_members(obj[None], img[None], np.array([f]), pp_term.reshape(1, 2), steps, candidates,
+                           np.array([bool(in_front)]))[0]
+    out = out[np.all(np.isfinite(out), axis=-1)]
+    if len(out) == 0:
         raise ValueError("resection: no rotation places all control points in front of the camera")
-    order = np.argsort(cost)[:candidates]
-    order = order[np.isfinite(cost[order])]
-    out = np.concatenate([pos[order], angles[order]], axis=-1)
     return out[0] if candidates == 1 else out
 
 
@@ -268,41 +325,45 @@ _STEP_FRACTIONS = 0.5 ** np.arange(21)
 def _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian=None):
     """Gauss-Newton for a batch of independent problems, vectorised over the batch.
 
-    ``residual`` maps parameters of shape ``(B, J, m)`` to residuals ``(B, J, N)`` (problem ``b`` of the
-    batch uses its own data). ``jacobian``, if given, maps parameters ``(b, m)`` and the problem indices to
-    the exact Jacobian of the residuals ``(b, N, m)`` (the stages pass the collinearity Jacobian generated
-    from :mod:`rotref.symbolic.camera`); otherwise it is taken by central differences with steps
-    ``1e-6 * scale``;
-    each step is shortened by halving until the cost does not grow. A problem has converged when its
-    step is below ``tol * scale``, or below ``1e-10 * scale`` while its cost no longer decreases (the
-    floating-point floor of a problem with non-zero residuals).
+    ``residual`` maps parameters of shape ``(b, J, m)`` and the problem indices ``(b,)`` to residuals
+    ``(b, J, N)`` (problem ``i`` of the batch uses its own data). ``jacobian``, if given, maps parameters
+    ``(b, m)`` and the problem indices to the exact Jacobian of the residuals ``(b, N, m)`` (the stages
+    pass the collinearity Jacobian generated from :mod:`rotref.symbolic.camera`); otherwise it is taken
+    by central differences with steps ``1e-6 * scale``; ``scale`` is ``(m,)`` or one row per problem
+    ``(B, m)``. Each step is shortened by halving until the cost does not grow. A problem has converged
+    when its step is below ``tol * scale``, or below ``1e-10 * scale`` while its cost no longer
+    decreases (the floating-point floor of a problem with non-zero residuals). A problem whose start is
+    not finite is not iterated (and has not converged). Each problem follows its own iteration exactly
+    as it would alone.
 
     Returns ``x (B, m)``, ``r (B, N)``, ``iterations (B,)``, ``converged (B,)``.
     """
     x = np.array(x0, dtype=float)
     B, m = x.shape
-    scale = np.broadcast_to(np.asarray(scale, dtype=float), (m,))
+    scale = np.broadcast_to(np.asarray(scale, dtype=float), (B, m))
     h = 1e-6 * scale
-    eye = np.eye(m) * h
-    r = residual(x[:, None, :], np.arange(B))[:, 0]
-    done = np.zeros(B, dtype=bool)
+    eye = np.eye(m)
+    done = ~np.all(np.isfinite(x), axis=-1)
     iters = np.zeros(B, dtype=int)
     with np.errstate(all="ignore"):
+        r = residual(x[:, None, :], np.arange(B))[:, 0]
         for it in range(1, max_iterations + 1):
             act = np.flatnonzero(~done)
             if act.size == 0:
                 break
-            xa, ra = x[act], r[act]
+            xa, ra, sa = x[act], r[act], scale[act]
             if jacobian is not None:
                 J = jacobian(xa, act)  # (b, N, m)
             else:
-                pert = np.concatenate([xa[:, None, :] + eye, xa[:, None, :] - eye], axis=1)
+                ha = h[act]
+                step_h = eye[None] * ha[:, None, :]
+                pert = np.concatenate([xa[:, None, :] + step_h, xa[:, None, :] - step_h], axis=1)
                 rp = residual(pert, act)
-                J = np.swapaxes((rp[:, :m] - rp[:, m:]) / (2 * h[:, None]), 1, 2)  # (b, N, m)
+                J = np.swapaxes((rp[:, :m] - rp[:, m:]) / (2 * ha[:, :, None]), 1, 2)  # (b, N, m)
             JtJ = np.einsum("bni,bnj->bij", J, J)
             Jtr = np.einsum("bni,bn->bi", J, ra)
             diag = np.maximum(np.einsum("bii->bi", JtJ), 1e-300)
-            step = -np.linalg.solve(JtJ + 1e-14 * diag[:, :, None] * np.eye(m), Jtr[..., None])[..., 0]
+            step = -np.linalg.solve(JtJ + 1e-14 * diag[:, :, None] * eye, Jtr[..., None])[..., 0]
             trial = xa[:, None, :] + _STEP_FRACTIONS[None, :, None] * step[:, None, :]
             rt = residual(trial, act)
             cost0 = (ra**2).sum(-1)
@@ -311,14 +372,206 @@ def _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian=None):
             ok = cost <= cost0[:, None] * (1 + 1e-12)
             pick = np.where(ok.any(1), ok.argmax(1), len(_STEP_FRACTIONS) - 1)
             lam = _STEP_FRACTIONS[pick]
-            x[act] = trial[np.arange(act.size), pick]
-            r[act] = rt[np.arange(act.size), pick]
+            rows = np.arange(act.size)
+            x[act] = trial[rows, pick]
+            r[act] = rt[rows, pick]
             iters[act] = it
-            small = np.max(np.abs(lam[:, None] * step) / scale, axis=-1)
-            new_cost = cost[np.arange(act.size), pick]
+            small = np.max(np.abs(lam[:, None] * step) / sa, axis=-1)
+            new_cost = cost[rows, pick]
             conv = (small <= tol) | ((small <= 1e-10) & (cost0 - new_cost <= 1e-14 * np.maximum(cost0, 1e-300)))
             done[act[conv]] = True
-    return x, r, iters, done & np.all(np.isfinite(x), axis=-1)
+    finite = np.all(np.isfinite(x), axis=-1)
+    return x, r, iters, done & finite & np.isfinite(x0).all(axis=-1)
+
+
+@dataclass
+class ResectionBatch:
+    """Space resection of ``B`` independent photos (:func:`resection_batch`); member ``i`` is what
+    :func:`resection` returns for that photo alone (:meth:`member`).
+
+    Attributes
+    ----------
+    position : (B, 3) mm; angles : (B, 3) rad, canonical; parameters : (B, 6) as iterated
+    residuals : (B, n, 2) mm; sigma0 : (B,) mm; redundancy : ``2 n - 6``; iterations : (B,)
+    converged : (B,) bool; failure : one text per member, empty where it succeeded (the message of the
+    ``ValueError`` :func:`resection` raises). Failed members hold NaN.
+    """
+
+    position: np.ndarray
+    angles: np.ndarray
+    residuals: np.ndarray
+    sigma0: np.ndarray
+    redundancy: int
+    iterations: np.ndarray
+    converged: np.ndarray
+    failure: list[str]
+    parameters: np.ndarray
+
+    def member(self, i: int) -> ResectionResult:
+        """Member ``i`` as a :class:`ResectionResult`; raises ``ValueError`` (its failure) if it failed."""
+        if self.failure[i]:
+            raise ValueError(self.failure[i])
+        return ResectionResult(position=self.position[i].copy(), angles=self.angles[i].copy(),
+                               residuals=self.residuals[i].copy(), sigma0=float(self.sigma0[i]),
+                               redundancy=self.redundancy, iterations=int(self.iterations[i]), converged=True,
+                               parameters=self.parameters[i].copy())
+
+
+def _resect_members(obj: np.ndarray, img: np.ndarray, f: np.ndarray, pp_term: np.ndarray, x0: np.ndarray | None,
+                    starts: int, in_front: np.ndarray, max_iterations: int, tol: float,
+                    failure: list[str]) -> ResectionBatch:
+    """The resection core for ``B`` problems: ``obj`` (B, n, 3), ``img`` (B, n, 2) ideal image points (NaN
+    rows for a problem already failed, named in ``failure``), ``f`` (B,), ``pp_term`` (B, 2), ``x0``
+    (B, S, 6) starting values or ``None`` (the grid, :func:`_initial_members`), ``in_front`` (B,)."""
+    B, n = obj.shape[:2]
+    failure = list(failure)
+    usable = np.all(np.isfinite(img), axis=(-1, -2))
+    if x0 is None:
+        x0 = np.full((B, starts, 6), np.nan)
+        if usable.any():
+            x0[usable] = _initial_members(obj[usable], img[usable], f[usable], pp_term[usable], 12, starts,
+                                          in_front[usable])
+        for i in np.flatnonzero(usable & ~np.isfinite(x0).all(-1).any(-1)):
+            failure[i] = "resection: no rotation places all control points in front of the camera"
+    x0 = np.where(usable[:, None, None], x0, np.nan)
+    S = x0.shape[1]
+    member = np.repeat(np.arange(B), S)
+    fb, ppb = f[:, None, None], pp_term[:, None, None, :]
+
+    def residual(p, index):
+        # p: (b, J, 6) -> (b, J, 2n); problem i is start i % S of member i // S
+        k = member[index]
+        xy, _ = _project(obj[k, None], p[..., :3], p[..., 3:], fb[k], ppb[k])
+        return (img[k, None] - xy).reshape(p.shape[:-1] + (-1,))
+
+    def jacobian(p, index):
+        # d(residual)/d(X_S, Y_S, Z_S, phi, omega, kappa) = -d(x, y)/d(...), rows x1, y1, x2, y2, ...
+        k = member[index]
+        o = obj[k]
+        q = p[:, None, :]
+        J = _generated.collinearity_jacobian(o[..., 0], o[..., 1], o[..., 2], q[..., 0], q[..., 1], q[..., 2],
+                                             q[..., 3], q[..., 4], q[..., 5], f[k, None])
+        return -J[..., :6].reshape(p.shape[0], -1, 6)
+
+    spread = np.max(np.ptp(obj, axis=1), axis=-1)
+    scale = np.concatenate([np.repeat(spread[:, None], 3, axis=1), np.ones((B, 3))], axis=1)
+    xs, rs, its, oks = _gauss_newton(residual, x0.reshape(B * S, 6), np.repeat(scale, S, axis=0),
+                                     max_iterations, tol, jacobian)
+    xs, rs, its, oks = xs.reshape(B, S, 6), rs.reshape(B, S, 2 * n), its.reshape(B, S), oks.reshape(B, S)
+    with np.errstate(all="ignore"):
+        _, w = _project(obj[:, None], xs[..., :3], xs[..., 3:], fb, ppb)
+    front = np.all(w < 0, axis=-1) | ~in_front[:, None]
+    valid = oks & front
+    cost = np.where(valid, (rs**2).sum(-1), np.inf)
+    k = np.argmin(cost, axis=1)
+    rows = np.arange(B)
+    x, r, it = xs[rows, k], rs[rows, k], its[rows, k]
+    tried = np.isfinite(x0).all(-1).sum(-1)
+    for i in range(B):
+        if not failure[i] and not valid[i].any():
+            why = ("converged only to solutions with control points behind the camera" if oks[i].any()
+                   else "did not converge")
+            failure[i] = (f"resection {why} (from {tried[i]} starting values, "
+                          f"{max_iterations} iterations each)")
+    bad = np.array([bool(t) for t in failure])
+    x = np.where(bad[:, None], np.nan, x)
+    r = np.where(bad[:, None], np.nan, r)
+    red = 2 * n - 6
+    res = r.reshape(B, n, 2)
+    sigma0 = np.sqrt((res**2).sum(axis=(-1, -2)) / red) if red > 0 else np.full(B, np.nan)
+    angles = np.where(bad[:, None], np.nan, canonical_angles(np.where(bad[:, None], 0.0, x[:, 3:])))
+    return ResectionBatch(position=x[:, :3].copy(), angles=angles, residuals=res, sigma0=sigma0, redundancy=red,
+                          iterations=np.where(bad, 0, it), converged=~bad, failure=failure, parameters=x)
+
+
+def _member_values(value: Any, B: int, name: str) -> list:
+    each = [value] * B if isinstance(value, str) else list(value)
+    if len(each) != B:
+        raise ValueError(f"{name}: one value or one per problem ({B}), got {len(each)}")
+    return each
+
+
+def _ideal_by_units(img: np.ndarray, f: np.ndarray, distortion: Mapping[str, Any] | None,
+                    units: str | Sequence[str]) -> tuple[np.ndarray, list[str]]:
+    """Ideal image points of ``B`` problems (B, ..., 2), each with its distortion units; failed problems
+    NaN, with the failure's text."""
+    B = img.shape[0]
+    each = _member_values(units, B, "distortion_units")
+    for u in set(each):
+        if u not in DISTORTION_UNITS:
+            raise ValueError(f"units must be one of {DISTORTION_UNITS}, got {u!r}")
+    failure = [""] * B
+    if distortion is None:
+        return img, failure
+    coeff = {k: np.broadcast_to(v, (B,)) for k, v in _coefficients(distortion).items()}
+    out = img.copy()
+    for u in sorted(set(each) - {"none"}):
+        sel = np.array([x == u for x in each])
+        xy, ok = _ideal_members(img[sel], f[sel], {k: v[sel] for k, v in coeff.items()}, u)
+        out[sel] = xy
+        for i in np.flatnonzero(sel)[~ok]:
+            failure[i] = "inverse distortion did not converge (distortion too strong for these coordinates)"
+    return out, failure
+
+
+def resection_batch(object_points: ArrayLike, image_points: ArrayLike, focal_length: ArrayLike,
+                    principal_point: ArrayLike = (0.0, 0.0), principal_point_sign: str | Sequence[str] = "minus",
+                    distortion: Mapping[str, ArrayLike] | None = None,
+                    distortion_units: str | Sequence[str] = "normalised", initial: ArrayLike | None = None,
+                    starts: int = 8, in_front: bool | ArrayLike = True, max_iterations: int = 100,
+                    tol: float = 1e-12) -> ResectionBatch:
+    """Space resection (:func:`resection`) of ``B`` independent photos in one vectorised solve.
+
+    Every problem is solved exactly as :func:`resection` solves it alone (its own starting values,
+    Gauss-Newton iteration and stopping rule); a problem that fails does not stop the others: its
+    ``failure`` names why (:class:`ResectionBatch`).
+
+    Parameters
+    ----------
+    object_points : array_like, shape (B, n, 3) or (n, 3)
+        Control points (mm), shared when 2-D.
+    image_points : array_like, shape (B, n, 2)
+        Measured image coordinates (mm) of each problem.
+    focal_length : float or array_like, shape (B,)
+        ``f`` (mm).
+    principal_point : array_like, shape (2,) or (B, 2)
+        ``(Δx, Δy)`` (mm).
+    principal_point_sign : str or sequence of B str
+        See :data:`rotref.camera.PRINCIPAL_POINT_SIGNS`.
+    distortion : mapping of float or (B,) arrays, or None
+        Distortion coefficients per problem (:func:`ideal_image_points`).
+    distortion_units : str or sequence of B str
+    initial : array_like, shape (B, 6) or (B, S, 6), optional
+        Starting values (each problem iterated from each of its ``S``, the best kept); by default the
+        ``starts`` best grid candidates of :func:`initial_orientation`.
+    in_front : bool or array_like of B bool
+        As in :func:`resection`.
+    """
+    img = as_finite(image_points, "image_points")
+    if img.ndim != 3 or img.shape[-1] != 2:
+        raise ValueError(f"image_points must have shape (B, n, 2), got {img.shape}")
+    B, n = img.shape[:2]
+    obj = as_finite(object_points, "object_points")
+    if obj.ndim == 2:
+        obj = np.broadcast_to(obj, (B,) + obj.shape)
+    if obj.shape != (B, n, 3):
+        raise ValueError(f"object_points (B, n, 3) or (n, 3) must match image_points {img.shape}, got {obj.shape}")
+    if n < 3:
+        raise ValueError(f"resection needs at least 3 control points, got {n}")
+    f = np.broadcast_to(as_finite(focal_length, "focal_length"), (B,)).astype(float)
+    if np.any(f <= 0):
+        raise ValueError("focal_length must be positive")
+    pp_term = _pp_terms(principal_point_sign, as_finite(principal_point, "principal_point"), B)
+    front = np.broadcast_to(np.asarray(in_front, dtype=bool), (B,))
+    ideal, failure = _ideal_by_units(img, f, distortion, distortion_units)
+    x0 = None
+    if initial is not None:
+        x0 = as_finite(initial, "initial")
+        x0 = x0[:, None, :] if x0.ndim == 2 else x0
+        if x0.ndim != 3 or x0.shape[0] != B or x0.shape[-1] != 6:
+            raise ValueError(f"initial must have shape (B, 6) or (B, S, 6) with B = {B}, got {x0.shape}")
+    return _resect_members(np.ascontiguousarray(obj, dtype=float), ideal, f, pp_term, x0, starts, front.copy(),
+                           max_iterations, tol, failure)
 
 
 def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: float,
@@ -331,6 +584,7 @@ def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: f
     Functional model: ``x_i = -f u_i / w_i + s Δx``, ``y_i = -f v_i / w_i + s Δy`` with
     ``(u, v, w)_i = R(phi, omega, kappa).T (X_i - X_S)`` and ``s`` from ``principal_point_sign``.
     Minimised: ``sum_i |x_i - x_model_i|^2`` over ``X_S`` and the three angles (mm^2 in the image).
+    Many photos at once: :func:`resection_batch` (this is its batch of one).
 
     Parameters
     ----------
@@ -374,46 +628,13 @@ def resection(object_points: ArrayLike, image_points: ArrayLike, focal_length: f
     if obj.ndim != 2 or img.shape != obj.shape[:-1] + (2,):
         raise ValueError(f"object_points (n, 3) and image_points (n, 2) must match, got {obj.shape} and {img.shape}")
     f = _focal(focal_length)
-    pp_term = _check_sign(principal_point_sign) * as_finite(principal_point, "principal_point")
-    img = ideal_image_points(img, f, distortion, distortion_units)
-    if initial is None:
-        x0 = initial_orientation(obj, img, f, principal_point, principal_point_sign, candidates=starts,
-                                 in_front=in_front)
-    else:
-        x0 = as_finite(initial, "initial").reshape(1, 6)
-
-    def residual(p, index=None):
-        # p: (B, J, 6) -> (B, J, 2n); every start shares the same data
-        xy, _ = _project(obj, p[..., :3], p[..., 3:], f, pp_term)
-        return (img - xy).reshape(p.shape[:-1] + (-1,))
-
-    def jacobian(p, index=None):
-        # d(residual)/d(X_S, Y_S, Z_S, phi, omega, kappa) = -d(x, y)/d(...), rows x1, y1, x2, y2, ...
-        q = p[:, None, :]
-        J = _generated.collinearity_jacobian(obj[None, :, 0], obj[None, :, 1], obj[None, :, 2],
-                                             q[..., 0], q[..., 1], q[..., 2], q[..., 3], q[..., 4], q[..., 5], f)
-        return -J[..., :6].reshape(p.shape[0], -1, 6)
-
-    spread = float(np.max(np.ptp(obj, axis=0)))
-    scale = np.array([spread] * 3 + [1.0] * 3)
-    xs, rs, its, oks = _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian)
-    _, w = _project(obj, xs[:, :3], xs[:, 3:], f, pp_term)
-    front = np.all(w < 0, axis=-1) if in_front else np.ones(len(xs), dtype=bool)
-    valid = oks & front
-    if not valid.any():
-        failure = ("converged only to solutions with control points behind the camera" if oks.any()
-                   else "did not converge")
-        raise ValueError(f"resection {failure} (from {len(x0)} starting values, "
-                         f"{max_iterations} iterations each)")
-    cost = np.where(valid, (rs**2).sum(-1), np.inf)
-    k = int(np.argmin(cost))
-    x, r, it = xs[k], rs[k], int(its[k])
-    n = obj.shape[0]
-    red = 2 * n - 6
-    res = r.reshape(n, 2)
-    sigma0 = float(np.sqrt((res**2).sum() / red)) if red > 0 else float("nan")
-    return ResectionResult(position=x[:3].copy(), angles=canonical_angles(x[3:]), residuals=res,
-                           sigma0=sigma0, redundancy=red, iterations=it, converged=True, parameters=x)
+    pp = as_finite(principal_point, "principal_point")
+    _check_sign(principal_point_sign)
+    img = ideal_image_points(img, f, distortion, distortion_units)  # raises when it does not converge
+    x0 = None if initial is None else as_finite(initial, "initial").reshape(1, 1, 6)
+    out = _resect_members(obj[None], img[None], np.array([f]), _pp_terms(principal_point_sign, pp, 1), x0, starts,
+                          np.array([bool(in_front)]), max_iterations, tol, [""])
+    return out.member(0)
 
 
 def _camera_arrays(cameras):
@@ -431,25 +652,162 @@ def _camera_arrays(cameras):
     return np.array(pos), np.array(ang), f, pp
 
 
+def _linear_members(img: np.ndarray, pos: np.ndarray, ang: np.ndarray, f: np.ndarray, ppt: np.ndarray) -> np.ndarray:
+    """:func:`linear_intersection` of ``B`` problems of ``P`` points each: ``img`` (B, P, p, 2), cameras
+    ``pos``, ``ang`` (B, p, 3), ``f`` (B, p), ``ppt`` (B, p, 2). Returns (B, P, 3)."""
+    R = _generated.rotation_matrix(ang[..., 0], ang[..., 1], ang[..., 2])[:, None]  # (B, 1, p, 3, 3)
+    xr = img - ppt[:, None]
+    fk = f[:, None, :, None]
+    ax = xr[..., 0, None] * R[..., :, 2] + fk * R[..., :, 0]
+    ay = xr[..., 1, None] * R[..., :, 2] + fk * R[..., :, 1]
+    A = np.stack([ax, ay], axis=-2)  # (B, P, p, 2, 3): rows x_1, y_1, x_2, y_2, ...
+    b = (A * pos[:, None, :, None, :]).sum(-1)
+    A = A.reshape(A.shape[:2] + (-1, 3))
+    b = b.reshape(b.shape[:2] + (-1,))
+    AtA = np.einsum("...ki,...kj->...ij", A, A)
+    Atb = np.einsum("...ki,...k->...i", A, b)
+    return np.linalg.solve(AtA, Atb[..., None])[..., 0]
+
+
 def linear_intersection(image_points: np.ndarray, positions: np.ndarray, angles: np.ndarray,
                         focal_lengths: Sequence[float] | np.ndarray,
                         pp_terms: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
     """Object point minimising the linearised collinearity residuals (starting value for :func:`intersect`).
 
-    Each photo gives ``a . X = a . X_S`` with ``a = x' R[:, 2] + f R[:, 0]`` and the y analogue.
-    ``image_points`` has shape (p, 2); returns (3,).
+    Each photo gives ``a . X = a . X_S`` with ``a = x' R[:, 2] + f R[:, 0]`` and the y analogue; solved
+    by the normal equations. ``image_points`` has shape (p, 2); returns (3,).
     """
-    rows, rhs = [], []
-    for xy, X_S, ang, f, ppt in zip(image_points, positions, angles, focal_lengths, pp_terms):
-        R = rotation_matrix(*ang)
-        xr = xy - ppt
-        for c, axis in ((xr[0], 0), (xr[1], 1)):
-            a = c * R[:, 2] + f * R[:, axis]
-            rows.append(a)
-            rhs.append(a @ X_S)
-    A, b = np.array(rows), np.array(rhs)
-    X, *_ = np.linalg.lstsq(A, b, rcond=None)
-    return X
+    img = np.asarray(image_points, dtype=float)
+    p = img.shape[0]
+    return _linear_members(img[None, None], np.asarray(positions, dtype=float).reshape(1, p, 3),
+                           np.asarray(angles, dtype=float).reshape(1, p, 3),
+                           np.asarray(focal_lengths, dtype=float).reshape(1, p),
+                           np.asarray(pp_terms, dtype=float).reshape(1, p, 2))[0, 0]
+
+
+@dataclass
+class IntersectionBatch:
+    """Forward intersection of ``B`` independent problems of ``P`` points each (:func:`intersect_batch`).
+
+    Attributes
+    ----------
+    points : (B, P, 3) mm; residuals : (B, P, p, 2) mm; sigma0 : (B, P) mm; redundancy : ``2 p - 3``
+    iterations : (B, P); converged : (B,) bool (every point of the problem); failure : one text per
+    problem, empty where it succeeded (the message of the ``ValueError`` :func:`intersect` raises).
+    """
+
+    points: np.ndarray
+    residuals: np.ndarray
+    sigma0: np.ndarray
+    redundancy: int
+    iterations: np.ndarray
+    converged: np.ndarray
+    failure: list[str]
+
+
+def _intersect_members(img: np.ndarray, pos: np.ndarray, ang: np.ndarray, f: np.ndarray, ppt: np.ndarray,
+                       max_iterations: int, tol: float, failure: list[str]) -> IntersectionBatch:
+    """The intersection core: ``img`` (B, P, p, 2) ideal image points (NaN for a problem already failed),
+    cameras ``pos``, ``ang`` (B, p, 3), ``f`` (B, p), ``ppt`` (B, p, 2) signed principal-point terms."""
+    B, P, p = img.shape[:3]
+    failure = list(failure)
+    usable = np.all(np.isfinite(img), axis=(1, 2, 3))
+    flat = img.reshape(B * P, p, 2)
+    member = np.repeat(np.arange(B), P)
+    pos_, ang_, f_, ppt_ = pos[:, None], ang[:, None], f[:, None], ppt[:, None]
+
+    def residual(X, index):
+        # X: (b, J, 3) -> (b, J, 2p); problem i is point i % P of member i // P
+        k = member[index]
+        x, y = _generated.collinearity_xy(X[..., 0, None], X[..., 1, None], X[..., 2, None], pos_[k, ..., 0],
+                                          pos_[k, ..., 1], pos_[k, ..., 2], ang_[k, ..., 0], ang_[k, ..., 1],
+                                          ang_[k, ..., 2], f_[k])
+        xy = np.stack([x, y], axis=-1) + ppt_[k]
+        return (flat[index][:, None] - xy).reshape(X.shape[:-1] + (2 * p,))
+
+    def jacobian(X, index):
+        # d(residual)/d(X, Y, Z) = -d(x, y)/d(X, Y, Z) per photo, rows x_1, y_1, x_2, y_2, ...
+        k = member[index]
+        J = _generated.collinearity_jacobian(X[:, 0, None], X[:, 1, None], X[:, 2, None], pos[k, :, 0], pos[k, :, 1],
+                                             pos[k, :, 2], ang[k, :, 0], ang[k, :, 1], ang[k, :, 2], f[k])
+        return -J[..., 6:].reshape(X.shape[0], 2 * p, 3)
+
+    with np.errstate(all="ignore"):
+        x0 = _linear_members(np.where(usable[:, None, None, None], img, 0.0), pos, ang, f, ppt)
+    x0 = np.where(usable[:, None, None], x0, np.nan).reshape(B * P, 3)
+    scale = np.maximum(1.0, np.max(np.ptp(pos, axis=1), axis=-1))
+    out, r, iters, ok = _gauss_newton(residual, x0, np.repeat(np.repeat(scale, P)[:, None], 3, axis=1),
+                                      max_iterations, tol, jacobian)
+    ok = ok.reshape(B, P)
+    for i in range(B):
+        if not failure[i] and not ok[i].all():
+            failure[i] = f"forward intersection did not converge for point(s) {np.flatnonzero(~ok[i]).tolist()}"
+    bad = np.array([bool(t) for t in failure])
+    res = np.where(bad[:, None, None], np.nan, r.reshape(B, P, p * 2)).reshape(B, P, p, 2)
+    red = 2 * p - 3
+    sigma0 = np.sqrt((res**2).sum(axis=(-1, -2)) / red)
+    return IntersectionBatch(points=np.where(bad[:, None, None], np.nan, out.reshape(B, P, 3)), residuals=res,
+                             sigma0=sigma0, redundancy=red, iterations=iters.reshape(B, P), converged=~bad,
+                             failure=failure)
+
+
+def _ideal_photos(img: np.ndarray, f: np.ndarray, distortion: Mapping[str, Any] | None,
+                  units: str | Sequence[str]) -> tuple[np.ndarray, list[str]]:
+    """Distortion correction of (B, P, p, 2) image points, one problem per member and photo (all its
+    points together, as :func:`ideal_image_points` of that photo's points); ``f`` (B, p)."""
+    B, P, p = img.shape[:3]
+    each = _member_values(units, B, "distortion_units")
+    per_photo = np.moveaxis(img, 2, 1).reshape(B * p, P, 2)
+    dist = None if distortion is None else {k: np.repeat(np.broadcast_to(np.asarray(v, dtype=float), (B,)), p)
+                                            for k, v in distortion.items()}
+    ideal, why = _ideal_by_units(per_photo, f.reshape(B * p), dist, [u for u in each for _ in range(p)])
+    failure = [next((t for t in why[i * p:(i + 1) * p] if t), "") for i in range(B)]
+    return np.moveaxis(ideal.reshape(B, p, P, 2), 1, 2), failure
+
+
+def intersect_batch(image_points: ArrayLike, positions: ArrayLike, angles: ArrayLike, focal_length: ArrayLike,
+                    principal_point: ArrayLike = (0.0, 0.0), principal_point_sign: str | Sequence[str] = "minus",
+                    distortion: Mapping[str, ArrayLike] | None = None,
+                    distortion_units: str | Sequence[str] = "normalised", max_iterations: int = 100,
+                    tol: float = 1e-12) -> IntersectionBatch:
+    """Forward intersection (:func:`intersect`) of ``B`` independent problems in one vectorised solve.
+
+    Problem ``b`` has its own ``p`` cameras and ``P`` points; each point is solved exactly as
+    :func:`intersect` solves it. A problem that fails does not stop the others (its ``failure``).
+
+    Parameters
+    ----------
+    image_points : array_like, shape (B, P, p, 2)
+        Image coordinates (mm) of each point in each photo.
+    positions, angles : array_like, shape (B, p, 3)
+        Exterior orientation of each photo: projection centre (mm), ``(phi, omega, kappa)`` (rad).
+    focal_length : float or array_like, shape (B,) or (B, p)
+        ``f`` (mm).
+    principal_point : array_like, shape (2,), (B, 2) or (B, p, 2)
+        ``(Δx, Δy)`` (mm).
+    principal_point_sign, distortion_units : str or one per problem
+    distortion : mapping of float or (B,) arrays, or None
+    """
+    img = as_finite(image_points, "image_points")
+    if img.ndim != 4 or img.shape[-1] != 2:
+        raise ValueError(f"image_points must have shape (B, P, p, 2), got {img.shape}")
+    B, P, p = img.shape[:3]
+    if p < 2:
+        raise ValueError(f"forward intersection needs at least 2 photos, got {p}")
+    pos = np.broadcast_to(as_finite(positions, "positions"), (B, p, 3))
+    ang = np.broadcast_to(as_finite(angles, "angles"), (B, p, 3))
+    fa = as_finite(focal_length, "focal_length")
+    f = np.broadcast_to(fa[:, None] if fa.ndim == 1 else fa, (B, p)).astype(float)
+    if np.any(f <= 0):
+        raise ValueError("focal_length must be positive")
+    pp = as_finite(principal_point, "principal_point")
+    pp = np.broadcast_to(pp[:, None] if pp.ndim == 2 else pp, (B, p, 2))
+    each = _member_values(principal_point_sign, B, "principal_point_sign")
+    ppt = np.array([_check_sign(s) for s in each])[:, None, None] * pp
+    ideal, failure = _ideal_photos(img, f, None if distortion is None else _coefficients(distortion),
+                                   distortion_units)
+    return _intersect_members(ideal, np.ascontiguousarray(pos), np.ascontiguousarray(ang), f, ppt,
+                              max_iterations, tol, failure)
 
 
 def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], focal_length: float | None = None,
@@ -459,7 +817,8 @@ def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], foc
     """Forward intersection: object points from their images in ``p >= 2`` oriented photos (eq. 9).
 
     Minimised, per point: ``sum_t |x_t - x_model_t(X)|^2`` over the object coordinates ``X`` (mm^2 in
-    the image), by Gauss-Newton from the linear solution (:func:`linear_intersection`).
+    the image), by Gauss-Newton from the linear solution (:func:`linear_intersection`). Many problems
+    with their own cameras at once: :func:`intersect_batch` (this is its batch of one).
 
     Parameters
     ----------
@@ -483,6 +842,8 @@ def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], foc
     if img.shape[-2] != p:
         raise ValueError(f"image_points must have one row per photo ({p}), got shape {img.shape}")
     sign = _check_sign(principal_point_sign)
+    if distortion_units not in DISTORTION_UNITS:
+        raise ValueError(f"units must be one of {DISTORTION_UNITS}, got {distortion_units!r}")
     f_each: list[float] = []
     pp_each: list[np.ndarray] = []
     for k in range(p):
@@ -492,34 +853,16 @@ def intersect(image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]], foc
         f_each.append(_focal(fk))
         ppk = pp_list[k] if pp_list[k] is not None else principal_point
         pp_each.append(sign * as_finite(ppk, "principal_point").reshape(2))
-    fs, ppts = np.array(f_each), np.array(pp_each)
+    fs, ppts = np.array(f_each)[None], np.array(pp_each)[None]
     batch = img.shape[:-2]
-    flat = img.reshape(-1, p, 2)
-    flat = np.stack([ideal_image_points(flat[:, k], fs[k], distortion, distortion_units) for k in range(p)], axis=1)
-    scale = np.full(3, max(1.0, float(np.max(np.ptp(pos, axis=0)))))
-
-    def residual(X, index):
-        # X: (B, J, 3) -> (B, J, 2p); problem b uses the observations of point index[b]
-        obs = flat[index]
-        r = []
-        for k in range(p):
-            xy, _ = _project(X[..., None, :], pos[k], ang[k], fs[k], ppts[k])
-            r.append(obs[:, None, k, :] - xy[..., 0, :])
-        return np.concatenate(r, axis=-1)
-
-    def jacobian(X, index=None):
-        # d(residual)/d(X, Y, Z) = -d(x, y)/d(X, Y, Z) per photo, rows x_1, y_1, x_2, y_2, ...
-        blocks = [_generated.collinearity_jacobian(X[:, 0], X[:, 1], X[:, 2], pos[k, 0], pos[k, 1], pos[k, 2],
-                                                 ang[k, 0], ang[k, 1], ang[k, 2], fs[k])[..., 6:]
-                  for k in range(p)]
-        return -np.concatenate(blocks, axis=-2)
-
-    x0 = np.array([linear_intersection(obs, pos, ang, fs, ppts) for obs in flat])
-    out, r, iters, ok = _gauss_newton(residual, x0, scale, max_iterations, tol, jacobian)
-    if not ok.all():
-        raise ValueError(f"forward intersection did not converge for point(s) {np.flatnonzero(~ok).tolist()}")
-    res = r.reshape(-1, p, 2)
-    red = 2 * p - 3
-    sigma0 = np.sqrt((res**2).sum(axis=(-1, -2)) / red)
-    return IntersectionResult(points=out.reshape(batch + (3,)), residuals=res.reshape(batch + (p, 2)),
-                              sigma0=sigma0.reshape(batch), redundancy=red, iterations=iters.reshape(batch))
+    flat = img.reshape(1, -1, p, 2)
+    ideal, failure = _ideal_photos(flat, fs, None if distortion is None else _coefficients(distortion),
+                                   distortion_units)
+    if failure[0]:
+        raise ValueError(failure[0])
+    out = _intersect_members(ideal, pos[None], ang[None], fs, ppts, max_iterations, tol, failure)
+    if out.failure[0]:
+        raise ValueError(out.failure[0])
+    return IntersectionResult(points=out.points[0].reshape(batch + (3,)), residuals=out.residuals[0].reshape(batch + (p, 2)),
+                              sigma0=out.sigma0[0].reshape(batch), redundancy=out.redundancy,
+                              iterations=out.iterations[0].reshape(batch))

@@ -65,7 +65,8 @@ from numpy.typing import ArrayLike
 
 from rotref import paper
 from rotref.paper import Camera, Experiment, Vector
-from rotref.photogrammetry import IntersectionResult, ResectionResult, intersect, resection, wrap_to_reference
+from rotref.photogrammetry import (IntersectionResult, ResectionBatch, ResectionResult, intersect, intersect_batch,
+                                   resection, resection_batch, wrap_to_reference)
 from rotref.readings import FOCAL, INTERSECTION, RESECTION, Reading, Space
 from rotref.reproduce.record import propagate, rank_key
 
@@ -145,16 +146,58 @@ def test_labels(experiment: str) -> list[str]:
     return list(_experiment(experiment).test_labels)
 
 
+def _resect_many(v: Variant, obj: np.ndarray, img: np.ndarray, f: Any, pp: np.ndarray, dist: dict[str, Any],
+                 initial: Sequence[np.ndarray] | None = None) -> ResectionBatch:
+    """Resect both photos of ``m`` input sets in one batch (:func:`rotref.photogrammetry.resection_batch`):
+    ``obj`` (n, 3) or (m, n, 3), ``img`` (m, n, 2 photos, 2), ``f`` float or (m,), ``pp`` (2,) or (m, 2),
+    ``dist`` coefficients (floats or (m,) arrays), ``initial`` one start per photo. Members in the order
+    (set, photo)."""
+    m, n = img.shape[:2]
+    imgs = _axes(np.moveaxis(img, 2, 1), v["axes"]).reshape(2 * m, n, 2)
+    obj2 = np.repeat(obj, 2, axis=0) if obj.ndim == 3 else obj
+    f2 = np.repeat(np.broadcast_to(np.asarray(f, dtype=float), (m,)), 2)
+    pp2 = np.repeat(np.broadcast_to(np.asarray(pp, dtype=float), (m, 2)), 2, axis=0)
+    dist2 = None if v["dist"] == "none" else {k: np.repeat(np.broadcast_to(np.asarray(x, dtype=float), (m,)), 2)
+                                              for k, x in dist.items()}
+    init = None if initial is None else np.tile(np.asarray(initial, dtype=float), (m, 1))
+    return resection_batch(obj2, imgs, f2, pp2, v["pp"], dist2, v["dist"], initial=init,
+                           in_front=v.get("branch", "front") == "front")
+
+
 def _solve_resection(v: Variant, obj: np.ndarray, img: np.ndarray, f: float, pp: np.ndarray,
                      dist: dict[str, float],
-                     initial: Sequence[np.ndarray | None] | None = None) -> list[ResectionResult]:
+                     initial: Sequence[np.ndarray] | None = None) -> list[ResectionResult]:
     """Resect both photos; ``img`` (n, 2, 2)."""
-    out = []
-    for side in range(2):
-        init = None if initial is None else initial[side]
-        out.append(resection(obj, _axes(img[:, side], v["axes"]), f, pp, v["pp"],
-                             distortion=dist if v["dist"] != "none" else None,
-                             distortion_units=v["dist"], initial=init, in_front=v.get("branch", "front") == "front"))
+    res = _resect_many(v, obj, img[None], f, pp, dist, initial)
+    return [res.member(side) for side in range(2)]
+
+
+def _eo_many(res: ResectionBatch, ang_p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions and angles (m, 2, 3) of :func:`_resect_many`'s batch, the angles wrapped to the printed
+    ``ang_p`` (2, 3), and which sets succeeded (m,); NaN where a photo failed."""
+    m = len(res.failure) // 2
+    ok = res.converged.reshape(m, 2).all(axis=1)
+    pos = np.where(ok[:, None, None], res.position.reshape(m, 2, 3), np.nan)
+    ang = np.full((m, 2, 3), np.nan)
+    ang[ok] = wrap_to_reference(res.angles.reshape(m, 2, 3)[ok], ang_p)
+    return pos, ang, ok
+
+
+def _intersect_many(v: Variant, positions: np.ndarray, angles: np.ndarray, f: Any, pp: np.ndarray,
+                    dist: dict[str, Any], img: np.ndarray) -> np.ndarray:
+    """Test points (m, P, 3) from ``m`` sets of both cameras (m, 2, 3) and image points (m, P, 2, 2)
+    (:func:`rotref.photogrammetry.intersect_batch`); NaN for a set whose cameras are NaN or that fails."""
+    m = img.shape[0]
+    ok = np.all(np.isfinite(positions), axis=(1, 2)) & np.all(np.isfinite(angles), axis=(1, 2))
+    out = np.full(img.shape[:2] + (3,), np.nan)
+    if not ok.any():
+        return out
+    f = np.broadcast_to(np.asarray(f, dtype=float), (m,))[ok]
+    pp = np.broadcast_to(np.asarray(pp, dtype=float), (m, 2))[ok]
+    d = None if v["dist"] == "none" else {k: np.broadcast_to(np.asarray(x, dtype=float), (m,))[ok]
+                                          for k, x in dist.items()}
+    res = intersect_batch(_axes(img[ok], v["axes"]), positions[ok], angles[ok], f, pp, v["pp"], d, v["dist"])
+    out[ok] = np.where(res.converged[:, None, None], res.points, np.nan)
     return out
 
 
@@ -238,34 +281,65 @@ def _score(diff: np.ndarray, hu: np.ndarray) -> float:
 
 
 def _search(readings: list[Reading], block: Callable[[Experiment], paper.Printed],
-            values: Callable[[str, Reading], np.ndarray]) -> list[tuple[Reading, float]]:
+            values: Callable[[str, list[Reading]], list[np.ndarray | None]]) -> list[tuple[Reading, float]]:
     """Score every reading over both experiments' printed ``block`` (Tables 8 and 11, or 9 and 12), best first.
 
-    A reading that fails for an experiment (no convergence, points behind the camera) scores ``inf``.
+    ``values(experiment, readings)`` gives every reading's table at once (``None`` where it fails). A
+    reading that fails for an experiment (no convergence, points behind the camera) scores ``inf``.
     """
-    out = []
-    for v in readings:
-        s = 0.0
-        for name in EXPERIMENTS:
-            printed = block(_experiment(name))
-            try:
-                vals = values(name, v)
-            except ValueError:
-                s = np.inf
-                break
-            s += _score(vals - printed.values, printed.half_units)
-        out.append((v, s))
-    return sorted(out, key=lambda t: (rank_key(t[1]), t[0].name))
+    scores = [0.0] * len(readings)
+    for name in EXPERIMENTS:
+        printed = block(_experiment(name))
+        for i, vals in enumerate(values(name, readings)):
+            scores[i] = np.inf if vals is None else scores[i] + _score(vals - printed.values, printed.half_units)
+    return sorted(zip(readings, scores), key=lambda t: (rank_key(t[1]), t[0].name))
+
+
+def _resection_values_many(experiment: str, readings: list[Reading]) -> list[np.ndarray | None]:
+    """:func:`resection_values` of every reading (``None`` where it fails), all photos of one control set
+    in one batch (:func:`rotref.photogrammetry.resection_batch`)."""
+    e = _experiment(experiment)
+    _, ang_p = printed_orientation(experiment)
+    pp, dist = e.principal_point.values[:, 0], _distortion(e)
+    out: list[np.ndarray | None] = [None] * len(readings)
+    for control, labels in CONTROL_SETS.items():
+        idx = [i for i, v in enumerate(readings) if v["control"] == control]
+        if not idx:
+            continue
+        obj, img = e.control_points(labels), e.control_image_points(labels)
+        vs = [readings[i] for i in idx]
+        imgs = np.stack([_axes(img[:, side], v["axes"]) for v in vs for side in range(2)])
+        res = resection_batch(obj, imgs, np.repeat([_focal_length(e, v) for v in vs], 2), pp,
+                              [v["pp"] for v in vs for _ in range(2)], dist,
+                              [v["dist"] for v in vs for _ in range(2)],
+                              in_front=np.repeat([v.get("branch", "front") == "front" for v in vs], 2))
+        pos, ang, ok = _eo_many(res, ang_p)
+        for j, i in enumerate(idx):
+            if ok[j]:
+                out[i] = np.concatenate([pos[j], ang[j]], axis=-1).T
+    return out
+
+
+def _intersection_values_many(experiment: str, readings: list[Reading]) -> list[np.ndarray | None]:
+    """:func:`intersection_values` of every reading (``None`` where it fails), in one batch."""
+    e = _experiment(experiment)
+    pos, ang = printed_orientation(experiment)
+    m = len(readings)
+    img = np.stack([_axes(e.test_images.values, v["axes"]) for v in readings])
+    dist = _distortion(e)
+    res = intersect_batch(img, pos, ang, [_focal_length(e, v) for v in readings], e.principal_point.values[:, 0],
+                          [v["pp"] for v in readings], dist, [v["dist"] for v in readings])
+    return [res.points[i] if res.converged[i] else None for i in range(m)]
 
 
 @lru_cache(maxsize=None)
 def _resection_search() -> tuple[tuple[Reading, float], ...]:
-    return tuple(_search(RESECTION.readings(), lambda e: e.orientation, resection_values))
+    return tuple(_search(RESECTION.readings(), lambda e: e.orientation, _resection_values_many))
 
 
 @lru_cache(maxsize=None)
 def _intersection_search() -> tuple[tuple[Reading, float], ...]:
-    return tuple(_search(INTERSECTION.readings(), lambda e: e.test_points, intersection_values))
+    return tuple(_search(INTERSECTION.readings(), lambda e: e.test_points, _intersection_values_many))
 
 
 def resection_search() -> list[tuple[str, float]]:
@@ -438,29 +512,52 @@ Chain = tuple[Callable[[np.ndarray], np.ndarray], np.ndarray, np.ndarray, Callab
 """What :func:`chain_function` returns: ``(func, x0, hu, unpack, f, reading)``."""
 
 
+def _many_inputs(layout: paper.Layout, x: np.ndarray, dist: dict[str, float]) -> dict[str, Any]:
+    """The parts of ``m`` raw input vectors ``x`` (m, k) of :func:`raw_inputs` as batched arrays."""
+    k12 = layout.get(x, "k12")
+    return dict(obj=layout.get(x, "control_points"), img=layout.get(x, "control_images"),
+                pp=layout.get(x, "principal_point"), f=layout.get(x, "focal_length"),
+                dist=dict(dist, k1=k12[:, 0], k2=k12[:, 1]))
+
+
+def _one_or_many(many: Callable[[np.ndarray], np.ndarray], what: str) -> Callable[[np.ndarray], np.ndarray]:
+    """``many`` (m, k) -> (m, d), NaN rows where the computation fails, as a function of one input (k,)
+    (a failure raises ``ValueError``) or of a batch (..., k)."""
+    def func(x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        y = many(x.reshape(-1, x.shape[-1]))
+        if x.ndim == 1:
+            if not np.all(np.isfinite(y[0])):
+                raise ValueError(f"{what} failed at these inputs")
+            return y[0]
+        return y.reshape(x.shape[:-1] + y.shape[1:])
+    return func
+
+
 def chain_function(experiment: str, reading: str) -> Chain:
     """The chain from raw inputs as one function: ``(func, x0, hu, unpack, f, reading)``.
 
     ``func(x)`` maps the raw printed inputs ``x`` (:func:`raw_inputs`: Tables 1/2, 6/7, 4 and, under
     ``stated``, Table 5's f; ``hu`` their half units) to our camera positions (2, 3), angles (2, 3) and
     test points (4, 3), flattened: resection of both photos under the chosen reading, then intersection.
+    ``x`` may carry leading batch axes (every input set solved in one batch, a failed one NaN); one
+    input set that fails raises ``ValueError``.
     """
     f = _focal_value(experiment, reading)
     v = chosen_resection_reading()
-    e = _experiment(experiment)
     vec, unpack = raw_inputs(experiment, v, f, reading == "stated")
     _, ang_p = printed_orientation(experiment)
     init = [r.parameters for r in _resect_inputs(v, unpack(vec.values))]
+    layout, dist = vec.layout, _distortion(_experiment(experiment))
 
-    def func(x: np.ndarray) -> np.ndarray:
-        p = unpack(x)
-        res = _resect_inputs(v, p, initial=init)
-        pos = [r.position for r in res]
-        ang = [wrap_to_reference(r.angles, ang_p[k]) for k, r in enumerate(res)]
-        pts = _intersect_points(e, v, pos, ang, p.focal_length, p.principal_point, p.distortion, p.test_images).points
-        return np.concatenate([np.ravel(pos), np.ravel(ang), np.ravel(pts)])
+    def many(x: np.ndarray) -> np.ndarray:
+        p = _many_inputs(layout, x, dist)
+        pos, ang, _ = _eo_many(_resect_many(v, p["obj"], p["img"], p["f"], p["pp"], p["dist"], init), ang_p)
+        pts = _intersect_many(v, pos, ang, p["f"], p["pp"], p["dist"], layout.get(x, "test_images"))
+        m = len(x)
+        return np.concatenate([pos.reshape(m, -1), ang.reshape(m, -1), pts.reshape(m, -1)], axis=1)
 
-    return func, vec.values, vec.half_units, unpack, f, v
+    return _one_or_many(many, "the chain"), vec.values, vec.half_units, unpack, f, v
 
 
 def split_chain(y: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -490,7 +587,7 @@ def chain(experiment: str, reading: str) -> dict:
     """
     from rotref.reproduce.record import rounding_design
     func, x0, hu, unpack, f, v = chain_function(experiment, reading)
-    y0, deltas = propagate(func, x0, hu)
+    y0, deltas = propagate(func, x0, hu, batched=True)
     _, e = rounding_design(x0, hu)  # the same design points, for the stages downstream
     inputs = x0 + e
     pos, ang, pts = split_chain(y0)
@@ -500,13 +597,14 @@ def chain(experiment: str, reading: str) -> dict:
                 focal_length=f, variant=v)
 
 
-def _eo_values(experiment: str, v: Reading, p: ChainInputs,
-               initial: Sequence[np.ndarray | None] | None = None) -> np.ndarray:
-    """Our Table 8 (11), flat (12,) in the table's order (angles wrapped to the print), from the inputs ``p``."""
+def _eo_many_values(experiment: str, v: Reading, layout: paper.Layout, x: np.ndarray,
+                    initial: Sequence[np.ndarray] | None = None) -> np.ndarray:
+    """Our Table 8 (11), flat (m, 12) in the table's order (angles wrapped to the print), from ``m`` raw
+    input vectors ``x`` (m, k) of :func:`raw_inputs`; NaN rows where the resection fails."""
     _, ang_p = printed_orientation(experiment)
-    res = _resect_inputs(v, p, initial)
-    return np.array([np.concatenate([r.position, wrap_to_reference(r.angles, ang_p[k])])
-                     for k, r in enumerate(res)]).T.ravel()
+    p = _many_inputs(layout, x, _distortion(_experiment(experiment)))
+    pos, ang, _ = _eo_many(_resect_many(v, p["obj"], p["img"], p["f"], p["pp"], p["dist"], initial), ang_p)
+    return eo_table(pos, ang).reshape(len(x), -1)
 
 
 FOCAL_STEP = 1e-4
@@ -546,8 +644,9 @@ def fitted_focal_length(experiment: str) -> dict:
     vec, unpack = raw_inputs(experiment, v, f_stated, False, test_images=False)
     p0 = unpack(vec.values)
     init = [r.parameters for r in _resect_inputs(v, p0)]
+    eo_values = _one_or_many(lambda x: _eo_many_values(experiment, v, vec.layout, x, init), "the resection")
 
-    _, deltas = propagate(lambda x: _eo_values(experiment, v, unpack(x), init), vec.values, vec.half_units)
+    _, deltas = propagate(eo_values, vec.values, vec.half_units, batched=True)
     h_out = e.orientation.half_units.ravel()
     c = covariance_of(deltas) + np.diag(h_out ** 2 / 3.0)
     ci = np.linalg.inv(c)
@@ -555,22 +654,26 @@ def fitted_focal_length(experiment: str) -> dict:
 
     printed = e.orientation.values.ravel()
 
-    def residuals(f: float) -> np.ndarray:
-        return _eo_values(experiment, v, p0._replace(focal_length=f), init) - printed
+    at_f = vec.layout.slice("focal_length")
 
-    def jacobian(f: float) -> np.ndarray:
-        return (residuals(f + FOCAL_STEP) - residuals(f - FOCAL_STEP)) / (2 * FOCAL_STEP)
+    def residuals_and_jacobian(f: float) -> tuple[np.ndarray, np.ndarray]:
+        x = np.tile(vec.values, (3, 1))
+        x[:, at_f] = np.array([f, f + FOCAL_STEP, f - FOCAL_STEP])[:, None]
+        r = eo_values(x) - printed
+        if not np.all(np.isfinite(r)):
+            raise ValueError(f"{experiment}: the resection failed at f = {f:.6g} mm")
+        return r[0], (r[1] - r[2]) / (2 * FOCAL_STEP)
 
     f = f_stated
     for _ in range(50):
-        r, jac = residuals(f), jacobian(f)
+        r, jac = residuals_and_jacobian(f)
         step = -float(jac @ ci @ r) / float(jac @ ci @ jac)
         f += step
         if abs(step) < FOCAL_TOL:
             break
     else:
         raise ValueError(f"{experiment}: the focal-length fit did not converge (last step {step:.2g} mm)")
-    r, jac = residuals(f), jacobian(f)
+    r, jac = residuals_and_jacobian(f)
     stat = float(r @ ci @ r)
     se = float(1.0 / np.sqrt(jac @ ci @ jac))
     dof = 12 - 1
@@ -614,13 +717,15 @@ def _intersection_stage(experiment: str, reading: str,
                     ("focal_length", f, e.focal_length.half_units if reading == "stated" else 0.0))
     get = vec.layout.get
 
-    def func(x: np.ndarray) -> np.ndarray:
+    def many(x: np.ndarray) -> np.ndarray:
         k12 = get(x, "k12")
-        d = dict(dist, k1=float(k12[0]), k2=float(k12[1]))
-        return _intersect_points(e, v, get(x, "positions"), get(x, "angles"), float(get(x, "focal_length")),
-                                 get(x, "principal_point"), d, get(x, "test_images")).points
+        d = dict(dist, k1=k12[:, 0], k2=k12[:, 1])
+        pts = _intersect_many(v, get(x, "positions"), get(x, "angles"), get(x, "focal_length"),
+                              get(x, "principal_point"), d, get(x, "test_images"))
+        return pts.reshape(len(x), -1)
 
-    y0, deltas = propagate(func, vec.values, vec.half_units)
+    y0, deltas = propagate(_one_or_many(many, "the intersection"), vec.values, vec.half_units, batched=True)
+    y0, deltas = y0.reshape(4, 3), deltas.reshape(len(deltas), 4, 3)
     return y0, deltas, v
 
 
@@ -731,13 +836,17 @@ def focal_scan(experiment: str, focal_lengths: Any) -> np.ndarray:
     labels = CONTROL_SETS[v["control"]]
     obj, img = e.control_points(labels), e.control_image_points(labels)
     pp, dist = e.principal_point.values[:, 0], _distortion(e)
-    out = []
-    for f in np.atleast_1d(focal_lengths):
-        res = _solve_resection(v, obj, img, float(f), pp, dist)
-        pts = _intersect_points(e, v, [r.position for r in res], [r.angles for r in res], float(f), pp,
-                                dist, e.test_images.values).points
-        out.append(np.abs(pts - e.test_points.values).max())
-    return np.array(out)
+    f = np.atleast_1d(np.asarray(focal_lengths, dtype=float))
+    res = _resect_many(v, obj, np.broadcast_to(img, (len(f),) + img.shape), f, pp, dist)
+    for t in res.failure:
+        if t:
+            raise ValueError(t)
+    m = len(f)
+    pts = _intersect_many(v, res.position.reshape(m, 2, 3), res.angles.reshape(m, 2, 3), f, pp, dist,
+                          np.broadcast_to(e.test_images.values, (m,) + e.test_images.values.shape))
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("focal_scan: forward intersection failed")
+    return np.abs(pts - e.test_points.values).max(axis=(-1, -2))
 
 
 def main(argv: list[str]) -> int:  # pragma: no cover - thin CLI
