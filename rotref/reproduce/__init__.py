@@ -47,7 +47,7 @@ __all__ = ["STAGE_MODULES", "REGISTER_COLUMNS", "REGISTER_OUTPUT_COLUMNS", "EXPL
            "VERDICT_COLUMNS", "FITTED_COLUMNS", "FINDING_KINDS", "fitted_directions", "record_rows",
            "linearity_disagreements", "CHANCE_MISS", "all_rows", "explains", "unexplained_rows",
            "table_verdicts", "fitted_parameters", "register_rows", "register_with_counts", "outputs",
-           "check_outputs", "main"]
+           "check_outputs", "single_blas_thread", "main"]
 
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
 REGISTER_COLUMNS = ["id", "where", "kind", "severity", "finding", "evidence", "test"]
@@ -275,7 +275,8 @@ def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
     from concurrent.futures import ProcessPoolExecutor
 
     from rotref.reproduce import monte_carlo as M, pipeline as PL, searches as S
-    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=single_blas_thread) as pool:
         simulated = M.submit(pool)  # the longest first
         searched = S.submit(pool)
         piped = PL.submit(pool)
@@ -284,6 +285,14 @@ def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
         out.update(M.collect(simulated))
         out.update(PL.collect(piped))
     return out
+
+
+def single_blas_thread() -> None:
+    """Limit BLAS to one thread in this process. The record runs three processes (itself and two
+    workers) on small matrices; BLAS threads on top of them only contend for the cores. The results
+    do not depend on it (every member of a batch is computed alike)."""
+    from threadpoolctl import threadpool_limits
+    threadpool_limits(limits=1)
 
 
 def _record_outputs(seed: int) -> dict[Path, str]:
@@ -337,6 +346,7 @@ def main(argv: list[str]) -> int:
                              "(rotref.reproduce.crosscheck: data/linearity.csv; about half an hour on 2 cores)")
     add_quiet(parser)
     args = parser.parse_args(argv)
+    single_blas_thread()
     progress = Progress("rotref reproduce", quiet=args.quiet)
     what = "" if args.record_only else ", the searches over readings and the Monte Carlo study"
     with progress.task(f"recomputing Tables 8-21 and merging the register{what}"):

@@ -247,11 +247,17 @@ def stated_loop(experiment: str, weighting: str | None = None) -> StatedLoop:
                       objective=np.array([r.objective for r in fit.records]))
 
 
+@lru_cache(maxsize=None)
+def _weighting_readings() -> dict[str, WeightingVariant]:
+    from rotref.weighting import variants
+    return {v.name: v for v in variants()}
+
+
 def _weighting_variant(name: str | None) -> WeightingVariant:
-    from rotref.weighting import WEIGHTING, variants
+    from rotref.weighting import WEIGHTING
     if name is None:
         return WEIGHTING
-    known = {v.name: v for v in variants()}
+    known = _weighting_readings()
     if name not in known:
         raise ValueError(f"unknown weighting reading {name!r}; known: the {len(known)} names of "
                          "rotref.weighting.variants()")
@@ -270,12 +276,20 @@ def weighted_errors(weighting: str | None = None) -> dict[str, tuple[float, floa
     """
     out = {}
     for experiment, (tc, te) in (("verification", (10, 14)), ("engineering", (13, 15))):
-        true = float(paper.fact(f"{experiment}_true_radius"))
+        true, classical, equal = _fixed_radii(experiment, tc, te)
         loop = stated_loop(experiment, weighting)
-        radii = (float(_circle(tc)[0][0, 3]), float(_circle(te)[0][0, 3]), float(loop["results"][loop["chosen"], 3]))
+        radii = (classical, equal, float(loop["results"][loop["chosen"], 3]))
         c, e, w = (abs(r - true) for r in radii)
         out[experiment] = (c, e, w)
     return out
+
+
+@lru_cache(maxsize=None)
+def _fixed_radii(experiment: str, classical: int, equal: int) -> tuple[float, float, float]:
+    """The true radius and the corrected classical and equal-weight radii (mm), which no weighting
+    reading changes."""
+    return (float(paper.fact(f"{experiment}_true_radius")), float(_circle(classical)[0][0, 3]),
+            float(_circle(equal)[0][0, 3]))
 
 
 def loop_off_plane(experiment: str, weighting: str | None = None) -> float:

@@ -508,12 +508,13 @@ def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, se
     chunk = 20_000
     for start in range(0, n_draws, chunk):
         k = min(chunk, n_draws - start)
-        u = rng.uniform(-1.0, 1.0, size=(k, len(s)))
-        v = rng.uniform(-1.0, 1.0, size=(k, len(rows)))
-        rs = project(u @ s + v * h)
+        u = _uniform(rng, (k, len(s)))
+        v = _uniform(rng, (k, len(rows)))
+        v *= h
+        rs = project(np.add(u @ s, v, out=v))
         t = np.sum((rs @ w_mat) * rs, axis=1)
-        exceed += int(np.sum(t >= stat))
-        miss_counts += np.bincount(np.sum(np.abs(rs) > tol, axis=1), minlength=len(rows) + 1)
+        exceed += int(np.count_nonzero(t >= stat))
+        miss_counts += np.bincount(np.count_nonzero(np.abs(rs) > tol, axis=1), minlength=len(rows) + 1)
     p = (1 + exceed) / (n_draws + 1)
     se = float(np.sqrt(p * (1 - p) / n_draws))
     if p - MARGIN_SE * se > VERDICT_P:
@@ -532,6 +533,14 @@ def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, se
     return dict(numbers=len(rows), statistic=stat, dof=dof, p_value=p, p_se=se, p_chi2=float(chi2.sf(stat, dof)),
                 verdict=verdict, misses=misses, chance_misses=chance, p_misses=p_misses,
                 deciding=_deciding(load, names), draws=n_draws, seed=seed)
+
+
+def _uniform(rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+    """``rng.uniform(-1, 1, shape)``, the same numbers (``-1 + 2 U`` from the same stream), made faster."""
+    u = rng.random(shape)
+    u *= 2.0
+    u -= 1.0
+    return u
 
 
 def format_estimate(value: float, se: float) -> str:

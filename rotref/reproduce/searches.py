@@ -175,15 +175,23 @@ def text_of(name: str) -> str:
     return to_csv(SEARCHES[name]())
 
 
+IN_RECORD = ("resection.csv", "intersection.csv", "weighting.csv")
+"""The searches whose winners the record itself uses (its chosen readings): the record's process has
+computed them already, so :func:`collect` writes them there instead of running them again in a worker."""
+
+
 def submit(pool: Executor) -> dict[Path, Future[str]]:
-    """Start every search in ``pool`` (longest first); :func:`collect` gathers the texts."""
-    return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES}
+    """Start every search but :data:`IN_RECORD` in ``pool`` (longest first); :func:`collect` gathers the
+    texts."""
+    return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES if name not in IN_RECORD}
 
 
 def collect(started: Mapping[Path, Future[str]]) -> dict[Path, str]:
-    """The texts of :func:`submit`'s searches, keyed by path."""
-    return {path: job.result() for path, job in started.items()}
+    """The texts of every search, keyed by path, in the order of :data:`SEARCHES`: :func:`submit`'s from
+    their workers, :data:`IN_RECORD`'s computed here (after the record, from its cached searches)."""
+    return {SEARCH_DIR / name: (started[SEARCH_DIR / name].result() if SEARCH_DIR / name in started
+                                else text_of(name)) for name in SEARCHES}
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
-           "equal_weight", "weighting", "weighted_errors", "focal_band", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
+           "equal_weight", "weighting", "weighted_errors", "focal_band", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "IN_RECORD", "to_csv", "text_of", "submit", "collect"]

@@ -252,13 +252,18 @@ def weight_sum_deviation(experiment: str) -> np.ndarray:
 def our_loop(experiment: str, run_all: bool = True, weighting: WeightingVariant = WEIGHTING) -> FitResult:
     """Fig. 9 on the printed inputs (stage inputs, the record's readings, or another ``weighting`` reading of
     eqs. 12-15), from the same start as Table 16/18 loop 1."""
-    v0, _, unpack = printed_inputs(experiment)
+    v0, unpack = _printed_stage_inputs(experiment)
     points, image_points, cameras, distortion = unpack(v0)
     start, _ = _start_centre(experiment, points)
-    return weighted_fit(points, image_points, cameras, distortion, start,
-                        threshold=float(paper.fact("termination_threshold")),
-                        max_iterations=int(paper.fact("max_iterations")),
+    threshold, cap = _loop_rule()
+    return weighted_fit(points, image_points, cameras, distortion, start, threshold=threshold, max_iterations=cap,
                         variant=IterationVariant(weighting, *MEETING, *RADIUS), run_all=run_all)
+
+
+@lru_cache(maxsize=None)
+def _loop_rule() -> tuple[float, int]:
+    """Eq. 16's threshold (mm) and the cap of Fig. 9 (``data/paper/facts.csv``), read once."""
+    return float(paper.fact("termination_threshold")), int(paper.fact("max_iterations"))
 
 
 # loops whose starting centre is printed (engineering loop 1 starts from our own centre, W08)
@@ -396,7 +401,7 @@ def loop_function(unpack: Callable[[np.ndarray], Any]) -> tuple[Callable[..., An
     loops under the record's reading (``run_all``).
     """
     variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
-    threshold = float(paper.fact("termination_threshold"))
+    threshold = _loop_rule()[0]
 
     def run(points, positions, angles, x, max_iterations=LOOPS):
         p = unpack(x)
@@ -429,7 +434,7 @@ def chain_loops(experiment: str, reading: str) -> dict:
     x0 = ch["x0"]
     pos0 = ch["eo"][:3].T
     ang0 = ch["eo"][3:].T
-    full, (w0, r0) = run(ch["points"], pos0, ang0, x0, int(paper.fact("max_iterations")))
+    full, (w0, r0) = run(ch["points"], pos0, ang0, x0, _loop_rule()[1])
     wd, rd = [], []
     for k in range(len(ch["inputs"])):
         _, (w, r) = run(ch["points"] + ch["points_deltas"][k], ch["positions"][k], ch["angles"][k],
