@@ -32,11 +32,11 @@ from numpy.typing import ArrayLike
 from rotref import circle
 from rotref._validate import as_finite, as_points
 from rotref.readings import Space
-from rotref.weighting import AS_PRINTED, WeightingVariant, bisector_weights
+from rotref.weighting import AS_PRINTED, WeightingVariant, _bisector_weights_many, _coefficients
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE", "plane_bisectors"]
+           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE", "plane_bisectors", "weighted_loops"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
@@ -168,16 +168,30 @@ def radius_reading(points: ArrayLike, centre: ArrayLike, weights: ArrayLike, rad
         raise ValueError(f"radius_from must be one of {RADIUS_FROM}, got {radius_from!r}")
     if radius_weights not in RADIUS_WEIGHTS:
         raise ValueError(f"radius_weights must be one of {RADIUS_WEIGHTS}, got {radius_weights!r}")
+    feet = dirs = None
     if radius_weights != "iteration":
         if plane not in PLANE_METHODS:
             raise ValueError(f"plane must be one of {PLANE_METHODS}, got {plane!r}")
         _, feet, dirs = _plane_bisectors(P.tobytes(), P.shape, plane)
+    return float(_radius(P, O, w, radius_from, radius_weights, feet, dirs))
+
+
+def _radius(P: np.ndarray, O: np.ndarray, w: np.ndarray, radius_from: str, radius_weights: str,
+            feet: np.ndarray | None, dirs: np.ndarray | None) -> np.ndarray:
+    """:func:`radius_reading` of checked points (..., n, 3), centres (..., 3) and weights (..., n-1), with
+    the bisectors ``feet``, ``dirs`` (..., n-1, 3) of the reading's plane; leading axes independent."""
+    if radius_weights != "iteration":
         dd = circle.line_distances(O, feet, dirs)
-        rule = "equal" if radius_weights == "distance" and not dd.any() else radius_weights
-        w = circle.distance_weights(dd, rule)
+        if radius_weights == "distance":
+            flat = ~dd.any(axis=-1)  # every dd_g is 0: the distance rule falls back to equal weights
+            with np.errstate(invalid="ignore", divide="ignore"):
+                w = np.where(flat[..., None], circle.distance_weights(dd, "equal"),
+                             circle.distance_weights(np.where(flat[..., None], 1.0, dd), "distance"))
+        else:
+            w = circle.distance_weights(dd, radius_weights)
     if radius_from == "points":
-        return float(circle.weighted_radius(P, O, w))
-    return float(circle.foot_radius(O, 0.5 * (P[:-1] + P[1:]), w))
+        return np.asarray(circle.weighted_radius(P, O, w))
+    return np.asarray(circle.foot_radius(O, 0.5 * (P[..., :-1, :] + P[..., 1:, :]), w))
 
 
 def weighted_objective(centre: ArrayLike, line_points: ArrayLike, directions: ArrayLike, weights: ArrayLike) -> float:
@@ -263,16 +277,16 @@ def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[M
         raise ValueError("threshold must be a non-negative number (mm)")
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError("max_iterations must be a positive integer")
+    xy, cams, coeff = _loop_inputs(P, image_points, cameras, distortion)
     _, feet, dirs = _plane_bisectors(P.tobytes(), P.shape, variant.plane)
     out = FitResult(threshold=float(threshold))
     stop_at = None
     for k in range(1, int(max_iterations) + 1):
-        w, doo = bisector_weights(P, image_points, cameras, distortion, centre, variant.weighting)
-        centre = weighted_meeting_point(feet, dirs, w, variant.objective)
-        rec = IterationRecord(loop=k, weights=w, offsets=doo, centre=centre,
-                              radius=radius_reading(P, centre, w, variant.radius_from, variant.radius_weights,
-                                                    variant.plane),
-                              objective=weighted_objective(centre, feet, dirs, w))
+        w, doo, c, radius, objective = _loop_step(P[None], feet[None], dirs[None], xy[None], cams, coeff,
+                                                  centre[None], variant)
+        centre = c[0]
+        rec = IterationRecord(loop=k, weights=w[0], offsets=doo[0], centre=centre, radius=float(radius[0]),
+                              objective=float(objective[0]))
         out.records.append(rec)
         if stop_at is None and rec.objective <= threshold:
             stop_at = k - 1
@@ -284,3 +298,102 @@ def weighted_fit(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[M
         out.chosen = int(np.argmin([r.objective for r in out.records]))
         out.stopped = "cap"
     return out
+
+
+def _loop_inputs(P: np.ndarray, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]],
+                 distortion: Mapping[str, float] | None) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, float]]:
+    """The checked inputs of one loop (as :func:`rotref.weighting.bisector_weights` checks them): image
+    points (p, n, 2), the cameras as arrays with a batch axis of one, the distortion coefficients."""
+    xy = as_points(image_points, min_points=3, name="image_points", dim=2)
+    if xy.ndim != 3:
+        raise ValueError(f"image_points must have shape (photos, n, 2), got {xy.shape}")
+    if len(cameras) != xy.shape[0]:
+        raise ValueError(f"got {len(cameras)} cameras for {xy.shape[0]} photos")
+    if xy.shape[1] != P.shape[0]:
+        raise ValueError(f"image_points have {xy.shape[1]} points per photo for {P.shape[0]} points")
+    cams = {"position": np.array([as_finite(c["position"], "position") for c in cameras])[None],
+            "angles": np.array([as_finite(c["angles"], "angles") for c in cameras])[None],
+            "focal_length": np.array([float(c["focal_length"]) for c in cameras])[None],
+            "principal_point": np.array([as_finite(c.get("principal_point", (0.0, 0.0)), "principal_point")
+                                         for c in cameras])[None]}
+    return xy, cams, _coefficients(distortion)
+
+
+def _loop_step(P: np.ndarray, feet: np.ndarray, dirs: np.ndarray, image_points: np.ndarray,
+               cameras: Mapping[str, np.ndarray], coeff: Mapping[str, Any], centre: np.ndarray,
+               variant: IterationVariant) -> tuple[np.ndarray, ...]:
+    """One loop of Fig. 9 for ``B`` independent problems: the bisector weights (eq. 15) from the current
+    centres (B, 3), the weighted meeting point (eq. 8), the radius (eq. 7 by the variant's reading) and the
+    eq. 16 value. ``P`` (B, n, 3), ``feet``, ``dirs`` (B, n-1, 3), ``image_points`` (B, p, n, 2), the
+    cameras as arrays (B, p, ...), the coefficients floats or (B,). Returns ``(weights, offsets, centres,
+    radii, objectives)``."""
+    w, doo = _bisector_weights_many(P, image_points, cameras, coeff, centre, variant.weighting)
+    c = circle.meeting_point(feet, dirs, w, variant.objective)
+    radius = _radius(P, c, w, variant.radius_from, variant.radius_weights, feet, dirs)
+    objective = (w * circle.line_distances(c, feet, dirs)).sum(axis=-1)
+    return w, doo, c, radius, objective
+
+
+def weighted_loops(points: ArrayLike, image_points: ArrayLike, positions: ArrayLike, angles: ArrayLike,
+                   focal_length: ArrayLike, principal_point: ArrayLike, distortion: Mapping[str, ArrayLike] | None,
+                   start_center: ArrayLike, loops: int, variant: IterationVariant = IterationVariant()) -> dict:
+    """The first ``loops`` loops of Fig. 9 (:func:`weighted_fit` with ``run_all``) for ``B`` independent
+    problems in one vectorised run.
+
+    Parameters
+    ----------
+    points : array_like, shape (B, n, 3)
+        Fitting points (mm) of each problem.
+    image_points : array_like, shape (B, p, n, 2)
+        Their image points in each photo (mm).
+    positions, angles : array_like, shape (B, p, 3)
+        Each photo's projection centre (mm) and ``(phi, omega, kappa)`` (rad).
+    focal_length : array_like, shape (B,) or (B, p)
+        ``f`` (mm).
+    principal_point : array_like, shape (B, 2) or (B, p, 2)
+        ``(Δx, Δy)`` (mm).
+    distortion : mapping of float or (B,) arrays, or None
+    start_center : array_like, shape (B, 3)
+        The centre each problem's loop starts from (mm).
+    loops : int
+    variant : IterationVariant
+        With ``objective='squared'`` every problem is computed as :func:`weighted_fit` computes it alone;
+        the ``'sum'`` objective's re-weighting stops when every problem of the batch has converged.
+
+    Returns
+    -------
+    dict
+        ``weights`` (B, loops, n-1), ``offsets`` (B, loops, p, n-1), ``centres`` (B, loops, 3) mm,
+        ``radii`` (B, loops) mm, ``objectives`` (B, loops) mm (eq. 16), loop k at index k - 1.
+    """
+    P = as_finite(points, "points")
+    if P.ndim != 3 or P.shape[-1] != 3:
+        raise ValueError(f"points must have shape (B, n, 3), got {P.shape}")
+    B, n = P.shape[:2]
+    for i in range(B):
+        _checked_points(P[i])
+    xy = as_finite(image_points, "image_points")
+    if xy.ndim != 4 or xy.shape[0] != B or xy.shape[2:] != (n, 2):
+        raise ValueError(f"image_points must have shape ({B}, p, {n}, 2), got {xy.shape}")
+    p = xy.shape[1]
+    f = as_finite(focal_length, "focal_length")
+    pp = as_finite(principal_point, "principal_point")
+    cams = {"position": np.broadcast_to(as_finite(positions, "positions"), (B, p, 3)),
+            "angles": np.broadcast_to(as_finite(angles, "angles"), (B, p, 3)),
+            "focal_length": np.broadcast_to(f[:, None] if f.ndim == 1 else f, (B, p)),
+            "principal_point": np.broadcast_to(pp[:, None] if pp.ndim == 2 else pp, (B, p, 2))}
+    coeff = {k: np.broadcast_to(as_finite(distortion.get(k, 0.0) if distortion else 0.0, k), (B,))
+             for k in _coefficients(None)}
+    centre = as_finite(start_center, "start_center")
+    if centre.shape != (B, 3):
+        raise ValueError(f"start_center must have shape ({B}, 3), got {centre.shape}")
+    if variant.plane not in PLANE_METHODS:
+        raise ValueError(f"plane must be one of {PLANE_METHODS}, got {variant.plane!r}")
+    planes = [_plane_bisectors(np.ascontiguousarray(P[i]).tobytes(), (n, 3), variant.plane) for i in range(B)]
+    feet, dirs = np.stack([q[1] for q in planes]), np.stack([q[2] for q in planes])
+    out: dict[str, list] = {k: [] for k in ("weights", "offsets", "centres", "radii", "objectives")}
+    for _ in range(int(loops)):
+        w, doo, centre, radius, objective = _loop_step(P, feet, dirs, xy, cams, coeff, centre, variant)
+        for k, v in zip(out, (w, doo, centre, radius, objective)):
+            out[k].append(v)
+    return {k: np.stack(v, axis=1) for k, v in out.items()}

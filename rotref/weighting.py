@@ -165,11 +165,6 @@ def ideal_image_points(image_points: ArrayLike, distortion: Mapping[str, float] 
     return s * undistort_first_order(xy / s, model=model, **_coefficients(distortion))
 
 
-def _distort(xy, distortion, model, units, focal_length):
-    s = _scale(units, focal_length)
-    return xy + s * distortion_offset(xy / s, model=model, **_coefficients(distortion))
-
-
 def chord_midpoints(image_points: ArrayLike) -> np.ndarray:
     """Midpoints of consecutive image points, shape (..., n-1, 2) (``h1`` or ``H1`` of Fig. 7)."""
     xy = as_points(image_points, min_points=2, name="image_points", dim=2)
@@ -240,14 +235,15 @@ def bisector_offsets(image_points: ArrayLike, centre: ArrayLike, camera: Mapping
     return _offsets(a, centre, camera, _coefficients(distortion), variant, points)
 
 
-def _first_order_ideal(a: np.ndarray, coeff: Mapping[str, float], model: str, s: float) -> np.ndarray:
-    """:func:`ideal_image_points` of checked points with checked coefficients (eqs. 12-13)."""
+def _first_order_ideal(a: np.ndarray, coeff: Mapping[str, Any], model: str, s: Any) -> np.ndarray:
+    """:func:`ideal_image_points` of checked points (..., n, 2) with checked coefficients (eqs. 12-13); the
+    coefficients floats or arrays of the leading axes, ``s`` a float or broadcast against ``a``."""
     xy = a / s
     if model not in ("printed", "brown"):
         raise ValueError(f"distortion_model must be 'printed' or 'brown', got {model!r}")
     kernel = _generated.distortion_offset_printed if model == "printed" else _generated.distortion_offset_brown
-    dx, dy = kernel(xy[..., 0], xy[..., 1], coeff["k1"], coeff["k2"], coeff["q1"], coeff["q2"], coeff["s1"],
-                    coeff["s2"])
+    c = {k: np.asarray(v, dtype=float)[..., None] for k, v in coeff.items()}
+    dx, dy = kernel(xy[..., 0], xy[..., 1], c["k1"], c["k2"], c["q1"], c["q2"], c["s1"], c["s2"])
     return s * (xy - np.stack([dx, dy], axis=-1))
 
 
@@ -262,38 +258,59 @@ def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.abs(np.arctan2(cross, dot))
 
 
-def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff: Mapping[str, float],
+def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff: Mapping[str, Any],
              variant: WeightingVariant, points: ArrayLike | None) -> np.ndarray:
-    """:func:`bisector_offsets` of checked image points (n, 2), centre (3,) and coefficients."""
-    f = float(camera["focal_length"])
+    """:func:`bisector_offsets` of checked image points (..., n, 2), centre (..., 3) and coefficients.
+
+    Leading axes are independent problems: the camera's ``position``, ``angles`` (..., 3), ``focal_length``
+    (...) and ``principal_point`` (..., 2), the coefficients floats or (...) arrays, ``points``
+    (..., n, 3); one problem has none. Returns (..., n - 1).
+    """
+    f = np.asarray(camera["focal_length"], dtype=float)
+    lead = a.shape[:-2]
+    if lead and variant.direction == "projected_bisector":
+        # one problem at a time (the plane fit and the projection of each problem's own bisectors)
+        cam = {k: np.broadcast_to(np.asarray(camera[k] if k != "principal_point" else
+                                             camera.get(k, (0.0, 0.0)), dtype=float), lead + shape)
+               for k, shape in (("position", (3,)), ("angles", (3,)), ("focal_length", ()),
+                                ("principal_point", (2,)))}
+        P = np.broadcast_to(np.asarray(points, dtype=float), lead + a.shape[-2:-1] + (3,)) if points is not None else None
+        cf = {k: np.broadcast_to(np.asarray(v, dtype=float), lead) for k, v in coeff.items()}
+        out = [_offsets(a[i], centre[i], {k: v[i] for k, v in cam.items()}, {k: float(v[i]) for k, v in cf.items()},
+                        variant, None if P is None else P[i]) for i in np.ndindex(*lead)]
+        return np.array(out).reshape(lead + (a.shape[-2] - 1,))
     model, units = variant.distortion_model, variant.distortion_units
-    distortion = dict(coeff)
-    ideal = _first_order_ideal(a, coeff, model, _scale(units, f))
+    if units not in DISTORTION_UNITS:
+        raise ValueError(f"distortion_units must be one of {DISTORTION_UNITS}, got {units!r}")
+    s = f if units == "focal" else np.ones_like(f)
+    ideal = _first_order_ideal(a, coeff, model, s[..., None, None])
     h1 = 0.5 * (a[..., :-1, :] + a[..., 1:, :])
     H1 = 0.5 * (ideal[..., :-1, :] + ideal[..., 1:, :])
     if variant.principal_point_sign not in _PP_SIGN:
         raise ValueError(f"principal_point_sign must be one of {PRINCIPAL_POINT_SIGNS}, "
                          f"got {variant.principal_point_sign!r}")
-    if not f > 0:
+    if not np.all(f > 0):
         raise ValueError("focal_length must be positive")
     o = _project_unchecked(centre, as_finite(camera["position"], "position"), as_finite(camera["angles"], "angles"),
                            f, as_finite(camera.get("principal_point", (0.0, 0.0)), "principal_point"),
                            _PP_SIGN[variant.principal_point_sign])
-    o2 = np.broadcast_to(o, h1.shape)
+    o2 = np.broadcast_to(o[..., None, :], h1.shape)
     measured = o2 - h1
     d = variant.direction
     if d == "ideal_centre":
-        o2 = np.broadcast_to(_distort(o, distortion, model, units, f), h1.shape)
+        sc = s[..., None]
+        o_d = o + sc * distortion_offset(o / sc, model=model, **coeff)
+        o2 = np.broadcast_to(o_d[..., None, :], h1.shape)
         measured = o2 - h1
-        theta = _angle(o - H1, measured)
+        theta = _angle(o[..., None, :] - H1, measured)
     elif d == "distortion_shift":
         theta = _angle(h1 - H1, measured)
     elif d == "ideal_perpendicular":
-        theta = _angle(_towards(_perpendicular(ideal[1:] - ideal[:-1]), measured), measured)
+        theta = _angle(_towards(_perpendicular(ideal[..., 1:, :] - ideal[..., :-1, :]), measured), measured)
     elif d == "ideal_midpoint_to_centre":
         theta = _angle(o2 - H1, measured)
     elif d == "chord_rotation":
-        u, v = ideal[1:] - ideal[:-1], a[1:] - a[:-1]
+        u, v = ideal[..., 1:, :] - ideal[..., :-1, :], a[..., 1:, :] - a[..., :-1, :]
         theta = _angle(u, v)
     else:  # projected_bisector
         if points is None:
@@ -304,7 +321,7 @@ def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff
         _, normal = circle.fit_plane(P, method="svd")
         foot, along = circle.bisectors(P, normal, through="midpoint")
         span = np.linalg.norm(P[1:] - P[:-1], axis=-1, keepdims=True)
-        ends = project(np.stack([foot, foot + along * span], axis=0), camera["position"], camera["angles"], f,
+        ends = project(np.stack([foot, foot + along * span], axis=0), camera["position"], camera["angles"], float(f),
                        camera.get("principal_point", (0.0, 0.0)), variant.principal_point_sign)
         theta = _angle(_towards(ends[1] - ends[0], measured), measured)
     return 2.0 * np.linalg.norm(measured, axis=-1) * np.sin(0.5 * theta)  # centre_offset (eq. 14)
@@ -323,16 +340,21 @@ def normalised_weights(offsets: ArrayLike, sense: str = "inverse") -> np.ndarray
         raise ValueError(f"sense must be one of {WEIGHT_SENSES}, got {sense!r}")
     if np.any(doo < 0):
         raise ValueError("offsets must be non-negative")
-    total = doo.sum(axis=0)
+    return _normalised(doo, sense)
+
+
+def _normalised(doo: np.ndarray, sense: str) -> np.ndarray:
+    """:func:`normalised_weights` of checked offsets (..., p, n-1), leading axes independent."""
+    total = doo.sum(axis=-2)
     if sense == "inverse":
         if np.any(total == 0):
             raise ValueError("a bisector has zero offset in every photo: its reciprocal weight is infinite")
         raw = 1.0 / total
     else:
-        if total.sum() == 0:
+        if np.any(total.sum(axis=-1) == 0):
             raise ValueError("every offset is zero: direct weights are undefined")
         raw = total
-    return raw / raw.sum()
+    return raw / raw.sum(axis=-1, keepdims=True)
 
 
 def bisector_weights(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]],
@@ -368,6 +390,20 @@ def bisector_weights(points: ArrayLike, image_points: ArrayLike, cameras: Sequen
     coeff = _coefficients(distortion)
     doo = np.stack([_offsets(xy[t], centre, cameras[t], coeff, variant, points) for t in range(xy.shape[0])])
     return normalised_weights(doo, variant.weight_sense), doo
+
+
+def _bisector_weights_many(points: np.ndarray | None, image_points: np.ndarray, cameras: Mapping[str, np.ndarray],
+                           coeff: Mapping[str, Any], centre: np.ndarray,
+                           variant: WeightingVariant) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`bisector_weights` of ``B`` checked problems at once: ``image_points`` (B, p, n, 2), the
+    cameras' ``position`` and ``angles`` (B, p, 3), ``focal_length`` (B, p), ``principal_point`` (B, p, 2),
+    the coefficients floats or (B,), ``centre`` (B, 3), ``points`` (B, n, 3). Returns weights (B, n-1)
+    and offsets (B, p, n-1), each problem's as :func:`bisector_weights` gives them."""
+    doo = np.stack([_offsets(image_points[:, t], centre, {k: v[:, t] for k, v in cameras.items()}, coeff, variant,
+                             points) for t in range(image_points.shape[1])], axis=1)
+    if np.any(doo < 0) or not np.all(np.isfinite(doo)):
+        raise ValueError("offsets must be finite and non-negative")
+    return _normalised(doo, variant.weight_sense), doo
 
 
 # ----------------------------------------------------------------------------------------------

@@ -37,12 +37,12 @@ from numpy.typing import ArrayLike
 from rotref import circle, paper
 from rotref.paper import Tables
 from rotref.iteration import (MEETING_SPACE, RADIUS_SPACE, IterationVariant, RADIUS_FROM, RADIUS_WEIGHTS,
-                              plane_bisectors, radius_reading, weighted_fit, weighted_meeting_point,
+                              plane_bisectors, radius_reading, weighted_fit, weighted_loops, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, rank_key, status_for
 from rotref.iteration import MEETING, FitResult
-from rotref.weighting import (AS_PRINTED, EXPERIMENTS, WEIGHTING, WeightingVariant, bisector_weights,
-                              printed_inputs, printed_vector, variants)
+from rotref.weighting import (AS_PRINTED, DISTORTION_KEYS, EXPERIMENTS, WEIGHTING, WeightingVariant,
+                              _bisector_weights_many, printed_inputs, printed_vector, variants)
 
 __all__ = ["EXPERIMENTS", "printed_inputs", "AS_PRINTED", "LOOPS", "loop_function", "chain_loops",
            "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
@@ -105,17 +105,33 @@ def stage_weights(experiment: str, variant: WeightingVariant | None = None, valu
     """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3).
 
     ``centres``: the printed start centres (loops, 3) to use instead of Tables 14/17 (19) as printed
-    (a NaN row: the centre is computed from the points, as engineering loop 1 is).
+    (a NaN row: the centre is computed from the points, as engineering loop 1 is). ``values`` (and
+    ``centres``) may carry a leading batch axis of input sets, solved in one batch: (m, loops, 3).
     """
     variant = WEIGHTING if variant is None else variant
     v0, unpack = _printed_stage_inputs(experiment)
-    points, image_points, cameras, distortion = unpack(v0 if values is None else values)
-    out = []
-    for k, (centre, _) in enumerate(_centres(experiment, points)):
-        if centres is not None and np.all(np.isfinite(centres[k])):
-            centre = np.asarray(centres[k], dtype=float)
-        out.append(bisector_weights(points, image_points, cameras, distortion, centre, variant)[0])
-    return np.array(out)
+    x = np.asarray(v0 if values is None else values, dtype=float)
+    many = x.reshape(-1, x.shape[-1])
+    m = len(many)
+    cs = None if centres is None else np.broadcast_to(np.asarray(centres, dtype=float), (m,) + np.shape(centres)[-2:])
+    pts, imgs, cams, starts = [], [], [], []
+    for i in range(m):
+        points, image_points, cameras, distortion = unpack(many[i])
+        for k, (centre, _) in enumerate(_centres(experiment, points)):
+            if cs is not None and np.all(np.isfinite(cs[i, k])):
+                centre = cs[i, k]
+            pts.append(points)
+            imgs.append(image_points)
+            cams.append(cameras)
+            starts.append(centre)
+    arrays = {"position": np.array([[c.position for c in cc] for cc in cams]),
+              "angles": np.array([[c.angles for c in cc] for cc in cams]),
+              "focal_length": np.array([[c.focal_length for c in cc] for cc in cams]),
+              "principal_point": np.array([[c.principal_point for c in cc] for cc in cams])}
+    coeff = {k: np.array([cc[0].distortion.get(k, 0.0) for cc in cams]) for k in DISTORTION_KEYS}
+    w, _ = _bisector_weights_many(np.array(pts), np.array(imgs), arrays, coeff, np.array(starts, dtype=float),
+                                  variant)
+    return w.reshape(x.shape[:-1] + (len(w) // m, w.shape[-1]))
 
 
 def _printed_start_centres(experiment: str) -> tuple[np.ndarray, np.ndarray]:
@@ -339,11 +355,11 @@ def _rows_weights(experiment: str, reading: str) -> list:
     nan_rows = ~np.isfinite(c0).all(axis=1)
 
     def func(x):
-        c = x[n:].reshape(c0.shape).copy()
-        c[nan_rows] = np.nan
-        return stage_weights(experiment, values=x[:n], centres=c)
+        c = x[..., n:].reshape(x.shape[:-1] + c0.shape).copy()
+        c[..., nan_rows, :] = np.nan
+        return stage_weights(experiment, values=x[..., :n], centres=c)
 
-    ours, deltas = propagate(func, x0, hx)
+    ours, deltas = propagate(func, x0, hx, batched=True)
     pr = paper.printed(e.weights)
     starts = _centres(experiment, unpack(v0)[0])
     best = search_weighting()[0]
@@ -435,13 +451,18 @@ def chain_loops(experiment: str, reading: str) -> dict:
     pos0 = ch["eo"][:3].T
     ang0 = ch["eo"][3:].T
     full, (w0, r0) = run(ch["points"], pos0, ang0, x0, _loop_rule()[1])
-    wd, rd = [], []
-    for k in range(len(ch["inputs"])):
-        _, (w, r) = run(ch["points"] + ch["points_deltas"][k], ch["positions"][k], ch["angles"][k],
-                        ch["inputs"][k])
-        wd.append(w - w0)
-        rd.append(r - r0)
-    return dict(weights=w0, results=r0, weights_deltas=np.array(wd), results_deltas=np.array(rd),
+    # every design point in one batch (rotref.iteration.weighted_loops), as run() computes each alone
+    pts = ch["points"] + ch["points_deltas"]
+    parts = [ch["unpack"](x) for x in ch["inputs"]]
+    _, feet, dirs = zip(*(plane_bisectors(q, MEETING[1]) for q in pts))
+    starts = circle.meeting_point(np.stack(feet), np.stack(dirs), np.ones((len(pts), len(feet[0]))), MEETING[0])
+    loops = weighted_loops(pts, np.stack([q.test_images.transpose(1, 0, 2) for q in parts]), ch["positions"],
+                           ch["angles"], np.array([q.focal_length for q in parts]),
+                           np.stack([q.principal_point for q in parts]),
+                           {k: np.array([q.distortion[k] for q in parts]) for k in parts[0].distortion},
+                           starts, LOOPS, variant)
+    results = np.concatenate([loops["centres"], loops["radii"][..., None]], axis=-1)
+    return dict(weights=w0, results=r0, weights_deltas=loops["weights"] - w0, results_deltas=results - r0,
                 first_below_threshold=full.first_below_threshold, variant=variant)
 
 
