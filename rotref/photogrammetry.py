@@ -662,11 +662,10 @@ def _linear_members(img: np.ndarray, pos: np.ndarray, ang: np.ndarray, f: np.nda
     ay = xr[..., 1, None] * R[..., :, 2] + fk * R[..., :, 1]
     A = np.stack([ax, ay], axis=-2)  # (B, P, p, 2, 3): rows x_1, y_1, x_2, y_2, ...
     b = (A * pos[:, None, :, None, :]).sum(-1)
-    A = A.reshape(A.shape[:2] + (-1, 3))
-    b = b.reshape(b.shape[:2] + (-1,))
-    AtA = np.einsum("...ki,...kj->...ij", A, A)
-    Atb = np.einsum("...ki,...k->...i", A, b)
-    return np.linalg.solve(AtA, Atb[..., None])[..., 0]
+    A = A.reshape((-1, 2 * A.shape[2], 3))
+    b = b.reshape((len(A), -1))
+    # least squares by SVD, one small problem at a time (as conditioned as the rays allow)
+    return np.array([np.linalg.lstsq(a, y, rcond=None)[0] for a, y in zip(A, b)]).reshape(img.shape[:2] + (3,))
 
 
 def linear_intersection(image_points: np.ndarray, positions: np.ndarray, angles: np.ndarray,
@@ -674,8 +673,8 @@ def linear_intersection(image_points: np.ndarray, positions: np.ndarray, angles:
                         pp_terms: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
     """Object point minimising the linearised collinearity residuals (starting value for :func:`intersect`).
 
-    Each photo gives ``a . X = a . X_S`` with ``a = x' R[:, 2] + f R[:, 0]`` and the y analogue; solved
-    by the normal equations. ``image_points`` has shape (p, 2); returns (3,).
+    Each photo gives ``a . X = a . X_S`` with ``a = x' R[:, 2] + f R[:, 0]`` and the y analogue, solved
+    by linear least squares. ``image_points`` has shape (p, 2); returns (3,).
     """
     img = np.asarray(image_points, dtype=float)
     p = img.shape[0]

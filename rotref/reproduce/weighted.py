@@ -40,7 +40,7 @@ from rotref.iteration import (MEETING_SPACE, RADIUS_SPACE, IterationVariant, RAD
                               plane_bisectors, radius_reading, weighted_fit, weighted_loops, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, rank_key, status_for
-from rotref.iteration import MEETING, FitResult
+from rotref.iteration import MEETING, FitResult, _radius
 from rotref.weighting import (AS_PRINTED, DISTORTION_KEYS, EXPERIMENTS, WEIGHTING, WeightingVariant,
                               _bisector_weights_many, printed_inputs, printed_vector, variants)
 
@@ -150,13 +150,6 @@ def _printed_start_centres(experiment: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(c), np.array(h)
 
 
-def _meeting(points, weights, objective, plane, radius):
-    _, feet, dirs = plane_bisectors(points, plane)
-    centre = weighted_meeting_point(feet, dirs, weights, objective)
-    R = radius_reading(points, centre, weights, radius[0], radius[1], plane)
-    return centre, R, weighted_objective(centre, feet, dirs, weights)
-
-
 def stage_results(experiment: str, objective: str | None = None, plane: str | None = None,
                   inputs: ArrayLike | None = None, radius: tuple[str, str] | None = None) -> np.ndarray:
     """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
@@ -167,7 +160,17 @@ def stage_results(experiment: str, objective: str | None = None, plane: str | No
     plane = MEETING[1] if plane is None else plane
     radius = RADIUS if radius is None else radius
     w, p = _stage_result_inputs(experiment)[:2] if inputs is None else _split(experiment, inputs)
-    return np.array([np.append(*_meeting(p, wk, objective, plane, radius)[:2]) for wk in w])
+    lead = p.shape[:-2]
+    pm, wm = p.reshape((-1,) + p.shape[-2:]), w.reshape((-1,) + w.shape[-2:])  # (m, 4, 3), (m, loops, 3)
+    planes = [plane_bisectors(q, plane) for q in pm]
+    loops = wm.shape[1]
+    feet = np.repeat(np.stack([q[1] for q in planes])[:, None], loops, axis=1)
+    dirs = np.repeat(np.stack([q[2] for q in planes])[:, None], loops, axis=1)
+    # every loop (and every input set) in one batch: rotref.circle.meeting_point, the radius by
+    # rotref.iteration.radius_reading's rule
+    centre = circle.meeting_point(feet, dirs, wm, objective)
+    R = _radius(np.repeat(pm[:, None], loops, axis=1), centre, wm, radius[0], radius[1], feet, dirs)
+    return np.concatenate([centre, R[..., None]], axis=-1).reshape(lead + (loops, 4))
 
 
 def _stage_result_inputs(experiment):
@@ -182,7 +185,8 @@ def _stage_result_inputs(experiment):
 def _split(experiment, v):
     loops = len(paper.table(_experiment(experiment).weights))
     v = np.asarray(v, dtype=float)
-    return v[:3 * loops].reshape(loops, 3), v[3 * loops:].reshape(4, 3)
+    lead = v.shape[:-1]
+    return v[..., :3 * loops].reshape(lead + (loops, 3)), v[..., 3 * loops:].reshape(lead + (4, 3))
 
 
 def radius_bounds(experiment: str) -> np.ndarray:
@@ -327,7 +331,7 @@ def search_meeting() -> list[tuple]:
             pr = paper.printed(_experiment(exp).results)
             _, _, v0, h = _stage_result_inputs(exp)
             ours = stage_results(exp, obj, plane)
-            spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h)
+            spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h, batched=True)
             for k in range(len(pr)):
                 for j in range(3):
                     explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
@@ -378,7 +382,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
 def _rows_results(experiment: str) -> list:
     e = _experiment(experiment)
     _, _, v0, h = _stage_result_inputs(experiment)
-    ours, deltas = propagate(lambda v: stage_results(experiment, inputs=v), v0, h)
+    ours, deltas = propagate(lambda v: stage_results(experiment, inputs=v), v0, h, batched=True)
     pr = paper.printed(e.results)
     bounds = radius_bounds(experiment)
     variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|R-to-{RADIUS[0]}-{RADIUS[1]}"
