@@ -32,7 +32,8 @@ from numpy.typing import ArrayLike
 from rotref import circle, paper
 from rotref.paper import Tables
 from rotref.readings import Reading, Space
-from rotref.reproduce.record import group_rows, half_unit, propagate, rounding_spread, rank_key, status_for
+from rotref.reproduce.record import (group_rows, half_unit, propagate, rank_key, rounding_design, rounding_spread,
+                                     spread_of, status_for)
 
 if TYPE_CHECKING:
     import pandas
@@ -149,12 +150,17 @@ def search_equal_weight() -> list[dict]:
     t14 = _printed_cells(14)
     t21 = paper.printed(21).loc["Measured value (mm)", "equal weight algorithm"]
     out = []
+    # both tables' printed points and rounding designs (rotref.reproduce.record.rounding_design) in one
+    # batched fit per reading; spreads as rounding_spread computes them
+    x9, e9 = rounding_design(points("verification"), _half_units(9))
+    x12, e12 = rounding_design(points("engineering"), _half_units(12))
+    stacked = np.concatenate([x9[None], x9 + e9, x12[None], x12 + e12])
+    k = 1 + len(e9)
     for v in equal_weight_readings():
-        p9, p12 = points("verification"), points("engineering")
-        vals9 = equal_weight_values(p9, v)
-        sp9 = batched_spread(lambda p: equal_weight_values(p, v), p9, _half_units(9))
-        val21 = equal_weight_values(p12, v)[3]
-        sp21 = batched_spread(lambda p: equal_weight_values(p, v)[..., 3], p12, _half_units(12))
+        y = equal_weight_values(stacked, v)
+        vals9, val21 = y[0], y[k][3]
+        sp9 = spread_of(y[1:k] - vals9)
+        sp21 = spread_of(y[k + 1:, 3] - val21)
         cells = list(zip(t14, vals9, sp9)) + [(t21, val21, float(sp21))]
         matched = sum(status_for(p, val, s) in ("reproduced", "within_rounding") for p, val, s in cells)
         score = sum(abs(val - float(p)) / (half_unit(p) + s) for p, val, s in cells)

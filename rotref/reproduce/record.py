@@ -318,10 +318,13 @@ def propagate(func: Callable[..., Any], inputs: ArrayLike, half_units: ArrayLike
     rounding alone can break the computation, and is raised (naming the input).
     """
     x0, e = rounding_design(inputs, half_units)
-    y0 = np.asarray(func(x0), dtype=float)
-    if batched:
-        y = np.asarray(func(x0 + e), dtype=float).reshape((len(e),) + y0.shape)
+    if batched:  # the printed inputs and every design point in one call
+        both = np.asarray(func(np.concatenate([x0[None], x0 + e])), dtype=float)
+        y0, y = both[0], both[1:]
+        if not np.all(np.isfinite(y0)):
+            raise ValueError("the computation fails at the printed inputs")
     else:
+        y0 = np.asarray(func(x0), dtype=float)
         out = []
         for k in range(len(e)):
             try:
