@@ -100,9 +100,9 @@ def paper_weighted(points: ArrayLike, image_points: ArrayLike, cameras: Sequence
                    variant: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The weighted iteration of Sections II-C/II-D (eqs. 8-16) for a batch, one member at a time.
 
-    :func:`rotref.iteration.weighted_fit` takes one point set, so this wrapper loops over the batch in
-    Python (about 10 ms per member); it starts every member from its own :func:`paper_equal_weight`
-    centre. ``variant`` defaults to the reading the reproduction records
+    Every member in one batch (:func:`rotref.iteration.weighted_fit_batch`, each member as
+    :func:`rotref.iteration.weighted_fit` computes it alone; one member at a time if one fails); it
+    starts every member from its own :func:`paper_equal_weight` centre. ``variant`` defaults to the reading the reproduction records
     (:data:`rotref.weighting.WEIGHTING` with :data:`rotref.iteration.MEETING`).
 
     Parameters
@@ -117,7 +117,7 @@ def paper_weighted(points: ArrayLike, image_points: ArrayLike, cameras: Sequence
     centers (batch, 3), radii (batch,), reasons (batch,)
         A member whose loop raises ValueError gets NaN and the error message as its reason.
     """
-    from rotref.iteration import IterationVariant, weighted_fit
+    from rotref.iteration import IterationVariant, weighted_fit, weighted_fit_batch
 
     if variant is None:
         from rotref.iteration import MEETING
@@ -128,12 +128,18 @@ def paper_weighted(points: ArrayLike, image_points: ArrayLike, cameras: Sequence
     start, _, reasons = paper_equal_weight(pts)
     centers = np.full((pts.shape[0], 3), np.nan)
     radii = np.full(pts.shape[0], np.nan)
-    for k in np.flatnonzero(reasons == ""):
-        try:
-            res = weighted_fit(pts[k], img[k], cameras, distortion, start[k], threshold=threshold,
-                               max_iterations=max_iterations, variant=variant).result
-        except ValueError as exc:
-            reasons[k] = str(exc)
-            continue
-        centers[k], radii[k] = res.centre, res.radius
+    ok = np.flatnonzero(reasons == "")
+    try:  # every member in one batch (rotref.iteration.weighted_fit_batch, each as weighted_fit alone)
+        if ok.size:
+            centers[ok], radii[ok], _ = weighted_fit_batch(pts[ok], img[ok], cameras, distortion, start[ok],
+                                                           threshold, max_iterations, variant)
+    except ValueError:  # a member fails: one at a time, to name it
+        for k in ok:
+            try:
+                res = weighted_fit(pts[k], img[k], cameras, distortion, start[k], threshold=threshold,
+                                   max_iterations=max_iterations, variant=variant).result
+            except ValueError as exc:
+                reasons[k] = str(exc)
+                continue
+            centers[k], radii[k] = res.centre, res.radius
     return unflatten(lead, centers, radii, reasons)

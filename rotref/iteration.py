@@ -36,7 +36,8 @@ from rotref.weighting import AS_PRINTED, WeightingVariant, _bisector_weights_man
 
 __all__ = ["IterationVariant", "IterationRecord", "FitResult", "weighted_meeting_point", "weighted_objective",
            "weighted_fit", "OBJECTIVES", "PLANE_METHODS", "RADIUS_FROM", "RADIUS_WEIGHTS",
-           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE", "plane_bisectors", "weighted_loops"]
+           "radius_reading", "MEETING", "MEETING_SPACE", "RADIUS_SPACE", "plane_bisectors", "weighted_loops",
+           "weighted_fit_batch"]
 
 OBJECTIVES = circle.OBJECTIVES          # ("squared", "sum")
 RADIUS_FROM = ("points", "midpoints")
@@ -397,3 +398,41 @@ def weighted_loops(points: ArrayLike, image_points: ArrayLike, positions: ArrayL
         for k, v in zip(out, (w, doo, centre, radius, objective)):
             out[k].append(v)
     return {k: np.stack(v, axis=1) for k, v in out.items()}
+
+
+def weighted_fit_batch(points: ArrayLike, image_points: ArrayLike, cameras: Sequence[Mapping[str, Any]],
+                       distortion: Mapping[str, float] | None, start_center: ArrayLike, threshold: float = 4.0,
+                       max_iterations: int = 10, variant: IterationVariant = IterationVariant()
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What Fig. 9 outputs (:func:`weighted_fit`'s ``result``) for ``B`` point sets seen by the same cameras.
+
+    Every member runs :func:`weighted_loops` to the cap; its chosen loop is the first at which eq. 16
+    holds, else the one with the smallest eq. 16 value, exactly as :func:`weighted_fit` chooses (the
+    loops after the chosen one do not change it). ``points`` (B, n, 3), ``image_points`` (B, p, n, 2),
+    ``cameras`` p mappings as for :func:`weighted_fit`, ``start_center`` (B, 3).
+
+    Returns
+    -------
+    centres (B, 3) mm, radii (B,) mm, chosen (B,) the 0-based index of the chosen loop
+    """
+    P = as_finite(points, "points")
+    B = P.shape[0]
+    if not (np.isfinite(threshold) and threshold >= 0):
+        raise ValueError("threshold must be a non-negative number (mm)")
+    if int(max_iterations) != max_iterations or max_iterations < 1:
+        raise ValueError("max_iterations must be a positive integer")
+    p = len(cameras)
+    cams = {"position": np.array([as_finite(c["position"], "position") for c in cameras]),
+            "angles": np.array([as_finite(c["angles"], "angles") for c in cameras]),
+            "focal_length": np.array([float(c["focal_length"]) for c in cameras]),
+            "principal_point": np.array([as_finite(c.get("principal_point", (0.0, 0.0)), "principal_point")
+                                         for c in cameras])}
+    out = weighted_loops(P, image_points, np.broadcast_to(cams["position"], (B, p, 3)),
+                         np.broadcast_to(cams["angles"], (B, p, 3)), np.broadcast_to(cams["focal_length"], (B, p)),
+                         np.broadcast_to(cams["principal_point"], (B, p, 2)), distortion, start_center,
+                         int(max_iterations), variant)
+    obj = out["objectives"]
+    below = obj <= threshold
+    chosen = np.where(below.any(axis=1), below.argmax(axis=1), obj.argmin(axis=1))
+    rows = np.arange(B)
+    return out["centres"][rows, chosen], out["radii"][rows, chosen], chosen
