@@ -190,7 +190,7 @@ def undistort(xy: ArrayLike, model: str = "printed", iterations: int = 50, tol: 
 
 
 def undistort_members(xy: ArrayLike, members: int, model: str = "printed", iterations: int = 50, tol: float = 1e-13,
-                      **coefficients: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+                      **coefficients: Any) -> tuple[np.ndarray, np.ndarray]:
     """:func:`undistort` for independent problems along the leading ``members`` axes of ``xy``.
 
     ``xy`` has shape ``lead + (..., 2)`` with ``lead = xy.shape[:members]``; each member is one problem
@@ -207,7 +207,7 @@ def undistort_members(xy: ArrayLike, members: int, model: str = "printed", itera
     x0 = xy.copy()
     out = np.full(xy.shape, np.nan)
     active = np.ones(lead, dtype=bool)
-    ok = np.zeros(lead, dtype=bool)
+    ok: np.ndarray = np.zeros(lead, dtype=bool)
     bound = tol * np.maximum(1.0, np.abs(xy))
     with np.errstate(over="ignore", invalid="ignore"):
         for _ in range(iterations):

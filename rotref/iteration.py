@@ -182,9 +182,11 @@ def _radius(P: np.ndarray, O: np.ndarray, w: np.ndarray, radius_from: str, radiu
     """:func:`radius_reading` of checked points (..., n, 3), centres (..., 3) and weights (..., n-1), with
     the bisectors ``feet``, ``dirs`` (..., n-1, 3) of the reading's plane; leading axes independent."""
     if radius_weights != "iteration":
+        if feet is None or dirs is None:
+            raise ValueError(f"radius_weights={radius_weights!r} needs the bisectors")
         dd = circle.line_distances(O, feet, dirs)
         if radius_weights == "distance":
-            flat = ~dd.any(axis=-1)  # every dd_g is 0: the distance rule falls back to equal weights
+            flat: np.ndarray = np.asarray(~dd.any(axis=-1))  # every dd_g is 0: the distance rule falls back to equal weights
             with np.errstate(invalid="ignore", divide="ignore"):
                 w = np.where(flat[..., None], circle.distance_weights(dd, "equal"),
                              circle.distance_weights(np.where(flat[..., None], 1.0, dd), "distance"))

@@ -106,7 +106,7 @@ def _ideal_members(xy: np.ndarray, f: np.ndarray, coeff: Mapping[str, np.ndarray
     if coeff is None or units == "none":
         return xy, np.ones(B, dtype=bool)
     shape = (B,) + (1,) * (xy.ndim - 2)
-    c = {k: np.broadcast_to(v, (B,)).reshape(shape) for k, v in coeff.items()}
+    c: dict[str, Any] = {k: np.broadcast_to(v, (B,)).reshape(shape) for k, v in coeff.items()}
     with np.errstate(over="ignore", invalid="ignore"):
         if units == "normalised":
             fs = np.asarray(f, dtype=float).reshape(shape + (1,))
@@ -431,8 +431,8 @@ def _resect_members(obj: np.ndarray, img: np.ndarray, f: np.ndarray, pp_term: np
         if usable.any():
             x0[usable] = _initial_members(obj[usable], img[usable], f[usable], pp_term[usable], 12, starts,
                                           in_front[usable])
-        for i in np.flatnonzero(usable & ~np.isfinite(x0).all(-1).any(-1)):
-            failure[i] = "resection: no rotation places all control points in front of the camera"
+        for j in np.flatnonzero(usable & ~np.isfinite(x0).all(-1).any(-1)):
+            failure[j] = "resection: no rotation places all control points in front of the camera"
     x0 = np.where(usable[:, None, None], x0, np.nan)
     S = x0.shape[1]
     member = np.repeat(np.arange(B), S)
@@ -463,7 +463,7 @@ def _resect_members(obj: np.ndarray, img: np.ndarray, f: np.ndarray, pp_term: np
     front = np.all(w < 0, axis=-1) | ~in_front[:, None]
     valid = oks & front
     cost = np.where(valid, (rs**2).sum(-1), np.inf)
-    k = np.argmin(cost, axis=1)
+    k: np.ndarray = np.argmin(cost, axis=1)
     rows = np.arange(B)
     x, r, it = xs[rows, k], rs[rows, k], its[rows, k]
     tried = np.isfinite(x0).all(-1).sum(-1)

@@ -147,7 +147,7 @@ def test_labels(experiment: str) -> list[str]:
 
 
 def _resect_many(v: Variant, obj: np.ndarray, img: np.ndarray, f: Any, pp: np.ndarray, dist: dict[str, Any],
-                 initial: Sequence[np.ndarray] | None = None) -> ResectionBatch:
+                 initial: Sequence[np.ndarray | None] | None = None) -> ResectionBatch:
     """Resect both photos of ``m`` input sets in one batch (:func:`rotref.photogrammetry.resection_batch`):
     ``obj`` (n, 3) or (m, n, 3), ``img`` (m, n, 2 photos, 2), ``f`` float or (m,), ``pp`` (2,) or (m, 2),
     ``dist`` coefficients (floats or (m,) arrays), ``initial`` one start per photo. Members in the order
@@ -166,7 +166,7 @@ def _resect_many(v: Variant, obj: np.ndarray, img: np.ndarray, f: Any, pp: np.nd
 
 def _solve_resection(v: Variant, obj: np.ndarray, img: np.ndarray, f: float, pp: np.ndarray,
                      dist: dict[str, float],
-                     initial: Sequence[np.ndarray] | None = None) -> list[ResectionResult]:
+                     initial: Sequence[np.ndarray | None] | None = None) -> list[ResectionResult]:
     """Resect both photos; ``img`` (n, 2, 2)."""
     res = _resect_many(v, obj, img[None], f, pp, dist, initial)
     return [res.member(side) for side in range(2)]
@@ -176,7 +176,7 @@ def _eo_many(res: ResectionBatch, ang_p: np.ndarray) -> tuple[np.ndarray, np.nda
     """Positions and angles (m, 2, 3) of :func:`_resect_many`'s batch, the angles wrapped to the printed
     ``ang_p`` (2, 3), and which sets succeeded (m,); NaN where a photo failed."""
     m = len(res.failure) // 2
-    ok = res.converged.reshape(m, 2).all(axis=1)
+    ok: np.ndarray = np.asarray(res.converged.reshape(m, 2).all(axis=1))
     pos = np.where(ok[:, None, None], res.position.reshape(m, 2, 3), np.nan)
     ang = np.full((m, 2, 3), np.nan)
     ang[ok] = wrap_to_reference(res.angles.reshape(m, 2, 3)[ok], ang_p)
@@ -598,7 +598,7 @@ def chain(experiment: str, reading: str) -> dict:
 
 
 def _eo_many_values(experiment: str, v: Reading, layout: paper.Layout, x: np.ndarray,
-                    initial: Sequence[np.ndarray] | None = None) -> np.ndarray:
+                    initial: Sequence[np.ndarray | None] | None = None) -> np.ndarray:
     """Our Table 8 (11), flat (m, 12) in the table's order (angles wrapped to the print), from ``m`` raw
     input vectors ``x`` (m, k) of :func:`raw_inputs`; NaN rows where the resection fails."""
     _, ang_p = printed_orientation(experiment)
