@@ -360,8 +360,9 @@ def weighted_loops(points: ArrayLike, image_points: ArrayLike, positions: ArrayL
         The centre each problem's loop starts from (mm).
     loops : int
     variant : IterationVariant
-        With ``objective='squared'`` every problem is computed as :func:`weighted_fit` computes it alone;
-        the ``'sum'`` objective's re-weighting stops when every problem of the batch has converged.
+        With ``objective='squared'`` every problem is computed as :func:`weighted_fit` computes it alone
+        (to rounding: the planes of all problems are fitted in one batch); the ``'sum'`` objective's
+        re-weighting stops when every problem of the batch has converged.
 
     Returns
     -------
@@ -373,8 +374,12 @@ def weighted_loops(points: ArrayLike, image_points: ArrayLike, positions: ArrayL
     if P.ndim != 3 or P.shape[-1] != 3:
         raise ValueError(f"points must have shape (B, n, 3), got {P.shape}")
     B, n = P.shape[:2]
-    for i in range(B):
-        _checked_points(P[i])
+    if n < 3:
+        raise ValueError(f"need at least 3 points, got {n}")
+    why = np.asarray(circle.degeneracy(P), dtype=object).reshape(B)
+    bad = [str(t) for t in why if t]
+    if bad:
+        raise ValueError(f"points cannot define a circle: {bad[0]}")
     xy = as_finite(image_points, "image_points")
     if xy.ndim != 4 or xy.shape[0] != B or xy.shape[2:] != (n, 2):
         raise ValueError(f"image_points must have shape ({B}, p, {n}, 2), got {xy.shape}")
@@ -392,8 +397,10 @@ def weighted_loops(points: ArrayLike, image_points: ArrayLike, positions: ArrayL
         raise ValueError(f"start_center must have shape ({B}, 3), got {centre.shape}")
     if variant.plane not in PLANE_METHODS:
         raise ValueError(f"plane must be one of {PLANE_METHODS}, got {variant.plane!r}")
-    planes = [_plane_bisectors(np.ascontiguousarray(P[i]).tobytes(), (n, 3), variant.plane) for i in range(B)]
-    feet, dirs = np.stack([q[1] for q in planes]), np.stack([q[2] for q in planes])
+    # the plane and the bisectors of every problem at once (rotref.circle, as plane_bisectors computes
+    # them for one point set, to rounding)
+    _, normal = circle.fit_plane(P, variant.plane)
+    feet, dirs = circle.bisectors(P, normal, through="midpoint")
     out: dict[str, list] = {k: [] for k in ("weights", "offsets", "centres", "radii", "objectives")}
     for _ in range(int(loops)):
         w, doo, centre, radius, objective = _loop_step(P, feet, dirs, xy, cams, coeff, centre, variant)

@@ -458,8 +458,9 @@ def chain_loops(experiment: str, reading: str) -> dict:
     # every design point in one batch (rotref.iteration.weighted_loops), as run() computes each alone
     pts = ch["points"] + ch["points_deltas"]
     parts = [ch["unpack"](x) for x in ch["inputs"]]
-    _, feet, dirs = zip(*(plane_bisectors(q, MEETING[1]) for q in pts))
-    starts = circle.meeting_point(np.stack(feet), np.stack(dirs), np.ones((len(pts), len(feet[0]))), MEETING[0])
+    _, normal = circle.fit_plane(pts, MEETING[1])  # the equal-weight start of each (as run() computes it)
+    feet, dirs = circle.bisectors(pts, normal, through="midpoint")
+    starts = circle.meeting_point(feet, dirs, np.ones(feet.shape[:-1]), MEETING[0])
     loops = weighted_loops(pts, np.stack([q.test_images.transpose(1, 0, 2) for q in parts]), ch["positions"],
                            ch["angles"], np.array([q.focal_length for q in parts]),
                            np.stack([q.principal_point for q in parts]),
