@@ -277,8 +277,8 @@ def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
     from rotref.reproduce import monte_carlo as M, pipeline as PL, searches as S
     with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn"),
                              initializer=single_blas_thread) as pool:
-        simulated = M.submit(pool)  # the longest first
-        searched = S.submit(pool)
+        searched = S.submit(pool)  # the longest first
+        simulated = M.submit(pool)
         piped = PL.submit(pool)
         out = _record_outputs(seed)
         out.update(S.collect(searched))

@@ -133,7 +133,7 @@ def _short() -> dict[str, str]:
     return {"short_arcs.csv": frame_csv(study.short_arc_study(SHORT_SPANS, n=SHORT_POINTS, trials=SHORT_TRIALS))}
 
 
-PARTS = (_paper, _grid, _premise, _short)
+PARTS = (_grid, _paper, _premise, _short)
 """The studies, longest first; each returns ``{file name: CSV text}``."""
 FILES = ("paper_geometries.csv", "paired.csv", "chance.csv", "grid.csv", "premise.csv", "premise_paired.csv",
          "premise_ratios.csv", "short_arcs.csv")

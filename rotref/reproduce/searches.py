@@ -151,9 +151,10 @@ def focal_band() -> list[SearchRow]:
 
 
 SEARCHES: dict[str, Callable[[], list[SearchRow]]] = {
-    "weighted_errors.csv": weighted_errors, "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
-    "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
-    "intersection.csv": intersection, "classical.csv": classical, "focal_band.csv": focal_band,
+    "weighted_errors.csv": weighted_errors, "equal_weight.csv": equal_weight, "radius.csv": radius,
+    "meeting.csv": meeting, "resection.csv": resection, "focal_scan.csv": focal_scan, "weighting.csv": weighting,
+    "implied_focal.csv": implied_focal, "intersection.csv": intersection, "classical.csv": classical,
+    "focal_band.csv": focal_band,
 }
 """Each committed search file and the function that writes its rows (longest first, so that two
 workers end together)."""
@@ -175,9 +176,11 @@ def text_of(name: str) -> str:
     return to_csv(SEARCHES[name]())
 
 
-IN_RECORD = ("resection.csv", "intersection.csv", "weighting.csv")
-"""The searches whose winners the record itself uses (its chosen readings): the record's process has
-computed them already, so :func:`collect` writes them there instead of running them again in a worker."""
+IN_RECORD = ("resection.csv", "intersection.csv", "weighting.csv", "focal_scan.csv", "implied_focal.csv",
+             "focal_band.csv")
+"""The searches whose winners the record itself uses (its chosen readings), and the diagnostics that
+stand on them and on its fitted focal lengths: the record's process has computed those already, so
+:func:`collect` writes these there instead of running the searches again in a worker."""
 
 
 def submit(pool: Executor) -> dict[Path, Future[str]]:
