@@ -61,7 +61,7 @@ from numpy.typing import ArrayLike
 
 from rotref import _generated, circle, paper
 from rotref._validate import as_finite, as_points
-from rotref.camera import (PRINCIPAL_POINT_SIGNS, _PP_SIGN, _project_unchecked, distortion_offset, project,
+from rotref.camera import (PRINCIPAL_POINT_SIGNS, _PP_SIGN, _project_unchecked, distortion_offset,
                            undistort_first_order)
 from rotref.readings import Reading, Space
 
@@ -267,18 +267,6 @@ def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff
     (..., n, 3); one problem has none. Returns (..., n - 1).
     """
     f = np.asarray(camera["focal_length"], dtype=float)
-    lead = a.shape[:-2]
-    if lead and variant.direction == "projected_bisector":
-        # one problem at a time (the plane fit and the projection of each problem's own bisectors)
-        cam = {k: np.broadcast_to(np.asarray(camera[k] if k != "principal_point" else
-                                             camera.get(k, (0.0, 0.0)), dtype=float), lead + shape)
-               for k, shape in (("position", (3,)), ("angles", (3,)), ("focal_length", ()),
-                                ("principal_point", (2,)))}
-        P = np.broadcast_to(np.asarray(points, dtype=float), lead + a.shape[-2:-1] + (3,)) if points is not None else None
-        cf = {k: np.broadcast_to(np.asarray(v, dtype=float), lead) for k, v in coeff.items()}
-        out = [_offsets(a[i], centre[i], {k: v[i] for k, v in cam.items()}, {k: float(v[i]) for k, v in cf.items()},
-                        variant, None if P is None else P[i]) for i in np.ndindex(*lead)]
-        return np.array(out).reshape(lead + (a.shape[-2] - 1,))
     model, units = variant.distortion_model, variant.distortion_units
     if units not in DISTORTION_UNITS:
         raise ValueError(f"distortion_units must be one of {DISTORTION_UNITS}, got {units!r}")
@@ -291,9 +279,10 @@ def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff
                          f"got {variant.principal_point_sign!r}")
     if not np.all(f > 0):
         raise ValueError("focal_length must be positive")
-    o = _project_unchecked(centre, as_finite(camera["position"], "position"), as_finite(camera["angles"], "angles"),
-                           f, as_finite(camera.get("principal_point", (0.0, 0.0)), "principal_point"),
-                           _PP_SIGN[variant.principal_point_sign])
+    position, angles = as_finite(camera["position"], "position"), as_finite(camera["angles"], "angles")
+    pp = as_finite(camera.get("principal_point", (0.0, 0.0)), "principal_point")
+    sign = _PP_SIGN[variant.principal_point_sign]
+    o = _project_unchecked(centre, position, angles, f, pp, sign)
     o2 = np.broadcast_to(o[..., None, :], h1.shape)
     measured = o2 - h1
     d = variant.direction
@@ -315,14 +304,14 @@ def _offsets(a: np.ndarray, centre: np.ndarray, camera: Mapping[str, Any], coeff
     else:  # projected_bisector
         if points is None:
             raise ValueError("the projected_bisector reading needs the object points of the fitting points")
-        P = as_points(points, min_points=a.shape[0], name="points")
-        if P.shape != (a.shape[0], 3):
-            raise ValueError(f"points must have shape ({a.shape[0]}, 3) to match image_points, got {P.shape}")
+        P = as_points(points, min_points=a.shape[-2], name="points")
+        if P.shape != a.shape[:-1] + (3,):
+            raise ValueError(f"points must have shape ({a.shape[-2]}, 3) to match image_points, got {P.shape}")
         _, normal = circle.fit_plane(P, method="svd")
         foot, along = circle.bisectors(P, normal, through="midpoint")
-        span = np.linalg.norm(P[1:] - P[:-1], axis=-1, keepdims=True)
-        ends = project(np.stack([foot, foot + along * span], axis=0), camera["position"], camera["angles"], float(f),
-                       camera.get("principal_point", (0.0, 0.0)), variant.principal_point_sign)
+        span = np.linalg.norm(P[..., 1:, :] - P[..., :-1, :], axis=-1, keepdims=True)
+        cam = (position[..., None, :], angles[..., None, :], f[..., None], pp[..., None, :], sign)
+        ends = [_project_unchecked(x, *cam) for x in (foot, foot + along * span)]  # eq. 9 of each problem
         theta = _angle(_towards(ends[1] - ends[0], measured), measured)
     return 2.0 * np.linalg.norm(measured, axis=-1) * np.sin(0.5 * theta)  # centre_offset (eq. 14)
 
