@@ -41,7 +41,7 @@ from pathlib import Path
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
 from rotref.readings import record_order
-from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, Row, joint_verdict
+from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, Row, joint_verdicts
 
 __all__ = ["STAGE_MODULES", "REGISTER_COLUMNS", "REGISTER_OUTPUT_COLUMNS", "EXPLAINS_COLUMNS",
            "VERDICT_COLUMNS", "FITTED_COLUMNS", "FINDING_KINDS", "fitted_directions", "record_rows",
@@ -93,8 +93,8 @@ def _verdicts(seed: int = SEED) -> tuple:
     for r in _stage_rows():
         groups.setdefault((r.table, r.path, r.reading), []).append(r)
     directions = fitted_directions()
-    return tuple((key, joint_verdict(rows, directions.get((key[0], key[2])), seed=seed))
-                 for key, rows in groups.items())
+    found = joint_verdicts([(rows, directions.get((key[0], key[2]))) for key, rows in groups.items()], seed=seed)
+    return tuple(zip(groups, found))
 
 
 @lru_cache(maxsize=None)

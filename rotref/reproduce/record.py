@@ -74,7 +74,7 @@ __all__ = ["COLUMNS", "STATUSES", "PATHS", "ROW_KINDS", "READINGS", "QUANTILE", 
            "NULL_DRAWS", "VERDICT_P", "MARGIN_SE", "CHECK_FRACTION", "CONDITIONING_EPS", "printed_decimals",
            "half_unit", "status_for", "rounding_spread", "check_tolerance", "borderline_reason", "Row", "make_row",
            "rounding_design", "propagate", "sensitivities", "covariance_of", "abs_quantile", "spread_of",
-           "group_rows", "joint_verdict", "format_estimate", "RANK_DIGITS", "rank_key"]
+           "group_rows", "joint_verdict", "joint_verdicts", "format_estimate", "RANK_DIGITS", "rank_key"]
 
 COLUMNS = ["table", "row", "column", "printed", "recomputed", "abs_diff", "tolerance", "tolerance_half_units",
            "status", "kind", "reading", "fitted", "variant", "path", "repeats", "finding", "tolerance_method",
@@ -475,8 +475,48 @@ def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, se
     direction of misses that decides, ``C^-1 r`` normalised, as its largest components (up to three of
     at least 0.25, e.g. ``-0.71 X (mm) D, +0.50 X (mm) B``).
     """
-    from scipy.stats import chi2
+    return joint_verdicts([(rows, fitted_direction)], seed, n_draws)[0]
 
+
+def joint_verdicts(groups: Sequence[tuple[list[Row], ArrayLike | None]], seed: int = SEED,
+                   n_draws: int = NULL_DRAWS) -> list[dict]:
+    """:func:`joint_verdict` of many sets of rows, each ``(rows, fitted_direction)``, in one pass.
+
+    Every set is tested exactly as :func:`joint_verdict` tests it alone: its null draws are the seeded
+    stream for its shape (numbers of rounded inputs and of rows), so sets of the same shape share one
+    generation of the draws.
+    """
+    setups = [_verdict_setup(rows, direction) for rows, direction in groups]
+    counts: list[tuple[int, np.ndarray]] = [(0, np.zeros(0, dtype=np.int64))] * len(setups)
+    by_shape: dict[tuple[int, int], list[int]] = {}
+    for i, st in enumerate(setups):
+        by_shape.setdefault(st["s"].shape, []).append(i)
+    chunk = 20_000
+    for (m, d), members in by_shape.items():
+        rng = np.random.default_rng(seed)
+        exceed = dict.fromkeys(members, 0)
+        misses = {i: np.zeros(d + 1, dtype=np.int64) for i in members}
+        for start in range(0, n_draws, chunk):
+            k = min(chunk, n_draws - start)
+            u = _uniform(rng, (k, m))
+            v = _uniform(rng, (k, d))
+            for i in members:
+                st = setups[i]
+                vh = v * st["h"]
+                rs = st["project"](np.add(u @ st["s"], vh, out=vh))
+                t = np.sum((rs @ st["w"]) * rs, axis=1)
+                exceed[i] += int(np.count_nonzero(t >= st["stat"]))
+                misses[i] += np.bincount(np.count_nonzero(np.abs(rs) > st["tol"], axis=1), minlength=d + 1)
+        for i in members:
+            counts[i] = (exceed[i], misses[i])
+    return [_verdict_result(st, exceed, miss_counts, n_draws, seed)
+            for st, (exceed, miss_counts) in zip(setups, counts)]
+
+
+def _verdict_setup(rows: list[Row], fitted_direction: ArrayLike | None) -> dict[str, Any]:
+    """What :func:`joint_verdict` needs of one set of rows before its draws: sensitivities ``s`` (m, d),
+    half units ``h``, tolerances ``tol``, the metric ``w`` (``C^-1``), ``project`` (off the fitted
+    direction), the statistic, the misses, ``dof`` and the deciding direction's ingredients."""
     groups = {x.group for x in rows}
     deltas = [x.deltas for x in rows if x.deltas is not None]
     if len(groups) != 1 or len(deltas) != len(rows):
@@ -506,18 +546,15 @@ def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, se
     stat = float(rp @ w_mat @ rp)
     misses = sum(status_for(x.printed, x.recomputed, x.tolerance - half_unit(x.printed)) == "not_reproduced"
                  for x in rows)
-    rng = np.random.default_rng(seed)
-    exceed, miss_counts = 0, np.zeros(len(rows) + 1, dtype=np.int64)
-    chunk = 20_000
-    for start in range(0, n_draws, chunk):
-        k = min(chunk, n_draws - start)
-        u = _uniform(rng, (k, len(s)))
-        v = _uniform(rng, (k, len(rows)))
-        v *= h
-        rs = project(np.add(u @ s, v, out=v))
-        t = np.sum((rs @ w_mat) * rs, axis=1)
-        exceed += int(np.count_nonzero(t >= stat))
-        miss_counts += np.bincount(np.count_nonzero(np.abs(rs) > tol, axis=1), minlength=len(rows) + 1)
+    return dict(s=s, h=h, tol=tol, w=w_mat, project=project, rp=rp, stat=stat, misses=misses, dof=dof,
+                names=[f"{x.column} {x.row}" for x in rows])
+
+
+def _verdict_result(st: dict[str, Any], exceed: int, miss_counts: np.ndarray, n_draws: int, seed: int) -> dict:
+    """:func:`joint_verdict`'s answer from the counts of its draws."""
+    from scipy.stats import chi2
+
+    stat, dof, misses, d = st["stat"], st["dof"], st["misses"], len(st["h"])
     p = (1 + exceed) / (n_draws + 1)
     se = float(np.sqrt(p * (1 - p) / n_draws))
     if p - MARGIN_SE * se > VERDICT_P:
@@ -526,16 +563,15 @@ def joint_verdict(rows: list[Row], fitted_direction: ArrayLike | None = None, se
         verdict = "inconsistent"
     else:
         verdict = "borderline"
-    chance = float(np.arange(len(rows) + 1) @ miss_counts / n_draws)
+    chance = float(np.arange(d + 1) @ miss_counts / n_draws)
     p_misses = (1 + int(miss_counts[misses:].sum())) / (n_draws + 1)
     # The deciding direction: C^-1 r, the normal of the statistic's level surface at r (the pattern of
     # misses along which the statistic grows fastest). Unique, unlike the eigenvectors of C.
-    wr = w_mat @ rp
+    wr = st["w"] @ st["rp"]
     load = wr / np.linalg.norm(wr) if stat > 0 else wr
-    names = [f"{x.column} {x.row}" for x in rows]
-    return dict(numbers=len(rows), statistic=stat, dof=dof, p_value=p, p_se=se, p_chi2=float(chi2.sf(stat, dof)),
+    return dict(numbers=d, statistic=stat, dof=dof, p_value=p, p_se=se, p_chi2=float(chi2.sf(stat, dof)),
                 verdict=verdict, misses=misses, chance_misses=chance, p_misses=p_misses,
-                deciding=_deciding(load, names), draws=n_draws, seed=seed)
+                deciding=_deciding(load, st["names"]), draws=n_draws, seed=seed)
 
 
 def _uniform(rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
