@@ -635,7 +635,7 @@ def fitted_focal_length(experiment: str) -> dict:
     (``f_1=<value>(<standard error>) mm from Table 8``, :func:`rotref.reproduce.record.format_estimate`;
     the committed values are ``data/fitted_parameters.csv``, :attr:`rotref.paper.Experiment.fitted_focal_length`).
     """
-    from scipy.stats import chi2
+    from scipy.special import chdtrc  # the chi-square survival function (scipy.stats.chi2.sf), lighter to import
     from rotref.reproduce.record import covariance_of, format_estimate
 
     e = _experiment(experiment)
@@ -678,7 +678,7 @@ def fitted_focal_length(experiment: str) -> dict:
     se = float(1.0 / np.sqrt(jac @ ci @ jac))
     dof = 12 - 1
     return dict(parameter=e.focal_parameter, value=f, se=se, stated=float(f_stated), table=e.tables.orientation,
-                numbers=12, dof=dof, statistic=stat, p_value=float(chi2.sf(stat, dof)), direction=jac,
+                numbers=12, dof=dof, statistic=stat, p_value=float(chdtrc(dof, stat)), direction=jac,
                 label=f"{e.focal_parameter}={format_estimate(f, se)} mm from Table {e.tables.orientation}")
 
 

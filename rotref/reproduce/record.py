@@ -552,7 +552,7 @@ def _verdict_setup(rows: list[Row], fitted_direction: ArrayLike | None) -> dict[
 
 def _verdict_result(st: dict[str, Any], exceed: int, miss_counts: np.ndarray, n_draws: int, seed: int) -> dict:
     """:func:`joint_verdict`'s answer from the counts of its draws."""
-    from scipy.stats import chi2
+    from scipy.special import chdtrc  # the chi-square survival function (scipy.stats.chi2.sf), lighter to import
 
     stat, dof, misses, d = st["stat"], st["dof"], st["misses"], len(st["h"])
     p = (1 + exceed) / (n_draws + 1)
@@ -569,7 +569,7 @@ def _verdict_result(st: dict[str, Any], exceed: int, miss_counts: np.ndarray, n_
     # misses along which the statistic grows fastest). Unique, unlike the eigenvectors of C.
     wr = st["w"] @ st["rp"]
     load = wr / np.linalg.norm(wr) if stat > 0 else wr
-    return dict(numbers=d, statistic=stat, dof=dof, p_value=p, p_se=se, p_chi2=float(chi2.sf(stat, dof)),
+    return dict(numbers=d, statistic=stat, dof=dof, p_value=p, p_se=se, p_chi2=float(chdtrc(dof, stat)),
                 verdict=verdict, misses=misses, chance_misses=chance, p_misses=p_misses,
                 deciding=_deciding(load, st["names"]), draws=n_draws, seed=seed)
 
