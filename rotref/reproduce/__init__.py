@@ -41,13 +41,13 @@ from pathlib import Path
 from rotref._cli import ArgumentParser
 from rotref.paper import DATA_DIR
 from rotref.readings import record_order
-from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, Row, joint_verdict
+from rotref.reproduce.record import COLUMNS, SEED, STATUSES, VERDICT_P, Row, joint_verdicts
 
 __all__ = ["STAGE_MODULES", "REGISTER_COLUMNS", "REGISTER_OUTPUT_COLUMNS", "EXPLAINS_COLUMNS",
            "VERDICT_COLUMNS", "FITTED_COLUMNS", "FINDING_KINDS", "fitted_directions", "record_rows",
            "linearity_disagreements", "CHANCE_MISS", "all_rows", "explains", "unexplained_rows",
            "table_verdicts", "fitted_parameters", "register_rows", "register_with_counts", "outputs",
-           "check_outputs", "main"]
+           "check_outputs", "single_blas_thread", "main"]
 
 STAGE_MODULES = ("rotref.reproduce.photogrammetry", "rotref.reproduce.circle", "rotref.reproduce.weighted")
 REGISTER_COLUMNS = ["id", "where", "kind", "severity", "finding", "evidence", "test"]
@@ -93,8 +93,8 @@ def _verdicts(seed: int = SEED) -> tuple:
     for r in _stage_rows():
         groups.setdefault((r.table, r.path, r.reading), []).append(r)
     directions = fitted_directions()
-    return tuple((key, joint_verdict(rows, directions.get((key[0], key[2])), seed=seed))
-                 for key, rows in groups.items())
+    found = joint_verdicts([(rows, directions.get((key[0], key[2]))) for key, rows in groups.items()], seed=seed)
+    return tuple(zip(groups, found))
 
 
 @lru_cache(maxsize=None)
@@ -275,15 +275,24 @@ def outputs(seed: int = SEED, studies: bool = True) -> dict[Path, str]:
     from concurrent.futures import ProcessPoolExecutor
 
     from rotref.reproduce import monte_carlo as M, pipeline as PL, searches as S
-    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        simulated = M.submit(pool)  # the longest first
-        searched = S.submit(pool)
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=single_blas_thread) as pool:
+        searched = S.submit(pool)  # the longest first
+        simulated = M.submit(pool)
         piped = PL.submit(pool)
         out = _record_outputs(seed)
         out.update(S.collect(searched))
         out.update(M.collect(simulated))
         out.update(PL.collect(piped))
     return out
+
+
+def single_blas_thread() -> None:
+    """Limit BLAS to one thread in this process. The record runs three processes (itself and two
+    workers) on small matrices; BLAS threads on top of them only contend for the cores. The results
+    do not depend on it (every member of a batch is computed alike)."""
+    from threadpoolctl import threadpool_limits
+    threadpool_limits(limits=1)
 
 
 def _record_outputs(seed: int) -> dict[Path, str]:
@@ -337,6 +346,7 @@ def main(argv: list[str]) -> int:
                              "(rotref.reproduce.crosscheck: data/linearity.csv; about half an hour on 2 cores)")
     add_quiet(parser)
     args = parser.parse_args(argv)
+    single_blas_thread()
     progress = Progress("rotref reproduce", quiet=args.quiet)
     what = "" if args.record_only else ", the searches over readings and the Monte Carlo study"
     with progress.task(f"recomputing Tables 8-21 and merging the register{what}"):

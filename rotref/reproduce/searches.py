@@ -172,10 +172,10 @@ def images_alone() -> list[SearchRow]:
 
 
 SEARCHES: dict[str, Callable[[], list[SearchRow]]] = {
-    "weighted_errors.csv": weighted_errors, "meeting.csv": meeting, "equal_weight.csv": equal_weight, "radius.csv": radius, "resection.csv": resection,
-    "focal_scan.csv": focal_scan, "weighting.csv": weighting, "implied_focal.csv": implied_focal,
-    "intersection.csv": intersection, "classical.csv": classical, "focal_band.csv": focal_band,
-    "images_alone.csv": images_alone,
+    "weighted_errors.csv": weighted_errors, "equal_weight.csv": equal_weight, "radius.csv": radius,
+    "meeting.csv": meeting, "resection.csv": resection, "focal_scan.csv": focal_scan, "weighting.csv": weighting,
+    "implied_focal.csv": implied_focal, "intersection.csv": intersection, "classical.csv": classical,
+    "focal_band.csv": focal_band, "images_alone.csv": images_alone,
 }
 """Each committed search file and the function that writes its rows (longest first, so that two
 workers end together)."""
@@ -197,15 +197,25 @@ def text_of(name: str) -> str:
     return to_csv(SEARCHES[name]())
 
 
+IN_RECORD = ("resection.csv", "intersection.csv", "weighting.csv", "focal_scan.csv", "implied_focal.csv",
+             "focal_band.csv")
+"""The searches whose winners the record itself uses (its chosen readings), and the diagnostics that
+stand on them and on its fitted focal lengths: the record's process has computed those already, so
+:func:`collect` writes these there instead of running the searches again in a worker."""
+
+
 def submit(pool: Executor) -> dict[Path, Future[str]]:
-    """Start every search in ``pool`` (longest first); :func:`collect` gathers the texts."""
-    return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES}
+    """Start every search but :data:`IN_RECORD` in ``pool`` (longest first); :func:`collect` gathers the
+    texts."""
+    return {SEARCH_DIR / name: pool.submit(text_of, name) for name in SEARCHES if name not in IN_RECORD}
 
 
 def collect(started: Mapping[Path, Future[str]]) -> dict[Path, str]:
-    """The texts of :func:`submit`'s searches, keyed by path."""
-    return {path: job.result() for path, job in started.items()}
+    """The texts of every search, keyed by path, in the order of :data:`SEARCHES`: :func:`submit`'s from
+    their workers, :data:`IN_RECORD`'s computed here (after the record, from its cached searches)."""
+    return {SEARCH_DIR / name: (started[SEARCH_DIR / name].result() if SEARCH_DIR / name in started
+                                else text_of(name)) for name in SEARCHES}
 
 
 __all__ = ["SEARCH_DIR", "SEARCHES", "LOG_SCORE", "TOL_SCORE", "resection", "intersection", "classical",
-           "equal_weight", "weighting", "weighted_errors", "focal_band", "images_alone", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "to_csv", "text_of", "submit", "collect"]
+           "equal_weight", "weighting", "weighted_errors", "focal_band", "images_alone", "meeting", "radius", "focal_scan", "implied_focal", "FOCAL_SCAN", "IN_RECORD", "to_csv", "text_of", "submit", "collect"]

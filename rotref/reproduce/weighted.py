@@ -37,12 +37,12 @@ from numpy.typing import ArrayLike
 from rotref import circle, paper
 from rotref.paper import Tables
 from rotref.iteration import (MEETING_SPACE, RADIUS_SPACE, IterationVariant, RADIUS_FROM, RADIUS_WEIGHTS,
-                              plane_bisectors, radius_reading, weighted_fit, weighted_meeting_point,
+                              plane_bisectors, radius_reading, weighted_fit, weighted_loops, weighted_meeting_point,
                               weighted_objective)
 from rotref.reproduce.record import group_rows, propagate, rounding_spread, rank_key, status_for
-from rotref.iteration import MEETING, FitResult
-from rotref.weighting import (AS_PRINTED, EXPERIMENTS, WEIGHTING, WeightingVariant, bisector_weights,
-                              printed_inputs, printed_vector, variants)
+from rotref.iteration import MEETING, FitResult, _radius
+from rotref.weighting import (AS_PRINTED, DISTORTION_KEYS, EXPERIMENTS, WEIGHTING, WeightingVariant,
+                              _bisector_weights_many, printed_inputs, printed_vector, variants)
 
 __all__ = ["EXPERIMENTS", "printed_inputs", "AS_PRINTED", "LOOPS", "loop_function", "chain_loops",
            "search_weighting", "search_meeting", "WEIGHTING", "MEETING",
@@ -105,17 +105,33 @@ def stage_weights(experiment: str, variant: WeightingVariant | None = None, valu
     """Weights of every printed loop from the printed centre it starts from (stage path), shape (loops, 3).
 
     ``centres``: the printed start centres (loops, 3) to use instead of Tables 14/17 (19) as printed
-    (a NaN row: the centre is computed from the points, as engineering loop 1 is).
+    (a NaN row: the centre is computed from the points, as engineering loop 1 is). ``values`` (and
+    ``centres``) may carry a leading batch axis of input sets, solved in one batch: (m, loops, 3).
     """
     variant = WEIGHTING if variant is None else variant
     v0, unpack = _printed_stage_inputs(experiment)
-    points, image_points, cameras, distortion = unpack(v0 if values is None else values)
-    out = []
-    for k, (centre, _) in enumerate(_centres(experiment, points)):
-        if centres is not None and np.all(np.isfinite(centres[k])):
-            centre = np.asarray(centres[k], dtype=float)
-        out.append(bisector_weights(points, image_points, cameras, distortion, centre, variant)[0])
-    return np.array(out)
+    x = np.asarray(v0 if values is None else values, dtype=float)
+    many = x.reshape(-1, x.shape[-1])
+    m = len(many)
+    cs = None if centres is None else np.broadcast_to(np.asarray(centres, dtype=float), (m,) + np.shape(centres)[-2:])
+    pts, imgs, cams, starts = [], [], [], []
+    for i in range(m):
+        points, image_points, cameras, distortion = unpack(many[i])
+        for k, (centre, _) in enumerate(_centres(experiment, points)):
+            if cs is not None and np.all(np.isfinite(cs[i, k])):
+                centre = cs[i, k]
+            pts.append(points)
+            imgs.append(image_points)
+            cams.append(cameras)
+            starts.append(centre)
+    arrays = {"position": np.array([[c.position for c in cc] for cc in cams]),
+              "angles": np.array([[c.angles for c in cc] for cc in cams]),
+              "focal_length": np.array([[c.focal_length for c in cc] for cc in cams]),
+              "principal_point": np.array([[c.principal_point for c in cc] for cc in cams])}
+    coeff = {k: np.array([cc[0].distortion.get(k, 0.0) for cc in cams]) for k in DISTORTION_KEYS}
+    w, _ = _bisector_weights_many(np.array(pts), np.array(imgs), arrays, coeff, np.array(starts, dtype=float),
+                                  variant)
+    return w.reshape(x.shape[:-1] + (len(w) // m, w.shape[-1]))
 
 
 def _printed_start_centres(experiment: str) -> tuple[np.ndarray, np.ndarray]:
@@ -134,13 +150,6 @@ def _printed_start_centres(experiment: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(c), np.array(h)
 
 
-def _meeting(points, weights, objective, plane, radius):
-    _, feet, dirs = plane_bisectors(points, plane)
-    centre = weighted_meeting_point(feet, dirs, weights, objective)
-    R = radius_reading(points, centre, weights, radius[0], radius[1], plane)
-    return centre, R, weighted_objective(centre, feet, dirs, weights)
-
-
 def stage_results(experiment: str, objective: str | None = None, plane: str | None = None,
                   inputs: ArrayLike | None = None, radius: tuple[str, str] | None = None) -> np.ndarray:
     """Centre (X, Y, Z) and radius of every printed loop from the printed weights and points, shape (loops, 4).
@@ -151,7 +160,17 @@ def stage_results(experiment: str, objective: str | None = None, plane: str | No
     plane = MEETING[1] if plane is None else plane
     radius = RADIUS if radius is None else radius
     w, p = _stage_result_inputs(experiment)[:2] if inputs is None else _split(experiment, inputs)
-    return np.array([np.append(*_meeting(p, wk, objective, plane, radius)[:2]) for wk in w])
+    lead = p.shape[:-2]
+    pm, wm = p.reshape((-1,) + p.shape[-2:]), w.reshape((-1,) + w.shape[-2:])  # (m, 4, 3), (m, loops, 3)
+    planes = [plane_bisectors(q, plane) for q in pm]
+    loops = wm.shape[1]
+    feet = np.repeat(np.stack([q[1] for q in planes])[:, None], loops, axis=1)
+    dirs = np.repeat(np.stack([q[2] for q in planes])[:, None], loops, axis=1)
+    # every loop (and every input set) in one batch: rotref.circle.meeting_point, the radius by
+    # rotref.iteration.radius_reading's rule
+    centre = circle.meeting_point(feet, dirs, wm, objective)
+    R = _radius(np.repeat(pm[:, None], loops, axis=1), centre, wm, radius[0], radius[1], feet, dirs)
+    return np.concatenate([centre, R[..., None]], axis=-1).reshape(lead + (loops, 4))
 
 
 def _stage_result_inputs(experiment):
@@ -166,7 +185,8 @@ def _stage_result_inputs(experiment):
 def _split(experiment, v):
     loops = len(paper.table(_experiment(experiment).weights))
     v = np.asarray(v, dtype=float)
-    return v[:3 * loops].reshape(loops, 3), v[3 * loops:].reshape(4, 3)
+    lead = v.shape[:-1]
+    return v[..., :3 * loops].reshape(lead + (loops, 3)), v[..., 3 * loops:].reshape(lead + (4, 3))
 
 
 def radius_bounds(experiment: str) -> np.ndarray:
@@ -252,13 +272,18 @@ def weight_sum_deviation(experiment: str) -> np.ndarray:
 def our_loop(experiment: str, run_all: bool = True, weighting: WeightingVariant = WEIGHTING) -> FitResult:
     """Fig. 9 on the printed inputs (stage inputs, the record's readings, or another ``weighting`` reading of
     eqs. 12-15), from the same start as Table 16/18 loop 1."""
-    v0, _, unpack = printed_inputs(experiment)
+    v0, unpack = _printed_stage_inputs(experiment)
     points, image_points, cameras, distortion = unpack(v0)
     start, _ = _start_centre(experiment, points)
-    return weighted_fit(points, image_points, cameras, distortion, start,
-                        threshold=float(paper.fact("termination_threshold")),
-                        max_iterations=int(paper.fact("max_iterations")),
+    threshold, cap = _loop_rule()
+    return weighted_fit(points, image_points, cameras, distortion, start, threshold=threshold, max_iterations=cap,
                         variant=IterationVariant(weighting, *MEETING, *RADIUS), run_all=run_all)
+
+
+@lru_cache(maxsize=None)
+def _loop_rule() -> tuple[float, int]:
+    """Eq. 16's threshold (mm) and the cap of Fig. 9 (``data/paper/facts.csv``), read once."""
+    return float(paper.fact("termination_threshold")), int(paper.fact("max_iterations"))
 
 
 # loops whose starting centre is printed (engineering loop 1 starts from our own centre, W08)
@@ -306,7 +331,7 @@ def search_meeting() -> list[tuple]:
             pr = paper.printed(_experiment(exp).results)
             _, _, v0, h = _stage_result_inputs(exp)
             ours = stage_results(exp, obj, plane)
-            spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h)
+            spread = rounding_spread(lambda v: stage_results(exp, obj, plane, inputs=v), v0, h, batched=True)
             for k in range(len(pr)):
                 for j in range(3):
                     explained += status_for(pr.iloc[k, j], ours[k, j], spread[k, j]) != "not_reproduced"
@@ -334,11 +359,11 @@ def _rows_weights(experiment: str, reading: str) -> list:
     nan_rows = ~np.isfinite(c0).all(axis=1)
 
     def func(x):
-        c = x[n:].reshape(c0.shape).copy()
-        c[nan_rows] = np.nan
-        return stage_weights(experiment, values=x[:n], centres=c)
+        c = x[..., n:].reshape(x.shape[:-1] + c0.shape).copy()
+        c[..., nan_rows, :] = np.nan
+        return stage_weights(experiment, values=x[..., :n], centres=c)
 
-    ours, deltas = propagate(func, x0, hx)
+    ours, deltas = propagate(func, x0, hx, batched=True)
     pr = paper.printed(e.weights)
     starts = _centres(experiment, unpack(v0)[0])
     best = search_weighting()[0]
@@ -357,7 +382,7 @@ def _rows_weights(experiment: str, reading: str) -> list:
 def _rows_results(experiment: str) -> list:
     e = _experiment(experiment)
     _, _, v0, h = _stage_result_inputs(experiment)
-    ours, deltas = propagate(lambda v: stage_results(experiment, inputs=v), v0, h)
+    ours, deltas = propagate(lambda v: stage_results(experiment, inputs=v), v0, h, batched=True)
     pr = paper.printed(e.results)
     bounds = radius_bounds(experiment)
     variant = f"meeting-{MEETING[0]}|plane-{MEETING[1]}|R-to-{RADIUS[0]}-{RADIUS[1]}"
@@ -396,7 +421,7 @@ def loop_function(unpack: Callable[[np.ndarray], Any]) -> tuple[Callable[..., An
     loops under the record's reading (``run_all``).
     """
     variant = IterationVariant(WEIGHTING, *MEETING, *RADIUS)
-    threshold = float(paper.fact("termination_threshold"))
+    threshold = _loop_rule()[0]
 
     def run(points, positions, angles, x, max_iterations=LOOPS):
         p = unpack(x)
@@ -429,14 +454,20 @@ def chain_loops(experiment: str, reading: str) -> dict:
     x0 = ch["x0"]
     pos0 = ch["eo"][:3].T
     ang0 = ch["eo"][3:].T
-    full, (w0, r0) = run(ch["points"], pos0, ang0, x0, int(paper.fact("max_iterations")))
-    wd, rd = [], []
-    for k in range(len(ch["inputs"])):
-        _, (w, r) = run(ch["points"] + ch["points_deltas"][k], ch["positions"][k], ch["angles"][k],
-                        ch["inputs"][k])
-        wd.append(w - w0)
-        rd.append(r - r0)
-    return dict(weights=w0, results=r0, weights_deltas=np.array(wd), results_deltas=np.array(rd),
+    full, (w0, r0) = run(ch["points"], pos0, ang0, x0, _loop_rule()[1])
+    # every design point in one batch (rotref.iteration.weighted_loops), as run() computes each alone
+    pts = ch["points"] + ch["points_deltas"]
+    parts = [ch["unpack"](x) for x in ch["inputs"]]
+    _, normal = circle.fit_plane(pts, MEETING[1])  # the equal-weight start of each (as run() computes it)
+    feet, dirs = circle.bisectors(pts, normal, through="midpoint")
+    starts = circle.meeting_point(feet, dirs, np.ones(feet.shape[:-1]), MEETING[0])
+    loops = weighted_loops(pts, np.stack([q.test_images.transpose(1, 0, 2) for q in parts]), ch["positions"],
+                           ch["angles"], np.array([q.focal_length for q in parts]),
+                           np.stack([q.principal_point for q in parts]),
+                           {k: np.array([q.distortion[k] for q in parts]) for k in parts[0].distortion},
+                           starts, LOOPS, variant)
+    results = np.concatenate([loops["centres"], loops["radii"][..., None]], axis=-1)
+    return dict(weights=w0, results=r0, weights_deltas=loops["weights"] - w0, results_deltas=results - r0,
                 first_below_threshold=full.first_below_threshold, variant=variant)
 
 
