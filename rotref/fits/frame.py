@@ -229,11 +229,15 @@ def _project(d: np.ndarray, frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Coordinates (3, n, B) of the centred components ``d`` (3, n, B) in ``frame`` (3, 3, B) and their
     squared spreads (3, B), by row operations (no einsum over a strided axis)."""
     coords = np.empty_like(d)
+    tmp = np.empty_like(d[0])
+    spread2 = np.empty((3,) + d.shape[2:])
     for k in range(3):
-        np.multiply(d[0], frame[k, 0], out=coords[k])
-        coords[k] += d[1] * frame[k, 1]
-        coords[k] += d[2] * frame[k, 2]
-    return coords, (coords * coords).sum(axis=1)
+        ck = coords[k]
+        np.multiply(d[0], frame[k, 0], out=ck)
+        ck += np.multiply(d[1], frame[k, 1], out=tmp)
+        ck += np.multiply(d[2], frame[k, 2], out=tmp)
+        np.add.reduce(np.multiply(ck, ck, out=tmp), axis=0, out=spread2[k])
+    return coords, spread2
 
 
 def plane_frame(comp: np.ndarray, closed_form: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -275,7 +279,7 @@ def plane_frame(comp: np.ndarray, closed_form: bool = True) -> tuple[np.ndarray,
         Sums of squared coordinates along each frame vector (the squared singular values, mm^2),
         descending.
     """
-    centroid = comp.mean(axis=1)
+    centroid = np.add.reduce(comp, axis=1) / comp.shape[1]   # the mean (as numpy's, without its wrapper)
     d = comp - centroid[:, None, :]
     scatter = _scatter(d)
     if closed_form:
@@ -328,8 +332,9 @@ def core_degeneracy(comp: np.ndarray, spread2: np.ndarray | None = None, rtol: f
     from the centroid); ``'collinear points'``: second singular value of the centred points at most
     ``rtol`` times the first. The singular values and centred coordinates come from
     :func:`plane_frame` (pass its ``coords`` and ``spread2`` to reuse them). Repeated points: up to
-    4 points every pair is compared (vectorised over the pairs); beyond, the points are sorted along
-    ``e1`` and ``e2`` of the frame: when all gaps between neighbours along either axis exceed the
+    4 points every pair is compared (vectorised over the pairs); beyond, a member whose points run
+    monotonically along ``e1`` with every step beyond the tolerance is certified in O(n) (its input
+    order is the sorted order), and the others are sorted along ``e1`` and ``e2`` of the frame: when all gaps between neighbours along either axis exceed the
     tolerance, no two points can be that close (a pair's distance is at least its gap along any
     axis), and only the members without that certificate are compared pair by pair.
 
@@ -355,7 +360,14 @@ def core_degeneracy(comp: np.ndarray, spread2: np.ndarray | None = None, rtol: f
         repeated = _pairwise_min(coords) <= tol
     else:
         repeated = np.zeros(b, dtype=bool)
-        suspect = np.flatnonzero(~(np.diff(np.sort(coords[0], axis=0), axis=0).min(axis=0) > tol))
+        # O(n) first: where the points run monotonically along e1 with every step beyond the
+        # tolerance (an arc of up to 180 degrees, in order), the input order is the sorted order
+        # and its steps are the sorted gaps; only the others are sorted
+        step = np.diff(coords[0], axis=0)
+        suspect = np.flatnonzero(~((step.min(axis=0) > tol) | (step.max(axis=0) < -tol)))
+        if suspect.size:
+            gap1 = np.diff(np.sort(coords[0][:, suspect], axis=0), axis=0).min(axis=0)
+            suspect = suspect[~(gap1 > tol[suspect])]
         if suspect.size:
             gap2 = np.diff(np.sort(coords[1][:, suspect], axis=0), axis=0).min(axis=0)
             suspect = suspect[~(gap2 > tol[suspect])]
@@ -526,7 +538,8 @@ def harmless(n: int) -> np.ndarray:
     return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
 
 
-CHUNK_POINTS = 1 << 14
+MIN_CHUNK_MEMBERS = 1024
+CHUNK_POINTS = 1 << 15
 """Points per chunk of the flagging faces (:func:`in_chunks`): a chunk's working arrays (each about
 128 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
 
@@ -539,7 +552,7 @@ def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarr
     Every fit of rotref computes each member from its own points only, so the result does not depend
     on the chunking; it bounds the working memory and keeps the arrays of one chunk in the cache."""
     b, n = pts.shape[0], max(1, pts.shape[1])
-    step = max(1, points_per_chunk // n)
+    step = max(MIN_CHUNK_MEMBERS, points_per_chunk // n)
     if b <= step:
         return fit(pts)
     parts = [fit(pts[lo:lo + step]) for lo in range(0, b, step)]

@@ -90,24 +90,47 @@ def objective_rounding(method: str, q: ArrayLike, centre: ArrayLike, radius: Arr
     size = d * d + r[..., None] ** 2 if method == "kasa" else d + np.abs(r)[..., None]
     return 16 * 2.0 ** -53 * ((2 * np.abs(res) * size).sum(axis=-1) + (size * size).sum(axis=-1) * 2.0 ** -53)
 
+def _mean0(x: _Floats) -> _Floats:
+    """``x.mean(0)`` (the same sum and division) without numpy's Python wrapper."""
+    return np.add.reduce(x, axis=0) / x.shape[0]
+
+
 def _normalise_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, tuple[_Floats, _Floats], _Floats]:
-    rx, ry = qx.mean(0), qy.mean(0)
+    rx, ry = _mean0(qx), _mean0(qy)
     qx, qy = qx - rx, qy - ry
-    scale = np.sqrt((qx * qx + qy * qy).mean(0))
+    tmp = qx * qx
+    tmp += np.multiply(qy, qy, out=np.empty_like(tmp))
+    scale = np.sqrt(_mean0(tmp))
     scale = np.where(scale > 0, scale, 1.0)
-    return qx / scale, qy / scale, (rx, ry), scale
+    qx /= scale
+    qy /= scale
+    return qx, qy, (rx, ry), scale
+
+
+def _moments3(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Floats, _Floats, _Floats]:
+    """Mean second and third moments ``Mxx, Myy, Mxy, Mxz, Myz`` of the normalised coordinates, and
+    ``z = x^2 + y^2`` (n, B)."""
+    xx = qx * qx
+    yy = qy * qy
+    z = xx + yy
+    tmp = np.multiply(qx, qy, out=np.empty_like(z))
+    mxx, myy = _mean0(xx), _mean0(yy)
+    mxy = _mean0(tmp)
+    mxz = _mean0(np.multiply(qx, z, out=tmp))
+    myz = _mean0(np.multiply(qy, z, out=tmp))
+    return mxx, myy, mxy, mxz, myz, z
 
 
 def _moments(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Floats, _Floats, _Floats]:
-    z = qx * qx + qy * qy
-    return ((qx * qx).mean(0), (qy * qy).mean(0), (qx * qy).mean(0), (qx * z).mean(0), (qy * z).mean(0),
-            (z * z).mean(0))
+    """:func:`_moments3` and the fourth moment ``Mzz`` in place of ``z``."""
+    mxx, myy, mxy, mxz, myz, z = _moments3(qx, qy)
+    return mxx, myy, mxy, mxz, myz, _mean0(np.multiply(z, z, out=z))
 
 
 def _kasa_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats]:
     """Kasa on centred data: ``min sum (z + D x + E y + F)^2`` gives ``F = -mean z`` and
     ``[Mxx Mxy; Mxy Myy] [D E]^T = -[Mxz Myz]^T``; centre ``-(D, E) / 2``, ``R^2 = (D^2 + E^2) / 4 - F``."""
-    mxx, myy, mxy, mxz, myz, _ = _moments(qx, qy)
+    mxx, myy, mxy, mxz, myz, _ = _moments3(qx, qy)
     det = mxx * myy - mxy * mxy
     ok = det > 1e-14 * (mxx + myy) ** 2
     det = np.where(ok, det, 1.0)
