@@ -130,7 +130,12 @@ def _moments(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Floa
 def _kasa_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats]:
     """Kasa on centred data: ``min sum (z + D x + E y + F)^2`` gives ``F = -mean z`` and
     ``[Mxx Mxy; Mxy Myy] [D E]^T = -[Mxz Myz]^T``; centre ``-(D, E) / 2``, ``R^2 = (D^2 + E^2) / 4 - F``."""
-    mxx, myy, mxy, mxz, myz, _ = _moments3(qx, qy)
+    return _kasa_from_moments(*_moments3(qx, qy)[:5])
+
+
+def _kasa_from_moments(mxx: _Floats, myy: _Floats, mxy: _Floats, mxz: _Floats, myz: _Floats
+                       ) -> tuple[_Floats, _Floats, _Floats]:
+    """:func:`_kasa_2d` from the moments of :func:`_moments3`."""
     det = mxx * myy - mxy * mxy
     ok = det > 1e-14 * (mxx + myy) ** 2
     det = np.where(ok, det, 1.0)
@@ -143,8 +148,14 @@ def _kasa_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats]:
 
 def _taubin_newton(qx: _Floats, qy: _Floats, iterations: int = 20) -> tuple[_Floats, _Floats, _Floats]:
     """Taubin fit by Newton's method on its characteristic polynomial from 0 (Chernov's
-    ``TaubinNewton``), vectorised with a fixed number of steps; a cheap start for geometric LS."""
-    mxx, myy, mxy, mxz, myz, mzz = _moments(qx, qy)
+    ``TaubinNewton``), vectorised with at most ``iterations`` steps; a cheap start for geometric LS."""
+    return _taubin_from_moments(_moments(qx, qy), iterations)
+
+
+def _taubin_from_moments(moments: tuple[_Floats, ...], iterations: int = 20) -> tuple[_Floats, _Floats, _Floats]:
+    """:func:`_taubin_newton` from the moments of :func:`_moments`. The loop stops early once a step
+    changes no member (every later step would repeat it: the same numbers as all ``iterations``)."""
+    mxx, myy, mxy, mxz, myz, mzz = moments
     mz = mxx + myy
     cov = mxx * myy - mxy * mxy
     var_z = mzz - mz * mz
@@ -159,6 +170,8 @@ def _taubin_newton(qx: _Floats, qy: _Floats, iterations: int = 20) -> tuple[_Flo
         xn = x - y / np.where(dy != 0, dy, 1.0)
         yn = a0 + xn * (a1 + xn * (a2 + xn * a3))
         keep = (np.abs(yn) <= np.abs(y)) & np.isfinite(xn) & (xn >= 0)
+        if not np.any(keep & ((xn != x) | (yn != y))):
+            break
         x = np.where(keep, xn, x)
         y = np.where(keep, yn, y)
     det = x * x - x * mz + cov
@@ -290,7 +303,7 @@ def _taubin_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Fl
 
 
 def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10
-                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
+                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons, _Flags]:
     """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
 
     Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
@@ -301,55 +314,83 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     rejected step changes the cost by less than 1e-12 of it; one whose radius passes 1e7 spreads is
     reported as diverged. Finished members are dropped from the arrays once they are half of them.
     Near-collinear draws on short arcs can need a few hundred iterations, hence ``max_iter = 500``
-    (only the unfinished members are iterated).
+    (only the unfinished members are iterated). The arrays are updated without temporaries where
+    every member's step was kept (the usual Gauss-Newton phase); the arithmetic is that of the
+    textbook loop, number for number.
 
-    Returns ``cx, cy, r`` (batch,) and reasons (batch,) ('' or 'did not converge' / 'radius diverged').
+    Returns ``cx, cy, r`` (batch,), reasons (batch,) ('' or 'did not converge' / 'radius diverged')
+    and ``clean`` (batch,): the members that started from Taubin and converged by plain Gauss-Newton
+    steps (none rejected) within :data:`_CLEAN_STEPS` steps.
     """
     n, b = qx.shape
-    cx, cy, r = _taubin_newton(qx, qy)
-    kx, ky, kr = _kasa_2d(qx, qy)
+    moments = _moments(qx, qy)
+    cx, cy, r = _taubin_from_moments(moments)
     fallback = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
-    cx, cy, r = np.where(fallback, kx, cx), np.where(fallback, ky, cy), np.where(fallback, kr, r)
+    if np.any(fallback):
+        kx, ky, kr = _kasa_from_moments(*moments[:5])
+        cx, cy, r = np.where(fallback, kx, cx), np.where(fallback, ky, cy), np.where(fallback, kr, r)
     no_start = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
     cx, cy, r = np.where(no_start, 0.0, cx), np.where(no_start, 0.0, cy), np.where(no_start, 1.0, r)
     converged = np.zeros(b, dtype=bool)
     diverged = np.zeros(b, dtype=bool)
+    clean = np.zeros(b, dtype=bool)
     idx = np.flatnonzero(~no_start)
+    # the gathered copies are member-major in memory (numpy's layout of qx[:, idx]): every sum over
+    # the points below runs along contiguous memory (numpy's pairwise summation)
     ax, ay = qx[:, idx], qy[:, idx]
     acx, acy, ar = cx[idx], cy[idx], r[idx]
     alam = np.zeros(idx.size)
     live = np.ones(idx.size, dtype=bool)
+    smooth = ~fallback[idx]      # a Taubin start and no rejected step so far
     dx, dy = ax - acx, ay - acy
-    d = np.sqrt(dx * dx + dy * dy)
+    d = dx * dx
+    d += np.multiply(dy, dy, out=np.empty_like(d))
+    np.sqrt(d, out=d)
     res = d - ar
-    cost = (res * res).sum(0)
+    tmp = np.empty_like(d)
+    cost = np.add.reduce(np.multiply(res, res, out=tmp), axis=0)
     nf = float(n)
-    for _ in range(max_iter):
+    add = np.add.reduce
+    for it in range(max_iter):
         if idx.size == 0:
             break
-        d_safe = np.where(d > 0, d, 1e-300)
-        jx, jy = -dx / d_safe, -dy / d_safe
-        a11, a22, a12 = (jx * jx).sum(0), (jy * jy).sum(0), (jx * jy).sum(0)
-        a13, a23 = -jx.sum(0), -jy.sum(0)
-        g1, g2, g3 = (jx * res).sum(0), (jy * res).sum(0), -res.sum(0)
+        d_safe = d if d.min() > 0 else np.where(d > 0, d, 1e-300)
+        # jx, jy: minus the Jacobian's columns; every sum below is the textbook loop's, its sign
+        # exact (negation commutes with rounding)
+        jx, jy = np.divide(dx, d_safe), np.divide(dy, d_safe)
+        a11 = add(np.multiply(jx, jx, out=tmp), axis=0)
+        a22 = add(np.multiply(jy, jy, out=tmp), axis=0)
+        a12 = add(np.multiply(jx, jy, out=tmp), axis=0)
+        a13, a23 = add(jx, axis=0), add(jy, axis=0)
+        h1 = add(np.multiply(jx, res, out=tmp), axis=0)      # -g1
+        h2 = add(np.multiply(jy, res, out=tmp), axis=0)      # -g2
+        h3 = add(res, axis=0)                                # -g3
         damp = 1.0 + alam
         m11, m22, m33 = a11 * damp, a22 * damp, nf * damp
         cof, det = sym3_cofactors(m11, a12, a13, m22, a23, m33)
-        s1, s2, s3 = sym3_apply(cof, -g1, -g2, -g3, np.where(det != 0, det, 1e-300))
+        s1, s2, s3 = sym3_apply(cof, h1, h2, h3, np.where(det != 0, det, 1e-300))
         ncx, ncy, nr = acx + s1, acy + s2, ar + s3
-        ndx, ndy = ax - ncx, ay - ncy
-        nd = np.sqrt(ndx * ndx + ndy * ndy)
+        ndx, ndy = np.subtract(ax, ncx, out=jx), np.subtract(ay, ncy, out=jy)
+        nd = np.multiply(ndx, ndx)
+        nd += np.multiply(ndy, ndy, out=tmp)
+        np.sqrt(nd, out=nd)
         nres = nd - nr
-        ncost = (nres * nres).sum(0)
+        ncost = add(np.multiply(nres, nres, out=tmp), axis=0)
         better = ncost < cost
         step = np.sqrt(s1 * s1 + s2 * s2 + s3 * s3)
         done = (better & (step <= tol * (1.0 + np.abs(nr)))) | (cost <= 1e-28 * nf) \
             | (~better & (np.abs(cost - ncost) <= 1e-12 * cost))
-        acx, acy, ar = np.where(better, ncx, acx), np.where(better, ncy, acy), np.where(better, nr, ar)
-        dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
-        d, res = np.where(better, nd, d), np.where(better, nres, res)
-        cost = np.where(better, ncost, cost)
-        alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
+        if np.all(better):
+            acx, acy, ar = ncx, ncy, nr
+            dx, dy, d, res, cost = ndx, ndy, nd, nres, ncost
+            alam = alam * 0.1
+        else:
+            acx, acy, ar = np.where(better, ncx, acx), np.where(better, ncy, acy), np.where(better, nr, ar)
+            dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
+            d, res = np.where(better, nd, d), np.where(better, nres, res)
+            cost = np.where(better, ncost, cost)
+            alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
+            smooth &= better
         runaway = np.abs(ar) > 1e7
         finished = live & (done | runaway)
         if np.any(finished):
@@ -357,6 +398,7 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
             converged[fi] = done[finished] & ~runaway[finished]
             diverged[fi] = runaway[finished]
+            clean[fi] = converged[fi] & smooth[finished] & (it < _CLEAN_STEPS)
             live &= ~finished
             if not np.any(live):
                 idx = idx[:0]
@@ -365,8 +407,9 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
                 keep = live
                 idx = idx[keep]
                 ax, ay, dx, dy, d, res = (arr[:, keep] for arr in (ax, ay, dx, dy, d, res))
-                acx, acy, ar, alam, cost = (arr[keep] for arr in (acx, acy, ar, alam, cost))
+                acx, acy, ar, alam, cost, smooth = (arr[keep] for arr in (acx, acy, ar, alam, cost, smooth))
                 live = np.ones(idx.size, dtype=bool)
+                tmp = np.empty_like(d)
     if idx.size:
         li = idx[live]
         cx[li], cy[li], r[li] = acx[live], acy[live], ar[live]
@@ -378,7 +421,13 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     reasons[diverged] = "radius diverged"
     reasons[no_start] = "no real circle"
     bad = reasons != ""
-    return np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons
+    clean &= ~bad
+    return (np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons,
+            clean)
+
+
+_CLEAN_STEPS = 10
+"""Steps within which a geometric fit counts as clean (:func:`_geometric_2d`)."""
 
 
 def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
@@ -395,7 +444,7 @@ def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _F
         reasons[line] = "fit is a line"
     elif method == "geometric":
         with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged below
-            cx, cy, r, reasons = _geometric_2d(qx, qy)
+            cx, cy, r, reasons, _ = _geometric_2d(qx, qy)
     else:
         raise ValueError(f"unknown 2D circle method {method!r}; choose kasa, pratt, taubin, hyper, geometric")
     return cx, cy, r, reasons
