@@ -320,7 +320,8 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
 
     Returns ``cx, cy, r`` (batch,), reasons (batch,) ('' or 'did not converge' / 'radius diverged')
     and ``clean`` (batch,): the members that started from Taubin and converged by plain Gauss-Newton
-    steps (none rejected) within :data:`_CLEAN_STEPS` steps.
+    steps (none rejected but the last, which only says that the cost cannot fall further) within
+    :data:`_CLEAN_STEPS` steps, to a radius of at most :data:`_CLEAN_RADIUS`.
     """
     n, b = qx.shape
     moments = _moments(qx, qy)
@@ -390,7 +391,7 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             d, res = np.where(better, nd, d), np.where(better, nres, res)
             cost = np.where(better, ncost, cost)
             alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
-            smooth &= better
+            smooth &= better | done   # a rejected step that ends the fit damps nothing
         runaway = np.abs(ar) > 1e7
         finished = live & (done | runaway)
         if np.any(finished):
@@ -398,7 +399,7 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
             converged[fi] = done[finished] & ~runaway[finished]
             diverged[fi] = runaway[finished]
-            clean[fi] = converged[fi] & smooth[finished] & (it < _CLEAN_STEPS)
+            clean[fi] = converged[fi] & smooth[finished] & (it < _CLEAN_STEPS) & (np.abs(ar[finished]) <= _CLEAN_RADIUS)
             live &= ~finished
             if not np.any(live):
                 idx = idx[:0]
@@ -428,6 +429,10 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
 
 _CLEAN_STEPS = 10
 """Steps within which a geometric fit counts as clean (:func:`_geometric_2d`)."""
+_CLEAN_RADIUS = 5.0
+"""Largest radius of a clean geometric fit, in units of the points' RMS distance from their centroid
+(about ``3.5 / span`` for points spread evenly over an arc of ``span`` radians: arcs of more than
+about 40 degrees); a longer radius is ill-conditioned (:func:`_geometric_2d`)."""
 
 
 def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
@@ -534,11 +539,42 @@ def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "leven
 
 def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flat validated points (B, n, 3) -> centre (B, 3), radius (B,), reasons (B,) before :func:`finish`.
-    The geometric fit takes the Jacobi frame (see :func:`rotref.fits.frame.plane_frame`)."""
-    (centroid, frame, coords), reasons = frame_and_reasons(pts, closed_form=method != "geometric")
+    The geometric fit: :func:`_geometric_kernel`."""
+    if method == "geometric":
+        return _geometric_kernel(pts)
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
     cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], method)
     centre = (centroid + cu * frame[0] + cv * frame[1]).T
     return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
+
+
+def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit's flagging kernel: LM in the closed-form plane frame; every member that is
+    not *clean* there (flagged, a rejected step, a Kasa start or more than :data:`_CLEAN_STEPS` steps:
+    see :func:`_geometric_2d`) is fitted again, from scratch, in the Jacobi frame
+    (``plane_frame(closed_form=False)``), which decides its answer.
+
+    Why two frames: the two agree to rounding, and a clean fit moves by no more than that (or by its
+    stopping tolerance), but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
+    iterations turn rounding-level changes of the coordinates into different answers, and the Monte
+    Carlo record's heavy-tailed statistics of those members were computed in the Jacobi frame. Those
+    members keep exactly their recorded answers; the others (nearly all) get the faster frame."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
+    qx, qy, (rx, ry), scale = _normalise_2d(coords[0], coords[1])
+    with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged
+        cx, cy, r, fit_reasons, clean = _geometric_2d(qx, qy)
+    cu, cv = rx + cx * scale, ry + cy * scale
+    centre = (centroid + cu * frame[0] + cv * frame[1]).T
+    radius = r * scale
+    why = np.where(reasons == "", fit_reasons, reasons).astype(object)
+    redo = np.flatnonzero(~clean | (reasons != ""))
+    if redo.size:
+        (c2, f2, q2), reasons2 = frame_and_reasons(np.ascontiguousarray(pts[redo]), closed_form=False)
+        cu2, cv2, r2, fit2 = fit_in_plane(q2[0], q2[1], "geometric")
+        centre[redo] = (c2 + cu2 * f2[0] + cv2 * f2[1]).T
+        radius[redo] = r2
+        why[redo] = np.where(reasons2 == "", fit2, reasons2)
+    return centre, radius, why
 
 
 def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
