@@ -302,7 +302,7 @@ def _taubin_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Fl
     return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
 
 
-def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10
+def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10, exact: bool = True
                   ) -> tuple[_Floats, _Floats, _Floats, _Reasons, _Flags]:
     """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
 
@@ -317,6 +317,8 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     (only the unfinished members are iterated). The arrays are updated without temporaries where
     every member's step was kept (the usual Gauss-Newton phase); the arithmetic is that of the
     textbook loop, number for number.
+
+    ``exact``: the layout of the arrays (see the code), which decides the sums' rounding.
 
     Returns ``cx, cy, r`` (batch,), reasons (batch,) ('' or 'did not converge' / 'radius diverged')
     and ``clean`` (batch,): the members that started from Taubin and converged by plain Gauss-Newton
@@ -336,9 +338,12 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     diverged = np.zeros(b, dtype=bool)
     clean = np.zeros(b, dtype=bool)
     idx = np.flatnonzero(~no_start)
-    # the gathered copies are member-major in memory (numpy's layout of qx[:, idx]): every sum over
-    # the points below runs along contiguous memory (numpy's pairwise summation)
-    ax, ay = qx[:, idx], qy[:, idx]
+    # exact: the gathered copies are member-major in memory (numpy's layout of qx[:, idx]), so that
+    # every sum over the points runs along contiguous memory (numpy's pairwise summation), as the
+    # Monte Carlo record was computed; else point-major (each sum a row addition over the batch: the
+    # same sums to rounding, several times faster for few points)
+    order = "K" if exact else "C"
+    ax, ay = np.asarray(qx[:, idx], order=order), np.asarray(qy[:, idx], order=order)
     acx, acy, ar = cx[idx], cy[idx], r[idx]
     alam = np.zeros(idx.size)
     live = np.ones(idx.size, dtype=bool)
@@ -407,7 +412,7 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             if live.sum() < 0.5 * live.size:
                 keep = live
                 idx = idx[keep]
-                ax, ay, dx, dy, d, res = (arr[:, keep] for arr in (ax, ay, dx, dy, d, res))
+                ax, ay, dx, dy, d, res = (np.asarray(arr[:, keep], order=order) for arr in (ax, ay, dx, dy, d, res))
                 acx, acy, ar, alam, cost, smooth = (arr[keep] for arr in (acx, acy, ar, alam, cost, smooth))
                 live = np.ones(idx.size, dtype=bool)
                 tmp = np.empty_like(d)
@@ -539,20 +544,19 @@ def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "leven
 
 def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flat validated points (B, n, 3) -> centre (B, 3), radius (B,), reasons (B,) before :func:`finish`.
-    The geometric fit: :func:`_geometric_kernel`."""
-    if method == "geometric":
-        return _geometric_kernel(pts)
+    Not the geometric fit's (:func:`_geometric_kernel`)."""
     (centroid, frame, coords), reasons = frame_and_reasons(pts)
     cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], method)
     centre = (centroid + cu * frame[0] + cv * frame[1]).T
     return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
 
 
-def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The geometric fit's flagging kernel: LM in the closed-form plane frame; every member that is
-    not *clean* there (flagged, a rejected step, a Kasa start or more than :data:`_CLEAN_STEPS` steps:
-    see :func:`_geometric_2d`) is fitted again, from scratch, in the Jacobi frame
-    (``plane_frame(closed_form=False)``), which decides its answer.
+def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit's flagging kernel in the closed-form plane frame: centre, radius, reasons and
+    ``redo`` (B,), the members that are not *clean* there (flagged, a rejected step, a Kasa start,
+    more than :data:`_CLEAN_STEPS` steps or a radius over :data:`_CLEAN_RADIUS`: see
+    :func:`_geometric_2d`), which :func:`_in_plane` fits again, from scratch, in the Jacobi frame
+    (``plane_frame(closed_form=False)``, :func:`_geometric_jacobi`); that answer is theirs.
 
     Why two frames: the two agree to rounding, and a clean fit moves by no more than that (or by its
     stopping tolerance), but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
@@ -562,26 +566,32 @@ def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     (centroid, frame, coords), reasons = frame_and_reasons(pts)
     qx, qy, (rx, ry), scale = _normalise_2d(coords[0], coords[1])
     with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged
-        cx, cy, r, fit_reasons, clean = _geometric_2d(qx, qy)
-    cu, cv = rx + cx * scale, ry + cy * scale
-    centre = (centroid + cu * frame[0] + cv * frame[1]).T
-    radius = r * scale
+        cx, cy, r, fit_reasons, clean = _geometric_2d(qx, qy, exact=False)
+    centre = (centroid + (rx + cx * scale) * frame[0] + (ry + cy * scale) * frame[1]).T
     why = np.where(reasons == "", fit_reasons, reasons).astype(object)
-    redo = np.flatnonzero(~clean | (reasons != ""))
-    if redo.size:
-        (c2, f2, q2), reasons2 = frame_and_reasons(np.ascontiguousarray(pts[redo]), closed_form=False)
-        cu2, cv2, r2, fit2 = fit_in_plane(q2[0], q2[1], "geometric")
-        centre[redo] = (c2 + cu2 * f2[0] + cv2 * f2[1]).T
-        radius[redo] = r2
-        why[redo] = np.where(reasons2 == "", fit2, reasons2)
-    return centre, radius, why
+    return centre, r * scale, why, ~clean | (reasons != "")
+
+
+def _geometric_jacobi(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit in the Jacobi plane frame (the members :func:`_geometric_kernel` redoes)."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts, closed_form=False)
+    cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], "geometric")
+    centre = (centroid + cu * frame[0] + cv * frame[1]).T
+    return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
 
 
 def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pts, lead = flatten(points)
     # the geometric fit's iterations hold about twice the arrays of the closed forms: half the chunk
-    per_chunk = CHUNK_POINTS // 2 if method == "geometric" else CHUNK_POINTS
-    centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts, per_chunk)
+    if method == "geometric":
+        per_chunk = CHUNK_POINTS // 2
+        centre, r, reasons, redo = in_chunks(_geometric_kernel, pts, per_chunk)
+        idx = np.flatnonzero(redo)
+        if idx.size:
+            centre[idx], r[idx], reasons[idx] = in_chunks(_geometric_jacobi, np.ascontiguousarray(pts[idx]),
+                                                          per_chunk)
+    else:
+        centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts)
     return unflatten(lead, *finish(centre, r, reasons))
 
 
