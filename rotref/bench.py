@@ -34,7 +34,11 @@ How (spread, warm-up, load)
   *within* a round (``ratio_to_numpy_batch_kasa``, ``ratio_to_limit``): ratios of one round share its
   load, so they move much less between runs than the rates do;
 * **memory** (``peak_per_input``): :mod:`tracemalloc` peak of one extra call over the bytes of its
-  input points (numpy reports its buffers to tracemalloc); timing runs are made without tracing.
+  input points (numpy reports its buffers to tracemalloc); timing runs are made without tracing. At
+  small ``n`` a batch of 1e4 circles is one of the flagging faces' chunks, so this is the chunk's
+  fixed working set; ``peak_per_input_marginal`` is what each further circle costs once a batch spans
+  several chunks (the slope of the peak between 2 and 4 chunks, :func:`_marginal_memory`), the figure
+  that decides the memory of a batch of 1e6 circles.
 
 The n sweep (``--ns``, default 3 4 16 17 64 256 1024) runs at every batch size of ``--sizes`` (default
 1e4 and 1e5 circles); a batch of a later size is capped at ``--max-points`` points (default 1.1e7,
@@ -45,7 +49,7 @@ reports (library, kernel architecture, thread count).
 ``--json`` prints one document: ``machine``, ``config``, ``peers`` (name -> what it is), ``rows``,
 ``ratios`` (per ``n`` at the first batch size: every method's ratio to the numpy batch Kasa and to the
 compiled limit, and the project's rates over the fastest per-fit loop's), ``memory`` (estimator ->
-``n`` -> peak bytes per input byte), ``compiled_agreement`` and ``robustness``
+``n`` -> peak bytes per input byte), ``memory_marginal`` (the same, per further input byte), ``compiled_agreement`` and ``robustness``
 (:func:`robustness`: accuracy and verdicts on noise-free short arcs and (near-)collinear sets);
 otherwise a table. ``--out FILE`` also writes the JSON there (``data/bench.json`` is the committed
 measurement the Monte Carlo chapter shows). Timings are never asserted by tests: they depend on the
@@ -104,6 +108,7 @@ class _Row(TypedDict):
     fits_per_s_max: float
     peak_mib: float | None
     peak_per_input: float | None
+    peak_per_input_marginal: float | None
     ratio_to_numpy_batch_kasa: NotRequired[float]
     ratio_to_numpy_batch_kasa_min: NotRequired[float]
     ratio_to_numpy_batch_kasa_max: NotRequired[float]
@@ -431,6 +436,19 @@ def _peak_bytes(fn: _Fit, points: np.ndarray) -> int:
     return int(peak)
 
 
+def _marginal_memory(fn: _Fit, n: int) -> float:
+    """Bytes held per extra input byte once a batch spans several of the flagging faces' chunks:
+    ``(peak(4 c) - peak(2 c)) / (input(4 c) - input(2 c))`` with ``c`` the members of one chunk
+    (:func:`rotref.fits.frame.in_chunks`). This is what each further circle costs (the outputs, the
+    validated copy); the peak of a batch of one chunk or less (``peak_per_input``) is that chunk's
+    working set, a fixed cost that does not grow with the batch."""
+    from rotref.fits.frame import CHUNK_POINTS, MIN_CHUNK_MEMBERS
+
+    c = max(MIN_CHUNK_MEMBERS, CHUNK_POINTS // max(n, 1))
+    small, large = bench_points(2 * c, n), bench_points(4 * c, n)
+    return (_peak_bytes(fn, large) - _peak_bytes(fn, small)) / (large.nbytes - small.nbytes)
+
+
 def _blas() -> list[dict[str, Any]]:
     try:
         from threadpoolctl import threadpool_info
@@ -499,10 +517,11 @@ def _rows(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], limits: M
         med, lo, hi = _spread(r)
         row: _Row = {"method": k, "peer": kind != "batch" or k in (BATCH_KASA, STRIDED_KASA), "kind": kind, "n": n,
                      "circles": size, "rounds": len(r), "fits_per_s": med, "fits_per_s_min": lo, "fits_per_s_max": hi,
-                     "peak_mib": None, "peak_per_input": None}
+                     "peak_mib": None, "peak_per_input": None, "peak_per_input_marginal": None}
         if batch and memory and kind == "batch":
             peak = _peak_bytes(batch_fns[k], pts)
             row["peak_mib"], row["peak_per_input"] = peak / 2**20, peak / pts.nbytes
+            row["peak_per_input_marginal"] = _marginal_memory(batch_fns[k], n)
         med, lo, hi = _spread(r / rates[BATCH_KASA])
         row["ratio_to_numpy_batch_kasa"], row["ratio_to_numpy_batch_kasa_min"] = med, lo
         row["ratio_to_numpy_batch_kasa_max"] = hi
@@ -521,8 +540,9 @@ def _rows(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], limits: M
 def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
         estimators: Sequence[str] | None = None, loop_subset: int = 100, repeat: int = 5,
         progress: Callable[[str], None] | None = None, robust_sets: int = 1000,
-        max_points: int = DEFAULT_MAX_POINTS, compiled: bool = True) -> dict:
-    """The benchmark document (see the module docstring); ``progress(msg)`` is called before each step."""
+        max_points: int = DEFAULT_MAX_POINTS, compiled: bool = True, chains: bool = True) -> dict:
+    """The benchmark document (see the module docstring); ``progress(msg)`` is called before each step.
+    ``chains=False`` leaves out the simulated chains (:func:`chain_bench`, the ``chains`` entry)."""
     from rotref.estimators import ESTIMATORS
 
     names = list(ESTIMATORS) if estimators is None else list(estimators)
@@ -572,6 +592,8 @@ def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
         ratios[str(n)] = entry
     memory = {name: {str(r["n"]): r["peak_per_input"] for r in rows if r["method"] == name
                      and r["peak_per_input"] is not None} for name in list(names) + [BATCH_KASA, STRIDED_KASA]}
+    marginal = {name: {str(r["n"]): r["peak_per_input_marginal"] for r in rows if r["method"] == name
+                       and r["peak_per_input_marginal"] is not None} for name in list(names) + [BATCH_KASA, STRIDED_KASA]}
     peers = dict(PEERS) | {k: f"compiled limit: numba twin of rotref's {est} (same screening and arithmetic), "
                               f"{k.rsplit('_', 1)[1][:-1]} thread(s)" for k, (est, _) in twins.items()}
     doc: dict[str, Any] = {"machine": machine_info(),
@@ -579,10 +601,11 @@ def run(ns: Sequence[int] = DEFAULT_NS, sizes: Sequence[int] = DEFAULT_SIZES,
                       "max_points": int(max_points), "loop_subset": int(loop_subset), "repeat": int(repeat),
                       "warm_up_members": _WARM,
                       "points": "radius 125 mm, 90 degree arc, tilted plane, 1 mm noise, seed 20211004"},
-           "peers": peers, "rows": rows, "ratios": ratios, "memory": memory,
+           "peers": peers, "rows": rows, "ratios": ratios, "memory": memory, "memory_marginal": marginal,
            "compiled_agreement": compiled_agreement() if twins else {},
-           "robustness": robustness(int(robust_sets)),
-           "chains": chain_bench(trials=max(first, 100), loop_trials=min(int(loop_subset), 30), repeat=repeat)}
+           "robustness": robustness(int(robust_sets))}
+    if chains:
+        doc["chains"] = chain_bench(trials=max(first, 100), loop_trials=min(int(loop_subset), 30), repeat=repeat)
     doc["machine"]["load average (1 min) at the end"] = float(os.getloadavg()[0]) if hasattr(os, "getloadavg") else None
     doc["machine"]["bench wall time (s)"] = float(time.perf_counter() - started)
     return doc
@@ -683,6 +706,7 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"points per batch of the later sizes at most (fewer circles at large n), "
                              f"default {DEFAULT_MAX_POINTS:.2g}")
     parser.add_argument("--no-compiled", action="store_true", help="leave out the compiled (numba) limit")
+    parser.add_argument("--no-chains", action="store_true", help="leave out the simulated chains (rotref.simulate)")
     parser.add_argument("--estimators", nargs="+", default=None, help="subset of the estimators")
     parser.add_argument("--loop-subset", type=_positive_int, default=100,
                         help="circles each per-fit loop is timed on (rate extrapolated), default 100")
@@ -699,7 +723,7 @@ def main(argv: list[str] | None = None) -> int:
         if unknown:
             parser.error(f"unknown estimator(s) {', '.join(unknown)}; choose from {', '.join(ESTIMATORS)}")
     doc = run(args.ns, args.sizes, args.estimators, args.loop_subset, args.repeat, progress.say,
-              args.robust_sets, max(1, args.max_points), not args.no_compiled)
+              args.robust_sets, max(1, args.max_points), not args.no_compiled, not args.no_chains)
     text = json.dumps(doc, indent=1)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
@@ -743,10 +767,13 @@ def chain_bench(trials: int = 10000, loop_trials: int = 30, n: int = 4, repeat: 
     from rotref import simulate
 
     batched = _timed_chains(experiment, trials, n, repeat)
-    with ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn")) as pool:
-        list(pool.map(_timed_chains, [experiment] * processes, [100] * processes, [n] * processes, [1] * processes))
-        rates = list(pool.map(_timed_chains, [experiment] * processes, [trials] * processes, [n] * processes,
-                              [repeat] * processes))
+    rates: list[float] = []
+    if processes > 0:  # 0: no pool (the rate of the pool then reads 0)
+        with ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn")) as pool:
+            list(pool.map(_timed_chains, [experiment] * processes, [100] * processes, [n] * processes,
+                          [1] * processes))
+            rates = list(pool.map(_timed_chains, [experiment] * processes, [trials] * processes, [n] * processes,
+                                  [repeat] * processes))
     setup = simulate.configuration(experiment)
     t0 = time.perf_counter()
     simulate.trial_loop(setup, simulate.Knobs(sigma_px=0.5, n=n), loop_trials, np.random.default_rng(0))

@@ -10,21 +10,38 @@ from rotref.__main__ import main as cli
 from rotref.estimators import ESTIMATORS
 
 ROW_KEYS = {"method", "peer", "kind", "n", "circles", "rounds", "fits_per_s", "fits_per_s_min", "fits_per_s_max",
-            "peak_mib", "peak_per_input", "ratio_to_numpy_batch_kasa", "ratio_to_numpy_batch_kasa_min",
-            "ratio_to_numpy_batch_kasa_max", "limit", "ratio_to_limit", "ratio_to_limit_min", "ratio_to_limit_max"}
+            "peak_mib", "peak_per_input", "peak_per_input_marginal", "ratio_to_numpy_batch_kasa",
+            "ratio_to_numpy_batch_kasa_min", "ratio_to_numpy_batch_kasa_max", "limit", "ratio_to_limit",
+            "ratio_to_limit_min", "ratio_to_limit_max"}
 TINY = ["--ns", "3", "5", "--sizes", "12", "7", "--loop-subset", "2", "--repeat", "2", "--robust-sets", "5"]
 PEERS = {bench.BATCH_KASA, bench.STRIDED_KASA, *bench.LOOP_PEERS}
 
 
-def test_json_document(capsys, tmp_path):
+def _fake_twins():
+    """Stand-ins for the compiled twins (rotref's own estimators returning reason codes): the document's
+    rules for the limit rows are checked without compiling numba (tested in
+    test_compiled_twins_agree_with_rotref)."""
+    def twin(name):
+        def fit(points):
+            c, r, why = ESTIMATORS[name](points)
+            return c, r, (why != "").astype(np.int8)
+        return fit
+    return {f"numba_{name}_{k}t": (name, twin(name)) for name in bench.COMPILED for k in bench.COMPILED_THREADS}
+
+
+def test_json_document(capsys, tmp_path, monkeypatch):
+    """The document's shape and honesty rules on a tiny run (a few seconds; no timing is asserted):
+    the peer in every (n, size), every rate and ratio with its spread, the limit named, the kernel
+    recorded, memory figures for the project's batch rows."""
+    monkeypatch.setattr(bench, "compiled_fits", _fake_twins)
+    monkeypatch.setattr(bench, "compiled_agreement", lambda: {"stand-in": True})
     out = tmp_path / "bench.json"
-    assert bench.main(["--json", "--out", str(out), *TINY]) == 0
+    assert bench.main(["--json", "--out", str(out), "--no-chains", *TINY]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc == json.loads(out.read_text(encoding="utf-8"))
-    assert set(doc) == {"machine", "config", "peers", "rows", "ratios", "memory", "compiled_agreement", "robustness",
-                        "chains"}
-    assert doc["chains"]["batched_chains_per_s"] > 0 and doc["chains"]["loop_chains_per_s"] > 0
-    compiled = set(bench.compiled_fits())
+    assert set(doc) == {"machine", "config", "peers", "rows", "ratios", "memory", "memory_marginal",
+                        "compiled_agreement", "robustness"}
+    compiled = set(_fake_twins())
     assert set(doc["peers"]) == PEERS | compiled
     assert {"threadpoolctl", "BLAS threads", "numba"} <= set(doc["machine"])
     for lib in doc["machine"]["threadpoolctl"]:
@@ -33,7 +50,8 @@ def test_json_document(capsys, tmp_path):
         assert set(r) == ROW_KEYS and r["rounds"] == 2
         assert 0 < r["fits_per_s_min"] <= r["fits_per_s"] <= r["fits_per_s_max"]
         assert r["ratio_to_numpy_batch_kasa_min"] <= r["ratio_to_numpy_batch_kasa"] <= r["ratio_to_numpy_batch_kasa_max"]
-        assert (r["peak_per_input"] is not None) == (r["kind"] == "batch" and r["circles"] == 12)
+        measured = r["kind"] == "batch" and r["circles"] == 12
+        assert (r["peak_per_input"] is not None) == measured == (r["peak_per_input_marginal"] is not None)
         if r["limit"] is not None:
             assert r["limit"] in compiled and r["ratio_to_limit_min"] <= r["ratio_to_limit"] <= r["ratio_to_limit_max"]
     for size, loops in ((12, set(bench.LOOP_PEERS)), (7, set())):
@@ -42,15 +60,24 @@ def test_json_document(capsys, tmp_path):
             assert {r["method"] for r in at} == set(ESTIMATORS) | {bench.BATCH_KASA, bench.STRIDED_KASA} | compiled | loops
             kasa = next(r for r in at if r["method"] == bench.BATCH_KASA)
             assert kasa["ratio_to_numpy_batch_kasa"] == 1.0
+            for name in bench.COMPILED:  # an estimator with a twin is compared with its own one-thread twin
+                assert next(r for r in at if r["method"] == name)["limit"] == f"numba_{name}_1t"
     for n in (3, 5):
         ratios = doc["ratios"][str(n)]
         assert set(ratios["to_numpy_batch_kasa"]) == set(ESTIMATORS) | PEERS | compiled
         assert set(ratios["to_fastest_loop"]) == set(ESTIMATORS)
-        if compiled:  # every estimator is compared with a compiled twin (its own, or the compiled Kasa)
-            assert set(ESTIMATORS) <= set(ratios["to_limit"])
-    assert set(doc["memory"]) == set(ESTIMATORS) | {bench.BATCH_KASA, bench.STRIDED_KASA}
-    assert all(set(v) == {"3", "5"} and min(v.values()) > 0 for v in doc["memory"].values())
+        assert set(ESTIMATORS) <= set(ratios["to_limit"])
+    for key in ("memory", "memory_marginal"):
+        assert set(doc[key]) == set(ESTIMATORS) | {bench.BATCH_KASA, bench.STRIDED_KASA}
+        assert all(set(v) == {"3", "5"} for v in doc[key].values())
+    assert all(min(v.values()) > 0 for v in doc["memory"].values())
     assert set(doc["robustness"]) == set(ESTIMATORS)
+
+
+def test_chains_entry():
+    """The simulated chains' entry (the pool in worker processes left out: 0 processes)."""
+    doc = bench.chain_bench(trials=20, loop_trials=2, repeat=1, processes=0)
+    assert doc["batched_chains_per_s"] > 0 and doc["loop_chains_per_s"] > 0 and doc["pool_processes"] == 0
 
 
 def test_table_and_subset(capsys):
