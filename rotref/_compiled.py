@@ -7,8 +7,9 @@ eigenvector of the 3x3 scatter with one Rayleigh-quotient correction, the in-pla
 projected scatter; cyclic Jacobi where the two smallest eigenvalues are within 1e-3 of the largest,
 and the Jacobi refinement on the projected points where the second spread is below 1e-4 of the
 first, as :func:`rotref.fits.frame.plane_frame`), the verdicts of
-:func:`rotref.fits.frame.core_degeneracy` (repeated points: a sort along each in-plane axis as the
-certificate, all pairs only where it fails; collinear points), then the bisector centre (in-plane 2x2
+:func:`rotref.fits.frame.core_degeneracy` (repeated points: the gaps along each in-plane axis as the
+certificate, in O(n) where the points run monotonically along it, else by sorting; all pairs only
+where it fails; collinear points), then the bisector centre (in-plane 2x2
 normal equations, mean normal offset of the chord midpoints) with the equal-weight radius of eq. 7, or
 the Kasa circle of the normalised plane coordinates. They agree with rotref to about 1e-12 mm
 (``tests/test_bench.py``).
@@ -221,6 +222,17 @@ def _project(d: Any, n: int, f: Any, q: Any, sp: Any) -> None:
 
 @njit(cache=False)
 def _min_gap(q: Any, n: int, axis: int, y: Any) -> float:
+    """Smallest gap between the sorted coordinates ``q[:, axis]``: in O(n) where they run strictly
+    monotonically in their order (then that order is the sorted one), else by sorting (as
+    :func:`rotref.fits.frame.core_degeneracy`)."""
+    lo, hi = np.inf, -np.inf
+    for k in range(1, n):
+        step = q[k, axis] - q[k - 1, axis]
+        lo, hi = min(lo, step), max(hi, step)
+    if lo > 0:
+        return lo
+    if hi < 0:
+        return -hi
     for k in range(n):
         y[k] = q[k, axis]
     y.sort()

@@ -37,7 +37,8 @@ __all__ = [
     "RTOL", "CIRCUMCENTRE_RTOL", "REASONS", "POINTS_REFUSED", "components", "plane_frame", "frame_of",
     "core_degeneracy", "circumcentre_rounding_bound", "degeneracy", "check_distinct", "check_not_collinear",
     "circle_points", "flatten", "unflatten", "harmless", "frame_and_reasons", "prepare", "finish", "refuse",
-    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "in_chunks",
+    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "MIN_CHUNK_MEMBERS", "MEMBER_MAJOR_N",
+    "in_chunks",
 ]
 
 
@@ -71,16 +72,27 @@ CIRCUMCENTRE_RTOL = 1e-4
 circle through three points before the batch flags it (:func:`circumcentre_rounding_bound`); the
 accuracy promised for unflagged noise-free fits (issue 12)."""
 
+MEMBER_MAJOR_N = 128
+"""From this many points per member on, :func:`frame_and_reasons` lays the components out member-major
+(:func:`components`); the Jacobi frame (``closed_form=False``) keeps the point-major layout always."""
 _PAIRWISE_MAX_N = 4  # up to this many points the repeated-point test compares every pair directly
 _REFINE_BELOW = 1e-4  # plane_frame refines members whose second squared spread is below this of the first
 
 
-def components(pts: np.ndarray) -> np.ndarray:
+def components(pts: np.ndarray, member_major: bool = False) -> np.ndarray:
     """``(B, n, 3)`` points -> contiguous ``(3, n, B)`` components (the core's layout).
 
     Copied in blocks of members (a plain transposing copy strides through memory and costs more
-    than the whole fit at large ``n``)."""
+    than the whole fit at large ``n``). ``member_major``: the same ``(3, n, B)`` array whose memory
+    is ``(3, B, n)`` (each member's points contiguous), for many points per member: the copy is a
+    strided gather, and every sum over the points runs along contiguous memory (numpy's pairwise
+    summation) instead of ``n`` row additions over the batch (the same sums to rounding)."""
     b, n = pts.shape[0], pts.shape[1]
+    if member_major:
+        mm = np.empty((pts.shape[2], b, n))
+        for i in range(pts.shape[2]):
+            mm[i] = pts[:, :, i]
+        return mm.transpose(0, 2, 1)
     out = np.empty((pts.shape[2], n, b))
     step = max(64, 32768 // max(n, 1))
     for lo in range(0, b, step):
@@ -538,10 +550,13 @@ def harmless(n: int) -> np.ndarray:
     return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
 
 
-MIN_CHUNK_MEMBERS = 1024
 CHUNK_POINTS = 1 << 15
 """Points per chunk of the flagging faces (:func:`in_chunks`): a chunk's working arrays (each about
-128 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
+256 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
+MIN_CHUNK_MEMBERS = 1024
+"""Members per chunk at least (:func:`in_chunks`): the per-member steps (the frame's closed form, the
+2x2 and 3x3 solves) are a few hundred numpy calls per chunk whatever its size, so a chunk of many
+points per member still holds enough members to keep that fixed cost small."""
 
 
 def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarray,
@@ -565,7 +580,7 @@ def frame_and_reasons(pts: np.ndarray, closed_form: bool = True
     degenerate members' coordinates replaced by a harmless polygon) and the reasons of
     :func:`core_degeneracy`. No validation (the boundary's work is done). ``closed_form``: see
     :func:`plane_frame`."""
-    comp = components(pts)
+    comp = components(pts, member_major=closed_form and pts.shape[1] >= MEMBER_MAJOR_N)
     centroid, frame, coords, spread2 = plane_frame(comp, closed_form)
     reasons = core_degeneracy(comp, spread2, coords=coords)
     bad = reasons != ""

@@ -34,13 +34,13 @@ Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API,
 
 from __future__ import annotations
 
-from typing import TypeAlias
+from typing import Literal, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
-from rotref.fits.frame import (CHUNK_POINTS, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
+from rotref.fits.frame import (CHUNK_POINTS, MEMBER_MAJOR_N, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
                                sym3_apply, sym3_cofactors, unflatten)
 from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
@@ -342,7 +342,7 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     # every sum over the points runs along contiguous memory (numpy's pairwise summation), as the
     # Monte Carlo record was computed; else point-major (each sum a row addition over the batch: the
     # same sums to rounding, several times faster for few points)
-    order = "K" if exact else "C"
+    order: Literal["K", "C"] = "K" if exact or n >= MEMBER_MAJOR_N else "C"   # many points: member-major
     ax, ay = np.asarray(qx[:, idx], order=order), np.asarray(qy[:, idx], order=order)
     acx, acy, ar = cx[idx], cy[idx], r[idx]
     alam = np.zeros(idx.size)
@@ -413,7 +413,8 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
                 keep = live
                 idx = idx[keep]
                 ax, ay, dx, dy, d, res = (np.asarray(arr[:, keep], order=order) for arr in (ax, ay, dx, dy, d, res))
-                acx, acy, ar, alam, cost, smooth = (arr[keep] for arr in (acx, acy, ar, alam, cost, smooth))
+                acx, acy, ar, alam, cost = (arr[keep] for arr in (acx, acy, ar, alam, cost))
+                smooth = smooth[keep]
                 live = np.ones(idx.size, dtype=bool)
                 tmp = np.empty_like(d)
     if idx.size:
