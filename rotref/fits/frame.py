@@ -550,9 +550,9 @@ def harmless(n: int) -> np.ndarray:
     return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
 
 
-CHUNK_POINTS = 1 << 15
+CHUNK_POINTS = 1 << 13
 """Points per chunk of the flagging faces (:func:`in_chunks`): a chunk's working arrays (each about
-256 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
+64 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
 MIN_CHUNK_MEMBERS = 1024
 """Members per chunk at least (:func:`in_chunks`): the per-member steps (the frame's closed form, the
 2x2 and 3x3 solves) are a few hundred numpy calls per chunk whatever its size, so a chunk of many
