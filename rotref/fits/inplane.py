@@ -34,13 +34,13 @@ Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API,
 
 from __future__ import annotations
 
-from typing import TypeAlias
+from typing import Literal, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
-from rotref.fits.frame import (CHUNK_POINTS, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
+from rotref.fits.frame import (CHUNK_POINTS, MEMBER_MAJOR_N, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
                                sym3_apply, sym3_cofactors, unflatten)
 from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS, REFUSAL_THRESHOLD
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
@@ -90,24 +90,52 @@ def objective_rounding(method: str, q: ArrayLike, centre: ArrayLike, radius: Arr
     size = d * d + r[..., None] ** 2 if method == "kasa" else d + np.abs(r)[..., None]
     return 16 * 2.0 ** -53 * ((2 * np.abs(res) * size).sum(axis=-1) + (size * size).sum(axis=-1) * 2.0 ** -53)
 
+def _mean0(x: _Floats) -> _Floats:
+    """``x.mean(0)`` (the same sum and division) without numpy's Python wrapper."""
+    return np.add.reduce(x, axis=0) / x.shape[0]
+
+
 def _normalise_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, tuple[_Floats, _Floats], _Floats]:
-    rx, ry = qx.mean(0), qy.mean(0)
+    rx, ry = _mean0(qx), _mean0(qy)
     qx, qy = qx - rx, qy - ry
-    scale = np.sqrt((qx * qx + qy * qy).mean(0))
+    tmp = qx * qx
+    tmp += np.multiply(qy, qy, out=np.empty_like(tmp))
+    scale = np.sqrt(_mean0(tmp))
     scale = np.where(scale > 0, scale, 1.0)
-    return qx / scale, qy / scale, (rx, ry), scale
+    qx /= scale
+    qy /= scale
+    return qx, qy, (rx, ry), scale
+
+
+def _moments3(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Floats, _Floats, _Floats]:
+    """Mean second and third moments ``Mxx, Myy, Mxy, Mxz, Myz`` of the normalised coordinates, and
+    ``z = x^2 + y^2`` (n, B)."""
+    xx = qx * qx
+    yy = qy * qy
+    z = xx + yy
+    tmp = np.multiply(qx, qy, out=np.empty_like(z))
+    mxx, myy = _mean0(xx), _mean0(yy)
+    mxy = _mean0(tmp)
+    mxz = _mean0(np.multiply(qx, z, out=tmp))
+    myz = _mean0(np.multiply(qy, z, out=tmp))
+    return mxx, myy, mxy, mxz, myz, z
 
 
 def _moments(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Floats, _Floats, _Floats]:
-    z = qx * qx + qy * qy
-    return ((qx * qx).mean(0), (qy * qy).mean(0), (qx * qy).mean(0), (qx * z).mean(0), (qy * z).mean(0),
-            (z * z).mean(0))
+    """:func:`_moments3` and the fourth moment ``Mzz`` in place of ``z``."""
+    mxx, myy, mxy, mxz, myz, z = _moments3(qx, qy)
+    return mxx, myy, mxy, mxz, myz, _mean0(np.multiply(z, z, out=z))
 
 
 def _kasa_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats]:
     """Kasa on centred data: ``min sum (z + D x + E y + F)^2`` gives ``F = -mean z`` and
     ``[Mxx Mxy; Mxy Myy] [D E]^T = -[Mxz Myz]^T``; centre ``-(D, E) / 2``, ``R^2 = (D^2 + E^2) / 4 - F``."""
-    mxx, myy, mxy, mxz, myz, _ = _moments(qx, qy)
+    return _kasa_from_moments(*_moments3(qx, qy)[:5])
+
+
+def _kasa_from_moments(mxx: _Floats, myy: _Floats, mxy: _Floats, mxz: _Floats, myz: _Floats
+                       ) -> tuple[_Floats, _Floats, _Floats]:
+    """:func:`_kasa_2d` from the moments of :func:`_moments3`."""
     det = mxx * myy - mxy * mxy
     ok = det > 1e-14 * (mxx + myy) ** 2
     det = np.where(ok, det, 1.0)
@@ -120,8 +148,14 @@ def _kasa_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats]:
 
 def _taubin_newton(qx: _Floats, qy: _Floats, iterations: int = 20) -> tuple[_Floats, _Floats, _Floats]:
     """Taubin fit by Newton's method on its characteristic polynomial from 0 (Chernov's
-    ``TaubinNewton``), vectorised with a fixed number of steps; a cheap start for geometric LS."""
-    mxx, myy, mxy, mxz, myz, mzz = _moments(qx, qy)
+    ``TaubinNewton``), vectorised with at most ``iterations`` steps; a cheap start for geometric LS."""
+    return _taubin_from_moments(_moments(qx, qy), iterations)
+
+
+def _taubin_from_moments(moments: tuple[_Floats, ...], iterations: int = 20) -> tuple[_Floats, _Floats, _Floats]:
+    """:func:`_taubin_newton` from the moments of :func:`_moments`. The loop stops early once a step
+    changes no member (every later step would repeat it: the same numbers as all ``iterations``)."""
+    mxx, myy, mxy, mxz, myz, mzz = moments
     mz = mxx + myy
     cov = mxx * myy - mxy * mxy
     var_z = mzz - mz * mz
@@ -136,6 +170,8 @@ def _taubin_newton(qx: _Floats, qy: _Floats, iterations: int = 20) -> tuple[_Flo
         xn = x - y / np.where(dy != 0, dy, 1.0)
         yn = a0 + xn * (a1 + xn * (a2 + xn * a3))
         keep = (np.abs(yn) <= np.abs(y)) & np.isfinite(xn) & (xn >= 0)
+        if not np.any(keep & ((xn != x) | (yn != y))):
+            break
         x = np.where(keep, xn, x)
         y = np.where(keep, yn, y)
     det = x * x - x * mz + cov
@@ -266,8 +302,8 @@ def _taubin_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Fl
     return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
 
 
-def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10
-                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
+def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10, exact: bool = True
+                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons, _Flags]:
     """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
 
     Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
@@ -278,55 +314,89 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     rejected step changes the cost by less than 1e-12 of it; one whose radius passes 1e7 spreads is
     reported as diverged. Finished members are dropped from the arrays once they are half of them.
     Near-collinear draws on short arcs can need a few hundred iterations, hence ``max_iter = 500``
-    (only the unfinished members are iterated).
+    (only the unfinished members are iterated). The arrays are updated without temporaries where
+    every member's step was kept (the usual Gauss-Newton phase); the arithmetic is that of the
+    textbook loop, number for number.
 
-    Returns ``cx, cy, r`` (batch,) and reasons (batch,) ('' or 'did not converge' / 'radius diverged').
+    ``exact``: the layout of the arrays (see the code), which decides the sums' rounding.
+
+    Returns ``cx, cy, r`` (batch,), reasons (batch,) ('' or 'did not converge' / 'radius diverged')
+    and ``clean`` (batch,): the members that started from Taubin and converged by plain Gauss-Newton
+    steps (none rejected but the last, which only says that the cost cannot fall further) within
+    :data:`_CLEAN_STEPS` steps, to a radius of at most :data:`_CLEAN_RADIUS`.
     """
     n, b = qx.shape
-    cx, cy, r = _taubin_newton(qx, qy)
-    kx, ky, kr = _kasa_2d(qx, qy)
+    moments = _moments(qx, qy)
+    cx, cy, r = _taubin_from_moments(moments)
     fallback = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
-    cx, cy, r = np.where(fallback, kx, cx), np.where(fallback, ky, cy), np.where(fallback, kr, r)
+    if np.any(fallback):
+        kx, ky, kr = _kasa_from_moments(*moments[:5])
+        cx, cy, r = np.where(fallback, kx, cx), np.where(fallback, ky, cy), np.where(fallback, kr, r)
     no_start = ~(np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r))
     cx, cy, r = np.where(no_start, 0.0, cx), np.where(no_start, 0.0, cy), np.where(no_start, 1.0, r)
     converged = np.zeros(b, dtype=bool)
     diverged = np.zeros(b, dtype=bool)
+    clean = np.zeros(b, dtype=bool)
     idx = np.flatnonzero(~no_start)
-    ax, ay = qx[:, idx], qy[:, idx]
+    # exact: the gathered copies are member-major in memory (numpy's layout of qx[:, idx]), so that
+    # every sum over the points runs along contiguous memory (numpy's pairwise summation), as the
+    # Monte Carlo record was computed; else point-major (each sum a row addition over the batch: the
+    # same sums to rounding, several times faster for few points)
+    order: Literal["K", "C"] = "K" if exact or n >= MEMBER_MAJOR_N else "C"   # many points: member-major
+    ax, ay = np.asarray(qx[:, idx], order=order), np.asarray(qy[:, idx], order=order)
     acx, acy, ar = cx[idx], cy[idx], r[idx]
     alam = np.zeros(idx.size)
     live = np.ones(idx.size, dtype=bool)
+    smooth = ~fallback[idx]      # a Taubin start and no rejected step so far
     dx, dy = ax - acx, ay - acy
-    d = np.sqrt(dx * dx + dy * dy)
+    d = dx * dx
+    d += np.multiply(dy, dy, out=np.empty_like(d))
+    np.sqrt(d, out=d)
     res = d - ar
-    cost = (res * res).sum(0)
+    tmp = np.empty_like(d)
+    cost = np.add.reduce(np.multiply(res, res, out=tmp), axis=0)
     nf = float(n)
-    for _ in range(max_iter):
+    add = np.add.reduce
+    for it in range(max_iter):
         if idx.size == 0:
             break
-        d_safe = np.where(d > 0, d, 1e-300)
-        jx, jy = -dx / d_safe, -dy / d_safe
-        a11, a22, a12 = (jx * jx).sum(0), (jy * jy).sum(0), (jx * jy).sum(0)
-        a13, a23 = -jx.sum(0), -jy.sum(0)
-        g1, g2, g3 = (jx * res).sum(0), (jy * res).sum(0), -res.sum(0)
+        d_safe = d if d.min() > 0 else np.where(d > 0, d, 1e-300)
+        # jx, jy: minus the Jacobian's columns; every sum below is the textbook loop's, its sign
+        # exact (negation commutes with rounding)
+        jx, jy = np.divide(dx, d_safe), np.divide(dy, d_safe)
+        a11 = add(np.multiply(jx, jx, out=tmp), axis=0)
+        a22 = add(np.multiply(jy, jy, out=tmp), axis=0)
+        a12 = add(np.multiply(jx, jy, out=tmp), axis=0)
+        a13, a23 = add(jx, axis=0), add(jy, axis=0)
+        h1 = add(np.multiply(jx, res, out=tmp), axis=0)      # -g1
+        h2 = add(np.multiply(jy, res, out=tmp), axis=0)      # -g2
+        h3 = add(res, axis=0)                                # -g3
         damp = 1.0 + alam
         m11, m22, m33 = a11 * damp, a22 * damp, nf * damp
         cof, det = sym3_cofactors(m11, a12, a13, m22, a23, m33)
-        s1, s2, s3 = sym3_apply(cof, -g1, -g2, -g3, np.where(det != 0, det, 1e-300))
+        s1, s2, s3 = sym3_apply(cof, h1, h2, h3, np.where(det != 0, det, 1e-300))
         ncx, ncy, nr = acx + s1, acy + s2, ar + s3
-        ndx, ndy = ax - ncx, ay - ncy
-        nd = np.sqrt(ndx * ndx + ndy * ndy)
+        ndx, ndy = np.subtract(ax, ncx, out=jx), np.subtract(ay, ncy, out=jy)
+        nd = np.multiply(ndx, ndx)
+        nd += np.multiply(ndy, ndy, out=tmp)
+        np.sqrt(nd, out=nd)
         nres = nd - nr
-        ncost = (nres * nres).sum(0)
+        ncost = add(np.multiply(nres, nres, out=tmp), axis=0)
         better = ncost < cost
         step = np.sqrt(s1 * s1 + s2 * s2 + s3 * s3)
         done = (better & (step <= tol * (1.0 + np.abs(nr)))) | (cost <= 1e-28 * nf) \
             | (~better & (np.abs(cost - ncost) <= 1e-12 * cost))
-        acx, acy, ar = np.where(better, ncx, acx), np.where(better, ncy, acy), np.where(better, nr, ar)
-        dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
-        d, res = np.where(better, nd, d), np.where(better, nres, res)
-        cost = np.where(better, ncost, cost)
-        alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
+        if np.all(better):
+            acx, acy, ar = ncx, ncy, nr
+            dx, dy, d, res, cost = ndx, ndy, nd, nres, ncost
+            alam = alam * 0.1
+        else:
+            acx, acy, ar = np.where(better, ncx, acx), np.where(better, ncy, acy), np.where(better, nr, ar)
+            dx, dy = np.where(better, ndx, dx), np.where(better, ndy, dy)
+            d, res = np.where(better, nd, d), np.where(better, nres, res)
+            cost = np.where(better, ncost, cost)
+            alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
+            smooth &= better | done   # a rejected step that ends the fit damps nothing
         runaway = np.abs(ar) > 1e7
         finished = live & (done | runaway)
         if np.any(finished):
@@ -334,6 +404,7 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
             converged[fi] = done[finished] & ~runaway[finished]
             diverged[fi] = runaway[finished]
+            clean[fi] = converged[fi] & smooth[finished] & (it < _CLEAN_STEPS) & (np.abs(ar[finished]) <= _CLEAN_RADIUS)
             live &= ~finished
             if not np.any(live):
                 idx = idx[:0]
@@ -341,9 +412,11 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             if live.sum() < 0.5 * live.size:
                 keep = live
                 idx = idx[keep]
-                ax, ay, dx, dy, d, res = (arr[:, keep] for arr in (ax, ay, dx, dy, d, res))
+                ax, ay, dx, dy, d, res = (np.asarray(arr[:, keep], order=order) for arr in (ax, ay, dx, dy, d, res))
                 acx, acy, ar, alam, cost = (arr[keep] for arr in (acx, acy, ar, alam, cost))
+                smooth = smooth[keep]
                 live = np.ones(idx.size, dtype=bool)
+                tmp = np.empty_like(d)
     if idx.size:
         li = idx[live]
         cx[li], cy[li], r[li] = acx[live], acy[live], ar[live]
@@ -355,7 +428,17 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     reasons[diverged] = "radius diverged"
     reasons[no_start] = "no real circle"
     bad = reasons != ""
-    return np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons
+    clean &= ~bad
+    return (np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons,
+            clean)
+
+
+_CLEAN_STEPS = 10
+"""Steps within which a geometric fit counts as clean (:func:`_geometric_2d`)."""
+_CLEAN_RADIUS = 5.0
+"""Largest radius of a clean geometric fit, in units of the points' RMS distance from their centroid
+(about ``3.5 / span`` for points spread evenly over an arc of ``span`` radians: arcs of more than
+about 40 degrees); a longer radius is ill-conditioned (:func:`_geometric_2d`)."""
 
 
 def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
@@ -372,7 +455,7 @@ def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _F
         reasons[line] = "fit is a line"
     elif method == "geometric":
         with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged below
-            cx, cy, r, reasons = _geometric_2d(qx, qy)
+            cx, cy, r, reasons, _ = _geometric_2d(qx, qy)
     else:
         raise ValueError(f"unknown 2D circle method {method!r}; choose kasa, pratt, taubin, hyper, geometric")
     return cx, cy, r, reasons
@@ -482,9 +565,38 @@ def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "leven
 
 def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flat validated points (B, n, 3) -> centre (B, 3), radius (B,), reasons (B,) before :func:`finish`.
-    The geometric fit takes the Jacobi frame (see :func:`rotref.fits.frame.plane_frame`)."""
-    (centroid, frame, coords), reasons = frame_and_reasons(pts, closed_form=method != "geometric")
+    Not the geometric fit's (:func:`_geometric_kernel`)."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
     cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], method)
+    centre = (centroid + cu * frame[0] + cv * frame[1]).T
+    return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
+
+
+def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit's flagging kernel in the closed-form plane frame: centre, radius, reasons and
+    ``redo`` (B,), the members that are not *clean* there (flagged, a rejected step, a Kasa start,
+    more than :data:`_CLEAN_STEPS` steps or a radius over :data:`_CLEAN_RADIUS`: see
+    :func:`_geometric_2d`), which :func:`_in_plane` fits again, from scratch, in the Jacobi frame
+    (``plane_frame(closed_form=False)``, :func:`_geometric_jacobi`); that answer is theirs.
+
+    Why two frames: the two agree to rounding, and a clean fit moves by no more than that (or by its
+    stopping tolerance), but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
+    iterations turn rounding-level changes of the coordinates into different answers, and the Monte
+    Carlo record's heavy-tailed statistics of those members were computed in the Jacobi frame. Those
+    members keep exactly their recorded answers; the others (nearly all) get the faster frame."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts)
+    qx, qy, (rx, ry), scale = _normalise_2d(coords[0], coords[1])
+    with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged
+        cx, cy, r, fit_reasons, clean = _geometric_2d(qx, qy, exact=False)
+    centre = (centroid + (rx + cx * scale) * frame[0] + (ry + cy * scale) * frame[1]).T
+    why = np.where(reasons == "", fit_reasons, reasons).astype(object)
+    return centre, r * scale, why, ~clean | (reasons != "")
+
+
+def _geometric_jacobi(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric fit in the Jacobi plane frame (the members :func:`_geometric_kernel` redoes)."""
+    (centroid, frame, coords), reasons = frame_and_reasons(pts, closed_form=False)
+    cu, cv, r, fit_reasons = fit_in_plane(coords[0], coords[1], "geometric")
     centre = (centroid + cu * frame[0] + cv * frame[1]).T
     return centre, r, np.where(reasons == "", fit_reasons, reasons).astype(object)
 
@@ -492,8 +604,15 @@ def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarr
 def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pts, lead = flatten(points)
     # the geometric fit's iterations hold about twice the arrays of the closed forms: half the chunk
-    per_chunk = CHUNK_POINTS // 2 if method == "geometric" else CHUNK_POINTS
-    centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts, per_chunk)
+    if method == "geometric":
+        per_chunk = CHUNK_POINTS // 2
+        centre, r, reasons, redo = in_chunks(_geometric_kernel, pts, per_chunk)
+        idx = np.flatnonzero(redo)
+        if idx.size:
+            centre[idx], r[idx], reasons[idx] = in_chunks(_geometric_jacobi, np.ascontiguousarray(pts[idx]),
+                                                          per_chunk)
+    else:
+        centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts)
     return unflatten(lead, *finish(centre, r, reasons))
 
 
