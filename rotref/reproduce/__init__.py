@@ -340,10 +340,10 @@ def main(argv: list[str]) -> int:
                              "no status depends on it, only verdicts labelled borderline may")
     parser.add_argument("--record-only", action="store_true",
                         help="only the record's own files: leave out the searches over readings and the Monte "
-                             "Carlo study (data/searches/, data/monte_carlo/; about two thirds of the time)")
+                             "Carlo study (data/searches/, data/monte_carlo/; about half of the wall time)")
     parser.add_argument("--cross-check", action="store_true",
                         help="also run the Monte Carlo cross-check of the linearised tolerances "
-                             "(rotref.reproduce.crosscheck: data/linearity.csv; about half an hour on 2 cores)")
+                             "(rotref.reproduce.crosscheck: data/linearity.csv; about 5 minutes on 2 cores)")
     add_quiet(parser)
     args = parser.parse_args(argv)
     single_blas_thread()
