@@ -11,9 +11,27 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-__all__ = ["VERDICTS", "Finding", "Equation", "GeneratedFunction", "fmt", "fmt_vec", "cross"]
+__all__ = ["VERDICTS", "Finding", "Equation", "GeneratedFunction", "fmt", "fmt_vec", "cross", "factor"]
 
 VERDICTS = ("identical", "equivalent", "differs", "unreadable")
+
+
+def factor(expr: sp.Expr) -> sp.Expr:
+    """``sympy.factor`` with SymPy's random source seeded (0) for the call and restored after.
+
+    SymPy factors multivariate polynomials by Wang's algorithm, which draws random evaluation points
+    from ``sympy.core.random.rng``, seeded from the system at import. Its result is unique, but its time
+    is not: with an unlucky draw the factorisation of eqs. 12-13's leading term ran for over 7 minutes
+    instead of 0.12 s in one test worker. A fixed seed makes the time the same in every process.
+    """
+    from sympy.core import random as sympy_random
+
+    state = sympy_random.rng.getstate()
+    sympy_random.seed(0)
+    try:
+        return sp.factor(expr)
+    finally:
+        sympy_random.rng.setstate(state)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from typing import TypeAlias
 import mpmath
 import sympy as sp
 
-from ._core import Equation, Finding, GeneratedFunction, fmt, fmt_vec
+from ._core import Equation, Finding, GeneratedFunction, factor, fmt, fmt_vec
 
 __all__ = ["TABLE5_F1", "CORNER", "printed_offset", "brown_offset", "printed_terms", "brown_terms",
            "term_differences", "printed_first_order", "exact_inverse_series", "first_order_error_leading",
@@ -70,7 +70,7 @@ def brown_terms(p1: Num = q1, p2: Num = q2) -> tuple[tuple[sp.Expr, ...], tuple[
 
 def term_differences() -> tuple[tuple[sp.Expr, ...], ...]:
     """Printed minus standard per axis and per term: ((radial, decentering, thin prism) for x, for y)."""
-    return tuple(tuple(sp.factor(sp.expand(u - v)) for u, v in zip(pa, ba))
+    return tuple(tuple(factor(sp.expand(u - v)) for u, v in zip(pa, ba))
                  for pa, ba in zip(printed_terms(), brown_terms()))
 
 
@@ -102,7 +102,7 @@ def exact_inverse_series(order: int = 2) -> tuple[sp.Expr, sp.Expr]:
 def first_order_error_leading() -> tuple[sp.Expr, sp.Expr]:
     """Leading term (order tau^2) of exact inverse minus eqs. 12-13: J(x) . delta(x)."""
     ex, ey = exact_inverse_series(2)
-    return sp.factor(ex.coeff(tau, 2)), sp.factor(ey.coeff(tau, 2))
+    return factor(ex.coeff(tau, 2)), factor(ey.coeff(tau, 2))
 
 
 def exact_inverse_numeric(xa: float, ya: float, k1v: float, k2v: float,
@@ -208,7 +208,7 @@ def equation_10_11(eq: int) -> Equation:
 
 def equation_12_13(eq: int) -> Equation:
     lead = first_order_error_leading()
-    lead_radial = tuple(sp.factor(v.subs({q1: 0, q2: 0, s1: 0, s2: 0})) for v in lead)
+    lead_radial = tuple(factor(v.subs({q1: 0, q2: 0, s1: 0, s2: 0})) for v in lead)
     nums = paper_scale_numbers()
     nm, mm = nums["normalised"], nums["mm"]
     j = 0 if eq == 12 else 1
