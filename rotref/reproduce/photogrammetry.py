@@ -395,6 +395,7 @@ def printed_reprojection(experiment: str, principal_point_sign: str = "minus") -
     """Image residuals (Table 6/7 minus reprojection) of the control and pointer points under the printed
     exterior orientation of Table 8/11 and Table 5's focal length; mm and pixels (4.14 μm, Table 3)."""
     from rotref.camera import project
+    from rotref.photogrammetry import ideal_image_points
     e = _experiment(experiment)
     labels = list(CONTROL_SETS["1-4+ab"])
     obj, img = e.control_points(labels), e.control_image_points(labels)
@@ -464,6 +465,7 @@ def images_alone(experiment: str) -> dict:
     """
     from scipy.optimize import least_squares
     from rotref.camera import project
+    from rotref.photogrammetry import ideal_image_points
 
     v = chosen_resection_variant()
     e = _experiment(experiment)
@@ -472,9 +474,17 @@ def images_alone(experiment: str) -> dict:
     pp, dist, f_stated = e.principal_point.values[:, 0], _distortion(e), _focal_length(e, v)
     start = _solve_resection(v, obj, img, f_stated, pp, dist)
 
+    def seen(points: np.ndarray, f: float) -> np.ndarray:
+        """Image points (n, 2 photos, 2) as the resection reading sees them: its axes, its distortion."""
+        pts = _axes(points, v["axes"])
+        if v["dist"] == "none":
+            return pts
+        return np.stack([ideal_image_points(pts[:, k], f, dist, v["dist"]) for k in range(2)], axis=1)
+
     def residuals(x: np.ndarray) -> np.ndarray:
-        return np.concatenate([(img[:, k] - project(obj, x[6 * k:6 * k + 3], x[6 * k + 3:6 * k + 6], x[12], pp,
-                                                    v["pp"])).ravel() for k in range(2)])
+        ideal = seen(img, float(x[12]))
+        return np.concatenate([(ideal[:, k] - project(obj, x[6 * k:6 * k + 3], x[6 * k + 3:6 * k + 6], x[12], pp,
+                                                      v["pp"])).ravel() for k in range(2)])
 
     x0 = np.concatenate([np.concatenate([r.position, r.angles]) for r in start] + [np.array([f_stated])])
     sol = least_squares(residuals, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, x_scale="jac")
@@ -483,7 +493,8 @@ def images_alone(experiment: str) -> dict:
     s0_sq = float(r @ r) / dof
     se = float(np.sqrt(s0_sq * np.linalg.inv(sol.jac.T @ sol.jac)[12, 12]))
     rms_stated = float(np.sqrt(np.mean(np.concatenate([s.residuals.ravel() for s in start]) ** 2)))
-    printed = np.concatenate([(img[:, k] - project(obj, c.position, c.angles, c.focal_length, pp, v["pp"])).ravel()
+    printed = np.concatenate([(seen(img, c.focal_length)[:, k] - project(obj, c.position, c.angles, c.focal_length, pp,
+                                                                         v["pp"])).ravel()
                               for k, c in enumerate(e.cameras)])
     f_fit = float(fitted_focal_length(experiment)["value"])
     fitted = _solve_resection(v, obj, img, f_fit, pp, dist)
@@ -491,7 +502,8 @@ def images_alone(experiment: str) -> dict:
     ab_obj, ab_img = e.control_points(ab), e.control_image_points(ab)
 
     def pointer_largest(eo: Sequence[tuple[np.ndarray, np.ndarray]], f: float) -> float:
-        return float(max(np.abs(ab_img[:, k] - project(ab_obj, p, a, f, pp, v["pp"])).max() for k, (p, a) in enumerate(eo)))
+        ideal = seen(ab_img, f)
+        return float(max(np.abs(ideal[:, k] - project(ab_obj, p, a, f, pp, v["pp"])).max() for k, (p, a) in enumerate(eo)))
 
     control = np.concatenate([s.residuals.ravel() for s in fitted])
     x = sol.x
