@@ -27,8 +27,13 @@ How (spread, warm-up, load)
 ---------------------------
 * every method is called once on a few hundred members before timing (imports, compilation and
   first-call costs are not timed);
-* then ``--repeat`` interleaved rounds: each round times every method once, in the same order, so
-  that a burst of load on a shared machine hits every method of that round alike;
+* then ``--repeat`` interleaved rounds: each round times every method in the same order, so that a
+  burst of load on a shared machine hits every method of that round alike; a batch method's time in
+  a round is its best of :data:`CALLS_PER_ROUND` consecutive calls. One call after another method
+  would time the allocator's state that method left behind: numpy's large temporaries come from
+  fresh pages (page faults) or from memory the allocator kept, and which depends on the previous
+  call (measured here: the numpy batch Kasa took 31 or 42 ms on the same 10,000 circles of 64
+  points, rotref's fits varied less); consecutive calls give every method its own steady state;
 * every rate is reported as the median over the rounds with its min and max (``fits_per_s``,
   ``fits_per_s_min``, ``fits_per_s_max``), and every ratio as the median (min, max) of the ratios
   *within* a round (``ratio_to_numpy_batch_kasa``, ``ratio_to_limit``): ratios of one round share its
@@ -407,6 +412,11 @@ def compiled_agreement(sets: int = 2000, ns: Sequence[int] = (3, 4, 17, 64)) -> 
 # timing
 
 
+CALLS_PER_ROUND = 3
+"""Consecutive calls of a batch method per timing round, of which the best counts (see the module
+docstring)."""
+
+
 def time_batch(fn: Callable[[np.ndarray], Any], points: np.ndarray, repeat: int = 3) -> float:
     """Best wall time (s) of ``fn(points)`` over ``repeat`` calls."""
     best = np.inf
@@ -442,9 +452,9 @@ def _marginal_memory(fn: _Fit, n: int) -> float:
     (:func:`rotref.fits.frame.in_chunks`). This is what each further circle costs (the outputs, the
     validated copy); the peak of a batch of one chunk or less (``peak_per_input``) is that chunk's
     working set, a fixed cost that does not grow with the batch."""
-    from rotref.fits.frame import CHUNK_POINTS, MIN_CHUNK_MEMBERS
+    from rotref.fits.frame import CHUNK_POINTS, MAX_CHUNK_MEMBERS, MIN_CHUNK_MEMBERS
 
-    c = max(MIN_CHUNK_MEMBERS, CHUNK_POINTS // max(n, 1))
+    c = min(MAX_CHUNK_MEMBERS, max(MIN_CHUNK_MEMBERS, CHUNK_POINTS // max(n, 1)))
     small, large = bench_points(2 * c, n), bench_points(4 * c, n)
     return (_peak_bytes(fn, large) - _peak_bytes(fn, small)) / (large.nbytes - small.nbytes)
 
@@ -482,7 +492,8 @@ def _rounds(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np
             say: Callable[[str], None], label: str) -> dict[str, list[float]]:
     """Wall times per round of every batch function on ``pts`` and every loop on ``pts[:m]``: one
     warm-up call each on a few members, then ``repeat`` interleaved rounds (each round times every
-    method once, in the same order)."""
+    method in the same order: a batch method by its best of :data:`CALLS_PER_ROUND` consecutive calls,
+    a loop once)."""
     times: dict[str, list[float]] = {k: [] for k in list(batch_fns) + list(loop_fns)}
     for fn in batch_fns.values():
         fn(pts[:_WARM])
@@ -491,7 +502,7 @@ def _rounds(batch_fns: Mapping[str, _Fit], loop_fns: Mapping[str, _Fit], pts: np
     for rnd in range(max(1, repeat)):
         say(f"{label}: round {rnd + 1} of {repeat}")
         for k, fn in batch_fns.items():
-            times[k].append(time_batch(fn, pts, 1))
+            times[k].append(time_batch(fn, pts, CALLS_PER_ROUND))
         for k, fit in loop_fns.items():
             times[k].append(time_loop(fit, pts[:m]))
     return times

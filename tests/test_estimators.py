@@ -270,3 +270,37 @@ def test_pratt_hyper_moment_path_matches_svd_path(kind):
         for x, y in zip(a[:3], b[:3]):
             np.testing.assert_allclose(y, x, rtol=1e-12, atol=1e-12)
         assert (a[3] == b[3]).all()
+
+
+@pytest.mark.parametrize("n", [3, 4, 16, 64])
+def test_batch_geometric_is_at_the_minimum(n):
+    # the batch face (Newton fast path, damped solver for the rest) against the strict face (SVD
+    # Gauss-Newton to rounding): both at the minimum to rounding. The damped solver alone stopped up
+    # to 5e-7 mm (4e-9 R) short of it on 4 points over 90 degrees at 0.5 mm (grid.csv's bias moved by
+    # 8e-9 mm when that was mended), so this fails if the fast path stops early again.
+    rng = np.random.default_rng(7)
+    pts = np.concatenate([sample_arc_points(125.0, arc_angles(np.radians(span), n), sigma, 300, rng,
+                                            centre=(250.0, -40.0, 120.0), normal=(0.1, -0.2, 1.0))
+                          for span, sigma in ((90, 0.5), (180, 2.0), (360, 5.0), (60, 1.0))])
+    c, r, why = E.geometric(pts)
+    ok = why == ""
+    assert ok.mean() > 0.95
+    ref_c, ref_r, _ = C.geometric_circle(pts[ok])
+    np.testing.assert_allclose(r[ok], ref_r, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c[ok], ref_c, rtol=0, atol=1e-9)
+
+
+def test_batch_geometric_does_not_depend_on_the_chunking():
+    from rotref.fits import inplane
+    rng = np.random.default_rng(8)
+    pts = sample_arc_points(125.0, arc_angles(np.radians(40), 5), 3.0, 9000, rng)   # some members redone
+    c, r, why = E.geometric(pts)
+    kernel_redo = inplane.in_chunks(inplane._geometric_kernel, np.ascontiguousarray(pts))[3]
+    assert 0 < kernel_redo.sum() < len(pts)        # both paths are exercised
+    # a member's numbers may differ in the last bits with its place in a chunk (SIMD body or tail),
+    # which the damped solver's stopping rule can turn into 1e-9 R: compare within that
+    for part in (slice(0, 1), slice(17, 400), slice(4000, 9000)):
+        c1, r1, why1 = E.geometric(pts[part])
+        np.testing.assert_array_equal(why1, why[part])
+        np.testing.assert_allclose(r1, r[part], rtol=1e-8, atol=0)
+        np.testing.assert_allclose(c1, c[part], rtol=1e-8, atol=0)

@@ -37,7 +37,7 @@ __all__ = [
     "RTOL", "CIRCUMCENTRE_RTOL", "REASONS", "POINTS_REFUSED", "components", "plane_frame", "frame_of",
     "core_degeneracy", "circumcentre_rounding_bound", "degeneracy", "check_distinct", "check_not_collinear",
     "circle_points", "flatten", "unflatten", "harmless", "frame_and_reasons", "prepare", "finish", "refuse",
-    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "MIN_CHUNK_MEMBERS", "MEMBER_MAJOR_N",
+    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "MIN_CHUNK_MEMBERS", "MAX_CHUNK_MEMBERS", "MEMBER_MAJOR_N",
     "in_chunks",
 ]
 
@@ -550,24 +550,31 @@ def harmless(n: int) -> np.ndarray:
     return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=-1)
 
 
-CHUNK_POINTS = 1 << 13
-"""Points per chunk of the flagging faces (:func:`in_chunks`): a chunk's working arrays (each about
-64 KiB) stay in the cache, and the peak memory of a batch call is a few chunks beside its input."""
-MIN_CHUNK_MEMBERS = 1024
+CHUNK_POINTS = 1 << 17
+"""Points per chunk of the flagging faces (:func:`in_chunks`, within :data:`MIN_CHUNK_MEMBERS` and
+:data:`MAX_CHUNK_MEMBERS` members): each numpy call of a fit then works on enough numbers (arrays of
+about 1 MiB) for its fixed cost, and on few enough to stay in the last-level cache."""
+MIN_CHUNK_MEMBERS = 128
 """Members per chunk at least (:func:`in_chunks`): the per-member steps (the frame's closed form, the
 2x2 and 3x3 solves) are a few hundred numpy calls per chunk whatever its size, so a chunk of many
 points per member still holds enough members to keep that fixed cost small."""
+MAX_CHUNK_MEMBERS = 3072
+"""Members per chunk at most (:func:`in_chunks`): the closed forms hold a few dozen (B,) arrays per
+chunk (about 80 numbers per member with the 3-point input's 9), which bounds the working memory of a
+batch of few points per member to about 3x a batch of 10,000 members' input, whatever its size."""
 
 
 def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarray,
-              points_per_chunk: int = CHUNK_POINTS) -> tuple[np.ndarray, ...]:
+              points_per_chunk: int = CHUNK_POINTS,
+              members: tuple[int, int] = (MIN_CHUNK_MEMBERS, MAX_CHUNK_MEMBERS)) -> tuple[np.ndarray, ...]:
     """``fit`` of flat points (B, n, 3) applied to consecutive chunks of members (about
-    ``points_per_chunk`` points each), its outputs (arrays with the members on axis 0) concatenated.
+    ``points_per_chunk`` points each, and between ``members[0]`` and ``members[1]`` members), its
+    outputs (arrays with the members on axis 0) concatenated.
 
     Every fit of rotref computes each member from its own points only, so the result does not depend
     on the chunking; it bounds the working memory and keeps the arrays of one chunk in the cache."""
     b, n = pts.shape[0], max(1, pts.shape[1])
-    step = max(MIN_CHUNK_MEMBERS, points_per_chunk // n)
+    step = min(members[1], max(members[0], points_per_chunk // n))
     if b <= step:
         return fit(pts)
     parts = [fit(pts[lo:lo + step]) for lo in range(0, b, step)]

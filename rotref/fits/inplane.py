@@ -23,8 +23,9 @@ Functional models (texts: :data:`MODELS`; objectives: :func:`objective`)
     removes the second-order essential bias of the algebraic fits.
 ``geometric``
     Orthogonal (geometric) least squares, ``sum_k (|q_k - c| - R)^2`` (mm^2; residuals
-    ``|q_k - c| - R``), by a vectorised Levenberg-Marquardt from the Taubin fit; the maximum-likelihood
-    estimate in the plane for isotropic Gaussian noise.
+    ``|q_k - c| - R``), by Newton's method from the Taubin fit (:func:`_geometric_clean_2d`) and, for
+    the members that does not settle cleanly, a vectorised Levenberg-Marquardt (:func:`_geometric_2d`);
+    the maximum-likelihood estimate in the plane for isotropic Gaussian noise.
 
 Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API, reasons of
 :data:`rotref.fits.frame.REASONS`); :func:`kasa_circle` and :func:`geometric_circle` are strict
@@ -34,13 +35,13 @@ Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API,
 
 from __future__ import annotations
 
-from typing import Literal, TypeAlias
+from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
-from rotref.fits.frame import (CHUNK_POINTS, MEMBER_MAJOR_N, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
+from rotref.fits.frame import (CHUNK_POINTS, MAX_CHUNK_MEMBERS, MIN_CHUNK_MEMBERS, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
                                sym3_apply, sym3_cofactors, unflatten)
 from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS, REFUSAL_THRESHOLD
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
@@ -302,8 +303,8 @@ def _taubin_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Fl
     return _conic_to_circle(np.stack([a0, a[:, 1], a[:, 2], -zbar * a0], axis=-1))
 
 
-def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10, exact: bool = True
-                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons, _Flags]:
+def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e-10
+                  ) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
     """Levenberg-Marquardt for ``min sum_k (|q_k - c| - R)^2`` on normalised coordinates (unit RMS).
 
     Starts from Taubin (Newton form; Kasa where that fails), which is within O(sigma^2) of the
@@ -316,14 +317,16 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     Near-collinear draws on short arcs can need a few hundred iterations, hence ``max_iter = 500``
     (only the unfinished members are iterated). The arrays are updated without temporaries where
     every member's step was kept (the usual Gauss-Newton phase); the arithmetic is that of the
-    textbook loop, number for number.
+    textbook loop, number for number. The gathered copies are member-major in memory (numpy's layout
+    of ``qx[:, idx]``), so that every sum over the points runs along contiguous memory (numpy's
+    pairwise summation), as the Monte Carlo record was computed.
 
-    ``exact``: the layout of the arrays (see the code), which decides the sums' rounding.
+    The rule that ends a fit on a rejected step whose cost change is below 1e-12 of the cost stops,
+    on noisy short arcs, up to a few 1e-9 R from the minimum (the cost cannot tell such steps apart):
+    this solver is kept for the members the batch API cannot fit cleanly
+    (:func:`_geometric_clean_2d`), whose recorded answers are its own.
 
-    Returns ``cx, cy, r`` (batch,), reasons (batch,) ('' or 'did not converge' / 'radius diverged')
-    and ``clean`` (batch,): the members that started from Taubin and converged by plain Gauss-Newton
-    steps (none rejected but the last, which only says that the cost cannot fall further) within
-    :data:`_CLEAN_STEPS` steps, to a radius of at most :data:`_CLEAN_RADIUS`.
+    Returns ``cx, cy, r`` (batch,) and reasons (batch,) ('' or 'did not converge' / 'radius diverged').
     """
     n, b = qx.shape
     moments = _moments(qx, qy)
@@ -336,18 +339,11 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     cx, cy, r = np.where(no_start, 0.0, cx), np.where(no_start, 0.0, cy), np.where(no_start, 1.0, r)
     converged = np.zeros(b, dtype=bool)
     diverged = np.zeros(b, dtype=bool)
-    clean = np.zeros(b, dtype=bool)
     idx = np.flatnonzero(~no_start)
-    # exact: the gathered copies are member-major in memory (numpy's layout of qx[:, idx]), so that
-    # every sum over the points runs along contiguous memory (numpy's pairwise summation), as the
-    # Monte Carlo record was computed; else point-major (each sum a row addition over the batch: the
-    # same sums to rounding, several times faster for few points)
-    order: Literal["K", "C"] = "K" if exact or n >= MEMBER_MAJOR_N else "C"   # many points: member-major
-    ax, ay = np.asarray(qx[:, idx], order=order), np.asarray(qy[:, idx], order=order)
+    ax, ay = qx[:, idx], qy[:, idx]
     acx, acy, ar = cx[idx], cy[idx], r[idx]
     alam = np.zeros(idx.size)
     live = np.ones(idx.size, dtype=bool)
-    smooth = ~fallback[idx]      # a Taubin start and no rejected step so far
     dx, dy = ax - acx, ay - acy
     d = dx * dx
     d += np.multiply(dy, dy, out=np.empty_like(d))
@@ -396,7 +392,6 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             d, res = np.where(better, nd, d), np.where(better, nres, res)
             cost = np.where(better, ncost, cost)
             alam = np.where(better, alam * 0.1, np.minimum(np.maximum(alam * 10.0, 1e-3), 1e12))
-            smooth &= better | done   # a rejected step that ends the fit damps nothing
         runaway = np.abs(ar) > 1e7
         finished = live & (done | runaway)
         if np.any(finished):
@@ -404,7 +399,6 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             cx[fi], cy[fi], r[fi] = acx[finished], acy[finished], ar[finished]
             converged[fi] = done[finished] & ~runaway[finished]
             diverged[fi] = runaway[finished]
-            clean[fi] = converged[fi] & smooth[finished] & (it < _CLEAN_STEPS) & (np.abs(ar[finished]) <= _CLEAN_RADIUS)
             live &= ~finished
             if not np.any(live):
                 idx = idx[:0]
@@ -412,9 +406,8 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
             if live.sum() < 0.5 * live.size:
                 keep = live
                 idx = idx[keep]
-                ax, ay, dx, dy, d, res = (np.asarray(arr[:, keep], order=order) for arr in (ax, ay, dx, dy, d, res))
+                ax, ay, dx, dy, d, res = (arr[:, keep] for arr in (ax, ay, dx, dy, d, res))
                 acx, acy, ar, alam, cost = (arr[keep] for arr in (acx, acy, ar, alam, cost))
-                smooth = smooth[keep]
                 live = np.ones(idx.size, dtype=bool)
                 tmp = np.empty_like(d)
     if idx.size:
@@ -428,17 +421,88 @@ def _geometric_2d(qx: _Floats, qy: _Floats, max_iter: int = 500, tol: float = 1e
     reasons[diverged] = "radius diverged"
     reasons[no_start] = "no real circle"
     bad = reasons != ""
-    clean &= ~bad
-    return (np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons,
-            clean)
+    return np.where(bad, np.nan, cx), np.where(bad, np.nan, cy), np.where(bad, np.nan, np.abs(r)), reasons
 
 
 _CLEAN_STEPS = 10
-"""Steps within which a geometric fit counts as clean (:func:`_geometric_2d`)."""
+"""Newton steps within which a member of :func:`_geometric_clean_2d` counts as clean."""
 _CLEAN_RADIUS = 5.0
 """Largest radius of a clean geometric fit, in units of the points' RMS distance from their centroid
 (about ``3.5 / span`` for points spread evenly over an arc of ``span`` radians: arcs of more than
-about 40 degrees); a longer radius is ill-conditioned (:func:`_geometric_2d`)."""
+about 40 degrees); a longer radius is ill-conditioned (:func:`_geometric_clean_2d`)."""
+_CLEAN_TOL = 1e-10
+"""Step (normalised units, relative to ``1 + R``) at which :func:`_geometric_clean_2d` stops: Newton
+converges quadratically, so what is left after such a step is of order its square (rounding)."""
+_START_STEPS = 6
+"""Newton steps on Taubin's characteristic polynomial for :func:`_geometric_clean_2d`'s start (it
+converges quadratically from 0; 3 steps bring the bench's circles to 1e-15, and a start less exact
+only costs the fit a step)."""
+
+
+def _geometric_clean_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, _Floats, _Flags]:
+    """Geometric least squares ``min F = 1/2 sum_k (d_k - R)^2``, ``d_k = |q_k - c|``, by Newton's
+    method, for the members that need nothing more: the batch API's fast path (normalised, centred
+    coordinates (n, B)).
+
+    From the Taubin circle (within O(sigma^2) of the minimum), each step solves ``H delta = -g`` with
+    the exact Hessian, in closed form. With ``j_k = (q_k - c) / d_k`` (so ``|j_k| = 1``) and
+    ``w_k = 1 / d_k``: ``-g = (sum (q_k - c) - R sum j_k, sum d_k - n R)`` and
+    ``H = [[(n - R sum w_k) I + R sum w_k j_k j_k^T, sum j_k], [sum j_k^T, n]]`` (the Gauss-Newton
+    matrix plus ``sum_k (d_k - R) (I - j_k j_k^T) / d_k``), so each step forms only ``sum d_k``,
+    ``sum w_k``, ``sum j_k``, ``sum w_k j_x^2`` and ``sum w_k j_x j_y`` over the points. A member is
+    *clean* when at every step the Hessian is positive definite and the step shorter than the one
+    before, and a step of at most :data:`_CLEAN_TOL` ``(1 + R)`` comes within :data:`_CLEAN_STEPS`
+    steps, at a radius of at most :data:`_CLEAN_RADIUS`; its answer is the point after that step
+    (the minimum to rounding: ``tests/test_estimators.py`` compares it with the strict face's
+    Gauss-Newton to rounding, at 1e-9 mm on R = 125 mm). Every other member
+    (no Taubin circle, an indefinite Hessian, a step that grows, slow convergence, a long radius) is
+    left to the damped solver :func:`_geometric_2d`, which also names the failures.
+
+    Returns ``cx, cy, r`` (B,) (meaningful where clean) and ``clean`` (B,).
+    """
+    n, b = qx.shape
+    nf = float(n)
+    add = np.add.reduce
+    cx, cy, r = _taubin_from_moments(_moments(qx, qy), iterations=_START_STEPS)
+    live = np.isfinite(cx) & np.isfinite(cy) & np.isfinite(r)
+    cx, cy, r = np.where(live, cx, 0.0), np.where(live, cy, 0.0), np.where(live, r, 1.0)
+    sx, sy = add(qx, axis=0), add(qy, axis=0)
+    dx, dy, d, tmp = (np.empty_like(qx) for _ in range(4))
+    n33 = np.full(b, nf)
+    clean = np.zeros(b, dtype=bool)
+    ox, oy, orad = cx, cy, r
+    previous = np.full(b, np.inf)
+    for _ in range(_CLEAN_STEPS):
+        np.subtract(qx, cx, out=dx)
+        np.subtract(qy, cy, out=dy)
+        np.multiply(dx, dx, out=d)
+        np.add(d, np.multiply(dy, dy, out=tmp), out=d)
+        np.sqrt(d, out=d)
+        sum_d = add(d, axis=0)
+        w = np.divide(1.0, d, out=d)
+        sum_w = add(w, axis=0)
+        jx, jy = np.multiply(dx, w, out=dx), np.multiply(dy, w, out=dy)
+        sum_jx, sum_jy = add(jx, axis=0), add(jy, axis=0)
+        wjx = np.multiply(jx, w, out=w)
+        sum_wxx = add(np.multiply(jx, wjx, out=tmp), axis=0)
+        sum_wxy = add(np.multiply(jy, wjx, out=tmp), axis=0)
+        diagonal = nf - r * sum_w
+        h11, h22, h12 = diagonal + r * sum_wxx, diagonal + r * (sum_w - sum_wxx), r * sum_wxy
+        cof, det = sym3_cofactors(h11, h12, sum_jx, h22, sum_jy, n33)
+        s1, s2, s3 = sym3_apply(cof, sx - nf * cx - r * sum_jx, sy - nf * cy - r * sum_jy, sum_d - nf * r,
+                                np.where(det != 0, det, 1e-300))
+        size = np.sqrt(s1 * s1 + s2 * s2 + s3 * s3)
+        good = (h11 > 0) & (cof[5] > 0) & (det > 0) & (size < previous)   # cof[5]: the leading 2x2 minor
+        cx, cy, r = cx + s1, cy + s2, r + s3
+        done = live & good & (size <= _CLEAN_TOL * (1.0 + np.abs(r)))
+        ox, oy, orad = np.where(done, cx, ox), np.where(done, cy, oy), np.where(done, r, orad)
+        clean |= done
+        live &= good & ~done
+        if not np.any(live):
+            break
+        previous = size
+    clean &= np.abs(orad) <= _CLEAN_RADIUS
+    return ox, oy, np.abs(orad), clean
 
 
 def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _Floats, _Reasons]:
@@ -455,7 +519,7 @@ def _fit_2d(qx: _Floats, qy: _Floats, method: str) -> tuple[_Floats, _Floats, _F
         reasons[line] = "fit is a line"
     elif method == "geometric":
         with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged below
-            cx, cy, r, reasons, _ = _geometric_2d(qx, qy)
+            cx, cy, r, reasons = _geometric_2d(qx, qy)
     else:
         raise ValueError(f"unknown 2D circle method {method!r}; choose kasa, pratt, taubin, hyper, geometric")
     return cx, cy, r, reasons
@@ -545,10 +609,12 @@ def fit_in_plane(u: np.ndarray, v: np.ndarray, method: str, solver: str = "leven
     """The kernel of every in-plane fit: plane coordinates ``u, v`` (n, B) (mm) -> centre ``(cu, cv)``
     (B,) each, radius (B,) and the fit's reasons (B,), computed normalised to unit RMS about the centroid.
 
-    ``solver`` (geometric fit only): ``'levenberg_marquardt'`` (the batch API's: damped, from Taubin,
-    flags members that do not converge or run off to a line; stops at a step of 1e-10 (1 + R) in the
-    normalised coordinates, which on noisy short arcs leaves up to a few 1e-9 R: 4e-7 mm at R = 125 mm
-    on 4 points over 86 degrees with sigma 0.5 mm) or ``'gauss_newton'`` (the strict face's: SVD
+    ``solver`` (geometric fit only): ``'levenberg_marquardt'`` (:func:`_geometric_2d`: damped, from
+    Taubin, flags members that do not converge or run off to a line; stops at a step of 1e-10 (1 + R) in
+    the normalised coordinates, which on noisy short arcs leaves up to a few 1e-9 R: 4e-7 mm at
+    R = 125 mm on 4 points over 86 degrees with sigma 0.5 mm; the batch API :func:`geometric` uses it
+    only for the members its Newton fast path :func:`_geometric_clean_2d` does not fit cleanly) or
+    ``'gauss_newton'`` (the strict face's: SVD
     Gauss-Newton from Kasa to rounding, 4e-11 mm there against the 50-digit fit of
     :mod:`rotref.highprec`; no damping, no flags). Two solvers of one objective are kept because
     either alone would change one API's numbers: the batch's (and the Monte Carlo record built on it)
@@ -574,23 +640,29 @@ def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarr
 
 def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The geometric fit's flagging kernel in the closed-form plane frame: centre, radius, reasons and
-    ``redo`` (B,), the members that are not *clean* there (flagged, a rejected step, a Kasa start,
-    more than :data:`_CLEAN_STEPS` steps or a radius over :data:`_CLEAN_RADIUS`: see
-    :func:`_geometric_2d`), which :func:`_in_plane` fits again, from scratch, in the Jacobi frame
-    (``plane_frame(closed_form=False)``, :func:`_geometric_jacobi`); that answer is theirs.
+    ``redo`` (B,), the members that are not *clean* there (flagged, no Taubin circle, an indefinite
+    Hessian or a growing step, more than :data:`_CLEAN_STEPS` steps or a radius over :data:`_CLEAN_RADIUS`: see
+    :func:`_geometric_clean_2d`), which :func:`_in_plane` fits again, from scratch, in the Jacobi frame
+    (``plane_frame(closed_form=False)``) with the damped solver (:func:`_geometric_jacobi`); that
+    answer is theirs.
 
-    Why two frames: the two agree to rounding, and a clean fit moves by no more than that (or by its
-    stopping tolerance), but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
+    Why two frames: the two agree to rounding, and a clean fit is at the minimum to a few 1e-12 R
+    in either, but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
     iterations turn rounding-level changes of the coordinates into different answers, and the Monte
     Carlo record's heavy-tailed statistics of those members were computed in the Jacobi frame. Those
     members keep exactly their recorded answers; the others (nearly all) get the faster frame."""
     (centroid, frame, coords), reasons = frame_and_reasons(pts)
-    qx, qy, (rx, ry), scale = _normalise_2d(coords[0], coords[1])
-    with np.errstate(over="ignore", invalid="ignore"):  # runaway members overflow; flagged
-        cx, cy, r, fit_reasons, clean = _geometric_2d(qx, qy, exact=False)
-    centre = (centroid + (rx + cx * scale) * frame[0] + (ry + cy * scale) * frame[1]).T
-    why = np.where(reasons == "", fit_reasons, reasons).astype(object)
-    return centre, r * scale, why, ~clean | (reasons != "")
+    # the frame's coordinates are centred on the centroid already: only scaled to unit RMS here
+    u, v = coords[0], coords[1]
+    tmp = u * u
+    tmp += np.multiply(v, v, out=np.empty_like(tmp))
+    scale = np.sqrt(_mean0(tmp))
+    scale = np.where(scale > 0, scale, 1.0)
+    inv = 1.0 / scale
+    with np.errstate(all="ignore"):  # members without a Taubin circle or running off: not clean
+        cx, cy, r, clean = _geometric_clean_2d(np.multiply(u, inv, out=tmp), v * inv)
+    centre = (centroid + (cx * scale) * frame[0] + (cy * scale) * frame[1]).T
+    return centre, r * scale, reasons.astype(object), ~clean | (reasons != "")
 
 
 def _geometric_jacobi(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -603,14 +675,12 @@ def _geometric_jacobi(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pts, lead = flatten(points)
-    # the geometric fit's iterations hold about twice the arrays of the closed forms: half the chunk
     if method == "geometric":
-        per_chunk = CHUNK_POINTS // 2
-        centre, r, reasons, redo = in_chunks(_geometric_kernel, pts, per_chunk)
+        centre, r, reasons, redo = in_chunks(_geometric_kernel, pts)
         idx = np.flatnonzero(redo)
-        if idx.size:
+        if idx.size:   # the damped solver holds about twice the arrays of the closed forms: half the chunk
             centre[idx], r[idx], reasons[idx] = in_chunks(_geometric_jacobi, np.ascontiguousarray(pts[idx]),
-                                                          per_chunk)
+                                                          CHUNK_POINTS // 2, (MIN_CHUNK_MEMBERS, MAX_CHUNK_MEMBERS // 2))
     else:
         centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts)
     return unflatten(lead, *finish(centre, r, reasons))
@@ -637,7 +707,9 @@ def hyper(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def geometric(points: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Geometric least squares ``min sum (|x_k - c| - R)^2`` in the fitted plane (vectorised LM)."""
+    """Geometric least squares ``min sum (|x_k - c| - R)^2`` in the fitted plane (flagging face):
+    Newton from Taubin where it settles cleanly (:func:`_geometric_clean_2d`), else the damped
+    solver :func:`_geometric_2d` in the Jacobi frame (:func:`_geometric_kernel`)."""
     return _in_plane(points, "geometric")
 
 
