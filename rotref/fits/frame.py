@@ -37,8 +37,8 @@ __all__ = [
     "RTOL", "CIRCUMCENTRE_RTOL", "REASONS", "POINTS_REFUSED", "components", "plane_frame", "frame_of",
     "core_degeneracy", "circumcentre_rounding_bound", "degeneracy", "check_distinct", "check_not_collinear",
     "circle_points", "flatten", "unflatten", "harmless", "frame_and_reasons", "prepare", "finish", "refuse",
-    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "MIN_CHUNK_MEMBERS", "MAX_CHUNK_MEMBERS", "MEMBER_MAJOR_N",
-    "in_chunks",
+    "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "MIN_CHUNK_MEMBERS", "MAX_CHUNK_MEMBERS",
+    "MEMBER_MAJOR_N", "in_chunks",
 ]
 
 

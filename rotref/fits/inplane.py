@@ -24,7 +24,7 @@ Functional models (texts: :data:`MODELS`; objectives: :func:`objective`)
 ``geometric``
     Orthogonal (geometric) least squares, ``sum_k (|q_k - c| - R)^2`` (mm^2; residuals
     ``|q_k - c| - R``), by Newton's method from the Taubin fit (:func:`_geometric_clean_2d`) and, for
-    the members that does not settle cleanly, a vectorised Levenberg-Marquardt (:func:`_geometric_2d`);
+    the members it does not settle cleanly, a vectorised Levenberg-Marquardt (:func:`_geometric_2d`);
     the maximum-likelihood estimate in the plane for isotropic Gaussian noise.
 
 Faces: :func:`kasa` ... :func:`geometric` and :func:`circle_2d` flag (batch API, reasons of
@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rotref._validate import as_points
-from rotref.fits.frame import (CHUNK_POINTS, MAX_CHUNK_MEMBERS, MIN_CHUNK_MEMBERS, finish, flatten, frame_and_reasons, in_chunks, orient, refuse,
-                               sym3_apply, sym3_cofactors, unflatten)
+from rotref.fits.frame import (CHUNK_POINTS, MAX_CHUNK_MEMBERS, MIN_CHUNK_MEMBERS, finish, flatten, frame_and_reasons,
+                               in_chunks, orient, refuse, sym3_apply, sym3_cofactors, unflatten)
 from rotref.fits.models import ALGEBRAIC, IN_PLANE, IN_PLANE_FITS as MODELS, REFUSAL_THRESHOLD
 from rotref.fits.plane import PLANE_METHODS, _plane, plane_basis, to_plane
 
@@ -641,13 +641,13 @@ def _in_plane_kernel(pts: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarr
 def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The geometric fit's flagging kernel in the closed-form plane frame: centre, radius, reasons and
     ``redo`` (B,), the members that are not *clean* there (flagged, no Taubin circle, an indefinite
-    Hessian or a growing step, more than :data:`_CLEAN_STEPS` steps or a radius over :data:`_CLEAN_RADIUS`: see
-    :func:`_geometric_clean_2d`), which :func:`_in_plane` fits again, from scratch, in the Jacobi frame
-    (``plane_frame(closed_form=False)``) with the damped solver (:func:`_geometric_jacobi`); that
-    answer is theirs.
+    Hessian or a growing step, more than :data:`_CLEAN_STEPS` steps or a radius over
+    :data:`_CLEAN_RADIUS`: see :func:`_geometric_clean_2d`), which :func:`_in_plane` fits again, from
+    scratch, in the Jacobi frame (``plane_frame(closed_form=False)``) with the damped solver
+    (:func:`_geometric_jacobi`); that answer is theirs.
 
-    Why two frames: the two agree to rounding, and a clean fit is at the minimum to a few 1e-12 R
-    in either, but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
+    Why two frames: the two agree to rounding, and a clean fit is at the minimum to rounding in
+    either, but on ill-posed members (a few points on 30 degree arcs at 5 mm noise) the
     iterations turn rounding-level changes of the coordinates into different answers, and the Monte
     Carlo record's heavy-tailed statistics of those members were computed in the Jacobi frame. Those
     members keep exactly their recorded answers; the others (nearly all) get the faster frame."""
@@ -679,8 +679,9 @@ def _in_plane(points: ArrayLike, method: str) -> tuple[np.ndarray, np.ndarray, n
         centre, r, reasons, redo = in_chunks(_geometric_kernel, pts)
         idx = np.flatnonzero(redo)
         if idx.size:   # the damped solver holds about twice the arrays of the closed forms: half the chunk
-            centre[idx], r[idx], reasons[idx] = in_chunks(_geometric_jacobi, np.ascontiguousarray(pts[idx]),
-                                                          CHUNK_POINTS // 2, (MIN_CHUNK_MEMBERS, MAX_CHUNK_MEMBERS // 2))
+            centre[idx], r[idx], reasons[idx] = in_chunks(
+                _geometric_jacobi, np.ascontiguousarray(pts[idx]), CHUNK_POINTS // 2,
+                (MIN_CHUNK_MEMBERS, MAX_CHUNK_MEMBERS // 2))
     else:
         centre, r, reasons = in_chunks(lambda chunk: _in_plane_kernel(chunk, method), pts)
     return unflatten(lead, *finish(centre, r, reasons))
