@@ -66,13 +66,16 @@ def pytest_unconfigure(config):
 # that both workers end together. A hint for the order only: nothing depends on it, and a name that
 # no longer exists is ignored.
 SLOW_FIRST = (
+    "tests/test_types.py::test_mypy_is_clean",
+    "tests/test_bench.py::test_compiled_twins_agree_with_rotref",
+    "tests/test_reproduce.py::test_committed_files_agree_with_a_fresh_run",
     "tests/test_notebooks.py::test_notebook_runs[monte_carlo]",
     "tests/test_vectors.py::test_committed_file_is_current",
     "tests/test_notebooks.py::test_notebook_runs[weighted_iteration]",
     "tests/test_notebooks.py::test_notebook_runs[equal_weight]",
     "tests/test_notebooks.py::test_notebook_runs[photogrammetry]",
     "tests/test_reproduce_weighted.py::test_meeting_reading_is_the_search_winner",
-    "tests/test_reproduce.py::test_committed_files_equal_a_fresh_run",
+    "tests/test_portability.py::test_no_status_or_verdict_depends_on_the_seed",
     "tests/test_reproduce_circle.py::test_equal_weight_search_winner",
     "tests/test_notebooks.py::test_notebook_runs[equations]",
 )

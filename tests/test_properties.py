@@ -314,9 +314,15 @@ def test_every_vector_validates(schema, committed):
                                       "invalid_with_expected", "valid_without_tolerance", "bad_result",
                                       "bad_stage_variant", "nan_expected", "missing_stage_field"])
 def test_schema_is_strict(schema, committed, mutation):
-    doc = json.loads(json.dumps(committed))
-    valid = next(v for v in doc["vectors"] if v["result"] == "valid" and v["stage"] == "equal_weight")
-    invalid = next(v for v in doc["vectors"] if v["result"] == "invalid")
+    # the committed file's top level with one of its test groups and two of its vectors (validating the
+    # whole file in pure Python for each mutation took 2 s; test_every_vector_validates does it once):
+    # the unmutated document validates, so the mutation is what fails it
+    valid = next(v for v in committed["vectors"] if v["result"] == "valid" and v["stage"] == "equal_weight")
+    invalid = next(v for v in committed["vectors"] if v["result"] == "invalid")
+    doc = json.loads(json.dumps({**committed, "testGroups": committed["testGroups"][:1], "vectors": [valid, invalid]}))
+    validator = jsonschema.Draft7Validator(schema)
+    assert validator.is_valid(doc)
+    valid, invalid = doc["vectors"]
     if mutation == "unknown_top":
         doc["extra"] = 1
     elif mutation == "unknown_vector":
@@ -338,7 +344,7 @@ def test_schema_is_strict(schema, committed, mutation):
     elif mutation == "missing_stage_field":
         del valid["expected"]["radius"]
     with pytest.raises(jsonschema.ValidationError):
-        jsonschema.validate(doc, schema, cls=jsonschema.Draft7Validator)
+        validator.validate(doc)
 
 
 def test_generated_vectors_validate_each(schema, committed):

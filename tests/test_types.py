@@ -1,4 +1,5 @@
-"""Types: every public function of rotref carries full annotations (mypy checks them in ``make test``).
+"""Types: every public function of rotref carries full annotations, and mypy finds no error (settings:
+``[tool.mypy]`` in pyproject.toml; run here as a test so that it shares the CPUs with the others).
 
 A function is public when neither it nor its class starts with an underscore and it is defined at a
 module's top level or in a top-level class. "Fully annotated": every parameter except ``self``/``cls``,
@@ -6,6 +7,8 @@ module's top level or in a top-level class. "Fully annotated": every parameter e
 """
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent / "rotref"
@@ -48,3 +51,8 @@ def test_the_check_sees_a_missing_annotation():
     tree = ast.parse("def f(x, y: int) -> int: ...\nclass A:\n    def g(self, z: int): ...\n")
     found = {name: _unannotated(fn, m) for name, fn, m in _public_functions(tree)}
     assert found == {"f": ["x"], "A.g": ["return"]}
+
+
+def test_mypy_is_clean():
+    out = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT.parent, capture_output=True, text=True)
+    assert out.returncode == 0, (out.stdout + out.stderr)[-4000:]
