@@ -79,7 +79,7 @@ test: $(STAMP)
 	@mkdir -p $(TMPDIR)
 	@echo "make test: Python $(PYVERSION) in $(VENV); $(words $(wildcard tests/test_*.py)) test files and $(words \
 	  $(wildcard notebooks/*.md)) notebooks (each executed once), then the book built from them,"
-	@echo "           and mypy over rotref/ (tests/test_types.py), with pytest-xdist -n $(JOBS) ($$($(PY) -c "import os; print(os.cpu_count())") CPUs here; about 3.5 min on 2 idle CPUs, about 6 min with one other CPU-bound process beside it)"
+	@echo "           and mypy over rotref/ (tests/test_types.py), with pytest-xdist -n $(JOBS) ($$($(PY) -c "import os; print(os.cpu_count())") CPUs here; about 4 min on 2 idle CPUs, about 6 min with one other CPU-bound process beside it)"
 	$(PY) -m pytest -n $(JOBS) --dist loadgroup --no-loadscope-reorder -p no:cacheprovider \
 	  --basetemp=$(CACHE)/pytest --durations=10 $(PYTEST_ARGS) tests
 
