@@ -40,8 +40,9 @@ How (spread, warm-up, load)
   load, so they move much less between runs than the rates do;
 * **memory** (``peak_per_input``): :mod:`tracemalloc` peak of one extra call over the bytes of its
   input points (numpy reports its buffers to tracemalloc); timing runs are made without tracing. At
-  small ``n`` a batch of 1e4 circles is one of the flagging faces' chunks, so this is the chunk's
-  fixed working set; ``peak_per_input_marginal`` is what each further circle costs once a batch spans
+  small ``n`` a batch of 1e4 circles is a few of the flagging faces' chunks (at most
+  :data:`rotref.fits.frame.MAX_CHUNK_MEMBERS` members each), so this is mostly one chunk's fixed
+  working set; ``peak_per_input_marginal`` is what each further circle costs once a batch spans
   several chunks (the slope of the peak between 2 and 4 chunks, :func:`_marginal_memory`), the figure
   that decides the memory of a batch of 1e6 circles.
 
