@@ -453,9 +453,9 @@ def _marginal_memory(fn: _Fit, n: int) -> float:
     (:func:`rotref.fits.frame.in_chunks`). This is what each further circle costs (the outputs, the
     validated copy); the peak of a batch of one chunk or less (``peak_per_input``) is that chunk's
     working set, a fixed cost that does not grow with the batch."""
-    from rotref.fits.frame import CHUNK_POINTS, MAX_CHUNK_MEMBERS, MIN_CHUNK_MEMBERS
+    from rotref.fits.frame import chunk_members
 
-    c = min(MAX_CHUNK_MEMBERS, max(MIN_CHUNK_MEMBERS, CHUNK_POINTS // max(n, 1)))
+    c = chunk_members(n)
     small, large = bench_points(2 * c, n), bench_points(4 * c, n)
     return (_peak_bytes(fn, large) - _peak_bytes(fn, small)) / (large.nbytes - small.nbytes)
 

@@ -30,7 +30,7 @@ from rotref import estimators as E
 
 __all__ = ["paper_geometries", "geometry_table", "implied_noise", "paired_difference", "paper_geometry_study",
            "premise_study", "grid_study", "chance_as_printed", "printed_errors", "machine_info",
-           "short_arc_study", "load_bench", "bench_ratios", "pipeline_study", "table20_study",
+           "short_arc_study", "load_bench", "pipeline_study", "table20_study",
            "load_pipeline", "pipeline_winners", "weighting_effect", "CELL",
            "main"]
 
@@ -304,15 +304,6 @@ def load_bench(path: str | Path | None = None) -> dict:
 
     p = Path(__file__).resolve().parent.parent / "data" / "bench.json" if path is None else Path(path)
     return json.loads(p.read_text(encoding="utf-8"))
-
-
-def bench_ratios(doc: dict) -> pd.DataFrame:
-    """Fits per second of every method (rows) at every ``n`` (columns) of the bench's n sweep, over
-    the numpy batch Kasa's at the same ``n``."""
-    circles = doc["config"]["circles"]
-    rows = [r for r in doc["rows"] if r["circles"] == circles]
-    return pd.DataFrame(rows).pivot_table(index="method", columns="n", values="ratio_to_numpy_batch_kasa",
-                                          sort=False)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -38,7 +38,7 @@ __all__ = [
     "core_degeneracy", "circumcentre_rounding_bound", "degeneracy", "check_distinct", "check_not_collinear",
     "circle_points", "flatten", "unflatten", "harmless", "frame_and_reasons", "prepare", "finish", "refuse",
     "unit", "orient", "sym3_cofactors", "sym3_apply", "CHUNK_POINTS", "MIN_CHUNK_MEMBERS", "MAX_CHUNK_MEMBERS",
-    "MEMBER_MAJOR_N", "in_chunks",
+    "MEMBER_MAJOR_N", "chunk_members", "in_chunks",
 ]
 
 
@@ -564,6 +564,13 @@ chunk (about 80 numbers per member with the 3-point input's 9), which bounds the
 batch of few points per member to about 3x a batch of 10,000 members' input, whatever its size."""
 
 
+def chunk_members(n: int, points_per_chunk: int = CHUNK_POINTS,
+                  members: tuple[int, int] = (MIN_CHUNK_MEMBERS, MAX_CHUNK_MEMBERS)) -> int:
+    """Members per chunk of :func:`in_chunks` for ``n`` points per member: about ``points_per_chunk``
+    points, within ``members`` (at least, at most)."""
+    return min(members[1], max(members[0], points_per_chunk // max(1, n)))
+
+
 def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarray,
               points_per_chunk: int = CHUNK_POINTS,
               members: tuple[int, int] = (MIN_CHUNK_MEMBERS, MAX_CHUNK_MEMBERS)) -> tuple[np.ndarray, ...]:
@@ -573,8 +580,8 @@ def in_chunks(fit: Callable[[np.ndarray], tuple[np.ndarray, ...]], pts: np.ndarr
 
     Every fit of rotref computes each member from its own points only, so the result does not depend
     on the chunking; it bounds the working memory and keeps the arrays of one chunk in the cache."""
-    b, n = pts.shape[0], max(1, pts.shape[1])
-    step = min(members[1], max(members[0], points_per_chunk // n))
+    b = pts.shape[0]
+    step = chunk_members(pts.shape[1], points_per_chunk, members)
     if b <= step:
         return fit(pts)
     parts = [fit(pts[lo:lo + step]) for lo in range(0, b, step)]

@@ -96,13 +96,18 @@ def _mean0(x: _Floats) -> _Floats:
     return np.add.reduce(x, axis=0) / x.shape[0]
 
 
-def _normalise_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, tuple[_Floats, _Floats], _Floats]:
-    rx, ry = _mean0(qx), _mean0(qy)
-    qx, qy = qx - rx, qy - ry
+def _rms_scale(qx: _Floats, qy: _Floats) -> _Floats:
+    """RMS distance of centred components (n, B) from their origin (B,), 1 where it is 0."""
     tmp = qx * qx
     tmp += np.multiply(qy, qy, out=np.empty_like(tmp))
     scale = np.sqrt(_mean0(tmp))
-    scale = np.where(scale > 0, scale, 1.0)
+    return np.where(scale > 0, scale, 1.0)
+
+
+def _normalise_2d(qx: _Floats, qy: _Floats) -> tuple[_Floats, _Floats, tuple[_Floats, _Floats], _Floats]:
+    rx, ry = _mean0(qx), _mean0(qy)
+    qx, qy = qx - rx, qy - ry
+    scale = _rms_scale(qx, qy)
     qx /= scale
     qy /= scale
     return qx, qy, (rx, ry), scale
@@ -654,13 +659,10 @@ def _geometric_kernel(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     (centroid, frame, coords), reasons = frame_and_reasons(pts)
     # the frame's coordinates are centred on the centroid already: only scaled to unit RMS here
     u, v = coords[0], coords[1]
-    tmp = u * u
-    tmp += np.multiply(v, v, out=np.empty_like(tmp))
-    scale = np.sqrt(_mean0(tmp))
-    scale = np.where(scale > 0, scale, 1.0)
+    scale = _rms_scale(u, v)
     inv = 1.0 / scale
     with np.errstate(all="ignore"):  # members without a Taubin circle or running off: not clean
-        cx, cy, r, clean = _geometric_clean_2d(np.multiply(u, inv, out=tmp), v * inv)
+        cx, cy, r, clean = _geometric_clean_2d(u * inv, v * inv)
     centre = (centroid + (cx * scale) * frame[0] + (cy * scale) * frame[1]).T
     return centre, r * scale, reasons.astype(object), ~clean | (reasons != "")
 
